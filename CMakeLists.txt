@@ -1,0 +1,53 @@
+cmake_minimum_required(VERSION 3.25)
+project(rths VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(RTHS_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(RTHS_BUILD_BENCH "Build the benchmarks" ON)
+
+find_package(PkgConfig REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(fmt REQUIRED)
+find_package(OpenMP REQUIRED)
+pkg_check_modules(GINAC REQUIRED IMPORTED_TARGET ginac)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+pkg_check_modules(FFTW REQUIRED IMPORTED_TARGET fftw3)
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Boost REQUIRED COMPONENTS iostreams)
+
+# Where the shared data (paper, ground motions) lives relative to a checkout: ../shared.
+set(RTHS_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The shared folder beside the checkout")
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+# One library target per module, dependencies one way only (STYLE.md).
+function(rths_module name)
+  cmake_parse_arguments(M "" "" "DEPS" ${ARGN})
+  file(GLOB srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+  add_library(rths_${name} STATIC ${srcs})
+  target_include_directories(rths_${name} PUBLIC "${PROJECT_SOURCE_DIR}/src")
+  target_link_libraries(rths_${name} PUBLIC ${M_DEPS})
+endfunction()
+
+foreach(module lti symbolic model compensation uncertainty stability simulation identification report cli)
+  if(EXISTS "${CMAKE_SOURCE_DIR}/src/${module}/CMakeLists.txt")
+    add_subdirectory(src/${module})
+  endif()
+endforeach()
+
+if(RTHS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(RTHS_BUILD_BENCH AND EXISTS "${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt")
+  add_subdirectory(bench)
+endif()

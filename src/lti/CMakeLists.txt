@@ -1,0 +1,1 @@
+rths_module(lti DEPS Eigen3::Eigen)

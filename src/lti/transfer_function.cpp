@@ -1,0 +1,75 @@
+#include "lti/transfer_function.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "lti/check.hpp"
+#include "lti/stability_tests.hpp"
+
+namespace rths::lti {
+
+TransferFunction::TransferFunction(Polynomial num, Polynomial den, double sample_time_s)
+    : num_(std::move(num)), den_(std::move(den)), sample_time_s_(sample_time_s) {
+  RTHS_CHECK(!den_.is_zero());
+  RTHS_CHECK(sample_time_s_ >= 0.0);
+}
+
+std::complex<double> TransferFunction::FrequencyResponse(double omega_rad_s) const {
+  if (is_discrete()) return (*this)(std::polar(1.0, omega_rad_s * sample_time_s_));
+  return (*this)(std::complex<double>(0.0, omega_rad_s));
+}
+
+double TransferFunction::DcGain() const {
+  const double x = is_discrete() ? 1.0 : 0.0;
+  return num_(x) / den_(x);
+}
+
+bool TransferFunction::IsStable() const { return is_discrete() ? IsSchur(den_) : IsHurwitz(den_); }
+
+TransferFunction TransferFunction::operator*(const TransferFunction& other) const {
+  RTHS_CHECK(sample_time_s_ == other.sample_time_s_);
+  return TransferFunction(num_ * other.num_, den_ * other.den_, sample_time_s_);
+}
+
+TransferFunction TransferFunction::operator*(double k) const {
+  return TransferFunction(num_ * k, den_, sample_time_s_);
+}
+
+namespace {
+
+// sum_k c_k a(x)^k b(x)^(n-k)
+Polynomial Homogenize(const Polynomial& p, const Polynomial& a, const Polynomial& b, int n) {
+  std::vector<Polynomial> a_pow{Polynomial{1.0}}, b_pow{Polynomial{1.0}};
+  for (int i = 1; i <= n; ++i) {
+    a_pow.push_back(a_pow.back() * a);
+    b_pow.push_back(b_pow.back() * b);
+  }
+  Polynomial out;
+  for (int k = 0; k <= p.degree(); ++k) out = out + a_pow[k] * b_pow[n - k] * p[k];
+  return out;
+}
+
+}  // namespace
+
+TransferFunction TransferFunction::TustinToContinuous() const {
+  RTHS_CHECK(is_discrete());
+  const double h = sample_time_s_ / 2.0;
+  const int n = std::max(num_.degree(), den_.degree());
+  const Polynomial plus{1.0, h}, minus{1.0, -h};
+  return TransferFunction(Homogenize(num_, plus, minus, n), Homogenize(den_, plus, minus, n)).Normalized();
+}
+
+TransferFunction TransferFunction::TustinToDiscrete(double sample_time_s) const {
+  RTHS_CHECK(!is_discrete() && sample_time_s > 0.0);
+  const double k = 2.0 / sample_time_s;
+  const int n = std::max(num_.degree(), den_.degree());
+  const Polynomial zm1{-k, k}, zp1{1.0, 1.0};
+  return TransferFunction(Homogenize(num_, zm1, zp1, n), Homogenize(den_, zm1, zp1, n), sample_time_s).Normalized();
+}
+
+TransferFunction TransferFunction::Normalized() const {
+  const double l = den_.leading();
+  return TransferFunction(num_ * (1.0 / l), den_ * (1.0 / l), sample_time_s_);
+}
+
+}  // namespace rths::lti

@@ -1,0 +1,1 @@
+rths_module(model DEPS rths_lti rths_symbolic)

@@ -1,0 +1,248 @@
+#include "symbolic/symbolic_transfer_function.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include <ginac/ginac.h>
+
+namespace rths::symbolic {
+
+struct SymbolicTransferFunction::Impl {
+  GiNaC::symtab table;  // name -> symbol, shared by all expressions of this object
+  GiNaC::ex num;
+  GiNaC::ex den;
+};
+
+namespace {
+
+// LaTeX name of a parameter: Greek names get a backslash, a trailing number or "_x" becomes a
+// subscript (a0 -> a_{0}, omega_n -> \omega_{n}, Delta_t -> \Delta t).
+std::string TexName(const std::string& name) {
+  static const std::set<std::string> greek{"alpha", "beta", "gamma", "tau", "xi", "omega", "Delta", "zeta"};
+  if (name == "Delta_t") return "\\Delta t";
+  std::string base = name, sub;
+  const auto underscore = name.find('_');
+  if (underscore != std::string::npos) {
+    base = name.substr(0, underscore);
+    sub = name.substr(underscore + 1);
+  } else {
+    const auto digits = name.find_first_of("0123456789");
+    if (digits != std::string::npos && digits > 0) {
+      base = name.substr(0, digits);
+      sub = name.substr(digits);
+    }
+  }
+  if (greek.count(base)) base = "\\" + base;
+  return sub.empty() ? base : base + "_{" + sub + "}";
+}
+
+// One symbol per name for the whole process, so that expressions from different objects combine.
+GiNaC::symbol Symbol(const std::string& name) {
+  static std::map<std::string, GiNaC::symbol> symbols;
+  auto it = symbols.find(name);
+  if (it == symbols.end()) it = symbols.emplace(name, GiNaC::symbol(name, TexName(name))).first;
+  return it->second;
+}
+
+GiNaC::symtab Table(const std::string& variable, const std::vector<std::string>& parameters) {
+  GiNaC::symtab t;
+  t[variable] = Symbol(variable);
+  for (const auto& p : parameters) t[p] = Symbol(p);
+  return t;
+}
+
+GiNaC::ex Parse(const std::string& formula, const GiNaC::symtab& table) {
+  GiNaC::parser reader(table, /*strict=*/true);
+  try {
+    return reader(formula);
+  } catch (const std::exception& e) {
+    throw std::invalid_argument("formula '" + formula + "' does not parse: " + e.what());
+  }
+}
+
+std::vector<GiNaC::ex> Coefficients(const GiNaC::ex& poly, const GiNaC::symbol& x) {
+  const GiNaC::ex e = poly.expand();
+  const int degree = e.degree(x);
+  std::vector<GiNaC::ex> c;
+  for (int k = degree; k >= 0; --k) c.push_back(e.coeff(x, k).normal());
+  return c;
+}
+
+std::string ToText(const GiNaC::ex& e) {
+  std::ostringstream out;
+  out << e;
+  return out.str();
+}
+
+std::string ToLatex(const GiNaC::ex& e) {
+  std::ostringstream out;
+  out << GiNaC::latex << e;
+  return out.str();
+}
+
+std::vector<std::string> Merge(std::vector<std::string> a, const std::vector<std::string>& b) {
+  for (const auto& x : b)
+    if (std::find(a.begin(), a.end(), x) == a.end()) a.push_back(x);
+  return a;
+}
+
+}  // namespace
+
+SymbolicTransferFunction::SymbolicTransferFunction(std::unique_ptr<Impl> impl, std::string variable, std::vector<std::string> parameters)
+    : impl_(std::move(impl)), variable_(std::move(variable)), parameters_(std::move(parameters)) {}
+
+SymbolicTransferFunction::SymbolicTransferFunction(const std::string& numerator, const std::string& denominator,
+                                                   const std::string& variable, const std::vector<std::string>& parameters)
+    : impl_(std::make_unique<Impl>()), variable_(variable), parameters_(parameters) {
+  impl_->table = Table(variable, parameters);
+  impl_->num = Parse(numerator, impl_->table);
+  impl_->den = Parse(denominator, impl_->table);
+  if (impl_->den.is_zero()) throw std::invalid_argument("denominator '" + denominator + "' is zero");
+}
+
+SymbolicTransferFunction::SymbolicTransferFunction(const std::string& formula, const std::string& variable,
+                                                   const std::vector<std::string>& parameters)
+    : impl_(std::make_unique<Impl>()), variable_(variable), parameters_(parameters) {
+  impl_->table = Table(variable, parameters);
+  const GiNaC::ex nd = Parse(formula, impl_->table).normal().numer_denom();
+  impl_->num = nd.op(0);
+  impl_->den = nd.op(1);
+}
+
+SymbolicTransferFunction::~SymbolicTransferFunction() = default;
+SymbolicTransferFunction::SymbolicTransferFunction(const SymbolicTransferFunction& o)
+    : impl_(std::make_unique<Impl>(*o.impl_)), variable_(o.variable_), parameters_(o.parameters_) {}
+SymbolicTransferFunction& SymbolicTransferFunction::operator=(const SymbolicTransferFunction& o) {
+  if (this != &o) {
+    impl_ = std::make_unique<Impl>(*o.impl_);
+    variable_ = o.variable_;
+    parameters_ = o.parameters_;
+  }
+  return *this;
+}
+
+SymbolicTransferFunction SymbolicTransferFunction::operator*(const SymbolicTransferFunction& other) const {
+  if (other.variable_ != variable_) throw std::invalid_argument("cannot multiply a transfer function in " + variable_ + " by one in " + other.variable_);
+  auto impl = std::make_unique<Impl>();
+  auto params = Merge(parameters_, other.parameters_);
+  impl->table = Table(variable_, params);
+  impl->num = impl_->num * other.impl_->num;
+  impl->den = impl_->den * other.impl_->den;
+  return SymbolicTransferFunction(std::move(impl), variable_, params);
+}
+
+SymbolicTransferFunction SymbolicTransferFunction::ComplementarySensitivity() const {
+  auto impl = std::make_unique<Impl>(*impl_);
+  impl->den = impl_->den + impl_->num;
+  return SymbolicTransferFunction(std::move(impl), variable_, parameters_).Normalized();
+}
+
+SymbolicTransferFunction SymbolicTransferFunction::Substitute(const std::string& name, const std::string& formula,
+                                                              const std::string& new_variable,
+                                                              const std::vector<std::string>& extra_parameters) const {
+  auto params = Merge(parameters_, extra_parameters);
+  params.erase(std::remove(params.begin(), params.end(), new_variable), params.end());
+  if (name != variable_) params.erase(std::remove(params.begin(), params.end(), name), params.end());
+  auto impl = std::make_unique<Impl>();
+  impl->table = Table(new_variable, params);
+  if (name != variable_ && new_variable != variable_) impl->table[variable_] = Symbol(variable_);
+  const GiNaC::ex value = Parse(formula, impl->table);
+  const GiNaC::exmap m{{Symbol(name), value}};
+  impl->num = impl_->num.subs(m);
+  impl->den = impl_->den.subs(m);
+  return SymbolicTransferFunction(std::move(impl), new_variable, params).Normalized();
+}
+
+SymbolicTransferFunction SymbolicTransferFunction::TustinToContinuous(const std::string& t) const {
+  return Substitute(variable_, "(1 + s*" + t + "/2)/(1 - s*" + t + "/2)", "s", {t});
+}
+
+SymbolicTransferFunction SymbolicTransferFunction::Normalized() const {
+  auto impl = std::make_unique<Impl>(*impl_);
+  const GiNaC::ex nd = (impl_->num / impl_->den).normal().numer_denom();
+  const GiNaC::symbol x = Symbol(variable_);
+  impl->num = nd.op(0).expand().collect(x);
+  impl->den = nd.op(1).expand().collect(x);
+  return SymbolicTransferFunction(std::move(impl), variable_, parameters_);
+}
+
+namespace {
+std::vector<std::string> Format(const std::vector<GiNaC::ex>& c, bool latex) {
+  std::vector<std::string> out;
+  for (const auto& e : c) out.push_back(latex ? ToLatex(e) : ToText(e));
+  return out;
+}
+}  // namespace
+
+std::vector<std::string> SymbolicTransferFunction::NumeratorCoefficients() const {
+  return Format(Coefficients(impl_->num, Symbol(variable_)), false);
+}
+std::vector<std::string> SymbolicTransferFunction::DenominatorCoefficients() const {
+  return Format(Coefficients(impl_->den, Symbol(variable_)), false);
+}
+std::vector<std::string> SymbolicTransferFunction::NumeratorCoefficientsLatex() const {
+  return Format(Coefficients(impl_->num, Symbol(variable_)), true);
+}
+std::vector<std::string> SymbolicTransferFunction::DenominatorCoefficientsLatex() const {
+  return Format(Coefficients(impl_->den, Symbol(variable_)), true);
+}
+
+std::string SymbolicTransferFunction::Latex() const {
+  const GiNaC::symbol x = Symbol(variable_);
+  return "\\frac{" + ToLatex(impl_->num.expand().collect(x)) + "}{" + ToLatex(impl_->den.expand().collect(x)) + "}";
+}
+
+std::string SymbolicTransferFunction::Text() const { return "(" + ToText(impl_->num) + ")/(" + ToText(impl_->den) + ")"; }
+
+lti::TransferFunction SymbolicTransferFunction::Evaluate(const ParameterValues& values, double sample_time_s) const {
+  GiNaC::exmap m;
+  for (const auto& p : parameters_) {
+    auto it = values.find(p);
+    if (it == values.end()) throw std::invalid_argument("parameter '" + p + "' has no value");
+    if (!std::isfinite(it->second)) throw std::invalid_argument("parameter '" + p + "' = " + std::to_string(it->second) + ": must be finite");
+    m[Symbol(p)] = GiNaC::numeric(it->second);
+  }
+  const GiNaC::symbol x = Symbol(variable_);
+  auto to_poly = [&](const GiNaC::ex& e) {
+    const GiNaC::ex v = e.subs(m).expand();
+    const int degree = v.degree(x);
+    std::vector<double> asc(static_cast<std::size_t>(degree + 1), 0.0);
+    for (int k = 0; k <= degree; ++k) {
+      const GiNaC::ex c = GiNaC::evalf(v.coeff(x, k));
+      if (!GiNaC::is_a<GiNaC::numeric>(c)) throw std::invalid_argument("coefficient '" + ToText(c) + "' is not numeric after substitution");
+      asc[static_cast<std::size_t>(k)] = GiNaC::ex_to<GiNaC::numeric>(c).to_double();
+    }
+    return lti::Polynomial::FromAscending(asc);
+  };
+  lti::Polynomial den = to_poly(impl_->den);
+  if (den.is_zero()) throw std::invalid_argument("denominator of " + Text() + " vanishes for the given parameters");
+  return lti::TransferFunction(to_poly(impl_->num), den, sample_time_s);
+}
+
+SymbolicTransferFunction SymbolicLoop(SymbolicTerm term) {
+  const std::vector<std::string> params{"p", "omega_n", "xi", "a0", "a1", "a2", "a3"};
+  const SymbolicTransferFunction gs("a0", "s^4 + a3*s^3 + a2*s^2 + a1*s + a0", "s", params);
+  std::string gns_den, gaf_ges;
+  switch (term) {
+    case SymbolicTerm::kStiffness:  // Eq. 11; G_es = p k, G_af = -1/m
+      gns_den = "s^2 + 2*xi*omega_n*s + (1 - p)*omega_n^2";
+      gaf_ges = "-p*omega_n^2";
+      break;
+    case SymbolicTerm::kMass:  // Eq. 24; G_es = p m s^2
+      gns_den = "(1 - p)*s^2 + 2*xi*omega_n*s + omega_n^2";
+      gaf_ges = "-p*s^2";
+      break;
+    case SymbolicTerm::kDamping:  // Eq. 26; G_es = p c s
+      gns_den = "s^2 + 2*xi*omega_n*(1 - p)*s + omega_n^2";
+      gaf_ges = "-p*2*xi*omega_n*s";
+      break;
+  }
+  const SymbolicTransferFunction gns("-1", gns_den, "s", params);
+  const SymbolicTransferFunction specimen(gaf_ges, "1", "s", params);
+  return (specimen * gs * gns).Normalized();
+}
+
+}  // namespace rths::symbolic

@@ -1,0 +1,1 @@
+rths_module(uncertainty DEPS rths_model)

@@ -1,0 +1,28 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+# One Catch2 main shared by every test executable, compiled once.
+add_library(rths_catch_main STATIC catch_main.cpp)
+target_link_libraries(rths_catch_main PUBLIC Catch2::Catch2)
+target_compile_definitions(rths_catch_main PUBLIC
+  RTHS_SHARED_DIR="${RTHS_SHARED_DIR}"
+  RTHS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  RTHS_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
+# rths_test(<module> DEPS ...), called from tests/<module>/CMakeLists.txt, builds that folder's
+# *_test.cpp files into one executable.
+function(rths_test module)
+  cmake_parse_arguments(T "" "" "DEPS" ${ARGN})
+  file(GLOB srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp")
+  if(srcs)
+    add_executable(test_${module} ${srcs})
+    target_link_libraries(test_${module} PRIVATE rths_catch_main ${T_DEPS})
+    catch_discover_tests(test_${module} TEST_PREFIX "${module}: " PROPERTIES TIMEOUT 900)
+  endif()
+endfunction()
+
+foreach(module lti symbolic model compensation uncertainty stability simulation identification report cli reproduction)
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt")
+    add_subdirectory(${module})
+  endif()
+endforeach()

@@ -1,0 +1,1 @@
+rths_test(lti DEPS rths_lti)

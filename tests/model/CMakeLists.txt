@@ -1,0 +1,1 @@
+rths_test(model DEPS rths_model)

@@ -1,0 +1,1 @@
+rths_test(stability DEPS rths_stability)

@@ -1,0 +1,1 @@
+rths_test(symbolic DEPS rths_symbolic rths_model)

@@ -1,0 +1,1 @@
+rths_test(uncertainty DEPS rths_uncertainty)
