@@ -1,0 +1,137 @@
+#include "cli/command_common.hpp"
+#include "cli/commands.hpp"
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+namespace rths::cli {
+
+double ParseNumber(const std::string& text, const std::string& what) {
+  const char* begin = text.c_str();
+  char* end = nullptr;
+  errno = 0;
+  const double v = std::strtod(begin, &end);
+  if (text.empty() || end == begin || *end != '\0' || errno == ERANGE || !std::isfinite(v))
+    throw UsageError(fmt::format("{} = '{}': must be a finite number", what, text));
+  return v;
+}
+
+std::vector<double> ParseList(const std::string& text, const std::string& what) {
+  if (text.empty()) throw UsageError(what + " is empty: give a list '1,5,10' or a range 'START:STOP:COUNT'");
+  std::vector<double> out;
+  if (text.find(':') != std::string::npos) {
+    std::vector<std::string> parts;
+    std::stringstream in(text);
+    for (std::string p; std::getline(in, p, ':');) parts.push_back(p);
+    if (parts.size() != 3 || text.back() == ':')
+      throw UsageError(fmt::format("{} = '{}': a range must be START:STOP:COUNT", what, text));
+    const double start = ParseNumber(parts[0], what + " START");
+    const double stop = ParseNumber(parts[1], what + " STOP");
+    const double count = ParseNumber(parts[2], what + " COUNT");
+    if (count < 2 || count != std::floor(count) || count > 1e6)
+      throw UsageError(fmt::format("{} = '{}': COUNT must be a whole number from 2 to 1000000", what, text));
+    if (!(stop > start)) throw UsageError(fmt::format("{} = '{}': STOP must be greater than START", what, text));
+    const int n = static_cast<int>(count);
+    for (int i = 0; i < n; ++i) out.push_back(start + (stop - start) * i / (n - 1));
+    return out;
+  }
+  std::stringstream in(text);
+  for (std::string p; std::getline(in, p, ',');) out.push_back(ParseNumber(p, what + " item"));
+  if (text.back() == ',') throw UsageError(fmt::format("{} = '{}': trailing comma", what, text));
+  return out;
+}
+
+model::ServoModel ParseServo(const std::string& servo, const std::string& preset) {
+  if (!servo.empty() && !preset.empty()) throw UsageError("--servo and --servo-preset: give one of them, not both");
+  if (servo.empty() && preset.empty()) throw UsageError("no servo model: give --servo a3,a2,a1,a0 or --servo-preset tang2018|experimental");
+  if (!preset.empty()) {
+    try {
+      return model::ServoModel::Preset(preset);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--servo-preset: ") + e.what());
+    }
+  }
+  const std::vector<double> a = ParseList(servo, "--servo");
+  if (a.size() != 4) throw UsageError(fmt::format("--servo = '{}': must be four coefficients a3,a2,a1,a0 (Eq. 1)", servo));
+  model::ServoModel m = model::ServoModel(a[0], a[1], a[2], a[3], "--servo");
+  m.RequireStable("--servo");
+  return m;
+}
+
+void WriteFileAtomically(const std::string& path, const std::string& text) {
+  if (path == "-") {
+    std::cout << text;
+    std::cout.flush();
+    return;
+  }
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path tmp = target.string() + ".tmp-" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) throw UsageError(fmt::format("output file '{}': cannot be written", path));
+    out << text;
+    out.flush();
+    if (!out) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw UsageError(fmt::format("output file '{}': write failed", path));
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw UsageError(fmt::format("output file '{}': cannot be written ({})", path, ec.message()));
+  }
+}
+
+void WriteJson(const std::string& path, const nlohmann::json& json) { WriteFileAtomically(path, json.dump(2) + "\n"); }
+
+int RunMain(int argc, const char* const* argv) {
+  CLI::App app{"rths: robust stability analysis of real-time hybrid simulation"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "rths 0.1.0");
+  std::function<void()> action;
+  std::vector<std::pair<CLI::App*, std::function<void()>>> actions;
+  for (const auto& c : AllCommands()) {
+    CLI::App* sub = app.add_subcommand(c.name);
+    actions.emplace_back(sub, c.add(*sub));
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "rths: " << e.what() << "\n";
+    return 2;
+  }
+  try {
+    for (auto& [sub, run] : actions)
+      if (sub->parsed()) run();
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "rths: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "rths: internal error: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace rths::cli

@@ -1,0 +1,53 @@
+#pragma once
+/// @file
+/// What every `rths` subcommand shares: parsing of servo models, frequency lists and ranges,
+/// output of JSON (atomically) and of tables, and the error convention (exit status 2).
+
+#include <array>
+#include <functional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "model/servo_model.hpp"
+
+namespace CLI {
+class App;
+}
+
+namespace rths::cli {
+
+/// Bad command-line input: the message names the flag, the value and what is accepted.
+class UsageError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+/// Parses a finite real number; `what` names the flag in the message.
+double ParseNumber(const std::string& text, const std::string& what);
+/// Parses "1,5,10" or "START:STOP:COUNT" (COUNT >= 2, linear spacing) into numbers.
+std::vector<double> ParseList(const std::string& text, const std::string& what);
+/// The servo model from `--servo a3,a2,a1,a0` or `--servo-preset NAME` (exactly one of them),
+/// checked for stability.
+model::ServoModel ParseServo(const std::string& servo, const std::string& preset);
+
+/// Writes text to `path` through a temporary file and a rename, so that a failure leaves no
+/// partial file; "-" writes to stdout.
+void WriteFileAtomically(const std::string& path, const std::string& text);
+/// Writes JSON (indented by 2) to `path` (see WriteFileAtomically).
+void WriteJson(const std::string& path, const nlohmann::json& json);
+
+/// One subcommand: its name registers it, `add` declares its flags on the CLI11 subcommand and
+/// returns the action to run after parsing.
+struct Command {
+  std::string name;
+  std::function<std::function<void()>(CLI::App&)> add;
+};
+
+/// Runs the `rths` program: parses argv, runs the chosen subcommand. Returns the exit status:
+/// 0 on success, 2 on bad input (one line on stderr), 1 on an internal failure.
+int RunMain(int argc, const char* const* argv);
+
+}  // namespace rths::cli

@@ -1,0 +1,44 @@
+#include "cli/margin_json.hpp"
+
+#include <cmath>
+
+namespace rths::cli {
+
+namespace {
+nlohmann::json Number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+}  // namespace
+
+nlohmann::json MarginCurveToJson(const stability::MarginCurveSummary& s) {
+  nlohmann::json j = {{"term", model::to_string(s.term)},
+                      {"weight", s.weight},
+                      {"compensator", s.compensator},
+                      {"uncertainty", s.relative_half_width},
+                      {"damping_ratio", s.damping_ratio},
+                      {"solve_time_s", s.solve_time_s}};
+  j["points"] = nlohmann::json::array();
+  for (const auto& p : s.points) {
+    nlohmann::json q = {{"fn_hz", p.fn_hz},
+                        {"nominal", p.nominal.ratio},
+                        {"nominal_crossing_hz", Number(p.nominal.crossing_frequency_hz)},
+                        {"nominal_status", stability::to_string(p.nominal.status)}};
+    if (p.robust) {
+      q["robust"] = {{"ratio", p.robust->ratio},
+                     {"weight", p.robust->weight},
+                     {"critical_frequency_hz", Number(p.robust->critical_frequency_hz)},
+                     {"grid_points", p.robust->grid_points}};
+      q["critical_frequency_hz"] = Number(p.robust->critical_frequency_hz);
+    }
+    if (p.parametric) {
+      const auto& a = p.parametric->destabilising;
+      q["parametric_exact"] = {{"ratio", p.parametric->ratio},
+                               {"crossing_frequency_hz", Number(p.parametric->crossing_frequency_hz)},
+                               {"destabilising", {{"a3", a[0]}, {"a2", a[1]}, {"a1", a[2]}, {"a0", a[3]}}},
+                               {"vertex", p.parametric->vertex >= 0 ? nlohmann::json(p.parametric->vertex) : nlohmann::json(nullptr)},
+                               {"margins_evaluated", p.parametric->margins_evaluated}};
+    }
+    j["points"].push_back(q);
+  }
+  return j;
+}
+
+}  // namespace rths::cli

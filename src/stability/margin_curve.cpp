@@ -1,0 +1,71 @@
+#include "stability/margin_curve.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace rths::stability {
+
+void MarginCurveOptions::Validate() const {
+  if (natural_frequencies_hz.empty()) throw std::invalid_argument("MarginCurveOptions::natural_frequencies_hz is empty: give at least one fn");
+  for (double fn : natural_frequencies_hz)
+    if (!std::isfinite(fn) || !(fn > 0.0))
+      throw std::invalid_argument(fmt::format("natural frequency fn = {:g} Hz: must be finite and > 0", fn));
+  if (!std::isfinite(damping_ratio) || !(damping_ratio > 0.0 && damping_ratio < 1.0))
+    throw std::invalid_argument(fmt::format("damping ratio = {:g}: must be in (0, 1)", damping_ratio));
+  robust.Validate();
+  parametric.Validate();
+}
+
+MarginCurveSummary ComputeMarginCurve(const model::ServoModel& servo, model::SpecimenTerm term, const model::ParameterBox& box,
+                                      const uncertainty::Weight& weight, const std::optional<lti::TransferFunction>& compensator,
+                                      const std::string& compensator_name, const MarginCurveOptions& options) {
+  options.Validate();
+  const auto start = std::chrono::steady_clock::now();
+  MarginCurveSummary s;
+  s.term = term;
+  s.servo = servo.coefficients();
+  s.relative_half_width = box.relative_half_width();
+  s.damping_ratio = options.damping_ratio;
+  s.weight = weight.name();
+  s.compensator = compensator_name;
+  for (double fn : options.natural_frequencies_hz) {
+    const model::RthsLoop loop({fn, options.damping_ratio}, term, servo, compensator);
+    MarginPoint p;
+    p.fn_hz = fn;
+    p.nominal = ComputeNominalMargin(loop.Affine());
+    if (options.compute_robust) p.robust = ComputeRobustMargin(loop, weight, options.robust);
+    if (options.compute_parametric) p.parametric = ComputeParametricMargin(loop, box, options.parametric);
+    s.points.push_back(p);
+  }
+  s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return s;
+}
+
+std::string MarginCurveSummary::BriefReport() const {
+  double lo = 1.0, hi = 0.0;
+  for (const auto& p : points) {
+    lo = std::min(lo, p.nominal.ratio);
+    hi = std::max(hi, p.nominal.ratio);
+  }
+  return fmt::format("{} margin, weight {}, compensator {}: {} natural frequencies, nominal ratio {:.4f} to {:.4f}, {:.3f} s",
+                     model::to_string(term), weight, compensator, points.size(), lo, hi, solve_time_s);
+}
+
+std::string MarginCurveSummary::FullReport() const {
+  std::string out = BriefReport() + "\n";
+  out += fmt::format("{:>9}  {:>8}  {:>14}  {:>16}  {:>13}\n", "fn [Hz]", "nominal", "robust(" + weight + ")", "parametric_exact",
+                     "critical [Hz]");
+  for (const auto& p : points) {
+    const std::string r = p.robust ? fmt::format("{:.4f}", p.robust->ratio) : "-";
+    const std::string x = p.parametric ? fmt::format("{:.4f}", p.parametric->ratio) : "-";
+    const std::string c = p.robust ? fmt::format("{:.3f}", p.robust->critical_frequency_hz) : "-";
+    out += fmt::format("{:>9.3f}  {:>8.4f}  {:>14}  {:>16}  {:>13}\n", p.fn_hz, p.nominal.ratio, r, x, c);
+  }
+  return out;
+}
+
+}  // namespace rths::stability

@@ -1,0 +1,59 @@
+#pragma once
+/// @file
+/// Margin curves over natural frequency (Figs. 8, 10, 13, 17-19).
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "model/rths_loop.hpp"
+#include "stability/margins.hpp"
+#include "uncertainty/weight.hpp"
+
+namespace rths::stability {
+
+/// Options of ComputeMarginCurve.
+struct MarginCurveOptions {
+  std::vector<double> natural_frequencies_hz{1.0};  // the structure's natural frequencies [Hz], each > 0
+  double damping_ratio = 0.02;  // the structure's damping ratio xi, in (0, 1); the paper uses 0.02
+  bool compute_robust = true;       // the robust margin of Eq. (8) with the given weight
+  bool compute_parametric = true;   // the exact parametric margin over the box
+  RobustMarginOptions robust;
+  ParametricMarginOptions parametric;
+  /// Throws std::invalid_argument naming the field and value.
+  void Validate() const;
+};
+
+/// The three margins at one natural frequency.
+struct MarginPoint {
+  double fn_hz = 0.0;
+  NominalMargin nominal;
+  std::optional<RobustMargin> robust;
+  std::optional<ParametricMargin> parametric;
+};
+
+/// A margin curve and how it was obtained.
+struct MarginCurveSummary {
+  model::SpecimenTerm term = model::SpecimenTerm::kStiffness;
+  std::array<double, 4> servo{};   ///< nominal {a3, a2, a1, a0}
+  double relative_half_width = 0.10;
+  double damping_ratio = 0.02;
+  std::string weight;              ///< weight name
+  std::string compensator = "none";
+  std::vector<MarginPoint> points;
+  double solve_time_s = 0.0;
+  /// One line: term, weight, compensator, range of margins.
+  std::string BriefReport() const;
+  /// A table with one row per natural frequency.
+  std::string FullReport() const;
+};
+
+/// Nominal, robust and exact parametric margins at each natural frequency for one specimen term.
+/// `compensator`, when given, is the continuous (Tustin) equivalent placed before the actuator;
+/// it is not perturbed with the servo.
+MarginCurveSummary ComputeMarginCurve(const model::ServoModel& servo, model::SpecimenTerm term,
+                                      const model::ParameterBox& box, const uncertainty::Weight& weight,
+                                      const std::optional<lti::TransferFunction>& compensator,
+                                      const std::string& compensator_name, const MarginCurveOptions& options = {});
+
+}  // namespace rths::stability
