@@ -1,1 +1,1 @@
-rths_module(lti DEPS Eigen3::Eigen)
+rths_module(lti DEPS Eigen3::Eigen fmt::fmt)

@@ -1,0 +1,69 @@
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "cli_test_support.hpp"
+
+using rths::test::RunRths;
+
+TEST_CASE("rths margin writes the documented JSON fields per natural frequency") {
+  const auto dir = rths::test::ScratchDir("margin_json");
+  const auto file = (dir / "m.json").string();
+  const auto r = RunRths("margin --servo-preset experimental --term stiffness --fn 1,5 --json " + file);
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(rths::test::ReadAll(file));
+  CHECK(j["inputs"]["servo"]["a0"] == 1.942e10);
+  CHECK(j["inputs"]["fn_hz"].size() == 2);
+  const auto& p = j["curves"][0]["points"][1];
+  CHECK(p["fn_hz"] == 5.0);
+  for (const char* key : {"nominal", "robust", "parametric_exact", "critical_frequency_hz"}) CHECK(p.contains(key));
+  CHECK(p["robust"]["weight"] == "paper");
+  const double nominal = p["nominal"];
+  CHECK(nominal > 0.145);
+  CHECK(nominal < 0.155);
+  CHECK(p["parametric_exact"]["destabilising"].contains("a3"));
+}
+
+TEST_CASE("rths margin prints a table without --json") {
+  const auto r = RunRths("margin --servo 714.5,3.393e5,6.469e7,5.659e9 --term damping --fn 0.1:20:3");
+  REQUIRE(r.status == 0);
+  CHECK_THAT(r.out, Catch::Contains("damping margin") && Catch::Contains("10.050"));
+}
+
+TEST_CASE("rths margin refuses bad input with one line, exit status 2 and no output file") {
+  const auto dir = rths::test::ScratchDir("margin_bad");
+  const auto file = (dir / "bad.json").string();
+  const std::pair<std::string, std::string> cases[] = {
+      {"--servo 714.5,-3.4e5,6.469e7,5.659e9", "a2"},
+      {"--servo 714.5,3.393e5,nan,5.659e9", "--servo"},
+      {"--servo 1,1,10,100", "right half-plane"},
+      {"--servo 1,2,3", "four coefficients"},
+      {"--servo-preset tang2018 --fn 0", "--fn"},
+      {"--servo-preset tang2018 --fn -1,2", "--fn"},
+      {"--servo-preset tang2018 --fn 1:2", "START:STOP:COUNT"},
+      {"--servo-preset tang2018 --fn 1,,2", "--fn"},
+      {"--servo-preset tang2018 --term torsion", "--term"},
+      {"--servo-preset tang2018 --weight magic", "--weight"},
+      {"--servo-preset tang2018 --damping-ratio 1.2", "--damping-ratio"},
+      {"--servo-preset tang2018 --damping-ratio 0", "--damping-ratio"},
+      {"--servo-preset tang2018 --uncertainty 0", "--uncertainty"},
+      {"--servo-preset nonsense", "--servo-preset"},
+      {"", "servo"},
+  };
+  for (const auto& [args, needle] : cases) {
+    INFO(args);
+    const auto r = RunRths("margin " + args + " --json " + file);
+    CHECK(r.status == 2);
+    CHECK_THAT(r.err, Catch::Contains(needle));
+    CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+    CHECK_FALSE(std::filesystem::exists(file));
+  }
+}
+
+TEST_CASE("rths margin leaves no file behind when the output folder does not exist") {
+  const auto r = RunRths("margin --servo-preset tang2018 --json /nonexistent-folder/m.json");
+  CHECK(r.status == 2);
+  CHECK_THAT(r.err, Catch::Contains("/nonexistent-folder/m.json"));
+}

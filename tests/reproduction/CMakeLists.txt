@@ -1,0 +1,1 @@
+rths_test(reproduction DEPS rths_cli)

@@ -1,0 +1,127 @@
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+
+#include "lti/stability_tests.hpp"
+#include "stability/margins.hpp"
+#include "uncertainty/weight_spec.hpp"
+
+using namespace rths;
+
+namespace {
+// Bisection on Routh's test to 2^-40; the exact crossing must agree to this.
+constexpr double kBisectionAbs = 1e-9;
+
+double BisectNominal(const model::RthsLoop& loop) {
+  double lo = 0.0, hi = 1.0;
+  if (loop.IsClosedLoopStable(1.0)) return 1.0;
+  // first unstable on a fine grid, then bisect
+  for (int i = 1; i <= 10000; ++i) {
+    const double p = i / 10000.0;
+    if (!loop.IsClosedLoopStable(p)) {
+      hi = p;
+      lo = (i - 1) / 10000.0;
+      break;
+    }
+  }
+  for (int it = 0; it < 40; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (loop.IsClosedLoopStable(mid) ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+const char* kPresets[] = {"tang2018", "experimental"};
+}  // namespace
+
+TEST_CASE("The exact nominal margin agrees with bisection on Routh's test") {
+  for (const char* preset : kPresets) {
+    const auto servo = model::ServoModel::Preset(preset);
+    for (auto term : model::AllSpecimenTerms()) {
+      for (double fn : {0.7, 3.0, 11.0, 19.0}) {
+        const model::RthsLoop loop({fn, 0.02}, term, servo);
+        const auto m = stability::ComputeNominalMargin(loop.Affine());
+        CHECK(m.status == stability::MarginStatus::kOk);
+        CHECK_THAT(m.ratio, Catch::Matchers::WithinAbs(BisectNominal(loop), 1e-6));
+      }
+    }
+  }
+}
+
+TEST_CASE("With a zero weight the robust margin is the nominal margin: the grid resolves the resonance") {
+  // The robust computation runs on a frequency grid; the nominal one is exact. With W = 0 they
+  // solve the same problem, so any shortfall of the grid shows as a difference.
+  const uncertainty::Weight zero("zero", [](double) { return 0.0; });
+  constexpr double kGridAbs = 1e-6;
+  for (double fn : {1.0, 4.0, 13.0}) {
+    const model::RthsLoop loop({fn, 0.02}, model::SpecimenTerm::kStiffness, model::ServoModel::Preset("tang2018"));
+    const double exact = stability::ComputeNominalMargin(loop.Affine()).ratio;
+    CHECK_THAT(stability::ComputeRobustMargin(loop, zero).ratio, Catch::Matchers::WithinAbs(exact, kGridAbs));
+  }
+}
+
+TEST_CASE("A grid too coarse for a 2 % resonance overstates the margin, and the check catches it") {
+  const uncertainty::Weight zero("zero", [](double) { return 0.0; });
+  const model::RthsLoop loop({4.0, 0.02}, model::SpecimenTerm::kStiffness, model::ServoModel::Preset("tang2018"));
+  const double exact = stability::ComputeNominalMargin(loop.Affine()).ratio;
+  stability::RobustMarginOptions coarse;
+  coarse.grid.points_per_decade = 20;
+  coarse.grid.points_per_half_power_band = 1;
+  coarse.mode_band_low_factor = 0.999;  // effectively no dense band
+  coarse.mode_band_high_factor = 1.001;
+  coarse.refine_candidates = 1;
+  const double overstated = stability::ComputeRobustMargin(loop, zero, coarse).ratio;
+  CHECK(overstated > exact + 1e-3);
+}
+
+TEST_CASE("Margins are ordered: robust(paper) <= robust(envelope) <= parametric_exact <= nominal") {
+  const auto servo = model::ServoModel::Preset("tang2018");
+  const model::ParameterBox box(servo, 0.10);
+  const auto paper = uncertainty::MakeWeight("paper", box);
+  const auto envelope = uncertainty::MakeWeight("envelope", box);
+  constexpr double kSlack = 1e-9;  // same-number comparisons where two margins both reach 1.0
+  for (auto term : model::AllSpecimenTerms()) {
+    for (double fn : {0.5, 1.0, 2.0, 3.5, 5.0, 8.0, 12.0, 16.0, 20.0}) {
+      const model::RthsLoop loop({fn, 0.02}, term, servo);
+      const double rp = stability::ComputeRobustMargin(loop, paper).ratio;
+      const double re = stability::ComputeRobustMargin(loop, envelope).ratio;
+      const double px = stability::ComputeParametricMargin(loop, box).ratio;
+      const double nm = stability::ComputeNominalMargin(loop.Affine()).ratio;
+      INFO(model::to_string(term) << " fn=" << fn << " paper " << rp << " envelope " << re << " exact " << px << " nominal " << nm);
+      CHECK(rp <= re + kSlack);
+      CHECK(re <= px + kSlack);
+      CHECK(px <= nm + kSlack);
+    }
+  }
+}
+
+TEST_CASE("The exact parametric margin separates stable from unstable plants") {
+  const auto servo = model::ServoModel::Preset("tang2018");
+  const model::ParameterBox box(servo, 0.10);
+  constexpr double kDelta = 0.001;  // the probe distance either side of the margin
+  std::mt19937_64 gen(2024);
+  for (double fn : {2.0, 5.0, 12.0}) {
+    const model::RthsLoop loop({fn, 0.02}, model::SpecimenTerm::kStiffness, servo);
+    const auto m = stability::ComputeParametricMargin(loop, box);
+    INFO("fn " << fn << " margin " << m.ratio);
+    int unstable = 0;
+    for (const auto& plant : box.UniformSamples(2000, gen)) unstable += !loop.WithServo(plant).IsClosedLoopStable(m.ratio - kDelta);
+    CHECK(unstable == 0);
+    const auto worst = model::ServoModel::FromArray(m.destabilising);
+    CHECK_FALSE(loop.WithServo(worst).IsClosedLoopStable(m.ratio + kDelta));
+    // The Edge Theorem test of the whole family at fixed p agrees.
+    CHECK(stability::IsFamilyStable(loop, box, m.ratio - kDelta));
+    CHECK_FALSE(stability::IsFamilyStable(loop, box, m.ratio + kDelta));
+  }
+}
+
+TEST_CASE("A loop that is unstable without a specimen reports a zero margin with its status") {
+  // A very slow actuator under a compensator with huge gain: unstable at p = 0 is impossible
+  // for the bare loop (A = D0 Ds is Hurwitz), so use an unstable compensator denominator.
+  const lti::TransferFunction unstable_c(lti::Polynomial{1.0}, lti::Polynomial{-1.0, 1.0});
+  const model::RthsLoop loop({1.0, 0.02}, model::SpecimenTerm::kStiffness, model::ServoModel::Preset("tang2018"), unstable_c);
+  const auto m = stability::ComputeNominalMargin(loop.Affine());
+  CHECK(m.status == stability::MarginStatus::kUnstableAtZero);
+  CHECK(m.ratio == 0.0);
+}

@@ -1,0 +1,58 @@
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+
+#include "model/rths_loop.hpp"
+#include "symbolic/symbolic_transfer_function.hpp"
+
+using namespace rths;
+
+TEST_CASE("The symbolic loop of Fig. 4 equals the numeric loop for every term") {
+  std::mt19937_64 gen(42);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const std::pair<symbolic::SymbolicTerm, model::SpecimenTerm> terms[] = {
+      {symbolic::SymbolicTerm::kStiffness, model::SpecimenTerm::kStiffness},
+      {symbolic::SymbolicTerm::kMass, model::SpecimenTerm::kMass},
+      {symbolic::SymbolicTerm::kDamping, model::SpecimenTerm::kDamping}};
+  for (const auto& [st, mt] : terms) {
+    const auto sym = symbolic::SymbolicLoop(st);
+    for (int trial = 0; trial < 5; ++trial) {
+      const double fn = 0.5 + 19.0 * u(gen), xi = 0.01 + 0.1 * u(gen), p = u(gen);
+      const model::ServoModel servo(700 * (0.9 + 0.2 * u(gen)), 3.4e5, 6.5e7, 5.7e9 * (0.9 + 0.2 * u(gen)));
+      const auto numeric = sym.Evaluate({{"p", p}, {"omega_n", 2 * M_PI * fn}, {"xi", xi}, {"a0", servo.a0()},
+                                         {"a1", servo.a1()}, {"a2", servo.a2()}, {"a3", servo.a3()}});
+      const model::RthsLoop loop({fn, xi}, mt, servo);
+      for (double f : {0.3, 2.0, 15.0, 80.0}) {
+        const auto expected = loop.LoopFrequencyResponse(p, 2 * M_PI * f);
+        // Both sides are double-precision evaluations of the same rational function.
+        CHECK(std::abs(numeric.FrequencyResponse(2 * M_PI * f) - expected) < 1e-9 * std::abs(expected));
+      }
+    }
+  }
+}
+
+TEST_CASE("The symbolic loop prints as LaTeX with the paper's symbols") {
+  const auto tex = symbolic::SymbolicLoop(symbolic::SymbolicTerm::kStiffness).Latex();
+  CHECK_THAT(tex, Catch::Contains("\\frac{"));
+  CHECK_THAT(tex, Catch::Contains("\\omega_{n}"));
+  CHECK_THAT(tex, Catch::Contains("a_{0}"));
+}
+
+TEST_CASE("Tustin substitution done symbolically matches the numeric conversion") {
+  const symbolic::SymbolicTransferFunction ic("(n+1)*z - n", "z", "z", {"n"});
+  const auto cont = ic.TustinToContinuous("T");
+  const auto a = cont.Evaluate({{"n", 24.0}, {"T", 5e-4}});
+  const auto b = ic.Evaluate({{"n", 24.0}}, 5e-4).TustinToContinuous();
+  for (double f : {1.0, 100.0, 700.0}) {
+    const auto x = a.FrequencyResponse(2 * M_PI * f), y = b.FrequencyResponse(2 * M_PI * f);
+    CHECK(std::abs(x - y) < 1e-10 * std::abs(y));
+  }
+}
+
+TEST_CASE("Malformed formulas and missing parameters are clear errors") {
+  CHECK_THROWS_WITH(symbolic::SymbolicTransferFunction("a0*(", "1", "s", {"a0"}), Catch::Contains("does not parse"));
+  CHECK_THROWS_WITH(symbolic::SymbolicTransferFunction("q*s", "1", "s", {"a0"}), Catch::Contains("does not parse"));
+  const symbolic::SymbolicTransferFunction tf("a0", "s + a0", "s", {"a0"});
+  CHECK_THROWS_WITH(tf.Evaluate({}), Catch::Contains("'a0' has no value"));
+}
