@@ -135,8 +135,8 @@ void RobustMarginOptions::Validate() const {
     throw std::invalid_argument(fmt::format("RobustMarginOptions::mode_band_low_factor = {:g} must be in (0, 1)", mode_band_low_factor));
   if (!(mode_band_high_factor > 1.0))
     throw std::invalid_argument(fmt::format("RobustMarginOptions::mode_band_high_factor = {:g} must be > 1", mode_band_high_factor));
-  if (refine_candidates < 1)
-    throw std::invalid_argument(fmt::format("RobustMarginOptions::refine_candidates = {} must be >= 1", refine_candidates));
+  if (refine_candidates < 0)
+    throw std::invalid_argument(fmt::format("RobustMarginOptions::refine_candidates = {} must be >= 0", refine_candidates));
 }
 
 double RobustRatioAtFrequency(const model::AffineLoop& loop, double weight_magnitude, double omega) {
@@ -157,6 +157,40 @@ double RobustRatioAtFrequency(const model::AffineLoop& loop, double weight_magni
   return best;
 }
 
+namespace {
+
+// Where the parabola f(p) of RobustRatioAtFrequency has real roots: disc/(4|A|^2|B|^2) =
+// w^2 |N_L|^2/|B|^2 - sin^2(angle between A and B). Smooth in w, unlike the ratio itself,
+// which is infinite outside these windows; a window narrower than the grid spacing shows
+// as a local maximum of this function.
+double WindowIndicator(const model::AffineLoop& loop, double weight_magnitude, double omega) {
+  const std::complex<double> s(0.0, omega);
+  const std::complex<double> a = loop.a(s), b = loop.b(s), nl = loop.loop_num(s);
+  const double bb = std::norm(b);
+  if (bb == 0.0) return weight_magnitude > 0.0 ? INFINITY : 0.0;
+  const double cross = std::imag(a * std::conj(b));
+  return weight_magnitude * weight_magnitude * std::norm(nl) / bb - cross * cross / (std::norm(a) * bb);
+}
+
+template <class F>
+double GoldenMinimize(F&& f, double lo, double hi, double* argmin, int iterations = 80) {
+  const double g = 0.3819660112501051;
+  double a = lo, b = hi;
+  double x1 = a + g * (b - a), x2 = b - g * (b - a);
+  double f1 = f(x1), f2 = f(x2);
+  for (int it = 0; it < iterations && (b - a) > 1e-14 * std::abs(b); ++it) {
+    if (f1 <= f2) {
+      b = x2; x2 = x1; f2 = f1; x1 = a + g * (b - a); f1 = f(x1);
+    } else {
+      a = x1; x1 = x2; f1 = f2; x2 = b - g * (b - a); f2 = f(x2);
+    }
+  }
+  *argmin = f1 <= f2 ? x1 : x2;
+  return std::min(f1, f2);
+}
+
+}  // namespace
+
 RobustMargin ComputeRobustMargin(const model::RthsLoop& loop, const uncertainty::Weight& weight, const RobustMarginOptions& options) {
   options.Validate();
   RobustMargin m;
@@ -175,10 +209,79 @@ RobustMargin ComputeRobustMargin(const model::RthsLoop& loop, const uncertainty:
   }
   const std::vector<double> grid = lti::MakeFrequencyGrid(resonances, options.grid);
   m.grid_points = static_cast<int>(grid.size());
-  const auto minimum = lti::MinimizeOnGrid(
-      grid, [&](double w) { return RobustRatioAtFrequency(affine, weight.Magnitude(w), w); }, options.refine_candidates);
-  m.ratio = std::min(1.0, minimum.value);
-  m.critical_frequency_hz = minimum.omega_rad_s / kTwoPi;
+  auto ratio_at = [&](double w) { return RobustRatioAtFrequency(affine, weight.Magnitude(w), w); };
+  auto window_at = [&](double w) { return WindowIndicator(affine, weight.Magnitude(w), w); };
+  // Work in log frequency.
+  auto ratio_log = [&](double x) { return ratio_at(std::exp(x)); };
+  const std::size_t n = grid.size();
+  std::vector<double> ratio(n), window(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    ratio[i] = ratio_at(grid[i]);
+    window[i] = window_at(grid[i]);
+  }
+  double best = std::numeric_limits<double>::infinity(), best_w = grid[0];
+  auto consider = [&](double value, double w) {
+    if (value < best) {
+      best = value;
+      best_w = w;
+    }
+  };
+  for (std::size_t i = 0; i < n; ++i) consider(ratio[i], grid[i]);
+  // 1. Local minima of the sampled ratio, refined between their neighbours.
+  std::vector<std::size_t> minima;
+  for (std::size_t i = 1; i + 1 < n; ++i)
+    if (std::isfinite(ratio[i]) && ratio[i] <= ratio[i - 1] && ratio[i] <= ratio[i + 1]) minima.push_back(i);
+  std::sort(minima.begin(), minima.end(), [&](std::size_t a, std::size_t b) { return ratio[a] < ratio[b]; });
+  if (minima.size() > static_cast<std::size_t>(options.refine_candidates)) minima.resize(static_cast<std::size_t>(options.refine_candidates));
+  // The ratio is finite only inside windows of frequency (WindowIndicator >= 0); where a
+  // neighbour lies outside, the bracket is cut at the window's edge, found by bisection, so the
+  // golden-section search sees a finite function.
+  auto window_edge = [&](double inside, double outside) {
+    for (int it = 0; it < 60; ++it) {
+      const double mid = 0.5 * (inside + outside);
+      (std::isfinite(ratio_log(mid)) ? inside : outside) = mid;
+    }
+    return inside;
+  };
+  for (std::size_t i : minima) {
+    const double xi = std::log(grid[i]);
+    const double lo = std::isfinite(ratio[i - 1]) ? std::log(grid[i - 1]) : window_edge(xi, std::log(grid[i - 1]));
+    const double hi = std::isfinite(ratio[i + 1]) ? std::log(grid[i + 1]) : window_edge(xi, std::log(grid[i + 1]));
+    double x = 0.0;
+    const double v = GoldenMinimize(ratio_log, lo, hi, &x);
+    consider(v, std::exp(x));
+  }
+  // 2. Windows hidden between grid points: local maxima of the (smooth) window indicator with
+  //    negative samples. Refine the maximum; if a window opens there, minimise the ratio in it.
+  for (std::size_t i = 1; i + 1 < n && options.refine_candidates > 0; ++i) {
+    if (!(window[i] < 0.0 && window[i] >= window[i - 1] && window[i] >= window[i + 1])) continue;
+    if (std::isfinite(ratio[i - 1]) || std::isfinite(ratio[i + 1])) continue;  // handled above
+    double x = 0.0;
+    const double lo = std::log(grid[i - 1]), hi = std::log(grid[i + 1]);
+    const double peak = -GoldenMinimize([&](double y) { return -window_at(std::exp(y)); }, lo, hi, &x);
+    if (peak < 0.0) continue;
+    // The window is [xa, xb] around x: bisection on the indicator's sign.
+    double a_out = lo, a_in = x, b_in = x, b_out = hi;
+    for (int it = 0; it < 60; ++it) {
+      const double ma = 0.5 * (a_out + a_in), mb = 0.5 * (b_in + b_out);
+      (window_at(std::exp(ma)) >= 0.0 ? a_in : a_out) = ma;
+      (window_at(std::exp(mb)) >= 0.0 ? b_in : b_out) = mb;
+    }
+    consider(ratio_log(x), std::exp(x));
+    if (b_in > a_in) {
+      double y = 0.0;
+      const double v = GoldenMinimize(ratio_log, a_in, b_in, &y);
+      consider(v, std::exp(y));
+    }
+  }
+  // Eq. (8) presupposes nominal stability: the robust margin never exceeds the nominal one.
+  const NominalMargin nominal = ComputeNominalMargin(affine);
+  if (nominal.ratio < best) {
+    best = nominal.ratio;
+    if (nominal.limited) best_w = nominal.crossing_frequency_hz * kTwoPi;
+  }
+  m.ratio = std::min(1.0, best);
+  m.critical_frequency_hz = best_w / kTwoPi;
   return m;
 }
 

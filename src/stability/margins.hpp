@@ -42,7 +42,9 @@ struct RobustMarginOptions {
   /// D_0 - p N sits at omega_n sqrt(1-p) (stiffness), omega_n/sqrt(1-p) (mass), omega_n (damping).
   double mode_band_low_factor = 0.02;
   double mode_band_high_factor = 5.0;
-  int refine_candidates = 6;  // grid minima refined by golden-section search
+  /// Grid minima refined by golden-section search; 0 turns every refinement off (the grid's
+  /// own samples only: for tests that show what refinement is for).
+  int refine_candidates = 6;
   void Validate() const;
 };
 

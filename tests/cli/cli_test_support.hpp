@@ -10,6 +10,7 @@
 #include <string>
 
 #include <sys/wait.h>
+#include <unistd.h>
 
 namespace rths::test {
 
@@ -36,7 +37,9 @@ inline std::filesystem::path ScratchDir(const std::string& name) {
 
 /// Runs `rths <args>` (args already shell-quoted by the caller).
 inline RunResult RunRths(const std::string& args) {
-  const auto dir = ScratchDir("run");
+  // One folder per process and call: ctest runs test cases of one executable in parallel.
+  static int calls = 0;
+  const auto dir = ScratchDir("run-" + std::to_string(::getpid()) + "-" + std::to_string(++calls));
   const std::string cmd = std::string(RTHS_BINARY_DIR) + "/src/cli/rths " + args + " >" + (dir / "out").string() + " 2>" +
                           (dir / "err").string() + " </dev/null";
   const int raw = std::system(cmd.c_str());
@@ -44,6 +47,7 @@ inline RunResult RunRths(const std::string& args) {
   r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
   r.out = ReadAll(dir / "out");
   r.err = ReadAll(dir / "err");
+  std::filesystem::remove_all(dir);
   return r;
 }
 

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <random>
 
+#include "lti/frequency_grid.hpp"
 #include "lti/stability_tests.hpp"
 #include "stability/margins.hpp"
 #include "uncertainty/weight_spec.hpp"
@@ -14,9 +15,8 @@ namespace {
 constexpr double kBisectionAbs = 1e-9;
 
 double BisectNominal(const model::RthsLoop& loop) {
-  double lo = 0.0, hi = 1.0;
-  if (loop.IsClosedLoopStable(1.0)) return 1.0;
-  // first unstable on a fine grid, then bisect
+  // First unstable ratio on a fine grid, then bisection; 1.0 when none is unstable.
+  double lo = 0.0, hi = -1.0;
   for (int i = 1; i <= 10000; ++i) {
     const double p = i / 10000.0;
     if (!loop.IsClosedLoopStable(p)) {
@@ -25,6 +25,7 @@ double BisectNominal(const model::RthsLoop& loop) {
       break;
     }
   }
+  if (hi < 0.0) return 1.0;
   for (int it = 0; it < 40; ++it) {
     const double mid = 0.5 * (lo + hi);
     (loop.IsClosedLoopStable(mid) ? lo : hi) = mid;
@@ -49,30 +50,61 @@ TEST_CASE("The exact nominal margin agrees with bisection on Routh's test") {
   }
 }
 
-TEST_CASE("With a zero weight the robust margin is the nominal margin: the grid resolves the resonance") {
-  // The robust computation runs on a frequency grid; the nominal one is exact. With W = 0 they
-  // solve the same problem, so any shortfall of the grid shows as a difference.
-  const uncertainty::Weight zero("zero", [](double) { return 0.0; });
-  constexpr double kGridAbs = 1e-6;
-  for (double fn : {1.0, 4.0, 13.0}) {
-    const model::RthsLoop loop({fn, 0.02}, model::SpecimenTerm::kStiffness, model::ServoModel::Preset("tang2018"));
-    const double exact = stability::ComputeNominalMargin(loop.Affine()).ratio;
-    CHECK_THAT(stability::ComputeRobustMargin(loop, zero).ratio, Catch::Matchers::WithinAbs(exact, kGridAbs));
+namespace {
+// Reference robust margin by a different route: bisection on p of the sign of
+// min_w (|1 + L| - |W L|) (times |A|), the minimum taken on a grid ten times denser than the
+// default, with golden-section refinement of every local minimum.
+double ReferenceRobust(const model::RthsLoop& loop, double w_const) {
+  const auto& a = loop.Affine();
+  lti::FrequencyGridOptions g;
+  g.points_per_decade = 2000;
+  g.points_per_half_power_band = 160;
+  const auto grid = lti::MakeFrequencyGrid({{loop.structure().omega_n(), loop.structure().damping_ratio, 0.02, 5.0}}, g);
+  auto ok = [&](double p) {
+    if (!loop.IsClosedLoopStable(p)) return false;
+    auto dist = [&](double w) {
+      const std::complex<double> s(0.0, w);
+      return (std::abs(a.a(s) + p * a.b(s)) - p * w_const * std::abs(a.loop_num(s))) / std::abs(a.a(s));
+    };
+    return lti::MinimizeOnGrid(grid, dist, 50).value > 0.0;
+  };
+  if (ok(1.0)) return 1.0;
+  double lo = 0.0, hi = 1.0;
+  for (int it = 0; it < 30; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (ok(mid) ? lo : hi) = mid;
+  }
+  return lo;
+}
+}  // namespace
+
+TEST_CASE("The robust margin on the default grid agrees with a ten times denser reference") {
+  // A small constant weight makes the frequency windows in which the disk reaches -1 narrow:
+  // the hardest case for a grid. Agreement to the bisection's resolution of 1e-6.
+  constexpr double kGridAbs = 2e-6;
+  for (double w_const : {1e-3, 0.05}) {
+    const uncertainty::Weight w("constant", [w_const](double) { return w_const; });
+    for (double fn : {1.0, 4.0, 13.0}) {
+      const model::RthsLoop loop({fn, 0.02}, model::SpecimenTerm::kStiffness, model::ServoModel::Preset("tang2018"));
+      INFO("w " << w_const << " fn " << fn);
+      CHECK_THAT(stability::ComputeRobustMargin(loop, w).ratio, Catch::Matchers::WithinAbs(ReferenceRobust(loop, w_const), kGridAbs));
+    }
   }
 }
 
-TEST_CASE("A grid too coarse for a 2 % resonance overstates the margin, and the check catches it") {
-  const uncertainty::Weight zero("zero", [](double) { return 0.0; });
+TEST_CASE("A grid too coarse for a 2 % resonance overstates the robust margin, which the reference comparison catches") {
+  const uncertainty::Weight w("constant", [](double) { return 0.05; });
   const model::RthsLoop loop({4.0, 0.02}, model::SpecimenTerm::kStiffness, model::ServoModel::Preset("tang2018"));
-  const double exact = stability::ComputeNominalMargin(loop.Affine()).ratio;
+  const double reference = ReferenceRobust(loop, 0.05);
   stability::RobustMarginOptions coarse;
   coarse.grid.points_per_decade = 20;
   coarse.grid.points_per_half_power_band = 1;
   coarse.mode_band_low_factor = 0.999;  // effectively no dense band
   coarse.mode_band_high_factor = 1.001;
-  coarse.refine_candidates = 1;
-  const double overstated = stability::ComputeRobustMargin(loop, zero, coarse).ratio;
-  CHECK(overstated > exact + 1e-3);
+  coarse.refine_candidates = 0;  // the grid's samples only
+  // The comparison of the test above would fail for this grid: it overstates the margin.
+  const double coarse_ratio = stability::ComputeRobustMargin(loop, w, coarse).ratio;
+  CHECK(coarse_ratio > reference + 1e-3);
 }
 
 TEST_CASE("Margins are ordered: robust(paper) <= robust(envelope) <= parametric_exact <= nominal") {
