@@ -142,18 +142,21 @@ void Polynomial::Trim() {
 std::vector<double> PositiveRealRoots(const Polynomial& p, double relative_imag_tolerance) {
   std::vector<double> out;
   const Polynomial dp = p.Derivative();
-  for (const auto& r : p.Roots()) {
+  for (auto r : p.Roots()) {
+    if (r.real() <= 0.0) continue;
+    // Complex Newton polishing first: a small root of a polynomial whose other roots are large
+    // comes out of the companion matrix with an absolute (not relative) error.
+    for (int it = 0; it < 8; ++it) {
+      const std::complex<double> d = dp(r);
+      if (d == 0.0) break;
+      const std::complex<double> step = p(r) / d;
+      if (!std::isfinite(step.real()) || !std::isfinite(step.imag()) || std::abs(step) > 0.5 * std::abs(r)) break;
+      r -= step;
+      if (std::abs(step) <= 1e-15 * std::abs(r)) break;
+    }
     if (r.real() <= 0.0) continue;
     if (std::abs(r.imag()) > relative_imag_tolerance * std::abs(r) + 1e-300) continue;
-    double x = r.real();
-    for (int it = 0; it < 4; ++it) {
-      const double d = dp(x);
-      if (d == 0.0) break;
-      const double step = p(x) / d;
-      if (!std::isfinite(step) || std::abs(step) > 1e-3 * x) break;
-      x -= step;
-    }
-    out.push_back(x);
+    out.push_back(r.real());
   }
   std::sort(out.begin(), out.end());
   return out;
