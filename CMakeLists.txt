@@ -29,6 +29,14 @@ set(RTHS_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH "The shared folde
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 
+# RTHS_SANITIZE=ON builds everything with AddressSanitizer and UndefinedBehaviorSanitizer (the
+# sanitizer stage of CI, scripts/run-sanitizers).
+option(RTHS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(RTHS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # One library target per module, dependencies one way only (STYLE.md).
 function(rths_module name)
   cmake_parse_arguments(M "" "" "DEPS" ${ARGN})
