@@ -37,6 +37,13 @@ if(RTHS_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# RTHS_FUZZ=ON (with clang++) instruments everything for libFuzzer and builds tests/fuzz.
+option(RTHS_FUZZ "Build the libFuzzer targets of tests/fuzz (needs clang++)" OFF)
+if(RTHS_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 # One library target per module, dependencies one way only (STYLE.md).
 function(rths_module name)
   cmake_parse_arguments(M "" "" "DEPS" ${ARGN})
@@ -57,6 +64,9 @@ endforeach()
 if(RTHS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(RTHS_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(RTHS_BUILD_BENCH AND EXISTS "${CMAKE_SOURCE_DIR}/bench/CMakeLists.txt")
   add_subdirectory(bench)

@@ -42,6 +42,7 @@ std::vector<double> ParseList(const std::string& text, const std::string& what) 
     if (count < 2 || count != std::floor(count) || count > 1e6)
       throw UsageError(fmt::format("{} = '{}': COUNT must be a whole number from 2 to 1000000", what, text));
     if (!(stop > start)) throw UsageError(fmt::format("{} = '{}': STOP must be greater than START", what, text));
+    if (!std::isfinite(stop - start)) throw UsageError(fmt::format("{} = '{}': the range is too wide to represent", what, text));
     const int n = static_cast<int>(count);
     for (int i = 0; i < n; ++i) out.push_back(start + (stop - start) * i / (n - 1));
     return out;
