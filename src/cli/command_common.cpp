@@ -98,12 +98,45 @@ void WriteFileAtomically(const std::string& path, const std::string& text) {
   }
 }
 
-void WriteJson(const std::string& path, const nlohmann::json& json) { WriteFileAtomically(path, json.dump(2) + "\n"); }
+namespace {
+bool& OmitTimings() {
+  static bool omit = false;
+  return omit;
+}
+
+void RemoveTimings(nlohmann::json& j) {
+  if (j.is_object()) {
+    for (auto it = j.begin(); it != j.end();) {
+      const std::string& key = it.key();
+      if (key.size() >= 7 && key.compare(key.size() - 7, 7, "_time_s") == 0) {
+        it = j.erase(it);
+      } else {
+        RemoveTimings(*it);
+        ++it;
+      }
+    }
+  } else if (j.is_array()) {
+    for (auto& x : j) RemoveTimings(x);
+  }
+}
+}  // namespace
+
+void WriteJson(const std::string& path, const nlohmann::json& json) {
+  if (!OmitTimings()) {
+    WriteFileAtomically(path, json.dump(2) + "\n");
+    return;
+  }
+  nlohmann::json copy = json;
+  RemoveTimings(copy);
+  WriteFileAtomically(path, copy.dump(2) + "\n");
+}
 
 int RunMain(int argc, const char* const* argv) {
   CLI::App app{"rths: robust stability analysis of real-time hybrid simulation"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "rths 0.1.0");
+  app.add_flag("--no-timings", OmitTimings(),
+               "leave every *_time_s field out of the JSON, so that the same inputs give byte-identical files");
   std::function<void()> action;
   std::vector<std::pair<CLI::App*, std::function<void()>>> actions;
   for (const auto& c : AllCommands()) {

@@ -36,7 +36,8 @@ model::ServoModel ParseServo(const std::string& servo, const std::string& preset
 /// Writes text to `path` through a temporary file and a rename, so that a failure leaves no
 /// partial file; "-" writes to stdout.
 void WriteFileAtomically(const std::string& path, const std::string& text);
-/// Writes JSON (indented by 2) to `path` (see WriteFileAtomically).
+/// Writes JSON (indented by 2) to `path` (see WriteFileAtomically). With the top-level flag
+/// `rths --no-timings`, every field whose name ends in `_time_s` is left out (determinism).
 void WriteJson(const std::string& path, const nlohmann::json& json);
 
 /// One subcommand: its name registers it, `add` declares its flags on the CLI11 subcommand and
