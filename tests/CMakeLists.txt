@@ -17,7 +17,8 @@ function(rths_test module)
   if(srcs)
     add_executable(test_${module} ${srcs})
     target_link_libraries(test_${module} PRIVATE rths_catch_main ${T_DEPS})
-    catch_discover_tests(test_${module} TEST_PREFIX "${module}: " PROPERTIES TIMEOUT 900)
+    # -w NoTests: a test name that matches nothing (a comma or semicolon in it) fails instead of passing.
+    catch_discover_tests(test_${module} TEST_PREFIX "${module}: " EXTRA_ARGS -w NoTests PROPERTIES TIMEOUT 900)
   endif()
 endfunction()
 

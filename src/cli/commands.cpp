@@ -5,6 +5,13 @@ namespace rths::cli {
 std::vector<Command> AllCommands() {
   return {
       MarginCommand(),
+      IdentifyCommand(),
+      VirtualLabCommand(),
+      SimulateCommand(),
+      MonteCarloCommand(),
+      CompensatorCommand(),
+      StudyCommand(),
+      WeightCommand(),
   };
 }
 

@@ -9,6 +9,13 @@
 namespace rths::cli {
 
 Command MarginCommand();  // margin_command.cpp
+Command IdentifyCommand();  // identify_command.cpp
+Command VirtualLabCommand();  // virtual_lab_command.cpp
+Command SimulateCommand();  // simulate_command.cpp
+Command MonteCarloCommand();  // montecarlo_command.cpp
+Command CompensatorCommand();  // compensator_command.cpp
+Command StudyCommand();  // study_command.cpp
+Command WeightCommand();  // weight_command.cpp
 
 /// Every subcommand, in the order `rths --help` lists them.
 std::vector<Command> AllCommands();

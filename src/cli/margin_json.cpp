@@ -41,4 +41,23 @@ nlohmann::json MarginCurveToJson(const stability::MarginCurveSummary& s) {
   return j;
 }
 
+nlohmann::json CompensatorToJson(const compensation::Compensator& c) {
+  const auto& o = c.options();
+  return {{"kind", compensation::to_string(c.kind())},
+          {"inputs",
+           {{"sample_rate_hz", o.sample_rate_hz},
+            {"delay_steps", o.DelaySteps()},
+            {"delay_s", o.DelayS()},
+            {"beta", o.beta},
+            {"gamma", o.gamma},
+            {"w1", o.w1},
+            {"w2", o.w2},
+            {"allow_unstable", o.allow_unstable}}},
+          {"discrete", {{"num", c.discrete().num().Descending()}, {"den", c.discrete().den().Descending()}}},
+          {"continuous_tustin", {{"num", c.continuous().num().Descending()}, {"den", c.continuous().den().Descending()}}},
+          {"dc_gain", c.dc_gain()},
+          {"agreement_limit_hz", c.agreement_limit_hz()},
+          {"latex", c.latex()}};
+}
+
 }  // namespace rths::cli

@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "compensation/compensator.hpp"
 #include "stability/margin_curve.hpp"
 
 namespace rths::cli {
@@ -13,5 +14,11 @@ namespace rths::cli {
 /// "parametric_exact": {"ratio", "crossing_frequency_hz", "destabilising": {a3..a0}, "vertex"},
 /// "critical_frequency_hz"}]}
 nlohmann::json MarginCurveToJson(const stability::MarginCurveSummary& summary);
+
+/// The `rths compensator` contract: {"kind", "inputs": {"sample_rate_hz", "delay_steps",
+/// "delay_s", "beta", "gamma", "w1", "w2", "allow_unstable"}, "discrete": {"num", "den"}
+/// (descending powers of z), "continuous_tustin": {"num", "den"} (descending powers of s),
+/// "dc_gain", "agreement_limit_hz", "latex"} (the fields issue 3 lists, no more).
+nlohmann::json CompensatorToJson(const compensation::Compensator& compensator);
 
 }  // namespace rths::cli

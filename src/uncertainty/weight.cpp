@@ -67,16 +67,22 @@ EnvelopePoint VertexEnvelope(const model::ParameterBox& box, double omega) {
   const std::complex<double> s(0.0, omega);
   const auto& n = box.nominal();
   const std::complex<double> d = (((s + n.a3()) * s + n.a2()) * s + n.a1()) * s + n.a0();
+  // |G_v/G - 1|^2 = |a0v D - a0 Dv|^2 / |a0 Dv|^2: squared norms, one square root at the end.
   EnvelopePoint best;
+  double best_sq = -1.0;
   for (int i = 0; i < 16; ++i) {
     const double a3 = (i & 1) ? box.Upper(0) : box.Lower(0);
     const double a2 = (i & 2) ? box.Upper(1) : box.Lower(1);
     const double a1 = (i & 4) ? box.Upper(2) : box.Lower(2);
     const double a0 = (i & 8) ? box.Upper(3) : box.Lower(3);
     const std::complex<double> dv = (((s + a3) * s + a2) * s + a1) * s + a0;
-    const double r = std::abs((a0 * d) / (n.a0() * dv) - 1.0);
-    if (r > best.value) best = {r, i};
+    const double r_sq = std::norm(a0 * d - n.a0() * dv) / std::norm(n.a0() * dv);
+    if (r_sq > best_sq) {
+      best_sq = r_sq;
+      best.vertex = i;
+    }
   }
+  best.value = std::sqrt(best_sq);
   return best;
 }
 

@@ -2,12 +2,25 @@
 
 #include <stdexcept>
 
+#include "uncertainty/weight_fit.hpp"
+
 namespace rths::uncertainty {
 
 Weight MakeWeight(const std::string& spec, const model::ParameterBox& box, const PaperWeightOptions& paper) {
   if (spec == "paper") return PaperWeight(box.nominal(), paper);
   if (spec == "envelope") return VertexEnvelopeWeight(box);
-  throw std::invalid_argument("weight '" + spec + "': must be paper or envelope");
+  const std::string fitted = "fitted:";
+  if (spec.compare(0, fitted.size(), fitted) == 0) {
+    const std::string digits = spec.substr(fitted.size());
+    if (digits.size() == 1 && digits[0] >= '1' && digits[0] <= '4') {
+      // The chained fit of FitWeights (orders 1..N), as `rths weight --order N` reports it.
+      std::vector<int> orders;
+      for (int k = 1; k <= digits[0] - '0'; ++k) orders.push_back(k);
+      return FitWeights(box, orders).back().weight();
+    }
+    throw std::invalid_argument("weight '" + spec + "': the order of a fitted weight must be 1, 2, 3 or 4 (fitted:N)");
+  }
+  throw std::invalid_argument("weight '" + spec + "': must be paper, envelope or fitted:N with N in 1..4");
 }
 
 }  // namespace rths::uncertainty

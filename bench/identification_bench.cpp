@@ -1,0 +1,95 @@
+// Benchmark of issue 7: a 600 s record at 1024 Hz (614,400 samples, Section 5.1) through the whole
+// identification chain -- Welch frequency response, four-pole fit, residuals, every candidate
+// diagnosis (backlash in the time domain), margins before/after -- target under 5 s on the 2 cores.
+// Baseline measured in the same run: the Welch H1 estimate alone as a plain GNU Octave script
+// (bench/identification_baseline.m, core fft), whose H must agree with ours.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "identification/identify.hpp"
+#include "identification/virtual_lab.hpp"
+
+using namespace rths;
+using namespace rths::identification;
+
+namespace {
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+int main() {
+  VirtualLabOptions lab;  // the paper's test: 600 s, 1024 Hz, 0-30 Hz, 0.15 mm RMS
+  const auto servo = model::ServoModel::Preset("experimental");
+  const auto t_gen = std::chrono::steady_clock::now();
+  const auto record =
+      GenerateVirtualLabRecord(servo, {model::ActuatorEffect::Parse("transport_delay:delay_s=0.004")}, lab);
+  const double gen_s = Seconds(t_gen);
+  std::vector<double> times;
+  IdentificationSummary s;
+  for (int r = 0; r < 3; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    s = Identify(record);
+    times.push_back(Seconds(t0));
+  }
+  std::sort(times.begin(), times.end());
+  const auto t1 = std::chrono::steady_clock::now();
+  const auto estimate = EstimateFrequencyResponse(record.command, record.measured, record.sample_rate_hz);
+  const double welch_s = Seconds(t1);
+  fmt::print("record: {} samples ({} s at {} Hz), generated in {:.3f} s\n", record.size(), lab.duration_s,
+             lab.sample_rate_hz, gen_s);
+  fmt::print("identify (FRF, fit, residuals, 5 diagnoses, margins): median {:.3f} s of 3 (min {:.3f}, max {:.3f}); "
+             "target < 5 s -> {}\n",
+             times[1], times[0], times[2], times[1] < 5.0 ? "PASS" : "FAIL");
+  fmt::print("  of which Welch H1 ({}): {:.3f} s, diagnosis {:.3f} s\n", estimate.message, welch_s, s.diagnosis.seconds);
+  fmt::print("  result: {}\n", s.BriefReport());
+
+  // Baseline: the same Welch estimate in Octave.
+  const std::string csv = "bench_identification_record.csv";
+  {
+    std::ofstream out(csv);
+    out << FormatMeasuredData(record);
+  }
+  const std::string script = std::string(RTHS_SOURCE_DIR) + "/bench/identification_baseline.m";
+  const std::string cmd = "octave-cli -q " + script + " " + csv + " 2>/dev/null";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (pipe == nullptr) {
+    fmt::print("baseline: octave-cli not available\n");
+    return 0;
+  }
+  char line[256];
+  double octave_s = -1.0, worst = 0.0;
+  int compared = 0;
+  while (fgets(line, sizeof line, pipe)) {
+    std::istringstream in(line);
+    std::string tag;
+    in >> tag;
+    if (tag == "seconds") in >> octave_s;
+    if (tag == "H") {
+      int bin;
+      double re, im;
+      in >> bin >> re >> im;
+      const std::complex<double> theirs(re, im), ours = estimate.response[bin - 1];
+      worst = std::max(worst, std::abs(ours - theirs) / std::abs(theirs));
+      ++compared;
+    }
+  }
+  pclose(pipe);
+  std::remove(csv.c_str());
+  if (octave_s < 0.0) {
+    fmt::print("baseline: octave-cli did not run\n");
+    return 0;
+  }
+  fmt::print("baseline: Octave Welch H1 alone {:.3f} s (ours {:.3f} s, {:.1f}x); H agrees at {} bins within {:.2e} relative\n",
+             octave_s, welch_s, octave_s / welch_s, compared, worst);
+  return 0;
+}

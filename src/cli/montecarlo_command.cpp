@@ -1,0 +1,295 @@
+// `rths montecarlo`: Monte Carlo validation of a ratio with random servo models from the box, and
+// `rths montecarlo --table1` for the paper's Table 1 beside our computation.
+
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <optional>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "cli/commands.hpp"
+#include "compensation/compensator.hpp"
+#include "stability/margins.hpp"
+#include "stability/monte_carlo.hpp"
+#include "stability/table1.hpp"
+#include "uncertainty/weight_spec.hpp"
+
+namespace rths::cli {
+
+namespace {
+
+constexpr int kNotGiven = std::numeric_limits<int>::min();
+
+struct MonteCarloFlags {
+  std::string servo, servo_preset, term = "stiffness", fn, ratio, compensator = "none", delay, distribution = "uniform";
+  std::string weight, pole_rule = "least-damped-pair", json, csv;
+  double uncertainty = 0.10, damping_ratio = 0.02, sample_rate_hz = 2000.0, sigma = std::numeric_limits<double>::quiet_NaN();
+  double beta = 0.0, gamma = 0.5, w1 = 3.0, w2 = 2.0;
+  int delay_steps = kNotGiven, threads = 0;
+  long long samples = 10000;
+  unsigned long long seed = 1;
+  bool table1 = false, no_worst = false, no_parametric = false, allow_unstable = false;
+};
+
+compensation::Compensator BuildCompensator(const MonteCarloFlags& f) {
+  compensation::CompensatorOptions o;
+  try {
+    o.kind = compensation::ParseCompensatorKind(f.compensator);
+  } catch (const std::invalid_argument&) {
+    throw UsageError("--compensator = '" + f.compensator + "': must be none, lae, ic or plc");
+  }
+  if (!(std::isfinite(f.sample_rate_hz) && f.sample_rate_hz > 0.0))
+    throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be finite and > 0", f.sample_rate_hz));
+  o.sample_rate_hz = f.sample_rate_hz;
+  if (!f.delay.empty() && f.delay_steps != kNotGiven) throw UsageError("--delay and --delay-steps: give one of them, not both");
+  if (f.delay_steps != kNotGiven && f.delay_steps < 1)
+    throw UsageError(fmt::format("--delay-steps = {}: must be >= 1", f.delay_steps));
+  o.delay_steps = f.delay_steps != kNotGiven ? f.delay_steps : 24;
+  if (!f.delay.empty()) {
+    o.delay_s = ParseNumber(f.delay, "--delay");
+    if (!(o.delay_s > 0.0)) throw UsageError(fmt::format("--delay = {:g} s: must be > 0", o.delay_s));
+  }
+  o.beta = f.beta;
+  o.gamma = f.gamma;
+  o.w1 = f.w1;
+  o.w2 = f.w2;
+  o.allow_unstable = f.allow_unstable;
+  try {
+    return compensation::MakeCompensator(o);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--compensator ") + f.compensator + ": " + e.what());
+  }
+}
+
+nlohmann::json ServoJson(const std::array<double, 4>& a) {
+  return {{"a3", a[0]}, {"a2", a[1]}, {"a1", a[2]}, {"a0", a[3]}};
+}
+
+nlohmann::json SummaryJson(const stability::MonteCarloSummary& s) {
+  nlohmann::json j = {{"ratio", s.ratio},
+                      {"unstable_fraction", s.unstable_fraction},
+                      {"unstable", s.unstable},
+                      {"ci95", {s.ci95[0], s.ci95[1]}},
+                      {"samples", s.samples},
+                      {"seed", s.seed},
+                      {"case_index", s.case_index},
+                      {"distribution", to_string(s.distribution)},
+                      {"relative_half_width", s.relative_half_width},
+                      {"characteristic_degree", s.degree},
+                      {"threads", s.threads},
+                      {"solve_time_s", s.solve_time_s}};
+  if (s.distribution == stability::SamplingDistribution::kNormal) j["normal_relative_sigma"] = s.normal_relative_sigma;
+  if (s.worst.available) {
+    j["worst_sample"] = {{"index", s.worst.index},
+                         {"servo", ServoJson(s.worst.servo)},
+                         {"spectral_abscissa_rad_s", s.worst.spectral_abscissa_rad_s},
+                         {"stable", s.worst.stable}};
+  } else {
+    j["worst_sample"] = nullptr;
+  }
+  return j;
+}
+
+nlohmann::json Table1Json(const stability::Table1Summary& t) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& r : t.rows) {
+    nlohmann::json row = {{"fn_hz", r.fn_hz},
+                          {"p_kn", r.nominal.ratio},
+                          {"p_ku", r.robust.ratio},
+                          {"ratios", r.ratios},
+                          {"unstable_percent", r.unstable_percent},
+                          {"unstable", nlohmann::json::array()},
+                          {"ci95_percent", nlohmann::json::array()}};
+    for (const auto& c : r.cells) {
+      row["unstable"].push_back(c.unstable);
+      row["ci95_percent"].push_back({100.0 * c.ci95[0], 100.0 * c.ci95[1]});
+    }
+    row["paper_percent"] = r.paper_percent ? nlohmann::json(*r.paper_percent) : nlohmann::json(nullptr);
+    row["difference_pp"] = r.difference_pp ? nlohmann::json(*r.difference_pp) : nlohmann::json(nullptr);
+    if (r.parametric) {
+      row["p_exact"] = r.parametric->ratio;
+      row["unstable_below_p_exact"] = r.parametric_check->unstable;
+      row["family_stable_below_p_exact"] = *r.family_stable_below_exact;
+    }
+    rows.push_back(row);
+  }
+  nlohmann::json j = {{"weight", t.weight},
+                      {"compensator", t.compensator},
+                      {"servo", ServoJson(t.servo)},
+                      {"relative_half_width", t.relative_half_width},
+                      {"damping_ratio", t.damping_ratio},
+                      {"samples_per_cell", t.samples_per_cell},
+                      {"seed", t.seed},
+                      {"distribution", to_string(t.distribution)},
+                      {"columns", stability::Table1ColumnNames()},
+                      {"compared_cells", t.compared_cells},
+                      {"mean_absolute_difference_pp", t.mean_absolute_difference_pp},
+                      {"max_absolute_difference_pp", t.max_absolute_difference_pp},
+                      {"robust_column_all_stable", t.robust_column_all_stable},
+                      {"checks", t.checks},
+                      {"threads", t.threads},
+                      {"margins_time_s", t.margins_time_s},
+                      {"monte_carlo_time_s", t.monte_carlo_time_s},
+                      {"parametric_time_s", t.parametric_time_s},
+                      {"total_time_s", t.total_time_s},
+                      {"rows", rows}};
+  j["parametric_all_stable"] = t.parametric_all_stable ? nlohmann::json(*t.parametric_all_stable) : nlohmann::json(nullptr);
+  return j;
+}
+
+void RunMonteCarloCommand(const MonteCarloFlags& f) {
+  const model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
+  model::SpecimenTerm term = model::SpecimenTerm::kStiffness;
+  try {
+    term = model::ParseSpecimenTerm(f.term);
+  } catch (const std::invalid_argument&) {
+    throw UsageError("--term = '" + f.term + "': must be stiffness, mass or damping");
+  }
+  if (!(f.uncertainty > 0.0 && f.uncertainty < 1.0))
+    throw UsageError(fmt::format("--uncertainty = {:g}: must be in (0, 1)", f.uncertainty));
+  if (!(f.damping_ratio > 0.0 && f.damping_ratio < 1.0))
+    throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", f.damping_ratio));
+  if (f.samples < 1 || f.samples > 1000000000LL)
+    throw UsageError(fmt::format("--samples = {}: must be from 1 to 1000000000", f.samples));
+  if (f.threads < 0) throw UsageError(fmt::format("--threads = {}: must be >= 0 (0 = all cores)", f.threads));
+  stability::MonteCarloOptions mc;
+  mc.samples = static_cast<std::size_t>(f.samples);
+  mc.seed = f.seed;
+  mc.threads = f.threads;
+  mc.find_worst_sample = !f.no_worst;
+  try {
+    mc.distribution = stability::ParseSamplingDistribution(f.distribution);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--distribution: ") + e.what());
+  }
+  if (!std::isnan(f.sigma)) {
+    if (mc.distribution != stability::SamplingDistribution::kNormal) throw UsageError("--sigma: only with --distribution normal");
+    if (!(f.sigma > 0.0)) throw UsageError(fmt::format("--sigma = {:g}: must be > 0", f.sigma));
+    mc.normal_relative_sigma = f.sigma;
+  }
+  const model::ParameterBox box(servo, f.uncertainty);
+  const compensation::Compensator compensator = BuildCompensator(f);
+  const bool compensated = compensator.kind() != compensation::CompensatorKind::kNone;
+  const std::optional<lti::TransferFunction> continuous =
+      compensated ? std::optional<lti::TransferFunction>(compensator.continuous()) : std::nullopt;
+  nlohmann::json inputs = {{"servo", ServoJson(servo.coefficients())},
+                           {"servo_preset", f.servo_preset},
+                           {"term", model::to_string(term)},
+                           {"uncertainty", f.uncertainty},
+                           {"damping_ratio", f.damping_ratio},
+                           {"compensator", f.compensator},
+                           {"samples", mc.samples},
+                           {"seed", mc.seed},
+                           {"distribution", f.distribution}};
+  if (compensated) {
+    inputs["delay_steps"] = compensator.options().DelaySteps();
+    inputs["delay_s"] = compensator.options().DelayS();
+    inputs["sample_rate_hz"] = compensator.options().sample_rate_hz;
+  }
+  nlohmann::json out = {{"command", "montecarlo"}};
+  std::string text;
+
+  if (f.table1) {
+    if (!f.ratio.empty()) throw UsageError("--ratio: not with --table1 (the table's ratios come from the margins)");
+    stability::Table1Options t;
+    t.term = term;
+    t.damping_ratio = f.damping_ratio;
+    t.monte_carlo = mc;
+    t.monte_carlo.find_worst_sample = false;  // Table 1 reports fractions; the worst sample costs eigenvalues
+    t.validate_parametric = !f.no_parametric;
+    if (!f.fn.empty()) {
+      t.natural_frequencies_hz = ParseList(f.fn, "--fn");
+      for (double fn : t.natural_frequencies_hz)
+        if (!(fn > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: natural frequencies must be > 0", fn));
+    }
+    uncertainty::PaperWeightOptions paper;
+    try {
+      paper.pole_rule = uncertainty::ParsePaperWeightPoleRule(f.pole_rule);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--weight-pole-rule: ") + e.what());
+    }
+    const std::string weight_spec = f.weight.empty() ? "envelope" : f.weight;
+    std::unique_ptr<uncertainty::Weight> weight;
+    try {
+      weight = std::make_unique<uncertainty::Weight>(uncertainty::MakeWeight(weight_spec, box, paper));
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--weight: ") + e.what());
+    }
+    inputs["weight"] = weight_spec;
+    inputs["weight_pole_rule"] = f.pole_rule;
+    const auto table = stability::ComputeTable1(box, *weight, continuous, f.compensator, t);
+    out["inputs"] = inputs;
+    out["table1"] = Table1Json(table);
+    if (!f.csv.empty()) WriteFileAtomically(f.csv, table.Csv());
+    text = table.FullReport();
+  } else {
+    if (!f.weight.empty()) throw UsageError("--weight: only with --table1");
+    if (!f.csv.empty()) throw UsageError("--csv: only with --table1");
+    if (f.fn.empty()) throw UsageError("--fn: give the structure's natural frequency [Hz]");
+    const double fn = ParseNumber(f.fn, "--fn");
+    if (!(fn > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: must be > 0", fn));
+    const model::RthsLoop loop(model::Structure{fn, f.damping_ratio}, term, servo, continuous);
+    if (f.ratio.empty()) throw UsageError("--ratio: give the specimen ratio p (a number, or nominal | parametric)");
+    double ratio = 0.0;
+    if (f.ratio == "nominal") {
+      ratio = stability::ComputeNominalMargin(loop.Affine()).ratio;
+    } else if (f.ratio == "parametric") {
+      ratio = stability::ComputeParametricMargin(loop, box).ratio;
+    } else {
+      ratio = ParseNumber(f.ratio, "--ratio");
+      if (!(ratio >= 0.0 && ratio <= 1.0)) throw UsageError(fmt::format("--ratio = {:g}: must be in [0, 1]", ratio));
+    }
+    inputs["fn_hz"] = fn;
+    inputs["ratio"] = f.ratio;
+    const auto summary = stability::RunMonteCarlo(loop, box, ratio, mc);
+    out["inputs"] = inputs;
+    const nlohmann::json fields = SummaryJson(summary);
+    for (const auto& [key, value] : fields.items()) out[key] = value;
+    text = summary.FullReport();
+  }
+  if (!f.json.empty()) WriteJson(f.json, out);
+  if (f.json != "-") std::cout << text;
+}
+
+}  // namespace
+
+Command MonteCarloCommand() {
+  return {"montecarlo", [](CLI::App& app) -> std::function<void()> {
+            app.description("Monte Carlo validation with random servo models from the box; --table1 for the paper's Table 1");
+            auto f = std::make_shared<MonteCarloFlags>();
+            app.add_option("--servo", f->servo, "Eq. 1 coefficients a3,a2,a1,a0");
+            app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
+            app.add_option("--term", f->term, "stiffness | mass | damping");
+            app.add_option("--fn", f->fn, "natural frequency [Hz]; with --table1 the rows (list or START:STOP:COUNT, default 1..20)");
+            app.add_option("--ratio", f->ratio, "specimen ratio p in [0, 1], or nominal | parametric (that margin)");
+            app.add_option("--samples", f->samples, "random servo models (per cell with --table1)");
+            app.add_option("--seed", f->seed, "seed; each sample is a function of (seed, case, index)");
+            app.add_option("--distribution", f->distribution, "uniform (in the box; Table 1) | normal");
+            app.add_option("--sigma", f->sigma, "relative standard deviation of normal sampling (default half-width / 3)");
+            app.add_option("--threads", f->threads, "OpenMP threads (0 = all); results do not depend on it");
+            app.add_option("--uncertainty", f->uncertainty, "relative half-width of the parameter box");
+            app.add_option("--damping-ratio", f->damping_ratio, "structural damping ratio xi");
+            app.add_option("--compensator", f->compensator, "none | lae | ic | plc (continuous Tustin equivalent, fixed)");
+            app.add_option("--delay-steps", f->delay_steps, "compensator delay in samples (default 24)");
+            app.add_option("--delay", f->delay, "compensator delay tau [s] (instead of --delay-steps)");
+            app.add_option("--sample-rate", f->sample_rate_hz, "controller sample rate [Hz]");
+            app.add_option("--beta", f->beta, "LAE Newmark beta");
+            app.add_option("--gamma", f->gamma, "LAE Newmark gamma");
+            app.add_option("--w1", f->w1, "PLC weighting W1");
+            app.add_option("--w2", f->w2, "PLC weighting W2");
+            app.add_flag("--allow-unstable", f->allow_unstable, "accept an unstable PLC");
+            app.add_flag("--no-worst", f->no_worst, "skip the most destabilising sample (eigenvalues of every sample)");
+            app.add_flag("--table1", f->table1, "the paper's Table 1: p_ku, quartiles, p_kn at each fn, beside the printed table");
+            app.add_option("--weight", f->weight, "with --table1: weight for p_ku, envelope (default; reproduces Table 1) | paper | fitted:N");
+            app.add_option("--weight-pole-rule", f->pole_rule, "least-damped-pair (reproduces Eq. 15) | smallest-real-part");
+            app.add_flag("--no-parametric", f->no_parametric, "with --table1: skip the validation at the exact parametric margin");
+            app.add_option("--csv", f->csv, "with --table1: write the table as CSV to FILE");
+            app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
+            return [f] { RunMonteCarloCommand(*f); };
+          }};
+}
+
+}  // namespace rths::cli

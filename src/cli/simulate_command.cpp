@@ -1,0 +1,221 @@
+// `rths simulate`: a virtual RTHS in the time domain (issue 6): the discrete loop at the controller
+// rate under a ground motion, with a stability verdict and the time histories.
+
+#include <cmath>
+#include <iostream>
+#include <memory>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "cli/commands.hpp"
+#include "compensation/compensator.hpp"
+#include "simulation/virtual_rths.hpp"
+
+namespace rths::cli {
+
+namespace {
+
+struct SimulateFlags {
+  std::string servo, servo_preset, true_servo, term = "stiffness", ground_motion, scheme = "central_difference";
+  std::string compensator = "none", json, out;
+  std::vector<std::string> effects;
+  double fn_hz = std::nan(""), ratio = std::nan(""), pga_m_s2 = std::nan(""), damping_ratio = 0.02;
+  double sample_rate_hz = 2000.0, pad_s = 20.0, delay_s = std::nan(""), growth_threshold_per_s = 0.0;
+  double beta = 0.0, gamma = 0.5, w1 = 3.0, w2 = 2.0;
+  int delay_steps = 0;
+  std::uint64_t noise_seed = 0;
+};
+
+nlohmann::json ServoJson(const model::ServoModel& s) {
+  return {{"a3", s.a3()}, {"a2", s.a2()}, {"a1", s.a1()}, {"a0", s.a0()}};
+}
+
+void RunSimulate(const SimulateFlags& f) {
+  const model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
+  model::SpecimenTerm term;
+  try {
+    term = model::ParseSpecimenTerm(f.term);
+  } catch (const std::invalid_argument&) {
+    throw UsageError("--term = '" + f.term + "': must be stiffness, mass or damping");
+  }
+  if (std::isnan(f.fn_hz)) throw UsageError("--fn is required: the natural frequency of the whole structure [Hz]");
+  if (!(std::isfinite(f.fn_hz) && f.fn_hz > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: must be > 0", f.fn_hz));
+  if (std::isnan(f.ratio)) throw UsageError("--ratio is required: the specimen ratio p in [0, 1]");
+  if (!(f.ratio >= 0.0 && f.ratio <= 1.0)) throw UsageError(fmt::format("--ratio = {:g}: must be in [0, 1]", f.ratio));
+  if (term == model::SpecimenTerm::kMass && !(f.ratio < 1.0))
+    throw UsageError(fmt::format("--ratio = {:g}: the mass term needs p < 1", f.ratio));
+  if (!(f.damping_ratio > 0.0 && f.damping_ratio < 1.0))
+    throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", f.damping_ratio));
+  if (!(std::isfinite(f.sample_rate_hz) && f.sample_rate_hz > 0.0))
+    throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be > 0", f.sample_rate_hz));
+  if (!(std::isfinite(f.pad_s) && f.pad_s >= 0.0)) throw UsageError(fmt::format("--pad = {:g} s: must be >= 0", f.pad_s));
+  if (!std::isnan(f.pga_m_s2) && !(std::isfinite(f.pga_m_s2) && f.pga_m_s2 > 0.0))
+    throw UsageError(fmt::format("--pga = {:g} m/s^2: must be > 0", f.pga_m_s2));
+  if (f.ground_motion.empty()) throw UsageError("--ground-motion is required: a PEER .AT2 file");
+  if (f.delay_steps < 0) throw UsageError(fmt::format("--delay-steps = {}: must be >= 1", f.delay_steps));
+
+  simulation::VirtualRthsOptions o;
+  o.structure = {f.fn_hz, f.damping_ratio};
+  o.term = term;
+  o.ratio = f.ratio;
+  o.sample_rate_hz = f.sample_rate_hz;
+  o.noise_seed = f.noise_seed;
+  o.verdict.growth_threshold_per_s = f.growth_threshold_per_s;
+  try {
+    o.scheme = model::ParseIntegrationScheme(f.scheme);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--scheme: ") + e.what());
+  }
+  try {
+    o.compensator.kind = compensation::ParseCompensatorKind(f.compensator);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--compensator: ") + e.what());
+  }
+  o.compensator.sample_rate_hz = f.sample_rate_hz;
+  o.compensator.beta = f.beta;
+  o.compensator.gamma = f.gamma;
+  o.compensator.w1 = f.w1;
+  o.compensator.w2 = f.w2;
+  std::string delay_source = "--delay-steps";
+  if (o.compensator.kind == compensation::CompensatorKind::kNone) {
+    delay_source = "none (no compensator)";
+  } else if (!std::isnan(f.delay_s)) {
+    o.compensator.delay_s = f.delay_s;
+    delay_source = "--delay";
+  } else if (f.delay_steps > 0) {
+    o.compensator.delay_steps = f.delay_steps;
+  } else {
+    compensation::DelayEstimateOptions de;
+    de.sample_rate_hz = f.sample_rate_hz;
+    const auto estimate = compensation::EstimateDelay(servo, de);
+    o.compensator.delay_steps = estimate.delay_steps;
+    delay_source = "estimated: " + estimate.rule;
+  }
+  if (!f.true_servo.empty()) {
+    const std::vector<double> a = ParseList(f.true_servo, "--true-servo");
+    if (a.size() != 4)
+      throw UsageError(fmt::format("--true-servo = '{}': must be four coefficients a3,a2,a1,a0 (Eq. 1)", f.true_servo));
+    o.true_servo = model::ServoModel(a[0], a[1], a[2], a[3], "--true-servo");
+    o.true_servo->RequireStable("--true-servo");
+  }
+  for (const auto& spec : f.effects) {
+    try {
+      o.effects.push_back(model::ActuatorEffect::Parse(spec));
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--effect: ") + e.what());
+    }
+  }
+
+  const simulation::GroundMotion raw = simulation::ReadAt2File(f.ground_motion);
+  simulation::GroundMotionOptions go;
+  go.target_pga_m_s2 = f.pga_m_s2;
+  go.sample_rate_hz = f.sample_rate_hz;
+  go.pad_s = f.pad_s;
+  const simulation::GroundMotion excitation = simulation::PrepareGroundMotion(raw, go);
+  const simulation::VirtualRths rths(servo, excitation, o);
+  const simulation::VirtualRthsSummary s = rths.Run();
+
+  const bool compensated = o.compensator.kind != compensation::CompensatorKind::kNone;
+  nlohmann::json effects = nlohmann::json::array();
+  for (const auto& e : o.effects) effects.push_back(e.ToString());
+  nlohmann::json out = {{"command", "simulate"}};
+  out["inputs"] = {{"servo", ServoJson(servo)},
+                   {"servo_preset", f.servo_preset},
+                   {"true_servo", ServoJson(rths.true_servo())},
+                   {"effects", effects},
+                   {"noise_seed", f.noise_seed},
+                   {"term", model::to_string(term)},
+                   {"fn_hz", f.fn_hz},
+                   {"damping_ratio", f.damping_ratio},
+                   {"ratio", f.ratio},
+                   {"ground_motion", f.ground_motion},
+                   {"record_pga_m_s2", raw.PeakAcceleration()},
+                   {"record_time_step_s", raw.time_step_s},
+                   {"record_points", raw.size()},
+                   {"pga_m_s2", excitation.PeakAcceleration()},
+                   {"pad_s", f.pad_s},
+                   {"sample_rate_hz", f.sample_rate_hz},
+                   {"scheme", model::to_string(o.scheme)},
+                   {"compensator", compensation::to_string(o.compensator.kind)},
+                   {"delay_steps", compensated ? nlohmann::json(o.compensator.DelaySteps()) : nlohmann::json(nullptr)},
+                   {"delay_s", compensated ? nlohmann::json(o.compensator.DelayS()) : nlohmann::json(nullptr)},
+                   {"delay_source", delay_source},
+                   {"growth_threshold_per_s", f.growth_threshold_per_s}};
+  out["stable"] = s.stable;
+  out["growth_rate_per_s"] = s.growth_rate_per_s;
+  out["growth_rate_std_error_per_s"] = s.verdict.growth_rate_std_error_per_s;
+  out["verdict_status"] = simulation::to_string(s.verdict.status);
+  out["verdict"] = s.verdict.message;
+  out["tail_start_s"] = s.verdict.tail_start_s;
+  out["tail_end_s"] = s.verdict.tail_end_s;
+  out["oscillation_frequency_hz"] = s.verdict.oscillation_frequency_hz;
+  out["status"] = simulation::to_string(s.status);
+  out["diverged_at_s"] = s.status == simulation::VirtualRthsStatus::kDiverged ? nlohmann::json(s.divergence_time_s)
+                                                                                 : nlohmann::json(nullptr);
+  out["length_unit"] = "m";
+  out["peak_desired"] = s.peak_desired;
+  out["peak_achieved"] = s.peak_achieved;
+  out["peak_reference"] = s.peak_reference;
+  out["tracking_nrmse"] = s.tracking_nrmse;
+  out["tracking_peak_error"] = s.tracking_peak_error;
+  out["reference_nrmse"] = s.reference_nrmse;
+  out["steps"] = s.steps;
+  out["steps_requested"] = s.steps_requested;
+  out["excitation_end_s"] = s.excitation_end_s;
+  out["elapsed_time_s"] = s.elapsed_s;
+  if (!f.out.empty()) out["histories_csv"] = f.out;
+
+  if (!f.out.empty()) WriteFileAtomically(f.out, s.HistoriesCsv());
+  if (!f.json.empty()) WriteJson(f.json, out);
+  if (f.json != "-") {
+    std::cout << fmt::format("{} term, fn = {:g} Hz, xi = {:g}, servo {}, compensator {}, scheme {}\n",
+                             model::to_string(term), f.fn_hz, f.damping_ratio,
+                             f.servo_preset.empty() ? std::string("--servo") : f.servo_preset,
+                             compensated ? fmt::format("{} ({} steps, {})", compensation::to_string(o.compensator.kind),
+                                                       o.compensator.DelaySteps(), delay_source)
+                                         : std::string("none"),
+                             model::to_string(o.scheme));
+    std::cout << fmt::format("ground motion {} ({} points at {:g} s), PGA {:.4g} m/s^2, padded {:g} s\n", f.ground_motion,
+                             raw.size(), raw.time_step_s, excitation.PeakAcceleration(), f.pad_s);
+    if (!o.effects.empty()) std::cout << "true actuator effects: " << effects.dump() << "\n";
+    std::cout << s.FullReport();
+    if (!f.out.empty()) std::cout << "  histories:      " << f.out << "\n";
+  }
+}
+
+}  // namespace
+
+Command SimulateCommand() {
+  return {"simulate", [](CLI::App& app) -> std::function<void()> {
+            app.description("Virtual RTHS in the time domain: ground motion, compensator, true actuator, stability verdict");
+            auto f = std::make_shared<SimulateFlags>();
+            app.add_option("--servo", f->servo, "Eq. 1 coefficients a3,a2,a1,a0 of the model");
+            app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
+            app.add_option("--term", f->term, "stiffness | mass | damping");
+            app.add_option("--fn", f->fn_hz, "natural frequency of the whole structure [Hz]");
+            app.add_option("--ratio", f->ratio, "specimen ratio p in [0, 1]");
+            app.add_option("--damping-ratio", f->damping_ratio, "structural damping ratio xi");
+            app.add_option("--ground-motion", f->ground_motion, "PEER NGA .AT2 record (units of g)");
+            app.add_option("--pga", f->pga_m_s2, "scale the record to this peak ground acceleration [m/s^2]");
+            app.add_option("--pad", f->pad_s, "seconds of zeros after the record for the free-vibration verdict");
+            app.add_option("--sample-rate", f->sample_rate_hz, "controller rate [Hz]");
+            app.add_option("--scheme", f->scheme, "central_difference (explicit) | newmark_average (implicit)");
+            app.add_option("--compensator", f->compensator, "none | lae | ic | plc");
+            app.add_option("--delay-steps", f->delay_steps, "compensator delay in samples (default: estimated from the servo)");
+            app.add_option("--delay", f->delay_s, "compensator delay [s] (overrides --delay-steps)");
+            app.add_option("--beta", f->beta, "LAE Newmark beta");
+            app.add_option("--gamma", f->gamma, "LAE Newmark gamma");
+            app.add_option("--w1", f->w1, "PLC weighting W1");
+            app.add_option("--w2", f->w2, "PLC weighting W2");
+            app.add_option("--true-servo", f->true_servo, "the true actuator's a3,a2,a1,a0 (parametric perturbation)");
+            app.add_option("--effect", f->effects, "true-actuator effect NAME:PARAM=VALUE,... (repeatable)");
+            app.add_option("--noise-seed", f->noise_seed, "seed of the noise effect");
+            app.add_option("--growth-threshold", f->growth_threshold_per_s, "stable when the growth rate is below this [1/s]");
+            app.add_option("--out", f->out, "write the time histories to FILE.csv");
+            app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
+            return [f] { RunSimulate(*f); };
+          }};
+}
+
+}  // namespace rths::cli

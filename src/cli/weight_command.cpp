@@ -1,0 +1,130 @@
+// `rths weight`: a rational weight of order N fitted by Ipopt to the vertex envelope, certified,
+// beside the paper's weight (Eq. 14).
+
+#include <iostream>
+#include <memory>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "cli/commands.hpp"
+#include "uncertainty/weight_fit.hpp"
+
+namespace rths::cli {
+
+namespace {
+
+struct WeightFlags {
+  std::string servo, servo_preset, band = "0.1:100", pole_rule = "least-damped-pair", json;
+  int order = 2;
+  double uncertainty = 0.10;
+  int max_iterations = 300;
+};
+
+/// "LO:HI" in Hz, 0 < LO < HI.
+std::pair<double, double> ParseBand(const std::string& text) {
+  const auto colon = text.find(':');
+  if (colon == std::string::npos || text.find(':', colon + 1) != std::string::npos)
+    throw UsageError("--band = '" + text + "': must be LOW:HIGH in Hz, e.g. 0.1:100");
+  const double lo = ParseNumber(text.substr(0, colon), "--band");
+  const double hi = ParseNumber(text.substr(colon + 1), "--band");
+  if (!(lo > 0.0 && hi > lo))
+    throw UsageError(fmt::format("--band = {:g}:{:g} Hz: must satisfy 0 < LOW < HIGH (an empty or inverted band)", lo, hi));
+  return {lo, hi};
+}
+
+nlohmann::json FiguresJson(const std::vector<double>& num, const std::vector<double>& den,
+                           const uncertainty::WeightFigures& fig, double band_lo, double band_hi) {
+  return {{"num", num},
+          {"den", den},
+          {"mean_gap_db", fig.mean_gap_db},
+          {"max_coverage_ratio", fig.max_coverage_ratio},
+          {"worst_frequency_hz", fig.worst_frequency_hz},
+          {"band_hz", {band_lo, band_hi}}};
+}
+
+void RunWeight(const WeightFlags& f) {
+  const model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
+  if (f.order < 1 || f.order > 4) throw UsageError(fmt::format("--order = {}: must be 1, 2, 3 or 4", f.order));
+  if (!(f.uncertainty > 0.0 && f.uncertainty < 1.0))
+    throw UsageError(fmt::format("--uncertainty = {:g}: must be in (0, 1)", f.uncertainty));
+  if (f.max_iterations < 1) throw UsageError(fmt::format("--max-iterations = {}: must be >= 1", f.max_iterations));
+  const auto [band_lo, band_hi] = ParseBand(f.band);
+  uncertainty::PaperWeightOptions paper_options;
+  try {
+    paper_options.pole_rule = uncertainty::ParsePaperWeightPoleRule(f.pole_rule);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--weight-pole-rule: ") + e.what());
+  }
+  const model::ParameterBox box(servo, f.uncertainty);
+  uncertainty::WeightFitOptions options;
+  options.order = f.order;
+  options.band_low_hz = band_lo;
+  options.band_high_hz = band_hi;
+  options.max_iterations = f.max_iterations;
+  // Orders 1..N chained (FitWeights), so that order N is never worse than a lower order and the
+  // weight is the one `rths margin --weight fitted:N` uses.
+  std::vector<int> orders;
+  for (int k = 1; k <= f.order; ++k) orders.push_back(k);
+  const auto fit = uncertainty::FitWeights(box, orders, options).back();
+  const auto paper = uncertainty::PaperWeight(servo, paper_options);
+  const int ppd = options.constraint_points_per_decade * options.certification_factor;
+  const auto paper_fig = uncertainty::EvaluateWeight(paper, box, band_lo, band_hi, options.coverage_low_hz,
+                                                     options.coverage_high_hz, ppd, ppd);
+
+  nlohmann::json out = {{"command", "weight"}};
+  out["inputs"] = {{"servo", {{"a3", servo.a3()}, {"a2", servo.a2()}, {"a1", servo.a1()}, {"a0", servo.a0()}}},
+                   {"servo_preset", f.servo_preset},
+                   {"uncertainty", f.uncertainty},
+                   {"order", f.order},
+                   {"band_hz", {band_lo, band_hi}},
+                   {"weight_pole_rule", f.pole_rule}};
+  out.update(FiguresJson(fit.NumeratorDescending(), fit.DenominatorDescending(), fit.figures, band_lo, band_hi));
+  out["order"] = fit.order;
+  out["status"] = fit.ipopt_status;
+  out["fit_status"] = uncertainty::to_string(fit.status);
+  out["certified"] = fit.certified;
+  out["message"] = fit.message;
+  out["iterations"] = fit.iterations;
+  out["solves"] = fit.solves;
+  out["solve_time_s"] = fit.solve_time_s;
+  out["gain"] = fit.gain;
+  out["zeros_rad_s"] = fit.zeros_rad_s;
+  out["poles_rad_s"] = fit.poles_rad_s;
+  out["coverage_hz"] = {fit.coverage_low_hz, fit.coverage_high_hz};
+  out["coverage_points"] = fit.figures.coverage_points;
+  out["paper"] = FiguresJson(paper.rational()->num().Descending(), paper.rational()->den().Descending(), paper_fig,
+                             band_lo, band_hi);
+  out["paper"]["pole_rad_s"] = uncertainty::PaperWeightPole(servo, paper_options.pole_rule);
+  out["paper"]["certified"] = paper_fig.max_coverage_ratio <= 1.0;
+  out["gap_improvement_db"] = paper_fig.mean_gap_db - fit.figures.mean_gap_db;
+  if (!f.json.empty()) WriteJson(f.json, out);
+  if (f.json != "-") {
+    std::cout << fit.FullReport();
+    std::cout << fmt::format("paper (Eq. 14, p = {:.6g} rad/s): mean gap {:.3f} dB over {:g}-{:g} Hz, max r/|W| {:.6f} at {:.6g} Hz\n",
+                             out["paper"]["pole_rad_s"].get<double>(), paper_fig.mean_gap_db, band_lo, band_hi,
+                             paper_fig.max_coverage_ratio, paper_fig.worst_frequency_hz);
+    std::cout << fmt::format("fitted:{} is {:.3f} dB tighter than the paper weight on average over the band\n", fit.order,
+                             paper_fig.mean_gap_db - fit.figures.mean_gap_db);
+  }
+}
+
+}  // namespace
+
+Command WeightCommand() {
+  return {"weight", [](CLI::App& app) -> std::function<void()> {
+            app.description("Rational weight of order N fitted by Ipopt to the vertex envelope (Eq. 13), certified, vs Eq. 14");
+            auto f = std::make_shared<WeightFlags>();
+            app.add_option("--servo", f->servo, "Eq. 1 coefficients a3,a2,a1,a0");
+            app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
+            app.add_option("--order", f->order, "order of the fitted weight, 1..4");
+            app.add_option("--uncertainty", f->uncertainty, "relative half-width of the parameter box");
+            app.add_option("--band", f->band, "band of the mean gap, LOW:HIGH [Hz]");
+            app.add_option("--weight-pole-rule", f->pole_rule, "paper weight: least-damped-pair (Eq. 15) | smallest-real-part");
+            app.add_option("--max-iterations", f->max_iterations, "Ipopt iteration limit per solve");
+            app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
+            return [f] { RunWeight(*f); };
+          }};
+}
+
+}  // namespace rths::cli

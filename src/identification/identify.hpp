@@ -1,0 +1,98 @@
+#pragma once
+/// @file
+/// The whole chain of Section 5 on measured data: frequency response -> four-pole fit ->
+/// residual -> diagnosis of the missing effect -> augmented model -> error and margins before
+/// and after.
+///
+/// Margins of the augmented model. model::RthsLoop takes the four-pole servo and a rational,
+/// continuous factor in series (its "compensator" slot: the loop is a product, so the place of a
+/// factor in the chain does not matter), so every linear effect enters as a rational factor: lag,
+/// resonance and gain exactly, the transport delay as its (n, n) Pade approximant. The order n is
+/// chosen so that the approximant's phase error is negligible where margins are decided:
+/// n = clamp(ceil(omega_P tau) + 3, 3, 10), omega_P = 2 pi 50 Hz (well above the crossings of the
+/// 1-20 Hz structures of the paper). The nominal margin is then exact for the approximant
+/// (stability::ComputeNominalMargin) and the robust margin is Eq. (8) with the weight of
+/// uncertainty::MakeWeight on the +/- box around the (augmented model's) four-pole part. Backlash
+/// is not linear: the margins "after" a backlash diagnosis are those of its linear part.
+
+#include <string>
+#include <vector>
+
+#include "identification/diagnosis.hpp"
+#include "identification/frequency_fit.hpp"
+#include "identification/frequency_response_estimate.hpp"
+#include "identification/measured_data.hpp"
+#include "identification/residual_analysis.hpp"
+#include "lti/transfer_function.hpp"
+#include "model/actuator_effects.hpp"
+#include "model/structure.hpp"
+#include "stability/margins.hpp"
+
+namespace rths::identification {
+
+/// The loop in which margins are recomputed, and the weight.
+struct LoopScenario {
+  double fn_hz = 5.0;           // natural frequency of the structure [Hz] (Section 5.2 uses 5 Hz)
+  double damping_ratio = 0.02;  // structural damping ratio
+  model::SpecimenTerm term = model::SpecimenTerm::kStiffness;
+  std::string weight = "paper";      // uncertainty::MakeWeight spec
+  double box_half_width = 0.10;      // relative half-width of the parameter box (Eq. 13)
+  int pade_order = 0;                // 0: automatic (see file comment), else 1..12
+  void Validate() const;
+};
+
+/// Settings of Identify.
+struct IdentifyOptions {
+  WelchOptions welch;
+  FrequencyFitOptions fit;
+  DiagnosisOptions diagnosis;
+  LoopScenario loop;
+  int correlation_lags = 25;  // lags of the resid-style tests (MATLAB default 25)
+  void Validate() const;
+};
+
+/// Error of a model against the record.
+struct ModelErrors {
+  double frf_rms_db = 0.0;   ///< weighted RMS magnitude residual [dB]
+  double frf_rms_deg = 0.0;  ///< weighted RMS phase residual [deg]
+  double time_nrmse = 0.0;   ///< normalised RMS simulation error over the whole record
+};
+
+/// Nominal and robust margins of one actuator model in the LoopScenario.
+struct LoopMargins {
+  stability::NominalMargin nominal;
+  stability::RobustMargin robust;
+  int pade_order = 0;  ///< order of the delay's Pade approximant (0: no delay)
+};
+
+/// Everything Identify found.
+struct IdentificationSummary {
+  FrequencyResponseEstimate estimate;
+  FitBand band;
+  ModelFit plain;            ///< the four-pole fit
+  Diagnosis diagnosis;       ///< the effect, its parameters, the augmented model's servo part
+  ModelErrors before, after;
+  FrfResiduals frf_before, frf_after;
+  TimeResiduals time_before, time_after;
+  LoopMargins margins_before, margins_after;
+  double seconds = 0.0;
+  /// One line: effect, parameters, errors and margins before -> after.
+  std::string BriefReport() const;
+};
+
+/// Runs the chain. Throws std::invalid_argument for unusable data (see EstimateFrequencyResponse
+/// and SelectFitBand; also when the four-pole fit is not a stable positive model) or invalid options.
+IdentificationSummary Identify(const MeasuredData& data, const IdentifyOptions& options = {});
+
+/// The automatic Pade order for a delay (see file comment).
+int AutomaticPadeOrder(double delay_s);
+/// The (n, n) Pade approximant of e^{-s tau}.
+lti::TransferFunction PadeDelay(double delay_s, int order);
+/// The rational factor of a linear effect (identity for none, backlash, noise).
+lti::TransferFunction EffectTransferFunction(const model::ActuatorEffect& effect, int pade_order = 0);
+
+/// Margins of servo x effects in the scenario.
+LoopMargins ComputeLoopMargins(const model::ServoModel& servo, const std::vector<model::ActuatorEffect>& effects,
+                               const LoopScenario& scenario);
+
+}  // namespace rths::identification

@@ -1,0 +1,83 @@
+#include "identification/least_squares_detail.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace rths::identification::detail {
+namespace {
+// Relative step of the central-difference Jacobian (about the cube root of machine epsilon).
+constexpr double kJacobianStep = 1e-5;
+}  // namespace
+
+
+Eigen::MatrixXd Jacobian(const Residual& f, const Eigen::VectorXd& theta, const Eigen::VectorXd& r0) {
+  Eigen::MatrixXd j(r0.size(), theta.size());
+  for (Eigen::Index k = 0; k < theta.size(); ++k) {
+    const double h = kJacobianStep * std::max(1.0, std::abs(theta(k)));
+    Eigen::VectorXd tp = theta, tm = theta;
+    tp(k) += h;
+    tm(k) -= h;
+    j.col(k) = (f(tp) - f(tm)) / (2.0 * h);
+  }
+  return j;
+}
+
+LmResult LevenbergMarquardt(const Residual& f, Eigen::VectorXd theta, int max_iterations, double tolerance) {
+  LmResult out;
+  Eigen::VectorXd r = f(theta);
+  double chi2 = r.squaredNorm();
+  if (!std::isfinite(chi2)) {
+    out.theta = theta;
+    out.chi2 = chi2;
+    return out;
+  }
+  double lambda = -1.0;
+  Eigen::MatrixXd j = Jacobian(f, theta, r);
+  for (int it = 0; it < max_iterations; ++it) {
+    out.iterations = it + 1;
+    const Eigen::MatrixXd jtj = j.transpose() * j;
+    const Eigen::VectorXd g = j.transpose() * r;
+    if (lambda < 0) lambda = 1e-6 * jtj.diagonal().maxCoeff();
+    {
+      // Converged when the Gauss-Newton step would gain less than `tolerance` of chi^2.
+      Eigen::MatrixXd a = jtj;
+      a.diagonal() += 1e-14 * jtj.diagonal().maxCoeff() * Eigen::VectorXd::Ones(a.rows());
+      const double predicted = g.dot(a.ldlt().solve(g));
+      if (predicted < tolerance * std::max(chi2, 1e-300)) {
+        out.converged = true;
+        break;
+      }
+    }
+    bool accepted = false;
+    for (int tries = 0; tries < 30 && !accepted; ++tries) {
+      Eigen::MatrixXd a = jtj;
+      a.diagonal() += lambda * jtj.diagonal().cwiseMax(1e-12 * jtj.diagonal().maxCoeff());
+      const Eigen::VectorXd step = a.ldlt().solve(-g);
+      const Eigen::VectorXd trial = theta + step;
+      const Eigen::VectorXd rt = f(trial);
+      const double c = rt.squaredNorm();
+      if (std::isfinite(c) && c < chi2) {
+        const double gain = (chi2 - c) / std::max(chi2, 1e-300);
+        theta = trial;
+        r = rt;
+        chi2 = c;
+        lambda = std::max(lambda / 3.0, 1e-15);
+        accepted = true;
+        (void)gain;
+      } else {
+        lambda *= 4.0;
+      }
+    }
+    if (!accepted) {
+      out.converged = true;  // no descent direction left: a (local) minimum at round-off
+      break;
+    }
+    j = Jacobian(f, theta, r);
+  }
+  out.theta = theta;
+  out.chi2 = chi2;
+  out.jtj = j.transpose() * j;
+  return out;
+}
+
+}  // namespace rths::identification::detail

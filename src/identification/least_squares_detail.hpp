@@ -1,0 +1,28 @@
+#pragma once
+/// @file
+/// Levenberg-Marquardt with a central-difference Jacobian, shared by the frequency- and
+/// time-domain fits of the identification module (detail: not part of the public API).
+
+#include <functional>
+
+#include <Eigen/Dense>
+
+namespace rths::identification::detail {
+
+using Residual = std::function<Eigen::VectorXd(const Eigen::VectorXd&)>;
+
+struct LmResult {
+  Eigen::VectorXd theta;
+  double chi2 = 0.0;
+  int iterations = 0;
+  bool converged = false;
+  Eigen::MatrixXd jtj;  // J^T J at theta
+};
+
+Eigen::MatrixXd Jacobian(const Residual& f, const Eigen::VectorXd& theta, const Eigen::VectorXd& r0);
+
+/// Minimises ||f(theta)||^2; converged when the Gauss-Newton step would gain less than
+/// `tolerance` of the cost, or no step descends.
+LmResult LevenbergMarquardt(const Residual& f, Eigen::VectorXd theta, int max_iterations, double tolerance);
+
+}  // namespace rths::identification::detail

@@ -1,0 +1,166 @@
+// The analyses that need the compensators of issue 3 (Fig. 9, Table 2, Eqs. 17-20). Without them
+// in the build, these functions report that the compensators are unavailable.
+
+#include <cmath>
+#include <complex>
+
+#include <fmt/format.h>
+
+#include "report/analyses_detail.hpp"
+#include "report/latex.hpp"
+#if RTHS_HAVE_COMPENSATION
+#include "compensation/compensator.hpp"
+#endif
+
+namespace rths::report::detail {
+
+#if RTHS_HAVE_COMPENSATION
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+constexpr const char* kGreys[] = {"#000000", "#505050", "#8c8c8c", "#b0b0b0"};
+
+compensation::CompensatorOptions Options(const std::string& name, const ServoSpec& servo, const Study& study) {
+  compensation::CompensatorOptions o;
+  o.kind = compensation::ParseCompensatorKind(name);
+  o.sample_rate_hz = study.sample_rate_hz;
+  o.delay_steps = servo.delay_steps > 0 ? servo.delay_steps : study.delay_steps;
+  if (servo.delay_s > 0.0) o.delay_s = servo.delay_s;
+  if (servo.estimate_delay) {
+    compensation::DelayEstimateOptions d;
+    d.sample_rate_hz = study.sample_rate_hz;
+    o.delay_s = compensation::EstimateDelay(servo.Model(), d).delay_s;
+  }
+  return o;
+}
+
+std::vector<double> UnwrappedDeg(const std::vector<std::complex<double>>& h) {
+  std::vector<double> out;
+  double offset = 0.0, prev = 0.0;
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    const double p = std::arg(h[i]) * 180.0 / M_PI;
+    if (i > 0) {
+      while (p + offset - prev > 180.0) offset -= 360.0;
+      while (p + offset - prev < -180.0) offset += 360.0;
+    }
+    prev = p + offset;
+    out.push_back(prev);
+  }
+  return out;
+}
+
+}  // namespace
+
+bool HaveCompensation() { return true; }
+
+std::optional<lti::TransferFunction> ContinuousCompensator(const std::string& name, const ServoSpec& servo, const Study& study) {
+  if (name == "none") return std::nullopt;
+  return compensation::MakeCompensator(Options(name, servo, study)).continuous();
+}
+
+std::string CompensatorDesign(const ServoSpec& servo, const Study& study) {
+  const auto o = Options("lae", servo, study);
+  return fmt::format("Compensators at {:g} Hz: LAE (Table 2, beta = 0, gamma = 0.5) with tau = {:.3f} ms{}; IC and PLC (W1 = 3, "
+                     "W2 = 2) with {} delay steps; each enters the loop as its Tustin equivalent.",
+                     o.sample_rate_hz, 1e3 * o.DelayS(), servo.estimate_delay ? " (the phase delay of the servo model at 20 Hz)" : "",
+                     o.DelaySteps());
+}
+
+std::string CompensatorEquations(const AnalysisSpec& a, const Context& ctx) {
+  const ServoSpec& sv = ctx.study->Servo(a.servo);
+  std::string L = "\\subsection*{Delay compensators (Table 2, Eqs.~17--20)}\n";
+  const auto f = compensation::LaeTable2Formulas();
+  LatexTable t;
+  t.caption = "Table 2 of the paper, from the toolkit's symbolic LAE: coefficients of $C_{LAE}(z)$.";
+  t.header = {"coefficient", "numerator", "denominator"};
+  t.column_spec = "l>{\\raggedright\\arraybackslash}p{9cm}l";
+  t.font_size = "\\scriptsize";
+  for (std::size_t k = 0; k < f.numerator_latex.size(); ++k)
+    t.rows.push_back({fmt::format("$z^{}$", 4 - k), "$" + f.numerator_latex[k] + "$", "$" + f.denominator_latex[k] + "$"});
+  L += ToLatex(t);
+  L += EscapeLatex(CompensatorDesign(sv, *ctx.study)) + "\n";
+  for (const char* name : {"lae", "ic", "plc"}) {
+    const auto c = compensation::MakeCompensator(Options(name, sv, *ctx.study));
+    L += fmt::format("\\paragraph{{{}.}} \\[ C(z) = {} \\]\n\\[ C(z) = {} \\]\nDC gain $C(1) = {:.6f}$; Tustin equivalent agrees "
+                     "with $C(z)$ (1~dB, 5$^\\circ$) up to {:.0f}~Hz.\n",
+                     CompensatorLabel(name), c.latex(), c.latex_numeric(), c.dc_gain(), c.agreement_limit_hz());
+  }
+  return L;
+}
+
+Section Compensators(const AnalysisSpec& a, const Context& ctx) {
+  const ServoSpec& sv = ctx.study->Servo(a.servo);
+  Section section;
+  section.latex = Heading(a);
+  const double nyquist = 0.5 * ctx.study->sample_rate_hz;
+  const auto f = LogGrid(a.frequency_min_hz, std::min(a.frequency_max_hz, 0.999 * nyquist), a.points);
+  FigureSpec spec;
+  spec.id = a.id;
+  spec.panels = 2;
+  spec.height_cm = 11.0;
+  spec.png_height_px = 850;
+  spec.x = {{"Frequency [Hz]", "Frequency [Hz]"}, true, f.front(), f.back()};
+  spec.panel_y = {Axis{{"Magnitude [dB]", "Magnitude [dB]"}, false, {}, {}}, Axis{{"Phase [deg]", "Phase [deg]"}, false, {}, {}}};
+  spec.legend = "top left";
+  const int fc = spec.data.AddColumn("frequency_hz", f);
+  LatexTable t;
+  t.caption = "The compensators: DC gain, stability of $C(z)$, and the highest frequency below which the Tustin equivalent "
+              "agrees with $C(z)$ within 1~dB and 5$^\\circ$.";
+  t.header = {"compensator", "DC gain", "poles inside unit circle", "agreement limit [Hz]", "symbolic vs numeric Tustin"};
+  t.column_spec = "lrrrr";
+  int ci = 0;
+  for (const auto& name : a.compensators) {
+    if (name == "none") continue;
+    const auto c = compensation::MakeCompensator(Options(name, sv, *ctx.study));
+    std::vector<std::complex<double>> hd, hc;
+    for (double x : f) {
+      hd.push_back(c.discrete().FrequencyResponse(kTwoPi * x));
+      hc.push_back(c.continuous().FrequencyResponse(kTwoPi * x));
+    }
+    auto add = [&](const std::vector<std::complex<double>>& h, const std::string& col, const std::string& title, int dash) {
+      std::vector<double> m;
+      for (const auto& v : h) m.push_back(20.0 * std::log10(std::abs(v)));
+      Series s;
+      s.x_column = fc;
+      s.y_column = spec.data.AddColumn(col + "_magnitude_db", m);
+      s.title = Text(title);
+      s.colour = kGreys[ci % 4];
+      s.dash = dash;
+      s.style_index = ci;
+      s.y_axis = 1;
+      spec.series.push_back(s);
+      s.y_column = spec.data.AddColumn(col + "_phase_deg", UnwrappedDeg(h));
+      s.y_axis = 2;
+      s.title = Text("");
+      spec.series.push_back(s);
+    };
+    add(hd, name + "_discrete", CompensatorLabel(name) + ", discrete C(z)", 1);
+    add(hc, name + "_tustin", CompensatorLabel(name) + ", Tustin C(s)", 2);
+    t.rows.push_back({CompensatorLabel(name), fmt::format("{:.6f}", c.dc_gain()), c.is_stable() ? "yes" : "no",
+                      fmt::format("{:.0f}", c.agreement_limit_hz()), fmt::format("{:.1e}", c.tustin_cross_check())});
+    ++ci;
+  }
+  const FigureFiles files = AddFigure(spec, ctx, &section);
+  section.latex += EscapeLatex(CompensatorDesign(sv, *ctx.study)) + "\n\n";
+  section.latex += FigureLatex(files, "Delay compensators in discrete time and their Tustin equivalents (cf.\\ Fig.~9 of the paper).", a.id);
+  section.latex += ToLatex(t);
+  section.note = fmt::format("{} compensators", ci);
+  return section;
+}
+
+#else
+
+bool HaveCompensation() { return false; }
+std::optional<lti::TransferFunction> ContinuousCompensator(const std::string& name, const ServoSpec&, const Study&) {
+  if (name == "none") return std::nullopt;
+  throw std::invalid_argument("compensator '" + name + "': the compensators (issue 3) are not in this build");
+}
+std::string CompensatorDesign(const ServoSpec&, const Study&) { return "The compensators (issue 3) are not in this build."; }
+std::string CompensatorEquations(const AnalysisSpec&, const Context&) {
+  return "\\emph{The compensators' equations (Table 2, Eqs. 17--20) need the compensation module (issue 3), not in this build.}\n";
+}
+Section Compensators(const AnalysisSpec& a, const Context&) { return Unavailable(a, "the compensators (issue 3)"); }
+
+#endif
+
+}  // namespace rths::report::detail

@@ -1,0 +1,405 @@
+// Analyses that need the Monte Carlo of Table 1 (issue 5), the virtual RTHS (issue 6) and the
+// identification loop (issue 7); each is left out cleanly when its module is not in the build.
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+
+#include <fmt/format.h>
+
+#include "report/analyses_detail.hpp"
+#include "report/latex.hpp"
+#include "report/paper_reference.hpp"
+#include "uncertainty/weight_spec.hpp"
+#if __has_include("stability/table1.hpp")
+#define RTHS_HAVE_TABLE1 1
+#include "stability/table1.hpp"
+#endif
+#if RTHS_HAVE_IDENTIFICATION
+#include "identification/identify.hpp"
+#include "identification/virtual_lab.hpp"
+#endif
+#if RTHS_HAVE_SIMULATION
+#include "simulation/ground_motion.hpp"
+#include "simulation/virtual_rths.hpp"
+#endif
+
+namespace rths::report::detail {
+
+#if RTHS_HAVE_TABLE1
+Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
+  const ServoSpec& sv = ctx.study->Servo(a.servo);
+  const model::ServoModel servo = sv.Model();
+  const model::ParameterBox box(servo, sv.uncertainty);
+  const std::string wspec = a.weights.empty() ? "envelope" : a.weights.front();
+  const uncertainty::Weight weight = uncertainty::MakeWeight(wspec == "paper-smallest-real-part" ? "paper" : wspec, box,
+                                                             wspec == "paper-smallest-real-part"
+                                                                 ? uncertainty::PaperWeightOptions{uncertainty::PaperWeightPoleRule::kSmallestRealPart, 0.85}
+                                                                 : uncertainty::PaperWeightOptions{});
+  stability::Table1Options o;
+  if (!a.fn_hz.empty()) o.natural_frequencies_hz = a.fn_hz;
+  o.damping_ratio = ctx.study->damping_ratio;
+  o.monte_carlo.samples = static_cast<std::size_t>(a.samples);
+  o.monte_carlo.seed = a.seed;
+  o.monte_carlo.progress = false;
+  o.monte_carlo.find_worst_sample = false;
+  const auto t = stability::ComputeTable1(box, weight, std::nullopt, "none", o);
+
+  Section section;
+  section.latex = Heading(a);
+  // Is this the paper's Table 1 set-up (Eq. 12, +/-10 %, stiffness)? Then its printed values sit beside ours.
+  const auto eq12 = model::ServoModel::Preset("tang2018").coefficients();
+  const bool paper_setup = servo.coefficients() == eq12 && std::fabs(sv.uncertainty - 0.10) < 1e-12;
+  FigureSpec spec;
+  spec.id = a.id;
+  spec.x = {{"Natural frequency fn [Hz]", "Natural frequency $f_n$ [Hz]"}, false, 0.0, t.rows.back().fn_hz + 1.0};
+  spec.y = {{"Unstable probability [%]", "Unstable probability [\\%]"}, false, -2.0, 60.0};
+  spec.legend = "top right";
+  std::vector<double> fn;
+  for (const auto& r : t.rows) fn.push_back(r.fn_hz);
+  const int fc = spec.data.AddColumn("fn_hz", fn);
+  const char* names[] = {"p_ku", "q1", "q2", "q3", "p_kn"};
+  const char* latex_names[] = {"$p_{ku}$", "$p_{ku}+\\frac14\\Delta$", "$p_{ku}+\\frac12\\Delta$", "$p_{ku}+\\frac34\\Delta$", "$p_{kn}$"};
+  for (int c = 0; c < 5; ++c) {
+    std::vector<double> ours, paper, ratio;
+    for (const auto& r : t.rows) {
+      ours.push_back(r.unstable_percent[c]);
+      ratio.push_back(r.ratios[c]);
+      paper.push_back(r.paper_percent && paper_setup ? (*r.paper_percent)[c] : NAN);
+    }
+    spec.data.AddColumn(std::string("ratio_") + names[c], ratio);
+    Series s;
+    s.x_column = fc;
+    s.y_column = spec.data.AddColumn(std::string("ours_percent_") + names[c], ours);
+    s.title = Text(std::string("Monte Carlo, ") + names[c], std::string("Monte Carlo, ") + latex_names[c]);
+    s.style_index = c;
+    s.draw = Series::Draw::kLinesPoints;
+    spec.series.push_back(s);
+    const int pc = spec.data.AddColumn(std::string("paper_percent_") + names[c], paper);
+    if (paper_setup) {
+      Series p;
+      p.x_column = fc;
+      p.y_column = pc;
+      p.title = Text(c == 0 ? "paper (Table 1)" : "");
+      p.style_index = 6;
+      p.colour = "#000000";
+      p.draw = Series::Draw::kPoints;
+      spec.series.push_back(p);
+    }
+  }
+  const FigureFiles files = AddFigure(spec, ctx, &section);
+  section.files.push_back("data/" + a.id + ".csv");
+  {
+    std::ofstream f(std::filesystem::path(ctx.out_dir) / "data" / (a.id + ".csv"));
+    f << t.Csv();
+  }
+  section.latex += fmt::format(
+      "{} servo models per cell, each coefficient uniform in $\\pm{:g}\\,\\%$ of servo model \\texttt{{{}}} (seed {}); "
+      "$p_{{kn}}$ is the nominal margin, $p_{{ku}}$ the robust margin with the weight ``{}'', $\\Delta = p_{{kn}} - p_{{ku}}$. "
+      "{} closed-loop checks in {:.2f}~s ({} threads). ",
+      t.samples_per_cell, 100 * t.relative_half_width, EscapeLatex(sv.name), t.seed, EscapeLatex(WeightLabel(wspec)), t.checks,
+      t.monte_carlo_time_s, t.threads);
+  if (paper_setup && t.compared_cells > 0)
+    section.latex += fmt::format("Against the paper's Table~1: mean absolute difference {:.2f} percentage points, largest {:.2f} "
+                                 "over {} cells. ",
+                                 t.mean_absolute_difference_pp, t.max_absolute_difference_pp, t.compared_cells);
+  section.latex += fmt::format("No unstable sample at $p_{{ku}}$ in any row: {}.", t.robust_column_all_stable ? "yes" : "no");
+  if (t.parametric_all_stable)
+    section.latex += fmt::format(" At 0.999 times the exact parametric margin every sample and every Edge-Theorem family is stable: {}.",
+                                 *t.parametric_all_stable ? "yes" : "no");
+  section.latex += "\n\n" + FigureLatex(files, "Unstable probability of the Monte Carlo (lines) beside the paper's Table~1 (points).", a.id);
+  LatexTable tab;
+  tab.long_table = true;
+  tab.font_size = "\\footnotesize";
+  tab.caption = "Table~1: unstable probability [\\%], ours / the paper's (``--'' where the paper has no value).";
+  tab.header = {"$f_n$ [Hz]", "$p_{kn}$", "$p_{ku}$", "at $p_{ku}$", "$+\\frac14\\Delta$", "$+\\frac12\\Delta$", "$+\\frac34\\Delta$", "at $p_{kn}$"};
+  tab.column_spec = "rrrrrrrr";
+  for (const auto& r : t.rows) {
+    std::vector<std::string> cells = {fmt::format("{:g}", r.fn_hz), fmt::format("{:.4f}", r.nominal.ratio), fmt::format("{:.4f}", r.robust.ratio)};
+    for (int c = 0; c < 5; ++c)
+      cells.push_back(fmt::format("{:.2f} / {}", r.unstable_percent[c],
+                                  r.paper_percent && paper_setup ? fmt::format("{:.2f}", (*r.paper_percent)[c]) : "--"));
+    tab.rows.push_back(cells);
+  }
+  section.latex += ToLatex(tab);
+  if (paper_setup && inputs) {
+    inputs->table1.clear();
+    for (const auto& r : t.rows) {
+      Table1Computed c;
+      c.fn_hz = r.fn_hz;
+      c.ratios = r.ratios;
+      for (int k = 0; k < 5; ++k) c.unstable_fraction[k] = r.unstable_percent[k] / 100.0;
+      c.samples = t.samples_per_cell;
+      inputs->table1.push_back(c);
+    }
+    inputs->table1_reading = fmt::format("{} samples per cell, p_ku with {}", t.samples_per_cell, WeightLabel(wspec));
+  }
+  section.note = t.BriefReport();
+  return section;
+}
+#else
+Section MonteCarlo(const AnalysisSpec& a, const Context&, ReproductionInputs*) {
+  return Unavailable(a, "the Monte Carlo of Table 1 (issue 5)");
+}
+#endif
+
+#if RTHS_HAVE_SIMULATION
+Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
+  const ServoSpec& sv = ctx.study->Servo(a.servo);
+  const model::ServoModel servo = sv.Model();
+  if (a.ground_motion.empty()) throw std::invalid_argument("[[analysis]] '" + a.id + "' in " + ctx.study->file + ": needs ground_motion = \"FILE.AT2\"");
+  const std::string path = (std::filesystem::path(ctx.study->directory) / a.ground_motion).lexically_normal().string();
+  if (!std::filesystem::exists(path))
+    throw std::invalid_argument("ground_motion '" + a.ground_motion + "' of [[analysis]] '" + a.id + "' in " + ctx.study->file + ": no file " + path);
+  simulation::GroundMotion raw = simulation::ReadAt2File(path);
+  simulation::GroundMotionOptions go;
+  go.target_pga_m_s2 = a.pga;
+  go.sample_rate_hz = ctx.study->sample_rate_hz;
+  if (a.duration_s > 0.0 && a.duration_s < raw.duration_s()) {
+    raw.acceleration_m_s2.resize(static_cast<std::size_t>(a.duration_s / raw.time_step_s));
+    go.pad_s = 10.0;
+  }
+  const simulation::GroundMotion excitation = simulation::PrepareGroundMotion(raw, go);
+  const double fn = a.fn_hz.front();
+  const std::vector<double> ratios = a.ratios.empty() ? std::vector<double>{0.1} : a.ratios;
+  Section section;
+  section.latex = Heading(a);
+  FigureSpec spec;
+  spec.id = a.id;
+  const int panels = static_cast<int>(a.compensators.size() * ratios.size());
+  spec.panels = panels;
+  spec.height_cm = std::min(20.0, 3.6 * panels + 1.5);
+  spec.png_height_px = std::min(1600, 230 * panels + 100);
+  spec.x = {{"Time [s]", "Time [s]"}, false, 0.0, excitation.duration_s()};
+  spec.legend = "top right";
+  LatexTable tab;
+  tab.caption = "Virtual RTHS runs: stability verdict, growth rate of the free-vibration tail and tracking error.";
+  tab.header = {"compensator", "ratio", "verdict", "growth rate [1/s]", "peak $|x_m|$ [mm]", "tracking NRMSE"};
+  tab.column_spec = "lrlrrr";
+  int panel = 0;
+  bool compensated_all_stable = true, any_compensated = false;
+  // The figure keeps every `stride`-th sample: 400 Hz still draws a 20 Hz response with 20 points a cycle.
+  const std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(ctx.study->sample_rate_hz / 400.0)));
+  std::vector<double> time;
+  for (std::size_t k = 0; k < excitation.size(); k += stride) time.push_back(k * excitation.time_step_s);
+  const int tc = spec.data.AddColumn("time_s", time);
+  for (const auto& cname : a.compensators) {
+    simulation::VirtualRthsOptions o;
+    o.structure = {fn, ctx.study->damping_ratio};
+    o.term = a.term;
+    o.sample_rate_hz = ctx.study->sample_rate_hz;
+    o.compensator.kind = compensation::ParseCompensatorKind(cname);
+    o.compensator.sample_rate_hz = ctx.study->sample_rate_hz;
+    o.compensator.delay_steps = sv.delay_steps > 0 ? sv.delay_steps : ctx.study->delay_steps;
+    if (sv.delay_s > 0.0) o.compensator.delay_s = sv.delay_s;
+    for (const auto& e : a.effects) {
+      try {
+        o.effects.push_back(model::ActuatorEffect::Parse(e));
+      } catch (const std::invalid_argument& ex) {
+        throw std::invalid_argument("effects of [[analysis]] '" + a.id + "' in " + ctx.study->file + ": " + ex.what());
+      }
+    }
+    const simulation::VirtualRths rths(servo, excitation, o);
+    for (double p : ratios) {
+      ++panel;
+      const auto r = rths.Run(p);
+      auto padded = [&](const std::vector<double>& v) {
+        std::vector<double> out(time.size(), NAN);
+        for (std::size_t i = 0; i < out.size() && i * stride < v.size(); ++i) out[i] = 1e3 * v[i * stride];
+        return out;
+      };
+      const std::string tag = fmt::format("{}_p{:03.0f}", cname, 100 * p);
+      Series ref;
+      ref.x_column = tc;
+      ref.y_column = spec.data.AddColumn("reference_mm_" + tag, padded(r.histories.reference_displacement));
+      ref.title = Text(panel == 1 ? "whole structure (reference)" : "");
+      ref.colour = "#a0a0a0";
+      ref.line_width = 2.5;
+      ref.y_axis = panel;
+      spec.series.push_back(ref);
+      Series xm = ref;
+      xm.y_column = spec.data.AddColumn("achieved_mm_" + tag, padded(r.histories.achieved_displacement));
+      xm.title = Text(panel == 1 ? "achieved x_m (virtual RTHS)" : "", panel == 1 ? "achieved $x_m$ (virtual RTHS)" : "");
+      xm.colour = "#000000";
+      xm.line_width = 1.0;
+      spec.series.push_back(xm);
+      std::string true_actuator;
+      for (const auto& e : o.effects) true_actuator += (true_actuator.empty() ? ", true actuator with " : " and ") + e.ToString();
+      const std::string label =
+          fmt::format("{}, p = {:.2f}{}: {}", CompensatorLabel(cname), p, true_actuator, r.stable ? "stable" : "unstable");
+      double peak = 0.0;
+      for (double v : r.histories.reference_displacement) peak = std::max(peak, std::fabs(1e3 * v));
+      const double lim = std::max(1e-6, 2.0 * peak);
+      spec.panel_y.push_back(Axis{{"x [mm]", "$x$ [mm]"}, false, -lim, lim});
+      spec.panel_titles.push_back(Text(label));
+      tab.rows.push_back({EscapeLatex(CompensatorLabel(cname)), fmt::format("{:.2f}", p), r.stable ? "stable" : "\\textbf{unstable}",
+                          fmt::format("{:+.3f}", r.growth_rate_per_s), fmt::format("{:.2f}", 1e3 * r.peak_achieved),
+                          fmt::format("{:.3f}", r.tracking_nrmse)});
+      // Section 5.2's verdicts, when this is the experimental plant of Eq. 22.
+      // (Only with the nominal plant as the true actuator: effects make it another experiment.)
+      const bool eq22 = servo.coefficients() == model::ServoModel::Preset("experimental").coefficients() &&
+                        a.term == model::SpecimenTerm::kStiffness && a.effects.empty();
+      if (inputs && eq22) {
+        const std::string what = fmt::format("virtual RTHS, Eq. 22, fn = {:g} Hz, El Centro PGA {:g} m/s^2, nominal plant", fn, a.pga);
+        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.08) < 1e-9) {
+          inputs->simulation_verdicts["s52_sim_008_stable"] = r.stable;
+          inputs->simulation_texts["s52_sim_008_stable"] = what;
+        }
+        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.14) < 1e-9) {
+          inputs->simulation_verdicts["s52_sim_014_unstable"] = !r.stable;
+          inputs->simulation_texts["s52_sim_014_unstable"] = what;
+        }
+        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.20) < 1e-9) {
+          inputs->simulation_verdicts["s52_sim_020_unstable"] = !r.stable;
+          inputs->simulation_texts["s52_sim_020_unstable"] = what;
+        }
+        if (std::fabs(fn - 5.0) < 1e-9 && cname != "none" && std::fabs(p - 0.20) < 1e-9) {
+          any_compensated = true;
+          compensated_all_stable = compensated_all_stable && r.stable;
+          inputs->simulation_verdicts["s52_sim_020_comp_stable"] = compensated_all_stable;
+          inputs->simulation_texts["s52_sim_020_comp_stable"] = what;
+        }
+        if (std::fabs(fn - 15.0) < 1e-9 && cname != "none" && std::fabs(p - 0.20) < 1e-9) {
+          const auto it = inputs->simulation_verdicts.find("s52_sim_15hz_comp_unstable");
+          const bool prev = it == inputs->simulation_verdicts.end() ? true : it->second;
+          inputs->simulation_verdicts["s52_sim_15hz_comp_unstable"] = prev && !r.stable;
+          inputs->simulation_texts["s52_sim_15hz_comp_unstable"] = what;
+        }
+      }
+    }
+  }
+  (void)any_compensated;
+  const FigureFiles files = AddFigure(spec, ctx, &section);
+  section.latex += fmt::format(
+      "Virtual RTHS of servo model \\texttt{{{}}} in discrete time at {:g}~Hz (central-difference substructure, exact ZOH "
+      "actuator), specimen in the {} term, $f_n = {:g}$~Hz, $\\xi = {:g}$, ground motion {} scaled to a PGA of "
+      "{:g}~m/s$^2$. The true actuator is the nominal model: the runs test the nominal margin, not the uncertainty.\n\n",
+      EscapeLatex(sv.name), ctx.study->sample_rate_hz, model::to_string(a.term), fn, ctx.study->damping_ratio,
+      [&] {
+        // \nolinkurl breaks a long file name across lines; it takes its argument verbatim.
+        const std::string name = std::filesystem::path(a.ground_motion).filename().string();
+        return std::regex_match(name, std::regex("[A-Za-z0-9._-]+")) ? "\\nolinkurl{" + name + "}" : "\\texttt{" + EscapeLatex(name) + "}";
+      }(),
+      a.pga);
+  section.latex += FigureLatex(files, EscapeLatex(a.title) + ": achieved displacement and the whole structure's response.", a.id);
+  section.latex += ToLatex(tab);
+  section.note = fmt::format("{} runs", panel);
+  return section;
+}
+#else
+Section VirtualRths(const AnalysisSpec& a, const Context&, ReproductionInputs*) {
+  return Unavailable(a, "the virtual RTHS (issue 6)");
+}
+#endif
+
+#if RTHS_HAVE_IDENTIFICATION
+Section Identification(const AnalysisSpec& a, const Context& ctx) {
+  const ServoSpec& sv = ctx.study->Servo(a.servo);
+  const model::ServoModel servo = sv.Model();
+  std::vector<model::ActuatorEffect> effects;
+  for (const auto& e : a.effects) {
+    try {
+      effects.push_back(model::ActuatorEffect::Parse(e));
+    } catch (const std::invalid_argument& ex) {
+      throw std::invalid_argument("effects of [[analysis]] '" + a.id + "' in " + ctx.study->file + ": " + ex.what());
+    }
+  }
+  identification::VirtualLabOptions lab;
+  if (a.duration_s > 0.0) lab.duration_s = a.duration_s;
+  lab.seed = a.seed;
+  const auto data = identification::GenerateVirtualLabRecord(servo, effects, lab);
+  identification::IdentifyOptions io;
+  io.loop.fn_hz = a.fn_hz.empty() ? 5.0 : a.fn_hz.front();
+  io.loop.damping_ratio = ctx.study->damping_ratio;
+  io.loop.box_half_width = sv.uncertainty;
+  const auto r = identification::Identify(data, io);
+
+  Section section;
+  section.latex = Heading(a);
+  FigureSpec spec;
+  spec.id = a.id;
+  spec.panels = 2;
+  spec.height_cm = 10.0;
+  spec.png_height_px = 800;
+  const auto& fb = r.frf_before;
+  const auto& fa = r.frf_after;
+  const std::size_t n = std::max(fb.frequency_hz.size(), fa.frequency_hz.size());
+  auto pad = [&](const std::vector<double>& v) {
+    std::vector<double> out(n, NAN);
+    std::copy(v.begin(), v.begin() + std::min(v.size(), n), out.begin());
+    return out;
+  };
+  const double f_lo = std::max(1e-3, fb.frequency_hz.empty() ? 0.1 : fb.frequency_hz.front());
+  const double f_hi = fb.frequency_hz.empty() ? 30.0 : fb.frequency_hz.back();
+  spec.x = {{"Frequency [Hz]", "Frequency [Hz]"}, true, f_lo, f_hi};
+  spec.panel_y = {Axis{{"Magnitude residual [dB]", "Magnitude residual [dB]"}, false, {}, {}},
+                  Axis{{"Phase residual [deg]", "Phase residual [deg]"}, false, {}, {}}};
+  spec.legend = "top left";
+  const int xb = spec.data.AddColumn("frequency_before_hz", pad(fb.frequency_hz));
+  const int xa = spec.data.AddColumn("frequency_after_hz", pad(fa.frequency_hz));
+  auto add = [&](int x, const std::vector<double>& y, const std::string& col, const std::string& title, int panel, int style, bool thin) {
+    Series s;
+    s.x_column = x;
+    s.y_column = spec.data.AddColumn(col, pad(y));
+    s.title = Text(title);
+    s.y_axis = panel;
+    s.style_index = style;
+    s.thin = thin;
+    spec.series.push_back(s);
+  };
+  std::vector<double> band_hi, band_lo, pband_hi, pband_lo;
+  for (double b : fb.band_db) {
+    band_hi.push_back(b);
+    band_lo.push_back(-b);
+  }
+  for (double b : fb.band_deg) {
+    pband_hi.push_back(b);
+    pband_lo.push_back(-b);
+  }
+  add(xb, band_hi, "band99_db", "99 % band of the estimate", 1, 0, true);
+  add(xb, band_lo, "band99_low_db", "", 1, 0, true);
+  add(xb, fb.magnitude_db, "before_magnitude_db", "four-pole model (before)", 1, 1, false);
+  add(xa, fa.magnitude_db, "after_magnitude_db", "augmented model (after)", 1, 0, false);
+  add(xb, pband_hi, "band99_deg", "", 2, 0, true);
+  add(xb, pband_lo, "band99_low_deg", "", 2, 0, true);
+  add(xb, fb.phase_deg, "before_phase_deg", "", 2, 1, false);
+  add(xa, fa.phase_deg, "after_phase_deg", "", 2, 0, false);
+  const FigureFiles files = AddFigure(spec, ctx, &section);
+  std::string effects_text;
+  for (const auto& e : effects) effects_text += (effects_text.empty() ? "" : ", ") + e.ToString();
+  section.latex += fmt::format(
+      "A virtual lab measures the ``true actuator'' (servo model \\texttt{{{}}}{}) for {:g}~s at {:g}~Hz with band-limited noise "
+      "(seed {}); the toolkit estimates the frequency response (Welch H1), fits the four-pole model, analyses the residuals, "
+      "diagnoses the missing effect, fits the augmented model and recomputes the margins at $f_n = {:g}$~Hz.\\par\n"
+      "\\textbf{{Diagnosed effect:}} \\texttt{{{}}}. {}\n\n",
+      EscapeLatex(sv.name), effects_text.empty() ? "" : " with " + EscapeLatex(effects_text), lab.duration_s, lab.sample_rate_hz, lab.seed,
+      io.loop.fn_hz, EscapeLatex(r.diagnosis.effect.ToString()), EscapeLatex(r.diagnosis.evidence));
+  section.latex += FigureLatex(files, "Frequency-response residuals of the four-pole model (before) and of the augmented model (after), "
+                                      "with the 99~\\% band of the estimate.", a.id);
+  LatexTable t;
+  t.caption = "The identification loop: model errors and margins before and after the diagnosed effect is added.";
+  t.header = {"", "before (four-pole)", "after (augmented)"};
+  t.column_spec = "lrr";
+  t.rows.push_back({"FRF residual RMS [dB]", fmt::format("{:.3f}", r.before.frf_rms_db), fmt::format("{:.3f}", r.after.frf_rms_db)});
+  t.rows.push_back({"FRF residual RMS [deg]", fmt::format("{:.3f}", r.before.frf_rms_deg), fmt::format("{:.3f}", r.after.frf_rms_deg)});
+  t.rows.push_back({"time-domain NRMSE", fmt::format("{:.4f}", r.before.time_nrmse), fmt::format("{:.4f}", r.after.time_nrmse)});
+  t.rows.push_back({"nominal stiffness margin", fmt::format("{:.4f}", r.margins_before.nominal.ratio), fmt::format("{:.4f}", r.margins_after.nominal.ratio)});
+  t.rows.push_back({"robust stiffness margin (" + EscapeLatex(WeightLabel(io.loop.weight)) + ")", fmt::format("{:.4f}", r.margins_before.robust.ratio),
+                    fmt::format("{:.4f}", r.margins_after.robust.ratio)});
+  const auto& m = r.plain.servo;
+  const auto& d = r.diagnosis.servo;
+  t.rows.push_back({"fitted $a_3$, $a_2$", fmt::format("{:.4g}, {:.4g}", m.a3(), m.a2()), fmt::format("{:.4g}, {:.4g}", d.a3(), d.a2())});
+  t.rows.push_back({"fitted $a_1$, $a_0$", fmt::format("{:.4g}, {:.4g}", m.a1(), m.a0()), fmt::format("{:.4g}, {:.4g}", d.a1(), d.a0())});
+  section.latex += ToLatex(t);
+  section.note = r.BriefReport();
+  return section;
+}
+#else
+Section Identification(const AnalysisSpec& a, const Context&) {
+  return Unavailable(a, "the identification loop (issue 7)");
+}
+#endif
+
+}  // namespace rths::report::detail

@@ -1,0 +1,98 @@
+#pragma once
+/// @file
+/// Off-screen figures: a data table written as CSV, plotted by gnuplot (through gnuplot-iostream,
+/// behind the .cpp) to a `cairolatex pdf` pair for the report and a `pngcairo` PNG for a quick look.
+
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace rths::report {
+
+/// A piece of text in two forms: plain (PNG, CSV headers) and LaTeX (the cairolatex figure).
+/// When `latex` is empty, the plain text is escaped for LaTeX.
+struct Text {
+  std::string plain;
+  std::string latex;
+  Text() = default;
+  Text(const char* p) : plain(p) {}  // NOLINT: plain text converts implicitly
+  Text(std::string p) : plain(std::move(p)) {}  // NOLINT
+  Text(std::string p, std::string l) : plain(std::move(p)), latex(std::move(l)) {}
+  /// The LaTeX form (escaped plain text when no LaTeX was given).
+  std::string Latex() const;
+};
+
+/// How a series is drawn. The style of the k-th series of a figure is chosen by `style_index`
+/// (grey level, dash pattern and point type cycle together, so curves stay apart in greyscale).
+struct Series {
+  int x_column = 0;           ///< column of FigureData::columns for x
+  int y_column = 1;           ///< column for y
+  Text title;                 ///< legend entry; empty plain text hides it from the legend
+  enum class Draw { kLines, kPoints, kLinesPoints, kSteps } draw = Draw::kLines;
+  int style_index = 0;        ///< index into the shared style cycle
+  double line_width = 2.0;    ///< [pt]
+  bool thin = false;          ///< a thin light-grey line (many similar curves, e.g. 16 vertices)
+  int y_axis = 1;             ///< 1 = left axis, 2 = right axis (or the panel number when panels > 1)
+  int dash = 0;               ///< dash type overriding the style's (0 = the style's)
+  std::string colour;         ///< "#rrggbb" overriding the style's grey (empty = the style's)
+};
+
+/// The figure's data: named columns of equal length; NaN marks a missing value (an empty CSV cell).
+struct FigureData {
+  std::vector<std::string> column_names;  ///< CSV header, snake_case with units (`fn_hz`)
+  std::vector<std::vector<double>> columns;
+  /// Appends a column; all columns must have the same length (checked when written).
+  int AddColumn(const std::string& name, std::vector<double> values);
+};
+
+/// One axis.
+struct Axis {
+  Text label;                   ///< with the unit, e.g. "Natural frequency fn [Hz]"
+  bool log = false;
+  std::optional<double> min, max;
+};
+
+/// A 2-D figure.
+struct FigureSpec {
+  std::string id;               ///< file stem: [A-Za-z0-9_-]+
+  Axis x, y, y2;                ///< y2 used only when a series has y_axis = 2
+  FigureData data;
+  std::vector<Series> series;
+  std::string legend = "top right";  ///< gnuplot key position words, or "off"
+  double width_cm = 14.0;       ///< size of the cairolatex figure [cm]
+  double height_cm = 8.0;
+  int png_width_px = 1000;      ///< PNG size [px]
+  int png_height_px = 600;
+  /// Extra panel splitting: when > 1, the series are split into this many stacked panels by
+  /// `Series::y_axis` = panel number (1..panels); y2 is then unused.
+  int panels = 1;
+  std::vector<Axis> panel_y;    ///< y axis of each panel when panels > 1
+  std::vector<Text> panel_titles;  ///< a label in the top left corner of each panel (optional)
+};
+
+/// The files written for one figure (paths relative to the output folder).
+struct FigureFiles {
+  std::string csv, script, tex, pdf, png;
+};
+
+/// Options of WriteFigure.
+struct FigureOptions {
+  std::string gnuplot = "gnuplot";  // the gnuplot executable
+  bool png = true;                  // also render the PNG
+  bool cairolatex = true;           // also render the cairolatex pdf + tex pair
+};
+
+/// Writes `<dir>/<subdir>/<id>.csv`, the gnuplot script `<id>.gp`, and renders `<id>.tex` +
+/// `<id>.pdf` (cairolatex) and `<id>.png`. The script reads the CSV, so the figure shows exactly
+/// the CSV's numbers. Throws std::runtime_error when gnuplot fails (its message included) and
+/// std::invalid_argument for an inconsistent spec (ragged columns, bad column index or id).
+FigureFiles WriteFigure(const FigureSpec& spec, const std::string& dir, const std::string& subdir = "figures",
+                        const FigureOptions& options = {});
+
+/// Writes a CSV file of named columns (NaN written as an empty cell), through a temporary file.
+void WriteCsv(const std::string& path, const FigureData& data);
+
+/// The version line of gnuplot (`gnuplot --version`), or empty when it does not run.
+std::string GnuplotVersion(const std::string& gnuplot = "gnuplot");
+
+}  // namespace rths::report

@@ -1,0 +1,455 @@
+#include "report/study.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+namespace rths::report {
+
+namespace {
+
+struct KindName {
+  AnalysisKind kind;
+  const char* name;
+};
+constexpr KindName kKinds[] = {
+    {AnalysisKind::kServoResponse, "servo_response"}, {AnalysisKind::kPerturbations, "perturbations"},
+    {AnalysisKind::kMarginCurve, "margin_curve"},     {AnalysisKind::kEquations, "equations"},
+    {AnalysisKind::kCompensators, "compensators"},    {AnalysisKind::kMonteCarlo, "monte_carlo"},
+    {AnalysisKind::kVirtualRths, "virtual_rths"},     {AnalysisKind::kIdentification, "identification"},
+    {AnalysisKind::kReproduction, "reproduction"},    {AnalysisKind::kSoftware, "software"},
+};
+
+std::string Join(const std::vector<std::string>& items, const std::string& sep = ", ") {
+  std::string out;
+  for (std::size_t i = 0; i < items.size(); ++i) out += (i ? sep : "") + items[i];
+  return out;
+}
+
+const char* TypeName(toml::node_type t) {
+  switch (t) {
+    case toml::node_type::table: return "a table";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a number";
+    case toml::node_type::boolean: return "a boolean";
+    case toml::node_type::date: return "a date";
+    case toml::node_type::time: return "a time";
+    case toml::node_type::date_time: return "a date-time";
+    default: return "nothing";
+  }
+}
+
+/// Reads the keys of one TOML table, remembering which were read, so that the rest can be
+/// reported as unknown with their line.
+class TableReader {
+ public:
+  TableReader(const toml::table& table, std::string where, std::string file)
+      : table_(table), where_(std::move(where)), file_(std::move(file)) {}
+
+  [[noreturn]] void Fail(const toml::node& node, const std::string& key, const std::string& what) const {
+    throw std::invalid_argument(fmt::format("{}:{}: key '{}' in {}: {}", file_, node.source().begin.line, key, where_, what));
+  }
+  [[noreturn]] void FailTable(const std::string& what) const {
+    throw std::invalid_argument(fmt::format("{}:{}: {}: {}", file_, table_.source().begin.line, where_, what));
+  }
+  int line() const { return static_cast<int>(table_.source().begin.line); }
+
+  const toml::node* Get(const std::string& key) {
+    read_.insert(key);
+    return table_.get(key);
+  }
+  std::optional<std::string> String(const std::string& key) {
+    const toml::node* n = Get(key);
+    if (!n) return std::nullopt;
+    if (!n->is_string()) Fail(*n, key, fmt::format("expected a string, got {}", TypeName(n->type())));
+    return n->value<std::string>();
+  }
+  std::optional<double> Number(const std::string& key) {
+    const toml::node* n = Get(key);
+    if (!n) return std::nullopt;
+    if (!n->is_number()) Fail(*n, key, fmt::format("expected a number, got {}", TypeName(n->type())));
+    const double v = *n->value<double>();
+    if (!std::isfinite(v)) Fail(*n, key, "must be finite");
+    return v;
+  }
+  std::optional<std::int64_t> Integer(const std::string& key) {
+    const toml::node* n = Get(key);
+    if (!n) return std::nullopt;
+    if (!n->is_integer()) Fail(*n, key, fmt::format("expected an integer, got {}", TypeName(n->type())));
+    return n->value<std::int64_t>();
+  }
+  std::optional<bool> Bool(const std::string& key) {
+    const toml::node* n = Get(key);
+    if (!n) return std::nullopt;
+    if (!n->is_boolean()) Fail(*n, key, fmt::format("expected true or false, got {}", TypeName(n->type())));
+    return n->value<bool>();
+  }
+  std::optional<std::vector<std::string>> StringList(const std::string& key) {
+    const toml::node* n = Get(key);
+    if (!n) return std::nullopt;
+    if (n->is_string()) return std::vector<std::string>{*n->value<std::string>()};
+    const toml::array* a = n->as_array();
+    if (!a) Fail(*n, key, fmt::format("expected an array of strings, got {}", TypeName(n->type())));
+    std::vector<std::string> out;
+    for (const auto& e : *a) {
+      if (!e.is_string()) Fail(e, key, fmt::format("expected an array of strings, found {} in it", TypeName(e.type())));
+      out.push_back(*e.value<std::string>());
+    }
+    return out;
+  }
+  /// An array of numbers, or a table {start, stop, count} (linear spacing).
+  std::optional<std::vector<double>> NumberList(const std::string& key) {
+    const toml::node* n = Get(key);
+    if (!n) return std::nullopt;
+    if (n->is_number()) return std::vector<double>{*n->value<double>()};
+    if (const toml::array* a = n->as_array()) {
+      std::vector<double> out;
+      for (const auto& e : *a) {
+        if (!e.is_number()) Fail(e, key, fmt::format("expected an array of numbers, found {} in it", TypeName(e.type())));
+        out.push_back(*e.value<double>());
+      }
+      if (out.empty()) Fail(*n, key, "must not be empty");
+      return out;
+    }
+    if (const toml::table* t = n->as_table()) {
+      TableReader r(*t, where_ + " key '" + key + "'", file_);
+      const auto start = r.Number("start"), stop = r.Number("stop");
+      const auto count = r.Integer("count");
+      r.Finish({"start", "stop", "count"});
+      if (!start || !stop || !count) Fail(*n, key, "a range needs start, stop and count: {start = 0.1, stop = 20, count = 200}");
+      if (*count < 2 || *count > 100000) Fail(*n, key, fmt::format("count = {} must be in [2, 100000]", *count));
+      if (!(*stop > *start)) Fail(*n, key, fmt::format("stop = {:g} must be > start = {:g}", *stop, *start));
+      std::vector<double> out;
+      for (std::int64_t i = 0; i < *count; ++i) out.push_back(*start + (*stop - *start) * static_cast<double>(i) / static_cast<double>(*count - 1));
+      return out;
+    }
+    Fail(*n, key, fmt::format("expected a number, an array of numbers or {{start, stop, count}}, got {}", TypeName(n->type())));
+  }
+  /// Reports the first key that was not read as unknown.
+  void Finish(const std::vector<std::string>& accepted) const {
+    for (auto&& [k, node] : table_) {
+      const std::string key(k.str());
+      if (!read_.count(key))
+        throw std::invalid_argument(fmt::format("{}:{}: unknown key '{}' in {} (accepted: {})", file_, k.source().begin.line, key,
+                                                where_, Join(accepted)));
+    }
+  }
+
+ private:
+  const toml::table& table_;
+  std::string where_;
+  std::string file_;
+  std::set<std::string> read_;
+};
+
+const toml::table& RequireTable(const toml::node& node, const std::string& key, const std::string& file) {
+  if (const toml::table* t = node.as_table()) return *t;
+  throw std::invalid_argument(fmt::format("{}:{}: key '{}': expected a table, got {}", file, node.source().begin.line, key,
+                                          TypeName(node.type())));
+}
+
+std::vector<std::string> CommonKeys() { return {"kind", "id", "title", "caption"}; }
+
+std::vector<std::string> KeysOf(AnalysisKind kind) {
+  std::vector<std::string> k = CommonKeys();
+  auto add = [&](std::initializer_list<const char*> more) { k.insert(k.end(), more.begin(), more.end()); };
+  switch (kind) {
+    case AnalysisKind::kServoResponse: add({"servo", "frequency_min_hz", "frequency_max_hz", "points"}); break;
+    case AnalysisKind::kPerturbations: add({"servo", "frequency_min_hz", "frequency_max_hz", "points", "weights"}); break;
+    case AnalysisKind::kMarginCurve: add({"servo", "term", "fn_hz", "weights", "compensators", "parametric", "nominal"}); break;
+    case AnalysisKind::kEquations: add({"servo", "compensators"}); break;
+    case AnalysisKind::kCompensators: add({"servo", "compensators", "frequency_min_hz", "frequency_max_hz", "points"}); break;
+    case AnalysisKind::kMonteCarlo: add({"servo", "fn_hz", "samples", "seed", "weights"}); break;
+    case AnalysisKind::kVirtualRths:
+      add({"servo", "term", "fn_hz", "ratios", "compensators", "ground_motion", "pga", "duration_s", "effects"});
+      break;
+    case AnalysisKind::kIdentification: add({"servo", "effects", "seed", "duration_s", "fn_hz"}); break;
+    case AnalysisKind::kReproduction: break;
+    case AnalysisKind::kSoftware: break;
+  }
+  return k;
+}
+
+ServoSpec ReadServo(const toml::table& t, const std::string& file, int index) {
+  TableReader r(t, fmt::format("[[servo]] #{}", index + 1), file);
+  ServoSpec s;
+  const auto name = r.String("name");
+  if (!name || name->empty()) r.FailTable("needs a non-empty name = \"...\"");
+  s.name = *name;
+  TableReader named(t, "[[servo]] '" + s.name + "'", file);
+  named.Get("name");
+  const auto preset = named.String("preset");
+  const toml::node* coeffs = t.get("coefficients");
+  const auto list = named.NumberList("coefficients");
+  if (preset && list) named.Fail(*coeffs, "coefficients", "give either preset or coefficients, not both");
+  if (!preset && !list) named.FailTable("needs preset = \"tang2018\" | \"experimental\" or coefficients = [a3, a2, a1, a0]");
+  if (preset) {
+    try {
+      const auto m = model::ServoModel::Preset(*preset);
+      s.preset = *preset;
+      s.coefficients = m.coefficients();
+    } catch (const std::invalid_argument& e) {
+      named.Fail(*t.get("preset"), "preset", e.what());
+    }
+  } else {
+    if (list->size() != 4) named.Fail(*coeffs, "coefficients", fmt::format("expected 4 numbers [a3, a2, a1, a0], got {}", list->size()));
+    std::copy(list->begin(), list->end(), s.coefficients.begin());
+    try {
+      model::ServoModel::FromArray(s.coefficients, "coefficients").RequireStable("coefficients");
+    } catch (const std::invalid_argument& e) {
+      named.Fail(*coeffs, "coefficients", e.what());
+    }
+  }
+  if (const auto u = named.Number("uncertainty")) {
+    if (!(*u > 0.0 && *u < 1.0)) named.Fail(*t.get("uncertainty"), "uncertainty", fmt::format("{:g} must be in (0, 1)", *u));
+    s.uncertainty = *u;
+  }
+  if (const auto d = named.Integer("delay_steps")) {
+    if (*d < 1 || *d > 10000) named.Fail(*t.get("delay_steps"), "delay_steps", fmt::format("{} must be in [1, 10000]", *d));
+    s.delay_steps = static_cast<int>(*d);
+  }
+  if (const auto d = named.Number("delay_s")) {
+    if (!(*d > 0.0 && *d < 10.0)) named.Fail(*t.get("delay_s"), "delay_s", fmt::format("{:g} s must be in (0, 10)", *d));
+    s.delay_s = *d;
+  }
+  s.estimate_delay = named.Bool("estimate_delay").value_or(false);
+  const int delay_keys = (s.delay_steps > 0) + (s.delay_s > 0.0) + s.estimate_delay;
+  if (delay_keys > 1) named.FailTable("give at most one of delay_steps, delay_s and estimate_delay = true");
+  named.Finish({"name", "preset", "coefficients", "uncertainty", "delay_steps", "delay_s", "estimate_delay"});
+  return s;
+}
+
+AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int index, const Study& study) {
+  TableReader first(t, fmt::format("[[analysis]] #{}", index + 1), file);
+  AnalysisSpec a;
+  a.line = first.line();
+  const auto kind = first.String("kind");
+  if (!kind) first.FailTable("needs kind = \"" + Join(AnalysisKindNames(), "\" | \"") + "\"");
+  try {
+    a.kind = ParseAnalysisKind(*kind);
+  } catch (const std::invalid_argument& e) {
+    first.Fail(*t.get("kind"), "kind", e.what());
+  }
+  const auto id = first.String("id");
+  if (!id) first.FailTable("needs id = \"...\" (the file stem of its figures)");
+  if (!std::regex_match(*id, std::regex("[A-Za-z0-9_-]+"))) first.Fail(*t.get("id"), "id", "'" + *id + "' must match [A-Za-z0-9_-]+");
+  a.id = *id;
+  TableReader r(t, "[[analysis]] '" + a.id + "' (kind " + *kind + ")", file);
+  const auto accepted = KeysOf(a.kind);
+  auto accepts = [&](const char* key) { return std::find(accepted.begin(), accepted.end(), key) != accepted.end(); };
+  r.Get("kind");
+  r.Get("id");
+  a.title = r.String("title").value_or(a.id);
+  a.caption = r.String("caption").value_or("");
+  if (accepts("servo")) {
+    if (const auto s = r.String("servo")) {
+      a.servo = *s;
+      try {
+        study.Servo(a.servo);
+      } catch (const std::invalid_argument& e) {
+        r.Fail(*t.get("servo"), "servo", e.what());
+      }
+    } else if (!study.servos.empty()) {
+      a.servo = study.servos.front().name;
+    } else {
+      r.FailTable("needs servo = \"NAME\" naming a [[servo]] table");
+    }
+  }
+  if (accepts("term"))
+    if (const auto s = r.String("term")) {
+      try {
+        a.term = model::ParseSpecimenTerm(*s);
+      } catch (const std::invalid_argument& e) {
+        r.Fail(*t.get("term"), "term", e.what());
+      }
+    }
+  if (accepts("fn_hz")) {
+    if (const auto v = r.NumberList("fn_hz")) {
+      for (double f : *v)
+        if (!(f > 0.0 && f <= 1000.0)) r.Fail(*t.get("fn_hz"), "fn_hz", fmt::format("{:g} Hz must be in (0, 1000]", f));
+      a.fn_hz = *v;
+    } else if (a.kind == AnalysisKind::kMarginCurve || a.kind == AnalysisKind::kMonteCarlo || a.kind == AnalysisKind::kVirtualRths) {
+      r.FailTable("needs fn_hz = [...] or {start, stop, count}");
+    }
+  }
+  auto check_names = [&](const char* key, const std::vector<std::string>& names, const std::regex& ok, const char* accepted_text) {
+    for (const auto& n : names)
+      if (!std::regex_match(n, ok)) r.Fail(*t.get(key), key, fmt::format("'{}' is not one of {}", n, accepted_text));
+  };
+  if (accepts("weights"))
+    if (const auto v = r.StringList("weights")) {
+      check_names("weights", *v, std::regex("paper|paper-smallest-real-part|envelope|fitted:[1-4]"),
+                  "paper, paper-smallest-real-part, envelope, fitted:N (N = 1..4)");
+      a.weights = *v;
+    }
+  if (accepts("compensators"))
+    if (const auto v = r.StringList("compensators")) {
+      check_names("compensators", *v, std::regex("none|lae|ic|plc"), "none, lae, ic, plc");
+      a.compensators = *v;
+    }
+  if (accepts("parametric")) a.parametric = r.Bool("parametric").value_or(a.parametric);
+  if (accepts("nominal")) a.nominal = r.Bool("nominal").value_or(a.nominal);
+  if (accepts("frequency_min_hz")) a.frequency_min_hz = r.Number("frequency_min_hz").value_or(a.frequency_min_hz);
+  if (accepts("frequency_max_hz")) a.frequency_max_hz = r.Number("frequency_max_hz").value_or(a.frequency_max_hz);
+  if (!(a.frequency_min_hz > 0.0 && a.frequency_max_hz > a.frequency_min_hz))
+    r.FailTable(fmt::format("frequency_min_hz = {:g} and frequency_max_hz = {:g}: need 0 < min < max", a.frequency_min_hz,
+                            a.frequency_max_hz));
+  if (accepts("points"))
+    if (const auto v = r.Integer("points")) {
+      if (*v < 10 || *v > 100000) r.Fail(*t.get("points"), "points", fmt::format("{} must be in [10, 100000]", *v));
+      a.points = static_cast<int>(*v);
+    }
+  if (accepts("samples"))
+    if (const auto v = r.Integer("samples")) {
+      if (*v < 1 || *v > 10000000) r.Fail(*t.get("samples"), "samples", fmt::format("{} must be in [1, 1e7]", *v));
+      a.samples = static_cast<int>(*v);
+    }
+  if (accepts("seed"))
+    if (const auto v = r.Integer("seed")) {
+      if (*v < 0) r.Fail(*t.get("seed"), "seed", fmt::format("{} must be >= 0", *v));
+      a.seed = static_cast<std::uint64_t>(*v);
+    }
+  if (accepts("ratios"))
+    if (const auto v = r.NumberList("ratios")) {
+      for (double p : *v)
+        if (!(p >= 0.0 && p <= 1.0)) r.Fail(*t.get("ratios"), "ratios", fmt::format("{:g} must be in [0, 1]", p));
+      a.ratios = *v;
+    }
+  if (accepts("ground_motion")) a.ground_motion = r.String("ground_motion").value_or("");
+  if (accepts("pga"))
+    if (const auto v = r.Number("pga")) {
+      if (!(*v > 0.0)) r.Fail(*t.get("pga"), "pga", fmt::format("{:g} m/s^2 must be > 0", *v));
+      a.pga = *v;
+    }
+  if (accepts("duration_s"))
+    if (const auto v = r.Number("duration_s")) {
+      if (!(*v >= 0.0)) r.Fail(*t.get("duration_s"), "duration_s", fmt::format("{:g} s must be >= 0", *v));
+      a.duration_s = *v;
+    }
+  if (accepts("effects")) a.effects = r.StringList("effects").value_or(std::vector<std::string>{});
+  r.Finish(accepted);
+  return a;
+}
+
+}  // namespace
+
+model::ServoModel ServoSpec::Model() const { return model::ServoModel::FromArray(coefficients, "servo '" + name + "'"); }
+
+std::string to_string(AnalysisKind kind) {
+  for (const auto& k : kKinds)
+    if (k.kind == kind) return k.name;
+  return "unknown";
+}
+
+std::vector<std::string> AnalysisKindNames() {
+  std::vector<std::string> out;
+  for (const auto& k : kKinds) out.emplace_back(k.name);
+  return out;
+}
+
+AnalysisKind ParseAnalysisKind(const std::string& text) {
+  for (const auto& k : kKinds)
+    if (text == k.name) return k.kind;
+  throw std::invalid_argument("analysis kind '" + text + "' is not one of " + Join(AnalysisKindNames()));
+}
+
+const ServoSpec& Study::Servo(const std::string& name) const {
+  for (const auto& s : servos)
+    if (s.name == name) return s;
+  std::vector<std::string> names;
+  for (const auto& s : servos) names.push_back(s.name);
+  throw std::invalid_argument("no [[servo]] named '" + name + "' (defined: " + (names.empty() ? "none" : Join(names)) + ")");
+}
+
+Study ParseStudy(const std::string& text, const std::string& file, const std::string& directory) {
+  toml::table root;
+  try {
+    root = toml::parse(text, file);
+  } catch (const toml::parse_error& e) {
+    throw std::invalid_argument(fmt::format("{}:{}: {}", file, e.source().begin.line, e.description()));
+  }
+  Study study;
+  study.file = file;
+  study.directory = directory;
+  TableReader top(root, "the top level", file);
+  if (const toml::node* n = top.Get("study")) {
+    TableReader r(RequireTable(*n, "study", file), "[study]", file);
+    study.title = r.String("title").value_or(study.title);
+    study.author = r.String("author").value_or("");
+    study.abstract = r.String("abstract").value_or("");
+    study.output = r.String("output").value_or("");
+    study.compile = r.Bool("compile").value_or(true);
+    study.template_file = r.String("template").value_or("");
+    r.Finish({"title", "author", "abstract", "output", "compile", "template"});
+  }
+  if (const toml::node* n = top.Get("defaults")) {
+    const toml::table& t = RequireTable(*n, "defaults", file);
+    TableReader r(t, "[defaults]", file);
+    if (const auto v = r.Number("damping_ratio")) {
+      if (!(*v > 0.0 && *v < 1.0)) r.Fail(*t.get("damping_ratio"), "damping_ratio", fmt::format("{:g} must be in (0, 1)", *v));
+      study.damping_ratio = *v;
+    }
+    if (const auto v = r.Number("sample_rate_hz")) {
+      if (!(*v > 0.0)) r.Fail(*t.get("sample_rate_hz"), "sample_rate_hz", fmt::format("{:g} Hz must be > 0", *v));
+      study.sample_rate_hz = *v;
+    }
+    if (const auto v = r.Integer("delay_steps")) {
+      if (*v < 1 || *v > 10000) r.Fail(*t.get("delay_steps"), "delay_steps", fmt::format("{} must be in [1, 10000]", *v));
+      study.delay_steps = static_cast<int>(*v);
+    }
+    r.Finish({"damping_ratio", "sample_rate_hz", "delay_steps"});
+  }
+  auto array_of_tables = [&](const char* key) -> const toml::array* {
+    const toml::node* n = top.Get(key);
+    if (!n) return nullptr;
+    const toml::array* a = n->as_array();
+    if (!a || !a->is_array_of_tables())
+      throw std::invalid_argument(fmt::format("{}:{}: key '{}': expected an array of tables [[{}]], got {}", file,
+                                              n->source().begin.line, key, key, TypeName(n->type())));
+    return a;
+  };
+  if (const toml::array* servos = array_of_tables("servo")) {
+    int i = 0;
+    for (const auto& node : *servos) {
+      ServoSpec s = ReadServo(*node.as_table(), file, i++);
+      for (const auto& other : study.servos)
+        if (other.name == s.name)
+          throw std::invalid_argument(fmt::format("{}:{}: [[servo]] name '{}' is defined twice", file, node.source().begin.line, s.name));
+      study.servos.push_back(std::move(s));
+    }
+  }
+  if (const toml::array* analyses = array_of_tables("analysis")) {
+    int i = 0;
+    for (const auto& node : *analyses) {
+      AnalysisSpec a = ReadAnalysis(*node.as_table(), file, i++, study);
+      for (const auto& other : study.analyses)
+        if (other.id == a.id)
+          throw std::invalid_argument(fmt::format("{}:{}: [[analysis]] id '{}' is used twice", file, node.source().begin.line, a.id));
+      study.analyses.push_back(std::move(a));
+    }
+  }
+  top.Finish({"study", "defaults", "servo", "analysis"});
+  if (study.analyses.empty()) throw std::invalid_argument(file + ": the study has no [[analysis]] table: nothing to do");
+  return study;
+}
+
+Study LoadStudy(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::invalid_argument("study file '" + path + "': cannot be opened");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string directory = std::filesystem::path(path).parent_path().string();
+  return ParseStudy(ss.str(), path, directory.empty() ? "." : directory);
+}
+
+}  // namespace rths::report

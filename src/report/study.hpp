@@ -1,0 +1,102 @@
+#pragma once
+/// @file
+/// Study files (TOML): what to analyse and which figures and tables to produce.
+///
+/// A study has a `[study]` table (title, author, abstract, output folder, compile), optional
+/// `[defaults]` (damping_ratio, sample_rate_hz, delay_steps), one `[[servo]]` table per servo
+/// model (name, preset or coefficients, uncertainty) and one `[[analysis]]` table per section of
+/// the report (kind, id, title, caption and the kind's own keys). LoadStudy rejects unknown keys
+/// and wrong types with the key's name, the file and the line.
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "model/servo_model.hpp"
+#include "model/structure.hpp"
+
+namespace rths::report {
+
+/// A `[[servo]]` table.
+struct ServoSpec {
+  std::string name;            ///< referenced by analyses (`servo = "NAME"`)
+  std::string preset;          ///< tang2018 | experimental, or empty when coefficients were given
+  std::array<double, 4> coefficients{};  ///< {a3, a2, a1, a0} of Eq. (1)
+  double uncertainty = 0.10;   ///< relative half-width of the parameter box (Eq. 13)
+  int delay_steps = 0;         ///< compensator design delay [samples]; 0 = the study default
+  double delay_s = 0.0;        ///< compensator design delay [s] when > 0 (LAE as is, IC/PLC rounded to steps)
+  bool estimate_delay = false; ///< design delay = the servo's phase delay at 20 Hz (Section 4.1; reproduces Eq. 17)
+  model::ServoModel Model() const;
+};
+
+/// What an analysis computes and how the report shows it.
+enum class AnalysisKind {
+  kServoResponse,   ///< Fig. 6: servo frequency response with the 16 vertices of the box
+  kPerturbations,   ///< Fig. 7: normalised perturbations, weights and the vertex envelope
+  kMarginCurve,     ///< Figs. 8, 10, 13, 17-19: nominal, robust (per weight) and exact parametric margins
+  kEquations,       ///< Eq. 13, 15 (and the compensators' Eqs. 17-20 when available) typeset from the symbolic model
+  kCompensators,    ///< Fig. 9: the compensators, discrete vs Tustin
+  kMonteCarlo,      ///< Table 1: Monte Carlo unstable probabilities beside the paper's
+  kVirtualRths,     ///< Figs. 14-16: virtual RTHS time histories
+  kIdentification,  ///< the measured-data loop: residuals, diagnosis, margins before and after
+  kReproduction,    ///< the reproduction table and the paper's contradictions
+  kSoftware,        ///< the software versions used
+};
+std::string to_string(AnalysisKind kind);
+/// Parses the `kind` key; throws std::invalid_argument listing the accepted kinds.
+AnalysisKind ParseAnalysisKind(const std::string& text);
+std::vector<std::string> AnalysisKindNames();
+
+/// An `[[analysis]]` table. Fields not used by the kind keep their defaults (LoadStudy rejects
+/// keys that the kind does not accept).
+struct AnalysisSpec {
+  AnalysisKind kind = AnalysisKind::kMarginCurve;
+  std::string id;               ///< file stem of its figure(s): [A-Za-z0-9_-]+, unique in the study
+  std::string title;            ///< section title (plain text, escaped for LaTeX)
+  std::string caption;          ///< figure caption / paragraph (plain text, escaped)
+  std::string servo;            ///< name of a [[servo]]
+  model::SpecimenTerm term = model::SpecimenTerm::kStiffness;
+  std::vector<double> fn_hz;    ///< natural frequencies [Hz] (array, or {start, stop, count})
+  std::vector<std::string> weights{"paper"};       ///< paper | envelope | fitted:N
+  std::vector<std::string> compensators{"none"};   ///< none | lae | ic | plc
+  bool parametric = true;       ///< also the exact parametric margin (Edge Theorem)
+  bool nominal = true;          ///< draw the nominal margin
+  double frequency_min_hz = 0.01;   ///< frequency axis of response figures [Hz]
+  double frequency_max_hz = 1000.0;
+  int points = 400;             ///< points of response figures
+  int samples = 10000;          ///< Monte Carlo samples per case
+  std::uint64_t seed = 1;       ///< Monte Carlo / noise seed
+  std::vector<double> ratios;   ///< specimen ratios of time histories
+  std::string ground_motion;    ///< AT2 file (relative to the study file, or with ${shared}/)
+  double pga = 1.0;             ///< peak ground acceleration [m/s^2]
+  double duration_s = 0.0;      ///< simulated duration [s]; 0 = the whole record
+  std::vector<std::string> effects;  ///< actuator effects of the "true actuator" (identification, virtual_rths)
+  int line = 0;                 ///< line of the table in the study file
+};
+
+/// A whole study.
+struct Study {
+  std::string file;             ///< the study file as given
+  std::string directory;        ///< folder of the study file (relative paths start here)
+  std::string title = "RTHS robust stability study";
+  std::string author;
+  std::string abstract;
+  std::string output;           ///< output folder; empty = reports/<file stem>
+  bool compile = true;          ///< compile report.tex with latexmk
+  std::string template_file;    ///< LaTeX template; empty = the built-in reports/template/report.tex
+  double damping_ratio = 0.02;  ///< structural damping ratio xi (Section 3.2)
+  double sample_rate_hz = 2000.0;  ///< controller rate [Hz] (Section 4.1)
+  int delay_steps = 24;         ///< default compensator delay [samples] (Section 4.1)
+  std::vector<ServoSpec> servos;
+  std::vector<AnalysisSpec> analyses;
+  const ServoSpec& Servo(const std::string& name) const;
+};
+
+/// Reads and validates a study file. Throws std::invalid_argument naming the file, the line and
+/// the key for a syntax error, an unknown key, a wrong type or an out-of-range value.
+Study LoadStudy(const std::string& path);
+/// The same from text (`file` names it in messages; relative paths start at `directory`).
+Study ParseStudy(const std::string& text, const std::string& file, const std::string& directory = ".");
+
+}  // namespace rths::report

@@ -1,0 +1,295 @@
+#include "report/study_runner.hpp"
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/Core>
+#include <boost/version.hpp>
+#include <fftw3.h>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <toml++/toml.h>
+
+#include "report/analyses_detail.hpp"
+#include "report/latex.hpp"
+#include "report/report_template.hpp"
+
+namespace rths::report {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::string Run(const std::string& command) {
+  std::string out;
+  if (FILE* p = popen(command.c_str(), "r")) {
+    char buf[512];
+    while (fgets(buf, sizeof buf, p)) out += buf;
+    pclose(p);
+  }
+  return out;
+}
+
+std::string FirstLine(const std::string& s) {
+  const auto n = s.find('\n');
+  return n == std::string::npos ? s : s.substr(0, n);
+}
+
+std::string ShellQuote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += (c == '\'') ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+bool OnPath(const std::string& exe) { return std::system(("command -v " + ShellQuote(exe) + " >/dev/null 2>&1").c_str()) == 0; }
+
+void WriteAtomically(const fs::path& path, const std::string& text) {
+  const fs::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    if (!f) throw std::runtime_error("cannot write " + tmp.string());
+    f << text;
+    if (!f) throw std::runtime_error("write failed: " + tmp.string());
+  }
+  fs::rename(tmp, path);
+}
+
+std::string ReadFile(const std::string& path, const std::string& what) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::invalid_argument(what + " '" + path + "': cannot be opened");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<std::pair<std::string, std::string>> SoftwareVersions(const StudyRunOptions& o) {
+  std::vector<std::pair<std::string, std::string>> v;
+  v.emplace_back("rths", RTHS_VERSION);
+  v.emplace_back("C++ compiler", __VERSION__);
+  v.emplace_back("Eigen", fmt::format("{}.{}.{}", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION));
+  v.emplace_back("GiNaC", RTHS_GINAC_VERSION);
+  v.emplace_back("Ipopt", RTHS_IPOPT_VERSION);
+  v.emplace_back("FFTW", fftw_version);
+  v.emplace_back("toml++", fmt::format("{}.{}.{}", TOML_LIB_MAJOR, TOML_LIB_MINOR, TOML_LIB_PATCH));
+  v.emplace_back("fmt", fmt::format("{}.{}.{}", FMT_VERSION / 10000, FMT_VERSION / 100 % 100, FMT_VERSION % 100));
+  v.emplace_back("nlohmann-json", fmt::format("{}.{}.{}", NLOHMANN_JSON_VERSION_MAJOR, NLOHMANN_JSON_VERSION_MINOR, NLOHMANN_JSON_VERSION_PATCH));
+  v.emplace_back("Boost (Iostreams, for gnuplot-iostream)", BOOST_LIB_VERSION);
+  const std::string gp = GnuplotVersion(o.gnuplot);
+  v.emplace_back("gnuplot", gp.empty() ? "not found" : gp);
+  const std::string tex = FirstLine(Run("pdflatex --version 2>/dev/null"));
+  v.emplace_back("TeX (pdflatex)", tex.empty() ? "not found" : tex);
+  std::string mk = Run(ShellQuote(o.latexmk) + " --version 2>/dev/null");
+  while (!mk.empty() && (mk.front() == '\n' || mk.front() == '\r')) mk.erase(mk.begin());
+  v.emplace_back("latexmk", mk.empty() ? "not found" : FirstLine(mk));
+  return v;
+}
+
+detail::Section SoftwareSection(const AnalysisSpec& a, const StudyRunOptions& o) {
+  detail::Section s;
+  s.latex = detail::Heading(a);
+  LatexTable t;
+  t.caption = "Software used to produce this report.";
+  t.header = {"component", "version"};
+  t.column_spec = "l>{\\raggedright\\arraybackslash}p{11cm}";
+  for (const auto& [k, v] : SoftwareVersions(o)) t.rows.push_back({EscapeLatex(k), EscapeLatex(v)});
+  t.rows.push_back({"modules in this build", EscapeLatex(fmt::format("compensation: {}, simulation: {}, identification: {}",
+                                                                     detail::HaveCompensation() ? "yes" : "no",
+#if RTHS_HAVE_SIMULATION
+                                                                     "yes",
+#else
+                                                                     "no",
+#endif
+#if RTHS_HAVE_IDENTIFICATION
+                                                                     "yes"
+#else
+                                                                     "no"
+#endif
+                                                                     ))});
+  s.latex += ToLatex(t);
+  s.note = "versions";
+  return s;
+}
+
+std::string Today() {
+  const std::time_t now = std::time(nullptr);
+  char buf[64];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d", std::gmtime(&now));
+  return buf;
+}
+
+}  // namespace
+
+void StudyRunOptions::Validate() const {
+  if (latexmk.empty()) throw std::invalid_argument("StudyRunOptions::latexmk is empty: name the latexmk executable");
+  if (gnuplot.empty()) throw std::invalid_argument("StudyRunOptions::gnuplot is empty: name the gnuplot executable");
+}
+
+std::string to_string(CompileStatus status) {
+  switch (status) {
+    case CompileStatus::kCompiled: return "compiled";
+    case CompileStatus::kSkipped: return "skipped";
+    case CompileStatus::kNoLatex: return "no_latex";
+    case CompileStatus::kFailed: return "failed";
+  }
+  return "unknown";
+}
+
+std::string StudySummary::BriefReport() const {
+  std::string r = has_reproduction ? fmt::format(", reproduction {}/{} agree", reproduction.agreeing(), reproduction.computed()) : "";
+  return fmt::format("study -> {}: {} analyses{}, analyses {:.2f} s, LaTeX {:.2f} s ({}), total {:.2f} s", output_dir, analyses.size(), r,
+                     analysis_time_s, latex_time_s, to_string(compile_status), total_time_s);
+}
+
+std::string StudySummary::FullReport() const {
+  std::string out = BriefReport() + "\n";
+  out += fmt::format("  {:<16} {:<16} {:>9}  {}\n", "analysis", "kind", "time [s]", "result");
+  for (const auto& a : analyses)
+    out += fmt::format("  {:<16} {:<16} {:>9.3f}  {}{}\n", a.id, a.kind, a.seconds, a.included ? "" : "LEFT OUT: ", a.note);
+  out += fmt::format("  {:<16} {:<16} {:>9.3f}  {}\n", "latex", "latexmk", latex_time_s, message);
+  return out;
+}
+
+StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
+  options.Validate();
+  const auto start = Clock::now();
+  StudySummary summary;
+  std::string out = options.output_dir;
+  if (out.empty()) out = study.output;
+  if (out.empty()) out = "reports/" + fs::path(study.file).stem().string();
+  const fs::path root = fs::absolute(out);
+  fs::create_directories(root / "figures");
+  fs::create_directories(root / "data");
+  summary.output_dir = out;
+  auto say = [&](const std::string& line) {
+    if (options.progress) *options.progress << "rths study: " << line << std::endl;
+  };
+  say(fmt::format("{} analyses from {} -> {}", study.analyses.size(), study.file, out));
+
+  detail::Context ctx;
+  ctx.study = &study;
+  ctx.out_dir = root.string();
+  ctx.figure_options.gnuplot = options.gnuplot;
+  ctx.progress = options.progress;
+  ReproductionInputs inputs;
+  std::vector<detail::Section> sections(study.analyses.size());
+  summary.analyses.resize(study.analyses.size());
+  auto run = [&](std::size_t i) {
+    const AnalysisSpec& a = study.analyses[i];
+    const auto t0 = Clock::now();
+    detail::Section s;
+    switch (a.kind) {
+      case AnalysisKind::kServoResponse: s = detail::ServoResponse(a, ctx); break;
+      case AnalysisKind::kPerturbations: s = detail::Perturbations(a, ctx); break;
+      case AnalysisKind::kMarginCurve: s = detail::MarginCurve(a, ctx); break;
+      case AnalysisKind::kEquations: s = detail::Equations(a, ctx); break;
+      case AnalysisKind::kCompensators: s = detail::Compensators(a, ctx); break;
+      case AnalysisKind::kMonteCarlo: s = detail::MonteCarlo(a, ctx, &inputs); break;
+      case AnalysisKind::kVirtualRths: s = detail::VirtualRths(a, ctx, &inputs); break;
+      case AnalysisKind::kIdentification: s = detail::Identification(a, ctx); break;
+      case AnalysisKind::kSoftware: s = SoftwareSection(a, options); break;
+      case AnalysisKind::kReproduction: {
+        ReproductionOptions ro;
+        ro.damping_ratio = study.damping_ratio;
+        ro.sample_rate_hz = study.sample_rate_hz;
+        summary.reproduction = ComputeReproduction(ro, inputs);
+        summary.has_reproduction = true;
+        s = detail::Reproduction(a, ctx, summary.reproduction);
+        break;
+      }
+    }
+    AnalysisRecord& rec = summary.analyses[i];
+    rec.id = a.id;
+    rec.kind = to_string(a.kind);
+    rec.seconds = Since(t0);
+    rec.files = s.files;
+    rec.included = s.included;
+    rec.note = s.note;
+    say(fmt::format("[{}/{}] {} ({}) {:.2f} s{}{}", i + 1, study.analyses.size(), a.id, rec.kind, rec.seconds,
+                    s.included ? "" : " LEFT OUT: ", s.included ? "" : s.note));
+    sections[i] = std::move(s);
+  };
+  // The reproduction uses the results of the other analyses (Table 1, the virtual RTHS): it runs last.
+  for (std::size_t i = 0; i < study.analyses.size(); ++i)
+    if (study.analyses[i].kind != AnalysisKind::kReproduction) run(i);
+  for (std::size_t i = 0; i < study.analyses.size(); ++i)
+    if (study.analyses[i].kind == AnalysisKind::kReproduction) run(i);
+  summary.analysis_time_s = Since(start);
+
+  std::string body;
+  for (const auto& s : sections) body += s.latex + "\n\\clearpage\n";
+  const std::string templ = study.template_file.empty()
+                                ? std::string(DefaultReportTemplate())
+                                : ReadFile((fs::path(study.directory) / study.template_file).string(), "template");
+  const std::string tex = FillTemplate(templ, {{"TITLE", EscapeLatex(study.title)},
+                                               {"AUTHOR", EscapeLatex(study.author)},
+                                               {"DATE", Today()},
+                                               {"STUDY_FILE", EscapeLatex(study.file)},
+                                               {"ABSTRACT", EscapeLatex(study.abstract)},
+                                               {"RTHS_VERSION", RTHS_VERSION},
+                                               {"BODY", body}});
+  summary.tex_file = "report.tex";
+  WriteAtomically(root / summary.tex_file, tex);
+
+  const auto latex_start = Clock::now();
+  const std::string by_hand = fmt::format("cd {} && latexmk -pdf report.tex", out);
+  if (!(options.compile && study.compile)) {
+    summary.compile_status = CompileStatus::kSkipped;
+    summary.message = "LaTeX not run; to compile: " + by_hand;
+  } else if (!OnPath(options.latexmk)) {
+    summary.compile_status = CompileStatus::kNoLatex;
+    summary.message = "latexmk not found: report.tex, figures and data are written; install TeX (scripts/install-deps) and run: " + by_hand;
+  } else {
+    say("latexmk report.tex");
+    fs::remove(root / "report.pdf");
+    const std::string cmd = fmt::format("cd {} && {} -pdf -interaction=nonstopmode -halt-on-error -file-line-error report.tex > latexmk.log 2>&1",
+                                        ShellQuote(root.string()), ShellQuote(options.latexmk));
+    const int rc = std::system(cmd.c_str());
+    if (rc == 0 && fs::exists(root / "report.pdf")) {
+      summary.compile_status = CompileStatus::kCompiled;
+      summary.pdf_file = "report.pdf";
+      summary.message = "report.pdf written";
+    } else {
+      summary.compile_status = CompileStatus::kFailed;
+      summary.message = "latexmk failed (see " + out + "/report.log and latexmk.log); to retry: " + by_hand;
+    }
+  }
+  summary.latex_time_s = Since(latex_start);
+  summary.total_time_s = Since(start);
+
+  nlohmann::json j;
+  j["study"] = study.file;
+  j["output_dir"] = out;
+  j["tex_file"] = summary.tex_file;
+  j["pdf_file"] = summary.pdf_file;
+  j["compile_status"] = to_string(summary.compile_status);
+  j["message"] = summary.message;
+  j["analysis_time_s"] = summary.analysis_time_s;
+  j["latex_time_s"] = summary.latex_time_s;
+  j["total_time_s"] = summary.total_time_s;
+  for (const auto& a : summary.analyses)
+    j["analyses"].push_back({{"id", a.id}, {"kind", a.kind}, {"time_s", a.seconds}, {"included", a.included}, {"note", a.note}, {"files", a.files}});
+  if (summary.has_reproduction)
+    for (const auto& r : summary.reproduction.rows)
+      j["reproduction"].push_back({{"id", r.claim.id},
+                                   {"section", r.claim.section},
+                                   {"paper", r.claim.printed},
+                                   {"ours", r.computed ? nlohmann::json(r.ours) : nlohmann::json(nullptr)},
+                                   {"ours_text", r.ours_text},
+                                   {"agrees", r.AgreementText()},
+                                   {"reading", r.reading}});
+  WriteAtomically(root / "summary.json", j.dump(2) + "\n");
+  say(summary.BriefReport());
+  if (summary.compile_status != CompileStatus::kCompiled) say(summary.message);
+  return summary;
+}
+
+}  // namespace rths::report

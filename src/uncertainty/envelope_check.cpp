@@ -1,0 +1,127 @@
+#include "uncertainty/envelope_check.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+namespace rths::uncertainty {
+
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+
+std::vector<double> LogGridHz(double lo_hz, double hi_hz, int points_per_decade) {
+  const double decades = std::log10(hi_hz / lo_hz);
+  const int n = std::max(2, static_cast<int>(std::ceil(decades * points_per_decade)) + 1);
+  std::vector<double> f(n);
+  for (int i = 0; i < n; ++i) f[i] = lo_hz * std::pow(10.0, decades * i / (n - 1));
+  return f;
+}
+
+void RequireRange(double lo, double hi, int ppd, const std::string& what) {
+  if (!(std::isfinite(lo) && std::isfinite(hi) && lo > 0.0 && hi > lo))
+    throw std::invalid_argument(fmt::format("{} frequency range [{:g}, {:g}] Hz: must satisfy 0 < low < high", what, lo, hi));
+  if (ppd < 2) throw std::invalid_argument(fmt::format("{} points_per_decade = {}: must be >= 2", what, ppd));
+}
+
+}  // namespace
+
+void InteriorCheckOptions::Validate() const {
+  if (samples < 1) throw std::invalid_argument(fmt::format("InteriorCheckOptions::samples = {} must be >= 1", samples));
+  RequireRange(frequency_low_hz, frequency_high_hz, points_per_decade, "InteriorCheckOptions");
+  if (!(relative_tolerance >= 0.0))
+    throw std::invalid_argument(fmt::format("InteriorCheckOptions::relative_tolerance = {:g} must be >= 0", relative_tolerance));
+}
+
+InteriorCheckSummary CheckEnvelopeInterior(const model::ParameterBox& box, const InteriorCheckOptions& options) {
+  options.Validate();
+  if (!(box.relative_half_width() > 0.0))
+    throw std::invalid_argument(fmt::format("uncertainty (box relative half-width) = {:g}: must be in (0, 1)", box.relative_half_width()));
+  const auto start = std::chrono::steady_clock::now();
+  std::mt19937_64 generator(options.seed);
+  const auto plants = box.UniformSamples(static_cast<std::size_t>(options.samples), generator);
+  InteriorCheckSummary s;
+  s.samples = options.samples;
+  s.seed = options.seed;
+  const auto freqs = LogGridHz(options.frequency_low_hz, options.frequency_high_hz, options.points_per_decade);
+  s.frequencies = static_cast<int>(freqs.size());
+  for (double f : freqs) {
+    const double w = kTwoPi * f;
+    const double r = VertexEnvelope(box, w).value;
+    double worst = 0.0;
+    std::size_t at = 0;
+    for (std::size_t k = 0; k < plants.size(); ++k) {
+      const double v = NormalizedPerturbation(box.nominal(), plants[k], w);
+      if (v > worst) {
+        worst = v;
+        at = k;
+      }
+    }
+    if (worst > r * (1.0 + options.relative_tolerance)) {
+      EnvelopeExcess e;
+      e.frequency_hz = f;
+      e.envelope = r;
+      e.interior = worst;
+      e.excess = worst - r;
+      e.relative_excess = worst / r - 1.0;
+      e.plant = plants[at].coefficients();
+      if (e.relative_excess > s.max_relative_excess) {
+        s.max_relative_excess = e.relative_excess;
+        s.max_relative_excess_frequency_hz = f;
+      }
+      s.exceedances.push_back(e);
+    }
+  }
+  s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return s;
+}
+
+std::string InteriorCheckSummary::BriefReport() const {
+  if (vertices_suffice())
+    return fmt::format("vertex envelope not exceeded by {} interior samples (seed {}) at {} frequencies", samples, seed, frequencies);
+  return fmt::format("vertex envelope exceeded at {} of {} frequencies by {} interior samples (seed {}); worst {:.4g} % at {:.4g} Hz",
+                     exceedances.size(), frequencies, samples, seed, 100.0 * max_relative_excess,
+                     max_relative_excess_frequency_hz);
+}
+
+std::string InteriorCheckSummary::FullReport() const {
+  std::ostringstream out;
+  out << BriefReport() << "\n";
+  if (!exceedances.empty()) {
+    out << fmt::format("{:>12}  {:>12}  {:>12}  {:>10}\n", "f [Hz]", "envelope", "interior", "excess [%]");
+    for (const auto& e : exceedances)
+      out << fmt::format("{:>12.5g}  {:>12.6g}  {:>12.6g}  {:>10.4f}\n", e.frequency_hz, e.envelope, e.interior,
+                         100.0 * e.relative_excess);
+  }
+  return out.str();
+}
+
+Figure7Data MakeFigure7Data(const model::ParameterBox& box, const std::vector<Weight>& weights, double low_hz,
+                            double high_hz, int points_per_decade) {
+  RequireRange(low_hz, high_hz, points_per_decade, "Fig. 7");
+  Figure7Data d;
+  d.frequency_hz = LogGridHz(low_hz, high_hz, points_per_decade);
+  const auto vertices = box.Vertices();
+  d.vertex_perturbations.assign(vertices.size(), std::vector<double>(d.frequency_hz.size()));
+  d.envelope.assign(d.frequency_hz.size(), 0.0);
+  for (const auto& w : weights) {
+    d.weight_names.push_back(w.name());
+    d.weight_magnitudes.emplace_back(d.frequency_hz.size());
+  }
+  for (std::size_t i = 0; i < d.frequency_hz.size(); ++i) {
+    const double w = kTwoPi * d.frequency_hz[i];
+    for (std::size_t v = 0; v < vertices.size(); ++v) {
+      d.vertex_perturbations[v][i] = NormalizedPerturbation(box.nominal(), vertices[v], w);
+      d.envelope[i] = std::max(d.envelope[i], d.vertex_perturbations[v][i]);
+    }
+    for (std::size_t k = 0; k < weights.size(); ++k) d.weight_magnitudes[k][i] = weights[k].Magnitude(w);
+  }
+  return d;
+}
+
+}  // namespace rths::uncertainty

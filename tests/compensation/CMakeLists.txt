@@ -1,0 +1,1 @@
+rths_test(compensation DEPS rths_compensation rths_stability)

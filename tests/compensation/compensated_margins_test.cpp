@@ -1,0 +1,97 @@
+// Acceptance tests of issue 3: the compensated margins of Fig. 10 / Section 4.3 and Section 5.2,
+// with the compensators built from their formulas and placed in the loop as Tustin equivalents.
+
+#include <catch2/catch.hpp>
+
+#include <vector>
+
+#include "compensation/compensator.hpp"
+#include "stability/margin_curve.hpp"
+#include "uncertainty/weight_spec.hpp"
+
+using namespace rths;
+using compensation::CompensatorKind;
+
+namespace {
+
+stability::MarginCurveSummary Curve(const model::ServoModel& servo, CompensatorKind kind, int delay_steps,
+                                    const std::string& weight_spec, const std::vector<double>& fn_hz, bool robust) {
+  compensation::CompensatorOptions o;
+  o.kind = kind;
+  o.delay_steps = delay_steps;
+  const auto c = compensation::MakeCompensator(o);
+  const model::ParameterBox box(servo, 0.10);  // Eq. 13: +/- 10 %
+  const auto weight = uncertainty::MakeWeight(weight_spec, box);
+  stability::MarginCurveOptions options;
+  options.natural_frequencies_hz = fn_hz;
+  options.compute_robust = robust;
+  options.compute_parametric = false;
+  return stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight,
+                                       kind == CompensatorKind::kNone ? std::nullopt : std::optional<lti::TransferFunction>(c.continuous()),
+                                       compensation::to_string(kind), options);
+}
+
+std::vector<double> Range(double from, double to, double step) {
+  std::vector<double> out;
+  for (double f = from; f <= to + 1e-9; f += step) out.push_back(f);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("Fig. 10 nominal: LAE allows the whole stiffness from 0 to 20 Hz, PLC >= IC, both below 0.8 above 8 Hz") {
+  const auto servo = model::ServoModel::Preset("tang2018");  // Eq. 12, 24 steps at 2000 Hz
+  const auto fn = Range(0.5, 20.0, 0.5);
+  const auto lae = Curve(servo, CompensatorKind::kLae, 24, "envelope", fn, false);
+  const auto ic = Curve(servo, CompensatorKind::kIc, 24, "envelope", fn, false);
+  const auto plc = Curve(servo, CompensatorKind::kPlc, 24, "envelope", fn, false);
+  const auto none = Curve(servo, CompensatorKind::kNone, 24, "envelope", fn, false);
+  for (std::size_t i = 0; i < fn.size(); ++i) {
+    INFO("fn = " << fn[i] << " Hz: none " << none.points[i].nominal.ratio << " LAE " << lae.points[i].nominal.ratio << " IC "
+                 << ic.points[i].nominal.ratio << " PLC " << plc.points[i].nominal.ratio);
+    CHECK(lae.points[i].nominal.ratio == 1.0);  // "the entire stiffness ... from 0 Hz to 20 Hz"
+    CHECK(plc.points[i].nominal.ratio >= ic.points[i].nominal.ratio);  // "PLC performs slightly better than IC"
+    CHECK(ic.points[i].nominal.ratio >= none.points[i].nominal.ratio);  // compensation helps (stiffness term)
+    if (fn[i] > 8.0) {  // "decreases significantly when the natural frequency is larger than 8 Hz"
+      CHECK(ic.points[i].nominal.ratio < 0.8);
+      CHECK(plc.points[i].nominal.ratio < 0.8);
+    }
+  }
+}
+
+TEST_CASE("Fig. 10 robust (vertex envelope): all three allow 100 % below 1.8 Hz and LAE stays above 10 % at 20 Hz") {
+  const auto servo = model::ServoModel::Preset("tang2018");
+  // NOTES.md: Section 4.3's statements hold with the worst-case vertex envelope as the weight.
+  std::vector<double> fn = Range(0.2, 1.8, 0.2);
+  fn.push_back(20.0);
+  for (auto kind : {CompensatorKind::kLae, CompensatorKind::kIc, CompensatorKind::kPlc}) {
+    const auto curve = Curve(servo, kind, 24, "envelope", fn, true);
+    for (const auto& p : curve.points) {
+      REQUIRE(p.robust);
+      INFO(compensation::to_string(kind) << " fn = " << p.fn_hz << " Hz: robust " << p.robust->ratio);
+      if (p.fn_hz <= 1.8) CHECK(p.robust->ratio == 1.0);
+    }
+    if (kind == CompensatorKind::kLae) CHECK(curve.points.back().robust->ratio > 0.10);
+  }
+}
+
+TEST_CASE("Section 5.2 (Eq. 22, 18 steps): p = 0.20 is robustly stable at 5 Hz, and at 15 Hz it lies between robust and nominal for IC and PLC") {
+  const auto servo = model::ServoModel::Preset("experimental");
+  constexpr double kTestedRatio = 0.20;  // the stiffness ratio of the experiment
+  for (auto kind : {CompensatorKind::kLae, CompensatorKind::kIc, CompensatorKind::kPlc}) {
+    const auto curve = Curve(servo, kind, 18, "paper", {5.0, 15.0}, true);
+    const auto& at5 = curve.points[0];
+    const auto& at15 = curve.points[1];
+    INFO(compensation::to_string(kind) << ": 5 Hz robust " << at5.robust->ratio << ", 15 Hz robust " << at15.robust->ratio
+                                       << " nominal " << at15.nominal.ratio);
+    CHECK(kTestedRatio < at5.robust->ratio);
+    if (kind != CompensatorKind::kLae) {
+      CHECK(at15.robust->ratio < kTestedRatio);
+      CHECK(kTestedRatio < at15.nominal.ratio);
+    }
+  }
+  // Without compensation the nominal margin at 5 Hz is 0.15 (Section 5.2, printed to two figures).
+  constexpr double kPrinted = 0.005;
+  const auto none = Curve(servo, CompensatorKind::kNone, 18, "paper", {5.0}, false);
+  CHECK_THAT(none.points[0].nominal.ratio, Catch::Matchers::WithinAbs(0.15, kPrinted));
+}

@@ -1,0 +1,59 @@
+#include "identification/closed_loop_scenario.hpp"
+
+#include <catch2/catch.hpp>
+
+#ifdef RTHS_HAVE_SIMULATION
+#include "simulation/ground_motion.hpp"
+#include "simulation/virtual_rths.hpp"
+#endif
+
+using namespace rths;
+using namespace rths::identification;
+
+TEST_CASE("Closing the loop: an undeclared delay makes p = 0.14 at 5 Hz unsafe and identification predicts it") {
+  const ClosedLoopScenarioOptions options;  // Eq. 22, 5 Hz stiffness, p = 0.14, 2 ms delay, 120 s record
+  const auto s = RunClosedLoopScenario(options);
+  INFO(s.BriefReport() << "\n" << s.identification.diagnosis.evidence);
+  CHECK(s.model_says_stable);  // Eq. 22 alone: margin 0.148 > 0.14 (Section 5.2's prediction)
+  CHECK(s.truly_unstable);
+  REQUIRE(s.identification.diagnosis.effect.kind == model::EffectKind::kTransportDelay);
+  CHECK(s.augmented_predicts_instability);
+  // The augmented model's margin is the true actuator's within the delay's uncertainty: a 3 %
+  // error on 2 ms moves the 5 Hz margin by well under 0.005.
+  constexpr double kMarginAgreement = 0.005;
+  CHECK_THAT(s.augmented_margin, Catch::Matchers::WithinAbs(s.true_margin, kMarginAgreement));
+}
+
+TEST_CASE("The delay's Pade order converges: margins with order n and n + 2 agree") {
+  const auto servo = model::ServoModel::Preset("experimental");
+  const auto delay = model::ActuatorEffect::Parse("transport_delay:delay_s=0.004");
+  LoopScenario a, b;
+  a.pade_order = AutomaticPadeOrder(0.004);
+  b.pade_order = a.pade_order + 2;
+  // Differences of Pade orders beyond the automatic one are at the level of the crossing search.
+  constexpr double kPadeConvergence = 1e-6;
+  CHECK_THAT(ComputeLoopMargins(servo, {delay}, a).nominal.ratio,
+             Catch::Matchers::WithinAbs(ComputeLoopMargins(servo, {delay}, b).nominal.ratio, kPadeConvergence));
+}
+
+#ifdef RTHS_HAVE_SIMULATION
+TEST_CASE("The virtual RTHS with the true actuator goes unstable at p = 0.14, as the augmented model predicts") {
+  const auto servo = model::ServoModel::Preset("experimental");
+  simulation::GroundMotionOptions g;
+  g.pad_s = 10.0;
+  const auto excitation = simulation::PrepareGroundMotion(simulation::HarmonicGroundMotion(0.5, 2.0, 4.0, 2000.0), g);
+  simulation::VirtualRthsOptions o;
+  o.structure = model::Structure{5.0, 0.02};
+  o.term = model::SpecimenTerm::kStiffness;
+  o.ratio = 0.14;
+  o.effects = {model::ActuatorEffect::Parse("transport_delay:delay_s=0.002")};
+  const simulation::VirtualRths with_delay(servo, excitation, o);
+  const auto run = with_delay.Run();
+  INFO(run.BriefReport());
+  CHECK_FALSE(run.stable);
+  // Below the augmented model's margin (0.12) the same true actuator is stable.
+  const auto safe = with_delay.Run(0.10);
+  INFO(safe.BriefReport());
+  CHECK(safe.stable);
+}
+#endif

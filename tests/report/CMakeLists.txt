@@ -1,0 +1,1 @@
+rths_test(report DEPS rths_report)

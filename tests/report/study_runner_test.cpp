@@ -1,0 +1,194 @@
+#include "report/study_runner.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include <catch2/catch.hpp>
+
+#include <unistd.h>
+
+#include "model/rths_loop.hpp"
+#include "report/paper_reference.hpp"
+#include "stability/margins.hpp"
+#include "uncertainty/weight.hpp"
+
+using namespace rths;
+using namespace rths::report;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string Slurp(const std::string& command) {
+  std::string out;
+  if (FILE* p = popen(command.c_str(), "r")) {
+    char buf[4096];
+    std::size_t n;
+    while ((n = fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+    pclose(p);
+  }
+  return out;
+}
+
+std::string FirstLine(const fs::path& p) {
+  std::ifstream f(p);
+  std::string line;
+  std::getline(f, line);
+  return line;
+}
+
+/// The agreement column of the reproduction row of `id` in pdftotext -layout output: the first
+/// of yes / no / n/a after the id on its line; empty when the row is missing.
+std::string AgreementInPdf(const std::string& text, const std::string& id) {
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto at = line.find(id);
+    if (at == std::string::npos) continue;
+    const std::string rest = line.substr(at + id.size());
+    if (!rest.empty() && rest[0] != ' ') continue;  // a longer id with this prefix
+    std::istringstream tokens(rest);
+    std::string t;
+    while (tokens >> t)
+      if (t == "yes" || t == "no" || t == "n/a") return t;
+    return "?";
+  }
+  return "";
+}
+
+/// Agreement with a printed value at its printed precision: half a unit of the last digit.
+bool RoundsTo(double ours, double printed, double unit) { return std::fabs(ours - printed) <= 0.5 * unit + 1e-9 * std::fabs(printed); }
+
+double Nominal(const char* preset, model::SpecimenTerm term, double fn) {
+  const model::RthsLoop loop({fn, 0.02}, term, model::ServoModel::Preset(preset));
+  return stability::ComputeNominalMargin(loop.Affine()).ratio;
+}
+double RobustPaperWeight(const char* preset, model::SpecimenTerm term, double fn) {
+  const auto servo = model::ServoModel::Preset(preset);
+  const model::RthsLoop loop({fn, 0.02}, term, servo);
+  return stability::ComputeRobustMargin(loop, uncertainty::PaperWeight(servo)).ratio;
+}
+
+struct PaperRun {
+  fs::path out;
+  StudySummary summary;
+  std::string text;  // pdftotext -layout of report.pdf
+};
+
+const PaperRun& RunPaperOnce() {
+  static const PaperRun run = [] {
+    PaperRun r;
+    // One folder per process: ctest runs the test cases of this executable in parallel.
+    r.out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("paper_study-" + std::to_string(::getpid()));
+    fs::remove_all(r.out);
+    const Study study = LoadStudy(std::string(RTHS_SOURCE_DIR) + "/studies/paper.toml");
+    StudyRunOptions o;
+    o.output_dir = r.out.string();
+    r.summary = RunStudy(study, o);
+    if (r.summary.compile_status == CompileStatus::kCompiled)
+      r.text = Slurp("pdftotext -layout '" + (r.out / "report.pdf").string() + "' -");
+    return r;
+  }();
+  return run;
+}
+
+}  // namespace
+
+TEST_CASE("The paper study produces a PDF whose text holds every reproduction row") {
+  const PaperRun& run = RunPaperOnce();
+  REQUIRE(run.summary.compile_status == CompileStatus::kCompiled);
+  REQUIRE(fs::file_size(run.out / "report.pdf") > 10000);
+  REQUIRE(!run.text.empty());
+  for (const auto& claim : PaperClaims()) {
+    INFO(claim.id);
+    CHECK(AgreementInPdf(run.text, claim.id) != "");
+    CHECK(AgreementInPdf(run.text, claim.id) != "?");
+  }
+  CHECK(run.text.find("Where the paper contradicts itself") != std::string::npos);
+  CHECK(run.text.find("Software versions") != std::string::npos);
+}
+
+TEST_CASE("The PDF's agreement column matches agreement computed here from the toolkit") {
+  const PaperRun& run = RunPaperOnce();
+  REQUIRE(!run.text.empty());
+  const auto eq12 = model::ServoModel::Preset("tang2018");
+  std::map<std::string, bool> expected;
+  // Eq. 13 prints the box bounds of Eq. 12 to four significant digits.
+  expected["eq13_a3_min"] = RoundsTo(0.9 * eq12.a3(), 643.1, 0.1);
+  expected["eq13_a0_max"] = RoundsTo(1.1 * eq12.a0(), 6.225e9, 0.001e9);
+  // Eq. 15 prints p = 221.11.
+  expected["eq15_pole"] = RoundsTo(uncertainty::PaperWeightPole(eq12, uncertainty::PaperWeightPoleRule::kLeastDampedPair), 221.11, 0.01);
+  // Section 5.2 prints p_kn = 0.15 and p_ku = 0.11 for Eq. 22 at 5 Hz.
+  expected["s52_nominal_5hz"] = RoundsTo(Nominal("experimental", model::SpecimenTerm::kStiffness, 5.0), 0.15, 0.01);
+  expected["s52_robust_5hz"] = RoundsTo(RobustPaperWeight("experimental", model::SpecimenTerm::kStiffness, 5.0), 0.11, 0.01);
+  // Section 6.1: more than 63 % of the mass at 20 Hz (nominal); Section 6.2: more than 76 % of the damping at 20 Hz (robust).
+  expected["s61_mass_nominal_20hz"] = Nominal("tang2018", model::SpecimenTerm::kMass, 20.0) > 0.63;
+  expected["s62_damping_robust_20hz"] = RobustPaperWeight("tang2018", model::SpecimenTerm::kDamping, 20.0) > 0.76;
+  // Section 3.2: less than 10 % of the stiffness above 6 Hz (nominal, Eq. 12).
+  double max_above_6 = 0.0;
+  for (double fn = 6.0; fn <= 20.0; fn += 0.5) max_above_6 = std::max(max_above_6, Nominal("tang2018", model::SpecimenTerm::kStiffness, fn));
+  expected["s32_below_10pct_above_6hz"] = max_above_6 < 0.10;
+  for (const auto& [id, agrees] : expected) {
+    INFO(id);
+    CHECK(AgreementInPdf(run.text, id) == (agrees ? "yes" : "no"));
+  }
+}
+
+TEST_CASE("Each figure of the paper study exists with its CSV's expected columns") {
+  const PaperRun& run = RunPaperOnce();
+  const fs::path fig = run.out / "figures";
+  const std::map<std::string, std::string> header_starts = {
+      {"fig06_servo_response", "frequency_hz,vertex00_magnitude_db,vertex00_phase_deg,"},
+      {"fig07_perturbations", "frequency_hz,vertex00_db,"},
+      {"fig08_stiffness", "fn_hz,nominal_none,robust_paper_none,parametric_none,robust_envelope_none"},
+      {"fig17_mass", "fn_hz,nominal_none,robust_paper_none,parametric_none,robust_envelope_none"},
+      {"fig19_damping", "fn_hz,nominal_none,robust_paper_none,parametric_none,robust_envelope_none"},
+  };
+  for (const auto& [id, header] : header_starts) {
+    INFO(id);
+    for (const char* ext : {".csv", ".gp", ".tex", ".pdf", ".png"}) {
+      REQUIRE(fs::exists(fig / (id + ext)));
+      CHECK(fs::file_size(fig / (id + ext)) > 0);
+    }
+    CHECK(FirstLine(fig / (id + ".csv")).rfind(header, 0) == 0);
+  }
+  CHECK(FirstLine(fig / "fig07_perturbations.csv").find("envelope_db,weight_paper_db") != std::string::npos);
+  CHECK(FirstLine(fig / "fig06_servo_response.csv").find("nominal_magnitude_db,nominal_phase_deg") != std::string::npos);
+  for (const auto& a : run.summary.analyses) {
+    INFO(a.id);
+    for (const auto& f : a.files) CHECK(fs::file_size(run.out / f) > 0);
+  }
+}
+
+TEST_CASE("Without latexmk the study still writes the .tex, figures and data and says how to compile") {
+  const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("no_latex-" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const Study study = ParseStudy(R"(
+[study]
+title = "No TeX here & 100 % escaped"
+[[servo]]
+name = "eq12"
+preset = "tang2018"
+[[analysis]]
+kind = "margin_curve"
+id = "k"
+fn_hz = [1, 5, 10]
+parametric = false
+)",
+                                 "inline.toml");
+  StudyRunOptions o;
+  o.output_dir = out.string();
+  o.latexmk = "/nonexistent/latexmk";
+  const StudySummary s = RunStudy(study, o);
+  CHECK(s.compile_status == CompileStatus::kNoLatex);
+  CHECK_THAT(s.message, Catch::Contains("latexmk -pdf report.tex"));
+  CHECK(fs::exists(out / "report.tex"));
+  CHECK(fs::exists(out / "figures" / "k.csv"));
+  CHECK(fs::exists(out / "summary.json"));
+  std::ifstream tex(out / "report.tex");
+  const std::string t((std::istreambuf_iterator<char>(tex)), std::istreambuf_iterator<char>());
+  CHECK(t.find("No TeX here \\& 100 \\% escaped") != std::string::npos);
+}

@@ -1,0 +1,102 @@
+#include "report/study.hpp"
+
+#include <stdexcept>
+#include <string>
+
+#include <catch2/catch.hpp>
+
+using namespace rths::report;
+
+namespace {
+
+const char* kSmall = R"(
+[study]
+title = "small"
+
+[[servo]]
+name = "lab"
+coefficients = [714.5, 3.393e5, 6.469e7, 5.659e9]
+
+[[analysis]]
+kind = "margin_curve"
+id = "k"
+term = "mass"
+fn_hz = { start = 1, stop = 20, count = 20 }
+weights = ["paper", "envelope"]
+)";
+
+std::string ErrorOf(const std::string& text) {
+  try {
+    ParseStudy(text, "lab.toml");
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST_CASE("A small study is read with its servo, term, range and weights") {
+  const Study s = ParseStudy(kSmall, "lab.toml");
+  CHECK(s.title == "small");
+  REQUIRE(s.servos.size() == 1);
+  CHECK(s.servos[0].coefficients[0] == 714.5);
+  REQUIRE(s.analyses.size() == 1);
+  const auto& a = s.analyses[0];
+  CHECK(a.kind == AnalysisKind::kMarginCurve);
+  CHECK(a.servo == "lab");  // the only servo is the default
+  CHECK(a.term == rths::model::SpecimenTerm::kMass);
+  REQUIRE(a.fn_hz.size() == 20);
+  CHECK(a.fn_hz.front() == 1.0);
+  CHECK(a.fn_hz.back() == 20.0);
+  CHECK(a.weights == std::vector<std::string>{"paper", "envelope"});
+  CHECK(a.line == 9);
+}
+
+TEST_CASE("A study with a typo in a key fails naming the key, the file and its line") {
+  std::string text = kSmall;
+  text.replace(text.find("weights ="), 7, "wieghts");
+  const std::string e = ErrorOf(text);
+  CHECK_THAT(e, Catch::Contains("'wieghts'"));
+  CHECK_THAT(e, Catch::Contains("lab.toml:14:"));
+  CHECK_THAT(e, Catch::Contains("accepted:"));
+}
+
+TEST_CASE("A key of the wrong type fails naming the key, the file and its line") {
+  std::string text = kSmall;
+  text.replace(text.find("term = \"mass\""), 13, "term = 3");
+  const std::string e = ErrorOf(text);
+  CHECK_THAT(e, Catch::Contains("lab.toml:12:"));
+  CHECK_THAT(e, Catch::Contains("'term'"));
+  CHECK_THAT(e, Catch::Contains("expected a string"));
+}
+
+TEST_CASE("A key valid for another kind is unknown for this one") {
+  std::string text = kSmall;
+  text += "samples = 10\n";
+  CHECK_THAT(ErrorOf(text), Catch::Contains("unknown key 'samples'") && Catch::Contains("lab.toml:15:"));
+}
+
+TEST_CASE("Out-of-range values, unknown names and syntax errors are rejected with the line") {
+  std::string a = kSmall;
+  a.replace(a.find("term = \"mass\""), 13, "term = \"mas\"");
+  CHECK_THAT(ErrorOf(a), Catch::Contains("lab.toml:12:") && Catch::Contains("stiffness"));
+  std::string b = kSmall;
+  b.replace(b.find("count = 20"), 10, "count = 1");
+  CHECK_THAT(ErrorOf(b), Catch::Contains("count = 1 must be in [2, 100000]"));
+  std::string c = kSmall;
+  c.replace(c.find("\"envelope\""), 10, "\"fitted:7\"");
+  CHECK_THAT(ErrorOf(c), Catch::Contains("'fitted:7'"));
+  CHECK_THAT(ErrorOf("[study\ntitle = 1\n"), Catch::Contains("lab.toml:1:"));
+  CHECK_THAT(ErrorOf("[[servo]]\nname = \"a\"\npreset = \"nope\"\n[[analysis]]\nkind = \"software\"\nid = \"s\"\n"),
+             Catch::Contains("lab.toml:3:") && Catch::Contains("'preset'"));
+  CHECK_THAT(ErrorOf("[[analysis]]\nkind = \"margin_curve\"\nid = \"x\"\nservo = \"missing\"\nfn_hz = [1]\n"),
+             Catch::Contains("no [[servo]] named 'missing'"));
+}
+
+TEST_CASE("The shipped studies load") {
+  for (const char* f : {"paper.toml", "experimental.toml", "closed_loop.toml"}) {
+    INFO(f);
+    CHECK_NOTHROW(LoadStudy(std::string(RTHS_SOURCE_DIR) + "/studies/" + f));
+  }
+}

@@ -1,0 +1,1 @@
+rths_test(simulation DEPS rths_simulation)
