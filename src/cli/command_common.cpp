@@ -108,7 +108,7 @@ void RemoveTimings(nlohmann::json& j) {
   if (j.is_object()) {
     for (auto it = j.begin(); it != j.end();) {
       const std::string& key = it.key();
-      if (key.size() >= 7 && key.compare(key.size() - 7, 7, "_time_s") == 0) {
+      if ((key.size() >= 7 && key.compare(key.size() - 7, 7, "_time_s") == 0) || key == "threads") {
         it = j.erase(it);
       } else {
         RemoveTimings(*it);
@@ -131,12 +131,27 @@ void WriteJson(const std::string& path, const nlohmann::json& json) {
   WriteFileAtomically(path, copy.dump(2) + "\n");
 }
 
+std::string PrintableLine(const std::string& text, std::size_t max_length) {
+  // Messages may quote the content of a user's file: bytes that are not printable ASCII (a binary
+  // file, another encoding) are shown as '?', line breaks as spaces, and the line is cut.
+  std::string out;
+  for (unsigned char c : text) {
+    if (out.size() >= max_length) {
+      out += "...";
+      break;
+    }
+    out += (c == '\n' || c == '\r' || c == '\t') ? ' ' : (c >= 0x20 && c < 0x7f) ? static_cast<char>(c) : '?';
+  }
+  return out;
+}
+
 int RunMain(int argc, const char* const* argv) {
   CLI::App app{"rths: robust stability analysis of real-time hybrid simulation"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "rths 0.1.0");
-  app.add_flag("--no-timings", OmitTimings(),
-               "leave every *_time_s field out of the JSON, so that the same inputs give byte-identical files");
+  app.add_flag("--reproducible", OmitTimings(),
+               "leave out of the JSON what depends on the run, not the inputs (every *_time_s field, the thread "
+               "count), so that the same inputs give byte-identical files");
   std::function<void()> action;
   std::vector<std::pair<CLI::App*, std::function<void()>>> actions;
   for (const auto& c : AllCommands()) {
@@ -152,17 +167,21 @@ int RunMain(int argc, const char* const* argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::cerr << "rths: " << e.what() << "\n";
+    std::cerr << "rths: " << PrintableLine(e.what()) << "\n";
     return 2;
   }
   try {
     for (auto& [sub, run] : actions)
       if (sub->parsed()) run();
   } catch (const std::invalid_argument& e) {
-    std::cerr << "rths: " << e.what() << "\n";
+    std::cerr << "rths: " << PrintableLine(e.what()) << "\n";
+    return 2;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // Paths come from the user: a folder that cannot be created or written is bad input.
+    std::cerr << "rths: " << PrintableLine(e.what()) << "\n";
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "rths: internal error: " << e.what() << "\n";
+    std::cerr << "rths: internal error: " << PrintableLine(e.what()) << "\n";
     return 1;
   }
   return 0;

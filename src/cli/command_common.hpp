@@ -37,7 +37,8 @@ model::ServoModel ParseServo(const std::string& servo, const std::string& preset
 /// partial file; "-" writes to stdout.
 void WriteFileAtomically(const std::string& path, const std::string& text);
 /// Writes JSON (indented by 2) to `path` (see WriteFileAtomically). With the top-level flag
-/// `rths --no-timings`, every field whose name ends in `_time_s` is left out (determinism).
+/// `rths --reproducible`, every field whose name ends in `_time_s` (wall-clock times) and the
+/// `threads` field are left out, so that equal inputs give byte-identical files.
 void WriteJson(const std::string& path, const nlohmann::json& json);
 
 /// One subcommand: its name registers it, `add` declares its flags on the CLI11 subcommand and
@@ -46,6 +47,10 @@ struct Command {
   std::string name;
   std::function<std::function<void()>(CLI::App&)> add;
 };
+
+/// One line for stderr: non-printable bytes as '?', line breaks as spaces, at most
+/// `max_length` characters.
+std::string PrintableLine(const std::string& text, std::size_t max_length = 400);
 
 /// Runs the `rths` program: parses argv, runs the chosen subcommand. Returns the exit status:
 /// 0 on success, 2 on bad input (one line on stderr), 1 on an internal failure.

@@ -94,7 +94,13 @@ void RunIdentify(const IdentifyFlags& f) {
     throw UsageError(std::string("identify: ") + e.what());
   }
   const identification::MeasuredData data = identification::ReadMeasuredData(f.data, columns);
-  const identification::IdentificationSummary s = identification::Identify(data, o);
+  const identification::IdentificationSummary s = [&] {
+    try {
+      return identification::Identify(data, o);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError("--data " + f.data + ": " + e.what());
+    }
+  }();
   const auto& d = s.diagnosis;
   nlohmann::json params = nlohmann::json::object(), ci = nlohmann::json::object(), sd = nlohmann::json::object();
   for (const auto& [name, value] : d.effect.params) {
@@ -144,7 +150,7 @@ void RunIdentify(const IdentifyFlags& f) {
   out["residual_tests"] = {
       {"before", {{"whiteness", CorrelationJson(s.time_before.whiteness)}, {"input_correlation", CorrelationJson(s.time_before.input_correlation)}}},
       {"after", {{"whiteness", CorrelationJson(s.time_after.whiteness)}, {"input_correlation", CorrelationJson(s.time_after.input_correlation)}}}};
-  out["seconds"] = s.seconds;
+  out["solve_time_s"] = s.seconds;
   if (!f.report.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(f.report, ec);

@@ -39,7 +39,7 @@ void RunStudyCommand(const StudyFlags& f) {
                         {"latex_time_s", s.latex_time_s},
                         {"total_time_s", s.total_time_s}};
     for (const auto& a : s.analyses)
-      j["analyses"].push_back({{"id", a.id}, {"kind", a.kind}, {"time_s", a.seconds}, {"included", a.included}, {"note", a.note}});
+      j["analyses"].push_back({{"id", a.id}, {"kind", a.kind}, {"run_time_s", a.seconds}, {"included", a.included}, {"note", a.note}});
     if (s.has_reproduction) {
       j["reproduction"] = {{"computed", s.reproduction.computed()},
                            {"agreeing", s.reproduction.agreeing()},

@@ -31,6 +31,10 @@ void RunVirtualLab(const VirtualLabFlags& f) {
     }
   }
   identification::VirtualLabOptions lab = f.lab;
+  if (!(lab.duration_s > 0.0) || !std::isfinite(lab.duration_s))
+    throw UsageError(fmt::format("--duration = {:g} s: must be finite and > 0", lab.duration_s));
+  if (!(lab.sample_rate_hz > 0.0) || !std::isfinite(lab.sample_rate_hz))
+    throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be finite and > 0", lab.sample_rate_hz));
   try {
     lab.signal = identification::ParseSignalKind(f.signal);
     lab.Validate();

@@ -1,5 +1,7 @@
 #include "report/study_runner.hpp"
 
+#include <unistd.h>
+
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -165,9 +167,26 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
   std::string out = options.output_dir;
   if (out.empty()) out = study.output;
   if (out.empty()) out = "reports/" + fs::path(study.file).stem().string();
-  const fs::path root = fs::absolute(out);
-  fs::create_directories(root / "figures");
-  fs::create_directories(root / "data");
+  // Everything is written into a staging folder beside the output folder, which replaces the
+  // output folder only when the study has run through: a failed study leaves nothing half-written.
+  const fs::path final_root = fs::absolute(out);
+  const fs::path root = final_root.string() + ".partial-" + std::to_string(::getpid());
+  {
+    std::error_code ec;
+    fs::remove_all(root, ec);
+    fs::create_directories(root / "figures", ec);
+    if (!ec) fs::create_directories(root / "data", ec);
+    if (ec)
+      throw std::invalid_argument(fmt::format("output folder '{}': cannot be written ({})", out, ec.message()));
+  }
+  struct StagingGuard {
+    fs::path path;
+    bool keep = false;
+    ~StagingGuard() {
+      std::error_code ec;
+      if (!keep) fs::remove_all(path, ec);
+    }
+  } staging{root};
   summary.output_dir = out;
   auto say = [&](const std::string& line) {
     if (options.progress) *options.progress << "rths study: " << line << std::endl;
@@ -276,7 +295,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
   j["latex_time_s"] = summary.latex_time_s;
   j["total_time_s"] = summary.total_time_s;
   for (const auto& a : summary.analyses)
-    j["analyses"].push_back({{"id", a.id}, {"kind", a.kind}, {"time_s", a.seconds}, {"included", a.included}, {"note", a.note}, {"files", a.files}});
+    j["analyses"].push_back({{"id", a.id}, {"kind", a.kind}, {"run_time_s", a.seconds}, {"included", a.included}, {"note", a.note}, {"files", a.files}});
   if (summary.has_reproduction)
     for (const auto& r : summary.reproduction.rows)
       j["reproduction"].push_back({{"id", r.claim.id},
@@ -287,6 +306,13 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
                                    {"agrees", r.AgreementText()},
                                    {"reading", r.reading}});
   WriteAtomically(root / "summary.json", j.dump(2) + "\n");
+  {
+    std::error_code ec;
+    fs::remove_all(final_root, ec);
+    fs::rename(root, final_root, ec);
+    if (ec) throw std::invalid_argument(fmt::format("output folder '{}': cannot be replaced ({})", out, ec.message()));
+    staging.keep = true;
+  }
   say(summary.BriefReport());
   if (summary.compile_status != CompileStatus::kCompiled) say(summary.message);
   return summary;

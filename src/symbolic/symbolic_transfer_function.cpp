@@ -77,11 +77,81 @@ std::string ToText(const GiNaC::ex& e) {
   return out.str();
 }
 
-std::string ToLatex(const GiNaC::ex& e) {
+std::string RawLatex(const GiNaC::ex& e) {
   std::ostringstream out;
   out << GiNaC::latex << e;
   return out.str();
 }
+
+// GiNaC orders the terms of sums and the factors of products by hash values that can differ from
+// run to run. The LaTeX is printed here in a canonical order instead (numbers first, then the
+// other pieces sorted by their text), so the same expression always prints the same way.
+std::string CanonicalLatex(const GiNaC::ex& e) {
+  if (GiNaC::is_a<GiNaC::add>(e)) {
+    std::vector<std::string> terms;
+    for (std::size_t i = 0; i < e.nops(); ++i) terms.push_back(CanonicalLatex(e.op(i)));
+    std::sort(terms.begin(), terms.end(), [](const std::string& a, const std::string& b) {
+      const std::string x = a[0] == '-' ? a.substr(1) : a, y = b[0] == '-' ? b.substr(1) : b;
+      return x != y ? x < y : a < b;
+    });
+    std::string out;
+    for (const auto& t : terms) out += out.empty() ? t : (t[0] == '-' ? t : "+" + t);
+    return out;
+  }
+  if (GiNaC::is_a<GiNaC::mul>(e)) {
+    GiNaC::ex number = 1;
+    std::vector<std::string> factors;
+    for (std::size_t i = 0; i < e.nops(); ++i) {
+      const GiNaC::ex f = e.op(i);
+      if (GiNaC::is_a<GiNaC::numeric>(f)) {
+        number *= f;
+      } else {
+        std::string t = CanonicalLatex(f);
+        if (GiNaC::is_a<GiNaC::add>(f)) t = "\\left(" + t + "\\right)";
+        factors.push_back(t);
+      }
+    }
+    std::sort(factors.begin(), factors.end());
+    std::string body;
+    for (const auto& f : factors) body += (body.empty() ? "" : " ") + f;
+    if (number == 1) return body;
+    if (number == -1) return "-" + body;
+    return RawLatex(number) + " " + body;
+  }
+  if (GiNaC::is_a<GiNaC::power>(e)) {
+    const GiNaC::ex base = e.op(0);
+    std::string b = CanonicalLatex(base);
+    if (!GiNaC::is_a<GiNaC::symbol>(base) && !GiNaC::is_a<GiNaC::numeric>(base)) b = "\\left(" + b + "\\right)";
+    return b + "^{" + CanonicalLatex(e.op(1)) + "}";
+  }
+  return RawLatex(e);
+}
+
+// A polynomial in x printed in descending powers, each coefficient in canonical order.
+std::string PolynomialLatex(const GiNaC::ex& poly, const GiNaC::symbol& x) {
+  const GiNaC::ex e = poly.expand();
+  const std::string xs = RawLatex(x);
+  std::string out;
+  for (int k = e.degree(x); k >= 0; --k) {
+    const GiNaC::ex c = e.coeff(x, k).expand();
+    if (c.is_zero()) continue;
+    std::string cs = CanonicalLatex(c);
+    const bool sum = GiNaC::is_a<GiNaC::add>(c);
+    std::string term;
+    if (k == 0) {
+      term = cs;
+    } else {
+      const std::string xp = k == 1 ? xs : xs + "^{" + std::to_string(k) + "}";
+      if (c == 1) term = xp;
+      else if (c == -1) term = "-" + xp;
+      else term = (sum ? "\\left(" + cs + "\\right)" : cs) + " " + xp;
+    }
+    out += out.empty() ? term : (term[0] == '-' ? term : "+" + term);
+  }
+  return out.empty() ? "0" : out;
+}
+
+std::string ToLatex(const GiNaC::ex& e) { return CanonicalLatex(e.expand()); }
 
 std::vector<std::string> Merge(std::vector<std::string> a, const std::vector<std::string>& b) {
   for (const auto& x : b)
@@ -192,7 +262,7 @@ std::vector<std::string> SymbolicTransferFunction::DenominatorCoefficientsLatex(
 
 std::string SymbolicTransferFunction::Latex() const {
   const GiNaC::symbol x = Symbol(variable_);
-  return "\\frac{" + ToLatex(impl_->num.expand().collect(x)) + "}{" + ToLatex(impl_->den.expand().collect(x)) + "}";
+  return "\\frac{" + PolynomialLatex(impl_->num, x) + "}{" + PolynomialLatex(impl_->den, x) + "}";
 }
 
 std::string SymbolicTransferFunction::Text() const { return "(" + ToText(impl_->num) + ")/(" + ToText(impl_->den) + ")"; }

@@ -1,0 +1,192 @@
+// The bad-input table of every subcommand: each malformed input gives exit status 2, one line on
+// stderr that names the input, and no output file.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "cli_test_support.hpp"
+
+namespace fs = std::filesystem;
+using rths::test::RunRths;
+
+namespace {
+
+struct Case {
+  std::string args;    // everything after `rths`
+  std::string needle;  // what the one line on stderr must name
+};
+
+void Write(const fs::path& p, const std::string& text) {
+  std::ofstream out(p, std::ios::binary);
+  out << text;
+}
+
+std::string Binary(std::size_t n, unsigned seed) {
+  std::mt19937 gen(seed);
+  std::string s(n, '\0');
+  for (auto& c : s) c = static_cast<char>(gen() & 0xff);
+  return s;
+}
+
+// Makes the malformed files of the table in `dir`.
+void MakeFiles(const fs::path& dir) {
+  const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_dt002.at2";
+  std::ifstream in(gm, std::ios::binary);
+  std::string at2((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  Write(dir / "empty.at2", "");
+  Write(dir / "truncated.at2", at2.substr(0, 600));
+  Write(dir / "binary.at2", Binary(4096, 1));
+  Write(dir / "huge.at2", "h\nh\nh\nNPTS=  3, DT= .01 SEC\n" + std::string(8 << 20, '7'));
+  Write(dir / "nan.at2", "h\nh\nh\nNPTS=  3, DT= .01 SEC\n0.1 nan 0.2\n");
+  Write(dir / "zero_dt.at2", "h\nh\nh\nNPTS=  3, DT= .00 SEC\n0.1 0.3 0.2\n");
+  std::string csv = "time,command,measured\n";
+  for (int i = 0; i < 5000; ++i) csv += std::to_string(i / 1024.0) + "," + (i == 77 ? "nan" : std::to_string(std::sin(i * 0.1))) + ",0.5\n";
+  Write(dir / "nan.csv", csv);
+  std::string inf = "time,command,measured\n";
+  for (int i = 0; i < 5000; ++i) inf += std::to_string(i / 1024.0) + ",1," + (i == 900 ? "inf" : "0.5") + "\n";
+  Write(dir / "inf.csv", inf);
+  std::string jitter = "time,command,measured\n";
+  for (int i = 0; i < 5000; ++i) jitter += std::to_string(i / 1024.0 + (i == 2000 ? 0.0004 : 0.0)) + ",1,0.5\n";
+  Write(dir / "nonuniform.csv", jitter);
+  std::string backwards = "time,command,measured\n";
+  for (int i = 0; i < 5000; ++i) backwards += std::to_string((i == 3000 ? 2000 : i) / 1024.0) + ",1,0.5\n";
+  Write(dir / "nonmonotonic.csv", backwards);
+  Write(dir / "missing.csv", "time,command\n0,1\n0.001,2\n");
+  Write(dir / "empty.csv", "");
+  Write(dir / "binary.csv", Binary(4096, 2));
+  std::string quiet = "time,command,measured\n";
+  for (int i = 0; i < 8192; ++i) quiet += std::to_string(i / 1024.0) + ",0,0\n";
+  Write(dir / "no_energy.csv", quiet);
+  Write(dir / "typo.toml", "[study]\ntitle = \"t\"\n\n[[servo]]\nname = \"s\"\npreset = \"tang2018\"\nuncertanty = 0.1\n");
+  Write(dir / "wrong_type.toml", "[study]\ntitle = 3\n");
+  Write(dir / "binary.toml", Binary(4096, 3));
+  Write(dir / "empty_analyses.toml", "[study]\ntitle = \"t\"\n[[servo]]\nname = \"s\"\npreset = \"nonsense\"\n");
+}
+
+}  // namespace
+
+TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line and no output file") {
+  const fs::path dir = rths::test::ScratchDir("bad_input_table");
+  MakeFiles(dir);
+  const std::string d = dir.string() + "/";
+  const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
+  const std::string sim = "simulate --servo-preset experimental --term stiffness --fn 5 --ratio 0.1 ";
+  const std::vector<Case> cases = {
+      // compensator
+      {"compensator --kind lae --delay-steps 0", "--delay-steps"},
+      {"compensator --kind lae --delay-steps x", "--delay-steps"},
+      {"compensator --kind magic --delay-steps 24", "--kind"},
+      {"compensator --kind lae --delay-steps 24 --sample-rate -5", "--sample-rate"},
+      {"compensator --kind lae --delay-steps 24 --sample-rate nan", "--sample-rate"},
+      {"compensator --kind lae --delay -1", "--delay"},
+      {"compensator --kind lae --delay-steps 24 --beta 0.7", "beta"},
+      {"compensator --kind lae --delay-steps 24 --gamma 0.2", "gamma"},
+      {"compensator --kind plc --delay-steps 24 --w1 0.1 --w2 5", "unstable"},
+      {"compensator --kind lae", "--delay"},
+      // weight
+      {"weight --servo-preset tang2018 --order 5", "--order"},
+      {"weight --servo-preset tang2018 --order 0", "--order"},
+      {"weight --servo-preset tang2018 --band 100:0.1", "--band"},
+      {"weight --servo-preset tang2018 --band 1:1", "--band"},
+      {"weight --servo-preset tang2018 --uncertainty 1", "--uncertainty"},
+      {"weight --servo 1,1,10,100", "right half-plane"},
+      // montecarlo
+      {"montecarlo --servo-preset tang2018 --fn 5 --ratio 1.5", "--ratio"},
+      {"montecarlo --servo-preset tang2018 --fn 5 --ratio abc", "--ratio"},
+      {"montecarlo --servo-preset tang2018 --fn 5 --ratio 0.1 --samples 0", "--samples"},
+      {"montecarlo --servo-preset tang2018 --fn 5 --ratio 0.1 --distribution weird", "distribution"},
+      {"montecarlo --servo-preset tang2018 --fn -5 --ratio 0.1", "--fn"},
+      {"montecarlo --servo-preset tang2018 --fn 5 --ratio 0.1 --term shear", "--term"},
+      {"montecarlo --table1 --servo-preset tang2018 --weight fitted:9", "fitted"},
+      // simulate
+      {sim + "--ground-motion " + d + "empty.at2", "empty.at2"},
+      {sim + "--ground-motion " + d + "truncated.at2", "truncated.at2"},
+      {sim + "--ground-motion " + d + "binary.at2", "binary.at2"},
+      {sim + "--ground-motion " + d + "huge.at2", "huge.at2"},
+      {sim + "--ground-motion " + d + "nan.at2", "nan.at2"},
+      {sim + "--ground-motion " + d + "zero_dt.at2", "zero_dt.at2"},
+      {sim + "--ground-motion " + d + "missing.at2", "missing.at2"},
+      {"simulate --servo-preset experimental --term stiffness --fn 5 --ratio 1.2 --ground-motion " + gm, "--ratio"},
+      {"simulate --servo-preset experimental --term stiffness --fn 0 --ratio 0.1 --ground-motion " + gm, "fn"},
+      {sim + "--ground-motion " + gm + " --sample-rate 10", "sample rate"},
+      {sim + "--ground-motion " + gm + " --pga -1", "pga"},
+      {sim + "--ground-motion " + gm + " --effect warp:x=1", "--effect"},
+      {sim + "--ground-motion " + gm + " --effect transport_delay:delay_s=-1", "delay_s"},
+      {sim + "--ground-motion " + gm + " --scheme euler", "--scheme"},
+      // identify
+      {"identify --data " + d + "nan.csv", "nan.csv"},
+      {"identify --data " + d + "inf.csv", "inf.csv"},
+      {"identify --data " + d + "nonuniform.csv", "nonuniform.csv"},
+      {"identify --data " + d + "nonmonotonic.csv", "nonmonotonic.csv"},
+      {"identify --data " + d + "missing.csv", "measured"},
+      {"identify --data " + d + "empty.csv", "empty.csv"},
+      {"identify --data " + d + "binary.csv", "binary.csv"},
+      {"identify --data " + d + "no_energy.csv", "no_energy.csv"},
+      {"identify --data " + d + "absent.csv", "absent.csv"},
+      // virtual-lab
+      {"virtual-lab --servo-preset tang2018 --duration -1", "--duration"},
+      {"virtual-lab --servo-preset tang2018 --effect gain_error:gain=abc", "--effect"},
+      {"virtual-lab --servo-preset tang2018 --sample-rate 0", "--sample-rate"},
+      // study
+      {"study " + d + "typo.toml", "uncertanty"},
+      {"study " + d + "wrong_type.toml", "title"},
+      {"study " + d + "binary.toml", "binary.toml"},
+      {"study " + d + "empty_analyses.toml", "nonsense"},
+      {"study " + d + "absent.toml", "absent.toml"},
+  };
+  for (const auto& c : cases) {
+    const fs::path out = dir / "out.json";
+    const fs::path csv = dir / "out.csv";
+    std::string args = c.args + " --json " + out.string();
+    if (c.args.rfind("virtual-lab", 0) == 0) args = c.args + " --out " + csv.string();
+    if (c.args.rfind("study", 0) == 0) args = c.args + " --out " + (dir / "study_out").string() + " --json " + out.string();
+    INFO(args);
+    const auto r = RunRths(args);
+    INFO("stderr: " << r.err);
+    CHECK(r.status == 2);
+    CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+    CHECK_THAT(r.err, Catch::Contains(c.needle));
+    CHECK_FALSE(fs::exists(out));
+    CHECK_FALSE(fs::exists(csv));
+    CHECK_FALSE(fs::exists(dir / "study_out"));
+  }
+}
+
+TEST_CASE("A study whose output folder cannot be written fails with exit status 2 and leaves nothing") {
+  const fs::path dir = rths::test::ScratchDir("study_unwritable");
+  const auto r = RunRths("study " + std::string(RTHS_SOURCE_DIR) + "/studies/closed_loop.toml --out /proc/rths-cannot-write-here --quiet");
+  CHECK(r.status == 2);
+  CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+  CHECK_THAT(r.err, Catch::Contains("/proc/rths-cannot-write-here"));
+}
+
+TEST_CASE("The same inputs give byte-identical JSON across runs and thread counts") {
+  const fs::path dir = rths::test::ScratchDir("determinism");
+  const std::vector<std::string> commands = {
+      "margin --servo-preset tang2018 --term all --fn 1,7 --weight envelope",
+      "montecarlo --servo-preset tang2018 --fn 5 --ratio nominal --samples 3000 --seed 11",
+      "compensator --kind plc --delay-steps 24",
+      "weight --servo-preset experimental --order 1",
+  };
+  int k = 0;
+  for (const auto& c : commands) {
+    std::string first;
+    for (int threads : {1, 2, 4}) {
+      const fs::path out = dir / ("out" + std::to_string(k++) + ".json");
+      const std::string t = c.rfind("montecarlo", 0) == 0 ? " --threads " + std::to_string(threads) : "";
+      const auto r = RunRths("--reproducible " + c + t + " --json " + out.string());
+      REQUIRE(r.status == 0);
+      const std::string text = rths::test::ReadAll(out);
+      REQUIRE_FALSE(text.empty());
+      CHECK(text.find("_time_s") == std::string::npos);
+      CHECK(text.find("\"threads\"") == std::string::npos);
+      if (first.empty()) first = text;
+      INFO(c << " threads " << threads);
+      CHECK(text == first);
+    }
+  }
+}
