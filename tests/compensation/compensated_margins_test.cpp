@@ -6,7 +6,9 @@
 #include <vector>
 
 #include "compensation/compensator.hpp"
+#include "lti/stability_tests.hpp"
 #include "stability/margin_curve.hpp"
+#include "stability/sampled_data_margin.hpp"
 #include "uncertainty/weight_spec.hpp"
 
 using namespace rths;
@@ -94,4 +96,36 @@ TEST_CASE("Section 5.2 (Eq. 22, 18 steps): p = 0.20 is robustly stable at 5 Hz, 
   constexpr double kPrinted = 0.005;
   const auto none = Curve(servo, CompensatorKind::kNone, 18, "paper", {5.0}, false);
   CHECK_THAT(none.points[0].nominal.ratio, Catch::Matchers::WithinAbs(0.15, kPrinted));
+}
+
+TEST_CASE("A PLC with poles just inside the unit circle is analysed, and one just outside is refused") {
+  // W1 z^2 + W2 z + 1 has complex poles of modulus 1/sqrt(W1) when W2^2 < 4 W1.
+  compensation::CompensatorOptions near;
+  near.kind = CompensatorKind::kPlc;
+  near.delay_steps = 24;
+  near.w1 = 1.002;  // |z| = 0.9990
+  near.w2 = 1.0;
+  const auto c = compensation::MakeCompensator(near);
+  CHECK(c.is_stable());
+  const auto servo = model::ServoModel::Preset("tang2018");
+  for (double fn : {2.0, 10.0}) {
+    const model::RthsLoop loop({fn, 0.02}, model::SpecimenTerm::kStiffness, servo, c.continuous());
+    const auto tustin = stability::ComputeNominalMargin(loop.Affine());
+    INFO("fn " << fn << " Tustin margin " << tustin.ratio);
+    CHECK(tustin.ratio >= 0.0);
+    CHECK(tustin.ratio <= 1.0);
+    const auto sd = stability::BuildSampledDataLoop({fn, 0.02}, model::SpecimenTerm::kStiffness, servo, c.discrete());
+    const auto m = stability::ComputeSampledDataMargin(sd);
+    INFO("sampled-data margin " << m.ratio);
+    CHECK(m.ratio >= 0.0);
+    CHECK(m.ratio <= 1.0);
+    // Never a false "stable" just past the margin.
+    if (m.limited) CHECK_FALSE(lti::IsSchur(sd.a + sd.b * (m.ratio * (1.0 + 1e-6))));
+    CHECK(lti::IsSchur(sd.a + sd.b * (m.ratio * (1.0 - 1e-6))));
+  }
+  compensation::CompensatorOptions outside = near;
+  outside.w1 = 0.998;  // |z| = 1.0010
+  CHECK_THROWS_WITH(compensation::MakeCompensator(outside), Catch::Contains("unstable"));
+  outside.allow_unstable = true;
+  CHECK_FALSE(compensation::MakeCompensator(outside).is_stable());
 }
