@@ -356,7 +356,7 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
   };
   std::string env_text, w_text;
   const double full_env = robust_full_until(env, &env_text);
-  const double full_w = robust_full_until(w, &w_text);
+  robust_full_until(w, &w_text);  // the Eq. 15 W reading goes into the text only
   rows.SetHolds("s43_robust_full_below_1p8", full_env >= 1.8, full_env, "100 % up to: " + env_text + " Hz",
                 fmt::format("robust, envelope weight; with Eq. 15 W: {} Hz", w_text));
   const double lae20_env = MarginsAt(servo, SpecimenTerm::kStiffness, 20.0, xi, c_lae, &env).robust;
