@@ -82,6 +82,12 @@ GroundMotion ParseAt2(std::istream& in, const std::string& source) {
   if (npts <= 0)
     throw std::invalid_argument(fmt::format("AT2 file {}: NPTS = {} in header line 4: the record is empty (need NPTS >= 1)",
                                             source, npts));
+  // strtol saturates at LONG_MAX; a record of more than 1e8 samples (11 days at 100 Hz) is not a
+  // ground motion, and reserving it would fail.
+  constexpr long kMaxPoints = 100000000;
+  if (npts > kMaxPoints)
+    throw std::invalid_argument(fmt::format("AT2 file {}: NPTS = '{}' in header line 4: must be at most {}", source,
+                                            m_npts[1].str(), kMaxPoints));
   GroundMotion motion;
   motion.source = source;
   motion.time_step_s = dt;

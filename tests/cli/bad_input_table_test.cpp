@@ -43,6 +43,7 @@ void MakeFiles(const fs::path& dir) {
   Write(dir / "huge.at2", "h\nh\nh\nNPTS=  3, DT= .01 SEC\n" + std::string(8 << 20, '7'));
   Write(dir / "nan.at2", "h\nh\nh\nNPTS=  3, DT= .01 SEC\n0.1 nan 0.2\n");
   Write(dir / "zero_dt.at2", "h\nh\nh\nNPTS=  3, DT= .00 SEC\n0.1 0.3 0.2\n");
+  Write(dir / "huge_npts.at2", "h\nh\nh\nNPTS= 99999999999999999999999, DT= .01 SEC\n0.1\n");  // found by fuzz_at2
   std::string csv = "time,command,measured\n";
   for (int i = 0; i < 5000; ++i) csv += std::to_string(i / 1024.0) + "," + (i == 77 ? "nan" : std::to_string(std::sin(i * 0.1))) + ",0.5\n";
   Write(dir / "nan.csv", csv);
@@ -109,6 +110,7 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {sim + "--ground-motion " + d + "huge.at2", "huge.at2"},
       {sim + "--ground-motion " + d + "nan.at2", "nan.at2"},
       {sim + "--ground-motion " + d + "zero_dt.at2", "zero_dt.at2"},
+      {sim + "--ground-motion " + d + "huge_npts.at2", "NPTS"},
       {sim + "--ground-motion " + d + "missing.at2", "missing.at2"},
       {"simulate --servo-preset experimental --term stiffness --fn 5 --ratio 1.2 --ground-motion " + gm, "--ratio"},
       {"simulate --servo-preset experimental --term stiffness --fn 0 --ratio 0.1 --ground-motion " + gm, "fn"},
