@@ -338,7 +338,8 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
     spec.y = {{TermAxis(a.term), TermAxisLatex(a.term)}, true, 0.01, 1.2};
   else
     spec.y = {{TermAxis(a.term), TermAxisLatex(a.term)}, false, 0.0, 1.05};
-  spec.legend = "top right";
+  // Stiffness curves fall to the bottom right; mass and damping curves stay in the upper half.
+  spec.legend = a.term == model::SpecimenTerm::kStiffness ? "top right" : "bottom left";
   const int fc = spec.data.AddColumn("fn_hz", a.fn_hz);
   stability::MarginCurveOptions opt;
   opt.natural_frequencies_hz = a.fn_hz;
