@@ -162,8 +162,10 @@ std::string DrawCommands(const FigureSpec& spec, const std::string& csv, bool la
   return out;
 }
 
-void WriteTextFile(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
+}  // namespace
+
+void WriteTextFile(const std::string& path, const std::string& text) {
+  const fs::path tmp = path + ".tmp";
   {
     std::ofstream f(tmp, std::ios::binary);
     if (!f) throw std::runtime_error("cannot write " + tmp.string());
@@ -172,8 +174,6 @@ void WriteTextFile(const fs::path& path, const std::string& text) {
   }
   fs::rename(tmp, path);
 }
-
-}  // namespace
 
 void WriteCsv(const std::string& path, const FigureData& data) {
   std::ostringstream out;

@@ -19,6 +19,7 @@
 #include <toml++/toml.h>
 
 #include "report/analyses_detail.hpp"
+#include "report/figure.hpp"
 #include "report/latex.hpp"
 #include "report/report_template.hpp"
 
@@ -54,16 +55,6 @@ std::string ShellQuote(const std::string& s) {
 
 bool OnPath(const std::string& exe) { return std::system(("command -v " + ShellQuote(exe) + " >/dev/null 2>&1").c_str()) == 0; }
 
-void WriteAtomically(const fs::path& path, const std::string& text) {
-  const fs::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw std::runtime_error("cannot write " + tmp.string());
-    f << text;
-    if (!f) throw std::runtime_error("write failed: " + tmp.string());
-  }
-  fs::rename(tmp, path);
-}
 
 std::string ReadFile(const std::string& path, const std::string& what) {
   std::ifstream in(path, std::ios::binary);
@@ -256,7 +247,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
                                                {"RTHS_VERSION", RTHS_VERSION},
                                                {"BODY", body}});
   summary.tex_file = "report.tex";
-  WriteAtomically(root / summary.tex_file, tex);
+  WriteTextFile((root / summary.tex_file).string(), tex);
 
   const auto latex_start = Clock::now();
   const std::string by_hand = fmt::format("cd {} && latexmk -pdf report.tex", out);
@@ -305,7 +296,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
                                    {"ours_text", r.ours_text},
                                    {"agrees", r.AgreementText()},
                                    {"reading", r.reading}});
-  WriteAtomically(root / "summary.json", j.dump(2) + "\n");
+  WriteTextFile((root / "summary.json").string(), j.dump(2) + "\n");
   {
     std::error_code ec;
     fs::remove_all(final_root, ec);
