@@ -34,20 +34,6 @@ compensation::CompensatorOptions Options(const std::string& name, const ServoSpe
   return o;
 }
 
-std::vector<double> UnwrappedDeg(const std::vector<std::complex<double>>& h) {
-  std::vector<double> out;
-  double offset = 0.0, prev = 0.0;
-  for (std::size_t i = 0; i < h.size(); ++i) {
-    const double p = std::arg(h[i]) * 180.0 / M_PI;
-    if (i > 0) {
-      while (p + offset - prev > 180.0) offset -= 360.0;
-      while (p + offset - prev < -180.0) offset += 360.0;
-    }
-    prev = p + offset;
-    out.push_back(prev);
-  }
-  return out;
-}
 
 }  // namespace
 
@@ -129,7 +115,7 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx) {
       s.style_index = ci;
       s.y_axis = 1;
       spec.series.push_back(s);
-      s.y_column = spec.data.AddColumn(col + "_phase_deg", UnwrappedDeg(h));
+      s.y_column = spec.data.AddColumn(col + "_phase_deg", UnwrappedPhaseDeg(h));
       s.y_axis = 2;
       s.title = Text("");
       spec.series.push_back(s);

@@ -29,21 +29,6 @@ std::string Db(double magnitude) {
   return fmt::format("{:.2f}", std::fabs(db) < 0.005 ? 0.0 : db);  // no "-0.00"
 }
 
-/// Unwrapped phase [deg] along a frequency grid, starting from the principal value.
-std::vector<double> UnwrappedPhaseDeg(const std::vector<std::complex<double>>& h) {
-  std::vector<double> out;
-  double offset = 0.0, prev = 0.0;
-  for (std::size_t i = 0; i < h.size(); ++i) {
-    double p = std::arg(h[i]) * 180.0 / M_PI;
-    if (i > 0) {
-      while (p + offset - prev > 180.0) offset -= 360.0;
-      while (p + offset - prev < -180.0) offset += 360.0;
-    }
-    prev = p + offset;
-    out.push_back(prev);
-  }
-  return out;
-}
 
 std::string ColumnSafe(const std::string& s) {
   std::string out;
@@ -95,6 +80,21 @@ std::string TypewriterId(const std::string& id) {
 }
 
 }  // namespace
+
+std::vector<double> UnwrappedPhaseDeg(const std::vector<std::complex<double>>& h) {
+  std::vector<double> out;
+  double offset = 0.0, prev = 0.0;
+  for (std::size_t i = 0; i < h.size(); ++i) {
+    double p = std::arg(h[i]) * 180.0 / M_PI;
+    if (i > 0) {
+      while (p + offset - prev > 180.0) offset -= 360.0;
+      while (p + offset - prev < -180.0) offset += 360.0;
+    }
+    prev = p + offset;
+    out.push_back(prev);
+  }
+  return out;
+}
 
 std::vector<double> LogGrid(double lo_hz, double hi_hz, int points) {
   std::vector<double> f;

@@ -4,6 +4,7 @@
 /// the report module (study_runner.cpp dispatches on AnalysisSpec::kind).
 
 #include <ostream>
+#include <complex>
 #include <string>
 #include <vector>
 
@@ -69,5 +70,8 @@ std::vector<double> LogGrid(double lo_hz, double hi_hz, int points);
 std::string Heading(const AnalysisSpec& a);
 /// A section for an analysis this build cannot run.
 Section Unavailable(const AnalysisSpec& a, const std::string& what);
+
+/// Unwrapped phase [deg] along a frequency grid, starting from the principal value.
+std::vector<double> UnwrappedPhaseDeg(const std::vector<std::complex<double>>& h);
 
 }  // namespace rths::report::detail
