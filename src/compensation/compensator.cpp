@@ -99,6 +99,7 @@ std::string to_string(CompensatorKind kind) {
     case CompensatorKind::kLae: return "lae";
     case CompensatorKind::kIc: return "ic";
     case CompensatorKind::kPlc: return "plc";
+    case CompensatorKind::kCustom: return "custom";
   }
   return "?";
 }
@@ -106,7 +107,8 @@ std::string to_string(CompensatorKind kind) {
 CompensatorKind ParseCompensatorKind(const std::string& text) {
   for (auto k : AllCompensatorKinds())
     if (text == to_string(k)) return k;
-  throw std::invalid_argument("compensator '" + text + "': must be one of none, lae, ic, plc");
+  if (text == to_string(CompensatorKind::kCustom)) return CompensatorKind::kCustom;
+  throw std::invalid_argument("compensator '" + text + "': must be one of none, lae, ic, plc, custom");
 }
 
 std::vector<CompensatorKind> AllCompensatorKinds() {
@@ -130,6 +132,21 @@ void CompensatorOptions::Validate() const {
   if (!std::isfinite(w2)) throw std::invalid_argument(fmt::format("CompensatorOptions::w2 = {:g} must be finite", w2));
   if (kind == CompensatorKind::kPlc && w1 == 0.0)
     throw std::invalid_argument("CompensatorOptions::w1 = 0: the PLC denominator W1 z^2 + W2 z + 1 needs W1 != 0");
+  if (kind == CompensatorKind::kCustom) {
+    auto degree = [](const std::vector<double>& c, const char* name) {
+      if (c.empty()) throw std::invalid_argument(fmt::format("CompensatorOptions::{} is empty: a custom C(z) needs coefficients", name));
+      for (double x : c)
+        if (!std::isfinite(x)) throw std::invalid_argument(fmt::format("CompensatorOptions::{} has {:g}: coefficients must be finite", name, x));
+      std::size_t lead = 0;
+      while (lead < c.size() && c[lead] == 0.0) ++lead;
+      return lead == c.size() ? -1 : static_cast<int>(c.size() - 1 - lead);
+    };
+    const int dn = degree(numerator_z, "numerator_z");
+    const int dd = degree(denominator_z, "denominator_z");
+    if (dd < 0) throw std::invalid_argument("CompensatorOptions::denominator_z is zero: a custom C(z) needs a non-zero denominator");
+    if (dn > dd)
+      throw std::invalid_argument(fmt::format("CompensatorOptions::numerator_z has degree {} > the denominator's {}: a custom C(z) must be proper (causal)", dn, dd));
+  }
 }
 
 double CompensatorOptions::DelayS() const { return std::isnan(delay_s) ? delay_steps / sample_rate_hz : delay_s; }
@@ -218,6 +235,15 @@ Compensator MakeCompensator(const CompensatorOptions& options) {
       reduced = std::make_unique<symbolic::SymbolicTransferFunction>(*general);
       values["n"] = n;
       break;
+    case CompensatorKind::kCustom: {
+      std::vector<std::string> num, den;
+      for (double x : options.numerator_z) num.push_back(ExactLiteral(x));
+      for (double x : options.denominator_z) den.push_back(ExactLiteral(x));
+      general = std::make_unique<symbolic::SymbolicTransferFunction>(PolynomialFormula(num, "z"), PolynomialFormula(den, "z"), "z",
+                                                                     std::vector<std::string>{});
+      reduced = std::make_unique<symbolic::SymbolicTransferFunction>(*general);
+      break;
+    }
     case CompensatorKind::kPlc:
       general = std::make_unique<symbolic::SymbolicTransferFunction>(
           "(W1 + (W1 + W2 + 1)*alpha)*z^2 + (W2 - (W1 + W2 + 1)*alpha)*z + 1", "W1*z^2 + W2*z + 1", "z",

@@ -18,13 +18,14 @@ enum class CompensatorKind {
   kLae,   ///< linear acceleration extrapolation (Horiuchi and Konno 2001), Table 2
   kIc,    ///< first-order inverse compensator (Chen et al. 2009), Eq. 18
   kPlc,   ///< second-order phase-lead compensator (Chen and Tsai 2013), Eq. 19
+  kCustom,  ///< a user's proper C(z) given by its coefficients (CompensatorOptions::numerator_z, denominator_z)
 };
 
-/// none | lae | ic | plc.
+/// none | lae | ic | plc | custom.
 std::string to_string(CompensatorKind kind);
-/// Parses none|lae|ic|plc; throws std::invalid_argument naming the accepted values.
+/// Parses none|lae|ic|plc|custom; throws std::invalid_argument naming the accepted values.
 CompensatorKind ParseCompensatorKind(const std::string& text);
-/// {none, lae, ic, plc}.
+/// The built-in compensators {none, lae, ic, plc} (custom needs coefficients, so it is not listed).
 std::vector<CompensatorKind> AllCompensatorKinds();
 
 /// Settings of a compensator.
@@ -42,6 +43,12 @@ struct CompensatorOptions {
   /// A PLC whose denominator W1 z^2 + W2 z + 1 has a root on or outside the unit circle is
   /// rejected unless this is true (it is then built and reported as unstable).
   bool allow_unstable = false;
+  /// kCustom: C(z) numerator and denominator coefficients, descending powers of z (e.g.
+  /// {325, -624, 300} over {1, 0, 0} is LAE's 24-step form). Proper: after leading zeros are
+  /// dropped, the numerator's degree must not exceed the denominator's; the denominator must not
+  /// vanish. Unused by the built-in kinds.
+  std::vector<double> numerator_z;
+  std::vector<double> denominator_z;
   /// Throws std::invalid_argument naming the field, its value and the accepted range.
   void Validate() const;
   double sample_time_s() const { return 1.0 / sample_rate_hz; }
@@ -60,7 +67,7 @@ class Compensator {
   const lti::TransferFunction& discrete() const { return discrete_; }
   /// The Tustin (Eq. 21) equivalent C(s), from the symbolic substitution, monic denominator.
   const lti::TransferFunction& continuous() const { return continuous_; }
-  /// C(z = 1); 1 for all three compensators by construction.
+  /// C(z = 1); 1 for all three built-in compensators by construction (a custom C(z) has its own).
   double dc_gain() const { return discrete_.DcGain(); }
   /// LaTeX of the symbolic C(z) in its parameters (beta, gamma, Delta t, tau; n; W1, W2, alpha).
   const std::string& latex() const { return latex_; }

@@ -129,3 +129,48 @@ TEST_CASE("A PLC with poles just inside the unit circle is analysed, and one jus
   outside.allow_unstable = true;
   CHECK_FALSE(compensation::MakeCompensator(outside).is_stable());
 }
+
+TEST_CASE("A custom C(z) holding LAE's 24-step coefficients gives the built-in LAE's margins to 1e-9") {
+  // The built-in LAE with exactly 24 steps reduces to (325 z^2 - 624 z + 300)/z^2 (Table 2);
+  // the custom kind must take the same coefficients through the same exact Tustin path.
+  constexpr double kSameMargin = 1e-9;  // both paths are exact: only rounding may differ
+  const auto servo = model::ServoModel::Preset("tang2018");
+  compensation::CompensatorOptions lae;
+  lae.kind = CompensatorKind::kLae;
+  lae.delay_steps = 24;
+  compensation::CompensatorOptions custom;
+  custom.kind = CompensatorKind::kCustom;
+  custom.numerator_z = {325.0, -624.0, 300.0};
+  custom.denominator_z = {1.0, 0.0, 0.0};
+  const auto c_lae = compensation::MakeCompensator(lae);
+  const auto c_custom = compensation::MakeCompensator(custom);
+  const model::ParameterBox box(servo, 0.10);
+  const auto weight = uncertainty::MakeWeight("envelope", box);
+  stability::MarginCurveOptions options;
+  options.natural_frequencies_hz = {1.0, 5.0, 12.0, 20.0};
+  const auto a = stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, c_lae.continuous(), "lae", options);
+  const auto b = stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, c_custom.continuous(), "custom", options);
+  for (std::size_t i = 0; i < a.points.size(); ++i) {
+    INFO("fn = " << a.points[i].fn_hz);
+    CHECK_THAT(b.points[i].nominal.ratio, Catch::Matchers::WithinAbs(a.points[i].nominal.ratio, kSameMargin));
+    CHECK_THAT(b.points[i].robust->ratio, Catch::Matchers::WithinAbs(a.points[i].robust->ratio, kSameMargin));
+    CHECK_THAT(b.points[i].parametric->ratio, Catch::Matchers::WithinAbs(a.points[i].parametric->ratio, kSameMargin));
+  }
+  const model::Structure s{5.0, 0.02};
+  const auto sa = stability::ComputeSampledDataMargin(s, model::SpecimenTerm::kMass, servo, c_lae.discrete());
+  const auto sb = stability::ComputeSampledDataMargin(s, model::SpecimenTerm::kMass, servo, c_custom.discrete());
+  CHECK_THAT(sb.ratio, Catch::Matchers::WithinAbs(sa.ratio, kSameMargin));
+}
+
+TEST_CASE("A custom C(z) that is improper, empty or has a zero denominator is refused with the field named") {
+  compensation::CompensatorOptions o;
+  o.kind = CompensatorKind::kCustom;
+  o.numerator_z = {1.0, 0.0, 0.0};
+  o.denominator_z = {0.0, 1.0};
+  CHECK_THROWS_WITH(compensation::MakeCompensator(o), Catch::Contains("numerator_z") && Catch::Contains("proper"));
+  o.numerator_z = {1.0};
+  o.denominator_z = {0.0, 0.0};
+  CHECK_THROWS_WITH(compensation::MakeCompensator(o), Catch::Contains("denominator_z is zero"));
+  o.denominator_z = {};
+  CHECK_THROWS_WITH(compensation::MakeCompensator(o), Catch::Contains("denominator_z is empty"));
+}
