@@ -336,11 +336,32 @@ double PhaseDelayS(const model::ServoModel& servo, double omega) {
   return (phase - offset) / omega;
 }
 
+double PhaseDelayS(const lti::TransferFunction& actuator, double transport_delay_s, double omega) {
+  RTHS_CHECK(omega > 0.0);
+  // As for the servo model: each pole's and zero's angle is continuous in w, so the sums are the
+  // phase unwrapped from DC.
+  const std::complex<double> jw(0.0, omega), zero(0.0, 0.0);
+  double phase = 0.0;
+  for (const auto& p : actuator.Poles()) phase += std::arg(jw - p) - std::arg(zero - p);
+  for (const auto& z : actuator.Zeros()) phase -= std::arg(jw - z) - std::arg(zero - z);
+  return phase / omega + transport_delay_s;
+}
+
 DelayEstimate EstimateDelay(const model::ServoModel& servo, const DelayEstimateOptions& options) {
-  options.Validate();
   servo.RequireStable();
-  DelayEstimate e;
+  DelayEstimate e = EstimateDelay(servo.TransferFunction(), 0.0, options);
   e.low_frequency_delay_s = servo.a1() / servo.a0();
+  return e;
+}
+
+DelayEstimate EstimateDelay(const lti::TransferFunction& actuator, double transport_delay_s, const DelayEstimateOptions& options) {
+  options.Validate();
+  if (!actuator.IsStable()) throw std::invalid_argument("EstimateDelay: the actuator has a pole in the closed right half-plane");
+  const auto PhaseDelayAt = [&](double omega) { return PhaseDelayS(actuator, transport_delay_s, omega); };
+  DelayEstimate e;
+  double smallest = std::numeric_limits<double>::infinity();
+  for (const auto& p : actuator.Poles()) smallest = std::min(smallest, std::abs(p));
+  e.low_frequency_delay_s = PhaseDelayAt(1e-6 * (std::isfinite(smallest) && smallest > 0.0 ? smallest : 1.0));
   e.min_phase_delay_s = std::numeric_limits<double>::infinity();
   e.max_phase_delay_s = -std::numeric_limits<double>::infinity();
   double sum = 0.0;
@@ -348,7 +369,7 @@ DelayEstimate EstimateDelay(const model::ServoModel& servo, const DelayEstimateO
   int i_max = 0;
   for (int i = 0; i < options.band_points; ++i) {
     const double f = options.band_min_hz + step_hz * i;
-    const double d = PhaseDelayS(servo, kTwoPi * f);
+    const double d = PhaseDelayAt(kTwoPi * f);
     sum += d;
     e.min_phase_delay_s = std::min(e.min_phase_delay_s, d);
     if (d > e.max_phase_delay_s) {
@@ -358,7 +379,7 @@ DelayEstimate EstimateDelay(const model::ServoModel& servo, const DelayEstimateO
   }
   {
     // Golden-section refinement of the maximum between the grid neighbours.
-    auto delay_at = [&](double f) { return PhaseDelayS(servo, kTwoPi * f); };
+    auto delay_at = [&](double f) { return PhaseDelayAt(kTwoPi * f); };
     double a = options.band_min_hz + step_hz * std::max(0, i_max - 1);
     double b = options.band_min_hz + step_hz * std::min(options.band_points - 1, i_max + 1);
     const double g = 0.3819660112501051;
@@ -383,7 +404,7 @@ DelayEstimate EstimateDelay(const model::ServoModel& servo, const DelayEstimateO
                            options.band_max_hz, e.max_phase_delay_frequency_hz);
       break;
     case DelayRule::kPhaseDelayAtFrequency:
-      e.delay_s = PhaseDelayS(servo, kTwoPi * options.frequency_hz);
+      e.delay_s = PhaseDelayAt(kTwoPi * options.frequency_hz);
       e.rule = fmt::format("phase delay -angle G(jw)/w at {:g} Hz", options.frequency_hz);
       break;
     case DelayRule::kBandMean:

@@ -159,5 +159,9 @@ struct DelayEstimate {
 double PhaseDelayS(const model::ServoModel& servo, double omega_rad_s);
 /// Estimates the delay of a servo model by the chosen rule.
 DelayEstimate EstimateDelay(const model::ServoModel& servo, const DelayEstimateOptions& options = {});
+/// The phase delay [s] of any actuator G(s) e^{-s tau} at w [rad/s] > 0 (unwrapped from DC).
+double PhaseDelayS(const lti::TransferFunction& actuator, double transport_delay_s, double omega_rad_s);
+/// Estimates the delay of any stable actuator G(s) e^{-s tau} by the chosen rule.
+DelayEstimate EstimateDelay(const lti::TransferFunction& actuator, double transport_delay_s, const DelayEstimateOptions& options = {});
 
 }  // namespace rths::compensation

@@ -1,4 +1,5 @@
 #include "stability/margins.hpp"
+#include "stability/robust_margin_detail.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -141,7 +142,13 @@ void RobustMarginOptions::Validate() const {
 
 double RobustRatioAtFrequency(const model::AffineLoop& loop, double weight_magnitude, double omega) {
   const std::complex<double> s(0.0, omega);
-  const std::complex<double> a = loop.a(s), b = loop.b(s), nl = loop.loop_num(s);
+  return detail::RobustRatioAt({loop.a(s), loop.b(s), loop.loop_num(s)}, weight_magnitude);
+}
+
+namespace detail {
+
+double RobustRatioAt(const LoopAtFrequency& v, double weight_magnitude) {
+  const std::complex<double> a = v.a, b = v.b, nl = v.loop_num;
   // f(p) = qa p^2 + qb p + qc, qc = |A|^2 > 0.
   const double qc = std::norm(a);
   const double qb = 2.0 * std::real(a * std::conj(b));
@@ -157,15 +164,16 @@ double RobustRatioAtFrequency(const model::AffineLoop& loop, double weight_magni
   return best;
 }
 
+}  // namespace detail
+
 namespace {
 
 // Where the parabola f(p) of RobustRatioAtFrequency has real roots: disc/(4|A|^2|B|^2) =
 // w^2 |N_L|^2/|B|^2 - sin^2(angle between A and B). Smooth in w, unlike the ratio itself,
 // which is infinite outside these windows; a window narrower than the grid spacing shows
 // as a local maximum of this function.
-double WindowIndicator(const model::AffineLoop& loop, double weight_magnitude, double omega) {
-  const std::complex<double> s(0.0, omega);
-  const std::complex<double> a = loop.a(s), b = loop.b(s), nl = loop.loop_num(s);
+double WindowIndicator(const detail::LoopAtFrequency& v, double weight_magnitude) {
+  const std::complex<double> a = v.a, b = v.b, nl = v.loop_num;
   const double bb = std::norm(b);
   if (bb == 0.0) return weight_magnitude > 0.0 ? INFINITY : 0.0;
   const double cross = std::imag(a * std::conj(b));
@@ -191,26 +199,12 @@ double GoldenMinimize(F&& f, double lo, double hi, double* argmin, int iteration
 
 }  // namespace
 
-RobustMargin ComputeRobustMargin(const model::RthsLoop& loop, const uncertainty::Weight& weight, const RobustMarginOptions& options) {
-  options.Validate();
-  RobustMargin m;
-  m.weight = weight.name();
-  const model::AffineLoop& affine = loop.Affine();
-  if (!lti::IsHurwitz(affine.a)) {
-    m.status = MarginStatus::kUnstableAtZero;
-    m.critical_frequency_hz = kNaN;
-    return m;
-  }
-  std::vector<lti::Resonance> resonances{{loop.structure().omega_n(), loop.structure().damping_ratio,
-                                          options.mode_band_low_factor, options.mode_band_high_factor}};
-  for (const auto& pole : loop.servo().Poles()) {
-    const double w = std::abs(pole);
-    if (w > 0.0 && pole.imag() > 0.0) resonances.push_back({w, -pole.real() / w, 0.5, 2.0});
-  }
-  const std::vector<double> grid = lti::MakeFrequencyGrid(resonances, options.grid);
-  m.grid_points = static_cast<int>(grid.size());
-  auto ratio_at = [&](double w) { return RobustRatioAtFrequency(affine, weight.Magnitude(w), w); };
-  auto window_at = [&](double w) { return WindowIndicator(affine, weight.Magnitude(w), w); };
+namespace detail {
+
+RobustSearch MinimizeRobustRatio(const LoopEvaluator& loop_at, const uncertainty::Weight& weight, const std::vector<double>& grid,
+                                 int refine_candidates) {
+  auto ratio_at = [&](double w) { return RobustRatioAt(loop_at(w), weight.Magnitude(w)); };
+  auto window_at = [&](double w) { return WindowIndicator(loop_at(w), weight.Magnitude(w)); };
   // Work in log frequency.
   auto ratio_log = [&](double x) { return ratio_at(std::exp(x)); };
   const std::size_t n = grid.size();
@@ -232,7 +226,7 @@ RobustMargin ComputeRobustMargin(const model::RthsLoop& loop, const uncertainty:
   for (std::size_t i = 1; i + 1 < n; ++i)
     if (std::isfinite(ratio[i]) && ratio[i] <= ratio[i - 1] && ratio[i] <= ratio[i + 1]) minima.push_back(i);
   std::sort(minima.begin(), minima.end(), [&](std::size_t a, std::size_t b) { return ratio[a] < ratio[b]; });
-  if (minima.size() > static_cast<std::size_t>(options.refine_candidates)) minima.resize(static_cast<std::size_t>(options.refine_candidates));
+  if (minima.size() > static_cast<std::size_t>(refine_candidates)) minima.resize(static_cast<std::size_t>(refine_candidates));
   // The ratio is finite only inside windows of frequency (WindowIndicator >= 0); where a
   // neighbour lies outside, the bracket is cut at the window's edge, found by bisection, so the
   // golden-section search sees a finite function.
@@ -253,7 +247,7 @@ RobustMargin ComputeRobustMargin(const model::RthsLoop& loop, const uncertainty:
   }
   // 2. Windows hidden between grid points: local maxima of the (smooth) window indicator with
   //    negative samples. Refine the maximum; if a window opens there, minimise the ratio in it.
-  for (std::size_t i = 1; i + 1 < n && options.refine_candidates > 0; ++i) {
+  for (std::size_t i = 1; i + 1 < n && refine_candidates > 0; ++i) {
     if (!(window[i] < 0.0 && window[i] >= window[i - 1] && window[i] >= window[i + 1])) continue;
     if (std::isfinite(ratio[i - 1]) || std::isfinite(ratio[i + 1])) continue;  // handled above
     double x = 0.0;
@@ -274,6 +268,36 @@ RobustMargin ComputeRobustMargin(const model::RthsLoop& loop, const uncertainty:
       consider(v, std::exp(y));
     }
   }
+  return {best, best_w};
+}
+
+}  // namespace detail
+
+RobustMargin ComputeRobustMargin(const model::RthsLoop& loop, const uncertainty::Weight& weight, const RobustMarginOptions& options) {
+  options.Validate();
+  RobustMargin m;
+  m.weight = weight.name();
+  const model::AffineLoop& affine = loop.Affine();
+  if (!lti::IsHurwitz(affine.a)) {
+    m.status = MarginStatus::kUnstableAtZero;
+    m.critical_frequency_hz = kNaN;
+    return m;
+  }
+  std::vector<lti::Resonance> resonances{{loop.structure().omega_n(), loop.structure().damping_ratio,
+                                          options.mode_band_low_factor, options.mode_band_high_factor}};
+  for (const auto& pole : loop.servo().Poles()) {
+    const double w = std::abs(pole);
+    if (w > 0.0 && pole.imag() > 0.0) resonances.push_back({w, -pole.real() / w, 0.5, 2.0});
+  }
+  const std::vector<double> grid = lti::MakeFrequencyGrid(resonances, options.grid);
+  m.grid_points = static_cast<int>(grid.size());
+  const detail::RobustSearch found = detail::MinimizeRobustRatio(
+      [&](double w) {
+        const std::complex<double> s(0.0, w);
+        return detail::LoopAtFrequency{affine.a(s), affine.b(s), affine.loop_num(s)};
+      },
+      weight, grid, options.refine_candidates);
+  double best = found.ratio, best_w = found.omega_rad_s;
   // Eq. (8) presupposes nominal stability: the robust margin never exceeds the nominal one.
   const NominalMargin nominal = ComputeNominalMargin(affine);
   if (nominal.ratio < best) {

@@ -171,6 +171,7 @@ SymbolicTransferFunction::SymbolicTransferFunction(const std::string& numerator,
   impl_->num = Parse(numerator, impl_->table);
   impl_->den = Parse(denominator, impl_->table);
   if (impl_->den.is_zero()) throw std::invalid_argument("denominator '" + denominator + "' is zero");
+  RequireRational(numerator + " / (" + denominator + ")");
 }
 
 SymbolicTransferFunction::SymbolicTransferFunction(const std::string& formula, const std::string& variable,
@@ -180,6 +181,14 @@ SymbolicTransferFunction::SymbolicTransferFunction(const std::string& formula, c
   const GiNaC::ex nd = Parse(formula, impl_->table).normal().numer_denom();
   impl_->num = nd.op(0);
   impl_->den = nd.op(1);
+  RequireRational(formula);
+}
+
+void SymbolicTransferFunction::RequireRational(const std::string& formula) const {
+  const GiNaC::ex x = impl_->table.at(variable_);
+  if (!impl_->num.expand().is_polynomial(x) || !impl_->den.expand().is_polynomial(x))
+    throw std::invalid_argument("formula '" + formula + "' is not a rational function of " + variable_ +
+                                " (only +, -, *, / and integer powers of " + variable_ + " are allowed)");
 }
 
 SymbolicTransferFunction::~SymbolicTransferFunction() = default;

@@ -21,7 +21,9 @@ using ParameterValues = std::map<std::string, double>;
 class SymbolicTransferFunction {
  public:
   /// Parses `numerator`/`denominator` formulas in `variable` and `parameters`. Throws
-  /// std::invalid_argument when a formula does not parse or names an unknown symbol.
+  /// std::invalid_argument when a formula does not parse, names an unknown symbol, or is not a
+  /// rational function of the variable (exp(s), sqrt(s), s^0.5 are refused). Parameter names may be
+  /// names GiNaC uses for functions (beta, zeta, gamma): only a name followed by '(' is a call.
   SymbolicTransferFunction(const std::string& numerator, const std::string& denominator, const std::string& variable,
                            const std::vector<std::string>& parameters);
   /// One formula (a ratio allowed in it).
@@ -64,6 +66,7 @@ class SymbolicTransferFunction {
 
  private:
   struct Impl;
+  void RequireRational(const std::string& formula) const;
   SymbolicTransferFunction(std::unique_ptr<Impl> impl, std::string variable, std::vector<std::string> parameters);
   std::unique_ptr<Impl> impl_;
   std::string variable_;

@@ -28,8 +28,9 @@ Weight::Weight(std::string name, std::function<double(double)> magnitude)
 
 double Weight::Magnitude(double omega) const { return magnitude_(omega); }
 
-double PaperWeightPole(const model::ServoModel& servo, PaperWeightPoleRule rule) {
-  const auto poles = servo.Poles();
+double PaperWeightPole(const model::ServoModel& servo, PaperWeightPoleRule rule) { return PaperWeightPole(servo.Poles(), rule); }
+
+double PaperWeightPole(const std::vector<std::complex<double>>& poles, PaperWeightPoleRule rule) {
   double best = std::numeric_limits<double>::infinity();
   double pole = 0.0;
   for (const auto& p : poles) {
@@ -47,14 +48,16 @@ double PaperWeightPole(const model::ServoModel& servo, PaperWeightPoleRule rule)
   }
   if (!(pole > 0.0)) {
     // No complex pair: fall back on the pole closest to the imaginary axis.
-    if (rule == PaperWeightPoleRule::kLeastDampedPair) return PaperWeightPole(servo, PaperWeightPoleRule::kSmallestRealPart);
+    if (rule == PaperWeightPoleRule::kLeastDampedPair) return PaperWeightPole(poles, PaperWeightPoleRule::kSmallestRealPart);
     throw std::invalid_argument("servo model has no stable pole to set the weight of Eq. (14)");
   }
   return pole;
 }
 
-Weight PaperWeight(const model::ServoModel& servo, const PaperWeightOptions& options) {
-  const double p = PaperWeightPole(servo, options.pole_rule);
+Weight PaperWeight(const model::ServoModel& servo, const PaperWeightOptions& options) { return PaperWeight(servo.Poles(), options); }
+
+Weight PaperWeight(const std::vector<std::complex<double>>& actuator_poles, const PaperWeightOptions& options) {
+  const double p = PaperWeightPole(actuator_poles, options.pole_rule);
   return Weight("paper", lti::TransferFunction(lti::Polynomial{options.gain / p, options.gain}, lti::Polynomial{p, 1.0}));
 }
 
@@ -89,6 +92,15 @@ EnvelopePoint VertexEnvelope(const model::ParameterBox& box, double omega) {
 Weight VertexEnvelopeWeight(const model::ParameterBox& box) {
   auto shared = std::make_shared<model::ParameterBox>(box);
   return Weight("envelope", [shared](double w) { return VertexEnvelope(*shared, w).value; });
+}
+
+Weight PlantEnvelopeWeight(const std::vector<lti::TransferFunction>& plants, const lti::TransferFunction& nominal, std::string name) {
+  return Weight(std::move(name), [plants, nominal](double w) {
+    const std::complex<double> g = nominal.FrequencyResponse(w);
+    double r = 0.0;
+    for (const auto& p : plants) r = std::max(r, std::abs(p.FrequencyResponse(w) / g - 1.0));
+    return r;
+  });
 }
 
 }  // namespace rths::uncertainty

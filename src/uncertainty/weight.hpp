@@ -54,6 +54,14 @@ double PaperWeightPole(const model::ServoModel& servo, PaperWeightPoleRule rule)
 /// Eq. (15), @f$ (0.85 s + 3.844\cdot 10^{-3})/(s + 221.11) @f$.
 Weight PaperWeight(const model::ServoModel& servo, const PaperWeightOptions& options = {});
 
+/// The pole p of Eq. (14) from any actuator's poles [rad/s].
+double PaperWeightPole(const std::vector<std::complex<double>>& poles, PaperWeightPoleRule rule);
+/// Eq. (14) for any actuator, from its poles.
+Weight PaperWeight(const std::vector<std::complex<double>>& actuator_poles, const PaperWeightOptions& options = {});
+/// The envelope @f$ r(\omega) = \max_v |G_v(j\omega)/G(j\omega) - 1| @f$ over a list of plants
+/// (the vertices of a named-parameter box; a common transport delay cancels in the ratio).
+Weight PlantEnvelopeWeight(const std::vector<lti::TransferFunction>& plants, const lti::TransferFunction& nominal,
+                           std::string name = "envelope");
 /// The normalised perturbation of Eq. (16) for one plant: @f$ |G_v(j\omega)/G(j\omega) - 1| @f$.
 double NormalizedPerturbation(const model::ServoModel& nominal, const model::ServoModel& perturbed, double omega_rad_s);
 

@@ -1,0 +1,296 @@
+#include "model/loop_description.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <array>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "symbolic/symbolic_transfer_function.hpp"
+
+namespace rths::model {
+
+namespace {
+
+std::string Join(const std::vector<std::string>& descending, const std::string& x) {
+  std::string out;
+  const int n = static_cast<int>(descending.size()) - 1;
+  for (int i = 0; i <= n; ++i) {
+    if (!out.empty()) out += " + ";
+    out += "(" + descending[static_cast<std::size_t>(i)] + ")*" + x + "^" + std::to_string(n - i);
+  }
+  return out.empty() ? "0" : out;
+}
+
+std::vector<std::string> Names(const std::vector<LoopParameter>& parameters) {
+  std::vector<std::string> out;
+  for (const auto& p : parameters) out.push_back(p.name);
+  return out;
+}
+
+std::string Number(double x) { return fmt::format("{:.17g}", x); }
+
+symbolic::ParameterValues Complete(const LoopDescription& loop, const ParameterValues& values) {
+  symbolic::ParameterValues v;
+  for (const auto& p : loop.parameters) {
+    const auto it = values.find(p.name);
+    v[p.name] = it != values.end() ? it->second : p.nominal;
+  }
+  for (const auto& [name, value] : values)
+    if (!v.count(name)) throw std::invalid_argument(fmt::format("{}: parameter '{}' is not declared in [parameters]", loop.source, name));
+  return v;
+}
+
+symbolic::SymbolicTransferFunction ActuatorSymbolic(const LoopDescription& loop) {
+  const auto names = Names(loop.parameters);
+  const auto& a = loop.actuator;
+  switch (a.form) {
+    case ActuatorForm::kPreset: {
+      const ServoModel servo = ServoModel::Preset(a.preset);
+      const auto& c = servo.coefficients();
+      return symbolic::SymbolicTransferFunction(Number(c[3]), Join({"1", Number(c[0]), Number(c[1]), Number(c[2]), Number(c[3])}, "s"),
+                                                "s", names);
+    }
+    case ActuatorForm::kCoefficients:
+    case ActuatorForm::kRational:
+      return symbolic::SymbolicTransferFunction(Join(a.numerator, "s"), Join(a.denominator, "s"), "s", names);
+    case ActuatorForm::kExpression:
+      return symbolic::SymbolicTransferFunction(a.expression, "s", names);
+  }
+  throw std::logic_error("unknown actuator form");
+}
+
+std::string ActuatorKey(const ActuatorDescription& a) {
+  switch (a.form) {
+    case ActuatorForm::kPreset: return "actuator.preset";
+    case ActuatorForm::kCoefficients: return "actuator.coefficients";
+    case ActuatorForm::kRational: return "actuator.numerator/denominator";
+    case ActuatorForm::kExpression: return "actuator.expression";
+  }
+  return "actuator";
+}
+
+bool IsSymmetric(const Eigen::MatrixXd& m) {
+  const double scale = std::max(1.0, m.cwiseAbs().maxCoeff());
+  return (m - m.transpose()).cwiseAbs().maxCoeff() <= 1e-9 * scale;
+}
+
+bool IsPositiveDefinite(const Eigen::MatrixXd& m) {
+  Eigen::LLT<Eigen::MatrixXd> llt(0.5 * (m + m.transpose()));
+  return llt.info() == Eigen::Success;
+}
+
+}  // namespace
+
+bool LoopParameter::IsUncertain() const { return std::isfinite(sigma) || (std::isfinite(lower) && std::isfinite(upper)); }
+
+std::pair<double, double> LoopParameter::Box(double box_sigmas) const {
+  if (std::isfinite(lower) && std::isfinite(upper)) return {lower, upper};
+  if (std::isfinite(sigma)) return {nominal - box_sigmas * sigma, nominal + box_sigmas * sigma};
+  return {nominal, nominal};
+}
+
+std::string to_string(ActuatorForm form) {
+  switch (form) {
+    case ActuatorForm::kPreset: return "preset";
+    case ActuatorForm::kCoefficients: return "coefficients";
+    case ActuatorForm::kRational: return "numerator/denominator";
+    case ActuatorForm::kExpression: return "expression";
+  }
+  return "?";
+}
+
+ParameterValues LoopDescription::NominalValues() const {
+  ParameterValues v;
+  for (const auto& p : parameters) v[p.name] = p.nominal;
+  return v;
+}
+
+std::vector<std::string> LoopDescription::UncertainParameters() const {
+  std::vector<std::string> out;
+  for (const auto& p : parameters)
+    if (p.IsUncertain()) out.push_back(p.name);
+  return out;
+}
+
+lti::TransferFunction LoopDescription::ActuatorAt(const ParameterValues& values) const {
+  const auto v = Complete(*this, values);
+  lti::TransferFunction g;
+  try {
+    g = ActuatorSymbolic(*this).Evaluate(v);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("{}: {}: {}", source, ActuatorKey(actuator), e.what()));
+  }
+  if (g.num().degree() > g.den().degree())
+    throw std::invalid_argument(fmt::format("{}: {}: the actuator is improper (numerator degree {} > denominator degree {}); "
+                                            "a physical actuator's response must be proper",
+                                            source, ActuatorKey(actuator), g.num().degree(), g.den().degree()));
+  for (double c : g.num().ascending())
+    if (!std::isfinite(c)) throw std::invalid_argument(fmt::format("{}: {}: a coefficient is not finite", source, ActuatorKey(actuator)));
+  for (double c : g.den().ascending())
+    if (!std::isfinite(c)) throw std::invalid_argument(fmt::format("{}: {}: a coefficient is not finite", source, ActuatorKey(actuator)));
+  const double lead = g.den().leading();
+  return lti::TransferFunction(g.num() * (1.0 / lead), g.den() * (1.0 / lead));
+}
+
+lti::Polynomial LoopDescription::ImpedanceAt(const ParameterValues& values) const {
+  if (impedance.empty()) throw std::invalid_argument(fmt::format("{}: specimen.impedance is missing (MDOF loops need it)", source));
+  const auto v = Complete(*this, values);
+  lti::TransferFunction z;
+  try {
+    z = symbolic::SymbolicTransferFunction(impedance, "s", Names(parameters)).Evaluate(v);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("{}: specimen.impedance: {}", source, e.what()));
+  }
+  if (z.den().degree() != 0)
+    throw std::invalid_argument(fmt::format("{}: specimen.impedance = '{}': must be a polynomial in s (m s^2 + c s + k)", source, impedance));
+  const lti::Polynomial p = z.num() * (1.0 / z.den()[0]);
+  if (p.degree() > 2)
+    throw std::invalid_argument(fmt::format("{}: specimen.impedance = '{}' has degree {} in s: must be <= 2 (m s^2 + c s + k)", source,
+                                            impedance, p.degree()));
+  return p;
+}
+
+std::optional<ServoModel> LoopDescription::FourPoleServo() const {
+  if (actuator.delay_s != 0.0) return std::nullopt;
+  if (actuator.form == ActuatorForm::kPreset) return ServoModel::Preset(actuator.preset);
+  if (actuator.form != ActuatorForm::kCoefficients) return std::nullopt;
+  const auto g = ActuatorAt();
+  const auto& d = g.den();
+  if (d.degree() != 4 || g.num().degree() != 0) return std::nullopt;
+  return ServoModel(d[3], d[2], d[1], d[0], source + ": actuator.coefficients");
+}
+
+std::vector<LoopVertex> LoopDescription::Vertices() const {
+  constexpr std::size_t kMaxUncertain = 12;
+  std::vector<LoopVertex> out;
+  const auto uncertain = UncertainParameters();
+  if (!uncertain.empty()) {
+    if (uncertain.size() > kMaxUncertain)
+      throw std::invalid_argument(fmt::format("{}: {} uncertain parameters: the vertex analysis takes at most {}", source, uncertain.size(),
+                                              kMaxUncertain));
+    std::map<std::string, std::pair<double, double>> boxes;
+    for (const auto& p : parameters)
+      if (p.IsUncertain()) boxes[p.name] = p.Box(box_sigmas);
+    for (std::size_t mask = 0; mask < (std::size_t{1} << uncertain.size()); ++mask) {
+      LoopVertex v;
+      v.parameters = NominalValues();
+      for (std::size_t k = 0; k < uncertain.size(); ++k) {
+        const auto& b = boxes.at(uncertain[k]);
+        v.parameters[uncertain[k]] = (mask >> k) & 1U ? b.second : b.first;
+      }
+      v.actuator = ActuatorAt(v.parameters);
+      if (is_mdof()) v.impedance = ImpedanceAt(v.parameters);
+      out.push_back(v);
+    }
+    return out;
+  }
+  if (actuator.form != ActuatorForm::kPreset && actuator.form != ActuatorForm::kCoefficients) return out;
+  if (relative_uncertainty == 0.0) return out;
+  // Eq. 13: each of a3..a0 within (1 +/- relative) x nominal.
+  const lti::TransferFunction g = ActuatorAt();
+  const auto& d = g.den();
+  const double a0_num = g.num()[0];
+  const std::array<const char*, 4> names{"a3", "a2", "a1", "a0"};
+  const lti::Polynomial z = is_mdof() ? ImpedanceAt() : lti::Polynomial();
+  for (int mask = 0; mask < 16; ++mask) {
+    LoopVertex v;
+    std::vector<double> asc(static_cast<std::size_t>(d.degree() + 1));
+    for (int k = 0; k <= d.degree(); ++k) asc[static_cast<std::size_t>(k)] = d[k];
+    double num0 = a0_num;
+    for (int k = 0; k < 4; ++k) {
+      const int power = 3 - k;  // a3 multiplies s^3
+      const double f = (mask >> k) & 1 ? 1.0 + relative_uncertainty : 1.0 - relative_uncertainty;
+      asc[static_cast<std::size_t>(power)] *= f;
+      v.parameters[names[static_cast<std::size_t>(k)]] = asc[static_cast<std::size_t>(power)];
+      if (power == 0) num0 *= f;
+    }
+    v.actuator = lti::TransferFunction(lti::Polynomial{num0}, lti::Polynomial::FromAscending(asc));
+    v.impedance = z;
+    out.push_back(v);
+  }
+  return out;
+}
+
+LoopDescription LoopDescription::FromServo(const ServoModel& servo, double relative_uncertainty, const std::string& preset) {
+  LoopDescription loop;
+  loop.source = preset.empty() ? "--servo" : "--servo-preset " + preset;
+  if (!preset.empty()) {
+    loop.actuator.form = ActuatorForm::kPreset;
+    loop.actuator.preset = preset;
+  } else {
+    const auto& c = servo.coefficients();
+    loop.actuator.form = ActuatorForm::kCoefficients;
+    loop.actuator.numerator = {Number(c[3])};
+    loop.actuator.denominator = {"1", Number(c[0]), Number(c[1]), Number(c[2]), Number(c[3])};
+  }
+  loop.relative_uncertainty = relative_uncertainty;
+  return loop;
+}
+
+void LoopDescription::Validate() const {
+  for (const auto& p : parameters) {
+    const std::string key = "parameters." + p.name;
+    if (p.name == "s") throw std::invalid_argument(fmt::format("{}: {}: 's' is the Laplace variable and cannot name a parameter", source, key));
+    if (!std::isfinite(p.nominal)) throw std::invalid_argument(fmt::format("{}: {}.nominal = {:g}: must be finite", source, key, p.nominal));
+    if (!std::isnan(p.sigma) && !(std::isfinite(p.sigma) && p.sigma > 0.0))
+      throw std::invalid_argument(fmt::format("{}: {}.sigma = {:g}: must be finite and > 0", source, key, p.sigma));
+    if (std::isfinite(p.lower) || std::isfinite(p.upper)) {
+      if (!(p.lower < p.upper))
+        throw std::invalid_argument(fmt::format("{}: {}.range = [{:g}, {:g}]: the lower end must be below the upper", source, key, p.lower, p.upper));
+      if (p.nominal < p.lower || p.nominal > p.upper)
+        throw std::invalid_argument(
+            fmt::format("{}: {}.nominal = {:g} is outside its range [{:g}, {:g}]", source, key, p.nominal, p.lower, p.upper));
+    }
+  }
+  if (!(std::isfinite(relative_uncertainty) && relative_uncertainty >= 0.0 && relative_uncertainty < 1.0))
+    throw std::invalid_argument(fmt::format("{}: uncertainty.relative = {:g}: must be in [0, 1)", source, relative_uncertainty));
+  if (!(std::isfinite(box_sigmas) && box_sigmas > 0.0))
+    throw std::invalid_argument(fmt::format("{}: uncertainty.box_sigmas = {:g}: must be finite and > 0", source, box_sigmas));
+  if (!(std::isfinite(actuator.delay_s) && actuator.delay_s >= 0.0))
+    throw std::invalid_argument(fmt::format("{}: actuator.delay_s = {:g} s: must be finite and >= 0", source, actuator.delay_s));
+  const lti::TransferFunction g = ActuatorAt();
+  if (!g.IsStable())
+    throw std::invalid_argument(fmt::format("{}: {}: the actuator has a pole in the closed right half-plane at nominal values; "
+                                            "the stability analysis assumes a stable actuator",
+                                            source, ActuatorKey(actuator)));
+  if (g.num().is_zero()) throw std::invalid_argument(fmt::format("{}: {}: the actuator's numerator is zero", source, ActuatorKey(actuator)));
+  if (damping_ratio && !(std::isfinite(*damping_ratio) && *damping_ratio > 0.0 && *damping_ratio < 1.0))
+    throw std::invalid_argument(fmt::format("{}: structure.damping_ratio = {:g}: must be in (0, 1)", source, *damping_ratio));
+  if (mdof) {
+    const auto& m = *mdof;
+    const Eigen::Index n = m.mass.rows();
+    for (const auto& [key, mat] : {std::pair<const char*, const Eigen::MatrixXd*>{"mass", &m.mass}, {"damping", &m.damping}, {"stiffness", &m.stiffness}}) {
+      if (mat->rows() != n || mat->cols() != n || n == 0)
+        throw std::invalid_argument(fmt::format("{}: structure.{} is {}x{}: all three matrices must be square and of one size ({}x{})", source,
+                                                key, mat->rows(), mat->cols(), n, n));
+      if (!mat->allFinite()) throw std::invalid_argument(fmt::format("{}: structure.{} has a non-finite entry", source, key));
+      if (!IsSymmetric(*mat)) throw std::invalid_argument(fmt::format("{}: structure.{} is not symmetric", source, key));
+    }
+    if (!IsPositiveDefinite(m.mass)) throw std::invalid_argument(fmt::format("{}: structure.mass is not positive definite", source));
+    if (m.interface_dof < 0 || m.interface_dof >= n)
+      throw std::invalid_argument(fmt::format("{}: structure.interface_dof = {}: must be in 1..{}", source, m.interface_dof + 1, n));
+    const lti::Polynomial z = ImpedanceAt();
+    const int i = m.interface_dof;
+    Eigen::MatrixXd mn = m.mass, kn = m.stiffness;
+    mn(i, i) -= z[2];
+    kn(i, i) -= z[0];
+    if (!IsPositiveDefinite(mn))
+      throw std::invalid_argument(fmt::format("{}: structure.mass minus the specimen's mass {:g} at DOF {} is not positive definite: "
+                                              "the numerical substructure must keep a positive mass",
+                                              source, z[2], i + 1));
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ek(0.5 * (kn + kn.transpose()));
+    if (ek.eigenvalues().minCoeff() < -1e-9 * std::max(1.0, kn.cwiseAbs().maxCoeff()))
+      throw std::invalid_argument(fmt::format("{}: structure.stiffness minus the specimen's stiffness {:g} at DOF {} is indefinite: "
+                                              "the numerical substructure must not be unstable by itself",
+                                              source, z[0], i + 1));
+    if (term) throw std::invalid_argument(fmt::format("{}: specimen.term is for SDOF loops; an MDOF loop takes specimen.impedance", source));
+  } else if (!impedance.empty()) {
+    throw std::invalid_argument(fmt::format("{}: specimen.impedance is for MDOF loops (structure.mass/damping/stiffness); an SDOF loop takes "
+                                            "specimen.term",
+                                            source));
+  }
+}
+
+}  // namespace rths::model

@@ -1,0 +1,155 @@
+#pragma once
+/// @file
+/// One description of an RTHS rig (the loop file): named physical parameters, an actuator of any
+/// order with an exact transport delay, an SDOF or MDOF structure, the specimen and the
+/// compensator. `--servo` / `--servo-preset` build the same object (LoopDescription::FromServo).
+
+#include <cstddef>
+#include <limits>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "lti/transfer_function.hpp"
+#include "model/servo_model.hpp"
+#include "model/structure.hpp"
+
+namespace rths::model {
+
+/// Values of named parameters.
+using ParameterValues = std::map<std::string, double>;
+
+/// A named physical parameter of the loop file's `[parameters]` table.
+struct LoopParameter {
+  std::string name;
+  double nominal = 0.0;  ///< nominal value (the plain number of a fixed parameter)
+  /// Standard deviation of a normal distribution (> 0), NaN when not given.
+  double sigma = std::numeric_limits<double>::quiet_NaN();
+  /// The box [lower, upper]
+  /// lower < upper, lower <= nominal <= upper); NaN when the parameter has none (fixed, or only a sigma).
+  double lower = std::numeric_limits<double>::quiet_NaN();
+  double upper = std::numeric_limits<double>::quiet_NaN();
+  /// True when the parameter varies (a range, a relative box or a sigma).
+  bool IsUncertain() const;
+  /// The interval of the box: [lower, upper] when given, else nominal -/+ box_sigmas * sigma,
+  /// else the point nominal.
+  std::pair<double, double> Box(double box_sigmas) const;
+};
+
+/// How the actuator of a loop file is written.
+enum class ActuatorForm {
+  kPreset,        ///< `preset = "tang2018" | "experimental"` (Eq. 12 / Eq. 22)
+  kCoefficients,  ///< `coefficients = [a3, a2, a1, a0]` (Eq. 1)
+  kRational,      ///< `numerator = [...]`, `denominator = [...]`, descending powers of s
+  kExpression,    ///< `expression = "..."`, a rational function of s and the parameters
+};
+std::string to_string(ActuatorForm form);
+
+/// The actuator: a rational function of s in the named parameters, times e^{-s delay_s}.
+struct ActuatorDescription {
+  ActuatorForm form = ActuatorForm::kPreset;
+  std::string preset;  ///< kPreset
+  /// kCoefficients, kRational: numerator / denominator coefficient formulas (numbers or
+  /// expressions in the parameters), descending powers of s. kCoefficients stores Eq. 1's
+  /// a0 / (s^4 + a3 s^3 + a2 s^2 + a1 s + a0) this way too.
+  std::vector<std::string> numerator;
+  std::vector<std::string> denominator;
+  std::string expression;  ///< kExpression
+  double delay_s = 0.0;    ///< exact transport delay [s], >= 0
+};
+
+/// The whole reference structure of an MDOF loop (SI units); the numerical substructure is this
+/// minus the nominal specimen at the interface DOF.
+struct MdofStructure {
+  Eigen::MatrixXd mass;       ///< M [kg], symmetric positive definite
+  Eigen::MatrixXd damping;    ///< C [N s/m], symmetric
+  Eigen::MatrixXd stiffness;  ///< K [N/m], symmetric
+  int interface_dof = 0;      ///< 0-based DOF the actuator drives (the file's 1-based key minus one)
+  std::size_t dofs() const { return static_cast<std::size_t>(mass.rows()); }
+};
+
+/// Compensator settings of the loop file's `[compensator]` table (names as the file's keys).
+struct CompensatorDescription {
+  std::string kind = "none";  ///< none | lae | ic | plc | custom
+  std::vector<double> numerator_z;    ///< custom: descending powers of z
+  std::vector<double> denominator_z;
+  std::optional<int> delay_steps;     ///< `delay_steps`
+  std::optional<double> delay_s;      ///< `delay_s`
+  bool delay_auto = false;            ///< `delay = "auto"`: the actuator's estimated delay
+  double sample_rate_hz = 2000.0;     ///< controller rate [Hz]
+  std::optional<double> beta, gamma, w1, w2;  ///< LAE's Newmark parameters, PLC's weightings
+};
+
+/// How the sampled-data (z-domain) loop and the virtual RTHS are timed: `[sampled_data]`.
+struct SampledDataConventions {
+  /// Whole controller samples between the force measurement and the command computed from it
+  /// (0: x_{k+1} is computed from f_k and held over [k, k+1)).
+  int computation_delay_steps = 0;
+  /// "reconstructed": the specimen force is rebuilt from backward differences of the achieved
+  /// displacement (the paper's loop); "measured": the physical specimen's exact force sampled as
+  /// a load cell would.
+  std::string specimen_force = "reconstructed";
+};
+
+/// One corner of the loop's uncertainty box.
+struct LoopVertex {
+  /// The parameter values of this corner (named parameters), or {a3, a2, a1, a0} of the Eq. 13
+  /// coefficient box when the actuator is of a coefficient form without uncertain parameters.
+  ParameterValues parameters;
+  lti::TransferFunction actuator;  ///< the actuator's rational part there (the delay is common)
+  lti::Polynomial impedance;       ///< MDOF: the specimen impedance there (empty for SDOF)
+};
+
+/// A loop file, parsed and validated. Numbers come from LoopDescription's evaluation functions
+/// at parameter values (nominal by default), so a parameter shared between blocks (k_e in the
+/// actuator and the specimen) is one value everywhere.
+class LoopDescription {
+ public:
+  std::string source = "loop";  ///< file path or "--servo", for messages
+  std::vector<LoopParameter> parameters;
+  ActuatorDescription actuator;
+  double relative_uncertainty = 0.10;  ///< `[uncertainty] relative`: the Eq. 13 box of the coefficient forms
+  double box_sigmas = 1.0;             ///< `[uncertainty] box_sigmas`: box half-width of sigma-only parameters
+  std::optional<double> damping_ratio;  ///< SDOF `[structure] damping_ratio`
+  std::optional<MdofStructure> mdof;    ///< MDOF `[structure]` matrices
+  std::optional<SpecimenTerm> term;     ///< SDOF `[specimen] term`
+  std::string impedance;                ///< MDOF `[specimen] impedance`, degree <= 2 in s
+  CompensatorDescription compensator;
+  SampledDataConventions sampled_data;
+
+  bool is_mdof() const { return mdof.has_value(); }
+  /// The nominal value of every parameter.
+  ParameterValues NominalValues() const;
+  /// Names of the uncertain parameters, in file order.
+  std::vector<std::string> UncertainParameters() const;
+  /// The actuator's rational part at the parameter values (missing names take their nominal),
+  /// normalised to a monic denominator. Throws std::invalid_argument for a non-proper result, a
+  /// vanishing denominator or a non-finite coefficient, naming the actuator.
+  lti::TransferFunction ActuatorAt(const ParameterValues& values = {}) const;
+  /// The specimen impedance Z_e(s) (MDOF) at the parameter values.
+  lti::Polynomial ImpedanceAt(const ParameterValues& values = {}) const;
+  /// The Eq. (1) servo model when the actuator is a preset or Eq. 1 coefficients at nominal
+  /// values with no delay; the paper's own engine (Edge Theorem, Table 1) then applies exactly.
+  std::optional<ServoModel> FourPoleServo() const;
+
+  /// The corners of the uncertainty box: the 2^k combinations of the k uncertain parameters'
+  /// box ends (k <= 12), or, with none and a preset/coefficient actuator, the 16 vertices of the
+  /// Eq. 13 box of half-width relative_uncertainty. Empty when nothing is uncertain.
+  std::vector<LoopVertex> Vertices() const;
+
+  /// The description `--servo` / `--servo-preset` stand for: the coefficient (or preset) form,
+  /// SDOF, the Eq. 13 box of half-width `relative_uncertainty`.
+  static LoopDescription FromServo(const ServoModel& servo, double relative_uncertainty = 0.10,
+                                   const std::string& preset = "");
+  /// Checks the blocks against each other (called by the parsers): expressions name known
+  /// parameters, the actuator is proper and stable at nominal values, MDOF matrices are
+  /// symmetric with M positive definite, the numerical substructure (structure minus the nominal
+  /// specimen) stays positive definite, the impedance is of degree <= 2. Throws
+  /// std::invalid_argument naming the key.
+  void Validate() const;
+};
+
+}  // namespace rths::model

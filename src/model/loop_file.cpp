@@ -1,0 +1,355 @@
+#include "model/loop_file.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <toml++/toml.h>
+
+#include "model/loop_file_detail.hpp"
+#include "model/toml_table_reader_detail.hpp"
+
+namespace rths::model {
+
+namespace {
+
+using detail::RequireTable;
+using detail::TableReader;
+using detail::TypeName;
+
+std::string Number17(double x) { return fmt::format("{:.17g}", x); }
+
+// An array whose entries are numbers or formula strings, as formula strings.
+std::optional<std::vector<std::string>> FormulaList(TableReader& r, const std::string& key) {
+  const toml::node* n = r.Get(key);
+  if (!n) return std::nullopt;
+  const toml::array* a = n->as_array();
+  if (!a) r.Fail(*n, key, fmt::format("expected an array of numbers or formula strings, got {}", TypeName(n->type())));
+  if (a->empty()) r.Fail(*n, key, "must not be empty");
+  std::vector<std::string> out;
+  for (const auto& e : *a) {
+    if (e.is_number()) {
+      const double v = *e.value<double>();
+      if (!std::isfinite(v)) r.Fail(e, key, "entries must be finite");
+      out.push_back(Number17(v));
+    } else if (e.is_string()) {
+      out.push_back(*e.value<std::string>());
+    } else {
+      r.Fail(e, key, fmt::format("expected numbers or formula strings, found {} in it", TypeName(e.type())));
+    }
+  }
+  return out;
+}
+
+std::vector<double> Numbers(TableReader& r, const std::string& key, const toml::node& n) {
+  const toml::array* a = n.as_array();
+  if (!a) r.Fail(n, key, fmt::format("expected an array of numbers, got {}", TypeName(n.type())));
+  if (a->empty()) r.Fail(n, key, "must not be empty");
+  std::vector<double> out;
+  for (const auto& e : *a) {
+    if (!e.is_number()) r.Fail(e, key, fmt::format("expected an array of numbers, found {} in it", TypeName(e.type())));
+    const double v = *e.value<double>();
+    if (!std::isfinite(v)) r.Fail(e, key, "entries must be finite");
+    out.push_back(v);
+  }
+  return out;
+}
+
+Eigen::MatrixXd Matrix(TableReader& r, const std::string& key, const toml::node& n) {
+  const toml::array* rows = n.as_array();
+  if (!rows || rows->empty()) r.Fail(n, key, "expected a matrix: an array of rows, each an array of numbers");
+  Eigen::MatrixXd m;
+  for (std::size_t i = 0; i < rows->size(); ++i) {
+    const auto row = Numbers(r, key, (*rows)[i]);
+    if (i == 0) m.resize(static_cast<Eigen::Index>(rows->size()), static_cast<Eigen::Index>(row.size()));
+    if (static_cast<Eigen::Index>(row.size()) != m.cols())
+      r.Fail((*rows)[i], key, fmt::format("row {} has {} entries, row 1 has {}", i + 1, row.size(), m.cols()));
+    for (std::size_t j = 0; j < row.size(); ++j) m(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = row[j];
+  }
+  return m;
+}
+
+void ReadParameters(const toml::table& t, const std::string& file, LoopDescription* loop) {
+  for (auto&& [k, node] : t) {
+    const std::string name(k.str());
+    LoopParameter p;
+    p.name = name;
+    const std::string key = "parameters." + name;
+    auto fail = [&](const std::string& what) {
+      throw std::invalid_argument(fmt::format("{}:{}: key '{}': {}", file, node.source().begin.line, key, what));
+    };
+    if (name == "s") fail("'s' is the Laplace variable and cannot name a parameter");
+    if (node.is_number()) {
+      p.nominal = *node.value<double>();
+    } else if (const toml::table* pt = node.as_table()) {
+      TableReader r(*pt, key, file);
+      const auto nominal = r.Number("nominal");
+      const auto sigma = r.Number("sigma");
+      const auto relative = r.Number("relative");
+      const toml::node* range = r.Get("range");
+      r.Finish({"nominal", "sigma", "range", "relative"});
+      if (!nominal) fail("needs nominal = <number> (or write the parameter as a plain number)");
+      p.nominal = *nominal;
+      if (sigma) {
+        if (!(*sigma > 0.0)) fail(fmt::format("sigma = {:g}: must be > 0", *sigma));
+        p.sigma = *sigma;
+      }
+      if (range && relative) fail("give range or relative, not both");
+      if (range) {
+        const auto v = Numbers(r, "range", *range);
+        if (v.size() != 2) fail(fmt::format("range has {} entries: expected [lower, upper]", v.size()));
+        if (!(v[0] < v[1])) fail(fmt::format("range = [{:g}, {:g}]: the lower end must be below the upper", v[0], v[1]));
+        if (p.nominal < v[0] || p.nominal > v[1])
+          fail(fmt::format("nominal = {:g} is outside its range [{:g}, {:g}]", p.nominal, v[0], v[1]));
+        p.lower = v[0];
+        p.upper = v[1];
+      }
+      if (relative) {
+        if (!(*relative > 0.0 && *relative < 1.0)) fail(fmt::format("relative = {:g}: must be in (0, 1)", *relative));
+        if (p.nominal == 0.0) fail("relative needs a non-zero nominal (give a range instead)");
+        const double a = p.nominal * (1.0 - *relative), b = p.nominal * (1.0 + *relative);
+        p.lower = std::min(a, b);
+        p.upper = std::max(a, b);
+      }
+    } else {
+      fail(fmt::format("expected a number or a table {{nominal, sigma, range, relative}}, got {}", TypeName(node.type())));
+    }
+    if (!std::isfinite(p.nominal)) fail("nominal must be finite");
+    loop->parameters.push_back(p);
+  }
+}
+
+void ReadActuator(const toml::table& t, const std::string& file, LoopDescription* loop) {
+  TableReader r(t, "[actuator]", file);
+  const auto preset = r.String("preset");
+  const auto coefficients = FormulaList(r, "coefficients");
+  const auto numerator = FormulaList(r, "numerator");
+  const auto denominator = FormulaList(r, "denominator");
+  const auto expression = r.String("expression");
+  const auto delay = r.Number("delay_s");
+  r.Finish({"preset", "coefficients", "numerator", "denominator", "expression", "delay_s"});
+  std::vector<std::string> forms;
+  if (preset) forms.push_back("preset");
+  if (coefficients) forms.push_back("coefficients");
+  if (numerator || denominator) forms.push_back("numerator/denominator");
+  if (expression) forms.push_back("expression");
+  if (forms.size() != 1)
+    r.FailTable(forms.empty() ? "needs exactly one of preset, coefficients, numerator + denominator, expression"
+                              : "gives " + detail::Join(forms, " and ") + ": exactly one actuator form is allowed");
+  auto& a = loop->actuator;
+  if (preset) {
+    a.form = ActuatorForm::kPreset;
+    a.preset = *preset;
+    bool known = false;
+    for (const auto& n : ServoModel::PresetNames()) known = known || n == *preset;
+    if (!known) r.Fail(*t.get("preset"), "preset", fmt::format("'{}' is not a preset (accepted: {})", *preset, detail::Join(ServoModel::PresetNames())));
+  } else if (coefficients) {
+    if (coefficients->size() != 4)
+      r.Fail(*t.get("coefficients"), "coefficients", fmt::format("has {} entries: Eq. 1 takes [a3, a2, a1, a0]", coefficients->size()));
+    a.form = ActuatorForm::kCoefficients;
+    a.numerator = {(*coefficients)[3]};
+    a.denominator = {"1", (*coefficients)[0], (*coefficients)[1], (*coefficients)[2], (*coefficients)[3]};
+  } else if (numerator || denominator) {
+    if (!numerator || !denominator) r.FailTable("numerator and denominator go together");
+    a.form = ActuatorForm::kRational;
+    a.numerator = *numerator;
+    a.denominator = *denominator;
+  } else {
+    a.form = ActuatorForm::kExpression;
+    a.expression = *expression;
+  }
+  if (delay) {
+    if (!(*delay >= 0.0)) r.Fail(*t.get("delay_s"), "delay_s", fmt::format("{:g} s: must be >= 0", *delay));
+    a.delay_s = *delay;
+  }
+}
+
+void ReadStructure(const toml::table& t, const std::string& file, LoopDescription* loop) {
+  TableReader r(t, "[structure]", file);
+  loop->damping_ratio = r.Number("damping_ratio");
+  const toml::node* m = r.Get("mass");
+  const toml::node* c = r.Get("damping");
+  const toml::node* k = r.Get("stiffness");
+  const auto dof = r.Integer("interface_dof");
+  r.Finish({"damping_ratio", "mass", "damping", "stiffness", "interface_dof"});
+  if (!m && !c && !k) {
+    if (dof) r.Fail(*t.get("interface_dof"), "interface_dof", "is for MDOF structures (mass, damping, stiffness)");
+    return;
+  }
+  if (!m || !c || !k) r.FailTable("an MDOF structure needs mass, damping and stiffness");
+  if (loop->damping_ratio) r.Fail(*t.get("damping_ratio"), "damping_ratio", "is for SDOF loops; an MDOF structure has its damping matrix");
+  MdofStructure s;
+  s.mass = Matrix(r, "mass", *m);
+  s.damping = Matrix(r, "damping", *c);
+  s.stiffness = Matrix(r, "stiffness", *k);
+  if (!dof) r.FailTable("an MDOF structure needs interface_dof (1-based DOF the actuator drives)");
+  if (*dof < 1 || *dof > s.mass.rows())
+    r.Fail(*t.get("interface_dof"), "interface_dof", fmt::format("{}: must be in 1..{}", *dof, s.mass.rows()));
+  s.interface_dof = static_cast<int>(*dof - 1);
+  loop->mdof = s;
+}
+
+void ReadSpecimen(const toml::table& t, const std::string& file, LoopDescription* loop) {
+  TableReader r(t, "[specimen]", file);
+  const auto term = r.String("term");
+  const auto impedance = r.String("impedance");
+  r.Finish({"term", "impedance"});
+  if (term && impedance) r.FailTable("gives term and impedance: term is for SDOF loops, impedance for MDOF loops");
+  if (term) {
+    try {
+      loop->term = ParseSpecimenTerm(*term);
+    } catch (const std::invalid_argument&) {
+      r.Fail(*t.get("term"), "term", fmt::format("'{}': must be stiffness, mass or damping", *term));
+    }
+  }
+  if (impedance) loop->impedance = *impedance;
+}
+
+void ReadCompensator(const toml::table& t, const std::string& file, LoopDescription* loop) {
+  TableReader r(t, "[compensator]", file);
+  auto& c = loop->compensator;
+  const auto kind = r.String("kind");
+  const toml::node* num = r.Get("numerator");
+  const toml::node* den = r.Get("denominator");
+  const auto steps = r.Integer("delay_steps");
+  const auto delay_s = r.Number("delay_s");
+  const toml::node* delay = r.Get("delay");
+  const auto rate = r.Number("sample_rate_hz");
+  c.w1 = r.Number("w1");
+  c.w2 = r.Number("w2");
+  c.beta = r.Number("beta");
+  c.gamma = r.Number("gamma");
+  r.Finish({"kind", "numerator", "denominator", "delay_steps", "delay_s", "delay", "sample_rate_hz", "w1", "w2", "beta", "gamma"});
+  if (kind) {
+    static const std::vector<std::string> kinds{"none", "lae", "ic", "plc", "custom"};
+    if (std::find(kinds.begin(), kinds.end(), *kind) == kinds.end())
+      r.Fail(*t.get("kind"), "kind", fmt::format("'{}': must be one of {}", *kind, detail::Join(kinds)));
+    c.kind = *kind;
+  }
+  if (num) c.numerator_z = Numbers(r, "numerator", *num);
+  if (den) c.denominator_z = Numbers(r, "denominator", *den);
+  if (c.kind == "custom" && (!num || !den)) r.FailTable("kind = \"custom\" needs numerator and denominator (descending powers of z)");
+  if (c.kind != "custom" && (num || den)) r.FailTable("numerator and denominator are for kind = \"custom\"");
+  if (c.kind == "custom") {
+    bool all_zero = true;
+    for (double x : c.denominator_z) all_zero = all_zero && x == 0.0;
+    if (all_zero) r.Fail(*den, "denominator", "is zero: a custom C(z) needs a non-zero denominator");
+  }
+  const int given = (steps ? 1 : 0) + (delay_s ? 1 : 0) + (delay ? 1 : 0);
+  if (given > 1) r.FailTable("give one of delay_steps, delay_s and delay = \"auto\"");
+  if (steps) {
+    if (*steps < 1) r.Fail(*t.get("delay_steps"), "delay_steps", fmt::format("{}: must be >= 1", *steps));
+    c.delay_steps = static_cast<int>(*steps);
+  }
+  if (delay_s) {
+    if (!(*delay_s > 0.0)) r.Fail(*t.get("delay_s"), "delay_s", fmt::format("{:g} s: must be > 0", *delay_s));
+    c.delay_s = *delay_s;
+  }
+  if (delay) {
+    if (!delay->is_string() || *delay->value<std::string>() != "auto") r.Fail(*delay, "delay", "must be \"auto\" (or give delay_steps / delay_s)");
+    c.delay_auto = true;
+  }
+  if (rate) {
+    if (!(*rate > 0.0)) r.Fail(*t.get("sample_rate_hz"), "sample_rate_hz", fmt::format("{:g} Hz: must be > 0", *rate));
+    c.sample_rate_hz = *rate;
+  }
+}
+
+void ReadSampledData(const toml::table& t, const std::string& file, LoopDescription* loop) {
+  TableReader r(t, "[sampled_data]", file);
+  const auto steps = r.Integer("computation_delay_steps");
+  const auto force = r.String("specimen_force");
+  r.Finish({"computation_delay_steps", "specimen_force"});
+  if (steps) {
+    if (*steps < 0 || *steps > 1000)
+      r.Fail(*t.get("computation_delay_steps"), "computation_delay_steps", fmt::format("{}: must be in 0..1000", *steps));
+    loop->sampled_data.computation_delay_steps = static_cast<int>(*steps);
+  }
+  if (force) {
+    if (*force != "reconstructed" && *force != "measured")
+      r.Fail(*t.get("specimen_force"), "specimen_force", fmt::format("'{}': must be \"reconstructed\" or \"measured\"", *force));
+    loop->sampled_data.specimen_force = *force;
+  }
+}
+
+void ReadUncertainty(const toml::table& t, const std::string& file, LoopDescription* loop) {
+  TableReader r(t, "[uncertainty]", file);
+  const auto relative = r.Number("relative");
+  const auto sigmas = r.Number("box_sigmas");
+  r.Finish({"relative", "box_sigmas"});
+  if (relative) {
+    if (!(*relative >= 0.0 && *relative < 1.0)) r.Fail(*t.get("relative"), "relative", fmt::format("{:g}: must be in [0, 1)", *relative));
+    loop->relative_uncertainty = *relative;
+  }
+  if (sigmas) {
+    if (!(*sigmas > 0.0)) r.Fail(*t.get("box_sigmas"), "box_sigmas", fmt::format("{:g}: must be > 0", *sigmas));
+    loop->box_sigmas = *sigmas;
+  }
+}
+
+}  // namespace
+
+namespace detail {
+
+LoopDescription ParseLoopTable(const toml::table& table, const std::string& file, const std::string& where,
+                               const std::vector<std::string>& extra_keys) {
+  LoopDescription loop;
+  loop.source = file;
+  struct Section {
+    const char* key;
+    void (*read)(const toml::table&, const std::string&, LoopDescription*);
+  };
+  static const Section kSections[] = {{"parameters", ReadParameters}, {"actuator", ReadActuator},       {"uncertainty", ReadUncertainty},
+                                      {"structure", ReadStructure},   {"specimen", ReadSpecimen},       {"compensator", ReadCompensator},
+                                      {"sampled_data", ReadSampledData}};
+  std::vector<std::string> accepted = extra_keys;
+  for (const auto& s : kSections) accepted.push_back(s.key);
+  for (auto&& [k, node] : table) {
+    const std::string key(k.str());
+    if (std::find(accepted.begin(), accepted.end(), key) == accepted.end())
+      throw std::invalid_argument(fmt::format("{}:{}: unknown key '{}' in {} (accepted: {})", file, k.source().begin.line, key, where,
+                                              Join(accepted)));
+  }
+  // Parameters first: the other tables' formulas name them.
+  for (const auto& s : kSections)
+    if (const toml::node* n = table.get(s.key)) s.read(RequireTable(*n, s.key, file), file, &loop);
+  if (!table.get("actuator")) throw std::invalid_argument(fmt::format("{}: {} has no [actuator] table", file, where));
+  try {
+    loop.Validate();
+  } catch (const std::invalid_argument& e) {
+    // Validate names the file; add the line of the table the message names, when it has one.
+    std::string message = e.what();
+    for (const auto& s : kSections) {
+      const std::string prefix = file + ": " + s.key;
+      if (message.rfind(prefix, 0) == 0)
+        if (const toml::node* n = table.get(s.key))
+          message = fmt::format("{}:{}: {}", file, n->source().begin.line, message.substr(file.size() + 2));
+    }
+    throw std::invalid_argument(message);
+  }
+  return loop;
+}
+
+}  // namespace detail
+
+LoopDescription ParseLoopText(const std::string& text, const std::string& source) {
+  toml::table table;
+  try {
+    table = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    throw std::invalid_argument(fmt::format("{}:{}: {}", source, e.source().begin.line, e.description()));
+  }
+  return detail::ParseLoopTable(table, source, "the loop file");
+}
+
+LoopDescription ReadLoopFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::invalid_argument("loop file '" + path + "' cannot be read");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return ParseLoopText(buffer.str(), path);
+}
+
+}  // namespace rths::model

@@ -1,0 +1,18 @@
+#pragma once
+/// @file
+/// Reading loop files (TOML): the schema is documented in README.md ("The loop file").
+
+#include <string>
+
+#include "model/loop_description.hpp"
+
+namespace rths::model {
+
+/// Reads and validates a loop file. Throws std::invalid_argument naming the file, the line and
+/// the key for every error (unknown key, wrong type, a value out of range, a formula that does not
+/// parse or names an unknown parameter, inconsistent blocks).
+LoopDescription ReadLoopFile(const std::string& path);
+/// The same from TOML text; `source` names it in messages.
+LoopDescription ParseLoopText(const std::string& text, const std::string& source);
+
+}  // namespace rths::model

@@ -1,0 +1,174 @@
+#include "stability/loop_analysis.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+
+#include "model/interface_receptance.hpp"
+
+namespace rths::stability {
+
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+
+std::string Fixed(double x, const char* format = "{:.4f}") { return std::isfinite(x) ? fmt::format(format, x) : std::string("-"); }
+
+template <class MarginOf>
+VertexMargin SmallestOverVertices(const std::vector<model::LoopVertex>& vertices, double scale_max, MarginOf&& margin_of) {
+  VertexMargin v;
+  v.scale = scale_max;
+  v.vertices = static_cast<int>(vertices.size());
+  for (const auto& vertex : vertices) {
+    const ScaleMargin m = margin_of(vertex);
+    if (m.scale < v.scale || (m.status == MarginStatus::kUnstableAtZero && v.scale > 0.0)) {
+      v.scale = m.scale;
+      v.limited = true;
+      v.crossing_frequency_hz = m.crossing_frequency_hz;
+      v.worst_parameters = vertex.parameters;
+    }
+  }
+  return v;
+}
+
+}  // namespace
+
+void LoopMarginOptions::Validate() const {
+  if (natural_frequencies_hz.empty()) throw std::invalid_argument("LoopMarginOptions::natural_frequencies_hz is empty: give at least one fn");
+  for (double fn : natural_frequencies_hz)
+    if (!std::isfinite(fn) || !(fn > 0.0)) throw std::invalid_argument(fmt::format("natural frequency fn = {:g} Hz: must be finite and > 0", fn));
+  if (!std::isfinite(damping_ratio) || !(damping_ratio > 0.0 && damping_ratio < 1.0))
+    throw std::invalid_argument(fmt::format("damping ratio = {:g}: must be in (0, 1)", damping_ratio));
+  if (!(std::isfinite(mdof_scale_max) && mdof_scale_max > 0.0))
+    throw std::invalid_argument(fmt::format("LoopMarginOptions::mdof_scale_max = {:g} must be finite and > 0", mdof_scale_max));
+  robust.Validate();
+  scale.Validate();
+}
+
+uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDescription& loop, const uncertainty::PaperWeightOptions& paper) {
+  const lti::TransferFunction g = loop.ActuatorAt();
+  if (spec == "paper") return uncertainty::PaperWeight(g.Poles(), paper);
+  if (spec == "envelope") {
+    const auto vertices = loop.Vertices();
+    if (vertices.empty())
+      throw std::invalid_argument(loop.source + ": --weight envelope needs uncertain parameters (a range, relative or sigma) or a "
+                                                "coefficient box; this loop has none");
+    std::vector<lti::TransferFunction> plants;
+    for (const auto& v : vertices) plants.push_back(v.actuator);
+    return uncertainty::PlantEnvelopeWeight(plants, g, "envelope");
+  }
+  throw std::invalid_argument("weight '" + spec + "' for a loop file: must be paper or envelope (fitted:N needs an Eq. 1 actuator "
+                              "without delay, given as a preset or coefficients)");
+}
+
+LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model::SpecimenTerm term, const uncertainty::Weight& weight,
+                                       const std::optional<lti::TransferFunction>& compensator, const std::string& compensator_name,
+                                       const LoopMarginOptions& options) {
+  options.Validate();
+  if (loop.is_mdof()) throw std::invalid_argument(loop.source + ": an MDOF loop has no SDOF margin curve (use its specimen scale margin)");
+  const auto start = std::chrono::steady_clock::now();
+  LoopMarginCurve c;
+  c.term = term;
+  c.weight = weight.name();
+  c.compensator = compensator_name;
+  c.delay_s = loop.actuator.delay_s;
+  const double xi = loop.damping_ratio.value_or(options.damping_ratio);
+  const lti::TransferFunction g = loop.ActuatorAt();
+  const std::vector<model::LoopVertex> vertices = options.compute_parametric ? loop.Vertices() : std::vector<model::LoopVertex>{};
+  for (double fn : options.natural_frequencies_hz) {
+    const model::Structure structure{fn, xi};
+    LoopMarginPoint p;
+    p.fn_hz = fn;
+    const DelayedAffineLoop l = MakeSdofLoop(g, c.delay_s, structure, term, compensator);
+    p.nominal = ComputeScaleMargin(l, options.scale);
+    if (options.compute_robust) {
+      RobustMarginOptions r = options.robust;
+      p.robust = ComputeRobustScaleMargin(
+          l, weight, {{structure.omega_n(), xi, r.mode_band_low_factor, r.mode_band_high_factor}}, r, options.scale);
+    }
+    if (options.compute_parametric && !vertices.empty())
+      p.parametric = SmallestOverVertices(vertices, options.scale.scale_max, [&](const model::LoopVertex& v) {
+        return ComputeScaleMargin(MakeSdofLoop(v.actuator, c.delay_s, structure, term, compensator), options.scale);
+      });
+    c.points.push_back(p);
+  }
+  c.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return c;
+}
+
+std::string LoopMarginCurve::BriefReport() const {
+  double lo = 1.0, hi = 0.0;
+  for (const auto& p : points) {
+    lo = std::min(lo, p.nominal.scale);
+    hi = std::max(hi, p.nominal.scale);
+  }
+  return fmt::format("{} margin, weight {}, compensator {}, transport delay {:g} s: {} natural frequencies, nominal ratio {:.4f} to {:.4f}, {:.3f} s",
+                     model::to_string(term), weight, compensator, delay_s, points.size(), lo, hi, solve_time_s);
+}
+
+std::string LoopMarginCurve::FullReport() const {
+  std::string out = BriefReport() + "\n";
+  out += fmt::format("{:>9}  {:>8}  {:>14}  {:>16}  {:>13}\n", "fn [Hz]", "nominal", "robust(" + weight + ")", "vertex_bound", "critical [Hz]");
+  for (const auto& p : points) {
+    const std::string r = p.robust ? Fixed(p.robust->ratio) : "-";
+    const std::string x = p.parametric ? Fixed(p.parametric->scale) : "-";
+    const std::string c = p.robust ? Fixed(p.robust->critical_frequency_hz, "{:.3f}") : "-";
+    out += fmt::format("{:>9.3f}  {:>8.4f}  {:>14}  {:>16}  {:>13}\n", p.fn_hz, p.nominal.scale, r, x, c);
+  }
+  return out;
+}
+
+MdofLoopSummary ComputeMdofLoop(const model::LoopDescription& loop, const std::optional<lti::TransferFunction>& compensator,
+                                const std::string& compensator_name, const LoopMarginOptions& options) {
+  options.Validate();
+  if (!loop.is_mdof()) throw std::invalid_argument(loop.source + ": not an MDOF loop (structure.mass, damping, stiffness)");
+  const auto start = std::chrono::steady_clock::now();
+  MdofLoopSummary s;
+  s.compensator = compensator_name;
+  s.delay_s = loop.actuator.delay_s;
+  s.dofs = static_cast<int>(loop.mdof->dofs());
+  // The numerical substructure is the structure minus the nominal specimen, at every corner.
+  const lti::Polynomial z_nominal = loop.ImpedanceAt();
+  const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, z_nominal);
+  ScaleMarginOptions so = options.scale;
+  so.scale_max = options.mdof_scale_max;
+  const DelayedAffineLoop l = MakeMdofLoop(loop.ActuatorAt(), s.delay_s, h, z_nominal, compensator);
+  s.specimen_scale = ComputeScaleMargin(l, so);
+  s.stable = s.specimen_scale.status != MarginStatus::kUnstableAtZero && !(s.specimen_scale.limited && s.specimen_scale.scale <= 1.0);
+  s.delay = ComputeDelayMargin(l, 1.0, options.scale);
+  if (options.compute_parametric) {
+    const auto vertices = loop.Vertices();
+    if (!vertices.empty())
+      s.parametric = SmallestOverVertices(vertices, so.scale_max, [&](const model::LoopVertex& v) {
+        return ComputeScaleMargin(MakeMdofLoop(v.actuator, s.delay_s, h, v.impedance, compensator), so);
+      });
+  }
+  s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return s;
+}
+
+std::string MdofLoopSummary::BriefReport() const {
+  return fmt::format("MDOF loop ({} DOF), compensator {}, transport delay {:g} s: {} at lambda = 1, {:.3f} s", dofs, compensator, delay_s,
+                     stable ? "stable" : "UNSTABLE", solve_time_s);
+}
+
+std::string MdofLoopSummary::FullReport() const {
+  std::string out = BriefReport() + "\n";
+  out += fmt::format("  specimen_scale_margin  {}{}\n", Fixed(specimen_scale.scale),
+                     specimen_scale.limited ? fmt::format("  (roots cross at {:.3f} Hz)", specimen_scale.crossing_frequency_hz)
+                                            : "  (nothing destabilises below this scale)");
+  if (delay.stable)
+    out += fmt::format("  delay_margin_s         {}{}\n", std::isfinite(delay.delay_margin_s) ? fmt::format("{:.6f}", delay.delay_margin_s) : "inf",
+                       std::isfinite(delay.delay_margin_s) ? fmt::format("  (gain crossover {:.3f} Hz, phase margin {:.2f} deg)", delay.frequency_hz,
+                                                                         delay.phase_margin_deg)
+                                                           : "  (|L| < 1 at every frequency)");
+  else
+    out += "  delay_margin_s         -  (unstable at lambda = 1)\n";
+  if (parametric)
+    out += fmt::format("  vertex bound           {}  over {} corners ({})\n", Fixed(parametric->scale), parametric->vertices, parametric->method);
+  return out;
+}
+
+}  // namespace rths::stability

@@ -1,0 +1,93 @@
+#pragma once
+/// @file
+/// The margins of a loop description (model::LoopDescription): SDOF curves over natural
+/// frequency and the MDOF stability summary, for any actuator and compensator.
+
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "model/loop_description.hpp"
+#include "stability/loop_margins.hpp"
+#include "uncertainty/weight.hpp"
+
+namespace rths::stability {
+
+/// The smallest margin over the corners of the uncertainty box (model::LoopDescription::Vertices).
+/// A vertex answer is an upper bound of the margin over the box, never a certified lower bound:
+/// `certified` stays false.
+struct VertexMargin {
+  double scale = 0.0;  ///< the smallest margin over the corners
+  double crossing_frequency_hz = std::numeric_limits<double>::quiet_NaN();  ///< of the worst corner; NaN when not limited
+  bool limited = false;
+  model::ParameterValues worst_parameters;  ///< the worst corner; empty when no corner limits the margin
+  int vertices = 0;
+  bool certified = false;
+  std::string method = "vertices of the uncertainty box (an upper bound, not certified)";
+};
+
+/// Options of the loop analyses.
+struct LoopMarginOptions {
+  std::vector<double> natural_frequencies_hz{1.0};  // SDOF: natural frequencies [Hz], each > 0
+  double damping_ratio = 0.02;  // SDOF damping ratio when the loop file gives none, in (0, 1)
+  bool compute_robust = true;      // the robust margin (Eq. 8) with the weight given to the analysis
+  bool compute_parametric = true;  // the smallest margin over the box's corners
+  double mdof_scale_max = 1000.0;  // MDOF: the specimen scales searched, [0, mdof_scale_max]
+  RobustMarginOptions robust;
+  ScaleMarginOptions scale;
+  void Validate() const;
+};
+
+/// One SDOF natural frequency.
+struct LoopMarginPoint {
+  double fn_hz = 0.0;
+  ScaleMargin nominal;
+  std::optional<RobustMargin> robust;
+  std::optional<VertexMargin> parametric;
+};
+
+/// An SDOF margin curve of a loop description.
+struct LoopMarginCurve {
+  model::SpecimenTerm term = model::SpecimenTerm::kStiffness;
+  std::string weight;
+  std::string compensator = "none";
+  double delay_s = 0.0;
+  std::vector<LoopMarginPoint> points;
+  double solve_time_s = 0.0;
+  std::string BriefReport() const;
+  std::string FullReport() const;
+};
+
+/// The margins of an SDOF loop at each natural frequency. `compensator` is the continuous
+/// (Tustin) equivalent placed before the actuator, not perturbed with it.
+LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model::SpecimenTerm term,
+                                       const uncertainty::Weight& weight, const std::optional<lti::TransferFunction>& compensator,
+                                       const std::string& compensator_name, const LoopMarginOptions& options = {});
+
+/// The stability of an MDOF loop at the design scale lambda = 1.
+struct MdofLoopSummary {
+  bool stable = false;  ///< stable at lambda = 1
+  ScaleMargin specimen_scale;  ///< specimen_scale_margin: the largest lambda with the loop stable on [0, lambda]
+  DelayMargin delay;           ///< delay_margin_s at lambda = 1
+  std::optional<VertexMargin> parametric;  ///< the smallest specimen_scale_margin over the box's corners
+  std::string compensator = "none";
+  double delay_s = 0.0;
+  int dofs = 0;
+  double solve_time_s = 0.0;
+  std::string BriefReport() const;
+  std::string FullReport() const;
+};
+
+/// The loop of x_m = G C e^{-s tau} x_d, x_d = -H f_e, f_e = lambda Z_e x_m (see MakeMdofLoop),
+/// with the numerical substructure nominal at every corner of the box.
+MdofLoopSummary ComputeMdofLoop(const model::LoopDescription& loop, const std::optional<lti::TransferFunction>& compensator,
+                                const std::string& compensator_name, const LoopMarginOptions& options = {});
+
+/// The weight named `spec` for a loop description: `paper` (Eq. 14 from the actuator's poles),
+/// `envelope` (the corners' envelope, model::LoopDescription::Vertices). Throws
+/// std::invalid_argument for another name, or `envelope` with nothing uncertain.
+uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDescription& loop,
+                                   const uncertainty::PaperWeightOptions& paper = {});
+
+}  // namespace rths::stability

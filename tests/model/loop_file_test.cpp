@@ -1,0 +1,152 @@
+// The loop file: every actuator form, named parameters shared between blocks, MDOF matrices, and
+// one clear error naming the key for each bad input.
+
+#include <catch2/catch.hpp>
+
+#include <complex>
+#include <string>
+
+#include <fmt/format.h>
+
+#include "model/interface_receptance.hpp"
+#include "model/loop_file.hpp"
+
+using namespace rths;
+
+namespace {
+
+// The benchmark control problem's plant (shared/data/rths_benchmark/README.md), written with
+// names GiNaC also uses for functions (beta1, zeta are fine as parameter names).
+const char* kBenchmarkLoop = R"toml(
+[parameters]
+gain = 1.0261
+a1b0 = 2.1283e13
+a2 = 4.2297e6
+a3 = { nominal = 3.3, sigma = 1.3 }
+beta1 = { nominal = 425, sigma = 3.3 }
+beta2 = { nominal = 9.9976e4, sigma = 3.3e3 }
+me = 29.13
+ce = 114.6
+ke = { nominal = 1.19e6, sigma = 5.0e4 }
+[actuator]
+expression = "gain*a1b0/((s^2+beta1*s+beta2)*((s+a3)*(me*s^2+ce*s+ke)+a2*s)+a1b0)"
+[structure]
+mass = [[1000, 0], [0, 1000]]
+damping = [[2000, -500], [-500, 1000]]
+stiffness = [[2.6e7, -1.2e7], [-1.2e7, 1.2e7]]
+interface_dof = 1
+[specimen]
+impedance = "me*s^2 + ce*s + ke"
+)toml";
+
+std::string Eq12Loop(const std::string& actuator) { return "[actuator]\n" + actuator + "\n[structure]\ndamping_ratio = 0.02\n"; }
+
+}  // namespace
+
+TEST_CASE("Every actuator form of the loop file gives the same transfer function for the same plant") {
+  constexpr double kSame = 1e-12;  // relative: the forms differ only by formatting and GiNaC's rational arithmetic
+  const auto preset = model::ParseLoopText(Eq12Loop("preset = \"tang2018\""), "preset.toml").ActuatorAt();
+  const auto servo = model::ServoModel::Preset("tang2018");
+  const auto& c = servo.coefficients();
+  const auto coefficients =
+      model::ParseLoopText(Eq12Loop(fmt::format("coefficients = [{:.17g}, {:.17g}, {:.17g}, {:.17g}]", c[0], c[1], c[2], c[3])), "c.toml").ActuatorAt();
+  const auto rational = model::ParseLoopText(
+      Eq12Loop(fmt::format("numerator = [{:.17g}]\ndenominator = [1, {:.17g}, {:.17g}, {:.17g}, {:.17g}]", c[3], c[0], c[1], c[2], c[3])), "r.toml")
+                            .ActuatorAt();
+  const auto expression = model::ParseLoopText(
+      fmt::format("[parameters]\nA3 = {:.17g}\nA2 = {:.17g}\nA1 = {:.17g}\nA0 = {:.17g}\n", c[0], c[1], c[2], c[3]) +
+          Eq12Loop("expression = \"A0/(s^4 + A3*s^3 + A2*s^2 + A1*s + A0)\""),
+      "e.toml")
+                              .ActuatorAt();
+  for (double w : {1.0, 30.0, 300.0, 3000.0}) {
+    const auto ref = servo.FrequencyResponse(w);
+    for (const auto* g : {&preset, &coefficients, &rational, &expression}) CHECK(std::abs(g->FrequencyResponse(w) / ref - 1.0) < kSame);
+  }
+  CHECK(model::ParseLoopText(Eq12Loop("preset = \"tang2018\""), "p.toml").FourPoleServo().has_value());
+  CHECK_FALSE(model::ParseLoopText(Eq12Loop("preset = \"tang2018\"\ndelay_s = 0.001"), "p.toml").FourPoleServo().has_value());
+}
+
+TEST_CASE("A parameter shared between the actuator and the specimen is one value in both") {
+  const auto loop = model::ParseLoopText(kBenchmarkLoop, "benchmark.toml");
+  REQUIRE(loop.is_mdof());
+  CHECK(loop.UncertainParameters() == std::vector<std::string>{"a3", "beta1", "beta2", "ke"});
+  model::ParameterValues v = loop.NominalValues();
+  v["ke"] = 1.25e6;
+  const auto z = loop.ImpedanceAt(v);
+  CHECK(z[0] == 1.25e6);
+  // The actuator's DC gain gain*a1b0/(beta2*a3*ke + a1b0) moves with ke too (closed form).
+  const double expected = 1.0261 * 2.1283e13 / (9.9976e4 * 3.3 * 1.25e6 + 2.1283e13);
+  CHECK_THAT(loop.ActuatorAt(v).DcGain(), Catch::Matchers::WithinRel(expected, 1e-12));
+  // 4 uncertain parameters at +/- 1 sigma (box_sigmas default 1): 16 corners.
+  CHECK(loop.Vertices().size() == 16);
+}
+
+TEST_CASE("The interface receptance equals a direct complex solve of the numerical substructure") {
+  constexpr double kSolveAgreement = 1e-9;  // eigenvalue-built polynomials against an LU solve
+  const auto loop = model::ParseLoopText(kBenchmarkLoop, "benchmark.toml");
+  const auto z = loop.ImpedanceAt();
+  const auto h = model::InterfaceReceptance(*loop.mdof, z);
+  for (double w : {0.5, 20.0, 150.0, 900.0}) {
+    const std::complex<double> s(0.0, w);
+    Eigen::MatrixXcd d = loop.mdof->mass.cast<std::complex<double>>() * s * s + loop.mdof->damping.cast<std::complex<double>>() * s +
+                         loop.mdof->stiffness.cast<std::complex<double>>();
+    d(0, 0) -= z[2] * s * s + z[1] * s + z[0];
+    Eigen::VectorXcd e = Eigen::VectorXcd::Zero(2);
+    e[0] = 1.0;
+    const std::complex<double> direct = d.lu().solve(e)[0];
+    CHECK(std::abs(h.FrequencyResponse(w) / direct - 1.0) < kSolveAgreement);
+  }
+}
+
+TEST_CASE("Bad loop files are refused with one message naming the key") {
+  struct Case {
+    const char* name;
+    std::string text;
+    std::vector<std::string> says;
+  };
+  const std::string sdof = "[structure]\ndamping_ratio = 0.02\n";
+  const std::string mdof_tail = "interface_dof = 1\n[specimen]\nimpedance = \"2*s^2 + 3*s + 100\"\n";
+  const std::vector<Case> cases{
+      {"unknown parameter", "[actuator]\nexpression = \"k/(s+k2)\"\n[parameters]\nk = 1\n" + sdof, {"actuator.expression", "k2"}},
+      {"non-rational expression", "[actuator]\nexpression = \"exp(-s)/(s+1)\"\n" + sdof, {"actuator.expression", "not a rational function"}},
+      {"improper actuator", "[actuator]\nnumerator = [1, 0, 0]\ndenominator = [1, 1]\n" + sdof, {"actuator", "improper"}},
+      {"non-symmetric mass",
+       "[actuator]\npreset = \"tang2018\"\n[structure]\nmass = [[1, 0.5], [0, 1]]\ndamping = [[1, 0], [0, 1]]\nstiffness = [[10, 0], [0, 10]]\n" + mdof_tail,
+       {"structure.mass", "not symmetric"}},
+      {"indefinite mass",
+       "[actuator]\npreset = \"tang2018\"\n[structure]\nmass = [[1, 2], [2, 1]]\ndamping = [[1, 0], [0, 1]]\nstiffness = [[10, 0], [0, 10]]\n" + mdof_tail,
+       {"structure.mass", "positive definite"}},
+      {"interface DOF out of range",
+       "[actuator]\npreset = \"tang2018\"\n[structure]\nmass = [[10, 0], [0, 10]]\ndamping = [[1, 0], [0, 1]]\nstiffness = [[1000, 0], [0, 1000]]\n"
+       "interface_dof = 3\n[specimen]\nimpedance = \"1\"\n",
+       {"interface_dof", "1..2"}},
+      {"impedance of degree 3",
+       "[actuator]\npreset = \"tang2018\"\n[structure]\nmass = [[10, 0], [0, 10]]\ndamping = [[1, 0], [0, 1]]\nstiffness = [[1000, 0], [0, 1000]]\n"
+       "interface_dof = 1\n[specimen]\nimpedance = \"s^3 + 1\"\n",
+       {"specimen.impedance", "degree 3"}},
+      {"custom C(z) with a zero denominator",
+       "[actuator]\npreset = \"tang2018\"\n" + sdof + "[compensator]\nkind = \"custom\"\nnumerator = [1]\ndenominator = [0, 0]\n",
+       {"denominator", "zero"}},
+      {"preset and expression", "[actuator]\npreset = \"tang2018\"\nexpression = \"1/(s+1)\"\n" + sdof, {"[actuator]", "preset and expression"}},
+      {"unknown key", "[actuator]\npreset = \"tang2018\"\nwhatever = 1\n" + sdof, {"whatever", "accepted"}},
+      {"sigma <= 0", "[parameters]\nk = { nominal = 1, sigma = 0 }\n[actuator]\nexpression = \"k/(s+1)\"\n" + sdof, {"parameters.k", "sigma"}},
+      {"range lo >= hi", "[parameters]\nk = { nominal = 1, range = [2, 1] }\n[actuator]\nexpression = \"k/(s+1)\"\n" + sdof, {"parameters.k", "range"}},
+      {"nominal outside range", "[parameters]\nk = { nominal = 5, range = [1, 2] }\n[actuator]\nexpression = \"k/(s+1)\"\n" + sdof,
+       {"parameters.k", "outside"}},
+      {"box_sigmas <= 0", "[actuator]\npreset = \"tang2018\"\n[uncertainty]\nbox_sigmas = 0\n" + sdof, {"box_sigmas"}},
+      {"unstable actuator", "[actuator]\nnumerator = [1]\ndenominator = [1, -1]\n" + sdof, {"actuator", "right half-plane"}},
+  };
+  for (const auto& c : cases) {
+    INFO(c.name);
+    try {
+      model::ParseLoopText(c.text, "bad.toml");
+      FAIL("accepted");
+    } catch (const std::invalid_argument& e) {
+      const std::string message = e.what();
+      INFO(message);
+      CHECK(message.rfind("bad.toml", 0) == 0);
+      CHECK(message.find('\n') == std::string::npos);
+      for (const auto& s : c.says) CHECK(message.find(s) != std::string::npos);
+    }
+  }
+}
