@@ -53,6 +53,17 @@ std::vector<double> ParseList(const std::string& text, const std::string& what) 
   return out;
 }
 
+std::pair<double, double> ParseBand(const std::string& text, const std::string& what) {
+  const auto colon = text.find(':');
+  if (colon == std::string::npos || text.find(':', colon + 1) != std::string::npos)
+    throw UsageError(what + " = '" + text + "': must be LOW:HIGH in Hz, e.g. 0.1:100");
+  const double lo = ParseNumber(text.substr(0, colon), what);
+  const double hi = ParseNumber(text.substr(colon + 1), what);
+  if (!(lo > 0.0 && hi > lo))
+    throw UsageError(fmt::format("{} = {:g}:{:g} Hz: must satisfy 0 < LOW < HIGH (an empty or inverted band)", what, lo, hi));
+  return {lo, hi};
+}
+
 model::ServoModel ParseServo(const std::string& servo, const std::string& preset) {
   if (!servo.empty() && !preset.empty()) throw UsageError("--servo and --servo-preset: give one of them, not both");
   if (servo.empty() && preset.empty()) throw UsageError("no servo model: give --servo a3,a2,a1,a0 or --servo-preset tang2018|experimental");

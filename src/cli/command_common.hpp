@@ -7,6 +7,7 @@
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -29,6 +30,8 @@ class UsageError : public std::invalid_argument {
 double ParseNumber(const std::string& text, const std::string& what);
 /// Parses "1,5,10" or "START:STOP:COUNT" (COUNT >= 2, linear spacing) into numbers.
 std::vector<double> ParseList(const std::string& text, const std::string& what);
+/// Parses a band "LOW:HIGH" in Hz with 0 < LOW < HIGH; `what` names the flag in the message.
+std::pair<double, double> ParseBand(const std::string& text, const std::string& what = "--band");
 /// The servo model from `--servo a3,a2,a1,a0` or `--servo-preset NAME` (exactly one of them),
 /// checked for stability.
 model::ServoModel ParseServo(const std::string& servo, const std::string& preset);

@@ -12,6 +12,7 @@ std::vector<Command> AllCommands() {
       CompensatorCommand(),
       StudyCommand(),
       WeightCommand(),
+      ConservatismCommand(),
   };
 }
 

@@ -21,18 +21,6 @@ struct WeightFlags {
   int max_iterations = 300;
 };
 
-/// "LO:HI" in Hz, 0 < LO < HI.
-std::pair<double, double> ParseBand(const std::string& text) {
-  const auto colon = text.find(':');
-  if (colon == std::string::npos || text.find(':', colon + 1) != std::string::npos)
-    throw UsageError("--band = '" + text + "': must be LOW:HIGH in Hz, e.g. 0.1:100");
-  const double lo = ParseNumber(text.substr(0, colon), "--band");
-  const double hi = ParseNumber(text.substr(colon + 1), "--band");
-  if (!(lo > 0.0 && hi > lo))
-    throw UsageError(fmt::format("--band = {:g}:{:g} Hz: must satisfy 0 < LOW < HIGH (an empty or inverted band)", lo, hi));
-  return {lo, hi};
-}
-
 nlohmann::json FiguresJson(const std::vector<double>& num, const std::vector<double>& den,
                            const uncertainty::WeightFigures& fig, double band_lo, double band_hi) {
   return {{"num", num},

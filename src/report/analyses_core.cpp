@@ -53,18 +53,6 @@ std::string TermAxisLatex(model::SpecimenTerm term) {
   return "Ratio";
 }
 
-/// The frequencies of `grid` nearest to the wanted ones (without duplicates).
-std::vector<std::size_t> NearestIndices(const std::vector<double>& grid, const std::vector<double>& wanted) {
-  std::vector<std::size_t> out;
-  for (double w : wanted) {
-    std::size_t best = 0;
-    for (std::size_t i = 1; i < grid.size(); ++i)
-      if (std::fabs(grid[i] - w) < std::fabs(grid[best] - w)) best = i;
-    if (std::find(out.begin(), out.end(), best) == out.end()) out.push_back(best);
-  }
-  return out;
-}
-
 std::string ServoLatex(const model::ServoModel& m) {
   return fmt::format("G_s(s) = \\frac{{{}}}{{s^4 + {} s^3 + {} s^2 + {} s + {}}}", FormatScientificLatex(m.a0()),
                      FormatScientificLatex(m.a3(), 1), FormatScientificLatex(m.a2()), FormatScientificLatex(m.a1()),
@@ -80,6 +68,18 @@ std::string TypewriterId(const std::string& id) {
 }
 
 }  // namespace
+
+std::vector<std::size_t> NearestIndices(const std::vector<double>& grid, const std::vector<double>& wanted) {
+  std::vector<std::size_t> out;
+  for (double w : wanted) {
+    std::size_t best = 0;
+    for (std::size_t i = 1; i < grid.size(); ++i)
+      if (std::fabs(grid[i] - w) < std::fabs(grid[best] - w)) best = i;
+    if (std::find(out.begin(), out.end(), best) == out.end()) out.push_back(best);
+  }
+  return out;
+}
+
 
 std::vector<double> UnwrappedPhaseDeg(const std::vector<std::complex<double>>& h) {
   std::vector<double> out;

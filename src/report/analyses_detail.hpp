@@ -46,6 +46,7 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx);
 Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section Identification(const AnalysisSpec& a, const Context& ctx);
+Section MinConservatism(const AnalysisSpec& a, const Context& ctx);  // analyses_conservatism.cpp
 Section Reproduction(const AnalysisSpec& a, const Context& ctx, const ReproductionSummary& summary);
 
 /// True when this build has the compensators (issue 3).
@@ -63,6 +64,8 @@ std::string CompensatorEquations(const AnalysisSpec& a, const Context& ctx);
 std::string CompensatorLabel(const std::string& name);
 /// The weight's name for legends: "Eq. 15 W", "vertex envelope", "fitted W (order N)".
 std::string WeightLabel(const std::string& spec);
+/// The indices of the frequencies of `grid` nearest to the wanted ones (without duplicates).
+std::vector<std::size_t> NearestIndices(const std::vector<double>& grid, const std::vector<double>& wanted);
 /// Logarithmically spaced frequencies [Hz].
 std::vector<double> LogGrid(double lo_hz, double hi_hz, int points);
 

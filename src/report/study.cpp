@@ -26,6 +26,7 @@ constexpr KindName kKinds[] = {
     {AnalysisKind::kCompensators, "compensators"},    {AnalysisKind::kMonteCarlo, "monte_carlo"},
     {AnalysisKind::kVirtualRths, "virtual_rths"},     {AnalysisKind::kIdentification, "identification"},
     {AnalysisKind::kReproduction, "reproduction"},    {AnalysisKind::kSoftware, "software"},
+    {AnalysisKind::kMinConservatism, "min_conservatism"},
 };
 
 std::string Join(const std::vector<std::string>& items, const std::string& sep = ", ") {
@@ -174,6 +175,7 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
       add({"servo", "term", "fn_hz", "ratios", "compensators", "ground_motion", "pga", "duration_s", "effects"});
       break;
     case AnalysisKind::kIdentification: add({"servo", "effects", "seed", "duration_s", "fn_hz"}); break;
+    case AnalysisKind::kMinConservatism: add({"servo", "fn_hz"}); break;
     case AnalysisKind::kReproduction: break;
     case AnalysisKind::kSoftware: break;
   }
@@ -278,7 +280,8 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
       for (double f : *v)
         if (!(f > 0.0 && f <= 1000.0)) r.Fail(*t.get("fn_hz"), "fn_hz", fmt::format("{:g} Hz must be in (0, 1000]", f));
       a.fn_hz = *v;
-    } else if (a.kind == AnalysisKind::kMarginCurve || a.kind == AnalysisKind::kMonteCarlo || a.kind == AnalysisKind::kVirtualRths) {
+    } else if (a.kind == AnalysisKind::kMarginCurve || a.kind == AnalysisKind::kMonteCarlo || a.kind == AnalysisKind::kVirtualRths ||
+               a.kind == AnalysisKind::kMinConservatism) {
       r.FailTable("needs fn_hz = [...] or {start, stop, count}");
     }
   }

@@ -40,6 +40,7 @@ enum class AnalysisKind {
   kMonteCarlo,      ///< Table 1: Monte Carlo unstable probabilities beside the paper's
   kVirtualRths,     ///< Figs. 14-16: virtual RTHS time histories
   kIdentification,  ///< the measured-data loop: residuals, diagnosis, margins before and after
+  kMinConservatism, ///< conservatism of the paper, envelope and fitted weights against the exact margin, all three terms
   kReproduction,    ///< the reproduction table and the paper's contradictions
   kSoftware,        ///< the software versions used
 };

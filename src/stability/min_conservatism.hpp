@@ -32,10 +32,24 @@ struct MinConservatismOptions {
 /// The robust margin with one fitted weight at one natural frequency.
 struct FittedWeightMargin {
   int order = 0;
-  bool certified = false;    ///< the weight's coverage was certified (WeightFitSummary::certified)
+  /// The weight covers the 16-vertex envelope over the whole coverage range, checked on the fit's
+  /// dense certification grid with every local maximum of r/|W| refined (WeightFitSummary::certified).
+  /// It is a dense-grid check against the vertices, not an interval proof over the whole box.
+  bool certified = false;
+  double mean_gap_db = 0.0;  ///< the weight's mean gap over its fit band [dB] (WeightFigures::mean_gap_db)
   RobustMargin robust;
   double conservatism = 0.0; ///< 1 - robust / parametric_exact
 };
+
+/// Where the least conservative certified weight of a point comes from.
+enum class BestWeightSource {
+  kNone,          ///< no weight is certified: there is no minimum-conservatism margin
+  kPaper,         ///< the paper's weight (Eq. 14), which covers the envelope on the certification grid
+  kFitted,        ///< a weight fitted over the uniform band
+  kFittedAutoBand ///< a weight fitted over the band around this point's critical frequency (FitBand::kAuto)
+};
+/// none | paper | fitted | fitted_auto_band.
+std::string to_string(BestWeightSource source);
 
 /// All margins at one natural frequency.
 struct MinConservatismPoint {
@@ -49,9 +63,20 @@ struct MinConservatismPoint {
   RobustMargin envelope;
   double envelope_conservatism = 0.0;
   std::vector<FittedWeightMargin> fitted;  ///< one per fit, in the fits' order
-  int best_order = 0;                   ///< order of the least conservative certified fitted weight (0: none)
-  double best_ratio = 0.0;              ///< its robust ratio (the paper's when no fit is certified)
+  /// With FitBand::kAuto: the band [Hz] around the envelope's critical frequency over which the
+  /// weights of `fitted_auto` minimise their mean gap (their coverage spans the whole range).
+  double auto_band_low_hz = 0.0, auto_band_high_hz = 0.0;
+  std::vector<FittedWeightMargin> fitted_auto;  ///< one per order (empty with FitBand::kUniform)
+  /// The minimum-conservatism margin: the largest robust ratio among the certified weights (the
+  /// certified fits, and the paper's weight when it covers the envelope). With no certified weight,
+  /// source is kNone, best_order -1, and best_ratio 0 (no claim), never the paper's ratio.
+  BestWeightSource best_source = BestWeightSource::kNone;
+  int best_order = -1;                  ///< order of that weight (0: the paper's; -1: none)
+  double best_ratio = 0.0;              ///< its robust ratio
   double best_conservatism = 0.0;       ///< its conservatism
+  /// With FitBand::kAuto: the best auto-band fit beats the best uniform fit at this point by more
+  /// than the margins' resolution.
+  bool auto_beats_uniform = false;
 };
 
 /// The minimum-conservatism margin curve for one specimen term.
@@ -62,6 +87,7 @@ struct MinConservatismSummary {
   double damping_ratio = 0.02;
   std::vector<uncertainty::WeightFitSummary> fits;  ///< the fitted weights used
   uncertainty::WeightFigures paper_figures;        ///< the paper weight's gap and coverage on the fits' grids
+  bool paper_certified = false;        ///< paper_figures.max_coverage_ratio <= 1
   std::vector<MinConservatismPoint> points;
   double solve_time_s = 0.0;           ///< margins only (the fits carry their own times) [s]
   /// One line: term, number of points, range of remaining conservatism (paper vs best fitted).
@@ -80,5 +106,64 @@ MinConservatismSummary ComputeMinConservatismMargin(const model::ServoModel& ser
                                                     const std::vector<uncertainty::WeightFitSummary>& fits,
                                                     const std::optional<lti::TransferFunction>& compensator = std::nullopt,
                                                     const MinConservatismOptions& options = {});
+
+/// Which band the fitted weights minimise their mean gap over.
+enum class FitBand {
+  kUniform,  ///< one band for every point (WeightFitOptions::band_low_hz..band_high_hz)
+  kAuto,     ///< also, per point, a band around the frequency where the robust condition is tightest
+};
+/// uniform | auto.
+std::string to_string(FitBand band);
+/// Parses "uniform" or "auto"; throws std::invalid_argument naming the value.
+FitBand ParseFitBand(const std::string& text);
+
+/// Options of ComputeConservatism.
+struct ConservatismOptions {
+  std::vector<model::SpecimenTerm> terms = model::AllSpecimenTerms();  // the specimen terms, each once
+  std::vector<int> orders{1, 2, 3, 4};  // orders of the fitted weights, increasing, each in 1..4
+  MinConservatismOptions margins;       // natural frequencies, damping and margin settings
+  uncertainty::WeightFitOptions fit;    // the uniform fit (its `order` is ignored: `orders` rules)
+  FitBand fit_band = FitBand::kUniform; // kAuto adds the auto-band fits
+  /// The auto band spans [f_c / factor, f_c * factor] around the critical frequency f_c of the
+  /// envelope's robust margin (the disk model's own tightest frequency), cut to the coverage range;
+  /// > 1.
+  double auto_band_factor = 2.0;
+  /// f_c is rounded to this step in log10(f) so that points with nearly the same f_c share one
+  /// fit [decades], > 0.
+  double auto_band_step_decades = 0.1;
+  /// Throws std::invalid_argument naming the field and value.
+  void Validate() const;
+};
+
+/// The weights fitted over one auto band.
+struct AutoBandFits {
+  double band_low_hz = 0.0, band_high_hz = 0.0;  ///< [Hz]
+  std::vector<uncertainty::WeightFitSummary> fits;
+};
+
+/// The minimum-conservatism margins of one actuator for several terms.
+struct ConservatismSummary {
+  std::vector<MinConservatismSummary> terms;                ///< one per options.terms, in order
+  std::vector<uncertainty::WeightFitSummary> uniform_fits;  ///< fitted once, used by every term and point
+  std::vector<AutoBandFits> auto_fits;                      ///< one per distinct auto band (FitBand::kAuto)
+  FitBand fit_band = FitBand::kUniform;
+  int fit_runs = 0;        ///< calls of uncertainty::FitWeights (1 per actuator, + 1 per auto band)
+  int weights_fitted = 0;  ///< weights those calls returned
+  int points_auto_better = 0;  ///< points where an auto-band fit beats the uniform fits
+  double fit_time_s = 0.0;     ///< wall time of all fits [s]
+  double margin_time_s = 0.0;  ///< wall time of all margins [s]
+  /// One line: terms, points, fits, range of the remaining conservatism, times.
+  std::string BriefReport() const;
+  /// The brief report, the fits and each term's table.
+  std::string FullReport() const;
+};
+
+/// Fits the weights of `options.orders` once for `box` (and, with FitBand::kAuto, once per
+/// distinct auto band, reused across points and terms), then computes for each term the
+/// minimum-conservatism margin (ComputeMinConservatismMargin). Throws std::invalid_argument for
+/// bad options.
+ConservatismSummary ComputeConservatism(const model::ServoModel& servo, const model::ParameterBox& box,
+                                        const std::optional<lti::TransferFunction>& compensator = std::nullopt,
+                                        const ConservatismOptions& options = {});
 
 }  // namespace rths::stability

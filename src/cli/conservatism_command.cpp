@@ -1,0 +1,242 @@
+// `rths conservatism`: how much margin the paper's weight (Eq. 14) throws away against the exact
+// parametric margin, how much fitted weights win back, and the minimum-conservatism margin.
+
+#include <cmath>
+#include <iostream>
+#include <limits>
+#include <memory>
+#include <optional>
+
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include "cli/commands.hpp"
+#include "compensation/compensator.hpp"
+#include "stability/min_conservatism.hpp"
+
+namespace rths::cli {
+
+namespace {
+
+constexpr int kNotGiven = std::numeric_limits<int>::min();
+
+struct ConservatismFlags {
+  std::string servo, servo_preset, term = "all", fn, orders = "1-4", band = "0.1:100", fit_band = "uniform";
+  std::string compensator = "none", json;
+  double uncertainty = 0.10, damping_ratio = 0.02, sample_rate_hz = 2000.0;
+  int delay_steps = kNotGiven;
+};
+
+/// The actuator under study: its nominal model and the parameter box around it, with what the
+/// JSON's `inputs` should say about where they came from. Every input route (the servo flags now,
+/// a loop file later) ends here, so that the rest of the command sees one model and one box.
+struct Actuator {
+  model::ServoModel servo;
+  model::ParameterBox box;
+  nlohmann::json inputs;
+};
+
+Actuator ResolveActuator(const ConservatismFlags& f) {
+  if (!(f.uncertainty > 0.0 && f.uncertainty < 1.0))
+    throw UsageError(fmt::format("--uncertainty = {:g}: must be in (0, 1)", f.uncertainty));
+  model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
+  model::ParameterBox box(servo, f.uncertainty);
+  nlohmann::json inputs = {{"servo", {{"a3", servo.a3()}, {"a2", servo.a2()}, {"a1", servo.a1()}, {"a0", servo.a0()}}},
+                           {"servo_preset", f.servo_preset},
+                           {"uncertainty", f.uncertainty}};
+  return {servo, box, inputs};
+}
+
+/// "1-4" (a range of orders) or "2" (one order), each in 1..4.
+std::vector<int> ParseOrders(const std::string& text) {
+  auto order = [&](const std::string& part) {
+    if (part.size() != 1 || part[0] < '1' || part[0] > '4')
+      throw UsageError("--orders = '" + text + "': orders must be whole numbers in 1..4, as 1-4 or a single order like 2");
+    return part[0] - '0';
+  };
+  const auto dash = text.find('-');
+  if (dash == std::string::npos) return {order(text)};
+  const int lo = order(text.substr(0, dash)), hi = order(text.substr(dash + 1));
+  if (hi < lo) throw UsageError("--orders = '" + text + "': the range must increase (e.g. 1-4)");
+  std::vector<int> out;
+  for (int k = lo; k <= hi; ++k) out.push_back(k);
+  return out;
+}
+
+std::optional<lti::TransferFunction> ContinuousCompensator(const ConservatismFlags& f, nlohmann::json* json) {
+  compensation::CompensatorOptions o;
+  try {
+    o.kind = compensation::ParseCompensatorKind(f.compensator);
+  } catch (const std::invalid_argument&) {
+    throw UsageError("--compensator = '" + f.compensator + "': must be none, lae, ic or plc");
+  }
+  if (o.kind == compensation::CompensatorKind::kNone) return std::nullopt;
+  if (!(std::isfinite(f.sample_rate_hz) && f.sample_rate_hz > 0.0))
+    throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be finite and > 0", f.sample_rate_hz));
+  if (f.delay_steps != kNotGiven && f.delay_steps < 1)
+    throw UsageError(fmt::format("--delay-steps = {}: must be >= 1", f.delay_steps));
+  o.sample_rate_hz = f.sample_rate_hz;
+  o.delay_steps = f.delay_steps != kNotGiven ? f.delay_steps : 24;
+  try {
+    const auto c = compensation::MakeCompensator(o);
+    *json = {{"kind", f.compensator}, {"delay_steps", o.delay_steps}, {"sample_rate_hz", o.sample_rate_hz}};
+    return c.continuous();
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--compensator ") + f.compensator + ": " + e.what());
+  }
+}
+
+nlohmann::json RatioJson(double ratio, double conservatism, double critical_frequency_hz) {
+  return {{"ratio", ratio}, {"conservatism", conservatism}, {"critical_frequency_hz", critical_frequency_hz}};
+}
+
+nlohmann::json FittedJson(const std::vector<stability::FittedWeightMargin>& fitted) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& m : fitted)
+    out.push_back({{"order", m.order},
+                   {"ratio", m.robust.ratio},
+                   {"conservatism", m.conservatism},
+                   {"certified", m.certified},
+                   {"mean_gap_db", m.mean_gap_db},
+                   {"critical_frequency_hz", m.robust.critical_frequency_hz}});
+  return out;
+}
+
+nlohmann::json FitJson(const uncertainty::WeightFitSummary& f) {
+  return {{"order", f.order},
+          {"certified", f.certified},
+          {"fit_status", uncertainty::to_string(f.status)},
+          {"mean_gap_db", f.figures.mean_gap_db},
+          {"max_coverage_ratio", f.figures.max_coverage_ratio},
+          {"band_hz", {f.band_low_hz, f.band_high_hz}},
+          {"coverage_hz", {f.coverage_low_hz, f.coverage_high_hz}},
+          {"num", f.NumeratorDescending()},
+          {"den", f.DenominatorDescending()},
+          {"solve_time_s", f.solve_time_s}};
+}
+
+nlohmann::json PointJson(const stability::MinConservatismPoint& p, bool with_auto) {
+  nlohmann::json j = {{"fn_hz", p.fn_hz},
+                      {"parametric", p.parametric.ratio},
+                      {"parametric_crossing_frequency_hz", p.parametric.crossing_frequency_hz},
+                      {"paper", RatioJson(p.paper.ratio, p.paper_conservatism, p.paper.critical_frequency_hz)},
+                      {"envelope", RatioJson(p.envelope.ratio, p.envelope_conservatism, p.envelope.critical_frequency_hz)},
+                      {"fitted", FittedJson(p.fitted)}};
+  if (with_auto) {
+    j["fitted_auto"] = FittedJson(p.fitted_auto);
+    j["auto_band_hz"] = {p.auto_band_low_hz, p.auto_band_high_hz};
+    j["auto_beats_uniform"] = p.auto_beats_uniform;
+  }
+  if (p.best_source == stability::BestWeightSource::kNone)
+    j["min_conservatism"] = {{"ratio", nullptr}, {"order", nullptr}, {"conservatism", nullptr}, {"weight", "none"}};
+  else
+    j["min_conservatism"] = {{"ratio", p.best_ratio},
+                             {"order", p.best_order},
+                             {"conservatism", p.best_conservatism},
+                             {"weight", stability::to_string(p.best_source)}};
+  return j;
+}
+
+void RunConservatism(const ConservatismFlags& f) {
+  const Actuator actuator = ResolveActuator(f);
+  stability::ConservatismOptions o;
+  if (f.term != "all") {
+    try {
+      o.terms = {model::ParseSpecimenTerm(f.term)};
+    } catch (const std::invalid_argument&) {
+      throw UsageError("--term = '" + f.term + "': must be stiffness, mass, damping or all");
+    }
+  }
+  o.margins.natural_frequencies_hz = ParseList(f.fn, "--fn");
+  for (double fn : o.margins.natural_frequencies_hz)
+    if (!(fn > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: natural frequencies must be > 0", fn));
+  if (!(f.damping_ratio > 0.0 && f.damping_ratio < 1.0))
+    throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", f.damping_ratio));
+  o.margins.damping_ratio = f.damping_ratio;
+  o.orders = ParseOrders(f.orders);
+  const auto [band_lo, band_hi] = ParseBand(f.band);
+  o.fit.band_low_hz = band_lo;
+  o.fit.band_high_hz = band_hi;
+  if (!(band_lo >= o.fit.coverage_low_hz && band_hi <= o.fit.coverage_high_hz))
+    throw UsageError(fmt::format("--band = {:g}:{:g} Hz: must lie within the coverage range {:g}:{:g} Hz", band_lo, band_hi,
+                                 o.fit.coverage_low_hz, o.fit.coverage_high_hz));
+  if (f.fit_band != "auto" && f.fit_band != "uniform")
+    throw UsageError("--fit-band = '" + f.fit_band + "': must be auto or uniform");
+  o.fit_band = stability::ParseFitBand(f.fit_band);
+  nlohmann::json compensator_json;
+  const auto compensator = ContinuousCompensator(f, &compensator_json);
+
+  const auto s = stability::ComputeConservatism(actuator.servo, actuator.box, compensator, o);
+  const bool with_auto = o.fit_band == stability::FitBand::kAuto;
+  nlohmann::json out = {{"command", "conservatism"}};
+  out["inputs"] = actuator.inputs;
+  out["inputs"]["terms"] = nlohmann::json::array();
+  for (auto t : o.terms) out["inputs"]["terms"].push_back(model::to_string(t));
+  out["inputs"]["fn_hz"] = o.margins.natural_frequencies_hz;
+  out["inputs"]["orders"] = o.orders;
+  out["inputs"]["band_hz"] = {band_lo, band_hi};
+  out["inputs"]["fit_band"] = f.fit_band;
+  out["inputs"]["damping_ratio"] = f.damping_ratio;
+  out["inputs"]["compensator"] = f.compensator;
+  if (compensator) out["compensator"] = compensator_json;
+  out["certification"] =
+      "certified: the weight covers the 16-vertex envelope over the coverage range, checked on a dense grid with every "
+      "local maximum of r/|W| refined (not an interval proof over the whole box); parametric: the exact margin over the "
+      "box by the Edge Theorem, each edge sampled and refined; envelope: the vertex envelope itself as the weight, the "
+      "floor of the disk model, not a certified weight";
+  out["fit_runs"] = s.fit_runs;
+  out["weights_fitted"] = s.weights_fitted;
+  out["fit_time_s"] = s.fit_time_s;
+  out["margin_time_s"] = s.margin_time_s;
+  out["fits"] = nlohmann::json::array();
+  for (const auto& fit : s.uniform_fits) out["fits"].push_back(FitJson(fit));
+  if (with_auto) {
+    out["auto_fits"] = nlohmann::json::array();
+    for (const auto& b : s.auto_fits) {
+      nlohmann::json band = {{"band_hz", {b.band_low_hz, b.band_high_hz}}, {"fits", nlohmann::json::array()}};
+      for (const auto& fit : b.fits) band["fits"].push_back(FitJson(fit));
+      out["auto_fits"].push_back(band);
+    }
+    out["points_auto_better"] = s.points_auto_better;
+  }
+  if (!s.terms.empty())
+    out["paper_weight"] = {{"mean_gap_db", s.terms.front().paper_figures.mean_gap_db},
+                           {"max_coverage_ratio", s.terms.front().paper_figures.max_coverage_ratio},
+                           {"certified", s.terms.front().paper_certified}};
+  out["terms"] = nlohmann::json::array();
+  for (const auto& t : s.terms) {
+    nlohmann::json term = {{"term", model::to_string(t.term)}, {"solve_time_s", t.solve_time_s}, {"points", nlohmann::json::array()}};
+    for (const auto& p : t.points) term["points"].push_back(PointJson(p, with_auto));
+    out["terms"].push_back(term);
+  }
+  if (!f.json.empty()) WriteJson(f.json, out);
+  if (f.json != "-") std::cout << s.FullReport();
+}
+
+}  // namespace
+
+Command ConservatismCommand() {
+  return {"conservatism", [](CLI::App& app) -> std::function<void()> {
+            app.description("Conservatism of the paper's, the envelope's and fitted weights against the exact parametric margin, "
+                            "and the minimum-conservatism margin");
+            auto f = std::make_shared<ConservatismFlags>();
+            app.add_option("--servo", f->servo, "Eq. 1 coefficients a3,a2,a1,a0");
+            app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
+            app.add_option("--uncertainty", f->uncertainty, "relative half-width of the parameter box");
+            app.add_option("--term", f->term, "stiffness | mass | damping | all");
+            app.add_option("--fn", f->fn, "natural frequencies [Hz]: 1,5,10 or START:STOP:COUNT")->required();
+            app.add_option("--orders", f->orders, "orders of the fitted weights: 1-4, or one order such as 2");
+            app.add_option("--band", f->band, "band of the fits' mean gap, LOW:HIGH [Hz]");
+            app.add_option("--fit-band", f->fit_band,
+                           "uniform | auto: also fit, per point, over the band around the frequency where the robust "
+                           "condition is tightest (coverage kept over the whole range)");
+            app.add_option("--damping-ratio", f->damping_ratio, "structural damping ratio xi");
+            app.add_option("--compensator", f->compensator, "none | lae | ic | plc (Tustin equivalent in the loop)");
+            app.add_option("--delay-steps", f->delay_steps, "compensator delay in samples (default 24)");
+            app.add_option("--sample-rate", f->sample_rate_hz, "controller sample rate [Hz]");
+            app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
+            return [f] { RunConservatism(*f); };
+          }};
+}
+
+}  // namespace rths::cli

@@ -1,0 +1,153 @@
+// The study analysis `min_conservatism`: for all three specimen terms, the conservatism
+// 1 - robust / parametric of the paper's weight (Eq. 14), the vertex envelope and each fitted
+// order, and the minimum-conservatism margin, from one set of weights fitted for the servo.
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "report/analyses_detail.hpp"
+#include "report/latex.hpp"
+#include "stability/min_conservatism.hpp"
+
+namespace rths::report::detail {
+
+namespace {
+
+std::string Capitalised(std::string s) {
+  if (!s.empty()) s[0] = static_cast<char>(std::toupper(static_cast<unsigned char>(s[0])));
+  return s;
+}
+
+std::string MinimumLabel(const stability::MinConservatismPoint& p) {
+  switch (p.best_source) {
+    case stability::BestWeightSource::kNone: return "none";
+    case stability::BestWeightSource::kPaper: return "Eq. 15 W";
+    case stability::BestWeightSource::kFitted: return fmt::format("order {}", p.best_order);
+    case stability::BestWeightSource::kFittedAutoBand: return fmt::format("order {} (auto band)", p.best_order);
+  }
+  return "";
+}
+
+}  // namespace
+
+Section MinConservatism(const AnalysisSpec& a, const Context& ctx) {
+  const ServoSpec& sv = ctx.study->Servo(a.servo);
+  const model::ServoModel servo = sv.Model();
+  const model::ParameterBox box(servo, sv.uncertainty);
+  stability::ConservatismOptions o;
+  o.margins.natural_frequencies_hz = a.fn_hz;
+  o.margins.damping_ratio = ctx.study->damping_ratio;
+  const auto s = stability::ComputeConservatism(servo, box, std::nullopt, o);
+
+  Section section;
+  section.latex = Heading(a);
+  FigureSpec spec;
+  spec.id = a.id;
+  spec.panels = static_cast<int>(s.terms.size());
+  spec.height_cm = 15.0;
+  spec.width_cm = 16.5;
+  spec.png_width_px = 1300;
+  spec.png_height_px = 1100;
+  spec.legend = "outside right top";
+  spec.x = {{"Natural frequency fn [Hz]", "Natural frequency $f_n$ [Hz]"}, false, 0.0, a.fn_hz.back()};
+  const int fc = spec.data.AddColumn("fn_hz", a.fn_hz);
+  LatexTable t;
+  t.header = {"term", "$f_n$ [Hz]", "parametric", "Eq.~15 $W$", "envelope"};
+  for (int order : o.orders) t.header.push_back(fmt::format("order {}", order));
+  t.header.push_back("minimum (weight)");
+  t.column_spec = "lr" + std::string(t.header.size() - 3, 'r') + "l";
+  t.font_size = "\\scriptsize";
+  const auto table_fn = NearestIndices(a.fn_hz, {1.0, 2.0, 5.0, 10.0, 15.0, 20.0});
+  int uncertified_points = 0;
+  for (std::size_t ti = 0; ti < s.terms.size(); ++ti) {
+    const auto& term = s.terms[ti];
+    const std::string name = model::to_string(term.term);
+    spec.panel_y.push_back(Axis{{"conservatism 1 - p/p_exact", "$1 - p/p_\\mathrm{exact}$"}, false, {}, {}});
+    spec.panel_titles.push_back(Text(Capitalised(name)));
+    int style = 0;
+    auto add = [&](const std::string& column, std::vector<double> y, const std::string& title, int dash, double width) {
+      Series series;
+      series.x_column = fc;
+      series.y_column = spec.data.AddColumn(name + "_" + column, std::move(y));
+      series.title = ti == 0 ? Text(title) : Text("");  // the legend (panel 1) names each curve once
+      series.style_index = style++;
+      series.dash = dash;
+      series.line_width = width;
+      series.y_axis = static_cast<int>(ti) + 1;
+      spec.series.push_back(series);
+    };
+    std::vector<double> parametric, paper, envelope, best, best_ratio;
+    for (const auto& p : term.points) {
+      parametric.push_back(p.parametric.ratio);
+      paper.push_back(p.paper_conservatism);
+      envelope.push_back(p.envelope_conservatism);
+      const bool none = p.best_source == stability::BestWeightSource::kNone;
+      uncertified_points += none ? 1 : 0;
+      best.push_back(none ? NAN : p.best_conservatism);
+      best_ratio.push_back(none ? NAN : p.best_ratio);
+    }
+    spec.data.AddColumn(name + "_parametric_ratio", parametric);
+    add("conservatism_paper", paper, "Eq. 15 W", 2, 2.0);
+    add("conservatism_envelope", envelope, "vertex envelope (floor of the disk model)", 3, 2.0);
+    for (std::size_t k = 0; k < term.fits.size(); ++k) {
+      std::vector<double> y;
+      for (const auto& p : term.points) y.push_back(p.fitted[k].certified ? p.fitted[k].conservatism : NAN);
+      add(fmt::format("conservatism_fitted_{}", term.fits[k].order), y, fmt::format("fitted W, order {}", term.fits[k].order),
+          4 + static_cast<int>(k), 1.5);
+    }
+    add("conservatism_minimum", best, "minimum (certified weights)", 1, 3.5);
+    spec.data.AddColumn(name + "_minimum_ratio", best_ratio);
+    for (auto i : table_fn) {
+      const auto& p = term.points[i];
+      std::vector<std::string> r = {name, fmt::format("{:g}", p.fn_hz), FormatFixed(p.parametric.ratio, 3),
+                                    FormatFixed(p.paper_conservatism, 3), FormatFixed(p.envelope_conservatism, 3)};
+      for (const auto& m : p.fitted) r.push_back(m.certified ? FormatFixed(m.conservatism, 3) : "n.c.");
+      r.push_back(p.best_source == stability::BestWeightSource::kNone
+                      ? "none certified"
+                      : FormatFixed(p.best_conservatism, 3) + " (" + EscapeLatex(MinimumLabel(p)) + ")");
+      t.rows.push_back(r);
+    }
+  }
+  const FigureFiles files = AddFigure(spec, ctx, &section);
+  std::string fits;
+  for (const auto& f : s.uniform_fits)
+    fits += fmt::format("{}order {} ({:.2f}~dB, {})", fits.empty() ? "" : ", ", f.order, f.figures.mean_gap_db,
+                        f.certified ? "certified" : "not certified");
+  const auto& paper_figures = s.terms.front().paper_figures;
+  section.latex += fmt::format(
+      "Servo model \\texttt{{{}}} ($\\pm{:g}\\,\\%$ box), $\\xi = {:g}$, {} natural frequencies from {:g} to {:g}~Hz. "
+      "The conservatism of a weight is $1 - p_\\mathrm{{robust}}/p_\\mathrm{{exact}}$, $p_\\mathrm{{exact}}$ being the exact "
+      "parametric margin over the box (Edge Theorem). The weights were fitted once for this servo and reused for every term "
+      "and natural frequency ({} fit run, {} weights; mean gap over {:g}--{:g}~Hz: {}; Eq.~15's $W$: {:.2f}~dB, {}). "
+      "``Certified'' means that the weight covers the 16-vertex envelope on a dense grid with every local maximum refined, "
+      "not an interval proof over the whole box. The minimum-conservatism margin is the largest robust margin among the "
+      "certified weights; the vertex envelope used as the weight itself is the floor of the disk model, which no covering "
+      "weight can beat, and is not a candidate.",
+      EscapeLatex(sv.name), 100 * sv.uncertainty, ctx.study->damping_ratio, a.fn_hz.size(), a.fn_hz.front(), a.fn_hz.back(),
+      s.fit_runs, s.weights_fitted, o.fit.band_low_hz, o.fit.band_high_hz, fits, paper_figures.mean_gap_db,
+      s.terms.front().paper_certified ? "covers the envelope" : "does not cover the envelope");
+  if (uncertified_points > 0)
+    section.latex += fmt::format(" At {} point(s) no weight is certified: there is no minimum-conservatism margin there.",
+                                 uncertified_points);
+  section.latex += "\n\n";
+  section.latex += FigureLatex(files, EscapeLatex(a.title) + ".", a.id);
+  t.caption = EscapeLatex(a.title) + ": conservatism at selected natural frequencies (n.c.: not certified, never chosen; "
+              "all points in \\texttt{" + EscapeLatex(files.csv) + "}).";
+  section.latex += ToLatex(t);
+  double lo = 1.0, hi = 0.0;
+  for (const auto& term : s.terms)
+    for (const auto& p : term.points)
+      if (p.best_source != stability::BestWeightSource::kNone) {
+        lo = std::min(lo, p.paper_conservatism - p.best_conservatism);
+        hi = std::max(hi, p.paper_conservatism - p.best_conservatism);
+      }
+  section.note = fmt::format("{} fit run(s), {} weights; conservatism won back from Eq. 15 W {:.3f} to {:.3f}; fits {:.2f} s, "
+                             "margins {:.2f} s",
+                             s.fit_runs, s.weights_fitted, lo, hi, s.fit_time_s, s.margin_time_s);
+  return section;
+}
+
+}  // namespace rths::report::detail
