@@ -33,7 +33,8 @@ TEST_CASE("Fitted weights are less conservative than Eq. 14 and never beat the e
       REQUIRE(s.points.size() == kNaturalFrequenciesHz.size());
       for (const auto& p : s.points) {
         INFO("fn = " << p.fn_hz << " Hz");
-        REQUIRE(p.best_order >= 1);
+        // The paper's weight is a candidate where it covers the envelope: ties (e.g. all at 1) may pick it.
+        REQUIRE(p.best_source != stability::BestWeightSource::kNone);
         // robust(paper) <= robust(best fitted) <= parametric_exact, and so for the order-2 fit.
         CHECK(p.paper.ratio <= p.best_ratio + kMarginResolution);
         CHECK(p.best_ratio <= p.parametric.ratio + kMarginResolution);
@@ -132,10 +133,9 @@ TEST_CASE("On an actuator of its own the minimum-conservatism margin lies betwee
         if (m.certified) expected = std::max(expected, m.robust.ratio);
       }
       CHECK(p.best_ratio == expected);
-      if (p.best_source == stability::BestWeightSource::kFitted) {
-        ++fitted_wins;
-        CHECK(p.best_ratio > p.paper.ratio);
-      }
+      // Where the paper's weight is certified, a fitted weight is chosen only when it gives more.
+      if (p.best_source == stability::BestWeightSource::kFitted && t.paper_certified) CHECK(p.best_ratio > p.paper.ratio);
+      if (p.best_ratio > p.paper.ratio + kMarginResolution) ++fitted_wins;
     }
   }
   // Fitted weights win back margin on this actuator somewhere (else the comparison shows nothing).
