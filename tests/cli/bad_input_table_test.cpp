@@ -95,6 +95,20 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"weight --servo-preset tang2018 --band 1:1", "--band"},
       {"weight --servo-preset tang2018 --uncertainty 1", "--uncertainty"},
       {"weight --servo 1,1,10,100", "right half-plane"},
+      // conservatism
+      {"conservatism --servo-preset tang2018 --fn 5 --orders 0", "--orders"},
+      {"conservatism --servo-preset tang2018 --fn 5 --orders 5", "--orders"},
+      {"conservatism --servo-preset tang2018 --fn 5 --orders 1-5", "--orders"},
+      {"conservatism --servo-preset tang2018 --fn 5 --orders 4-1", "--orders"},
+      {"conservatism --servo-preset tang2018 --fn 5 --band 1:1", "--band"},
+      {"conservatism --servo-preset tang2018 --fn 5 --band 100:0.1", "--band"},
+      {"conservatism --servo-preset tang2018 --fn 5 --band 0.1:1e6", "--band"},
+      {"conservatism --servo-preset tang2018 --fn 5 --fit-band narrow", "--fit-band"},
+      {"conservatism --servo-preset tang2018 --fn 5 --term torsion", "--term"},
+      {"conservatism --servo-preset tang2018 --fn 0", "--fn"},
+      {"conservatism --servo-preset tang2018", "--fn"},
+      {"conservatism --servo-preset tang2018 --fn 5 --compensator magic", "--compensator"},
+      {"conservatism --servo-preset tang2018 --fn 5 --uncertainty 1", "--uncertainty"},
       // montecarlo
       {"montecarlo --servo-preset tang2018 --fn 5 --ratio 1.5", "--ratio"},
       {"montecarlo --servo-preset tang2018 --fn 5 --ratio abc", "--ratio"},
@@ -173,6 +187,7 @@ TEST_CASE("The same inputs give byte-identical JSON across runs and thread count
       "montecarlo --servo-preset tang2018 --fn 5 --ratio nominal --samples 3000 --seed 11",
       "compensator --kind plc --delay-steps 24",
       "weight --servo-preset experimental --order 1",
+      "conservatism --servo-preset tang2018 --term stiffness --fn 1,5 --orders 1-2",
   };
   int k = 0;
   for (const auto& c : commands) {
