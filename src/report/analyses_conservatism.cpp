@@ -2,7 +2,9 @@
 // 1 - robust / parametric of the paper's weight (Eq. 14), the vertex envelope and each fitted
 // order, and the minimum-conservatism margin, from one set of weights fitted for the servo.
 
+#include <algorithm>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -55,7 +57,7 @@ Section MinConservatism(const AnalysisSpec& a, const Context& ctx) {
   spec.x = {{"Natural frequency fn [Hz]", "Natural frequency $f_n$ [Hz]"}, false, 0.0, a.fn_hz.back()};
   const int fc = spec.data.AddColumn("fn_hz", a.fn_hz);
   LatexTable t;
-  t.header = {"term", "$f_n$ [Hz]", "parametric", "Eq.~15 $W$", "envelope"};
+  t.header = {"term", "$f_n$ [Hz]", "$p_\\mathrm{exact}$", "Eq.~15 $W$", "envelope"};
   for (int order : o.orders) t.header.push_back(fmt::format("order {}", order));
   t.header.push_back("minimum (weight)");
   t.column_spec = "lr" + std::string(t.header.size() - 3, 'r') + "l";
@@ -65,15 +67,14 @@ Section MinConservatism(const AnalysisSpec& a, const Context& ctx) {
   for (std::size_t ti = 0; ti < s.terms.size(); ++ti) {
     const auto& term = s.terms[ti];
     const std::string name = model::to_string(term.term);
-    spec.panel_y.push_back(Axis{{"conservatism 1 - p/p_exact", "$1 - p/p_\\mathrm{exact}$"}, false, {}, {}});
     spec.panel_titles.push_back(Text(Capitalised(name)));
-    int style = 0;
-    auto add = [&](const std::string& column, std::vector<double> y, const std::string& title, int dash, double width) {
+    auto add = [&](const std::string& column, std::vector<double> y, const std::string& title, const char* colour, int dash,
+                   double width) {
       Series series;
       series.x_column = fc;
       series.y_column = spec.data.AddColumn(name + "_" + column, std::move(y));
       series.title = ti == 0 ? Text(title) : Text("");  // the legend (panel 1) names each curve once
-      series.style_index = style++;
+      series.colour = colour;
       series.dash = dash;
       series.line_width = width;
       series.y_axis = static_cast<int>(ti) + 1;
@@ -90,16 +91,25 @@ Section MinConservatism(const AnalysisSpec& a, const Context& ctx) {
       best_ratio.push_back(none ? NAN : p.best_ratio);
     }
     spec.data.AddColumn(name + "_parametric_ratio", parametric);
-    add("conservatism_paper", paper, "Eq. 15 W", 2, 2.0);
-    add("conservatism_envelope", envelope, "vertex envelope (floor of the disk model)", 3, 2.0);
+    // The minimum first, as a wide light band: the curve of the weight that gives it runs on top.
+    add("conservatism_minimum", best, "minimum (certified)", "#c8c8c8", 1, 7.0);
+    add("conservatism_paper", paper, "Eq. 15 W", "#000000", 2, 2.0);
+    add("conservatism_envelope", envelope, "envelope (floor)", "#000000", 3, 2.0);
+    constexpr const char* kFittedColours[] = {"#8c8c8c", "#6e6e6e", "#505050", "#000000"};
+    constexpr int kFittedDashes[] = {4, 5, 1, 1};
     for (std::size_t k = 0; k < term.fits.size(); ++k) {
       std::vector<double> y;
       for (const auto& p : term.points) y.push_back(p.fitted[k].certified ? p.fitted[k].conservatism : NAN);
-      add(fmt::format("conservatism_fitted_{}", term.fits[k].order), y, fmt::format("fitted W, order {}", term.fits[k].order),
-          4 + static_cast<int>(k), 1.5);
+      add(fmt::format("conservatism_fitted_{}", term.fits[k].order), y, fmt::format("fitted, order {}", term.fits[k].order),
+          kFittedColours[k % 4], kFittedDashes[k % 4], 1.25);
     }
-    add("conservatism_minimum", best, "minimum (certified weights)", 1, 3.5);
     spec.data.AddColumn(name + "_minimum_ratio", best_ratio);
+    // Conservatism is >= 0 up to the margins' resolution; a panel where every margin is 1 (all
+    // zero) gets a small fixed range instead of gnuplot's empty one.
+    double top = 0.0;
+    for (const auto& p : term.points) top = std::max({top, p.paper_conservatism, p.envelope_conservatism});
+    spec.panel_y.push_back(Axis{{"conservatism 1 - p/p(exact)", "Conservatism $1 - p/p_\\mathrm{exact}$"}, false, 0.0,
+                                top < 1e-3 ? std::optional<double>(0.05) : std::nullopt});
     for (auto i : table_fn) {
       const auto& p = term.points[i];
       std::vector<std::string> r = {name, fmt::format("{:g}", p.fn_hz), FormatFixed(p.parametric.ratio, 3),
@@ -129,6 +139,13 @@ Section MinConservatism(const AnalysisSpec& a, const Context& ctx) {
       EscapeLatex(sv.name), 100 * sv.uncertainty, ctx.study->damping_ratio, a.fn_hz.size(), a.fn_hz.front(), a.fn_hz.back(),
       s.fit_runs, s.weights_fitted, o.fit.band_low_hz, o.fit.band_high_hz, fits, paper_figures.mean_gap_db,
       s.terms.front().paper_certified ? "covers the envelope" : "does not cover the envelope");
+  for (const auto& term : s.terms) {
+    bool all_one = true;
+    for (const auto& p : term.points) all_one = all_one && p.parametric.ratio >= 1.0 && p.best_ratio >= 1.0;
+    if (all_one)
+      section.latex += fmt::format(" In the {} term every margin is 1 over this range: no weight gives anything away there.",
+                                   model::to_string(term.term));
+  }
   if (uncertified_points > 0)
     section.latex += fmt::format(" At {} point(s) no weight is certified: there is no minimum-conservatism margin there.",
                                  uncertified_points);

@@ -4,7 +4,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <algorithm>
 #include <map>
+#include <vector>
 #include <sstream>
 
 #include <catch2/catch.hpp>
@@ -146,6 +148,8 @@ TEST_CASE("Each figure of the paper study exists with its CSV's expected columns
       {"fig08_stiffness", "fn_hz,nominal_none,robust_paper_none,parametric_none,robust_envelope_none"},
       {"fig17_mass", "fn_hz,nominal_none,robust_paper_none,parametric_none,robust_envelope_none"},
       {"fig19_damping", "fn_hz,nominal_none,robust_paper_none,parametric_none,robust_envelope_none"},
+      {"min_conservatism_eq12", "fn_hz,stiffness_parametric_ratio,stiffness_conservatism_minimum,stiffness_conservatism_paper"},
+      {"min_conservatism_eq22", "fn_hz,stiffness_parametric_ratio,stiffness_conservatism_minimum,stiffness_conservatism_paper"},
   };
   for (const auto& [id, header] : header_starts) {
     INFO(id);
@@ -191,4 +195,75 @@ parametric = false
   std::ifstream tex(out / "report.tex");
   const std::string t((std::istreambuf_iterator<char>(tex)), std::istreambuf_iterator<char>());
   CHECK(t.find("No TeX here \\& 100 \\% escaped") != std::string::npos);
+}
+
+TEST_CASE("The min_conservatism analysis draws every weight's conservatism for the three terms from one fit") {
+  const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("min_conservatism-" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  // An actuator of its own: pole pairs at 25 Hz (damping 0.7) and 60 Hz (0.35), multiplied out.
+  const Study study = ParseStudy(R"(
+[study]
+title = "conservatism"
+[[servo]]
+name = "own"
+coefficients = [483.81, 2.2483e5, 3.7766e7, 3.5067e9]
+[[analysis]]
+kind = "min_conservatism"
+id = "cons"
+fn_hz = [1, 4, 9, 16]
+)",
+                                 "inline.toml");
+  StudyRunOptions o;
+  o.output_dir = out.string();
+  o.latexmk = "/nonexistent/latexmk";
+  const StudySummary s = RunStudy(study, o);
+  REQUIRE(s.analyses.size() == 1);
+  CHECK_THAT(s.analyses[0].note, Catch::StartsWith("1 fit run(s), 4 weights"));
+  const fs::path csv = out / "figures" / "cons.csv";
+  REQUIRE(fs::exists(csv));
+  for (const char* ext : {".gp", ".tex", ".pdf", ".png"}) CHECK(fs::exists(out / "figures" / (std::string("cons") + ext)));
+  std::ifstream in(csv);
+  std::string header;
+  std::getline(in, header);
+  std::vector<std::string> names;
+  {
+    std::stringstream h(header);
+    for (std::string c; std::getline(h, c, ',');) names.push_back(c);
+  }
+  for (const char* term : {"stiffness", "mass", "damping"})
+    for (const char* col : {"_conservatism_paper", "_conservatism_envelope", "_conservatism_fitted_1", "_conservatism_fitted_4",
+                            "_conservatism_minimum", "_parametric_ratio", "_minimum_ratio"}) {
+      INFO(term << col);
+      CHECK(std::find(names.begin(), names.end(), std::string(term) + col) != names.end());
+    }
+  auto column = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(names.begin(), names.end(), name) - names.begin());
+  };
+  // The minimum lies above the envelope's floor, below every certified fitted weight's
+  // conservatism, and agrees with its own ratio column (the CSV carries 6 significant digits or
+  // more: 1e-5 in a conservatism of order 0.1 is well within it).
+  constexpr double kCsvPrecision = 1e-5;
+  int rows = 0;
+  for (std::string line; std::getline(in, line); ++rows) {
+    std::vector<double> v;
+    std::stringstream l(line);
+    for (std::string c; std::getline(l, c, ',');) v.push_back(c.empty() ? NAN : std::stod(c));
+    for (const std::string term : {"stiffness", "mass", "damping"}) {
+      INFO(term << " row " << rows << ": " << line);
+      const double minimum = v[column(term + "_conservatism_minimum")];
+      REQUIRE(std::isfinite(minimum));
+      CHECK(minimum >= v[column(term + "_conservatism_envelope")] - kCsvPrecision);
+      for (int k = 1; k <= 4; ++k) {
+        const double fitted = v[column(term + "_conservatism_fitted_" + std::to_string(k))];
+        if (std::isfinite(fitted)) CHECK(minimum <= fitted + kCsvPrecision);
+      }
+      const double parametric = v[column(term + "_parametric_ratio")];
+      CHECK_THAT(minimum, Catch::WithinAbs(1.0 - v[column(term + "_minimum_ratio")] / parametric, kCsvPrecision));
+    }
+  }
+  CHECK(rows == 4);
+  std::ifstream tex(out / "report.tex");
+  const std::string t((std::istreambuf_iterator<char>(tex)), std::istreambuf_iterator<char>());
+  CHECK(t.find("floor of the disk model") != std::string::npos);
+  CHECK(t.find("fitted once for this servo") != std::string::npos);
 }

@@ -100,3 +100,13 @@ TEST_CASE("The shipped studies load") {
     CHECK_NOTHROW(LoadStudy(std::string(RTHS_SOURCE_DIR) + "/studies/" + f));
   }
 }
+
+TEST_CASE("A min_conservatism analysis needs fn_hz and takes no weights") {
+  const std::string head = "[[servo]]\nname = \"s\"\npreset = \"tang2018\"\n[[analysis]]\nkind = \"min_conservatism\"\nid = \"c\"\n";
+  const Study s = ParseStudy(head + "fn_hz = [1, 5]\n", "lab.toml");
+  REQUIRE(s.analyses.size() == 1);
+  CHECK(s.analyses[0].kind == AnalysisKind::kMinConservatism);
+  CHECK(s.analyses[0].fn_hz == std::vector<double>{1.0, 5.0});
+  CHECK_THAT(ErrorOf(head), Catch::Contains("fn_hz"));
+  CHECK_THAT(ErrorOf(head + "fn_hz = [1]\nweights = [\"paper\"]\n"), Catch::Contains("weights"));
+}
