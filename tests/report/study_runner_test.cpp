@@ -97,6 +97,21 @@ const PaperRun& RunPaperOnce() {
   return run;
 }
 
+/// Runs an inline study into a fresh folder test_output/<name>-<pid> with latexmk left out.
+StudySummary RunInlineWithoutLatex(const std::string& toml, const std::string& name, fs::path* out) {
+  *out = fs::path(RTHS_BINARY_DIR) / "test_output" / (name + "-" + std::to_string(::getpid()));
+  fs::remove_all(*out);
+  StudyRunOptions o;
+  o.output_dir = out->string();
+  o.latexmk = "/nonexistent/latexmk";
+  return RunStudy(ParseStudy(toml, "inline.toml"), o);
+}
+
+std::string ReadText(const fs::path& p) {
+  std::ifstream in(p);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
 }  // namespace
 
 TEST_CASE("The paper study produces a PDF whose text holds every reproduction row") {
@@ -168,9 +183,8 @@ TEST_CASE("Each figure of the paper study exists with its CSV's expected columns
 }
 
 TEST_CASE("Without latexmk the study still writes the .tex, figures and data and says how to compile") {
-  const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("no_latex-" + std::to_string(::getpid()));
-  fs::remove_all(out);
-  const Study study = ParseStudy(R"(
+  fs::path out;
+  const StudySummary s = RunInlineWithoutLatex(R"(
 [study]
 title = "No TeX here & 100 % escaped"
 [[servo]]
@@ -182,26 +196,20 @@ id = "k"
 fn_hz = [1, 5, 10]
 parametric = false
 )",
-                                 "inline.toml");
-  StudyRunOptions o;
-  o.output_dir = out.string();
-  o.latexmk = "/nonexistent/latexmk";
-  const StudySummary s = RunStudy(study, o);
+                                               "no_latex", &out);
   CHECK(s.compile_status == CompileStatus::kNoLatex);
   CHECK_THAT(s.message, Catch::Contains("latexmk -pdf report.tex"));
   CHECK(fs::exists(out / "report.tex"));
   CHECK(fs::exists(out / "figures" / "k.csv"));
   CHECK(fs::exists(out / "summary.json"));
-  std::ifstream tex(out / "report.tex");
-  const std::string t((std::istreambuf_iterator<char>(tex)), std::istreambuf_iterator<char>());
+  const std::string t = ReadText(out / "report.tex");
   CHECK(t.find("No TeX here \\& 100 \\% escaped") != std::string::npos);
 }
 
 TEST_CASE("The min_conservatism analysis draws every weight's conservatism for the three terms from one fit") {
-  const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("min_conservatism-" + std::to_string(::getpid()));
-  fs::remove_all(out);
   // An actuator of its own: pole pairs at 25 Hz (damping 0.7) and 60 Hz (0.35), multiplied out.
-  const Study study = ParseStudy(R"(
+  fs::path out;
+  const StudySummary s = RunInlineWithoutLatex(R"(
 [study]
 title = "conservatism"
 [[servo]]
@@ -212,11 +220,7 @@ kind = "min_conservatism"
 id = "cons"
 fn_hz = [1, 4, 9, 16]
 )",
-                                 "inline.toml");
-  StudyRunOptions o;
-  o.output_dir = out.string();
-  o.latexmk = "/nonexistent/latexmk";
-  const StudySummary s = RunStudy(study, o);
+                                               "min_conservatism", &out);
   REQUIRE(s.analyses.size() == 1);
   CHECK_THAT(s.analyses[0].note, Catch::StartsWith("1 fit run(s), 4 weights"));
   const fs::path csv = out / "figures" / "cons.csv";
@@ -262,8 +266,7 @@ fn_hz = [1, 4, 9, 16]
     }
   }
   CHECK(rows == 4);
-  std::ifstream tex(out / "report.tex");
-  const std::string t((std::istreambuf_iterator<char>(tex)), std::istreambuf_iterator<char>());
+  const std::string t = ReadText(out / "report.tex");
   CHECK(t.find("floor of the disk model") != std::string::npos);
   CHECK(t.find("fitted once for this servo") != std::string::npos);
 }
