@@ -1,4 +1,4 @@
-// Fuzz target: the command line's number, list and range parsers and the servo parser. Any input
+// Fuzz target: the command line's number, list, range and band parsers and the servo parser. Any input
 // must either parse to finite values or throw std::invalid_argument; nothing else.
 #include <cmath>
 #include <cstdint>
@@ -18,6 +18,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     for (double v : rths::cli::ParseList(text, "--fn"))
       if (!std::isfinite(v)) std::abort();
+  } catch (const std::invalid_argument&) {
+  }
+  try {
+    const auto [lo, hi] = rths::cli::ParseBand(text);
+    if (!(std::isfinite(lo) && std::isfinite(hi) && lo > 0.0 && hi > lo)) std::abort();  // a band is 0 < LOW < HIGH
   } catch (const std::invalid_argument&) {
   }
   try {
