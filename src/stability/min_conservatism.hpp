@@ -4,6 +4,7 @@
 /// order 1-4 fitted to the vertex envelope (uncertainty::FitWeight), the least conservative
 /// certified one, and the conservatism that remains against the exact parametric margin,
 /// @f$ 1 - p_\mathrm{robust} / p_\mathrm{parametric} @f$, beside the paper weight's (Eq. 14).
+/// ComputeConservatism does it for several specimen terms from weights fitted once per actuator.
 
 #include <array>
 #include <optional>
@@ -97,9 +98,10 @@ struct MinConservatismSummary {
 };
 
 /// For each natural frequency: the exact parametric margin over `box`, the robust margin with
-/// the paper's weight and with each fitted weight in `fits` (computed once for the box by
-/// uncertainty::FitWeights), the least conservative certified fitted weight and the
-/// conservatism of each. `compensator`, when given, is the continuous equivalent placed before
+/// the paper's weight, with the vertex envelope and with each fitted weight in `fits` (computed
+/// once for the box by uncertainty::FitWeights), the conservatism of each, and the
+/// minimum-conservatism margin: the largest robust margin among the certified weights (the
+/// certified fits, and the paper's weight where it covers the envelope; never an uncertified one). `compensator`, when given, is the continuous equivalent placed before
 /// the actuator. Throws std::invalid_argument for bad options or when `fits` is empty.
 MinConservatismSummary ComputeMinConservatismMargin(const model::ServoModel& servo, model::SpecimenTerm term,
                                                     const model::ParameterBox& box,
