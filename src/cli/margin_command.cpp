@@ -5,13 +5,16 @@
 #include <limits>
 #include <memory>
 #include <optional>
+#include <set>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
+#include "cli/loop_margin.hpp"
 #include "cli/margin_json.hpp"
 #include "compensation/compensator.hpp"
+#include "model/loop_file.hpp"
 #include "stability/margin_curve.hpp"
 #include "stability/sampled_data_margin.hpp"
 #include "uncertainty/weight_spec.hpp"
@@ -29,6 +32,9 @@ struct MarginFlags {
   double beta = 0.0, gamma = 0.5, w1 = 3.0, w2 = 2.0;
   int delay_steps = kNotGiven;  // 24 when a compensator is asked and neither --delay-steps nor --delay is given
   bool no_parametric = false, allow_unstable = false, sampled_data = false;
+  std::string loop;                 // --loop FILE
+  std::vector<double> custom_num, custom_den;  // a loop file's custom C(z), descending powers of z
+  std::set<std::string> given;      // the flags given on the command line (they override the loop file)
 };
 
 // The compensator of the flags; `estimate` receives the delay estimate when --delay auto.
@@ -38,8 +44,10 @@ compensation::Compensator BuildCompensator(const MarginFlags& f, const model::Se
   try {
     o.kind = compensation::ParseCompensatorKind(f.compensator);
   } catch (const std::invalid_argument&) {
-    throw UsageError("--compensator = '" + f.compensator + "': must be none, lae, ic or plc");
+    throw UsageError("--compensator = '" + f.compensator + "': must be none, lae, ic, plc or custom (custom: a loop file's C(z))");
   }
+  if (o.kind == compensation::CompensatorKind::kCustom && f.custom_num.empty())
+    throw UsageError("--compensator custom: give the C(z) coefficients in a loop file's [compensator] table (numerator, denominator)");
   if (!(std::isfinite(f.sample_rate_hz) && f.sample_rate_hz > 0.0))
     throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be finite and > 0", f.sample_rate_hz));
   o.sample_rate_hz = f.sample_rate_hz;
@@ -59,6 +67,8 @@ compensation::Compensator BuildCompensator(const MarginFlags& f, const model::Se
   o.w1 = f.w1;
   o.w2 = f.w2;
   o.allow_unstable = f.allow_unstable;
+  o.numerator_z = f.custom_num;
+  o.denominator_z = f.custom_den;
   try {
     return compensation::MakeCompensator(o);
   } catch (const std::invalid_argument& e) {
@@ -66,7 +76,86 @@ compensation::Compensator BuildCompensator(const MarginFlags& f, const model::Se
   }
 }
 
+void RunMargin(const MarginFlags& f);
+
+// `--loop FILE`: flags given on the command line override the file's values. An SDOF loop whose
+// actuator is Eq. 1 without delay runs the Eq. 1 engine (Edge Theorem, fitted weights, sampled
+// data) exactly as --servo does; every other loop runs the general loop engine.
+void RunMarginOfLoop(const MarginFlags& f) {
+  if (!f.servo.empty() || !f.servo_preset.empty())
+    throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
+  model::LoopDescription loop = model::ReadLoopFile(f.loop);
+  auto given = [&](const char* flag) { return f.given.count(flag) > 0; };
+  if (given("--uncertainty")) loop.relative_uncertainty = f.uncertainty;
+  if (given("--damping-ratio") || !loop.damping_ratio) loop.damping_ratio = f.damping_ratio;
+  auto& c = loop.compensator;
+  if (given("--compensator")) c.kind = f.compensator;
+  if (given("--delay-steps") || given("--delay")) {
+    c.delay_steps.reset();
+    c.delay_s.reset();
+    c.delay_auto = false;
+  }
+  if (given("--delay-steps")) c.delay_steps = f.delay_steps;
+  if (given("--delay")) {
+    if (f.delay == "auto") c.delay_auto = true;
+    else c.delay_s = ParseNumber(f.delay, "--delay");
+  }
+  if (given("--sample-rate")) c.sample_rate_hz = f.sample_rate_hz;
+  if (given("--beta")) c.beta = f.beta;
+  if (given("--gamma")) c.gamma = f.gamma;
+  if (given("--w1")) c.w1 = f.w1;
+  if (given("--w2")) c.w2 = f.w2;
+  const std::string term = given("--term") || !loop.term ? f.term : model::to_string(*loop.term);
+  const auto servo = loop.FourPoleServo();
+  if (servo && !loop.is_mdof()) {
+    MarginFlags g = f;
+    g.loop.clear();
+    const auto& a = servo->coefficients();
+    g.servo = fmt::format("{:.17g},{:.17g},{:.17g},{:.17g}", a[0], a[1], a[2], a[3]);
+    g.uncertainty = loop.relative_uncertainty;
+    g.damping_ratio = *loop.damping_ratio;
+    g.term = term;
+    g.compensator = c.kind;
+    g.sample_rate_hz = c.sample_rate_hz;
+    g.delay_steps = c.delay_steps ? *c.delay_steps : kNotGiven;
+    g.delay = c.delay_s ? fmt::format("{:.17g}", *c.delay_s) : c.delay_auto ? "auto" : "";
+    if (c.beta) g.beta = *c.beta;
+    if (c.gamma) g.gamma = *c.gamma;
+    if (c.w1) g.w1 = *c.w1;
+    if (c.w2) g.w2 = *c.w2;
+    g.custom_num = c.numerator_z;
+    g.custom_den = c.denominator_z;
+    RunMargin(g);
+    return;
+  }
+  if (given("--sampled-data"))
+    throw UsageError("--sampled-data: the sampled-data margin of this loop (an actuator outside Eq. 1, a transport delay or an MDOF "
+                     "structure) is not available yet; the margins below are continuous-time");
+  LoopMarginRequest request;
+  if (term == "all") {
+    request.terms = model::AllSpecimenTerms();
+  } else {
+    try {
+      request.terms = {model::ParseSpecimenTerm(term)};
+    } catch (const std::invalid_argument&) {
+      throw UsageError("--term = '" + term + "': must be stiffness, mass, damping or all");
+    }
+  }
+  request.fn_hz = ParseList(f.fn, "--fn");
+  for (double fn : request.fn_hz)
+    if (!(fn > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: natural frequencies must be > 0", fn));
+  request.weight = f.weight;
+  request.damping_ratio = *loop.damping_ratio;
+  request.parametric = !f.no_parametric;
+  request.json = f.json;
+  RunLoopMargin(loop, request);
+}
+
 void RunMargin(const MarginFlags& f) {
+  if (!f.loop.empty()) {
+    RunMarginOfLoop(f);
+    return;
+  }
   const model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
   const std::vector<model::SpecimenTerm> terms = [&] {
     if (f.term == "all") return model::AllSpecimenTerms();
@@ -184,6 +273,7 @@ Command MarginCommand() {
             app.description("Allowable specimen ratio: nominal, robust (Eq. 8) and exact parametric margins");
             auto f = std::make_shared<MarginFlags>();
             app.add_option("--servo", f->servo, "Eq. 1 coefficients a3,a2,a1,a0");
+            app.add_option("--loop", f->loop, "loop file (TOML): any actuator, delay, MDOF structure, compensator; flags override it");
             app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
             app.add_option("--term", f->term, "stiffness | mass | damping | all");
             app.add_option("--fn", f->fn, "natural frequencies [Hz]: 1,5,10 or START:STOP:COUNT");
@@ -204,7 +294,11 @@ Command MarginCommand() {
             app.add_option("--integrator", f->integrator, "substructure integrator of --sampled-data: central_difference | newmark_average");
             app.add_flag("--no-parametric", f->no_parametric, "skip the exact parametric margin");
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
-            return [f] { RunMargin(*f); };
+            return [f, &app] {
+              for (const CLI::Option* o : app.get_options())
+                if (o->count() > 0) f->given.insert(o->get_name());
+              RunMargin(*f);
+            };
           }};
 }
 

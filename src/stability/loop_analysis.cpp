@@ -167,7 +167,7 @@ std::string MdofLoopSummary::FullReport() const {
   else
     out += "  delay_margin_s         -  (unstable at lambda = 1)\n";
   if (parametric)
-    out += fmt::format("  vertex bound           {}  over {} corners ({})\n", Fixed(parametric->scale), parametric->vertices, parametric->method);
+    out += fmt::format("  vertex bound           {}  over {} corners: {}\n", Fixed(parametric->scale), parametric->vertices, parametric->method);
   return out;
 }
 
