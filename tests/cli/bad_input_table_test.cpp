@@ -58,6 +58,24 @@ void MakeFiles(const fs::path& dir) {
   Write(dir / "nonmonotonic.csv", backwards);
   Write(dir / "missing.csv", "time,command\n0,1\n0.001,2\n");
   Write(dir / "empty.csv", "");
+  // Loop files (the loop-file schema of README.md).
+  const std::string sdof = "[structure]\ndamping_ratio = 0.02\n";
+  Write(dir / "loop_unknown_param.toml", "[actuator]\nexpression = \"k/(s+k2)\"\n[parameters]\nk = 1\n" + sdof);
+  Write(dir / "loop_non_rational.toml", "[actuator]\nexpression = \"exp(-s)/(s+1)\"\n" + sdof);
+  Write(dir / "loop_improper.toml", "[actuator]\nnumerator = [1, 0, 0]\ndenominator = [1, 1]\n" + sdof);
+  Write(dir / "loop_two_forms.toml", "[actuator]\npreset = \"tang2018\"\nexpression = \"1/(s+1)\"\n" + sdof);
+  Write(dir / "loop_asymmetric.toml",
+        "[actuator]\npreset = \"tang2018\"\n[structure]\nmass = [[1, 0.5], [0, 1]]\ndamping = [[1, 0], [0, 1]]\n"
+        "stiffness = [[10, 0], [0, 10]]\ninterface_dof = 1\n[specimen]\nimpedance = \"1\"\n");
+  Write(dir / "loop_dof.toml",
+        "[actuator]\npreset = \"tang2018\"\n[structure]\nmass = [[10, 0], [0, 10]]\ndamping = [[1, 0], [0, 1]]\n"
+        "stiffness = [[1000, 0], [0, 1000]]\ninterface_dof = 3\n[specimen]\nimpedance = \"1\"\n");
+  Write(dir / "loop_cubic.toml",
+        "[actuator]\npreset = \"tang2018\"\n[structure]\nmass = [[10, 0], [0, 10]]\ndamping = [[1, 0], [0, 1]]\n"
+        "stiffness = [[1000, 0], [0, 1000]]\ninterface_dof = 1\n[specimen]\nimpedance = \"s^3\"\n");
+  Write(dir / "loop_zero_den.toml",
+        "[actuator]\npreset = \"tang2018\"\n" + sdof + "[compensator]\nkind = \"custom\"\nnumerator = [1]\ndenominator = [0, 0]\n");
+  Write(dir / "loop_ok.toml", "[actuator]\npreset = \"tang2018\"\ndelay_s = 0.001\n" + sdof);
   Write(dir / "binary.csv", Binary(4096, 2));
   std::string quiet = "time,command,measured\n";
   for (int i = 0; i < 8192; ++i) quiet += std::to_string(i / 1024.0) + ",0,0\n";
@@ -77,6 +95,20 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
   const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
   const std::string sim = "simulate --servo-preset experimental --term stiffness --fn 5 --ratio 0.1 ";
   const std::vector<Case> cases = {
+      // margin --loop
+      {"margin --loop " + d + "loop_unknown_param.toml", "actuator.expression"},
+      {"margin --loop " + d + "loop_non_rational.toml", "not a rational function"},
+      {"margin --loop " + d + "loop_improper.toml", "improper"},
+      {"margin --loop " + d + "loop_two_forms.toml", "preset and expression"},
+      {"margin --loop " + d + "loop_asymmetric.toml", "structure.mass"},
+      {"margin --loop " + d + "loop_dof.toml", "interface_dof"},
+      {"margin --loop " + d + "loop_cubic.toml", "specimen.impedance"},
+      {"margin --loop " + d + "loop_zero_den.toml", "denominator"},
+      {"margin --loop " + d + "missing_loop.toml", "cannot be read"},
+      {"margin --loop " + d + "binary.toml", "binary.toml"},
+      {"margin --loop " + d + "loop_ok.toml --servo-preset tang2018", "--loop"},
+      {"margin --loop " + d + "loop_ok.toml --weight fitted:2", "fitted"},
+      {"margin --loop " + d + "loop_ok.toml --sampled-data", "--sampled-data"},
       // compensator
       {"compensator --kind lae --delay-steps 0", "--delay-steps"},
       {"compensator --kind lae --delay-steps x", "--delay-steps"},

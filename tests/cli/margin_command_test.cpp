@@ -1,6 +1,7 @@
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <fstream>
 
 #include <nlohmann/json.hpp>
 
@@ -66,4 +67,41 @@ TEST_CASE("rths margin leaves no file behind when the output folder does not exi
   const auto r = RunRths("margin --servo-preset tang2018 --json /nonexistent-folder/m.json");
   CHECK(r.status == 2);
   CHECK_THAT(r.err, Catch::Contains("/nonexistent-folder/m.json"));
+}
+
+TEST_CASE("rths margin --loop writes stable, specimen_scale_margin and delay_margin_s for an MDOF loop") {
+  const auto dir = rths::test::ScratchDir("margin_loop_mdof");
+  const auto file = (dir / "m.json").string();
+  const std::string loop = std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1.toml";
+  const auto r = RunRths("margin --loop " + loop + " --compensator ic --json " + file);
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(rths::test::ReadAll(file));
+  for (const char* key : {"stable", "specimen_scale_margin", "delay_margin_s"}) CHECK(j.contains(key));
+  CHECK(j["compensator"]["kind"] == "ic");
+  const bool stable = j["stable"];
+  const double scale = j["specimen_scale_margin"];
+  CHECK(stable == (scale > 1.0));
+  if (stable) CHECK(j["delay_margin_s"].get<double>() > 0.0);
+  CHECK(j["vertex_bound"]["certified"] == false);
+}
+
+TEST_CASE("rths margin --loop of an Eq. 1 preset equals --servo-preset, and the file's delay lowers the margin") {
+  const auto dir = rths::test::ScratchDir("margin_loop_sdof");
+  {
+    std::ofstream(dir / "plain.toml") << "[actuator]\npreset = \"experimental\"\n[structure]\ndamping_ratio = 0.02\n[specimen]\nterm = \"mass\"\n";
+    std::ofstream(dir / "delayed.toml") << "[actuator]\npreset = \"experimental\"\ndelay_s = 0.002\n[structure]\ndamping_ratio = 0.02\n";
+  }
+  const auto a = RunRths("margin --loop " + (dir / "plain.toml").string() + " --fn 5 --json -");
+  const auto b = RunRths("margin --servo-preset experimental --term mass --fn 5 --json -");
+  REQUIRE(a.status == 0);
+  REQUIRE(b.status == 0);
+  const auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  CHECK(ja["curves"][0]["term"] == "mass");  // the file's term
+  CHECK(ja["curves"][0]["points"] == jb["curves"][0]["points"]);
+  const auto c = RunRths("margin --loop " + (dir / "delayed.toml").string() + " --fn 5 --term stiffness --json -");
+  REQUIRE(c.status == 0);
+  const auto jc = nlohmann::json::parse(c.out);
+  const double delayed = jc["curves"][0]["points"][0]["nominal"]["ratio"];
+  CHECK(delayed < 0.1476);  // Eq. 22's undelayed 5 Hz margin (README); a 2 ms delay costs margin
+  CHECK(jc["loop"]["delay_s"] == 0.002);
 }
