@@ -47,6 +47,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
 Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section Identification(const AnalysisSpec& a, const Context& ctx);
 Section MinConservatism(const AnalysisSpec& a, const Context& ctx);  // analyses_conservatism.cpp
+Section LoopMargins(const AnalysisSpec& a, const Context& ctx);      // analyses_loop.cpp
 Section Reproduction(const AnalysisSpec& a, const Context& ctx, const ReproductionSummary& summary);
 
 /// True when this build has the compensators (issue 3).

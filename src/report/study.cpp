@@ -12,6 +12,8 @@
 #include <fmt/format.h>
 #include <toml++/toml.h>
 
+#include "model/loop_file.hpp"
+#include "model/loop_file_detail.hpp"
 #include "model/toml_table_reader_detail.hpp"
 
 namespace rths::report {
@@ -33,7 +35,7 @@ constexpr KindName kKinds[] = {
     {AnalysisKind::kCompensators, "compensators"},    {AnalysisKind::kMonteCarlo, "monte_carlo"},
     {AnalysisKind::kVirtualRths, "virtual_rths"},     {AnalysisKind::kIdentification, "identification"},
     {AnalysisKind::kReproduction, "reproduction"},    {AnalysisKind::kSoftware, "software"},
-    {AnalysisKind::kMinConservatism, "min_conservatism"},
+    {AnalysisKind::kMinConservatism, "min_conservatism"}, {AnalysisKind::kLoopMargins, "loop_margins"},
 };
 
 std::vector<std::string> CommonKeys() { return {"kind", "id", "title", "caption"}; }
@@ -53,6 +55,7 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
       break;
     case AnalysisKind::kIdentification: add({"servo", "effects", "seed", "duration_s", "fn_hz"}); break;
     case AnalysisKind::kMinConservatism: add({"servo", "fn_hz"}); break;
+    case AnalysisKind::kLoopMargins: add({"loop", "term", "fn_hz", "weights", "compensators", "parametric"}); break;
     case AnalysisKind::kReproduction: break;
     case AnalysisKind::kSoftware: break;
   }
@@ -142,6 +145,16 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
       a.servo = study.servos.front().name;
     } else {
       r.FailTable("needs servo = \"NAME\" naming a [[servo]] table");
+    }
+  }
+  if (accepts("loop")) {
+    const auto s = r.String("loop");
+    if (!s) r.FailTable("needs loop = \"NAME\" naming a [[loop]] table");
+    a.loop = *s;
+    try {
+      study.Loop(a.loop);
+    } catch (const std::invalid_argument& e) {
+      r.Fail(*t.get("loop"), "loop", e.what());
     }
   }
   if (accepts("term"))
@@ -243,6 +256,14 @@ AnalysisKind ParseAnalysisKind(const std::string& text) {
   throw std::invalid_argument("analysis kind '" + text + "' is not one of " + Join(AnalysisKindNames()));
 }
 
+const LoopSpec& Study::Loop(const std::string& name) const {
+  for (const auto& l : loops)
+    if (l.name == name) return l;
+  std::vector<std::string> names;
+  for (const auto& l : loops) names.push_back(l.name);
+  throw std::invalid_argument("no [[loop]] named '" + name + "'" + (names.empty() ? std::string(" (the study has none)") : " (defined: " + Join(names) + ")"));
+}
+
 const ServoSpec& Study::Servo(const std::string& name) const {
   for (const auto& s : servos)
     if (s.name == name) return s;
@@ -308,6 +329,29 @@ Study ParseStudy(const std::string& text, const std::string& file, const std::st
       study.servos.push_back(std::move(s));
     }
   }
+  if (const toml::array* loops = array_of_tables("loop")) {
+    for (const auto& node : *loops) {
+      const toml::table& t = *node.as_table();
+      TableReader r(t, "[[loop]]", file);
+      const auto name = r.String("name");
+      const auto path = r.String("file");
+      if (!name) r.FailTable("needs name = \"...\" (analyses name it with loop = \"...\")");
+      LoopSpec l;
+      l.name = *name;
+      if (path) {
+        if (t.size() != 2) r.FailTable("with file = \"...\", give no loop tables inline");
+        const std::filesystem::path p = std::filesystem::path(*path).is_absolute() ? std::filesystem::path(*path)
+                                                                                      : std::filesystem::path(directory) / *path;
+        l.description = model::ReadLoopFile(p.string());
+      } else {
+        l.description = model::detail::ParseLoopTable(t, file, "[[loop]] '" + l.name + "'", {"name"});
+      }
+      for (const auto& other : study.loops)
+        if (other.name == l.name)
+          throw std::invalid_argument(fmt::format("{}:{}: [[loop]] name '{}' is defined twice", file, node.source().begin.line, l.name));
+      study.loops.push_back(std::move(l));
+    }
+  }
   if (const toml::array* analyses = array_of_tables("analysis")) {
     int i = 0;
     for (const auto& node : *analyses) {
@@ -318,7 +362,7 @@ Study ParseStudy(const std::string& text, const std::string& file, const std::st
       study.analyses.push_back(std::move(a));
     }
   }
-  top.Finish({"study", "defaults", "servo", "analysis"});
+  top.Finish({"study", "defaults", "servo", "loop", "analysis"});
   if (study.analyses.empty()) throw std::invalid_argument(file + ": the study has no [[analysis]] table: nothing to do");
   return study;
 }

@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "model/loop_description.hpp"
 #include "model/servo_model.hpp"
 #include "model/structure.hpp"
 
@@ -40,6 +41,7 @@ enum class AnalysisKind {
   kMonteCarlo,      ///< Table 1: Monte Carlo unstable probabilities beside the paper's
   kVirtualRths,     ///< Figs. 14-16: virtual RTHS time histories
   kIdentification,  ///< the measured-data loop: residuals, diagnosis, margins before and after
+  kLoopMargins,     ///< margins of a [[loop]] (any actuator, exact delay, MDOF): table, Nyquist and margin figures
   kMinConservatism, ///< conservatism of the paper, envelope and fitted weights against the exact margin, all three terms
   kReproduction,    ///< the reproduction table and the paper's contradictions
   kSoftware,        ///< the software versions used
@@ -73,7 +75,15 @@ struct AnalysisSpec {
   double pga = 1.0;             ///< peak ground acceleration [m/s^2]
   double duration_s = 0.0;      ///< simulated duration [s]; 0 = the whole record
   std::vector<std::string> effects;  ///< actuator effects of the "true actuator" (identification, virtual_rths)
+  std::string loop;             ///< name of a [[loop]] (kind loop_margins)
   int line = 0;                 ///< line of the table in the study file
+};
+
+/// A `[[loop]]` table: `name`, and `file = "loop.toml"` (relative to the study file) or the
+/// loop-file tables inline (parameters, actuator, structure, specimen, compensator, ...).
+struct LoopSpec {
+  std::string name;
+  model::LoopDescription description;
 };
 
 /// A whole study.
@@ -90,7 +100,9 @@ struct Study {
   double sample_rate_hz = 2000.0;  ///< controller rate [Hz] (Section 4.1)
   int delay_steps = 24;         ///< default compensator delay [samples] (Section 4.1)
   std::vector<ServoSpec> servos;
+  std::vector<LoopSpec> loops;
   std::vector<AnalysisSpec> analyses;
+  const LoopSpec& Loop(const std::string& name) const;
   const ServoSpec& Servo(const std::string& name) const;
 };
 

@@ -1,0 +1,218 @@
+// The study analysis `loop_margins`: the margins of a [[loop]] (any actuator, an exact delay, an
+// SDOF or MDOF structure) for each compensator. SDOF: margin curves over natural frequency. MDOF:
+// a table of stable / specimen_scale_margin / delay_margin_s, the Nyquist plot of L(jw) at the
+// design scale, and the specimen scale margin against an extra transport delay.
+
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "compensation/loop_compensator.hpp"
+#include "model/interface_receptance.hpp"
+#include "report/analyses_detail.hpp"
+#include "report/latex.hpp"
+#include "stability/loop_analysis.hpp"
+
+namespace rths::report::detail {
+
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+struct Built {
+  std::string name;
+  std::optional<lti::TransferFunction> continuous;
+  std::string design;  // "PLC, 103 steps = 25.08 ms, estimated"
+};
+
+Built BuildCompensator(const model::LoopDescription& loop, const std::string& name) {
+  model::LoopDescription l = loop;
+  l.compensator.kind = name;
+  std::optional<compensation::DelayEstimate> estimate;
+  const auto c = compensation::MakeLoopCompensator(l, &estimate);
+  Built b;
+  b.name = name;
+  if (c.kind() != compensation::CompensatorKind::kNone) b.continuous = c.continuous();
+  if (c.kind() == compensation::CompensatorKind::kNone) b.design = "none";
+  else if (c.kind() == compensation::CompensatorKind::kCustom) b.design = "custom C(z)";
+  else
+    b.design = fmt::format("{}, {:.4g} ms at {:g} Hz{}", CompensatorLabel(name), 1e3 * c.options().DelayS(), c.options().sample_rate_hz,
+                           estimate ? ", estimated from the actuator" : "");
+  return b;
+}
+
+std::string Cell(double x, int digits) { return std::isfinite(x) ? FormatFixed(x, digits) : "--"; }
+
+Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::LoopDescription& loop, Section section) {
+  FigureSpec spec;
+  spec.id = a.id;
+  spec.legend = "outside right top";
+  spec.width_cm = 16.0;
+  spec.x = {{"Natural frequency fn [Hz]", "Natural frequency $f_n$ [Hz]"}, false, a.fn_hz.front(), a.fn_hz.back()};
+  spec.y = {{"Allowable ratio p", "Allowable ratio $p$"}, false, 0.0, 1.05};
+  const int fc = spec.data.AddColumn("fn_hz", a.fn_hz);
+  LatexTable t;
+  t.header = {"compensator", "$f_n$ [Hz]", "nominal", "robust", "weight", "vertex bound"};
+  int style = 0;
+  stability::LoopMarginOptions o;
+  o.natural_frequencies_hz = a.fn_hz;
+  o.compute_parametric = a.parametric;
+  o.damping_ratio = ctx.study->damping_ratio;
+  const model::SpecimenTerm term = loop.term.value_or(a.term);
+  for (const auto& name : a.compensators) {
+    const Built b = BuildCompensator(loop, name);
+    for (const auto& wspec : a.weights) {
+      const auto weight = stability::MakeLoopWeight(wspec, loop);
+      const auto c = stability::ComputeLoopMarginCurve(loop, term, weight, b.continuous, name, o);
+      std::vector<double> nominal, robust, vertex;
+      for (const auto& p : c.points) {
+        nominal.push_back(p.nominal.scale);
+        robust.push_back(p.robust ? p.robust->ratio : kNaN);
+        vertex.push_back(p.parametric ? p.parametric->scale : kNaN);
+      }
+      const std::string label = name == "none" ? "uncompensated" : CompensatorLabel(name);
+      if (&wspec == &a.weights.front()) {
+        const int col = spec.data.AddColumn(name + "_nominal", nominal);
+        spec.series.push_back({fc, col, label + ", nominal", Series::Draw::kLines, style++});
+        if (a.parametric) {
+          const int vcol = spec.data.AddColumn(name + "_vertex_bound", vertex);
+          spec.series.push_back({fc, vcol, label + ", vertex bound", Series::Draw::kLines, style++});
+        }
+      }
+      const int rcol = spec.data.AddColumn(name + "_robust_" + wspec, robust);
+      spec.series.push_back({fc, rcol, label + ", robust (" + WeightLabel(wspec) + ")", Series::Draw::kLines, style++});
+      for (std::size_t i : NearestIndices(a.fn_hz, {a.fn_hz.front(), a.fn_hz[a.fn_hz.size() / 2], a.fn_hz.back()}))
+        t.rows.push_back({EscapeLatex(b.design), FormatFixed(a.fn_hz[i], 2), Cell(nominal[i], 4), Cell(robust[i], 4), EscapeLatex(WeightLabel(wspec)),
+                          Cell(vertex[i], 4)});
+    }
+  }
+  const FigureFiles files = AddFigure(spec, ctx, &section);
+  section.latex += fmt::format("The {} margin of the loop {} (actuator given as {}, transport delay {:g}~ms, exact in the crossing "
+                               "condition). The vertex bound is the smallest margin over the corners of the uncertainty box: an "
+                               "upper bound of the margin over the box, not a certified lower bound.\n\n",
+                               model::to_string(term), EscapeLatex(a.loop), EscapeLatex(model::to_string(loop.actuator.form)),
+                               1e3 * loop.actuator.delay_s);
+  section.latex += FigureLatex(files, EscapeLatex(a.title) + ".", a.id);
+  t.caption = EscapeLatex(a.title) + ": margins at three natural frequencies.";
+  t.label = "tab:" + a.id;
+  section.latex += ToLatex(t);
+  section.note = fmt::format("{} compensator(s), {} natural frequencies", a.compensators.size(), a.fn_hz.size());
+  return section;
+}
+
+Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::LoopDescription& loop, Section section) {
+  const lti::Polynomial z = loop.ImpedanceAt();
+  const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, z);
+  const lti::TransferFunction g = loop.ActuatorAt();
+  LatexTable t;
+  t.header = {"compensator", "stable", "specimen scale margin", "crossing [Hz]", "delay margin [ms]", "vertex bound"};
+  FigureSpec nyquist;
+  nyquist.id = a.id + "_nyquist";
+  nyquist.legend = "outside right top";
+  nyquist.width_cm = 16.0;
+  nyquist.height_cm = 10.0;
+  nyquist.x = {{"Re L(jw)", "$\\mathrm{Re}\\,L(j\\omega)$"}, false, -2.5, 1.0};
+  nyquist.y = {{"Im L(jw)", "$\\mathrm{Im}\\,L(j\\omega)$"}, false, -2.0, 2.0};
+  FigureSpec delay;
+  delay.id = a.id + "_delay";
+  delay.legend = "outside right top";
+  delay.width_cm = 16.0;
+  delay.x = {{"Extra transport delay [ms]", "Extra transport delay [ms]"}, false, 0.0, 20.0};
+  delay.y = {{"Specimen scale margin", "Specimen scale margin $\\lambda$"}, false, 0.0, std::nullopt};
+  std::vector<double> extra_ms;
+  for (int i = 0; i <= 80; ++i) extra_ms.push_back(20.0 * i / 80.0);
+  const int dx = delay.data.AddColumn("extra_delay_ms", extra_ms);
+  const int n_w = 3000;
+  std::vector<double> w;
+  for (int i = 0; i < n_w; ++i) w.push_back(kTwoPi * 0.1 * std::pow(1e4, static_cast<double>(i) / (n_w - 1)));
+  int style = 0;
+  std::string stable_list, unstable_list;
+  stability::LoopMarginOptions o;
+  o.compute_parametric = a.parametric;
+  for (const auto& name : a.compensators) {
+    const Built b = BuildCompensator(loop, name);
+    const auto s = stability::ComputeMdofLoop(loop, b.continuous, name, o);
+    t.rows.push_back({EscapeLatex(b.design), s.stable ? "yes" : "\\textbf{no}",
+                      s.specimen_scale.limited ? FormatFixed(s.specimen_scale.scale, 3) : fmt::format("$>{:g}$", o.mdof_scale_max),
+                      Cell(s.specimen_scale.crossing_frequency_hz, 2), s.delay.stable ? Cell(1e3 * s.delay.delay_margin_s, 2) : "--",
+                      s.parametric ? FormatFixed(s.parametric->scale, 3) : "--"});
+    (s.stable ? stable_list : unstable_list) += (name == "none" ? std::string("uncompensated") : CompensatorLabel(name)) + ", ";
+    const stability::DelayedAffineLoop l = stability::MakeMdofLoop(g, loop.actuator.delay_s, h, z, b.continuous);
+    std::vector<double> re, im;
+    for (double x : w) {
+      const std::complex<double> v = l.Loop(x, 1.0);
+      const bool in_view = std::abs(v) < 4.0;
+      re.push_back(in_view ? v.real() : kNaN);
+      im.push_back(in_view ? v.imag() : kNaN);
+    }
+    const std::string label = name == "none" ? "uncompensated" : CompensatorLabel(name);
+    const int rc = nyquist.data.AddColumn(name + "_re", re);
+    const int ic = nyquist.data.AddColumn(name + "_im", im);
+    nyquist.series.push_back({rc, ic, label, Series::Draw::kLines, style});
+    std::vector<double> margins;
+    for (double e : extra_ms) {
+      auto shifted = l;
+      shifted.delay_s += 1e-3 * e;
+      stability::ScaleMarginOptions so;
+      so.scale_max = o.mdof_scale_max;
+      const auto m = stability::ComputeScaleMargin(shifted, so);
+      margins.push_back(m.limited ? m.scale : kNaN);
+    }
+    const int mc = delay.data.AddColumn(name + "_specimen_scale_margin", margins);
+    delay.series.push_back({dx, mc, label, Series::Draw::kLines, style});
+    ++style;
+  }
+  // The critical point -1 and the design scale lambda = 1.
+  {
+    std::vector<double> pad(static_cast<std::size_t>(n_w), kNaN), pad_im(static_cast<std::size_t>(n_w), kNaN);
+    pad[0] = -1.0;
+    pad_im[0] = 0.0;
+    const int px = nyquist.data.AddColumn("critical_re", pad);
+    const int py = nyquist.data.AddColumn("critical_im", pad_im);
+    nyquist.series.push_back({px, py, "-1", Series::Draw::kPoints, style});
+    const int one = delay.data.AddColumn("design_scale", std::vector<double>(extra_ms.size(), 1.0));
+    Series design{dx, one, "design scale lambda = 1", Series::Draw::kLines, style};
+    design.thin = true;
+    delay.series.push_back(design);
+  }
+  const FigureFiles fn = AddFigure(nyquist, ctx, &section);
+  const FigureFiles fd = AddFigure(delay, ctx, &section);
+  auto trim = [](std::string s) { return s.size() >= 2 ? s.substr(0, s.size() - 2) : s; };
+  section.latex += fmt::format(
+      "The loop {} couples a {}-DOF numerical substructure (the structure minus the nominal specimen at DOF {}) with the physical "
+      "specimen $Z_e(s)$ through the actuator ({}; transport delay {:g}~ms). At the design scale $\\lambda = 1$ it is stable with: "
+      "{}; unstable with: {}. The specimen scale margin is the largest $\\lambda$ with the loop stable on $[0, \\lambda]$; the "
+      "delay margin is the extra transport delay that destabilises it at $\\lambda = 1$ (gain crossovers of $L$ found exactly). "
+      "The vertex bound is the smallest specimen scale margin over the corners of the parameter box (numerical substructure "
+      "nominal): an upper bound, not certified.\n\n",
+      EscapeLatex(a.loop), loop.mdof->dofs(), loop.mdof->interface_dof + 1, EscapeLatex(model::to_string(loop.actuator.form)),
+      1e3 * loop.actuator.delay_s, stable_list.empty() ? "none" : EscapeLatex(trim(stable_list)),
+      unstable_list.empty() ? "none" : EscapeLatex(trim(unstable_list)));
+  t.caption = EscapeLatex(a.title) + ": stability at $\\lambda = 1$, specimen scale and delay margins.";
+  t.label = "tab:" + a.id;
+  t.column_spec = "p{5.2cm}lrrrr";
+  section.latex += ToLatex(t);
+  section.latex += FigureLatex(fn, "Nyquist plot of $L(j\\omega)$ at $\\lambda = 1$ near the critical point, " + EscapeLatex(a.loop) + ".",
+                               nyquist.id);
+  section.latex += FigureLatex(fd, "Specimen scale margin against an extra transport delay, " + EscapeLatex(a.loop) + ".", delay.id);
+  section.note = fmt::format("MDOF {} DOF; stable with: {}", loop.mdof->dofs(), stable_list.empty() ? "none" : trim(stable_list));
+  return section;
+}
+
+}  // namespace
+
+Section LoopMargins(const AnalysisSpec& a, const Context& ctx) {
+  const model::LoopDescription& loop = ctx.study->Loop(a.loop).description;
+  Section section;
+  section.latex = Heading(a);
+  if (loop.is_mdof()) return MdofLoopMargins(a, ctx, loop, section);
+  if (a.fn_hz.empty()) throw std::invalid_argument("[[analysis]] '" + a.id + "': an SDOF loop needs fn_hz");
+  return SdofLoopMargins(a, ctx, loop, section);
+}
+
+}  // namespace rths::report::detail
