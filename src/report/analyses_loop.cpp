@@ -110,7 +110,7 @@ Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
   const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, z);
   const lti::TransferFunction g = loop.ActuatorAt();
   LatexTable t;
-  t.header = {"compensator", "stable", "specimen scale margin", "crossing [Hz]", "delay margin [ms]", "vertex bound"};
+  t.header = {"compensator", "stable", "scale margin", "crossing [Hz]", "delay margin [ms]", "vertex bound"};
   FigureSpec nyquist;
   nyquist.id = a.id + "_nyquist";
   nyquist.legend = "outside right top";
@@ -195,7 +195,7 @@ Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
       unstable_list.empty() ? "none" : EscapeLatex(trim(unstable_list)));
   t.caption = EscapeLatex(a.title) + ": stability at $\\lambda = 1$, specimen scale and delay margins.";
   t.label = "tab:" + a.id;
-  t.column_spec = "p{5.2cm}lrrrr";
+  t.column_spec = "p{4.6cm}lrrrr";
   section.latex += ToLatex(t);
   section.latex += FigureLatex(fn, "Nyquist plot of $L(j\\omega)$ at $\\lambda = 1$ near the critical point, " + EscapeLatex(a.loop) + ".",
                                nyquist.id);
