@@ -156,6 +156,8 @@ int RunMain(int argc, const char* const* argv) {
   std::vector<std::pair<CLI::App*, std::function<void()>>> actions;
   for (const auto& c : AllCommands()) {
     CLI::App* sub = app.add_subcommand(c.name);
+    // --help shows every option's default (an option without one says so in its own text).
+    sub->option_defaults()->always_capture_default();
     actions.emplace_back(sub, c.add(*sub));
   }
   try {

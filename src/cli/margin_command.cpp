@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
+#include "cli/compensator_flags.hpp"
 #include "cli/margin_json.hpp"
 #include "compensation/compensator.hpp"
 #include "stability/margin_curve.hpp"
@@ -20,51 +21,13 @@ namespace rths::cli {
 
 namespace {
 
-constexpr int kNotGiven = std::numeric_limits<int>::min();
-
 struct MarginFlags {
   std::string servo, servo_preset, term = "stiffness", fn = "1", weight = "paper", pole_rule = "least-damped-pair";
-  std::string compensator = "none", json, delay, integrator = "central_difference";
-  double uncertainty = 0.10, damping_ratio = 0.02, sample_rate_hz = 2000.0;
-  double beta = 0.0, gamma = 0.5, w1 = 3.0, w2 = 2.0;
-  int delay_steps = kNotGiven;  // 24 when a compensator is asked and neither --delay-steps nor --delay is given
-  bool no_parametric = false, allow_unstable = false, sampled_data = false;
+  std::string json, integrator = "central_difference";
+  double uncertainty = 0.10, damping_ratio = 0.02;
+  CompensatorFlags compensator;
+  bool no_parametric = false, sampled_data = false;
 };
-
-// The compensator of the flags; `estimate` receives the delay estimate when --delay auto.
-compensation::Compensator BuildCompensator(const MarginFlags& f, const model::ServoModel& servo,
-                                           std::optional<compensation::DelayEstimate>* estimate) {
-  compensation::CompensatorOptions o;
-  try {
-    o.kind = compensation::ParseCompensatorKind(f.compensator);
-  } catch (const std::invalid_argument&) {
-    throw UsageError("--compensator = '" + f.compensator + "': must be none, lae, ic or plc");
-  }
-  if (!(std::isfinite(f.sample_rate_hz) && f.sample_rate_hz > 0.0))
-    throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be finite and > 0", f.sample_rate_hz));
-  o.sample_rate_hz = f.sample_rate_hz;
-  if (!f.delay.empty() && f.delay_steps != kNotGiven) throw UsageError("--delay and --delay-steps: give one of them, not both");
-  o.delay_steps = f.delay_steps != kNotGiven ? f.delay_steps : 24;
-  if (f.delay == "auto") {
-    compensation::DelayEstimateOptions d;
-    d.sample_rate_hz = f.sample_rate_hz;
-    *estimate = compensation::EstimateDelay(servo, d);
-    o.delay_s = (*estimate)->delay_s;
-  } else if (!f.delay.empty()) {
-    o.delay_s = ParseNumber(f.delay, "--delay");
-    if (!(o.delay_s > 0.0)) throw UsageError(fmt::format("--delay = {:g} s: must be > 0 (or auto)", o.delay_s));
-  }
-  o.beta = f.beta;
-  o.gamma = f.gamma;
-  o.w1 = f.w1;
-  o.w2 = f.w2;
-  o.allow_unstable = f.allow_unstable;
-  try {
-    return compensation::MakeCompensator(o);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--compensator ") + f.compensator + ": " + e.what());
-  }
-}
 
 void RunMargin(const MarginFlags& f) {
   const model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
@@ -99,15 +62,15 @@ void RunMargin(const MarginFlags& f) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--weight: ") + e.what());
   }
-  if (f.delay_steps != kNotGiven && f.delay_steps < 1)
-    throw UsageError(fmt::format("--delay-steps = {}: must be >= 1", f.delay_steps));
-  std::optional<compensation::DelayEstimate> estimate;
-  const compensation::Compensator compensator = BuildCompensator(f, servo, &estimate);
-  const bool compensated = compensator.kind() != compensation::CompensatorKind::kNone;
+  const ResolvedCompensator resolved = ResolveCompensator(f.compensator, &servo);
+  const compensation::Compensator& compensator = resolved.compensator;
+  const std::optional<compensation::DelayEstimate>& estimate = resolved.choice.estimate;
+  const bool compensated = resolved.compensated();
+  const std::string& compensator_name = f.compensator.kind;
   const std::optional<lti::TransferFunction> continuous =
       compensated ? std::optional<lti::TransferFunction>(compensator.continuous()) : std::nullopt;
   stability::SampledDataOptions sampled;
-  sampled.sample_rate_hz = f.sample_rate_hz;
+  sampled.sample_rate_hz = f.compensator.sample_rate_hz;
   try {
     sampled.scheme = model::ParseIntegrationScheme(f.integrator);
   } catch (const std::invalid_argument& e) {
@@ -120,7 +83,7 @@ void RunMargin(const MarginFlags& f) {
                    {"damping_ratio", f.damping_ratio},
                    {"weight", f.weight},
                    {"weight_pole_rule", f.pole_rule},
-                   {"compensator", f.compensator},
+                   {"compensator", compensator_name},
                    {"fn_hz", options.natural_frequencies_hz}};
   if (compensated) {
     out["compensator"] = CompensatorToJson(compensator);
@@ -130,24 +93,26 @@ void RunMargin(const MarginFlags& f) {
                                               {"delay_steps", estimate->delay_steps},
                                               {"steps_exact", estimate->steps_exact},
                                               {"rule", estimate->rule}};
+    out["compensator"]["delay_source"] = compensation::to_string(resolved.choice.source);
   }
   out["curves"] = nlohmann::json::array();
   std::string text;
   for (auto term : terms) {
-    const auto summary = stability::ComputeMarginCurve(servo, term, box, *weight, continuous, f.compensator, options);
+    const auto summary = stability::ComputeMarginCurve(servo, term, box, *weight, continuous, compensator_name, options);
     nlohmann::json curve = MarginCurveToJson(summary);
     text += summary.FullReport();
     if (compensated) {
+      text += fmt::format("compensator {}\n", resolved.choice.Describe());
       text += fmt::format("compensator {}: Tustin equivalent agrees with C(z) within 1 dB / 5 deg below {:.1f} Hz\n",
-                          f.compensator, compensator.agreement_limit_hz());
+                          compensator_name, compensator.agreement_limit_hz());
       if (!compensator.is_stable())
         text += fmt::format("compensator {} is UNSTABLE (--allow-unstable): the open loop has an unstable pole, so the loop is "
-                            "unstable at every ratio\n", f.compensator);
+                            "unstable at every ratio\n", compensator_name);
     }
     if (f.sampled_data) {
-      // The exact sampled-data nominal margin beside the Tustin one (issue 3, item 5).
+      // The exact sampled-data nominal margin beside the Tustin one.
       text += fmt::format("sampled-data nominal margin (z-domain: ZOH servo at {:g} Hz, exact C(z), {} substructure)\n",
-                          f.sample_rate_hz, sampled.scheme == model::IntegrationScheme::kCentralDifference
+                          sampled.sample_rate_hz, sampled.scheme == model::IntegrationScheme::kCentralDifference
                                                 ? "central-difference" : "Newmark average-acceleration");
       text += fmt::format("{:>9}  {:>8}  {:>12}  {:>10}  {:>14}\n", "fn [Hz]", "tustin", "sampled_data", "diff [%]", "crossing [Hz]");
       for (std::size_t i = 0; i < summary.points.size(); ++i) {
@@ -191,15 +156,7 @@ Command MarginCommand() {
             app.add_option("--weight-pole-rule", f->pole_rule, "least-damped-pair (reproduces Eq. 15) | smallest-real-part");
             app.add_option("--uncertainty", f->uncertainty, "relative half-width of the parameter box");
             app.add_option("--damping-ratio", f->damping_ratio, "structural damping ratio xi");
-            app.add_option("--compensator", f->compensator, "none | lae | ic | plc (Tustin equivalent in the loop)");
-            app.add_option("--delay-steps", f->delay_steps, "compensator delay in samples (default 24)");
-            app.add_option("--delay", f->delay, "compensator delay [s], or auto: the servo's largest phase delay over 0.1-30 Hz");
-            app.add_option("--sample-rate", f->sample_rate_hz, "controller sample rate [Hz]");
-            app.add_option("--beta", f->beta, "LAE Newmark beta (Table 2), [0, 0.5]");
-            app.add_option("--gamma", f->gamma, "LAE Newmark gamma (Table 2), [0.5, 1]");
-            app.add_option("--w1", f->w1, "PLC weighting W1 (Eq. 19)");
-            app.add_option("--w2", f->w2, "PLC weighting W2 (Eq. 19)");
-            app.add_flag("--allow-unstable", f->allow_unstable, "analyse an unstable compensator anyway");
+            AddCompensatorFlags(app, f->compensator);
             app.add_flag("--sampled-data", f->sampled_data, "add the exact sampled-data (z-domain) nominal margin");
             app.add_option("--integrator", f->integrator, "substructure integrator of --sampled-data: central_difference | newmark_average");
             app.add_flag("--no-parametric", f->no_parametric, "skip the exact parametric margin");

@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
+#include "cli/compensator_flags.hpp"
 #include "compensation/compensator.hpp"
 #include "stability/margins.hpp"
 #include "stability/monte_carlo.hpp"
@@ -21,48 +22,16 @@ namespace rths::cli {
 
 namespace {
 
-constexpr int kNotGiven = std::numeric_limits<int>::min();
-
 struct MonteCarloFlags {
-  std::string servo, servo_preset, term = "stiffness", fn, ratio, compensator = "none", delay, distribution = "uniform";
+  std::string servo, servo_preset, term = "stiffness", fn, ratio, distribution = "uniform";
   std::string weight, pole_rule = "least-damped-pair", json, csv;
-  double uncertainty = 0.10, damping_ratio = 0.02, sample_rate_hz = 2000.0, sigma = std::numeric_limits<double>::quiet_NaN();
-  double beta = 0.0, gamma = 0.5, w1 = 3.0, w2 = 2.0;
-  int delay_steps = kNotGiven, threads = 0;
+  double uncertainty = 0.10, damping_ratio = 0.02, sigma = std::numeric_limits<double>::quiet_NaN();
+  CompensatorFlags compensator;
+  int threads = 0;
   long long samples = 10000;
   unsigned long long seed = 1;
-  bool table1 = false, no_worst = false, no_parametric = false, allow_unstable = false;
+  bool table1 = false, no_worst = false, no_parametric = false;
 };
-
-compensation::Compensator BuildCompensator(const MonteCarloFlags& f) {
-  compensation::CompensatorOptions o;
-  try {
-    o.kind = compensation::ParseCompensatorKind(f.compensator);
-  } catch (const std::invalid_argument&) {
-    throw UsageError("--compensator = '" + f.compensator + "': must be none, lae, ic or plc");
-  }
-  if (!(std::isfinite(f.sample_rate_hz) && f.sample_rate_hz > 0.0))
-    throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be finite and > 0", f.sample_rate_hz));
-  o.sample_rate_hz = f.sample_rate_hz;
-  if (!f.delay.empty() && f.delay_steps != kNotGiven) throw UsageError("--delay and --delay-steps: give one of them, not both");
-  if (f.delay_steps != kNotGiven && f.delay_steps < 1)
-    throw UsageError(fmt::format("--delay-steps = {}: must be >= 1", f.delay_steps));
-  o.delay_steps = f.delay_steps != kNotGiven ? f.delay_steps : 24;
-  if (!f.delay.empty()) {
-    o.delay_s = ParseNumber(f.delay, "--delay");
-    if (!(o.delay_s > 0.0)) throw UsageError(fmt::format("--delay = {:g} s: must be > 0", o.delay_s));
-  }
-  o.beta = f.beta;
-  o.gamma = f.gamma;
-  o.w1 = f.w1;
-  o.w2 = f.w2;
-  o.allow_unstable = f.allow_unstable;
-  try {
-    return compensation::MakeCompensator(o);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--compensator ") + f.compensator + ": " + e.what());
-  }
-}
 
 nlohmann::json ServoJson(const std::array<double, 4>& a) {
   return {{"a3", a[0]}, {"a2", a[1]}, {"a1", a[2]}, {"a0", a[3]}};
@@ -171,8 +140,9 @@ void RunMonteCarloCommand(const MonteCarloFlags& f) {
     mc.normal_relative_sigma = f.sigma;
   }
   const model::ParameterBox box(servo, f.uncertainty);
-  const compensation::Compensator compensator = BuildCompensator(f);
-  const bool compensated = compensator.kind() != compensation::CompensatorKind::kNone;
+  const ResolvedCompensator resolved = ResolveCompensator(f.compensator, &servo);
+  const compensation::Compensator& compensator = resolved.compensator;
+  const bool compensated = resolved.compensated();
   const std::optional<lti::TransferFunction> continuous =
       compensated ? std::optional<lti::TransferFunction>(compensator.continuous()) : std::nullopt;
   nlohmann::json inputs = {{"servo", ServoJson(servo.coefficients())},
@@ -180,7 +150,7 @@ void RunMonteCarloCommand(const MonteCarloFlags& f) {
                            {"term", model::to_string(term)},
                            {"uncertainty", f.uncertainty},
                            {"damping_ratio", f.damping_ratio},
-                           {"compensator", f.compensator},
+                           {"compensator", f.compensator.kind},
                            {"samples", mc.samples},
                            {"seed", mc.seed},
                            {"distribution", f.distribution}};
@@ -188,6 +158,7 @@ void RunMonteCarloCommand(const MonteCarloFlags& f) {
     inputs["delay_steps"] = compensator.options().DelaySteps();
     inputs["delay_s"] = compensator.options().DelayS();
     inputs["sample_rate_hz"] = compensator.options().sample_rate_hz;
+    inputs["delay_source"] = compensation::to_string(resolved.choice.source);
   }
   nlohmann::json out = {{"command", "montecarlo"}};
   std::string text;
@@ -220,7 +191,7 @@ void RunMonteCarloCommand(const MonteCarloFlags& f) {
     }
     inputs["weight"] = weight_spec;
     inputs["weight_pole_rule"] = f.pole_rule;
-    const auto table = stability::ComputeTable1(box, *weight, continuous, f.compensator, t);
+    const auto table = stability::ComputeTable1(box, *weight, continuous, f.compensator.kind, t);
     out["inputs"] = inputs;
     out["table1"] = Table1Json(table);
     if (!f.csv.empty()) WriteFileAtomically(f.csv, table.Csv());
@@ -250,6 +221,7 @@ void RunMonteCarloCommand(const MonteCarloFlags& f) {
     for (const auto& [key, value] : fields.items()) out[key] = value;
     text = summary.FullReport();
   }
+  if (compensated) text = fmt::format("compensator {}\n", resolved.choice.Describe()) + text;
   if (!f.json.empty()) WriteJson(f.json, out);
   if (f.json != "-") std::cout << text;
 }
@@ -272,15 +244,7 @@ Command MonteCarloCommand() {
             app.add_option("--threads", f->threads, "OpenMP threads (0 = all); results do not depend on it");
             app.add_option("--uncertainty", f->uncertainty, "relative half-width of the parameter box");
             app.add_option("--damping-ratio", f->damping_ratio, "structural damping ratio xi");
-            app.add_option("--compensator", f->compensator, "none | lae | ic | plc (continuous Tustin equivalent, fixed)");
-            app.add_option("--delay-steps", f->delay_steps, "compensator delay in samples (default 24)");
-            app.add_option("--delay", f->delay, "compensator delay tau [s] (instead of --delay-steps)");
-            app.add_option("--sample-rate", f->sample_rate_hz, "controller sample rate [Hz]");
-            app.add_option("--beta", f->beta, "LAE Newmark beta");
-            app.add_option("--gamma", f->gamma, "LAE Newmark gamma");
-            app.add_option("--w1", f->w1, "PLC weighting W1");
-            app.add_option("--w2", f->w2, "PLC weighting W2");
-            app.add_flag("--allow-unstable", f->allow_unstable, "accept an unstable PLC");
+            AddCompensatorFlags(app, f->compensator);
             app.add_flag("--no-worst", f->no_worst, "skip the most destabilising sample (eigenvalues of every sample)");
             app.add_flag("--table1", f->table1, "the paper's Table 1: p_ku, quartiles, p_kn at each fn, beside the printed table");
             app.add_option("--weight", f->weight, "with --table1: weight for p_ku, envelope (default; reproduces Table 1) | paper | fitted:N");

@@ -1,4 +1,4 @@
-// `rths simulate`: a virtual RTHS in the time domain (issue 6): the discrete loop at the controller
+// `rths simulate`: a virtual RTHS in the time domain: the discrete loop at the controller
 // rate under a ground motion, with a stability verdict and the time histories.
 
 #include <cmath>
@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
+#include "cli/compensator_flags.hpp"
 #include "compensation/compensator.hpp"
 #include "simulation/virtual_rths.hpp"
 
@@ -18,12 +19,11 @@ namespace {
 
 struct SimulateFlags {
   std::string servo, servo_preset, true_servo, term = "stiffness", ground_motion, scheme = "central_difference";
-  std::string compensator = "none", json, out;
+  std::string json, out;
   std::vector<std::string> effects;
   double fn_hz = std::nan(""), ratio = std::nan(""), pga_m_s2 = std::nan(""), damping_ratio = 0.02;
-  double sample_rate_hz = 2000.0, pad_s = 20.0, delay_s = std::nan(""), growth_threshold_per_s = 0.0;
-  double beta = 0.0, gamma = 0.5, w1 = 3.0, w2 = 2.0;
-  int delay_steps = 0;
+  double pad_s = 20.0, growth_threshold_per_s = 0.0;
+  CompensatorFlags compensator;  // its sample rate is the controller's
   std::uint64_t noise_seed = 0;
 };
 
@@ -47,19 +47,18 @@ void RunSimulate(const SimulateFlags& f) {
     throw UsageError(fmt::format("--ratio = {:g}: the mass term needs p < 1", f.ratio));
   if (!(f.damping_ratio > 0.0 && f.damping_ratio < 1.0))
     throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", f.damping_ratio));
-  if (!(std::isfinite(f.sample_rate_hz) && f.sample_rate_hz > 0.0))
-    throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be > 0", f.sample_rate_hz));
+  if (!(std::isfinite(f.compensator.sample_rate_hz) && f.compensator.sample_rate_hz > 0.0))
+    throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be > 0", f.compensator.sample_rate_hz));
   if (!(std::isfinite(f.pad_s) && f.pad_s >= 0.0)) throw UsageError(fmt::format("--pad = {:g} s: must be >= 0", f.pad_s));
   if (!std::isnan(f.pga_m_s2) && !(std::isfinite(f.pga_m_s2) && f.pga_m_s2 > 0.0))
     throw UsageError(fmt::format("--pga = {:g} m/s^2: must be > 0", f.pga_m_s2));
   if (f.ground_motion.empty()) throw UsageError("--ground-motion is required: a PEER .AT2 file");
-  if (f.delay_steps < 0) throw UsageError(fmt::format("--delay-steps = {}: must be >= 1", f.delay_steps));
 
   simulation::VirtualRthsOptions o;
   o.structure = {f.fn_hz, f.damping_ratio};
   o.term = term;
   o.ratio = f.ratio;
-  o.sample_rate_hz = f.sample_rate_hz;
+  o.sample_rate_hz = f.compensator.sample_rate_hz;
   o.noise_seed = f.noise_seed;
   o.verdict.growth_threshold_per_s = f.growth_threshold_per_s;
   try {
@@ -67,31 +66,8 @@ void RunSimulate(const SimulateFlags& f) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--scheme: ") + e.what());
   }
-  try {
-    o.compensator.kind = compensation::ParseCompensatorKind(f.compensator);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--compensator: ") + e.what());
-  }
-  o.compensator.sample_rate_hz = f.sample_rate_hz;
-  o.compensator.beta = f.beta;
-  o.compensator.gamma = f.gamma;
-  o.compensator.w1 = f.w1;
-  o.compensator.w2 = f.w2;
-  std::string delay_source = "--delay-steps";
-  if (o.compensator.kind == compensation::CompensatorKind::kNone) {
-    delay_source = "none (no compensator)";
-  } else if (!std::isnan(f.delay_s)) {
-    o.compensator.delay_s = f.delay_s;
-    delay_source = "--delay";
-  } else if (f.delay_steps > 0) {
-    o.compensator.delay_steps = f.delay_steps;
-  } else {
-    compensation::DelayEstimateOptions de;
-    de.sample_rate_hz = f.sample_rate_hz;
-    const auto estimate = compensation::EstimateDelay(servo, de);
-    o.compensator.delay_steps = estimate.delay_steps;
-    delay_source = "estimated: " + estimate.rule;
-  }
+  const ResolvedCompensator resolved = ResolveCompensator(f.compensator, &servo);
+  o.compensator = resolved.choice.options;
   if (!f.true_servo.empty()) {
     const std::vector<double> a = ParseList(f.true_servo, "--true-servo");
     if (a.size() != 4)
@@ -110,7 +86,7 @@ void RunSimulate(const SimulateFlags& f) {
   const simulation::GroundMotion raw = simulation::ReadAt2File(f.ground_motion);
   simulation::GroundMotionOptions go;
   go.target_pga_m_s2 = f.pga_m_s2;
-  go.sample_rate_hz = f.sample_rate_hz;
+  go.sample_rate_hz = f.compensator.sample_rate_hz;
   go.pad_s = f.pad_s;
   const simulation::GroundMotion excitation = simulation::PrepareGroundMotion(raw, go);
   const simulation::VirtualRths rths(servo, excitation, o);
@@ -135,12 +111,12 @@ void RunSimulate(const SimulateFlags& f) {
                    {"record_points", raw.size()},
                    {"pga_m_s2", excitation.PeakAcceleration()},
                    {"pad_s", f.pad_s},
-                   {"sample_rate_hz", f.sample_rate_hz},
+                   {"sample_rate_hz", f.compensator.sample_rate_hz},
                    {"scheme", model::to_string(o.scheme)},
                    {"compensator", compensation::to_string(o.compensator.kind)},
                    {"delay_steps", compensated ? nlohmann::json(o.compensator.DelaySteps()) : nlohmann::json(nullptr)},
                    {"delay_s", compensated ? nlohmann::json(o.compensator.DelayS()) : nlohmann::json(nullptr)},
-                   {"delay_source", delay_source},
+                   {"delay_source", compensation::to_string(resolved.choice.source)},
                    {"growth_threshold_per_s", f.growth_threshold_per_s}};
   out["stable"] = s.stable;
   out["growth_rate_per_s"] = s.growth_rate_per_s;
@@ -172,9 +148,7 @@ void RunSimulate(const SimulateFlags& f) {
     std::cout << fmt::format("{} term, fn = {:g} Hz, xi = {:g}, servo {}, compensator {}, scheme {}\n",
                              model::to_string(term), f.fn_hz, f.damping_ratio,
                              f.servo_preset.empty() ? std::string("--servo") : f.servo_preset,
-                             compensated ? fmt::format("{} ({} steps, {})", compensation::to_string(o.compensator.kind),
-                                                       o.compensator.DelaySteps(), delay_source)
-                                         : std::string("none"),
+                             resolved.choice.Describe(),
                              model::to_string(o.scheme));
     std::cout << fmt::format("ground motion {} ({} points at {:g} s), PGA {:.4g} m/s^2, padded {:g} s\n", f.ground_motion,
                              raw.size(), raw.time_step_s, excitation.PeakAcceleration(), f.pad_s);
@@ -199,15 +173,8 @@ Command SimulateCommand() {
             app.add_option("--ground-motion", f->ground_motion, "PEER NGA .AT2 record (units of g)");
             app.add_option("--pga", f->pga_m_s2, "scale the record to this peak ground acceleration [m/s^2]");
             app.add_option("--pad", f->pad_s, "seconds of zeros after the record for the free-vibration verdict");
-            app.add_option("--sample-rate", f->sample_rate_hz, "controller rate [Hz]");
             app.add_option("--scheme", f->scheme, "central_difference (explicit) | newmark_average (implicit)");
-            app.add_option("--compensator", f->compensator, "none | lae | ic | plc");
-            app.add_option("--delay-steps", f->delay_steps, "compensator delay in samples (default: estimated from the servo)");
-            app.add_option("--delay", f->delay_s, "compensator delay [s] (overrides --delay-steps)");
-            app.add_option("--beta", f->beta, "LAE Newmark beta");
-            app.add_option("--gamma", f->gamma, "LAE Newmark gamma");
-            app.add_option("--w1", f->w1, "PLC weighting W1");
-            app.add_option("--w2", f->w2, "PLC weighting W2");
+            AddCompensatorFlags(app, f->compensator);
             app.add_option("--true-servo", f->true_servo, "the true actuator's a3,a2,a1,a0 (parametric perturbation)");
             app.add_option("--effect", f->effects, "true-actuator effect NAME:PARAM=VALUE,... (repeatable)");
             app.add_option("--noise-seed", f->noise_seed, "seed of the noise effect");
