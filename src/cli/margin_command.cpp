@@ -56,9 +56,9 @@ void RunMargin(const MarginFlags& f) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--weight-pole-rule: ") + e.what());
   }
-  std::unique_ptr<uncertainty::Weight> weight;
+  std::unique_ptr<uncertainty::WeightChoice> chosen;
   try {
-    weight = std::make_unique<uncertainty::Weight>(uncertainty::MakeWeight(f.weight, box, paper));
+    chosen = std::make_unique<uncertainty::WeightChoice>(uncertainty::ChooseWeight(f.weight, box, paper));
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--weight: ") + e.what());
   }
@@ -95,11 +95,23 @@ void RunMargin(const MarginFlags& f) {
                                               {"rule", estimate->rule}};
     out["compensator"]["delay_source"] = compensation::to_string(resolved.choice.source);
   }
+  if (chosen->fit) {
+    const auto& fit = *chosen->fit;
+    out["weight_fit"] = {{"order", fit.order},
+                         {"num", fit.NumeratorDescending()},
+                         {"den", fit.DenominatorDescending()},
+                         {"certified", fit.certified},
+                         {"status", uncertainty::to_string(fit.status)},
+                         {"fit_time_s", chosen->fit_time_s}};
+  }
   out["curves"] = nlohmann::json::array();
   std::string text;
+  if (chosen->fit) text += "weight " + chosen->fit->BriefReport() + "\n";
   for (auto term : terms) {
-    const auto summary = stability::ComputeMarginCurve(servo, term, box, *weight, continuous, compensator_name, options);
+    auto summary = stability::ComputeMarginCurve(servo, term, box, chosen->weight, continuous, compensator_name, options);
     nlohmann::json curve = MarginCurveToJson(summary);
+    // The header's time is the whole cost of the curve, the weight's fit included.
+    summary.solve_time_s += chosen->fit_time_s;
     text += summary.FullReport();
     if (compensated) {
       text += fmt::format("compensator {}\n", resolved.choice.Describe());

@@ -22,19 +22,24 @@ nlohmann::json MarginCurveToJson(const stability::MarginCurveSummary& s) {
                         {"nominal_crossing_hz", Number(p.nominal.crossing_frequency_hz)},
                         {"nominal_status", stability::to_string(p.nominal.status)}};
     if (p.robust) {
+      // A margin of 1 means nothing in [0, 1] fails: there is no critical frequency to report.
+      const nlohmann::json critical =
+          stability::NothingFails(p.robust->ratio) ? nlohmann::json(nullptr) : Number(p.robust->critical_frequency_hz);
       q["robust"] = {{"ratio", p.robust->ratio},
                      {"weight", p.robust->weight},
-                     {"critical_frequency_hz", Number(p.robust->critical_frequency_hz)},
+                     {"critical_frequency_hz", critical},
                      {"grid_points", p.robust->grid_points}};
-      q["critical_frequency_hz"] = Number(p.robust->critical_frequency_hz);
+      q["critical_frequency_hz"] = critical;
     }
     if (p.parametric) {
       const auto& a = p.parametric->destabilising;
-      q["parametric_exact"] = {{"ratio", p.parametric->ratio},
-                               {"crossing_frequency_hz", Number(p.parametric->crossing_frequency_hz)},
-                               {"destabilising", {{"a3", a[0]}, {"a2", a[1]}, {"a1", a[2]}, {"a0", a[3]}}},
-                               {"vertex", p.parametric->vertex >= 0 ? nlohmann::json(p.parametric->vertex) : nlohmann::json(nullptr)},
-                               {"margins_evaluated", p.parametric->margins_evaluated}};
+      const bool none = stability::NothingFails(p.parametric->ratio);
+      q["parametric_exact"] = {
+          {"ratio", p.parametric->ratio},
+          {"crossing_frequency_hz", none ? nlohmann::json(nullptr) : Number(p.parametric->crossing_frequency_hz)},
+          {"destabilising", none ? nlohmann::json(nullptr) : nlohmann::json({{"a3", a[0]}, {"a2", a[1]}, {"a1", a[2]}, {"a0", a[3]}})},
+          {"vertex", !none && p.parametric->vertex >= 0 ? nlohmann::json(p.parametric->vertex) : nlohmann::json(nullptr)},
+          {"margins_evaluated", p.parametric->margins_evaluated}};
     }
     j["points"].push_back(q);
   }

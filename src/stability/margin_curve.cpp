@@ -62,7 +62,8 @@ std::string MarginCurveSummary::FullReport() const {
   for (const auto& p : points) {
     const std::string r = p.robust ? fmt::format("{:.4f}", p.robust->ratio) : "-";
     const std::string x = p.parametric ? fmt::format("{:.4f}", p.parametric->ratio) : "-";
-    const std::string c = p.robust ? fmt::format("{:.3f}", p.robust->critical_frequency_hz) : "-";
+    // "—" is one column wide but three bytes: pad it by hand.
+    const std::string c = !p.robust ? "-" : NothingFails(p.robust->ratio) ? "            —" : fmt::format("{:>13.3f}", p.robust->critical_frequency_hz);
     out += fmt::format("{:>9.3f}  {:>8.4f}  {:>14}  {:>16}  {:>13}\n", p.fn_hz, p.nominal.ratio, r, x, c);
   }
   return out;

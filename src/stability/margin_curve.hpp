@@ -24,6 +24,10 @@ struct MarginCurveOptions {
   void Validate() const;
 };
 
+/// True for a margin of 1: no ratio in [0, 1] fails, so there is no destabilising plant, vertex
+/// or critical frequency to report (tables print "—", JSON null).
+inline bool NothingFails(double ratio) { return ratio >= 1.0; }
+
 /// The three margins at one natural frequency.
 struct MarginPoint {
   double fn_hz = 0.0;

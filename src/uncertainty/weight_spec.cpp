@@ -7,8 +7,12 @@
 namespace rths::uncertainty {
 
 Weight MakeWeight(const std::string& spec, const model::ParameterBox& box, const PaperWeightOptions& paper) {
-  if (spec == "paper") return PaperWeight(box.nominal(), paper);
-  if (spec == "envelope") return VertexEnvelopeWeight(box);
+  return ChooseWeight(spec, box, paper).weight;
+}
+
+WeightChoice ChooseWeight(const std::string& spec, const model::ParameterBox& box, const PaperWeightOptions& paper) {
+  if (spec == "paper") return {PaperWeight(box.nominal(), paper), std::nullopt};
+  if (spec == "envelope") return {VertexEnvelopeWeight(box), std::nullopt};
   const std::string fitted = "fitted:";
   if (spec.compare(0, fitted.size(), fitted) == 0) {
     const std::string digits = spec.substr(fitted.size());
@@ -16,7 +20,10 @@ Weight MakeWeight(const std::string& spec, const model::ParameterBox& box, const
       // The chained fit of FitWeights (orders 1..N), as `rths weight --order N` reports it.
       std::vector<int> orders;
       for (int k = 1; k <= digits[0] - '0'; ++k) orders.push_back(k);
-      return FitWeights(box, orders).back().weight();
+      const auto fits = FitWeights(box, orders);
+      double time_s = 0.0;
+      for (const auto& fit : fits) time_s += fit.solve_time_s;
+      return {fits.back().weight(), fits.back(), time_s};
     }
     throw std::invalid_argument("weight '" + spec + "': the order of a fitted weight must be 1, 2, 3 or 4 (fitted:N)");
   }

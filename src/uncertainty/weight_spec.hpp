@@ -2,10 +2,12 @@
 /// @file
 /// Weights named on the command line and in study files.
 
+#include <optional>
 #include <string>
 
 #include "model/servo_model.hpp"
 #include "uncertainty/weight.hpp"
+#include "uncertainty/weight_fit.hpp"
 
 namespace rths::uncertainty {
 
@@ -15,5 +17,14 @@ namespace rths::uncertainty {
 /// Ipopt, about 0.1-1 s). Throws std::invalid_argument for an unknown name or order, listing the
 /// accepted ones.
 Weight MakeWeight(const std::string& spec, const model::ParameterBox& box, const PaperWeightOptions& paper = {});
+
+/// The weight named by `spec` (as MakeWeight) and, for `fitted:N`, the summary of its fit
+/// (coefficients, certification, time), so that outputs can say which weight they used.
+struct WeightChoice {
+  Weight weight;
+  std::optional<WeightFitSummary> fit;  ///< the fit of order N for fitted:N, else empty
+  double fit_time_s = 0.0;  ///< wall time of the chained fits of orders 1..N together [s]; 0 without a fit
+};
+WeightChoice ChooseWeight(const std::string& spec, const model::ParameterBox& box, const PaperWeightOptions& paper = {});
 
 }  // namespace rths::uncertainty

@@ -1,10 +1,13 @@
 #include <catch2/catch.hpp>
 
+#include <complex>
 #include <filesystem>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "cli_test_support.hpp"
+#include "uncertainty/weight.hpp"
 
 using rths::test::RunRths;
 
@@ -66,4 +69,46 @@ TEST_CASE("rths margin leaves no file behind when the output folder does not exi
   const auto r = RunRths("margin --servo-preset tang2018 --json /nonexistent-folder/m.json");
   CHECK(r.status == 2);
   CHECK_THAT(r.err, Catch::Contains("/nonexistent-folder/m.json"));
+}
+
+TEST_CASE("rths margin reports no destabilising plant, vertex or critical frequency for a margin of 1") {
+  // With LAE at 18 steps, Eq. 22's actuator carries the whole stiffness at 1 Hz: every ratio in
+  // [0, 1] is stable for every plant of the box, so nothing destabilises.
+  const auto r = RunRths("margin --servo-preset experimental --compensator lae --fn 1 --json -");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& p = j["curves"][0]["points"][0];
+  REQUIRE(p["parametric_exact"]["ratio"] == 1.0);
+  CHECK(p["parametric_exact"]["vertex"].is_null());
+  CHECK(p["parametric_exact"]["destabilising"].is_null());
+  CHECK(p["parametric_exact"]["crossing_frequency_hz"].is_null());
+  REQUIRE(p["robust"]["ratio"] == 1.0);
+  CHECK(p["critical_frequency_hz"].is_null());
+  const auto table = RunRths("margin --servo-preset experimental --compensator lae --fn 1");
+  CHECK_THAT(table.out, Catch::Contains("—"));
+}
+
+TEST_CASE("rths margin --weight fitted:N carries the fitted weight and its certification in the JSON") {
+  const auto r = RunRths("margin --servo-preset tang2018 --fn 5 --weight fitted:1 --no-parametric --json -");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  REQUIRE(j.contains("weight_fit"));
+  const auto& w = j["weight_fit"];
+  CHECK(w["order"] == 1);
+  REQUIRE(w["num"].size() == 2);
+  REQUIRE(w["den"].size() == 2);
+  REQUIRE(w["certified"] == true);
+  CHECK(w["fit_time_s"].get<double>() > 0.0);
+  // Certified means |W(jw)| covers the vertex envelope: check it independently at a few
+  // frequencies of the band against the 16 vertices of the +-10 % box of Eq. 12.
+  const auto nominal = rths::model::ServoModel::Preset("tang2018");
+  const rths::model::ParameterBox box(nominal, 0.10);
+  const std::vector<double> num = w["num"], den = w["den"];
+  for (double f_hz : {0.5, 5.0, 20.0, 50.0}) {
+    const std::complex<double> s(0.0, 2.0 * M_PI * f_hz);
+    const double magnitude = std::abs((num[0] * s + num[1]) / (den[0] * s + den[1]));
+    CHECK(magnitude >= rths::uncertainty::VertexEnvelope(box, s.imag()).value);
+  }
 }
