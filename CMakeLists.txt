@@ -53,12 +53,8 @@ function(rths_module name)
   target_link_libraries(rths_${name} PUBLIC ${M_DEPS})
 endfunction()
 
-# Modules left out of this build (a semicolon list), e.g. while one is being written.
-set(RTHS_SKIP_MODULES "" CACHE STRING "Modules to leave out of the build")
 foreach(module lti symbolic model compensation uncertainty stability simulation identification report cli)
-  if(EXISTS "${CMAKE_SOURCE_DIR}/src/${module}/CMakeLists.txt" AND NOT module IN_LIST RTHS_SKIP_MODULES)
-    add_subdirectory(src/${module})
-  endif()
+  add_subdirectory(src/${module})
 endforeach()
 
 if(RTHS_BUILD_TESTS)

@@ -23,7 +23,5 @@ function(rths_test module)
 endfunction()
 
 foreach(module lti symbolic model compensation uncertainty stability simulation identification report cli reproduction)
-  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt" AND NOT module IN_LIST RTHS_SKIP_MODULES)
-    add_subdirectory(${module})
-  endif()
+  add_subdirectory(${module})
 endforeach()

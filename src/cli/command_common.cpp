@@ -1,5 +1,6 @@
 #include "cli/command_common.hpp"
 #include "cli/commands.hpp"
+#include "report/atomic_file.hpp"
 
 #include <cerrno>
 #include <cmath>
@@ -76,25 +77,10 @@ void WriteFileAtomically(const std::string& path, const std::string& text) {
     std::cout.flush();
     return;
   }
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  const fs::path tmp = target.string() + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) throw UsageError(fmt::format("output file '{}': cannot be written", path));
-    out << text;
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      throw UsageError(fmt::format("output file '{}': write failed", path));
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw UsageError(fmt::format("output file '{}': cannot be written ({})", path, ec.message()));
+  try {
+    report::WriteFileAtomically(path, text);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
   }
 }
 

@@ -33,8 +33,8 @@ std::vector<double> ParseList(const std::string& text, const std::string& what);
 /// checked for stability.
 model::ServoModel ParseServo(const std::string& servo, const std::string& preset);
 
-/// Writes text to `path` through a temporary file and a rename, so that a failure leaves no
-/// partial file; "-" writes to stdout.
+/// Writes text to `path` with report::WriteFileAtomically (a temporary file and a rename, so that
+/// a failure leaves no partial file); "-" writes to stdout.
 void WriteFileAtomically(const std::string& path, const std::string& text);
 /// Writes JSON (indented by 2) to `path` (see WriteFileAtomically). With the top-level flag
 /// `rths --reproducible`, every field whose name ends in `_time_s` (wall-clock times) and the

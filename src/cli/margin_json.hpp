@@ -18,7 +18,7 @@ nlohmann::json MarginCurveToJson(const stability::MarginCurveSummary& summary);
 /// The `rths compensator` contract: {"kind", "inputs": {"sample_rate_hz", "delay_steps",
 /// "delay_s", "beta", "gamma", "w1", "w2", "allow_unstable"}, "discrete": {"num", "den"}
 /// (descending powers of z), "continuous_tustin": {"num", "den"} (descending powers of s),
-/// "dc_gain", "agreement_limit_hz", "latex"} (the fields issue 3 lists, no more).
+/// "dc_gain", "agreement_limit_hz", "latex"} (the documented fields, no more).
 nlohmann::json CompensatorToJson(const compensation::Compensator& compensator);
 
 }  // namespace rths::cli

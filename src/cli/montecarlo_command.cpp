@@ -13,6 +13,7 @@
 #include "cli/commands.hpp"
 #include "cli/compensator_flags.hpp"
 #include "compensation/compensator.hpp"
+#include "report/paper_reference.hpp"
 #include "stability/margins.hpp"
 #include "stability/monte_carlo.hpp"
 #include "stability/table1.hpp"
@@ -191,6 +192,10 @@ void RunMonteCarloCommand(const MonteCarloFlags& f) {
     }
     inputs["weight"] = weight_spec;
     inputs["weight_pole_rule"] = f.pole_rule;
+    // The paper's printed Table 1 is a reference for its own set-up only (Eq. 12's actuator, ...).
+    const bool paper_setup = report::IsPaperTable1Setup(servo.coefficients(), f.uncertainty, term, f.damping_ratio, compensated);
+    if (paper_setup) t.reference = report::PaperTable1();
+    inputs["compared_with_paper"] = paper_setup;
     const auto table = stability::ComputeTable1(box, *weight, continuous, f.compensator.kind, t);
     out["inputs"] = inputs;
     out["table1"] = Table1Json(table);

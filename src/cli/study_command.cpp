@@ -17,6 +17,7 @@ struct StudyFlags {
   std::string file, out, json, latexmk = "latexmk", gnuplot = "gnuplot";
   bool no_latex = false;
   bool quiet = false;
+  bool force = false;
 };
 
 void RunStudyCommand(const StudyFlags& f) {
@@ -27,24 +28,11 @@ void RunStudyCommand(const StudyFlags& f) {
   o.latexmk = f.latexmk;
   o.gnuplot = f.gnuplot;
   o.progress = f.quiet ? nullptr : &std::cerr;
+  o.force = f.force;
   const report::StudySummary s = report::RunStudy(study, o);
   if (!f.json.empty()) {
-    nlohmann::json j = {{"command", "study"},
-                        {"study", f.file},
-                        {"output_dir", s.output_dir},
-                        {"tex_file", s.tex_file},
-                        {"pdf_file", s.pdf_file},
-                        {"compile_status", report::to_string(s.compile_status)},
-                        {"analysis_time_s", s.analysis_time_s},
-                        {"latex_time_s", s.latex_time_s},
-                        {"total_time_s", s.total_time_s}};
-    for (const auto& a : s.analyses)
-      j["analyses"].push_back({{"id", a.id}, {"kind", a.kind}, {"run_time_s", a.seconds}, {"included", a.included}, {"note", a.note}});
-    if (s.has_reproduction) {
-      j["reproduction"] = {{"computed", s.reproduction.computed()},
-                           {"agreeing", s.reproduction.agreeing()},
-                           {"rows", static_cast<int>(s.reproduction.rows.size())}};
-    }
+    nlohmann::json j = {{"command", "study"}};
+    j.update(nlohmann::json::parse(report::StudySummaryJson(s)));
     WriteJson(f.json, j);
   }
   if (f.json != "-") std::cout << s.FullReport();
@@ -63,6 +51,7 @@ Command StudyCommand() {
             app.add_option("--latexmk", f->latexmk, "the latexmk executable");
             app.add_option("--gnuplot", f->gnuplot, "the gnuplot executable");
             app.add_flag("--quiet", f->quiet, "no progress on stderr");
+            app.add_flag("--force", f->force, "write into a non-empty output folder that holds no earlier run (its other files stay)");
             app.add_option("--json", f->json, "write a JSON summary to FILE (- for stdout)");
             return [f] { RunStudyCommand(*f); };
           }};

@@ -1,4 +1,4 @@
-rths_module(report DEPS rths_stability rths_symbolic)
+rths_module(report DEPS rths_stability rths_symbolic rths_compensation rths_simulation rths_identification)
 # gnuplot-iostream uses Boost.Filesystem for its temporary files (Boost >= 1.46).
 find_package(Boost REQUIRED COMPONENTS iostreams filesystem)
 # gnuplot-iostream, Boost.Iostreams, toml++ and GiNaC (for its version) stay behind the .cpp files.
@@ -7,15 +7,6 @@ target_link_libraries(rths_report PRIVATE PkgConfig::TOMLPP PkgConfig::GINAC Pkg
 target_compile_definitions(rths_report PRIVATE
   RTHS_IPOPT_VERSION="${IPOPT_VERSION}" RTHS_FFTW_VERSION="${FFTW_VERSION}" RTHS_TOMLPP_VERSION="${TOMLPP_VERSION}"
   RTHS_GINAC_VERSION="${GINAC_VERSION}" RTHS_VERSION="${PROJECT_VERSION}")
-
-# The analyses of the other modules join the report when their library targets exist.
-foreach(optional compensation simulation identification)
-  if(TARGET rths_${optional})
-    target_link_libraries(rths_report PUBLIC rths_${optional})
-    string(TOUPPER ${optional} upper)
-    target_compile_definitions(rths_report PUBLIC RTHS_HAVE_${upper}=1)
-  endif()
-endforeach()
 
 # The LaTeX template is compiled into the library, so that `rths study` works from any folder.
 set(template "${PROJECT_SOURCE_DIR}/reports/template/report.tex")

@@ -1,5 +1,5 @@
-// The analyses that need the compensators of issue 3 (Fig. 9, Table 2, Eqs. 17-20). Without them
-// in the build, these functions report that the compensators are unavailable.
+// The analyses of the compensators (Fig. 9, Table 2, Eqs. 17-20) and the one path from a study's
+// keys to a compensator.
 
 #include <cmath>
 #include <complex>
@@ -8,36 +8,38 @@
 
 #include "report/analyses_detail.hpp"
 #include "report/latex.hpp"
-#if RTHS_HAVE_COMPENSATION
 #include "compensation/compensator.hpp"
-#endif
+#include "compensation/compensator_settings.hpp"
 
 namespace rths::report::detail {
 
-#if RTHS_HAVE_COMPENSATION
 namespace {
 
 constexpr double kTwoPi = 6.283185307179586;
 constexpr const char* kGreys[] = {"#000000", "#505050", "#8c8c8c", "#b0b0b0"};
 
 compensation::CompensatorOptions Options(const std::string& name, const ServoSpec& servo, const Study& study) {
-  compensation::CompensatorOptions o;
-  o.kind = compensation::ParseCompensatorKind(name);
-  o.sample_rate_hz = study.sample_rate_hz;
-  o.delay_steps = servo.delay_steps > 0 ? servo.delay_steps : study.delay_steps;
-  if (servo.delay_s > 0.0) o.delay_s = servo.delay_s;
-  if (servo.estimate_delay) {
-    compensation::DelayEstimateOptions d;
-    d.sample_rate_hz = study.sample_rate_hz;
-    o.delay_s = compensation::EstimateDelay(servo.Model(), d).delay_s;
-  }
-  return o;
+  return CompensatorChoiceFor(name, servo, study).options;
 }
-
 
 }  // namespace
 
-bool HaveCompensation() { return true; }
+compensation::CompensatorChoice CompensatorChoiceFor(const std::string& name, const ServoSpec& servo, const Study& study) {
+  compensation::CompensatorSettings s;
+  s.kind = compensation::ParseCompensatorKind(name);
+  s.sample_rate_hz = study.sample_rate_hz;
+  // The servo's own keys first, then the study's [defaults] delay_steps, else the servo's estimate.
+  if (servo.delay_steps > 0) {
+    s.delay_steps = servo.delay_steps;
+  } else if (servo.delay_s > 0.0) {
+    s.delay_s = servo.delay_s;
+  } else if (servo.estimate_delay) {
+    s.estimate_exact = true;
+  } else if (study.delay_steps > 0) {
+    s.delay_steps = study.delay_steps;
+  }
+  return compensation::CompensatorOptionsFor(servo.Model(), s);
+}
 
 std::optional<lti::TransferFunction> ContinuousCompensator(const std::string& name, const ServoSpec& servo, const Study& study) {
   if (name == "none") return std::nullopt;
@@ -45,11 +47,12 @@ std::optional<lti::TransferFunction> ContinuousCompensator(const std::string& na
 }
 
 std::string CompensatorDesign(const ServoSpec& servo, const Study& study) {
-  const auto o = Options("lae", servo, study);
-  return fmt::format("Compensators at {:g} Hz: LAE (Table 2, beta = 0, gamma = 0.5) with tau = {:.3f} ms{}; IC and PLC (W1 = 3, "
-                     "W2 = 2) with {} delay steps; each enters the loop as its Tustin equivalent.",
-                     o.sample_rate_hz, 1e3 * o.DelayS(), servo.estimate_delay ? " (the phase delay of the servo model at 20 Hz)" : "",
-                     o.DelaySteps());
+  const auto lae = CompensatorChoiceFor("lae", servo, study);
+  const auto ic = CompensatorChoiceFor("ic", servo, study);
+  std::string how = lae.estimate ? " The delay is estimated from the servo model: " + lae.estimate->rule + "." : "";
+  return fmt::format("Compensators at {:g} Hz: {} (Table 2, beta = 0, gamma = 0.5); IC and PLC (W1 = 3, W2 = 2) with {} delay "
+                     "steps; each enters the loop as its Tustin equivalent.{}",
+                     lae.options.sample_rate_hz, lae.Describe(), ic.options.DelaySteps(), how);
 }
 
 std::string CompensatorEquations(const AnalysisSpec& a, const Context& ctx) {
@@ -133,20 +136,5 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx) {
   section.note = fmt::format("{} compensators", ci);
   return section;
 }
-
-#else
-
-bool HaveCompensation() { return false; }
-std::optional<lti::TransferFunction> ContinuousCompensator(const std::string& name, const ServoSpec&, const Study&) {
-  if (name == "none") return std::nullopt;
-  throw std::invalid_argument("compensator '" + name + "': the compensators (issue 3) are not in this build");
-}
-std::string CompensatorDesign(const ServoSpec&, const Study&) { return "The compensators (issue 3) are not in this build."; }
-std::string CompensatorEquations(const AnalysisSpec&, const Context&) {
-  return "\\emph{The compensators' equations (Table 2, Eqs. 17--20) need the compensation module (issue 3), not in this build.}\n";
-}
-Section Compensators(const AnalysisSpec& a, const Context&) { return Unavailable(a, "the compensators (issue 3)"); }
-
-#endif
 
 }  // namespace rths::report::detail

@@ -123,14 +123,6 @@ std::string Heading(const AnalysisSpec& a) {
   return out;
 }
 
-Section Unavailable(const AnalysisSpec& a, const std::string& what) {
-  Section s;
-  s.included = false;
-  s.note = what;
-  s.latex = Heading(a) + "\\emph{Not computed in this build: " + EscapeLatex(what) + ".}\n\n";
-  return s;
-}
-
 std::string FigureLatex(const FigureFiles& files, const std::string& caption_latex, const std::string& label) {
   std::string tex = files.tex;
   if (tex.size() > 4) tex = tex.substr(0, tex.size() - 4);
@@ -349,7 +341,6 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
   t.header = {"compensator", "margin"};
   for (auto i : table_fn) t.header.push_back(fmt::format("{:g} Hz", a.fn_hz[i]));
   t.column_spec = "ll" + std::string(table_fn.size(), 'r');
-  std::vector<std::string> skipped;
   double time_s = 0.0;
   const bool many = a.compensators.size() > 1;
   // The compensators (GiNaC) and weights (a fit runs Ipopt) are built one after the other; the
@@ -374,13 +365,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
   for (std::size_t ci = 0; ci < a.compensators.size(); ++ci) {
     const std::string& cname = a.compensators[ci];
     std::optional<lti::TransferFunction> comp;
-    if (cname != "none") {
-      if (!HaveCompensation()) {
-        skipped.push_back(cname);
-        continue;
-      }
-      comp = ContinuousCompensator(cname, sv, *ctx.study);
-    }
+    if (cname != "none") comp = ContinuousCompensator(cname, sv, *ctx.study);
     for (std::size_t wi = 0; wi < a.weights.size(); ++wi) jobs.push_back({ci, wi, comp, weights[wi], {}});
   }
 #pragma omp parallel for schedule(dynamic)
@@ -442,7 +427,6 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
     spec.height_cm = 8.5;
     spec.png_width_px = 1300;
   }
-  if (spec.series.empty()) return Unavailable(a, "the compensators " + fmt::format("{}", fmt::join(skipped, ", ")) + " (issue 3)");
   const FigureFiles files = AddFigure(spec, ctx, &section);
   section.latex += fmt::format(
       "Servo model \\texttt{{{}}} ($\\pm{:g}\\,\\%$ box), specimen in the {} term, $\\xi = {:g}$, {} natural frequencies from "
@@ -453,8 +437,6 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
       a.fn_hz.back());
   if (many || a.compensators.front() != "none") section.latex += " " + EscapeLatex(CompensatorDesign(sv, *ctx.study));
   section.latex += "\n\n";
-  if (!skipped.empty())
-    section.latex += "\\emph{Compensators not in this build (left out): " + EscapeLatex(fmt::format("{}", fmt::join(skipped, ", "))) + ".}\n\n";
   section.latex += FigureLatex(files, EscapeLatex(a.title) + ".", a.id);
   t.caption = EscapeLatex(a.title) + ": allowable ratios at selected natural frequencies (all of them in \\texttt{" +
               EscapeLatex(files.csv) + "}).";
@@ -509,7 +491,7 @@ Section Reproduction(const AnalysisSpec& a, const Context&, const ReproductionSu
       "Each numeric statement of the paper beside the number computed here. \\emph{{Agrees}} applies the statement's own "
       "rule: a printed value agrees when ours rounds to it at the printed precision (half a unit of its last digit); "
       "``less than''/``more than'' statements agree when ours satisfies the inequality; yes/no statements when our check "
-      "holds. {} of {} statements are computed in this build and {} of them agree.\n\n",
+      "holds. {} of {} statements are computed by this study's analyses and {} of them agree.\n\n",
       r.computed(), r.rows.size(), r.agreeing());
   LatexTable t;
   t.long_table = true;
@@ -525,11 +507,6 @@ Section Reproduction(const AnalysisSpec& a, const Context&, const ReproductionSu
                       EscapeLatex(row.claim.statement) + (row.reading.empty() ? "" : " \\emph{(" + EscapeLatex(row.reading) + ")}")});
   }
   L += ToLatex(t);
-  if (!r.unavailable.empty()) {
-    L += "\\paragraph{Not available in this build.}\n\\begin{itemize}\n";
-    for (const auto& u : r.unavailable) L += "\\item " + EscapeLatex(u) + "\n";
-    L += "\\end{itemize}\n";
-  }
   L += "\\subsection{Where the paper contradicts itself}\\label{sec:contradictions}\n";
   L += "Each point is recomputed by the toolkit; the reading that reproduces the paper's printed numbers is the one used.\n";
   for (const auto& c : r.contradictions) L += "\\paragraph{" + EscapeLatex(c.title) + ".}\n" + c.latex + "\n\n";

@@ -10,6 +10,7 @@
 
 #include <optional>
 
+#include "compensation/compensator_settings.hpp"
 #include "lti/transfer_function.hpp"
 #include "report/figure.hpp"
 #include "report/reproduction.hpp"
@@ -29,7 +30,6 @@ struct Context {
 struct Section {
   std::string latex;                 ///< the section, starting with \section
   std::vector<std::string> files;    ///< files written, relative to the output folder
-  bool included = true;              ///< false: not available in this build (latex explains it)
   std::string note;                  ///< one-line result or why it was left out
 };
 
@@ -48,16 +48,15 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
 Section Identification(const AnalysisSpec& a, const Context& ctx);
 Section Reproduction(const AnalysisSpec& a, const Context& ctx, const ReproductionSummary& summary);
 
-/// True when this build has the compensators (issue 3).
-bool HaveCompensation();
-/// The continuous (Tustin) compensator named none|lae|ic|plc for a servo of the study: delay from
-/// the servo's delay_s / estimate_delay / delay_steps, else the study's delay_steps. nullopt for
-/// none. Throws std::invalid_argument when the compensators are not in this build.
+/// The compensator named none|lae|ic|plc for a servo of the study, through
+/// compensation::CompensatorOptionsFor: the delay from the servo's delay_steps / delay_s /
+/// estimate_delay, else the study's [defaults] delay_steps, else the servo's estimated delay.
+compensation::CompensatorChoice CompensatorChoiceFor(const std::string& name, const ServoSpec& servo, const Study& study);
+/// The continuous (Tustin) equivalent of CompensatorChoiceFor's compensator; nullopt for none.
 std::optional<lti::TransferFunction> ContinuousCompensator(const std::string& name, const ServoSpec& servo, const Study& study);
 /// A sentence saying how the compensators of this servo are designed (delay, rate).
 std::string CompensatorDesign(const ServoSpec& servo, const Study& study);
-/// The compensators' equations (Table 2, Eqs. 17-20) for the equations analysis; a note when
-/// the compensators are not in this build.
+/// The compensators' equations (Table 2, Eqs. 17-20) for the equations analysis.
 std::string CompensatorEquations(const AnalysisSpec& a, const Context& ctx);
 /// "none", "LAE", "IC", "PLC".
 std::string CompensatorLabel(const std::string& name);
@@ -68,8 +67,6 @@ std::vector<double> LogGrid(double lo_hz, double hi_hz, int points);
 
 /// The section heading with the user's title escaped, and the caption paragraph.
 std::string Heading(const AnalysisSpec& a);
-/// A section for an analysis this build cannot run.
-Section Unavailable(const AnalysisSpec& a, const std::string& what);
 
 /// Unwrapped phase [deg] along a frequency grid, starting from the principal value.
 std::vector<double> UnwrappedPhaseDeg(const std::vector<std::complex<double>>& h);

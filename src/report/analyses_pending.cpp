@@ -1,5 +1,4 @@
-// Analyses that need the Monte Carlo of Table 1 (issue 5), the virtual RTHS (issue 6) and the
-// identification loop (issue 7); each is left out cleanly when its module is not in the build.
+// The Monte Carlo of Table 1, the virtual RTHS and the identification loop analyses.
 
 #include <algorithm>
 #include <cmath>
@@ -13,22 +12,14 @@
 #include "report/latex.hpp"
 #include "report/paper_reference.hpp"
 #include "uncertainty/weight_spec.hpp"
-#if __has_include("stability/table1.hpp")
-#define RTHS_HAVE_TABLE1 1
-#include "stability/table1.hpp"
-#endif
-#if RTHS_HAVE_IDENTIFICATION
 #include "identification/identify.hpp"
 #include "identification/virtual_lab.hpp"
-#endif
-#if RTHS_HAVE_SIMULATION
 #include "simulation/ground_motion.hpp"
 #include "simulation/virtual_rths.hpp"
-#endif
+#include "stability/table1.hpp"
 
 namespace rths::report::detail {
 
-#if RTHS_HAVE_TABLE1
 Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);
   const model::ServoModel servo = sv.Model();
@@ -45,13 +36,13 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
   o.monte_carlo.seed = a.seed;
   o.monte_carlo.progress = false;
   o.monte_carlo.find_worst_sample = false;
+  // Only the paper's Table 1 set-up has the printed values beside ours.
+  const bool paper_setup = IsPaperTable1Setup(servo.coefficients(), sv.uncertainty, o.term, o.damping_ratio, false);
+  if (paper_setup) o.reference = PaperTable1();
   const auto t = stability::ComputeTable1(box, weight, std::nullopt, "none", o);
 
   Section section;
   section.latex = Heading(a);
-  // Is this the paper's Table 1 set-up (Eq. 12, +/-10 %, stiffness)? Then its printed values sit beside ours.
-  const auto eq12 = model::ServoModel::Preset("tang2018").coefficients();
-  const bool paper_setup = servo.coefficients() == eq12 && std::fabs(sv.uncertainty - 0.10) < 1e-12;
   FigureSpec spec;
   spec.id = a.id;
   spec.x = {{"Natural frequency fn [Hz]", "Natural frequency $f_n$ [Hz]"}, false, 0.0, t.rows.back().fn_hz + 1.0};
@@ -139,13 +130,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
   section.note = t.BriefReport();
   return section;
 }
-#else
-Section MonteCarlo(const AnalysisSpec& a, const Context&, ReproductionInputs*) {
-  return Unavailable(a, "the Monte Carlo of Table 1 (issue 5)");
-}
-#endif
 
-#if RTHS_HAVE_SIMULATION
 Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);
   const model::ServoModel servo = sv.Model();
@@ -288,13 +273,7 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   section.note = fmt::format("{} runs", panel);
   return section;
 }
-#else
-Section VirtualRths(const AnalysisSpec& a, const Context&, ReproductionInputs*) {
-  return Unavailable(a, "the virtual RTHS (issue 6)");
-}
-#endif
 
-#if RTHS_HAVE_IDENTIFICATION
 Section Identification(const AnalysisSpec& a, const Context& ctx) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);
   const model::ServoModel servo = sv.Model();
@@ -396,10 +375,5 @@ Section Identification(const AnalysisSpec& a, const Context& ctx) {
   section.note = r.BriefReport();
   return section;
 }
-#else
-Section Identification(const AnalysisSpec& a, const Context&) {
-  return Unavailable(a, "the identification loop (issue 7)");
-}
-#endif
 
 }  // namespace rths::report::detail

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 #include <gnuplot-iostream.h>
 
+#include "report/atomic_file.hpp"
 #include "report/latex.hpp"
 
 namespace rths::report {
@@ -164,17 +165,6 @@ std::string DrawCommands(const FigureSpec& spec, const std::string& csv, bool la
 
 }  // namespace
 
-void WriteTextFile(const std::string& path, const std::string& text) {
-  const fs::path tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw std::runtime_error("cannot write " + tmp.string());
-    f << text;
-    if (!f) throw std::runtime_error("write failed: " + tmp.string());
-  }
-  fs::rename(tmp, path);
-}
-
 void WriteCsv(const std::string& path, const FigureData& data) {
   std::ostringstream out;
   for (std::size_t c = 0; c < data.column_names.size(); ++c) out << (c ? "," : "") << data.column_names[c];
@@ -184,7 +174,7 @@ void WriteCsv(const std::string& path, const FigureData& data) {
     for (std::size_t c = 0; c < data.columns.size(); ++c) out << (c ? "," : "") << CsvCell(data.columns[c].at(r));
     out << "\n";
   }
-  WriteTextFile(path, out.str());
+  WriteFileAtomically(path, out.str());
 }
 
 FigureFiles WriteFigure(const FigureSpec& spec, const std::string& dir, const std::string& subdir, const FigureOptions& options) {
@@ -215,7 +205,7 @@ FigureFiles WriteFigure(const FigureSpec& spec, const std::string& dir, const st
     script += DrawCommands(spec, files.csv, false);
     script += "set output\n";
   }
-  WriteTextFile(root / files.script, script);
+  WriteFileAtomically(root / files.script, script);
 
   for (const auto& f : {files.tex, files.pdf, files.png})
     if (!f.empty()) fs::remove(root / f);

@@ -92,9 +92,6 @@ FigureFiles WriteFigure(const FigureSpec& spec, const std::string& dir, const st
 /// Writes a CSV file of named columns (NaN written as an empty cell), through a temporary file.
 void WriteCsv(const std::string& path, const FigureData& data);
 
-/// Writes `text` to `path` through `path.tmp` and a rename, so that no half-written file is left.
-void WriteTextFile(const std::string& path, const std::string& text);
-
 /// The version line of gnuplot (`gnuplot --version`), or empty when it does not run.
 std::string GnuplotVersion(const std::string& gnuplot = "gnuplot");
 

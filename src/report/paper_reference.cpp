@@ -1,5 +1,7 @@
 #include "report/paper_reference.hpp"
 
+#include <cmath>
+
 #include <stdexcept>
 
 namespace rths::report {
@@ -89,6 +91,15 @@ const std::vector<PaperTable1Row>& PaperTable1() {
       {19, {0, 0.12, 5.71, 22.62, 47.12}},  {20, {0, 0.40, 7.72, 24.45, 48.21}},
   };
   return kTable;
+}
+
+bool IsPaperTable1Setup(const std::array<double, 4>& servo, double relative_half_width, model::SpecimenTerm term,
+                        double damping_ratio, bool compensated) {
+  // The set-up is given by the same literals as the paper's (the preset, 0.10, 0.02): compare
+  // them to rounding of a decimal input.
+  constexpr double kSameInput = 1e-12;
+  return servo == model::ServoModel::Preset("tang2018").coefficients() && std::abs(relative_half_width - 0.10) < kSameInput &&
+         term == model::SpecimenTerm::kStiffness && std::abs(damping_ratio - 0.02) < kSameInput && !compensated;
 }
 
 }  // namespace rths::report

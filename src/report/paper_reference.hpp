@@ -7,6 +7,9 @@
 #include <string>
 #include <vector>
 
+#include "model/structure.hpp"
+#include "stability/table1.hpp"
+
 namespace rths::report {
 
 /// How a printed statement is checked against our number.
@@ -35,11 +38,12 @@ const std::vector<PaperClaim>& PaperClaims();
 const PaperClaim& FindPaperClaim(const std::string& id);
 
 /// One row of Table 1: unstable probability [%] at p_ku, the three quartiles and p_kn.
-struct PaperTable1Row {
-  double fn_hz = 0.0;
-  std::array<double, 5> unstable_percent{};
-};
+using PaperTable1Row = stability::Table1ReferenceRow;
 /// Table 1 as printed (20 natural frequencies, 1..20 Hz).
 const std::vector<PaperTable1Row>& PaperTable1();
+/// True for the set-up of the paper's Table 1: Eq. 12's actuator, a +-10 % box, the stiffness
+/// term, xi = 0.02 and no compensator. Only then is the printed table a reference for ours.
+bool IsPaperTable1Setup(const std::array<double, 4>& servo, double relative_half_width, model::SpecimenTerm term,
+                        double damping_ratio, bool compensated);
 
 }  // namespace rths::report

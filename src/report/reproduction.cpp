@@ -16,9 +16,7 @@
 #include "stability/margins.hpp"
 #include "uncertainty/weight.hpp"
 #include "uncertainty/weight_spec.hpp"
-#if RTHS_HAVE_COMPENSATION
 #include "compensation/compensator.hpp"
-#endif
 
 namespace rths::report {
 
@@ -94,12 +92,6 @@ class RowBuilder {
     r.ours_text = text;
     r.agrees = holds;
     r.reading = reading;
-  }
-  void Unavailable(const std::string& id, const std::string& why) {
-    ReproductionRow& r = Row(id);
-    r.computed = false;
-    r.ours_text = "--";
-    r.reading = why;
   }
 
  private:
@@ -239,7 +231,6 @@ void Section52(const ReproductionOptions& o, RowBuilder& rows) {
            fmt::format("robust with Eq. 14's W for Eq. 22; envelope gives {:.4f}, exact parametric {:.4f}", robust_env, exact));
 }
 
-#if RTHS_HAVE_COMPENSATION
 Compensator Continuous(compensation::CompensatorKind kind, const compensation::CompensatorOptions& base) {
   compensation::CompensatorOptions opt = base;
   opt.kind = kind;
@@ -449,7 +440,6 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
     s.contradictions.push_back({"Eq. 17 against 24 delay steps", u});
   }
 }
-#endif
 
 void Inputs(const ReproductionInputs& in, RowBuilder& rows) {
   if (!in.table1.empty()) {
@@ -528,20 +518,16 @@ ReproductionSummary ComputeReproduction(const ReproductionOptions& options, cons
   Section3(options, rows, s);
   Section6(options, rows);
   Section52(options, rows);
-#if RTHS_HAVE_COMPENSATION
   Compensation(options, rows, s);
-#else
-  s.unavailable.push_back("compensation (issue 3): Eqs. 17-20, Section 4, compensated rows of Sections 5.2 and 6");
-#endif
   Inputs(inputs, rows);
   for (auto& r : s.rows)
     if (!r.computed && r.reading.empty()) {
       if (r.claim.id.rfind("s32_mc_", 0) == 0)
         r.reading = "needs the Monte Carlo of Table 1 (monte_carlo analysis)";
       else if (r.claim.id.rfind("s52_sim_", 0) == 0)
-        r.reading = "needs the virtual RTHS (issue 6)";
+        r.reading = "needs the virtual RTHS (virtual_rths analysis)";
       else
-        r.reading = "needs the compensators (issue 3)";
+        r.reading = "not computed";
     }
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;

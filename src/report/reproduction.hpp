@@ -28,7 +28,7 @@ struct ReproductionOptions {
 /// One row: the paper's claim and ours.
 struct ReproductionRow {
   PaperClaim claim;
-  bool computed = false;     ///< false when the analysis it needs is not available in this build
+  bool computed = false;     ///< false when the analysis it needs is not in the study
   double ours = 0.0;         ///< our number, in the claim's units (NaN for pure yes/no checks)
   std::string ours_text;     ///< our number as shown in the table
   bool agrees = false;       ///< the agreement rule of claim.kind applied to ours (only when computed)
@@ -47,7 +47,6 @@ struct Contradiction {
 struct ReproductionSummary {
   std::vector<ReproductionRow> rows;
   std::vector<Contradiction> contradictions;
-  std::vector<std::string> unavailable;  ///< analyses not in this build, so rows left uncomputed
   double solve_time_s = 0.0;
   int agreeing() const;
   int computed() const;

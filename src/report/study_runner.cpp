@@ -19,6 +19,8 @@
 #include <toml++/toml.h>
 
 #include "report/analyses_detail.hpp"
+#include "report/atomic_file.hpp"
+#include "report/output_folder.hpp"
 #include "report/figure.hpp"
 #include "report/latex.hpp"
 #include "report/report_template.hpp"
@@ -94,19 +96,6 @@ detail::Section SoftwareSection(const AnalysisSpec& a, const StudyRunOptions& o)
   t.header = {"component", "version"};
   t.column_spec = "l>{\\raggedright\\arraybackslash}p{11cm}";
   for (const auto& [k, v] : SoftwareVersions(o)) t.rows.push_back({EscapeLatex(k), EscapeLatex(v)});
-  t.rows.push_back({"modules in this build", EscapeLatex(fmt::format("compensation: {}, simulation: {}, identification: {}",
-                                                                     detail::HaveCompensation() ? "yes" : "no",
-#if RTHS_HAVE_SIMULATION
-                                                                     "yes",
-#else
-                                                                     "no",
-#endif
-#if RTHS_HAVE_IDENTIFICATION
-                                                                     "yes"
-#else
-                                                                     "no"
-#endif
-                                                                     ))});
   s.latex += ToLatex(t);
   s.note = "versions";
   return s;
@@ -146,9 +135,40 @@ std::string StudySummary::FullReport() const {
   std::string out = BriefReport() + "\n";
   out += fmt::format("  {:<16} {:<16} {:>9}  {}\n", "analysis", "kind", "time [s]", "result");
   for (const auto& a : analyses)
-    out += fmt::format("  {:<16} {:<16} {:>9.3f}  {}{}\n", a.id, a.kind, a.seconds, a.included ? "" : "LEFT OUT: ", a.note);
+    out += fmt::format("  {:<16} {:<16} {:>9.3f}  {}\n", a.id, a.kind, a.seconds, a.note);
   out += fmt::format("  {:<16} {:<16} {:>9.3f}  {}\n", "latex", "latexmk", latex_time_s, message);
   return out;
+}
+
+std::string StudySummaryJson(const StudySummary& summary) {
+  nlohmann::json j;
+  j["study"] = summary.study_file;
+  j["output_dir"] = summary.output_dir;
+  j["tex_file"] = summary.tex_file;
+  j["pdf_file"] = summary.pdf_file;
+  j["compile_status"] = to_string(summary.compile_status);
+  j["message"] = summary.message;
+  j["analysis_time_s"] = summary.analysis_time_s;
+  j["latex_time_s"] = summary.latex_time_s;
+  j["total_time_s"] = summary.total_time_s;
+  j["analyses"] = nlohmann::json::array();
+  for (const auto& a : summary.analyses)
+    j["analyses"].push_back({{"id", a.id}, {"kind", a.kind}, {"run_time_s", a.seconds}, {"note", a.note}, {"files", a.files}});
+  if (summary.has_reproduction) {
+    j["reproduction_counts"] = {{"computed", summary.reproduction.computed()},
+                                {"agreeing", summary.reproduction.agreeing()},
+                                {"rows", static_cast<int>(summary.reproduction.rows.size())}};
+    for (const auto& r : summary.reproduction.rows)
+      j["reproduction"].push_back({{"id", r.claim.id},
+                                   {"section", r.claim.section},
+                                   {"paper", r.claim.printed},
+                                   {"ours", r.computed ? nlohmann::json(r.ours) : nlohmann::json(nullptr)},
+                                   {"ours_text", r.ours_text},
+                                   {"agrees", r.AgreementText()},
+                                   {"reading", r.reading}});
+  }
+  j["written_files"] = summary.written_files;
+  return j.dump(2) + "\n";
 }
 
 StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
@@ -160,24 +180,8 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
   if (out.empty()) out = "reports/" + fs::path(study.file).stem().string();
   // Everything is written into a staging folder beside the output folder, which replaces the
   // output folder only when the study has run through: a failed study leaves nothing half-written.
-  const fs::path final_root = fs::absolute(out);
-  const fs::path root = final_root.string() + ".partial-" + std::to_string(::getpid());
-  {
-    std::error_code ec;
-    fs::remove_all(root, ec);
-    fs::create_directories(root / "figures", ec);
-    if (!ec) fs::create_directories(root / "data", ec);
-    if (ec)
-      throw std::invalid_argument(fmt::format("output folder '{}': cannot be written ({})", out, ec.message()));
-  }
-  struct StagingGuard {
-    fs::path path;
-    bool keep = false;
-    ~StagingGuard() {
-      std::error_code ec;
-      if (!keep) fs::remove_all(path, ec);
-    }
-  } staging{root};
+  StagedOutputFolder folder(out, options.force);
+  const fs::path root = folder.staging();
   summary.output_dir = out;
   auto say = [&](const std::string& line) {
     if (options.progress) *options.progress << "rths study: " << line << std::endl;
@@ -221,10 +225,8 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
     rec.kind = to_string(a.kind);
     rec.seconds = Since(t0);
     rec.files = s.files;
-    rec.included = s.included;
     rec.note = s.note;
-    say(fmt::format("[{}/{}] {} ({}) {:.2f} s{}{}", i + 1, study.analyses.size(), a.id, rec.kind, rec.seconds,
-                    s.included ? "" : " LEFT OUT: ", s.included ? "" : s.note));
+    say(fmt::format("[{}/{}] {} ({}) {:.2f} s", i + 1, study.analyses.size(), a.id, rec.kind, rec.seconds));
     sections[i] = std::move(s);
   };
   // The reproduction uses the results of the other analyses (Table 1, the virtual RTHS): it runs last.
@@ -247,7 +249,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
                                                {"RTHS_VERSION", RTHS_VERSION},
                                                {"BODY", body}});
   summary.tex_file = "report.tex";
-  WriteTextFile((root / summary.tex_file).string(), tex);
+  WriteFileAtomically((root / summary.tex_file).string(), tex);
 
   const auto latex_start = Clock::now();
   const std::string by_hand = fmt::format("cd {} && latexmk -pdf report.tex", out);
@@ -275,35 +277,11 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
   summary.latex_time_s = Since(latex_start);
   summary.total_time_s = Since(start);
 
-  nlohmann::json j;
-  j["study"] = study.file;
-  j["output_dir"] = out;
-  j["tex_file"] = summary.tex_file;
-  j["pdf_file"] = summary.pdf_file;
-  j["compile_status"] = to_string(summary.compile_status);
-  j["message"] = summary.message;
-  j["analysis_time_s"] = summary.analysis_time_s;
-  j["latex_time_s"] = summary.latex_time_s;
-  j["total_time_s"] = summary.total_time_s;
-  for (const auto& a : summary.analyses)
-    j["analyses"].push_back({{"id", a.id}, {"kind", a.kind}, {"run_time_s", a.seconds}, {"included", a.included}, {"note", a.note}, {"files", a.files}});
-  if (summary.has_reproduction)
-    for (const auto& r : summary.reproduction.rows)
-      j["reproduction"].push_back({{"id", r.claim.id},
-                                   {"section", r.claim.section},
-                                   {"paper", r.claim.printed},
-                                   {"ours", r.computed ? nlohmann::json(r.ours) : nlohmann::json(nullptr)},
-                                   {"ours_text", r.ours_text},
-                                   {"agrees", r.AgreementText()},
-                                   {"reading", r.reading}});
-  WriteTextFile((root / "summary.json").string(), j.dump(2) + "\n");
-  {
-    std::error_code ec;
-    fs::remove_all(final_root, ec);
-    fs::rename(root, final_root, ec);
-    if (ec) throw std::invalid_argument(fmt::format("output folder '{}': cannot be replaced ({})", out, ec.message()));
-    staging.keep = true;
-  }
+  summary.study_file = study.file;
+  summary.written_files = folder.Files();
+  summary.written_files.push_back(kStudySummaryFile);
+  WriteFileAtomically((root / kStudySummaryFile).string(), StudySummaryJson(summary));
+  folder.Install();
   say(summary.BriefReport());
   if (summary.compile_status != CompileStatus::kCompiled) say(summary.message);
   return summary;

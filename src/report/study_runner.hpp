@@ -19,6 +19,7 @@ struct StudyRunOptions {
   std::string latexmk = "latexmk";  // the latexmk executable
   std::string gnuplot = "gnuplot";  // the gnuplot executable
   std::ostream* progress = nullptr; // one line per step (the CLI passes std::cerr); nullptr = quiet
+  bool force = false;               // write into a non-empty output folder that holds no earlier run's summary.json
   /// Throws std::invalid_argument naming the field.
   void Validate() const;
 };
@@ -38,12 +39,12 @@ struct AnalysisRecord {
   std::string kind;
   double seconds = 0.0;        ///< computation and figures [s]
   std::vector<std::string> files;  ///< files written, relative to the output folder
-  bool included = true;        ///< false when the analysis is not available in this build
   std::string note;            ///< why it was left out, or a one-line result
 };
 
 /// The outcome of RunStudy.
 struct StudySummary {
+  std::string study_file;      ///< the study file as given
   std::string output_dir;
   std::string tex_file;        ///< report.tex (relative to output_dir)
   std::string pdf_file;        ///< report.pdf when compiled, else empty
@@ -55,14 +56,23 @@ struct StudySummary {
   double analysis_time_s = 0.0;  ///< all analyses and figures [s]
   double latex_time_s = 0.0;     ///< latexmk [s]
   double total_time_s = 0.0;
+  /// Every file this run wrote, relative to output_dir (summary.json included): the files a
+  /// later run into the same folder may replace.
+  std::vector<std::string> written_files;
   /// One line: output, analyses, reproduction agreement, times.
   std::string BriefReport() const;
   /// One line per analysis with its time, then the compilation.
   std::string FullReport() const;
 };
 
+/// summary.json (and `rths study --json`): the summary's fields, one entry per analysis, the
+/// reproduction rows and the written files, as indented JSON.
+std::string StudySummaryJson(const StudySummary& summary);
+
 /// Runs every analysis of the study, writes `<out>/report.tex`, `<out>/figures/*`,
-/// `<out>/data/*` and `<out>/summary.json`, and compiles report.pdf. Bad input throws
+/// `<out>/data/*` and `<out>/summary.json`, and compiles report.pdf. The output folder is
+/// handled by StagedOutputFolder: a non-empty folder without an earlier run's summary.json is
+/// refused unless options.force, and only the earlier run's files are replaced. Bad input throws
 /// std::invalid_argument; a failed LaTeX run is a status.
 StudySummary RunStudy(const Study& study, const StudyRunOptions& options = {});
 

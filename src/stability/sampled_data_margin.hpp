@@ -82,7 +82,7 @@ SampledDataMargin ComputeSampledDataMargin(const model::Structure& structure, mo
                                            const SampledDataOptions& options = {});
 
 /// Relative disagreement |a - b| / b between the sampled-data and the Tustin nominal margins,
-/// and whether it exceeds the 5 % flag of issue 3.
+/// and whether it exceeds the 5 % flag.
 constexpr double kSampledDataDisagreementFlag = 0.05;
 inline double RelativeDisagreement(double sampled, double tustin) {
   return tustin > 0.0 ? (sampled > tustin ? sampled - tustin : tustin - sampled) / tustin : (sampled > 0.0 ? 1.0 : 0.0);

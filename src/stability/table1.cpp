@@ -18,40 +18,6 @@ double Seconds(std::chrono::steady_clock::time_point start) {
 
 }  // namespace
 
-const std::array<std::array<double, kTable1Columns>, 20>& PaperTable1Percent() {
-  // Table 1 of the paper, "Unstable probability distribution of RTHS considering system
-  // uncertainty (%)", transcribed as printed (rows fn = 1..20 Hz).
-  static const std::array<std::array<double, kTable1Columns>, 20> kTable{{
-      {0, 2.58, 12.37, 29.07, 50.09},  // 1 Hz
-      {0, 2.34, 11.63, 28.87, 49.69},  // 2
-      {0, 1.41, 10.79, 27.98, 49.22},  // 3
-      {0, 0.42, 8.74, 26.29, 50.12},   // 4
-      {0, 0.07, 6.95, 23.78, 48.68},   // 5
-      {0, 0, 4.11, 22.51, 50.29},      // 6
-      {0, 0, 1.39, 18.96, 49.66},      // 7
-      {0, 0, 0.13, 14.11, 49.14},      // 8
-      {0, 0, 0, 9.04, 48.74},          // 9
-      {0, 0, 0, 5.79, 47.93},          // 10
-      {0, 0, 0, 3.35, 46.03},          // 11
-      {0, 0, 0, 3.62, 42.62},          // 12
-      {0, 0, 0, 5.80, 44.39},          // 13
-      {0, 0, 0, 9.08, 44.62},          // 14
-      {0, 0, 0.05, 11.95, 45.27},      // 15
-      {0, 0, 0.94, 15.15, 47.44},      // 16
-      {0, 0, 2.61, 18.60, 46.78},      // 17
-      {0, 0.07, 4.38, 21.00, 46.74},   // 18
-      {0, 0.12, 5.71, 22.62, 47.12},   // 19
-      {0, 0.40, 7.72, 24.45, 48.21},   // 20
-  }};
-  return kTable;
-}
-
-int PaperTable1Row(double fn_hz) {
-  const double r = std::round(fn_hz);
-  if (r < 1.0 || r > 20.0 || std::abs(fn_hz - r) > 1e-9) return -1;
-  return static_cast<int>(r) - 1;
-}
-
 const std::array<std::string, kTable1Columns>& Table1ColumnNames() {
   static const std::array<std::string, kTable1Columns> kNames{"p_ku", "q1", "q2", "q3", "p_kn"};
   return kNames;
@@ -156,9 +122,12 @@ Table1Summary ComputeTable1(const model::ParameterBox& box, const uncertainty::W
   for (auto& row : out.rows) {
     for (int c = 0; c < kTable1Columns; ++c) row.unstable_percent[c] = 100.0 * row.cells[c].unstable_fraction;
     if (row.cells[0].unstable != 0) out.robust_column_all_stable = false;
-    const int p = PaperTable1Row(row.fn_hz);
-    if (p < 0 || options.term != model::SpecimenTerm::kStiffness || compensator) continue;
-    row.paper_percent = PaperTable1Percent()[p];
+    // Natural frequencies match when they are the same number up to rounding of their input.
+    constexpr double kSameFrequencyHz = 1e-9;
+    const auto ref = std::find_if(options.reference.begin(), options.reference.end(),
+                                  [&](const Table1ReferenceRow& x) { return std::abs(x.fn_hz - row.fn_hz) <= kSameFrequencyHz; });
+    if (ref == options.reference.end()) continue;
+    row.paper_percent = ref->unstable_percent;
     row.difference_pp.emplace();
     for (int c = 0; c < kTable1Columns; ++c) {
       const double d = row.unstable_percent[c] - (*row.paper_percent)[c];
@@ -177,7 +146,7 @@ std::string Table1Summary::BriefReport() const {
   std::string s = fmt::format("Table 1 ({} weight, compensator {}): {} rows x {} samples, seed {}", weight, compensator, rows.size(),
                               samples_per_cell, seed);
   if (compared_cells > 0)
-    s += fmt::format("; mean |ours - paper| = {:.3f} pp over {} cells (max {:.2f})", mean_absolute_difference_pp, compared_cells,
+    s += fmt::format("; mean |ours - reference| = {:.3f} pp over {} cells (max {:.2f})", mean_absolute_difference_pp, compared_cells,
                      max_absolute_difference_pp);
   s += fmt::format("; p_ku column {}", robust_column_all_stable ? "0 % everywhere" : "has unstable samples");
   if (parametric_all_stable) s += fmt::format("; p_exact check {}", *parametric_all_stable ? "all stable" : "FAILED");
@@ -189,7 +158,9 @@ std::string Table1Summary::FullReport() const {
   std::string s = "Table 1: unstable probability (%) with ±" + fmt::format("{:g}", 100.0 * relative_half_width) +
                   " % servo uncertainty, " + std::to_string(samples_per_cell) + " " + to_string(distribution) +
                   " samples per cell, seed " + std::to_string(seed) + "\n";
-  s += "p_ku from the '" + weight + "' weight; each cell: ours / paper [difference, percentage points]\n";
+  s += "p_ku from the '" + weight + "' weight; " +
+       (compared_cells > 0 ? std::string("each cell: ours / reference [difference, percentage points]\n")
+                           : std::string("each cell: ours (no reference table for this set-up)\n"));
   s += fmt::format("{:>5} {:>8} {:>8} |", "fn_Hz", "p_ku", "p_kn");
   for (const auto& name : Table1ColumnNames()) s += fmt::format(" {:>22}", name);
   s += parametric_all_stable ? fmt::format(" | {:>8} {:>9}", "p_exact", "unst@-δ") : "";

@@ -21,14 +21,13 @@ namespace rths::stability {
 /// Number of ratio columns of Table 1: p_ku, the three quartiles between p_ku and p_kn, p_kn.
 inline constexpr int kTable1Columns = 5;
 
-/// The paper's printed Table 1 (unstable probability, %, Eq. 12's servo model, stiffness term,
-/// xi = 0.02, +/-10 % box), rows fn = 1..20 Hz, columns p_ku, p_ku + (p_kn - p_ku)/4, .../2,
-/// ...3/4, p_kn. REFERENCE DATA to compare with, transcribed from the paper; never used in a
-/// computation of ours.
-const std::array<std::array<double, kTable1Columns>, 20>& PaperTable1Percent();
-/// The row of PaperTable1Percent() for a natural frequency (row i is fn = i + 1 Hz), or -1 when
-/// the frequency is not one of the paper's rows.
-int PaperTable1Row(double fn_hz);
+/// A row of a printed Table 1 to set beside the computed one: the unstable probability [%] in
+/// the five columns at one natural frequency (the paper's is report::PaperTable1()).
+struct Table1ReferenceRow {
+  double fn_hz = 0.0;
+  std::array<double, kTable1Columns> unstable_percent{};
+};
+
 /// Column labels: p_ku, q1, q2, q3, p_kn.
 const std::array<std::string, kTable1Columns>& Table1ColumnNames();
 
@@ -47,6 +46,9 @@ struct Table1Options {
   bool validate_parametric = true;
   double parametric_relative_offset = 1e-3;  // relative offset below p_exact, in (0, 1)
   ParametricMarginOptions parametric;
+  /// The rows to compare with (matched by natural frequency); empty: no comparison. The caller
+  /// gives the paper's only for the paper's set-up (report::IsPaperTable1Setup).
+  std::vector<Table1ReferenceRow> reference;
   /// Throws std::invalid_argument naming the field and value.
   void Validate() const;
 };
@@ -59,7 +61,7 @@ struct Table1Row {
   std::array<double, kTable1Columns> ratios{};
   std::array<MonteCarloSummary, kTable1Columns> cells;
   std::array<double, kTable1Columns> unstable_percent{};  ///< ours [%]
-  /// The paper's value [%] and ours minus the paper's [percentage points], when the row is in the paper.
+  /// The reference value [%] and ours minus it [percentage points], when the row has a reference.
   std::optional<std::array<double, kTable1Columns>> paper_percent;
   std::optional<std::array<double, kTable1Columns>> difference_pp;
   std::optional<ParametricMargin> parametric;     ///< p_exact
@@ -78,7 +80,7 @@ struct Table1Summary {
   std::uint64_t seed = 0;
   SamplingDistribution distribution = SamplingDistribution::kUniform;
   std::vector<Table1Row> rows;
-  int compared_cells = 0;              ///< cells with a paper value
+  int compared_cells = 0;              ///< cells with a reference value
   double mean_absolute_difference_pp = 0.0;  ///< over compared cells [percentage points]
   double max_absolute_difference_pp = 0.0;
   bool robust_column_all_stable = false;     ///< no unstable sample in any p_ku cell
@@ -91,7 +93,7 @@ struct Table1Summary {
   double total_time_s = 0.0;
   /// One line: mean absolute difference, p_ku column, timing.
   std::string BriefReport() const;
-  /// The table beside the paper's, cell by cell, with differences.
+  /// The table, beside the reference cell by cell with differences when there is one.
   std::string FullReport() const;
   /// CSV, one line per row: fn_hz, p_kn, p_ku, the five ratios, ours, paper, difference, p_exact and its check.
   std::string Csv() const;

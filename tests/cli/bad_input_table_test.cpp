@@ -192,3 +192,28 @@ TEST_CASE("The same inputs give byte-identical JSON across runs and thread count
     }
   }
 }
+
+TEST_CASE("rths study refuses a non-empty output folder without an earlier run, keeps the user's file, and --force writes beside it") {
+  const fs::path dir = rths::test::ScratchDir("study_nonempty");
+  Write(dir / "tiny.toml",
+        "[study]\ntitle = \"t\"\ncompile = false\n[[servo]]\nname = \"s\"\npreset = \"tang2018\"\n"
+        "[[analysis]]\nkind = \"software\"\nid = \"sw\"\ntitle = \"Software\"\n");
+  const fs::path out = dir / "papers";
+  fs::create_directories(out);
+  Write(out / "thesis.tex", "mine");
+  auto r = RunRths("study " + (dir / "tiny.toml").string() + " --out " + out.string() + " --quiet");
+  CHECK(r.status == 2);
+  CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
+  CHECK_THAT(r.err, Catch::Contains("papers") && Catch::Contains("--force"));
+  CHECK(rths::test::ReadAll(out / "thesis.tex") == "mine");
+  CHECK_FALSE(fs::exists(out / "report.tex"));
+  r = RunRths("study " + (dir / "tiny.toml").string() + " --out " + out.string() + " --quiet --force");
+  INFO(r.err);
+  CHECK(r.status == 0);
+  CHECK(rths::test::ReadAll(out / "thesis.tex") == "mine");
+  CHECK(fs::exists(out / "report.tex"));
+  // Now the folder holds an earlier run: a second run needs no --force and still keeps thesis.tex.
+  r = RunRths("study " + (dir / "tiny.toml").string() + " --out " + out.string() + " --quiet");
+  CHECK(r.status == 0);
+  CHECK(rths::test::ReadAll(out / "thesis.tex") == "mine");
+}

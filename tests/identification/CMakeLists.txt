@@ -1,6 +1,1 @@
-if(TARGET rths_simulation)
-  rths_test(identification DEPS rths_identification rths_simulation)
-  target_compile_definitions(test_identification PRIVATE RTHS_HAVE_SIMULATION=1)
-else()
-  rths_test(identification DEPS rths_identification)
-endif()
+rths_test(identification DEPS rths_identification rths_simulation)

@@ -2,10 +2,8 @@
 
 #include <catch2/catch.hpp>
 
-#ifdef RTHS_HAVE_SIMULATION
 #include "simulation/ground_motion.hpp"
 #include "simulation/virtual_rths.hpp"
-#endif
 
 using namespace rths;
 using namespace rths::identification;
@@ -36,7 +34,6 @@ TEST_CASE("The delay's Pade order converges: margins with order n and n + 2 agre
              Catch::Matchers::WithinAbs(ComputeLoopMargins(servo, {delay}, b).nominal.ratio, kPadeConvergence));
 }
 
-#ifdef RTHS_HAVE_SIMULATION
 TEST_CASE("The virtual RTHS with the true actuator goes unstable at p = 0.14, as the augmented model predicts") {
   const auto servo = model::ServoModel::Preset("experimental");
   simulation::GroundMotionOptions g;
@@ -56,4 +53,3 @@ TEST_CASE("The virtual RTHS with the true actuator goes unstable at p = 0.14, as
   INFO(safe.BriefReport());
   CHECK(safe.stable);
 }
-#endif

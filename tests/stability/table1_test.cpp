@@ -101,8 +101,9 @@ TEST_CASE("Table 1 is deterministic for a seed and any thread count") {
 
 TEST_CASE("Table 1 CSV has a header and one line per row with matching column counts") {
   Table1Options o = Quiet();
-  o.natural_frequencies_hz = {1.0, 2.5};  // 2.5 Hz is not a row of the paper's table
+  o.natural_frequencies_hz = {1.0, 2.5};  // 2.5 Hz is not a row of the reference
   o.monte_carlo.samples = 500;
+  o.reference = {{1.0, {0, 2.58, 12.37, 29.07, 50.09}}, {3.0, {0, 1.41, 10.79, 27.98, 49.22}}};  // rows 1 and 3 Hz of the paper's
   const ParameterBox box = Box();
   const auto summary = ComputeTable1(box, rths::uncertainty::VertexEnvelopeWeight(box), std::nullopt, "none", o);
   CHECK(summary.rows[0].paper_percent.has_value());
@@ -129,7 +130,15 @@ TEST_CASE("Table 1 options are validated") {
   o = {};
   o.parametric_relative_offset = 0.0;
   CHECK_THROWS_AS(o.Validate(), std::invalid_argument);
-  CHECK(rths::stability::PaperTable1Row(20.0) == 19);
-  CHECK(rths::stability::PaperTable1Row(0.5) == -1);
-  CHECK(rths::stability::PaperTable1Row(21.0) == -1);
+}
+
+TEST_CASE("Table 1 compares with nothing when no reference is given") {
+  Table1Options o = Quiet();
+  o.natural_frequencies_hz = {1.0};
+  o.monte_carlo.samples = 200;
+  const ParameterBox box = Box();
+  const auto summary = ComputeTable1(box, rths::uncertainty::VertexEnvelopeWeight(box), std::nullopt, "none", o);
+  CHECK_FALSE(summary.rows[0].paper_percent.has_value());
+  CHECK(summary.compared_cells == 0);
+  CHECK_THAT(summary.FullReport(), Catch::Contains("no reference table"));
 }
