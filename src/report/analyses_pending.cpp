@@ -147,13 +147,12 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
     go.pad_s = 10.0;
   }
   const simulation::GroundMotion excitation = simulation::PrepareGroundMotion(raw, go);
-  const double fn = a.fn_hz.front();
   const std::vector<double> ratios = a.ratios.empty() ? std::vector<double>{0.1} : a.ratios;
   Section section;
   section.latex = Heading(a);
   FigureSpec spec;
   spec.id = a.id;
-  const int panels = static_cast<int>(a.compensators.size() * ratios.size());
+  const int panels = static_cast<int>(a.fn_hz.size() * a.compensators.size() * ratios.size());
   spec.panels = panels;
   spec.height_cm = std::min(20.0, 3.6 * panels + 1.5);
   spec.png_height_px = std::min(1600, 230 * panels + 100);
@@ -161,8 +160,8 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   spec.legend = "top right";
   LatexTable tab;
   tab.caption = "Virtual RTHS runs: stability verdict, growth rate of the free-vibration tail and tracking error.";
-  tab.header = {"compensator", "ratio", "verdict", "growth rate [1/s]", "peak $|x_m|$ [mm]", "tracking NRMSE"};
-  tab.column_spec = "lrlrrr";
+  tab.header = {"$f_n$ [Hz]", "compensator", "ratio", "verdict", "growth rate [1/s]", "peak $|x_m|$ [mm]", "tracking NRMSE"};
+  tab.column_spec = "rlrlrrr";
   int panel = 0;
   bool compensated_all_stable = true, any_compensated = false;
   // The figure keeps every `stride`-th sample: 400 Hz still draws a 20 Hz response with 20 points a cycle.
@@ -170,15 +169,14 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   std::vector<double> time;
   for (std::size_t k = 0; k < excitation.size(); k += stride) time.push_back(k * excitation.time_step_s);
   const int tc = spec.data.AddColumn("time_s", time);
+  // Every natural frequency of the analysis, each with every compensator and ratio.
+  for (const double fn : a.fn_hz)
   for (const auto& cname : a.compensators) {
     simulation::VirtualRthsOptions o;
     o.structure = {fn, ctx.study->damping_ratio};
     o.term = a.term;
     o.sample_rate_hz = ctx.study->sample_rate_hz;
-    o.compensator.kind = compensation::ParseCompensatorKind(cname);
-    o.compensator.sample_rate_hz = ctx.study->sample_rate_hz;
-    o.compensator.delay_steps = sv.delay_steps > 0 ? sv.delay_steps : ctx.study->delay_steps;
-    if (sv.delay_s > 0.0) o.compensator.delay_s = sv.delay_s;
+    o.compensator = CompensatorChoiceFor(cname, sv, *ctx.study).options;
     for (const auto& e : a.effects) {
       try {
         o.effects.push_back(model::ActuatorEffect::Parse(e));
@@ -195,7 +193,8 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
         for (std::size_t i = 0; i < out.size() && i * stride < v.size(); ++i) out[i] = 1e3 * v[i * stride];
         return out;
       };
-      const std::string tag = fmt::format("{}_p{:03.0f}", cname, 100 * p);
+      const std::string tag = a.fn_hz.size() > 1 ? fmt::format("{}_fn{:g}_p{:03.0f}", cname, fn, 100 * p)
+                                                 : fmt::format("{}_p{:03.0f}", cname, 100 * p);
       Series ref;
       ref.x_column = tc;
       ref.y_column = spec.data.AddColumn("reference_mm_" + tag, padded(r.histories.reference_displacement));
@@ -212,14 +211,15 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
       spec.series.push_back(xm);
       std::string true_actuator;
       for (const auto& e : o.effects) true_actuator += (true_actuator.empty() ? ", true actuator with " : " and ") + e.ToString();
+      const std::string at_fn = a.fn_hz.size() > 1 ? fmt::format("fn = {:g} Hz, ", fn) : "";
       const std::string label =
-          fmt::format("{}, p = {:.2f}{}: {}", CompensatorLabel(cname), p, true_actuator, r.stable ? "stable" : "unstable");
+          fmt::format("{}{}, p = {:.2f}{}: {}", at_fn, CompensatorLabel(cname), p, true_actuator, r.stable ? "stable" : "unstable");
       double peak = 0.0;
       for (double v : r.histories.reference_displacement) peak = std::max(peak, std::fabs(1e3 * v));
       const double lim = std::max(1e-6, 2.0 * peak);
       spec.panel_y.push_back(Axis{{"x [mm]", "$x$ [mm]"}, false, -lim, lim});
       spec.panel_titles.push_back(Text(label));
-      tab.rows.push_back({EscapeLatex(CompensatorLabel(cname)), fmt::format("{:.2f}", p), r.stable ? "stable" : "\\textbf{unstable}",
+      tab.rows.push_back({fmt::format("{:g}", fn), EscapeLatex(CompensatorLabel(cname)), fmt::format("{:.2f}", p), r.stable ? "stable" : "\\textbf{unstable}",
                           fmt::format("{:+.3f}", r.growth_rate_per_s), fmt::format("{:.2f}", 1e3 * r.peak_achieved),
                           fmt::format("{:.3f}", r.tracking_nrmse)});
       // Section 5.2's verdicts, when this is the experimental plant of Eq. 22.
@@ -259,9 +259,10 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   const FigureFiles files = AddFigure(spec, ctx, &section);
   section.latex += fmt::format(
       "Virtual RTHS of servo model \\texttt{{{}}} in discrete time at {:g}~Hz (central-difference substructure, exact ZOH "
-      "actuator), specimen in the {} term, $f_n = {:g}$~Hz, $\\xi = {:g}$, ground motion {} scaled to a PGA of "
+      "actuator), specimen in the {} term, $f_n = {}$~Hz, $\\xi = {:g}$, ground motion {} scaled to a PGA of "
       "{:g}~m/s$^2$. The true actuator is the nominal model: the runs test the nominal margin, not the uncertainty.\n\n",
-      EscapeLatex(sv.name), ctx.study->sample_rate_hz, model::to_string(a.term), fn, ctx.study->damping_ratio,
+      EscapeLatex(sv.name), ctx.study->sample_rate_hz, model::to_string(a.term), fmt::format("{:g}", fmt::join(a.fn_hz, ", ")),
+      ctx.study->damping_ratio,
       [&] {
         // \nolinkurl breaks a long file name across lines; it takes its argument verbatim.
         const std::string name = std::filesystem::path(a.ground_motion).filename().string();

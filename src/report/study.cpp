@@ -94,7 +94,8 @@ class TableReader {
     if (!n->is_boolean()) Fail(*n, key, fmt::format("expected true or false, got {}", TypeName(n->type())));
     return n->value<bool>();
   }
-  std::optional<std::vector<std::string>> StringList(const std::string& key) {
+  /// A string or an array of strings; an empty array is refused unless `allow_empty`.
+  std::optional<std::vector<std::string>> StringList(const std::string& key, bool allow_empty = false) {
     const toml::node* n = Get(key);
     if (!n) return std::nullopt;
     if (n->is_string()) return std::vector<std::string>{*n->value<std::string>()};
@@ -105,6 +106,7 @@ class TableReader {
       if (!e.is_string()) Fail(e, key, fmt::format("expected an array of strings, found {} in it", TypeName(e.type())));
       out.push_back(*e.value<std::string>());
     }
+    if (out.empty() && !allow_empty) Fail(*n, key, "must not be empty: name at least one");
     return out;
   }
   /// An array of numbers, or a table {start, stop, count} (linear spacing).
@@ -336,7 +338,7 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
       if (!(*v >= 0.0)) r.Fail(*t.get("duration_s"), "duration_s", fmt::format("{:g} s must be >= 0", *v));
       a.duration_s = *v;
     }
-  if (accepts("effects")) a.effects = r.StringList("effects").value_or(std::vector<std::string>{});
+  if (accepts("effects")) a.effects = r.StringList("effects", /*allow_empty=*/true).value_or(std::vector<std::string>{});
   r.Finish(accepted);
   return a;
 }

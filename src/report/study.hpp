@@ -26,7 +26,7 @@ struct ServoSpec {
   double uncertainty = 0.10;   ///< relative half-width of the parameter box (Eq. 13)
   int delay_steps = 0;         ///< compensator design delay [samples]; 0 = the study default
   double delay_s = 0.0;        ///< compensator design delay [s] when > 0 (LAE as is, IC/PLC rounded to steps)
-  bool estimate_delay = false; ///< design delay = the servo's phase delay at 20 Hz (Section 4.1; reproduces Eq. 17)
+  bool estimate_delay = false; ///< design delay = the servo's estimated delay tau, unrounded for LAE (Section 4.1; reproduces Eq. 17)
   model::ServoModel Model() const;
 };
 
@@ -87,7 +87,7 @@ struct Study {
   std::string template_file;    ///< LaTeX template; empty = the built-in reports/template/report.tex
   double damping_ratio = 0.02;  ///< structural damping ratio xi (Section 3.2)
   double sample_rate_hz = 2000.0;  ///< controller rate [Hz] (Section 4.1)
-  int delay_steps = 24;         ///< default compensator delay [samples] (Section 4.1)
+  int delay_steps = 0;          ///< default compensator delay [samples]; 0 = each servo's estimated delay (compensation::CompensatorOptionsFor)
   std::vector<ServoSpec> servos;
   std::vector<AnalysisSpec> analyses;
   const ServoSpec& Servo(const std::string& name) const;

@@ -66,6 +66,8 @@ void MakeFiles(const fs::path& dir) {
   Write(dir / "wrong_type.toml", "[study]\ntitle = 3\n");
   Write(dir / "binary.toml", Binary(4096, 3));
   Write(dir / "empty_analyses.toml", "[study]\ntitle = \"t\"\n[[servo]]\nname = \"s\"\npreset = \"nonsense\"\n");
+  Write(dir / "empty_weights.toml", "[study]\ntitle = \"t\"\n[[servo]]\nname = \"s\"\npreset = \"tang2018\"\n[[analysis]]\n"
+                                    "kind = \"margin_curve\"\nid = \"m\"\ntitle = \"m\"\nservo = \"s\"\nfn_hz = [5]\nweights = []\n");
 }
 
 }  // namespace
@@ -138,6 +140,7 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"study " + d + "wrong_type.toml", "title"},
       {"study " + d + "binary.toml", "binary.toml"},
       {"study " + d + "empty_analyses.toml", "nonsense"},
+      {"study " + d + "empty_weights.toml", "weights"},
       {"study " + d + "absent.toml", "absent.toml"},
   };
   for (const auto& c : cases) {

@@ -192,3 +192,38 @@ parametric = false
   const std::string t((std::istreambuf_iterator<char>(tex)), std::istreambuf_iterator<char>());
   CHECK(t.find("No TeX here \\& 100 \\% escaped") != std::string::npos);
 }
+
+TEST_CASE("A virtual_rths analysis runs every natural frequency it names") {
+  const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("every_fn-" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
+  const Study study = ParseStudy(R"(
+[study]
+title = "two natural frequencies"
+compile = false
+[[servo]]
+name = "eq22"
+preset = "experimental"
+[[analysis]]
+kind = "virtual_rths"
+id = "vr"
+servo = "eq22"
+fn_hz = [5, 15]
+ratios = [0.05]
+compensators = ["none", "lae"]
+ground_motion = ")" + gm + R"("
+duration_s = 2
+)",
+                                 "inline.toml", "/");
+  StudyRunOptions o;
+  o.output_dir = out.string();
+  const StudySummary s = RunStudy(study, o);
+  REQUIRE(s.analyses.size() == 1);
+  CHECK(s.analyses[0].note == "4 runs");  // 2 natural frequencies x 2 compensators x 1 ratio
+  std::ifstream csv(out / "figures" / "vr.csv");
+  std::string header;
+  std::getline(csv, header);
+  for (const char* column : {"achieved_mm_none_fn5_p005", "achieved_mm_none_fn15_p005", "achieved_mm_lae_fn15_p005"})
+    CHECK_THAT(header, Catch::Contains(column));
+  fs::remove_all(out);
+}

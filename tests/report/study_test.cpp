@@ -100,3 +100,21 @@ TEST_CASE("The shipped studies load") {
     CHECK_NOTHROW(LoadStudy(std::string(RTHS_SOURCE_DIR) + "/studies/" + f));
   }
 }
+
+TEST_CASE("An empty list of weights or compensators is bad input, not an analysis that vanishes") {
+  std::string text = kSmall;
+  const std::string weights = "weights = [\"paper\", \"envelope\"]";
+  const auto at = text.find(weights);
+  REQUIRE(at != std::string::npos);
+  std::string no_weights = text;
+  no_weights.replace(at, weights.size(), "weights = []");
+  CHECK_THAT(ErrorOf(no_weights), Catch::Contains("weights") && Catch::Contains("must not be empty") && Catch::Contains("lab.toml"));
+  std::string no_compensators = text;
+  no_compensators.replace(at, weights.size(), "compensators = []");
+  CHECK_THAT(ErrorOf(no_compensators), Catch::Contains("compensators") && Catch::Contains("must not be empty"));
+}
+
+TEST_CASE("Without a delay key the study's compensators use each servo's estimated delay") {
+  const Study s = ParseStudy(kSmall, "lab.toml");
+  CHECK(s.delay_steps == 0);
+}
