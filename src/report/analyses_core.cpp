@@ -368,6 +368,8 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
     if (cname != "none") comp = ContinuousCompensator(cname, sv, *ctx.study);
     for (std::size_t wi = 0; wi < a.weights.size(); ++wi) jobs.push_back({ci, wi, comp, weights[wi], {}});
   }
+  // Bad options throw here, never inside the parallel region.
+  opt.Validate();
 #pragma omp parallel for schedule(dynamic)
   for (std::size_t j = 0; j < jobs.size(); ++j) {
     stability::MarginCurveOptions o = opt;

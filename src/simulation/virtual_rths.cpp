@@ -99,15 +99,25 @@ VirtualRths::VirtualRths(model::ServoModel servo, GroundMotion excitation, Virtu
   }
 }
 
-VirtualRthsSummary VirtualRths::Run(double ratio) const {
+void VirtualRths::CheckRatio(double ratio) const {
   if (!(ratio >= 0.0 && ratio <= 1.0))
     throw std::invalid_argument(fmt::format("virtual RTHS ratio p = {:g}: must be in [0, 1]", ratio));
+  if (options_.term == model::SpecimenTerm::kMass && !(ratio < 1.0))
+    throw std::invalid_argument(fmt::format("virtual RTHS ratio p = {:g}: the mass term needs p < 1", ratio));
+  // The integrator and the specimen's force filter check their own inputs: build them once here,
+  // so that nothing the run constructs can throw later (inside an OpenMP region of Sweep).
+  model::SubstructureIntegrator(options_.structure, options_.term, ratio, options_.scheme, excitation_.time_step_s);
+  model::SpecimenForceFilter(options_.structure, options_.term, ratio, excitation_.time_step_s);
+}
+
+VirtualRthsSummary VirtualRths::Run(double ratio) const {
+  CheckRatio(ratio);
   return RunImpl(ratio, options_.keep_histories);
 }
 
 std::vector<VirtualRthsSummary> VirtualRths::Sweep(const std::vector<double>& ratios) const {
-  for (double p : ratios)
-    if (!(p >= 0.0 && p <= 1.0)) throw std::invalid_argument(fmt::format("virtual RTHS sweep ratio p = {:g}: must be in [0, 1]", p));
+  // Every input is checked before the parallel region: an exception may not leave it.
+  for (double p : ratios) CheckRatio(p);
   std::vector<VirtualRthsSummary> out(ratios.size());
   const auto n = static_cast<long>(ratios.size());
 #pragma omp parallel for schedule(dynamic, 1)
@@ -116,8 +126,6 @@ std::vector<VirtualRthsSummary> VirtualRths::Sweep(const std::vector<double>& ra
 }
 
 VirtualRthsSummary VirtualRths::RunImpl(double ratio, bool keep) const {
-  if (options_.term == model::SpecimenTerm::kMass && !(ratio < 1.0))
-    throw std::invalid_argument(fmt::format("virtual RTHS ratio p = {:g}: the mass term needs p < 1", ratio));
   if (linear_actuator_) {
     DifferenceEquation actuator(*linear_actuator_);
     return Loop(ratio, keep, actuator);

@@ -127,9 +127,11 @@ class VirtualRths {
 
   /// Runs at options().ratio.
   VirtualRthsSummary Run() const { return Run(options_.ratio); }
-  /// Runs at another ratio (checked to be in [0, 1]).
+  /// Runs at another ratio (checked to be in [0, 1], and < 1 for the mass term).
   VirtualRthsSummary Run(double ratio) const;
   /// Runs every ratio (histories not kept), in parallel with OpenMP; results in input order.
+  /// Every ratio is checked as by Run before any runs, so that bad input throws
+  /// std::invalid_argument here and never inside the parallel region.
   std::vector<VirtualRthsSummary> Sweep(const std::vector<double>& ratios) const;
 
   const VirtualRthsOptions& options() const { return options_; }
@@ -141,6 +143,8 @@ class VirtualRths {
   const model::ServoModel& true_servo() const { return options_.true_servo ? *options_.true_servo : servo_; }
 
  private:
+  /// Throws std::invalid_argument for a ratio this loop cannot run (see Run).
+  void CheckRatio(double ratio) const;
   VirtualRthsSummary RunImpl(double ratio, bool keep_histories) const;
   template <class Actuator>
   VirtualRthsSummary Loop(double ratio, bool keep_histories, Actuator& actuator) const;

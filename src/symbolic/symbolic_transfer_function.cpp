@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <mutex>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -39,8 +41,17 @@ std::string TexName(const std::string& name) {
   return sub.empty() ? base : base + "_{" + sub + "}";
 }
 
+// GiNaC is not thread-safe (its expressions share reference-counted nodes, and the symbols
+// below are one table for the process): every use of it in this file holds this lock.
+std::recursive_mutex& GinacMutex() {
+  static std::recursive_mutex m;
+  return m;
+}
+using Lock = std::lock_guard<std::recursive_mutex>;
+
 // One symbol per name for the whole process, so that expressions from different objects combine.
 GiNaC::symbol Symbol(const std::string& name) {
+  const Lock lock(GinacMutex());
   static std::map<std::string, GiNaC::symbol> symbols;
   auto it = symbols.find(name);
   if (it == symbols.end()) it = symbols.emplace(name, GiNaC::symbol(name, TexName(name))).first;
@@ -161,12 +172,18 @@ std::vector<std::string> Merge(std::vector<std::string> a, const std::vector<std
 
 }  // namespace
 
+std::unique_ptr<SymbolicTransferFunction::Impl> SymbolicTransferFunction::NewImpl(const Impl* copy_of) {
+  const Lock lock(GinacMutex());
+  return copy_of ? std::make_unique<Impl>(*copy_of) : std::make_unique<Impl>();
+}
+
 SymbolicTransferFunction::SymbolicTransferFunction(std::unique_ptr<Impl> impl, std::string variable, std::vector<std::string> parameters)
     : impl_(std::move(impl)), variable_(std::move(variable)), parameters_(std::move(parameters)) {}
 
 SymbolicTransferFunction::SymbolicTransferFunction(const std::string& numerator, const std::string& denominator,
                                                    const std::string& variable, const std::vector<std::string>& parameters)
-    : impl_(std::make_unique<Impl>()), variable_(variable), parameters_(parameters) {
+    : impl_(NewImpl()), variable_(variable), parameters_(parameters) {
+  const Lock lock(GinacMutex());
   impl_->table = Table(variable, parameters);
   impl_->num = Parse(numerator, impl_->table);
   impl_->den = Parse(denominator, impl_->table);
@@ -175,17 +192,22 @@ SymbolicTransferFunction::SymbolicTransferFunction(const std::string& numerator,
 
 SymbolicTransferFunction::SymbolicTransferFunction(const std::string& formula, const std::string& variable,
                                                    const std::vector<std::string>& parameters)
-    : impl_(std::make_unique<Impl>()), variable_(variable), parameters_(parameters) {
+    : impl_(NewImpl()), variable_(variable), parameters_(parameters) {
+  const Lock lock(GinacMutex());
   impl_->table = Table(variable, parameters);
   const GiNaC::ex nd = Parse(formula, impl_->table).normal().numer_denom();
   impl_->num = nd.op(0);
   impl_->den = nd.op(1);
 }
 
-SymbolicTransferFunction::~SymbolicTransferFunction() = default;
+SymbolicTransferFunction::~SymbolicTransferFunction() {
+  const Lock lock(GinacMutex());
+  impl_.reset();
+}
 SymbolicTransferFunction::SymbolicTransferFunction(const SymbolicTransferFunction& o)
-    : impl_(std::make_unique<Impl>(*o.impl_)), variable_(o.variable_), parameters_(o.parameters_) {}
+    : impl_(NewImpl(o.impl_.get())), variable_(o.variable_), parameters_(o.parameters_) {}
 SymbolicTransferFunction& SymbolicTransferFunction::operator=(const SymbolicTransferFunction& o) {
+  const Lock lock(GinacMutex());
   if (this != &o) {
     impl_ = std::make_unique<Impl>(*o.impl_);
     variable_ = o.variable_;
@@ -195,6 +217,7 @@ SymbolicTransferFunction& SymbolicTransferFunction::operator=(const SymbolicTran
 }
 
 SymbolicTransferFunction SymbolicTransferFunction::operator*(const SymbolicTransferFunction& other) const {
+  const Lock lock(GinacMutex());
   if (other.variable_ != variable_) throw std::invalid_argument("cannot multiply a transfer function in " + variable_ + " by one in " + other.variable_);
   auto impl = std::make_unique<Impl>();
   auto params = Merge(parameters_, other.parameters_);
@@ -205,6 +228,7 @@ SymbolicTransferFunction SymbolicTransferFunction::operator*(const SymbolicTrans
 }
 
 SymbolicTransferFunction SymbolicTransferFunction::ComplementarySensitivity() const {
+  const Lock lock(GinacMutex());
   auto impl = std::make_unique<Impl>(*impl_);
   impl->den = impl_->den + impl_->num;
   return SymbolicTransferFunction(std::move(impl), variable_, parameters_).Normalized();
@@ -213,6 +237,7 @@ SymbolicTransferFunction SymbolicTransferFunction::ComplementarySensitivity() co
 SymbolicTransferFunction SymbolicTransferFunction::Substitute(const std::string& name, const std::string& formula,
                                                               const std::string& new_variable,
                                                               const std::vector<std::string>& extra_parameters) const {
+  const Lock lock(GinacMutex());
   auto params = Merge(parameters_, extra_parameters);
   params.erase(std::remove(params.begin(), params.end(), new_variable), params.end());
   if (name != variable_) params.erase(std::remove(params.begin(), params.end(), name), params.end());
@@ -227,10 +252,12 @@ SymbolicTransferFunction SymbolicTransferFunction::Substitute(const std::string&
 }
 
 SymbolicTransferFunction SymbolicTransferFunction::TustinToContinuous(const std::string& t) const {
+  const Lock lock(GinacMutex());
   return Substitute(variable_, "(1 + s*" + t + "/2)/(1 - s*" + t + "/2)", "s", {t});
 }
 
 SymbolicTransferFunction SymbolicTransferFunction::Normalized() const {
+  const Lock lock(GinacMutex());
   auto impl = std::make_unique<Impl>(*impl_);
   const GiNaC::ex nd = (impl_->num / impl_->den).normal().numer_denom();
   const GiNaC::symbol x = Symbol(variable_);
@@ -248,26 +275,35 @@ std::vector<std::string> Format(const std::vector<GiNaC::ex>& c, bool latex) {
 }  // namespace
 
 std::vector<std::string> SymbolicTransferFunction::NumeratorCoefficients() const {
+  const Lock lock(GinacMutex());
   return Format(Coefficients(impl_->num, Symbol(variable_)), false);
 }
 std::vector<std::string> SymbolicTransferFunction::DenominatorCoefficients() const {
+  const Lock lock(GinacMutex());
   return Format(Coefficients(impl_->den, Symbol(variable_)), false);
 }
 std::vector<std::string> SymbolicTransferFunction::NumeratorCoefficientsLatex() const {
+  const Lock lock(GinacMutex());
   return Format(Coefficients(impl_->num, Symbol(variable_)), true);
 }
 std::vector<std::string> SymbolicTransferFunction::DenominatorCoefficientsLatex() const {
+  const Lock lock(GinacMutex());
   return Format(Coefficients(impl_->den, Symbol(variable_)), true);
 }
 
 std::string SymbolicTransferFunction::Latex() const {
+  const Lock lock(GinacMutex());
   const GiNaC::symbol x = Symbol(variable_);
   return "\\frac{" + PolynomialLatex(impl_->num, x) + "}{" + PolynomialLatex(impl_->den, x) + "}";
 }
 
-std::string SymbolicTransferFunction::Text() const { return "(" + ToText(impl_->num) + ")/(" + ToText(impl_->den) + ")"; }
+std::string SymbolicTransferFunction::Text() const {
+  const Lock lock(GinacMutex());
+  return "(" + ToText(impl_->num) + ")/(" + ToText(impl_->den) + ")";
+}
 
 lti::TransferFunction SymbolicTransferFunction::Evaluate(const ParameterValues& values, double sample_time_s) const {
+  const Lock lock(GinacMutex());
   GiNaC::exmap m;
   for (const auto& p : parameters_) {
     auto it = values.find(p);
@@ -293,6 +329,7 @@ lti::TransferFunction SymbolicTransferFunction::Evaluate(const ParameterValues& 
 }
 
 SymbolicTransferFunction SymbolicLoop(SymbolicTerm term) {
+  const Lock lock(GinacMutex());
   const std::vector<std::string> params{"p", "omega_n", "xi", "a0", "a1", "a2", "a3"};
   const SymbolicTransferFunction gs("a0", "s^4 + a3*s^3 + a2*s^2 + a1*s + a0", "s", params);
   std::string gns_den, gaf_ges;

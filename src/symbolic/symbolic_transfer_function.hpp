@@ -18,6 +18,11 @@ using ParameterValues = std::map<std::string, double>;
 /// A rational function of one variable (`s` or `z`) whose coefficients are expressions in named
 /// parameters. Built from formula strings ("a0/(s^4+a3*s^3+a2*s^2+a1*s+a0)"), combined with
 /// products, substituted (Tustin) and evaluated to a numeric lti::TransferFunction.
+///
+/// Thread safety: every member (constructors and destructor included) and SymbolicLoop hold one
+/// process-wide lock while they use GiNaC, whose expressions and the process-wide table of named
+/// symbols are not safe to touch from two threads at once. Objects may therefore be built, used
+/// and destroyed on several threads; the symbolic work itself runs one thread at a time.
 class SymbolicTransferFunction {
  public:
   /// Parses `numerator`/`denominator` formulas in `variable` and `parameters`. Throws
@@ -65,6 +70,8 @@ class SymbolicTransferFunction {
  private:
   struct Impl;
   SymbolicTransferFunction(std::unique_ptr<Impl> impl, std::string variable, std::vector<std::string> parameters);
+  /// A new Impl (a copy of `copy_of` when given), made under the lock.
+  static std::unique_ptr<Impl> NewImpl(const Impl* copy_of = nullptr);
   std::unique_ptr<Impl> impl_;
   std::string variable_;
   std::vector<std::string> parameters_;

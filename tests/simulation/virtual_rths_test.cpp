@@ -338,3 +338,15 @@ TEST_CASE("The fitted growth rate is the dominant pole of the sampled-data chara
     REQUIRE_THAT(s.growth_rate_per_s, WithinAbs(sigma, std::max(kPoleAgreementAbs, kPoleAgreementRel * std::abs(sigma))));
   }
 }
+
+TEST_CASE("A sweep checks every ratio before its parallel region: the mass term at p = 1 throws, it does not abort") {
+  const auto servo = model::ServoModel::Preset("tang2018");
+  const GroundMotion g = Burst(5.0);
+  VirtualRthsOptions o = Options(5.0, model::SpecimenTerm::kMass);
+  o.ratio = 0.0;
+  const VirtualRths rths(servo, g, o);
+  CHECK_THROWS_AS(rths.Sweep({0.1, 0.5, 1.0, 0.2}), std::invalid_argument);
+  CHECK_THROWS_WITH(rths.Sweep({0.1, 1.0}), Catch::Contains("p < 1"));
+  CHECK_THROWS_WITH(rths.Sweep({0.1, 1.5}), Catch::Contains("[0, 1]"));
+  CHECK(rths.Sweep({0.0, 0.05}).size() == 2);
+}

@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <random>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include "model/rths_loop.hpp"
 #include "symbolic/symbolic_transfer_function.hpp"
@@ -55,4 +58,32 @@ TEST_CASE("Malformed formulas and missing parameters are clear errors") {
   CHECK_THROWS_WITH(symbolic::SymbolicTransferFunction("q*s", "1", "s", {"a0"}), Catch::Contains("does not parse"));
   const symbolic::SymbolicTransferFunction tf("a0", "s + a0", "s", {"a0"});
   CHECK_THROWS_WITH(tf.Evaluate({}), Catch::Contains("'a0' has no value"));
+}
+
+TEST_CASE("Symbolic transfer functions can be built, used and destroyed on several threads at once") {
+  // Each thread parses formulas in parameters of its own names (new entries of the process-wide
+  // symbol table) and in shared ones, substitutes and evaluates them. Run serially, the same
+  // formulas give the reference values; the parallel results must be the same numbers.
+  constexpr int kThreads = 8;
+  constexpr int kPerThread = 400;  // enough that an unguarded symbol table crashes (it did, SIGSEGV)
+  auto work = [](int t, int i) {
+    const std::string k = "kpar" + std::to_string(t) + "_" + std::to_string(i);
+    const rths::symbolic::SymbolicTransferFunction g("a0", "s^2 + " + k + "*s + a0", "s", {k, "a0"});
+    const auto h = g.ComplementarySensitivity();
+    return h.Evaluate({{k, 1.0 + t}, {"a0", 2.0 + i}}, 0.0).DcGain();
+  };
+  std::vector<std::vector<double>> serial(kThreads, std::vector<double>(kPerThread));
+  for (int t = 0; t < kThreads; ++t)
+    for (int i = 0; i < kPerThread; ++i) serial[t][i] = work(t, i);
+  std::vector<std::vector<double>> parallel(kThreads, std::vector<double>(kPerThread));
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t)
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < kPerThread; ++i) {
+        work(t + kThreads, i);  // names no serial run has made yet: the symbol table grows here
+        parallel[t][i] = work(t, i);
+      }
+    });
+  for (auto& th : threads) th.join();
+  CHECK(parallel == serial);  // the same formulas, the same arithmetic: equal to the last bit
 }
