@@ -131,20 +131,31 @@ void PaperTable2(double b, double g, double dt, double tau, double num[5], doubl
 
 }  // namespace
 
-TEST_CASE("LAE from Table 2 with beta = 0, gamma = 0.5, tau = 11.85 ms reproduces Eq. 17 within 0.1 %") {
+TEST_CASE("LAE from Table 2 with the estimated tau of Eq. 12 meets Eq. 17's b2 and b0 at their printed precision, not b1") {
   CompensatorOptions o = Options(CompensatorKind::kLae);
-  o.delay_s = 11.85e-3;  // NOTES.md: Eq. 17 corresponds to tau/dt ~ 23.7
+  // tau = 11.849 ms, the estimated delay of Eq. 12 (EstimateDelay; NOTES.md back-derives ~11.85
+  // ms from Eq. 17 itself, so this value is not printed in the paper).
+  o.delay_s = compensation::EstimateDelay(model::ServoModel::Preset("tang2018")).delay_s;
   const auto c = compensation::MakeCompensator(o);
-  // Eq. 17 prints four significant figures; 0.1 % is the issue's bound and covers the
-  // rounding of tau in the paper.
-  constexpr double kEq17Rel = 1e-3;
+  // Eq. 17 prints one decimal: a printed value agrees when ours is within half a unit of it.
+  constexpr double kHalfUnit = 0.05;
   const auto num = c.discrete().num().Descending();
   const auto den = c.discrete().den().Descending();
   REQUIRE(num.size() == 3);  // minimal realisation: z^2 ... over z^2
   REQUIRE(den.size() == 3);
-  CHECK_THAT(num[0], WithinRel(317.3, kEq17Rel));
-  CHECK_THAT(num[1], WithinRel(-608.8, kEq17Rel));
-  CHECK_THAT(num[2], WithinRel(292.6, kEq17Rel));
+  CHECK_THAT(num[0], WithinAbs(317.3, kHalfUnit));
+  CHECK_THAT(num[2], WithinAbs(292.6, kHalfUnit));
+  // Ours is -609.0: b1 does not agree at its printed precision (the reproduction table says so).
+  CHECK_FALSE(std::abs(num[1] - (-608.8)) <= kHalfUnit);
+  constexpr double kDcRel = 1e-12;  // C(1) = 1 by construction, to rounding of sums of order 1e3
+  CHECK_THAT(num[0] + num[1] + num[2], WithinAbs(1.0, kDcRel * 1e3));
+  // Back-derived from Eq. 17 (not printed): b1 = -(n^2 + 2n) = -608.8 gives n = tau/dt = 23.6946
+  // (tau = 11.847 ms), at which all three printed coefficients agree at half a unit.
+  o.delay_s = 23.6946 / o.sample_rate_hz;
+  const auto back = compensation::MakeCompensator(o).discrete().num().Descending();
+  CHECK_THAT(back[0], WithinAbs(317.3, kHalfUnit));
+  CHECK_THAT(back[1], WithinAbs(-608.8, kHalfUnit));
+  CHECK_THAT(back[2], WithinAbs(292.6, kHalfUnit));
   CHECK(den[0] == 1.0);
   CHECK(den[1] == 0.0);
   CHECK(den[2] == 0.0);
@@ -286,16 +297,19 @@ TEST_CASE("Tustin and discrete responses agree within 1 dB and 5 degrees up to a
 TEST_CASE("Delay estimation: the largest phase delay over 0.1-30 Hz gives Eq. 17's 11.85 ms / 24 steps and Eq. 22's 18 steps") {
   const auto servo = model::ServoModel::Preset("tang2018");
   const auto e = compensation::EstimateDelay(servo);
-  // NOTES.md: Eq. 17 corresponds to tau ~ 11.85 ms; printed to four figures.
-  constexpr double kPrinted = 0.01e-3;
-  CHECK_THAT(e.delay_s, WithinAbs(11.85e-3, kPrinted));
+  // Section 4.1 prints 11.83 ms; at half a unit of its last digit (0.005 ms) ours, 11.849 ms,
+  // does not agree. The 11.85 ms here is back-derived from Eq. 17 (NOTES.md), not printed:
+  // compared at half a unit of its own last digit.
+  constexpr double kHalfUnitS = 0.005e-3;
+  CHECK_FALSE(std::abs(e.delay_s - 11.83e-3) <= kHalfUnitS);
+  CHECK_THAT(e.delay_s, WithinAbs(11.85e-3, kHalfUnitS));
   CHECK(e.delay_steps == 24);
   CHECK(e.rule.find("largest phase delay") != std::string::npos);
   constexpr double kPeakHz = 1.0;  // the maximum is flat; NOTES.md: "near 20 Hz"
   CHECK_THAT(e.max_phase_delay_frequency_hz, WithinAbs(20.0, kPeakHz));
   compensation::DelayEstimateOptions at20;
   at20.rule = compensation::DelayRule::kPhaseDelayAtFrequency;
-  CHECK_THAT(compensation::EstimateDelay(servo, at20).delay_s, WithinAbs(11.85e-3, kPrinted));
+  CHECK_THAT(compensation::EstimateDelay(servo, at20).delay_s, WithinAbs(11.85e-3, kHalfUnitS));
   // The phase delay tends to a1/a0 at DC.
   constexpr double kLowFrequencyRel = 1e-4;
   CHECK_THAT(compensation::PhaseDelayS(servo, 2.0 * M_PI * 0.01), WithinRel(servo.a1() / servo.a0(), kLowFrequencyRel));

@@ -59,16 +59,19 @@ TEST_CASE("Section 6.1: less than 75 % of mass, more than 63 % at 20 Hz, more th
   CHECK(RobustPaper("tang2018", model::SpecimenTerm::kMass, 20.0) > 0.46);
 }
 
-TEST_CASE("Section 6.2: 100 % of damping nominally, robustly at least 99 % up to 16 Hz and 76-78 % at 20 Hz") {
+TEST_CASE("Section 6.2: 100 % of damping nominally; robustly 100 % up to 16 Hz at its printed precision; 76 % at 20 Hz") {
   for (double fn : Range(0.1, 20.0, 100)) {
     INFO("fn " << fn);
     CHECK(Nominal("tang2018", model::SpecimenTerm::kDamping, fn) == 1.0);
   }
-  for (double fn : Range(0.1, 16.0, 80)) {
+  // "Starts to decrease above 16 Hz", printed to whole hertz: the robust margin is 100 % up to
+  // half a unit below (15.5 Hz) and below 100 % half a unit above (16.5 Hz).
+  constexpr double kHalfUnitHz = 0.5;
+  for (double fn : Range(0.1, 16.0 - kHalfUnitHz, 80)) {
     INFO("fn " << fn);
-    CHECK(RobustPaper("tang2018", model::SpecimenTerm::kDamping, fn) >= 0.99);
+    CHECK(RobustPaper("tang2018", model::SpecimenTerm::kDamping, fn) == 1.0);
   }
-  const double at20 = RobustPaper("tang2018", model::SpecimenTerm::kDamping, 20.0);
-  CHECK(at20 >= 0.76);
-  CHECK(at20 <= 0.78);
+  CHECK(RobustPaper("tang2018", model::SpecimenTerm::kDamping, 16.0 + kHalfUnitHz) < 1.0);
+  // "More than 76 %" at 20 Hz.
+  CHECK(RobustPaper("tang2018", model::SpecimenTerm::kDamping, 20.0) > 0.76);
 }
