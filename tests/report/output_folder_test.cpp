@@ -89,7 +89,7 @@ TEST_CASE("An earlier summary.json that names paths outside the folder removes n
   CHECK(Read(root / "precious.txt") == "keep");
 }
 
-TEST_CASE("Staging folders of interrupted runs into the same folder are removed; a live run's stays") {
+TEST_CASE("Staging folders of interrupted runs into the same folder are removed but a live run's stays") {
   const fs::path root = Fresh("stale");
   const fs::path out = root / "report";
   // A pid above the kernel's limit (pid_max <= 4194304) is no running process.

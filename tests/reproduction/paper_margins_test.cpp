@@ -59,7 +59,7 @@ TEST_CASE("Section 6.1: less than 75 % of mass, more than 63 % at 20 Hz, more th
   CHECK(RobustPaper("tang2018", model::SpecimenTerm::kMass, 20.0) > 0.46);
 }
 
-TEST_CASE("Section 6.2: 100 % of damping nominally; robustly 100 % up to 16 Hz at its printed precision; 76 % at 20 Hz") {
+TEST_CASE("Section 6.2: 100 % of damping nominally, robustly 100 % up to 16 Hz at its printed precision, 76 % at 20 Hz") {
   for (double fn : Range(0.1, 20.0, 100)) {
     INFO("fn " << fn);
     CHECK(Nominal("tang2018", model::SpecimenTerm::kDamping, fn) == 1.0);
