@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
+#include "cli/compensator_flags.hpp"
 #include "cli/loop_margin.hpp"
 #include "cli/margin_json.hpp"
 #include "compensation/compensator.hpp"
@@ -23,58 +24,15 @@ namespace rths::cli {
 
 namespace {
 
-constexpr int kNotGiven = std::numeric_limits<int>::min();
-
 struct MarginFlags {
   std::string servo, servo_preset, term = "stiffness", fn = "1", weight = "paper", pole_rule = "least-damped-pair";
-  std::string compensator = "none", json, delay, integrator = "central_difference";
-  double uncertainty = 0.10, damping_ratio = 0.02, sample_rate_hz = 2000.0;
-  double beta = 0.0, gamma = 0.5, w1 = 3.0, w2 = 2.0;
-  int delay_steps = kNotGiven;  // 24 when a compensator is asked and neither --delay-steps nor --delay is given
-  bool no_parametric = false, allow_unstable = false, sampled_data = false;
-  std::string loop;                 // --loop FILE
-  std::vector<double> custom_num, custom_den;  // a loop file's custom C(z), descending powers of z
-  std::set<std::string> given;      // the flags given on the command line (they override the loop file)
+  std::string json, integrator = "central_difference";
+  double uncertainty = 0.10, damping_ratio = 0.02;
+  CompensatorFlags compensator;
+  bool no_parametric = false, sampled_data = false;
+  std::string loop;             // --loop FILE
+  std::set<std::string> given;  // the flags given on the command line (they override the loop file)
 };
-
-// The compensator of the flags; `estimate` receives the delay estimate when --delay auto.
-compensation::Compensator BuildCompensator(const MarginFlags& f, const model::ServoModel& servo,
-                                           std::optional<compensation::DelayEstimate>* estimate) {
-  compensation::CompensatorOptions o;
-  try {
-    o.kind = compensation::ParseCompensatorKind(f.compensator);
-  } catch (const std::invalid_argument&) {
-    throw UsageError("--compensator = '" + f.compensator + "': must be none, lae, ic, plc or custom (custom: a loop file's C(z))");
-  }
-  if (o.kind == compensation::CompensatorKind::kCustom && f.custom_num.empty())
-    throw UsageError("--compensator custom: give the C(z) coefficients in a loop file's [compensator] table (numerator, denominator)");
-  if (!(std::isfinite(f.sample_rate_hz) && f.sample_rate_hz > 0.0))
-    throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be finite and > 0", f.sample_rate_hz));
-  o.sample_rate_hz = f.sample_rate_hz;
-  if (!f.delay.empty() && f.delay_steps != kNotGiven) throw UsageError("--delay and --delay-steps: give one of them, not both");
-  o.delay_steps = f.delay_steps != kNotGiven ? f.delay_steps : 24;
-  if (f.delay == "auto") {
-    compensation::DelayEstimateOptions d;
-    d.sample_rate_hz = f.sample_rate_hz;
-    *estimate = compensation::EstimateDelay(servo, d);
-    o.delay_s = (*estimate)->delay_s;
-  } else if (!f.delay.empty()) {
-    o.delay_s = ParseNumber(f.delay, "--delay");
-    if (!(o.delay_s > 0.0)) throw UsageError(fmt::format("--delay = {:g} s: must be > 0 (or auto)", o.delay_s));
-  }
-  o.beta = f.beta;
-  o.gamma = f.gamma;
-  o.w1 = f.w1;
-  o.w2 = f.w2;
-  o.allow_unstable = f.allow_unstable;
-  o.numerator_z = f.custom_num;
-  o.denominator_z = f.custom_den;
-  try {
-    return compensation::MakeCompensator(o);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--compensator ") + f.compensator + ": " + e.what());
-  }
-}
 
 void RunMargin(const MarginFlags& f);
 
@@ -86,25 +44,26 @@ void RunMarginOfLoop(const MarginFlags& f) {
     throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
   model::LoopDescription loop = model::ReadLoopFile(f.loop);
   auto given = [&](const char* flag) { return f.given.count(flag) > 0; };
+  const CompensatorFlags& cf = f.compensator;
   if (given("--uncertainty")) loop.relative_uncertainty = f.uncertainty;
   if (given("--damping-ratio") || !loop.damping_ratio) loop.damping_ratio = f.damping_ratio;
   auto& c = loop.compensator;
-  if (given("--compensator")) c.kind = f.compensator;
+  if (given("--compensator")) c.kind = cf.kind;
   if (given("--delay-steps") || given("--delay")) {
     c.delay_steps.reset();
     c.delay_s.reset();
     c.delay_auto = false;
   }
-  if (given("--delay-steps")) c.delay_steps = f.delay_steps;
+  if (given("--delay-steps")) c.delay_steps = cf.delay_steps;
   if (given("--delay")) {
-    if (f.delay == "auto") c.delay_auto = true;
-    else c.delay_s = ParseNumber(f.delay, "--delay");
+    if (cf.delay == "auto") c.delay_auto = true;
+    else c.delay_s = ParseNumber(cf.delay, "--delay");
   }
-  if (given("--sample-rate")) c.sample_rate_hz = f.sample_rate_hz;
-  if (given("--beta")) c.beta = f.beta;
-  if (given("--gamma")) c.gamma = f.gamma;
-  if (given("--w1")) c.w1 = f.w1;
-  if (given("--w2")) c.w2 = f.w2;
+  if (given("--sample-rate")) c.sample_rate_hz = cf.sample_rate_hz;
+  if (given("--beta")) c.beta = cf.beta;
+  if (given("--gamma")) c.gamma = cf.gamma;
+  if (given("--w1")) c.w1 = cf.w1;
+  if (given("--w2")) c.w2 = cf.w2;
   const std::string term = given("--term") || !loop.term ? f.term : model::to_string(*loop.term);
   const auto servo = loop.FourPoleServo();
   if (servo && !loop.is_mdof()) {
@@ -115,16 +74,17 @@ void RunMarginOfLoop(const MarginFlags& f) {
     g.uncertainty = loop.relative_uncertainty;
     g.damping_ratio = *loop.damping_ratio;
     g.term = term;
-    g.compensator = c.kind;
-    g.sample_rate_hz = c.sample_rate_hz;
-    g.delay_steps = c.delay_steps ? *c.delay_steps : kNotGiven;
-    g.delay = c.delay_s ? fmt::format("{:.17g}", *c.delay_s) : c.delay_auto ? "auto" : "";
-    if (c.beta) g.beta = *c.beta;
-    if (c.gamma) g.gamma = *c.gamma;
-    if (c.w1) g.w1 = *c.w1;
-    if (c.w2) g.w2 = *c.w2;
-    g.custom_num = c.numerator_z;
-    g.custom_den = c.denominator_z;
+    CompensatorFlags& gc = g.compensator;
+    gc.kind = c.kind;
+    gc.sample_rate_hz = c.sample_rate_hz;
+    gc.delay_steps = c.delay_steps ? *c.delay_steps : CompensatorFlags::kNotGiven;
+    gc.delay = c.delay_s ? fmt::format("{:.17g}", *c.delay_s) : c.delay_auto ? "auto" : "";
+    if (c.beta) gc.beta = *c.beta;
+    if (c.gamma) gc.gamma = *c.gamma;
+    if (c.w1) gc.w1 = *c.w1;
+    if (c.w2) gc.w2 = *c.w2;
+    gc.numerator_z = c.numerator_z;
+    gc.denominator_z = c.denominator_z;
     RunMargin(g);
     return;
   }
@@ -182,21 +142,21 @@ void RunMargin(const MarginFlags& f) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--weight-pole-rule: ") + e.what());
   }
-  std::unique_ptr<uncertainty::Weight> weight;
+  std::unique_ptr<uncertainty::WeightChoice> chosen;
   try {
-    weight = std::make_unique<uncertainty::Weight>(uncertainty::MakeWeight(f.weight, box, paper));
+    chosen = std::make_unique<uncertainty::WeightChoice>(uncertainty::ChooseWeight(f.weight, box, paper));
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--weight: ") + e.what());
   }
-  if (f.delay_steps != kNotGiven && f.delay_steps < 1)
-    throw UsageError(fmt::format("--delay-steps = {}: must be >= 1", f.delay_steps));
-  std::optional<compensation::DelayEstimate> estimate;
-  const compensation::Compensator compensator = BuildCompensator(f, servo, &estimate);
-  const bool compensated = compensator.kind() != compensation::CompensatorKind::kNone;
+  const ResolvedCompensator resolved = ResolveCompensator(f.compensator, &servo);
+  const compensation::Compensator& compensator = resolved.compensator;
+  const std::optional<compensation::DelayEstimate>& estimate = resolved.choice.estimate;
+  const bool compensated = resolved.compensated();
+  const std::string& compensator_name = f.compensator.kind;
   const std::optional<lti::TransferFunction> continuous =
       compensated ? std::optional<lti::TransferFunction>(compensator.continuous()) : std::nullopt;
   stability::SampledDataOptions sampled;
-  sampled.sample_rate_hz = f.sample_rate_hz;
+  sampled.sample_rate_hz = f.compensator.sample_rate_hz;
   try {
     sampled.scheme = model::ParseIntegrationScheme(f.integrator);
   } catch (const std::invalid_argument& e) {
@@ -209,7 +169,7 @@ void RunMargin(const MarginFlags& f) {
                    {"damping_ratio", f.damping_ratio},
                    {"weight", f.weight},
                    {"weight_pole_rule", f.pole_rule},
-                   {"compensator", f.compensator},
+                   {"compensator", compensator_name},
                    {"fn_hz", options.natural_frequencies_hz}};
   if (compensated) {
     out["compensator"] = CompensatorToJson(compensator);
@@ -219,24 +179,38 @@ void RunMargin(const MarginFlags& f) {
                                               {"delay_steps", estimate->delay_steps},
                                               {"steps_exact", estimate->steps_exact},
                                               {"rule", estimate->rule}};
+    out["compensator"]["delay_source"] = compensation::to_string(resolved.choice.source);
+  }
+  if (chosen->fit) {
+    const auto& fit = *chosen->fit;
+    out["weight_fit"] = {{"order", fit.order},
+                         {"num", fit.NumeratorDescending()},
+                         {"den", fit.DenominatorDescending()},
+                         {"certified", fit.certified},
+                         {"status", uncertainty::to_string(fit.status)},
+                         {"fit_time_s", chosen->fit_time_s}};
   }
   out["curves"] = nlohmann::json::array();
   std::string text;
+  if (chosen->fit) text += "weight " + chosen->fit->BriefReport() + "\n";
   for (auto term : terms) {
-    const auto summary = stability::ComputeMarginCurve(servo, term, box, *weight, continuous, f.compensator, options);
+    auto summary = stability::ComputeMarginCurve(servo, term, box, chosen->weight, continuous, compensator_name, options);
     nlohmann::json curve = MarginCurveToJson(summary);
+    // The header's time is the whole cost of the curve, the weight's fit included.
+    summary.solve_time_s += chosen->fit_time_s;
     text += summary.FullReport();
     if (compensated) {
+      text += fmt::format("compensator {}\n", resolved.choice.Describe());
       text += fmt::format("compensator {}: Tustin equivalent agrees with C(z) within 1 dB / 5 deg below {:.1f} Hz\n",
-                          f.compensator, compensator.agreement_limit_hz());
+                          compensator_name, compensator.agreement_limit_hz());
       if (!compensator.is_stable())
         text += fmt::format("compensator {} is UNSTABLE (--allow-unstable): the open loop has an unstable pole, so the loop is "
-                            "unstable at every ratio\n", f.compensator);
+                            "unstable at every ratio\n", compensator_name);
     }
     if (f.sampled_data) {
-      // The exact sampled-data nominal margin beside the Tustin one (issue 3, item 5).
+      // The exact sampled-data nominal margin beside the Tustin one.
       text += fmt::format("sampled-data nominal margin (z-domain: ZOH servo at {:g} Hz, exact C(z), {} substructure)\n",
-                          f.sample_rate_hz, sampled.scheme == model::IntegrationScheme::kCentralDifference
+                          sampled.sample_rate_hz, sampled.scheme == model::IntegrationScheme::kCentralDifference
                                                 ? "central-difference" : "Newmark average-acceleration");
       text += fmt::format("{:>9}  {:>8}  {:>12}  {:>10}  {:>14}\n", "fn [Hz]", "tustin", "sampled_data", "diff [%]", "crossing [Hz]");
       for (std::size_t i = 0; i < summary.points.size(); ++i) {
@@ -281,15 +255,7 @@ Command MarginCommand() {
             app.add_option("--weight-pole-rule", f->pole_rule, "least-damped-pair (reproduces Eq. 15) | smallest-real-part");
             app.add_option("--uncertainty", f->uncertainty, "relative half-width of the parameter box");
             app.add_option("--damping-ratio", f->damping_ratio, "structural damping ratio xi");
-            app.add_option("--compensator", f->compensator, "none | lae | ic | plc (Tustin equivalent in the loop)");
-            app.add_option("--delay-steps", f->delay_steps, "compensator delay in samples (default 24)");
-            app.add_option("--delay", f->delay, "compensator delay [s], or auto: the servo's largest phase delay over 0.1-30 Hz");
-            app.add_option("--sample-rate", f->sample_rate_hz, "controller sample rate [Hz]");
-            app.add_option("--beta", f->beta, "LAE Newmark beta (Table 2), [0, 0.5]");
-            app.add_option("--gamma", f->gamma, "LAE Newmark gamma (Table 2), [0.5, 1]");
-            app.add_option("--w1", f->w1, "PLC weighting W1 (Eq. 19)");
-            app.add_option("--w2", f->w2, "PLC weighting W2 (Eq. 19)");
-            app.add_flag("--allow-unstable", f->allow_unstable, "analyse an unstable compensator anyway");
+            AddCompensatorFlags(app, f->compensator);
             app.add_flag("--sampled-data", f->sampled_data, "add the exact sampled-data (z-domain) nominal margin");
             app.add_option("--integrator", f->integrator, "substructure integrator of --sampled-data: central_difference | newmark_average");
             app.add_flag("--no-parametric", f->no_parametric, "skip the exact parametric margin");

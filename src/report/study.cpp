@@ -229,7 +229,7 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
       if (!(*v >= 0.0)) r.Fail(*t.get("duration_s"), "duration_s", fmt::format("{:g} s must be >= 0", *v));
       a.duration_s = *v;
     }
-  if (accepts("effects")) a.effects = r.StringList("effects").value_or(std::vector<std::string>{});
+  if (accepts("effects")) a.effects = r.StringList("effects", /*allow_empty=*/true).value_or(std::vector<std::string>{});
   r.Finish(accepted);
   return a;
 }

@@ -110,3 +110,21 @@ TEST_CASE("A min_conservatism analysis needs fn_hz and takes no weights") {
   CHECK_THAT(ErrorOf(head), Catch::Contains("fn_hz"));
   CHECK_THAT(ErrorOf(head + "fn_hz = [1]\nweights = [\"paper\"]\n"), Catch::Contains("weights"));
 }
+
+TEST_CASE("An empty list of weights or compensators is bad input, not an analysis that vanishes") {
+  std::string text = kSmall;
+  const std::string weights = "weights = [\"paper\", \"envelope\"]";
+  const auto at = text.find(weights);
+  REQUIRE(at != std::string::npos);
+  std::string no_weights = text;
+  no_weights.replace(at, weights.size(), "weights = []");
+  CHECK_THAT(ErrorOf(no_weights), Catch::Contains("weights") && Catch::Contains("must not be empty") && Catch::Contains("lab.toml"));
+  std::string no_compensators = text;
+  no_compensators.replace(at, weights.size(), "compensators = []");
+  CHECK_THAT(ErrorOf(no_compensators), Catch::Contains("compensators") && Catch::Contains("must not be empty"));
+}
+
+TEST_CASE("Without a delay key the study's compensators use each servo's estimated delay") {
+  const Study s = ParseStudy(kSmall, "lab.toml");
+  CHECK(s.delay_steps == 0);
+}
