@@ -55,7 +55,7 @@ endfunction()
 
 # Modules left out of this build (a semicolon list), e.g. while one is being written.
 set(RTHS_SKIP_MODULES "" CACHE STRING "Modules to leave out of the build")
-foreach(module lti symbolic model compensation uncertainty stability simulation identification report cli)
+foreach(module lti symbolic model compensation uncertainty stability design simulation identification report cli)
   if(EXISTS "${CMAKE_SOURCE_DIR}/src/${module}/CMakeLists.txt" AND NOT module IN_LIST RTHS_SKIP_MODULES)
     add_subdirectory(src/${module})
   endif()

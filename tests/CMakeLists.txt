@@ -22,7 +22,7 @@ function(rths_test module)
   endif()
 endfunction()
 
-foreach(module lti symbolic model compensation uncertainty stability simulation identification report cli reproduction)
+foreach(module lti symbolic model compensation uncertainty stability design simulation identification report cli reproduction)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt" AND NOT module IN_LIST RTHS_SKIP_MODULES)
     add_subdirectory(${module})
   endif()

@@ -9,7 +9,7 @@ target_compile_definitions(rths_report PRIVATE
   RTHS_GINAC_VERSION="${GINAC_VERSION}" RTHS_VERSION="${PROJECT_VERSION}")
 
 # The analyses of the other modules join the report when their library targets exist.
-foreach(optional compensation simulation identification)
+foreach(optional compensation design simulation identification)
   if(TARGET rths_${optional})
     target_link_libraries(rths_report PUBLIC rths_${optional})
     string(TOUPPER ${optional} upper)

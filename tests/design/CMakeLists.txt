@@ -1,0 +1,1 @@
+rths_test(design DEPS rths_design)
