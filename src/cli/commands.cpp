@@ -5,6 +5,7 @@ namespace rths::cli {
 std::vector<Command> AllCommands() {
   return {
       MarginCommand(),
+      DesignCommand(),
       IdentifyCommand(),
       VirtualLabCommand(),
       SimulateCommand(),

@@ -9,6 +9,7 @@
 namespace rths::cli {
 
 Command MarginCommand();  // margin_command.cpp
+Command DesignCommand();  // design_command.cpp
 Command IdentifyCommand();  // identify_command.cpp
 Command VirtualLabCommand();  // virtual_lab_command.cpp
 Command SimulateCommand();  // simulate_command.cpp

@@ -185,6 +185,8 @@ void DesignOptions::Validate() const {
   if (refine_starts < 1) throw std::invalid_argument(fmt::format("DesignOptions::refine_starts = {} must be >= 1", refine_starts));
   if (!(refine_tolerance > 0.0 && refine_tolerance < 1.0))
     throw std::invalid_argument(fmt::format("DesignOptions::refine_tolerance = {:g} must be in (0, 1)", refine_tolerance));
+  if (!(boundary_tolerance > 0.0 && boundary_tolerance <= refine_tolerance))
+    throw std::invalid_argument(fmt::format("DesignOptions::boundary_tolerance = {:g} must be in (0, refine_tolerance]", boundary_tolerance));
   robust.Validate();
   parametric.Validate();
 }
@@ -328,6 +330,17 @@ class Evaluator {
             const DesignOptions& options, std::vector<FreeParameter> parameters)
       : servo_(servo), box_(box), weight_(weight), fn_hz_(fn_hz), options_(options), parameters_(std::move(parameters)) {}
 
+  // The constraints of a candidate, without its margin.
+  DesignSample Constraints(const std::vector<double>& values) {
+    ++candidates_;
+    DesignSample s;
+    s.values = values;
+    compensation::CompensatorOptions o = CompensatorOptionsAt(options_, parameters_, values);
+    o.allow_unstable = true;
+    Fill(compensation::MakeCompensator(o), &s);
+    return s;
+  }
+
   DesignSample Evaluate(const std::vector<double>& values, bool margin_even_if_infeasible = false) {
     const auto key = values;
     if (auto it = cache_.find(key); it != cache_.end() && (!margin_even_if_infeasible || !std::isnan(it->second.margin) || !it->second.stable))
@@ -338,14 +351,7 @@ class Evaluator {
     compensation::CompensatorOptions o = CompensatorOptionsAt(options_, parameters_, values);
     o.allow_unstable = true;
     const compensation::Compensator c = compensation::MakeCompensator(o);
-    const auto& k = options_.constraints;
-    s.pole_radius = PoleRadius(c.discrete());
-    s.hf_gain = NyquistGain(c.discrete());
-    s.tracking_error = std::isinf(k.max_tracking_error) ? std::numeric_limits<double>::quiet_NaN()
-                                                        : TrackingError(c.discrete(), servo_, k.tracking_band_hz);
-    s.stable = c.is_stable() && s.pole_radius < 1.0 - kStabilityMargin;
-    s.feasible = s.stable && s.pole_radius <= k.max_pole_radius && s.hf_gain <= k.max_hf_gain &&
-                 !(s.tracking_error > k.max_tracking_error);
+    Fill(c, &s);
     if (s.stable && (s.feasible || margin_even_if_infeasible)) {
       ++evaluations_;
       s.margin = MarginOf(c, servo_, box_, weight_, fn_hz_, options_);
@@ -357,6 +363,17 @@ class Evaluator {
   int evaluations() const { return evaluations_; }
 
  private:
+  void Fill(const compensation::Compensator& c, DesignSample* s) const {
+    const auto& k = options_.constraints;
+    s->pole_radius = PoleRadius(c.discrete());
+    s->hf_gain = NyquistGain(c.discrete());
+    s->tracking_error = std::isinf(k.max_tracking_error) ? std::numeric_limits<double>::quiet_NaN()
+                                                         : TrackingError(c.discrete(), servo_, k.tracking_band_hz);
+    s->stable = c.is_stable() && s->pole_radius < 1.0 - kStabilityMargin;
+    s->feasible = s->stable && s->pole_radius <= k.max_pole_radius && s->hf_gain <= k.max_hf_gain &&
+                  !(s->tracking_error > k.max_tracking_error);
+  }
+
   const model::ServoModel& servo_;
   const model::ParameterBox& box_;
   const uncertainty::Weight& weight_;
@@ -388,7 +405,8 @@ std::vector<double> ScanValues(const ParameterRange& r, int points) {
 
 // Why no scanned design is feasible: the constraints that no scanned stable design meets alone,
 // or, when each can be met alone, their combination.
-std::string InfeasibleMessage(const std::vector<DesignSample>& scan, const DesignOptions& options, const std::string& parameters) {
+std::string InfeasibleMessage(const std::vector<DesignSample>& scan, const DesignOptions& options, const std::string& parameters,
+                              std::vector<std::string>* unmet) {
   const auto& k = options.constraints;
   bool any_stable = false;
   double min_radius = INFINITY, min_gain = INFINITY, min_error = INFINITY;
@@ -402,6 +420,9 @@ std::string InfeasibleMessage(const std::vector<DesignSample>& scan, const Desig
   const std::string where = fmt::format("{} design over the scanned range of {}", to_string(options.family), parameters);
   if (!any_stable) return fmt::format("no stable {} (every compensator pole inside the unit circle)", where);
   std::vector<std::string> alone;
+  if (min_radius > k.max_pole_radius) unmet->push_back("max_pole_radius");
+  if (min_gain > k.max_hf_gain) unmet->push_back("max_hf_gain");
+  if (min_error > k.max_tracking_error) unmet->push_back("max_tracking_error");
   if (min_radius > k.max_pole_radius)
     alone.push_back(fmt::format("max pole radius R = {:g} cannot be met (smallest pole radius {:.4g})", k.max_pole_radius, min_radius));
   if (min_gain > k.max_hf_gain)
@@ -415,9 +436,10 @@ std::string InfeasibleMessage(const std::vector<DesignSample>& scan, const Desig
     return out + ": no " + where;
   }
   std::vector<std::string> imposed;
-  if (!std::isinf(k.max_pole_radius)) imposed.push_back(fmt::format("R = {:g}", k.max_pole_radius));
-  if (!std::isinf(k.max_hf_gain)) imposed.push_back(fmt::format("H = {:g}", k.max_hf_gain));
-  if (!std::isinf(k.max_tracking_error)) imposed.push_back(fmt::format("E = {:g}", k.max_tracking_error));
+  if (!std::isinf(k.max_pole_radius)) imposed.push_back(fmt::format("R = {:g}", k.max_pole_radius)), unmet->push_back("max_pole_radius");
+  if (!std::isinf(k.max_hf_gain)) imposed.push_back(fmt::format("H = {:g}", k.max_hf_gain)), unmet->push_back("max_hf_gain");
+  if (!std::isinf(k.max_tracking_error))
+    imposed.push_back(fmt::format("E = {:g}", k.max_tracking_error)), unmet->push_back("max_tracking_error");
   std::string list;
   for (const auto& a : imposed) list += (list.empty() ? "" : ", ") + a;
   return fmt::format("the constraints {} cannot be met together (each can alone): no {}", list, where);
@@ -481,7 +503,7 @@ DesignSummary DesignCompensator(const model::ServoModel& servo, const model::Par
 
   if (ranked.empty()) {
     s.status = DesignStatus::kInfeasible;
-    s.message = InfeasibleMessage(s.scan, options, Names(s.parameters));
+    s.message = InfeasibleMessage(s.scan, options, Names(s.parameters), &s.unmet);
     s.candidates = evaluator.candidates();
     s.evaluations = evaluator.evaluations();
     s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -505,6 +527,8 @@ DesignSummary DesignCompensator(const model::ServoModel& servo, const model::Par
       return true;
     };
     int guard = 0;
+    // The last infeasible neighbour along each real parameter, for the boundary bisection.
+    std::vector<std::vector<double>> blocked(dims);
     while (!small() && ++guard < 400) {
       DesignSample next = here;
       for (std::size_t d = 0; d < dims; ++d) {
@@ -516,13 +540,31 @@ DesignSummary DesignCompensator(const model::ServoModel& servo, const model::Par
           if (r.integer) v[d] = std::round(v[d]);
           if (v[d] == here.values[d]) continue;
           const DesignSample trial = evaluator.Evaluate(v);
+          if (!trial.feasible && !r.integer) blocked[d] = v;
           if (Better(trial, next)) next = trial;
         }
       }
       if (Better(next, here)) {
         here = next;
+        for (auto& b : blocked) b.clear();
       } else {
         for (std::size_t d = 0; d < dims; ++d) step[d] = s.ranges[d].integer ? (step[d] >= 2.0 ? std::floor(step[d] / 2.0) : 0.5) : step[d] / 2.0;
+      }
+    }
+    // A constraint that stopped the search: bisect between the design and its infeasible
+    // neighbour on the constraints alone, then take the boundary point if its margin is better.
+    for (std::size_t d = 0; d < dims; ++d) {
+      if (blocked[d].empty()) continue;
+      std::vector<double> inside = here.values, outside = blocked[d];
+      const double tol = options.boundary_tolerance * (s.ranges[d].upper - s.ranges[d].lower);
+      while (std::abs(outside[d] - inside[d]) > tol) {
+        std::vector<double> mid = inside;
+        mid[d] = 0.5 * (inside[d] + outside[d]);
+        (evaluator.Constraints(mid).feasible ? inside : outside) = mid;
+      }
+      if (inside != here.values) {
+        const DesignSample edge = evaluator.Evaluate(inside);
+        if (Better(edge, here)) here = edge;
       }
     }
     if (Better(here, best)) best = here;

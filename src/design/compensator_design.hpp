@@ -114,8 +114,11 @@ struct DesignOptions {
   int scan_points_2d = 25;
   int scan_points_3d = 9;
   int refine_starts = 3;  // best scan points from which the pattern search starts, >= 1
-  /// The pattern search stops when every real parameter's step is below this fraction of its range.
+  /// The pattern search stops when every real parameter's step is below this fraction of its
+  /// range; a constraint met at the last point but broken one step further is then bisected to
+  /// within boundary_tolerance of the range (constraints are cheap, margins are not).
   double refine_tolerance = 1e-4;
+  double boundary_tolerance = 1e-7;
   /// Also compute the margin of scanned designs that are stable but break a constraint (for
   /// figures of the feasible region); they never become the design.
   bool evaluate_infeasible = false;
@@ -176,6 +179,10 @@ struct DesignSummary {
   std::vector<ParameterRange> ranges;       ///< their ranges
   DesignStatus status = DesignStatus::kOk;
   std::string message;                      ///< why infeasible, or empty
+  /// When infeasible: the constraints no scanned stable design meets (max_pole_radius,
+  /// max_hf_gain, max_tracking_error), or all imposed ones when each can be met alone; empty when
+  /// no scanned design is even stable.
+  std::vector<std::string> unmet;
   /// The design: its free parameter values, constraint values and margin (recomputed through
   /// compensation::MakeCompensator and stability::ComputeMarginCurve, the path of `rths margin`).
   DesignSample best;
