@@ -544,6 +544,30 @@ DesignSummary DesignCompensator(const model::ServoModel& servo, const model::Par
           if (Better(trial, next)) next = trial;
         }
       }
+      // Along a constraint that cuts the axes obliquely no axis step improves: then the
+      // diagonal steps (every combination of -1, 0, +1 steps with two or more non-zero) slide along it.
+      const bool hit = std::any_of(blocked.begin(), blocked.end(), [](const auto& b) { return !b.empty(); });
+      if (!Better(next, here) && hit && dims >= 2) {
+        std::vector<int> u(dims, -1);
+        while (true) {
+          if (std::count_if(u.begin(), u.end(), [](int x) { return x != 0; }) >= 2) {
+            std::vector<double> v = here.values;
+            for (std::size_t d = 0; d < dims; ++d) {
+              const auto& r = s.ranges[d];
+              if (r.integer && step[d] < 1.0) continue;
+              v[d] = std::clamp(v[d] + u[d] * step[d], r.lower, r.upper);
+              if (r.integer) v[d] = std::round(v[d]);
+            }
+            if (v != here.values) {
+              const DesignSample trial = evaluator.Evaluate(v);
+              if (Better(trial, next)) next = trial;
+            }
+          }
+          std::size_t d = 0;
+          while (d < dims && ++u[d] == 2) u[d++] = -1;
+          if (d == dims) break;
+        }
+      }
       if (Better(next, here)) {
         here = next;
         for (auto& b : blocked) b.clear();
