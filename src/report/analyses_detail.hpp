@@ -47,6 +47,8 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
 Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section Identification(const AnalysisSpec& a, const Context& ctx);
 Section Reproduction(const AnalysisSpec& a, const Context& ctx, const ReproductionSummary& summary);
+/// Issue 15: the best designs per compensator and natural frequency (analyses_design.cpp).
+Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx);
 
 /// True when this build has the compensators (issue 3).
 bool HaveCompensation();

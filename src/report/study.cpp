@@ -26,6 +26,7 @@ constexpr KindName kKinds[] = {
     {AnalysisKind::kCompensators, "compensators"},    {AnalysisKind::kMonteCarlo, "monte_carlo"},
     {AnalysisKind::kVirtualRths, "virtual_rths"},     {AnalysisKind::kIdentification, "identification"},
     {AnalysisKind::kReproduction, "reproduction"},    {AnalysisKind::kSoftware, "software"},
+    {AnalysisKind::kCompensatorDesign, "compensator_design"},
 };
 
 std::string Join(const std::vector<std::string>& items, const std::string& sep = ", ") {
@@ -176,6 +177,10 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
     case AnalysisKind::kIdentification: add({"servo", "effects", "seed", "duration_s", "fn_hz"}); break;
     case AnalysisKind::kReproduction: break;
     case AnalysisKind::kSoftware: break;
+    case AnalysisKind::kCompensatorDesign:
+      add({"servo", "term", "fn_hz", "weights", "compensators", "ground_motion", "pga", "duration_s", "ratios", "max_pole_radius",
+           "max_hf_gain", "max_tracking_error", "tracking_band_hz"});
+      break;
   }
   return k;
 }
@@ -278,7 +283,8 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
       for (double f : *v)
         if (!(f > 0.0 && f <= 1000.0)) r.Fail(*t.get("fn_hz"), "fn_hz", fmt::format("{:g} Hz must be in (0, 1000]", f));
       a.fn_hz = *v;
-    } else if (a.kind == AnalysisKind::kMarginCurve || a.kind == AnalysisKind::kMonteCarlo || a.kind == AnalysisKind::kVirtualRths) {
+    } else if (a.kind == AnalysisKind::kMarginCurve || a.kind == AnalysisKind::kMonteCarlo || a.kind == AnalysisKind::kVirtualRths ||
+               a.kind == AnalysisKind::kCompensatorDesign) {
       r.FailTable("needs fn_hz = [...] or {start, stop, count}");
     }
   }
@@ -294,7 +300,10 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
     }
   if (accepts("compensators"))
     if (const auto v = r.StringList("compensators")) {
-      check_names("compensators", *v, std::regex("none|lae|ic|plc"), "none, lae, ic, plc");
+      if (a.kind == AnalysisKind::kCompensatorDesign)
+        check_names("compensators", *v, std::regex("lae|ic|plc|custom-family"), "lae, ic, plc, custom-family");
+      else
+        check_names("compensators", *v, std::regex("none|lae|ic|plc"), "none, lae, ic, plc");
       a.compensators = *v;
     }
   if (accepts("parametric")) a.parametric = r.Bool("parametric").value_or(a.parametric);
@@ -337,6 +346,26 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
       a.duration_s = *v;
     }
   if (accepts("effects")) a.effects = r.StringList("effects").value_or(std::vector<std::string>{});
+  if (accepts("max_pole_radius"))
+    if (const auto v = r.Number("max_pole_radius")) {
+      if (!(*v > 0.0 && *v < 1.0)) r.Fail(*t.get("max_pole_radius"), "max_pole_radius", fmt::format("{:g} must be in (0, 1)", *v));
+      a.max_pole_radius = *v;
+    }
+  if (accepts("max_hf_gain"))
+    if (const auto v = r.Number("max_hf_gain")) {
+      if (!(*v >= 1.0)) r.Fail(*t.get("max_hf_gain"), "max_hf_gain", fmt::format("{:g} must be >= 1", *v));
+      a.max_hf_gain = *v;
+    }
+  if (accepts("max_tracking_error"))
+    if (const auto v = r.Number("max_tracking_error")) {
+      if (!(*v > 0.0)) r.Fail(*t.get("max_tracking_error"), "max_tracking_error", fmt::format("{:g} must be > 0", *v));
+      a.max_tracking_error = *v;
+    }
+  if (accepts("tracking_band_hz"))
+    if (const auto v = r.Number("tracking_band_hz")) {
+      if (!(*v > 0.0)) r.Fail(*t.get("tracking_band_hz"), "tracking_band_hz", fmt::format("{:g} Hz must be > 0", *v));
+      a.tracking_band_hz = *v;
+    }
   r.Finish(accepted);
   return a;
 }

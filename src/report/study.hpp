@@ -8,6 +8,7 @@
 /// the report (kind, id, title, caption and the kind's own keys). LoadStudy rejects unknown keys
 /// and wrong types with the key's name, the file and the line.
 
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -42,6 +43,7 @@ enum class AnalysisKind {
   kIdentification,  ///< the measured-data loop: residuals, diagnosis, margins before and after
   kReproduction,    ///< the reproduction table and the paper's contradictions
   kSoftware,        ///< the software versions used
+  kCompensatorDesign,  ///< compensators tuned for the largest certified margin under constraints (issue 15)
 };
 std::string to_string(AnalysisKind kind);
 /// Parses the `kind` key; throws std::invalid_argument listing the accepted kinds.
@@ -72,6 +74,11 @@ struct AnalysisSpec {
   double pga = 1.0;             ///< peak ground acceleration [m/s^2]
   double duration_s = 0.0;      ///< simulated duration [s]; 0 = the whole record
   std::vector<std::string> effects;  ///< actuator effects of the "true actuator" (identification, virtual_rths)
+  /// compensator_design's constraints (design::DesignConstraints; infinite = not imposed).
+  double max_pole_radius = std::numeric_limits<double>::infinity();
+  double max_hf_gain = std::numeric_limits<double>::infinity();
+  double max_tracking_error = std::numeric_limits<double>::infinity();
+  double tracking_band_hz = 20.0;
   int line = 0;                 ///< line of the table in the study file
 };
 

@@ -206,6 +206,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
       case AnalysisKind::kVirtualRths: s = detail::VirtualRths(a, ctx, &inputs); break;
       case AnalysisKind::kIdentification: s = detail::Identification(a, ctx); break;
       case AnalysisKind::kSoftware: s = SoftwareSection(a, options); break;
+      case AnalysisKind::kCompensatorDesign: s = detail::CompensatorDesignAnalysis(a, ctx); break;
       case AnalysisKind::kReproduction: {
         ReproductionOptions ro;
         ro.damping_ratio = study.damping_ratio;

@@ -1,0 +1,356 @@
+// The compensator_design analysis (issue 15): the best design of each compensator at each natural
+// frequency beside the paper setting, the margin against the free parameter (LAE, IC), the PLC's
+// (W1, W2) map with its feasible region, the Pareto front of margin against noise gain, and a
+// virtual RTHS of the best design beside the paper setting.
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+#include <fmt/format.h>
+
+#include "report/analyses_detail.hpp"
+#include "report/latex.hpp"
+#if RTHS_HAVE_DESIGN
+#include "design/compensator_design.hpp"
+#include "uncertainty/weight_spec.hpp"
+#endif
+#if RTHS_HAVE_SIMULATION
+#include "simulation/ground_motion.hpp"
+#include "simulation/virtual_rths.hpp"
+#endif
+
+namespace rths::report::detail {
+
+#if RTHS_HAVE_DESIGN
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string FamilyLabel(design::DesignFamily f) {
+  switch (f) {
+    case design::DesignFamily::kLae: return "LAE";
+    case design::DesignFamily::kIc: return "IC";
+    case design::DesignFamily::kPlc: return "PLC";
+    case design::DesignFamily::kCustomFamily: return "custom family";
+  }
+  return "?";
+}
+
+std::string Values(const design::DesignSummary& s, const std::vector<double>& v) {
+  std::string out;
+  for (std::size_t i = 0; i < s.parameters.size(); ++i) {
+    const auto p = s.parameters[i];
+    const double x = p == design::FreeParameter::kLeadTime ? 1e3 * v[i] : v[i];
+    const std::string name = p == design::FreeParameter::kLeadTime ? "tau [ms]" : design::to_string(p);
+    out += (out.empty() ? "" : ", ") + fmt::format("{} = {:.4g}", name, x);
+  }
+  return out;
+}
+
+// The design's free parameter in steps (LAE tau / dt, IC n) for the one-parameter figure.
+double Steps(const design::DesignSummary& s, double value, double sample_rate_hz) {
+  return s.parameters.front() == design::FreeParameter::kLeadTime ? value * sample_rate_hz : value;
+}
+
+}  // namespace
+
+Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
+  const ServoSpec& sv = ctx.study->Servo(a.servo);
+  const model::ServoModel servo = sv.Model();
+  const model::ParameterBox box(servo, sv.uncertainty);
+  const std::string wspec = a.weights.empty() ? "paper" : a.weights.front();
+  const auto weight = uncertainty::MakeWeight(wspec, box);
+  Section section;
+  section.latex = Heading(a);
+  design::DesignOptions base;
+  base.term = a.term;
+  base.damping_ratio = ctx.study->damping_ratio;
+  base.sample_rate_hz = ctx.study->sample_rate_hz;
+  base.delay_steps = sv.delay_steps > 0 ? sv.delay_steps : ctx.study->delay_steps;
+  base.constraints.max_pole_radius = a.max_pole_radius;
+  base.constraints.max_hf_gain = a.max_hf_gain;
+  base.constraints.max_tracking_error = a.max_tracking_error;
+  base.constraints.tracking_band_hz = a.tracking_band_hz;
+  base.evaluate_infeasible = true;
+  std::vector<std::string> families = a.compensators;
+  if (families.size() == 1 && families.front() == "none") families = {"lae", "ic", "plc"};
+  const double fn_mid = a.fn_hz[a.fn_hz.size() / 2];
+
+  std::string constraints;
+  auto add_constraint = [&](const std::string& text) { constraints += (constraints.empty() ? "" : ", ") + text; };
+  if (std::isfinite(a.max_pole_radius)) add_constraint(fmt::format("poles inside $|z| \\le {:g}$", a.max_pole_radius));
+  if (std::isfinite(a.max_hf_gain)) add_constraint(fmt::format("$|C(-1)| \\le {:g}$", a.max_hf_gain));
+  if (std::isfinite(a.max_tracking_error))
+    add_constraint(fmt::format("$\\max_{{0<f\\le {:g}\\,\\mathrm{{Hz}}}} |C G - 1| \\le {:g}$", a.tracking_band_hz, a.max_tracking_error));
+  section.latex += fmt::format(
+      "Each compensator's free parameters (LAE: lead time $\\tau$; IC: delay steps $n$; PLC: $W_1, W_2$ at $\\alpha = {}$) are "
+      "chosen to maximise the {} margin ({}) at each natural frequency: a scan of the parameters, then a pattern search from the "
+      "best feasible points. Constraints: {}. Every margin is recomputed by the path of \\texttt{{rths margin}}.\n\n",
+      base.delay_steps, design::MarginName(base.objective), EscapeLatex(WeightLabel(wspec)),
+      constraints.empty() ? "a stable compensator only" : constraints);
+
+  LatexTable t;
+  t.caption = "Best design of each compensator and natural frequency beside the paper setting.";
+  t.header = {"compensator", "$f_n$ [Hz]", "margin", "paper", "parameters", "$|z|_{\\max}$", "$|C(-1)|$", "track.\\ err.", "active"};
+  t.column_spec = "lrrr>{\\raggedright\\arraybackslash}p{3.6cm}rrrl";
+  t.font_size = "\\scriptsize";
+  std::vector<design::DesignSummary> middle;  // the designs at fn_mid, per family
+  for (const auto& name : families) {
+    design::DesignOptions o = base;
+    o.family = design::ParseDesignFamily(name);
+    for (double fn : a.fn_hz) {
+      const auto s = design::DesignCompensator(servo, box, weight, fn, o);
+      if (ctx.progress) *ctx.progress << "  " << s.BriefReport() << "\n";
+      if (s.status != design::DesignStatus::kOk) {
+        t.rows.push_back({EscapeLatex(FamilyLabel(o.family)), fmt::format("{:g}", fn), "--", FormatFixed(s.paper.margin, 4),
+                          "\\emph{infeasible}", "", "", "", ""});
+        continue;
+      }
+      std::string active;
+      for (const auto& c : s.active_constraints) active += (active.empty() ? "" : ", ") + c;
+      t.rows.push_back({EscapeLatex(FamilyLabel(o.family)), fmt::format("{:g}", fn), FormatFixed(s.best.margin, 4),
+                        FormatFixed(s.paper.margin, 4), EscapeLatex(Values(s, s.best.values)), FormatFixed(s.best.pole_radius, 3),
+                        fmt::format("{:.4g}", s.best.hf_gain), FormatFixed(s.best.tracking_error, 3), EscapeLatex(active)});
+      if (fn == fn_mid) middle.push_back(s);
+    }
+  }
+  section.latex += ToLatex(t);
+
+  // The margin against the one free parameter of LAE and IC, at the middle natural frequency.
+  {
+    FigureSpec spec;
+    spec.id = a.id + "_parameter";
+    spec.x = {{"Lead [steps]: LAE tau/dt, IC n", "Lead [steps]: LAE $\\tau/\\Delta t$, IC $n$"}, false, std::nullopt, std::nullopt};
+    spec.y = {{"Margin (" + design::MarginName(base.objective) + ")", "Margin (" + design::MarginName(base.objective) + ")"}, false, 0.0, 1.05};
+    spec.legend = "bottom right";
+    int style = 0;
+    for (const auto& s : middle) {
+      if (s.parameters.size() != 1) continue;
+      std::vector<double> x, feasible, infeasible;
+      for (const auto& p : s.scan) {
+        x.push_back(Steps(s, p.values[0], base.sample_rate_hz));
+        feasible.push_back(p.feasible ? p.margin : kNaN);
+        infeasible.push_back(!p.feasible ? p.margin : kNaN);
+      }
+      const std::string tag = design::to_string(s.family);
+      const int xc = spec.data.AddColumn(tag + "_steps", x);
+      Series f;
+      f.x_column = xc;
+      f.y_column = spec.data.AddColumn(tag + "_margin_feasible", feasible);
+      f.title = Text(FamilyLabel(s.family) + ", meets the constraints");
+      f.draw = Series::Draw::kLinesPoints;
+      f.style_index = style;
+      spec.series.push_back(f);
+      Series g = f;
+      g.y_column = spec.data.AddColumn(tag + "_margin_infeasible", infeasible);
+      g.title = Text(FamilyLabel(s.family) + ", breaks a constraint");
+      g.draw = Series::Draw::kPoints;
+      g.thin = true;
+      spec.series.push_back(g);
+      Series best;
+      best.x_column = spec.data.AddColumn(tag + "_best_steps", std::vector<double>(x.size(), kNaN));
+      spec.data.columns[static_cast<std::size_t>(best.x_column)][0] = Steps(s, s.best.values[0], base.sample_rate_hz);
+      best.y_column = spec.data.AddColumn(tag + "_best_margin", std::vector<double>(x.size(), kNaN));
+      spec.data.columns[static_cast<std::size_t>(best.y_column)][0] = s.best.margin;
+      best.title = Text(FamilyLabel(s.family) + " optimum");
+      best.draw = Series::Draw::kPoints;
+      best.style_index = style + 2;
+      best.line_width = 4.0;
+      spec.series.push_back(best);
+      ++style;
+    }
+    if (!spec.series.empty()) {
+      const FigureFiles files = AddFigure(spec, ctx, &section);
+      section.latex += FigureLatex(files, fmt::format("Margin against the free parameter at $f_n = {:g}$~Hz (scan points), with the "
+                                                      "optimum after refinement.", fn_mid),
+                                   "fig:" + spec.id);
+    }
+  }
+
+  // The PLC's (W1, W2) map: feasible, infeasible and unstable scan points, optimum and Eq. 20.
+  for (const auto& s : middle) {
+    if (s.family != design::DesignFamily::kPlc) continue;
+    FigureSpec spec;
+    spec.id = a.id + "_plc_map";
+    spec.x = {{"W1", "$W_1$"}, false, s.ranges[0].lower, s.ranges[0].upper};
+    spec.y = {{"W2", "$W_2$"}, false, s.ranges[1].lower, s.ranges[1].upper};
+    spec.legend = "top right";
+    std::vector<double> w1, w2, good, bad, unstable, high;
+    double best_margin = 0.0;
+    for (const auto& p : s.scan)
+      if (p.feasible) best_margin = std::max(best_margin, p.margin);
+    for (const auto& p : s.scan) {
+      w1.push_back(p.values[0]);
+      w2.push_back(p.values[1]);
+      good.push_back(p.feasible ? p.values[1] : kNaN);
+      high.push_back(p.feasible && p.margin >= 0.95 * best_margin ? p.values[1] : kNaN);
+      bad.push_back(!p.feasible && p.stable ? p.values[1] : kNaN);
+      unstable.push_back(!p.stable ? p.values[1] : kNaN);
+    }
+    const int xc = spec.data.AddColumn("w1", w1);
+    spec.data.AddColumn("w2", w2);
+    auto add = [&](const std::string& col, std::vector<double> y, const std::string& title, int style, bool thin) {
+      Series r;
+      r.x_column = xc;
+      r.y_column = spec.data.AddColumn(col, std::move(y));
+      r.title = Text(title);
+      r.draw = Series::Draw::kPoints;
+      r.style_index = style;
+      r.thin = thin;
+      spec.series.push_back(r);
+    };
+    add("w2_unstable", unstable, "unstable compensator", 3, true);
+    add("w2_infeasible", bad, "breaks a constraint", 2, false);
+    add("w2_feasible", good, "meets the constraints", 1, false);
+    add("w2_within_5pct", high, "within 5 % of the best scanned margin", 0, false);
+    auto single = [&](const std::string& name, double x, double y, const std::string& title, int style) {
+      Series r;
+      std::vector<double> cx(w1.size(), kNaN), cy(w1.size(), kNaN);
+      cx[0] = x, cy[0] = y;
+      r.x_column = spec.data.AddColumn(name + "_w1", cx);
+      r.y_column = spec.data.AddColumn(name + "_w2", cy);
+      r.title = Text(title);
+      r.draw = Series::Draw::kPoints;
+      r.style_index = style;
+      r.line_width = 5.0;
+      r.colour = "#000000";
+      spec.series.push_back(r);
+    };
+    single("optimum", s.best.values[0], s.best.values[1], fmt::format("optimum (margin {:.4f})", s.best.margin), 4);
+    single("paper", s.paper.values[0], s.paper.values[1], fmt::format("Eq. 20, W1 = 3, W2 = 2 (margin {:.4f})", s.paper.margin), 5);
+    const FigureFiles files = AddFigure(spec, ctx, &section);
+    section.latex += FigureLatex(files, fmt::format("PLC designs at $f_n = {:g}$~Hz over $(W_1, W_2)$: the scan's feasible region, "
+                                                    "its best points and the optimum.", fn_mid),
+                                 "fig:" + spec.id);
+  }
+
+  // The Pareto front of margin against noise gain: LAE designed with |C(-1)| <= H, H swept.
+  {
+    design::DesignOptions o = base;
+    o.family = design::DesignFamily::kLae;
+    o.evaluate_infeasible = false;
+    o.constraints.max_hf_gain = std::numeric_limits<double>::infinity();
+    const auto free = design::DesignCompensator(servo, box, weight, fn_mid, o);
+    if (free.status == design::DesignStatus::kOk) {
+      std::vector<double> h, margin, lead;
+      const int n = 10;
+      for (int i = 0; i < n; ++i) {
+        o.constraints.max_hf_gain = std::exp(std::log(10.0) + (std::log(free.best.hf_gain) - std::log(10.0)) * i / (n - 1));
+        const auto s = design::DesignCompensator(servo, box, weight, fn_mid, o);
+        if (s.status != design::DesignStatus::kOk) continue;
+        h.push_back(s.best.hf_gain);
+        margin.push_back(s.best.margin);
+        lead.push_back(1e3 * s.best.values[0]);
+      }
+      FigureSpec spec;
+      spec.id = a.id + "_pareto";
+      spec.x = {{"Noise gain |C(-1)|", "Noise gain $|C(-1)|$"}, true, std::nullopt, std::nullopt};
+      spec.y = {{"Margin (" + design::MarginName(base.objective) + ")", "Margin (" + design::MarginName(base.objective) + ")"}, false, 0.0, 1.05};
+      spec.legend = "bottom right";
+      const int xc = spec.data.AddColumn("hf_gain", h);
+      Series r;
+      r.x_column = xc;
+      r.y_column = spec.data.AddColumn("margin", margin);
+      r.title = Text("best LAE with |C(-1)| <= H", "best LAE with $|C(-1)| \\le H$");
+      r.draw = Series::Draw::kLinesPoints;
+      spec.series.push_back(r);
+      spec.data.AddColumn("lead_time_ms", lead);
+      const FigureFiles files = AddFigure(spec, ctx, &section);
+      section.latex += FigureLatex(files, fmt::format("Pareto front of margin against noise gain at $f_n = {:g}$~Hz: the LAE "
+                                                      "designed under $|C(-1)| \\le H$ for {} values of $H$ (other constraints as above).",
+                                                      fn_mid, h.size()),
+                                   "fig:" + spec.id);
+    }
+  }
+
+#if RTHS_HAVE_SIMULATION
+  // A virtual RTHS of the best LAE beside the paper setting, at a ratio between their margins.
+  if (!a.ground_motion.empty()) {
+    const design::DesignSummary* lae = nullptr;
+    for (const auto& s : middle)
+      if (s.family == design::DesignFamily::kLae) lae = &s;
+    if (lae) {
+      const std::string path = (std::filesystem::path(ctx.study->directory) / a.ground_motion).lexically_normal().string();
+      if (!std::filesystem::exists(path))
+        throw std::invalid_argument("ground_motion '" + a.ground_motion + "' of [[analysis]] '" + a.id + "' in " + ctx.study->file +
+                                    ": no file " + path);
+      simulation::GroundMotion raw = simulation::ReadAt2File(path);
+      simulation::GroundMotionOptions go;
+      go.target_pga_m_s2 = a.pga;
+      go.sample_rate_hz = ctx.study->sample_rate_hz;
+      if (a.duration_s > 0.0 && a.duration_s < raw.duration_s()) {
+        raw.acceleration_m_s2.resize(static_cast<std::size_t>(a.duration_s / raw.time_step_s));
+        go.pad_s = 10.0;
+      }
+      const auto excitation = simulation::PrepareGroundMotion(raw, go);
+      const double p = a.ratios.empty() ? 0.5 * (lae->paper.margin + lae->best.margin) : a.ratios.front();
+      FigureSpec spec;
+      spec.id = a.id + "_virtual_rths";
+      spec.panels = 2;
+      spec.height_cm = 9.0;
+      spec.png_height_px = 560;
+      spec.x = {{"Time [s]", "Time [s]"}, false, 0.0, excitation.duration_s()};
+      const std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(ctx.study->sample_rate_hz / 400.0)));
+      std::vector<double> time;
+      for (std::size_t k = 0; k < excitation.size(); k += stride) time.push_back(k * excitation.time_step_s);
+      const int tc = spec.data.AddColumn("time_s", time);
+      LatexTable vt;
+      vt.caption = fmt::format("Virtual RTHS at $f_n = {:g}$~Hz, ratio $p = {:.3f}$, El Centro scaled to {:g}~m/s$^2$.", fn_mid, p, a.pga);
+      vt.header = {"LAE", "margin", "verdict", "growth rate [1/s]", "tracking NRMSE"};
+      vt.column_spec = "lrlrr";
+      int panel = 0;
+      for (const auto* which : {"paper", "design"}) {
+        ++panel;
+        const bool is_design = std::string(which) == "design";
+        simulation::VirtualRthsOptions o;
+        o.structure = {fn_mid, ctx.study->damping_ratio};
+        o.term = a.term;
+        o.sample_rate_hz = ctx.study->sample_rate_hz;
+        o.compensator = is_design ? lae->compensator : lae->paper_compensator;
+        o.compensator.allow_unstable = false;
+        const simulation::VirtualRths rths(servo, excitation, o);
+        const auto r = rths.Run(p);
+        std::vector<double> ref(time.size(), kNaN), xm(time.size(), kNaN);
+        double peak = 0.0;
+        for (std::size_t i = 0; i < time.size(); ++i) {
+          if (i * stride < r.histories.reference_displacement.size()) ref[i] = 1e3 * r.histories.reference_displacement[i * stride];
+          if (i * stride < r.histories.achieved_displacement.size()) xm[i] = 1e3 * r.histories.achieved_displacement[i * stride];
+          if (std::isfinite(ref[i])) peak = std::max(peak, std::fabs(ref[i]));
+        }
+        Series sr;
+        sr.x_column = tc;
+        sr.y_column = spec.data.AddColumn(std::string("reference_mm_") + which, ref);
+        sr.title = Text(panel == 1 ? "whole structure (reference)" : "");
+        sr.colour = "#a0a0a0";
+        sr.line_width = 2.5;
+        sr.y_axis = panel;
+        spec.series.push_back(sr);
+        Series sx = sr;
+        sx.y_column = spec.data.AddColumn(std::string("achieved_mm_") + which, xm);
+        sx.title = Text(panel == 1 ? "achieved x_m (virtual RTHS)" : "", panel == 1 ? "achieved $x_m$ (virtual RTHS)" : "");
+        sx.colour = "#000000";
+        sx.line_width = 1.0;
+        spec.series.push_back(sx);
+        const double m = is_design ? lae->best.margin : lae->paper.margin;
+        spec.panel_y.push_back(Axis{{"x [mm]", "$x$ [mm]"}, false, -2.0 * std::max(peak, 1e-6), 2.0 * std::max(peak, 1e-6)});
+        spec.panel_titles.push_back(Text(fmt::format("LAE {} ({}), margin {:.3f}, p = {:.3f}: {}", which, Values(*lae, is_design ? lae->best.values : lae->paper.values),
+                                                     m, p, r.stable ? "stable" : "unstable")));
+        vt.rows.push_back({which, FormatFixed(m, 4), r.stable ? "stable" : "\\textbf{unstable}", fmt::format("{:+.3f}", r.growth_rate_per_s),
+                           fmt::format("{:.3f}", r.tracking_nrmse)});
+      }
+      section.latex += ToLatex(vt);
+      const FigureFiles files = AddFigure(spec, ctx, &section);
+      section.latex += FigureLatex(files, "Virtual RTHS of the paper-setting LAE (top) and the designed LAE (bottom) under El Centro.",
+                                   "fig:" + spec.id);
+    }
+  }
+#endif
+  section.note = fmt::format("{} compensators at {} natural frequencies", families.size(), a.fn_hz.size());
+  return section;
+}
+#else
+Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context&) { return Unavailable(a, "the design module (issue 15)"); }
+#endif
+
+}  // namespace rths::report::detail
