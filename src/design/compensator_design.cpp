@@ -83,7 +83,7 @@ DesignFamily ParseDesignFamily(const std::string& text) {
 
 std::string to_string(FreeParameter parameter) {
   switch (parameter) {
-    case FreeParameter::kLeadTime: return "lead_time_s";
+    case FreeParameter::kLeadTime: return "tau_s";
     case FreeParameter::kBeta: return "beta";
     case FreeParameter::kGamma: return "gamma";
     case FreeParameter::kDelaySteps: return "delay_steps";

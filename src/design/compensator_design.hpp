@@ -47,7 +47,7 @@ enum class FreeParameter {
   kLeadSteps,   ///< custom family's lead L [steps]
   kCurvature,   ///< custom family's curvature kappa
 };
-/// The JSON name: lead_time_s, beta, gamma, delay_steps, w1, w2, alpha, lead_steps, curvature.
+/// The JSON name: tau_s, beta, gamma, delay_steps, w1, w2, alpha, lead_steps, curvature.
 std::string to_string(FreeParameter parameter);
 /// The free parameters a family always has (LAE: tau; IC: n; PLC: W1, W2; custom: L, kappa).
 std::vector<FreeParameter> BaseParameters(DesignFamily family);
