@@ -3,8 +3,8 @@
 // (W1, W2) map with its feasible region, the Pareto front of margin against noise gain, and a
 // virtual RTHS of the best design beside the paper setting.
 
+#include <algorithm>
 #include <cmath>
-#include <filesystem>
 #include <limits>
 
 #include <fmt/format.h>
@@ -16,8 +16,8 @@
 #include "uncertainty/weight_spec.hpp"
 #endif
 #if RTHS_HAVE_SIMULATION
-#include "simulation/ground_motion.hpp"
 #include "simulation/virtual_rths.hpp"
+#include "stability/sampled_data_margin.hpp"
 #endif
 
 namespace rths::report::detail {
@@ -37,12 +37,25 @@ std::string FamilyLabel(design::DesignFamily f) {
   return "?";
 }
 
+// The parameter's symbol for tables and figure labels (no underscores: gnuplot reads them as subscripts).
+std::string Symbol(design::FreeParameter p) {
+  switch (p) {
+    case design::FreeParameter::kLeadTime: return "tau [ms]";
+    case design::FreeParameter::kDelaySteps: return "n";
+    case design::FreeParameter::kW1: return "W1";
+    case design::FreeParameter::kW2: return "W2";
+    case design::FreeParameter::kLeadSteps: return "L";
+    case design::FreeParameter::kCurvature: return "kappa";
+    default: return design::to_string(p);
+  }
+}
+
 std::string Values(const design::DesignSummary& s, const std::vector<double>& v) {
   std::string out;
   for (std::size_t i = 0; i < s.parameters.size(); ++i) {
     const auto p = s.parameters[i];
     const double x = p == design::FreeParameter::kLeadTime ? 1e3 * v[i] : v[i];
-    const std::string name = p == design::FreeParameter::kLeadTime ? "tau [ms]" : design::to_string(p);
+    const std::string name = Symbol(p);
     out += (out.empty() ? "" : ", ") + fmt::format("{} = {:.4g}", name, x);
   }
   return out;
@@ -96,6 +109,7 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
   t.column_spec = "lrrr>{\\raggedright\\arraybackslash}p{3.6cm}rrrl";
   t.font_size = "\\scriptsize";
   std::vector<design::DesignSummary> middle;  // the designs at fn_mid, per family
+  std::vector<design::DesignSummary> all;     // every feasible design
   for (const auto& name : families) {
     design::DesignOptions o = base;
     o.family = design::ParseDesignFamily(name);
@@ -113,6 +127,7 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
                         FormatFixed(s.paper.margin, 4), EscapeLatex(Values(s, s.best.values)), FormatFixed(s.best.pole_radius, 3),
                         fmt::format("{:.4g}", s.best.hf_gain), FormatFixed(s.best.tracking_error, 3), EscapeLatex(active)});
       if (fn == fn_mid) middle.push_back(s);
+      all.push_back(s);
     }
   }
   section.latex += ToLatex(t);
@@ -225,23 +240,30 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
                                  "fig:" + spec.id);
   }
 
-  // The Pareto front of margin against noise gain: LAE designed with |C(-1)| <= H, H swept.
+  // The Pareto front of margin against noise gain: LAE (else the first compensator) designed with |C(-1)| <= H, H swept.
   {
     design::DesignOptions o = base;
-    o.family = design::DesignFamily::kLae;
+    o.family = std::find(families.begin(), families.end(), "lae") != families.end() ? design::DesignFamily::kLae
+                                                                                   : design::ParseDesignFamily(families.front());
     o.evaluate_infeasible = false;
     o.constraints.max_hf_gain = std::numeric_limits<double>::infinity();
     const auto free = design::DesignCompensator(servo, box, weight, fn_mid, o);
     if (free.status == design::DesignStatus::kOk) {
       std::vector<double> h, margin, lead;
-      const int n = 10;
+      // From the smallest noise gain of a scanned design that meets the other constraints to the
+      // unconstrained design's.
+      double lowest = free.best.hf_gain;
+      for (const auto& p : free.scan)
+        if (p.feasible) lowest = std::min(lowest, p.hf_gain);
+      lowest = std::max(lowest, 1.0);
+      const int n = 12;
       for (int i = 0; i < n; ++i) {
-        o.constraints.max_hf_gain = std::exp(std::log(10.0) + (std::log(free.best.hf_gain) - std::log(10.0)) * i / (n - 1));
+        o.constraints.max_hf_gain = std::exp(std::log(lowest) + (std::log(free.best.hf_gain) - std::log(lowest)) * i / (n - 1));
         const auto s = design::DesignCompensator(servo, box, weight, fn_mid, o);
         if (s.status != design::DesignStatus::kOk) continue;
         h.push_back(s.best.hf_gain);
         margin.push_back(s.best.margin);
-        lead.push_back(1e3 * s.best.values[0]);
+        lead.push_back(s.best.values[0]);
       }
       FigureSpec spec;
       spec.id = a.id + "_pareto";
@@ -252,39 +274,39 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
       Series r;
       r.x_column = xc;
       r.y_column = spec.data.AddColumn("margin", margin);
-      r.title = Text("best LAE with |C(-1)| <= H", "best LAE with $|C(-1)| \\le H$");
+      r.title = Text("best " + FamilyLabel(o.family) + " with |C(-1)| <= H", "best " + FamilyLabel(o.family) + " with $|C(-1)| \\le H$");
       r.draw = Series::Draw::kLinesPoints;
       spec.series.push_back(r);
-      spec.data.AddColumn("lead_time_ms", lead);
+      spec.data.AddColumn(design::to_string(free.parameters.front()), lead);
       const FigureFiles files = AddFigure(spec, ctx, &section);
-      section.latex += FigureLatex(files, fmt::format("Pareto front of margin against noise gain at $f_n = {:g}$~Hz: the LAE "
+      section.latex += FigureLatex(files, fmt::format("Pareto front of margin against noise gain at $f_n = {:g}$~Hz: the {} "
                                                       "designed under $|C(-1)| \\le H$ for {} values of $H$ (other constraints as above).",
-                                                      fn_mid, h.size()),
+                                                      fn_mid, EscapeLatex(FamilyLabel(o.family)), h.size()),
                                    "fig:" + spec.id);
     }
   }
 
 #if RTHS_HAVE_SIMULATION
-  // A virtual RTHS of the best LAE beside the paper setting, at a ratio between their margins.
+  // A virtual RTHS of a best design beside its paper setting, at a ratio between their margins.
   if (!a.ground_motion.empty()) {
-    const design::DesignSummary* lae = nullptr;
-    for (const auto& s : middle)
-      if (s.family == design::DesignFamily::kLae) lae = &s;
-    if (lae) {
-      const std::string path = (std::filesystem::path(ctx.study->directory) / a.ground_motion).lexically_normal().string();
-      if (!std::filesystem::exists(path))
-        throw std::invalid_argument("ground_motion '" + a.ground_motion + "' of [[analysis]] '" + a.id + "' in " + ctx.study->file +
-                                    ": no file " + path);
-      simulation::GroundMotion raw = simulation::ReadAt2File(path);
-      simulation::GroundMotionOptions go;
-      go.target_pga_m_s2 = a.pga;
-      go.sample_rate_hz = ctx.study->sample_rate_hz;
-      if (a.duration_s > 0.0 && a.duration_s < raw.duration_s()) {
-        raw.acceleration_m_s2.resize(static_cast<std::size_t>(a.duration_s / raw.time_step_s));
-        go.pad_s = 10.0;
-      }
-      const auto excitation = simulation::PrepareGroundMotion(raw, go);
-      const double p = a.ratios.empty() ? 0.5 * (lae->paper.margin + lae->best.margin) : a.ratios.front();
+    // The design that gains most over its paper setting in the exact sampled-data nominal margin
+    // (the virtual RTHS is that discrete-time loop with the nominal actuator), run at a ratio
+    // between the two: the paper setting beyond its margin, the design within it.
+    const design::DesignSummary* shown = nullptr;
+    double paper_nominal = 0.0, design_nominal = 0.0;
+    stability::SampledDataOptions sd;
+    sd.sample_rate_hz = base.sample_rate_hz;
+    for (const auto& s : all) {
+      const model::Structure structure{s.fn_hz, base.damping_ratio};
+      const double pn =
+          stability::ComputeSampledDataMargin(structure, a.term, servo, compensation::MakeCompensator(s.paper_compensator).discrete(), sd).ratio;
+      const double dn = stability::ComputeSampledDataMargin(structure, a.term, servo, s.discrete, sd).ratio;
+      if (!shown || dn - pn > design_nominal - paper_nominal) shown = &s, paper_nominal = pn, design_nominal = dn;
+    }
+    if (shown) {
+      const double fn_run = shown->fn_hz;
+      const auto excitation = StudyExcitation(a, ctx);
+      const double p = !a.ratios.empty() ? a.ratios.front() : 0.5 * (paper_nominal + design_nominal);
       FigureSpec spec;
       spec.id = a.id + "_virtual_rths";
       spec.panels = 2;
@@ -296,18 +318,19 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
       for (std::size_t k = 0; k < excitation.size(); k += stride) time.push_back(k * excitation.time_step_s);
       const int tc = spec.data.AddColumn("time_s", time);
       LatexTable vt;
-      vt.caption = fmt::format("Virtual RTHS at $f_n = {:g}$~Hz, ratio $p = {:.3f}$, El Centro scaled to {:g}~m/s$^2$.", fn_mid, p, a.pga);
-      vt.header = {"LAE", "margin", "verdict", "growth rate [1/s]", "tracking NRMSE"};
-      vt.column_spec = "lrlrr";
+      vt.caption = fmt::format("Virtual RTHS at $f_n = {:g}$~Hz, ratio $p = {:.3f}$, El Centro scaled to {:g}~m/s$^2$, nominal "
+                               "actuator; sampled-data margin: the exact nominal margin of this discrete-time loop.", fn_run, p, a.pga);
+      vt.header = {EscapeLatex(FamilyLabel(shown->family)), "margin", "sampled-data margin", "verdict", "growth rate [1/s]", "tracking NRMSE"};
+      vt.column_spec = "lrrlrr";
       int panel = 0;
       for (const auto* which : {"paper", "design"}) {
         ++panel;
         const bool is_design = std::string(which) == "design";
         simulation::VirtualRthsOptions o;
-        o.structure = {fn_mid, ctx.study->damping_ratio};
+        o.structure = {fn_run, ctx.study->damping_ratio};
         o.term = a.term;
         o.sample_rate_hz = ctx.study->sample_rate_hz;
-        o.compensator = is_design ? lae->compensator : lae->paper_compensator;
+        o.compensator = is_design ? shown->compensator : shown->paper_compensator;
         o.compensator.allow_unstable = false;
         const simulation::VirtualRths rths(servo, excitation, o);
         const auto r = rths.Run(p);
@@ -332,16 +355,19 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
         sx.colour = "#000000";
         sx.line_width = 1.0;
         spec.series.push_back(sx);
-        const double m = is_design ? lae->best.margin : lae->paper.margin;
+        const double m = is_design ? shown->best.margin : shown->paper.margin;
         spec.panel_y.push_back(Axis{{"x [mm]", "$x$ [mm]"}, false, -2.0 * std::max(peak, 1e-6), 2.0 * std::max(peak, 1e-6)});
-        spec.panel_titles.push_back(Text(fmt::format("LAE {} ({}), margin {:.3f}, p = {:.3f}: {}", which, Values(*lae, is_design ? lae->best.values : lae->paper.values),
-                                                     m, p, r.stable ? "stable" : "unstable")));
-        vt.rows.push_back({which, FormatFixed(m, 4), r.stable ? "stable" : "\\textbf{unstable}", fmt::format("{:+.3f}", r.growth_rate_per_s),
-                           fmt::format("{:.3f}", r.tracking_nrmse)});
+        const double mn = is_design ? design_nominal : paper_nominal;
+        spec.panel_titles.push_back(Text(fmt::format("{} {} ({}), margin {:.3f}, sampled-data {:.3f}, p = {:.3f}: {}", FamilyLabel(shown->family), which,
+                                                     Values(*shown, is_design ? shown->best.values : shown->paper.values), m, mn, p,
+                                                     r.stable ? "stable" : "unstable")));
+        vt.rows.push_back({which, FormatFixed(m, 4), FormatFixed(mn, 4), r.stable ? "stable" : "\\textbf{unstable}",
+                           fmt::format("{:+.3f}", r.growth_rate_per_s), fmt::format("{:.3f}", r.tracking_nrmse)});
       }
       section.latex += ToLatex(vt);
       const FigureFiles files = AddFigure(spec, ctx, &section);
-      section.latex += FigureLatex(files, "Virtual RTHS of the paper-setting LAE (top) and the designed LAE (bottom) under El Centro.",
+      section.latex += FigureLatex(files, fmt::format("Virtual RTHS of the paper-setting {0} (top) and the designed {0} (bottom) at "
+                                                      "$f_n = {1:g}$~Hz under El Centro, nominal actuator.", EscapeLatex(FamilyLabel(shown->family)), fn_run),
                                    "fig:" + spec.id);
     }
   }

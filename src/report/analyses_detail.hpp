@@ -14,6 +14,9 @@
 #include "report/figure.hpp"
 #include "report/reproduction.hpp"
 #include "report/study.hpp"
+#if RTHS_HAVE_SIMULATION
+#include "simulation/ground_motion.hpp"
+#endif
 
 namespace rths::report::detail {
 
@@ -47,6 +50,12 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
 Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section Identification(const AnalysisSpec& a, const Context& ctx);
 Section Reproduction(const AnalysisSpec& a, const Context& ctx, const ReproductionSummary& summary);
+#if RTHS_HAVE_SIMULATION
+/// The analysis' ground motion (ground_motion relative to the study file, scaled to pga, cut to
+/// duration_s with 10 s of zeros after it, at the study's rate). Throws std::invalid_argument
+/// naming the key when it is missing or the file does not exist.
+simulation::GroundMotion StudyExcitation(const AnalysisSpec& a, const Context& ctx);
+#endif
 /// Issue 15: the best designs per compensator and natural frequency (analyses_design.cpp).
 Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx);
 

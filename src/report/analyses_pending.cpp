@@ -146,9 +146,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context&, ReproductionInputs*) {
 #endif
 
 #if RTHS_HAVE_SIMULATION
-Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
-  const ServoSpec& sv = ctx.study->Servo(a.servo);
-  const model::ServoModel servo = sv.Model();
+simulation::GroundMotion StudyExcitation(const AnalysisSpec& a, const Context& ctx) {
   if (a.ground_motion.empty()) throw std::invalid_argument("[[analysis]] '" + a.id + "' in " + ctx.study->file + ": needs ground_motion = \"FILE.AT2\"");
   const std::string path = (std::filesystem::path(ctx.study->directory) / a.ground_motion).lexically_normal().string();
   if (!std::filesystem::exists(path))
@@ -161,7 +159,13 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
     raw.acceleration_m_s2.resize(static_cast<std::size_t>(a.duration_s / raw.time_step_s));
     go.pad_s = 10.0;
   }
-  const simulation::GroundMotion excitation = simulation::PrepareGroundMotion(raw, go);
+  return simulation::PrepareGroundMotion(raw, go);
+}
+
+Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
+  const ServoSpec& sv = ctx.study->Servo(a.servo);
+  const model::ServoModel servo = sv.Model();
+  const simulation::GroundMotion excitation = StudyExcitation(a, ctx);
   const double fn = a.fn_hz.front();
   const std::vector<double> ratios = a.ratios.empty() ? std::vector<double>{0.1} : a.ratios;
   Section section;

@@ -204,6 +204,30 @@ TEST_CASE("The designed C(z) given back as a custom compensator gives the report
   }
 }
 
+TEST_CASE("With the parametric and nominal objectives the reported margin is that of the C(z) given back") {
+  const auto servo = model::ServoModel::Preset("experimental");
+  const model::ParameterBox box(servo, 0.10);
+  const auto weight = uncertainty::MakeWeight("paper", box);
+  for (auto objective : {design::DesignObjective::kParametric, design::DesignObjective::kNominal}) {
+    design::DesignOptions o;
+    o.family = DesignFamily::kIc;
+    o.delay_steps = 18;
+    o.objective = objective;
+    o.constraints.max_tracking_error = 0.5;
+    const auto s = design::DesignCompensator(servo, box, weight, 10.0, o);
+    REQUIRE(s.status == design::DesignStatus::kOk);
+    compensation::CompensatorOptions custom;
+    custom.kind = compensation::CompensatorKind::kCustom;
+    custom.numerator_z = s.discrete.num().Descending();
+    custom.denominator_z = s.discrete.den().Descending();
+    const model::RthsLoop loop({10.0, 0.02}, model::SpecimenTerm::kStiffness, servo, compensation::MakeCompensator(custom).continuous());
+    const double reference = objective == design::DesignObjective::kNominal ? stability::ComputeNominalMargin(loop.Affine()).ratio
+                                                                            : stability::ComputeParametricMargin(loop, box).ratio;
+    INFO(design::MarginName(objective));
+    CHECK_THAT(s.best.margin, Catch::Matchers::WithinRel(reference, kSameMarginRelative));
+  }
+}
+
 TEST_CASE("Over-compensation wins without the tracking constraint and does not with it") {
   // Eq. 22's actuator at 10 Hz: its delay is 17.7 steps (the paper's 18).
   const auto servo = model::ServoModel::Preset("experimental");

@@ -192,3 +192,54 @@ parametric = false
   const std::string t((std::istreambuf_iterator<char>(tex)), std::istreambuf_iterator<char>());
   CHECK(t.find("No TeX here \\& 100 \\% escaped") != std::string::npos);
 }
+
+TEST_CASE("A compensator_design study writes its table and a margin figure whose optimum is a real margin") {
+  const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("design-" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const Study study = ParseStudy(R"(
+[defaults]
+delay_steps = 18
+[[servo]]
+name = "eq22"
+preset = "experimental"
+[[analysis]]
+kind = "compensator_design"
+id = "d"
+fn_hz = [10]
+compensators = ["ic"]
+max_tracking_error = 0.5
+)",
+                                 "inline.toml");
+  StudyRunOptions o;
+  o.output_dir = out.string();
+  o.latexmk = "/nonexistent/latexmk";
+  RunStudy(study, o);
+  REQUIRE(fs::exists(out / "figures" / "d_parameter.csv"));
+  CHECK(fs::exists(out / "figures" / "d_pareto.csv"));  // IC's front here: there is no LAE
+  // The optimum drawn: IC with n steps; its robust margin recomputed here from Eq. 18's C(z).
+  std::ifstream csv(out / "figures" / "d_parameter.csv");
+  std::string header, first;
+  std::getline(csv, header);
+  std::getline(csv, first);
+  CHECK_THAT(header, Catch::Contains("ic_best_steps") && Catch::Contains("ic_best_margin"));
+  std::vector<std::string> names, cells;
+  for (std::stringstream h(header); std::getline(h, names.emplace_back(), ',');) {}
+  for (std::stringstream r(first); std::getline(r, cells.emplace_back(), ',');) {}
+  auto cell = [&](const std::string& name) {
+    for (std::size_t i = 0; i < names.size(); ++i)
+      if (names[i] == name) return std::stod(cells.at(i));
+    FAIL("no column " << name);
+    return 0.0;
+  };
+  const double n = cell("ic_best_steps"), margin = cell("ic_best_margin");
+  const auto servo = model::ServoModel::Preset("experimental");
+  const lti::TransferFunction cz(lti::Polynomial{-n, n + 1}, lti::Polynomial{0.0, 1.0}, 1.0 / 2000.0);  // ((n+1)z - n)/z
+  const model::RthsLoop loop({10.0, 0.02}, model::SpecimenTerm::kStiffness, servo, cz.TustinToContinuous());
+  const model::ParameterBox box(servo, 0.10);
+  const double reference = stability::ComputeRobustMargin(loop, uncertainty::PaperWeight(servo)).ratio;
+  // The CSV holds 10 significant digits; the margin itself is the same computation.
+  CHECK_THAT(margin, Catch::Matchers::WithinRel(reference, 1e-8));
+  std::ifstream tex(out / "report.tex");
+  const std::string t((std::istreambuf_iterator<char>(tex)), std::istreambuf_iterator<char>());
+  CHECK(t.find("Best design of each compensator") != std::string::npos);
+}

@@ -95,8 +95,32 @@ TEST_CASE("Out-of-range values, unknown names and syntax errors are rejected wit
 }
 
 TEST_CASE("The shipped studies load") {
-  for (const char* f : {"paper.toml", "experimental.toml", "closed_loop.toml"}) {
+  for (const char* f : {"paper.toml", "experimental.toml", "closed_loop.toml", "compensator_design.toml"}) {
     INFO(f);
     CHECK_NOTHROW(LoadStudy(std::string(RTHS_SOURCE_DIR) + "/studies/" + f));
   }
+}
+
+TEST_CASE("A compensator_design analysis reads its constraints and rejects bad ones naming the key") {
+  const std::string base = "[[servo]]\nname = \"a\"\npreset = \"experimental\"\n[[analysis]]\nkind = \"compensator_design\"\nid = \"d\"\n"
+                           "fn_hz = [10]\ncompensators = [\"lae\", \"custom-family\"]\n";
+  const Study s = ParseStudy(base + "max_tracking_error = 0.4\ntracking_band_hz = 15\nmax_pole_radius = 0.9\nmax_hf_gain = 500\n", "lab.toml");
+  REQUIRE(s.analyses.size() == 1);
+  CHECK(s.analyses[0].kind == AnalysisKind::kCompensatorDesign);
+  CHECK(s.analyses[0].max_tracking_error == 0.4);
+  CHECK(s.analyses[0].tracking_band_hz == 15);
+  CHECK(s.analyses[0].max_pole_radius == 0.9);
+  CHECK(s.analyses[0].max_hf_gain == 500);
+  CHECK(s.analyses[0].compensators == std::vector<std::string>{"lae", "custom-family"});
+  CHECK_THAT(ErrorOf(base + "max_hf_gain = 0.5\n"), Catch::Contains("max_hf_gain") && Catch::Contains("0.5"));
+  CHECK_THAT(ErrorOf(base + "max_pole_radius = 1\n"), Catch::Contains("max_pole_radius"));
+  CHECK_THAT(ErrorOf(base + "max_tracking_error = 0\n"), Catch::Contains("max_tracking_error"));
+  std::string none = base;
+  const std::string listed = "\"lae\", \"custom-family\"";
+  none.replace(none.find(listed), listed.size(), "\"none\"");
+  CHECK_THAT(ErrorOf(none), Catch::Contains("'none'") && Catch::Contains("custom-family"));
+  // The constraint keys belong to compensator_design only.
+  CHECK_THAT(ErrorOf("[[servo]]\nname = \"a\"\npreset = \"experimental\"\n[[analysis]]\nkind = \"margin_curve\"\nid = \"m\"\n"
+                     "fn_hz = [1]\nmax_hf_gain = 10\n"),
+             Catch::Contains("max_hf_gain"));
 }
