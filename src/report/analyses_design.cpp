@@ -313,6 +313,7 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
       spec.height_cm = 9.0;
       spec.png_height_px = 560;
       spec.x = {{"Time [s]", "Time [s]"}, false, 0.0, excitation.duration_s()};
+      spec.legend = "bottom right";
       const std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(ctx.study->sample_rate_hz / 400.0)));
       std::vector<double> time;
       for (std::size_t k = 0; k < excitation.size(); k += stride) time.push_back(k * excitation.time_step_s);
@@ -358,8 +359,8 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
         const double m = is_design ? shown->best.margin : shown->paper.margin;
         spec.panel_y.push_back(Axis{{"x [mm]", "$x$ [mm]"}, false, -2.0 * std::max(peak, 1e-6), 2.0 * std::max(peak, 1e-6)});
         const double mn = is_design ? design_nominal : paper_nominal;
-        spec.panel_titles.push_back(Text(fmt::format("{} {} ({}), margin {:.3f}, sampled-data {:.3f}, p = {:.3f}: {}", FamilyLabel(shown->family), which,
-                                                     Values(*shown, is_design ? shown->best.values : shown->paper.values), m, mn, p,
+        spec.panel_titles.push_back(Text(fmt::format("{} {} ({}): sampled-data margin {:.3f}, p = {:.3f}: {}", FamilyLabel(shown->family),
+                                                     which, Values(*shown, is_design ? shown->best.values : shown->paper.values), mn, p,
                                                      r.stable ? "stable" : "unstable")));
         vt.rows.push_back({which, FormatFixed(m, 4), FormatFixed(mn, 4), r.stable ? "stable" : "\\textbf{unstable}",
                            fmt::format("{:+.3f}", r.growth_rate_per_s), fmt::format("{:.3f}", r.tracking_nrmse)});
