@@ -85,6 +85,15 @@ double RobustMargin(const compensation::CompensatorOptions& o, const model::Serv
   return stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, c.continuous(), "c", m).points[0].robust->ratio;
 }
 
+// The design's C(z) as a custom compensator: its coefficients, nothing of how it was found.
+compensation::CompensatorOptions AsCustom(const design::DesignSummary& s) {
+  compensation::CompensatorOptions custom;
+  custom.kind = compensation::CompensatorKind::kCustom;
+  custom.numerator_z = s.discrete.num().Descending();
+  custom.denominator_z = s.discrete.den().Descending();
+  return custom;
+}
+
 bool Meets(const Independent& v, const design::DesignConstraints& k) {
   return v.pole_radius < 1.0 && v.pole_radius <= k.max_pole_radius && v.hf_gain <= k.max_hf_gain &&
          v.tracking_error <= k.max_tracking_error;
@@ -193,10 +202,7 @@ TEST_CASE("The designed C(z) given back as a custom compensator gives the report
     o.constraints.max_tracking_error = 0.5;
     const auto s = design::DesignCompensator(servo, box, weight, 10.0, o);
     REQUIRE(s.status == design::DesignStatus::kOk);
-    compensation::CompensatorOptions custom;
-    custom.kind = compensation::CompensatorKind::kCustom;
-    custom.numerator_z = s.discrete.num().Descending();
-    custom.denominator_z = s.discrete.den().Descending();
+    const compensation::CompensatorOptions custom = AsCustom(s);
     INFO(design::to_string(family));
     CHECK_THAT(RobustMargin(custom, servo, 10.0), Catch::Matchers::WithinRel(s.best.margin, kSameMarginRelative));
     // And the design improves on the paper setting at this constraint.
@@ -216,10 +222,7 @@ TEST_CASE("With the parametric and nominal objectives the reported margin is tha
     o.constraints.max_tracking_error = 0.5;
     const auto s = design::DesignCompensator(servo, box, weight, 10.0, o);
     REQUIRE(s.status == design::DesignStatus::kOk);
-    compensation::CompensatorOptions custom;
-    custom.kind = compensation::CompensatorKind::kCustom;
-    custom.numerator_z = s.discrete.num().Descending();
-    custom.denominator_z = s.discrete.den().Descending();
+    const compensation::CompensatorOptions custom = AsCustom(s);
     const model::RthsLoop loop({10.0, 0.02}, model::SpecimenTerm::kStiffness, servo, compensation::MakeCompensator(custom).continuous());
     const double reference = objective == design::DesignObjective::kNominal ? stability::ComputeNominalMargin(loop.Affine()).ratio
                                                                             : stability::ComputeParametricMargin(loop, box).ratio;
