@@ -510,12 +510,41 @@ DesignSummary DesignCompensator(const model::ServoModel& servo, const model::Par
     return s;
   }
 
-  // Pattern search from the best scan points: try +/- one step along each parameter, move to
-  // the best improvement, halve the steps when none improves.
+  // Pattern search from the best scan points and from the paper setting when it is feasible
+  // (with three parameters the scan is coarse, and the paper setting often lies in the basin
+  // of the best design): try +/- one step along each parameter, move to the best improvement,
+  // halve the steps when none improves.
   DesignSample best = ranked.front();
-  const int starts = std::min<int>(options.refine_starts, static_cast<int>(ranked.size()));
-  for (int k = 0; k < starts; ++k) {
-    DesignSample here = ranked[static_cast<std::size_t>(k)];
+  std::vector<DesignSample> starts(ranked.begin(), ranked.begin() + std::min<std::size_t>(options.refine_starts, ranked.size()));
+  bool paper_in_range = true;
+  for (std::size_t d = 0; d < dims; ++d)
+    paper_in_range = paper_in_range && s.paper.values[d] >= s.ranges[d].lower && s.paper.values[d] <= s.ranges[d].upper;
+  if (paper_in_range) {
+    const DesignSample paper = evaluator.Evaluate(s.paper.values);
+    if (paper.feasible) starts.push_back(paper);
+  }
+  // With extra free parameters, the design over the base parameters alone (the extra ones at
+  // their fixed values) is a start too: the search only accepts improvements, so the larger
+  // design is never worse than the smaller one.
+  int sub_candidates = 0, sub_evaluations = 0;
+  if (!options.extra_free.empty()) {
+    DesignOptions base = options;
+    base.extra_free.clear();
+    base.evaluate_infeasible = false;
+    const DesignSummary sub = DesignCompensator(servo, box, weight, fn_hz, base);
+    sub_candidates = sub.candidates;
+    sub_evaluations = sub.evaluations;
+    if (sub.status == DesignStatus::kOk) {
+      std::vector<double> v = s.paper.values;
+      for (std::size_t d = 0; d < dims; ++d)
+        for (std::size_t e = 0; e < sub.parameters.size(); ++e)
+          if (sub.parameters[e] == s.parameters[d]) v[d] = sub.best.values[e];
+      const DesignSample embedded = evaluator.Evaluate(v);
+      if (embedded.feasible) starts.push_back(embedded);
+    }
+  }
+  for (const DesignSample& start_point : starts) {
+    DesignSample here = start_point;
     std::vector<double> step(dims);
     for (std::size_t d = 0; d < dims; ++d)
       step[d] = axes[d].size() > 1 ? std::abs(axes[d][1] - axes[d][0]) : 0.5 * (s.ranges[d].upper - s.ranges[d].lower);
@@ -614,8 +643,8 @@ DesignSummary DesignCompensator(const model::ServoModel& servo, const model::Par
     if (best.values[d] <= r.lower + tol) s.active_constraints.push_back(to_string(r.parameter) + "_lower");
     if (best.values[d] >= r.upper - tol) s.active_constraints.push_back(to_string(r.parameter) + "_upper");
   }
-  s.candidates = evaluator.candidates();
-  s.evaluations = evaluator.evaluations();
+  s.candidates = evaluator.candidates() + sub_candidates;
+  s.evaluations = evaluator.evaluations() + sub_evaluations;
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;
 }

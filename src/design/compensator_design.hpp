@@ -113,7 +113,7 @@ struct DesignOptions {
   int scan_points_1d = 41;
   int scan_points_2d = 25;
   int scan_points_3d = 9;
-  int refine_starts = 3;  // best scan points from which the pattern search starts, >= 1
+  int refine_starts = 3;  // best scan points from which the pattern search starts (and the paper setting when feasible), >= 1
   /// The pattern search stops when every real parameter's step is below this fraction of its
   /// range; a constraint met at the last point but broken one step further is then bisected to
   /// within boundary_tolerance of the range (constraints are cheap, margins are not).

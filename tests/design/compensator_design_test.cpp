@@ -260,6 +260,24 @@ TEST_CASE("Over-compensation wins without the tracking constraint and does not w
   CHECK(tracked.best.margin < free.best.margin);
 }
 
+TEST_CASE("Freeing beta and gamma never gives a worse LAE than the lead time alone") {
+  const auto servo = model::ServoModel::Preset("experimental");
+  const model::ParameterBox box(servo, 0.10);
+  const auto weight = uncertainty::MakeWeight("paper", box);
+  design::DesignOptions o;
+  o.family = DesignFamily::kLae;
+  o.delay_steps = 18;
+  o.constraints.max_tracking_error = 0.3;
+  const auto one = design::DesignCompensator(servo, box, weight, 10.0, o);
+  o.extra_free = {FreeParameter::kBeta, FreeParameter::kGamma};
+  const auto three = design::DesignCompensator(servo, box, weight, 10.0, o);
+  REQUIRE(one.status == design::DesignStatus::kOk);
+  REQUIRE(three.status == design::DesignStatus::kOk);
+  CHECK(three.parameters.size() == 3);
+  CHECK(three.best.margin >= one.best.margin);
+  RequireDesignMeetsConstraints(three, o, servo);
+}
+
 TEST_CASE("An infeasible constraint is named, not broken") {
   const auto servo = OwnServo();
   const model::ParameterBox box(servo, 0.10);
