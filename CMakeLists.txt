@@ -53,7 +53,7 @@ function(rths_module name)
   target_link_libraries(rths_${name} PUBLIC ${M_DEPS})
 endfunction()
 
-foreach(module lti symbolic model compensation uncertainty stability simulation identification report cli)
+foreach(module lti symbolic model compensation uncertainty stability design simulation identification report cli)
   add_subdirectory(src/${module})
 endforeach()
 

@@ -22,6 +22,6 @@ function(rths_test module)
   endif()
 endfunction()
 
-foreach(module lti symbolic model compensation uncertainty stability simulation identification report cli reproduction)
+foreach(module lti symbolic model compensation uncertainty stability design simulation identification report cli reproduction)
   add_subdirectory(${module})
 endforeach()

@@ -1,4 +1,4 @@
-rths_module(report DEPS rths_stability rths_symbolic rths_compensation rths_simulation rths_identification)
+rths_module(report DEPS rths_stability rths_symbolic rths_compensation rths_design rths_simulation rths_identification)
 # gnuplot-iostream uses Boost.Filesystem for its temporary files (Boost >= 1.46).
 find_package(Boost REQUIRED COMPONENTS iostreams filesystem)
 # gnuplot-iostream, Boost.Iostreams, toml++ and GiNaC (for its version) stay behind the .cpp files.

@@ -15,6 +15,7 @@
 #include "report/figure.hpp"
 #include "report/reproduction.hpp"
 #include "report/study.hpp"
+#include "simulation/ground_motion.hpp"
 
 namespace rths::report::detail {
 
@@ -49,6 +50,12 @@ Section Identification(const AnalysisSpec& a, const Context& ctx);
 Section MinConservatism(const AnalysisSpec& a, const Context& ctx);  // analyses_conservatism.cpp
 Section LoopMargins(const AnalysisSpec& a, const Context& ctx);      // analyses_loop.cpp
 Section Reproduction(const AnalysisSpec& a, const Context& ctx, const ReproductionSummary& summary);
+/// The analysis' ground motion (ground_motion relative to the study file, scaled to pga, cut to
+/// duration_s with 10 s of zeros after it, at the study's rate). Throws std::invalid_argument
+/// naming the key when it is missing or the file does not exist.
+simulation::GroundMotion StudyExcitation(const AnalysisSpec& a, const Context& ctx);
+/// Issue 15: the best designs per compensator and natural frequency (analyses_design.cpp).
+Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx);
 
 /// The compensator named none|lae|ic|plc for a servo of the study, through
 /// compensation::CompensatorOptionsFor: the delay from the servo's delay_steps / delay_s /

@@ -8,6 +8,7 @@
 /// the report (kind, id, title, caption and the kind's own keys). LoadStudy rejects unknown keys
 /// and wrong types with the key's name, the file and the line.
 
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -45,6 +46,7 @@ enum class AnalysisKind {
   kMinConservatism, ///< conservatism of the paper, envelope and fitted weights against the exact margin, all three terms
   kReproduction,    ///< the reproduction table and the paper's contradictions
   kSoftware,        ///< the software versions used
+  kCompensatorDesign,  ///< compensators tuned for the largest certified margin under constraints (issue 15)
 };
 std::string to_string(AnalysisKind kind);
 /// Parses the `kind` key; throws std::invalid_argument listing the accepted kinds.
@@ -76,6 +78,11 @@ struct AnalysisSpec {
   double duration_s = 0.0;      ///< simulated duration [s]; 0 = the whole record
   std::vector<std::string> effects;  ///< actuator effects of the "true actuator" (identification, virtual_rths)
   std::string loop;             ///< name of a [[loop]] (kind loop_margins)
+  /// compensator_design's constraints (design::DesignConstraints; infinite = not imposed).
+  double max_pole_radius = std::numeric_limits<double>::infinity();
+  double max_hf_gain = std::numeric_limits<double>::infinity();
+  double max_tracking_error = std::numeric_limits<double>::infinity();
+  double tracking_band_hz = 20.0;
   int line = 0;                 ///< line of the table in the study file
 };
 

@@ -212,6 +212,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
       case AnalysisKind::kMinConservatism: s = detail::MinConservatism(a, ctx); break;
       case AnalysisKind::kLoopMargins: s = detail::LoopMargins(a, ctx); break;
       case AnalysisKind::kSoftware: s = SoftwareSection(a, options); break;
+      case AnalysisKind::kCompensatorDesign: s = detail::CompensatorDesignAnalysis(a, ctx); break;
       case AnalysisKind::kReproduction: {
         ReproductionOptions ro;
         ro.damping_ratio = study.damping_ratio;
