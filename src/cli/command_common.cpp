@@ -1,5 +1,6 @@
 #include "cli/command_common.hpp"
 #include "cli/commands.hpp"
+#include "model/loop_file.hpp"
 #include "report/atomic_file.hpp"
 
 #include <cerrno>
@@ -80,6 +81,23 @@ model::ServoModel ParseServo(const std::string& servo, const std::string& preset
   model::ServoModel m = model::ServoModel(a[0], a[1], a[2], a[3], "--servo");
   m.RequireStable("--servo");
   return m;
+}
+
+model::ServoModel ParseServoOrLoop(const std::string& servo, const std::string& preset, const std::string& loop, const std::string& command,
+                                   double* uncertainty, bool uncertainty_given) {
+  if (loop.empty()) return ParseServo(servo, preset);
+  if (!servo.empty() || !preset.empty())
+    throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
+  const model::LoopDescription l = model::ReadLoopFile(loop);
+  const auto four_pole = l.FourPoleServo();
+  if (!four_pole || l.is_mdof())
+    throw UsageError(fmt::format("--loop {}: `rths {}` takes loop files whose actuator is Eq. 1 without delay (a preset or coefficients) on "
+                                 "an SDOF structure; this one has {}{}{}; `rths margin --loop` analyses it",
+                                 loop, command, model::to_string(l.actuator.form) + " actuator",
+                                 l.actuator.delay_s > 0.0 ? fmt::format(", a {:g} s transport delay", l.actuator.delay_s) : "",
+                                 l.is_mdof() ? ", an MDOF structure" : ""));
+  if (uncertainty && !uncertainty_given) *uncertainty = l.relative_uncertainty;
+  return *four_pole;
 }
 
 void WriteFileAtomically(const std::string& path, const std::string& text) {

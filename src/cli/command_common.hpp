@@ -36,6 +36,13 @@ std::pair<double, double> ParseBand(const std::string& text, const std::string& 
 /// checked for stability.
 model::ServoModel ParseServo(const std::string& servo, const std::string& preset);
 
+/// The servo of `--loop FILE` for subcommands whose engine is the Eq. 1 model (weight,
+/// conservatism, design), else of the servo flags. A loop outside Eq. 1 (another actuator form, a
+/// transport delay, an MDOF structure) is refused naming `command`. The file's relative
+/// uncertainty replaces `*uncertainty` unless the flag was given.
+model::ServoModel ParseServoOrLoop(const std::string& servo, const std::string& preset, const std::string& loop, const std::string& command,
+                                   double* uncertainty, bool uncertainty_given);
+
 /// Writes text to `path` with report::WriteFileAtomically (a temporary file and a rename, so that
 /// a failure leaves no partial file); "-" writes to stdout.
 void WriteFileAtomically(const std::string& path, const std::string& text);

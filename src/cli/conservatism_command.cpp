@@ -25,11 +25,13 @@ struct ConservatismFlags {
   std::string compensator = "none", json;
   double uncertainty = 0.10, damping_ratio = 0.02, sample_rate_hz = 2000.0;
   int delay_steps = kNotGiven;
+  std::string loop;                 // --loop FILE (an Eq. 1 actuator)
+  bool uncertainty_given = false;   // --uncertainty overrides the loop file's
 };
 
 /// The actuator under study: its nominal model and the parameter box around it, with what the
-/// JSON's `inputs` should say about where they came from. Every input route (the servo flags now,
-/// a loop file later) ends here, so that the rest of the command sees one model and one box.
+/// JSON's `inputs` should say about where they came from. Every input route (the servo flags or
+/// a loop file) ends here, so that the rest of the command sees one model and one box.
 struct Actuator {
   model::ServoModel servo;
   model::ParameterBox box;
@@ -37,13 +39,15 @@ struct Actuator {
 };
 
 Actuator ResolveActuator(const ConservatismFlags& f) {
-  if (!(f.uncertainty > 0.0 && f.uncertainty < 1.0))
-    throw UsageError(fmt::format("--uncertainty = {:g}: must be in (0, 1)", f.uncertainty));
-  model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
-  model::ParameterBox box(servo, f.uncertainty);
+  double uncertainty = f.uncertainty;
+  model::ServoModel servo = ParseServoOrLoop(f.servo, f.servo_preset, f.loop, "conservatism", &uncertainty, f.uncertainty_given);
+  if (!(uncertainty > 0.0 && uncertainty < 1.0))
+    throw UsageError(fmt::format("--uncertainty = {:g}: must be in (0, 1)", uncertainty));
+  model::ParameterBox box(servo, uncertainty);
   nlohmann::json inputs = {{"servo", {{"a3", servo.a3()}, {"a2", servo.a2()}, {"a1", servo.a1()}, {"a0", servo.a0()}}},
                            {"servo_preset", f.servo_preset},
-                           {"uncertainty", f.uncertainty}};
+                           {"loop", f.loop},
+                           {"uncertainty", uncertainty}};
   return {servo, box, inputs};
 }
 
@@ -221,6 +225,7 @@ Command ConservatismCommand() {
                             "and the minimum-conservatism margin");
             auto f = std::make_shared<ConservatismFlags>();
             app.add_option("--servo", f->servo, "Eq. 1 coefficients a3,a2,a1,a0");
+            app.add_option("--loop", f->loop, "loop file (TOML) whose actuator is Eq. 1 without delay (its uncertainty.relative is the box)");
             app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
             app.add_option("--uncertainty", f->uncertainty, "relative half-width of the parameter box");
             app.add_option("--term", f->term, "stiffness | mass | damping | all");
@@ -235,7 +240,10 @@ Command ConservatismCommand() {
             app.add_option("--delay-steps", f->delay_steps, "compensator delay in samples (default 24)");
             app.add_option("--sample-rate", f->sample_rate_hz, "controller sample rate [Hz]");
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
-            return [f] { RunConservatism(*f); };
+            return [f, &app] {
+              f->uncertainty_given = app.count("--uncertainty") > 0;
+              RunConservatism(*f);
+            };
           }};
 }
 

@@ -24,6 +24,8 @@ struct DesignFlags {
   double uncertainty = 0.10, damping_ratio = 0.02, sample_rate_hz = 2000.0;
   double max_pole_radius = kNotGiven, max_hf_gain = kNotGiven, max_tracking_error = kNotGiven, tracking_band_hz = 20.0;
   int delay_steps = 24;
+  std::string loop;                 // --loop FILE (an Eq. 1 actuator)
+  bool uncertainty_given = false;   // --uncertainty overrides the loop file's
 };
 
 // The command-line flag of a constraint named by the library.
@@ -72,8 +74,8 @@ nlohmann::json DesignToJson(const design::DesignSummary& s, const design::Design
 
 double Bound(double value, double none) { return std::isnan(value) ? none : value; }
 
-void RunDesign(const DesignFlags& f) {
-  const model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
+void RunDesign(DesignFlags f) {
+  const model::ServoModel servo = ParseServoOrLoop(f.servo, f.servo_preset, f.loop, "design", &f.uncertainty, f.uncertainty_given);
   design::DesignOptions o;
   if (f.compensator.empty()) throw UsageError("--compensator: required, one of lae, ic, plc, custom-family");
   try {
@@ -178,6 +180,7 @@ Command DesignCommand() {
             app.description("Compensator design: free parameters tuned for the largest certified margin under constraints");
             auto f = std::make_shared<DesignFlags>();
             app.add_option("--servo", f->servo, "Eq. 1 coefficients a3,a2,a1,a0");
+            app.add_option("--loop", f->loop, "loop file (TOML) whose actuator is Eq. 1 without delay (its uncertainty.relative is the box)");
             app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
             app.add_option("--compensator", f->compensator, "lae | ic | plc | custom-family");
             app.add_option("--fn", f->fn, "natural frequencies [Hz]: 5,10,15 or START:STOP:COUNT");
@@ -194,7 +197,10 @@ Command DesignCommand() {
             app.add_option("--free", f->free, "extra free parameters: beta,gamma (lae) | alpha (plc)");
             app.add_option("--sample-rate", f->sample_rate_hz, "controller sample rate [Hz]");
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
-            return [f] { RunDesign(*f); };
+            return [f, &app] {
+              f->uncertainty_given = app.count("--uncertainty") > 0;
+              RunDesign(*f);
+            };
           }};
 }
 

@@ -19,6 +19,8 @@ struct WeightFlags {
   int order = 2;
   double uncertainty = 0.10;
   int max_iterations = 300;
+  std::string loop;                 // --loop FILE (an Eq. 1 actuator)
+  bool uncertainty_given = false;   // --uncertainty overrides the loop file's
 };
 
 nlohmann::json FiguresJson(const std::vector<double>& num, const std::vector<double>& den,
@@ -31,8 +33,8 @@ nlohmann::json FiguresJson(const std::vector<double>& num, const std::vector<dou
           {"band_hz", {band_lo, band_hi}}};
 }
 
-void RunWeight(const WeightFlags& f) {
-  const model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
+void RunWeight(WeightFlags f) {
+  const model::ServoModel servo = ParseServoOrLoop(f.servo, f.servo_preset, f.loop, "weight", &f.uncertainty, f.uncertainty_given);
   if (f.order < 1 || f.order > 4) throw UsageError(fmt::format("--order = {}: must be 1, 2, 3 or 4", f.order));
   if (!(f.uncertainty > 0.0 && f.uncertainty < 1.0))
     throw UsageError(fmt::format("--uncertainty = {:g}: must be in (0, 1)", f.uncertainty));
@@ -104,6 +106,7 @@ Command WeightCommand() {
             app.description("Rational weight of order N fitted by Ipopt to the vertex envelope (Eq. 13), certified, vs Eq. 14");
             auto f = std::make_shared<WeightFlags>();
             app.add_option("--servo", f->servo, "Eq. 1 coefficients a3,a2,a1,a0");
+            app.add_option("--loop", f->loop, "loop file (TOML) whose actuator is Eq. 1 without delay (its uncertainty.relative is the box)");
             app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
             app.add_option("--order", f->order, "order of the fitted weight, 1..4");
             app.add_option("--uncertainty", f->uncertainty, "relative half-width of the parameter box");
@@ -111,7 +114,10 @@ Command WeightCommand() {
             app.add_option("--weight-pole-rule", f->pole_rule, "paper weight: least-damped-pair (Eq. 15) | smallest-real-part");
             app.add_option("--max-iterations", f->max_iterations, "Ipopt iteration limit per solve");
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
-            return [f] { RunWeight(*f); };
+            return [f, &app] {
+              f->uncertainty_given = app.count("--uncertainty") > 0;
+              RunWeight(*f);
+            };
           }};
 }
 

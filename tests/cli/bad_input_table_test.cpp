@@ -111,6 +111,10 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"margin --loop " + d + "loop_ok.toml --servo-preset tang2018", "--loop"},
       {"margin --loop " + d + "loop_ok.toml --weight fitted:2", "fitted"},
       {"margin --loop " + d + "loop_ok.toml --sampled-data", "--sampled-data"},
+      {"weight --loop " + d + "loop_ok.toml", "without delay"},
+      {"conservatism --loop " + d + "loop_ok.toml --fn 5", "without delay"},
+      {"design --loop " + d + "loop_ok.toml --fn 5 --compensator ic", "without delay"},
+      {"weight --loop " + d + "loop_improper.toml", "improper"},
       // compensator
       {"compensator --kind lae --delay-steps 0", "--delay-steps"},
       {"compensator --kind lae --delay-steps x", "--delay-steps"},
