@@ -2,6 +2,7 @@
 
 #include <array>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -211,6 +212,19 @@ FigureFiles WriteFigure(const FigureSpec& spec, const std::string& dir, const st
     if (!f.empty()) fs::remove(root / f);
   const fs::path log = root / (stem + ".gnuplot.log");
   {
+    // A gnuplot that exits early (missing, or failing on the script) closes the pipe: writing to
+    // it must fail as an error on the stream, not kill the process with SIGPIPE. The files it did
+    // not write are reported below.
+    struct IgnoreSigpipe {
+      struct sigaction old {};
+      IgnoreSigpipe() {
+        struct sigaction ignore {};
+        ignore.sa_handler = SIG_IGN;
+        sigemptyset(&ignore.sa_mask);
+        sigaction(SIGPIPE, &ignore, &old);
+      }
+      ~IgnoreSigpipe() { sigaction(SIGPIPE, &old, nullptr); }
+    } ignore_sigpipe;
     Gnuplot gp(options.gnuplot + " 2> " + Quote(log.string()));
     gp << "cd " << Quote(root.string()) << "\n";
     gp << "load " << Quote(files.script) << "\n";
