@@ -356,3 +356,43 @@ max_tracking_error = 0.5
   const std::string t((std::istreambuf_iterator<char>(tex)), std::istreambuf_iterator<char>());
   CHECK(t.find("Best design of each compensator") != std::string::npos);
 }
+
+TEST_CASE("A loop_margins analysis of an MDOF loop writes its table, Nyquist plot and delay figure") {
+  fs::path out;
+  const StudySummary s = RunInlineWithoutLatex(R"(
+[study]
+title = "two-storey loop"
+[[loop]]
+name = "two"
+[loop.actuator]
+numerator = [3.0e7]
+denominator = [1, 480, 1.1e5, 3.0e7]
+delay_s = 0.001
+[loop.structure]
+mass = [[1000, 0], [0, 1000]]
+damping = [[2000, -500], [-500, 1000]]
+stiffness = [[2.6e6, -1.2e6], [-1.2e6, 1.2e6]]
+interface_dof = 1
+[loop.specimen]
+impedance = "2.0e5"
+[[analysis]]
+kind = "loop_margins"
+id = "two"
+loop = "two"
+compensators = ["none", "ic"]
+)",
+                                               "loop_margins", &out);
+  REQUIRE(s.analyses.size() == 1);
+  CHECK_THAT(s.analyses[0].note, Catch::StartsWith("MDOF 2 DOF"));
+  for (const char* stem : {"two_nyquist", "two_delay"})
+    for (const char* ext : {".csv", ".png", ".tex"}) CHECK(fs::exists(out / "figures" / (std::string(stem) + ext)));
+  const std::string t = ReadText(out / "report.tex");
+  CHECK(t.find("specimen scale margin") != std::string::npos);
+  // The delay figure's first row (no extra delay) is the specimen scale margin of the table.
+  std::ifstream csv(out / "figures" / "two_delay.csv");
+  std::string header, first;
+  std::getline(csv, header);
+  std::getline(csv, first);
+  CHECK_THAT(header, Catch::Contains("none_specimen_scale_margin") && Catch::Contains("ic_specimen_scale_margin"));
+  fs::remove_all(out);
+}

@@ -152,3 +152,24 @@ TEST_CASE("A compensator_design analysis reads its constraints and rejects bad o
                      "fn_hz = [1]\nmax_hf_gain = 10\n"),
              Catch::Contains("max_hf_gain"));
 }
+
+TEST_CASE("A [[loop]] table is read inline or from a file, and loop_margins names it") {
+  const std::string inline_loop =
+      "[[loop]]\nname = \"lab\"\n[loop.actuator]\npreset = \"experimental\"\ndelay_s = 0.002\n[loop.structure]\ndamping_ratio = 0.03\n";
+  const std::string analysis = "[[analysis]]\nkind = \"loop_margins\"\nid = \"m\"\nloop = \"lab\"\nfn_hz = [1, 5]\n";
+  const Study s = ParseStudy(inline_loop + analysis, "lab.toml");
+  REQUIRE(s.loops.size() == 1);
+  CHECK(s.loops[0].description.actuator.delay_s == 0.002);
+  CHECK(*s.loops[0].description.damping_ratio == 0.03);
+  CHECK(s.analyses[0].loop == "lab");
+  // A loop file relative to the study's folder.
+  const Study f = ParseStudy("[[loop]]\nname = \"bench\"\nfile = \"loops/benchmark_case1.toml\"\n"
+                             "[[analysis]]\nkind = \"loop_margins\"\nid = \"b\"\nloop = \"bench\"\n",
+                             "benchmark.toml", std::string(RTHS_SOURCE_DIR) + "/studies");
+  REQUIRE(f.loops[0].description.is_mdof());
+  CHECK(f.loops[0].description.mdof->dofs() == 3);
+  // Errors name the key and the file.
+  CHECK_THAT(ErrorOf(inline_loop + "[[analysis]]\nkind = \"loop_margins\"\nid = \"m\"\nloop = \"nope\"\n"), Catch::Contains("nope"));
+  CHECK_THAT(ErrorOf("[[loop]]\nname = \"x\"\n[loop.actuator]\nexpression = \"1/(s+k)\"\n" + analysis), Catch::Contains("lab.toml") && Catch::Contains("actuator.expression"));
+  CHECK_THAT(ErrorOf("[[loop]]\nname = \"x\"\nfile = \"a.toml\"\n[loop.actuator]\npreset = \"tang2018\"\n" + analysis), Catch::Contains("inline"));
+}
