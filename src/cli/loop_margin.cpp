@@ -74,10 +74,12 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
           {"delay_s", estimate->delay_s}, {"delay_steps", estimate->delay_steps}, {"steps_exact", estimate->steps_exact}, {"rule", estimate->rule}};
   }
   std::string text;
-  if (compensated)
-    text += fmt::format("compensator {}: {} = {:.4g} ms{}\n", cname,
-                        compensator.kind() == compensation::CompensatorKind::kCustom ? "custom C(z), delay not used" : "delay",
-                        1e3 * compensator.options().DelayS(), estimate ? " (estimated from the actuator)" : "");
+  if (compensator.kind() == compensation::CompensatorKind::kCustom)
+    text += fmt::format("compensator custom: C(z) of the loop file, Tustin equivalent agrees within 1 dB / 5 deg below {:.1f} Hz\n",
+                        compensator.agreement_limit_hz());
+  else if (compensated)
+    text += fmt::format("compensator {}: delay = {:.4g} ms{}\n", cname, 1e3 * compensator.options().DelayS(),
+                        estimate ? " (estimated from the actuator)" : "");
   stability::LoopMarginOptions options;
   options.compute_parametric = request.parametric;
   options.damping_ratio = request.damping_ratio;

@@ -277,7 +277,8 @@ RobustMargin ComputeRobustScaleMargin(const DelayedAffineLoop& loop, const uncer
     if (nominal.limited) best_w = nominal.crossing_frequency_hz * kTwoPi;
   }
   m.ratio = std::min(options.scale_max, best);
-  m.critical_frequency_hz = best_w / kTwoPi;
+  // Nothing limits the margin below scale_max: no critical frequency to report.
+  m.critical_frequency_hz = best < options.scale_max ? best_w / kTwoPi : kNaN;
   return m;
 }
 
