@@ -33,11 +33,11 @@ int main() {
   model::LoopDescription loop = model::ReadLoopFile(path);
   // A custom C(z): the phase-lead compensator's coefficients at 4096 Hz, given as plain numbers.
   loop.compensator.kind = "plc";
-  const auto plc = compensation::MakeLoopCompensator(loop);
+  const auto plc = compensation::MakeLoopCompensator(loop).compensator;
   loop.compensator.kind = "custom";
   loop.compensator.numerator_z = plc.discrete().num().Descending();
   loop.compensator.denominator_z = plc.discrete().den().Descending();
-  const auto custom = compensation::MakeLoopCompensator(loop);
+  const auto custom = compensation::MakeLoopCompensator(loop).compensator;
   stability::LoopMarginOptions options;
   options.compute_parametric = false;
   stability::MdofLoopSummary last;

@@ -59,9 +59,10 @@ nlohmann::json LoopJson(const model::LoopDescription& loop) {
 }  // namespace
 
 void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& request) {
-  std::optional<compensation::DelayEstimate> estimate;
-  const compensation::Compensator compensator = compensation::MakeLoopCompensator(loop, &estimate);
-  const bool compensated = compensator.kind() != compensation::CompensatorKind::kNone;
+  const compensation::LoopCompensator built = compensation::MakeLoopCompensator(loop);
+  const compensation::Compensator& compensator = built.compensator;
+  const std::optional<compensation::DelayEstimate>& estimate = built.choice.estimate;
+  const bool compensated = built.compensated();
   const std::optional<lti::TransferFunction> continuous =
       compensated ? std::optional<lti::TransferFunction>(compensator.continuous()) : std::nullopt;
   const std::string cname = compensation::to_string(compensator.kind());
@@ -72,14 +73,14 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     if (estimate)
       out["compensator"]["delay_estimate"] = {
           {"delay_s", estimate->delay_s}, {"delay_steps", estimate->delay_steps}, {"steps_exact", estimate->steps_exact}, {"rule", estimate->rule}};
+    out["compensator"]["delay_source"] = compensation::to_string(built.choice.source);
   }
   std::string text;
   if (compensator.kind() == compensation::CompensatorKind::kCustom)
     text += fmt::format("compensator custom: C(z) of the loop file, Tustin equivalent agrees within 1 dB / 5 deg below {:.1f} Hz\n",
                         compensator.agreement_limit_hz());
   else if (compensated)
-    text += fmt::format("compensator {}: delay = {:.4g} ms{}\n", cname, 1e3 * compensator.options().DelayS(),
-                        estimate ? " (estimated from the actuator)" : "");
+    text += fmt::format("compensator {}\n", built.choice.Describe());
   stability::LoopMarginOptions options;
   options.compute_parametric = request.parametric;
   options.damping_ratio = request.damping_ratio;

@@ -1,6 +1,7 @@
 #include "compensation/compensator_settings.hpp"
 
 #include <cmath>
+#include <functional>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -42,7 +43,10 @@ void CompensatorSettings::Validate() const {
 
 namespace {
 
-CompensatorChoice Resolve(const model::ServoModel* servo, const CompensatorSettings& settings) {
+// `estimate` is null when there is no actuator to estimate the delay of.
+using Estimator = std::function<DelayEstimate(const DelayEstimateOptions&)>;
+
+CompensatorChoice Resolve(const Estimator& estimate, const CompensatorSettings& settings) {
   settings.Validate();
   CompensatorChoice c;
   CompensatorOptions& o = c.options;
@@ -64,11 +68,11 @@ CompensatorChoice Resolve(const model::ServoModel* servo, const CompensatorSetti
     o.delay_s = *settings.delay_s;
     c.source = DelaySource::kSeconds;
   } else {
-    if (servo == nullptr)
+    if (!estimate)
       throw std::invalid_argument("compensator delay: not given, and its default, the estimated delay of the actuator, needs a servo model");
     DelayEstimateOptions d = settings.estimate;
     d.sample_rate_hz = settings.sample_rate_hz;
-    c.estimate = EstimateDelay(*servo, d);
+    c.estimate = estimate(d);
     o.delay_steps = c.estimate->delay_steps;
     if (settings.estimate_exact) o.delay_s = c.estimate->delay_s;
     c.source = settings.estimate_exact ? DelaySource::kEstimatedExact : DelaySource::kEstimated;
@@ -80,7 +84,11 @@ CompensatorChoice Resolve(const model::ServoModel* servo, const CompensatorSetti
 }  // namespace
 
 CompensatorChoice CompensatorOptionsFor(const model::ServoModel& servo, const CompensatorSettings& settings) {
-  return Resolve(&servo, settings);
+  return Resolve([&](const DelayEstimateOptions& d) { return EstimateDelay(servo, d); }, settings);
+}
+
+CompensatorChoice CompensatorOptionsFor(const lti::TransferFunction& actuator, double transport_delay_s, const CompensatorSettings& settings) {
+  return Resolve([&](const DelayEstimateOptions& d) { return EstimateDelay(actuator, transport_delay_s, d); }, settings);
 }
 
 CompensatorChoice CompensatorOptionsFor(const CompensatorSettings& settings) { return Resolve(nullptr, settings); }

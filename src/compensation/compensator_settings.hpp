@@ -59,6 +59,8 @@ struct CompensatorChoice {
 /// Resolves a user's settings for this servo: the delay as given, else its estimate (see
 /// CompensatorSettings). Validates the settings and the resulting options.
 CompensatorChoice CompensatorOptionsFor(const model::ServoModel& servo, const CompensatorSettings& settings);
+/// The same for any actuator G(s) e^{-s tau} (a loop file's): its estimated delay, transport delay included.
+CompensatorChoice CompensatorOptionsFor(const lti::TransferFunction& actuator, double transport_delay_s, const CompensatorSettings& settings);
 /// The same without a servo: the delay must be given (steps or seconds), or the kind needs none;
 /// otherwise throws std::invalid_argument saying that the estimate needs a servo model.
 CompensatorChoice CompensatorOptionsFor(const CompensatorSettings& settings);

@@ -4,40 +4,32 @@
 
 namespace rths::compensation {
 
-CompensatorOptions LoopCompensatorOptions(const model::LoopDescription& loop, std::optional<DelayEstimate>* estimate) {
+CompensatorSettings LoopCompensatorSettings(const model::LoopDescription& loop) {
   const model::CompensatorDescription& d = loop.compensator;
-  CompensatorOptions o;
+  CompensatorSettings s;
   try {
-    o.kind = ParseCompensatorKind(d.kind);
+    s.kind = ParseCompensatorKind(d.kind);
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(loop.source + ": compensator.kind: " + e.what());
   }
-  o.sample_rate_hz = d.sample_rate_hz;
-  if (d.beta) o.beta = *d.beta;
-  if (d.gamma) o.gamma = *d.gamma;
-  if (d.w1) o.w1 = *d.w1;
-  if (d.w2) o.w2 = *d.w2;
-  o.numerator_z = d.numerator_z;
-  o.denominator_z = d.denominator_z;
-  const bool needs_delay = o.kind == CompensatorKind::kLae || o.kind == CompensatorKind::kIc || o.kind == CompensatorKind::kPlc;
-  if (d.delay_steps) {
-    o.delay_steps = *d.delay_steps;
-  } else if (d.delay_s) {
-    o.delay_s = *d.delay_s;
-  } else if (needs_delay) {
-    DelayEstimateOptions eo;
-    eo.sample_rate_hz = d.sample_rate_hz;
-    const DelayEstimate e = EstimateDelay(loop.ActuatorAt(), loop.actuator.delay_s, eo);
-    o.delay_s = e.delay_s;
-    if (estimate) *estimate = e;
-  }
-  return o;
+  s.sample_rate_hz = d.sample_rate_hz;
+  s.beta = d.beta.value_or(s.beta);
+  s.gamma = d.gamma.value_or(s.gamma);
+  s.w1 = d.w1.value_or(s.w1);
+  s.w2 = d.w2.value_or(s.w2);
+  s.numerator_z = d.numerator_z;
+  s.denominator_z = d.denominator_z;
+  s.delay_steps = d.delay_steps;
+  s.delay_s = d.delay_s;
+  s.estimate_exact = d.delay_auto;
+  return s;
 }
 
-Compensator MakeLoopCompensator(const model::LoopDescription& loop, std::optional<DelayEstimate>* estimate) {
-  const CompensatorOptions o = LoopCompensatorOptions(loop, estimate);
+LoopCompensator MakeLoopCompensator(const model::LoopDescription& loop) {
   try {
-    return MakeCompensator(o);
+    LoopCompensator c{CompensatorOptionsFor(loop.ActuatorAt(), loop.actuator.delay_s, LoopCompensatorSettings(loop)), {}};
+    c.compensator = MakeCompensator(c.choice.options);
+    return c;
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(loop.source + ": [compensator]: " + e.what());
   }

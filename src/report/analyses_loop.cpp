@@ -33,16 +33,13 @@ struct Built {
 Built BuildCompensator(const model::LoopDescription& loop, const std::string& name) {
   model::LoopDescription l = loop;
   l.compensator.kind = name;
-  std::optional<compensation::DelayEstimate> estimate;
-  const auto c = compensation::MakeLoopCompensator(l, &estimate);
+  const auto c = compensation::MakeLoopCompensator(l);
   Built b;
   b.name = name;
-  if (c.kind() != compensation::CompensatorKind::kNone) b.continuous = c.continuous();
-  if (c.kind() == compensation::CompensatorKind::kNone) b.design = "none";
-  else if (c.kind() == compensation::CompensatorKind::kCustom) b.design = "custom C(z)";
-  else
-    b.design = fmt::format("{}, {:.4g} ms at {:g} Hz{}", CompensatorLabel(name), 1e3 * c.options().DelayS(), c.options().sample_rate_hz,
-                           estimate ? ", estimated from the actuator" : "");
+  if (c.compensated()) b.continuous = c.compensator.continuous();
+  b.design = c.choice.Describe() + (c.compensated() && c.choice.source != compensation::DelaySource::kNone
+                                        ? fmt::format(" at {:g} Hz", c.choice.options.sample_rate_hz)
+                                        : std::string());
   return b;
 }
 
