@@ -192,6 +192,13 @@ ScaleMargin ComputeScaleMargin(const DelayedAffineLoop& loop, const ScaleMarginO
       best_w = w;
     }
   };
+  auto bisect = [&](double lo, double hi, bool lo_negative) {
+    for (int it = 0; it < 200 && hi - lo > 1e-15 * hi; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      ((ratio(mid).imag() < 0.0) == lo_negative ? lo : hi) = mid;
+    }
+    return 0.5 * (lo + hi);
+  };
   // s = 0: chi(0) = A(0) + lambda B(0).
   {
     const double b0 = loop.b_free[0] + loop.b_delayed[0];
@@ -205,14 +212,39 @@ ScaleMargin ComputeScaleMargin(const DelayedAffineLoop& loop, const ScaleMarginO
     }
     if ((i0 < 0.0) == (i1 < 0.0)) continue;
     if (r_pts[i].real() <= 0.0 && r_pts[i + 1].real() <= 0.0) continue;  // through the negative axis: lambda < 0
-    double lo = w_pts[i], hi = w_pts[i + 1];
-    const bool lo_negative = i0 < 0.0;
-    for (int it = 0; it < 200 && hi - lo > 1e-15 * hi; ++it) {
-      const double mid = 0.5 * (lo + hi);
-      ((ratio(mid).imag() < 0.0) == lo_negative ? lo : hi) = mid;
-    }
-    const double w = 0.5 * (lo + hi);
+    const double w = bisect(w_pts[i], w_pts[i + 1], i0 < 0.0);
     consider(ratio(w).real(), w);
+  }
+  // Two crossings between neighbouring samples (arg(-A/B) dipping through 0 and back) leave no
+  // sign change: where |Im(-A/B)| / |-A/B| has a small local minimum on the positive side, search
+  // the minimum between the neighbours and, if the sign flips there, bisect both crossings.
+  auto relative_imag = [&](double w) {
+    const std::complex<double> r = ratio(w);
+    return std::abs(r.imag()) / std::abs(r);
+  };
+  for (std::size_t i = 1; i + 1 < w_pts.size(); ++i) {
+    const double v = std::abs(r_pts[i].imag()) / std::abs(r_pts[i]);
+    if (!(r_pts[i].real() > 0.0 && v < 0.3)) continue;
+    if (!(v <= std::abs(r_pts[i - 1].imag()) / std::abs(r_pts[i - 1]) && v <= std::abs(r_pts[i + 1].imag()) / std::abs(r_pts[i + 1]))) continue;
+    if ((r_pts[i - 1].imag() < 0.0) != (r_pts[i].imag() < 0.0) || (r_pts[i].imag() < 0.0) != (r_pts[i + 1].imag() < 0.0)) continue;
+    // Golden-section search of the minimum of |Im r| / |r| on [w_{i-1}, w_{i+1}].
+    double a = w_pts[i - 1], b = w_pts[i + 1];
+    const double g = 0.3819660112501051;
+    double x1 = a + g * (b - a), x2 = b - g * (b - a), f1 = relative_imag(x1), f2 = relative_imag(x2);
+    for (int it = 0; it < 100 && b - a > 1e-14 * b; ++it) {
+      if (f1 <= f2) {
+        b = x2; x2 = x1; f2 = f1; x1 = a + g * (b - a); f1 = relative_imag(x1);
+      } else {
+        a = x1; x1 = x2; f1 = f2; x2 = b - g * (b - a); f2 = relative_imag(x2);
+      }
+    }
+    const double w_min = f1 <= f2 ? x1 : x2;
+    const bool side_negative = r_pts[i].imag() < 0.0;
+    if ((ratio(w_min).imag() < 0.0) == side_negative) continue;
+    const double w1 = bisect(w_pts[i - 1], w_min, side_negative);
+    const double w2 = bisect(w_min, w_pts[i + 1], !side_negative);
+    consider(ratio(w1).real(), w1);
+    consider(ratio(w2).real(), w2);
   }
   if (std::isfinite(best)) {
     m.scale = best;
