@@ -15,12 +15,12 @@ namespace rths::cli {
 namespace {
 
 struct IdentifyFlags {
-  std::string data, model = "four-pole", report, json = "-", term = "stiffness", weight = "paper";
+  std::string data, model = "four-pole", report, json, term = "stiffness", weight = "paper", intersample = "zoh";
   std::string time_column = "time", command_column = "command", measured_column = "measured";
   int fft_length = 0;
   double band_min_hz = std::nan(""), band_max_hz = std::nan("");
   double fn_hz = 5.0, damping_ratio = 0.02, uncertainty = 0.10, false_alarm = 1e-6;
-  bool no_backlash = false;
+  bool no_backlash = false, no_friction = false;
 };
 
 nlohmann::json Finite(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
@@ -30,7 +30,10 @@ nlohmann::json ErrorsJson(const identification::ModelErrors& e) {
 }
 
 nlohmann::json MarginsJson(const identification::LoopMargins& m) {
-  nlohmann::json j = {{"nominal", m.nominal.ratio},
+  if (!m.computed) return {{"computed", false}, {"model", m.model}, {"note", m.note}, {"nominal", nullptr}, {"robust", nullptr}};
+  nlohmann::json j = {{"computed", true},
+                      {"model", m.model},
+                      {"nominal", m.nominal.ratio},
                       {"nominal_crossing_hz", Finite(m.nominal.crossing_frequency_hz)},
                       {"nominal_status", stability::to_string(m.nominal.status)},
                       {"robust", m.robust.ratio},
@@ -38,6 +41,21 @@ nlohmann::json MarginsJson(const identification::LoopMargins& m) {
                       {"robust_status", stability::to_string(m.robust.status)},
                       {"weight", m.robust.weight}};
   if (m.pade_order > 0) j["pade_order"] = m.pade_order;
+  if (!m.note.empty()) j["note"] = m.note;
+  return j;
+}
+
+nlohmann::json EffectJson(const identification::IdentifiedEffect& e) {
+  nlohmann::json params = nlohmann::json::object(), sd = nlohmann::json::object(), ci = nlohmann::json::object();
+  for (const auto& [name, value] : e.params) {
+    params[name] = value;
+    sd[name] = Finite(e.std.count(name) ? e.std.at(name) : std::nan(""));
+    const auto [lo, hi] = e.Confidence95(name);
+    ci[name] = {Finite(lo), Finite(hi)};  // an open end (a lag pole that is not identified) is null
+  }
+  nlohmann::json j = {{"effect", identification::to_string(e.kind)}, {"params", params}, {"std", sd},
+                      {"confidence_95", ci}, {"identified", e.identified}};
+  if (!e.note.empty()) j["note"] = e.note;
   return j;
 }
 
@@ -70,6 +88,43 @@ std::string CorrelationCsv(const identification::TimeResiduals& before, const id
   return s;
 }
 
+std::string MarginText(double v, bool computed) { return computed ? fmt::format("{:.4f}", v) : "-"; }
+
+// The human-readable summary printed without --json.
+std::string Table(const identification::IdentificationSummary& s, const identification::IdentifyOptions& o) {
+  const auto& d = s.diagnosis;
+  std::string t = fmt::format("identify ({} intersample, {} bins {:.3g}-{:.3g} Hz, {:.3f} s): diagnosis {}{}\n",
+                              identification::to_string(o.fit.intersample), s.band.size(), s.band.min_hz, s.band.max_hz,
+                              s.seconds, d.Name(), d.explained ? "" : " (no combination of candidates explains the record)");
+  for (const auto& e : d.effects) {
+    t += fmt::format("  {:<16}", identification::to_string(e.effect.kind));
+    for (const auto& [name, value] : e.effect.params) {
+      const auto [lo, hi] = e.effect.Confidence95(name);
+      t += fmt::format(" {} = {:.5g} [{:.5g}, {:.5g}]", name, value, lo, hi);
+    }
+    if (!e.effect.identified) t += " (not identified)";
+    if (!e.ambiguous_with.empty()) {
+      std::string alt;
+      for (const auto& a : e.ambiguous_with) alt += (alt.empty() ? "" : ", ") + a;
+      t += " (as good: " + alt + ")";
+    }
+    t += "\n";
+  }
+  t += fmt::format("  {:<28} {:>12} {:>12}\n", "", "before", "after");
+  t += fmt::format("  {:<28} {:>12.4f} {:>12.4f}\n", "FRF residual RMS [dB]", s.before.frf_rms_db, s.after.frf_rms_db);
+  t += fmt::format("  {:<28} {:>12.4f} {:>12.4f}\n", "FRF residual RMS [deg]", s.before.frf_rms_deg, s.after.frf_rms_deg);
+  t += fmt::format("  {:<28} {:>12.4f} {:>12.4f}\n", "time-domain NRMSE", s.before.time_nrmse, s.after.time_nrmse);
+  t += fmt::format("  {:<28} {:>12} {:>12}\n", fmt::format("nominal margin ({:g} Hz)", o.loop.fn_hz),
+                   MarginText(s.margins_before.nominal.ratio, s.margins_before.computed),
+                   MarginText(s.margins_after.nominal.ratio, s.margins_after.computed));
+  t += fmt::format("  {:<28} {:>12} {:>12}\n", "robust margin (" + o.loop.weight + ")",
+                   MarginText(s.margins_before.robust.ratio, s.margins_before.computed),
+                   MarginText(s.margins_after.robust.ratio, s.margins_after.computed));
+  if (!s.margins_after.note.empty()) t += "  margins after: " + s.margins_after.note + "\n";
+  for (const auto& w : s.warnings) t += "  warning: " + w + "\n";
+  return t;
+}
+
 void RunIdentify(const IdentifyFlags& f) {
   if (f.data.empty()) throw UsageError("--data FILE.csv is required");
   if (f.model != "four-pole") throw UsageError("--model = '" + f.model + "': must be four-pole");
@@ -83,10 +138,16 @@ void RunIdentify(const IdentifyFlags& f) {
   o.fit.band_max_hz = f.band_max_hz;
   o.diagnosis.false_alarm = f.false_alarm;
   o.diagnosis.include_backlash = !f.no_backlash;
+  o.diagnosis.include_friction = !f.no_friction;
   o.loop.fn_hz = f.fn_hz;
   o.loop.damping_ratio = f.damping_ratio;
   o.loop.weight = f.weight;
   o.loop.box_half_width = f.uncertainty;
+  try {
+    o.fit.intersample = identification::ParseInterSample(f.intersample);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--intersample: ") + e.what());
+  }
   try {
     o.loop.term = model::ParseSpecimenTerm(f.term);
     o.Validate();
@@ -102,16 +163,17 @@ void RunIdentify(const IdentifyFlags& f) {
     }
   }();
   const auto& d = s.diagnosis;
-  nlohmann::json params = nlohmann::json::object(), ci = nlohmann::json::object(), sd = nlohmann::json::object();
-  for (const auto& [name, value] : d.effect.params) {
-    params[name] = value;
-    const double e = d.effect_std.count(name) ? d.effect_std.at(name) : std::nan("");
-    sd[name] = Finite(e);
-    ci[name] = {Finite(value - 1.959964 * e), Finite(value + 1.959964 * e)};
+  nlohmann::json effects = nlohmann::json::array();
+  for (const auto& e : d.effects) {
+    nlohmann::json j = EffectJson(e.effect);
+    j["evidence"] = e.evidence;
+    j["ambiguous_with"] = e.ambiguous_with;
+    effects.push_back(j);
   }
   nlohmann::json candidates = nlohmann::json::array();
   for (const auto& c : d.candidates)
-    candidates.push_back({{"effect", model::to_string(c.kind)},
+    candidates.push_back({{"effect", identification::to_string(c.kind)},
+                          {"round", c.round + 1},
                           {"fitted", c.physical ? c.effect.ToString() : std::string("not physical")},
                           {"domain", c.domain},
                           {"statistic", c.statistic},
@@ -119,6 +181,8 @@ void RunIdentify(const IdentifyFlags& f) {
                           {"significant", c.significant}});
   nlohmann::json out;
   out["model"] = ServoJson(s.plain.servo, s.plain.coefficient_std, "four-pole");
+  out["model"]["status"] = identification::to_string(s.plain.status);
+  out["intersample"] = identification::to_string(o.fit.intersample);
   out["frequency_response"] = {{"fft_length", s.estimate.fft_length},
                                {"fft_length_automatic", s.estimate.automatic_length},
                                {"segments", s.estimate.segments},
@@ -129,18 +193,36 @@ void RunIdentify(const IdentifyFlags& f) {
                                {"median_coherence", s.band.median_coherence},
                                {"message", s.estimate.message}};
   out["error_before"] = ErrorsJson(s.before);
-  out["diagnosis"] = {{"effect", model::to_string(d.effect.kind)},
-                      {"params", params},
-                      {"std", sd},
-                      {"confidence_95", ci},
+  nlohmann::json first = d.effects.empty() ? nlohmann::json::object() : EffectJson(d.effects.front().effect);
+  out["diagnosis"] = {{"effect", d.Name()},
+                      {"explained", d.explained},
+                      {"effects", effects},
+                      {"params", first.value("params", nlohmann::json::object())},
+                      {"std", first.value("std", nlohmann::json::object())},
+                      {"confidence_95", first.value("confidence_95", nlohmann::json::object())},
+                      {"ambiguous_with", d.effects.empty() ? nlohmann::json::array() : nlohmann::json(d.effects.front().ambiguous_with)},
                       {"evidence", d.evidence},
+                      {"chi_square_z", d.chi_square_z},
+                      {"nonlinearity_statistic", d.nonlinearity_statistic},
+                      {"nonlinearity_threshold", d.nonlinearity_threshold},
                       {"false_alarm", o.diagnosis.false_alarm},
                       {"candidates", candidates}};
   out["error_after"] = ErrorsJson(s.after);
-  out["augmented_model"] = ServoJson(d.servo, d.coefficient_std,
-                                     d.effect.kind == model::EffectKind::kNone ? "four-pole"
-                                                                               : "four-pole+" + model::to_string(d.effect.kind));
-  out["augmented_model"]["effect"] = d.effect.ToString();
+  std::string model_name = "four-pole";
+  nlohmann::json model_effects = nlohmann::json::array();
+  for (const auto& e : d.effects) {
+    model_name += "+" + identification::to_string(e.effect.kind);
+    model_effects.push_back(e.effect.ToString());
+  }
+  out["augmented_model"] = ServoJson(d.servo, d.coefficient_std, model_name);
+  out["augmented_model"]["effects"] = model_effects;
+  out["augmented_model"]["effect"] = d.effects.empty() ? "none" : d.effects.front().effect.ToString();
+  nlohmann::json halves = nlohmann::json::array();
+  for (const auto& x : s.stationarity.differences)
+    halves.push_back({{"parameter", x.parameter}, {"first_half", x.first}, {"second_half", x.second}, {"z", Finite(x.z)}});
+  out["stationarity"] = {{"checked", s.stationarity.checked}, {"stationary", s.stationarity.stationary},
+                         {"message", s.stationarity.message}, {"halves", halves}};
+  out["warnings"] = s.warnings;
   out["margins"] = {{"fn_hz", o.loop.fn_hz},
                     {"term", model::to_string(o.loop.term)},
                     {"damping_ratio", o.loop.damping_ratio},
@@ -161,8 +243,8 @@ void RunIdentify(const IdentifyFlags& f) {
     WriteFileAtomically((dir / "residual_correlation.csv").string(), CorrelationCsv(s.time_before, s.time_after));
     WriteJson((dir / "identify.json").string(), out);
   }
-  WriteJson(f.json, out);
-  if (f.json != "-") std::cout << s.BriefReport() << "\n" << d.evidence << "\n";
+  if (!f.json.empty()) WriteJson(f.json, out);
+  if (f.json != "-") std::cout << Table(s, o);
 }
 
 }  // namespace
@@ -174,7 +256,10 @@ Command IdentifyCommand() {
             app.add_option("--data", f->data, "CSV with a header row: time [s], command, measured");
             app.add_option("--model", f->model, "four-pole (Eq. 1)");
             app.add_option("--report", f->report, "directory for residual figures data (CSV) and the JSON");
-            app.add_option("--json", f->json, "write JSON to FILE (- for stdout, the default)");
+            app.add_option("--json", f->json, "write JSON to FILE (- for stdout); without it a table is printed");
+            app.add_option("--intersample", f->intersample,
+                           "the command between samples (MATLAB iddata InterSample): zoh (held by a DAC, the "
+                           "default) | foh (linear between samples) | bl (band-limited)");
             app.add_option("--time-column", f->time_column, "name of the time column");
             app.add_option("--command-column", f->command_column, "name of the command column");
             app.add_option("--measured-column", f->measured_column, "name of the measured column");
@@ -188,6 +273,7 @@ Command IdentifyCommand() {
             app.add_option("--uncertainty", f->uncertainty, "relative half-width of the parameter box");
             app.add_option("--false-alarm", f->false_alarm, "per-candidate false-alarm probability of the diagnosis");
             app.add_flag("--no-backlash", f->no_backlash, "skip the (time-domain) backlash candidate");
+            app.add_flag("--no-friction", f->no_friction, "skip the (time-domain) Coulomb + viscous friction candidate");
             return [f] { RunIdentify(*f); };
           }};
 }

@@ -15,7 +15,7 @@ namespace rths::cli {
 namespace {
 
 struct VirtualLabFlags {
-  std::string servo, servo_preset, signal = "noise", out;
+  std::string servo, servo_preset, signal = "noise", out, json;
   std::vector<std::string> effects;
   identification::VirtualLabOptions lab;
 };
@@ -44,7 +44,25 @@ void RunVirtualLab(const VirtualLabFlags& f) {
   if (f.out.empty()) throw UsageError("--out FILE.csv is required");
   const auto record = identification::GenerateVirtualLabRecord(servo, effects, lab);
   WriteFileAtomically(f.out, identification::FormatMeasuredData(record));
-  if (f.out != "-")
+  if (!f.json.empty()) {
+    nlohmann::json effect_list = nlohmann::json::array();
+    for (const auto& e : effects) effect_list.push_back(e.ToString());
+    WriteJson(f.json, {{"command", "virtual-lab"},
+                       {"out", f.out},
+                       {"samples", record.size()},
+                       {"duration_s", lab.duration_s},
+                       {"sample_rate_hz", lab.sample_rate_hz},
+                       {"signal", identification::to_string(lab.signal)},
+                       {"band_min_hz", lab.band_min_hz},
+                       {"band_max_hz", lab.band_max_hz},
+                       {"command_rms", lab.command_rms},
+                       {"noise_rms", lab.noise_rms},
+                       {"seed", lab.seed},
+                       {"intersample", "zoh"},
+                       {"servo", {{"a3", servo.a3()}, {"a2", servo.a2()}, {"a1", servo.a1()}, {"a0", servo.a0()}}},
+                       {"effects", effect_list}});
+  }
+  if (f.out != "-" && f.json != "-")
     std::cout << fmt::format("wrote {} samples ({:g} s at {:g} Hz, {} signal, command RMS {:g}, noise RMS {:g}) to {}\n",
                              record.size(), lab.duration_s, lab.sample_rate_hz, identification::to_string(lab.signal),
                              lab.command_rms, lab.noise_rms, f.out);
@@ -70,6 +88,7 @@ Command VirtualLabCommand() {
             app.add_option("--noise-rms", f->lab.noise_rms, "sensor noise RMS [length unit]");
             app.add_option("--seed", f->lab.seed, "seed of the signal (seed) and the noise (seed + 1)");
             app.add_option("--out", f->out, "output CSV file (- for stdout)");
+            app.add_option("--json", f->json, "write a JSON summary of the record to FILE (- for stdout)");
             return [f] { RunVirtualLab(*f); };
           }};
 }

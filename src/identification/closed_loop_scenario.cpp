@@ -29,8 +29,8 @@ ClosedLoopScenarioSummary RunClosedLoopScenario(const ClosedLoopScenarioOptions&
       model::ActuatorEffect::Make(model::EffectKind::kTransportDelay, {{"delay_s", options.true_delay_s}});
   ClosedLoopScenarioSummary s;
   const LoopScenario& loop = options.identify.loop;
-  s.model_margin = ComputeLoopMargins(servo, {}, loop).nominal.ratio;
-  s.true_margin = ComputeLoopMargins(servo, {delay}, loop).nominal.ratio;
+  s.model_margin = ComputeLoopMargins(servo, std::vector<model::ActuatorEffect>{}, loop).nominal.ratio;
+  s.true_margin = ComputeLoopMargins(servo, std::vector<model::ActuatorEffect>{delay}, loop).nominal.ratio;
   const MeasuredData record = GenerateVirtualLabRecord(servo, {delay}, options.lab);
   s.identification = Identify(record, options.identify);
   s.fitted_margin = s.identification.margins_before.nominal.ratio;
@@ -46,7 +46,7 @@ std::string ClosedLoopScenarioSummary::BriefReport() const {
   return "model margin " + Num(model_margin) + (model_says_stable ? " (says stable)" : " (says unstable)") +
          ", true margin " + Num(true_margin) + ", fitted four-pole " + Num(fitted_margin) + ", augmented " +
          Num(augmented_margin) + " (robust " + Num(augmented_robust_margin) + "); identified " +
-         identification.diagnosis.effect.ToString() +
+         identification.diagnosis.Name() +
          (augmented_predicts_instability ? "; the augmented model predicts the instability" : "");
 }
 

@@ -7,15 +7,18 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include <unsupported/Eigen/MatrixFunctions>
-
+#include "identification/frequency_response_estimate.hpp"
 #include "identification/least_squares_detail.hpp"
-#include "identification/residual_analysis.hpp"
+#include "identification/time_domain_detail.hpp"
 
 namespace rths::identification {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// Stretch of the backlash width profile [samples].
+constexpr std::size_t kProfileSamples = 16384;
+// LM iterations per profile point and for the comparison with a linear candidate.
+constexpr int kShortIterations = 8;
 
 std::string Num(double v, const char* format = "%.4g") {
   char b[64];
@@ -23,94 +26,301 @@ std::string Num(double v, const char* format = "%.4g") {
   return b;
 }
 
-// The servo of Eq. (1) ZOH-discretised at fs, fixed-size for the time-domain fits.
-struct FastServo {
-  Eigen::Matrix4d phi;
-  Eigen::Vector4d gamma;
-  double c = 0.0;
+// Upper tail Q(a, x) of the regularised incomplete gamma function (series / continued fraction).
+double GammaUpperTail(double a, double x) {
+  if (x <= 0.0) return 1.0;
+  const double log_prefactor = -x + a * std::log(x) - std::lgamma(a);
+  if (x < a + 1.0) {
+    double sum = 1.0 / a, term = sum;
+    for (int n = 1; n < 1000; ++n) {
+      term *= x / (a + n);
+      sum += term;
+      if (std::abs(term) < 1e-16 * std::abs(sum)) break;
+    }
+    return 1.0 - sum * std::exp(log_prefactor);
+  }
+  // Lentz's continued fraction.
+  double b = x + 1.0 - a, c = 1e300, d = 1.0 / b, h = d;
+  for (int i = 1; i < 1000; ++i) {
+    const double an = -i * (i - a);
+    b += 2.0;
+    d = an * d + b;
+    if (std::abs(d) < 1e-300) d = 1e-300;
+    c = b + an / c;
+    if (std::abs(c) < 1e-300) c = 1e-300;
+    d = 1.0 / d;
+    const double del = d * c;
+    h *= del;
+    if (std::abs(del - 1.0) < 1e-16) break;
+  }
+  return std::exp(log_prefactor) * h;
+}
+
+std::vector<double> Tail(const Eigen::VectorXd& r) { return std::vector<double>(r.data(), r.data() + r.size()); }
+
+// The servo of a theta[0..3] = ln(a_k / w^(4-k)).
+detail::FastServo ServoOfTheta(const Eigen::VectorXd& t, double w, double fs) {
+  return detail::Discretise(std::exp(t(0)) * w, std::exp(t(1)) * w * w, std::exp(t(2)) * w * w * w,
+                            std::exp(t(3)) * w * w * w * w, fs);
+}
+Eigen::VectorXd ThetaOfServo(const model::ServoModel& s, double w) {
+  Eigen::VectorXd t(4);
+  t << std::log(s.a3() / w), std::log(s.a2() / (w * w)), std::log(s.a1() / (w * w * w)),
+      std::log(s.a0() / (w * w * w * w));
+  return t;
+}
+bool ServoOfTheta(const Eigen::VectorXd& t, double w, model::ServoModel& out) {
+  try {
+    out = model::ServoModel(std::exp(t(0)) * w, std::exp(t(1)) * w * w, std::exp(t(2)) * w * w * w,
+                            std::exp(t(3)) * w * w * w * w, "time-domain fit");
+    return out.IsStable();
+  } catch (const std::invalid_argument&) {
+    return false;
+  }
+}
+
+enum class TimeKind { kLinear, kBacklash, kFriction };
+
+// The time-domain data: the first n samples, the cost from `from` on, the command filtered by the
+// linear effects held fixed and by the ratio of the record's intersample factor to the zero-order
+// hold of the fast servo.
+struct Stretch {
+  const MeasuredData* data = nullptr;
+  std::size_t from = 0, n = 0;
+  double fs = 0.0, w = 0.0, u_rms = 1.0;
+  std::vector<double> u;
 };
 
-FastServo Discretise(double a3, double a2, double a1, double a0, double fs) {
-  // States z_k = x_k / w0^k of the canonical form (x_k the k-th derivative), w0 = a0^(1/4), so
-  // that every entry is of order w0 and the exponential is well conditioned.
-  const double w0 = std::pow(a0, 0.25);
-  Eigen::Matrix<double, 5, 5> m = Eigen::Matrix<double, 5, 5>::Zero();
-  const double t = 1.0 / fs;
-  m(0, 1) = m(1, 2) = m(2, 3) = w0 * t;
-  m(3, 0) = -a0 / (w0 * w0 * w0) * t;
-  m(3, 1) = -a1 / (w0 * w0) * t;
-  m(3, 2) = -a2 / w0 * t;
-  m(3, 3) = -a3 * t;
-  m(3, 4) = w0 * t;  // input scaled by w0^4 / w0^3; the output gain a0 / w0^4 = 1 takes the rest
-  const Eigen::MatrixXd e = Eigen::MatrixXd(m).exp();
-  FastServo s;
-  s.phi = e.topLeftCorner(4, 4);
-  s.gamma = e.topRightCorner(4, 1);
-  s.c = a0 / (w0 * w0 * w0 * w0);
+Stretch MakeStretch(const MeasuredData& data, const FitBand& band, const std::vector<IdentifiedEffect>& effects,
+                    const DiagnosisOptions& options, std::size_t n) {
+  Stretch s;
+  s.data = &data;
+  s.n = std::min<std::size_t>(data.size(), n);
+  s.from = std::min<std::size_t>(options.transient_samples, s.n / 2);
+  s.fs = data.sample_rate_hz;
+  s.w = 2.0 * kPi * band.max_hz;
+  double u2 = 0.0;
+  for (std::size_t k = 0; k < s.n; ++k) u2 += data.command[k] * data.command[k];
+  s.u_rms = u2 > 0.0 ? std::sqrt(u2 / s.n) : 1.0;
+  const double t = 1.0 / s.fs;
+  const bool plain = effects.empty() && band.intersample == InterSample::kZeroOrderHold;
+  if (plain) {
+    s.u.assign(data.command.begin(), data.command.begin() + s.n);
+  } else {
+    s.u = detail::FilterByResponse(
+        data.command, s.n,
+        [&](double om) {
+          if (om == 0.0) return CombinedFactor(effects, om);
+          const std::complex<double> jwt(0.0, om * t);
+          return CombinedFactor(effects, om) * band.Hold(om) / ((1.0 - std::exp(-jwt)) / jwt);
+        },
+        s.fs);
+  }
   return s;
 }
 
-// The record's timing (out[k] before command[k] acts), then the play operator of total width w.
-void SimulateBacklash(const FastServo& s, double width, const std::vector<double>& u, std::size_t n,
-                      std::vector<double>& out) {
-  out.resize(n);
-  Eigen::Vector4d x = Eigen::Vector4d::Zero();
-  double play = 0.0;
-  const double half = 0.5 * width;
-  for (std::size_t k = 0; k < n; ++k) {
-    const double y = s.c * x(0);
-    if (width > 0.0) {
-      play = std::min(std::max(play, y - half), y + half);
-      out[k] = play;
-    } else {
-      out[k] = y;
+// Coulomb friction's sign(v), smoothed as tanh(v / eps) over eps = 1 % of the velocity's RMS so that
+// the time-domain cost is differentiable in the servo parameters.
+constexpr double kSignWidth = 0.01;
+double SignWidth(const std::vector<double>& v) {
+  double p = 0.0;
+  for (double x : v) p += x * x;
+  return kSignWidth * std::sqrt(p / std::max<std::size_t>(1, v.size())) + 1e-300;
+}
+
+// The model's output on the stretch for parameters t (servo theta, then width or the two
+// friction amplitudes); x and v receive the servo's displacement and velocity.
+void TimeModel(const Stretch& s, TimeKind kind, const Eigen::VectorXd& t, std::vector<double>& y,
+               std::vector<double>* v_out = nullptr) {
+  const detail::FastServo servo = ServoOfTheta(t, s.w, s.fs);
+  std::vector<double> v;
+  detail::SimulateServo(servo, s.u, s.n, y, kind == TimeKind::kFriction || v_out ? &v : nullptr);
+  if (kind == TimeKind::kBacklash) detail::ApplyBacklash(y, std::abs(t(4)) * s.u_rms);
+  if (kind == TimeKind::kFriction) {
+    const double c = t(4) * s.u_rms, d = t(5) / s.w, eps = SignWidth(v);
+    for (std::size_t k = 0; k < s.n; ++k) y[k] -= c * std::tanh(v[k] / eps) + d * v[k];
+  }
+  if (v_out) *v_out = std::move(v);
+}
+
+Eigen::VectorXd TimeResidual(const Stretch& s, TimeKind kind, const Eigen::VectorXd& t) {
+  std::vector<double> y;
+  TimeModel(s, kind, t, y);
+  Eigen::VectorXd r(s.n - s.from);
+  for (std::size_t k = s.from; k < s.n; ++k) r(k - s.from) = s.data->measured[k] - y[k];
+  return r;
+}
+
+// Friction with its two amplitudes solved linearly for each servo (variable projection): returns
+// the residual and sets the amplitudes (scaled as in TimeModel).
+Eigen::VectorXd FrictionProjected(const Stretch& s, const Eigen::VectorXd& t4, double& c_scaled, double& d_scaled) {
+  std::vector<double> x, v;
+  detail::SimulateServo(ServoOfTheta(t4, s.w, s.fs), s.u, s.n, x, &v);
+  const double eps = SignWidth(v);
+  Eigen::Matrix2d a = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d b = Eigen::Vector2d::Zero();
+  for (std::size_t k = s.from; k < s.n; ++k) {
+    const double g0 = -std::tanh(v[k] / eps) * s.u_rms, g1 = -v[k] / s.w;
+    const double target = s.data->measured[k] - x[k];
+    a(0, 0) += g0 * g0;
+    a(0, 1) += g0 * g1;
+    a(1, 1) += g1 * g1;
+    b(0) += g0 * target;
+    b(1) += g1 * target;
+  }
+  a(1, 0) = a(0, 1);
+  const Eigen::Vector2d p = a.ldlt().solve(b);
+  c_scaled = p(0);
+  d_scaled = p(1);
+  Eigen::VectorXd r(s.n - s.from);
+  for (std::size_t k = s.from; k < s.n; ++k)
+    r(k - s.from) = s.data->measured[k] - x[k] + p(0) * std::tanh(v[k] / eps) * s.u_rms + p(1) * v[k] / s.w;
+  return r;
+}
+
+struct TimeFit {
+  Eigen::VectorXd theta;
+  double sse = std::numeric_limits<double>::infinity();
+  Eigen::MatrixXd jtj;
+  double inflation = 1.0;
+};
+
+TimeFit FitTime(const Stretch& s, TimeKind kind, const Eigen::VectorXd& servo_start, const DiagnosisOptions& options) {
+  TimeFit out;
+  detail::LmResult lm;
+  if (kind == TimeKind::kLinear) {
+    lm = detail::LevenbergMarquardt([&](const Eigen::VectorXd& t) { return TimeResidual(s, kind, t); }, servo_start,
+                                    options.time_max_iterations, 1e-10);
+  } else if (kind == TimeKind::kBacklash) {
+    // The servo compensates a wrong width, so the SSE in the width alone has false minima: profile
+    // it instead, refitting the servo on a shorter stretch for each width on a grid.
+    Stretch shorter = s;
+    shorter.n = std::min(s.n, std::max(kProfileSamples, 4 * s.from));
+    shorter.u.resize(shorter.n);
+    Eigen::VectorXd t1(5);
+    t1.head(4) = servo_start;
+    t1(4) = 0.0;
+    double best = std::numeric_limits<double>::infinity();
+    Eigen::VectorXd servo_theta = servo_start;
+    for (double width : {0.01, 0.03, 0.06, 0.1, 0.15, 0.2, 0.27, 0.35, 0.45, 0.6}) {
+      const auto profile = [&](const Eigen::VectorXd& t4) {
+        Eigen::VectorXd t(5);
+        t.head(4) = t4;
+        t(4) = width;
+        return TimeResidual(shorter, kind, t);
+      };
+      const detail::LmResult r = detail::LevenbergMarquardt(profile, servo_theta, kShortIterations, 1e-8);
+      if (r.chi2 < best) {
+        best = r.chi2;
+        t1.head(4) = r.theta;
+        t1(4) = width;
+        servo_theta = r.theta;  // continuation: the next width starts from the best servo so far
+      }
     }
-    x = s.phi * x + s.gamma * u[k];
+    lm = detail::LevenbergMarquardt([&](const Eigen::VectorXd& t) { return TimeResidual(s, kind, t); }, t1,
+                                    options.time_max_iterations, 1e-10);
+  } else {
+    double c = 0.0, d = 0.0;
+    const detail::LmResult projected = detail::LevenbergMarquardt(
+        [&](const Eigen::VectorXd& t4) { return FrictionProjected(s, t4, c, d); }, servo_start,
+        options.time_max_iterations, 1e-10);
+    FrictionProjected(s, projected.theta, c, d);
+    Eigen::VectorXd t(6);
+    t.head(4) = projected.theta;
+    t(4) = c;
+    t(5) = d;
+    lm = detail::LevenbergMarquardt([&](const Eigen::VectorXd& x) { return TimeResidual(s, kind, x); }, t,
+                                    kShortIterations, 1e-10);
   }
+  out.theta = lm.theta;
+  out.sse = lm.chi2;
+  out.jtj = lm.jtj;
+  const Eigen::VectorXd r = TimeResidual(s, kind, lm.theta);
+  out.inflation = detail::CorrelationInflation(r.data(), r.size(), options.correlation_lags);
+  return out;
 }
 
-// 1 + 2 sum_{k=1..lags} |rho_k| of a residual: how many samples one independent sample is worth.
-double CorrelationInflation(const std::vector<double>& e, int lags) {
-  double mean = 0.0;
-  for (double v : e) mean += v;
-  mean /= e.size();
-  double r0 = 0.0;
-  for (double v : e) r0 += (v - mean) * (v - mean);
-  if (!(r0 > 0.0)) return 1.0;
-  double sum = 0.0;
-  for (int k = 1; k <= lags; ++k) {
-    double r = 0.0;
-    for (std::size_t t = k; t < e.size(); ++t) r += (e[t] - mean) * (e[t - k] - mean);
-    sum += std::abs(r / r0);
+// Test (b) of the file comment: N_eff ln(SSE_0 / SSE_1) of the residual regressed on [x, v] (H0)
+// and on [x, v, sign v, v|v|, x^3] (H1), x and v the model's (normalised) motion.
+double NonlinearityStatistic(const std::vector<double>& e, const std::vector<double>& x, const std::vector<double>& v,
+                             std::size_t from, int lags) {
+  const std::size_t n = e.size();
+  double xs = 0.0, vs = 0.0;
+  for (std::size_t k = from; k < n; ++k) {
+    xs += x[k] * x[k];
+    vs += v[k] * v[k];
   }
-  return 1.0 + 2.0 * sum;
+  xs = std::sqrt(xs / (n - from)) + 1e-300;
+  vs = std::sqrt(vs / (n - from)) + 1e-300;
+  Eigen::MatrixXd a(n - from, 5);
+  Eigen::VectorXd b(n - from);
+  for (std::size_t k = from; k < n; ++k) {
+    const double xn = x[k] / xs, vn = v[k] / vs;
+    a.row(k - from) << xn, vn, (vn > 0.0) - (vn < 0.0), vn * std::abs(vn), xn * xn * xn;
+    b(k - from) = e[k];
+  }
+  const auto sse = [&](int columns) {
+    const Eigen::MatrixXd m = a.leftCols(columns);
+    const Eigen::VectorXd c = (m.transpose() * m).ldlt().solve(m.transpose() * b);
+    return (b - m * c).squaredNorm();
+  };
+  const double sse0 = sse(2), sse1 = sse(5);
+  const std::vector<double> r(b.data(), b.data() + b.size());
+  const double n_eff = (n - from) / detail::CorrelationInflation(r.data(), r.size(), lags);
+  return sse1 > 0.0 && sse0 > sse1 ? n_eff * std::log(sse0 / sse1) : 0.0;
 }
 
-// What the four-pole residual looks like (for the evidence text).
-std::string Signature(const FitBand& band, const ModelFit& plain) {
-  const FrfResiduals r = ComputeFrfResiduals(band, plain);
-  // Weighted least-squares slope of the phase residual against frequency, and the largest |dB|.
-  double sw = 0, sf = 0, sp = 0, sff = 0, sfp = 0, sdb = 0;
-  std::size_t peak = 0;
-  for (std::size_t i = 0; i < r.frequency_hz.size(); ++i) {
+// What the current residual looks like (for the evidence text).
+std::string Signature(const FitBand& band, const ModelFit& fit) {
+  double sw = 0, sf = 0, sp = 0, sff = 0, sfp = 0, sdb = 0, peak_db = 0, peak_hz = 0;
+  for (std::size_t i = 0; i < band.size(); ++i) {
+    const double om = band.omega_rad_s[i];
+    const std::complex<double> ratio = band.response[i] / (fit.Response(om) * band.Hold(om));
+    const double f = om / (2.0 * kPi), db = 20.0 * std::log10(std::abs(ratio)), deg = std::arg(ratio) * 180.0 / kPi;
     const double w = 1.0 / (band.relative_std_error[i] * band.relative_std_error[i]);
     sw += w;
-    sf += w * r.frequency_hz[i];
-    sp += w * r.phase_deg[i];
-    sff += w * r.frequency_hz[i] * r.frequency_hz[i];
-    sfp += w * r.frequency_hz[i] * r.phase_deg[i];
-    sdb += w * r.magnitude_db[i];
-    if (std::abs(r.magnitude_db[i]) > std::abs(r.magnitude_db[peak])) peak = i;
+    sf += w * f;
+    sp += w * deg;
+    sff += w * f * f;
+    sfp += w * f * deg;
+    sdb += w * db;
+    if (std::abs(db) > std::abs(peak_db)) peak_db = db, peak_hz = f;
   }
   const double slope = (sw * sfp - sf * sp) / (sw * sff - sf * sf);
-  return "four-pole residual: weighted RMS " + Num(r.rms_db) + " dB / " + Num(r.rms_deg) +
-         " deg, phase trend " + Num(slope) + " deg/Hz, mean magnitude " + Num(sdb / sw) + " dB, largest " +
-         Num(r.magnitude_db[peak]) + " dB at " + Num(r.frequency_hz[peak]) + " Hz";
+  return "residual phase trend " + Num(slope) + " deg/Hz, mean magnitude " + Num(sdb / sw) + " dB, largest " +
+         Num(peak_db) + " dB at " + Num(peak_hz) + " Hz";
 }
 
-// Inverse of the standard normal upper tail by bisection on erfc (monotone, 200 halvings).
+IdentifiedEffect TimeEffect(TimeKind kind, const TimeFit& fit, const Stretch& s) {
+  IdentifiedEffect e;
+  const std::size_t m = s.n - s.from;
+  const int np = static_cast<int>(fit.theta.size());
+  const double s2 = fit.sse / std::max<double>(1.0, static_cast<double>(m) - np);
+  const Eigen::MatrixXd cov = fit.jtj.ldlt().solve(Eigen::MatrixXd::Identity(np, np)) * (s2 * fit.inflation);
+  if (kind == TimeKind::kBacklash) {
+    e.kind = Candidate::kBacklash;
+    e.params["width"] = std::abs(fit.theta(4)) * s.u_rms;
+    e.std["width"] = std::sqrt(std::max(0.0, cov(4, 4))) * s.u_rms;
+  } else {
+    e.kind = Candidate::kFriction;
+    e.params["coulomb"] = fit.theta(4) * s.u_rms;
+    e.params["viscous_s"] = fit.theta(5) / s.w;
+    e.std["coulomb"] = std::sqrt(std::max(0.0, cov(4, 4))) * s.u_rms;
+    e.std["viscous_s"] = std::sqrt(std::max(0.0, cov(5, 5))) / s.w;
+  }
+  return e;
+}
+
+std::string EffectList(const std::vector<DiagnosedEffect>& effects) {
+  std::string out;
+  for (const auto& e : effects) out += (out.empty() ? "" : " + ") + e.effect.ToString();
+  return out.empty() ? "none" : out;
+}
+
+}  // namespace
+
 double NormalUpperQuantile(double p) {
-  double lo = 0.0, hi = 40.0;
+  double lo = -40.0, hi = 40.0;
   for (int i = 0; i < 200; ++i) {
     const double mid = 0.5 * (lo + hi);
     if (0.5 * std::erfc(mid / std::sqrt(2.0)) > p) lo = mid;
@@ -119,21 +329,19 @@ double NormalUpperQuantile(double p) {
   return 0.5 * (lo + hi);
 }
 
-}  // namespace
-
 void DiagnosisOptions::Validate() const {
   if (!(false_alarm > 0.0 && false_alarm < 0.5))
     throw std::invalid_argument("DiagnosisOptions::false_alarm = " + Num(false_alarm) + " must be in (0, 0.5)");
-  if (backlash_samples < 1024)
-    throw std::invalid_argument("DiagnosisOptions::backlash_samples = " + std::to_string(backlash_samples) +
+  if (max_effects < 1 || max_effects > 4)
+    throw std::invalid_argument("DiagnosisOptions::max_effects = " + std::to_string(max_effects) + " must be in 1..4");
+  if (time_samples < 1024)
+    throw std::invalid_argument("DiagnosisOptions::time_samples = " + std::to_string(time_samples) +
                                 " must be >= 1024");
-  if (transient_samples < 0 || transient_samples >= backlash_samples / 2)
+  if (transient_samples < 0 || transient_samples >= time_samples / 2)
     throw std::invalid_argument("DiagnosisOptions::transient_samples = " + std::to_string(transient_samples) +
-                                " must be in [0, backlash_samples / 2)");
-  if (correlation_lags < 1)
-    throw std::invalid_argument("DiagnosisOptions::correlation_lags must be >= 1");
-  if (time_max_iterations < 1)
-    throw std::invalid_argument("DiagnosisOptions::time_max_iterations must be >= 1");
+                                " must be in [0, time_samples / 2)");
+  if (correlation_lags < 1) throw std::invalid_argument("DiagnosisOptions::correlation_lags must be >= 1");
+  if (time_max_iterations < 1) throw std::invalid_argument("DiagnosisOptions::time_max_iterations must be >= 1");
 }
 
 double ChiSquareQuantile(int dof, double alpha) {
@@ -143,7 +351,62 @@ double ChiSquareQuantile(int dof, double alpha) {
     return z * z;
   }
   if (dof == 2) return -2.0 * std::log(alpha);
-  throw std::invalid_argument("ChiSquareQuantile: degrees of freedom " + std::to_string(dof) + " must be 1 or 2");
+  if (dof < 1) throw std::invalid_argument("ChiSquareQuantile: degrees of freedom " + std::to_string(dof) + " must be >= 1");
+  double lo = 0.0, hi = 10.0 * dof + 200.0;
+  for (int i = 0; i < 200; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    if (GammaUpperTail(0.5 * dof, 0.5 * mid) > alpha) lo = mid;
+    else hi = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+std::string Diagnosis::Name() const {
+  if (!explained) return "unexplained";
+  if (effects.empty()) return "none";
+  return to_string(effects.front().effect.kind);
+}
+
+std::vector<IdentifiedEffect> Diagnosis::Effects() const {
+  std::vector<IdentifiedEffect> out;
+  for (const auto& e : effects) out.push_back(e.effect);
+  return out;
+}
+
+std::vector<double> SimulateDiagnosis(const Diagnosis& d, InterSample intersample, const std::vector<double>& command,
+                                      double fs) {
+  FitBand band;
+  band.intersample = intersample;
+  band.sample_time_s = 1.0 / fs;
+  band.max_hz = 1.0;
+  const IdentifiedEffect* nonlinear = nullptr;
+  for (const auto& e : d.effects)
+    if (!IsLinear(e.effect.kind)) nonlinear = &e.effect;
+  std::vector<IdentifiedEffect> linear;
+  for (const auto& e : d.effects)
+    if (IsLinear(e.effect.kind)) linear.push_back(e.effect);
+  MeasuredData data;
+  data.command = command;
+  data.measured.assign(command.size(), 0.0);
+  data.sample_rate_hz = fs;
+  DiagnosisOptions o;
+  o.transient_samples = 0;
+  const Stretch s = MakeStretch(data, band, linear, o, command.size());
+  Eigen::VectorXd t = ThetaOfServo(d.servo, s.w);
+  TimeKind kind = TimeKind::kLinear;
+  if (nonlinear != nullptr && nonlinear->kind == Candidate::kBacklash) {
+    kind = TimeKind::kBacklash;
+    t.conservativeResize(5);
+    t(4) = nonlinear->Param("width") / s.u_rms;
+  } else if (nonlinear != nullptr) {
+    kind = TimeKind::kFriction;
+    t.conservativeResize(6);
+    t(4) = nonlinear->Param("coulomb") / s.u_rms;
+    t(5) = nonlinear->Param("viscous_s") * s.w;
+  }
+  std::vector<double> y;
+  TimeModel(s, kind, t, y);
+  return y;
 }
 
 Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredData& data,
@@ -151,200 +414,227 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
   options.Validate();
   const auto start = std::chrono::steady_clock::now();
   Diagnosis out;
-  out.servo = plain.servo;
-  out.coefficient_std = plain.coefficient_std;
   const double kappa = band.bin_correlation_factor;
-
-  // Linear candidates in the frequency domain.
-  double best_scale = plain.scale;
-  for (auto kind : {model::EffectKind::kTransportDelay, model::EffectKind::kExtraLag, model::EffectKind::kResonance,
-                    model::EffectKind::kGainError}) {
-    const ModelFit fit = FitAugmented(band, plain, kind, fit_options);
-    CandidateResult c;
-    c.kind = kind;
-    c.domain = "frequency";
-    c.effect = fit.effect;
-    c.effect_std = fit.effect_std;
-    c.servo = fit.servo;
-    c.coefficient_std = fit.coefficient_std;
-    c.physical = fit.status != FitStatus::kNotPhysical;
-    c.chi_square = fit.chi_square;
-    c.statistic = (plain.chi_square - fit.chi_square) / (kappa * fit.scale);
-    c.threshold = ChiSquareQuantile(static_cast<int>(model::EffectParameterNames(kind).size()), options.false_alarm);
-    c.significant = c.physical && c.statistic > c.threshold;
-    c.note = fit.message;
-    if (c.significant) best_scale = std::min(best_scale, fit.scale);
-    out.candidates.push_back(c);
-  }
-  for (auto& c : out.candidates)
-    if (c.significant) c.cost = c.chi_square / (kappa * best_scale) + c.threshold;
-
-  int best_linear_index = -1;
-  for (std::size_t i = 0; i < out.candidates.size(); ++i)
-    if (out.candidates[i].significant &&
-        (best_linear_index < 0 || out.candidates[i].cost < out.candidates[best_linear_index].cost))
-      best_linear_index = static_cast<int>(i);
-  const CandidateResult* best_linear = best_linear_index >= 0 ? &out.candidates[best_linear_index] : nullptr;
-
-  // Backlash in the time domain.
-  int chosen_index = best_linear_index;
-  std::string backlash_evidence;
-  if (options.include_backlash) {
-    constexpr std::size_t kProfileSamples = 16384;  // stretch of the width profile and of the linear comparison
-    constexpr int kProfileIterations = 8;           // LM iterations per profile point
-    std::size_t n = std::min<std::size_t>(data.size(), static_cast<std::size_t>(options.backlash_samples));
-    const std::size_t from = std::min<std::size_t>(options.transient_samples, n / 2);
-    const double fs = data.sample_rate_hz;
-    const double w = 2.0 * kPi * band.max_hz;
-    double u_rms = 0.0;
-    for (std::size_t k = 0; k < n; ++k) u_rms += data.command[k] * data.command[k];
-    u_rms = std::sqrt(u_rms / n);
-    if (!(u_rms > 0.0)) u_rms = 1.0;
-    std::vector<double> sim;
-    auto residual = [&](const Eigen::VectorXd& t) {
-      const FastServo s = Discretise(std::exp(t(0)) * w, std::exp(t(1)) * w * w, std::exp(t(2)) * w * w * w,
-                                     std::exp(t(3)) * w * w * w * w, fs);
-      const double width = t.size() > 4 ? std::abs(t(4)) * u_rms : 0.0;
-      SimulateBacklash(s, width, data.command, n, sim);
-      Eigen::VectorXd r(n - from);
-      for (std::size_t k = from; k < n; ++k) r(k - from) = data.measured[k] - sim[k];
-      return r;
-    };
-    Eigen::VectorXd t0(4);
-    t0 << std::log(plain.servo.a3() / w), std::log(plain.servo.a2() / (w * w)),
-        std::log(plain.servo.a1() / (w * w * w)), std::log(plain.servo.a0() / (w * w * w * w));
-    const detail::LmResult null_fit = detail::LevenbergMarquardt(residual, t0, options.time_max_iterations, 1e-10);
-    // The servo compensates a wrong width, so the SSE in the width alone has false minima: profile
-    // it instead, refitting the servo on a shorter stretch for each width on a grid.
-    const std::size_t n_full = n;
-    n = std::min(n_full, std::max(kProfileSamples, 4 * from));
-    Eigen::VectorXd t1(5);
-    double best_sse = std::numeric_limits<double>::infinity();
-    Eigen::VectorXd servo_theta = null_fit.theta;
-    for (double s : {0.01, 0.03, 0.06, 0.1, 0.15, 0.2, 0.27, 0.35, 0.45, 0.6}) {
-      const auto profile = [&](const Eigen::VectorXd& t4) {
-        Eigen::VectorXd t(5);
-        t.head(4) = t4;
-        t(4) = s;
-        return residual(t);
-      };
-      const detail::LmResult r = detail::LevenbergMarquardt(profile, servo_theta, kProfileIterations, 1e-8);
-      if (r.chi2 < best_sse) {
-        best_sse = r.chi2;
-        t1.head(4) = r.theta;
-        t1(4) = s;
-        servo_theta = r.theta;  // continuation: the next width starts from the best servo so far
+  const double alpha = options.false_alarm;
+  ModelFit current = plain;
+  std::string reasoning;
+  TimeFit nonlinear_fit;
+  Stretch nonlinear_stretch;
+  bool have_nonlinear = false;
+  TimeKind nonlinear_kind = TimeKind::kLinear;
+  for (int round = 0; round < options.max_effects; ++round) {
+    std::vector<CandidateResult> results;
+    std::vector<ModelFit> fits;
+    double best_scale = current.scale;
+    for (Candidate kind : {Candidate::kTransportDelay, Candidate::kExtraLag, Candidate::kResonance,
+                           Candidate::kGainError}) {
+      if (std::any_of(current.effects.begin(), current.effects.end(),
+                      [&](const IdentifiedEffect& e) { return e.kind == kind; }))
+        continue;
+      ModelFit fit = FitAugmented(band, current, kind, fit_options);
+      int dof = kind == Candidate::kResonance ? 2 : 1;
+      std::string note = fit.message;
+      if (kind == Candidate::kResonance) {
+        // The resonance's zero is kept when it is significant against the resonance without it.
+        const ModelFit zero = FitAugmented(band, current, kind, fit_options, true);
+        const bool both = fit.status != FitStatus::kNotPhysical;
+        const double lr = (fit.chi_square - zero.chi_square) / (kappa * zero.scale);
+        if (zero.status != FitStatus::kNotPhysical && (!both || lr > ChiSquareQuantile(2, alpha))) {
+          fit = zero;
+          dof = 4;
+          note = fit.message + "; with its zero (likelihood ratio " + Num(lr) + " against the resonance alone)";
+        }
+      }
+      CandidateResult c;
+      c.kind = kind;
+      c.round = round;
+      c.domain = "frequency";
+      c.effect = fit.effects.back();
+      c.servo = fit.servo;
+      c.physical = fit.status != FitStatus::kNotPhysical;
+      c.chi_square = fit.chi_square;
+      c.statistic = (current.chi_square - fit.chi_square) / (kappa * fit.scale);
+      c.threshold = ChiSquareQuantile(dof, alpha);
+      c.significant = c.physical && c.statistic > c.threshold;
+      c.note = note;
+      if (kind == Candidate::kExtraLag && c.physical && c.effect.Param("pole_hz") > band.max_hz) {
+        // Beyond the band the lag is seen only through a phase slope, which a delay gives as well.
+        c.effect.identified = false;
+        c.effect.note = "lag pole " + Num(c.effect.Param("pole_hz")) + " Hz beyond the band edge " +
+                        Num(band.max_hz) + " Hz: not identified (only its phase slope is seen)";
+        fit.effects.back() = c.effect;
+      }
+      if (c.significant) best_scale = std::min(best_scale, fit.scale);
+      results.push_back(c);
+      fits.push_back(fit);
+    }
+    int best = -1;
+    for (std::size_t i = 0; i < results.size(); ++i) {
+      auto& c = results[i];
+      if (!c.significant) continue;
+      c.cost = c.chi_square / (kappa * best_scale) + c.threshold;
+      if (best < 0 || c.cost < results[best].cost) best = static_cast<int>(i);
+    }
+    // Nonlinear candidates, in the time domain, while nothing nonlinear has been found.
+    int best_time = -1;
+    TimeFit best_time_fit;
+    Stretch stretch;
+    TimeKind best_time_kind = TimeKind::kLinear;
+    if (options.include_backlash || options.include_friction) {
+      stretch = MakeStretch(data, band, current.effects, options, static_cast<std::size_t>(options.time_samples));
+      const Eigen::VectorXd t0 = ThetaOfServo(current.servo, stretch.w);
+      const TimeFit reference = FitTime(stretch, TimeKind::kLinear, t0, options);
+      for (TimeKind kind : {TimeKind::kBacklash, TimeKind::kFriction}) {
+        if (kind == TimeKind::kBacklash && !options.include_backlash) continue;
+        if (kind == TimeKind::kFriction && !options.include_friction) continue;
+        const TimeFit fit = FitTime(stretch, kind, reference.theta, options);
+        CandidateResult c;
+        c.kind = kind == TimeKind::kBacklash ? Candidate::kBacklash : Candidate::kFriction;
+        c.round = round;
+        c.domain = "time";
+        c.time_sse = fit.sse;
+        c.effect = TimeEffect(kind, fit, stretch);
+        c.physical = ServoOfTheta(fit.theta, stretch.w, c.servo) &&
+                     (kind == TimeKind::kBacklash ? c.effect.Param("width") > 0.0
+                                                  : c.effect.Param("coulomb") > 0.0 &&
+                                                        c.effect.Param("viscous_s") > -3.0 * c.effect.std.at("viscous_s"));
+        const double n_eff = (stretch.n - stretch.from) / fit.inflation;
+        c.statistic = reference.sse > fit.sse ? n_eff * std::log(reference.sse / fit.sse) : 0.0;
+        c.threshold = ChiSquareQuantile(kind == TimeKind::kBacklash ? 1 : 2, alpha);
+        c.significant = c.physical && c.statistic > c.threshold;
+        c.note = "time-domain fit of " + std::to_string(stretch.n - stretch.from) + " samples: SSE " + Num(fit.sse) +
+                 " against " + Num(reference.sse) + " (current model refitted on the same stretch), N_eff = " +
+                 Num(n_eff);
+        if (c.significant && best >= 0) {
+          // Against the best linear candidate: both refitted in the time domain on the same stretch.
+          const Stretch lin = MakeStretch(data, band, fits[best].effects, options, stretch.n);
+          const TimeFit l = FitTime(lin, TimeKind::kLinear, ThetaOfServo(fits[best].servo, stretch.w), options);
+          const double lr = l.sse > fit.sse ? n_eff * std::log(l.sse / fit.sse) : 0.0;
+          c.significant = lr > ChiSquareQuantile(1, alpha);
+          c.note += "; against " + fits[best].effects.back().ToString() + " (both refitted): likelihood ratio " + Num(lr);
+        }
+        if (c.significant && (best_time < 0 || c.time_sse < results[best_time].time_sse)) {
+          best_time = static_cast<int>(results.size());
+          best_time_fit = fit;
+          best_time_kind = kind;
+        }
+        results.push_back(c);
       }
     }
-    n = n_full;
-    const detail::LmResult bl = detail::LevenbergMarquardt(residual, t1, options.time_max_iterations, 1e-10);
-    // Reference: the backlash-free four-pole model refitted on the same stretch.
-    double reference = null_fit.chi2;
-    std::string reference_name = "four-pole model refitted in the time domain";
-    const Eigen::VectorXd rb = residual(bl.theta);
-    // Against the best linear candidate: both refitted in the time domain (the servo part; the
-    // effect held at its frequency-domain value) on the profile stretch, so that neither wins by
-    // the difference between frequency- and time-domain weighting alone.
-    bool beats_linear = true;
-    std::string linear_text;
-    if (best_linear != nullptr) {
-      const std::size_t m = std::min(n, std::max(kProfileSamples, 4 * from));
-      const std::vector<double> u(data.command.begin(), data.command.begin() + m);
-      const model::ActuatorEffect effect = best_linear->effect;
-      const auto linear_residual = [&](const Eigen::VectorXd& t) {
-        Eigen::VectorXd r(m - from);
-        try {
-          const model::ServoModel servo(std::exp(t(0)) * w, std::exp(t(1)) * w * w, std::exp(t(2)) * w * w * w,
-                                        std::exp(t(3)) * w * w * w * w);
-          const auto ys = SimulateRecord(servo, {effect}, u, fs);
-          for (std::size_t k = from; k < m; ++k) r(k - from) = data.measured[k] - ys[k];
-        } catch (const std::invalid_argument&) {
-          r.setConstant(std::numeric_limits<double>::infinity());
-        }
-        return r;
-      };
-      Eigen::VectorXd tl(4);
-      tl << std::log(best_linear->servo.a3() / w), std::log(best_linear->servo.a2() / (w * w)),
-          std::log(best_linear->servo.a1() / (w * w * w)), std::log(best_linear->servo.a0() / (w * w * w * w));
-      const detail::LmResult lin = detail::LevenbergMarquardt(linear_residual, tl, kProfileIterations, 1e-8);
-      const std::size_t n_keep = n;
-      n = m;
-      const double bl_short = residual(bl.theta).squaredNorm();
-      n = n_keep;
-      const double inflation_short = CorrelationInflation(std::vector<double>(rb.data(), rb.data() + (m - from)),
-                                                          options.correlation_lags);
-      const double lr = lin.chi2 > bl_short ? (m - from) / inflation_short * std::log(lin.chi2 / bl_short) : 0.0;
-      beats_linear = lr > ChiSquareQuantile(1, options.false_alarm);
-      linear_text = "; against " + effect.ToString() + " (both refitted on " + std::to_string(m - from) +
-                    " samples): likelihood ratio " + Num(lr);
+    const std::string signature = Signature(band, current);
+    out.candidates.insert(out.candidates.end(), results.begin(), results.end());
+    int chosen = best_time >= 0 ? best_time : best;
+    if (chosen == best && best >= 0 && !results[best].effect.identified) {
+      // An effect the record does not resolve is not named first when an identified one explains
+      // the data as well.
+      for (std::size_t i = 0; i < fits.size(); ++i) {
+        const auto& o = results[i];
+        if (static_cast<int>(i) == best || !o.significant || !o.effect.identified) continue;
+        if (std::abs(o.chi_square - results[best].chi_square) / (kappa * best_scale) < ChiSquareQuantile(1, alpha) &&
+            (chosen == best || o.cost < results[chosen].cost))
+          chosen = static_cast<int>(i);
+      }
     }
-    const double inflation = CorrelationInflation(std::vector<double>(rb.data(), rb.data() + rb.size()),
-                                                  options.correlation_lags);
-    const double n_eff = (n - from) / inflation;
-    CandidateResult c;
-    c.kind = model::EffectKind::kBacklash;
-    c.domain = "time";
-    c.time_sse = bl.chi2;
-    const double width = std::abs(bl.theta(4)) * u_rms;
-    c.physical = true;
-    c.effect = model::ActuatorEffect::Make(model::EffectKind::kBacklash, {{"width", width}});
-    try {
-      c.servo = model::ServoModel(std::exp(bl.theta(0)) * w, std::exp(bl.theta(1)) * w * w,
-                                  std::exp(bl.theta(2)) * w * w * w, std::exp(bl.theta(3)) * w * w * w * w,
-                                  "time-domain fit");
-    } catch (const std::invalid_argument&) {
-      c.physical = false;
-    }
-    const double s2 = bl.chi2 / std::max<double>(1.0, (n - from) - 5.0);
-    const Eigen::MatrixXd cov =
-        bl.jtj.ldlt().solve(Eigen::MatrixXd::Identity(5, 5)) * (s2 * inflation);
-    c.effect_std["width"] = std::sqrt(std::max(0.0, cov(4, 4))) * u_rms;
-    if (c.physical)
-      for (int k = 0; k < 4; ++k) c.coefficient_std[k] = c.servo.coefficients()[k] * std::sqrt(std::max(0.0, cov(k, k)));
-    c.statistic = reference > bl.chi2 ? n_eff * std::log(reference / bl.chi2) : 0.0;
-    c.threshold = ChiSquareQuantile(1, options.false_alarm);
-    c.significant = c.physical && width > 0.0 && c.statistic > c.threshold && beats_linear;
-    c.note = "time-domain fit of " + std::to_string(n - from) + " samples: SSE " + Num(bl.chi2) + " against " +
-             Num(reference) + " (" + reference_name + "), N_eff = " + Num(n_eff) + linear_text;
-    backlash_evidence = "backlash: time-domain likelihood ratio N_eff ln(SSE_ref/SSE) = " + Num(c.statistic) +
-                        " (threshold " + Num(c.threshold) + ", N_eff = " + Num(n_eff) + " of " +
-                        std::to_string(n - from) + " samples; reference " + reference_name + ")" + linear_text;
-    out.candidates.push_back(c);
-    if (out.candidates.back().significant) chosen_index = static_cast<int>(out.candidates.size()) - 1;
-  }
-  const CandidateResult* chosen = chosen_index >= 0 ? &out.candidates[chosen_index] : nullptr;
-
-  const std::string signature = Signature(band, plain);
-  const std::string scale_text = "kappa = " + Num(kappa) + ", false alarm " + Num(options.false_alarm);
-  if (chosen == nullptr) {
-    const CandidateResult* largest = nullptr;
-    for (const auto& c : out.candidates)
-      if (largest == nullptr || c.statistic / c.threshold > largest->statistic / largest->threshold) largest = &c;
-    out.evidence = "none: no candidate is significant; largest statistic " +
-                   (largest ? model::to_string(largest->kind) + " " + Num(largest->statistic) + " against threshold " +
+    if (chosen < 0) {
+      const CandidateResult* largest = nullptr;
+      for (const auto& c : results)
+        if (largest == nullptr || c.statistic / c.threshold > largest->statistic / largest->threshold) largest = &c;
+      reasoning += std::string(round == 0 ? "" : "; ") + "round " + std::to_string(round + 1) +
+                   ": no candidate is significant (largest " +
+                   (largest ? to_string(largest->kind) + " " + Num(largest->statistic) + " against " +
                                   Num(largest->threshold)
                             : std::string("-")) +
-                   " (" + scale_text + "); " + signature;
-  } else {
-    out.effect = chosen->effect;
-    out.effect_std = chosen->effect_std;
-    out.servo = chosen->servo;
-    out.coefficient_std = chosen->coefficient_std;
-    std::string others;
-    for (const auto& c : out.candidates)
-      if (&c != chosen)
-        others += (others.empty() ? "" : ", ") + model::to_string(c.kind) + " " + Num(c.statistic) +
-                  (c.significant ? "*" : "");
-    if (chosen->kind == model::EffectKind::kBacklash) {
-      out.evidence = backlash_evidence + "; " + signature + "; other statistics (* significant): " + others;
-    } else {
-      out.evidence = model::to_string(chosen->kind) + ": frequency-domain likelihood ratio " + Num(chosen->statistic) +
-                     " > " + Num(chosen->threshold) + " (chi^2_" +
-                     std::to_string(model::EffectParameterNames(chosen->kind).size()) + ", " + scale_text +
-                     "), lowest penalised cost among significant candidates; " + signature +
-                     "; other statistics (* significant): " + others;
+                   "; " + signature + ")";
+      break;
     }
+    DiagnosedEffect found;
+    const CandidateResult& c = results[chosen];
+    found.effect = c.effect;
+    found.statistic = c.statistic;
+    found.threshold = c.threshold;
+    if (c.domain == "frequency") {
+      found.evidence = to_string(c.kind) + ": frequency-domain likelihood ratio " + Num(c.statistic) + " > " +
+                       Num(c.threshold) + " (kappa = " + Num(kappa) + ", false alarm " + Num(alpha) + "), " +
+                       "lowest penalised cost of round " + std::to_string(round + 1) + "; before it: " + signature;
+      for (std::size_t i = 0; i < fits.size(); ++i) {
+        const auto& o = results[i];
+        if (static_cast<int>(i) == chosen || !o.significant) continue;
+        const double gap = std::abs(o.chi_square - c.chi_square) / (kappa * best_scale);
+        if (gap < ChiSquareQuantile(1, alpha)) {
+          found.ambiguous_with.push_back(to_string(o.kind));
+          out.ambiguous_models.push_back(fits[i]);
+          found.evidence += "; " + o.effect.ToString() + " explains the data as well (chi^2 " + Num(gap) +
+                            " apart, within the threshold " + Num(ChiSquareQuantile(1, alpha)) + ")";
+        }
+      }
+      current = fits[chosen];
+    } else {
+      found.evidence = to_string(c.kind) + ": time-domain likelihood ratio N_eff ln(SSE_ref/SSE) = " +
+                       Num(c.statistic) + " > " + Num(c.threshold) + " (" + c.note + "); before it: " + signature;
+      have_nonlinear = true;
+      nonlinear_fit = best_time_fit;
+      nonlinear_stretch = stretch;
+      nonlinear_kind = best_time_kind;
+    }
+    reasoning += std::string(round == 0 ? "" : "; ") + "round " + std::to_string(round + 1) + ": " + found.evidence;
+    out.effects.push_back(found);
+    if (have_nonlinear) break;  // linear effects are not fitted jointly with a nonlinear one
   }
+
+  // The augmented model.
+  out.linear = current;
+  out.servo = current.servo;
+  out.coefficient_std = current.coefficient_std;
+  if (have_nonlinear) {
+    model::ServoModel servo = out.servo;
+    if (ServoOfTheta(nonlinear_fit.theta, nonlinear_stretch.w, servo)) out.servo = servo;
+  }
+
+  // (a) chi^2 of the final model against the estimate's own variance.
+  double chi2 = current.chi_square;
+  double nu = std::max(1, current.residual_count - current.parameter_count);
+  std::vector<double> simulated;
+  if (have_nonlinear) {
+    simulated = SimulateDiagnosis(out, band.intersample, data.command, data.sample_rate_hz);
+    WelchOptions same;
+    same.fft_length = band.fft_length;
+    const auto est = EstimateFrequencyResponse(data.command, simulated, data.sample_rate_hz, same);
+    chi2 = 0.0;
+    for (std::size_t i = 0; i < band.size(); ++i) {
+      const auto bin = static_cast<std::size_t>(
+          std::lround(band.omega_rad_s[i] / (2.0 * kPi) * band.fft_length / data.sample_rate_hz));
+      const std::complex<double> e =
+          (band.response[i] - est.response[bin - 1]) / (band.relative_std_error[i] * std::abs(band.response[i]));
+      chi2 += std::norm(e);
+    }
+    nu = std::max(1.0, 2.0 * band.size() - nonlinear_fit.theta.size() - 1.0);
+  }
+  out.chi_square_z = (chi2 - nu) / std::sqrt(2.0 * kappa * nu);
+  const double z_limit = NormalUpperQuantile(alpha);
+  const bool chi2_ok = out.chi_square_z < z_limit && current.status != FitStatus::kNotPhysical;
+  // (b) no motion-dependence left in the time-domain residual.
+  {
+    const Stretch s = MakeStretch(data, band, have_nonlinear ? current.effects : out.linear.effects, options,
+                                  static_cast<std::size_t>(options.time_samples));
+    std::vector<double> x, v;
+    TimeModel(s, TimeKind::kLinear, ThetaOfServo(out.servo, s.w), x, &v);
+    std::vector<double> e(s.n);
+    const std::vector<double> model =
+        have_nonlinear ? std::vector<double>(simulated.begin(), simulated.begin() + s.n) : x;
+    for (std::size_t k = 0; k < s.n; ++k) e[k] = data.measured[k] - model[k];
+    out.nonlinearity_statistic = NonlinearityStatistic(e, x, v, s.from, options.correlation_lags);
+    out.nonlinearity_threshold = ChiSquareQuantile(3, alpha);
+  }
+  const bool nonlinearity_ok = out.nonlinearity_statistic < out.nonlinearity_threshold;
+  out.explained = chi2_ok && nonlinearity_ok;
+  std::string verdict = "model " + EffectList(out.effects) + ": chi^2 test z = " + Num(out.chi_square_z) +
+                        (chi2_ok ? " < " : " >= ") + Num(z_limit) + (chi2_ok ? " (at the noise floor)" : " (above the noise floor)") +
+                        ", motion-dependence of the time residual " + Num(out.nonlinearity_statistic) +
+                        (nonlinearity_ok ? " < " : " >= ") + Num(out.nonlinearity_threshold) + " (chi^2_3)";
+  if (current.status == FitStatus::kNotPhysical) verdict += "; the linear part is not a stable positive model";
+  out.evidence = (out.explained ? "" : "unexplained: no combination of the candidates brings the residual to the noise "
+                                       "floor; ") +
+                 reasoning + "; " + verdict;
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }

@@ -1,27 +1,40 @@
 #pragma once
 /// @file
-/// Which physical effect explains the residual of the four-pole fit: each candidate of
-/// model::EffectKind is fitted as an augmented model and chosen by a calibrated test.
+/// Which physical effects explain the residual of the four-pole fit: a sequential diagnosis that
+/// adds the best candidate, re-tests the residual and adds the next while the evidence justifies it.
 ///
-/// Linear candidates (transport_delay, extra_lag, resonance, gain_error) are fitted to the
-/// frequency response (FitAugmented). Their test statistic is the likelihood ratio on the
-/// estimate's own variance scale,
+/// Linear candidates (transport_delay, extra_lag, resonance with or without its zero, gain_error)
+/// are fitted to the frequency response jointly with the effects already found (FitAugmented).
+/// Their test statistic is the likelihood ratio on the estimate's own variance scale,
 /// @f[ \Lambda_k = \frac{\chi^2_0 - \chi^2_k}{\kappa\, s_k^2}, \qquad s_k^2 = \chi^2_k / (2N - n_k), @f]
-/// with kappa the window's bin-correlation factor (neighbouring Hann bins are correlated, which
-/// inflates a smooth parameter's chi^2 gain by kappa) and s_k^2 re-estimating the noise scale from
-/// the augmented fit (the F-test form, so a mis-scaled coherence does not fake an effect). Under
-/// "no effect" Lambda_k is chi^2 with d_k degrees of freedom (d_k = number of effect parameters);
-/// the candidate is significant when Lambda_k exceeds the chi^2_{d_k} quantile at `false_alarm`.
-/// Backlash is nonlinear and fitted in the time domain: the width is profiled on a grid (servo
-/// coefficients refitted by Levenberg-Marquardt for each width on the first 16384 samples), then
-/// servo and width are refined together on `backlash_samples`. Its statistic is
-/// N_eff ln(SSE_0 / SSE_backlash) against the four-pole model refitted on the same stretch,
-/// N_eff = N / (1 + 2 sum_{k<=25} |rho_k|) from the residual's autocorrelation. When a linear
-/// candidate is significant too, backlash must also beat it by the same test, both refitted in the
-/// time domain on the 16384-sample stretch (the linear effect held at its frequency-domain value).
-/// Backlash, when significant, is chosen over the linear candidates.
-/// The chosen effect is the significant candidate with the smallest Lambda-penalised cost
-/// chi^2_k / (kappa s^2) + q_k (q_k the threshold), or `none` when no candidate is significant.
+/// chi^2_0 that of the current model, kappa the window's bin-correlation factor and s_k^2 the noise
+/// scale re-estimated from the augmented fit (the F-test form). Under "no further effect" Lambda_k
+/// is chi^2 with d_k degrees of freedom (the effect's parameters; the resonance's zero adds 2 and
+/// is kept only when it is significant against the resonance without it); the candidate is
+/// significant when Lambda_k exceeds the chi^2_{d_k} quantile at `false_alarm`.
+///
+/// Nonlinear candidates are fitted in the time domain on the first `time_samples` samples: the
+/// servo coefficients refitted by Levenberg-Marquardt with the effects found so far held (they
+/// filter the command once, in the frequency domain), `backlash` (the width profiled on a grid,
+/// then refined with the servo) and `friction` (Coulomb plus viscous, the two amplitudes solved
+/// linearly for each servo, then refined together). Their statistic is N_eff ln(SSE_0 / SSE)
+/// against the current model refitted on the same stretch, N_eff = N / (1 + 2 sum_{k<=25} |rho_k|)
+/// from the residual's autocorrelation; when a linear candidate is significant in the same round,
+/// the nonlinear one must also beat it by the same test, both refitted in the time domain.
+///
+/// The round's choice is the significant candidate with the smallest penalised cost
+/// chi^2_k / (kappa s^2) + q_k (q_k the threshold); a significant candidate whose cost is within
+/// the chosen one's threshold of it is reported as `ambiguous_with` (the two explain the data
+/// equally well). The diagnosis stops when no candidate is significant or `max_effects` are found.
+///
+/// Explained. The final model explains the record when (a) its chi^2 is consistent with the
+/// estimate's own variance, (chi^2 - nu) / sqrt(2 kappa nu) below the normal quantile at
+/// `false_alarm` (nu = 2N - n), and (b) its time-domain residual shows no dependence on the
+/// model's motion that a nonlinearity would leave: regressed on sign(v), v|v| and x^3 (x, v the
+/// model's displacement and velocity), the likelihood ratio stays below the chi^2_3 quantile. Otherwise
+/// the diagnosis is `unexplained`: the effects found are listed, but no name is claimed to explain
+/// the record. The whiteness of the residual is reported (residual_analysis) but not used: sensor
+/// noise may be coloured, which the frequency-domain chi^2 already allows for.
 
 #include <limits>
 #include <map>
@@ -29,33 +42,33 @@
 #include <vector>
 
 #include "identification/frequency_fit.hpp"
+#include "identification/identified_effect.hpp"
 #include "identification/measured_data.hpp"
-#include "model/actuator_effects.hpp"
 
 namespace rths::identification {
 
 /// Settings of the diagnosis.
 struct DiagnosisOptions {
-  /// Probability that one candidate is declared on data without it (per candidate; five candidates
-  /// give at most 5e-6 overall by Bonferroni).
+  /// Probability that one candidate is declared on data without it (per candidate and round).
   double false_alarm = 1e-6;
   bool include_backlash = true;       // fit the backlash candidate (time domain)
-  int backlash_samples = 65536;       // samples of the record used by the time-domain fit (from the start)
+  bool include_friction = true;       // fit the Coulomb + viscous friction candidate (time domain)
+  int max_effects = 3;                // effects added at most
+  int time_samples = 65536;           // samples of the record used by the time-domain fits (from the start)
   int transient_samples = 512;        // leading samples left out of the time-domain cost (initial transient)
   int correlation_lags = 25;          // lags of the N_eff estimate
   int time_max_iterations = 40;       // LM iterations of the time-domain fits
   void Validate() const;
 };
 
-/// One candidate's fit and test.
+/// One candidate's fit and test in one round.
 struct CandidateResult {
-  model::EffectKind kind = model::EffectKind::kNone;
-  model::ActuatorEffect effect;               ///< fitted effect (kind only when not physical)
-  std::map<std::string, double> effect_std;  ///< standard deviations of its parameters
+  Candidate kind = Candidate::kGainError;
+  int round = 0;                 ///< 0 for the first effect, 1 for the second, ...
+  IdentifiedEffect effect;       ///< the fitted effect
   model::ServoModel servo{1.0, 1.0, 1.0, 1.0};  ///< the refitted four-pole part
-  std::array<double, 4> coefficient_std{};
   bool physical = false;
-  double statistic = 0.0;   ///< Lambda_k (linear) or the time-domain likelihood ratio (backlash)
+  double statistic = 0.0;   ///< Lambda_k (linear) or the time-domain likelihood ratio
   double threshold = 0.0;   ///< chi^2_{d_k} quantile at false_alarm
   bool significant = false;
   double cost = std::numeric_limits<double>::infinity();  ///< penalised cost used for the choice
@@ -65,23 +78,50 @@ struct CandidateResult {
   std::string note;         ///< fit message
 };
 
-/// The outcome.
-struct Diagnosis {
-  model::ActuatorEffect effect;               ///< the chosen effect (kNone for none)
-  std::map<std::string, double> effect_std;  ///< standard deviations of its parameters
-  model::ServoModel servo{1.0, 1.0, 1.0, 1.0};  ///< four-pole part of the augmented model
-  std::array<double, 4> coefficient_std{};
-  std::vector<CandidateResult> candidates;   ///< every candidate, in AllEffectKinds order
-  std::string evidence;                       ///< which residual signature and which test decided
-  double seconds = 0.0;
+/// One effect of the diagnosis with the evidence that added it.
+struct DiagnosedEffect {
+  IdentifiedEffect effect;
+  std::string evidence;                     ///< which test added it, with its numbers
+  std::vector<std::string> ambiguous_with;  ///< candidates that explain the data equally well
+  double statistic = 0.0, threshold = 0.0;
 };
 
-/// The chi^2 quantile with 1 or 2 degrees of freedom at upper-tail probability alpha
-/// (chi^2_1: (Phi^-1(1 - alpha/2))^2; chi^2_2: -2 ln alpha). Throws std::invalid_argument otherwise.
-double ChiSquareQuantile(int degrees_of_freedom, double alpha);
+/// The outcome.
+struct Diagnosis {
+  std::vector<DiagnosedEffect> effects;  ///< in the order they were added
+  bool explained = true;                 ///< see the file comment
+  /// "none", the first effect's name, or "unexplained" when !explained.
+  std::string Name() const;
+  /// The augmented model: servo and the linear effects (all effects when everything is linear).
+  ModelFit linear;
+  model::ServoModel servo{1.0, 1.0, 1.0, 1.0};  ///< four-pole part of the augmented model
+  std::array<double, 4> coefficient_std{};
+  /// Models as good as the chosen one (an ambiguous effect in place of the chosen one).
+  std::vector<ModelFit> ambiguous_models;
+  std::vector<CandidateResult> candidates;  ///< every candidate of every round
+  std::string evidence;                      ///< the whole reasoning, one paragraph
+  double chi_square_z = 0.0;                 ///< (chi^2 - nu) / sqrt(2 kappa nu) of the final model
+  double nonlinearity_statistic = 0.0;       ///< likelihood ratio of test (b)
+  double nonlinearity_threshold = 0.0;
+  double seconds = 0.0;
+  /// All effects as identified (linear and nonlinear).
+  std::vector<IdentifiedEffect> Effects() const;
+};
 
-/// Diagnoses the residual of `plain` on `band`, with `data` for the time-domain (backlash) fit.
+/// The chi^2 quantile with `degrees_of_freedom` >= 1 at upper-tail probability alpha (closed forms
+/// for 1 and 2, bisection on the regularised incomplete gamma function otherwise). Throws
+/// std::invalid_argument for alpha outside (0, 1) or degrees_of_freedom < 1.
+double ChiSquareQuantile(int degrees_of_freedom, double alpha);
+/// The upper-tail standard normal quantile z with P(Z > z) = p.
+double NormalUpperQuantile(double p);
+
+/// Diagnoses the residual of `plain` on `band`, with `data` for the time-domain fits.
 Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredData& data,
                    const FrequencyFitOptions& fit_options = {}, const DiagnosisOptions& options = {});
+
+/// The record's measured signal predicted by a nonlinear diagnosis (servo, linear effects filter
+/// the command in the frequency domain, then backlash or friction), with the record's timing.
+std::vector<double> SimulateDiagnosis(const Diagnosis& diagnosis, InterSample intersample,
+                                      const std::vector<double>& command, double sample_rate_hz);
 
 }  // namespace rths::identification

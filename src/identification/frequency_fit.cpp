@@ -28,23 +28,47 @@ using detail::LevenbergMarquardt;
 using detail::LmResult;
 using detail::Residual;
 
-// The parametrisation: theta[0..3] = ln(a_k / Omega^(4-k)) for a3, a2, a1, a0; then the effect.
+// One linear effect in the parameter vector: its raw parameters start at `offset`.
+struct Term {
+  Candidate kind;
+  bool with_zero = false;
+  int offset = 4;
+  int Count() const {
+    switch (kind) {
+      case Candidate::kResonance: return with_zero ? 4 : 2;
+      default: return 1;
+    }
+  }
+};
+
+// The parametrisation: theta[0..3] = ln(a_k / Omega^(4-k)) for a3, a2, a1, a0; then each term's
+// raw parameters, in the scaled frequency nu = j w / Omega: delay tau Omega; gain g; lag Omega / w_p;
+// resonance 2 zeta / n_r, 1 / n_r^2 (n_r = w_r / Omega), then the zero's 2 zeta_z / n_z, 1 / n_z^2.
 struct Parametrisation {
   double omega_scale;
-  model::EffectKind kind;
+  std::vector<Term> terms;
   double band_min_rad_s = 0.0;
   double band_max_rad_s = std::numeric_limits<double>::infinity();
 
-  int EffectCount() const { return static_cast<int>(model::EffectParameterNames(kind).size()); }
+  int Size() const { return terms.empty() ? 4 : terms.back().offset + terms.back().Count(); }
 
-  std::complex<double> Effect(const Eigen::VectorXd& t, std::complex<double> nu) const {
-    switch (kind) {
-      case model::EffectKind::kTransportDelay: return std::exp(-nu * t(4));
-      case model::EffectKind::kGainError: return t(4);
-      case model::EffectKind::kExtraLag: return 1.0 / (1.0 + nu * t(4));
-      case model::EffectKind::kResonance: return 1.0 / (1.0 + t(4) * nu + t(5) * nu * nu);
+  static std::complex<double> TermFactor(const Term& term, const Eigen::VectorXd& t, std::complex<double> nu) {
+    const int o = term.offset;
+    switch (term.kind) {
+      case Candidate::kTransportDelay: return std::exp(-nu * t(o));
+      case Candidate::kGainError: return t(o);
+      case Candidate::kExtraLag: return 1.0 / (1.0 + nu * t(o));
+      case Candidate::kResonance: {
+        const std::complex<double> num = term.with_zero ? 1.0 + t(o + 2) * nu + t(o + 3) * nu * nu : 1.0;
+        return num / (1.0 + t(o) * nu + t(o + 1) * nu * nu);
+      }
       default: return 1.0;
     }
+  }
+  std::complex<double> Effects(const Eigen::VectorXd& t, std::complex<double> nu) const {
+    std::complex<double> f = 1.0;
+    for (const auto& term : terms) f *= TermFactor(term, t, nu);
+    return f;
   }
   std::complex<double> Servo(const Eigen::VectorXd& t, std::complex<double> nu) const {
     const double b3 = std::exp(t(0)), b2 = std::exp(t(1)), b1 = std::exp(t(2)), b0 = std::exp(t(3));
@@ -55,41 +79,79 @@ struct Parametrisation {
     return model::ServoModel(std::exp(t(0)) * w, std::exp(t(1)) * w * w, std::exp(t(2)) * w * w * w,
                              std::exp(t(3)) * w * w * w * w, "fitted model");
   }
-  // Physical parameters of the effect, or empty when outside the physical range.
-  bool Physical(const Eigen::VectorXd& t, std::map<std::string, double>& params) const {
+  // Physical parameters of one term; false when outside the physical range.
+  bool TermPhysical(const Term& term, const Eigen::VectorXd& t, std::map<std::string, double>& params) const {
     const double w = omega_scale;
-    switch (kind) {
-      case model::EffectKind::kTransportDelay:
-        params = {{"delay_s", t(4) / w}};
-        return t(4) >= 0.0;
-      case model::EffectKind::kGainError:
-        params = {{"gain", t(4)}};
-        return t(4) > 0.0;
-      case model::EffectKind::kExtraLag:
-        if (!(t(4) > 0.0)) return false;
-        params = {{"pole_hz", w / (2.0 * kPi * t(4))}};
+    const int o = term.offset;
+    switch (term.kind) {
+      case Candidate::kTransportDelay:
+        params = {{"delay_s", t(o) / w}};
+        return t(o) >= 0.0;
+      case Candidate::kGainError:
+        params = {{"gain", t(o)}};
+        return t(o) > 0.0;
+      case Candidate::kExtraLag:
+        if (!(t(o) > 0.0)) return false;
+        params = {{"pole_hz", w / (2.0 * kPi * t(o))}};
         return true;
-      case model::EffectKind::kResonance: {
-        if (!(t(5) > 0.0)) return false;
-        const double wr = w / std::sqrt(t(5));
-        const double z = t(4) / (2.0 * std::sqrt(t(5)));
+      case Candidate::kResonance: {
+        if (!(t(o + 1) > 0.0)) return false;
+        const double wr = w / std::sqrt(t(o + 1));
+        const double z = t(o) / (2.0 * std::sqrt(t(o + 1)));
         params = {{"freq_hz", wr / (2.0 * kPi)}, {"damping_ratio", z}};
         // A resonance is identifiable only where the data excite it: inside the fitted band.
-        return z > 0.0 && z < 1.0 && wr >= band_min_rad_s && wr <= band_max_rad_s;
+        bool ok = z > 0.0 && z < 1.0 && wr >= band_min_rad_s && wr <= band_max_rad_s;
+        if (term.with_zero) {
+          if (!(t(o + 3) > 0.0)) return false;
+          const double wz = w / std::sqrt(t(o + 3));
+          const double zz = t(o + 2) / (2.0 * std::sqrt(t(o + 3)));
+          params["zero_freq_hz"] = wz / (2.0 * kPi);
+          params["zero_damping_ratio"] = zz;
+          ok = ok && zz > 0.0 && zz < 1.0;
+        }
+        return ok;
       }
-      default:
-        params.clear();
-        return true;
+      default: params.clear(); return false;
     }
   }
+  bool Physical(const Eigen::VectorXd& t, std::vector<std::map<std::string, double>>& params) const {
+    params.assign(terms.size(), {});
+    bool ok = true;
+    for (std::size_t i = 0; i < terms.size(); ++i) ok = TermPhysical(terms[i], t, params[i]) && ok;
+    return ok;
+  }
+  bool Physical(const Eigen::VectorXd& t) const {
+    std::vector<std::map<std::string, double>> params;
+    return Physical(t, params);
+  }
 };
+
+// Raw parameters of an identified linear effect (the inverse of TermPhysical).
+std::vector<double> RawOf(const IdentifiedEffect& e, double w) {
+  switch (e.kind) {
+    case Candidate::kTransportDelay: return {e.Param("delay_s") * w};
+    case Candidate::kGainError: return {e.Param("gain")};
+    case Candidate::kExtraLag: return {w / (2.0 * kPi * e.Param("pole_hz"))};
+    case Candidate::kResonance: {
+      const double nr = 2.0 * kPi * e.Param("freq_hz") / w;
+      std::vector<double> r = {2.0 * e.Param("damping_ratio") / nr, 1.0 / (nr * nr)};
+      if (e.params.count("zero_freq_hz")) {
+        const double nz = 2.0 * kPi * e.Param("zero_freq_hz") / w;
+        r.push_back(2.0 * e.Param("zero_damping_ratio") / nz);
+        r.push_back(1.0 / (nz * nz));
+      }
+      return r;
+    }
+    default: return {};
+  }
+}
 
 Eigen::VectorXd Residuals(const FitBand& band, const Parametrisation& p, const Eigen::VectorXd& t) {
   Eigen::VectorXd r(2 * band.size());
   for (std::size_t i = 0; i < band.size(); ++i) {
     const double w = band.omega_rad_s[i];
     const std::complex<double> nu(0.0, w / p.omega_scale);
-    const std::complex<double> m = p.Servo(t, nu) * p.Effect(t, nu) * band.Hold(w);
+    const std::complex<double> m = p.Servo(t, nu) * p.Effects(t, nu) * band.Hold(w);
     const std::complex<double> e = (band.response[i] - m) / (band.relative_std_error[i] * std::abs(band.response[i]));
     r(2 * i) = e.real();
     r(2 * i + 1) = e.imag();
@@ -104,7 +166,7 @@ ModelFit MakeFit(const FitBand& band, const Parametrisation& p, const LmResult& 
   fit.chi_square = lm.chi2;
   fit.iterations = lm.iterations;
   fit.scale = lm.chi2 / std::max(1, fit.residual_count - fit.parameter_count);
-  std::map<std::string, double> params;
+  std::vector<std::map<std::string, double>> params;
   bool physical = p.Physical(lm.theta, params);
   try {
     fit.servo = p.ServoOf(lm.theta);
@@ -113,38 +175,38 @@ ModelFit MakeFit(const FitBand& band, const Parametrisation& p, const LmResult& 
     physical = false;  // a coefficient under- or overflowed: no four-pole model
   }
   fit.status = !physical ? FitStatus::kNotPhysical : lm.converged ? FitStatus::kConverged : FitStatus::kMaxIterations;
-  if (physical && p.kind != model::EffectKind::kNone) {
-    fit.effect = model::ActuatorEffect::Make(p.kind, params);
-  } else {
-    fit.effect.kind = p.kind;
-    fit.effect.params = params;
-  }
   // Covariance of theta: kappa s^2 (J^T J)^-1.
-  Eigen::MatrixXd cov = lm.jtj.ldlt().solve(Eigen::MatrixXd::Identity(lm.jtj.rows(), lm.jtj.cols())) *
-                        (band.bin_correlation_factor * fit.scale);
+  const Eigen::MatrixXd cov = lm.jtj.ldlt().solve(Eigen::MatrixXd::Identity(lm.jtj.rows(), lm.jtj.cols())) *
+                              (band.bin_correlation_factor * fit.scale);
   const auto& a = fit.servo.coefficients();
   for (int k = 0; k < 4; ++k) fit.coefficient_std[k] = a[k] * std::sqrt(std::max(0.0, cov(k, k)));
-  if (physical && p.EffectCount() > 0) {
+  for (std::size_t i = 0; i < p.terms.size(); ++i) {
+    const Term& term = p.terms[i];
+    IdentifiedEffect e;
+    e.kind = term.kind;
+    e.params = params[i];
     // Delta method through the map theta -> physical parameters.
-    const auto names = model::EffectParameterNames(p.kind);
-    const int ne = p.EffectCount();
-    Eigen::MatrixXd g(names.size(), ne);
+    const int ne = term.Count();
+    std::vector<std::string> names;
+    for (const auto& kv : e.params) names.push_back(kv.first);
+    Eigen::MatrixXd g = Eigen::MatrixXd::Zero(names.size(), ne);
     for (int c = 0; c < ne; ++c) {
       Eigen::VectorXd tp = lm.theta, tm = lm.theta;
-      const double h = 1e-7 * std::max(1e-3, std::abs(lm.theta(4 + c)));
-      tp(4 + c) += h;
-      tm(4 + c) -= h;
+      const double h = 1e-7 * std::max(1e-3, std::abs(lm.theta(term.offset + c)));
+      tp(term.offset + c) += h;
+      tm(term.offset + c) -= h;
       std::map<std::string, double> pp, pm;
-      p.Physical(tp, pp);
-      p.Physical(tm, pm);
+      p.TermPhysical(term, tp, pp);
+      p.TermPhysical(term, tm, pm);
       for (std::size_t n = 0; n < names.size(); ++n) {
-        const double vp = pp.count(names[n]) ? pp[names[n]] : params[names[n]];
-        const double vm = pm.count(names[n]) ? pm[names[n]] : params[names[n]];
+        const double vp = pp.count(names[n]) ? pp[names[n]] : e.params[names[n]];
+        const double vm = pm.count(names[n]) ? pm[names[n]] : e.params[names[n]];
         g(n, c) = (vp - vm) / (2.0 * h);
       }
     }
-    const Eigen::MatrixXd ce = g * cov.block(4, 4, ne, ne) * g.transpose();
-    for (std::size_t n = 0; n < names.size(); ++n) fit.effect_std[names[n]] = std::sqrt(std::max(0.0, ce(n, n)));
+    const Eigen::MatrixXd ce = g * cov.block(term.offset, term.offset, ne, ne) * g.transpose();
+    for (std::size_t n = 0; n < names.size(); ++n) e.std[names[n]] = std::sqrt(std::max(0.0, ce(n, n)));
+    fit.effects.push_back(e);
   }
   fit.message = "chi^2 = " + Num(fit.chi_square) + " on " + std::to_string(fit.residual_count) + " residuals, " +
                 std::to_string(fit.parameter_count) + " parameters, " + std::to_string(fit.iterations) +
@@ -254,15 +316,15 @@ double DampingOf(std::complex<double> r) { return -r.real() / std::abs(r); }
 // effect is the lightly damped mode, so the pair with the smallest damping ratio becomes the
 // resonance and the other four the servo (the product, hence chi^2, is unchanged).
 LmResult RepartitionResonance(const std::function<Eigen::VectorXd(const Eigen::VectorXd&)>& f, const LmResult& fit,
-                              const FrequencyFitOptions& options) {
+                              const FrequencyFitOptions& options, int o) {
   const Eigen::VectorXd& t = fit.theta;
   Eigen::VectorXd p4(4);
   p4 << std::exp(t(3)), std::exp(t(2)), std::exp(t(1)), std::exp(t(0));
   std::vector<std::complex<double>> roots = MonicRoots(p4, 4);
-  if (t(5) > 0.0) {
+  if (t(o + 1) > 0.0) {
     // resonance 1 + q1 nu + q2 nu^2: roots of nu^2 + (q1/q2) nu + 1/q2.
-    const std::complex<double> disc = std::sqrt(std::complex<double>(t(4) * t(4) / (t(5) * t(5)) - 4.0 / t(5)));
-    const std::complex<double> r1 = 0.5 * (-t(4) / t(5) + disc), r2 = 0.5 * (-t(4) / t(5) - disc);
+    const std::complex<double> disc = std::sqrt(std::complex<double>(t(o) * t(o) / (t(o + 1) * t(o + 1)) - 4.0 / t(o + 1)));
+    const std::complex<double> r1 = 0.5 * (-t(o) / t(o + 1) + disc), r2 = 0.5 * (-t(o) / t(o + 1) - disc);
     roots.push_back(r1);
     roots.push_back(r2);
   } else {
@@ -284,11 +346,11 @@ LmResult RepartitionResonance(const std::function<Eigen::VectorXd(const Eigen::V
     }
     rest.push_back(roots[j]);
   }
-  Eigen::VectorXd theta(6);
+  Eigen::VectorXd theta = t;
   if (rest.size() != 4 || !ThetaOfRoots(rest, theta)) return fit;
   const double r2 = std::norm(roots[lightest]);
-  theta(4) = -2.0 * roots[lightest].real() / r2;
-  theta(5) = 1.0 / r2;
+  theta(o) = -2.0 * roots[lightest].real() / r2;
+  theta(o + 1) = 1.0 / r2;
   LmResult again = LevenbergMarquardt(f, theta, options.max_iterations, options.relative_tolerance);
   again.iterations += fit.iterations;
   return again.chi2 <= fit.chi2 * (1.0 + 1e-6) ? again : fit;
@@ -315,9 +377,36 @@ void FrequencyFitOptions::Validate() const {
 }
 
 std::complex<double> FitBand::Hold(double omega) const {
-  if (!zero_order_hold || omega == 0.0) return 1.0;
-  const std::complex<double> jwt(0.0, omega * sample_time_s);
-  return (1.0 - std::exp(-jwt)) / jwt;
+  if (omega == 0.0) return 1.0;
+  switch (intersample) {
+    case InterSample::kZeroOrderHold: {
+      const std::complex<double> jwt(0.0, omega * sample_time_s);
+      return (1.0 - std::exp(-jwt)) / jwt;
+    }
+    case InterSample::kFirstOrderHold: {
+      const double x = 0.5 * omega * sample_time_s;
+      const double sinc = std::sin(x) / x;
+      return sinc * sinc;
+    }
+    case InterSample::kBandLimited: return 1.0;
+  }
+  return 1.0;
+}
+
+std::string to_string(InterSample intersample) {
+  switch (intersample) {
+    case InterSample::kZeroOrderHold: return "zoh";
+    case InterSample::kFirstOrderHold: return "foh";
+    case InterSample::kBandLimited: return "bl";
+  }
+  return "zoh";
+}
+
+InterSample ParseInterSample(const std::string& text) {
+  if (text == "zoh") return InterSample::kZeroOrderHold;
+  if (text == "foh") return InterSample::kFirstOrderHold;
+  if (text == "bl") return InterSample::kBandLimited;
+  throw std::invalid_argument("intersample '" + text + "': accepted: zoh, foh, bl");
 }
 
 std::string to_string(FitStatus status) {
@@ -330,7 +419,7 @@ std::string to_string(FitStatus status) {
 }
 
 std::complex<double> ModelFit::Response(double omega) const {
-  return servo.FrequencyResponse(omega) * effect.FrequencyFactor(omega);
+  return servo.FrequencyResponse(omega) * CombinedFactor(effects, omega);
 }
 
 FitBand SelectFitBand(const FrequencyResponseEstimate& est, const FrequencyFitOptions& options) {
@@ -349,8 +438,9 @@ FitBand SelectFitBand(const FrequencyResponseEstimate& est, const FrequencyFitOp
   band.min_hz = std::isnan(options.band_min_hz) ? lo : options.band_min_hz;
   band.max_hz = std::isnan(options.band_max_hz) ? hi : options.band_max_hz;
   band.sample_time_s = 1.0 / est.sample_rate_hz;
-  band.zero_order_hold = options.zero_order_hold;
+  band.intersample = options.intersample;
   band.bin_correlation_factor = est.bin_correlation_factor;
+  band.fft_length = est.fft_length;
   std::vector<double> coherence;
   for (std::size_t i = 0; i < est.frequency_hz.size(); ++i) {
     const double f = est.frequency_hz[i];
@@ -378,10 +468,78 @@ FitBand SelectFitBand(const FrequencyResponseEstimate& est, const FrequencyFitOp
   return band;
 }
 
+namespace {
+
+// Screens `starts` with a short LM run each and refines the best physical one (an unphysical
+// optimum is kept only when no start gives a physical one).
+LmResult BestOfStarts(const Residual& f, const Parametrisation& p, const std::vector<Eigen::VectorXd>& starts,
+                      const FrequencyFitOptions& options) {
+  constexpr int kScreenIterations = 15;
+  LmResult best;
+  best.chi2 = std::numeric_limits<double>::infinity();
+  bool best_physical = false;
+  for (const auto& s : starts) {
+    LmResult r = starts.size() == 1 ? LevenbergMarquardt(f, s, options.max_iterations, options.relative_tolerance)
+                                    : LevenbergMarquardt(f, s, kScreenIterations, options.relative_tolerance);
+    if (!std::isfinite(r.chi2)) continue;
+    bool physical = p.Physical(r.theta);
+    try {
+      physical = physical && p.ServoOf(r.theta).IsStable();
+    } catch (const std::invalid_argument&) {
+      physical = false;
+    }
+    const bool better = best.theta.size() == 0 || (physical && !best_physical) ||
+                        (physical == best_physical && r.chi2 < best.chi2);
+    if (better) {
+      best = r;
+      best_physical = physical;
+    }
+  }
+  if (best.theta.size() == 0) best = LevenbergMarquardt(f, starts.front(), 1, options.relative_tolerance);
+  if (starts.size() > 1) {
+    const int screened = best.iterations;
+    best = LevenbergMarquardt(f, best.theta, options.max_iterations, options.relative_tolerance);
+    best.iterations += screened;
+  }
+  return best;
+}
+
+// The servo models every fit also starts from: the presets, physically reasonable actuators.
+std::vector<model::ServoModel> PresetServos() {
+  std::vector<model::ServoModel> out;
+  for (const auto& name : model::ServoModel::PresetNames()) out.push_back(model::ServoModel::Preset(name));
+  return out;
+}
+
+// Frequency [Hz] of the largest and of the smallest smoothed magnitude residual |H / M| of a model.
+std::pair<double, double> ResidualPeakAndNotch(const FitBand& band, const ModelFit& base) {
+  const std::size_t n = band.size();
+  std::vector<double> db(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double w = band.omega_rad_s[i];
+    db[i] = 20.0 * std::log10(std::abs(band.response[i] / (base.Response(w) * band.Hold(w))));
+  }
+  // Running mean over ~2 % of the bins smooths the estimate's noise.
+  const std::size_t half = std::max<std::size_t>(1, n / 50);
+  std::size_t peak = 0, notch = 0;
+  double hi = -std::numeric_limits<double>::infinity(), lo = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < n; ++i) {
+    double sum = 0.0;
+    int count = 0;
+    for (std::size_t j = i > half ? i - half : 0; j < std::min(n, i + half + 1); ++j, ++count) sum += db[j];
+    const double m = sum / count;
+    if (m > hi) hi = m, peak = i;
+    if (m < lo) lo = m, notch = i;
+  }
+  return {band.omega_rad_s[peak] / (2.0 * kPi), band.omega_rad_s[notch] / (2.0 * kPi)};
+}
+
+}  // namespace
+
 ModelFit FitFourPole(const FitBand& band, const FrequencyFitOptions& options) {
   options.Validate();
   const double w = 2.0 * kPi * band.max_hz;
-  const Parametrisation p{w, model::EffectKind::kNone};
+  const Parametrisation p{w, {}};
   // Levy / Sanathanan-Koerner: Hc (nu^4 + b3 nu^3 + b2 nu^2 + b1 nu) + b0 (Hc - 1) = 0.
   const std::size_t n = band.size();
   Eigen::VectorXd b = Eigen::VectorXd::Ones(4);
@@ -408,88 +566,132 @@ ModelFit FitFourPole(const FitBand& band, const FrequencyFitOptions& options) {
       previous[i] = std::abs((((nu + b(0)) * nu + b(1)) * nu + b(2)) * nu + b(3));
     }
   }
+  std::vector<Eigen::VectorXd> starts;
   Eigen::VectorXd theta(4);
   for (int k = 0; k < 4; ++k) theta(k) = std::log(std::max(std::abs(b(k)), 1e-6));
+  starts.push_back(theta);
   const Residual f = [&](const Eigen::VectorXd& t) { return Residuals(band, p, t); };
-  const LmResult lm = LevenbergMarquardt(f, theta, options.max_iterations, options.relative_tolerance);
+  LmResult lm = LevenbergMarquardt(f, theta, options.max_iterations, options.relative_tolerance);
+  bool physical = false;
+  try {
+    physical = p.ServoOf(lm.theta).IsStable();
+  } catch (const std::invalid_argument&) {
+  }
+  if (!physical) {
+    // A strong effect can pull the Levy start into an unstable optimum: try the presets too.
+    for (const auto& servo : PresetServos()) starts.push_back(ThetaOf(servo, w, 0));
+    lm = BestOfStarts(f, p, starts, options);
+  }
   return MakeFit(band, p, lm);
 }
 
-ModelFit FitAugmented(const FitBand& band, const ModelFit& base, model::EffectKind kind,
-                      const FrequencyFitOptions& options) {
+ModelFit FitAugmented(const FitBand& band, const ModelFit& base, Candidate kind, const FrequencyFitOptions& options,
+                      bool with_zero) {
   options.Validate();
-  if (kind == model::EffectKind::kBacklash || kind == model::EffectKind::kNoise ||
-      kind == model::EffectKind::kNone)
-    throw std::invalid_argument("FitAugmented: effect " + model::to_string(kind) +
+  if (!IsLinear(kind))
+    throw std::invalid_argument("FitAugmented: effect " + to_string(kind) +
                                 " is not a linear transfer-path effect; accepted: transport_delay, extra_lag, "
                                 "resonance, gain_error");
+  for (const auto& e : base.effects)
+    if (e.kind == kind)
+      throw std::invalid_argument("FitAugmented: the base model already has the effect " + to_string(kind));
   const double w = 2.0 * kPi * band.max_hz;
-  const Parametrisation p{w, kind, 2.0 * kPi * band.min_hz, 2.0 * kPi * band.max_hz};
-  const int ne = p.EffectCount();
-  const Eigen::VectorXd base_theta = ThetaOf(base.servo, w, ne);
-  std::vector<Eigen::VectorXd> starts;
-  auto with = [&](std::initializer_list<double> e) {
-    Eigen::VectorXd t = base_theta;
-    int i = 4;
-    for (double v : e) t(i++) = v;
-    starts.push_back(t);
+  Parametrisation p{w, {}, 2.0 * kPi * band.min_hz, 2.0 * kPi * band.max_hz};
+  int offset = 4;
+  std::vector<double> base_effect_raw;
+  for (const auto& e : base.effects) {
+    const auto raw = RawOf(e, w);
+    p.terms.push_back({e.kind, e.params.count("zero_freq_hz") > 0, offset});
+    offset += static_cast<int>(raw.size());
+    base_effect_raw.insert(base_effect_raw.end(), raw.begin(), raw.end());
+  }
+  const Term term{kind, kind == Candidate::kResonance && with_zero, offset};
+  p.terms.push_back(term);
+  const int size = p.Size();
+  // The existing effects' factor, divided out of the response for the Levy starts.
+  const auto existing = [&](double om) { return CombinedFactor(base.effects, om); };
+  auto theta_with = [&](const Eigen::VectorXd& servo4, const std::vector<double>& added) {
+    Eigen::VectorXd t(size);
+    t.head(4) = servo4.head(4);
+    for (std::size_t i = 0; i < base_effect_raw.size(); ++i) t(4 + i) = base_effect_raw[i];
+    for (std::size_t i = 0; i < added.size(); ++i) t(offset + i) = added[i];
+    return t;
   };
+  const Eigen::VectorXd base_servo = ThetaOf(base.servo, w, 0);
+  std::vector<Eigen::VectorXd> servo_starts = {base_servo};
+  for (const auto& servo : PresetServos()) servo_starts.push_back(ThetaOf(servo, w, 0));
+  std::vector<Eigen::VectorXd> starts;
   const int sk = options.sanathanan_koerner_iterations;
-  auto one = [](double) { return std::complex<double>(1.0); };
+  // Resonance starts without the zero; with the zero, each is paired with zeros near the pole.
+  std::vector<std::vector<double>> resonance_starts;
+  auto add_resonance = [&](const Eigen::VectorXd& servo4, double fr_hz, double z) {
+    const double nr = 2.0 * kPi * fr_hz / w;
+    if (!term.with_zero) {
+      starts.push_back(theta_with(servo4, {2.0 * z / nr, 1.0 / (nr * nr)}));
+      return;
+    }
+    for (double ratio : {0.9, 1.1}) {
+      const double nz = nr * ratio;
+      starts.push_back(theta_with(servo4, {2.0 * z / nr, 1.0 / (nr * nr), 2.0 * z / nz, 1.0 / (nz * nz)}));
+    }
+  };
   switch (kind) {
-    case model::EffectKind::kTransportDelay: {
-      with({0.0});
+    case Candidate::kTransportDelay: {
+      for (const auto& s4 : servo_starts) starts.push_back(theta_with(s4, {0.0}));
       // Levy starts with a trial delay divided out.
       for (double tau_ms : {1.0, 2.0, 4.0, 8.0, 16.0}) {
         const double tau = tau_ms * 1e-3;
-        const Eigen::VectorXd x =
-            LevyAllPole(band, w, 4, false, [&](double om) { return std::exp(std::complex<double>(0.0, -om * tau)); }, sk);
-        Eigen::VectorXd t(5);
-        if (ThetaOfRoots(MonicRoots(x, 4), t)) {
-          t(4) = tau * w;
-          starts.push_back(t);
-        }
+        const Eigen::VectorXd x = LevyAllPole(
+            band, w, 4, false,
+            [&](double om) { return existing(om) * std::exp(std::complex<double>(0.0, -om * tau)); }, sk);
+        Eigen::VectorXd t(4);
+        if (ThetaOfRoots(MonicRoots(x, 4), t)) starts.push_back(theta_with(t, {tau * w}));
       }
       break;
     }
-    case model::EffectKind::kGainError: {
-      with({1.0});
-      const Eigen::VectorXd x = LevyAllPole(band, w, 4, true, one, sk);
-      Eigen::VectorXd t(5);
-      if (ThetaOfRoots(MonicRoots(x, 4), t) && x(4) / x(0) > 0.0) {
-        t(4) = x(4) / x(0);
-        starts.push_back(t);
-      }
+    case Candidate::kGainError: {
+      for (const auto& s4 : servo_starts)
+        for (double g : {1.0, 0.9, 1.1}) starts.push_back(theta_with(s4, {g}));
+      const Eigen::VectorXd x = LevyAllPole(band, w, 4, true, existing, sk);
+      Eigen::VectorXd t(4);
+      if (ThetaOfRoots(MonicRoots(x, 4), t) && x(4) / x(0) > 0.0) starts.push_back(theta_with(t, {x(4) / x(0)}));
       break;
     }
-    case model::EffectKind::kExtraLag: {
-      for (double v : {0.05, 0.2, 0.5, 1.0, 2.0}) with({v});
+    case Candidate::kExtraLag: {
+      for (double v : {0.05, 0.2, 0.5, 1.0, 2.0}) starts.push_back(theta_with(base_servo, {v}));
+      for (std::size_t k = 1; k < servo_starts.size(); ++k) starts.push_back(theta_with(servo_starts[k], {0.5}));
       // Five-pole Levy fit; each real pole in turn is the lag.
-      const auto roots = MonicRoots(LevyAllPole(band, w, 5, false, one, sk), 5);
+      const auto roots = MonicRoots(LevyAllPole(band, w, 5, false, existing, sk), 5);
       for (std::size_t i = 0; i < roots.size(); ++i) {
         if (std::abs(roots[i].imag()) > 1e-9 * std::abs(roots[i]) || !(roots[i].real() < 0.0)) continue;
         std::vector<std::complex<double>> rest;
         for (std::size_t j = 0; j < roots.size(); ++j)
           if (j != i) rest.push_back(roots[j]);
-        Eigen::VectorXd t(5);
-        if (ThetaOfRoots(rest, t)) {
-          t(4) = 1.0 / -roots[i].real();
-          starts.push_back(t);
-        }
+        Eigen::VectorXd t(4);
+        if (ThetaOfRoots(rest, t)) starts.push_back(theta_with(t, {1.0 / -roots[i].real()}));
       }
       break;
     }
-    case model::EffectKind::kResonance: {
+    case Candidate::kResonance: {
       const double f_lo = std::max(band.min_hz, band.max_hz / 20.0);
-      const double f_hi = 2.0 * band.max_hz;
+      const double f_hi = band.max_hz;
       const int count = 12;
       for (int i = 0; i < count; ++i) {
         const double fr = f_lo * std::pow(f_hi / f_lo, i / (count - 1.0));
-        const double nr = 2.0 * kPi * fr / w;  // omega_r / Omega
-        for (double z : {0.05, 0.2, 0.5}) with({2.0 * z / nr, 1.0 / (nr * nr)});
+        for (double z : {0.05, 0.2, 0.5}) add_resonance(base_servo, fr, z);
       }
+      // The residual's features: the peak of the magnitude residual (and its notch for the zero).
+      const auto [peak_hz, notch_hz] = ResidualPeakAndNotch(band, base);
+      for (const auto& s4 : servo_starts)
+        for (double z : {0.03, 0.1, 0.3}) {
+          add_resonance(s4, peak_hz, z);
+          if (term.with_zero) {
+            const double nr = 2.0 * kPi * peak_hz / w, nz = 2.0 * kPi * notch_hz / w;
+            starts.push_back(theta_with(s4, {2.0 * z / nr, 1.0 / (nr * nr), 2.0 * z / nz, 1.0 / (nz * nz)}));
+          }
+        }
       // Six-pole Levy fit; each complex pair in turn is the resonance.
-      const auto roots = MonicRoots(LevyAllPole(band, w, 6, false, one, sk), 6);
+      const auto roots = MonicRoots(LevyAllPole(band, w, 6, false, existing, sk), 6);
       for (std::size_t i = 0; i < roots.size(); ++i) {
         if (!(roots[i].imag() > 1e-9 * std::abs(roots[i])) || !(roots[i].real() < 0.0)) continue;
         std::vector<std::complex<double>> rest;
@@ -502,46 +704,37 @@ ModelFit FitAugmented(const FitBand& band, const ModelFit& base, model::EffectKi
           }
           rest.push_back(roots[j]);
         }
-        Eigen::VectorXd t(6);
-        if (rest.size() == 4 && ThetaOfRoots(rest, t)) {
-          const double r2 = std::norm(roots[i]);
-          t(4) = -2.0 * roots[i].real() / r2;
-          t(5) = 1.0 / r2;
-          starts.push_back(t);
-        }
+        Eigen::VectorXd t(4);
+        if (rest.size() == 4 && ThetaOfRoots(rest, t))
+          add_resonance(t, std::abs(roots[i]) * w / (2.0 * kPi), DampingOf(roots[i]));
       }
       break;
     }
     default: break;
   }
   const Residual f = [&](const Eigen::VectorXd& t) { return Residuals(band, p, t); };
-  // Screen the starts with a short run, then refine the best.
-  constexpr int kScreenIterations = 15;
-  LmResult best;
-  best.chi2 = std::numeric_limits<double>::infinity();
-  bool best_physical = false;
-  for (const auto& s : starts) {
-    LmResult r = starts.size() == 1 ? LevenbergMarquardt(f, s, options.max_iterations, options.relative_tolerance)
-                                    : LevenbergMarquardt(f, s, kScreenIterations, options.relative_tolerance);
-    if (!std::isfinite(r.chi2)) continue;
-    std::map<std::string, double> params;
-    const bool physical = p.Physical(r.theta, params);
-    // Prefer physical optima; an unphysical one is kept only when nothing physical was found.
-    const bool better = best.theta.size() == 0 || (physical && !best_physical) ||
-                        (physical == best_physical && r.chi2 < best.chi2);
-    if (better) {
-      best = r;
-      best_physical = physical;
-    }
-  }
-  if (best.theta.size() == 0) best = LevenbergMarquardt(f, starts.front(), 1, options.relative_tolerance);
-  if (starts.size() > 1) {
-    const int screened = best.iterations;
-    best = LevenbergMarquardt(f, best.theta, options.max_iterations, options.relative_tolerance);
-    best.iterations += screened;
-  }
-  if (kind == model::EffectKind::kResonance) best = RepartitionResonance(f, best, options);
+  LmResult best = BestOfStarts(f, p, starts, options);
+  if (kind == Candidate::kResonance) best = RepartitionResonance(f, best, options, offset);
   return MakeFit(band, p, best);
+}
+
+ModelFit RefitModel(const FitBand& band, const ModelFit& start, const FrequencyFitOptions& options) {
+  options.Validate();
+  const double w = 2.0 * kPi * band.max_hz;
+  Parametrisation p{w, {}, 2.0 * kPi * band.min_hz, 2.0 * kPi * band.max_hz};
+  std::vector<double> raw;
+  int offset = 4;
+  for (const auto& e : start.effects) {
+    const auto r = RawOf(e, w);
+    p.terms.push_back({e.kind, e.params.count("zero_freq_hz") > 0, offset});
+    offset += static_cast<int>(r.size());
+    raw.insert(raw.end(), r.begin(), r.end());
+  }
+  Eigen::VectorXd t(p.Size());
+  t.head(4) = ThetaOf(start.servo, w, 0);
+  for (std::size_t i = 0; i < raw.size(); ++i) t(4 + i) = raw[i];
+  const Residual f = [&](const Eigen::VectorXd& x) { return Residuals(band, p, x); };
+  return MakeFit(band, p, LevenbergMarquardt(f, t, options.max_iterations, options.relative_tolerance));
 }
 
 std::vector<double> WeightedResiduals(const FitBand& band, const ModelFit& fit) {

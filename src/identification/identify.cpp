@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <stdexcept>
 
+#include "identification/time_domain_detail.hpp"
 #include "model/rths_loop.hpp"
 #include "uncertainty/weight_spec.hpp"
 
@@ -45,6 +46,12 @@ void IdentifyOptions::Validate() const {
   if (correlation_lags < 1)
     throw std::invalid_argument("IdentifyOptions::correlation_lags = " + std::to_string(correlation_lags) +
                                 " must be >= 1");
+}
+
+std::vector<double> SimulateLinearModel(const ModelFit& model, const FitBand& band, const std::vector<double>& command,
+                                        double fs) {
+  return detail::FilterByResponse(
+      command, command.size(), [&](double om) { return model.Response(om) * band.Hold(om); }, fs);
 }
 
 int AutomaticPadeOrder(double delay_s) {
@@ -87,6 +94,36 @@ lti::TransferFunction EffectTransferFunction(const model::ActuatorEffect& e, int
   }
 }
 
+lti::TransferFunction EffectTransferFunction(const IdentifiedEffect& e, int pade_order) {
+  if (e.kind == Candidate::kResonance && e.params.count("zero_freq_hz")) {
+    const double wr = 2.0 * kPi * e.Param("freq_hz"), z = e.Param("damping_ratio");
+    const double wz = 2.0 * kPi * e.Param("zero_freq_hz"), zz = e.Param("zero_damping_ratio");
+    return lti::TransferFunction(lti::Polynomial{1.0, 2.0 * zz / wz, 1.0 / (wz * wz)},
+                                 lti::Polynomial{1.0, 2.0 * z / wr, 1.0 / (wr * wr)});
+  }
+  const auto m = e.ModelEffect();
+  return m ? EffectTransferFunction(*m, pade_order) : lti::TransferFunction();
+}
+
+LoopMargins ComputeLoopMargins(const model::ServoModel& servo, const std::vector<IdentifiedEffect>& effects,
+                               const LoopScenario& scenario) {
+  scenario.Validate();
+  LoopMargins out;
+  std::optional<lti::TransferFunction> factor;
+  for (const auto& e : effects) {
+    if (!IsLinear(e.kind)) continue;
+    const lti::TransferFunction tf = EffectTransferFunction(e, scenario.pade_order);
+    if (e.kind == Candidate::kTransportDelay && e.Param("delay_s") > 0.0)
+      out.pade_order = scenario.pade_order > 0 ? scenario.pade_order : AutomaticPadeOrder(e.Param("delay_s"));
+    factor = factor ? *factor * tf : tf;
+  }
+  const model::RthsLoop loop(model::Structure{scenario.fn_hz, scenario.damping_ratio}, scenario.term, servo, factor);
+  out.nominal = stability::ComputeNominalMargin(loop.Affine());
+  const model::ParameterBox box(servo, scenario.box_half_width);
+  out.robust = stability::ComputeRobustMargin(loop, uncertainty::MakeWeight(scenario.weight, box));
+  return out;
+}
+
 LoopMargins ComputeLoopMargins(const model::ServoModel& servo, const std::vector<model::ActuatorEffect>& effects,
                                const LoopScenario& scenario) {
   scenario.Validate();
@@ -106,6 +143,69 @@ LoopMargins ComputeLoopMargins(const model::ServoModel& servo, const std::vector
   return out;
 }
 
+namespace {
+
+std::string ModelName(const std::vector<IdentifiedEffect>& effects) {
+  std::string name = "four-pole";
+  for (const auto& e : effects) name += "+" + to_string(e.kind);
+  return name;
+}
+
+// The halves of the record, each with its own estimate, the chosen linear model refitted.
+StationarityCheck CheckStationarity(const MeasuredData& data, const FitBand& band, const ModelFit& model,
+                                    const IdentifyOptions& options) {
+  StationarityCheck out;
+  const std::size_t half = data.size() / 2;
+  std::vector<ModelFit> fits;
+  try {
+    for (int h = 0; h < 2; ++h) {
+      const std::vector<double> u(data.command.begin() + h * half, data.command.begin() + (h + 1) * half);
+      const std::vector<double> y(data.measured.begin() + h * half, data.measured.begin() + (h + 1) * half);
+      WelchOptions welch = options.welch;
+      if (welch.fft_length > 0) welch.fft_length = std::min<int>(welch.fft_length, static_cast<int>(half / 2));
+      const auto est = EstimateFrequencyResponse(u, y, data.sample_rate_hz, welch);
+      FrequencyFitOptions fo = options.fit;
+      fo.band_min_hz = band.min_hz;
+      fo.band_max_hz = band.max_hz;
+      fits.push_back(RefitModel(SelectFitBand(est, fo), model, fo));
+    }
+  } catch (const std::invalid_argument& e) {
+    out.message = std::string("halves not compared: ") + e.what();
+    return out;
+  }
+  out.checked = true;
+  std::vector<StationarityCheck::Difference> d;
+  static const char* names[] = {"a3", "a2", "a1", "a0"};
+  for (int k = 0; k < 4; ++k) {
+    const double s = std::hypot(fits[0].coefficient_std[k], fits[1].coefficient_std[k]);
+    d.push_back({names[k], fits[0].servo.coefficients()[k], fits[1].servo.coefficients()[k],
+                 std::abs(fits[0].servo.coefficients()[k] - fits[1].servo.coefficients()[k]) / s});
+  }
+  for (std::size_t i = 0; i < model.effects.size() && i < fits[0].effects.size() && i < fits[1].effects.size(); ++i)
+    for (const auto& [name, value] : fits[0].effects[i].params) {
+      if (!fits[1].effects[i].params.count(name)) continue;
+      const double b = fits[1].effects[i].params.at(name);
+      const double s = std::hypot(fits[0].effects[i].std.at(name), fits[1].effects[i].std.at(name));
+      d.push_back({to_string(model.effects[i].kind) + "." + name, value, b, std::abs(value - b) / s});
+    }
+  // Bonferroni over the m parameters compared, two-sided at 1e-3 overall.
+  const double z = NormalUpperQuantile(0.5e-3 / d.size());
+  std::string worst;
+  for (const auto& x : d)
+    if (!(x.z <= z)) {
+      out.stationary = false;
+      worst += (worst.empty() ? "" : ", ") + x.parameter + " " + Num(x.first) + " then " + Num(x.second) + " (" +
+               Num(x.z) + " std apart)";
+    }
+  out.differences = d;
+  out.message = out.stationary ? "the two halves agree within " + Num(z) + " standard deviations"
+                               : "non-stationary record: the two halves differ beyond their uncertainty (> " + Num(z) +
+                                     " std): " + worst;
+  return out;
+}
+
+}  // namespace
+
 IdentificationSummary Identify(const MeasuredData& data, const IdentifyOptions& options) {
   options.Validate();
   const auto start = std::chrono::steady_clock::now();
@@ -113,26 +213,19 @@ IdentificationSummary Identify(const MeasuredData& data, const IdentifyOptions& 
   s.estimate = EstimateFrequencyResponse(data.command, data.measured, data.sample_rate_hz, options.welch);
   s.band = SelectFitBand(s.estimate, options.fit);
   s.plain = FitFourPole(s.band, options.fit);
-  if (s.plain.status == FitStatus::kNotPhysical)
-    throw std::invalid_argument(data.source + ": the four-pole fit to " + std::to_string(s.band.size()) +
-                                " bins in [" + Num(s.band.min_hz) + ", " + Num(s.band.max_hz) +
-                                "] Hz is not a stable model with positive coefficients (" + s.plain.message +
-                                "); the record is too short or too noisy to identify it");
   s.diagnosis = Diagnose(s.band, s.plain, data, options.fit, options.diagnosis);
+  const Diagnosis& d = s.diagnosis;
 
   s.frf_before = ComputeFrfResiduals(s.band, s.plain);
-  const auto sim_before = SimulateRecord(s.plain.servo, {}, data.command, data.sample_rate_hz);
+  const auto sim_before = SimulateLinearModel(s.plain, s.band, data.command, data.sample_rate_hz);
   s.time_before = ComputeTimeResiduals(data.measured, sim_before, data.command, options.correlation_lags);
-
-  std::vector<model::ActuatorEffect> effects;
-  if (s.diagnosis.effect.kind != model::EffectKind::kNone) effects.push_back(s.diagnosis.effect);
-  const auto sim_after = SimulateRecord(s.diagnosis.servo, effects, data.command, data.sample_rate_hz);
+  const bool nonlinear = std::any_of(d.effects.begin(), d.effects.end(),
+                                     [](const DiagnosedEffect& e) { return !IsLinear(e.effect.kind); });
+  const auto sim_after = nonlinear ? SimulateDiagnosis(d, s.band.intersample, data.command, data.sample_rate_hz)
+                                   : SimulateLinearModel(d.linear, s.band, data.command, data.sample_rate_hz);
   s.time_after = ComputeTimeResiduals(data.measured, sim_after, data.command, options.correlation_lags);
-  if (s.diagnosis.effect.IsLinear()) {
-    ModelFit after;
-    after.servo = s.diagnosis.servo;
-    after.effect = s.diagnosis.effect;
-    s.frf_after = ComputeFrfResiduals(s.band, after);
+  if (!nonlinear) {
+    s.frf_after = ComputeFrfResiduals(s.band, d.linear);
   } else {
     // A nonlinear model has no transfer function: its "frequency response" is the H1 estimate of
     // its own simulated output with the same Welch settings, compared bin by bin.
@@ -149,14 +242,52 @@ IdentificationSummary Identify(const MeasuredData& data, const IdentifyOptions& 
   }
   s.before = ErrorsOf(s.frf_before, s.time_before);
   s.after = ErrorsOf(s.frf_after, s.time_after);
-  s.margins_before = ComputeLoopMargins(s.plain.servo, {}, options.loop);
-  s.margins_after = ComputeLoopMargins(s.diagnosis.servo, effects, options.loop);
+  if (s.plain.status == FitStatus::kNotPhysical) {
+    s.margins_before.computed = false;
+    s.margins_before.nominal.ratio = s.margins_before.robust.ratio = std::numeric_limits<double>::quiet_NaN();
+    s.margins_before.note = "the four-pole fit is not a stable model with positive coefficients (" + s.plain.message + ")";
+  } else {
+    s.margins_before = ComputeLoopMargins(s.plain.servo, std::vector<IdentifiedEffect>{}, options.loop);
+  }
+  s.margins_before.model = "four-pole";
+  const std::vector<IdentifiedEffect> effects = d.Effects();
+  if (d.linear.status == FitStatus::kNotPhysical && !nonlinear) {
+    s.margins_after.computed = false;
+    s.margins_after.nominal.ratio = s.margins_after.robust.ratio = std::numeric_limits<double>::quiet_NaN();
+    s.margins_after.note = "the augmented model is not a stable model with positive coefficients";
+  } else {
+    s.margins_after = ComputeLoopMargins(d.servo, effects, options.loop);
+  }
+  s.margins_after.model = ModelName(effects);
+  for (const auto& alt : d.ambiguous_models) {
+    if (alt.status == FitStatus::kNotPhysical) continue;
+    LoopMargins m = ComputeLoopMargins(alt.servo, alt.effects, options.loop);
+    if (!s.margins_after.computed || m.nominal.ratio < s.margins_after.nominal.ratio ||
+        m.robust.ratio < s.margins_after.robust.ratio) {
+      const std::string chosen = s.margins_after.model;
+      m.model = ModelName(alt.effects);
+      // Each margin from the more pessimistic of the two explanations.
+      if (s.margins_after.computed) {
+        if (s.margins_after.nominal.ratio < m.nominal.ratio) m.nominal = s.margins_after.nominal;
+        if (s.margins_after.robust.ratio < m.robust.ratio) m.robust = s.margins_after.robust;
+        m.pade_order = std::max(m.pade_order, s.margins_after.pade_order);
+      }
+      m.note = "the more pessimistic of the equally good explanations " + chosen + " and " + m.model;
+      s.margins_after = m;
+    }
+  }
+  if (options.check_stationarity && d.linear.status != FitStatus::kNotPhysical) {
+    s.stationarity = CheckStationarity(data, s.band, d.linear, options);
+    if (!s.stationarity.stationary) s.warnings.push_back(s.stationarity.message);
+  }
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;
 }
 
 std::string IdentificationSummary::BriefReport() const {
-  return "effect " + diagnosis.effect.ToString() + "; error " + Num(before.frf_rms_db) + " dB / " +
+  std::string effects;
+  for (const auto& e : diagnosis.effects) effects += (effects.empty() ? "" : " + ") + e.effect.ToString();
+  return "diagnosis " + diagnosis.Name() + " (" + (effects.empty() ? "no effect" : effects) + "); error " + Num(before.frf_rms_db) + " dB / " +
          Num(before.frf_rms_deg) + " deg / NRMSE " + Num(before.time_nrmse) + " -> " + Num(after.frf_rms_db) +
          " dB / " + Num(after.frf_rms_deg) + " deg / NRMSE " + Num(after.time_nrmse) + "; nominal margin " +
          Num(margins_before.nominal.ratio) + " -> " + Num(margins_after.nominal.ratio) + ", robust margin " +

@@ -13,7 +13,15 @@
 /// 1-20 Hz structures of the paper). The nominal margin is then exact for the approximant
 /// (stability::ComputeNominalMargin) and the robust margin is Eq. (8) with the weight of
 /// uncertainty::MakeWeight on the +/- box around the (augmented model's) four-pole part. Backlash
-/// is not linear: the margins "after" a backlash diagnosis are those of its linear part.
+/// and friction are not linear: the margins "after" are those of the linear part. When another
+/// explanation is as good as the chosen one (Diagnosis::ambiguous_models), the margins "after" are
+/// the smaller of the two (a tool that must never say "stable" wrongly takes the worse of two equal
+/// explanations), and `pessimistic_model` names the one they come from.
+///
+/// Stationarity: the chosen linear model is refitted to each half of the record (its own Welch
+/// estimate, started from the whole record's fit); a parameter whose halves differ by more than
+/// z standard deviations of the difference raises a warning, z the two-sided normal quantile at
+/// 10^-3 / m (m parameters compared, Bonferroni).
 
 #include <string>
 #include <vector>
@@ -48,6 +56,7 @@ struct IdentifyOptions {
   DiagnosisOptions diagnosis;
   LoopScenario loop;
   int correlation_lags = 25;  // lags of the resid-style tests (MATLAB default 25)
+  bool check_stationarity = true;  // refit the halves of the record (see file comment)
   void Validate() const;
 };
 
@@ -63,6 +72,22 @@ struct LoopMargins {
   stability::NominalMargin nominal;
   stability::RobustMargin robust;
   int pade_order = 0;  ///< order of the delay's Pade approximant (0: no delay)
+  bool computed = true;   ///< false when the model is not a stable positive four-pole model
+  std::string model;      ///< which model they are of ("four-pole", "four-pole+transport_delay", ...)
+  std::string note;       ///< why not computed, or which explanation was the more pessimistic
+};
+
+/// The comparison of the record's two halves.
+struct StationarityCheck {
+  bool checked = false;
+  bool stationary = true;
+  /// Parameters whose halves differ beyond their uncertainty: name, first, second, |difference| / std.
+  struct Difference {
+    std::string parameter;
+    double first = 0.0, second = 0.0, z = 0.0;
+  };
+  std::vector<Difference> differences;  ///< every compared parameter
+  std::string message;
 };
 
 /// Everything Identify found.
@@ -75,13 +100,16 @@ struct IdentificationSummary {
   FrfResiduals frf_before, frf_after;
   TimeResiduals time_before, time_after;
   LoopMargins margins_before, margins_after;
+  StationarityCheck stationarity;
+  std::vector<std::string> warnings;  ///< e.g. non-stationary record
   double seconds = 0.0;
   /// One line: effect, parameters, errors and margins before -> after.
   std::string BriefReport() const;
 };
 
 /// Runs the chain. Throws std::invalid_argument for unusable data (see EstimateFrequencyResponse
-/// and SelectFitBand; also when the four-pole fit is not a stable positive model) or invalid options.
+/// and SelectFitBand) or invalid options. A four-pole fit that is not a stable positive model is
+/// not a refusal: it is reported (margins_before not computed) and the augmented fits still run.
 IdentificationSummary Identify(const MeasuredData& data, const IdentifyOptions& options = {});
 
 /// The automatic Pade order for a delay (see file comment).
@@ -90,9 +118,19 @@ int AutomaticPadeOrder(double delay_s);
 lti::TransferFunction PadeDelay(double delay_s, int order);
 /// The rational factor of a linear effect (identity for none, backlash, noise).
 lti::TransferFunction EffectTransferFunction(const model::ActuatorEffect& effect, int pade_order = 0);
+/// The rational factor of an identified effect (identity for backlash and friction).
+lti::TransferFunction EffectTransferFunction(const IdentifiedEffect& effect, int pade_order = 0);
 
 /// Margins of servo x effects in the scenario.
 LoopMargins ComputeLoopMargins(const model::ServoModel& servo, const std::vector<model::ActuatorEffect>& effects,
                                const LoopScenario& scenario);
+/// Margins of servo x identified effects in the scenario (nonlinear effects left out).
+LoopMargins ComputeLoopMargins(const model::ServoModel& servo, const std::vector<IdentifiedEffect>& effects,
+                               const LoopScenario& scenario);
+
+/// The record's measured signal predicted by a linear model, filtered in the frequency domain with
+/// the band's intersample factor (detail: zero-padded FFT, u = 0 before the record).
+std::vector<double> SimulateLinearModel(const ModelFit& model, const FitBand& band, const std::vector<double>& command,
+                                        double sample_rate_hz);
 
 }  // namespace rths::identification

@@ -295,6 +295,14 @@ Section VirtualRths(const AnalysisSpec& a, const Context&, ReproductionInputs*) 
 #endif
 
 #if RTHS_HAVE_IDENTIFICATION
+// "unexplained (found: ...)", "none" or the effects found, in order.
+std::string DiagnosisText(const identification::Diagnosis& d) {
+  std::string effects;
+  for (const auto& e : d.effects) effects += (effects.empty() ? "" : " + ") + e.effect.ToString();
+  if (!d.explained) return "unexplained" + (effects.empty() ? std::string() : " (found: " + effects + ")");
+  return effects.empty() ? "none" : effects;
+}
+
 Section Identification(const AnalysisSpec& a, const Context& ctx) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);
   const model::ServoModel servo = sv.Model();
@@ -375,7 +383,7 @@ Section Identification(const AnalysisSpec& a, const Context& ctx) {
       "diagnoses the missing effect, fits the augmented model and recomputes the margins at $f_n = {:g}$~Hz.\\par\n"
       "\\textbf{{Diagnosed effect:}} \\texttt{{{}}}. {}\n\n",
       EscapeLatex(sv.name), effects_text.empty() ? "" : " with " + EscapeLatex(effects_text), lab.duration_s, lab.sample_rate_hz, lab.seed,
-      io.loop.fn_hz, EscapeLatex(r.diagnosis.effect.ToString()), EscapeLatex(r.diagnosis.evidence));
+      io.loop.fn_hz, EscapeLatex(DiagnosisText(r.diagnosis)), EscapeLatex(r.diagnosis.evidence));
   section.latex += FigureLatex(files, "Frequency-response residuals of the four-pole model (before) and of the augmented model (after), "
                                       "with the 99~\\% band of the estimate.", a.id);
   LatexTable t;

@@ -16,7 +16,7 @@ TEST_CASE("Closing the loop: an undeclared delay makes p = 0.14 at 5 Hz unsafe a
   INFO(s.BriefReport() << "\n" << s.identification.diagnosis.evidence);
   CHECK(s.model_says_stable);  // Eq. 22 alone: margin 0.148 > 0.14 (Section 5.2's prediction)
   CHECK(s.truly_unstable);
-  REQUIRE(s.identification.diagnosis.effect.kind == model::EffectKind::kTransportDelay);
+  REQUIRE(s.identification.diagnosis.Name() == "transport_delay");
   CHECK(s.augmented_predicts_instability);
   // The augmented model's margin is the true actuator's within the delay's uncertainty: a 3 %
   // error on 2 ms moves the 5 Hz margin by well under 0.005.

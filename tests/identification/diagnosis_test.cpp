@@ -64,8 +64,8 @@ TEST_CASE("Each undeclared effect is named and its parameter recovered, and the 
     const auto truth = model::ActuatorEffect::Parse(c.effect);
     const auto s = Run(c.servo, c.effect, seed++);
     INFO(c.servo << " " << c.effect << ": " << s.BriefReport() << "\n" << s.diagnosis.evidence);
-    REQUIRE(s.diagnosis.effect.kind == truth.kind);
-    CHECK_THAT(s.diagnosis.effect.Param(c.parameter),
+    REQUIRE(s.diagnosis.Name() == model::to_string(truth.kind));
+    CHECK_THAT(s.diagnosis.effects.front().effect.Param(c.parameter),
                Catch::Matchers::WithinRel(truth.Param(c.parameter), c.tolerance));
     // "The error after is less than half the error before", for the error that noise does not
     // explain: once the model is right the raw error sits at the noise floor, which no model lowers.
@@ -88,6 +88,6 @@ TEST_CASE("Noise-only records are diagnosed as none for every seed") {
     for (std::uint64_t seed : {101u, 202u, 303u}) {
       const auto s = Run(servo, "none", seed);
       INFO(servo << " seed " << seed << ": " << s.diagnosis.evidence);
-      CHECK(s.diagnosis.effect.kind == model::EffectKind::kNone);
+      CHECK(s.diagnosis.Name() == "none");
     }
 }

@@ -27,13 +27,13 @@ TEST_CASE("Identify on a clean record keeps the four-pole model and its margins"
   lab.duration_s = 60.0;
   const auto servo = model::ServoModel::Preset("experimental");
   const auto s = Identify(GenerateVirtualLabRecord(servo, {}, lab));
-  CHECK(s.diagnosis.effect.kind == model::EffectKind::kNone);
+  CHECK(s.diagnosis.Name() == "none");
   CHECK(s.margins_after.nominal.ratio == s.margins_before.nominal.ratio);
   // The fitted model's margin is the true servo's: 0.148 at 5 Hz (stiffness), within the fit's
   // precision on 60 s (the response is matched to ~1e-3, which moves the margin by < 0.005).
   constexpr double kMarginTolerance = 0.005;
   CHECK_THAT(s.margins_before.nominal.ratio,
-             Catch::Matchers::WithinAbs(ComputeLoopMargins(servo, {}, LoopScenario{}).nominal.ratio, kMarginTolerance));
+             Catch::Matchers::WithinAbs(ComputeLoopMargins(servo, std::vector<model::ActuatorEffect>{}, LoopScenario{}).nominal.ratio, kMarginTolerance));
   CHECK(s.frf_before.rms_deg < 2.0 * s.frf_before.noise_floor_deg);
 }
 
