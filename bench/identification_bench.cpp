@@ -1,6 +1,9 @@
-// Benchmark of issue 7: a 600 s record at 1024 Hz (614,400 samples, Section 5.1) through the whole
-// identification chain -- Welch frequency response, four-pole fit, residuals, every candidate
-// diagnosis (backlash in the time domain), margins before/after -- target under 5 s on the 2 cores.
+// Benchmark of issues 7 and 12: a 600 s record at 1024 Hz (614,400 samples, Section 5.1) through the
+// whole identification chain -- Welch frequency response, four-pole fit, residuals, the sequential
+// diagnosis with every candidate (backlash and friction in the time domain), margins before/after,
+// the halves check. Issue 12's target: the sequential diagnosis of a record with two effects
+// (delay + gain) under 3 s on one core, reported beside the single-effect run (max_effects = 1,
+// the diagnosis of issue 7) of the same record and beside the one-effect record of issue 7.
 // Baseline measured in the same run: the Welch H1 estimate alone as a plain GNU Octave script
 // (bench/identification_baseline.m, core fft), whose H must agree with ours.
 #include <algorithm>
@@ -27,6 +30,18 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
 }
 }  // namespace
 
+// Median of three runs of Identify.
+double MedianSeconds(const MeasuredData& record, const IdentifyOptions& options, IdentificationSummary& s) {
+  std::vector<double> times;
+  for (int r = 0; r < 3; ++r) {
+    const auto t0 = std::chrono::steady_clock::now();
+    s = Identify(record, options);
+    times.push_back(Seconds(t0));
+  }
+  std::sort(times.begin(), times.end());
+  return times[1];
+}
+
 int main() {
   VirtualLabOptions lab;  // the paper's test: 600 s, 1024 Hz, 0-30 Hz, 0.15 mm RMS
   const auto servo = model::ServoModel::Preset("experimental");
@@ -34,23 +49,31 @@ int main() {
   const auto record =
       GenerateVirtualLabRecord(servo, {model::ActuatorEffect::Parse("transport_delay:delay_s=0.004")}, lab);
   const double gen_s = Seconds(t_gen);
-  std::vector<double> times;
-  IdentificationSummary s;
-  for (int r = 0; r < 3; ++r) {
-    const auto t0 = std::chrono::steady_clock::now();
-    s = Identify(record);
-    times.push_back(Seconds(t0));
-  }
-  std::sort(times.begin(), times.end());
+  const auto two = GenerateVirtualLabRecord(servo,
+                                            {model::ActuatorEffect::Parse("transport_delay:delay_s=0.002"),
+                                             model::ActuatorEffect::Parse("gain_error:gain=0.95")},
+                                            lab);
+  IdentificationSummary s, s_two, s_single;
+  const double one_effect_s = MedianSeconds(record, {}, s);
+  const double two_effect_s = MedianSeconds(two, {}, s_two);
+  IdentifyOptions single;
+  single.diagnosis.max_effects = 1;
+  const double single_s = MedianSeconds(two, single, s_single);
   const auto t1 = std::chrono::steady_clock::now();
   const auto estimate = EstimateFrequencyResponse(record.command, record.measured, record.sample_rate_hz);
   const double welch_s = Seconds(t1);
   fmt::print("record: {} samples ({} s at {} Hz), generated in {:.3f} s\n", record.size(), lab.duration_s,
              lab.sample_rate_hz, gen_s);
-  fmt::print("identify (FRF, fit, residuals, 5 diagnoses, margins): median {:.3f} s of 3 (min {:.3f}, max {:.3f}); "
-             "target < 5 s -> {}\n",
-             times[1], times[0], times[2], times[1] < 5.0 ? "PASS" : "FAIL");
-  fmt::print("  of which Welch H1 ({}): {:.3f} s, diagnosis {:.3f} s\n", estimate.message, welch_s, s.diagnosis.seconds);
+  fmt::print("sequential diagnosis, all candidates (friction and backlash included), delay 2 ms + gain 0.95: "
+             "median {:.3f} s of 3 (diagnosis {:.3f} s); target < 3 s -> {}\n",
+             two_effect_s, s_two.diagnosis.seconds, two_effect_s < 3.0 ? "PASS" : "FAIL");
+  fmt::print("  result: {}\n", s_two.BriefReport());
+  fmt::print("single-effect run (max_effects = 1) of the same record: median {:.3f} s (diagnosis {:.3f} s)\n",
+             single_s, s_single.diagnosis.seconds);
+  fmt::print("  result: {}\n", s_single.BriefReport());
+  fmt::print("one-effect record (delay 4 ms, issue 7's benchmark): median {:.3f} s (diagnosis {:.3f} s)\n",
+             one_effect_s, s.diagnosis.seconds);
+  fmt::print("  of which Welch H1 ({}): {:.3f} s\n", estimate.message, welch_s);
   fmt::print("  result: {}\n", s.BriefReport());
 
   // Baseline: the same Welch estimate in Octave.

@@ -19,6 +19,9 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr std::size_t kProfileSamples = 16384;
 // LM iterations per profile point and for the comparison with a linear candidate.
 constexpr int kShortIterations = 8;
+// Relative gain below which the time-domain LM stops: 1e-8 of the SSE moves the likelihood ratio
+// N_eff ln(SSE_0 / SSE) by N_eff 1e-8, far below the thresholds (> 20).
+constexpr double kTimeTolerance = 1e-8;
 
 std::string Num(double v, const char* format = "%.4g") {
   char b[64];
@@ -190,7 +193,7 @@ TimeFit FitTime(const Stretch& s, TimeKind kind, const Eigen::VectorXd& servo_st
   detail::LmResult lm;
   if (kind == TimeKind::kLinear) {
     lm = detail::LevenbergMarquardt([&](const Eigen::VectorXd& t) { return TimeResidual(s, kind, t); }, servo_start,
-                                    options.time_max_iterations, 1e-10);
+                                    options.time_max_iterations, kTimeTolerance);
   } else if (kind == TimeKind::kBacklash) {
     // The servo compensates a wrong width, so the SSE in the width alone has false minima: profile
     // it instead, refitting the servo on a shorter stretch for each width on a grid.
@@ -218,19 +221,19 @@ TimeFit FitTime(const Stretch& s, TimeKind kind, const Eigen::VectorXd& servo_st
       }
     }
     lm = detail::LevenbergMarquardt([&](const Eigen::VectorXd& t) { return TimeResidual(s, kind, t); }, t1,
-                                    options.time_max_iterations, 1e-10);
+                                    options.time_max_iterations, kTimeTolerance);
   } else {
     double c = 0.0, d = 0.0;
     const detail::LmResult projected = detail::LevenbergMarquardt(
         [&](const Eigen::VectorXd& t4) { return FrictionProjected(s, t4, c, d); }, servo_start,
-        options.time_max_iterations, 1e-10);
+        options.time_max_iterations, kTimeTolerance);
     FrictionProjected(s, projected.theta, c, d);
     Eigen::VectorXd t(6);
     t.head(4) = projected.theta;
     t(4) = c;
     t(5) = d;
     lm = detail::LevenbergMarquardt([&](const Eigen::VectorXd& x) { return TimeResidual(s, kind, x); }, t,
-                                    kShortIterations, 1e-10);
+                                    kShortIterations, kTimeTolerance);
   }
   out.theta = lm.theta;
   out.sse = lm.chi2;
@@ -421,7 +424,7 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
   TimeFit nonlinear_fit;
   Stretch nonlinear_stretch;
   bool have_nonlinear = false;
-  TimeKind nonlinear_kind = TimeKind::kLinear;
+  bool nonlinear_pending = false;  // a nonlinear candidate was significant but lost to a linear one
   for (int round = 0; round < options.max_effects; ++round) {
     std::vector<CandidateResult> results;
     std::vector<ModelFit> fits;
@@ -457,10 +460,11 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
       c.threshold = ChiSquareQuantile(dof, alpha);
       c.significant = c.physical && c.statistic > c.threshold;
       c.note = note;
-      if (kind == Candidate::kExtraLag && c.physical && c.effect.Param("pole_hz") > band.max_hz) {
-        // Beyond the band the lag is seen only through a phase slope, which a delay gives as well.
+      if (kind == Candidate::kExtraLag && c.physical && c.effect.Confidence95("pole_hz").second > band.max_hz) {
+        // At or beyond the band edge the lag is seen only through a phase slope, which a delay gives
+        // as well: the band does not bound the pole.
         c.effect.identified = false;
-        c.effect.note = "lag pole " + Num(c.effect.Param("pole_hz")) + " Hz beyond the band edge " +
+        c.effect.note = "lag pole " + Num(c.effect.Param("pole_hz")) + " Hz, 95 % interval reaching past the band edge " +
                         Num(band.max_hz) + " Hz: not identified (only its phase slope is seen)";
         fit.effects.back() = c.effect;
       }
@@ -479,8 +483,9 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
     int best_time = -1;
     TimeFit best_time_fit;
     Stretch stretch;
-    TimeKind best_time_kind = TimeKind::kLinear;
-    if (options.include_backlash || options.include_friction) {
+    // A nonlinear candidate that is not significant against the simpler model of round 1 is not
+    // tried again (test (b) of the final model still looks for motion-dependence).
+    if ((options.include_backlash || options.include_friction) && (round == 0 || nonlinear_pending)) {
       stretch = MakeStretch(data, band, current.effects, options, static_cast<std::size_t>(options.time_samples));
       const Eigen::VectorXd t0 = ThetaOfServo(current.servo, stretch.w);
       const TimeFit reference = FitTime(stretch, TimeKind::kLinear, t0, options);
@@ -516,8 +521,8 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
         if (c.significant && (best_time < 0 || c.time_sse < results[best_time].time_sse)) {
           best_time = static_cast<int>(results.size());
           best_time_fit = fit;
-          best_time_kind = kind;
         }
+        if (c.physical && c.statistic > c.threshold) nonlinear_pending = true;
         results.push_back(c);
       }
     }
@@ -574,7 +579,6 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
       have_nonlinear = true;
       nonlinear_fit = best_time_fit;
       nonlinear_stretch = stretch;
-      nonlinear_kind = best_time_kind;
     }
     reasoning += std::string(round == 0 ? "" : "; ") + "round " + std::to_string(round + 1) + ": " + found.evidence;
     out.effects.push_back(found);
@@ -609,7 +613,10 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
     }
     nu = std::max(1.0, 2.0 * band.size() - nonlinear_fit.theta.size() - 1.0);
   }
-  out.chi_square_z = (chi2 - nu) / std::sqrt(2.0 * kappa * nu);
+  // eps is itself estimated from n_d averages: each term is then F-distributed rather than chi^2,
+  // with mean 1 + 1/n_d and variance larger by 1 + 4/n_d (to first order in 1/n_d).
+  const double n_d = band.effective_averages > 1.0 ? band.effective_averages : 1e300;
+  out.chi_square_z = (chi2 - nu * (1.0 + 1.0 / n_d)) / std::sqrt(2.0 * kappa * nu * (1.0 + 4.0 / n_d));
   const double z_limit = NormalUpperQuantile(alpha);
   const bool chi2_ok = out.chi_square_z < z_limit && current.status != FitStatus::kNotPhysical;
   // (b) no motion-dependence left in the time-domain residual.

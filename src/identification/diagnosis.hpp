@@ -28,8 +28,9 @@
 /// equally well). The diagnosis stops when no candidate is significant or `max_effects` are found.
 ///
 /// Explained. The final model explains the record when (a) its chi^2 is consistent with the
-/// estimate's own variance, (chi^2 - nu) / sqrt(2 kappa nu) below the normal quantile at
-/// `false_alarm` (nu = 2N - n), and (b) its time-domain residual shows no dependence on the
+/// estimate's own variance, (chi^2 - nu (1 + 1/n_d)) / sqrt(2 kappa nu (1 + 4/n_d)) below the normal
+/// quantile at `false_alarm` (nu = 2N - n; n_d the estimate's averages, since eps is estimated too),
+/// and (b) its time-domain residual shows no dependence on the
 /// model's motion that a nonlinearity would leave: regressed on sign(v), v|v| and x^3 (x, v the
 /// model's displacement and velocity), the likelihood ratio stays below the chi^2_3 quantile. Otherwise
 /// the diagnosis is `unexplained`: the effects found are listed, but no name is claimed to explain

@@ -52,28 +52,6 @@ struct Parametrisation {
 
   int Size() const { return terms.empty() ? 4 : terms.back().offset + terms.back().Count(); }
 
-  static std::complex<double> TermFactor(const Term& term, const Eigen::VectorXd& t, std::complex<double> nu) {
-    const int o = term.offset;
-    switch (term.kind) {
-      case Candidate::kTransportDelay: return std::exp(-nu * t(o));
-      case Candidate::kGainError: return t(o);
-      case Candidate::kExtraLag: return 1.0 / (1.0 + nu * t(o));
-      case Candidate::kResonance: {
-        const std::complex<double> num = term.with_zero ? 1.0 + t(o + 2) * nu + t(o + 3) * nu * nu : 1.0;
-        return num / (1.0 + t(o) * nu + t(o + 1) * nu * nu);
-      }
-      default: return 1.0;
-    }
-  }
-  std::complex<double> Effects(const Eigen::VectorXd& t, std::complex<double> nu) const {
-    std::complex<double> f = 1.0;
-    for (const auto& term : terms) f *= TermFactor(term, t, nu);
-    return f;
-  }
-  std::complex<double> Servo(const Eigen::VectorXd& t, std::complex<double> nu) const {
-    const double b3 = std::exp(t(0)), b2 = std::exp(t(1)), b1 = std::exp(t(2)), b0 = std::exp(t(3));
-    return b0 / ((((nu + b3) * nu + b2) * nu + b1) * nu + b0);
-  }
   model::ServoModel ServoOf(const Eigen::VectorXd& t) const {
     const double w = omega_scale;
     return model::ServoModel(std::exp(t(0)) * w, std::exp(t(1)) * w * w, std::exp(t(2)) * w * w * w,
@@ -146,13 +124,50 @@ std::vector<double> RawOf(const IdentifiedEffect& e, double w) {
   }
 }
 
-Eigen::VectorXd Residuals(const FitBand& band, const Parametrisation& p, const Eigen::VectorXd& t) {
+// a / b without the C99 Annex G special cases of the library's complex division (the operands
+// here are finite and b is never zero).
+inline std::complex<double> Divide(std::complex<double> a, std::complex<double> b) {
+  const double d = 1.0 / std::norm(b);
+  return {(a.real() * b.real() + a.imag() * b.imag()) * d, (a.imag() * b.real() - a.real() * b.imag()) * d};
+}
+
+// Per-bin constants of the residual: the scaled frequency, the intersample factor and the weight.
+struct BandCache {
+  std::vector<double> nu;                    // w / Omega
+  std::vector<std::complex<double>> hold;    // H(jw)
+  std::vector<double> weight;                // 1 / (eps |H|)
+  BandCache(const FitBand& band, double omega_scale) {
+    for (std::size_t i = 0; i < band.size(); ++i) {
+      nu.push_back(band.omega_rad_s[i] / omega_scale);
+      hold.push_back(band.Hold(band.omega_rad_s[i]));
+      weight.push_back(1.0 / (band.relative_std_error[i] * std::abs(band.response[i])));
+    }
+  }
+};
+
+Eigen::VectorXd Residuals(const FitBand& band, const BandCache& cache, const Parametrisation& p,
+                          const Eigen::VectorXd& t) {
   Eigen::VectorXd r(2 * band.size());
+  const double b3 = std::exp(t(0)), b2 = std::exp(t(1)), b1 = std::exp(t(2)), b0 = std::exp(t(3));
   for (std::size_t i = 0; i < band.size(); ++i) {
-    const double w = band.omega_rad_s[i];
-    const std::complex<double> nu(0.0, w / p.omega_scale);
-    const std::complex<double> m = p.Servo(t, nu) * p.Effects(t, nu) * band.Hold(w);
-    const std::complex<double> e = (band.response[i] - m) / (band.relative_std_error[i] * std::abs(band.response[i]));
+    const std::complex<double> nu(0.0, cache.nu[i]);
+    std::complex<double> effects = 1.0;
+    for (const auto& term : p.terms) {
+      const int o = term.offset;
+      switch (term.kind) {
+        case Candidate::kTransportDelay: effects *= std::polar(1.0, -cache.nu[i] * t(o)); break;
+        case Candidate::kGainError: effects *= t(o); break;
+        case Candidate::kExtraLag: effects = Divide(effects, 1.0 + nu * t(o)); break;
+        case Candidate::kResonance: {
+          if (term.with_zero) effects *= 1.0 + t(o + 2) * nu + t(o + 3) * nu * nu;
+          effects = Divide(effects, 1.0 + t(o) * nu + t(o + 1) * nu * nu);
+          break;
+        }
+        default: break;
+      }
+    }
+    const std::complex<double> m = Divide(b0 * effects * cache.hold[i], (((nu + b3) * nu + b2) * nu + b1) * nu + b0);
+    const std::complex<double> e = (band.response[i] - m) * cache.weight[i];
     r(2 * i) = e.real();
     r(2 * i + 1) = e.imag();
   }
@@ -441,6 +456,7 @@ FitBand SelectFitBand(const FrequencyResponseEstimate& est, const FrequencyFitOp
   band.intersample = options.intersample;
   band.bin_correlation_factor = est.bin_correlation_factor;
   band.fft_length = est.fft_length;
+  band.effective_averages = est.effective_averages;
   std::vector<double> coherence;
   for (std::size_t i = 0; i < est.frequency_hz.size(); ++i) {
     const double f = est.frequency_hz[i];
@@ -474,7 +490,7 @@ namespace {
 // optimum is kept only when no start gives a physical one).
 LmResult BestOfStarts(const Residual& f, const Parametrisation& p, const std::vector<Eigen::VectorXd>& starts,
                       const FrequencyFitOptions& options) {
-  constexpr int kScreenIterations = 15;
+  constexpr int kScreenIterations = 10;
   LmResult best;
   best.chi2 = std::numeric_limits<double>::infinity();
   bool best_physical = false;
@@ -570,7 +586,8 @@ ModelFit FitFourPole(const FitBand& band, const FrequencyFitOptions& options) {
   Eigen::VectorXd theta(4);
   for (int k = 0; k < 4; ++k) theta(k) = std::log(std::max(std::abs(b(k)), 1e-6));
   starts.push_back(theta);
-  const Residual f = [&](const Eigen::VectorXd& t) { return Residuals(band, p, t); };
+  const BandCache cache(band, w);
+  const Residual f = [&](const Eigen::VectorXd& t) { return Residuals(band, cache, p, t); };
   LmResult lm = LevenbergMarquardt(f, theta, options.max_iterations, options.relative_tolerance);
   bool physical = false;
   try {
@@ -658,8 +675,10 @@ ModelFit FitAugmented(const FitBand& band, const ModelFit& base, Candidate kind,
       break;
     }
     case Candidate::kExtraLag: {
-      for (double v : {0.05, 0.2, 0.5, 1.0, 2.0}) starts.push_back(theta_with(base_servo, {v}));
-      for (std::size_t k = 1; k < servo_starts.size(); ++k) starts.push_back(theta_with(servo_starts[k], {0.5}));
+      // Lag poles from twice the band edge down to a fifth of it.
+      for (double v : {0.5, 1.0, 2.0, 5.0}) starts.push_back(theta_with(base_servo, {v}));
+      for (std::size_t k = 1; k < servo_starts.size(); ++k)
+        for (double v : {0.5, 2.0, 5.0}) starts.push_back(theta_with(servo_starts[k], {v}));
       // Five-pole Levy fit; each real pole in turn is the lag.
       const auto roots = MonicRoots(LevyAllPole(band, w, 5, false, existing, sk), 5);
       for (std::size_t i = 0; i < roots.size(); ++i) {
@@ -675,10 +694,15 @@ ModelFit FitAugmented(const FitBand& band, const ModelFit& base, Candidate kind,
     case Candidate::kResonance: {
       const double f_lo = std::max(band.min_hz, band.max_hz / 20.0);
       const double f_hi = band.max_hz;
-      const int count = 12;
+      // A grid of frequencies and dampings (coarser with the zero, whose starts pair each pole with
+      // two zeros).
+      const int count = term.with_zero ? 6 : 10;
       for (int i = 0; i < count; ++i) {
         const double fr = f_lo * std::pow(f_hi / f_lo, i / (count - 1.0));
-        for (double z : {0.05, 0.2, 0.5}) add_resonance(base_servo, fr, z);
+        for (double z : {0.05, 0.2, 0.5}) {
+          if (term.with_zero && z == 0.5) continue;
+          add_resonance(base_servo, fr, z);
+        }
       }
       // The residual's features: the peak of the magnitude residual (and its notch for the zero).
       const auto [peak_hz, notch_hz] = ResidualPeakAndNotch(band, base);
@@ -712,7 +736,8 @@ ModelFit FitAugmented(const FitBand& band, const ModelFit& base, Candidate kind,
     }
     default: break;
   }
-  const Residual f = [&](const Eigen::VectorXd& t) { return Residuals(band, p, t); };
+  const BandCache cache(band, w);
+  const Residual f = [&](const Eigen::VectorXd& t) { return Residuals(band, cache, p, t); };
   LmResult best = BestOfStarts(f, p, starts, options);
   if (kind == Candidate::kResonance) best = RepartitionResonance(f, best, options, offset);
   return MakeFit(band, p, best);
@@ -733,7 +758,8 @@ ModelFit RefitModel(const FitBand& band, const ModelFit& start, const FrequencyF
   Eigen::VectorXd t(p.Size());
   t.head(4) = ThetaOf(start.servo, w, 0);
   for (std::size_t i = 0; i < raw.size(); ++i) t(4 + i) = raw[i];
-  const Residual f = [&](const Eigen::VectorXd& x) { return Residuals(band, p, x); };
+  const BandCache cache(band, w);
+  const Residual f = [&](const Eigen::VectorXd& x) { return Residuals(band, cache, p, x); };
   return MakeFit(band, p, LevenbergMarquardt(f, t, options.max_iterations, options.relative_tolerance));
 }
 

@@ -61,6 +61,7 @@ struct FitBand {
   double sample_time_s = 0.0;
   double bin_correlation_factor = 1.0;  ///< kappa
   int fft_length = 0;                   ///< of the estimate the bins come from
+  double effective_averages = 0.0;      ///< n_d of the estimate (the precision of eps itself)
   double median_coherence = 0.0;
   InterSample intersample = InterSample::kZeroOrderHold;
   std::size_t size() const { return omega_rad_s.size(); }

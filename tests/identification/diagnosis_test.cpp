@@ -6,88 +6,279 @@
 #include <catch2/catch.hpp>
 
 #include "identification/identify.hpp"
-#include "identification/virtual_lab.hpp"
+#include "lab_records.hpp"
 
 using namespace rths;
+using namespace rths::identification;
+using rths::test::Hold;
+using rths::test::RecordSpec;
 
 namespace {
-// Tolerances of issue 7 on the recovered parameter (relative).
-constexpr double kDelayTolerance = 0.15;
-constexpr double kGainTolerance = 0.01;
-constexpr double kResonanceFrequencyTolerance = 0.03;
-constexpr double kLagPoleTolerance = 0.30;
-constexpr double kBacklashWidthTolerance = 0.30;
-// Records of 120 s instead of the paper's 600 s: the parameters' standard errors on these records
-// are below a fifth of the tolerances above (e.g. delay 0.2 ms of 2.5-5 ms), and the tests stay fast.
-constexpr double kRecordSeconds = 120.0;
 
-struct Case {
-  std::string servo, effect, parameter;
-  double tolerance;
+// Records of 60 s at 1024 Hz: long enough for the automatic Welch length (4096 points, 0.25 Hz
+// bins, 29 averages) to resolve every effect below, short enough for the tests to stay fast.
+constexpr double kRecordSeconds = 60.0;
+// Coverage: the true value must lie in the reported 95 % interval in at least 9 of 10 seeds (the
+// issue's 90 %).
+constexpr int kSeeds = 10;
+constexpr int kMinCovered = 9;
+
+using Factor = std::function<std::complex<double>(std::complex<double>)>;
+
+Factor Delay(double tau) {
+  return [tau](std::complex<double> s) { return std::exp(-s * tau); };
+}
+Factor Gain(double g) {
+  return [g](std::complex<double>) { return std::complex<double>(g); };
+}
+Factor Lag(double pole_hz) {
+  return [pole_hz](std::complex<double> s) { return 1.0 / (1.0 + s / (2 * test::kPi * pole_hz)); };
+}
+Factor Resonance(double fr, double zr, double fz = 0.0, double zz = 0.0) {
+  return [=](std::complex<double> s) {
+    const double wr = 2 * test::kPi * fr;
+    std::complex<double> num = 1.0;
+    if (fz > 0.0) {
+      const double wz = 2 * test::kPi * fz;
+      num = 1.0 + 2 * zz * s / wz + s * s / (wz * wz);
+    }
+    return num / (1.0 + 2 * zr * s / wr + s * s / (wr * wr));
+  };
+}
+Factor Product(Factor a, Factor b) {
+  return [a, b](std::complex<double> s) { return a(s) * b(s); };
+}
+
+InterSample ToInterSample(Hold h) {
+  return h == Hold::kZoh ? InterSample::kZeroOrderHold
+                         : h == Hold::kFoh ? InterSample::kFirstOrderHold : InterSample::kBandLimited;
+}
+
+IdentificationSummary Run(const RecordSpec& r, bool nonlinear_candidates = true) {
+  IdentifyOptions o;
+  o.fit.intersample = ToInterSample(r.hold);
+  o.diagnosis.include_backlash = o.diagnosis.include_friction = nonlinear_candidates;
+  o.check_stationarity = false;
+  return Identify(test::MakeRecord(r), o);
+}
+
+RecordSpec Spec(const std::array<double, 4>& servo, Factor f, Hold hold, std::uint64_t seed) {
+  RecordSpec r;
+  r.servo = servo;
+  r.factor = std::move(f);
+  r.hold = hold;
+  r.seconds = kRecordSeconds;
+  r.seed = seed;
+  return r;
+}
+
+// The effect of that kind in the diagnosis, or in an explanation it reports as equally good
+// (ambiguous_with), or nullptr.
+const IdentifiedEffect* Find(const Diagnosis& d, Candidate kind) {
+  for (const auto& e : d.effects)
+    if (e.effect.kind == kind) return &e.effect;
+  for (const auto& m : d.ambiguous_models)
+    for (const auto& e : m.effects)
+      if (e.kind == kind) return &e;
+  return nullptr;
+}
+
+// Each candidate is found (named, or reported as an equally good explanation), the record
+// explained, with the truth in its 95 % interval in >= 9 of 10 seeds, on both actuators, for one
+// intersample convention.
+struct Truth {
+  std::array<double, 4> servo;
+  double value;
+  Factor factor;
 };
 
-identification::IdentificationSummary Run(const std::string& servo, const std::string& effect, std::uint64_t seed) {
-  identification::VirtualLabOptions lab;
-  lab.duration_s = kRecordSeconds;
-  lab.seed = seed;
-  std::vector<model::ActuatorEffect> effects;
-  if (effect != "none") effects.push_back(model::ActuatorEffect::Parse(effect));
-  // The effect goes into the data only: Identify is not told about it.
-  const auto record = identification::GenerateVirtualLabRecord(model::ServoModel::Preset(servo), effects, lab);
-  return identification::Identify(record);
-}
-}  // namespace
-
-TEST_CASE("Chi-square quantiles match their closed forms") {
-  // chi^2_1 at 1e-6: z_{5e-7}^2 = 4.891638^2; chi^2_2: -2 ln(1e-6).
-  CHECK_THAT(identification::ChiSquareQuantile(1, 1e-6), Catch::Matchers::WithinRel(23.928, 1e-4));
-  CHECK_THAT(identification::ChiSquareQuantile(2, 1e-6), Catch::Matchers::WithinRel(27.631, 1e-4));
-  CHECK_THAT(identification::ChiSquareQuantile(1, 0.05), Catch::Matchers::WithinRel(3.8415, 1e-4));
-}
-
-TEST_CASE("Each undeclared effect is named and its parameter recovered, and the error halves") {
-  const std::vector<Case> cases = {
-      {"experimental", "transport_delay:delay_s=0.0025", "delay_s", kDelayTolerance},
-      {"experimental", "transport_delay:delay_s=0.005", "delay_s", kDelayTolerance},
-      {"tang2018", "transport_delay:delay_s=0.004", "delay_s", kDelayTolerance},
-      {"experimental", "gain_error:gain=0.95", "gain", kGainTolerance},
-      {"tang2018", "gain_error:gain=1.04", "gain", kGainTolerance},
-      {"experimental", "extra_lag:pole_hz=15", "pole_hz", kLagPoleTolerance},
-      {"tang2018", "extra_lag:pole_hz=8", "pole_hz", kLagPoleTolerance},
-      {"experimental", "resonance:freq_hz=20,damping_ratio=0.1", "freq_hz", kResonanceFrequencyTolerance},
-      {"tang2018", "resonance:freq_hz=12,damping_ratio=0.05", "freq_hz", kResonanceFrequencyTolerance},
-      {"experimental", "backlash:width=0.02", "width", kBacklashWidthTolerance},
-      {"tang2018", "backlash:width=0.01", "width", kBacklashWidthTolerance},
-  };
-  std::uint64_t seed = 11;
-  for (const auto& c : cases) {
-    const auto truth = model::ActuatorEffect::Parse(c.effect);
-    const auto s = Run(c.servo, c.effect, seed++);
-    INFO(c.servo << " " << c.effect << ": " << s.BriefReport() << "\n" << s.diagnosis.evidence);
-    REQUIRE(s.diagnosis.Name() == model::to_string(truth.kind));
-    CHECK_THAT(s.diagnosis.effects.front().effect.Param(c.parameter),
-               Catch::Matchers::WithinRel(truth.Param(c.parameter), c.tolerance));
-    // "The error after is less than half the error before", for the error that noise does not
-    // explain: once the model is right the raw error sits at the noise floor, which no model lowers.
-    if (truth.IsLinear()) {
-      // Fitted in the frequency domain: the weighted residual's excess over the estimate's own
-      // noise floor at least halves, in magnitude and in phase.
-      CHECK(s.frf_after.ExcessDb() < 0.5 * s.frf_before.ExcessDb());
-      CHECK(s.frf_after.ExcessDeg() < 0.5 * s.frf_before.ExcessDeg());
-    } else {
-      // Fitted in the time domain: the simulation error's excess over the sensor noise halves.
-      const double floor = identification::VirtualLabOptions{}.noise_rms / s.time_before.output_std;
-      auto excess = [&](double nrmse) { return std::sqrt(std::max(0.0, nrmse * nrmse - floor * floor)); };
-      CHECK(excess(s.after.time_nrmse) < 0.5 * excess(s.before.time_nrmse));
+void CheckCoverage(Candidate kind, const std::string& parameter, const std::vector<Truth>& truths, Hold hold) {
+  for (const auto& [servo, truth, factor] : truths) {
+    int covered = 0;
+    for (int seed = 1; seed <= kSeeds; ++seed) {
+      const auto s = Run(Spec(servo, factor, hold, 100 + seed), false);
+      INFO("seed " << seed << ": " << s.BriefReport() << "\n" << s.diagnosis.evidence);
+      REQUIRE(!s.diagnosis.effects.empty());
+      CHECK(s.diagnosis.explained);
+      const IdentifiedEffect* e = Find(s.diagnosis, kind);
+      REQUIRE(e != nullptr);
+      const auto [lo, hi] = e->Confidence95(parameter);
+      if (lo <= truth && truth <= hi) ++covered;
     }
+    INFO(to_string(kind) << " " << parameter << " = " << truth << ", actuator a0 = " << servo[3]);
+    CHECK(covered >= kMinCovered);
   }
 }
 
-TEST_CASE("Noise-only records are diagnosed as none for every seed") {
-  for (const std::string servo : {"experimental", "tang2018"})
-    for (std::uint64_t seed : {101u, 202u, 303u}) {
-      const auto s = Run(servo, "none", seed);
-      INFO(servo << " seed " << seed << ": " << s.diagnosis.evidence);
+}  // namespace
+
+TEST_CASE("Chi-square quantiles match their closed forms and tables") {
+  // chi^2_1 at 1e-6: z_{5e-7}^2 = 4.891638^2; chi^2_2: -2 ln(1e-6); chi^2_3, chi^2_4 at 0.05 from the
+  // standard tables (7.8147, 9.4877), chi^2_3 at 1e-6 = 30.664 (Wilson-Hilferty gives 30.6).
+  CHECK_THAT(ChiSquareQuantile(1, 1e-6), Catch::Matchers::WithinRel(23.928, 1e-4));
+  CHECK_THAT(ChiSquareQuantile(2, 1e-6), Catch::Matchers::WithinRel(27.631, 1e-4));
+  CHECK_THAT(ChiSquareQuantile(1, 0.05), Catch::Matchers::WithinRel(3.8415, 1e-4));
+  CHECK_THAT(ChiSquareQuantile(3, 0.05), Catch::Matchers::WithinRel(7.8147, 1e-4));
+  CHECK_THAT(ChiSquareQuantile(4, 0.05), Catch::Matchers::WithinRel(9.4877, 1e-4));
+  CHECK_THAT(ChiSquareQuantile(3, 1e-6), Catch::Matchers::WithinRel(30.664, 1e-3));
+  CHECK_THAT(NormalUpperQuantile(0.025), Catch::Matchers::WithinRel(1.959964, 1e-6));
+}
+
+TEST_CASE("A transport delay is covered by its interval under zoh") {
+  CheckCoverage(Candidate::kTransportDelay, "delay_s", {{test::kExperimental, 0.003, Delay(0.003)}, {test::kTang2018, 0.003, Delay(0.003)}}, Hold::kZoh);
+}
+TEST_CASE("A transport delay is covered by its interval under foh") {
+  CheckCoverage(Candidate::kTransportDelay, "delay_s", {{test::kExperimental, 0.003, Delay(0.003)}, {test::kTang2018, 0.003, Delay(0.003)}}, Hold::kFoh);
+}
+TEST_CASE("A transport delay is covered by its interval under bl") {
+  CheckCoverage(Candidate::kTransportDelay, "delay_s", {{test::kExperimental, 0.003, Delay(0.003)}, {test::kTang2018, 0.003, Delay(0.003)}}, Hold::kBl);
+}
+TEST_CASE("A strong gain error of 0.90 is covered by its interval under zoh") {
+  CheckCoverage(Candidate::kGainError, "gain", {{test::kExperimental, 0.90, Gain(0.90)}, {test::kTang2018, 0.90, Gain(0.90)}}, Hold::kZoh);
+}
+TEST_CASE("A strong gain error of 0.90 is covered by its interval under foh") {
+  CheckCoverage(Candidate::kGainError, "gain", {{test::kExperimental, 0.90, Gain(0.90)}, {test::kTang2018, 0.90, Gain(0.90)}}, Hold::kFoh);
+}
+TEST_CASE("A strong gain error of 0.90 is covered by its interval under bl") {
+  CheckCoverage(Candidate::kGainError, "gain", {{test::kExperimental, 0.90, Gain(0.90)}, {test::kTang2018, 0.90, Gain(0.90)}}, Hold::kBl);
+}
+// A lag is identifiable when its pole stands apart from the servo's (from 17 Hz up for Eq. 12 and
+// Eq. 22): a pole among the servo's own is largely absorbed by the four-pole part, and what is
+// left is the phase slope that a short delay gives as well (then the two are reported as ambiguous).
+const std::vector<Truth> kLags = {{test::kExperimental, 4.0, Lag(4.0)}, {test::kTang2018, 4.0, Lag(4.0)}};
+
+TEST_CASE("An extra lag inside the band is covered by its interval under zoh") {
+  CheckCoverage(Candidate::kExtraLag, "pole_hz", kLags, Hold::kZoh);
+}
+TEST_CASE("An extra lag inside the band is covered by its interval under foh") {
+  CheckCoverage(Candidate::kExtraLag, "pole_hz", kLags, Hold::kFoh);
+}
+TEST_CASE("An extra lag inside the band is covered by its interval under bl") {
+  CheckCoverage(Candidate::kExtraLag, "pole_hz", kLags, Hold::kBl);
+}
+TEST_CASE("A resonance with a zero within 10 % of its pole is covered by its interval under zoh") {
+  CheckCoverage(Candidate::kResonance, "freq_hz", {{test::kExperimental, 17.0, Resonance(17.0, 0.05, 15.5, 0.05)}, {test::kTang2018, 17.0, Resonance(17.0, 0.05, 15.5, 0.05)}}, Hold::kZoh);
+}
+TEST_CASE("A resonance with a zero within 10 % of its pole is covered by its interval under foh") {
+  CheckCoverage(Candidate::kResonance, "freq_hz", {{test::kExperimental, 17.0, Resonance(17.0, 0.05, 15.5, 0.05)}, {test::kTang2018, 17.0, Resonance(17.0, 0.05, 15.5, 0.05)}}, Hold::kFoh);
+}
+TEST_CASE("A resonance with a zero within 10 % of its pole is covered by its interval under bl") {
+  CheckCoverage(Candidate::kResonance, "freq_hz", {{test::kExperimental, 17.0, Resonance(17.0, 0.05, 15.5, 0.05)}, {test::kTang2018, 17.0, Resonance(17.0, 0.05, 15.5, 0.05)}}, Hold::kBl);
+}
+
+TEST_CASE("Clean records give no false alarm: noise colours, excitations, quantisation, offset and drift") {
+  struct Variant {
+    std::string name;
+    std::function<void(RecordSpec&)> apply;
+  };
+  const std::vector<Variant> variants = {
+      {"white noise, noise excitation", [](RecordSpec&) {}},
+      {"pink sensor noise", [](RecordSpec& r) { r.sensor = test::SensorNoise::kPink; }},
+      {"low-pass sensor noise", [](RecordSpec& r) { r.sensor = test::SensorNoise::kLowPass; }},
+      {"12-bit quantisation", [](RecordSpec& r) { r.quantisation_bits = 12; }},
+      {"offset and drift", [](RecordSpec& r) { r.offset = 0.3, r.drift_per_s = 0.002; }},
+      {"multisine", [](RecordSpec& r) { r.excitation = test::Excitation::kMultisine; }},
+  };
+  std::uint64_t seed = 500;
+  for (const auto& servo : {test::kExperimental, test::kTang2018})
+    for (const auto& v : variants) {
+      RecordSpec r = Spec(servo, [](std::complex<double>) { return 1.0; }, Hold::kZoh, ++seed);
+      v.apply(r);
+      const auto s = Run(r);
+      INFO(v.name << ", a0 = " << servo[3] << ": " << s.BriefReport() << "\n" << s.diagnosis.evidence);
       CHECK(s.diagnosis.Name() == "none");
+      CHECK(s.diagnosis.explained);
     }
+}
+
+TEST_CASE("A chirp record is never given a confident name that leaves it unexplained") {
+  // A sweep is not stationary within a Welch segment: windowing input and output of a moving
+  // frequency biases H1 by more than its noise (the coherence-based variance does not see it), so
+  // the four-pole fit of a clean chirp record stays above the noise floor. The diagnosis must then
+  // say `unexplained` (or nothing), never name an effect as the explanation.
+  for (const auto& servo : {test::kExperimental, test::kTang2018}) {
+    RecordSpec r = Spec(servo, [](std::complex<double>) { return 1.0; }, Hold::kZoh, 600);
+    r.excitation = test::Excitation::kChirp;
+    const auto s = Run(r);
+    INFO(s.BriefReport() << "\n" << s.diagnosis.evidence);
+    CHECK((s.diagnosis.Name() == "none" || s.diagnosis.Name() == "unexplained"));
+  }
+}
+
+TEST_CASE("Two effects at once are both reported: delay + gain, lag + resonance") {
+  struct TwoEffects {
+    std::string name;
+    Factor factor;
+    Candidate first, second;
+    std::string first_parameter, second_parameter;
+    double first_truth, second_truth;
+  };
+  const std::vector<TwoEffects> cases = {
+      {"delay 2 ms + gain 0.95", Product(Delay(0.002), Gain(0.95)), Candidate::kGainError, Candidate::kTransportDelay,
+       "gain", "delay_s", 0.95, 0.002},
+      {"lag 4 Hz + resonance 20 Hz", Product(Lag(4.0), Resonance(20.0, 0.08)), Candidate::kResonance,
+       Candidate::kExtraLag, "freq_hz", "pole_hz", 20.0, 4.0},
+  };
+  std::uint64_t seed = 700;
+  for (const auto& servo : {test::kExperimental, test::kTang2018})
+    for (const auto& c : cases) {
+      const auto s = Run(Spec(servo, c.factor, Hold::kZoh, ++seed));
+      INFO(c.name << ", a0 = " << servo[3] << ": " << s.BriefReport() << "\n" << s.diagnosis.evidence);
+      CHECK(s.diagnosis.explained);
+      for (const auto& [kind, parameter, truth] : {std::make_tuple(c.first, c.first_parameter, c.first_truth),
+                                                   std::make_tuple(c.second, c.second_parameter, c.second_truth)}) {
+        const IdentifiedEffect* e = Find(s.diagnosis, kind);
+        INFO(to_string(kind));
+        REQUIRE(e != nullptr);
+        // Within 4 standard deviations: one record, two parameters (the 95 % coverage is the
+        // subject of the tests above).
+        CHECK(std::abs(e->Param(parameter) - truth) < 4.0 * e->std.at(parameter));
+      }
+    }
+}
+
+TEST_CASE("Friction is named friction or unexplained, never another effect that explains the record") {
+  std::uint64_t seed = 800;
+  for (const auto& servo : {test::kExperimental, test::kTang2018})
+    for (const auto& [coulomb, viscous] : {std::make_pair(0.005, 0.0), std::make_pair(0.003, 2e-4)}) {
+      RecordSpec r = Spec(servo, [](std::complex<double>) { return 1.0; }, Hold::kZoh, ++seed);
+      r.coulomb = coulomb;
+      r.viscous_s = viscous;
+      const auto s = Run(r);
+      INFO("coulomb " << coulomb << ", viscous " << viscous << ", a0 = " << servo[3] << ": " << s.BriefReport()
+                      << "\n" << s.diagnosis.evidence);
+      CHECK((s.diagnosis.Name() == "friction" || s.diagnosis.Name() == "unexplained"));
+      if (s.diagnosis.Name() == "friction") {
+        const auto& e = s.diagnosis.effects.front().effect;
+        // Within 4 standard deviations of the truth (one record per case).
+        CHECK(std::abs(e.Param("coulomb") - coulomb) < 4.0 * e.std.at("coulomb"));
+      }
+    }
+}
+
+TEST_CASE("Backlash is named and its width recovered") {
+  std::uint64_t seed = 900;
+  for (const auto& servo : {test::kExperimental, test::kTang2018}) {
+    RecordSpec r = Spec(servo, [](std::complex<double>) { return 1.0; }, Hold::kZoh, ++seed);
+    r.backlash_width = 0.02;
+    const auto s = Run(r);
+    INFO(s.BriefReport() << "\n" << s.diagnosis.evidence);
+    REQUIRE(s.diagnosis.Name() == "backlash");
+    const auto& e = s.diagnosis.effects.front().effect;
+    CHECK(std::abs(e.Param("width") - 0.02) < 4.0 * e.std.at("width"));
+  }
+}
+
+TEST_CASE("A 2 ms delay and a lag at the band edge are reported as ambiguous; the lag is not identified") {
+  const auto s = Run(Spec(test::kExperimental, Delay(0.002), Hold::kZoh, 950));
+  INFO(s.BriefReport() << "\n" << s.diagnosis.evidence);
+  REQUIRE(!s.diagnosis.effects.empty());
+  const auto& first = s.diagnosis.effects.front();
+  CHECK(first.effect.kind == Candidate::kTransportDelay);
+  REQUIRE(first.ambiguous_with.size() == 1);
+  CHECK(first.ambiguous_with.front() == "extra_lag");
+  const IdentifiedEffect* lag = Find(s.diagnosis, Candidate::kExtraLag);
+  REQUIRE(lag != nullptr);
+  CHECK_FALSE(lag->identified);
+  CHECK(std::isinf(lag->Confidence95("pole_hz").second));
 }
