@@ -57,3 +57,21 @@ TEST_CASE("A command without energy in the band or an incoherent response is ref
   CHECK_THROWS_WITH(SelectFitBand(EstimateFrequencyResponse(noisy.command, noisy.measured, noisy.sample_rate_hz)),
                     Catch::Contains("coherence too low"));
 }
+
+TEST_CASE("The intersample factor is the hold's: zoh lags half a sample, foh is real, bl is one") {
+  FitBand band;
+  band.sample_time_s = 1.0 / 1024.0;
+  const double w = 2 * 3.14159265358979323846 * 30.0, t = band.sample_time_s;
+  // Closed forms: zoh e^{-jwT/2} sinc(wT/2), foh sinc^2(wT/2); sinc(x) = sin(x)/x.
+  constexpr double kRoundOff = 1e-14;
+  const double sinc = std::sin(0.5 * w * t) / (0.5 * w * t);
+  band.intersample = InterSample::kZeroOrderHold;
+  CHECK(std::abs(band.Hold(w) - std::polar(sinc, -0.5 * w * t)) < kRoundOff);
+  band.intersample = InterSample::kFirstOrderHold;
+  CHECK(std::abs(band.Hold(w) - std::complex<double>(sinc * sinc)) < kRoundOff);
+  band.intersample = InterSample::kBandLimited;
+  CHECK(band.Hold(w) == std::complex<double>(1.0));
+  CHECK(ParseInterSample("foh") == InterSample::kFirstOrderHold);
+  CHECK(to_string(ParseInterSample("bl")) == "bl");
+  CHECK_THROWS_WITH(ParseInterSample("linear"), Catch::Contains("zoh, foh, bl"));
+}

@@ -5,6 +5,7 @@
 #include <catch2/catch.hpp>
 
 #include "identification/virtual_lab.hpp"
+#include "lab_records.hpp"
 
 using namespace rths;
 using namespace rths::identification;
@@ -42,4 +43,100 @@ TEST_CASE("Identify refuses a record shorter than two FFT segments") {
   lab.duration_s = 0.2;
   const auto d = GenerateVirtualLabRecord(model::ServoModel::Preset("tang2018"), {}, lab);
   CHECK_THROWS_WITH(Identify(d), Catch::Contains("shorter than two FFT segments"));
+}
+
+namespace {
+using Factor = std::function<std::complex<double>(std::complex<double>)>;
+identification::IdentificationSummary RunSpec(const test::RecordSpec& r) {
+  IdentifyOptions o;
+  o.diagnosis.include_backlash = o.diagnosis.include_friction = false;
+  return Identify(test::MakeRecord(r), o);
+}
+}  // namespace
+
+TEST_CASE("Strong effects on long low-noise records are not refused and are found") {
+  // The refusals: 180 s with 1 um of noise, a resonance at 14-21 Hz with a nearby zero,
+  // a gain of 0.90-0.95, a 2 ms delay with a gain of 0.95.
+  struct Strong {
+    std::string name;
+    std::array<double, 4> servo;
+    Factor factor;
+    std::string first;
+  };
+  const auto resonance = [](double fr, double fz) {
+    return [=](std::complex<double> s) {
+      const double wr = 2 * test::kPi * fr, wz = 2 * test::kPi * fz;
+      return (1.0 + 0.1 * s / wz + s * s / (wz * wz)) / (1.0 + 0.1 * s / wr + s * s / (wr * wr));
+    };
+  };
+  const std::vector<Strong> cases = {
+      {"resonance 14 Hz, zero 15 Hz", test::kExperimental, resonance(14.0, 15.0), "resonance"},
+      {"resonance 21 Hz, zero 19 Hz", test::kTang2018, resonance(21.0, 19.0), "resonance"},
+      {"gain 0.90", test::kTang2018, [](std::complex<double>) { return std::complex<double>(0.90); }, "gain_error"},
+      {"delay 2 ms + gain 0.95", test::kExperimental,
+       [](std::complex<double> s) { return 0.95 * std::exp(-0.002 * s); }, "gain_error"},
+  };
+  std::uint64_t seed = 40;
+  for (const auto& c : cases) {
+    test::RecordSpec r;
+    r.servo = c.servo;
+    r.factor = c.factor;
+    r.seconds = 180.0;
+    r.noise_rms = 0.001;
+    r.seed = ++seed;
+    const auto s = RunSpec(r);
+    INFO(c.name << ": " << s.BriefReport() << "\n" << s.diagnosis.evidence << "\nplain fit: " << s.plain.message);
+    CHECK(s.diagnosis.Name() == c.first);
+    CHECK(s.diagnosis.explained);
+    CHECK(s.margins_after.computed);
+  }
+}
+
+TEST_CASE("With two equally good explanations the margin after is the more pessimistic one") {
+  test::RecordSpec r;
+  r.servo = test::kExperimental;
+  r.factor = [](std::complex<double> s) { return std::exp(-0.002 * s); };
+  r.seed = 77;
+  const auto s = RunSpec(r);
+  INFO(s.BriefReport() << "\n" << s.diagnosis.evidence);
+  REQUIRE(!s.diagnosis.ambiguous_models.empty());
+  const auto& d = s.diagnosis;
+  const auto chosen = ComputeLoopMargins(d.servo, d.Effects(), LoopScenario{});
+  double lowest_nominal = chosen.nominal.ratio, lowest_robust = chosen.robust.ratio;
+  for (const auto& m : d.ambiguous_models) {
+    const auto alt = ComputeLoopMargins(m.servo, m.effects, LoopScenario{});
+    lowest_nominal = std::min(lowest_nominal, alt.nominal.ratio);
+    lowest_robust = std::min(lowest_robust, alt.robust.ratio);
+  }
+  CHECK(s.margins_after.nominal.ratio == lowest_nominal);
+  CHECK(s.margins_after.robust.ratio == lowest_robust);
+}
+
+TEST_CASE("A gain drifting over the record is flagged as non-stationary; a steady one is not") {
+  // Gain from 1.0 to 0.9 over the record: a linear, time-varying factor, made here by scaling the
+  // response of the steady actuator sample by sample (slow against the actuator's dynamics).
+  test::RecordSpec r;
+  r.servo = test::kTang2018;
+  r.seed = 88;
+  r.noise_rms = 0.0;
+  auto d = test::MakeRecord(r);
+  std::mt19937_64 gen(89);
+  std::normal_distribution<double> noise(0.0, 0.002);
+  auto drifting = d;
+  for (std::size_t k = 0; k < d.size(); ++k) {
+    drifting.measured[k] *= 1.0 - 0.1 * static_cast<double>(k) / d.size();
+    drifting.measured[k] += noise(gen);
+    d.measured[k] += noise(gen);
+  }
+  IdentifyOptions o;
+  o.diagnosis.include_backlash = o.diagnosis.include_friction = false;
+  const auto steady = Identify(d, o);
+  INFO(steady.stationarity.message);
+  CHECK(steady.stationarity.checked);
+  CHECK(steady.stationarity.stationary);
+  const auto drift = Identify(drifting, o);
+  INFO(drift.stationarity.message);
+  CHECK(drift.stationarity.checked);
+  CHECK_FALSE(drift.stationarity.stationary);
+  CHECK(drift.warnings.size() == 1);
 }
