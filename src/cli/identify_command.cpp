@@ -121,6 +121,7 @@ std::string Table(const identification::IdentificationSummary& s, const identifi
                    MarginText(s.margins_before.robust.ratio, s.margins_before.computed),
                    MarginText(s.margins_after.robust.ratio, s.margins_after.computed));
   if (!s.margins_after.note.empty()) t += "  margins after: " + s.margins_after.note + "\n";
+  t += "  preprocessing: " + s.preprocessing + "\n";
   for (const auto& w : s.warnings) t += "  warning: " + w + "\n";
   return t;
 }
@@ -183,6 +184,7 @@ void RunIdentify(const IdentifyFlags& f) {
   out["model"] = ServoJson(s.plain.servo, s.plain.coefficient_std, "four-pole");
   out["model"]["status"] = identification::to_string(s.plain.status);
   out["intersample"] = identification::to_string(o.fit.intersample);
+  out["preprocessing"] = s.preprocessing;
   out["frequency_response"] = {{"fft_length", s.estimate.fft_length},
                                {"fft_length_automatic", s.estimate.automatic_length},
                                {"segments", s.estimate.segments},
@@ -253,16 +255,18 @@ Command IdentifyCommand() {
   return {"identify", [](CLI::App& app) -> std::function<void()> {
             app.description("Fit the four-pole model to a lab record, diagnose the missing actuator effect, margins before/after");
             auto f = std::make_shared<IdentifyFlags>();
-            app.add_option("--data", f->data, "CSV with a header row: time [s], command, measured");
+            app.add_option("--data", f->data,
+                           "the record: text with a header row (comma, semicolon or tab delimited) or a MATLAB "
+                           ".mat file (v5 or v7.3) with the named variables");
             app.add_option("--model", f->model, "four-pole (Eq. 1)");
             app.add_option("--report", f->report, "directory for residual figures data (CSV) and the JSON");
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout); without it a table is printed");
             app.add_option("--intersample", f->intersample,
                            "the command between samples (MATLAB iddata InterSample): zoh (held by a DAC, the "
                            "default) | foh (linear between samples) | bl (band-limited)");
-            app.add_option("--time-column", f->time_column, "name of the time column");
-            app.add_option("--command-column", f->command_column, "name of the command column");
-            app.add_option("--measured-column", f->measured_column, "name of the measured column");
+            app.add_option("--time-column", f->time_column, "name of the time column (.mat: variable)");
+            app.add_option("--command-column", f->command_column, "name of the command column (.mat: variable)");
+            app.add_option("--measured-column", f->measured_column, "name of the measured column (.mat: variable)");
             app.add_option("--fft-length", f->fft_length, "Welch FFT length (0: automatic, 16384 for long records)");
             app.add_option("--band-min", f->band_min_hz, "lower edge of the fitted band [Hz] (default: excited band)");
             app.add_option("--band-max", f->band_max_hz, "upper edge of the fitted band [Hz] (default: excited band)");

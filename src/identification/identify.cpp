@@ -206,10 +206,19 @@ StationarityCheck CheckStationarity(const MeasuredData& data, const FitBand& ban
 
 }  // namespace
 
-IdentificationSummary Identify(const MeasuredData& data, const IdentifyOptions& options) {
+IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions& options) {
   options.Validate();
   const auto start = std::chrono::steady_clock::now();
   IdentificationSummary s;
+  DetrendedData detrended;
+  if (options.remove_offset_and_drift) {
+    detrended = RemoveOffsetAndDrift(record);
+    s.preprocessing = detrended.message;
+  } else {
+    detrended.data = record;
+    s.preprocessing = "none (offsets and drift kept)";
+  }
+  const MeasuredData& data = detrended.data;
   s.estimate = EstimateFrequencyResponse(data.command, data.measured, data.sample_rate_hz, options.welch);
   s.band = SelectFitBand(s.estimate, options.fit);
   s.plain = FitFourPole(s.band, options.fit);

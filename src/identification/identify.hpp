@@ -57,6 +57,7 @@ struct IdentifyOptions {
   LoopScenario loop;
   int correlation_lags = 25;  // lags of the resid-style tests (MATLAB default 25)
   bool check_stationarity = true;  // refit the halves of the record (see file comment)
+  bool remove_offset_and_drift = true;  // subtract least-squares lines from command and measurement first
   void Validate() const;
 };
 
@@ -101,6 +102,7 @@ struct IdentificationSummary {
   TimeResiduals time_before, time_after;
   LoopMargins margins_before, margins_after;
   StationarityCheck stationarity;
+  std::string preprocessing;  ///< what was removed before the fit (offsets, drift)
   std::vector<std::string> warnings;  ///< e.g. non-stationary record
   double seconds = 0.0;
   /// One line: effect, parameters, errors and margins before -> after.

@@ -2,6 +2,7 @@
 // stderr that names the input, and no output file.
 #include <catch2/catch.hpp>
 
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -29,6 +30,38 @@ std::string Binary(std::size_t n, unsigned seed) {
   std::mt19937 gen(seed);
   std::string s(n, '\0');
   for (auto& c : s) c = static_cast<char>(gen() & 0xff);
+  return s;
+}
+
+// A MATLAB v4 file holding one double scalar x (header: type 0 = little-endian double, 1 x 1, real,
+// name length 2).
+std::string MatV4() {
+  std::string s;
+  auto i32 = [&](std::int32_t v) { s.append(reinterpret_cast<const char*>(&v), 4); };
+  i32(0), i32(1), i32(1), i32(0), i32(2);
+  s += std::string("x\0", 2);
+  const double x = 1.0;
+  s.append(reinterpret_cast<const char*>(&x), 8);
+  return s;
+}
+
+// A MATLAB v5 file holding one double scalar x: the 128-byte header, then one miMATRIX element
+// (array flags, dimensions 1 x 1, name, real part).
+std::string MatV5WithOneScalar() {
+  std::string s = "MATLAB 5.0 MAT-file, written by the bad-input table";
+  s.resize(116, ' ');
+  s.append(8, '\0');  // subsystem data offset
+  const std::uint16_t version = 0x0100;
+  s.append(reinterpret_cast<const char*>(&version), 2);
+  s += "IM";
+  auto u32 = [&](std::uint32_t v) { s.append(reinterpret_cast<const char*>(&v), 4); };
+  u32(14), u32(64);              // miMATRIX, 64 bytes
+  u32(6), u32(8), u32(6), u32(0);  // miUINT32 flags: mxDOUBLE_CLASS
+  u32(5), u32(8), u32(1), u32(1);  // miINT32 dimensions 1 x 1
+  u32(1), u32(1), s += std::string("x\0\0\0\0\0\0\0", 8);  // miINT8 name "x", padded
+  u32(9), u32(8);                // miDOUBLE, 8 bytes
+  const double x = 1.0;
+  s.append(reinterpret_cast<const char*>(&x), 8);
   return s;
 }
 
@@ -62,6 +95,9 @@ void MakeFiles(const fs::path& dir) {
   std::string quiet = "time,command,measured\n";
   for (int i = 0; i < 8192; ++i) quiet += std::to_string(i / 1024.0) + ",0,0\n";
   Write(dir / "no_energy.csv", quiet);
+  Write(dir / "two_delimiters.csv", "time,command;measured\n0,1;2\n");
+  Write(dir / "v4.mat", MatV4());
+  Write(dir / "no_variables.mat", MatV5WithOneScalar());
   Write(dir / "typo.toml", "[study]\ntitle = \"t\"\n\n[[servo]]\nname = \"s\"\npreset = \"tang2018\"\nuncertanty = 0.1\n");
   Write(dir / "wrong_type.toml", "[study]\ntitle = 3\n");
   Write(dir / "binary.toml", Binary(4096, 3));
@@ -129,6 +165,10 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"identify --data " + d + "binary.csv", "binary.csv"},
       {"identify --data " + d + "no_energy.csv", "no_energy.csv"},
       {"identify --data " + d + "absent.csv", "absent.csv"},
+      {"identify --data " + d + "two_delimiters.csv", "two delimiters"},
+      {"identify --data " + d + "v4.mat", "v4"},
+      {"identify --data " + d + "no_variables.mat", "variable 'time' is missing"},
+      {"identify --data " + d + "no_energy.csv --intersample linear", "--intersample"},
       // virtual-lab
       {"virtual-lab --servo-preset tang2018 --duration -1", "--duration"},
       {"virtual-lab --servo-preset tang2018 --effect gain_error:gain=abc", "--effect"},

@@ -4,3 +4,6 @@ if(TARGET rths_simulation)
 else()
   rths_test(identification DEPS rths_identification)
 endif()
+# The .mat reader's tests write their files with matio.
+pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
+target_link_libraries(test_identification PRIVATE PkgConfig::MATIO)
