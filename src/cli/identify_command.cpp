@@ -10,12 +10,13 @@
 
 #include "cli/commands.hpp"
 #include "identification/identify.hpp"
+#include "identification/loop_file_writer.hpp"
 
 namespace rths::cli {
 namespace {
 
 struct IdentifyFlags {
-  std::string data, model = "four-pole", report, json, term = "stiffness", weight = "paper", intersample = "zoh";
+  std::string data, model = "four-pole", report, json, write_loop, term = "stiffness", weight = "paper", intersample = "zoh";
   std::string time_column = "time", command_column = "command", measured_column = "measured";
   int fft_length = 0;
   double band_min_hz = std::nan(""), band_max_hz = std::nan("");
@@ -245,8 +246,12 @@ void RunIdentify(const IdentifyFlags& f) {
     WriteFileAtomically((dir / "residual_correlation.csv").string(), CorrelationCsv(s.time_before, s.time_after));
     WriteJson((dir / "identify.json").string(), out);
   }
+  if (!f.write_loop.empty()) {
+    WriteFileAtomically(f.write_loop, identification::FormatLoopFile(s, o, f.data));
+    out["loop_file"] = f.write_loop;
+  }
   if (!f.json.empty()) WriteJson(f.json, out);
-  if (f.json != "-") std::cout << Table(s, o);
+  if (f.json != "-") std::cout << Table(s, o) << (f.write_loop.empty() ? "" : "  loop file: " + f.write_loop + "\n");
 }
 
 }  // namespace
@@ -259,6 +264,8 @@ Command IdentifyCommand() {
                            "the record: text with a header row (comma, semicolon or tab delimited) or a MATLAB "
                            ".mat file (v5 or v7.3) with the named variables");
             app.add_option("--model", f->model, "four-pole (Eq. 1)");
+            app.add_option("--write-loop", f->write_loop,
+                           "write the identified actuator as a loop file (TOML) for `rths margin --loop FILE`");
             app.add_option("--report", f->report, "directory for residual figures data (CSV) and the JSON");
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout); without it a table is printed");
             app.add_option("--intersample", f->intersample,

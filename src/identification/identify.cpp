@@ -268,6 +268,9 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
     s.margins_after = ComputeLoopMargins(d.servo, effects, options.loop);
   }
   s.margins_after.model = ModelName(effects);
+  s.after_model = d.linear;
+  s.after_model.servo = d.servo;
+  s.after_model.coefficient_std = d.coefficient_std;
   for (const auto& alt : d.ambiguous_models) {
     if (alt.status == FitStatus::kNotPhysical) continue;
     LoopMargins m = ComputeLoopMargins(alt.servo, alt.effects, options.loop);
@@ -281,7 +284,11 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
         if (s.margins_after.robust.ratio < m.robust.ratio) m.robust = s.margins_after.robust;
         m.pade_order = std::max(m.pade_order, s.margins_after.pade_order);
       }
-      m.note = "the more pessimistic of the equally good explanations " + chosen + " and " + m.model;
+      const std::string other = m.model;
+      const bool alt_lower = !s.margins_after.computed || m.nominal.ratio < s.margins_after.nominal.ratio;
+      if (alt_lower) s.after_model = alt;
+      m.model = alt_lower ? other : chosen;  // the model of the nominal margin
+      m.note = "the more pessimistic of the equally good explanations " + chosen + " and " + other;
       s.margins_after = m;
     }
   }

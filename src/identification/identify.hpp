@@ -101,6 +101,9 @@ struct IdentificationSummary {
   FrfResiduals frf_before, frf_after;
   TimeResiduals time_before, time_after;
   LoopMargins margins_before, margins_after;
+  /// The linear model the nominal margin "after" is of: the diagnosis's (servo and linear
+  /// effects), or an equally good explanation with a smaller margin.
+  ModelFit after_model;
   StationarityCheck stationarity;
   std::string preprocessing;  ///< what was removed before the fit (offsets, drift)
   std::vector<std::string> warnings;  ///< e.g. non-stationary record

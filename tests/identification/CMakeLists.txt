@@ -7,3 +7,5 @@ endif()
 # The .mat reader's tests write their files with matio.
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)
 target_link_libraries(test_identification PRIVATE PkgConfig::MATIO)
+# The loop-file writer's test parses the file back with toml++.
+target_link_libraries(test_identification PRIVATE PkgConfig::TOMLPP)
