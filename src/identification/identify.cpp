@@ -126,21 +126,20 @@ LoopMargins ComputeLoopMargins(const model::ServoModel& servo, const std::vector
 
 LoopMargins ComputeLoopMargins(const model::ServoModel& servo, const std::vector<model::ActuatorEffect>& effects,
                                const LoopScenario& scenario) {
-  scenario.Validate();
-  LoopMargins out;
-  std::optional<lti::TransferFunction> factor;
+  std::vector<IdentifiedEffect> linear;
   for (const auto& e : effects) {
-    if (!e.IsLinear() || e.kind == model::EffectKind::kNone || e.kind == model::EffectKind::kNoise) continue;
-    const lti::TransferFunction tf = EffectTransferFunction(e, scenario.pade_order);
-    if (e.kind == model::EffectKind::kTransportDelay && e.Param("delay_s") > 0.0)
-      out.pade_order = scenario.pade_order > 0 ? scenario.pade_order : AutomaticPadeOrder(e.Param("delay_s"));
-    factor = factor ? *factor * tf : tf;
+    IdentifiedEffect i;
+    switch (e.kind) {
+      case model::EffectKind::kTransportDelay: i.kind = Candidate::kTransportDelay; break;
+      case model::EffectKind::kExtraLag: i.kind = Candidate::kExtraLag; break;
+      case model::EffectKind::kResonance: i.kind = Candidate::kResonance; break;
+      case model::EffectKind::kGainError: i.kind = Candidate::kGainError; break;
+      default: continue;  // none, noise and backlash have no transfer function
+    }
+    i.params = e.params;
+    linear.push_back(i);
   }
-  const model::RthsLoop loop(model::Structure{scenario.fn_hz, scenario.damping_ratio}, scenario.term, servo, factor);
-  out.nominal = stability::ComputeNominalMargin(loop.Affine());
-  const model::ParameterBox box(servo, scenario.box_half_width);
-  out.robust = stability::ComputeRobustMargin(loop, uncertainty::MakeWeight(scenario.weight, box));
-  return out;
+  return ComputeLoopMargins(servo, linear, scenario);
 }
 
 namespace {

@@ -58,17 +58,6 @@ FrfResiduals ComputeFrfResiduals(const FitBand& band, const ModelFit& fit) {
   return ComputeFrfResiduals(band, model);
 }
 
-std::vector<double> SimulateRecord(const model::ServoModel& servo, const std::vector<model::ActuatorEffect>& effects,
-                                   const std::vector<double>& command, double sample_rate_hz) {
-  std::vector<model::ActuatorEffect> noiseless;
-  for (const auto& e : effects)
-    if (e.kind != model::EffectKind::kNoise && e.kind != model::EffectKind::kNone) noiseless.push_back(e);
-  model::ActuatorSimulator actuator(servo, noiseless, sample_rate_hz);
-  std::vector<double> out(command.size(), 0.0);
-  for (std::size_t k = 0; k + 1 < command.size(); ++k) out[k + 1] = actuator.Step(command[k]);
-  return out;
-}
-
 TimeResiduals ComputeTimeResiduals(const std::vector<double>& y, const std::vector<double>& ys,
                                    const std::vector<double>& u, int max_lag) {
   if (y.size() != ys.size() || y.size() != u.size())

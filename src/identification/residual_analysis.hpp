@@ -36,11 +36,6 @@ FrfResiduals ComputeFrfResiduals(const FitBand& band, const std::vector<std::com
 /// Residuals of a linear fit (its Response times the band's hold).
 FrfResiduals ComputeFrfResiduals(const FitBand& band, const ModelFit& fit);
 
-/// The record's measured signal predicted by a model: a fresh model::ActuatorSimulator (noise
-/// effects dropped), with the virtual lab's timing: out[0] = 0, out[k] = Step(command[k - 1]).
-std::vector<double> SimulateRecord(const model::ServoModel& servo, const std::vector<model::ActuatorEffect>& effects,
-                                   const std::vector<double>& command, double sample_rate_hz);
-
 /// One correlation test of `resid`.
 struct CorrelationTest {
   std::vector<int> lags;

@@ -303,6 +303,59 @@ std::string DiagnosisText(const identification::Diagnosis& d) {
   return effects.empty() ? "none" : effects;
 }
 
+// The measured FRF with its 99 % band and the fits before and after (magnitude and phase).
+FigureSpec IdentificationFrfFigure(const std::string& id, const identification::IdentificationSummary& r) {
+  constexpr double kZ99 = 2.5758293035489;  // two-sided 99 % point of the standard normal
+  FigureSpec spec;
+  spec.id = id;
+  spec.panels = 2;
+  spec.height_cm = 10.0;
+  spec.png_height_px = 800;
+  std::vector<double> f;
+  std::vector<std::complex<double>> h, before, after;
+  std::vector<double> hi_db, lo_db;
+  for (std::size_t i = 0; i < r.band.size(); ++i) {
+    const double w = r.band.omega_rad_s[i];
+    f.push_back(w / (2.0 * 3.14159265358979323846));
+    h.push_back(r.band.response[i]);
+    before.push_back(r.plain.Response(w) * r.band.Hold(w));
+    after.push_back(r.after_model.Response(w) * r.band.Hold(w));
+    const double m = 20.0 * std::log10(std::abs(h.back())), e = r.band.relative_std_error[i];
+    hi_db.push_back(m + 20.0 * std::log10(1.0 + kZ99 * e));
+    lo_db.push_back(m + 20.0 * std::log10(std::max(1e-6, 1.0 - kZ99 * e)));
+  }
+  auto db = [](const std::vector<std::complex<double>>& v) {
+    std::vector<double> out;
+    for (const auto& x : v) out.push_back(20.0 * std::log10(std::abs(x)));
+    return out;
+  };
+  spec.x = {{"Frequency [Hz]", "Frequency [Hz]"}, true, f.empty() ? 0.1 : f.front(), f.empty() ? 30.0 : f.back()};
+  spec.panel_y = {Axis{{"Magnitude [dB]", "Magnitude [dB]"}, false, {}, {}},
+                  Axis{{"Phase [deg]", "Phase [deg]"}, false, {}, {}}};
+  spec.legend = "bottom left";
+  const int x = spec.data.AddColumn("frequency_hz", f);
+  auto add = [&](const std::vector<double>& y, const std::string& col, const std::string& title, int panel, int style,
+                 bool thin) {
+    Series s;
+    s.x_column = x;
+    s.y_column = spec.data.AddColumn(col, y);
+    s.title = Text(title);
+    s.y_axis = panel;
+    s.style_index = style;
+    s.thin = thin;
+    spec.series.push_back(s);
+  };
+  add(hi_db, "measured_band99_high_db", "99 % band of the estimate", 1, 0, true);
+  add(lo_db, "measured_band99_low_db", "", 1, 0, true);
+  add(db(h), "measured_db", "measured (Welch H1)", 1, 2, false);
+  add(db(before), "four_pole_db", "four-pole fit (before)", 1, 1, false);
+  add(db(after), "augmented_db", "augmented model (after)", 1, 0, false);
+  add(UnwrappedPhaseDeg(h), "measured_phase_deg", "", 2, 2, false);
+  add(UnwrappedPhaseDeg(before), "four_pole_phase_deg", "", 2, 1, false);
+  add(UnwrappedPhaseDeg(after), "augmented_phase_deg", "", 2, 0, false);
+  return spec;
+}
+
 Section Identification(const AnalysisSpec& a, const Context& ctx) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);
   const model::ServoModel servo = sv.Model();
@@ -375,6 +428,7 @@ Section Identification(const AnalysisSpec& a, const Context& ctx) {
   add(xb, fb.phase_deg, "before_phase_deg", "", 2, 1, false);
   add(xa, fa.phase_deg, "after_phase_deg", "", 2, 0, false);
   const FigureFiles files = AddFigure(spec, ctx, &section);
+  const FigureFiles frf_files = AddFigure(IdentificationFrfFigure(a.id + "_frf", r), ctx, &section);
   std::string effects_text;
   for (const auto& e : effects) effects_text += (effects_text.empty() ? "" : ", ") + e.ToString();
   section.latex += fmt::format(
@@ -384,6 +438,8 @@ Section Identification(const AnalysisSpec& a, const Context& ctx) {
       "\\textbf{{Diagnosed effect:}} \\texttt{{{}}}. {}\n\n",
       EscapeLatex(sv.name), effects_text.empty() ? "" : " with " + EscapeLatex(effects_text), lab.duration_s, lab.sample_rate_hz, lab.seed,
       io.loop.fn_hz, EscapeLatex(DiagnosisText(r.diagnosis)), EscapeLatex(r.diagnosis.evidence));
+  section.latex += FigureLatex(frf_files, "Measured frequency response (Welch H1) with its 99~\\% band, the four-pole fit (before) "
+                                          "and the augmented model (after).", a.id + "_frf");
   section.latex += FigureLatex(files, "Frequency-response residuals of the four-pole model (before) and of the augmented model (after), "
                                       "with the 99~\\% band of the estimate.", a.id);
   LatexTable t;
@@ -401,6 +457,9 @@ Section Identification(const AnalysisSpec& a, const Context& ctx) {
   t.rows.push_back({"fitted $a_3$, $a_2$", fmt::format("{:.4g}, {:.4g}", m.a3(), m.a2()), fmt::format("{:.4g}, {:.4g}", d.a3(), d.a2())});
   t.rows.push_back({"fitted $a_1$, $a_0$", fmt::format("{:.4g}, {:.4g}", m.a1(), m.a0()), fmt::format("{:.4g}, {:.4g}", d.a1(), d.a0())});
   section.latex += ToLatex(t);
+  if (!r.margins_after.note.empty()) section.latex += "Margins after: " + EscapeLatex(r.margins_after.note) + ".\\par\n";
+  if (!r.margins_before.computed) section.latex += "Margins before: " + EscapeLatex(r.margins_before.note) + ".\\par\n";
+  for (const auto& w : r.warnings) section.latex += "\\textbf{Warning:} " + EscapeLatex(w) + ".\\par\n";
   section.note = r.BriefReport();
   return section;
 }

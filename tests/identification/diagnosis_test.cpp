@@ -269,7 +269,7 @@ TEST_CASE("Backlash is named and its width recovered") {
   }
 }
 
-TEST_CASE("A 2 ms delay and a lag at the band edge are reported as ambiguous; the lag is not identified") {
+TEST_CASE("A 2 ms delay and a lag at the band edge are reported as ambiguous and the lag as not identified") {
   const auto s = Run(Spec(test::kExperimental, Delay(0.002), Hold::kZoh, 950));
   INFO(s.BriefReport() << "\n" << s.diagnosis.evidence);
   REQUIRE(!s.diagnosis.effects.empty());

@@ -112,7 +112,7 @@ TEST_CASE("With two equally good explanations the margin after is the more pessi
   CHECK(s.margins_after.robust.ratio == lowest_robust);
 }
 
-TEST_CASE("A gain drifting over the record is flagged as non-stationary; a steady one is not") {
+TEST_CASE("A gain drifting over the record is flagged as non-stationary and a steady one is not") {
   // Gain from 1.0 to 0.9 over the record: a linear, time-varying factor, made here by scaling the
   // response of the steady actuator sample by sample (slow against the actuator's dynamics).
   test::RecordSpec r;

@@ -70,7 +70,7 @@ TEST_CASE("Time stamps rounded to their printed precision are uniform, not refus
   CHECK_THROWS_WITH(MakeMeasuredData(d.time_s, d.command, d.measured), Catch::Contains("non-uniform"));
 }
 
-TEST_CASE("Semicolon- and tab-delimited files are read; a header with two delimiters is refused") {
+TEST_CASE("Semicolon- and tab-delimited files are read and a header with two delimiters is refused") {
   const auto semi = ReadMeasuredData(WriteTemp("md_semi.csv", "time;command;measured\n0;1,5;2\n0,25;2;3,25\n0,5;3;4\n0,75;4;5\n"));
   CHECK(semi.command[0] == 1.5);
   CHECK(semi.measured[1] == 3.25);
@@ -103,7 +103,7 @@ std::string WriteMat(const std::string& name, mat_ft version,
 }
 }  // namespace
 
-TEST_CASE("MATLAB .mat records (v5 and v7.3) are read by variable name; v4 and missing variables are refused") {
+TEST_CASE("MATLAB .mat records (v5 and v7.3) are read by variable name while v4 files and missing variables are refused") {
   const std::vector<double> t = {0, 0.01, 0.02, 0.03, 0.04}, u = {1, 2, 3, 4, 5}, y = {5, 4, 3, 2, 1};
   MeasuredDataOptions o;
   o.time_column = "t_s";
