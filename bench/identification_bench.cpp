@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -30,16 +31,23 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
 }
 }  // namespace
 
-// Median of three runs of Identify.
-double MedianSeconds(const MeasuredData& record, const IdentifyOptions& options, IdentificationSummary& s) {
-  std::vector<double> times;
+// Median of three runs of Identify: CPU time of the process (the work on one core: Identify is
+// single-threaded, and the CPU time does not count the waits of a shared machine) and wall time.
+struct Timing {
+  double cpu_s, wall_s;
+};
+Timing MedianSeconds(const MeasuredData& record, const IdentifyOptions& options, IdentificationSummary& s) {
+  std::vector<double> cpu, wall;
   for (int r = 0; r < 3; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();
     s = Identify(record, options);
-    times.push_back(Seconds(t0));
+    cpu.push_back(static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC);
+    wall.push_back(Seconds(t0));
   }
-  std::sort(times.begin(), times.end());
-  return times[1];
+  std::sort(cpu.begin(), cpu.end());
+  std::sort(wall.begin(), wall.end());
+  return {cpu[1], wall[1]};
 }
 
 int main() {
@@ -54,25 +62,25 @@ int main() {
                                              model::ActuatorEffect::Parse("gain_error:gain=0.95")},
                                             lab);
   IdentificationSummary s, s_two, s_single;
-  const double one_effect_s = MedianSeconds(record, {}, s);
-  const double two_effect_s = MedianSeconds(two, {}, s_two);
+  const Timing one = MedianSeconds(record, {}, s);
+  const Timing two_effects = MedianSeconds(two, {}, s_two);
   IdentifyOptions single;
   single.diagnosis.max_effects = 1;
-  const double single_s = MedianSeconds(two, single, s_single);
+  const Timing single_run = MedianSeconds(two, single, s_single);
   const auto t1 = std::chrono::steady_clock::now();
   const auto estimate = EstimateFrequencyResponse(record.command, record.measured, record.sample_rate_hz);
   const double welch_s = Seconds(t1);
   fmt::print("record: {} samples ({} s at {} Hz), generated in {:.3f} s\n", record.size(), lab.duration_s,
              lab.sample_rate_hz, gen_s);
   fmt::print("sequential diagnosis, all candidates (friction and backlash included), delay 2 ms + gain 0.95: "
-             "median {:.3f} s of 3 (diagnosis {:.3f} s); target < 3 s -> {}\n",
-             two_effect_s, s_two.diagnosis.seconds, two_effect_s < 3.0 ? "PASS" : "FAIL");
+             "median CPU {:.3f} s of 3 (wall {:.3f} s); target < 3 s on one core -> {}\n",
+             two_effects.cpu_s, two_effects.wall_s, two_effects.cpu_s < 3.0 ? "PASS" : "FAIL");
   fmt::print("  result: {}\n", s_two.BriefReport());
-  fmt::print("single-effect run (max_effects = 1) of the same record: median {:.3f} s (diagnosis {:.3f} s)\n",
-             single_s, s_single.diagnosis.seconds);
+  fmt::print("single-effect run (max_effects = 1) of the same record: median CPU {:.3f} s (wall {:.3f} s)\n",
+             single_run.cpu_s, single_run.wall_s);
   fmt::print("  result: {}\n", s_single.BriefReport());
-  fmt::print("one-effect record (delay 4 ms, issue 7's benchmark): median {:.3f} s (diagnosis {:.3f} s)\n",
-             one_effect_s, s.diagnosis.seconds);
+  fmt::print("one-effect record (delay 4 ms, issue 7's benchmark): median CPU {:.3f} s (wall {:.3f} s)\n", one.cpu_s,
+             one.wall_s);
   fmt::print("  of which Welch H1 ({}): {:.3f} s\n", estimate.message, welch_s);
   fmt::print("  result: {}\n", s.BriefReport());
 

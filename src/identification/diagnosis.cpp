@@ -193,7 +193,7 @@ TimeFit FitTime(const Stretch& s, TimeKind kind, const Eigen::VectorXd& servo_st
   detail::LmResult lm;
   if (kind == TimeKind::kLinear) {
     lm = detail::LevenbergMarquardt([&](const Eigen::VectorXd& t) { return TimeResidual(s, kind, t); }, servo_start,
-                                    options.time_max_iterations, kTimeTolerance);
+                                    options.time_max_iterations, kTimeTolerance, true);
   } else if (kind == TimeKind::kBacklash) {
     // The servo compensates a wrong width, so the SSE in the width alone has false minima: profile
     // it instead, refitting the servo on a shorter stretch for each width on a grid.
@@ -212,7 +212,7 @@ TimeFit FitTime(const Stretch& s, TimeKind kind, const Eigen::VectorXd& servo_st
         t(4) = width;
         return TimeResidual(shorter, kind, t);
       };
-      const detail::LmResult r = detail::LevenbergMarquardt(profile, servo_theta, kShortIterations, 1e-8);
+      const detail::LmResult r = detail::LevenbergMarquardt(profile, servo_theta, kShortIterations, 1e-8, true);
       if (r.chi2 < best) {
         best = r.chi2;
         t1.head(4) = r.theta;
@@ -221,19 +221,19 @@ TimeFit FitTime(const Stretch& s, TimeKind kind, const Eigen::VectorXd& servo_st
       }
     }
     lm = detail::LevenbergMarquardt([&](const Eigen::VectorXd& t) { return TimeResidual(s, kind, t); }, t1,
-                                    options.time_max_iterations, kTimeTolerance);
+                                    options.time_max_iterations, kTimeTolerance, true);
   } else {
     double c = 0.0, d = 0.0;
     const detail::LmResult projected = detail::LevenbergMarquardt(
         [&](const Eigen::VectorXd& t4) { return FrictionProjected(s, t4, c, d); }, servo_start,
-        options.time_max_iterations, kTimeTolerance);
+        options.time_max_iterations, kTimeTolerance, true);
     FrictionProjected(s, projected.theta, c, d);
     Eigen::VectorXd t(6);
     t.head(4) = projected.theta;
     t(4) = c;
     t(5) = d;
     lm = detail::LevenbergMarquardt([&](const Eigen::VectorXd& x) { return TimeResidual(s, kind, x); }, t,
-                                    kShortIterations, kTimeTolerance);
+                                    kShortIterations, kTimeTolerance, true);
   }
   out.theta = lm.theta;
   out.sse = lm.chi2;

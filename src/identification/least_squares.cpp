@@ -7,22 +7,26 @@ namespace rths::identification::detail {
 namespace {
 // Relative step of the central-difference Jacobian (about the cube root of machine epsilon).
 constexpr double kJacobianStep = 1e-5;
+// Relative step of the forward-difference Jacobian (about the square root of machine epsilon).
+constexpr double kForwardStep = 1e-8;
 }  // namespace
 
 
-Eigen::MatrixXd Jacobian(const Residual& f, const Eigen::VectorXd& theta, const Eigen::VectorXd& r0) {
+Eigen::MatrixXd Jacobian(const Residual& f, const Eigen::VectorXd& theta, const Eigen::VectorXd& r0, bool forward) {
   Eigen::MatrixXd j(r0.size(), theta.size());
   for (Eigen::Index k = 0; k < theta.size(); ++k) {
-    const double h = kJacobianStep * std::max(1.0, std::abs(theta(k)));
+    // Forward differences err by O(h), so they take the square root of machine epsilon as step.
+    const double h = (forward ? kForwardStep : kJacobianStep) * std::max(1.0, std::abs(theta(k)));
     Eigen::VectorXd tp = theta, tm = theta;
     tp(k) += h;
     tm(k) -= h;
-    j.col(k) = (f(tp) - f(tm)) / (2.0 * h);
+    j.col(k) = forward ? Eigen::VectorXd((f(tp) - r0) / h) : Eigen::VectorXd((f(tp) - f(tm)) / (2.0 * h));
   }
   return j;
 }
 
-LmResult LevenbergMarquardt(const Residual& f, Eigen::VectorXd theta, int max_iterations, double tolerance) {
+LmResult LevenbergMarquardt(const Residual& f, Eigen::VectorXd theta, int max_iterations, double tolerance,
+                            bool forward_differences) {
   LmResult out;
   Eigen::VectorXd r = f(theta);
   double chi2 = r.squaredNorm();
@@ -32,7 +36,7 @@ LmResult LevenbergMarquardt(const Residual& f, Eigen::VectorXd theta, int max_it
     return out;
   }
   double lambda = -1.0;
-  Eigen::MatrixXd j = Jacobian(f, theta, r);
+  Eigen::MatrixXd j = Jacobian(f, theta, r, forward_differences);
   for (int it = 0; it < max_iterations; ++it) {
     out.iterations = it + 1;
     const Eigen::MatrixXd jtj = j.transpose() * j;
@@ -72,7 +76,7 @@ LmResult LevenbergMarquardt(const Residual& f, Eigen::VectorXd theta, int max_it
       out.converged = true;  // no descent direction left: a (local) minimum at round-off
       break;
     }
-    j = Jacobian(f, theta, r);
+    j = Jacobian(f, theta, r, forward_differences);
   }
   out.theta = theta;
   out.chi2 = chi2;

@@ -19,10 +19,14 @@ struct LmResult {
   Eigen::MatrixXd jtj;  // J^T J at theta
 };
 
-Eigen::MatrixXd Jacobian(const Residual& f, const Eigen::VectorXd& theta, const Eigen::VectorXd& r0);
+/// Central differences, or forward differences from r0 = f(theta) (half the evaluations, for the
+/// costly time-domain residuals).
+Eigen::MatrixXd Jacobian(const Residual& f, const Eigen::VectorXd& theta, const Eigen::VectorXd& r0,
+                         bool forward = false);
 
 /// Minimises ||f(theta)||^2; converged when the Gauss-Newton step would gain less than
 /// `tolerance` of the cost, or no step descends.
-LmResult LevenbergMarquardt(const Residual& f, Eigen::VectorXd theta, int max_iterations, double tolerance);
+LmResult LevenbergMarquardt(const Residual& f, Eigen::VectorXd theta, int max_iterations, double tolerance,
+                            bool forward_differences = false);
 
 }  // namespace rths::identification::detail
