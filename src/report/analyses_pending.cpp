@@ -370,8 +370,25 @@ Section Identification(const AnalysisSpec& a, const Context& ctx) {
   identification::VirtualLabOptions lab;
   if (a.duration_s > 0.0) lab.duration_s = a.duration_s;
   lab.seed = a.seed;
-  const auto data = identification::GenerateVirtualLabRecord(servo, effects, lab);
+  identification::MeasuredData data;
+  std::string data_path;
+  if (a.data.empty()) {
+    data = identification::GenerateVirtualLabRecord(servo, effects, lab);
+  } else {
+    // A lab record instead of a virtual one.
+    data_path = (std::filesystem::path(ctx.study->directory) / a.data).lexically_normal().string();
+    identification::MeasuredDataOptions columns;
+    columns.time_column = a.time_column;
+    columns.command_column = a.command_column;
+    columns.measured_column = a.measured_column;
+    try {
+      data = identification::ReadMeasuredData(data_path, columns);
+    } catch (const std::invalid_argument& ex) {
+      throw std::invalid_argument("data of [[analysis]] '" + a.id + "' in " + ctx.study->file + ": " + ex.what());
+    }
+  }
   identification::IdentifyOptions io;
+  io.fit.intersample = identification::ParseInterSample(a.intersample);
   io.loop.fn_hz = a.fn_hz.empty() ? 5.0 : a.fn_hz.front();
   io.loop.damping_ratio = ctx.study->damping_ratio;
   io.loop.box_half_width = sv.uncertainty;
@@ -431,7 +448,12 @@ Section Identification(const AnalysisSpec& a, const Context& ctx) {
   const FigureFiles frf_files = AddFigure(IdentificationFrfFigure(a.id + "_frf", r), ctx, &section);
   std::string effects_text;
   for (const auto& e : effects) effects_text += (effects_text.empty() ? "" : ", ") + e.ToString();
-  section.latex += fmt::format(
+  if (!data_path.empty())
+    section.latex += fmt::format("The lab record \\texttt{{{}}} ({} samples at {:g}~Hz, {} intersample; {}) is identified against servo model "
+                                 "\\texttt{{{}}}'s margins.\\par\n",
+                                 EscapeLatex(a.data), data.size(), data.sample_rate_hz, a.intersample,
+                                 EscapeLatex(r.preprocessing), EscapeLatex(sv.name));
+  else section.latex += fmt::format(
       "A virtual lab measures the ``true actuator'' (servo model \\texttt{{{}}}{}) for {:g}~s at {:g}~Hz with band-limited noise "
       "(seed {}); the toolkit estimates the frequency response (Welch H1), fits the four-pole model, analyses the residuals, "
       "diagnoses the missing effect, fits the augmented model and recomputes the margins at $f_n = {:g}$~Hz.\\par\n"

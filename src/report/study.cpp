@@ -173,7 +173,10 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
     case AnalysisKind::kVirtualRths:
       add({"servo", "term", "fn_hz", "ratios", "compensators", "ground_motion", "pga", "duration_s", "effects"});
       break;
-    case AnalysisKind::kIdentification: add({"servo", "effects", "seed", "duration_s", "fn_hz"}); break;
+    case AnalysisKind::kIdentification:
+      add({"servo", "effects", "seed", "duration_s", "fn_hz", "data", "time_column", "command_column",
+           "measured_column", "intersample"});
+      break;
     case AnalysisKind::kReproduction: break;
     case AnalysisKind::kSoftware: break;
   }
@@ -337,6 +340,15 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
       a.duration_s = *v;
     }
   if (accepts("effects")) a.effects = r.StringList("effects").value_or(std::vector<std::string>{});
+  if (accepts("data")) a.data = r.String("data").value_or("");
+  if (accepts("time_column")) a.time_column = r.String("time_column").value_or(a.time_column);
+  if (accepts("command_column")) a.command_column = r.String("command_column").value_or(a.command_column);
+  if (accepts("measured_column")) a.measured_column = r.String("measured_column").value_or(a.measured_column);
+  if (accepts("intersample")) {
+    a.intersample = r.String("intersample").value_or(a.intersample);
+    if (a.intersample != "zoh" && a.intersample != "foh" && a.intersample != "bl")
+      r.Fail(*t.get("intersample"), "intersample", "'" + a.intersample + "' must be zoh, foh or bl");
+  }
   r.Finish(accepted);
   return a;
 }

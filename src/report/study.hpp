@@ -69,6 +69,11 @@ struct AnalysisSpec {
   std::uint64_t seed = 1;       ///< Monte Carlo / noise seed
   std::vector<double> ratios;   ///< specimen ratios of time histories
   std::string ground_motion;    ///< AT2 file (relative to the study file, or with ${shared}/)
+  /// identification: a lab record (text or .mat, relative to the study file) instead of a virtual
+  /// one, its columns (or .mat variables) and the command's intersample behaviour (zoh | foh | bl).
+  std::string data;
+  std::string time_column = "time", command_column = "command", measured_column = "measured";
+  std::string intersample = "zoh";
   double pga = 1.0;             ///< peak ground acceleration [m/s^2]
   double duration_s = 0.0;      ///< simulated duration [s]; 0 = the whole record
   std::vector<std::string> effects;  ///< actuator effects of the "true actuator" (identification, virtual_rths)

@@ -101,6 +101,8 @@ void MakeFiles(const fs::path& dir) {
   Write(dir / "typo.toml", "[study]\ntitle = \"t\"\n\n[[servo]]\nname = \"s\"\npreset = \"tang2018\"\nuncertanty = 0.1\n");
   Write(dir / "wrong_type.toml", "[study]\ntitle = 3\n");
   Write(dir / "binary.toml", Binary(4096, 3));
+  Write(dir / "bad_intersample.toml", "[[servo]]\nname = \"s\"\npreset = \"tang2018\"\n[[analysis]]\nkind = \"identification\"\n"
+                                         "intersample = \"linear\"\n");
   Write(dir / "empty_analyses.toml", "[study]\ntitle = \"t\"\n[[servo]]\nname = \"s\"\npreset = \"nonsense\"\n");
 }
 
@@ -178,6 +180,7 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"study " + d + "wrong_type.toml", "title"},
       {"study " + d + "binary.toml", "binary.toml"},
       {"study " + d + "empty_analyses.toml", "nonsense"},
+      {"study " + d + "bad_intersample.toml", "intersample"},
       {"study " + d + "absent.toml", "absent.toml"},
   };
   for (const auto& c : cases) {
