@@ -258,7 +258,8 @@ void RunIdentify(const IdentifyFlags& f) {
 
 Command IdentifyCommand() {
   return {"identify", [](CLI::App& app) -> std::function<void()> {
-            app.description("Fit the four-pole model to a lab record, diagnose the missing actuator effect, margins before/after");
+            app.description("Fit the four-pole model to a lab record, diagnose the missing actuator effects one after the other "
+                            "(or say the record is unexplained), margins before/after, the identified actuator as a loop file");
             auto f = std::make_shared<IdentifyFlags>();
             app.add_option("--data", f->data,
                            "the record: text with a header row (comma, semicolon or tab delimited) or a MATLAB "

@@ -60,6 +60,7 @@ struct DetrendedData {
   double measured_offset = 0.0, measured_drift_per_s = 0.0;
   std::string message;
 };
+/// Removes the least-squares line (offset + drift) of the command and of the measurement.
 DetrendedData RemoveOffsetAndDrift(const MeasuredData& data);
 
 /// The CSV text of a record (`time,command,measured` header, %.10g).
