@@ -59,8 +59,6 @@ double GammaUpperTail(double a, double x) {
   return std::exp(log_prefactor) * h;
 }
 
-std::vector<double> Tail(const Eigen::VectorXd& r) { return std::vector<double>(r.data(), r.data() + r.size()); }
-
 // The servo of a theta[0..3] = ln(a_k / w^(4-k)).
 detail::FastServo ServoOfTheta(const Eigen::VectorXd& t, double w, double fs) {
   return detail::Discretise(std::exp(t(0)) * w, std::exp(t(1)) * w * w, std::exp(t(2)) * w * w * w,

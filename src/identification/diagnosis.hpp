@@ -23,9 +23,13 @@
 /// the nonlinear one must also beat it by the same test, both refitted in the time domain.
 ///
 /// The round's choice is the significant candidate with the smallest penalised cost
-/// chi^2_k / (kappa s^2) + q_k (q_k the threshold); a significant candidate whose cost is within
-/// the chosen one's threshold of it is reported as `ambiguous_with` (the two explain the data
-/// equally well). The diagnosis stops when no candidate is significant or `max_effects` are found.
+/// chi^2_k / (kappa s^2) + q_k (q_k the threshold); a significant candidate whose chi^2 is within
+/// the chi^2_1 threshold of the chosen one's (on the scale kappa s^2) is reported as
+/// `ambiguous_with` (the two explain the data equally well). A lag whose 95 % interval reaches past
+/// the band edge is not identified; an identified candidate as good as it is named first. The
+/// diagnosis stops when no candidate is significant or `max_effects` are found. A nonlinear effect
+/// ends the sequence (linear effects are not refitted jointly with it), and a nonlinear candidate
+/// that was not significant in a round is not tried again.
 ///
 /// Explained. The final model explains the record when (a) its chi^2 is consistent with the
 /// estimate's own variance, (chi^2 - nu (1 + 1/n_d)) / sqrt(2 kappa nu (1 + 4/n_d)) below the normal
