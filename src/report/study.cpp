@@ -53,7 +53,10 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
     case AnalysisKind::kVirtualRths:
       add({"servo", "term", "fn_hz", "ratios", "compensators", "ground_motion", "pga", "duration_s", "effects"});
       break;
-    case AnalysisKind::kIdentification: add({"servo", "effects", "seed", "duration_s", "fn_hz"}); break;
+    case AnalysisKind::kIdentification:
+      add({"servo", "effects", "seed", "duration_s", "fn_hz", "data", "time_column", "command_column",
+           "measured_column", "intersample"});
+      break;
     case AnalysisKind::kMinConservatism: add({"servo", "fn_hz"}); break;
     case AnalysisKind::kLoopMargins: add({"loop", "term", "fn_hz", "weights", "compensators", "parametric"}); break;
     case AnalysisKind::kReproduction: break;
@@ -258,6 +261,15 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
       if (!(*v > 0.0)) r.Fail(*t.get("tracking_band_hz"), "tracking_band_hz", fmt::format("{:g} Hz must be > 0", *v));
       a.tracking_band_hz = *v;
     }
+  if (accepts("data")) a.data = r.String("data").value_or("");
+  if (accepts("time_column")) a.time_column = r.String("time_column").value_or(a.time_column);
+  if (accepts("command_column")) a.command_column = r.String("command_column").value_or(a.command_column);
+  if (accepts("measured_column")) a.measured_column = r.String("measured_column").value_or(a.measured_column);
+  if (accepts("intersample")) {
+    a.intersample = r.String("intersample").value_or(a.intersample);
+    if (a.intersample != "zoh" && a.intersample != "foh" && a.intersample != "bl")
+      r.Fail(*t.get("intersample"), "intersample", "'" + a.intersample + "' must be zoh, foh or bl");
+  }
   r.Finish(accepted);
   return a;
 }
