@@ -512,6 +512,7 @@ Section Reproduction(const AnalysisSpec& a, const Context&, const ReproductionSu
   L += "\\subsection{Where the paper contradicts itself}\\label{sec:contradictions}\n";
   L += "Each point is recomputed by the toolkit; the reading that reproduces the paper's printed numbers is the one used.\n";
   for (const auto& c : r.contradictions) L += "\\paragraph{" + EscapeLatex(c.title) + ".}\n" + c.latex + "\n\n";
+  L += "\\subsection{Conclusions from the computed rows}\n" + r.conclusions + "\n\n";
   section.note = r.BriefReport();
   return section;
 }

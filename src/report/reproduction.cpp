@@ -180,8 +180,7 @@ void Section3(const ReproductionOptions& o, RowBuilder& rows, ReproductionSummar
     cells.push_back(fmt::format("{:g}~Hz: {:.4f} vs {:.4f} ({:+.1f} \\%)", fn, a.robust, b.robust, 100.0 * (a.robust / b.robust - 1.0)));
   }
   for (std::size_t i = 0; i < cells.size(); ++i) t += (i ? "; " : "") + cells[i];
-  t += ". Table~1 and the 1.8~Hz statement of Section~4.3 are reproduced by the envelope (see the reproduction table), "
-       "while the mass and damping statements of Section~6 match Eq.~15 taken literally.";
+  t += ". Which reading reproduces which statement is in the conclusions below, drawn from the computed rows.";
   s.contradictions.push_back({"Eq. 15's weight against the envelope (Table 1, Section 4.3)", t});
 }
 
@@ -245,12 +244,19 @@ void Descending(const lti::TransferFunction& tf, std::vector<double>* num, std::
   *den = tf.den().Descending();
 }
 
-void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSummary& s) {
+// Numbers the conclusions need beside the rows.
+struct Findings {
+  double robust_full_envelope_hz = 0.0;  // last fn with 100 % robust stiffness, all three compensators, envelope
+  double robust_full_paper_hz = 0.0;     // the same with Eq. 15's W
+};
+
+void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSummary& s, Findings* findings) {
   using compensation::CompensatorKind;
   const ServoModel servo = ServoModel::Preset("tang2018");
   compensation::DelayEstimateOptions de;
   de.sample_rate_hz = o.sample_rate_hz;
   const auto delay = compensation::EstimateDelay(servo, de);
+  const int steps12 = o.tang2018_delay_steps > 0 ? o.tang2018_delay_steps : delay.delay_steps;
   rows.Set("s41_delay_s", delay.delay_s, fmt::format("{:.2f} ms", 1e3 * delay.delay_s), delay.rule);
   rows.Set("s41_delay_steps", delay.delay_steps, fmt::format("{} ({:.2f})", delay.delay_steps, delay.steps_exact), delay.rule);
 
@@ -272,20 +278,21 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
   }
   compensation::CompensatorOptions steps_opt;
   steps_opt.sample_rate_hz = o.sample_rate_hz;
-  steps_opt.delay_steps = 24;
+  steps_opt.delay_steps = steps12;
   steps_opt.kind = CompensatorKind::kIc;
   const auto ic = compensation::MakeCompensator(steps_opt);
   Descending(ic.discrete(), &num, &den);
   if (num.size() >= 2) {
-    rows.Set("eq18_b1", num[0] / den[0], fmt::format("{:g}", num[0] / den[0]), "Eq. 18 formula, n = 24");
-    rows.Set("eq18_b0", num[1] / den[0], fmt::format("{:g}", num[1] / den[0]), "Eq. 18 formula, n = 24");
+    const std::string reading = fmt::format("Eq. 18 formula, n = {}", steps12);
+    rows.Set("eq18_b1", num[0] / den[0], fmt::format("{:g}", num[0] / den[0]), reading);
+    rows.Set("eq18_b0", num[1] / den[0], fmt::format("{:g}", num[1] / den[0]), reading);
   }
   steps_opt.kind = CompensatorKind::kPlc;
   const auto plc = compensation::MakeCompensator(steps_opt);
   Descending(plc.discrete(), &num, &den);
   if (num.size() >= 3 && den.size() >= 3) {
     const double k = den[2];  // Eq. 20's form has the denominator's constant term 1
-    const std::string reading = "Eq. 19 with denominator W1 z^2 + W2 z + 1, W1 = 3, W2 = 2, alpha = 24";
+    const std::string reading = fmt::format("Eq. 19 with denominator W1 z^2 + W2 z + 1, W1 = 3, W2 = 2, alpha = {}", steps12);
     rows.Set("eq20_b2", num[0] / k, fmt::format("{:g}", num[0] / k), reading);
     rows.Set("eq20_b1", num[1] / k, fmt::format("{:g}", num[1] / k), reading);
     rows.Set("eq20_b0", num[2] / k, fmt::format("{:g}", num[2] / k), reading);
@@ -296,7 +303,7 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
   rows.SetHolds("s42_tustin_250hz", limit >= 250.0, limit, fmt::format("agree to {:.0f} Hz", limit),
                 "smallest agreement limit (1 dB, 5 deg) of the three compensators");
 
-  // The compensators of the margin analyses: LAE with the estimated tau (Eq. 17), IC and PLC with 24 steps.
+  // The compensators of the margin analyses: LAE with the estimated tau (Eq. 17), IC and PLC with whole steps.
   const Compensator c_lae = lae.continuous(), c_ic = ic.continuous(), c_plc = plc.continuous();
   const model::ParameterBox box(servo, 0.10);
   const auto env = uncertainty::VertexEnvelopeWeight(box);
@@ -327,7 +334,7 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
         ic_plc_max_above_8 = std::max(ic_plc_max_above_8, MarginsAt(servo, SpecimenTerm::kStiffness, fn, xi, *c, nullptr).nominal);
   rows.SetHolds("s43_ic_plc_drop_8hz", ic_plc_max_above_8 < 0.8, ic_plc_max_above_8,
                 fmt::format("max {} above 8 Hz; 100 % up to {:.2f} Hz", Percent(ic_plc_max_above_8), ic_plc_full_until),
-                "nominal, IC and PLC (24 steps): read as below 80 % at every fn above 8 Hz");
+                fmt::format("nominal, IC and PLC ({} steps): read as below 80 % at every fn above 8 Hz", steps12));
   rows.SetHolds("s43_plc_better_than_ic", plc_better, plc_better ? 1.0 : 0.0, plc_better ? "PLC >= IC" : "PLC < IC somewhere",
                 "nominal margins compared on " + std::to_string(o.frequency_steps) + " frequencies");
   // Last fn with a robust margin of 100 %, per compensator.
@@ -347,7 +354,9 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
   };
   std::string env_text, w_text;
   const double full_env = robust_full_until(env, &env_text);
-  robust_full_until(w, &w_text);  // the Eq. 15 W reading goes into the text only
+  const double full_w = robust_full_until(w, &w_text);  // the Eq. 15 W reading goes into the text and the conclusions
+  findings->robust_full_envelope_hz = full_env;
+  findings->robust_full_paper_hz = full_w;
   rows.SetHolds("s43_robust_full_below_1p8", full_env >= 1.8, full_env, "100 % up to: " + env_text + " Hz",
                 fmt::format("robust, envelope weight; with Eq. 15 W: {} Hz", w_text));
   const double lae20_env = MarginsAt(servo, SpecimenTerm::kStiffness, 20.0, xi, c_lae, &env).robust;
@@ -360,8 +369,9 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
     const auto w22 = uncertainty::PaperWeight(exp);
     compensation::CompensatorOptions e;
     e.sample_rate_hz = o.sample_rate_hz;
-    e.delay_steps = o.experimental_delay_steps;
+    e.delay_steps = o.experimental_delay_steps > 0 ? o.experimental_delay_steps : compensation::EstimateDelay(exp, de).delay_steps;
     bool below_all = true, between_all = true;
+    double robust5_min = 1.0, robust15_max = 0.0;
     std::string t5, t15;
     for (auto kind : {CompensatorKind::kLae, CompensatorKind::kIc, CompensatorKind::kPlc}) {
       const Compensator c = Continuous(kind, e);
@@ -369,12 +379,17 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
       const auto m15 = MarginsAt(exp, SpecimenTerm::kStiffness, 15.0, xi, c, &w22);
       below_all = below_all && 0.20 < m5.robust;
       between_all = between_all && m15.robust < 0.20 && 0.20 < m15.nominal;
+      robust5_min = std::min(robust5_min, m5.robust);
+      robust15_max = std::max(robust15_max, m15.robust);
       t5 += fmt::format("{}{} {:.2f}", t5.empty() ? "" : ", ", compensation::to_string(kind), m5.robust);
       t15 += fmt::format("{}{} {:.2f}-{:.2f}", t15.empty() ? "" : ", ", compensation::to_string(kind), m15.robust, m15.nominal);
     }
-    const std::string reading = fmt::format("Eq. 22, {} steps, Eq. 14 W", o.experimental_delay_steps);
-    rows.SetHolds("s52_p020_compensated_5hz", below_all, 0.20, "robust " + t5, reading);
-    rows.SetHolds("s52_p020_between_15hz", between_all, 0.20, t15, reading + " (robust-nominal)");
+    const std::string reading = fmt::format("Eq. 22, {} steps, Eq. 14 W", e.delay_steps);
+    // Ours is the computed margin the statement rests on: the smallest robust margin at 5 Hz
+    // (0.20 must be below it), the largest robust margin at 15 Hz (0.20 must be above it).
+    rows.SetHolds("s52_p020_compensated_5hz", below_all, robust5_min, "robust " + t5, reading + "; ours = the smallest robust margin");
+    rows.SetHolds("s52_p020_between_15hz", between_all, robust15_max, t15,
+                  reading + " (robust-nominal); ours = the largest robust margin");
   }
   // Section 6: compensated mass (robust smaller than none) and damping (100 %).
   {
@@ -464,14 +479,61 @@ void Inputs(const ReproductionInputs& in, RowBuilder& rows) {
   }
 }
 
+const ReproductionRow* FindRow(const ReproductionSummary& s, const std::string& id) {
+  for (const auto& r : s.rows)
+    if (r.claim.id == id) return &r;
+  return nullptr;
+}
+
+// Which reading of the weight reproduces which statement, from the computed rows only.
+std::string Conclusions(const ReproductionSummary& s, const Findings& f, const ReproductionInputs& in) {
+  std::string t;
+  // Section 4.3's "100 % with all three compensators below 1.8 Hz", for both weights.
+  const double e = f.robust_full_envelope_hz, w = f.robust_full_paper_hz;
+  const bool e_holds = e >= 1.8, w_holds = w >= 1.8;
+  const char* closer = std::abs(e - 1.8) < std::abs(w - 1.8) ? "the envelope" : "Eq.~15's $W$";
+  t += fmt::format(
+      "Section~4.3's 1.8~Hz statement: with the vertex envelope the three compensators keep 100~\% of the stiffness up to "
+      "{:.2f}~Hz (the statement {}), with Eq.~15's $W$ up to {:.2f}~Hz (it {}); {} is the closer to 1.8~Hz. ",
+      e, e_holds ? "holds" : "fails", w, w_holds ? "holds" : "fails", closer);
+  // Table 1, when a monte_carlo analysis ran: its difference from the printed table.
+  if (!in.table1.empty()) {
+    double sum = 0.0;
+    int cells = 0;
+    for (const auto& r : in.table1)
+      for (const auto& p : PaperTable1())
+        if (std::abs(p.fn_hz - r.fn_hz) < 1e-9)
+          for (int c = 0; c < 5; ++c) {
+            sum += std::abs(100.0 * r.unstable_fraction[c] - p.unstable_percent[c]);
+            ++cells;
+          }
+    if (cells > 0)
+      t += fmt::format("Table~1 ({}): mean $|$ours $-$ paper$|$ = {:.2f} percentage points over {} cells. ",
+                       EscapeLatex(in.table1_reading), sum / cells, cells);
+  }
+  // Section 6's mass and damping statements, computed with Eq. 15's W taken literally.
+  int agree = 0, computed = 0;
+  for (const char* id : {"s61_mass_robust_min", "s61_mass_compensated_smaller", "s62_damping_robust_onset", "s62_damping_robust_20hz",
+                         "s62_damping_compensated_full"})
+    if (const ReproductionRow* r = FindRow(s, id); r && r->computed) {
+      ++computed;
+      agree += r->agrees ? 1 : 0;
+    }
+  t += fmt::format("Section~6's robust mass and damping statements, computed with Eq.~15's $W$ taken literally: {} of {} agree.",
+                   agree, computed);
+  return t;
+}
+
 }  // namespace
 
 void ReproductionOptions::Validate() const {
   if (!(damping_ratio > 0.0 && damping_ratio < 1.0))
     throw std::invalid_argument(fmt::format("ReproductionOptions::damping_ratio = {:g} must be in (0, 1)", damping_ratio));
   if (!(sample_rate_hz > 0.0)) throw std::invalid_argument(fmt::format("ReproductionOptions::sample_rate_hz = {:g} must be > 0", sample_rate_hz));
-  if (experimental_delay_steps < 1)
-    throw std::invalid_argument(fmt::format("ReproductionOptions::experimental_delay_steps = {} must be >= 1", experimental_delay_steps));
+  if (experimental_delay_steps < 0)
+    throw std::invalid_argument(fmt::format("ReproductionOptions::experimental_delay_steps = {} must be >= 0", experimental_delay_steps));
+  if (tang2018_delay_steps < 0)
+    throw std::invalid_argument(fmt::format("ReproductionOptions::tang2018_delay_steps = {} must be >= 0", tang2018_delay_steps));
   if (frequency_steps < 10) throw std::invalid_argument(fmt::format("ReproductionOptions::frequency_steps = {} must be >= 10", frequency_steps));
   if (!(threshold_resolution_hz > 0.0 && threshold_resolution_hz < 0.1))
     throw std::invalid_argument(fmt::format("ReproductionOptions::threshold_resolution_hz = {:g} must be in (0, 0.1)", threshold_resolution_hz));
@@ -518,8 +580,10 @@ ReproductionSummary ComputeReproduction(const ReproductionOptions& options, cons
   Section3(options, rows, s);
   Section6(options, rows);
   Section52(options, rows);
-  Compensation(options, rows, s);
+  Findings findings;
+  Compensation(options, rows, s, &findings);
   Inputs(inputs, rows);
+  s.conclusions = Conclusions(s, findings, inputs);
   for (auto& r : s.rows)
     if (!r.computed && r.reading.empty()) {
       if (r.claim.id.rfind("s32_mc_", 0) == 0)

@@ -17,7 +17,11 @@ namespace rths::report {
 struct ReproductionOptions {
   double damping_ratio = 0.02;    // structural damping ratio xi (Section 3.2: 2 % throughout)
   double sample_rate_hz = 2000.0; // controller rate [Hz] (Section 4.1)
-  int experimental_delay_steps = 18;  // compensator delay for Eq. 22 [samples] (Section 5.1)
+  /// Compensator delays [samples] of the study's servos of Eq. 12 (IC, PLC) and Eq. 22 (all three),
+  /// as the study's [[servo]] tables give them; 0 = the servo's estimated delay (24 and 18 steps,
+  /// the paper's values of Sections 4.1 and 5.1).
+  int tang2018_delay_steps = 0;
+  int experimental_delay_steps = 0;
   /// Natural frequencies scanned for "over 0-20 Hz" statements: this many equal steps on (0, 20] Hz.
   int frequency_steps = 200;
   /// Resolution of the frequency thresholds found by bisection [Hz].
@@ -47,6 +51,8 @@ struct Contradiction {
 struct ReproductionSummary {
   std::vector<ReproductionRow> rows;
   std::vector<Contradiction> contradictions;
+  /// The conclusions drawn from the computed rows (which weight reproduces which statement), LaTeX.
+  std::string conclusions;
   double solve_time_s = 0.0;
   int agreeing() const;
   int computed() const;

@@ -214,6 +214,14 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
         ReproductionOptions ro;
         ro.damping_ratio = study.damping_ratio;
         ro.sample_rate_hz = study.sample_rate_hz;
+        // The delays of the study's own [[servo]] tables for the paper's two actuators.
+        for (const ServoSpec& sv : study.servos) {
+          const auto c = sv.Model().coefficients();
+          const int steps = detail::CompensatorChoiceFor("ic", sv, study).options.DelaySteps();
+          if (c == model::ServoModel::Preset("tang2018").coefficients() && ro.tang2018_delay_steps == 0) ro.tang2018_delay_steps = steps;
+          if (c == model::ServoModel::Preset("experimental").coefficients() && ro.experimental_delay_steps == 0)
+            ro.experimental_delay_steps = steps;
+        }
         summary.reproduction = ComputeReproduction(ro, inputs);
         summary.has_reproduction = true;
         s = detail::Reproduction(a, ctx, summary.reproduction);
