@@ -6,9 +6,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <regex>
 #include <sstream>
 
 #include <unistd.h>
@@ -28,7 +31,7 @@ double ParseNumber(const std::string& text, const std::string& what) {
   return v;
 }
 
-std::vector<double> ParseList(const std::string& text, const std::string& what) {
+std::vector<double> ParseList(const std::string& text, const std::string& what, std::size_t max_count) {
   if (text.empty()) throw UsageError(what + " is empty: give a list '1,5,10' or a range 'START:STOP:COUNT'");
   std::vector<double> out;
   if (text.find(':') != std::string::npos) {
@@ -40,8 +43,10 @@ std::vector<double> ParseList(const std::string& text, const std::string& what) 
     const double start = ParseNumber(parts[0], what + " START");
     const double stop = ParseNumber(parts[1], what + " STOP");
     const double count = ParseNumber(parts[2], what + " COUNT");
-    if (count < 2 || count != std::floor(count) || count > 1e6)
-      throw UsageError(fmt::format("{} = '{}': COUNT must be a whole number from 2 to 1000000", what, text));
+    if (count < 2 || count != std::floor(count))
+      throw UsageError(fmt::format("{} = '{}': COUNT must be a whole number >= 2", what, text));
+    if (count > static_cast<double>(max_count))
+      throw UsageError(fmt::format("{} = '{}': {:g} points is more than the limit of {}", what, text, count, max_count));
     if (!(stop > start)) throw UsageError(fmt::format("{} = '{}': STOP must be greater than START", what, text));
     if (!std::isfinite(stop - start)) throw UsageError(fmt::format("{} = '{}': the range is too wide to represent", what, text));
     const int n = static_cast<int>(count);
@@ -51,6 +56,8 @@ std::vector<double> ParseList(const std::string& text, const std::string& what) 
   std::stringstream in(text);
   for (std::string p; std::getline(in, p, ',');) out.push_back(ParseNumber(p, what + " item"));
   if (text.back() == ',') throw UsageError(fmt::format("{} = '{}': trailing comma", what, text));
+  if (out.size() > max_count)
+    throw UsageError(fmt::format("{}: {} values is more than the limit of {}", what, out.size(), max_count));
   return out;
 }
 
@@ -117,6 +124,13 @@ void WriteJson(const std::string& path, const nlohmann::json& json) {
   WriteFileAtomically(path, copy.dump(2) + "\n");
 }
 
+std::string WithoutInternalNames(const std::string& message) {
+  // Library messages name their option structs ("VirtualRthsOptions::sample_rate_hz = ..."), which
+  // mean nothing to a user of the command line: keep the setting's name, drop the type's.
+  static const std::regex kInternal(R"(\b[A-Z][A-Za-z0-9]*(Options|Settings|Spec|Summary)::)");
+  return std::regex_replace(message, kInternal, "");
+}
+
 std::string PrintableLine(const std::string& text, std::size_t max_length) {
   // Messages may quote the content of a user's file: bytes that are not printable ASCII (a binary
   // file, another encoding) are shown as '?', line breaks as spaces, and the line is cut.
@@ -130,6 +144,69 @@ std::string PrintableLine(const std::string& text, std::size_t max_length) {
   }
   return out;
 }
+
+namespace {
+
+std::size_t EditDistance(const std::string& a, const std::string& b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diagonal = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
+
+std::string NearestFlag(const std::string& given, const std::vector<std::string>& flags) {
+  std::string best;
+  std::size_t best_distance = std::string::npos;
+  for (const auto& f : flags) {
+    const std::size_t d = EditDistance(given, f);
+    if (d < best_distance) {
+      best_distance = d;
+      best = f;
+    }
+  }
+  // A suggestion only for a near miss: at most a third of the flag's letters wrong (and 3 at most).
+  const std::size_t allowed = std::min<std::size_t>(3, std::max<std::size_t>(1, given.size() / 3));
+  return best_distance <= allowed ? best : std::string();
+}
+
+namespace {
+
+// "The following arguments were not expected: 5 --fnn" -> one line naming each unknown flag and
+// the nearest flag of the subcommand.
+std::string ExplainExtras(const CLI::ParseError& e, const CLI::App& app) {
+  const std::string what = e.what();
+  const auto colon = what.find(": ");
+  const CLI::App* sub = nullptr;
+  for (const CLI::App* s : app.get_subcommands()) sub = s;
+  if (colon == std::string::npos || sub == nullptr) return what;
+  std::vector<std::string> flags;
+  for (const CLI::Option* o : sub->get_options())
+    for (const auto& n : o->get_lnames()) flags.push_back("--" + n);
+  std::stringstream in(what.substr(colon + 2));
+  std::vector<std::string> parts;
+  for (std::string token; in >> token;) {
+    if (token.rfind("--", 0) != 0) continue;
+    const std::string name = token.substr(0, token.find('='));
+    const std::string near = NearestFlag(name, flags);
+    parts.push_back(near.empty() ? fmt::format("unknown flag {}", name) : fmt::format("unknown flag {} (did you mean {}?)", name, near));
+  }
+  if (parts.empty()) return what;
+  std::string out = sub->get_name() + ": ";
+  for (std::size_t i = 0; i < parts.size(); ++i) out += (i ? "; " : "") + parts[i];
+  return out + "; see rths " + sub->get_name() + " --help";
+}
+
+}  // namespace
 
 int RunMain(int argc, const char* const* argv) {
   CLI::App app{"rths: robust stability analysis of real-time hybrid simulation"};
@@ -145,6 +222,10 @@ int RunMain(int argc, const char* const* argv) {
     // --help shows every option's default (an option without one says so in its own text).
     sub->option_defaults()->always_capture_default();
     actions.emplace_back(sub, c.add(*sub));
+    // A NaN or minimal-int default stands for "not given": its own text says what happens then.
+    for (CLI::Option* o : sub->get_options())
+      if (o->get_default_str() == "nan" || o->get_default_str() == std::to_string(std::numeric_limits<int>::min()))
+        o->default_str("");
   }
   try {
     app.parse(argc, argv);
@@ -154,6 +235,9 @@ int RunMain(int argc, const char* const* argv) {
     return app.exit(e);
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
+  } catch (const CLI::ExtrasError& e) {
+    std::cerr << "rths: " << PrintableLine(ExplainExtras(e, app)) << "\n";
+    return 2;
   } catch (const CLI::ParseError& e) {
     std::cerr << "rths: " << PrintableLine(e.what()) << "\n";
     return 2;
@@ -162,7 +246,7 @@ int RunMain(int argc, const char* const* argv) {
     for (auto& [sub, run] : actions)
       if (sub->parsed()) run();
   } catch (const std::invalid_argument& e) {
-    std::cerr << "rths: " << PrintableLine(e.what()) << "\n";
+    std::cerr << "rths: " << PrintableLine(WithoutInternalNames(e.what())) << "\n";
     return 2;
   } catch (const std::filesystem::filesystem_error& e) {
     // Paths come from the user: a folder that cannot be created or written is bad input.

@@ -4,6 +4,7 @@
 /// output of JSON (atomically) and of tables, and the error convention (exit status 2).
 
 #include <array>
+#include <cstddef>
 #include <functional>
 #include <stdexcept>
 #include <string>
@@ -27,8 +28,9 @@ class UsageError : public std::invalid_argument {
 
 /// Parses a finite real number; `what` names the flag in the message.
 double ParseNumber(const std::string& text, const std::string& what);
-/// Parses "1,5,10" or "START:STOP:COUNT" (COUNT >= 2, linear spacing) into numbers.
-std::vector<double> ParseList(const std::string& text, const std::string& what);
+/// Parses "1,5,10" or "START:STOP:COUNT" (COUNT >= 2, linear spacing) into numbers; more than
+/// `max_count` numbers are refused, naming the limit.
+std::vector<double> ParseList(const std::string& text, const std::string& what, std::size_t max_count = 1000000);
 /// The servo model from `--servo a3,a2,a1,a0` or `--servo-preset NAME` (exactly one of them),
 /// checked for stability.
 model::ServoModel ParseServo(const std::string& servo, const std::string& preset);
@@ -47,6 +49,14 @@ struct Command {
   std::string name;
   std::function<std::function<void()>(CLI::App&)> add;
 };
+
+/// The flag of `flags` nearest to `given` by edit distance when it is a near miss (a third of its
+/// letters at most, 3 at most), else empty: the suggestion for a mistyped flag.
+std::string NearestFlag(const std::string& given, const std::vector<std::string>& flags);
+
+/// A library message without the names of internal types ("VirtualRthsOptions::ratio = 2" ->
+/// "ratio = 2"): what RunMain prints for bad input.
+std::string WithoutInternalNames(const std::string& message);
 
 /// One line for stderr: non-printable bytes as '?', line breaks as spaces, at most
 /// `max_length` characters.

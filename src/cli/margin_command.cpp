@@ -26,8 +26,11 @@ struct MarginFlags {
   std::string json, integrator = "central_difference";
   double uncertainty = 0.10, damping_ratio = 0.02;
   CompensatorFlags compensator;
-  bool no_parametric = false, sampled_data = false;
+  bool no_parametric = false, sampled_data = false, quiet = false;
 };
+
+// More natural frequencies than this would run for hours (each costs milliseconds to a second).
+constexpr std::size_t kMaxMarginPoints = 10000;
 
 void RunMargin(const MarginFlags& f) {
   const model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
@@ -44,7 +47,8 @@ void RunMargin(const MarginFlags& f) {
   if (!(f.damping_ratio > 0.0 && f.damping_ratio < 1.0))
     throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", f.damping_ratio));
   stability::MarginCurveOptions options;
-  options.natural_frequencies_hz = ParseList(f.fn, "--fn");
+  options.natural_frequencies_hz = ParseList(f.fn, "--fn", kMaxMarginPoints);
+  options.progress = !f.quiet && f.json != "-";
   for (double fn : options.natural_frequencies_hz)
     if (!(fn > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: natural frequencies must be > 0", fn));
   options.damping_ratio = f.damping_ratio;
@@ -172,6 +176,7 @@ Command MarginCommand() {
             app.add_flag("--sampled-data", f->sampled_data, "add the exact sampled-data (z-domain) nominal margin");
             app.add_option("--integrator", f->integrator, "substructure integrator of --sampled-data: central_difference | newmark_average");
             app.add_flag("--no-parametric", f->no_parametric, "skip the exact parametric margin");
+            app.add_flag("--quiet", f->quiet, "no progress bar on stderr (shown for 50 or more natural frequencies)");
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
             return [f] { RunMargin(*f); };
           }};

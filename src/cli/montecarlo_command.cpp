@@ -23,6 +23,9 @@ namespace rths::cli {
 
 namespace {
 
+// Each row of --table1 is six Monte Carlo runs of --samples each: more rows than this is a mistake.
+constexpr std::size_t kMaxTable1Rows = 1000;
+
 struct MonteCarloFlags {
   std::string servo, servo_preset, term = "stiffness", fn, ratio, distribution = "uniform";
   std::string weight, pole_rule = "least-damped-pair", json, csv;
@@ -31,7 +34,7 @@ struct MonteCarloFlags {
   int threads = 0;
   long long samples = 10000;
   unsigned long long seed = 1;
-  bool table1 = false, no_worst = false, no_parametric = false;
+  bool table1 = false, no_worst = false, no_parametric = false, quiet = false;
 };
 
 nlohmann::json ServoJson(const std::array<double, 4>& a) {
@@ -130,6 +133,7 @@ void RunMonteCarloCommand(const MonteCarloFlags& f) {
   mc.seed = f.seed;
   mc.threads = f.threads;
   mc.find_worst_sample = !f.no_worst;
+  mc.progress = !f.quiet;
   try {
     mc.distribution = stability::ParseSamplingDistribution(f.distribution);
   } catch (const std::invalid_argument& e) {
@@ -173,7 +177,7 @@ void RunMonteCarloCommand(const MonteCarloFlags& f) {
     t.monte_carlo.find_worst_sample = false;  // Table 1 reports fractions; the worst sample costs eigenvalues
     t.validate_parametric = !f.no_parametric;
     if (!f.fn.empty()) {
-      t.natural_frequencies_hz = ParseList(f.fn, "--fn");
+      t.natural_frequencies_hz = ParseList(f.fn, "--fn", kMaxTable1Rows);
       for (double fn : t.natural_frequencies_hz)
         if (!(fn > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: natural frequencies must be > 0", fn));
     }
@@ -256,6 +260,7 @@ Command MonteCarloCommand() {
             app.add_option("--weight-pole-rule", f->pole_rule, "least-damped-pair (reproduces Eq. 15) | smallest-real-part");
             app.add_flag("--no-parametric", f->no_parametric, "with --table1: skip the validation at the exact parametric margin");
             app.add_option("--csv", f->csv, "with --table1: write the table as CSV to FILE");
+            app.add_flag("--quiet", f->quiet, "no progress bar on stderr");
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
             return [f] { RunMonteCarloCommand(*f); };
           }};

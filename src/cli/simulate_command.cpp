@@ -167,11 +167,12 @@ Command SimulateCommand() {
             app.add_option("--servo", f->servo, "Eq. 1 coefficients a3,a2,a1,a0 of the model");
             app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
             app.add_option("--term", f->term, "stiffness | mass | damping");
-            app.add_option("--fn", f->fn_hz, "natural frequency of the whole structure [Hz]");
-            app.add_option("--ratio", f->ratio, "specimen ratio p in [0, 1]");
+            app.add_option("--fn", f->fn_hz, "natural frequency of the whole structure [Hz]")->default_str("required");
+            app.add_option("--ratio", f->ratio, "specimen ratio p in [0, 1]")->default_str("required");
             app.add_option("--damping-ratio", f->damping_ratio, "structural damping ratio xi");
             app.add_option("--ground-motion", f->ground_motion, "PEER NGA .AT2 record (units of g)");
-            app.add_option("--pga", f->pga_m_s2, "scale the record to this peak ground acceleration [m/s^2]");
+            app.add_option("--pga", f->pga_m_s2, "scale the record to this peak ground acceleration [m/s^2]")
+                ->default_str("the record's own PGA");
             app.add_option("--pad", f->pad_s, "seconds of zeros after the record for the free-vibration verdict");
             app.add_option("--scheme", f->scheme, "central_difference (explicit) | newmark_average (implicit)");
             AddCompensatorFlags(app, f->compensator);

@@ -1,4 +1,5 @@
 #include "stability/margin_curve.hpp"
+#include "stability/progress_bar.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -32,7 +33,10 @@ MarginCurveSummary ComputeMarginCurve(const model::ServoModel& servo, model::Spe
   s.damping_ratio = options.damping_ratio;
   s.weight = weight.name();
   s.compensator = compensator_name;
+  const std::size_t n = options.natural_frequencies_hz.size();
+  detail::ProgressBar bar(model::to_string(term) + " margins", n, options.progress && n >= kMarginCurveProgressPoints);
   for (double fn : options.natural_frequencies_hz) {
+    bar.Update(s.points.size());
     const model::RthsLoop loop({fn, options.damping_ratio}, term, servo, compensator);
     MarginPoint p;
     p.fn_hz = fn;

@@ -20,9 +20,15 @@ struct MarginCurveOptions {
   bool compute_parametric = true;   // the exact parametric margin over the box
   RobustMarginOptions robust;
   ParametricMarginOptions parametric;
+  /// A progress bar on stderr (when it is a terminal) for curves of at least
+  /// kMarginCurveProgressPoints natural frequencies.
+  bool progress = false;
   /// Throws std::invalid_argument naming the field and value.
   void Validate() const;
 };
+
+/// Curves with this many natural frequencies or more show progress (MarginCurveOptions::progress).
+inline constexpr std::size_t kMarginCurveProgressPoints = 50;
 
 /// True for a margin of 1: no ratio in [0, 1] fails, so there is no destabilising plant, vertex
 /// or critical frequency to report (tables print "—", JSON null).

@@ -178,27 +178,6 @@ std::string MonteCarloSummary::FullReport() const {
   return s;
 }
 
-namespace detail {
 
-ProgressBar::ProgressBar(std::string label, std::size_t total, bool enabled)
-    : label_(std::move(label)), total_(total), active_(enabled && total > 0 && isatty(fileno(stderr)) != 0) {}
-
-ProgressBar::~ProgressBar() {
-  if (active_ && last_percent_ >= 0) std::fprintf(stderr, "\r\033[K");
-}
-
-void ProgressBar::Update(std::size_t done) {
-  if (!active_) return;
-  const int percent = static_cast<int>(100.0 * static_cast<double>(std::min(done, total_)) / static_cast<double>(total_));
-  if (percent == last_percent_) return;
-  last_percent_ = percent;
-  constexpr int kWidth = 40;
-  const int filled = percent * kWidth / 100;
-  std::fprintf(stderr, "\r%s [%.*s%*s] %3d%%", label_.c_str(), filled, "########################################",
-               kWidth - filled, "", percent);
-  std::fflush(stderr);
-}
-
-}  // namespace detail
 
 }  // namespace rths::stability

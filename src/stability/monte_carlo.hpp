@@ -12,6 +12,7 @@
 
 #include "model/rths_loop.hpp"
 #include "model/servo_model.hpp"
+#include "stability/progress_bar.hpp"
 #include "stability/batch_stability.hpp"
 
 namespace rths::stability {
@@ -95,24 +96,5 @@ struct MonteCarloSummary {
 MonteCarloSummary RunMonteCarlo(const model::RthsLoop& loop, const model::ParameterBox& box, double ratio,
                                 const MonteCarloOptions& options = {});
 
-namespace detail {
-
-/// A one-line progress bar on stderr, drawn only when enabled and stderr is a terminal.
-class ProgressBar {
- public:
-  ProgressBar(std::string label, std::size_t total, bool enabled);
-  ~ProgressBar();
-  /// Redraws for `done` of `total` (call from one thread).
-  void Update(std::size_t done);
-  bool active() const { return active_; }
-
- private:
-  std::string label_;
-  std::size_t total_;
-  bool active_;
-  int last_percent_ = -1;
-};
-
-}  // namespace detail
 
 }  // namespace rths::stability

@@ -90,6 +90,9 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"compensator --kind lae --delay-steps 24 --gamma 0.2", "gamma"},
       {"compensator --kind plc --delay-steps 24 --w1 0.1 --w2 5", "unstable"},
       {"compensator --kind lae", "--delay"},
+      // margin
+      {"margin --servo-preset tang2018 --fn 0.1:20:20000", "limit of 10000"},
+      {"margin --servo-preset tang2018 --fnn 5", "did you mean --fn"},
       // weight
       {"weight --servo-preset tang2018 --order 5", "--order"},
       {"weight --servo-preset tang2018 --order 0", "--order"},
@@ -121,6 +124,7 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {sim + "--ground-motion " + gm + " --effect warp:x=1", "--effect"},
       {sim + "--ground-motion " + gm + " --effect transport_delay:delay_s=-1", "delay_s"},
       {sim + "--ground-motion " + gm + " --scheme euler", "--scheme"},
+      {"simulate --servo-preset experimental --fn 1500 --ratio 0.1 --ground-motion " + gm, "twice the natural frequency"},
       // identify
       {"identify --data " + d + "nan.csv", "nan.csv"},
       {"identify --data " + d + "inf.csv", "inf.csv"},
@@ -155,6 +159,7 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
     CHECK(r.status == 2);
     CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
     CHECK_THAT(r.err, Catch::Contains(c.needle));
+    CHECK(r.err.find("Options::") == std::string::npos);  // no internal type names
     CHECK_FALSE(fs::exists(out));
     CHECK_FALSE(fs::exists(csv));
     CHECK_FALSE(fs::exists(dir / "study_out"));
