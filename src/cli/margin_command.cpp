@@ -127,30 +127,10 @@ void RunMargin(const MarginFlags& f) {
     }
     if (f.sampled_data) {
       // The exact sampled-data nominal margin beside the Tustin one.
-      text += fmt::format("sampled-data nominal margin (z-domain: ZOH servo at {:g} Hz, exact C(z), {} substructure)\n",
-                          sampled.sample_rate_hz, sampled.scheme == model::IntegrationScheme::kCentralDifference
-                                                ? "central-difference" : "Newmark average-acceleration");
-      text += fmt::format("{:>9}  {:>8}  {:>12}  {:>10}  {:>14}\n", "fn [Hz]", "tustin", "sampled_data", "diff [%]", "crossing [Hz]");
-      for (std::size_t i = 0; i < summary.points.size(); ++i) {
-        const auto& point = summary.points[i];
-        const model::Structure structure{point.fn_hz, f.damping_ratio};
-        const auto m = stability::ComputeSampledDataMargin(
-            structure, term, servo,
-            compensated ? std::optional<lti::TransferFunction>(compensator.discrete()) : std::nullopt, sampled);
-        const double diff = stability::RelativeDisagreement(m.ratio, point.nominal.ratio);
-        const bool flag = diff > stability::kSampledDataDisagreementFlag;
-        curve["points"][i]["sampled_data"] = {
-            {"ratio", m.ratio},
-            {"crossing_frequency_hz", std::isfinite(m.crossing_frequency_hz) ? nlohmann::json(m.crossing_frequency_hz) : nlohmann::json(nullptr)},
-            {"status", stability::to_string(m.status)},
-            {"scheme", m.scheme},
-            {"sample_rate_hz", m.sample_rate_hz},
-            {"relative_difference_from_tustin", diff},
-            {"disagrees_over_5_percent", flag}};
-        text += fmt::format("{:>9.3f}  {:>8.4f}  {:>12.4f}  {:>10.2f}  {:>14}{}\n", point.fn_hz, point.nominal.ratio, m.ratio, 100.0 * diff,
-                            std::isfinite(m.crossing_frequency_hz) ? fmt::format("{:.3f}", m.crossing_frequency_hz) : "-",
-                            flag ? "  > 5 %" : "");
-      }
+      const auto comparison = stability::CompareWithSampledData(
+          summary, servo, compensated ? std::optional<lti::TransferFunction>(compensator.discrete()) : std::nullopt, sampled);
+      for (std::size_t i = 0; i < comparison.rows.size(); ++i) curve["points"][i]["sampled_data"] = SampledDataToJson(comparison.rows[i]);
+      text += comparison.FullReport();
     }
     out["curves"].push_back(curve);
   }

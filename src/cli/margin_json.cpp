@@ -46,6 +46,16 @@ nlohmann::json MarginCurveToJson(const stability::MarginCurveSummary& s) {
   return j;
 }
 
+nlohmann::json SampledDataToJson(const stability::SampledDataComparisonRow& r) {
+  return {{"ratio", r.sampled.ratio},
+          {"crossing_frequency_hz", Number(r.sampled.crossing_frequency_hz)},
+          {"status", stability::to_string(r.sampled.status)},
+          {"scheme", r.sampled.scheme},
+          {"sample_rate_hz", r.sampled.sample_rate_hz},
+          {"relative_difference_from_tustin", r.relative_difference},
+          {"disagrees_over_5_percent", r.disagrees}};
+}
+
 nlohmann::json CompensatorToJson(const compensation::Compensator& c) {
   const auto& o = c.options();
   return {{"kind", compensation::to_string(c.kind())},

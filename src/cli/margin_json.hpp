@@ -6,6 +6,7 @@
 
 #include "compensation/compensator.hpp"
 #include "stability/margin_curve.hpp"
+#include "stability/sampled_data_margin.hpp"
 
 namespace rths::cli {
 
@@ -14,6 +15,9 @@ namespace rths::cli {
 /// "parametric_exact": {"ratio", "crossing_frequency_hz", "destabilising": {a3..a0}, "vertex"},
 /// "critical_frequency_hz"}]}
 nlohmann::json MarginCurveToJson(const stability::MarginCurveSummary& summary);
+/// One point's "sampled_data" object: ratio, crossing_frequency_hz, status, scheme,
+/// sample_rate_hz, relative_difference_from_tustin, disagrees_over_5_percent.
+nlohmann::json SampledDataToJson(const stability::SampledDataComparisonRow& row);
 
 /// The `rths compensator` contract: {"kind", "inputs": {"sample_rate_hz", "delay_steps",
 /// "delay_s", "beta", "gamma", "w1", "w2", "allow_unstable"}, "discrete": {"num", "den"}

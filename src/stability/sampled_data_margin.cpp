@@ -203,4 +203,34 @@ SampledDataMargin ComputeSampledDataMargin(const model::Structure& structure, mo
   return ComputeSampledDataMargin(BuildSampledDataLoop(structure, term, servo, compensator, options));
 }
 
+SampledDataComparison CompareWithSampledData(const MarginCurveSummary& curve, const model::ServoModel& servo,
+                                             const std::optional<lti::TransferFunction>& discrete_compensator,
+                                             const SampledDataOptions& options) {
+  SampledDataComparison out;
+  out.sample_rate_hz = options.sample_rate_hz;
+  out.scheme = model::to_string(options.scheme);
+  for (const auto& point : curve.points) {
+    SampledDataComparisonRow row;
+    row.fn_hz = point.fn_hz;
+    row.tustin = point.nominal.ratio;
+    row.sampled = ComputeSampledDataMargin(model::Structure{point.fn_hz, curve.damping_ratio}, curve.term, servo,
+                                           discrete_compensator, options);
+    row.relative_difference = RelativeDisagreement(row.sampled.ratio, row.tustin);
+    row.disagrees = row.relative_difference > kSampledDataDisagreementFlag;
+    out.rows.push_back(row);
+  }
+  return out;
+}
+
+std::string SampledDataComparison::FullReport() const {
+  std::string s = fmt::format("sampled-data nominal margin (z-domain: ZOH servo at {:g} Hz, exact C(z), {} substructure)\n",
+                              sample_rate_hz, scheme == "central_difference" ? "central-difference" : "Newmark average-acceleration");
+  s += fmt::format("{:>9}  {:>8}  {:>12}  {:>10}  {:>14}\n", "fn [Hz]", "tustin", "sampled_data", "diff [%]", "crossing [Hz]");
+  for (const auto& r : rows)
+    s += fmt::format("{:>9.3f}  {:>8.4f}  {:>12.4f}  {:>10.2f}  {:>14}{}\n", r.fn_hz, r.tustin, r.sampled.ratio, 100.0 * r.relative_difference,
+                     std::isfinite(r.sampled.crossing_frequency_hz) ? fmt::format("{:.3f}", r.sampled.crossing_frequency_hz) : "-",
+                     r.disagrees ? "  > 5 %" : "");
+  return s;
+}
+
 }  // namespace rths::stability

@@ -10,6 +10,7 @@
 #include "model/servo_model.hpp"
 #include "model/structure.hpp"
 #include "model/substructure_integrator.hpp"
+#include "stability/margin_curve.hpp"
 #include "stability/margins.hpp"
 
 namespace rths::stability {
@@ -87,5 +88,31 @@ constexpr double kSampledDataDisagreementFlag = 0.05;
 inline double RelativeDisagreement(double sampled, double tustin) {
   return tustin > 0.0 ? (sampled > tustin ? sampled - tustin : tustin - sampled) / tustin : (sampled > 0.0 ? 1.0 : 0.0);
 }
+
+
+/// The exact sampled-data nominal margin beside the Tustin one at one natural frequency.
+struct SampledDataComparisonRow {
+  double fn_hz = 0.0;
+  double tustin = 0.0;             ///< the Tustin (continuous) nominal margin of the curve
+  SampledDataMargin sampled;       ///< the exact z-domain margin
+  double relative_difference = 0.0;  ///< RelativeDisagreement(sampled, tustin)
+  bool disagrees = false;          ///< relative_difference > kSampledDataDisagreementFlag
+};
+
+/// The comparison over a whole margin curve.
+struct SampledDataComparison {
+  std::vector<SampledDataComparisonRow> rows;
+  double sample_rate_hz = 0.0;
+  std::string scheme;  ///< the substructure integrator's name
+  /// A heading and one row per natural frequency (rows over 5 % marked).
+  std::string FullReport() const;
+};
+
+/// Computes the sampled-data margin at every point of `curve` (its term and damping ratio) for
+/// this servo and discrete compensator C(z) (empty: none), and compares it with the curve's
+/// nominal (Tustin) margin.
+SampledDataComparison CompareWithSampledData(const MarginCurveSummary& curve, const model::ServoModel& servo,
+                                             const std::optional<lti::TransferFunction>& discrete_compensator,
+                                             const SampledDataOptions& options = {});
 
 }  // namespace rths::stability

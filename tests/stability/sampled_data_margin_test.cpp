@@ -9,6 +9,7 @@
 #include "lti/stability_tests.hpp"
 #include "stability/margins.hpp"
 #include "stability/sampled_data_margin.hpp"
+#include "uncertainty/weight.hpp"
 
 using namespace rths;
 using model::IntegrationScheme;
@@ -230,4 +231,27 @@ TEST_CASE("Sampled-data input checks") {
                   std::invalid_argument);
   CHECK(stability::RelativeDisagreement(1.06, 1.0) > stability::kSampledDataDisagreementFlag);
   CHECK(stability::RelativeDisagreement(0.97, 1.0) < stability::kSampledDataDisagreementFlag);
+}
+
+TEST_CASE("The sampled-data comparison of a margin curve is the z-domain margin at each of its points") {
+  const auto servo = rths::model::ServoModel::Preset("experimental");
+  const rths::model::ParameterBox box(servo, 0.10);
+  rths::stability::MarginCurveOptions o;
+  o.natural_frequencies_hz = {1.0, 5.0, 12.0};
+  o.compute_parametric = false;
+  const auto curve = rths::stability::ComputeMarginCurve(servo, rths::model::SpecimenTerm::kStiffness, box,
+                                                         rths::uncertainty::PaperWeight(servo), std::nullopt, "none", o);
+  const auto comparison = rths::stability::CompareWithSampledData(curve, servo, std::nullopt);
+  REQUIRE(comparison.rows.size() == 3);
+  for (std::size_t i = 0; i < 3; ++i) {
+    const double fn = o.natural_frequencies_hz[i];
+    const auto direct = rths::stability::ComputeSampledDataMargin({fn, 0.02}, rths::model::SpecimenTerm::kStiffness, servo, std::nullopt);
+    CHECK(comparison.rows[i].sampled.ratio == direct.ratio);
+    CHECK(comparison.rows[i].tustin == curve.points[i].nominal.ratio);
+    const double diff = std::abs(direct.ratio - curve.points[i].nominal.ratio) / curve.points[i].nominal.ratio;
+    constexpr double kRounding = 1e-15;  // the same formula evaluated twice
+    CHECK_THAT(comparison.rows[i].relative_difference, Catch::WithinAbs(diff, kRounding));
+    CHECK(comparison.rows[i].disagrees == (diff > 0.05));
+  }
+  CHECK_THAT(comparison.FullReport(), Catch::Contains("sampled_data"));
 }
