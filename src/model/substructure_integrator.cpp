@@ -63,7 +63,7 @@ SubstructureCoefficients NumericalSubstructureCoefficients(const Structure& stru
 
 SubstructureIntegrator::SubstructureIntegrator(const Structure& structure, SpecimenTerm term, double ratio,
                                                IntegrationScheme scheme, double sample_time_s)
-    : scheme_(scheme), dt_(sample_time_s), structure_(structure), term_(term), ratio_(ratio) {
+    : scheme_(scheme), dt_(sample_time_s) {
   ValidateCommon(structure, ratio, sample_time_s, "SubstructureIntegrator");
   if (!(ratio < 1.0))
     throw std::invalid_argument(fmt::format("SubstructureIntegrator: specimen ratio p = {:g} must be < 1", ratio));

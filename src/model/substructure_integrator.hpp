@@ -83,9 +83,6 @@ class SubstructureIntegrator {
   double dt_;
   double x_ = 0.0, x_previous_ = 0.0;  // central difference: x_k, x_{k-1} after a step
   double v_ = 0.0, a_ = 0.0;           // Newmark state
-  Structure structure_;
-  SpecimenTerm term_;
-  double ratio_;
 };
 
 /// The specimen force per unit total mass formed from the achieved displacement at each sample:

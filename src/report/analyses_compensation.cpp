@@ -131,7 +131,7 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx) {
   }
   const FigureFiles files = AddFigure(spec, ctx, &section);
   section.latex += EscapeLatex(CompensatorDesign(sv, *ctx.study)) + "\n\n";
-  section.latex += FigureLatex(files, "Delay compensators in discrete time and their Tustin equivalents (cf.\\ Fig.~9 of the paper).", a.id);
+  section.latex += FigureLatex(files, "Delay compensators in discrete time and their Tustin equivalents" + PaperFigure(sv, 9) + ".", a.id);
   section.latex += ToLatex(t);
   section.note = fmt::format("{} compensators", ci);
   return section;

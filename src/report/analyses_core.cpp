@@ -11,6 +11,7 @@
 
 #include "model/rths_loop.hpp"
 #include "report/analyses_detail.hpp"
+#include "uncertainty/envelope_check.hpp"
 #include "report/latex.hpp"
 #include "stability/margin_curve.hpp"
 #include "symbolic/symbolic_transfer_function.hpp"
@@ -109,8 +110,19 @@ std::string CompensatorLabel(const std::string& name) {
   return up;
 }
 
-std::string WeightLabel(const std::string& spec) {
-  if (spec == "paper") return "Eq. 15 W";
+bool IsPaperServo(const ServoSpec& servo) {
+  const auto c = servo.Model().coefficients();
+  return c == model::ServoModel::Preset("tang2018").coefficients() || c == model::ServoModel::Preset("experimental").coefficients();
+}
+
+std::string PaperFigure(const ServoSpec& servo, int figure) {
+  return IsPaperServo(servo) ? fmt::format(" (cf.\\ Fig.~{} of the paper)", figure) : "";
+}
+
+std::string WeightLabel(const std::string& spec, const ServoSpec* servo) {
+  // Eq. 15 is Eq. 14's rule applied to Eq. 12's actuator: for any other actuator it is Eq. 14's W.
+  const bool eq12 = servo && servo->Model().coefficients() == model::ServoModel::Preset("tang2018").coefficients();
+  if (spec == "paper") return eq12 ? "Eq. 15 W" : "Eq. 14 W";
   if (spec == "paper-smallest-real-part") return "Eq. 14 W, smallest real part";
   if (spec == "envelope") return "vertex envelope";
   if (spec.rfind("fitted:", 0) == 0) return "fitted W, order " + spec.substr(7);
@@ -203,8 +215,8 @@ Section ServoResponse(const AnalysisSpec& a, const Context& ctx) {
                                EscapeLatex(sv.name), ServoLatex(servo), 100 * sv.uncertainty);
   section.latex += FigureLatex(files,
                                fmt::format("Frequency response of servo model \\texttt{{{}}} and of the 16 vertices of its "
-                                           "$\\pm{:g}\\,\\%$ parameter box (cf.\\ Fig.~6 of the paper).",
-                                           EscapeLatex(sv.name), 100 * sv.uncertainty),
+                                           "$\\pm{:g}\\,\\%$ parameter box{}.",
+                                           EscapeLatex(sv.name), 100 * sv.uncertainty, PaperFigure(sv, 6)),
                                a.id);
   section.latex += ToLatex(t);
   section.note = fmt::format("{} frequencies, 17 plants", f.size());
@@ -281,7 +293,7 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx) {
       Series s;
       s.x_column = fc;
       s.y_column = column;
-      s.title = Text(WeightLabel(wspec));
+      s.title = Text(WeightLabel(wspec, &sv));
       s.style_index = style++;
       spec.series.push_back(s);
     }
@@ -302,16 +314,29 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx) {
       const auto n = tf.Normalized();
       formula = "$\\frac{" + poly(n.num()) + "}{" + poly(n.den()) + "}$";
     }
-    t.rows.push_back({EscapeLatex(WeightLabel(wspec)), formula, fmt::format("{:.3f}", worst_band), fmt::format("{:.3f}", worst_all),
+    t.rows.push_back({EscapeLatex(WeightLabel(wspec, &sv)), formula, fmt::format("{:.3f}", worst_band), fmt::format("{:.3f}", worst_all),
                       gap_n ? fmt::format("{:.2f}", gap / gap_n) : "--"});
   }
   const FigureFiles files = AddFigure(spec, ctx, &section);
   section.latex += FigureLatex(files,
                                fmt::format("Normalised perturbations $|G_v(j\\omega)/G(j\\omega) - 1|$ of the 16 vertices of servo "
-                                           "model \\texttt{{{}}}, their envelope and the weights (cf.\\ Fig.~7 of the paper).",
-                                           EscapeLatex(sv.name)),
+                                           "model \\texttt{{{}}}, their envelope and the weights{}.",
+                                           EscapeLatex(sv.name), PaperFigure(sv, 7)),
                                a.id);
   section.latex += ToLatex(t);
+  // The vertices need not bound the perturbation (it is not convex in the coefficients): how far
+  // random interior plants exceed the envelope on the figure's band.
+  uncertainty::InteriorCheckOptions io;
+  io.frequency_low_hz = a.frequency_min_hz;
+  io.frequency_high_hz = a.frequency_max_hz;
+  const auto interior = uncertainty::CheckEnvelopeInterior(box, io);
+  section.latex += fmt::format(
+      "Interior check: {} plants drawn uniformly in the box (seed {}), {} frequencies: {}.\n\n", interior.samples, interior.seed,
+      interior.frequencies,
+      interior.vertices_suffice()
+          ? std::string("no interior plant exceeds the vertex envelope")
+          : fmt::format("interior plants exceed the vertex envelope at {} frequencies, by at most {:.2g}~\\% (at {:.3g}~Hz)",
+                        interior.exceedances.size(), 100.0 * interior.max_relative_excess, interior.max_relative_excess_frequency_hz));
   section.note = fmt::format("{} weights", a.weights.size());
   return section;
 }
@@ -412,8 +437,8 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
       {
         std::vector<double> y;
         for (const auto& p : curve.points) y.push_back(p.robust ? p.robust->ratio : NAN);
-        add("robust_" + ColumnSafe(wspec) + "_" + cs, y, "robust (" + WeightLabel(wspec) + ")" + suffix, wi == 0 ? 2 : 4 + static_cast<int>(wi));
-        row("robust (" + WeightLabel(wspec) + ")", y);
+        add("robust_" + ColumnSafe(wspec) + "_" + cs, y, "robust (" + WeightLabel(wspec, &sv) + ")" + suffix, wi == 0 ? 2 : 4 + static_cast<int>(wi));
+        row("robust (" + WeightLabel(wspec, &sv) + ")", y);
       }
       if (parametric) {
         std::vector<double> y;

@@ -60,8 +60,13 @@ std::string CompensatorDesign(const ServoSpec& servo, const Study& study);
 std::string CompensatorEquations(const AnalysisSpec& a, const Context& ctx);
 /// "none", "LAE", "IC", "PLC".
 std::string CompensatorLabel(const std::string& name);
-/// The weight's name for legends: "Eq. 15 W", "vertex envelope", "fitted W (order N)".
-std::string WeightLabel(const std::string& spec);
+/// The weight's name for legends: "Eq. 15 W" (Eq. 14's rule for Eq. 12's actuator; "Eq. 14 W" for
+/// any other or when `servo` is null), "vertex envelope", "fitted W, order N".
+std::string WeightLabel(const std::string& spec, const ServoSpec* servo = nullptr);
+/// True for the paper's actuators (Eq. 12, Eq. 22): only their figures cite the paper's.
+bool IsPaperServo(const ServoSpec& servo);
+/// " (cf.\ Fig.~N of the paper)" for the paper's actuators, else empty.
+std::string PaperFigure(const ServoSpec& servo, int figure);
 /// Logarithmically spaced frequencies [Hz].
 std::vector<double> LogGrid(double lo_hz, double hi_hz, int points);
 

@@ -90,7 +90,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
       "{} servo models per cell, each coefficient uniform in $\\pm{:g}\\,\\%$ of servo model \\texttt{{{}}} (seed {}); "
       "$p_{{kn}}$ is the nominal margin, $p_{{ku}}$ the robust margin with the weight ``{}'', $\\Delta = p_{{kn}} - p_{{ku}}$. "
       "{} closed-loop checks in {:.2f}~s ({} threads). ",
-      t.samples_per_cell, 100 * t.relative_half_width, EscapeLatex(sv.name), t.seed, EscapeLatex(WeightLabel(wspec)), t.checks,
+      t.samples_per_cell, 100 * t.relative_half_width, EscapeLatex(sv.name), t.seed, EscapeLatex(WeightLabel(wspec, &sv)), t.checks,
       t.monte_carlo_time_s, t.threads);
   if (paper_setup && t.compared_cells > 0)
     section.latex += fmt::format("Against the paper's Table~1: mean absolute difference {:.2f} percentage points, largest {:.2f} "
@@ -125,7 +125,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
       c.samples = t.samples_per_cell;
       inputs->table1.push_back(c);
     }
-    inputs->table1_reading = fmt::format("{} samples per cell, p_ku with {}", t.samples_per_cell, WeightLabel(wspec));
+    inputs->table1_reading = fmt::format("{} samples per cell, p_ku with {}", t.samples_per_cell, WeightLabel(wspec, &sv));
   }
   section.note = t.BriefReport();
   return section;

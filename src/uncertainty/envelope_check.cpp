@@ -101,27 +101,4 @@ std::string InteriorCheckSummary::FullReport() const {
   return out.str();
 }
 
-Figure7Data MakeFigure7Data(const model::ParameterBox& box, const std::vector<Weight>& weights, double low_hz,
-                            double high_hz, int points_per_decade) {
-  RequireRange(low_hz, high_hz, points_per_decade, "Fig. 7");
-  Figure7Data d;
-  d.frequency_hz = LogGridHz(low_hz, high_hz, points_per_decade);
-  const auto vertices = box.Vertices();
-  d.vertex_perturbations.assign(vertices.size(), std::vector<double>(d.frequency_hz.size()));
-  d.envelope.assign(d.frequency_hz.size(), 0.0);
-  for (const auto& w : weights) {
-    d.weight_names.push_back(w.name());
-    d.weight_magnitudes.emplace_back(d.frequency_hz.size());
-  }
-  for (std::size_t i = 0; i < d.frequency_hz.size(); ++i) {
-    const double w = kTwoPi * d.frequency_hz[i];
-    for (std::size_t v = 0; v < vertices.size(); ++v) {
-      d.vertex_perturbations[v][i] = NormalizedPerturbation(box.nominal(), vertices[v], w);
-      d.envelope[i] = std::max(d.envelope[i], d.vertex_perturbations[v][i]);
-    }
-    for (std::size_t k = 0; k < weights.size(); ++k) d.weight_magnitudes[k][i] = weights[k].Magnitude(w);
-  }
-  return d;
-}
-
 }  // namespace rths::uncertainty

@@ -58,19 +58,4 @@ struct InteriorCheckSummary {
 /// Throws std::invalid_argument for bad options or a box of zero width.
 InteriorCheckSummary CheckEnvelopeInterior(const model::ParameterBox& box, const InteriorCheckOptions& options = {});
 
-/// The data of Fig. 7: per frequency, the normalised perturbation (Eq. 16) of each of the 16
-/// vertices, their envelope, and the magnitude of each weight given.
-struct Figure7Data {
-  std::vector<double> frequency_hz;
-  std::vector<std::vector<double>> vertex_perturbations;  ///< [vertex][frequency], vertex order of ParameterBox::Vertices
-  std::vector<double> envelope;                            ///< max over the vertices [frequency]
-  std::vector<std::string> weight_names;
-  std::vector<std::vector<double>> weight_magnitudes;     ///< [weight][frequency]
-};
-
-/// Fig. 7's curves on a logarithmic grid from low_hz to high_hz. Throws std::invalid_argument for
-/// an empty or inverted range or points_per_decade < 2.
-Figure7Data MakeFigure7Data(const model::ParameterBox& box, const std::vector<Weight>& weights, double low_hz = 1e-3,
-                            double high_hz = 1e3, int points_per_decade = 50);
-
 }  // namespace rths::uncertainty

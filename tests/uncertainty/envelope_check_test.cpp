@@ -67,19 +67,18 @@ TEST_CASE("Interior samples stay below the vertex envelope at high frequency, wh
   CHECK(s.vertices_suffice());
 }
 
-TEST_CASE("Fig. 7 data: the envelope is the maximum of the 16 vertex curves and Eq. 15 lies above it") {
+TEST_CASE("Fig. 7: the envelope is the maximum of the 16 vertex curves and Eq. 15 lies above it") {
   const model::ParameterBox box(model::ServoModel::Preset("tang2018"), 0.10);
   const auto paper = uncertainty::PaperWeight(box.nominal());
-  const auto d = uncertainty::MakeFigure7Data(box, {paper}, 1e-3, 1e3, 20);
-  REQUIRE(d.vertex_perturbations.size() == 16);
-  REQUIRE(d.weight_names == std::vector<std::string>{"paper"});
-  for (std::size_t i = 0; i < d.frequency_hz.size(); ++i) {
+  const auto vertices = box.Vertices();
+  REQUIRE(vertices.size() == 16);
+  for (int i = 0; i <= 120; ++i) {
+    const double f_hz = std::pow(10.0, -3.0 + 6.0 * i / 120.0);
     double m = 0.0;
-    for (const auto& v : d.vertex_perturbations) m = std::max(m, v[i]);
-    CHECK(d.envelope[i] == m);
-    CHECK_THAT(d.envelope[i], Catch::Matchers::WithinRel(uncertainty::VertexEnvelope(box, kTwoPi * d.frequency_hz[i]).value,
-                                                         kRecomputeRelTol));
-    CHECK(d.weight_magnitudes[0][i] >= d.envelope[i]);  // Section 3.2: "covers ... over the frequency of interest"
+    for (const auto& v : vertices) m = std::max(m, uncertainty::NormalizedPerturbation(box.nominal(), v, kTwoPi * f_hz));
+    const double envelope = uncertainty::VertexEnvelope(box, kTwoPi * f_hz).value;
+    CHECK_THAT(envelope, Catch::Matchers::WithinRel(m, kRecomputeRelTol));
+    CHECK(paper.Magnitude(kTwoPi * f_hz) >= envelope);  // Section 3.2: "covers ... over the frequency of interest"
   }
 }
 
@@ -92,6 +91,5 @@ TEST_CASE("Envelope checks reject bad ranges and counts") {
   o.frequency_low_hz = 10.0;
   o.frequency_high_hz = 1.0;
   CHECK_THROWS_WITH(uncertainty::CheckEnvelopeInterior(box, o), Catch::Contains("frequency range"));
-  CHECK_THROWS_AS(uncertainty::MakeFigure7Data(box, {}, 1.0, 1.0), std::invalid_argument);
   CHECK_THROWS_AS(uncertainty::CheckEnvelopeInterior(model::ParameterBox(box.nominal(), 0.0)), std::invalid_argument);
 }
