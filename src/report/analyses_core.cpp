@@ -263,8 +263,10 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx) {
   LatexTable t;
   t.caption = "Coverage of the vertex envelope $r(\\omega)$ by each weight: the largest $r/|W|$ (at most 1 means the weight "
               "covers the perturbations) and the mean gap $20\\log_{10}(|W|/r)$ between 0.1 and 100~Hz.";
-  t.header = {"weight", "$W(s)$", "max $r/|W|$, 0.001--100 Hz", "max $r/|W|$, all", "mean gap [dB]"};
-  t.column_spec = "llrrr";
+  // Five columns in the text width: the formula wraps in its own column, the numbers stay narrow.
+  t.header = {"weight", "$W(s)$", "max $r/|W|$ to 100~Hz", "max $r/|W|$", "mean gap [dB]"};
+  t.column_spec = ">{\\raggedright\\arraybackslash}p{2.6cm}>{\\raggedright\\arraybackslash}p{5.6cm}rrr";
+  t.font_size = "\\footnotesize";
   int style = 1;
   for (const auto& wspec : a.weights) {
     uncertainty::PaperWeightOptions po;

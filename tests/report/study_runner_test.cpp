@@ -227,3 +227,43 @@ duration_s = 2
     CHECK_THAT(header, Catch::Contains(column));
   fs::remove_all(out);
 }
+
+TEST_CASE("A user's own actuator gets no paper labels in the report") {
+  const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("user_labels-" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const Study study = ParseStudy(R"(
+[study]
+title = "lab"
+compile = false
+[[servo]]
+name = "lab"
+coefficients = [800, 3.5e5, 7.0e7, 6.0e9]    # not one of the paper's actuators
+[[analysis]]
+kind = "servo_response"
+id = "resp"
+servo = "lab"
+[[analysis]]
+kind = "perturbations"
+id = "pert"
+servo = "lab"
+points = 60
+weights = ["paper", "envelope"]
+[[analysis]]
+kind = "margin_curve"
+id = "k"
+servo = "lab"
+fn_hz = [1, 5]
+parametric = false
+)",
+                                 "inline.toml");
+  StudyRunOptions o;
+  o.output_dir = out.string();
+  RunStudy(study, o);
+  std::ifstream tex(out / "report.tex");
+  const std::string t((std::istreambuf_iterator<char>(tex)), std::istreambuf_iterator<char>());
+  CHECK(t.find("Eq. 15 W") == std::string::npos);
+  CHECK(t.find("of the paper)") == std::string::npos);
+  CHECK(t.find("Eq. 14 W") != std::string::npos);
+  CHECK(t.find("Interior check") != std::string::npos);
+  fs::remove_all(out);
+}
