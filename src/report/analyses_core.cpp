@@ -129,6 +129,16 @@ std::string WeightLabel(const std::string& spec, const ServoSpec* servo) {
   return spec;
 }
 
+std::pair<double, double> FrequencyAxisRange(const std::vector<double>& fn_hz) {
+  const auto [lo_it, hi_it] = std::minmax_element(fn_hz.begin(), fn_hz.end());
+  const double lo = *lo_it, hi = *hi_it, span = hi - lo;
+  // A dense grid from near 0 keeps 0 as the axis origin; a few scattered points get 5 % of the
+  // span (or 1 Hz for a single point) either side instead of a squashed axis from 0.
+  const double pad = span > 0.0 ? 0.05 * span : 1.0;
+  if (fn_hz.size() > 10 && lo <= 0.1 * hi) return {0.0, hi + pad};
+  return {std::max(0.0, lo - pad), hi + pad};
+}
+
 std::string Heading(const AnalysisSpec& a) {
   std::string out = "\\section{" + EscapeLatex(a.title) + "}\\label{sec:" + a.id + "}\n";
   if (!a.caption.empty()) out += EscapeLatex(a.caption) + "\n\n";
@@ -352,6 +362,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
   FigureSpec spec;
   spec.id = a.id;
   spec.x = {{"Natural frequency fn [Hz]", "Natural frequency $f_n$ [Hz]"}, false, 0.0, a.fn_hz.back()};
+  std::tie(spec.x.min, spec.x.max) = FrequencyAxisRange(a.fn_hz);
   // Stiffness margins fall from 1 to a few per cent: a logarithmic ratio axis keeps the methods apart.
   if (a.term == model::SpecimenTerm::kStiffness)
     spec.y = {{TermAxis(a.term), TermAxisLatex(a.term)}, true, 0.01, 1.2};
@@ -450,7 +461,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
       }
     }
   }
-  if (many) {  // eight or more curves: the legend goes beside the plot, not over the curves
+  if (spec.series.size() >= 3) {  // the legend goes beside the plot, never over the curves
     spec.legend = "outside right top";
     spec.width_cm = 16.5;
     spec.height_cm = 8.5;

@@ -6,6 +6,7 @@
 #include <ostream>
 #include <complex>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <optional>
@@ -67,6 +68,9 @@ std::string WeightLabel(const std::string& spec, const ServoSpec* servo = nullpt
 bool IsPaperServo(const ServoSpec& servo);
 /// " (cf.\ Fig.~N of the paper)" for the paper's actuators, else empty.
 std::string PaperFigure(const ServoSpec& servo, int figure);
+/// The x range [Hz] of a plot over these natural frequencies: from 0 for a dense grid that starts
+/// near 0, else the points' span with a margin (so that a two-point plot is not squashed against 0).
+std::pair<double, double> FrequencyAxisRange(const std::vector<double>& fn_hz);
 /// Logarithmically spaced frequencies [Hz].
 std::vector<double> LogGrid(double lo_hz, double hi_hz, int points);
 

@@ -46,6 +46,11 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
   FigureSpec spec;
   spec.id = a.id;
   spec.x = {{"Natural frequency fn [Hz]", "Natural frequency $f_n$ [Hz]"}, false, 0.0, t.rows.back().fn_hz + 1.0};
+  {
+    std::vector<double> rows_fn;
+    for (const auto& r : t.rows) rows_fn.push_back(r.fn_hz);
+    std::tie(spec.x.min, spec.x.max) = FrequencyAxisRange(rows_fn);
+  }
   spec.y = {{"Unstable probability [%]", "Unstable probability [\\%]"}, false, -2.0, 60.0};
   spec.legend = "top right";
   std::vector<double> fn;

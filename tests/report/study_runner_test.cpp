@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "model/rths_loop.hpp"
+#include "report/analyses_detail.hpp"
 #include "report/paper_reference.hpp"
 #include "stability/margins.hpp"
 #include "uncertainty/weight.hpp"
@@ -266,4 +267,17 @@ parametric = false
   CHECK(t.find("Eq. 14 W") != std::string::npos);
   CHECK(t.find("Interior check") != std::string::npos);
   fs::remove_all(out);
+}
+
+TEST_CASE("A plot over two natural frequencies spans them, not 0 to the last") {
+  using rths::report::detail::FrequencyAxisRange;
+  const auto two = FrequencyAxisRange({5.0, 15.0});
+  CHECK(two.first == 4.5);   // 5 % of the 10 Hz span either side
+  CHECK(two.second == 15.5);
+  const auto one = FrequencyAxisRange({5.0});
+  CHECK(one.first == 4.0);
+  CHECK(one.second == 6.0);
+  std::vector<double> dense;
+  for (int i = 1; i <= 20; ++i) dense.push_back(i);
+  CHECK(FrequencyAxisRange(dense).first == 0.0);  // a dense grid from near 0 keeps the origin
 }
