@@ -31,8 +31,8 @@ nlohmann::json ServoJson(const model::ServoModel& s) {
   return {{"a3", s.a3()}, {"a2", s.a2()}, {"a1", s.a1()}, {"a0", s.a0()}};
 }
 
-void RunSimulate(const SimulateFlags& f) {
-  const model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
+// Checks the flags that need no model; returns the specimen term.
+model::SpecimenTerm CheckFlags(const SimulateFlags& f) {
   model::SpecimenTerm term;
   try {
     term = model::ParseSpecimenTerm(f.term);
@@ -53,7 +53,11 @@ void RunSimulate(const SimulateFlags& f) {
   if (!std::isnan(f.pga_m_s2) && !(std::isfinite(f.pga_m_s2) && f.pga_m_s2 > 0.0))
     throw UsageError(fmt::format("--pga = {:g} m/s^2: must be > 0", f.pga_m_s2));
   if (f.ground_motion.empty()) throw UsageError("--ground-motion is required: a PEER .AT2 file");
+  return term;
+}
 
+// The virtual RTHS options of the flags, with the compensator through the shared path.
+simulation::VirtualRthsOptions OptionsOf(const SimulateFlags& f, model::SpecimenTerm term, const ResolvedCompensator& resolved) {
   simulation::VirtualRthsOptions o;
   o.structure = {f.fn_hz, f.damping_ratio};
   o.term = term;
@@ -66,7 +70,6 @@ void RunSimulate(const SimulateFlags& f) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--scheme: ") + e.what());
   }
-  const ResolvedCompensator resolved = ResolveCompensator(f.compensator, &servo);
   o.compensator = resolved.choice.options;
   if (!f.true_servo.empty()) {
     const std::vector<double> a = ParseList(f.true_servo, "--true-servo");
@@ -82,16 +85,15 @@ void RunSimulate(const SimulateFlags& f) {
       throw UsageError(std::string("--effect: ") + e.what());
     }
   }
+  return o;
+}
 
-  const simulation::GroundMotion raw = simulation::ReadAt2File(f.ground_motion);
-  simulation::GroundMotionOptions go;
-  go.target_pga_m_s2 = f.pga_m_s2;
-  go.sample_rate_hz = f.compensator.sample_rate_hz;
-  go.pad_s = f.pad_s;
-  const simulation::GroundMotion excitation = simulation::PrepareGroundMotion(raw, go);
-  const simulation::VirtualRths rths(servo, excitation, o);
-  const simulation::VirtualRthsSummary s = rths.Run();
-
+// The documented JSON of one run.
+nlohmann::json SimulateJson(const SimulateFlags& f, const model::ServoModel& servo, const simulation::GroundMotion& raw,
+                            const simulation::GroundMotion& excitation, const simulation::VirtualRths& rths,
+                            const ResolvedCompensator& resolved, const simulation::VirtualRthsSummary& s) {
+  const simulation::VirtualRthsOptions& o = rths.options();
+  const model::SpecimenTerm term = o.term;
   const bool compensated = o.compensator.kind != compensation::CompensatorKind::kNone;
   nlohmann::json effects = nlohmann::json::array();
   for (const auto& e : o.effects) effects.push_back(e.ToString());
@@ -140,6 +142,25 @@ void RunSimulate(const SimulateFlags& f) {
   out["steps_requested"] = s.steps_requested;
   out["excitation_end_s"] = s.excitation_end_s;
   out["elapsed_time_s"] = s.elapsed_s;
+  return out;
+}
+
+void RunSimulate(const SimulateFlags& f) {
+  const model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
+  const model::SpecimenTerm term = CheckFlags(f);
+  const ResolvedCompensator resolved = ResolveCompensator(f.compensator, &servo);
+  const simulation::VirtualRthsOptions o = OptionsOf(f, term, resolved);
+
+  const simulation::GroundMotion raw = simulation::ReadAt2File(f.ground_motion);
+  simulation::GroundMotionOptions go;
+  go.target_pga_m_s2 = f.pga_m_s2;
+  go.sample_rate_hz = f.compensator.sample_rate_hz;
+  go.pad_s = f.pad_s;
+  const simulation::GroundMotion excitation = simulation::PrepareGroundMotion(raw, go);
+  const simulation::VirtualRths rths(servo, excitation, o);
+  const simulation::VirtualRthsSummary s = rths.Run();
+
+  nlohmann::json out = SimulateJson(f, servo, raw, excitation, rths, resolved, s);
   if (!f.out.empty()) out["histories_csv"] = f.out;
 
   if (!f.out.empty()) WriteFileAtomically(f.out, s.HistoriesCsv());
@@ -152,7 +173,7 @@ void RunSimulate(const SimulateFlags& f) {
                              model::to_string(o.scheme));
     std::cout << fmt::format("ground motion {} ({} points at {:g} s), PGA {:.4g} m/s^2, padded {:g} s\n", f.ground_motion,
                              raw.size(), raw.time_step_s, excitation.PeakAcceleration(), f.pad_s);
-    if (!o.effects.empty()) std::cout << "true actuator effects: " << effects.dump() << "\n";
+    if (!o.effects.empty()) std::cout << "true actuator effects: " << out["inputs"]["effects"].dump() << "\n";
     std::cout << s.FullReport();
     if (!f.out.empty()) std::cout << "  histories:      " << f.out << "\n";
   }
