@@ -250,7 +250,14 @@ struct Findings {
   double robust_full_paper_hz = 0.0;     // the same with Eq. 15's W
 };
 
-void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSummary& s, Findings* findings) {
+struct CompensatorSet {
+  compensation::DelayEstimate delay;  // the estimated delay of Eq. 12
+  int steps12 = 24;                   // whole steps of IC and PLC for Eq. 12
+  compensation::Compensator lae, ic, plc;
+};
+
+// The compensators of Eq. 12 as the paper builds them, and the rows of their coefficients (Eqs. 17, 18, 20) and Tustin fit.
+CompensatorSet CompensatorRows(const ReproductionOptions& o, RowBuilder& rows) {
   using compensation::CompensatorKind;
   const ServoModel servo = ServoModel::Preset("tang2018");
   compensation::DelayEstimateOptions de;
@@ -302,13 +309,17 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
   const double limit = std::min({lae.agreement_limit_hz(), ic.agreement_limit_hz(), plc.agreement_limit_hz()});
   rows.SetHolds("s42_tustin_250hz", limit >= 250.0, limit, fmt::format("agree to {:.0f} Hz", limit),
                 "smallest agreement limit (1 dB, 5 deg) of the three compensators");
+  return {delay, steps12, lae, ic, plc};
+}
 
-  // The compensators of the margin analyses: LAE with the estimated tau (Eq. 17), IC and PLC with whole steps.
-  const Compensator c_lae = lae.continuous(), c_ic = ic.continuous(), c_plc = plc.continuous();
+// Section 4.3: the compensated stiffness margins of Eq. 12 (LAE with the estimated tau, IC and PLC with whole steps).
+void Section43Rows(const ReproductionOptions& o, const CompensatorSet& set, RowBuilder& rows, Findings* findings) {
+  const ServoModel servo = ServoModel::Preset("tang2018");
+  const Compensator c_lae = set.lae.continuous(), c_ic = set.ic.continuous(), c_plc = set.plc.continuous();
+  const double xi = o.damping_ratio;
   const model::ParameterBox box(servo, 0.10);
   const auto env = uncertainty::VertexEnvelopeWeight(box);
   const auto w = uncertainty::PaperWeight(servo);
-  const double xi = o.damping_ratio;
   const auto grid = FrequencySteps(20.0, o.frequency_steps);
   double lae_nominal_min = 1.0;
   bool plc_better = true;
@@ -334,7 +345,7 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
         ic_plc_max_above_8 = std::max(ic_plc_max_above_8, MarginsAt(servo, SpecimenTerm::kStiffness, fn, xi, *c, nullptr).nominal);
   rows.SetHolds("s43_ic_plc_drop_8hz", ic_plc_max_above_8 < 0.8, ic_plc_max_above_8,
                 fmt::format("max {} above 8 Hz; 100 % up to {:.2f} Hz", Percent(ic_plc_max_above_8), ic_plc_full_until),
-                fmt::format("nominal, IC and PLC ({} steps): read as below 80 % at every fn above 8 Hz", steps12));
+                fmt::format("nominal, IC and PLC ({} steps): read as below 80 % at every fn above 8 Hz", set.steps12));
   rows.SetHolds("s43_plc_better_than_ic", plc_better, plc_better ? 1.0 : 0.0, plc_better ? "PLC >= IC" : "PLC < IC somewhere",
                 "nominal margins compared on " + std::to_string(o.frequency_steps) + " frequencies");
   // Last fn with a robust margin of 100 %, per compensator.
@@ -362,9 +373,14 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
   const double lae20_env = MarginsAt(servo, SpecimenTerm::kStiffness, 20.0, xi, c_lae, &env).robust;
   const double lae20_w = MarginsAt(servo, SpecimenTerm::kStiffness, 20.0, xi, c_lae, &w).robust;
   rows.Set("s43_lae_robust_20hz", lae20_env, Percent(lae20_env), fmt::format("robust, envelope weight (Eq. 15 W: {})", Percent(lae20_w)));
+}
 
-  // Section 5.2: Eq. 22 with 18-step compensators.
-  {
+// Section 5.2: Eq. 22 with its compensators (the study's delay, else the estimate: 18 steps).
+void Section52CompensatedRows(const ReproductionOptions& o, RowBuilder& rows) {
+  using compensation::CompensatorKind;
+  compensation::DelayEstimateOptions de;
+  de.sample_rate_hz = o.sample_rate_hz;
+  const double xi = o.damping_ratio;
     const ServoModel exp = ServoModel::Preset("experimental");
     const auto w22 = uncertainty::PaperWeight(exp);
     compensation::CompensatorOptions e;
@@ -390,9 +406,14 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
     rows.SetHolds("s52_p020_compensated_5hz", below_all, robust5_min, "robust " + t5, reading + "; ours = the smallest robust margin");
     rows.SetHolds("s52_p020_between_15hz", between_all, robust15_max, t15,
                   reading + " (robust-nominal); ours = the largest robust margin");
-  }
-  // Section 6: compensated mass (robust smaller than none) and damping (100 %).
-  {
+}
+
+// Section 6: compensated mass (robust smaller than none) and damping (100 %).
+void Section6CompensatedRows(const ReproductionOptions& o, const CompensatorSet& set, RowBuilder& rows) {
+  const ServoModel servo = ServoModel::Preset("tang2018");
+  const Compensator c_lae = set.lae.continuous(), c_ic = set.ic.continuous(), c_plc = set.plc.continuous();
+  const double xi = o.damping_ratio;
+  const auto w = uncertainty::PaperWeight(servo);
     bool smaller = true, damping_full = true;
     double worst_gain = -1.0;
     for (double fn : FrequencySteps(20.0, 40)) {
@@ -408,10 +429,14 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
                   "robust, Eq. 15 W, 40 frequencies on (0, 20] Hz");
     rows.SetHolds("s62_damping_compensated_full", damping_full, damping_full ? 1.0 : 0.0, damping_full ? "100 % throughout" : "below 100 % somewhere",
                   "robust, Eq. 15 W, 40 frequencies on (0, 20] Hz");
-  }
+}
 
-  // Contradictions: Eq. 19's denominator and Eq. 17's delay.
-  {
+// The contradictions of the compensators: Eq. 19's denominator and Eq. 17's delay.
+void CompensatorContradictions(const ReproductionOptions& o, const CompensatorSet& set, ReproductionSummary& s) {
+  const ServoModel servo = ServoModel::Preset("tang2018");
+  const compensation::Compensator& plc = set.plc;
+  const compensation::DelayEstimate& delay = set.delay;
+  const int steps12 = set.steps12;
     auto eval = [](const std::vector<double>& desc, double z) {
       double v = 0.0;
       for (double c : desc) v = v * z + c;
@@ -447,13 +472,20 @@ void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSu
       (nm[1] / dm[1] < 317.3 ? lo : hi) = m;
     }
     u += fmt::format(
-        "Eq.~17's leading coefficient 317.3 corresponds to $\\tau/\\Delta t = {:.3f}$ ($\\tau = {:.3f}$~ms); the phase delay of "
-        "Eq.~12 at 20~Hz is {:.3f}~ms ({:.2f} steps). This report builds the LAE from the estimated delay ({}) and IC/PLC from "
-        "24 whole steps.",
+        "Eq.~17's leading coefficient 317.3 corresponds to $\\tau/\\Delta t = {:.3f}$ ($\\tau = {:.3f}$~ms, back-derived here, "
+        "not printed); the phase delay of Eq.~12 at 20~Hz is {:.3f}~ms ({:.2f} steps). This report builds the LAE from the "
+        "estimated delay ({}) and IC/PLC from {} whole steps.",
         0.5 * (lo + hi), 1e3 * 0.5 * (lo + hi) / o.sample_rate_hz, 1e3 * compensation::PhaseDelayS(servo, kTwoPi * 20.0),
-        compensation::PhaseDelayS(servo, kTwoPi * 20.0) * o.sample_rate_hz, EscapeLatex(delay.rule));
+        compensation::PhaseDelayS(servo, kTwoPi * 20.0) * o.sample_rate_hz, EscapeLatex(delay.rule), steps12);
     s.contradictions.push_back({"Eq. 17 against 24 delay steps", u});
-  }
+}
+
+void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSummary& s, Findings* findings) {
+  const CompensatorSet set = CompensatorRows(o, rows);
+  Section43Rows(o, set, rows, findings);
+  Section52CompensatedRows(o, rows);
+  Section6CompensatedRows(o, set, rows);
+  CompensatorContradictions(o, set, s);
 }
 
 void Inputs(const ReproductionInputs& in, RowBuilder& rows) {
