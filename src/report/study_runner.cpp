@@ -171,6 +171,70 @@ std::string StudySummaryJson(const StudySummary& summary) {
   return j.dump(2) + "\n";
 }
 
+namespace {
+
+// The reproduction's settings from the study: its damping and rate, and the delays of its own
+// [[servo]] tables for the paper's two actuators.
+ReproductionOptions ReproductionOptionsOf(const Study& study) {
+  ReproductionOptions ro;
+  ro.damping_ratio = study.damping_ratio;
+  ro.sample_rate_hz = study.sample_rate_hz;
+  for (const ServoSpec& sv : study.servos) {
+    const auto c = sv.Model().coefficients();
+    const int steps = detail::CompensatorChoiceFor("ic", sv, study).options.DelaySteps();
+    if (c == model::ServoModel::Preset("tang2018").coefficients() && ro.tang2018_delay_steps == 0) ro.tang2018_delay_steps = steps;
+    if (c == model::ServoModel::Preset("experimental").coefficients() && ro.experimental_delay_steps == 0)
+      ro.experimental_delay_steps = steps;
+  }
+  return ro;
+}
+
+// report.tex: the template filled with the study's texts and every section.
+std::string ReportTex(const Study& study, const std::vector<detail::Section>& sections) {
+  std::string body;
+  for (const auto& s : sections) body += s.latex + "\n\\clearpage\n";
+  const std::string templ = study.template_file.empty()
+                                ? std::string(DefaultReportTemplate())
+                                : ReadFile((fs::path(study.directory) / study.template_file).string(), "template");
+  return FillTemplate(templ, {{"TITLE", EscapeLatex(study.title)},
+                              {"AUTHOR", EscapeLatex(study.author)},
+                              {"DATE", Today()},
+                              {"STUDY_FILE", EscapeLatex(study.file)},
+                              {"ABSTRACT", EscapeLatex(study.abstract)},
+                              {"RTHS_VERSION", RTHS_VERSION},
+                              {"BODY", body}});
+}
+
+// Runs latexmk in `root` when asked and available; the status and message go into `summary`.
+void CompileReport(const Study& study, const StudyRunOptions& options, const fs::path& root, const std::string& out,
+                   StudySummary* summary) {
+  const std::string by_hand = fmt::format("cd {} && latexmk -pdf report.tex", out);
+  if (!(options.compile && study.compile)) {
+    summary->compile_status = CompileStatus::kSkipped;
+    summary->message = "LaTeX not run; to compile: " + by_hand;
+    return;
+  }
+  if (!OnPath(options.latexmk)) {
+    summary->compile_status = CompileStatus::kNoLatex;
+    summary->message = "latexmk not found: report.tex, figures and data are written; install TeX (scripts/install-deps) and run: " + by_hand;
+    return;
+  }
+  fs::remove(root / "report.pdf");
+  const std::string cmd = fmt::format("cd {} && {} -pdf -interaction=nonstopmode -halt-on-error -file-line-error report.tex > latexmk.log 2>&1",
+                                      ShellQuote(root.string()), ShellQuote(options.latexmk));
+  const int rc = std::system(cmd.c_str());
+  if (rc == 0 && fs::exists(root / "report.pdf")) {
+    summary->compile_status = CompileStatus::kCompiled;
+    summary->pdf_file = "report.pdf";
+    summary->message = "report.pdf written";
+  } else {
+    summary->compile_status = CompileStatus::kFailed;
+    summary->message = "latexmk failed (see " + out + "/report.log and latexmk.log); to retry: " + by_hand;
+  }
+}
+
+}  // namespace
+
 StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
   options.Validate();
   const auto start = Clock::now();
@@ -211,17 +275,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
       case AnalysisKind::kIdentification: s = detail::Identification(a, ctx); break;
       case AnalysisKind::kSoftware: s = SoftwareSection(a, options); break;
       case AnalysisKind::kReproduction: {
-        ReproductionOptions ro;
-        ro.damping_ratio = study.damping_ratio;
-        ro.sample_rate_hz = study.sample_rate_hz;
-        // The delays of the study's own [[servo]] tables for the paper's two actuators.
-        for (const ServoSpec& sv : study.servos) {
-          const auto c = sv.Model().coefficients();
-          const int steps = detail::CompensatorChoiceFor("ic", sv, study).options.DelaySteps();
-          if (c == model::ServoModel::Preset("tang2018").coefficients() && ro.tang2018_delay_steps == 0) ro.tang2018_delay_steps = steps;
-          if (c == model::ServoModel::Preset("experimental").coefficients() && ro.experimental_delay_steps == 0)
-            ro.experimental_delay_steps = steps;
-        }
+        const ReproductionOptions ro = ReproductionOptionsOf(study);
         summary.reproduction = ComputeReproduction(ro, inputs);
         summary.has_reproduction = true;
         s = detail::Reproduction(a, ctx, summary.reproduction);
@@ -244,44 +298,13 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
     if (study.analyses[i].kind == AnalysisKind::kReproduction) run(i);
   summary.analysis_time_s = Since(start);
 
-  std::string body;
-  for (const auto& s : sections) body += s.latex + "\n\\clearpage\n";
-  const std::string templ = study.template_file.empty()
-                                ? std::string(DefaultReportTemplate())
-                                : ReadFile((fs::path(study.directory) / study.template_file).string(), "template");
-  const std::string tex = FillTemplate(templ, {{"TITLE", EscapeLatex(study.title)},
-                                               {"AUTHOR", EscapeLatex(study.author)},
-                                               {"DATE", Today()},
-                                               {"STUDY_FILE", EscapeLatex(study.file)},
-                                               {"ABSTRACT", EscapeLatex(study.abstract)},
-                                               {"RTHS_VERSION", RTHS_VERSION},
-                                               {"BODY", body}});
+  const std::string tex = ReportTex(study, sections);
   summary.tex_file = "report.tex";
   WriteFileAtomically((root / summary.tex_file).string(), tex);
 
   const auto latex_start = Clock::now();
-  const std::string by_hand = fmt::format("cd {} && latexmk -pdf report.tex", out);
-  if (!(options.compile && study.compile)) {
-    summary.compile_status = CompileStatus::kSkipped;
-    summary.message = "LaTeX not run; to compile: " + by_hand;
-  } else if (!OnPath(options.latexmk)) {
-    summary.compile_status = CompileStatus::kNoLatex;
-    summary.message = "latexmk not found: report.tex, figures and data are written; install TeX (scripts/install-deps) and run: " + by_hand;
-  } else {
-    say("latexmk report.tex");
-    fs::remove(root / "report.pdf");
-    const std::string cmd = fmt::format("cd {} && {} -pdf -interaction=nonstopmode -halt-on-error -file-line-error report.tex > latexmk.log 2>&1",
-                                        ShellQuote(root.string()), ShellQuote(options.latexmk));
-    const int rc = std::system(cmd.c_str());
-    if (rc == 0 && fs::exists(root / "report.pdf")) {
-      summary.compile_status = CompileStatus::kCompiled;
-      summary.pdf_file = "report.pdf";
-      summary.message = "report.pdf written";
-    } else {
-      summary.compile_status = CompileStatus::kFailed;
-      summary.message = "latexmk failed (see " + out + "/report.log and latexmk.log); to retry: " + by_hand;
-    }
-  }
+  if (options.compile && study.compile && OnPath(options.latexmk)) say("latexmk report.tex");
+  CompileReport(study, options, root, out, &summary);
   summary.latex_time_s = Since(latex_start);
   summary.total_time_s = Since(start);
 
