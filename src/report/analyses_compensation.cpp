@@ -15,8 +15,6 @@ namespace rths::report::detail {
 
 namespace {
 
-constexpr double kTwoPi = 6.283185307179586;
-constexpr const char* kGreys[] = {"#000000", "#505050", "#8c8c8c", "#b0b0b0"};
 
 compensation::CompensatorOptions Options(const std::string& name, const ServoSpec& servo, const Study& study) {
   return CompensatorChoiceFor(name, servo, study).options;
@@ -113,7 +111,7 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx) {
       s.x_column = fc;
       s.y_column = spec.data.AddColumn(col + "_magnitude_db", m);
       s.title = Text(title);
-      s.colour = kGreys[ci % 4];
+      s.colour = kCompensatorGreys[ci % 4];
       s.dash = dash;
       s.style_index = ci;
       s.y_axis = 1;

@@ -77,6 +77,24 @@ std::vector<double> LogGrid(double lo_hz, double hi_hz, int points);
 /// The section heading with the user's title escaped, and the caption paragraph.
 std::string Heading(const AnalysisSpec& a);
 
+/// 2 pi.
+inline constexpr double kTwoPi = 6.283185307179586;
+/// Grey levels of the compensators' curves (distinguishable when printed in greyscale).
+inline constexpr const char* kCompensatorGreys[] = {"#000000", "#505050", "#8c8c8c", "#b0b0b0"};
+/// 20 log10 of a magnitude, two decimals, never "-0.00".
+std::string Db(double magnitude);
+/// A CSV column-safe name: letters and digits kept, everything else '_'.
+std::string ColumnSafe(const std::string& s);
+/// Axis label of a specimen term's ratio, plain text and LaTeX.
+std::string TermAxis(model::SpecimenTerm term);
+std::string TermAxisLatex(model::SpecimenTerm term);
+/// The indices of `grid` nearest to the wanted values (without duplicates).
+std::vector<std::size_t> NearestIndices(const std::vector<double>& grid, const std::vector<double>& wanted);
+/// LaTeX of Eq. 1 with this servo's coefficients.
+std::string ServoLatex(const model::ServoModel& m);
+/// An identifier in \texttt whose underscores are the typewriter font's own glyph.
+std::string TypewriterId(const std::string& id);
+
 /// Unwrapped phase [deg] along a frequency grid, starting from the principal value.
 std::vector<double> UnwrappedPhaseDeg(const std::vector<std::complex<double>>& h);
 

@@ -1,0 +1,154 @@
+// The margin-curve analysis (Figs. 8, 10, 13, 17-19): nominal, robust and exact parametric margins.
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <map>
+#include <memory>
+#include <optional>
+
+#include <fmt/format.h>
+
+#include "model/rths_loop.hpp"
+#include "report/analyses_detail.hpp"
+#include "report/latex.hpp"
+#include "stability/margin_curve.hpp"
+#include "uncertainty/envelope_check.hpp"
+#include "uncertainty/weight.hpp"
+#include "uncertainty/weight_spec.hpp"
+
+namespace rths::report::detail {
+
+Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
+  const ServoSpec& sv = ctx.study->Servo(a.servo);
+  const model::ServoModel servo = sv.Model();
+  const model::ParameterBox box(servo, sv.uncertainty);
+  Section section;
+  section.latex = Heading(a);
+  FigureSpec spec;
+  spec.id = a.id;
+  spec.x = {{"Natural frequency fn [Hz]", "Natural frequency $f_n$ [Hz]"}, false, 0.0, a.fn_hz.back()};
+  std::tie(spec.x.min, spec.x.max) = FrequencyAxisRange(a.fn_hz);
+  // Stiffness margins fall from 1 to a few per cent: a logarithmic ratio axis keeps the methods apart.
+  if (a.term == model::SpecimenTerm::kStiffness)
+    spec.y = {{TermAxis(a.term), TermAxisLatex(a.term)}, true, 0.01, 1.2};
+  else
+    spec.y = {{TermAxis(a.term), TermAxisLatex(a.term)}, false, 0.0, 1.05};
+  // Stiffness curves fall to the bottom right; mass and damping curves stay in the upper half.
+  spec.legend = a.term == model::SpecimenTerm::kStiffness ? "top right" : "bottom left";
+  const int fc = spec.data.AddColumn("fn_hz", a.fn_hz);
+  stability::MarginCurveOptions opt;
+  opt.natural_frequencies_hz = a.fn_hz;
+  opt.damping_ratio = ctx.study->damping_ratio;
+  LatexTable t;
+  const auto table_fn = NearestIndices(a.fn_hz, {1.0, 2.0, 5.0, 10.0, 15.0, 20.0});
+  t.header = {"compensator", "margin"};
+  for (auto i : table_fn) t.header.push_back(fmt::format("{:g} Hz", a.fn_hz[i]));
+  t.column_spec = "ll" + std::string(table_fn.size(), 'r');
+  double time_s = 0.0;
+  const bool many = a.compensators.size() > 1;
+  // The compensators (GiNaC) and weights (a fit runs Ipopt) are built one after the other; the
+  // margin curves, plain numerics, then run in parallel.
+  struct Job {
+    std::size_t ci = 0, wi = 0;
+    std::optional<lti::TransferFunction> comp;
+    std::shared_ptr<uncertainty::Weight> weight;
+    stability::MarginCurveSummary curve;
+  };
+  std::vector<Job> jobs;
+  std::vector<std::shared_ptr<uncertainty::Weight>> weights;
+  for (const auto& wspec : a.weights) {
+    uncertainty::PaperWeightOptions po;
+    std::string spec_name = wspec;
+    if (wspec == "paper-smallest-real-part") {
+      po.pole_rule = uncertainty::PaperWeightPoleRule::kSmallestRealPart;
+      spec_name = "paper";
+    }
+    weights.push_back(std::make_shared<uncertainty::Weight>(uncertainty::MakeWeight(spec_name, box, po)));
+  }
+  for (std::size_t ci = 0; ci < a.compensators.size(); ++ci) {
+    const std::string& cname = a.compensators[ci];
+    std::optional<lti::TransferFunction> comp;
+    if (cname != "none") comp = ContinuousCompensator(cname, sv, *ctx.study);
+    for (std::size_t wi = 0; wi < a.weights.size(); ++wi) jobs.push_back({ci, wi, comp, weights[wi], {}});
+  }
+  // Bad options throw here, never inside the parallel region.
+  opt.Validate();
+#pragma omp parallel for schedule(dynamic)
+  for (std::size_t j = 0; j < jobs.size(); ++j) {
+    stability::MarginCurveOptions o = opt;
+    o.compute_parametric = a.parametric && jobs[j].wi == 0;
+    jobs[j].curve = stability::ComputeMarginCurve(servo, a.term, box, *jobs[j].weight, jobs[j].comp, a.compensators[jobs[j].ci], o);
+  }
+  for (const Job& job : jobs) {
+    const std::size_t ci = job.ci, wi = job.wi;
+    const std::string& cname = a.compensators[ci];
+    const std::string& wspec = a.weights[wi];
+    const auto& curve = job.curve;
+    const std::string suffix = many ? ", " + (cname == "none" ? std::string("none") : CompensatorLabel(cname)) : "";
+    const char* grey = kCompensatorGreys[ci % 4];
+    {
+      time_s += curve.solve_time_s;
+      const bool parametric = a.parametric && wi == 0;
+      auto add = [&](const std::string& column, const std::vector<double>& y, const std::string& title, int dash) {
+        Series s;
+        s.x_column = fc;
+        s.y_column = spec.data.AddColumn(column, y);
+        s.title = Text(title);
+        s.colour = grey;
+        s.dash = dash;
+        s.style_index = static_cast<int>(ci);
+        s.draw = many ? Series::Draw::kLinesPoints : Series::Draw::kLines;
+        spec.series.push_back(s);
+      };
+      auto row = [&](const std::string& method, const std::vector<double>& y) {
+        std::vector<std::string> r = {EscapeLatex(CompensatorLabel(cname)), EscapeLatex(method)};
+        for (auto i : table_fn) r.push_back(FormatFixed(y[i], 3));
+        t.rows.push_back(r);
+      };
+      const std::string cs = ColumnSafe(cname);
+      if (wi == 0 && a.nominal) {
+        std::vector<double> y;
+        for (const auto& p : curve.points) y.push_back(p.nominal.ratio);
+        add("nominal_" + cs, y, "nominal" + suffix, 1);
+        row("nominal", y);
+      }
+      {
+        std::vector<double> y;
+        for (const auto& p : curve.points) y.push_back(p.robust ? p.robust->ratio : NAN);
+        add("robust_" + ColumnSafe(wspec) + "_" + cs, y, "robust (" + WeightLabel(wspec, &sv) + ")" + suffix, wi == 0 ? 2 : 4 + static_cast<int>(wi));
+        row("robust (" + WeightLabel(wspec, &sv) + ")", y);
+      }
+      if (parametric) {
+        std::vector<double> y;
+        for (const auto& p : curve.points) y.push_back(p.parametric ? p.parametric->ratio : NAN);
+        add("parametric_" + cs, y, "exact parametric (box)" + suffix, 3);
+        row("exact parametric", y);
+      }
+    }
+  }
+  if (spec.series.size() >= 3) {  // the legend goes beside the plot, never over the curves
+    spec.legend = "outside right top";
+    spec.width_cm = 16.5;
+    spec.height_cm = 8.5;
+    spec.png_width_px = 1300;
+  }
+  const FigureFiles files = AddFigure(spec, ctx, &section);
+  section.latex += fmt::format(
+      "Servo model \\texttt{{{}}} ($\\pm{:g}\\,\\%$ box), specimen in the {} term, $\\xi = {:g}$, {} natural frequencies from "
+      "{:g} to {:g}~Hz. The nominal margin is the exact root-locus crossing; the robust margin is the largest ratio with "
+      "$|W L| < |1 + L|$ at every frequency (Eq.~8); the exact parametric margin is the smallest nominal margin over the "
+      "whole box (Edge Theorem).",
+      EscapeLatex(sv.name), 100 * sv.uncertainty, model::to_string(a.term), ctx.study->damping_ratio, a.fn_hz.size(), a.fn_hz.front(),
+      a.fn_hz.back());
+  if (many || a.compensators.front() != "none") section.latex += " " + EscapeLatex(CompensatorDesign(sv, *ctx.study));
+  section.latex += "\n\n";
+  section.latex += FigureLatex(files, EscapeLatex(a.title) + ".", a.id);
+  t.caption = EscapeLatex(a.title) + ": allowable ratios at selected natural frequencies (all of them in \\texttt{" +
+              EscapeLatex(files.csv) + "}).";
+  section.latex += ToLatex(t);
+  section.note = fmt::format("{} curves, margins {:.2f} s", spec.series.size(), time_s);
+  return section;
+}
+
+}  // namespace rths::report::detail

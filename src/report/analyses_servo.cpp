@@ -1,0 +1,216 @@
+// The servo response (Fig. 6) and the perturbations and weights (Fig. 7) analyses.
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+#include <map>
+#include <memory>
+#include <optional>
+
+#include <fmt/format.h>
+
+#include "model/rths_loop.hpp"
+#include "report/analyses_detail.hpp"
+#include "report/latex.hpp"
+#include "stability/margin_curve.hpp"
+#include "uncertainty/envelope_check.hpp"
+#include "uncertainty/weight.hpp"
+#include "uncertainty/weight_spec.hpp"
+
+namespace rths::report::detail {
+
+Section ServoResponse(const AnalysisSpec& a, const Context& ctx) {
+  const ServoSpec& sv = ctx.study->Servo(a.servo);
+  const model::ServoModel servo = sv.Model();
+  const model::ParameterBox box(servo, sv.uncertainty);
+  const auto vertices = box.Vertices();
+  const auto f = LogGrid(a.frequency_min_hz, a.frequency_max_hz, a.points);
+  FigureSpec spec;
+  spec.id = a.id;
+  spec.panels = 2;
+  spec.height_cm = 10.0;
+  spec.png_height_px = 800;
+  spec.x = {{"Frequency [Hz]", "Frequency [Hz]"}, true, a.frequency_min_hz, a.frequency_max_hz};
+  spec.panel_y = {Axis{{"Magnitude [dB]", "Magnitude [dB]"}, false, {}, {}}, Axis{{"Phase [deg]", "Phase [deg]"}, false, {}, {}}};
+  spec.legend = "bottom left";
+  const int fc = spec.data.AddColumn("frequency_hz", f);
+  auto add_plant = [&](const model::ServoModel& m, const std::string& name, bool nominal, bool titled) {
+    std::vector<std::complex<double>> h;
+    for (double x : f) h.push_back(m.FrequencyResponse(kTwoPi * x));
+    std::vector<double> mag;
+    for (const auto& v : h) mag.push_back(20.0 * std::log10(std::abs(v)));
+    const int mc = spec.data.AddColumn(name + "_magnitude_db", mag);
+    const int pc = spec.data.AddColumn(name + "_phase_deg", UnwrappedPhaseDeg(h));
+    Series s;
+    s.x_column = fc;
+    s.y_column = mc;
+    s.thin = !nominal;
+    s.title = titled ? (nominal ? Text("nominal model") : Text(fmt::format("16 vertices of the +/-{:g} % box", 100 * sv.uncertainty),
+                                                                 fmt::format("16 vertices of the $\\pm{:g}\\,\\%$ box", 100 * sv.uncertainty)))
+                     : Text("");
+    s.y_axis = 1;
+    Series p = s;
+    p.y_column = pc;
+    p.y_axis = 2;
+    p.title = Text("");
+    spec.series.push_back(s);
+    spec.series.push_back(p);
+  };
+  for (std::size_t v = 0; v < vertices.size(); ++v) add_plant(vertices[v], fmt::format("vertex{:02d}", v), false, v == 0);
+  add_plant(servo, "nominal", true, true);
+
+  Section section;
+  section.latex = Heading(a);
+  const FigureFiles files = AddFigure(spec, ctx, &section);
+  LatexTable t;
+  t.caption = "Spread of the 16 vertex responses around the nominal servo model.";
+  t.header = {"Frequency [Hz]", "nominal [dB]", "vertex min [dB]", "vertex max [dB]", "phase spread [deg]"};
+  t.column_spec = "rrrrr";
+  for (double fr : {1.0, 5.0, 10.0, 20.0, 50.0}) {
+    if (fr < a.frequency_min_hz || fr > a.frequency_max_hz) continue;
+    double lo = 1e300, hi = -1e300, plo = 1e300, phi = -1e300;
+    for (const auto& v : vertices) {
+      const auto h = v.FrequencyResponse(kTwoPi * fr);
+      lo = std::min(lo, std::abs(h));
+      hi = std::max(hi, std::abs(h));
+      // Phase relative to the nominal's (no unwrapping problem: the vertices stay within 180 deg of it).
+      const double d = std::arg(h / servo.FrequencyResponse(kTwoPi * fr)) * 180.0 / M_PI;
+      plo = std::min(plo, d);
+      phi = std::max(phi, d);
+    }
+    t.rows.push_back({fmt::format("{:g}", fr), Db(std::abs(servo.FrequencyResponse(kTwoPi * fr))), Db(lo), Db(hi),
+                      fmt::format("{:.1f}", phi - plo)});
+  }
+  section.latex += fmt::format("Servo model \\texttt{{{}}}: \\[ {} \\] with each coefficient within $\\pm{:g}\\,\\%$ (Eq.~13).\n\n",
+                               EscapeLatex(sv.name), ServoLatex(servo), 100 * sv.uncertainty);
+  section.latex += FigureLatex(files,
+                               fmt::format("Frequency response of servo model \\texttt{{{}}} and of the 16 vertices of its "
+                                           "$\\pm{:g}\\,\\%$ parameter box{}.",
+                                           EscapeLatex(sv.name), 100 * sv.uncertainty, PaperFigure(sv, 6)),
+                               a.id);
+  section.latex += ToLatex(t);
+  section.note = fmt::format("{} frequencies, 17 plants", f.size());
+  return section;
+}
+
+Section Perturbations(const AnalysisSpec& a, const Context& ctx) {
+  const ServoSpec& sv = ctx.study->Servo(a.servo);
+  const model::ServoModel servo = sv.Model();
+  const model::ParameterBox box(servo, sv.uncertainty);
+  const auto vertices = box.Vertices();
+  const auto f = LogGrid(a.frequency_min_hz, a.frequency_max_hz, a.points);
+  FigureSpec spec;
+  spec.id = a.id;
+  spec.x = {{"Frequency [Hz]", "Frequency [Hz]"}, true, a.frequency_min_hz, a.frequency_max_hz};
+  spec.y = {{"Magnitude [dB]", "Magnitude [dB]"}, false, -80.0, 10.0};
+  spec.legend = "top left";
+  const int fc = spec.data.AddColumn("frequency_hz", f);
+  for (std::size_t v = 0; v < vertices.size(); ++v) {
+    std::vector<double> y;
+    for (double x : f) y.push_back(20.0 * std::log10(uncertainty::NormalizedPerturbation(servo, vertices[v], kTwoPi * x)));
+    Series s;
+    s.x_column = fc;
+    s.y_column = spec.data.AddColumn(fmt::format("vertex{:02d}_db", v), y);
+    s.thin = true;
+    s.title = v == 0 ? Text("normalised perturbations |Gv/G - 1|, 16 vertices", "$|G_v/G - 1|$, 16 vertices") : Text("");
+    spec.series.push_back(s);
+  }
+  std::vector<double> env;
+  for (double x : f) env.push_back(uncertainty::VertexEnvelope(box, kTwoPi * x).value);
+  {
+    std::vector<double> y;
+    for (double e : env) y.push_back(20.0 * std::log10(e));
+    Series s;
+    s.x_column = fc;
+    s.y_column = spec.data.AddColumn("envelope_db", y);
+    s.title = Text("worst-case vertex envelope r");
+    s.style_index = 0;
+    s.line_width = 1.5;
+    spec.series.push_back(s);
+  }
+  Section section;
+  section.latex = Heading(a);
+  LatexTable t;
+  t.caption = "Coverage of the vertex envelope $r(\\omega)$ by each weight: the largest $r/|W|$ (at most 1 means the weight "
+              "covers the perturbations) and the mean gap $20\\log_{10}(|W|/r)$ between 0.1 and 100~Hz.";
+  // Five columns in the text width: the formula wraps in its own column, the numbers stay narrow.
+  t.header = {"weight", "$W(s)$", "max $r/|W|$ to 100~Hz", "max $r/|W|$", "mean gap [dB]"};
+  t.column_spec = ">{\\raggedright\\arraybackslash}p{2.6cm}>{\\raggedright\\arraybackslash}p{5.6cm}rrr";
+  t.font_size = "\\footnotesize";
+  int style = 1;
+  for (const auto& wspec : a.weights) {
+    uncertainty::PaperWeightOptions po;
+    std::string spec_name = wspec;
+    if (wspec == "paper-smallest-real-part") {
+      po.pole_rule = uncertainty::PaperWeightPoleRule::kSmallestRealPart;
+      spec_name = "paper";
+    }
+    const uncertainty::Weight w = uncertainty::MakeWeight(spec_name, box, po);
+    std::vector<double> y;
+    double worst_band = 0.0, worst_all = 0.0, gap = 0.0;
+    int gap_n = 0;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      const double m = w.Magnitude(kTwoPi * f[i]);
+      y.push_back(20.0 * std::log10(m));
+      const double ratio = env[i] / m;
+      worst_all = std::max(worst_all, ratio);
+      if (f[i] <= 100.0) worst_band = std::max(worst_band, ratio);
+      if (f[i] >= 0.1 && f[i] <= 100.0) {
+        gap += 20.0 * std::log10(m / env[i]);
+        ++gap_n;
+      }
+    }
+    const int column = spec.data.AddColumn("weight_" + ColumnSafe(wspec) + "_db", y);
+    if (wspec != "envelope") {  // the envelope is drawn already
+      Series s;
+      s.x_column = fc;
+      s.y_column = column;
+      s.title = Text(WeightLabel(wspec, &sv));
+      s.style_index = style++;
+      spec.series.push_back(s);
+    }
+    std::string formula = "--";
+    if (w.rational()) {
+      const auto& tf = *w.rational();
+      auto poly = [](const lti::Polynomial& p) {
+        std::string out;
+        for (int k = p.degree(); k >= 0; --k) {
+          const double c = p[k];
+          if (c == 0.0) continue;
+          const bool unit = std::fabs(std::fabs(c) - 1.0) < 1e-12 && k >= 1;
+          const std::string cs = unit ? "" : FormatScientificLatex(std::fabs(c));
+          out += (out.empty() ? (c < 0 ? "-" : "") : (c < 0 ? " - " : " + ")) + cs + (k >= 1 ? " s" : "") + (k >= 2 ? "^{" + std::to_string(k) + "}" : "");
+        }
+        return out;
+      };
+      const auto n = tf.Normalized();
+      formula = "$\\frac{" + poly(n.num()) + "}{" + poly(n.den()) + "}$";
+    }
+    t.rows.push_back({EscapeLatex(WeightLabel(wspec, &sv)), formula, fmt::format("{:.3f}", worst_band), fmt::format("{:.3f}", worst_all),
+                      gap_n ? fmt::format("{:.2f}", gap / gap_n) : "--"});
+  }
+  const FigureFiles files = AddFigure(spec, ctx, &section);
+  section.latex += FigureLatex(files,
+                               fmt::format("Normalised perturbations $|G_v(j\\omega)/G(j\\omega) - 1|$ of the 16 vertices of servo "
+                                           "model \\texttt{{{}}}, their envelope and the weights{}.",
+                                           EscapeLatex(sv.name), PaperFigure(sv, 7)),
+                               a.id);
+  section.latex += ToLatex(t);
+  // The vertices need not bound the perturbation (it is not convex in the coefficients): how far
+  // random interior plants exceed the envelope on the figure's band.
+  uncertainty::InteriorCheckOptions io;
+  io.frequency_low_hz = a.frequency_min_hz;
+  io.frequency_high_hz = a.frequency_max_hz;
+  const auto interior = uncertainty::CheckEnvelopeInterior(box, io);
+  section.latex += fmt::format(
+      "Interior check: {} plants drawn uniformly in the box (seed {}), {} frequencies: {}.\n\n", interior.samples, interior.seed,
+      interior.frequencies,
+      interior.vertices_suffice()
+          ? std::string("no interior plant exceeds the vertex envelope")
+          : fmt::format("interior plants exceed the vertex envelope at {} frequencies, by at most {:.2g}~\\% (at {:.3g}~Hz)",
+                        interior.exceedances.size(), 100.0 * interior.max_relative_excess, interior.max_relative_excess_frequency_hz));
+  section.note = fmt::format("{} weights", a.weights.size());
+  return section;
+}
+
+}  // namespace rths::report::detail
