@@ -123,6 +123,12 @@ std::string WeightLabel(const std::string& spec, const ServoSpec* servo) {
   return spec;
 }
 
+uncertainty::Weight StudyWeight(const std::string& spec, const model::ParameterBox& box) {
+  if (spec == "paper-smallest-real-part")
+    return uncertainty::MakeWeight("paper", box, {uncertainty::PaperWeightPoleRule::kSmallestRealPart, 0.85});
+  return uncertainty::MakeWeight(spec, box);
+}
+
 std::pair<double, double> FrequencyAxisRange(const std::vector<double>& fn_hz) {
   const auto [lo_it, hi_it] = std::minmax_element(fn_hz.begin(), fn_hz.end());
   const double lo = *lo_it, hi = *hi_it, span = hi - lo;

@@ -13,6 +13,7 @@
 
 #include "compensation/compensator_settings.hpp"
 #include "lti/transfer_function.hpp"
+#include "uncertainty/weight.hpp"
 #include "report/figure.hpp"
 #include "report/reproduction.hpp"
 #include "report/study.hpp"
@@ -68,6 +69,9 @@ std::string WeightLabel(const std::string& spec, const ServoSpec* servo = nullpt
 bool IsPaperServo(const ServoSpec& servo);
 /// " (cf.\ Fig.~N of the paper)" for the paper's actuators, else empty.
 std::string PaperFigure(const ServoSpec& servo, int figure);
+/// The weight a study names: paper | paper-smallest-real-part (Eq. 14 read literally) |
+/// envelope | fitted:N (uncertainty::MakeWeight).
+uncertainty::Weight StudyWeight(const std::string& spec, const model::ParameterBox& box);
 /// The x range [Hz] of a plot over these natural frequencies: from 0 for a dense grid that starts
 /// near 0, else the points' span with a margin (so that a two-point plot is not squashed against 0).
 std::pair<double, double> FrequencyAxisRange(const std::vector<double>& fn_hz);

@@ -57,15 +57,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
   };
   std::vector<Job> jobs;
   std::vector<std::shared_ptr<uncertainty::Weight>> weights;
-  for (const auto& wspec : a.weights) {
-    uncertainty::PaperWeightOptions po;
-    std::string spec_name = wspec;
-    if (wspec == "paper-smallest-real-part") {
-      po.pole_rule = uncertainty::PaperWeightPoleRule::kSmallestRealPart;
-      spec_name = "paper";
-    }
-    weights.push_back(std::make_shared<uncertainty::Weight>(uncertainty::MakeWeight(spec_name, box, po)));
-  }
+  for (const auto& wspec : a.weights) weights.push_back(std::make_shared<uncertainty::Weight>(StudyWeight(wspec, box)));
   for (std::size_t ci = 0; ci < a.compensators.size(); ++ci) {
     const std::string& cname = a.compensators[ci];
     std::optional<lti::TransferFunction> comp;

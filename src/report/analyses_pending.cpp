@@ -25,10 +25,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
   const model::ServoModel servo = sv.Model();
   const model::ParameterBox box(servo, sv.uncertainty);
   const std::string wspec = a.weights.empty() ? "envelope" : a.weights.front();
-  const uncertainty::Weight weight = uncertainty::MakeWeight(wspec == "paper-smallest-real-part" ? "paper" : wspec, box,
-                                                             wspec == "paper-smallest-real-part"
-                                                                 ? uncertainty::PaperWeightOptions{uncertainty::PaperWeightPoleRule::kSmallestRealPart, 0.85}
-                                                                 : uncertainty::PaperWeightOptions{});
+  const uncertainty::Weight weight = StudyWeight(wspec, box);
   stability::Table1Options o;
   if (!a.fn_hz.empty()) o.natural_frequencies_hz = a.fn_hz;
   o.damping_ratio = ctx.study->damping_ratio;

@@ -139,13 +139,7 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx) {
   t.font_size = "\\footnotesize";
   int style = 1;
   for (const auto& wspec : a.weights) {
-    uncertainty::PaperWeightOptions po;
-    std::string spec_name = wspec;
-    if (wspec == "paper-smallest-real-part") {
-      po.pole_rule = uncertainty::PaperWeightPoleRule::kSmallestRealPart;
-      spec_name = "paper";
-    }
-    const uncertainty::Weight w = uncertainty::MakeWeight(spec_name, box, po);
+    const uncertainty::Weight w = StudyWeight(wspec, box);
     std::vector<double> y;
     double worst_band = 0.0, worst_all = 0.0, gap = 0.0;
     int gap_n = 0;
