@@ -41,10 +41,10 @@ model::SpecimenTerm CheckFlags(const SimulateFlags& f) {
   }
   if (std::isnan(f.fn_hz)) throw UsageError("--fn is required: the natural frequency of the whole structure [Hz]");
   if (!(std::isfinite(f.fn_hz) && f.fn_hz > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: must be > 0", f.fn_hz));
-  if (std::isnan(f.ratio)) throw UsageError("--ratio is required: the specimen ratio p in [0, 1]");
-  if (!(f.ratio >= 0.0 && f.ratio <= 1.0)) throw UsageError(fmt::format("--ratio = {:g}: must be in [0, 1]", f.ratio));
-  if (term == model::SpecimenTerm::kMass && !(f.ratio < 1.0))
-    throw UsageError(fmt::format("--ratio = {:g}: the mass term needs p < 1", f.ratio));
+  if (std::isnan(f.ratio)) throw UsageError("--ratio is required: the specimen ratio p in [0, 1)");
+  // The numerical substructure keeps (1 - p) of the structure: p = 1 leaves nothing to integrate.
+  if (!(f.ratio >= 0.0 && f.ratio < 1.0))
+    throw UsageError(fmt::format("--ratio = {:g}: must be in [0, 1) (the numerical substructure keeps 1 - p of the structure)", f.ratio));
   if (!(f.damping_ratio > 0.0 && f.damping_ratio < 1.0))
     throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", f.damping_ratio));
   if (!(std::isfinite(f.compensator.sample_rate_hz) && f.compensator.sample_rate_hz > 0.0))
@@ -189,7 +189,7 @@ Command SimulateCommand() {
             app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
             app.add_option("--term", f->term, "stiffness | mass | damping");
             app.add_option("--fn", f->fn_hz, "natural frequency of the whole structure [Hz]")->default_str("required");
-            app.add_option("--ratio", f->ratio, "specimen ratio p in [0, 1]")->default_str("required");
+            app.add_option("--ratio", f->ratio, "specimen ratio p in [0, 1)")->default_str("required");
             app.add_option("--damping-ratio", f->damping_ratio, "structural damping ratio xi");
             app.add_option("--ground-motion", f->ground_motion, "PEER NGA .AT2 record (units of g)");
             app.add_option("--pga", f->pga_m_s2, "scale the record to this peak ground acceleration [m/s^2]")

@@ -119,6 +119,7 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {sim + "--ground-motion " + d + "missing.at2", "missing.at2"},
       {"simulate --servo-preset experimental --term stiffness --fn 5 --ratio 1.2 --ground-motion " + gm, "--ratio"},
       {"simulate --servo-preset experimental --term stiffness --fn 0 --ratio 0.1 --ground-motion " + gm, "fn"},
+      {"simulate --servo-preset experimental --term stiffness --fn 5 --ratio 1 --ground-motion " + gm, "--ratio"},
       {sim + "--ground-motion " + gm + " --sample-rate 10", "sample rate"},
       {sim + "--ground-motion " + gm + " --pga -1", "pga"},
       {sim + "--ground-motion " + gm + " --effect warp:x=1", "--effect"},

@@ -66,7 +66,7 @@ TEST_CASE("rths simulate refuses bad input with one line, exit status 2 and no o
       {"--ratio 0.1 --ground-motion " + (dir / "missing.at2").string(), "cannot be opened"},
       {"--ratio 0.1 --ground-motion " + bad_at2, "NPTS = 3 but 2 values"},
       {"--ratio 1.5 --ground-motion '" + kElCentro + "'", "--ratio = 1.5"},
-      {"--ratio -0.1 --ground-motion '" + kElCentro + "'", "[0, 1]"},
+      {"--ratio -0.1 --ground-motion '" + kElCentro + "'", "[0, 1)"},
       {"--ratio 0.1 --ground-motion '" + kElCentro + "' --sample-rate 100", "highest frequency of interest"},
       {"--ratio 0.1 --ground-motion '" + kElCentro + "' --effect warp:speed=9", "--effect"},
       {"--ratio 0.1 --ground-motion '" + kElCentro + "' --compensator magic", "--compensator"},
