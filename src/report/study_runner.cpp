@@ -260,6 +260,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
   ReproductionInputs inputs;
   std::vector<detail::Section> sections(study.analyses.size());
   summary.analyses.resize(study.analyses.size());
+  std::size_t done = 0;
   auto run = [&](std::size_t i) {
     const AnalysisSpec& a = study.analyses[i];
     const auto t0 = Clock::now();
@@ -288,7 +289,12 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
     rec.seconds = Since(t0);
     rec.files = s.files;
     rec.note = s.note;
-    say(fmt::format("[{}/{}] {} ({}) {:.2f} s", i + 1, study.analyses.size(), a.id, rec.kind, rec.seconds));
+    ++done;
+    // The estimate assumes the analyses left take as long on average as those done.
+    const double elapsed_s = Since(start);
+    const std::size_t left = study.analyses.size() - done;
+    say(fmt::format("[{}/{}] {} ({}) {:.2f} s{}", done, study.analyses.size(), a.id, rec.kind, rec.seconds,
+                    left > 0 ? fmt::format(", about {:.0f} s left", elapsed_s / static_cast<double>(done) * static_cast<double>(left)) : ""));
     sections[i] = std::move(s);
   };
   // The reproduction uses the results of the other analyses (Table 1, the virtual RTHS): it runs last.

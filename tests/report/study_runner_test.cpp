@@ -281,3 +281,36 @@ TEST_CASE("A plot over two natural frequencies spans them, not 0 to the last") {
   for (int i = 1; i <= 20; ++i) dense.push_back(i);
   CHECK(FrequencyAxisRange(dense).first == 0.0);  // a dense grid from near 0 keeps the origin
 }
+
+TEST_CASE("A study reports each analysis in order of completion with an estimate of the time left") {
+  const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("progress-" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const Study study = ParseStudy(R"(
+[study]
+title = "progress"
+compile = false
+[[servo]]
+name = "eq12"
+preset = "tang2018"
+[[analysis]]
+kind = "reproduction"
+id = "rep"
+[[analysis]]
+kind = "margin_curve"
+id = "k"
+fn_hz = [1, 5]
+parametric = false
+)",
+                                 "inline.toml");
+  std::ostringstream progress;
+  StudyRunOptions o;
+  o.output_dir = out.string();
+  o.progress = &progress;
+  RunStudy(study, o);
+  const std::string p = progress.str();
+  // The reproduction runs last but is listed first: the counter follows completion.
+  CHECK(p.find("[1/2] k (margin_curve)") != std::string::npos);
+  CHECK(p.find("s left") != std::string::npos);
+  CHECK(p.find("[2/2] rep (reproduction)") != std::string::npos);
+  fs::remove_all(out);
+}
