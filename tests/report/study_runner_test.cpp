@@ -96,6 +96,24 @@ const PaperRun& RunPaperOnce() {
   return run;
 }
 
+
+// A fresh output folder for one test's study, removed when the test ends.
+struct ScratchOutput {
+  fs::path path;
+  explicit ScratchOutput(const std::string& name)
+      : path(fs::path(RTHS_BINARY_DIR) / "test_output" / (name + "-" + std::to_string(::getpid()))) {
+    fs::remove_all(path);
+  }
+  ~ScratchOutput() { fs::remove_all(path); }
+  // Runs an inline study into the folder (LaTeX not compiled unless the study asks).
+  StudySummary Run(const std::string& toml, std::ostream* progress = nullptr, const std::string& directory = ".") const {
+    StudyRunOptions o;
+    o.output_dir = path.string();
+    o.progress = progress;
+    return RunStudy(ParseStudy(toml, "inline.toml", directory), o);
+  }
+};
+
 }  // namespace
 
 TEST_CASE("The paper study produces a PDF whose text holds every reproduction row") {
@@ -195,10 +213,9 @@ parametric = false
 }
 
 TEST_CASE("A virtual_rths analysis runs every natural frequency it names") {
-  const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("every_fn-" + std::to_string(::getpid()));
-  fs::remove_all(out);
+  const ScratchOutput out("every_fn");
   const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
-  const Study study = ParseStudy(R"(
+  const StudySummary s = out.Run(R"(
 [study]
 title = "two natural frequencies"
 compile = false
@@ -215,24 +232,19 @@ compensators = ["none", "lae"]
 ground_motion = ")" + gm + R"("
 duration_s = 2
 )",
-                                 "inline.toml", "/");
-  StudyRunOptions o;
-  o.output_dir = out.string();
-  const StudySummary s = RunStudy(study, o);
+                                  nullptr, "/");
   REQUIRE(s.analyses.size() == 1);
   CHECK(s.analyses[0].note == "4 runs");  // 2 natural frequencies x 2 compensators x 1 ratio
-  std::ifstream csv(out / "figures" / "vr.csv");
+  std::ifstream csv(out.path / "figures" / "vr.csv");
   std::string header;
   std::getline(csv, header);
   for (const char* column : {"achieved_mm_none_fn5_p005", "achieved_mm_none_fn15_p005", "achieved_mm_lae_fn15_p005"})
     CHECK_THAT(header, Catch::Contains(column));
-  fs::remove_all(out);
 }
 
 TEST_CASE("A user's own actuator gets no paper labels in the report") {
-  const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("user_labels-" + std::to_string(::getpid()));
-  fs::remove_all(out);
-  const Study study = ParseStudy(R"(
+  const ScratchOutput out("user_labels");
+  out.Run(R"(
 [study]
 title = "lab"
 compile = false
@@ -255,18 +267,13 @@ id = "k"
 servo = "lab"
 fn_hz = [1, 5]
 parametric = false
-)",
-                                 "inline.toml");
-  StudyRunOptions o;
-  o.output_dir = out.string();
-  RunStudy(study, o);
-  std::ifstream tex(out / "report.tex");
+)");
+  std::ifstream tex(out.path / "report.tex");
   const std::string t((std::istreambuf_iterator<char>(tex)), std::istreambuf_iterator<char>());
   CHECK(t.find("Eq. 15 W") == std::string::npos);
   CHECK(t.find("of the paper)") == std::string::npos);
   CHECK(t.find("Eq. 14 W") != std::string::npos);
   CHECK(t.find("Interior check") != std::string::npos);
-  fs::remove_all(out);
 }
 
 TEST_CASE("A plot over two natural frequencies spans them, not 0 to the last") {
@@ -283,9 +290,9 @@ TEST_CASE("A plot over two natural frequencies spans them, not 0 to the last") {
 }
 
 TEST_CASE("A study reports each analysis in order of completion with an estimate of the time left") {
-  const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("progress-" + std::to_string(::getpid()));
-  fs::remove_all(out);
-  const Study study = ParseStudy(R"(
+  const ScratchOutput out("progress");
+  std::ostringstream progress;
+  out.Run(R"(
 [study]
 title = "progress"
 compile = false
@@ -301,16 +308,10 @@ id = "k"
 fn_hz = [1, 5]
 parametric = false
 )",
-                                 "inline.toml");
-  std::ostringstream progress;
-  StudyRunOptions o;
-  o.output_dir = out.string();
-  o.progress = &progress;
-  RunStudy(study, o);
+          &progress);
   const std::string p = progress.str();
   // The reproduction runs last but is listed first: the counter follows completion.
   CHECK(p.find("[1/2] k (margin_curve)") != std::string::npos);
   CHECK(p.find("s left") != std::string::npos);
   CHECK(p.find("[2/2] rep (reproduction)") != std::string::npos);
-  fs::remove_all(out);
 }
