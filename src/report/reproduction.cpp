@@ -525,7 +525,7 @@ std::string Conclusions(const ReproductionSummary& s, const Findings& f, const R
   const bool e_holds = e >= 1.8, w_holds = w >= 1.8;
   const char* closer = std::abs(e - 1.8) < std::abs(w - 1.8) ? "the envelope" : "Eq.~15's $W$";
   t += fmt::format(
-      "Section~4.3's 1.8~Hz statement: with the vertex envelope the three compensators keep 100~\% of the stiffness up to "
+      "Section~4.3's 1.8~Hz statement: with the vertex envelope the three compensators keep 100~\\% of the stiffness up to "
       "{:.2f}~Hz (the statement {}), with Eq.~15's $W$ up to {:.2f}~Hz (it {}); {} is the closer to 1.8~Hz. ",
       e, e_holds ? "holds" : "fails", w, w_holds ? "holds" : "fails", closer);
   // Table 1, when a monte_carlo analysis ran: its difference from the printed table.

@@ -118,4 +118,7 @@ TEST_CASE("The conclusions name the weight that is closer to each statement from
   // The sentence names no weight as reproducing Table 1 unless a Table 1 was computed.
   CHECK_THAT(s.conclusions, !Catch::Contains("Table~1"));
   CHECK_THAT(s.conclusions, Catch::Contains("Section~6's robust mass and damping statements"));
+  // LaTeX: every percent sign is escaped (a bare % would hide the rest of the line).
+  for (std::size_t i = 0; i < s.conclusions.size(); ++i)
+    if (s.conclusions[i] == '%') CHECK((i > 0 && s.conclusions[i - 1] == '\\'));
 }
