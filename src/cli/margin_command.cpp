@@ -29,10 +29,13 @@ struct MarginFlags {
   std::string json, integrator = "central_difference";
   double uncertainty = 0.10, damping_ratio = 0.02;
   CompensatorFlags compensator;
-  bool no_parametric = false, sampled_data = false;
+  bool no_parametric = false, sampled_data = false, quiet = false;
   std::string loop;             // --loop FILE
   std::set<std::string> given;  // the flags given on the command line (they override the loop file)
 };
+
+// More natural frequencies than this would run for hours (each costs milliseconds to a second).
+constexpr std::size_t kMaxMarginPoints = 10000;
 
 void RunMargin(const MarginFlags& f);
 
@@ -101,7 +104,7 @@ void RunMarginOfLoop(const MarginFlags& f) {
       throw UsageError("--term = '" + term + "': must be stiffness, mass, damping or all");
     }
   }
-  request.fn_hz = ParseList(f.fn, "--fn");
+  request.fn_hz = ParseList(f.fn, "--fn", kMaxMarginPoints);
   for (double fn : request.fn_hz)
     if (!(fn > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: natural frequencies must be > 0", fn));
   request.weight = f.weight;
@@ -110,6 +113,7 @@ void RunMarginOfLoop(const MarginFlags& f) {
   request.json = f.json;
   RunLoopMargin(loop, request);
 }
+
 
 void RunMargin(const MarginFlags& f) {
   if (!f.loop.empty()) {
@@ -130,7 +134,8 @@ void RunMargin(const MarginFlags& f) {
   if (!(f.damping_ratio > 0.0 && f.damping_ratio < 1.0))
     throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", f.damping_ratio));
   stability::MarginCurveOptions options;
-  options.natural_frequencies_hz = ParseList(f.fn, "--fn");
+  options.natural_frequencies_hz = ParseList(f.fn, "--fn", kMaxMarginPoints);
+  options.progress = !f.quiet && f.json != "-";
   for (double fn : options.natural_frequencies_hz)
     if (!(fn > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: natural frequencies must be > 0", fn));
   options.damping_ratio = f.damping_ratio;
@@ -209,30 +214,10 @@ void RunMargin(const MarginFlags& f) {
     }
     if (f.sampled_data) {
       // The exact sampled-data nominal margin beside the Tustin one.
-      text += fmt::format("sampled-data nominal margin (z-domain: ZOH servo at {:g} Hz, exact C(z), {} substructure)\n",
-                          sampled.sample_rate_hz, sampled.scheme == model::IntegrationScheme::kCentralDifference
-                                                ? "central-difference" : "Newmark average-acceleration");
-      text += fmt::format("{:>9}  {:>8}  {:>12}  {:>10}  {:>14}\n", "fn [Hz]", "tustin", "sampled_data", "diff [%]", "crossing [Hz]");
-      for (std::size_t i = 0; i < summary.points.size(); ++i) {
-        const auto& point = summary.points[i];
-        const model::Structure structure{point.fn_hz, f.damping_ratio};
-        const auto m = stability::ComputeSampledDataMargin(
-            structure, term, servo,
-            compensated ? std::optional<lti::TransferFunction>(compensator.discrete()) : std::nullopt, sampled);
-        const double diff = stability::RelativeDisagreement(m.ratio, point.nominal.ratio);
-        const bool flag = diff > stability::kSampledDataDisagreementFlag;
-        curve["points"][i]["sampled_data"] = {
-            {"ratio", m.ratio},
-            {"crossing_frequency_hz", std::isfinite(m.crossing_frequency_hz) ? nlohmann::json(m.crossing_frequency_hz) : nlohmann::json(nullptr)},
-            {"status", stability::to_string(m.status)},
-            {"scheme", m.scheme},
-            {"sample_rate_hz", m.sample_rate_hz},
-            {"relative_difference_from_tustin", diff},
-            {"disagrees_over_5_percent", flag}};
-        text += fmt::format("{:>9.3f}  {:>8.4f}  {:>12.4f}  {:>10.2f}  {:>14}{}\n", point.fn_hz, point.nominal.ratio, m.ratio, 100.0 * diff,
-                            std::isfinite(m.crossing_frequency_hz) ? fmt::format("{:.3f}", m.crossing_frequency_hz) : "-",
-                            flag ? "  > 5 %" : "");
-      }
+      const auto comparison = stability::CompareWithSampledData(
+          summary, servo, compensated ? std::optional<lti::TransferFunction>(compensator.discrete()) : std::nullopt, sampled);
+      for (std::size_t i = 0; i < comparison.rows.size(); ++i) curve["points"][i]["sampled_data"] = SampledDataToJson(comparison.rows[i]);
+      text += comparison.FullReport();
     }
     out["curves"].push_back(curve);
   }
@@ -259,6 +244,7 @@ Command MarginCommand() {
             app.add_flag("--sampled-data", f->sampled_data, "add the exact sampled-data (z-domain) nominal margin");
             app.add_option("--integrator", f->integrator, "substructure integrator of --sampled-data: central_difference | newmark_average");
             app.add_flag("--no-parametric", f->no_parametric, "skip the exact parametric margin");
+            app.add_flag("--quiet", f->quiet, "no progress bar on stderr (shown for 50 or more natural frequencies)");
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
             return [f, &app] {
               for (const CLI::Option* o : app.get_options())

@@ -6,12 +6,14 @@
 #include <ostream>
 #include <complex>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <optional>
 
 #include "compensation/compensator_settings.hpp"
 #include "lti/transfer_function.hpp"
+#include "uncertainty/weight.hpp"
 #include "report/figure.hpp"
 #include "report/reproduction.hpp"
 #include "report/study.hpp"
@@ -69,15 +71,42 @@ std::string CompensatorDesign(const ServoSpec& servo, const Study& study);
 std::string CompensatorEquations(const AnalysisSpec& a, const Context& ctx);
 /// "none", "LAE", "IC", "PLC".
 std::string CompensatorLabel(const std::string& name);
-/// The weight's name for legends: "Eq. 15 W", "vertex envelope", "fitted W (order N)".
-std::string WeightLabel(const std::string& spec);
-/// The indices of the frequencies of `grid` nearest to the wanted ones (without duplicates).
-std::vector<std::size_t> NearestIndices(const std::vector<double>& grid, const std::vector<double>& wanted);
+/// The weight's name for legends: "Eq. 15 W" (Eq. 14's rule for Eq. 12's actuator; "Eq. 14 W" for
+/// any other or when `servo` is null), "vertex envelope", "fitted W, order N".
+std::string WeightLabel(const std::string& spec, const ServoSpec* servo = nullptr);
+/// True for the paper's actuators (Eq. 12, Eq. 22): only their figures cite the paper's.
+bool IsPaperServo(const ServoSpec& servo);
+/// " (cf.\ Fig.~N of the paper)" for the paper's actuators, else empty.
+std::string PaperFigure(const ServoSpec& servo, int figure);
+/// The weight a study names: paper | paper-smallest-real-part (Eq. 14 read literally) |
+/// envelope | fitted:N (uncertainty::MakeWeight).
+uncertainty::Weight StudyWeight(const std::string& spec, const model::ParameterBox& box);
+/// The x range [Hz] of a plot over these natural frequencies: from 0 for a dense grid that starts
+/// near 0, else the points' span with a margin (so that a two-point plot is not squashed against 0).
+std::pair<double, double> FrequencyAxisRange(const std::vector<double>& fn_hz);
 /// Logarithmically spaced frequencies [Hz].
 std::vector<double> LogGrid(double lo_hz, double hi_hz, int points);
 
 /// The section heading with the user's title escaped, and the caption paragraph.
 std::string Heading(const AnalysisSpec& a);
+
+/// 2 pi.
+inline constexpr double kTwoPi = 6.283185307179586;
+/// Grey levels of the compensators' curves (distinguishable when printed in greyscale).
+inline constexpr const char* kCompensatorGreys[] = {"#000000", "#505050", "#8c8c8c", "#b0b0b0"};
+/// 20 log10 of a magnitude, two decimals, never "-0.00".
+std::string Db(double magnitude);
+/// A CSV column-safe name: letters and digits kept, everything else '_'.
+std::string ColumnSafe(const std::string& s);
+/// Axis label of a specimen term's ratio, plain text and LaTeX.
+std::string TermAxis(model::SpecimenTerm term);
+std::string TermAxisLatex(model::SpecimenTerm term);
+/// The indices of `grid` nearest to the wanted values (without duplicates).
+std::vector<std::size_t> NearestIndices(const std::vector<double>& grid, const std::vector<double>& wanted);
+/// LaTeX of Eq. 1 with this servo's coefficients.
+std::string ServoLatex(const model::ServoModel& m);
+/// An identifier in \texttt whose underscores are the typewriter font's own glyph.
+std::string TypewriterId(const std::string& id);
 
 /// Unwrapped phase [deg] along a frequency grid, starting from the principal value.
 std::vector<double> UnwrappedPhaseDeg(const std::vector<std::complex<double>>& h);

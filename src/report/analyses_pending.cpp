@@ -25,10 +25,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
   const model::ServoModel servo = sv.Model();
   const model::ParameterBox box(servo, sv.uncertainty);
   const std::string wspec = a.weights.empty() ? "envelope" : a.weights.front();
-  const uncertainty::Weight weight = uncertainty::MakeWeight(wspec == "paper-smallest-real-part" ? "paper" : wspec, box,
-                                                             wspec == "paper-smallest-real-part"
-                                                                 ? uncertainty::PaperWeightOptions{uncertainty::PaperWeightPoleRule::kSmallestRealPart, 0.85}
-                                                                 : uncertainty::PaperWeightOptions{});
+  const uncertainty::Weight weight = StudyWeight(wspec, box);
   stability::Table1Options o;
   if (!a.fn_hz.empty()) o.natural_frequencies_hz = a.fn_hz;
   o.damping_ratio = ctx.study->damping_ratio;
@@ -46,6 +43,11 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
   FigureSpec spec;
   spec.id = a.id;
   spec.x = {{"Natural frequency fn [Hz]", "Natural frequency $f_n$ [Hz]"}, false, 0.0, t.rows.back().fn_hz + 1.0};
+  {
+    std::vector<double> rows_fn;
+    for (const auto& r : t.rows) rows_fn.push_back(r.fn_hz);
+    std::tie(spec.x.min, spec.x.max) = FrequencyAxisRange(rows_fn);
+  }
   spec.y = {{"Unstable probability [%]", "Unstable probability [\\%]"}, false, -2.0, 60.0};
   spec.legend = "top right";
   std::vector<double> fn;
@@ -90,7 +92,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
       "{} servo models per cell, each coefficient uniform in $\\pm{:g}\\,\\%$ of servo model \\texttt{{{}}} (seed {}); "
       "$p_{{kn}}$ is the nominal margin, $p_{{ku}}$ the robust margin with the weight ``{}'', $\\Delta = p_{{kn}} - p_{{ku}}$. "
       "{} closed-loop checks in {:.2f}~s ({} threads). ",
-      t.samples_per_cell, 100 * t.relative_half_width, EscapeLatex(sv.name), t.seed, EscapeLatex(WeightLabel(wspec)), t.checks,
+      t.samples_per_cell, 100 * t.relative_half_width, EscapeLatex(sv.name), t.seed, EscapeLatex(WeightLabel(wspec, &sv)), t.checks,
       t.monte_carlo_time_s, t.threads);
   if (paper_setup && t.compared_cells > 0)
     section.latex += fmt::format("Against the paper's Table~1: mean absolute difference {:.2f} percentage points, largest {:.2f} "
@@ -125,7 +127,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
       c.samples = t.samples_per_cell;
       inputs->table1.push_back(c);
     }
-    inputs->table1_reading = fmt::format("{} samples per cell, p_ku with {}", t.samples_per_cell, WeightLabel(wspec));
+    inputs->table1_reading = fmt::format("{} samples per cell, p_ku with {}", t.samples_per_cell, WeightLabel(wspec, &sv));
   }
   section.note = t.BriefReport();
   return section;

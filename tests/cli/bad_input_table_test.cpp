@@ -177,6 +177,9 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"design --servo-preset experimental --compensator lae --fn 10 --tracking-band-hz 5000", "--tracking-band-hz"},
       {"design --servo-preset experimental --compensator lae --fn 0", "--fn"},
       {"design --servo-preset experimental --compensator ic --fn 10 --max-hf-gain 2.5", "--max-hf-gain"},
+      // margin
+      {"margin --servo-preset tang2018 --fn 0.1:20:20000", "limit of 10000"},
+      {"margin --servo-preset tang2018 --fnn 5", "did you mean --fn"},
       // weight
       {"weight --servo-preset tang2018 --order 5", "--order"},
       {"weight --servo-preset tang2018 --order 0", "--order"},
@@ -217,11 +220,13 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {sim + "--ground-motion " + d + "missing.at2", "missing.at2"},
       {"simulate --servo-preset experimental --term stiffness --fn 5 --ratio 1.2 --ground-motion " + gm, "--ratio"},
       {"simulate --servo-preset experimental --term stiffness --fn 0 --ratio 0.1 --ground-motion " + gm, "fn"},
+      {"simulate --servo-preset experimental --term stiffness --fn 5 --ratio 1 --ground-motion " + gm, "--ratio"},
       {sim + "--ground-motion " + gm + " --sample-rate 10", "sample rate"},
       {sim + "--ground-motion " + gm + " --pga -1", "pga"},
       {sim + "--ground-motion " + gm + " --effect warp:x=1", "--effect"},
       {sim + "--ground-motion " + gm + " --effect transport_delay:delay_s=-1", "delay_s"},
       {sim + "--ground-motion " + gm + " --scheme euler", "--scheme"},
+      {"simulate --servo-preset experimental --fn 1500 --ratio 0.1 --ground-motion " + gm, "twice the natural frequency"},
       // identify
       {"identify --data " + d + "nan.csv", "nan.csv"},
       {"identify --data " + d + "inf.csv", "inf.csv"},
@@ -261,6 +266,7 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
     CHECK(r.status == 2);
     CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
     CHECK_THAT(r.err, Catch::Contains(c.needle));
+    CHECK(r.err.find("Options::") == std::string::npos);  // no internal type names
     CHECK_FALSE(fs::exists(out));
     CHECK_FALSE(fs::exists(csv));
     CHECK_FALSE(fs::exists(dir / "study_out"));

@@ -4,9 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <algorithm>
 #include <map>
-#include <vector>
 #include <sstream>
 
 #include <catch2/catch.hpp>
@@ -14,6 +12,7 @@
 #include <unistd.h>
 
 #include "model/rths_loop.hpp"
+#include "report/analyses_detail.hpp"
 #include "report/paper_reference.hpp"
 #include "stability/margins.hpp"
 #include "uncertainty/weight.hpp"
@@ -97,6 +96,7 @@ const PaperRun& RunPaperOnce() {
   return run;
 }
 
+
 /// Runs an inline study into a fresh folder test_output/<name>-<pid> with latexmk left out.
 StudySummary RunInlineWithoutLatex(const std::string& toml, const std::string& name, fs::path* out) {
   *out = fs::path(RTHS_BINARY_DIR) / "test_output" / (name + "-" + std::to_string(::getpid()));
@@ -111,6 +111,24 @@ std::string ReadText(const fs::path& p) {
   std::ifstream in(p);
   return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
+
+
+// A fresh output folder for one test's study, removed when the test ends.
+struct ScratchOutput {
+  fs::path path;
+  explicit ScratchOutput(const std::string& name)
+      : path(fs::path(RTHS_BINARY_DIR) / "test_output" / (name + "-" + std::to_string(::getpid()))) {
+    fs::remove_all(path);
+  }
+  ~ScratchOutput() { fs::remove_all(path); }
+  // Runs an inline study into the folder (LaTeX not compiled unless the study asks).
+  StudySummary Run(const std::string& toml, std::ostream* progress = nullptr, const std::string& directory = ".") const {
+    StudyRunOptions o;
+    o.output_dir = path.string();
+    o.progress = progress;
+    return RunStudy(ParseStudy(toml, "inline.toml", directory), o);
+  }
+};
 
 }  // namespace
 
@@ -163,8 +181,6 @@ TEST_CASE("Each figure of the paper study exists with its CSV's expected columns
       {"fig08_stiffness", "fn_hz,nominal_none,robust_paper_none,parametric_none,robust_envelope_none"},
       {"fig17_mass", "fn_hz,nominal_none,robust_paper_none,parametric_none,robust_envelope_none"},
       {"fig19_damping", "fn_hz,nominal_none,robust_paper_none,parametric_none,robust_envelope_none"},
-      {"min_conservatism_eq12", "fn_hz,stiffness_parametric_ratio,stiffness_conservatism_minimum,stiffness_conservatism_paper"},
-      {"min_conservatism_eq22", "fn_hz,stiffness_parametric_ratio,stiffness_conservatism_minimum,stiffness_conservatism_paper"},
   };
   for (const auto& [id, header] : header_starts) {
     INFO(id);
@@ -183,8 +199,9 @@ TEST_CASE("Each figure of the paper study exists with its CSV's expected columns
 }
 
 TEST_CASE("Without latexmk the study still writes the .tex, figures and data and says how to compile") {
-  fs::path out;
-  const StudySummary s = RunInlineWithoutLatex(R"(
+  const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("no_latex-" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  const Study study = ParseStudy(R"(
 [study]
 title = "No TeX here & 100 % escaped"
 [[servo]]
@@ -196,14 +213,123 @@ id = "k"
 fn_hz = [1, 5, 10]
 parametric = false
 )",
-                                               "no_latex", &out);
+                                 "inline.toml");
+  StudyRunOptions o;
+  o.output_dir = out.string();
+  o.latexmk = "/nonexistent/latexmk";
+  const StudySummary s = RunStudy(study, o);
   CHECK(s.compile_status == CompileStatus::kNoLatex);
   CHECK_THAT(s.message, Catch::Contains("latexmk -pdf report.tex"));
   CHECK(fs::exists(out / "report.tex"));
   CHECK(fs::exists(out / "figures" / "k.csv"));
   CHECK(fs::exists(out / "summary.json"));
-  const std::string t = ReadText(out / "report.tex");
+  std::ifstream tex(out / "report.tex");
+  const std::string t((std::istreambuf_iterator<char>(tex)), std::istreambuf_iterator<char>());
   CHECK(t.find("No TeX here \\& 100 \\% escaped") != std::string::npos);
+}
+
+TEST_CASE("A virtual_rths analysis runs every natural frequency it names") {
+  const ScratchOutput out("every_fn");
+  const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
+  const StudySummary s = out.Run(R"(
+[study]
+title = "two natural frequencies"
+compile = false
+[[servo]]
+name = "eq22"
+preset = "experimental"
+[[analysis]]
+kind = "virtual_rths"
+id = "vr"
+servo = "eq22"
+fn_hz = [5, 15]
+ratios = [0.05]
+compensators = ["none", "lae"]
+ground_motion = ")" + gm + R"("
+duration_s = 2
+)",
+                                  nullptr, "/");
+  REQUIRE(s.analyses.size() == 1);
+  CHECK(s.analyses[0].note == "4 runs");  // 2 natural frequencies x 2 compensators x 1 ratio
+  std::ifstream csv(out.path / "figures" / "vr.csv");
+  std::string header;
+  std::getline(csv, header);
+  for (const char* column : {"achieved_mm_none_fn5_p005", "achieved_mm_none_fn15_p005", "achieved_mm_lae_fn15_p005"})
+    CHECK_THAT(header, Catch::Contains(column));
+}
+
+TEST_CASE("A user's own actuator gets no paper labels in the report") {
+  const ScratchOutput out("user_labels");
+  out.Run(R"(
+[study]
+title = "lab"
+compile = false
+[[servo]]
+name = "lab"
+coefficients = [800, 3.5e5, 7.0e7, 6.0e9]    # not one of the paper's actuators
+[[analysis]]
+kind = "servo_response"
+id = "resp"
+servo = "lab"
+[[analysis]]
+kind = "perturbations"
+id = "pert"
+servo = "lab"
+points = 60
+weights = ["paper", "envelope"]
+[[analysis]]
+kind = "margin_curve"
+id = "k"
+servo = "lab"
+fn_hz = [1, 5]
+parametric = false
+)");
+  std::ifstream tex(out.path / "report.tex");
+  const std::string t((std::istreambuf_iterator<char>(tex)), std::istreambuf_iterator<char>());
+  CHECK(t.find("Eq. 15 W") == std::string::npos);
+  CHECK(t.find("of the paper)") == std::string::npos);
+  CHECK(t.find("Eq. 14 W") != std::string::npos);
+  CHECK(t.find("Interior check") != std::string::npos);
+}
+
+TEST_CASE("A plot over two natural frequencies spans them, not 0 to the last") {
+  using rths::report::detail::FrequencyAxisRange;
+  const auto two = FrequencyAxisRange({5.0, 15.0});
+  CHECK(two.first == 4.5);   // 5 % of the 10 Hz span either side
+  CHECK(two.second == 15.5);
+  const auto one = FrequencyAxisRange({5.0});
+  CHECK(one.first == 4.0);
+  CHECK(one.second == 6.0);
+  std::vector<double> dense;
+  for (int i = 1; i <= 20; ++i) dense.push_back(i);
+  CHECK(FrequencyAxisRange(dense).first == 0.0);  // a dense grid from near 0 keeps the origin
+}
+
+TEST_CASE("A study reports each analysis in order of completion with an estimate of the time left") {
+  const ScratchOutput out("progress");
+  std::ostringstream progress;
+  out.Run(R"(
+[study]
+title = "progress"
+compile = false
+[[servo]]
+name = "eq12"
+preset = "tang2018"
+[[analysis]]
+kind = "reproduction"
+id = "rep"
+[[analysis]]
+kind = "margin_curve"
+id = "k"
+fn_hz = [1, 5]
+parametric = false
+)",
+          &progress);
+  const std::string p = progress.str();
+  // The reproduction runs last but is listed first: the counter follows completion.
+  CHECK(p.find("[1/2] k (margin_curve)") != std::string::npos);
+  CHECK(p.find("s left") != std::string::npos);
+  CHECK(p.find("[2/2] rep (reproduction)") != std::string::npos);
 }
 
 TEST_CASE("The min_conservatism analysis draws every weight's conservatism for the three terms from one fit") {
@@ -269,41 +395,6 @@ fn_hz = [1, 4, 9, 16]
   const std::string t = ReadText(out / "report.tex");
   CHECK(t.find("floor of the disk model") != std::string::npos);
   CHECK(t.find("fitted once for this servo") != std::string::npos);
-}
-
-TEST_CASE("A virtual_rths analysis runs every natural frequency it names") {
-  const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("every_fn-" + std::to_string(::getpid()));
-  fs::remove_all(out);
-  const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
-  const Study study = ParseStudy(R"(
-[study]
-title = "two natural frequencies"
-compile = false
-[[servo]]
-name = "eq22"
-preset = "experimental"
-[[analysis]]
-kind = "virtual_rths"
-id = "vr"
-servo = "eq22"
-fn_hz = [5, 15]
-ratios = [0.05]
-compensators = ["none", "lae"]
-ground_motion = ")" + gm + R"("
-duration_s = 2
-)",
-                                 "inline.toml", "/");
-  StudyRunOptions o;
-  o.output_dir = out.string();
-  const StudySummary s = RunStudy(study, o);
-  REQUIRE(s.analyses.size() == 1);
-  CHECK(s.analyses[0].note == "4 runs");  // 2 natural frequencies x 2 compensators x 1 ratio
-  std::ifstream csv(out / "figures" / "vr.csv");
-  std::string header;
-  std::getline(csv, header);
-  for (const char* column : {"achieved_mm_none_fn5_p005", "achieved_mm_none_fn15_p005", "achieved_mm_lae_fn15_p005"})
-    CHECK_THAT(header, Catch::Contains(column));
-  fs::remove_all(out);
 }
 
 TEST_CASE("A compensator_design study writes its table and a margin figure whose optimum is a real margin") {
