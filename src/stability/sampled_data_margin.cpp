@@ -11,6 +11,7 @@
 
 #include "lti/check.hpp"
 #include "lti/stability_tests.hpp"
+#include "stability/sampled_data_detail.hpp"
 
 namespace rths::stability {
 
@@ -18,6 +19,10 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+}  // namespace
+
+namespace detail {
 
 // (1 - w)^n p((1 + w)/(1 - w)): the unit circle of z onto the imaginary axis of w.
 lti::Polynomial BilinearToW(const lti::Polynomial& p, int n) {
@@ -31,19 +36,6 @@ lti::Polynomial BilinearToW(const lti::Polynomial& p, int n) {
   }
   return out;
 }
-
-// A z-polynomial's image in w with its nominal degree n: (1 - w)^n P((1 + w)/(1 - w)).
-struct WImage {
-  lti::Polynomial p;
-  int n = 0;
-  WImage operator*(const WImage& o) const { return {p * o.p, n + o.n}; }
-  // The image for a larger nominal degree: times (1 - w)^(m - n).
-  lti::Polynomial Padded(int m) const {
-    lti::Polynomial out = p;
-    for (int i = n; i < m; ++i) out = out * lti::Polynomial{1.0, -1.0};
-    return out;
-  }
-};
 
 WImage Image(const lti::Polynomial& p) { return {BilinearToW(p, std::max(0, p.degree())), std::max(0, p.degree())}; }
 
@@ -82,7 +74,12 @@ void SubstructureImages(const model::SubstructureCoefficients& c, model::Integra
   }
 }
 
-}  // namespace
+}  // namespace detail
+
+using detail::WImage;
+using detail::Image;
+using detail::DiscretePolesImage;
+using detail::SubstructureImages;
 
 lti::TransferFunction ZeroOrderHoldDiscretization(const model::ServoModel& servo, double T) {
   if (!std::isfinite(T) || !(T > 0.0))
