@@ -2,10 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
+#include <limits>
+#include <vector>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
+#include "lti/stability_tests.hpp"
 #include "model/interface_receptance.hpp"
 #include "stability/delayed_zero_order_hold.hpp"
 #include "stability/sampled_data_detail.hpp"
@@ -17,7 +21,17 @@ namespace {
 using detail::Image;
 using detail::WImage;
 
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
 const lti::Polynomial kZ{0.0, 1.0};
+
+double FrequencyScaleOf(const lti::Polynomial& p) {
+  const int n = p.degree();
+  if (n <= 0 || p[0] == 0.0) return 1.0;
+  const double k = std::pow(std::abs(p[0] / p.leading()), 1.0 / n);
+  return std::isfinite(k) && k > 0.0 ? k : 1.0;
+}
 
 lti::Polynomial Power(const lti::Polynomial& p, int n) {
   lti::Polynomial out{1.0};
@@ -32,18 +46,31 @@ WImage PowerImage(const WImage& p, int n) {
 }
 
 // The force per unit command (z domain and w images of its numerator and denominator).
+// The force path's denominator is z^shift den_core.
 struct ForcePath {
   lti::TransferFunction actuator_zoh;  // x_m per unit command
   lti::TransferFunction force;         // f per unit command and unit scale
   lti::TransferFunction specimen;      // f per unit x_m (reconstructed), or 1 (measured)
-  WImage num_w, den_w;
+  int shift = 0;
+  lti::Polynomial den_core;
+  WImage num_w, den_core_w;
 };
 
+// p / z^k for a p whose k lowest coefficients are exact zeros.
+lti::Polynomial DropLowPowers(const lti::Polynomial& p, int k) {
+  std::vector<double> a;
+  for (int i = k; i <= p.degree(); ++i) a.push_back(p[i]);
+  return lti::Polynomial::FromAscending(a);
+}
+
 // The ZOH of P(s)/den(s) e^{-s tau} with its w images: the denominator z^shift prod (z - e^{p T}).
-void ZohImages(const DelayedZeroOrderHold& zoh, const lti::Polynomial& numerator, lti::TransferFunction* tf, WImage* num_w, WImage* den_w) {
+void ZohImages(const DelayedZeroOrderHold& zoh, const lti::Polynomial& numerator, lti::TransferFunction* tf, int* shift,
+               lti::Polynomial* den_core, WImage* num_w, WImage* den_core_w) {
   *tf = zoh.Discretize(numerator);
+  *shift = zoh.DenominatorShift(numerator);
+  *den_core = DropLowPowers(tf->den(), *shift);
   *num_w = Image(tf->num());
-  *den_w = PowerImage(Image(kZ), zoh.DenominatorShift(numerator)) * detail::DiscretePolesImage(zoh.poles(), zoh.sample_time_s());
+  *den_core_w = detail::DiscretePolesImage(zoh.poles(), zoh.sample_time_s());
 }
 
 // `force_polynomial` is the specimen's Z(s) per unit scale; `reconstructed` its discrete filter
@@ -52,13 +79,14 @@ ForcePath MakeForcePath(const DelayedZeroOrderHold& zoh, const lti::Polynomial& 
                         const lti::TransferFunction& reconstructed, const WImage& reconstructed_num_w, const WImage& reconstructed_den_w) {
   ForcePath out;
   WImage gn, gd;
-  ZohImages(zoh, zoh.actuator().num(), &out.actuator_zoh, &gn, &gd);
+  ZohImages(zoh, zoh.actuator().num(), &out.actuator_zoh, &out.shift, &out.den_core, &gn, &gd);
   const double T = zoh.sample_time_s();
   if (convention == "reconstructed") {
     out.specimen = reconstructed;
     out.force = out.actuator_zoh * reconstructed;
+    out.den_core = out.den_core * reconstructed.den();
     out.num_w = gn * reconstructed_num_w;
-    out.den_w = gd * reconstructed_den_w;
+    out.den_core_w = gd * reconstructed_den_w;
     return out;
   }
   if (convention != "measured")
@@ -71,7 +99,7 @@ ForcePath MakeForcePath(const DelayedZeroOrderHold& zoh, const lti::Polynomial& 
         "the physical force holds impulses at the command steps and no load cell samples it; use \"reconstructed\"",
         relative_degree, force_polynomial.degree()));
   out.specimen = lti::TransferFunction(lti::Polynomial{1.0}, lti::Polynomial{1.0}, T);
-  ZohImages(zoh, p, &out.force, &out.num_w, &out.den_w);
+  ZohImages(zoh, p, &out.force, &out.shift, &out.den_core, &out.num_w, &out.den_core_w);
   return out;
 }
 
@@ -95,18 +123,29 @@ Eigen::MatrixXd Without(const Eigen::MatrixXd& m, int i) {
   return out;
 }
 
-// chi = z^d q dens + scale (z zn) nums, with q = q0 - scale qp (SDOF) or fixed (MDOF, qp = 0).
-void Assemble(int d, const lti::Polynomial& zn, const lti::Polynomial& q0, const lti::Polynomial& qp, const lti::Polynomial& dens,
-              const lti::Polynomial& nums, const WImage& zn_w, const WImage& q0_w, const WImage& qp_w, const WImage& dens_w,
-              const WImage& nums_w, SampledDataLoop* loop) {
-  const lti::Polynomial zd = Power(kZ, d);
-  loop->a = zd * q0 * dens;
-  loop->b = kZ * zn * nums - zd * qp * dens;
-  const WImage zd_w = PowerImage(Image(kZ), d);
-  const WImage a_term = zd_w * q0_w * dens_w, b_loss = zd_w * qp_w * dens_w, b_loop = Image(kZ) * zn_w * nums_w;
-  const int n = std::max({a_term.n, b_loss.n, b_loop.n});
-  loop->a_w = a_term.Padded(n);
-  loop->b_w = b_loop.Padded(n) - b_loss.Padded(n);
+// chi = z^K [q dens_core + scale (z zn nums) z^-K], q = q0 - scale qp (SDOF) or fixed (MDOF, qp = 0).
+void Assemble(int shift, const lti::Polynomial& zn, const lti::Polynomial& q0, const lti::Polynomial& qp, const lti::Polynomial& dens_core,
+              const lti::Polynomial& nums, const WImage& zn_w, const WImage& q0_w, const WImage& qp_w, const WImage& dens_core_w,
+              const WImage& nums_w, DelayedSampledDataLoop* out) {
+  SampledDataLoop& loop = out->full;
+  out->shift = shift;
+  out->a1 = q0 * dens_core;
+  out->b_free = -(qp * dens_core);
+  out->b_delayed = kZ * zn * nums;
+  const lti::Polynomial zk = Power(kZ, shift);
+  loop.a = zk * out->a1;
+  loop.b = out->b_delayed + zk * out->b_free;
+  const WImage a1 = q0_w * dens_core_w, bf{-(qp_w * dens_core_w).p, q0_w.n + dens_core_w.n}, bd = Image(kZ) * zn_w * nums_w;
+  out->a1_w = a1.p;
+  out->b_free_w = bf.p;
+  out->b_delayed_w = bd.p;
+  out->a1_degree = a1.n;
+  out->b_delayed_degree = bd.n;
+  const WImage zk_w = PowerImage(Image(kZ), shift);
+  const WImage a_term = zk_w * a1, b_loss = zk_w * bf;
+  const int n = std::max({a_term.n, b_loss.n, bd.n});
+  loop.a_w = a_term.Padded(n);
+  loop.b_w = bd.Padded(n) + b_loss.Padded(n);
 }
 
 }  // namespace
@@ -131,13 +170,14 @@ std::string DescribeConventions(const model::SampledDataConventions& c) {
   return delay + "; " + force;
 }
 
-SampledDataLoop BuildSdofSampledDataLoop(const lti::TransferFunction& actuator, double delay_s, const model::Structure& structure,
-                                         model::SpecimenTerm term, const std::optional<lti::TransferFunction>& compensator,
-                                         const LoopSampledDataOptions& options) {
+DelayedSampledDataLoop BuildSdofSampledDataLoop(const lti::TransferFunction& actuator, double delay_s, const model::Structure& structure,
+                                                model::SpecimenTerm term, const std::optional<lti::TransferFunction>& compensator,
+                                                const LoopSampledDataOptions& options) {
   options.Validate();
   structure.Validate();
   const double T = 1.0 / options.sample_rate_hz;
-  SampledDataLoop loop;
+  DelayedSampledDataLoop out;
+  SampledDataLoop& loop = out.full;
   loop.sample_time_s = T;
   loop.scheme = model::to_string(options.scheme);
   loop.compensator = CompensatorOrUnit(compensator, T);
@@ -155,20 +195,21 @@ SampledDataLoop BuildSdofSampledDataLoop(const lti::TransferFunction& actuator, 
   detail::SubstructureImages(model::NumericalSubstructureCoefficients(structure, term, 1.0), options.scheme, T, &zw, &q1w);
   const WImage qpw{q0w.p - q1w.p, q0w.n};
   const lti::TransferFunction& c = loop.compensator;
-  Assemble(options.conventions.computation_delay_steps, zn, q0, qp, c.den() * path.force.den(), c.num() * path.force.num(), zw, q0w, qpw,
-           Image(c.den()) * path.den_w, Image(c.num()) * path.num_w, &loop);
-  return loop;
+  Assemble(options.conventions.computation_delay_steps + path.shift, zn, q0, qp, c.den() * path.den_core, c.num() * path.force.num(), zw, q0w,
+           qpw, Image(c.den()) * path.den_core_w, Image(c.num()) * path.num_w, &out);
+  return out;
 }
 
-SampledDataLoop BuildMdofSampledDataLoop(const lti::TransferFunction& actuator, double delay_s, const model::MdofStructure& structure,
-                                         const lti::Polynomial& impedance, const std::optional<lti::TransferFunction>& compensator,
-                                         const LoopSampledDataOptions& options) {
+DelayedSampledDataLoop BuildMdofSampledDataLoop(const lti::TransferFunction& actuator, double delay_s, const model::MdofStructure& structure,
+                                                const lti::Polynomial& impedance, const std::optional<lti::TransferFunction>& compensator,
+                                                const LoopSampledDataOptions& options) {
   options.Validate();
   if (options.scheme != model::IntegrationScheme::kCentralDifference)
     throw std::invalid_argument("sampled-data margin of an MDOF loop: the integrator must be central_difference (got " +
                                 model::to_string(options.scheme) + ")");
   const double T = 1.0 / options.sample_rate_hz;
-  SampledDataLoop loop;
+  DelayedSampledDataLoop out;
+  SampledDataLoop& loop = out.full;
   loop.sample_time_s = T;
   loop.scheme = model::to_string(options.scheme);
   loop.compensator = CompensatorOrUnit(compensator, T);
@@ -203,19 +244,125 @@ SampledDataLoop BuildMdofSampledDataLoop(const lti::TransferFunction& actuator, 
   loop.servo_zoh = path.actuator_zoh;
   loop.specimen_force = path.specimen;
   const lti::TransferFunction& cz = loop.compensator;
-  Assemble(options.conventions.computation_delay_steps, zn, q, lti::Polynomial{}, cz.den() * path.force.den(), cz.num() * path.force.num(),
-           zn_w, q_w, WImage{lti::Polynomial{}, q_w.n}, Image(cz.den()) * path.den_w, Image(cz.num()) * path.num_w, &loop);
-  return loop;
+  Assemble(options.conventions.computation_delay_steps + path.shift, zn, q, lti::Polynomial{}, cz.den() * path.den_core,
+           cz.num() * path.force.num(), zn_w, q_w, WImage{lti::Polynomial{}, q_w.n}, Image(cz.den()) * path.den_core_w, Image(cz.num()) * path.num_w,
+           &out);
+  return out;
 }
 
-SampledDataMargin ComputeSampledDataScaleMargin(const SampledDataLoop& loop, double scale_max) {
+void SampledDataScaleOptions::Validate() const {
   if (!std::isfinite(scale_max) || !(scale_max > 0.0))
-    throw std::invalid_argument(fmt::format("sampled-data scale margin: scale_max = {:g} must be finite and > 0", scale_max));
-  SampledDataLoop scaled = loop;
-  scaled.b = loop.b * scale_max;
-  scaled.b_w = loop.b_w * scale_max;
-  SampledDataMargin m = ComputeSampledDataMargin(scaled);
-  m.ratio *= scale_max;
+    throw std::invalid_argument(fmt::format("SampledDataScaleOptions::scale_max = {:g} must be finite and > 0", scale_max));
+  if (exact_shift_max < 0)
+    throw std::invalid_argument(fmt::format("SampledDataScaleOptions::exact_shift_max = {} must be >= 0", exact_shift_max));
+  if (!(max_phase_step_rad > 0.0 && max_phase_step_rad <= 1.0))
+    throw std::invalid_argument(fmt::format("SampledDataScaleOptions::max_phase_step_rad = {:g} must be in (0, 1]", max_phase_step_rad));
+}
+
+SampledDataMargin ComputeSampledDataScaleMargin(const DelayedSampledDataLoop& loop, const SampledDataScaleOptions& options) {
+  options.Validate();
+  const double smax = options.scale_max;
+  const double T = loop.full.sample_time_s;
+  if (loop.shift <= options.exact_shift_max) {
+    SampledDataLoop scaled = loop.full;
+    scaled.b = loop.full.b * smax;
+    scaled.b_w = loop.full.b_w * smax;
+    SampledDataMargin m = ComputeSampledDataMargin(scaled);
+    m.ratio *= smax;
+    return m;
+  }
+  SampledDataMargin m;
+  m.sample_rate_hz = 1.0 / T;
+  m.scheme = loop.full.scheme;
+  const double fs = FrequencyScaleOf(loop.a1_w);
+  if (!lti::IsHurwitz(loop.a1_w.ScaledVariable(fs))) {
+    m.status = MarginStatus::kUnstableAtZero;
+    m.crossing_frequency_hz = kNaN;
+    return m;
+  }
+  const int K = loop.shift, q = loop.a1_degree - loop.b_delayed_degree;
+  // -A_1 / (B_f + B_d z^-K) on z = e^{j theta}, from the w images at w = j tan(theta/2), all
+  // multiplied by (1 - w)^{n_a}: (1 - j v)^q = (1 + v^2)^{q/2} e^{-j q theta/2}.
+  auto ratio = [&](double theta) {
+    const double v = std::tan(0.5 * theta);
+    const std::complex<double> w(0.0, v);
+    const std::complex<double> rot = std::polar(std::pow(1.0 + v * v, 0.5 * q), -0.5 * q * theta - K * theta);
+    return -loop.a1_w(w) / (loop.b_free_w(w) + loop.b_delayed_w(w) * rot);
+  };
+  // Features: the w roots of the three images, as angles.
+  std::vector<double> features;
+  for (const lti::Polynomial* p : {&loop.a1_w, &loop.b_free_w, &loop.b_delayed_w})
+    if (p->degree() > 0)
+      for (const auto& r : p->Roots()) {
+        const double v = std::abs(r.imag()) > 0.0 ? std::abs(r.imag()) : std::abs(r);
+        if (v > 0.0 && std::isfinite(v)) features.push_back(2.0 * std::atan(v));
+      }
+  double lo = kPi;
+  for (double f : features) lo = std::min(lo, f);
+  const double theta_lo = std::max(1e-4 * lo, 1e-14), theta_hi = kPi * (1.0 - 1e-9);
+  std::vector<double> grid;
+  const int n_log = 200 * static_cast<int>(std::ceil(std::log10(theta_hi / theta_lo)));
+  for (int i = 0; i <= n_log; ++i) grid.push_back(theta_lo * std::pow(theta_hi / theta_lo, static_cast<double>(i) / n_log));
+  const double step = options.max_phase_step_rad / std::max(1, K);
+  for (double t = step; t < theta_hi; t += step) grid.push_back(t);
+  for (double f : features)
+    for (int k = -12; k <= 12; ++k) {
+      const double t = f * (1.0 + 0.02 * k);
+      if (t > theta_lo && t < theta_hi) grid.push_back(t);
+    }
+  std::sort(grid.begin(), grid.end());
+  grid.erase(std::unique(grid.begin(), grid.end()), grid.end());
+  std::vector<double> t_pts{grid.front()};
+  std::vector<std::complex<double>> r_pts{ratio(grid.front())};
+  for (std::size_t i = 1; i < grid.size(); ++i) {
+    std::vector<std::pair<double, std::complex<double>>> stack{{grid[i], ratio(grid[i])}};
+    while (!stack.empty()) {
+      const auto [t1, r1] = stack.back();
+      const double t0 = t_pts.back();
+      if (std::abs(std::arg(r1 / r_pts.back())) > options.max_phase_step_rad && (t1 - t0) > 1e-12 * t1 && stack.size() < 60) {
+        const double mid = 0.5 * (t0 + t1);
+        stack.emplace_back(mid, ratio(mid));
+        continue;
+      }
+      t_pts.push_back(t1);
+      r_pts.push_back(r1);
+      stack.pop_back();
+    }
+  }
+  double best = kInf, best_theta = kNaN;
+  auto consider = [&](double lambda, double theta) {
+    if (lambda > 0.0 && lambda <= smax && lambda < best) {
+      best = lambda;
+      best_theta = theta;
+    }
+  };
+  {  // z = 1 (w = 0) and z = -1
+    const double b1 = loop.b_free_w[0] + loop.b_delayed_w[0];
+    if (b1 != 0.0) consider(-loop.a1_w[0] / b1, 0.0);
+    const double bm = loop.b_free(-1.0) + loop.b_delayed(-1.0) * (K % 2 == 0 ? 1.0 : -1.0);
+    if (bm != 0.0) consider(-loop.a1(-1.0) / bm, kPi);
+  }
+  for (std::size_t i = 0; i + 1 < t_pts.size(); ++i) {
+    const double i0 = r_pts[i].imag(), i1 = r_pts[i + 1].imag();
+    if ((i0 < 0.0) == (i1 < 0.0)) continue;
+    if (r_pts[i].real() <= 0.0 && r_pts[i + 1].real() <= 0.0) continue;
+    double a = t_pts[i], b = t_pts[i + 1];
+    const bool neg0 = i0 < 0.0;
+    for (int it = 0; it < 80; ++it) {
+      const double mid = 0.5 * (a + b);
+      ((ratio(mid).imag() < 0.0) == neg0 ? a : b) = mid;
+    }
+    const std::complex<double> r = ratio(0.5 * (a + b));
+    if (std::abs(r.imag()) <= 1e-6 * std::abs(r)) consider(r.real(), 0.5 * (a + b));
+  }
+  if (std::isfinite(best)) {
+    m.ratio = best;
+    m.limited = true;
+    m.crossing_frequency_hz = best_theta / (2.0 * kPi * T);
+  } else {
+    m.ratio = smax;
+    m.crossing_frequency_hz = kNaN;
+  }
   return m;
 }
 

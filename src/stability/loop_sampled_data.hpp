@@ -36,6 +36,31 @@ struct LoopSampledDataOptions {
   void Validate() const;
 };
 
+/// The sampled-data loop of any loop, with the whole-sample power of z of its loop term factored
+/// out: @f$ \chi(z; \lambda) = z^K [A_1(z) + \lambda (B_f(z) + B_d(z) z^{-K})] @f$, K = d + the
+/// actuator's whole-sample delay (and its hold step). `full` holds the expanded polynomials (the
+/// Eq. 1 engine's form); the factored images in w serve long delays, whose (1 + w)^K factor
+/// defeats a Routh array.
+struct DelayedSampledDataLoop {
+  SampledDataLoop full;
+  int shift = 0;  ///< K
+  /// The w images (1 - w)^n P((1 + w)/(1 - w)) of A_1, B_f (nominal degree n_a) and B_d (n_d).
+  lti::Polynomial a1_w, b_free_w, b_delayed_w;
+  int a1_degree = 0, b_delayed_degree = 0;
+  /// A_1, B_f, B_d in z (for z = -1).
+  lti::Polynomial a1, b_free, b_delayed;
+};
+
+/// How the sampled-data scale margin is found.
+struct SampledDataScaleOptions {
+  double scale_max = 1.0;  // the largest scale of interest (1 for an SDOF ratio), > 0
+  /// Loops with K up to this use the exact crossing on the expanded w polynomial (as the Eq. 1
+  /// engine); longer ones the unit-circle sweep with root refinement on the factored form.
+  int exact_shift_max = 12;
+  double max_phase_step_rad = 0.1;  // largest change of arg(-A/B) between sweep points [rad]
+  void Validate() const;
+};
+
 /// One sentence naming both conventions, for reports and JSON.
 std::string DescribeConventions(const model::SampledDataConventions& conventions);
 
@@ -43,7 +68,7 @@ std::string DescribeConventions(const model::SampledDataConventions& conventions
 /// M = G_{zoh,\tau} N_d (reconstructed) or the ZOH of G N e^{-s tau} (measured), N the specimen
 /// polynomial of model::SpecimenPolynomial. With d = 0, reconstructed and Eq. 1 without delay it
 /// is BuildSampledDataLoop's loop. `compensator` discrete at the same rate, or empty (none).
-SampledDataLoop BuildSdofSampledDataLoop(const lti::TransferFunction& actuator, double delay_s, const model::Structure& structure,
+DelayedSampledDataLoop BuildSdofSampledDataLoop(const lti::TransferFunction& actuator, double delay_s, const model::Structure& structure,
                                          model::SpecimenTerm term, const std::optional<lti::TransferFunction>& compensator,
                                          const LoopSampledDataOptions& options = {});
 
@@ -54,12 +79,18 @@ SampledDataLoop BuildSdofSampledDataLoop(const lti::TransferFunction& actuator, 
 /// M the force per unit command (reconstructed: G_{zoh,\tau} (k + c \nabla/T + m \nabla^2/T^2),
 /// \nabla = 1 - z^{-1}; measured: the ZOH of G Z_e e^{-s tau}). The w images come from
 /// det((1-w)^2 Q) = det((4M_n/T^2 - K_n) w^2 + (2C_n/T) w + K_n) directly.
-SampledDataLoop BuildMdofSampledDataLoop(const lti::TransferFunction& actuator, double delay_s, const model::MdofStructure& structure,
+DelayedSampledDataLoop BuildMdofSampledDataLoop(const lti::TransferFunction& actuator, double delay_s, const model::MdofStructure& structure,
                                          const lti::Polynomial& impedance, const std::optional<lti::TransferFunction>& compensator,
                                          const LoopSampledDataOptions& options = {});
 
-/// The largest scale in [0, scale_max] with chi(z; lambda) Schur-stable for every scale below it
-/// (ComputeSampledDataMargin on the loop with B scaled by scale_max): `ratio` holds the scale.
-SampledDataMargin ComputeSampledDataScaleMargin(const SampledDataLoop& loop, double scale_max);
+/// The largest scale in [0, scale_max] with chi(z; lambda) Schur-stable for every scale below it;
+/// `ratio` holds the scale. K <= exact_shift_max: ComputeSampledDataMargin on the expanded loop
+/// with B scaled by scale_max. Longer: A_1 Schur (Routh on its w image), then on z = e^{j theta},
+/// w = j tan(theta/2), a real lambda = -A_1/(B_f + B_d e^{-j K theta}) only where its argument
+/// vanishes; the sweep over theta in (0, pi) is uniform in theta (steps of max_phase_step_rad/K),
+/// logarithmic in tan(theta/2) down to the slowest discrete pole, halved where the argument moves
+/// more than max_phase_step_rad, and each sign change of the imaginary part is refined by
+/// bisection; z = 1 and z = -1 are checked directly. The smallest positive candidate is the margin.
+SampledDataMargin ComputeSampledDataScaleMargin(const DelayedSampledDataLoop& loop, const SampledDataScaleOptions& options = {});
 
 }  // namespace rths::stability
