@@ -75,4 +75,24 @@ ResolvedCompensator ResolveCompensator(const CompensatorFlags& f, const model::S
   }
 }
 
+void ApplyCompensatorFlags(const CompensatorFlags& cf, const std::set<std::string>& flags, model::CompensatorDescription* c) {
+  auto given = [&](const char* flag) { return flags.count(flag) > 0; };
+  if (given("--compensator")) c->kind = cf.kind;
+  if (given("--delay-steps") || given("--delay")) {
+    c->delay_steps.reset();
+    c->delay_s.reset();
+    c->delay_auto = false;
+  }
+  if (given("--delay-steps")) c->delay_steps = cf.delay_steps;
+  if (given("--delay")) {
+    if (cf.delay == "auto") c->delay_auto = true;
+    else c->delay_s = ParseNumber(cf.delay, "--delay");
+  }
+  if (given("--sample-rate")) c->sample_rate_hz = cf.sample_rate_hz;
+  if (given("--beta")) c->beta = cf.beta;
+  if (given("--gamma")) c->gamma = cf.gamma;
+  if (given("--w1")) c->w1 = cf.w1;
+  if (given("--w2")) c->w2 = cf.w2;
+}
+
 }  // namespace rths::cli

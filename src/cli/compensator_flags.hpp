@@ -5,11 +5,13 @@
 /// compensator through compensation::CompensatorOptionsFor.
 
 #include <limits>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "compensation/compensator.hpp"
 #include "compensation/compensator_settings.hpp"
+#include "model/loop_description.hpp"
 #include "model/servo_model.hpp"
 
 namespace CLI {
@@ -44,5 +46,9 @@ struct ResolvedCompensator {
   bool compensated() const { return compensator.kind() != compensation::CompensatorKind::kNone; }
 };
 ResolvedCompensator ResolveCompensator(const CompensatorFlags& flags, const model::ServoModel* servo);
+
+/// The flags named in `given` (a flag given on the command line) override the loop file's
+/// `[compensator]` settings; the others leave them as the file has them.
+void ApplyCompensatorFlags(const CompensatorFlags& flags, const std::set<std::string>& given, model::CompensatorDescription* loop);
 
 }  // namespace rths::cli

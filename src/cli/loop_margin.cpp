@@ -11,6 +11,8 @@
 #include "cli/margin_json.hpp"
 #include "compensation/loop_compensator.hpp"
 #include "stability/loop_analysis.hpp"
+#include "stability/loop_sampled_data.hpp"
+#include "stability/sampled_data_margin.hpp"
 
 namespace rths::cli {
 
@@ -56,6 +58,25 @@ nlohmann::json LoopJson(const model::LoopDescription& loop) {
                             {"specimen_force", loop.sampled_data.specimen_force}}}};
 }
 
+// Loop-file errors of the sampled-data analysis (a measured force the actuator cannot give) name the file.
+template <class F>
+auto NamingTheFile(const model::LoopDescription& loop, F&& f) {
+  try {
+    return f();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(loop.source + ": " + e.what());
+  }
+}
+
+nlohmann::json ConventionsJson(const model::LoopDescription& loop, const stability::SampledDataMargin& m) {
+  return {{"status", stability::to_string(m.status)},
+          {"scheme", m.scheme},
+          {"sample_rate_hz", m.sample_rate_hz},
+          {"computation_delay_steps", loop.sampled_data.computation_delay_steps},
+          {"specimen_force", loop.sampled_data.specimen_force},
+          {"conventions", stability::DescribeConventions(loop.sampled_data)}};
+}
+
 }  // namespace
 
 void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& request) {
@@ -78,6 +99,17 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     text += fmt::format("compensator {}: {} = {:.4g} ms{}\n", cname,
                         compensator.kind() == compensation::CompensatorKind::kCustom ? "custom C(z), delay not used" : "delay",
                         1e3 * compensator.options().DelayS(), estimate ? " (estimated from the actuator)" : "");
+  stability::LoopSampledDataOptions sampled;
+  sampled.sample_rate_hz = loop.compensator.sample_rate_hz;
+  sampled.scheme = loop.is_mdof() ? model::IntegrationScheme::kCentralDifference : request.scheme;
+  sampled.conventions = loop.sampled_data;
+  const std::optional<lti::TransferFunction> discrete =
+      compensated ? std::optional<lti::TransferFunction>(compensator.discrete()) : std::nullopt;
+  const std::string sampled_header =
+      request.sampled_data ? fmt::format("sampled-data margin (z-domain at {:g} Hz, exact ZOH of the actuator with its delay, exact C(z), {} "
+                                         "substructure): {}\n",
+                                         sampled.sample_rate_hz, model::to_string(sampled.scheme), stability::DescribeConventions(loop.sampled_data))
+                           : std::string();
   stability::LoopMarginOptions options;
   options.compute_parametric = request.parametric;
   options.damping_ratio = request.damping_ratio;
@@ -96,12 +128,39 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     text += s.FullReport();
     if (!s.specimen_scale.limited)
       text += fmt::format("  (no scale up to {:g} destabilises: specimen_scale_margin is null in the JSON)\n", options.mdof_scale_max);
+    if (request.sampled_data) {
+      stability::SampledDataScaleOptions so;
+      so.scale_max = options.mdof_scale_max;
+      const auto m = NamingTheFile(loop, [&] {
+        return stability::ComputeSampledDataScaleMargin(
+            stability::BuildMdofSampledDataLoop(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), discrete, sampled), so);
+      });
+      const bool stable = m.status != stability::MarginStatus::kUnstableAtZero && !(m.limited && m.ratio <= 1.0);
+      nlohmann::json j = ConventionsJson(loop, m);
+      j["specimen_scale_margin"] = m.limited ? nlohmann::json(m.ratio) : nlohmann::json(nullptr);
+      j["stable"] = stable;
+      j["crossing_frequency_hz"] = Number(m.crossing_frequency_hz);
+      j["specimen_scale_searched_to"] = options.mdof_scale_max;
+      out["sampled_data"] = j;
+      text += sampled_header;
+      text += fmt::format("  stable at lambda = 1: {}; specimen_scale_margin {}{}\n", stable ? "yes" : "NO",
+                          m.status == stability::MarginStatus::kUnstableAtZero ? "0 (unstable without the specimen)"
+                          : m.limited                                          ? fmt::format("{:.4f}", m.ratio)
+                                                                               : fmt::format("> {:g} (null in the JSON)", options.mdof_scale_max),
+                          m.limited ? fmt::format("  (roots cross the unit circle at {:.3f} Hz)", m.crossing_frequency_hz) : "");
+    }
   } else {
     options.natural_frequencies_hz = request.fn_hz;
     uncertainty::Weight weight = stability::MakeLoopWeight(request.weight, loop);
     out["curves"] = nlohmann::json::array();
+    const lti::TransferFunction actuator = loop.ActuatorAt();
     for (auto term : request.terms) {
       const auto c = stability::ComputeLoopMarginCurve(loop, term, weight, continuous, cname, options);
+      std::string sampled_text;
+      if (request.sampled_data) {
+        sampled_text = sampled_header;
+        sampled_text += fmt::format("{:>9}  {:>10}  {:>12}  {:>10}  {:>14}\n", "fn [Hz]", "continuous", "sampled_data", "diff [%]", "crossing [Hz]");
+      }
       nlohmann::json curve = {{"term", model::to_string(term)}, {"weight", c.weight},   {"compensator", c.compensator},
                               {"delay_s", c.delay_s},           {"solve_time_s", c.solve_time_s}};
       curve["points"] = nlohmann::json::array();
@@ -110,10 +169,27 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
         if (p.robust)
           q["robust"] = {{"ratio", p.robust->ratio}, {"weight", p.robust->weight}, {"critical_frequency_hz", Number(p.robust->critical_frequency_hz)}};
         q["parametric"] = p.parametric ? VertexJson(*p.parametric) : nlohmann::json(nullptr);
+        if (request.sampled_data) {
+          const model::Structure structure{p.fn_hz, request.damping_ratio};
+          const auto m = NamingTheFile(loop, [&] {
+            return stability::ComputeSampledDataScaleMargin(
+                stability::BuildSdofSampledDataLoop(actuator, loop.actuator.delay_s, structure, term, discrete, sampled));
+          });
+          const double diff = stability::RelativeDisagreement(m.ratio, p.nominal.scale);
+          nlohmann::json j = ConventionsJson(loop, m);
+          j["ratio"] = m.ratio;
+          j["crossing_frequency_hz"] = Number(m.crossing_frequency_hz);
+          j["limited"] = m.limited;
+          j["relative_difference_from_continuous"] = diff;
+          q["sampled_data"] = j;
+          sampled_text += fmt::format("{:>9.3f}  {:>10.4f}  {:>12.4f}  {:>10.2f}  {:>14}\n", p.fn_hz, p.nominal.scale, m.ratio, 100.0 * diff,
+                                      std::isfinite(m.crossing_frequency_hz) ? fmt::format("{:.3f}", m.crossing_frequency_hz) : "-");
+        }
         curve["points"].push_back(q);
       }
       out["curves"].push_back(curve);
       text += c.FullReport();
+      text += sampled_text;
     }
     text += "vertex_bound: the smallest margin over the corners of the uncertainty box, an upper bound of the margin over the box (not certified)\n";
   }

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "model/loop_description.hpp"
+#include "model/substructure_integrator.hpp"
 
 namespace rths::cli {
 
@@ -18,6 +19,9 @@ struct LoopMarginRequest {
   double damping_ratio = 0.02;             ///< SDOF, when the file gives none
   bool parametric = true;                  ///< the vertex bound over the box
   std::string json;                        ///< --json FILE
+  /// --sampled-data: the exact sampled-data margin with the loop file's `[sampled_data]` conventions.
+  bool sampled_data = false;
+  model::IntegrationScheme scheme = model::IntegrationScheme::kCentralDifference;  ///< --integrator (SDOF)
 };
 
 /// Computes and prints (or writes as JSON) the margins of the loop.

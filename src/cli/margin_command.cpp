@@ -47,26 +47,13 @@ void RunMarginOfLoop(const MarginFlags& f) {
   const CompensatorFlags& cf = f.compensator;
   if (given("--uncertainty")) loop.relative_uncertainty = f.uncertainty;
   if (given("--damping-ratio") || !loop.damping_ratio) loop.damping_ratio = f.damping_ratio;
-  auto& c = loop.compensator;
-  if (given("--compensator")) c.kind = cf.kind;
-  if (given("--delay-steps") || given("--delay")) {
-    c.delay_steps.reset();
-    c.delay_s.reset();
-    c.delay_auto = false;
-  }
-  if (given("--delay-steps")) c.delay_steps = cf.delay_steps;
-  if (given("--delay")) {
-    if (cf.delay == "auto") c.delay_auto = true;
-    else c.delay_s = ParseNumber(cf.delay, "--delay");
-  }
-  if (given("--sample-rate")) c.sample_rate_hz = cf.sample_rate_hz;
-  if (given("--beta")) c.beta = cf.beta;
-  if (given("--gamma")) c.gamma = cf.gamma;
-  if (given("--w1")) c.w1 = cf.w1;
-  if (given("--w2")) c.w2 = cf.w2;
+  ApplyCompensatorFlags(cf, f.given, &loop.compensator);
+  const auto& c = loop.compensator;
   const std::string term = given("--term") || !loop.term ? f.term : model::to_string(*loop.term);
   const auto servo = loop.FourPoleServo();
-  if (servo && !loop.is_mdof()) {
+  // The Eq. 1 engine's sampled-data margin has the default conventions only.
+  const bool default_conventions = loop.sampled_data.computation_delay_steps == 0 && loop.sampled_data.specimen_force == "reconstructed";
+  if (servo && !loop.is_mdof() && (default_conventions || !f.sampled_data)) {
     MarginFlags g = f;
     g.loop.clear();
     const auto& a = servo->coefficients();
@@ -88,9 +75,6 @@ void RunMarginOfLoop(const MarginFlags& f) {
     RunMargin(g);
     return;
   }
-  if (given("--sampled-data"))
-    throw UsageError("--sampled-data: the sampled-data margin of this loop (an actuator outside Eq. 1, a transport delay or an MDOF "
-                     "structure) is not available yet; the margins below are continuous-time");
   LoopMarginRequest request;
   if (term == "all") {
     request.terms = model::AllSpecimenTerms();
@@ -108,6 +92,12 @@ void RunMarginOfLoop(const MarginFlags& f) {
   request.damping_ratio = *loop.damping_ratio;
   request.parametric = !f.no_parametric;
   request.json = f.json;
+  request.sampled_data = f.sampled_data;
+  try {
+    request.scheme = model::ParseIntegrationScheme(f.integrator);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--integrator: ") + e.what());
+  }
   RunLoopMargin(loop, request);
 }
 
