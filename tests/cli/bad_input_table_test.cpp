@@ -76,6 +76,9 @@ void MakeFiles(const fs::path& dir) {
   Write(dir / "loop_zero_den.toml",
         "[actuator]\npreset = \"tang2018\"\n" + sdof + "[compensator]\nkind = \"custom\"\nnumerator = [1]\ndenominator = [0, 0]\n");
   Write(dir / "loop_ok.toml", "[actuator]\npreset = \"tang2018\"\ndelay_s = 0.001\n" + sdof);
+  // A relative-degree-1 actuator cannot give a mass specimen's measured force (impulses).
+  Write(dir / "loop_measured_rd1.toml", "[actuator]\nnumerator = [30, 1.2e4, 9e6]\ndenominator = [1, 450, 1.2e5, 9e6]\n" + sdof +
+                                            "[specimen]\nterm = \"mass\"\n[sampled_data]\nspecimen_force = \"measured\"\n");
   Write(dir / "binary.csv", Binary(4096, 2));
   std::string quiet = "time,command,measured\n";
   for (int i = 0; i < 8192; ++i) quiet += std::to_string(i / 1024.0) + ",0,0\n";
@@ -110,7 +113,16 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"margin --loop " + d + "binary.toml", "binary.toml"},
       {"margin --loop " + d + "loop_ok.toml --servo-preset tang2018", "--loop"},
       {"margin --loop " + d + "loop_ok.toml --weight fitted:2", "fitted"},
-      {"margin --loop " + d + "loop_ok.toml --sampled-data", "--sampled-data"},
+      {"margin --loop " + d + "loop_measured_rd1.toml --sampled-data --fn 2", "specimen_force"},
+      {"margin --loop " + d + "loop_ok.toml --sampled-data --integrator euler", "--integrator"},
+      // simulate --loop
+      {"simulate --loop " + d + "loop_ok.toml --ratio 0.1 --ground-motion " + gm, "--fn"},
+      {"simulate --loop " + d + "loop_ok.toml --fn 2 --ground-motion " + gm, "--ratio"},
+      {"simulate --loop " + d + "loop_ok.toml --fn 2 --ratio 0.1 --scale 2 --ground-motion " + gm, "--scale"},
+      {"simulate --loop " + d + "loop_ok.toml --servo-preset tang2018 --fn 2 --ratio 0.1 --ground-motion " + gm, "--loop"},
+      {"simulate --loop " + d + "loop_dof.toml --scale 1 --ground-motion " + gm, "interface_dof"},
+      {"simulate --loop " + d + "loop_measured_rd1.toml --fn 2 --ratio 0.1 --ground-motion " + gm, "specimen_force"},
+      {"simulate --loop " + d + "missing_loop.toml --fn 2 --ratio 0.1 --ground-motion " + gm, "cannot be read"},
       // compensator
       {"compensator --kind lae --delay-steps 0", "--delay-steps"},
       {"compensator --kind lae --delay-steps x", "--delay-steps"},

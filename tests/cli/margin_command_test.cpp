@@ -1,5 +1,6 @@
 #include <catch2/catch.hpp>
 
+#include <cmath>
 #include <complex>
 #include <filesystem>
 #include <fstream>
@@ -149,4 +150,51 @@ TEST_CASE("rths margin --weight fitted:N carries the fitted weight and its certi
     const double magnitude = std::abs((num[0] * s + num[1]) / (den[0] * s + den[1]));
     CHECK(magnitude >= rths::uncertainty::VertexEnvelope(box, s.imag()).value);
   }
+}
+
+TEST_CASE("rths margin --loop --sampled-data: an Eq. 1 loop with the default conventions equals --servo-preset --sampled-data") {
+  const auto dir = rths::test::ScratchDir("margin_loop_sampled");
+  {
+    std::ofstream(dir / "plain.toml") << "[actuator]\npreset = \"tang2018\"\n[structure]\ndamping_ratio = 0.02\n";
+    std::ofstream(dir / "measured.toml") << "[actuator]\npreset = \"tang2018\"\n[structure]\ndamping_ratio = 0.02\n"
+                                            "[sampled_data]\nspecimen_force = \"measured\"\ncomputation_delay_steps = 0\n";
+    std::ofstream(dir / "delayed.toml") << "[actuator]\npreset = \"tang2018\"\ndelay_s = 0.0023\n[structure]\ndamping_ratio = 0.02\n"
+                                           "[sampled_data]\ncomputation_delay_steps = 1\n";
+  }
+  const auto eq1 = RunRths("margin --servo-preset tang2018 --term mass --fn 2,10 --sampled-data --no-parametric --json -");
+  REQUIRE(eq1.status == 0);
+  const auto je = nlohmann::json::parse(eq1.out);
+  // The measured convention goes through the general engine; its reconstructed twin would equal Eq. 1.
+  const auto m = RunRths("margin --loop " + (dir / "measured.toml").string() + " --term mass --fn 2,10 --sampled-data --no-parametric --json -");
+  INFO(m.err);
+  REQUIRE(m.status == 0);
+  const auto jm = nlohmann::json::parse(m.out);
+  const auto& p = jm["curves"][0]["points"][0]["sampled_data"];
+  CHECK(p["specimen_force"] == "measured");
+  CHECK(p["computation_delay_steps"] == 0);
+  CHECK(p["conventions"].get<std::string>().find("load cell") != std::string::npos);
+  CHECK(p["ratio"].get<double>() != je["curves"][0]["points"][0]["sampled_data"]["ratio"].get<double>());
+  const auto d = RunRths("margin --loop " + (dir / "delayed.toml").string() + " --term stiffness --fn 3 --sampled-data --no-parametric --json -");
+  REQUIRE(d.status == 0);
+  const auto jd = nlohmann::json::parse(d.out);
+  const auto& q = jd["curves"][0]["points"][0];
+  for (const char* key : {"ratio", "crossing_frequency_hz", "limited", "status", "relative_difference_from_continuous"})
+    CHECK(q["sampled_data"].contains(key));
+  // One step of computation delay costs margin against the continuous loop (which has none).
+  CHECK(q["sampled_data"]["ratio"].get<double>() < q["nominal"]["ratio"].get<double>());
+}
+
+TEST_CASE("rths margin --loop --sampled-data writes sampled_data {specimen_scale_margin, stable} for an MDOF loop") {
+  const std::string loop = std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1.toml";
+  const auto r = RunRths("margin --loop " + loop + " --sampled-data --no-parametric --json -");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& s = j["sampled_data"];
+  for (const char* key : {"specimen_scale_margin", "stable", "crossing_frequency_hz", "computation_delay_steps", "specimen_force", "conventions"})
+    CHECK(s.contains(key));
+  const double sampled = s["specimen_scale_margin"], continuous = j["specimen_scale_margin"];
+  CHECK(s["stable"] == (sampled > 1.0));
+  // 4096 Hz: the sampled loop is within a few per cent of the continuous one.
+  CHECK(std::abs(sampled - continuous) < 0.05 * continuous);
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -79,5 +80,25 @@ TEST_CASE("rths simulate refuses bad input with one line, exit status 2 and no o
     CHECK_THAT(r.err, Catch::Contains(needle));
     CHECK(std::count(r.err.begin(), r.err.end(), '\n') == 1);
     CHECK_FALSE(std::filesystem::exists(json));
+  }
+}
+
+TEST_CASE("rths simulate --loop runs an MDOF loop: stable below and unstable above its sampled-data margin") {
+  const std::string loop = std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1.toml";
+  const auto m = RunRths("margin --loop " + loop + " --sampled-data --no-parametric --json -");
+  REQUIRE(m.status == 0);
+  const double margin = nlohmann::json::parse(m.out)["sampled_data"]["specimen_scale_margin"];
+  const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
+  for (double factor : {0.95, 1.05}) {
+    std::ostringstream args;
+    args.precision(17);
+    args << "simulate --loop " << loop << " --scale " << factor * margin << " --ground-motion " << gm << " --pad 20 --json -";
+    const auto r = RunRths(args.str());
+    INFO(r.err);
+    REQUIRE(r.status == 0);
+    const auto j = nlohmann::json::parse(r.out);
+    CHECK(j["stable"] == (factor < 1.0));
+    CHECK(j["inputs"]["specimen_force"] == "reconstructed");
+    CHECK(j.contains("conventions"));
   }
 }
