@@ -11,6 +11,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/compensator_flags.hpp"
+#include "cli/margin_json.hpp"
 #include "compensation/compensator.hpp"
 #include "compensation/loop_compensator.hpp"
 #include "model/loop_file.hpp"
@@ -142,6 +143,10 @@ void RunSimulateOfLoop(const SimulateFlags& f) {
   }
   const simulation::LoopVirtualRthsSummary s = rths->Run(scale);
   nlohmann::json out = {{"command", "simulate"}, {"inputs", inputs}};
+  if (compensated) {
+    out["compensator"] = CompensatorToJson(compensator);
+    if (estimate) out["compensator"]["delay_estimate"] = {{"delay_s", estimate->delay_s}, {"rule", estimate->rule}};
+  }
   out["conventions"] = s.conventions;
   out["stable"] = s.stable;
   out["growth_rate_per_s"] = s.verdict.growth_rate_per_s;
@@ -159,8 +164,9 @@ void RunSimulateOfLoop(const SimulateFlags& f) {
   if (!f.out.empty()) WriteFileAtomically(f.out, s.HistoriesCsv());
   if (!f.json.empty()) WriteJson(f.json, out);
   if (f.json != "-") {
-    std::cout << header << ", compensator " << compensation::to_string(compensator.kind()) << ", transport delay "
-              << fmt::format("{:g} s\n", loop.actuator.delay_s);
+    std::cout << header << ", compensator " << compensation::to_string(compensator.kind())
+              << (compensated ? fmt::format(" (designed for {:.4g} ms{})", 1e3 * compensator.options().DelayS(), estimate ? ", estimated" : "") : "")
+              << fmt::format(", transport delay {:g} s\n", loop.actuator.delay_s);
     std::cout << fmt::format("ground motion {} ({} points at {:g} s), padded {:g} s\n", f.ground_motion, raw.size(), raw.time_step_s, f.pad_s);
     std::cout << s.FullReport();
     if (!f.out.empty()) std::cout << "  histories:      " << f.out << "\n";
