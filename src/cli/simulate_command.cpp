@@ -40,6 +40,25 @@ nlohmann::json ServoJson(const model::ServoModel& s) {
   return {{"a3", s.a3()}, {"a2", s.a2()}, {"a1", s.a1()}, {"a0", s.a0()}};
 }
 
+void CheckExcitationFlags(const SimulateFlags& f) {
+  if (!(std::isfinite(f.pad_s) && f.pad_s >= 0.0)) throw UsageError(fmt::format("--pad = {:g} s: must be >= 0", f.pad_s));
+  if (!std::isnan(f.pga_m_s2) && !(std::isfinite(f.pga_m_s2) && f.pga_m_s2 > 0.0))
+    throw UsageError(fmt::format("--pga = {:g} m/s^2: must be > 0", f.pga_m_s2));
+  if (f.ground_motion.empty()) throw UsageError("--ground-motion is required: a PEER .AT2 file");
+}
+
+// The verdict's fields of the JSON (both forms of the command).
+void AddVerdict(const simulation::StabilityVerdict& v, nlohmann::json* out) {
+  (*out)["stable"] = v.stable;
+  (*out)["growth_rate_per_s"] = v.growth_rate_per_s;
+  (*out)["growth_rate_std_error_per_s"] = v.growth_rate_std_error_per_s;
+  (*out)["verdict_status"] = simulation::to_string(v.status);
+  (*out)["verdict"] = v.message;
+  (*out)["tail_start_s"] = v.tail_start_s;
+  (*out)["tail_end_s"] = v.tail_end_s;
+  (*out)["oscillation_frequency_hz"] = v.oscillation_frequency_hz;
+}
+
 simulation::GroundMotion PrepareExcitation(const SimulateFlags& f, double sample_rate_hz, simulation::GroundMotion* raw) {
   *raw = simulation::ReadAt2File(f.ground_motion);
   simulation::GroundMotionOptions go;
@@ -62,10 +81,7 @@ void RunSimulateOfLoop(const SimulateFlags& f) {
   if (given("--damping-ratio") || !loop.damping_ratio) loop.damping_ratio = f.damping_ratio;
   if (!(*loop.damping_ratio > 0.0 && *loop.damping_ratio < 1.0))
     throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", *loop.damping_ratio));
-  if (!(std::isfinite(f.pad_s) && f.pad_s >= 0.0)) throw UsageError(fmt::format("--pad = {:g} s: must be >= 0", f.pad_s));
-  if (!std::isnan(f.pga_m_s2) && !(std::isfinite(f.pga_m_s2) && f.pga_m_s2 > 0.0))
-    throw UsageError(fmt::format("--pga = {:g} m/s^2: must be > 0", f.pga_m_s2));
-  if (f.ground_motion.empty()) throw UsageError("--ground-motion is required: a PEER .AT2 file");
+  CheckExcitationFlags(f);
   std::optional<compensation::DelayEstimate> estimate;
   const compensation::Compensator compensator = compensation::MakeLoopCompensator(loop, &estimate);
   const bool compensated = compensator.kind() != compensation::CompensatorKind::kNone;
@@ -148,12 +164,7 @@ void RunSimulateOfLoop(const SimulateFlags& f) {
     if (estimate) out["compensator"]["delay_estimate"] = {{"delay_s", estimate->delay_s}, {"rule", estimate->rule}};
   }
   out["conventions"] = s.conventions;
-  out["stable"] = s.stable;
-  out["growth_rate_per_s"] = s.verdict.growth_rate_per_s;
-  out["growth_rate_std_error_per_s"] = s.verdict.growth_rate_std_error_per_s;
-  out["verdict_status"] = simulation::to_string(s.verdict.status);
-  out["verdict"] = s.verdict.message;
-  out["oscillation_frequency_hz"] = s.verdict.oscillation_frequency_hz;
+  AddVerdict(s.verdict, &out);
   out["status"] = s.diverged ? "diverged" : "completed";
   out["peak_desired"] = s.peak_desired;
   out["peak_achieved"] = s.peak_achieved;
@@ -196,10 +207,7 @@ void RunSimulate(const SimulateFlags& f) {
     throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", f.damping_ratio));
   if (!(std::isfinite(f.compensator.sample_rate_hz) && f.compensator.sample_rate_hz > 0.0))
     throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be > 0", f.compensator.sample_rate_hz));
-  if (!(std::isfinite(f.pad_s) && f.pad_s >= 0.0)) throw UsageError(fmt::format("--pad = {:g} s: must be >= 0", f.pad_s));
-  if (!std::isnan(f.pga_m_s2) && !(std::isfinite(f.pga_m_s2) && f.pga_m_s2 > 0.0))
-    throw UsageError(fmt::format("--pga = {:g} m/s^2: must be > 0", f.pga_m_s2));
-  if (f.ground_motion.empty()) throw UsageError("--ground-motion is required: a PEER .AT2 file");
+  CheckExcitationFlags(f);
 
   simulation::VirtualRthsOptions o;
   o.structure = {f.fn_hz, f.damping_ratio};
@@ -261,14 +269,7 @@ void RunSimulate(const SimulateFlags& f) {
                    {"delay_s", compensated ? nlohmann::json(o.compensator.DelayS()) : nlohmann::json(nullptr)},
                    {"delay_source", compensation::to_string(resolved.choice.source)},
                    {"growth_threshold_per_s", f.growth_threshold_per_s}};
-  out["stable"] = s.stable;
-  out["growth_rate_per_s"] = s.growth_rate_per_s;
-  out["growth_rate_std_error_per_s"] = s.verdict.growth_rate_std_error_per_s;
-  out["verdict_status"] = simulation::to_string(s.verdict.status);
-  out["verdict"] = s.verdict.message;
-  out["tail_start_s"] = s.verdict.tail_start_s;
-  out["tail_end_s"] = s.verdict.tail_end_s;
-  out["oscillation_frequency_hz"] = s.verdict.oscillation_frequency_hz;
+  AddVerdict(s.verdict, &out);
   out["status"] = simulation::to_string(s.status);
   out["diverged_at_s"] = s.status == simulation::VirtualRthsStatus::kDiverged ? nlohmann::json(s.divergence_time_s)
                                                                                  : nlohmann::json(nullptr);

@@ -41,28 +41,13 @@ stability::SampledDataScaleOptions Scale(double scale_max) {
   return o;
 }
 
-const char* kBenchmark = R"toml(
-[parameters]
-gain = 1.0261
-a1b0 = 2.1283e13
-a2 = 4.2297e6
-a3 = 3.3
-beta1 = 425
-beta2 = 9.9976e4
-me = 29.13
-ce = 114.6
-ke = 1.19e6
-[actuator]
-expression = "gain*a1b0/((s^2+beta1*s+beta2)*((s+a3)*(me*s^2+ce*s+ke)+a2*s)+a1b0)"
-delay_s = 0.0043
-[structure]
-mass = [[1000.0, 0.0, 0.0], [0.0, 1000.0, 0.0], [0.0, 0.0, 1000.0]]
-damping = [[14084.275745299876, -7873.031460913151, 440.4514988426247], [-7873.031460913151, 14943.622937895665, -6348.672096305331], [440.45149884262497, -6348.672096305332, 7223.101316804461]]
-stiffness = [[26054883.879603837, -23133938.877108198, 5937035.463339146], [-23133938.877108198, 32560774.186380334, -14419970.777236981], [5937035.463339146, -14419970.777236985, 9267275.506224312]]
-interface_dof = 1
-[specimen]
-impedance = "me*s^2 + ce*s + ke"
-)toml";
+// The public benchmark's 3-storey building (case 1) with its 5th-order plant (studies/loops),
+// with a transport delay of 0.0043 s.
+model::LoopDescription Benchmark() {
+  model::LoopDescription loop = model::ReadLoopFile(std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1.toml");
+  loop.actuator.delay_s = 0.0043;
+  return loop;
+}
 
 }  // namespace
 
@@ -112,7 +97,7 @@ TEST_CASE("Virtual RTHS of a delayed SDOF loop: stable at 0.95x and unstable at 
 }
 
 TEST_CASE("Virtual RTHS of an MDOF loop: stable at 0.95x and unstable at 1.05x the sampled-data specimen scale margin") {
-  const auto loop = model::ParseLoopText(kBenchmark, "benchmark.toml");
+  const auto loop = Benchmark();
   for (const char* force : {"reconstructed", "measured"})
     for (int d : {0, 2}) {
       const auto m = stability::ComputeSampledDataScaleMargin(
