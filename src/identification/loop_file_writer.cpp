@@ -58,20 +58,37 @@ std::string FormatLoopFile(const IdentificationSummary& s, const IdentifyOptions
     for (const auto& [name, value] : e.params)
       out += Parameter(ParameterName(e.kind, name), value, e.std.count(name) ? e.std.at(name) : std::nan(""));
 
+  // The actuator as a formula in the parameters above, so that their sigmas (and a box around
+  // them) act on the model; the numbers are the same as the fitted transfer function's.
+  const std::string two_pi = "6.283185307179586";
+  std::string expression = "a0/(s^4 + a3*s^3 + a2*s^2 + a1*s + a0)";
+  std::string delay;
   lti::TransferFunction g = m.servo.TransferFunction();
-  double delay = 0.0;
   for (const auto& e : m.effects) {
-    if (e.kind == Candidate::kTransportDelay) {
-      delay += e.Param("delay_s");
-      continue;
+    auto name = [&](const char* p) { return ParameterName(e.kind, p); };
+    switch (e.kind) {
+      case Candidate::kTransportDelay: delay = delay.empty() ? name("delay_s") : delay + " + " + name("delay_s"); continue;
+      case Candidate::kGainError: expression += "*" + name("gain"); break;
+      case Candidate::kExtraLag: expression += "/(1 + s/(" + two_pi + "*" + name("pole_hz") + "))"; break;
+      case Candidate::kResonance: {
+        const std::string w = "(" + two_pi + "*" + name("freq_hz") + ")";
+        expression += "/(1 + 2*" + name("damping_ratio") + "*s/" + w + " + s^2/" + w + "^2)";
+        if (e.params.count("zero_freq_hz")) {
+          const std::string wz = "(" + two_pi + "*" + name("zero_freq_hz") + ")";
+          expression += "*(1 + 2*" + name("zero_damping_ratio") + "*s/" + wz + " + s^2/" + wz + "^2)";
+        }
+        break;
+      }
+      default: continue;  // nonlinear effects have no transfer function
     }
     g = g * EffectTransferFunction(e);
   }
-  out += "\n[actuator]  # G(s) = numerator / denominator, descending powers of s";
-  out += delay > 0.0 ? ", times the exact delay e^(-s delay_s)\n" : "\n";
-  out += "numerator = " + Array(g.num().Descending()) + "\n";
-  out += "denominator = " + Array(g.den().Descending()) + "\n";
-  if (delay > 0.0) out += "delay_s = " + Num(delay) + "\n";
+  out += "\n[actuator]  # G(s) in the parameters above";
+  out += delay.empty() ? "\n" : ", times the exact delay e^(-s delay_s)\n";
+  out += "# numerator   = " + Array(g.num().Descending()) + "\n";
+  out += "# denominator = " + Array(g.den().Descending()) + "\n";
+  out += "expression = \"" + expression + "\"\n";
+  if (!delay.empty()) out += "delay_s = \"" + delay + "\"\n";
   out += "\n[uncertainty]\nrelative = " + Num(options.loop.box_half_width) + "\n";
   return out;
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <array>
+#include <regex>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -134,6 +135,23 @@ lti::TransferFunction LoopDescription::ActuatorAt(const ParameterValues& values)
   return lti::TransferFunction(g.num() * (1.0 / lead), g.den() * (1.0 / lead));
 }
 
+double LoopDescription::DelayAt(const ParameterValues& values) const {
+  if (actuator.delay_formula.empty()) return actuator.delay_s;
+  const auto v = Complete(*this, values);
+  lti::TransferFunction d;
+  try {
+    d = symbolic::SymbolicTransferFunction(actuator.delay_formula, "s", Names(parameters)).Evaluate(v);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(fmt::format("{}: actuator.delay_s: {}", source, e.what()));
+  }
+  if (d.num().degree() > 0 || d.den().degree() != 0)
+    throw std::invalid_argument(fmt::format("{}: actuator.delay_s = '{}': must not depend on s", source, actuator.delay_formula));
+  const double tau = d.num()[0] / d.den()[0];
+  if (!(std::isfinite(tau) && tau >= 0.0))
+    throw std::invalid_argument(fmt::format("{}: actuator.delay_s = '{}' = {:g} s: must be finite and >= 0", source, actuator.delay_formula, tau));
+  return tau;
+}
+
 lti::Polynomial LoopDescription::ImpedanceAt(const ParameterValues& values) const {
   if (impedance.empty()) throw std::invalid_argument(fmt::format("{}: specimen.impedance is missing (MDOF loops need it)", source));
   const auto v = Complete(*this, values);
@@ -181,6 +199,7 @@ std::vector<LoopVertex> LoopDescription::Vertices() const {
         v.parameters[uncertain[k]] = (mask >> k) & 1U ? b.second : b.first;
       }
       v.actuator = ActuatorAt(v.parameters);
+      v.delay_s = DelayAt(v.parameters);
       if (is_mdof()) v.impedance = ImpedanceAt(v.parameters);
       out.push_back(v);
     }
@@ -207,6 +226,7 @@ std::vector<LoopVertex> LoopDescription::Vertices() const {
       if (power == 0) num0 *= f;
     }
     v.actuator = lti::TransferFunction(lti::Polynomial{num0}, lti::Polynomial::FromAscending(asc));
+    v.delay_s = actuator.delay_s;
     v.impedance = z;
     out.push_back(v);
   }
@@ -248,6 +268,18 @@ void LoopDescription::Validate() const {
     throw std::invalid_argument(fmt::format("{}: uncertainty.relative = {:g}: must be in [0, 1)", source, relative_uncertainty));
   if (!(std::isfinite(box_sigmas) && box_sigmas > 0.0))
     throw std::invalid_argument(fmt::format("{}: uncertainty.box_sigmas = {:g}: must be finite and > 0", source, box_sigmas));
+  for (const auto& p : parameters) {
+    if (!p.IsUncertain()) continue;
+    const std::regex word("(^|[^A-Za-z0-9_])" + p.name + "($|[^A-Za-z0-9_])");
+    bool used = std::regex_search(actuator.expression, word) || std::regex_search(actuator.delay_formula, word) ||
+                std::regex_search(impedance, word);
+    for (const auto& f : actuator.numerator) used = used || std::regex_search(f, word);
+    for (const auto& f : actuator.denominator) used = used || std::regex_search(f, word);
+    if (!used)
+      throw std::invalid_argument(fmt::format("{}: parameters.{} is uncertain but no block uses it (actuator, delay_s, impedance): its "
+                                              "range or sigma would not enter any margin",
+                                              source, p.name));
+  }
   if (!(std::isfinite(actuator.delay_s) && actuator.delay_s >= 0.0))
     throw std::invalid_argument(fmt::format("{}: actuator.delay_s = {:g} s: must be finite and >= 0", source, actuator.delay_s));
   const lti::TransferFunction g = ActuatorAt();

@@ -58,7 +58,8 @@ struct ActuatorDescription {
   std::vector<std::string> numerator;
   std::vector<std::string> denominator;
   std::string expression;  ///< kExpression
-  double delay_s = 0.0;    ///< exact transport delay [s], >= 0
+  double delay_s = 0.0;    ///< exact transport delay [s], >= 0 (at nominal values when delay_formula is set)
+  std::string delay_formula;  ///< `delay_s = "tau"`: the delay as a formula in the parameters (empty: the number)
 };
 
 /// The whole reference structure of an MDOF loop (SI units); the numerical substructure is this
@@ -99,7 +100,8 @@ struct LoopVertex {
   /// The parameter values of this corner (named parameters), or {a3, a2, a1, a0} of the Eq. 13
   /// coefficient box when the actuator is of a coefficient form without uncertain parameters.
   ParameterValues parameters;
-  lti::TransferFunction actuator;  ///< the actuator's rational part there (the delay is common)
+  lti::TransferFunction actuator;  ///< the actuator's rational part there
+  double delay_s = 0.0;            ///< the transport delay there [s]
   lti::Polynomial impedance;       ///< MDOF: the specimen impedance there (empty for SDOF)
 };
 
@@ -129,6 +131,9 @@ class LoopDescription {
   /// normalised to a monic denominator. Throws std::invalid_argument for a non-proper result, a
   /// vanishing denominator or a non-finite coefficient, naming the actuator.
   lti::TransferFunction ActuatorAt(const ParameterValues& values = {}) const;
+  /// The transport delay [s] at the parameter values (actuator.delay_s unless it is a formula).
+  /// Throws std::invalid_argument for a formula that is not a number >= 0 there.
+  double DelayAt(const ParameterValues& values = {}) const;
   /// The specimen impedance Z_e(s) (MDOF) at the parameter values.
   lti::Polynomial ImpedanceAt(const ParameterValues& values = {}) const;
   /// The Eq. (1) servo model when the actuator is a preset or Eq. 1 coefficients at nominal
@@ -147,7 +152,8 @@ class LoopDescription {
   /// Checks the blocks against each other (called by the parsers): expressions name known
   /// parameters, the actuator is proper and stable at nominal values, MDOF matrices are
   /// symmetric with M positive definite, the numerical substructure (structure minus the nominal
-  /// specimen) stays positive definite, the impedance is of degree <= 2. Throws
+  /// specimen) stays positive definite, the impedance is of degree <= 2, every uncertain parameter
+  /// is used by some block (an unused one would make the box a false comfort). Throws
   /// std::invalid_argument naming the key.
   void Validate() const;
 };

@@ -128,7 +128,19 @@ void ReadActuator(const toml::table& t, const std::string& file, LoopDescription
   const auto numerator = FormulaList(r, "numerator");
   const auto denominator = FormulaList(r, "denominator");
   const auto expression = r.String("expression");
-  const auto delay = r.Number("delay_s");
+  // delay_s: a number, or a formula in the parameters (an uncertain delay).
+  const toml::node* delay_node = r.Get("delay_s");
+  std::optional<double> delay;
+  if (delay_node) {
+    if (delay_node->is_number()) {
+      delay = *delay_node->value<double>();
+      if (!std::isfinite(*delay)) r.Fail(*delay_node, "delay_s", "must be finite");
+    } else if (delay_node->is_string()) {
+      loop->actuator.delay_formula = *delay_node->value<std::string>();
+    } else {
+      r.Fail(*delay_node, "delay_s", fmt::format("expected a number [s] or a formula string in the parameters, got {}", TypeName(delay_node->type())));
+    }
+  }
   r.Finish({"preset", "coefficients", "numerator", "denominator", "expression", "delay_s"});
   std::vector<std::string> forms;
   if (preset) forms.push_back("preset");
@@ -163,6 +175,13 @@ void ReadActuator(const toml::table& t, const std::string& file, LoopDescription
   if (delay) {
     if (!(*delay >= 0.0)) r.Fail(*t.get("delay_s"), "delay_s", fmt::format("{:g} s: must be >= 0", *delay));
     a.delay_s = *delay;
+  }
+  if (!a.delay_formula.empty()) {
+    try {
+      a.delay_s = loop->DelayAt();
+    } catch (const std::invalid_argument& e) {
+      r.Fail(*t.get("delay_s"), "delay_s", e.what());
+    }
   }
 }
 

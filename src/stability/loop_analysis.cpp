@@ -56,8 +56,12 @@ uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDes
       throw std::invalid_argument(loop.source + ": --weight envelope needs uncertain parameters (a range, relative or sigma) or a "
                                                 "coefficient box; this loop has none");
     std::vector<lti::TransferFunction> plants;
-    for (const auto& v : vertices) plants.push_back(v.actuator);
-    return uncertainty::PlantEnvelopeWeight(plants, g, "envelope");
+    std::vector<double> delays;
+    for (const auto& v : vertices) {
+      plants.push_back(v.actuator);
+      delays.push_back(v.delay_s - loop.actuator.delay_s);
+    }
+    return uncertainty::PlantEnvelopeWeight(plants, g, "envelope", delays);
   }
   throw std::invalid_argument("weight '" + spec + "' for a loop file: must be paper or envelope (fitted:N needs an Eq. 1 actuator "
                               "without delay, given as a preset or coefficients)");
@@ -90,7 +94,7 @@ LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model
     }
     if (options.compute_parametric && !vertices.empty())
       p.parametric = SmallestOverVertices(vertices, options.scale.scale_max, [&](const model::LoopVertex& v) {
-        return ComputeScaleMargin(MakeSdofLoop(v.actuator, c.delay_s, structure, term, compensator), options.scale);
+        return ComputeScaleMargin(MakeSdofLoop(v.actuator, v.delay_s, structure, term, compensator), options.scale);
       });
     c.points.push_back(p);
   }
@@ -142,7 +146,7 @@ MdofLoopSummary ComputeMdofLoop(const model::LoopDescription& loop, const std::o
     const auto vertices = loop.Vertices();
     if (!vertices.empty())
       s.parametric = SmallestOverVertices(vertices, so.scale_max, [&](const model::LoopVertex& v) {
-        return ComputeScaleMargin(MakeMdofLoop(v.actuator, s.delay_s, h, v.impedance, compensator), so);
+        return ComputeScaleMargin(MakeMdofLoop(v.actuator, v.delay_s, h, v.impedance, compensator), so);
       });
   }
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

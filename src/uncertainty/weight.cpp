@@ -94,11 +94,18 @@ Weight VertexEnvelopeWeight(const model::ParameterBox& box) {
   return Weight("envelope", [shared](double w) { return VertexEnvelope(*shared, w).value; });
 }
 
-Weight PlantEnvelopeWeight(const std::vector<lti::TransferFunction>& plants, const lti::TransferFunction& nominal, std::string name) {
-  return Weight(std::move(name), [plants, nominal](double w) {
+Weight PlantEnvelopeWeight(const std::vector<lti::TransferFunction>& plants, const lti::TransferFunction& nominal, std::string name,
+                           const std::vector<double>& extra_delays_s) {
+  if (!extra_delays_s.empty() && extra_delays_s.size() != plants.size())
+    throw std::invalid_argument("PlantEnvelopeWeight: one extra delay per plant, or none");
+  return Weight(std::move(name), [plants, nominal, extra_delays_s](double w) {
     const std::complex<double> g = nominal.FrequencyResponse(w);
     double r = 0.0;
-    for (const auto& p : plants) r = std::max(r, std::abs(p.FrequencyResponse(w) / g - 1.0));
+    for (std::size_t i = 0; i < plants.size(); ++i) {
+      const std::complex<double> shift =
+          extra_delays_s.empty() ? std::complex<double>(1.0) : std::exp(std::complex<double>(0.0, -w * extra_delays_s[i]));
+      r = std::max(r, std::abs(plants[i].FrequencyResponse(w) * shift / g - 1.0));
+    }
     return r;
   });
 }

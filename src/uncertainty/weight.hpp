@@ -59,9 +59,10 @@ double PaperWeightPole(const std::vector<std::complex<double>>& poles, PaperWeig
 /// Eq. (14) for any actuator, from its poles.
 Weight PaperWeight(const std::vector<std::complex<double>>& actuator_poles, const PaperWeightOptions& options = {});
 /// The envelope @f$ r(\omega) = \max_v |G_v(j\omega)/G(j\omega) - 1| @f$ over a list of plants
-/// (the vertices of a named-parameter box; a common transport delay cancels in the ratio).
+/// (the vertices of a named-parameter box; a common transport delay cancels in the ratio, and
+/// `extra_delays_s`, when given, is each plant's delay minus the nominal one).
 Weight PlantEnvelopeWeight(const std::vector<lti::TransferFunction>& plants, const lti::TransferFunction& nominal,
-                           std::string name = "envelope");
+                           std::string name = "envelope", const std::vector<double>& extra_delays_s = {});
 /// The normalised perturbation of Eq. (16) for one plant: @f$ |G_v(j\omega)/G(j\omega) - 1| @f$.
 double NormalizedPerturbation(const model::ServoModel& nominal, const model::ServoModel& perturbed, double omega_rad_s);
 

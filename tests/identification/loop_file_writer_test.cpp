@@ -8,6 +8,7 @@
 
 #include "lab_records.hpp"
 #include "lti/stability_tests.hpp"
+#include "model/loop_file.hpp"
 
 using namespace rths;
 using namespace rths::identification;
@@ -72,13 +73,12 @@ TEST_CASE("The loop file parses back and its margin is the true actuator's withi
   const std::string text = FormatLoopFile(s, o, "test record");
   INFO(text);
   const toml::table file = toml::parse(text);
-  auto array = [&](const char* key) {
-    std::vector<double> v;
-    for (const auto& x : *file["actuator"][key].as_array()) v.push_back(x.value<double>().value());
-    return v;
-  };
-  const auto num = FromDescending(array("numerator")), den = FromDescending(array("denominator"));
-  const double tau = file["actuator"]["delay_s"].value_or(0.0);
+  // Read back by the loop-file parser that `rths margin --loop` uses.
+  const model::LoopDescription loop = model::ParseLoopText(text, "identified.toml");
+  const lti::TransferFunction g = loop.ActuatorAt();
+  const lti::Polynomial num = g.num(), den = g.den();
+  const double tau = loop.DelayAt();
+  CHECK(loop.UncertainParameters().size() >= 4);
   CHECK(file["uncertainty"]["relative"].value<double>() == o.loop.box_half_width);
   for (const char* p : {"a3", "a2", "a1", "a0"}) {
     CHECK(file["parameters"][p]["nominal"].value<double>().has_value());

@@ -134,6 +134,10 @@ TEST_CASE("Bad loop files are refused with one message naming the key") {
       {"nominal outside range", "[parameters]\nk = { nominal = 5, range = [1, 2] }\n[actuator]\nexpression = \"k/(s+1)\"\n" + sdof,
        {"parameters.k", "outside"}},
       {"box_sigmas <= 0", "[actuator]\npreset = \"tang2018\"\n[uncertainty]\nbox_sigmas = 0\n" + sdof, {"box_sigmas"}},
+      {"uncertain parameter no block uses", "[parameters]\nk = { nominal = 1, sigma = 0.1 }\n[actuator]\nexpression = \"1/(s+1)\"\n" + sdof,
+       {"parameters.k", "no block uses it"}},
+      {"delay formula in s", "[parameters]\ntau = 0.001\n[actuator]\npreset = \"tang2018\"\ndelay_s = \"tau*s\"\n" + sdof, {"delay_s", "must not depend on s"}},
+      {"negative delay formula", "[parameters]\ntau = -0.001\n[actuator]\npreset = \"tang2018\"\ndelay_s = \"tau\"\n" + sdof, {"delay_s", ">= 0"}},
       {"unstable actuator", "[actuator]\nnumerator = [1]\ndenominator = [1, -1]\n" + sdof, {"actuator", "right half-plane"}},
   };
   for (const auto& c : cases) {
@@ -149,4 +153,16 @@ TEST_CASE("Bad loop files are refused with one message naming the key") {
       for (const auto& s : c.says) CHECK(message.find(s) != std::string::npos);
     }
   }
+}
+
+TEST_CASE("A delay written as a formula varies with its parameter at the corners of the box") {
+  const auto loop = model::ParseLoopText(
+      "[parameters]\ntau = { nominal = 0.002, range = [0.0015, 0.003] }\n[actuator]\npreset = \"experimental\"\ndelay_s = \"tau\"\n"
+      "[structure]\ndamping_ratio = 0.02\n",
+      "tau.toml");
+  CHECK(loop.actuator.delay_s == 0.002);
+  const auto v = loop.Vertices();
+  REQUIRE(v.size() == 2);
+  CHECK(v[0].delay_s == 0.0015);
+  CHECK(v[1].delay_s == 0.003);
 }
