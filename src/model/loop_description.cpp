@@ -162,6 +162,72 @@ std::optional<ServoModel> LoopDescription::FourPoleServo() const {
   return ServoModel(d[3], d[2], d[1], d[0], source + ": actuator.coefficients");
 }
 
+namespace {
+constexpr std::array<const char*, 4> kCoefficientNames{"a3", "a2", "a1", "a0"};
+bool HasCoefficientBox(const LoopDescription& loop) {
+  return loop.UncertainParameters().empty() && loop.relative_uncertainty > 0.0 &&
+         (loop.actuator.form == ActuatorForm::kPreset || loop.actuator.form == ActuatorForm::kCoefficients);
+}
+}  // namespace
+
+lti::TransferFunction LoopDescription::ActuatorPolynomialsAt(const ParameterValues& values) const {
+  bool coefficients = false;
+  for (const char* name : kCoefficientNames) coefficients = coefficients || values.count(name) > 0;
+  if (!coefficients || !HasCoefficientBox(*this)) {
+    const auto v = Complete(*this, values);
+    try {
+      return ActuatorSymbolic(*this).Evaluate(v);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(fmt::format("{}: {}: {}", source, ActuatorKey(actuator), e.what()));
+    }
+  }
+  const lti::TransferFunction g = ActuatorAt();
+  std::vector<double> asc(static_cast<std::size_t>(g.den().degree() + 1));
+  for (int k = 0; k <= g.den().degree(); ++k) asc[static_cast<std::size_t>(k)] = g.den()[k];
+  double num_factor = 1.0;
+  for (int k = 0; k < 4; ++k) {
+    const auto it = values.find(kCoefficientNames[static_cast<std::size_t>(k)]);
+    if (it == values.end()) continue;
+    const std::size_t power = static_cast<std::size_t>(3 - k);
+    if (power == 0) num_factor = it->second / asc[0];
+    asc[power] = it->second;
+  }
+  return lti::TransferFunction(g.num() * num_factor, lti::Polynomial::FromAscending(asc));
+}
+
+UncertaintyBox LoopDescription::Box() const {
+  UncertaintyBox box;
+  const auto uncertain = UncertainParameters();
+  if (!uncertain.empty()) {
+    std::map<std::string, int> degrees = ActuatorSymbolic(*this).ParameterDegrees();
+    if (is_mdof())
+      for (const auto& [name, d] : symbolic::SymbolicTransferFunction(impedance, "s", Names(parameters)).ParameterDegrees())
+        degrees[name] = std::max(degrees[name], d);
+    for (const auto& p : parameters) {
+      if (!p.IsUncertain()) continue;
+      const auto [lo, hi] = p.Box(box_sigmas);
+      box.names.push_back(p.name);
+      box.lower.push_back(lo);
+      box.upper.push_back(hi);
+      box.nominal.push_back(p.nominal);
+      box.degrees.push_back(degrees.count(p.name) ? degrees.at(p.name) : 0);
+    }
+    return box;
+  }
+  if (!HasCoefficientBox(*this)) return box;
+  const lti::TransferFunction g = ActuatorAt();
+  box.coefficient_box = true;
+  for (int k = 0; k < 4; ++k) {
+    const double a = g.den()[3 - k];
+    box.names.push_back(kCoefficientNames[static_cast<std::size_t>(k)]);
+    box.lower.push_back(a * (1.0 - relative_uncertainty));
+    box.upper.push_back(a * (1.0 + relative_uncertainty));
+    box.nominal.push_back(a);
+    box.degrees.push_back(1);
+  }
+  return box;
+}
+
 std::vector<LoopVertex> LoopDescription::Vertices() const {
   constexpr std::size_t kMaxUncertain = 12;
   std::vector<LoopVertex> out;

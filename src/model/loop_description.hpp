@@ -103,6 +103,19 @@ struct LoopVertex {
   lti::Polynomial impedance;       ///< MDOF: the specimen impedance there (empty for SDOF)
 };
 
+/// The uncertainty box as intervals of named parameters: the loop file's uncertain parameters
+/// (LoopParameter::Box), or, with none and a preset/coefficient actuator, a3..a0 of the Eq. 13
+/// coefficient box. `degrees` is the highest power in which each enters the actuator's numerator
+/// and denominator (not normalised) and the specimen impedance, so the loop's polynomials are
+/// polynomials of at most these degrees in the box's parameters.
+struct UncertaintyBox {
+  std::vector<std::string> names;
+  std::vector<double> lower, upper, nominal;
+  std::vector<int> degrees;
+  bool coefficient_box = false;  ///< the Eq. 13 box of a3..a0
+  std::size_t size() const { return names.size(); }
+};
+
 /// A loop file, parsed and validated. Numbers come from LoopDescription's evaluation functions
 /// at parameter values (nominal by default), so a parameter shared between blocks (k_e in the
 /// actuator and the specimen) is one value everywhere.
@@ -129,6 +142,13 @@ class LoopDescription {
   /// normalised to a monic denominator. Throws std::invalid_argument for a non-proper result, a
   /// vanishing denominator or a non-finite coefficient, naming the actuator.
   lti::TransferFunction ActuatorAt(const ParameterValues& values = {}) const;
+  /// The actuator's numerator and denominator at the parameter values, not normalised, so that
+  /// their coefficients are polynomials in the parameters (UncertaintyBox::degrees). For the
+  /// Eq. 13 coefficient box, `values` may name a3..a0 (each missing one takes its nominal).
+  lti::TransferFunction ActuatorPolynomialsAt(const ParameterValues& values = {}) const;
+  /// The box over which robust margins are computed (see UncertaintyBox); empty when nothing is
+  /// uncertain.
+  UncertaintyBox Box() const;
   /// The specimen impedance Z_e(s) (MDOF) at the parameter values.
   lti::Polynomial ImpedanceAt(const ParameterValues& values = {}) const;
   /// The Eq. (1) servo model when the actuator is a preset or Eq. 1 coefficients at nominal

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -33,7 +34,41 @@ VertexMargin SmallestOverVertices(const std::vector<model::LoopVertex>& vertices
   return v;
 }
 
+ParametricLoopFamily FamilyOf(const model::LoopDescription& loop, std::function<DelayedAffineLoop(const model::ParameterValues&)> at) {
+  const model::UncertaintyBox box = loop.Box();
+  ParametricLoopFamily f;
+  f.names = box.names;
+  f.lower = box.lower;
+  f.upper = box.upper;
+  f.nominal = box.nominal;
+  f.degrees = box.degrees;
+  const std::vector<std::string> names = box.names;
+  f.loop_at = [names, at](const std::vector<double>& q) {
+    model::ParameterValues v;
+    for (std::size_t i = 0; i < names.size(); ++i) v[names[i]] = q[i];
+    return at(v);
+  };
+  return f;
+}
+
 }  // namespace
+
+ParametricLoopFamily MakeSdofFamily(const model::LoopDescription& loop, const model::Structure& structure, model::SpecimenTerm term,
+                                    const std::optional<lti::TransferFunction>& compensator) {
+  return FamilyOf(loop, [&loop, structure, term, compensator](const model::ParameterValues& v) {
+    return MakeSdofLoop(loop.ActuatorPolynomialsAt(v), loop.actuator.delay_s, structure, term, compensator);
+  });
+}
+
+ParametricLoopFamily MakeMdofFamily(const model::LoopDescription& loop, const lti::TransferFunction& receptance,
+                                    const std::optional<lti::TransferFunction>& compensator) {
+  const bool coefficient_box = loop.Box().coefficient_box;
+  const lti::Polynomial z_nominal = loop.ImpedanceAt();
+  return FamilyOf(loop, [&loop, receptance, compensator, coefficient_box, z_nominal](const model::ParameterValues& v) {
+    return MakeMdofLoop(loop.ActuatorPolynomialsAt(v), loop.actuator.delay_s, receptance, coefficient_box ? z_nominal : loop.ImpedanceAt(v),
+                        compensator);
+  });
+}
 
 void LoopMarginOptions::Validate() const {
   if (natural_frequencies_hz.empty()) throw std::invalid_argument("LoopMarginOptions::natural_frequencies_hz is empty: give at least one fn");
@@ -92,6 +127,8 @@ LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model
       p.parametric = SmallestOverVertices(vertices, options.scale.scale_max, [&](const model::LoopVertex& v) {
         return ComputeScaleMargin(MakeSdofLoop(v.actuator, c.delay_s, structure, term, compensator), options.scale);
       });
+    if (options.compute_robust_parametric && !vertices.empty())
+      p.robust_parametric = ComputeRobustScaleBound(MakeSdofFamily(loop, structure, term, compensator), options.scale, options.robust_bounds);
     c.points.push_back(p);
   }
   c.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -110,12 +147,15 @@ std::string LoopMarginCurve::BriefReport() const {
 
 std::string LoopMarginCurve::FullReport() const {
   std::string out = BriefReport() + "\n";
-  out += fmt::format("{:>9}  {:>8}  {:>14}  {:>16}  {:>13}\n", "fn [Hz]", "nominal", "robust(" + weight + ")", "vertex_bound", "critical [Hz]");
+  out += fmt::format("{:>9}  {:>8}  {:>14}  {:>16}  {:>13}  {:>12}  {:>12}\n", "fn [Hz]", "nominal", "robust(" + weight + ")", "vertex_bound",
+                     "critical [Hz]", "certified_lo", "box_upper");
   for (const auto& p : points) {
     const std::string r = p.robust ? Fixed(p.robust->ratio) : "-";
     const std::string x = p.parametric ? Fixed(p.parametric->scale) : "-";
     const std::string c = p.robust ? Fixed(p.robust->critical_frequency_hz, "{:.3f}") : "-";
-    out += fmt::format("{:>9.3f}  {:>8.4f}  {:>14}  {:>16}  {:>13}\n", p.fn_hz, p.nominal.scale, r, x, c);
+    const std::string lo = p.robust_parametric ? Fixed(p.robust_parametric->lower_bound) + (p.robust_parametric->certified ? "" : "?") : "-";
+    const std::string hi = p.robust_parametric ? Fixed(p.robust_parametric->upper_bound) : "-";
+    out += fmt::format("{:>9.3f}  {:>8.4f}  {:>14}  {:>16}  {:>13}  {:>12}  {:>12}\n", p.fn_hz, p.nominal.scale, r, x, c, lo, hi);
   }
   return out;
 }
@@ -145,6 +185,11 @@ MdofLoopSummary ComputeMdofLoop(const model::LoopDescription& loop, const std::o
         return ComputeScaleMargin(MakeMdofLoop(v.actuator, s.delay_s, h, v.impedance, compensator), so);
       });
   }
+  if (options.compute_robust_parametric && !loop.Box().names.empty()) {
+    const ParametricLoopFamily family = MakeMdofFamily(loop, h, compensator);
+    s.robust_scale = ComputeRobustScaleBound(family, so, options.robust_bounds);
+    s.robust_delay = ComputeRobustDelayBound(family, 1.0, options.scale, options.robust_bounds);
+  }
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;
 }
@@ -168,6 +213,8 @@ std::string MdofLoopSummary::FullReport() const {
     out += "  delay_margin_s         -  (unstable at lambda = 1)\n";
   if (parametric)
     out += fmt::format("  vertex bound           {}  over {} corners: {}\n", Fixed(parametric->scale), parametric->vertices, parametric->method);
+  if (robust_scale) out += "  specimen_scale_margin " + robust_scale->FullReport();
+  if (robust_delay) out += "  delay_margin_s " + robust_delay->FullReport();
   return out;
 }
 

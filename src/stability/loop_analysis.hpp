@@ -10,6 +10,7 @@
 
 #include "model/loop_description.hpp"
 #include "stability/loop_margins.hpp"
+#include "stability/robust_bounds.hpp"
 #include "uncertainty/weight.hpp"
 
 namespace rths::stability {
@@ -33,6 +34,9 @@ struct LoopMarginOptions {
   double damping_ratio = 0.02;  // SDOF damping ratio when the loop file gives none, in (0, 1)
   bool compute_robust = true;      // the robust margin (Eq. 8) with the weight given to the analysis
   bool compute_parametric = true;  // the smallest margin over the box's corners
+  /// Certified lower and upper bounds over the whole box (robust_bounds.hpp) for every margin.
+  bool compute_robust_parametric = true;
+  RobustBoundOptions robust_bounds;
   double mdof_scale_max = 1000.0;  // MDOF: the specimen scales searched, [0, mdof_scale_max]
   RobustMarginOptions robust;
   ScaleMarginOptions scale;
@@ -45,6 +49,7 @@ struct LoopMarginPoint {
   ScaleMargin nominal;
   std::optional<RobustMargin> robust;
   std::optional<VertexMargin> parametric;
+  std::optional<RobustBoundSummary> robust_parametric;  ///< the ratio's certified bounds over the box
 };
 
 /// An SDOF margin curve of a loop description.
@@ -71,6 +76,8 @@ struct MdofLoopSummary {
   ScaleMargin specimen_scale;  ///< specimen_scale_margin: the largest lambda with the loop stable on [0, lambda]
   DelayMargin delay;           ///< delay_margin_s at lambda = 1
   std::optional<VertexMargin> parametric;  ///< the smallest specimen_scale_margin over the box's corners
+  std::optional<RobustBoundSummary> robust_scale;  ///< specimen_scale_margin's certified bounds over the box
+  std::optional<RobustBoundSummary> robust_delay;  ///< delay_margin_s's certified bounds over the box (lambda = 1)
   std::string compensator = "none";
   double delay_s = 0.0;
   int dofs = 0;
@@ -83,6 +90,14 @@ struct MdofLoopSummary {
 /// with the numerical substructure nominal at every corner of the box.
 MdofLoopSummary ComputeMdofLoop(const model::LoopDescription& loop, const std::optional<lti::TransferFunction>& compensator,
                                 const std::string& compensator_name, const LoopMarginOptions& options = {});
+
+/// The SDOF loop family over the loop's uncertainty box (model::LoopDescription::Box), the
+/// compensator nominal. Empty names when nothing is uncertain.
+ParametricLoopFamily MakeSdofFamily(const model::LoopDescription& loop, const model::Structure& structure, model::SpecimenTerm term,
+                                    const std::optional<lti::TransferFunction>& compensator);
+/// The MDOF loop family over the box; the numerical substructure (`receptance`) stays nominal.
+ParametricLoopFamily MakeMdofFamily(const model::LoopDescription& loop, const lti::TransferFunction& receptance,
+                                    const std::optional<lti::TransferFunction>& compensator);
 
 /// The weight named `spec` for a loop description: `paper` (Eq. 14 from the actuator's poles),
 /// `envelope` (the corners' envelope, model::LoopDescription::Vertices). Throws

@@ -301,6 +301,16 @@ lti::TransferFunction SymbolicTransferFunction::Evaluate(const ParameterValues& 
   return lti::TransferFunction(to_poly(impl_->num), den, sample_time_s);
 }
 
+std::map<std::string, int> SymbolicTransferFunction::ParameterDegrees() const {
+  const GiNaC::ex num = impl_->num.expand(), den = impl_->den.expand();
+  std::map<std::string, int> out;
+  for (const auto& p : parameters_) {
+    const GiNaC::symbol x = Symbol(p);
+    out[p] = std::max(num.degree(x), den.degree(x));
+  }
+  return out;
+}
+
 SymbolicTransferFunction SymbolicLoop(SymbolicTerm term) {
   const std::vector<std::string> params{"p", "omega_n", "xi", "a0", "a1", "a2", "a3"};
   const SymbolicTransferFunction gs("a0", "s^4 + a3*s^3 + a2*s^2 + a1*s + a0", "s", params);

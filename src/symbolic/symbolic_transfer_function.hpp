@@ -63,6 +63,10 @@ class SymbolicTransferFunction {
   /// Numeric transfer function for given parameter values; every parameter must have a finite
   /// value (std::invalid_argument names the missing one). sample_time_s marks it discrete.
   lti::TransferFunction Evaluate(const ParameterValues& values, double sample_time_s = 0.0) const;
+  /// The highest power in which each parameter appears in the (expanded) numerator or
+  /// denominator: Evaluate's coefficients are polynomials of at most these degrees in the
+  /// parameters (1 for each parameter of a multilinear model).
+  std::map<std::string, int> ParameterDegrees() const;
 
  private:
   struct Impl;

@@ -1,0 +1,704 @@
+#include "stability/robust_bounds.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <complex>
+#include <queue>
+#include <stdexcept>
+
+#include <Eigen/Dense>
+#include <fmt/format.h>
+
+#include "lti/stability_tests.hpp"
+
+namespace rths::stability {
+
+namespace {
+
+using Complex = std::complex<double>;
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kTwoPi = 2.0 * kPi;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Unit round-off; Horner's error bound is about 2 n u sum |p_k| |z|^k, taken with a factor 2.
+constexpr double kRoundoff = 1.1102230246251565e-16;
+// The representation must reproduce the loop at fresh points to this relative precision per
+// coefficient (interpolation of exact polynomials loses a few digits; a wrong degree errs by O(1)).
+constexpr double kRepresentationTolerance = 1e-7;
+
+// The longest polynomial (coefficients) the frequency cells handle.
+constexpr int kMaxCoefficients = 64;
+
+enum class Kind { kScale, kDelay };
+
+// The loop's three polynomials as a polynomial in the normalised parameters t in [-1, 1]^k
+// (q_i = mid_i + half_i t_i): c[alpha] holds the concatenated ascending coefficients of
+// A | B_f | B_d multiplying t^alpha.
+struct Representation {
+  std::vector<int> degree;
+  std::vector<int> stride;
+  int size = 1;
+  int na = 0, nbf = 0, nbd = 0;
+  std::vector<Eigen::VectorXd> c;
+
+  int k() const { return static_cast<int>(degree.size()); }
+  std::vector<int> Index(int flat) const {
+    std::vector<int> a(degree.size());
+    for (int i = 0; i < k(); ++i) a[i] = (flat / stride[i]) % (degree[i] + 1);
+    return a;
+  }
+  Eigen::VectorXd At(const std::vector<double>& t) const {
+    Eigen::VectorXd out = Eigen::VectorXd::Zero(c[0].size());
+    for (int f = 0; f < size; ++f) {
+      double m = 1.0;
+      const auto a = Index(f);
+      for (int i = 0; i < k(); ++i) m *= std::pow(t[i], a[i]);
+      out += m * c[f];
+    }
+    return out;
+  }
+  DelayedAffineLoop Loop(const Eigen::VectorXd& v, double delay_s) const {
+    DelayedAffineLoop l;
+    l.a = lti::Polynomial(Eigen::VectorXd(v.segment(0, na)));
+    l.b_free = lti::Polynomial(Eigen::VectorXd(v.segment(na, nbf)));
+    l.b_delayed = lti::Polynomial(Eigen::VectorXd(v.segment(na + nbf, nbd)));
+    l.delay_s = delay_s;
+    return l;
+  }
+  // Along axis i, replace t_i by centre + half u_i.
+  void ShiftAxis(int i, double centre, double half) {
+    const int d = degree[i];
+    if (d == 0) return;
+    std::vector<double> binom((d + 1) * (d + 1), 0.0);
+    for (int j = 0; j <= d; ++j) {
+      binom[j * (d + 1)] = 1.0;
+      for (int m = 1; m <= j; ++m) binom[j * (d + 1) + m] = binom[(j - 1) * (d + 1) + m - 1] + (m <= j - 1 ? binom[(j - 1) * (d + 1) + m] : 0.0);
+    }
+    for (int f = 0; f < size; ++f) {
+      if ((f / stride[i]) % (d + 1) != 0) continue;
+      std::vector<Eigen::VectorXd> old(d + 1);
+      for (int j = 0; j <= d; ++j) old[j] = c[f + j * stride[i]];
+      for (int m = 0; m <= d; ++m) {
+        Eigen::VectorXd acc = Eigen::VectorXd::Zero(old[0].size());
+        for (int j = m; j <= d; ++j) acc += binom[j * (d + 1) + m] * std::pow(centre, j - m) * old[j];
+        c[f + m * stride[i]] = std::pow(half, m) * acc;
+      }
+    }
+  }
+};
+
+Eigen::VectorXd Flatten(const DelayedAffineLoop& l, int na, int nbf, int nbd) {
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(na + nbf + nbd);
+  for (int j = 0; j <= l.a.degree(); ++j) v[j] = l.a[j];
+  for (int j = 0; j <= l.b_free.degree(); ++j) v[na + j] = l.b_free[j];
+  for (int j = 0; j <= l.b_delayed.degree(); ++j) v[na + nbf + j] = l.b_delayed[j];
+  return v;
+}
+
+struct FamilyMap {
+  std::vector<double> mid, half;
+  std::vector<double> Parameters(const std::vector<double>& t) const {
+    std::vector<double> q(t.size());
+    for (std::size_t i = 0; i < t.size(); ++i) q[i] = mid[i] + half[i] * t[i];
+    return q;
+  }
+};
+
+// Builds the representation by interpolation on a tensor grid of Chebyshev-Lobatto points and
+// checks it at two further points. Returns false when the check fails.
+bool BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& map, bool merge_delayed, Representation& rep,
+                         std::string& message) {
+  const int k = static_cast<int>(family.names.size());
+  rep.degree.assign(k, 0);
+  rep.stride.assign(k, 1);
+  rep.size = 1;
+  for (int i = 0; i < k; ++i) {
+    rep.degree[i] = map.half[i] > 0.0 ? family.degrees[i] : 0;
+    rep.stride[i] = rep.size;
+    rep.size *= rep.degree[i] + 1;
+  }
+  auto node = [](int d, int j) { return d == 0 ? 0.0 : std::cos(kPi * j / d); };
+  auto merged = [&](DelayedAffineLoop l) {
+    if (merge_delayed) {
+      l.b_free = l.b_free + l.b_delayed;
+      l.b_delayed = lti::Polynomial();
+    }
+    return l;
+  };
+  std::vector<DelayedAffineLoop> loops;
+  for (int f = 0; f < rep.size; ++f) {
+    std::vector<double> t(k);
+    for (int i = 0; i < k; ++i) t[i] = node(rep.degree[i], (f / rep.stride[i]) % (rep.degree[i] + 1));
+    loops.push_back(merged(family.loop_at(map.Parameters(t))));
+  }
+  // Two check points off the grid (fixed, so results are reproducible).
+  std::vector<std::vector<double>> checks(2, std::vector<double>(k));
+  for (int i = 0; i < k; ++i) {
+    checks[0][i] = rep.degree[i] == 0 ? 0.0 : 0.6180339887 * ((i % 2) ? -1.0 : 1.0) * (0.5 + 0.37 * std::sin(1.0 + i));
+    checks[1][i] = rep.degree[i] == 0 ? 0.0 : -0.4142135624 + 0.21 * std::cos(2.0 + 3.0 * i);
+  }
+  std::vector<DelayedAffineLoop> check_loops;
+  for (const auto& t : checks) check_loops.push_back(merged(family.loop_at(map.Parameters(t))));
+  int na = 1, nbf = 1, nbd = 1;
+  for (const auto* set : {&loops, &check_loops})
+    for (const auto& l : *set) {
+      na = std::max(na, l.a.degree() + 1);
+      nbf = std::max(nbf, l.b_free.degree() + 1);
+      nbd = std::max(nbd, l.b_delayed.degree() + 1);
+    }
+  if (std::max({na, nbf, nbd}) > kMaxCoefficients)
+    throw std::invalid_argument(fmt::format("robust bounds: the loop's characteristic polynomial has degree {}: at most {} is supported",
+                                            std::max({na, nbf, nbd}) - 1, kMaxCoefficients - 1));
+  rep.na = na;
+  rep.nbf = nbf;
+  rep.nbd = nbd;
+  rep.c.clear();
+  Eigen::VectorXd scale = Eigen::VectorXd::Zero(na + nbf + nbd);
+  for (const auto& l : loops) {
+    rep.c.push_back(Flatten(l, na, nbf, nbd));
+    scale = scale.cwiseMax(rep.c.back().cwiseAbs());
+  }
+  for (int i = 0; i < k; ++i) {
+    const int d = rep.degree[i];
+    if (d == 0) continue;
+    Eigen::MatrixXd v(d + 1, d + 1);
+    for (int j = 0; j <= d; ++j)
+      for (int m = 0; m <= d; ++m) v(j, m) = std::pow(node(d, j), m);
+    const Eigen::MatrixXd inv = v.inverse();
+    for (int f = 0; f < rep.size; ++f) {
+      if ((f / rep.stride[i]) % (d + 1) != 0) continue;
+      std::vector<Eigen::VectorXd> values(d + 1);
+      for (int j = 0; j <= d; ++j) values[j] = rep.c[f + j * rep.stride[i]];
+      for (int m = 0; m <= d; ++m) {
+        Eigen::VectorXd acc = Eigen::VectorXd::Zero(values[0].size());
+        for (int j = 0; j <= d; ++j) acc += inv(m, j) * values[j];
+        rep.c[f + m * rep.stride[i]] = acc;
+      }
+    }
+  }
+  for (std::size_t n = 0; n < checks.size(); ++n) {
+    const Eigen::VectorXd direct = Flatten(check_loops[n], na, nbf, nbd);
+    const Eigen::VectorXd fitted = rep.At(checks[n]);
+    for (Eigen::Index j = 0; j < direct.size(); ++j) {
+      const double tol = kRepresentationTolerance * (std::abs(direct[j]) + scale[j]);
+      if (std::abs(direct[j] - fitted[j]) > tol) {
+        message = fmt::format(
+            "the loop is not a polynomial of degrees {} in the parameters (coefficient {} differs by {:.3g} at a check point): no "
+            "certificate",
+            fmt::join(family.degrees, ","), j, std::abs(direct[j] - fitted[j]));
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
+// A polynomial segment: ascending coefficients.
+struct Segment {
+  const double* c;
+  int n;
+};
+
+// Value at z, Horner's rounding bound and (for the frequency remainder) the exact Taylor
+// remainder sum_{m>=1} |p^(m)(z)/m!| h^m.
+struct PointBound {
+  Complex value;
+  double roundoff = 0.0;
+  double remainder = 0.0;
+};
+
+PointBound CentreBound(Segment p, Complex z, double h) {
+  PointBound out;
+  // Taylor shift: coefficients of p(z + x) by repeated synthetic division.
+  Complex t[kMaxCoefficients];
+  const int n = p.n;
+  double mag = 0.0;
+  const double az = std::abs(z);
+  double pw = 1.0;
+  for (int j = 0; j < n; ++j) {
+    t[j] = p.c[j];
+    mag += std::abs(p.c[j]) * pw;
+    pw *= az;
+  }
+  for (int i = 0; i < n - 1; ++i)
+    for (int j = n - 2; j >= i; --j) t[j] += z * t[j + 1];
+  out.value = n > 0 ? t[0] : Complex(0.0);
+  out.roundoff = 4.0 * (n + 1) * kRoundoff * mag;
+  double hm = h;
+  for (int m = 1; m < n; ++m) {
+    out.remainder += std::abs(t[m]) * hm;
+    hm *= h;
+  }
+  out.remainder *= 1.0 + 4.0 * (n + 1) * kRoundoff;
+  return out;
+}
+
+// Value at z and the majorant sum_k |p_k| ((|z| + h)^k - |z|^k) of |p(z') - p(z)|, |z' - z| <= h.
+PointBound TermBound(Segment p, Complex z, double h) {
+  PointBound out;
+  Complex v = 0.0;
+  const double az = std::abs(z);
+  double mag = 0.0, pw = 1.0, pw_h = 1.0;
+  for (int j = p.n - 1; j >= 0; --j) v = v * z + p.c[j];
+  for (int j = 0; j < p.n; ++j) {
+    const double a = std::abs(p.c[j]);
+    mag += a * pw;
+    out.remainder += a * (pw_h - pw);
+    pw *= az;
+    pw_h *= az + h;
+  }
+  out.value = v;
+  out.roundoff = 4.0 * (p.n + 1) * kRoundoff * (mag + out.remainder);
+  return out;
+}
+
+// A disc {centre, radius} enclosing a polynomial's values over a cell and a sub-box.
+struct Disc {
+  Complex centre;
+  double radius = 0.0;
+  double frequency_part = 0.0;  // of the radius: the frequency remainders
+};
+
+struct Cell {
+  double lo = 0.0, hi = 0.0;
+  bool tail = false;  // in x = 1/w, the polynomials reversed
+  int depth = 0;
+};
+
+// The representation of one sub-box (in u in [-1, 1]^k), for the sweep and for the tail.
+struct NodeRep {
+  Representation rep;
+  Representation reversed;
+};
+
+NodeRep MakeNodeRep(const Representation& global, const std::vector<double>& centre, const std::vector<double>& half) {
+  NodeRep n;
+  n.rep = global;
+  for (int i = 0; i < global.k(); ++i) n.rep.ShiftAxis(i, centre[i], half[i]);
+  n.reversed = n.rep;
+  const int len = std::max({global.na, global.nbf, global.nbd});
+  n.reversed.na = n.reversed.nbf = n.reversed.nbd = len;
+  for (int f = 0; f < global.size; ++f) {
+    const Eigen::VectorXd& v = n.rep.c[f];
+    Eigen::VectorXd r = Eigen::VectorXd::Zero(3 * len);
+    int offset = 0, part = 0;
+    for (int count : {global.na, global.nbf, global.nbd}) {
+      for (int j = 0; j < count; ++j) r[part * len + (len - 1 - j)] = v[offset + j];
+      offset += count;
+      ++part;
+    }
+    n.reversed.c[f] = r;
+  }
+  return n;
+}
+
+// Discs of A, B_f and B_d over the cell (z = j w or y = 1/(j w) = -j x on the tail).
+std::array<Disc, 3> CellDiscs(const Representation& rep, Complex z, double h) {
+  std::array<Disc, 3> d;
+  const int offsets[3] = {0, rep.na, rep.na + rep.nbf};
+  const int counts[3] = {rep.na, rep.nbf, rep.nbd};
+  for (int part = 0; part < 3; ++part) {
+    const PointBound c = CentreBound({rep.c[0].data() + offsets[part], counts[part]}, z, h);
+    d[part].centre = c.value;
+    d[part].radius = c.remainder + c.roundoff;
+    d[part].frequency_part = c.remainder;
+    for (int f = 1; f < rep.size; ++f) {
+      const PointBound t = TermBound({rep.c[f].data() + offsets[part], counts[part]}, z, h);
+      d[part].radius += std::abs(t.value) + t.remainder + t.roundoff;
+      d[part].frequency_part += t.remainder;
+    }
+  }
+  return d;
+}
+
+// The first lambda > 0 with |a + lambda b| = ra + lambda rb, given |a| > ra (infinity if none).
+double FirstDiscContact(Complex a, double ra, Complex b, double rb) {
+  const double qa = std::norm(b) - rb * rb;
+  const double qb = 2.0 * ((a * std::conj(b)).real() - ra * rb);
+  const double qc = std::norm(a) - ra * ra;
+  if (qc <= 0.0) return 0.0;
+  double best = kInf;
+  auto consider = [&](double r) {
+    if (r > 0.0 && r < best) best = r;
+  };
+  if (qa == 0.0) {
+    if (qb < 0.0) consider(-qc / qb);
+    return best;
+  }
+  const double disc = qb * qb - 4.0 * qa * qc;
+  if (disc < 0.0) return best;
+  const double sq = std::sqrt(disc);
+  const double q = -0.5 * (qb + (qb >= 0.0 ? sq : -sq));
+  if (q != 0.0) {
+    consider(q / qa);
+    consider(qc / q);
+  }
+  return best;
+}
+
+struct CellResult {
+  double bound = 0.0;
+  double frequency_part = 0.0;
+  double radius = 0.0;
+};
+
+struct Problem {
+  Kind kind = Kind::kScale;
+  double delay_s = 0.0;
+  double cap = 1.0;     // scale_max, or delay_max_s
+  double scale = 1.0;   // the scale of a delay bound
+};
+
+CellResult EvaluateCell(const NodeRep& node, const Cell& cell, const Problem& pb) {
+  const double centre = 0.5 * (cell.lo + cell.hi), h = 0.5 * (cell.hi - cell.lo);
+  CellResult out;
+  if (!cell.tail) {
+    const std::array<Disc, 3> d = CellDiscs(node.rep, Complex(0.0, centre), h);
+    const Complex rot = std::exp(Complex(0.0, -centre * pb.delay_s));
+    const double spin = std::min(2.0, pb.delay_s * h);
+    const Complex bd = d[2].centre * rot;
+    const double rbd = d[2].radius + (std::abs(d[2].centre) + d[2].radius) * spin;
+    out.frequency_part = d[0].frequency_part + d[1].frequency_part + d[2].frequency_part + (std::abs(d[2].centre) + d[2].radius) * spin;
+    out.radius = d[0].radius + d[1].radius + rbd;
+    if (pb.kind == Kind::kScale) {
+      out.bound = FirstDiscContact(d[0].centre, d[0].radius, d[1].centre + bd, d[1].radius + rbd);
+    } else {
+      const Complex p = d[0].centre + pb.scale * d[1].centre;
+      const Complex q = pb.scale * bd;
+      const double r = d[0].radius + pb.scale * (d[1].radius + rbd);
+      if (std::abs(p + q) <= r) {
+        out.bound = 0.0;
+      } else {
+        const double w = std::abs(p * std::conj(q));
+        if (w == 0.0) {
+          out.bound = kInf;
+        } else {
+          const double cstar = (r * r - std::norm(p) - std::norm(q)) / (2.0 * w);
+          if (cstar < -1.0) {
+            out.bound = kInf;
+          } else {
+            const double beta = std::acos(std::min(1.0, cstar));
+            const double psi = std::arg(p * std::conj(q));  // cos(phi + psi) > cstar at phi = 0
+            const double phi = std::max(0.0, beta - psi);
+            out.bound = cell.hi > 0.0 ? phi / cell.hi : kInf;
+          }
+        }
+      }
+    }
+  } else {
+    // y = 1/(j w) = -j x; the delay's phase is unknown there, so B_d is a disc around 0.
+    const std::array<Disc, 3> d = CellDiscs(node.reversed, Complex(0.0, -centre), h);
+    out.frequency_part = d[0].frequency_part + d[1].frequency_part + d[2].frequency_part;
+    out.radius = d[0].radius + d[1].radius + d[2].radius;
+    const double rbd = std::abs(d[2].centre) + d[2].radius;
+    if (pb.kind == Kind::kScale) {
+      out.bound = FirstDiscContact(d[0].centre, d[0].radius, d[1].centre, d[1].radius + rbd);
+    } else {
+      const double p = std::abs(d[0].centre + pb.scale * d[1].centre) - d[0].radius - pb.scale * d[1].radius;
+      out.bound = p > pb.scale * rbd ? kInf : 0.0;
+    }
+  }
+  out.bound = std::min(out.bound, pb.cap);
+  return out;
+}
+
+// The node's bound: the smallest cell bound, cells refined until each reaches `target`, is
+// limited by the parameter part of its radius, or reaches the depth limit.
+double NodeBound(const NodeRep& node, std::vector<Cell>& cells, double target, const Problem& pb, const RobustBoundOptions& options,
+                 long& evaluated) {
+  std::vector<Cell> out;
+  out.reserve(cells.size());
+  double bound = pb.cap;
+  std::vector<Cell> stack;
+  for (auto it = cells.rbegin(); it != cells.rend(); ++it) stack.push_back(*it);
+  while (!stack.empty()) {
+    const Cell c = stack.back();
+    stack.pop_back();
+    const CellResult r = EvaluateCell(node, c, pb);
+    ++evaluated;
+    const bool frequency_limited = r.frequency_part > 0.2 * r.radius;
+    if (r.bound < target && frequency_limited && c.depth < options.max_cell_depth) {
+      const double mid = 0.5 * (c.lo + c.hi);
+      stack.push_back({mid, c.hi, c.tail, c.depth + 1});
+      stack.push_back({c.lo, mid, c.tail, c.depth + 1});
+      continue;
+    }
+    bound = std::min(bound, r.bound);
+    out.push_back(c);
+  }
+  cells = std::move(out);
+  return bound;
+}
+
+struct Node {
+  std::vector<double> centre, half;
+  double bound = 0.0;
+  std::vector<Cell> cells;
+  bool operator<(const Node& o) const { return bound > o.bound; }  // min-heap on bound
+};
+
+std::vector<Cell> InitialCells(const DelayedAffineLoop& nominal, const RobustBoundOptions& options, double& w_max) {
+  double lo = kInf, hi = 0.0;
+  for (const lti::Polynomial* p : {&nominal.a, &nominal.b_free, &nominal.b_delayed})
+    if (p->degree() > 0)
+      for (const auto& r : p->Roots()) {
+        const double w = std::abs(r);
+        if (w > 0.0) {
+          lo = std::min(lo, w);
+          hi = std::max(hi, w);
+        }
+      }
+  if (!std::isfinite(lo)) lo = hi = 1.0;
+  const double w_lo = 1e-2 * lo;
+  w_max = 1e2 * hi;
+  if (nominal.delay_s > 0.0) w_max = std::max(w_max, 10.0 / nominal.delay_s);
+  std::vector<Cell> cells{{0.0, w_lo, false, 0}};
+  const int n = std::max(1, static_cast<int>(std::ceil(std::log10(w_max / w_lo) * options.cells_per_decade)));
+  for (int i = 0; i < n; ++i)
+    cells.push_back({w_lo * std::pow(w_max / w_lo, static_cast<double>(i) / n), w_lo * std::pow(w_max / w_lo, static_cast<double>(i + 1) / n), false, 0});
+  const double x_max = 1.0 / w_max;
+  for (int i = 0; i < 4; ++i) cells.push_back({x_max * i / 4.0, x_max * (i + 1) / 4.0, true, 0});
+  return cells;
+}
+
+struct PlantMargin {
+  double value = 0.0;
+  bool limited = false;
+  double frequency_hz = kNaN;
+};
+
+RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& problem, const ScaleMarginOptions& sweep,
+                       const RobustBoundOptions& options) {
+  family.Validate();
+  options.Validate();
+  sweep.Validate();
+  const auto start = std::chrono::steady_clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+  RobustBoundSummary s;
+  s.margin = problem.kind == Kind::kScale ? "scale" : "delay_s";
+  s.method = problem.kind == Kind::kScale
+                 ? "branch and bound over the parameter box; zero exclusion of A + lambda B on the jw axis with centred (Taylor) "
+                   "bounds in the parameters and in frequency; upper bound: exact margin of the worst plant found"
+                 : "branch and bound over the parameter box; zero exclusion with the delayed term rotated by the extra delay, centred "
+                   "(Taylor) bounds in the parameters and in frequency; upper bound: delay margin of the worst plant found";
+  const int k = static_cast<int>(family.names.size());
+  FamilyMap map;
+  for (int i = 0; i < k; ++i) {
+    map.mid.push_back(0.5 * (family.lower[i] + family.upper[i]));
+    map.half.push_back(0.5 * (family.upper[i] - family.lower[i]));
+  }
+  auto to_t = [&](const std::vector<double>& q) {
+    std::vector<double> t(k);
+    for (int i = 0; i < k; ++i) t[i] = map.half[i] > 0.0 ? (q[i] - map.mid[i]) / map.half[i] : 0.0;
+    return t;
+  };
+  const DelayedAffineLoop nominal_loop = family.loop_at(family.nominal);
+  const double delay_s = nominal_loop.delay_s;
+  Problem pb = problem;
+  pb.delay_s = delay_s;
+  Representation rep;
+  const bool merge = problem.kind == Kind::kScale && delay_s == 0.0;
+  const bool polynomial = BuildRepresentation(family, map, merge, rep, s.message);
+
+  // Upper bound: the exact margin of concrete plants.
+  ScaleMarginOptions so = sweep;
+  if (problem.kind == Kind::kScale) so.scale_max = problem.cap;
+  auto plant_margin = [&](const DelayedAffineLoop& l) {
+    PlantMargin m;
+    if (problem.kind == Kind::kScale) {
+      const ScaleMargin sm = ComputeScaleMargin(l, so);
+      m.value = sm.status == MarginStatus::kUnstableAtZero ? 0.0 : sm.scale;
+      m.limited = sm.limited || sm.status == MarginStatus::kUnstableAtZero;
+      m.frequency_hz = sm.crossing_frequency_hz;
+    } else {
+      const DelayMargin dm = ComputeDelayMargin(l, problem.scale, so);
+      m.value = dm.stable ? std::min(dm.delay_margin_s, problem.cap) : 0.0;
+      m.limited = !dm.stable || dm.delay_margin_s <= problem.cap;
+      m.frequency_hz = dm.frequency_hz;
+    }
+    return m;
+  };
+  s.upper_bound = problem.cap;
+  std::vector<double> worst_q = family.nominal;
+  auto consider_plant = [&](const std::vector<double>& q, const DelayedAffineLoop& l) {
+    const PlantMargin m = plant_margin(l);
+    ++s.plants_evaluated;
+    if (m.value < s.upper_bound || (m.limited && !s.limited && m.value <= s.upper_bound)) {
+      s.upper_bound = m.value;
+      s.limited = m.limited;
+      s.crossing_frequency_hz = m.frequency_hz;
+      worst_q = q;
+    }
+  };
+  auto loop_from_t = [&](const std::vector<double>& t) {
+    DelayedAffineLoop l = rep.Loop(rep.At(t), delay_s);
+    if (merge) l.delay_s = 0.0;
+    return l;
+  };
+  consider_plant(family.nominal, nominal_loop);
+  if (k <= 12)
+    for (int mask = 0; mask < (1 << k); ++mask) {
+      std::vector<double> q(k);
+      for (int i = 0; i < k; ++i) q[i] = (mask >> i) & 1 ? family.upper[i] : family.lower[i];
+      consider_plant(q, polynomial ? loop_from_t(to_t(q)) : family.loop_at(q));
+    }
+  auto finish = [&] {
+    s.lower_bound = std::min(s.lower_bound, s.upper_bound);
+    s.gap = s.upper_bound - s.lower_bound;
+    s.relative_gap = s.upper_bound > 0.0 ? s.gap / s.upper_bound : 0.0;
+    for (int i = 0; i < k; ++i) s.worst_parameters[family.names[i]] = worst_q[i];
+    s.solve_time_s = elapsed();
+    return s;
+  };
+  if (!polynomial) {
+    s.status = RobustBoundStatus::kNotPolynomial;
+    s.certified = false;
+    s.lower_bound = 0.0;
+    return finish();
+  }
+  s.certified = true;
+  const bool nominal_stable =
+      problem.kind == Kind::kScale ? lti::IsHurwitz(nominal_loop.a) : plant_margin(nominal_loop).value > 0.0;
+  if (!nominal_stable) {
+    s.status = RobustBoundStatus::kUnstableNominal;
+    s.lower_bound = 0.0;
+    s.upper_bound = 0.0;
+    s.limited = true;
+    worst_q = family.nominal;
+    s.message = problem.kind == Kind::kScale ? "the nominal loop is unstable without the specimen" : "the nominal loop is unstable at this scale";
+    return finish();
+  }
+
+  double w_max = 0.0;
+  const DelayedAffineLoop centre_loop = loop_from_t(std::vector<double>(k, 0.0));
+  std::vector<Cell> cells0 = InitialCells(centre_loop, options, w_max);
+  auto target = [&] { return s.upper_bound * (1.0 - 0.7 * options.relative_tolerance); };
+  std::priority_queue<Node> heap;
+  Node root;
+  root.centre.assign(k, 0.0);
+  root.half.assign(k, 1.0);
+  for (int i = 0; i < k; ++i)
+    if (rep.degree[i] == 0) root.half[i] = 0.0;
+  root.cells = cells0;
+  consider_plant(map.Parameters(std::vector<double>(k, 0.0)), centre_loop);
+  root.bound = NodeBound(MakeNodeRep(rep, root.centre, root.half), root.cells, target(), pb, options, s.frequency_cells);
+  s.boxes = 1;
+  heap.push(std::move(root));
+  s.status = RobustBoundStatus::kBudgetExhausted;
+  while (true) {
+    const double lower = std::min(heap.top().bound, s.upper_bound);
+    s.lower_bound = lower;
+    if (s.upper_bound - lower <= options.relative_tolerance * s.upper_bound) {
+      s.status = RobustBoundStatus::kConverged;
+      break;
+    }
+    if (s.boxes >= options.max_boxes || elapsed() > options.max_time_s) break;
+    Node node = heap.top();
+    heap.pop();
+    // Split the widest axis (in normalised units) that the loop depends on.
+    int axis = -1;
+    for (int i = 0; i < k; ++i)
+      if (node.half[i] > 0.0 && (axis < 0 || node.half[i] > node.half[axis])) axis = i;
+    if (axis < 0) {
+      // A single plant whose bound cannot be raised by splitting: keep its bound.
+      s.lower_bound = lower;
+      s.message = "frequency cells at their depth limit";
+      break;
+    }
+    for (int side : {-1, 1}) {
+      Node child;
+      child.centre = node.centre;
+      child.half = node.half;
+      child.half[axis] *= 0.5;
+      child.centre[axis] += side * child.half[axis];
+      child.cells = node.cells;
+      std::vector<double> q = map.Parameters(child.centre);
+      consider_plant(q, loop_from_t(child.centre));
+      child.bound = NodeBound(MakeNodeRep(rep, child.centre, child.half), child.cells, target(), pb, options, s.frequency_cells);
+      ++s.boxes;
+      heap.push(std::move(child));
+    }
+  }
+  if (s.status == RobustBoundStatus::kBudgetExhausted && s.message.empty())
+    s.message = fmt::format("budget spent ({} boxes, {:.2f} s): gap {:.3g} above the tolerance", s.boxes, elapsed(),
+                            s.upper_bound > 0.0 ? (s.upper_bound - s.lower_bound) / s.upper_bound : 0.0);
+  if (s.status == RobustBoundStatus::kConverged) s.message = fmt::format("gap within {:g} after {} boxes", options.relative_tolerance, s.boxes);
+  return finish();
+}
+
+}  // namespace
+
+void ParametricLoopFamily::Validate() const {
+  const std::size_t k = names.size();
+  if (lower.size() != k || upper.size() != k || nominal.size() != k || degrees.size() != k)
+    throw std::invalid_argument(fmt::format("ParametricLoopFamily: names ({}), lower ({}), upper ({}), nominal ({}) and degrees ({}) "
+                                            "must have one entry per parameter",
+                                            k, lower.size(), upper.size(), nominal.size(), degrees.size()));
+  if (!loop_at) throw std::invalid_argument("ParametricLoopFamily::loop_at is empty");
+  for (std::size_t i = 0; i < k; ++i) {
+    if (!(std::isfinite(lower[i]) && std::isfinite(upper[i]) && lower[i] <= upper[i]))
+      throw std::invalid_argument(fmt::format("ParametricLoopFamily: parameter {} box [{:g}, {:g}] must be finite with lower <= upper",
+                                              names[i], lower[i], upper[i]));
+    if (!(nominal[i] >= lower[i] && nominal[i] <= upper[i]))
+      throw std::invalid_argument(fmt::format("ParametricLoopFamily: parameter {} nominal {:g} is outside [{:g}, {:g}]", names[i], nominal[i],
+                                              lower[i], upper[i]));
+    if (degrees[i] < 0 || degrees[i] > 8)
+      throw std::invalid_argument(fmt::format("ParametricLoopFamily: parameter {} degree {} must be in 0..8", names[i], degrees[i]));
+  }
+}
+
+void RobustBoundOptions::Validate() const {
+  if (!(relative_tolerance > 0.0 && relative_tolerance < 1.0))
+    throw std::invalid_argument(fmt::format("RobustBoundOptions::relative_tolerance = {:g} must be in (0, 1)", relative_tolerance));
+  if (max_boxes < 1) throw std::invalid_argument(fmt::format("RobustBoundOptions::max_boxes = {} must be >= 1", max_boxes));
+  if (!(max_time_s > 0.0)) throw std::invalid_argument(fmt::format("RobustBoundOptions::max_time_s = {:g} must be > 0", max_time_s));
+  if (cells_per_decade < 4) throw std::invalid_argument(fmt::format("RobustBoundOptions::cells_per_decade = {} must be >= 4", cells_per_decade));
+  if (max_cell_depth < 1) throw std::invalid_argument(fmt::format("RobustBoundOptions::max_cell_depth = {} must be >= 1", max_cell_depth));
+  if (!(std::isfinite(delay_max_s) && delay_max_s > 0.0))
+    throw std::invalid_argument(fmt::format("RobustBoundOptions::delay_max_s = {:g} must be finite and > 0", delay_max_s));
+}
+
+std::string to_string(RobustBoundStatus status) {
+  switch (status) {
+    case RobustBoundStatus::kConverged: return "converged";
+    case RobustBoundStatus::kBudgetExhausted: return "budget_exhausted";
+    case RobustBoundStatus::kNotPolynomial: return "not_polynomial";
+    case RobustBoundStatus::kUnstableNominal: return "unstable_nominal";
+  }
+  return "?";
+}
+
+std::string RobustBoundSummary::BriefReport() const {
+  return fmt::format("robust {}: lower {:.6g} ({}), upper {:.6g}{}, gap {:.3g} ({:.2g} %), {}, {} boxes, {:.3f} s", margin, lower_bound,
+                     certified ? "certified" : "NOT certified", upper_bound,
+                     limited && std::isfinite(crossing_frequency_hz) ? fmt::format(" at {:.4g} Hz", crossing_frequency_hz) : "", gap,
+                     100.0 * relative_gap, to_string(status), boxes, solve_time_s);
+}
+
+std::string RobustBoundSummary::FullReport() const {
+  std::string out = BriefReport() + "\n  method: " + method + "\n";
+  if (!message.empty()) out += "  " + message + "\n";
+  out += "  worst plant:";
+  for (const auto& [name, value] : worst_parameters) out += fmt::format(" {} = {:.6g}", name, value);
+  return out + fmt::format("\n  {} plants evaluated, {} frequency cells\n", plants_evaluated, frequency_cells);
+}
+
+RobustBoundSummary ComputeRobustScaleBound(const ParametricLoopFamily& family, const ScaleMarginOptions& scale, const RobustBoundOptions& options) {
+  Problem pb;
+  pb.kind = Kind::kScale;
+  pb.cap = scale.scale_max;
+  return Run(family, pb, scale, options);
+}
+
+RobustBoundSummary ComputeRobustDelayBound(const ParametricLoopFamily& family, double scale, const ScaleMarginOptions& sweep,
+                                           const RobustBoundOptions& options) {
+  if (!(std::isfinite(scale) && scale > 0.0)) throw std::invalid_argument(fmt::format("robust delay bound: scale = {:g} must be > 0", scale));
+  Problem pb;
+  pb.kind = Kind::kDelay;
+  pb.cap = options.delay_max_s;
+  pb.scale = scale;
+  return Run(family, pb, sweep, options);
+}
+
+}  // namespace rths::stability
