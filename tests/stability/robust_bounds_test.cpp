@@ -1,0 +1,226 @@
+// Certified robust bounds over parameter boxes: the lower bound against random plants and the
+// box's corners (stability of each plant checked by Routh's test, independently of the bound's
+// zero exclusion), the upper bound against its own plant, the gap against the tolerance, and a
+// multilinear family whose worst plant is interior.
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "lti/stability_tests.hpp"
+#include "model/interface_receptance.hpp"
+#include "model/loop_file.hpp"
+#include "stability/loop_analysis.hpp"
+#include "stability/robust_bounds.hpp"
+
+using namespace rths;
+
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+
+lti::Polynomial P(std::initializer_list<double> ascending) { return lti::Polynomial(ascending); }
+
+// The benchmark's actuator written out here (not through the loop file's GiNaC path):
+// G = gain a1b0 / ((s^2 + b1 s + b2)((s + a3)(me s^2 + ce s + ke) + a2 s) + a1b0).
+struct BenchmarkPlant {
+  double a3, beta1, beta2, ke;
+  lti::Polynomial den() const {
+    const double me = 29.13, ce = 114.6, a2 = 4.2297e6, a1b0 = 2.1283e13;
+    return P({beta2, beta1, 1.0}) * (P({a3, 1.0}) * P({ke, ce, me}) + P({0.0, a2})) + P({a1b0});
+  }
+  lti::Polynomial num() const { return P({1.0261 * 2.1283e13}); }
+  lti::Polynomial impedance() const { return P({ke, 114.6, 29.13}); }
+};
+
+// chi(s; lambda) = D_a H_d + lambda N_a H_n Z_e of the MDOF loop, and its Routh test.
+bool BenchmarkStable(const BenchmarkPlant& q, const lti::TransferFunction& h, double lambda) {
+  return lti::IsHurwitz(q.den() * h.den() + q.num() * h.num() * q.impedance() * lambda);
+}
+
+}  // namespace
+
+TEST_CASE("Robust scale bound of the benchmark loop is below every random plant's margin and met by its worst plant", "[robust_bounds]") {
+  const model::LoopDescription loop = model::ReadLoopFile(std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1.toml");
+  const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, loop.ImpedanceAt());
+  const stability::ParametricLoopFamily family = stability::MakeMdofFamily(loop, h, std::nullopt);
+  REQUIRE(family.names == std::vector<std::string>{"a3", "beta1", "beta2", "ke"});
+  stability::ScaleMarginOptions scale;
+  scale.scale_max = 1000.0;
+  const stability::RobustBoundSummary r = stability::ComputeRobustScaleBound(family, scale);
+  INFO(r.FullReport());
+  REQUIRE(r.certified);
+  REQUIRE(r.status == stability::RobustBoundStatus::kConverged);
+  CHECK(r.upper_bound - r.lower_bound <= 0.01 * r.upper_bound);
+
+  // Every plant of 20,000 uniform draws (and every corner) is stable on a grid of scales in
+  // [0, lower_bound]; the grid's 16 steps stand in for "every scale", the exact crossing for the
+  // first 2,000 draws checks the margin itself.
+  std::mt19937_64 rng(20261215);
+  std::vector<std::uniform_real_distribution<double>> u;
+  for (std::size_t i = 0; i < 4; ++i) u.emplace_back(family.lower[i], family.upper[i]);
+  constexpr int kDraws = 20000;
+  constexpr int kExactDraws = 2000;
+  int failures = 0;
+  double smallest_margin = 1e9;
+  for (int n = 0; n < kDraws + 16; ++n) {
+    BenchmarkPlant q{};
+    if (n < 16) {
+      q = {(n & 1) ? family.upper[0] : family.lower[0], (n & 2) ? family.upper[1] : family.lower[1],
+           (n & 4) ? family.upper[2] : family.lower[2], (n & 8) ? family.upper[3] : family.lower[3]};
+    } else {
+      q = {u[0](rng), u[1](rng), u[2](rng), u[3](rng)};
+    }
+    for (int j = 0; j <= 16; ++j)
+      if (!BenchmarkStable(q, h, r.lower_bound * j / 16.0)) ++failures;
+    if (n < 16 + kExactDraws) {
+      stability::DelayedAffineLoop l;
+      l.a = q.den() * h.den();
+      l.b_delayed = q.num() * h.num() * q.impedance();
+      smallest_margin = std::min(smallest_margin, stability::ComputeScaleMargin(l, scale).scale);
+    }
+  }
+  CHECK(failures == 0);
+  CHECK(r.lower_bound <= smallest_margin);
+  CHECK(r.upper_bound <= smallest_margin);  // the search found a plant at least as bad as any drawn
+
+  // The upper bound is a plant's margin: the worst plant is stable just below it and unstable just above.
+  constexpr double kEdge = 1e-4;  // relative step either side of the crossing (the crossing is exact to ~1e-10)
+  const BenchmarkPlant worst{r.worst_parameters.at("a3"), r.worst_parameters.at("beta1"), r.worst_parameters.at("beta2"),
+                             r.worst_parameters.at("ke")};
+  CHECK(BenchmarkStable(worst, h, r.upper_bound * (1.0 - kEdge)));
+  CHECK_FALSE(BenchmarkStable(worst, h, r.upper_bound * (1.0 + kEdge)));
+}
+
+TEST_CASE("Robust bound gap closes as the tolerance shrinks", "[robust_bounds]") {
+  const model::LoopDescription loop = model::ReadLoopFile(std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1.toml");
+  const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, loop.ImpedanceAt());
+  const stability::ParametricLoopFamily family = stability::MakeMdofFamily(loop, h, std::nullopt);
+  stability::ScaleMarginOptions scale;
+  scale.scale_max = 1000.0;
+  double previous_gap = 1e9, previous_lower = 0.0;
+  for (double tolerance : {0.1, 0.03, 0.003}) {
+    stability::RobustBoundOptions o;
+    o.relative_tolerance = tolerance;
+    const auto r = stability::ComputeRobustScaleBound(family, scale, o);
+    INFO(r.BriefReport());
+    REQUIRE(r.status == stability::RobustBoundStatus::kConverged);
+    CHECK(r.gap <= tolerance * r.upper_bound);
+    CHECK(r.gap <= previous_gap);
+    CHECK(r.lower_bound >= previous_lower * (1.0 - 1e-12));
+    previous_gap = r.gap;
+    previous_lower = r.lower_bound;
+  }
+}
+
+TEST_CASE("Robust bound finds an interior worst plant that the vertices miss", "[robust_bounds]") {
+  // A first-order lag times a notch whose frequency sqrt(q) moves across the structure's
+  // crossing: (s^2 + c1 s + q)/(s^2 + c2 s + q) lags most just below sqrt(q), so the stiffness
+  // margin is smallest for a q inside the box. q enters linearly (multilinear, degree 1).
+  const model::Structure structure{5.0, 0.02};
+  const double w0 = kTwoPi * 5.0;
+  const double c1 = 0.1 * w0, c2 = 1.0 * w0, lag = 0.004;
+  stability::ParametricLoopFamily f;
+  f.names = {"q"};
+  f.lower = {std::pow(kTwoPi * 2.0, 2)};
+  f.upper = {std::pow(kTwoPi * 12.0, 2)};
+  f.nominal = {std::pow(kTwoPi * 6.0, 2)};
+  f.degrees = {1};
+  f.loop_at = [&](const std::vector<double>& q) {
+    const lti::TransferFunction g(P({q[0], c1, 1.0}), P({1.0, lag}) * P({q[0], c2, 1.0}));
+    return stability::MakeSdofLoop(g, 0.0, structure, model::SpecimenTerm::kStiffness, std::nullopt);
+  };
+  const auto r = stability::ComputeRobustScaleBound(f);
+  INFO(r.FullReport());
+  REQUIRE(r.certified);
+  // Brute force over 2,001 plants of the box.
+  double brute = 1e9, brute_q = 0.0;
+  for (int i = 0; i <= 2000; ++i) {
+    const double q = f.lower[0] + (f.upper[0] - f.lower[0]) * i / 2000.0;
+    const double m = stability::ComputeScaleMargin(f.loop_at({q})).scale;
+    if (m < brute) {
+      brute = m;
+      brute_q = q;
+    }
+  }
+  const double vertex = std::min(stability::ComputeScaleMargin(f.loop_at(f.lower)).scale, stability::ComputeScaleMargin(f.loop_at(f.upper)).scale);
+  INFO("brute force " << brute << " at q = " << brute_q << ", vertices " << vertex);
+  CHECK(r.lower_bound <= brute);
+  CHECK(r.upper_bound <= brute / (1.0 - 0.01));  // lower <= true minimum <= brute and the gap is within 1 %
+  CHECK(vertex > r.upper_bound * 1.05);          // the vertex answer is well above the box's margin
+  CHECK(vertex > r.lower_bound);
+  const double q_worst = r.worst_parameters.at("q");
+  const double width = f.upper[0] - f.lower[0];
+  CHECK(q_worst > f.lower[0] + 0.05 * width);
+  CHECK(q_worst < f.upper[0] - 0.05 * width);
+}
+
+TEST_CASE("Robust bound with an exact delay is below every sampled plant's swept margin", "[robust_bounds]") {
+  // Eq. 1 actuator with a3 and a0 uncertain (a0 also in the numerator: degree 1 each), a delay.
+  const model::Structure structure{8.0, 0.02};
+  stability::ParametricLoopFamily f;
+  f.names = {"a3", "a0"};
+  f.lower = {954.5 * 0.8, 1.942e10 * 0.8};
+  f.upper = {954.5 * 1.2, 1.942e10 * 1.2};
+  f.nominal = {954.5, 1.942e10};
+  f.degrees = {1, 1};
+  constexpr double kDelay = 0.002;
+  f.loop_at = [&](const std::vector<double>& q) {
+    const lti::TransferFunction g(P({q[1]}), P({q[1], 1.716e8, 5.712e5, q[0], 1.0}));
+    return stability::MakeSdofLoop(g, kDelay, structure, model::SpecimenTerm::kStiffness, std::nullopt);
+  };
+  const auto r = stability::ComputeRobustScaleBound(f);
+  INFO(r.FullReport());
+  REQUIRE(r.certified);
+  CHECK(r.status == stability::RobustBoundStatus::kConverged);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  double smallest = 1e9;
+  for (int n = 0; n < 500; ++n) {
+    const std::vector<double> q{f.lower[0] + u(rng) * (f.upper[0] - f.lower[0]), f.lower[1] + u(rng) * (f.upper[1] - f.lower[1])};
+    smallest = std::min(smallest, stability::ComputeScaleMargin(f.loop_at(q)).scale);
+  }
+  CHECK(r.lower_bound <= smallest);
+  CHECK(r.upper_bound <= smallest * (1.0 + 1e-9));
+}
+
+TEST_CASE("Robust bound withdraws the certificate when the loop is not polynomial of the stated degree", "[robust_bounds]") {
+  const model::Structure structure{5.0, 0.02};
+  stability::ParametricLoopFamily f;
+  f.names = {"k"};
+  f.lower = {1.0};
+  f.upper = {4.0};
+  f.nominal = {2.0};
+  f.degrees = {1};  // wrong: the loop below is quadratic in k
+  f.loop_at = [&](const std::vector<double>& q) {
+    const lti::TransferFunction g(P({q[0] * q[0] * 1e4}), P({q[0] * q[0] * 1e4, 200.0, 1.0}));
+    return stability::MakeSdofLoop(g, 0.0, structure, model::SpecimenTerm::kStiffness, std::nullopt);
+  };
+  const auto r = stability::ComputeRobustScaleBound(f);
+  CHECK_FALSE(r.certified);
+  CHECK(r.status == stability::RobustBoundStatus::kNotPolynomial);
+  CHECK(r.lower_bound == 0.0);
+  f.degrees = {2};
+  const auto ok = stability::ComputeRobustScaleBound(f);
+  CHECK(ok.certified);
+  CHECK(ok.lower_bound > 0.0);
+}
+
+TEST_CASE("Robust bound options and families reject bad fields", "[robust_bounds]") {
+  stability::RobustBoundOptions o;
+  o.relative_tolerance = 0.0;
+  CHECK_THROWS_AS(o.Validate(), std::invalid_argument);
+  o = {};
+  o.max_boxes = 0;
+  CHECK_THROWS_AS(o.Validate(), std::invalid_argument);
+  stability::ParametricLoopFamily f;
+  f.names = {"x"};
+  f.lower = {2.0};
+  f.upper = {1.0};
+  f.nominal = {1.5};
+  f.degrees = {1};
+  f.loop_at = [](const std::vector<double>&) { return stability::DelayedAffineLoop{}; };
+  CHECK_THROWS_AS(f.Validate(), std::invalid_argument);
+}
