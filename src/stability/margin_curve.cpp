@@ -7,7 +7,29 @@
 
 #include <fmt/format.h>
 
+#include "stability/loop_margins.hpp"
+
 namespace rths::stability {
+
+ParametricLoopFamily MakeCoefficientBoxFamily(const model::RthsLoop& loop, const model::ParameterBox& box) {
+  ParametricLoopFamily f;
+  f.names = {"a3", "a2", "a1", "a0"};
+  const auto& nominal = box.nominal().coefficients();
+  for (int k = 0; k < 4; ++k) {
+    f.nominal.push_back(nominal[k]);
+    f.lower.push_back(box.Lower(k));
+    f.upper.push_back(box.Upper(k));
+    f.degrees.push_back(1);
+  }
+  const model::Structure structure = loop.structure();
+  const model::SpecimenTerm term = loop.term();
+  const std::optional<lti::TransferFunction> compensator = loop.compensator();
+  f.loop_at = [structure, term, compensator](const std::vector<double>& a) {
+    const lti::TransferFunction g(lti::Polynomial{a[3]}, lti::Polynomial{a[3], a[2], a[1], a[0], 1.0});
+    return MakeSdofLoop(g, 0.0, structure, term, compensator);
+  };
+  return f;
+}
 
 void MarginCurveOptions::Validate() const {
   if (natural_frequencies_hz.empty()) throw std::invalid_argument("MarginCurveOptions::natural_frequencies_hz is empty: give at least one fn");
@@ -39,6 +61,7 @@ MarginCurveSummary ComputeMarginCurve(const model::ServoModel& servo, model::Spe
     p.nominal = ComputeNominalMargin(loop.Affine());
     if (options.compute_robust) p.robust = ComputeRobustMargin(loop, weight, options.robust);
     if (options.compute_parametric) p.parametric = ComputeParametricMargin(loop, box, options.parametric);
+    if (options.compute_robust_parametric) p.robust_parametric = ComputeRobustScaleBound(MakeCoefficientBoxFamily(loop, box), {}, options.robust_bounds);
     s.points.push_back(p);
   }
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -8,6 +8,7 @@
 
 #include "model/rths_loop.hpp"
 #include "stability/margins.hpp"
+#include "stability/robust_bounds.hpp"
 #include "uncertainty/weight.hpp"
 
 namespace rths::stability {
@@ -18,6 +19,10 @@ struct MarginCurveOptions {
   double damping_ratio = 0.02;  // the structure's damping ratio xi, in (0, 1); the paper uses 0.02
   bool compute_robust = true;       // the robust margin of Eq. (8) with the given weight
   bool compute_parametric = true;   // the exact parametric margin over the box
+  /// Certified lower and upper bounds over the Eq. 13 box by branch and bound (robust_bounds.hpp),
+  /// beside the Edge Theorem's margin.
+  bool compute_robust_parametric = false;
+  RobustBoundOptions robust_bounds;
   RobustMarginOptions robust;
   ParametricMarginOptions parametric;
   /// Throws std::invalid_argument naming the field and value.
@@ -30,6 +35,7 @@ struct MarginPoint {
   NominalMargin nominal;
   std::optional<RobustMargin> robust;
   std::optional<ParametricMargin> parametric;
+  std::optional<RobustBoundSummary> robust_parametric;  ///< certified bounds over the box
 };
 
 /// A margin curve and how it was obtained.
@@ -47,6 +53,10 @@ struct MarginCurveSummary {
   /// A table with one row per natural frequency.
   std::string FullReport() const;
 };
+
+/// The SDOF loop family over the Eq. 13 box (a3..a0 within the box, a0 also in the numerator),
+/// for ComputeRobustScaleBound.
+ParametricLoopFamily MakeCoefficientBoxFamily(const model::RthsLoop& loop, const model::ParameterBox& box);
 
 /// Nominal, robust and exact parametric margins at each natural frequency for one specimen term.
 /// `compensator`, when given, is the continuous (Tustin) equivalent placed before the actuator;

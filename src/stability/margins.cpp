@@ -384,6 +384,27 @@ ParametricMargin ComputeParametricMargin(const model::RthsLoop& loop, const mode
   out.ratio = best.ratio;
   out.crossing_frequency_hz = best.crossing_hz;
   out.destabilising = best.servo.coefficients();
+  // The certificate's step either side of the margin: the crossing is exact to ~1e-10, so a
+  // relative 1e-6 separates the two sides without touching a neighbouring crossing.
+  constexpr double kCertificateStep = 1e-6;
+  const bool limited = out.ratio < 1.0;
+  const double below = limited ? out.ratio * (1.0 - kCertificateStep) : 1.0;
+  const bool family_below = out.status != MarginStatus::kUnstableAtZero && (below <= 0.0 || IsFamilyStable(loop, box, below));
+  const bool plant_above =
+      !limited || !lti::IsHurwitz(loop.WithServo(best.servo).Affine().Characteristic(out.ratio * (1.0 + kCertificateStep)));
+  out.certified = family_below && plant_above;
+  if (out.status == MarginStatus::kUnstableAtZero)
+    out.certificate = "a plant of the box is unstable without the specimen";
+  else if (out.certified)
+    out.certificate = limited ? fmt::format("certified: the family test (Edge Theorem) passes at {:.8g} and the destabilising plant is unstable at {:.8g}",
+                                            below, out.ratio * (1.0 + kCertificateStep))
+                              : "certified: the family test (Edge Theorem) passes at ratio 1";
+  else if (!family_below)
+    out.certificate = fmt::format("NOT certified: the family test fails at {:.8g}, below the sampled edge minimum (an edge minimum lies "
+                                  "between the samples)",
+                                  below);
+  else
+    out.certificate = fmt::format("NOT certified: the destabilising plant is still stable at {:.8g}", out.ratio * (1.0 + kCertificateStep));
   return out;
 }
 

@@ -83,6 +83,11 @@ struct ParametricMargin {
   int edges_checked = 0;
   int margins_evaluated = 0;
   MarginStatus status = MarginStatus::kOk;
+  /// The Edge Theorem's answer checked both ways: the family test (IsFamilyStable) passes just
+  /// below `ratio` and the destabilising plant is unstable just above it (or, when nothing limits
+  /// the ratio, the family passes at 1).
+  bool certified = false;
+  std::string certificate;  ///< what was checked, or what failed
 };
 
 /// For fixed p the closed-loop family over the box is a polytope of polynomials (affine in

@@ -1,6 +1,7 @@
 #include "stability/robust_bounds.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <complex>
@@ -253,11 +254,21 @@ PointBound TermBound(Segment p, Complex z, double h) {
   return out;
 }
 
-// A disc {centre, radius} enclosing a polynomial's values over a cell and a sub-box.
-struct Disc {
+// The most parameters a family may have (the loop file's vertex analysis takes at most 12).
+constexpr int kMaxParameters = 16;
+
+// A polynomial's values over a cell and a sub-box: centre + sum_i u_i linear[i] + a disc of
+// `radius` (higher-order parameter terms, frequency remainders, rounding), u in [-1, 1]^k.
+struct Enclosure {
   Complex centre;
+  std::array<Complex, kMaxParameters> linear{};
   double radius = 0.0;
   double frequency_part = 0.0;  // of the radius: the frequency remainders
+  double Disc(int k) const {
+    double r = radius;
+    for (int i = 0; i < k; ++i) r += std::abs(linear[i]);
+    return r;
+  }
 };
 
 struct Cell {
@@ -270,6 +281,7 @@ struct Cell {
 struct NodeRep {
   Representation rep;
   Representation reversed;
+  std::vector<int> linear_index;  // flat index of u_i (-1 when the loop does not depend on it)
 };
 
 NodeRep MakeNodeRep(const Representation& global, const std::vector<double>& centre, const std::vector<double>& half) {
@@ -290,14 +302,16 @@ NodeRep MakeNodeRep(const Representation& global, const std::vector<double>& cen
     }
     n.reversed.c[f] = r;
   }
+  for (int i = 0; i < global.k(); ++i) n.linear_index.push_back(global.degree[i] > 0 && half[i] > 0.0 ? global.stride[i] : -1);
   return n;
 }
 
-// Discs of A, B_f and B_d over the cell (z = j w or y = 1/(j w) = -j x on the tail).
-std::array<Disc, 3> CellDiscs(const Representation& rep, Complex z, double h) {
-  std::array<Disc, 3> d;
+// Enclosures of A, B_f and B_d over the cell (z = j w, or y = 1/(j w) = -j x on the tail).
+std::array<Enclosure, 3> CellEnclosures(const Representation& rep, const std::vector<int>& linear_index, Complex z, double h) {
+  std::array<Enclosure, 3> d;
   const int offsets[3] = {0, rep.na, rep.na + rep.nbf};
   const int counts[3] = {rep.na, rep.nbf, rep.nbd};
+  const int k = rep.k();
   for (int part = 0; part < 3; ++part) {
     const PointBound c = CentreBound({rep.c[0].data() + offsets[part], counts[part]}, z, h);
     d[part].centre = c.value;
@@ -305,7 +319,14 @@ std::array<Disc, 3> CellDiscs(const Representation& rep, Complex z, double h) {
     d[part].frequency_part = c.remainder;
     for (int f = 1; f < rep.size; ++f) {
       const PointBound t = TermBound({rep.c[f].data() + offsets[part], counts[part]}, z, h);
-      d[part].radius += std::abs(t.value) + t.remainder + t.roundoff;
+      int axis = -1;
+      for (int i = 0; i < k; ++i)
+        if (linear_index[i] == f) axis = i;
+      if (axis >= 0)
+        d[part].linear[axis] = t.value;
+      else
+        d[part].radius += std::abs(t.value);
+      d[part].radius += t.remainder + t.roundoff;
       d[part].frequency_part += t.remainder;
     }
   }
@@ -337,10 +358,93 @@ double FirstDiscContact(Complex a, double ra, Complex b, double rb) {
   return best;
 }
 
+// The unit d maximising Re(d c) - sum_i |Re(d w_i)|: the line that best separates the zonotope
+// c + sum_i u_i w_i (u in [-1, 1]^k) from 0 (0 is outside the zonotope iff the maximum is > 0).
+// Between the angles where some Re(d w_i) changes sign the objective is Re(d (c - sum s_i w_i))
+// with fixed signs s_i, maximal along conj(c - sum s_i w_i) when that lies in the interval.
+Complex SeparatingDirection(Complex c, const std::array<Complex, kMaxParameters>& w, int k) {
+  auto value = [&](double theta) {
+    const Complex d = std::polar(1.0, theta);
+    double v = (d * c).real();
+    for (int i = 0; i < k; ++i) v -= std::abs((d * w[i]).real());
+    return v;
+  };
+  std::vector<double> breaks;
+  for (int i = 0; i < k; ++i)
+    if (w[i] != Complex(0.0)) {
+      // Re(e^{j theta} w) = 0 where theta + arg(w) = +/- pi/2.
+      for (double side : {0.5 * kPi, -0.5 * kPi}) breaks.push_back(std::remainder(side - std::arg(w[i]), kTwoPi));
+    }
+  double best_theta = -std::arg(c), best = value(best_theta);
+  std::sort(breaks.begin(), breaks.end());
+  for (std::size_t j = 0; j < breaks.size(); ++j) {
+    const double lo = breaks[j], hi = j + 1 < breaks.size() ? breaks[j + 1] : breaks[0] + kTwoPi;
+    const double mid = 0.5 * (lo + hi);
+    const Complex dm = std::polar(1.0, mid);
+    Complex e = c;
+    for (int i = 0; i < k; ++i) e -= ((dm * w[i]).real() >= 0.0 ? 1.0 : -1.0) * w[i];
+    double theta = -std::arg(e);
+    while (theta < lo) theta += kTwoPi;
+    while (theta >= lo + kTwoPi) theta -= kTwoPi;
+    for (double t : {lo, theta <= hi ? theta : lo}) {
+      const double v = value(t);
+      if (v > best) {
+        best = v;
+        best_theta = t;
+      }
+    }
+  }
+  return std::polar(1.0, best_theta);
+}
+
+// The set {a + lambda b + sum_i u_i (va_i + lambda vb_i) + disc(ra + lambda rb)} excludes 0 for
+// lambda in [0, L): first by the enclosing discs (closed form), then continued past L with
+// separating lines: for a unit direction d, h(lambda) = Re(d (a + lambda b)) - sum_i |Re(d (va_i
+// + lambda vb_i))| - ra - lambda rb > 0 proves exclusion; h is concave, so from a lambda where it
+// is positive it stays positive up to its next root. d is taken along the centre at the
+// frontier. Returns L (capped).
+double ExclusionBound(const Enclosure& ea, const Enclosure& eb, int k, double cap, double target) {
+  double l = FirstDiscContact(ea.centre, ea.Disc(k), eb.centre, eb.Disc(k));
+  if (l >= cap || l >= target) return std::min(l, cap);
+  for (int round = 0; round < 16; ++round) {
+    std::array<Complex, kMaxParameters> w{};
+    for (int i = 0; i < k; ++i) w[i] = ea.linear[i] + l * eb.linear[i];
+    const Complex d = SeparatingDirection(ea.centre + l * eb.centre, w, k);
+    if (d == Complex(0.0)) break;
+    const double pa = (d * ea.centre).real(), pb = (d * eb.centre).real();
+    std::array<double, kMaxParameters> qa{}, qb{};
+    for (int i = 0; i < k; ++i) {
+      qa[i] = (d * ea.linear[i]).real();
+      qb[i] = (d * eb.linear[i]).real();
+    }
+    auto h = [&](double lambda) {
+      double v = pa + lambda * pb - ea.radius - lambda * eb.radius;
+      for (int i = 0; i < k; ++i) v -= std::abs(qa[i] + lambda * qb[i]);
+      return v;
+    };
+    if (!(h(l) > 0.0)) break;
+    double slope = pb - eb.radius;
+    for (int i = 0; i < k; ++i) slope -= std::abs(qb[i]);
+    if (slope >= 0.0) return cap;  // concave with a non-negative final slope: positive for all lambda >= l
+    double lo = l, hi = std::max(2.0 * l, l + 1e-6 * cap);
+    while (h(hi) > 0.0 && hi < cap) hi = std::min(cap, 2.0 * hi);
+    if (h(hi) > 0.0) return cap;
+    for (int it = 0; it < 60 && hi - lo > 1e-13 * hi; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      (h(mid) > 0.0 ? lo : hi) = mid;
+    }
+    const bool progress = lo > l * (1.0 + 1e-6);
+    l = lo;
+    if (l >= target || !progress) break;
+  }
+  return std::min(l, cap);
+}
+
 struct CellResult {
   double bound = 0.0;
   double frequency_part = 0.0;
   double radius = 0.0;
+  std::array<double, kMaxParameters> axis_weight{};  // |first-order term of axis i| at the bound
 };
 
 struct Problem {
@@ -350,23 +454,35 @@ struct Problem {
   double scale = 1.0;   // the scale of a delay bound
 };
 
-CellResult EvaluateCell(const NodeRep& node, const Cell& cell, const Problem& pb) {
+CellResult EvaluateCell(const NodeRep& node, const Cell& cell, const Problem& pb, double target) {
   const double centre = 0.5 * (cell.lo + cell.hi), h = 0.5 * (cell.hi - cell.lo);
+  const int k = node.rep.k();
   CellResult out;
   if (!cell.tail) {
-    const std::array<Disc, 3> d = CellDiscs(node.rep, Complex(0.0, centre), h);
+    const std::array<Enclosure, 3> d = CellEnclosures(node.rep, node.linear_index, Complex(0.0, centre), h);
     const Complex rot = std::exp(Complex(0.0, -centre * pb.delay_s));
     const double spin = std::min(2.0, pb.delay_s * h);
-    const Complex bd = d[2].centre * rot;
-    const double rbd = d[2].radius + (std::abs(d[2].centre) + d[2].radius) * spin;
-    out.frequency_part = d[0].frequency_part + d[1].frequency_part + d[2].frequency_part + (std::abs(d[2].centre) + d[2].radius) * spin;
-    out.radius = d[0].radius + d[1].radius + rbd;
+    // B_d e^{-j w tau}: rotated by the centre's phase, its cell deviation in the radius.
+    Enclosure bd = d[2];
+    bd.centre *= rot;
+    for (int i = 0; i < k; ++i) bd.linear[i] *= rot;
+    bd.radius += (std::abs(d[2].centre) + d[2].Disc(k)) * spin;
+    bd.frequency_part += (std::abs(d[2].centre) + d[2].Disc(k)) * spin;
+    out.frequency_part = d[0].frequency_part + d[1].frequency_part + bd.frequency_part;
+    out.radius = d[0].Disc(k) + d[1].Disc(k) + bd.Disc(k);
     if (pb.kind == Kind::kScale) {
-      out.bound = FirstDiscContact(d[0].centre, d[0].radius, d[1].centre + bd, d[1].radius + rbd);
+      Enclosure b = d[1];
+      b.centre += bd.centre;
+      for (int i = 0; i < k; ++i) b.linear[i] += bd.linear[i];
+      b.radius += bd.radius;
+      out.bound = ExclusionBound(d[0], b, k, pb.cap, target);
+      const double l = std::isfinite(out.bound) ? out.bound : 0.0;
+      for (int i = 0; i < k; ++i) out.axis_weight[i] = std::abs(d[0].linear[i] + l * b.linear[i]);
     } else {
       const Complex p = d[0].centre + pb.scale * d[1].centre;
-      const Complex q = pb.scale * bd;
-      const double r = d[0].radius + pb.scale * (d[1].radius + rbd);
+      const Complex q = pb.scale * bd.centre;
+      const double r = d[0].Disc(k) + pb.scale * (d[1].Disc(k) + bd.Disc(k));
+      for (int i = 0; i < k; ++i) out.axis_weight[i] = std::abs(d[0].linear[i] + pb.scale * (d[1].linear[i] + bd.linear[i]));
       if (std::abs(p + q) <= r) {
         out.bound = 0.0;
       } else {
@@ -378,8 +494,9 @@ CellResult EvaluateCell(const NodeRep& node, const Cell& cell, const Problem& pb
           if (cstar < -1.0) {
             out.bound = kInf;
           } else {
+            // |p + q e^{-j phi}|^2 = |p|^2 + |q|^2 + 2 |w| cos(phi + psi) must stay above r^2.
             const double beta = std::acos(std::min(1.0, cstar));
-            const double psi = std::arg(p * std::conj(q));  // cos(phi + psi) > cstar at phi = 0
+            const double psi = std::arg(p * std::conj(q));
             const double phi = std::max(0.0, beta - psi);
             out.bound = cell.hi > 0.0 ? phi / cell.hi : kInf;
           }
@@ -388,14 +505,15 @@ CellResult EvaluateCell(const NodeRep& node, const Cell& cell, const Problem& pb
     }
   } else {
     // y = 1/(j w) = -j x; the delay's phase is unknown there, so B_d is a disc around 0.
-    const std::array<Disc, 3> d = CellDiscs(node.reversed, Complex(0.0, -centre), h);
+    const std::array<Enclosure, 3> d = CellEnclosures(node.reversed, node.linear_index, Complex(0.0, -centre), h);
     out.frequency_part = d[0].frequency_part + d[1].frequency_part + d[2].frequency_part;
-    out.radius = d[0].radius + d[1].radius + d[2].radius;
-    const double rbd = std::abs(d[2].centre) + d[2].radius;
+    out.radius = d[0].Disc(k) + d[1].Disc(k) + d[2].Disc(k);
+    const double rbd = std::abs(d[2].centre) + d[2].Disc(k);
+    for (int i = 0; i < k; ++i) out.axis_weight[i] = std::abs(d[0].linear[i]);
     if (pb.kind == Kind::kScale) {
-      out.bound = FirstDiscContact(d[0].centre, d[0].radius, d[1].centre, d[1].radius + rbd);
+      out.bound = FirstDiscContact(d[0].centre, d[0].Disc(k), d[1].centre, d[1].Disc(k) + rbd);
     } else {
-      const double p = std::abs(d[0].centre + pb.scale * d[1].centre) - d[0].radius - pb.scale * d[1].radius;
+      const double p = std::abs(d[0].centre + pb.scale * d[1].centre) - d[0].Disc(k) - pb.scale * d[1].Disc(k);
       out.bound = p > pb.scale * rbd ? kInf : 0.0;
     }
   }
@@ -403,28 +521,38 @@ CellResult EvaluateCell(const NodeRep& node, const Cell& cell, const Problem& pb
   return out;
 }
 
+// A cell below the target is halved in frequency while its frequency remainders are more than
+// this share of its disc radius (the disc overstates the parameter part, which the separating
+// lines handle better, so the share is small).
+constexpr double kFrequencyShare = 0.02;
+
 // The node's bound: the smallest cell bound, cells refined until each reaches `target`, is
-// limited by the parameter part of its radius, or reaches the depth limit.
+// limited by the parameter part of its radius, or reaches the depth limit. `axis_weight` gets
+// the first-order terms of the worst cell (where splitting the sub-box helps most).
 double NodeBound(const NodeRep& node, std::vector<Cell>& cells, double target, const Problem& pb, const RobustBoundOptions& options,
-                 long& evaluated) {
+                 long& evaluated, std::array<double, kMaxParameters>& axis_weight) {
   std::vector<Cell> out;
   out.reserve(cells.size());
   double bound = pb.cap;
+  axis_weight.fill(0.0);
   std::vector<Cell> stack;
   for (auto it = cells.rbegin(); it != cells.rend(); ++it) stack.push_back(*it);
   while (!stack.empty()) {
     const Cell c = stack.back();
     stack.pop_back();
-    const CellResult r = EvaluateCell(node, c, pb);
+    const CellResult r = EvaluateCell(node, c, pb, target);
     ++evaluated;
-    const bool frequency_limited = r.frequency_part > 0.2 * r.radius;
+    const bool frequency_limited = r.frequency_part > kFrequencyShare * r.radius;
     if (r.bound < target && frequency_limited && c.depth < options.max_cell_depth) {
       const double mid = 0.5 * (c.lo + c.hi);
       stack.push_back({mid, c.hi, c.tail, c.depth + 1});
       stack.push_back({c.lo, mid, c.tail, c.depth + 1});
       continue;
     }
-    bound = std::min(bound, r.bound);
+    if (r.bound < bound) {
+      bound = r.bound;
+      axis_weight = r.axis_weight;
+    }
     out.push_back(c);
   }
   cells = std::move(out);
@@ -434,6 +562,7 @@ double NodeBound(const NodeRep& node, std::vector<Cell>& cells, double target, c
 struct Node {
   std::vector<double> centre, half;
   double bound = 0.0;
+  std::array<double, kMaxParameters> axis_weight{};
   std::vector<Cell> cells;
   bool operator<(const Node& o) const { return bound > o.bound; }  // min-heap on bound
 };
@@ -570,6 +699,31 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
     return finish();
   }
 
+  // Pattern search on the plant margin from the worst plant so far (a worst plant inside an
+  // edge or face is found long before the sub-box centres reach it).
+  auto refine_upper = [&] {
+    std::vector<double> t = to_t(worst_q);
+    for (double step = 0.25; step > 1e-7; step *= 0.5) {
+      bool moved = true;
+      for (int sweep_count = 0; moved && sweep_count < 20; ++sweep_count) {
+        moved = false;
+        for (int i = 0; i < k; ++i) {
+          if (rep.degree[i] == 0) continue;
+          for (double dir : {-1.0, 1.0}) {
+            std::vector<double> trial = t;
+            trial[i] = std::clamp(trial[i] + dir * step, -1.0, 1.0);
+            if (trial[i] == t[i]) continue;
+            const double before = s.upper_bound;
+            consider_plant(map.Parameters(trial), loop_from_t(trial));
+            if (s.upper_bound < before) {
+              t = trial;
+              moved = true;
+            }
+          }
+        }
+      }
+    }
+  };
   double w_max = 0.0;
   const DelayedAffineLoop centre_loop = loop_from_t(std::vector<double>(k, 0.0));
   std::vector<Cell> cells0 = InitialCells(centre_loop, options, w_max);
@@ -582,8 +736,10 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
     if (rep.degree[i] == 0) root.half[i] = 0.0;
   root.cells = cells0;
   consider_plant(map.Parameters(std::vector<double>(k, 0.0)), centre_loop);
-  root.bound = NodeBound(MakeNodeRep(rep, root.centre, root.half), root.cells, target(), pb, options, s.frequency_cells);
+  root.bound = NodeBound(MakeNodeRep(rep, root.centre, root.half), root.cells, target(), pb, options, s.frequency_cells, root.axis_weight);
   s.boxes = 1;
+  refine_upper();
+  double refined_at = s.upper_bound;
   heap.push(std::move(root));
   s.status = RobustBoundStatus::kBudgetExhausted;
   while (true) {
@@ -594,12 +750,19 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
       break;
     }
     if (s.boxes >= options.max_boxes || elapsed() > options.max_time_s) break;
+    if (s.boxes % 128 == 0 && s.upper_bound < refined_at) {
+      refine_upper();
+      refined_at = s.upper_bound;
+    }
     Node node = heap.top();
     heap.pop();
-    // Split the widest axis (in normalised units) that the loop depends on.
+    // Split the axis with the largest first-order effect at the worst cell (the widest when none).
     int axis = -1;
     for (int i = 0; i < k; ++i)
-      if (node.half[i] > 0.0 && (axis < 0 || node.half[i] > node.half[axis])) axis = i;
+      if (node.half[i] > 0.0 && (axis < 0 || node.axis_weight[i] > node.axis_weight[axis])) axis = i;
+    if (axis >= 0 && node.axis_weight[axis] == 0.0)
+      for (int i = 0; i < k; ++i)
+        if (node.half[i] > 0.0 && node.half[i] > node.half[axis]) axis = i;
     if (axis < 0) {
       // A single plant whose bound cannot be raised by splitting: keep its bound.
       s.lower_bound = lower;
@@ -615,7 +778,7 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
       child.cells = node.cells;
       std::vector<double> q = map.Parameters(child.centre);
       consider_plant(q, loop_from_t(child.centre));
-      child.bound = NodeBound(MakeNodeRep(rep, child.centre, child.half), child.cells, target(), pb, options, s.frequency_cells);
+      child.bound = NodeBound(MakeNodeRep(rep, child.centre, child.half), child.cells, target(), pb, options, s.frequency_cells, child.axis_weight);
       ++s.boxes;
       heap.push(std::move(child));
     }
@@ -636,6 +799,8 @@ void ParametricLoopFamily::Validate() const {
                                             "must have one entry per parameter",
                                             k, lower.size(), upper.size(), nominal.size(), degrees.size()));
   if (!loop_at) throw std::invalid_argument("ParametricLoopFamily::loop_at is empty");
+  if (k > static_cast<std::size_t>(kMaxParameters))
+    throw std::invalid_argument(fmt::format("ParametricLoopFamily: {} uncertain parameters: at most {}", k, kMaxParameters));
   for (std::size_t i = 0; i < k; ++i) {
     if (!(std::isfinite(lower[i]) && std::isfinite(upper[i]) && lower[i] <= upper[i]))
       throw std::invalid_argument(fmt::format("ParametricLoopFamily: parameter {} box [{:g}, {:g}] must be finite with lower <= upper",

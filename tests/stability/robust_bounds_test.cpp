@@ -6,6 +6,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <iostream>
 #include <random>
 #include <vector>
 
@@ -13,6 +14,7 @@
 #include "model/interface_receptance.hpp"
 #include "model/loop_file.hpp"
 #include "stability/loop_analysis.hpp"
+#include "stability/margin_curve.hpp"
 #include "stability/robust_bounds.hpp"
 
 using namespace rths;
@@ -223,4 +225,29 @@ TEST_CASE("Robust bound options and families reject bad fields", "[robust_bounds
   f.degrees = {1};
   f.loop_at = [](const std::vector<double>&) { return stability::DelayedAffineLoop{}; };
   CHECK_THROWS_AS(f.Validate(), std::invalid_argument);
+}
+
+TEST_CASE("Coefficient box: the certified lower bound equals the Edge Theorem margin within 1e-4", "[robust_bounds]") {
+  // Eq. 13 box of the Tang (2018) servo (Eq. 12) at +/-10 %: the Edge Theorem is exact there, so
+  // the branch and bound's certified bound must meet it; a relative gap of 2e-4 on ratios below
+  // 0.5 keeps the lower bound within 1e-4 of any value between the bounds.
+  constexpr double kAgreement = 1e-4;  // the issue's tolerance, absolute on the ratio
+  const model::ServoModel servo = model::ServoModel::Preset("tang2018");
+  const model::ParameterBox box(servo, 0.10);
+  for (auto term : {model::SpecimenTerm::kStiffness, model::SpecimenTerm::kMass}) {
+    for (double fn : {1.0, 4.0, 10.0}) {
+      const model::RthsLoop loop({fn, 0.02}, term, servo);
+      const stability::ParametricMargin edge = stability::ComputeParametricMargin(loop, box);
+      INFO(model::to_string(term) << " fn = " << fn << ": " << edge.certificate);
+      CHECK(edge.certified);
+      stability::RobustBoundOptions o;
+      o.relative_tolerance = 2e-4;
+      const auto r = stability::ComputeRobustScaleBound(stability::MakeCoefficientBoxFamily(loop, box), {}, o);
+      INFO(r.FullReport());
+      REQUIRE(r.certified);
+      CHECK(r.status == stability::RobustBoundStatus::kConverged);
+      CHECK_THAT(r.lower_bound, Catch::WithinAbs(edge.ratio, kAgreement));
+      CHECK(r.lower_bound <= edge.ratio * (1.0 + 1e-9));
+    }
+  }
 }
