@@ -59,6 +59,7 @@ int main() {
     for (double delay : {0.0, 0.002}) {
       sdof.actuator.delay_s = delay;
       curve.compute_parametric = parametric;
+      curve.compute_robust_parametric = false;  // timed in robust_bounds_bench
       stability::LoopMarginCurve c;
       const auto [wall, cpu] = Time(1, [&] { c = stability::ComputeLoopMarginCurve(sdof, model::SpecimenTerm::kStiffness, weight, std::nullopt, "none", curve); });
       std::printf("SDOF stiffness curve, 200 points, nominal + robust%s, delay %.3f s: %.3f s wall, %.3f s CPU (margin at 5 Hz %.4f)\n",

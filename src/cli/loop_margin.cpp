@@ -37,25 +37,6 @@ nlohmann::json VertexJson(const stability::VertexMargin& v) {
           {"method", v.method}};
 }
 
-nlohmann::json RobustParametricJson(const stability::RobustBoundSummary& r) {
-  nlohmann::json worst = nlohmann::json::object();
-  for (const auto& [k, x] : r.worst_parameters) worst[k] = x;
-  return {{"lower_bound", r.lower_bound},
-          {"upper_bound", Number(r.upper_bound)},
-          {"gap", Number(r.gap)},
-          {"relative_gap", Number(r.relative_gap)},
-          {"limited", r.limited},
-          {"worst_parameters", worst},
-          {"crossing_frequency_hz", Number(r.crossing_frequency_hz)},
-          {"method", r.method},
-          {"certified", r.certified},
-          {"status", stability::to_string(r.status)},
-          {"message", r.message},
-          {"boxes", r.boxes},
-          {"plants_evaluated", r.plants_evaluated},
-          {"solve_time_s", r.solve_time_s}};
-}
-
 nlohmann::json LoopJson(const model::LoopDescription& loop) {
   nlohmann::json params = nlohmann::json::object();
   for (const auto& p : loop.parameters) {
@@ -112,8 +93,8 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     out["phase_margin_deg"] = Number(s.delay.phase_margin_deg);
     if (s.parametric) out["vertex_bound"] = VertexJson(*s.parametric);
     if (s.robust_scale && s.robust_delay)
-      out["robust_parametric"] = {{"specimen_scale_margin", RobustParametricJson(*s.robust_scale)},
-                                  {"delay_margin_s", RobustParametricJson(*s.robust_delay)}};
+      out["robust_parametric"] = {{"specimen_scale_margin", RobustParametricToJson(*s.robust_scale)},
+                                  {"delay_margin_s", RobustParametricToJson(*s.robust_delay)}};
     out["solve_time_s"] = s.solve_time_s;
     text += s.FullReport();
     if (!s.specimen_scale.limited)
@@ -132,7 +113,7 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
         if (p.robust)
           q["robust"] = {{"ratio", p.robust->ratio}, {"weight", p.robust->weight}, {"critical_frequency_hz", Number(p.robust->critical_frequency_hz)}};
         q["parametric"] = p.parametric ? VertexJson(*p.parametric) : nlohmann::json(nullptr);
-        q["robust_parametric"] = p.robust_parametric ? RobustParametricJson(*p.robust_parametric) : nlohmann::json(nullptr);
+        q["robust_parametric"] = p.robust_parametric ? RobustParametricToJson(*p.robust_parametric) : nlohmann::json(nullptr);
         curve["points"].push_back(q);
       }
       out["curves"].push_back(curve);

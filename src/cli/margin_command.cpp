@@ -175,6 +175,7 @@ void RunMargin(const MarginFlags& f) {
     if (!(fn > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: natural frequencies must be > 0", fn));
   options.damping_ratio = f.damping_ratio;
   options.compute_parametric = !f.no_parametric;
+  options.compute_robust_parametric = !f.no_parametric;
   const model::ParameterBox box(servo, f.uncertainty);
   uncertainty::PaperWeightOptions paper;
   try {

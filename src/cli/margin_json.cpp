@@ -8,6 +8,24 @@ namespace {
 nlohmann::json Number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 }  // namespace
 
+nlohmann::json RobustParametricToJson(const stability::RobustBoundSummary& r) {
+  nlohmann::json worst = nlohmann::json::object();
+  for (const auto& [k, x] : r.worst_parameters) worst[k] = x;
+  return {{"lower_bound", r.lower_bound},
+          {"upper_bound", Number(r.upper_bound)},
+          {"gap", Number(r.gap)},
+          {"relative_gap", Number(r.relative_gap)},
+          {"limited", r.limited},
+          {"worst_parameters", worst},
+          {"crossing_frequency_hz", Number(r.crossing_frequency_hz)},
+          {"method", r.method},
+          {"certified", r.certified},
+          {"status", stability::to_string(r.status)},
+          {"message", r.message},
+          {"boxes", r.boxes},
+          {"plants_evaluated", r.plants_evaluated}};
+}
+
 nlohmann::json MarginCurveToJson(const stability::MarginCurveSummary& s) {
   nlohmann::json j = {{"term", model::to_string(s.term)},
                       {"weight", s.weight},
@@ -34,8 +52,11 @@ nlohmann::json MarginCurveToJson(const stability::MarginCurveSummary& s) {
                                {"crossing_frequency_hz", Number(p.parametric->crossing_frequency_hz)},
                                {"destabilising", {{"a3", a[0]}, {"a2", a[1]}, {"a1", a[2]}, {"a0", a[3]}}},
                                {"vertex", p.parametric->vertex >= 0 ? nlohmann::json(p.parametric->vertex) : nlohmann::json(nullptr)},
-                               {"margins_evaluated", p.parametric->margins_evaluated}};
+                               {"margins_evaluated", p.parametric->margins_evaluated},
+                               {"certified", p.parametric->certified},
+                               {"certificate", p.parametric->certificate}};
     }
+    if (p.robust_parametric) q["robust_parametric"] = RobustParametricToJson(*p.robust_parametric);
     j["points"].push_back(q);
   }
   return j;

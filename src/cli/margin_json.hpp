@@ -15,6 +15,12 @@ namespace rths::cli {
 /// "critical_frequency_hz"}]}
 nlohmann::json MarginCurveToJson(const stability::MarginCurveSummary& summary);
 
+/// A margin's `robust_parametric` block: {"lower_bound" (certified over the whole box),
+/// "upper_bound" (the margin of "worst_parameters", unstable just above), "gap", "relative_gap",
+/// "limited", "worst_parameters", "crossing_frequency_hz", "method", "certified", "status",
+/// "message", "boxes", "plants_evaluated"} (deterministic: no timings).
+nlohmann::json RobustParametricToJson(const stability::RobustBoundSummary& bounds);
+
 /// The `rths compensator` contract: {"kind", "inputs": {"sample_rate_hz", "delay_steps",
 /// "delay_s", "beta", "gamma", "w1", "w2", "allow_unstable"}, "discrete": {"num", "den"}
 /// (descending powers of z), "continuous_tustin": {"num", "den"} (descending powers of s),

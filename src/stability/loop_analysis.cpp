@@ -185,7 +185,7 @@ MdofLoopSummary ComputeMdofLoop(const model::LoopDescription& loop, const std::o
         return ComputeScaleMargin(MakeMdofLoop(v.actuator, s.delay_s, h, v.impedance, compensator), so);
       });
   }
-  if (options.compute_robust_parametric && !loop.Box().names.empty()) {
+  if (options.compute_parametric && options.compute_robust_parametric && !loop.Box().names.empty()) {
     const ParametricLoopFamily family = MakeMdofFamily(loop, h, compensator);
     s.robust_scale = ComputeRobustScaleBound(family, so, options.robust_bounds);
     s.robust_delay = ComputeRobustDelayBound(family, 1.0, options.scale, options.robust_bounds);

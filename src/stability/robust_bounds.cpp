@@ -607,8 +607,9 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
   RobustBoundSummary s;
   s.margin = problem.kind == Kind::kScale ? "scale" : "delay_s";
   s.method = problem.kind == Kind::kScale
-                 ? "branch and bound over the parameter box; zero exclusion of A + lambda B on the jw axis with centred (Taylor) "
-                   "bounds in the parameters and in frequency; upper bound: exact margin of the worst plant found"
+                 ? "branch and bound over the parameter box; zero exclusion of A + lambda B on frequency cells along jw (centred "
+                   "polynomial in the parameters: first-order zonotope + disc, separating lines; Taylor remainder in frequency); "
+                   "upper bound: exact margin of the worst plant found"
                  : "branch and bound over the parameter box; zero exclusion with the delayed term rotated by the extra delay, centred "
                    "(Taylor) bounds in the parameters and in frequency; upper bound: delay margin of the worst plant found";
   const int k = static_cast<int>(family.names.size());

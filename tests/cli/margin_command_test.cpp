@@ -19,7 +19,9 @@ TEST_CASE("rths margin writes the documented JSON fields per natural frequency")
   CHECK(j["inputs"]["fn_hz"].size() == 2);
   const auto& p = j["curves"][0]["points"][1];
   CHECK(p["fn_hz"] == 5.0);
-  for (const char* key : {"nominal", "robust", "parametric_exact", "critical_frequency_hz"}) CHECK(p.contains(key));
+  for (const char* key : {"nominal", "robust", "parametric_exact", "critical_frequency_hz", "robust_parametric"}) CHECK(p.contains(key));
+  CHECK(p["parametric_exact"]["certified"] == true);
+  CHECK(p["robust_parametric"]["lower_bound"].get<double>() <= p["parametric_exact"]["ratio"].get<double>());
   CHECK(p["robust"]["weight"] == "paper");
   const double nominal = p["nominal"];
   CHECK(nominal > 0.145);
@@ -83,6 +85,17 @@ TEST_CASE("rths margin --loop writes stable, specimen_scale_margin and delay_mar
   CHECK(stable == (scale > 1.0));
   if (stable) CHECK(j["delay_margin_s"].get<double>() > 0.0);
   CHECK(j["vertex_bound"]["certified"] == false);
+  // Certified bounds over the box for both margins; the corners' answer is never below the lower bound.
+  for (const char* margin : {"specimen_scale_margin", "delay_margin_s"}) {
+    const auto& b = j["robust_parametric"][margin];
+    for (const char* key : {"lower_bound", "upper_bound", "gap", "worst_parameters", "crossing_frequency_hz", "method", "certified", "status"})
+      CHECK(b.contains(key));
+    CHECK(b["lower_bound"].get<double>() <= b["upper_bound"].get<double>());
+  }
+  const auto& s = j["robust_parametric"]["specimen_scale_margin"];
+  CHECK(s["certified"] == true);
+  CHECK(s["lower_bound"].get<double>() <= j["vertex_bound"]["ratio"].get<double>());
+  CHECK(s["worst_parameters"].contains("ke"));
 }
 
 TEST_CASE("rths margin --loop of an Eq. 1 preset equals --servo-preset, and the file's delay lowers the margin") {

@@ -1,0 +1,79 @@
+// Speed targets of the certified robust bounds (robust_bounds.hpp):
+//  - the benchmark loop (3 DOF building, 5th-order actuator, 4 normal parameters at +/-1.6 sigma):
+//    lower and upper bounds of specimen_scale_margin within 1 % in < 2 s;
+//  - a 200-point SDOF curve of certified bounds over the 4-coefficient box of Eq. 13 in < 5 s.
+// Baselines in the same run: the 16-corner bound of the benchmark loop and today's Edge-Theorem
+// curve (ComputeParametricMargin) over the same 200 natural frequencies.
+// Times are wall and process CPU on one core (CPU is the fairer figure on a shared machine).
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <ctime>
+#include <string>
+
+#include "model/interface_receptance.hpp"
+#include "model/loop_file.hpp"
+#include "stability/loop_analysis.hpp"
+#include "stability/margin_curve.hpp"
+#include "stability/robust_bounds.hpp"
+
+using namespace rths;
+
+namespace {
+double CpuSeconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
+
+template <class F>
+std::pair<double, double> Time(int repeats, F&& f) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const double c0 = CpuSeconds();
+  for (int i = 0; i < repeats; ++i) f();
+  return {std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / repeats, (CpuSeconds() - c0) / repeats};
+}
+}  // namespace
+
+int main() {
+  const model::LoopDescription loop = model::ReadLoopFile(std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1.toml");
+  const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, loop.ImpedanceAt());
+  stability::ScaleMarginOptions scale;
+  scale.scale_max = 1000.0;
+  stability::RobustBoundSummary r;
+  const auto [wall, cpu] = Time(3, [&] { r = stability::ComputeRobustScaleBound(stability::MakeMdofFamily(loop, h, std::nullopt), scale); });
+  std::printf("benchmark loop, specimen_scale_margin over the 4-parameter box: lower %.5f upper %.5f (gap %.2f %%, %s, %d boxes): "
+              "%.3f s wall, %.3f s CPU\n",
+              r.lower_bound, r.upper_bound, 100.0 * r.relative_gap, stability::to_string(r.status).c_str(), r.boxes, wall, cpu);
+  stability::LoopMarginOptions corners;
+  corners.compute_robust_parametric = false;
+  stability::MdofLoopSummary v;
+  const auto [vwall, vcpu] = Time(3, [&] { v = stability::ComputeMdofLoop(loop, std::nullopt, "none", corners); });
+  std::printf("  baseline: 16-corner bound %.5f (an upper bound only) with the nominal margins: %.3f s wall, %.3f s CPU\n",
+              v.parametric->scale, vwall, vcpu);
+
+  const model::ServoModel servo = model::ServoModel::Preset("tang2018");
+  const model::ParameterBox box(servo, 0.10);
+  std::vector<double> fn;
+  for (int i = 0; i < 200; ++i) fn.push_back(0.1 + (20.0 - 0.1) * i / 199.0);
+  stability::MarginCurveOptions edge;
+  edge.natural_frequencies_hz = fn;
+  edge.compute_robust = false;
+  stability::MarginCurveOptions certified = edge;
+  certified.compute_parametric = false;
+  certified.compute_robust_parametric = true;
+  const uncertainty::Weight weight("none", [](double) { return 0.0; });  // robust margin not computed
+  stability::MarginCurveSummary a, b;
+  const auto [ewall, ecpu] = Time(1, [&] { a = stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, std::nullopt, "none", edge); });
+  const auto [cwall, ccpu] = Time(1, [&] { b = stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, std::nullopt, "none", certified); });
+  double worst_gap = 0.0, worst_diff = 0.0;
+  int converged = 0;
+  for (std::size_t i = 0; i < fn.size(); ++i) {
+    const auto& rb = *b.points[i].robust_parametric;
+    worst_gap = std::max(worst_gap, rb.relative_gap);
+    worst_diff = std::max(worst_diff, a.points[i].parametric->ratio - rb.lower_bound);
+    converged += rb.status == stability::RobustBoundStatus::kConverged;
+  }
+  std::printf("SDOF stiffness curve, 200 points, Eq. 13 box +/-10 %% (Tang 2018): certified bounds %.3f s wall, %.3f s CPU "
+              "(%d/200 within 1 %%, largest gap %.2f %%, Edge margin - lower at most %.2e)\n",
+              cwall, ccpu, converged, 100.0 * worst_gap, worst_diff);
+  std::printf("  baseline: Edge-Theorem curve (5 samples per edge, not a bound from below): %.3f s wall, %.3f s CPU\n", ewall, ecpu);
+  return 0;
+}
