@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
+#include "cli/loop_montecarlo.hpp"
 #include "compensation/compensator.hpp"
 #include "stability/margins.hpp"
 #include "stability/monte_carlo.hpp"
@@ -25,7 +26,8 @@ constexpr int kNotGiven = std::numeric_limits<int>::min();
 
 struct MonteCarloFlags {
   std::string servo, servo_preset, term = "stiffness", fn, ratio, compensator = "none", delay, distribution = "uniform";
-  std::string weight, pole_rule = "least-damped-pair", json, csv;
+  std::string weight, pole_rule = "least-damped-pair", json, csv, loop;
+  bool term_given = false;
   double uncertainty = 0.10, damping_ratio = 0.02, sample_rate_hz = 2000.0, sigma = std::numeric_limits<double>::quiet_NaN();
   double beta = 0.0, gamma = 0.5, w1 = 3.0, w2 = 2.0;
   int delay_steps = kNotGiven, threads = 0;
@@ -141,6 +143,13 @@ nlohmann::json Table1Json(const stability::Table1Summary& t) {
 }
 
 void RunMonteCarloCommand(const MonteCarloFlags& f) {
+  if (!f.loop.empty()) {
+    if (!f.servo.empty() || !f.servo_preset.empty())
+      throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
+    if (f.table1) throw UsageError("--table1: not with --loop (the table is the paper's Eq. 1 box)");
+    RunLoopMonteCarloCommand({f.loop, f.term_given ? f.term : "", f.fn, f.ratio, f.samples, f.seed, f.threads, f.json});
+    return;
+  }
   const model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
   model::SpecimenTerm term = model::SpecimenTerm::kStiffness;
   try {
@@ -262,7 +271,8 @@ Command MonteCarloCommand() {
             auto f = std::make_shared<MonteCarloFlags>();
             app.add_option("--servo", f->servo, "Eq. 1 coefficients a3,a2,a1,a0");
             app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
-            app.add_option("--term", f->term, "stiffness | mass | damping");
+            app.add_option("--loop", f->loop, "a loop file: draws its parameters from their own distributions (normal for sigma, uniform over range)");
+            app.add_option("--term", f->term, "stiffness | mass | damping")->each([f](const std::string&) { f->term_given = true; });
             app.add_option("--fn", f->fn, "natural frequency [Hz]; with --table1 the rows (list or START:STOP:COUNT, default 1..20)");
             app.add_option("--ratio", f->ratio, "specimen ratio p in [0, 1], or nominal | parametric (that margin)");
             app.add_option("--samples", f->samples, "random servo models (per cell with --table1)");

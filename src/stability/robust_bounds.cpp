@@ -793,6 +793,33 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
 
 }  // namespace
 
+struct PolynomialLoopFamily::Impl {
+  Representation rep;
+  FamilyMap map;
+  double delay_s = 0.0;
+};
+
+std::optional<PolynomialLoopFamily> PolynomialLoopFamily::Build(const ParametricLoopFamily& family) {
+  family.Validate();
+  auto impl = std::make_shared<Impl>();
+  for (std::size_t i = 0; i < family.names.size(); ++i) {
+    impl->map.mid.push_back(0.5 * (family.lower[i] + family.upper[i]));
+    impl->map.half.push_back(0.5 * (family.upper[i] - family.lower[i]));
+  }
+  std::string message;
+  if (!BuildRepresentation(family, impl->map, false, impl->rep, message)) return std::nullopt;
+  impl->delay_s = family.loop_at(family.nominal).delay_s;
+  PolynomialLoopFamily out;
+  out.impl_ = std::move(impl);
+  return out;
+}
+
+DelayedAffineLoop PolynomialLoopFamily::At(const std::vector<double>& q) const {
+  std::vector<double> t(q.size());
+  for (std::size_t i = 0; i < q.size(); ++i) t[i] = impl_->map.half[i] > 0.0 ? (q[i] - impl_->map.mid[i]) / impl_->map.half[i] : 0.0;
+  return impl_->rep.Loop(impl_->rep.At(t), impl_->delay_s);
+}
+
 void ParametricLoopFamily::Validate() const {
   const std::size_t k = names.size();
   if (lower.size() != k || upper.size() != k || nominal.size() != k || degrees.size() != k)

@@ -6,6 +6,8 @@
 /// lower and upper bounds with a critical frequency.
 
 #include <functional>
+#include <memory>
+#include <optional>
 #include <limits>
 #include <string>
 #include <vector>
@@ -31,6 +33,21 @@ struct ParametricLoopFamily {
   std::function<DelayedAffineLoop(const std::vector<double>&)> loop_at;
   /// Throws std::invalid_argument naming the field.
   void Validate() const;
+};
+
+/// The loop of a ParametricLoopFamily evaluated from its polynomial representation (the one the
+/// bounds use): thread-safe and free of the symbolic layer, for sampling many plants.
+class PolynomialLoopFamily {
+ public:
+  /// Interpolates the family's loop on its degrees and checks it at points off the grid; nullopt
+  /// when the loop is not a polynomial of those degrees (then use family.loop_at).
+  static std::optional<PolynomialLoopFamily> Build(const ParametricLoopFamily& family);
+  /// The loop at parameter values in the family's order (any values, inside the box or not).
+  DelayedAffineLoop At(const std::vector<double>& parameters) const;
+
+ private:
+  struct Impl;
+  std::shared_ptr<const Impl> impl_;
 };
 
 /// Options of the robust bounds.

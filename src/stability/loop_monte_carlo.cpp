@@ -1,0 +1,175 @@
+#include "stability/loop_monte_carlo.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include <fmt/format.h>
+#include <omp.h>
+
+#include "lti/stability_tests.hpp"
+#include "stability/monte_carlo.hpp"
+
+namespace rths::stability {
+
+namespace {
+
+constexpr double kTwoPi = 6.283185307179586;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// Truncated normal draws are redrawn (with fresh counters) at most this often, then clamped.
+constexpr int kMaxRedraws = 64;
+
+double NormalDraw(std::uint64_t seed, std::uint64_t index, std::uint32_t draw) {
+  const double u1 = CounterUniform(seed, 0, index, 2 * draw), u2 = CounterUniform(seed, 0, index, 2 * draw + 1);
+  return std::sqrt(-2.0 * std::log(1.0 - u1)) * std::cos(kTwoPi * u2);
+}
+
+}  // namespace
+
+void LoopMonteCarloOptions::Validate() const {
+  if (samples < 1) throw std::invalid_argument("LoopMonteCarloOptions::samples = 0 must be >= 1");
+  if (threads < 0) throw std::invalid_argument(fmt::format("LoopMonteCarloOptions::threads = {} must be >= 0", threads));
+}
+
+std::vector<ParameterDistribution> LoopDistributions(const model::LoopDescription& loop) {
+  std::vector<ParameterDistribution> out;
+  const model::UncertaintyBox box = loop.Box();
+  for (std::size_t i = 0; i < box.size(); ++i) {
+    ParameterDistribution d;
+    d.name = box.names[i];
+    d.nominal = box.nominal[i];
+    d.lower = box.lower[i];
+    d.upper = box.upper[i];
+    d.law = "uniform";
+    if (!box.coefficient_box) {
+      const auto it = std::find_if(loop.parameters.begin(), loop.parameters.end(), [&](const model::LoopParameter& p) { return p.name == d.name; });
+      if (std::isfinite(it->sigma)) {
+        d.sigma = it->sigma;
+        const bool ranged = std::isfinite(it->lower) && std::isfinite(it->upper);
+        d.law = ranged ? "normal truncated to range" : "normal";
+        if (!ranged) {
+          d.lower = -std::numeric_limits<double>::infinity();
+          d.upper = std::numeric_limits<double>::infinity();
+        }
+      }
+    }
+    out.push_back(d);
+  }
+  return out;
+}
+
+std::vector<double> DrawParameters(const std::vector<ParameterDistribution>& laws, std::uint64_t seed, std::uint64_t index) {
+  std::vector<double> q(laws.size());
+  for (std::size_t i = 0; i < laws.size(); ++i) {
+    const auto& d = laws[i];
+    const auto base = static_cast<std::uint32_t>(i * (kMaxRedraws + 1));
+    if (d.law == "uniform") {
+      q[i] = d.lower + (d.upper - d.lower) * CounterUniform(seed, 0, index, 2 * base);
+      continue;
+    }
+    double x = d.nominal + d.sigma * NormalDraw(seed, index, base);
+    for (int r = 1; r <= kMaxRedraws && (x < d.lower || x > d.upper); ++r) x = d.nominal + d.sigma * NormalDraw(seed, index, base + r);
+    q[i] = std::clamp(x, d.lower, d.upper);
+  }
+  return q;
+}
+
+LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, const std::vector<ParameterDistribution>& distributions, double scale,
+                                        const LoopMonteCarloOptions& options, const SampledDataCharacteristic& sampled_data) {
+  options.Validate();
+  family.Validate();
+  if (distributions.size() != family.names.size())
+    throw std::invalid_argument(fmt::format("loop Monte Carlo: {} distributions for {} parameters", distributions.size(), family.names.size()));
+  if (!(std::isfinite(scale) && scale >= 0.0)) throw std::invalid_argument(fmt::format("loop Monte Carlo: scale = {:g} must be >= 0", scale));
+  const auto start = std::chrono::steady_clock::now();
+  LoopMonteCarloSummary s;
+  s.scale = scale;
+  s.samples = options.samples;
+  s.seed = options.seed;
+  s.distributions = distributions;
+  const std::optional<PolynomialLoopFamily> fast = PolynomialLoopFamily::Build(family);
+  // The symbolic fallback is not thread-safe: one thread then.
+  s.threads = fast ? (options.threads > 0 ? options.threads : omp_get_max_threads()) : 1;
+  const double delay_s = family.loop_at(family.nominal).delay_s;
+  const std::size_t n = options.samples;
+  std::vector<double> abscissa(n, kNaN), margin(n, kNaN), z_abscissa(n, kNaN);
+  std::vector<char> stable(n, 1), z_stable(n, 1);
+  ScaleMarginOptions so;
+  so.scale_max = std::max(scale, 1e-12);
+#pragma omp parallel for num_threads(s.threads) schedule(dynamic, 16)
+  for (long long k = 0; k < static_cast<long long>(n); ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    const std::vector<double> q = DrawParameters(distributions, options.seed, i);
+    const DelayedAffineLoop l = fast ? fast->At(q) : family.loop_at(q);
+    if (delay_s == 0.0) {
+      const lti::Polynomial chi = l.a + (l.b_free + l.b_delayed) * scale;
+      stable[i] = lti::IsHurwitz(chi);
+      abscissa[i] = lti::SpectralAbscissa(chi);
+    } else {
+      const ScaleMargin m = ComputeScaleMargin(l, so);
+      stable[i] = m.status != MarginStatus::kUnstableAtZero && !(m.limited && m.scale <= scale);
+      margin[i] = m.status == MarginStatus::kUnstableAtZero ? 0.0 : m.scale;
+    }
+    if (sampled_data) {
+      const lti::Polynomial chi = sampled_data(q);
+      z_stable[i] = lti::IsSchur(chi);
+      z_abscissa[i] = lti::SpectralRadius(chi) - 1.0;
+    }
+  }
+  auto summarise = [&](const std::vector<char>& ok, const std::vector<double>& abscissa_of, const std::vector<double>& margin_of, std::string test) {
+    LoopMonteCarloTest t;
+    t.test = std::move(test);
+    std::size_t worst = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      t.unstable += ok[i] ? 0 : 1;
+      const bool worse = std::isfinite(abscissa_of[i]) ? abscissa_of[i] > abscissa_of[worst] : margin_of[i] < margin_of[worst];
+      if (worse) worst = i;
+    }
+    t.unstable_fraction = static_cast<double>(t.unstable) / static_cast<double>(n);
+    t.ci95 = WilsonInterval(t.unstable, n);
+    LoopSample w;
+    w.index = worst;
+    const std::vector<double> q = DrawParameters(distributions, options.seed, worst);
+    for (std::size_t j = 0; j < q.size(); ++j) w.parameters[family.names[j]] = q[j];
+    w.spectral_abscissa = std::isfinite(abscissa_of[worst]) ? abscissa_of[worst] : kNaN;
+    w.stable = ok[worst];
+    t.worst = w;
+    return t;
+  };
+  s.continuous = summarise(stable, abscissa, margin,
+                           delay_s == 0.0 ? "Routh test of A + scale B (continuous loop, Tustin compensator)"
+                                          : "exact margin with the transport delay above the scale (frequency sweep)");
+  if (sampled_data) s.sampled_data = summarise(z_stable, z_abscissa, margin, "Schur test of the sampled-data characteristic polynomial");
+  s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return s;
+}
+
+std::string LoopMonteCarloSummary::BriefReport() const {
+  std::string out = fmt::format("loop Monte Carlo at scale {:.6g}: {} of {} unstable ({:.4g} %, 95 % interval {:.4g}-{:.4g} %), seed {}", scale,
+                                continuous.unstable, samples, 100.0 * continuous.unstable_fraction, 100.0 * continuous.ci95[0],
+                                100.0 * continuous.ci95[1], seed);
+  if (sampled_data)
+    out += fmt::format("; sampled-data {} unstable ({:.4g} %)", sampled_data->unstable, 100.0 * sampled_data->unstable_fraction);
+  return out + fmt::format(", {:.3f} s", solve_time_s);
+}
+
+std::string LoopMonteCarloSummary::FullReport() const {
+  std::string out = BriefReport() + "\n  distributions:";
+  for (const auto& d : distributions)
+    out += d.law == "uniform" ? fmt::format(" {} uniform [{:.6g}, {:.6g}];", d.name, d.lower, d.upper)
+                              : fmt::format(" {} {} ({:.6g}, sigma {:.6g});", d.name, d.law, d.nominal, d.sigma);
+  out += "\n";
+  for (const LoopMonteCarloTest* t : {&continuous, sampled_data ? &*sampled_data : nullptr}) {
+    if (!t) continue;
+    out += fmt::format("  {}: {} unstable\n", t->test, t->unstable);
+    if (t->worst) {
+      out += fmt::format("    worst sample #{} ({}):", t->worst->index, t->worst->stable ? "stable" : "unstable");
+      for (const auto& [name, v] : t->worst->parameters) out += fmt::format(" {} = {:.6g}", name, v);
+      out += "\n";
+    }
+  }
+  return out;
+}
+
+}  // namespace rths::stability
