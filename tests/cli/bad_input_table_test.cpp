@@ -75,6 +75,12 @@ void MakeFiles(const fs::path& dir) {
         "stiffness = [[1000, 0], [0, 1000]]\ninterface_dof = 1\n[specimen]\nimpedance = \"s^3\"\n");
   Write(dir / "loop_zero_den.toml",
         "[actuator]\npreset = \"tang2018\"\n" + sdof + "[compensator]\nkind = \"custom\"\nnumerator = [1]\ndenominator = [0, 0]\n");
+  // Parameter laws of the robust bounds and the loop Monte Carlo.
+  const std::string act = "[actuator]\nexpression = \"k*1e4/(s^2 + 100*s + k*1e4)\"\n" + sdof;
+  Write(dir / "loop_sigma.toml", "[parameters]\nk = { nominal = 1.0, sigma = -0.1 }\n" + act);
+  Write(dir / "loop_range.toml", "[parameters]\nk = { nominal = 1.0, range = [2.0, 0.5] }\n" + act);
+  Write(dir / "loop_outside.toml", "[parameters]\nk = { nominal = 3.0, range = [0.5, 2.0] }\n" + act);
+  Write(dir / "loop_box_sigmas.toml", "[parameters]\nk = { nominal = 1.0, sigma = 0.1 }\n[uncertainty]\nbox_sigmas = 0\n" + act);
   Write(dir / "loop_ok.toml", "[actuator]\npreset = \"tang2018\"\ndelay_s = 0.001\n" + sdof);
   Write(dir / "binary.csv", Binary(4096, 2));
   std::string quiet = "time,command,measured\n";
@@ -109,6 +115,20 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"margin --loop " + d + "loop_ok.toml --servo-preset tang2018", "--loop"},
       {"margin --loop " + d + "loop_ok.toml --weight fitted:2", "fitted"},
       {"margin --loop " + d + "loop_ok.toml --sampled-data", "--sampled-data"},
+      {"margin --loop " + d + "loop_sigma.toml --fn 5", "parameters.k.sigma"},
+      {"margin --loop " + d + "loop_range.toml --fn 5", "parameters.k.range"},
+      {"margin --loop " + d + "loop_outside.toml --fn 5", "parameters.k.nominal"},
+      {"margin --loop " + d + "loop_box_sigmas.toml --fn 5", "uncertainty.box_sigmas"},
+      // montecarlo --loop
+      {"montecarlo --loop " + d + "loop_sigma.toml --fn 5 --ratio 0.1", "parameters.k.sigma"},
+      {"montecarlo --loop " + d + "loop_range.toml --fn 5 --ratio 0.1", "parameters.k.range"},
+      {"montecarlo --loop " + d + "loop_outside.toml --fn 5 --ratio 0.1", "parameters.k.nominal"},
+      {"montecarlo --loop " + d + "loop_box_sigmas.toml --fn 5 --ratio 0.1", "uncertainty.box_sigmas"},
+      {"montecarlo --loop " + d + "loop_ok.toml --fn 5", "--ratio"},
+      {"montecarlo --loop " + d + "loop_ok.toml --fn 5 --ratio 2", "--ratio"},
+      {"montecarlo --loop " + d + "loop_ok.toml --ratio 0.1", "--fn"},
+      {"montecarlo --loop " + d + "loop_ok.toml --fn 5 --ratio 0.1 --servo-preset tang2018", "--loop"},
+      {"montecarlo --loop " + d + "missing_loop.toml --fn 5 --ratio 0.1", "cannot be read"},
       // compensator
       {"compensator --kind lae --delay-steps 0", "--delay-steps"},
       {"compensator --kind lae --delay-steps x", "--delay-steps"},
