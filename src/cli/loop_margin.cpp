@@ -105,7 +105,8 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     out["curves"] = nlohmann::json::array();
     for (auto term : request.terms) {
       const auto c = stability::ComputeLoopMarginCurve(loop, term, weight, continuous, cname, options);
-      nlohmann::json curve = {{"term", model::to_string(term)}, {"weight", c.weight},   {"compensator", c.compensator},
+      nlohmann::json curve = {{"term", model::to_string(term)}, {"weight", c.weight},   {"weight_covers_box", c.weight_covers_box},
+                              {"weight_coverage", c.weight_coverage}, {"compensator", c.compensator},
                               {"delay_s", c.delay_s},           {"solve_time_s", c.solve_time_s}};
       curve["points"] = nlohmann::json::array();
       for (const auto& p : c.points) {

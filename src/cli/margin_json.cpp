@@ -29,6 +29,8 @@ nlohmann::json RobustParametricToJson(const stability::RobustBoundSummary& r) {
 nlohmann::json MarginCurveToJson(const stability::MarginCurveSummary& s) {
   nlohmann::json j = {{"term", model::to_string(s.term)},
                       {"weight", s.weight},
+                      {"weight_covers_box", s.weight_covers_box},
+                      {"weight_coverage", s.weight_coverage},
                       {"compensator", s.compensator},
                       {"uncertainty", s.relative_half_width},
                       {"damping_ratio", s.damping_ratio},

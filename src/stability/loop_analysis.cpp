@@ -107,6 +107,8 @@ LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model
   LoopMarginCurve c;
   c.term = term;
   c.weight = weight.name();
+  c.weight_covers_box = weight.covers_box();
+  c.weight_coverage = weight.coverage();
   c.compensator = compensator_name;
   c.delay_s = loop.actuator.delay_s;
   const double xi = loop.damping_ratio.value_or(options.damping_ratio);
@@ -147,6 +149,7 @@ std::string LoopMarginCurve::BriefReport() const {
 
 std::string LoopMarginCurve::FullReport() const {
   std::string out = BriefReport() + "\n";
+  out += fmt::format("weight {} covers the box: {} ({})\n", weight, weight_covers_box ? "yes" : "NO", weight_coverage);
   out += fmt::format("{:>9}  {:>8}  {:>14}  {:>16}  {:>13}  {:>12}  {:>12}\n", "fn [Hz]", "nominal", "robust(" + weight + ")", "vertex_bound",
                      "critical [Hz]", "certified_lo", "box_upper");
   for (const auto& p : points) {

@@ -56,6 +56,8 @@ struct LoopMarginPoint {
 struct LoopMarginCurve {
   model::SpecimenTerm term = model::SpecimenTerm::kStiffness;
   std::string weight;
+  bool weight_covers_box = false;  ///< uncertainty::Weight::covers_box of the weight used
+  std::string weight_coverage;     ///< uncertainty::Weight::coverage of the weight used
   std::string compensator = "none";
   double delay_s = 0.0;
   std::vector<LoopMarginPoint> points;

@@ -53,6 +53,8 @@ MarginCurveSummary ComputeMarginCurve(const model::ServoModel& servo, model::Spe
   s.relative_half_width = box.relative_half_width();
   s.damping_ratio = options.damping_ratio;
   s.weight = weight.name();
+  s.weight_covers_box = weight.covers_box();
+  s.weight_coverage = weight.coverage();
   s.compensator = compensator_name;
   for (double fn : options.natural_frequencies_hz) {
     const model::RthsLoop loop({fn, options.damping_ratio}, term, servo, compensator);
@@ -80,6 +82,7 @@ std::string MarginCurveSummary::BriefReport() const {
 
 std::string MarginCurveSummary::FullReport() const {
   std::string out = BriefReport() + "\n";
+  out += fmt::format("weight {} covers the box: {} ({})\n", weight, weight_covers_box ? "yes" : "NO", weight_coverage);
   out += fmt::format("{:>9}  {:>8}  {:>14}  {:>16}  {:>13}\n", "fn [Hz]", "nominal", "robust(" + weight + ")", "parametric_exact",
                      "critical [Hz]");
   for (const auto& p : points) {

@@ -45,6 +45,8 @@ struct MarginCurveSummary {
   double relative_half_width = 0.10;
   double damping_ratio = 0.02;
   std::string weight;              ///< weight name
+  bool weight_covers_box = false;  ///< the weight is proven to cover the box (uncertainty::Weight::covers_box)
+  std::string weight_coverage;     ///< what was checked of the weight's coverage; robust margins are certified over the box only when it covers it
   std::string compensator = "none";
   std::vector<MarginPoint> points;
   double solve_time_s = 0.0;

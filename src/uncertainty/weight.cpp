@@ -28,6 +28,13 @@ Weight::Weight(std::string name, std::function<double(double)> magnitude)
 
 double Weight::Magnitude(double omega) const { return magnitude_(omega); }
 
+Weight Weight::WithCoverage(bool covers_box, std::string coverage) const {
+  Weight w = *this;
+  w.covers_box_ = covers_box;
+  w.coverage_ = std::move(coverage);
+  return w;
+}
+
 double PaperWeightPole(const model::ServoModel& servo, PaperWeightPoleRule rule) { return PaperWeightPole(servo.Poles(), rule); }
 
 double PaperWeightPole(const std::vector<std::complex<double>>& poles, PaperWeightPoleRule rule) {
@@ -58,7 +65,8 @@ Weight PaperWeight(const model::ServoModel& servo, const PaperWeightOptions& opt
 
 Weight PaperWeight(const std::vector<std::complex<double>>& actuator_poles, const PaperWeightOptions& options) {
   const double p = PaperWeightPole(actuator_poles, options.pole_rule);
-  return Weight("paper", lti::TransferFunction(lti::Polynomial{options.gain / p, options.gain}, lti::Polynomial{p, 1.0}));
+  return Weight("paper", lti::TransferFunction(lti::Polynomial{options.gain / p, options.gain}, lti::Polynomial{p, 1.0}))
+      .WithCoverage(false, "Eq. 14's rule: not checked against the box");
 }
 
 double NormalizedPerturbation(const model::ServoModel& nominal, const model::ServoModel& perturbed, double omega) {
@@ -91,7 +99,8 @@ EnvelopePoint VertexEnvelope(const model::ParameterBox& box, double omega) {
 
 Weight VertexEnvelopeWeight(const model::ParameterBox& box) {
   auto shared = std::make_shared<model::ParameterBox>(box);
-  return Weight("envelope", [shared](double w) { return VertexEnvelope(*shared, w).value; });
+  return Weight("envelope", [shared](double w) { return VertexEnvelope(*shared, w).value; })
+      .WithCoverage(false, "the 16 vertices only: interior plants may exceed it (box-envelope covers the box)");
 }
 
 Weight PlantEnvelopeWeight(const std::vector<lti::TransferFunction>& plants, const lti::TransferFunction& nominal, std::string name) {
@@ -100,7 +109,7 @@ Weight PlantEnvelopeWeight(const std::vector<lti::TransferFunction>& plants, con
     double r = 0.0;
     for (const auto& p : plants) r = std::max(r, std::abs(p.FrequencyResponse(w) / g - 1.0));
     return r;
-  });
+  }).WithCoverage(false, "the box's corners only: interior plants may exceed it");
 }
 
 }  // namespace rths::uncertainty

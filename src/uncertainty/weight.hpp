@@ -38,6 +38,13 @@ class Weight {
 
   const std::string& name() const { return name_; }
   double Magnitude(double omega_rad_s) const;
+  /// Whether |W(jw)| is proven to bound |G(jw)/G_0(jw) - 1| for every plant of the box (at every
+  /// frequency it is evaluated at), and a one-line account of what was (not) checked. A weight
+  /// that does not cover the box makes a robust margin that is not certified over the box.
+  bool covers_box() const { return covers_box_; }
+  const std::string& coverage() const { return coverage_; }
+  /// The same weight with its coverage stated.
+  Weight WithCoverage(bool covers_box, std::string coverage) const;
   /// The rational form, when the weight has one.
   const std::optional<lti::TransferFunction>& rational() const { return rational_; }
 
@@ -45,6 +52,8 @@ class Weight {
   std::string name_;
   std::optional<lti::TransferFunction> rational_;
   std::function<double(double)> magnitude_;
+  bool covers_box_ = false;
+  std::string coverage_ = "not checked against the box";
 };
 
 /// The pole p of Eq. (14) under a rule: the magnitude of the chosen pole's real part [rad/s].

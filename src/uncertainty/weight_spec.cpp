@@ -2,6 +2,9 @@
 
 #include <stdexcept>
 
+#include <fmt/format.h>
+
+#include "uncertainty/box_envelope.hpp"
 #include "uncertainty/weight_fit.hpp"
 
 namespace rths::uncertainty {
@@ -9,6 +12,7 @@ namespace rths::uncertainty {
 Weight MakeWeight(const std::string& spec, const model::ParameterBox& box, const PaperWeightOptions& paper) {
   if (spec == "paper") return PaperWeight(box.nominal(), paper);
   if (spec == "envelope") return VertexEnvelopeWeight(box);
+  if (spec == "box-envelope") return BoxEnvelopeWeight(box);
   const std::string fitted = "fitted:";
   if (spec.compare(0, fitted.size(), fitted) == 0) {
     const std::string digits = spec.substr(fitted.size());
@@ -16,11 +20,15 @@ Weight MakeWeight(const std::string& spec, const model::ParameterBox& box, const
       // The chained fit of FitWeights (orders 1..N), as `rths weight --order N` reports it.
       std::vector<int> orders;
       for (int k = 1; k <= digits[0] - '0'; ++k) orders.push_back(k);
-      return FitWeights(box, orders).back().weight();
+      const WeightFitSummary fit = FitWeights(box, orders).back();
+      // The fit covers the vertex envelope on its dense grid, not the interior of the box.
+      return fit.weight().WithCoverage(false, fmt::format("fitted to the 16-vertex envelope: {} on the dense grid ({}); interior plants "
+                                                          "may exceed it",
+                                                          fit.certified ? "certified" : "NOT certified", to_string(fit.status)));
     }
     throw std::invalid_argument("weight '" + spec + "': the order of a fitted weight must be 1, 2, 3 or 4 (fitted:N)");
   }
-  throw std::invalid_argument("weight '" + spec + "': must be paper, envelope or fitted:N with N in 1..4");
+  throw std::invalid_argument("weight '" + spec + "': must be paper, envelope, box-envelope or fitted:N with N in 1..4");
 }
 
 }  // namespace rths::uncertainty
