@@ -48,6 +48,7 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
 Section Identification(const AnalysisSpec& a, const Context& ctx);
 Section MinConservatism(const AnalysisSpec& a, const Context& ctx);  // analyses_conservatism.cpp
 Section LoopMargins(const AnalysisSpec& a, const Context& ctx);      // analyses_loop.cpp
+Section RobustBounds(const AnalysisSpec& a, const Context& ctx);     // analyses_robust.cpp
 Section Reproduction(const AnalysisSpec& a, const Context& ctx, const ReproductionSummary& summary);
 
 /// True when this build has the compensators (issue 3).

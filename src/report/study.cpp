@@ -36,6 +36,7 @@ constexpr KindName kKinds[] = {
     {AnalysisKind::kVirtualRths, "virtual_rths"},     {AnalysisKind::kIdentification, "identification"},
     {AnalysisKind::kReproduction, "reproduction"},    {AnalysisKind::kSoftware, "software"},
     {AnalysisKind::kMinConservatism, "min_conservatism"}, {AnalysisKind::kLoopMargins, "loop_margins"},
+    {AnalysisKind::kRobustBounds, "robust_bounds"},
 };
 
 std::vector<std::string> CommonKeys() { return {"kind", "id", "title", "caption"}; }
@@ -56,6 +57,7 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
     case AnalysisKind::kIdentification: add({"servo", "effects", "seed", "duration_s", "fn_hz"}); break;
     case AnalysisKind::kMinConservatism: add({"servo", "fn_hz"}); break;
     case AnalysisKind::kLoopMargins: add({"loop", "term", "fn_hz", "weights", "compensators", "parametric"}); break;
+    case AnalysisKind::kRobustBounds: add({"loop", "term", "fn_hz", "compensators", "samples", "seed", "box_sigmas"}); break;
     case AnalysisKind::kReproduction: break;
     case AnalysisKind::kSoftware: break;
   }
@@ -228,6 +230,12 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
     if (const auto v = r.Number("duration_s")) {
       if (!(*v >= 0.0)) r.Fail(*t.get("duration_s"), "duration_s", fmt::format("{:g} s must be >= 0", *v));
       a.duration_s = *v;
+    }
+  if (accepts("box_sigmas"))
+    if (const auto v = r.NumberList("box_sigmas")) {
+      for (double x : *v)
+        if (!(x > 0.0 && x <= 10.0)) r.Fail(*t.get("box_sigmas"), "box_sigmas", fmt::format("{:g} must be in (0, 10]", x));
+      a.box_sigmas = *v;
     }
   if (accepts("effects")) a.effects = r.StringList("effects").value_or(std::vector<std::string>{});
   r.Finish(accepted);

@@ -42,6 +42,7 @@ enum class AnalysisKind {
   kVirtualRths,     ///< Figs. 14-16: virtual RTHS time histories
   kIdentification,  ///< the measured-data loop: residuals, diagnosis, margins before and after
   kLoopMargins,     ///< margins of a [[loop]] (any actuator, exact delay, MDOF): table, Nyquist and margin figures
+  kRobustBounds,    ///< certified lower / upper bounds of a [[loop]]'s margins over its box, and its Monte Carlo
   kMinConservatism, ///< conservatism of the paper, envelope and fitted weights against the exact margin, all three terms
   kReproduction,    ///< the reproduction table and the paper's contradictions
   kSoftware,        ///< the software versions used
@@ -75,7 +76,8 @@ struct AnalysisSpec {
   double pga = 1.0;             ///< peak ground acceleration [m/s^2]
   double duration_s = 0.0;      ///< simulated duration [s]; 0 = the whole record
   std::vector<std::string> effects;  ///< actuator effects of the "true actuator" (identification, virtual_rths)
-  std::string loop;             ///< name of a [[loop]] (kind loop_margins)
+  std::string loop;             ///< name of a [[loop]] (kinds loop_margins, robust_bounds)
+  std::vector<double> box_sigmas;  ///< robust_bounds of an MDOF loop: the box half-widths [sigma] of the figure
   int line = 0;                 ///< line of the table in the study file
 };
 

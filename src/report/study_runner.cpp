@@ -207,6 +207,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
       case AnalysisKind::kIdentification: s = detail::Identification(a, ctx); break;
       case AnalysisKind::kMinConservatism: s = detail::MinConservatism(a, ctx); break;
       case AnalysisKind::kLoopMargins: s = detail::LoopMargins(a, ctx); break;
+      case AnalysisKind::kRobustBounds: s = detail::RobustBounds(a, ctx); break;
       case AnalysisKind::kSoftware: s = SoftwareSection(a, options); break;
       case AnalysisKind::kReproduction: {
         ReproductionOptions ro;

@@ -127,11 +127,12 @@ bool BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& ma
     }
     return l;
   };
-  std::vector<DelayedAffineLoop> loops;
+  std::vector<DelayedAffineLoop> loops, raw;
   for (int f = 0; f < rep.size; ++f) {
     std::vector<double> t(k);
     for (int i = 0; i < k; ++i) t[i] = node(rep.degree[i], (f / rep.stride[i]) % (rep.degree[i] + 1));
-    loops.push_back(merged(family.loop_at(map.Parameters(t))));
+    raw.push_back(family.loop_at(map.Parameters(t)));
+    loops.push_back(merged(raw.back()));
   }
   // Two check points off the grid (fixed, so results are reproducible).
   std::vector<std::vector<double>> checks(2, std::vector<double>(k));
@@ -148,6 +149,11 @@ bool BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& ma
       nbf = std::max(nbf, l.b_free.degree() + 1);
       nbd = std::max(nbd, l.b_delayed.degree() + 1);
     }
+  for (const auto& l : raw) {  // a merged B can lose its top coefficient to cancellation
+    na = std::max(na, l.a.degree() + 1);
+    nbf = std::max(nbf, std::max(l.b_free.degree(), merge_delayed ? l.b_delayed.degree() : -1) + 1);
+    if (!merge_delayed) nbd = std::max(nbd, l.b_delayed.degree() + 1);
+  }
   if (std::max({na, nbf, nbd}) > kMaxCoefficients)
     throw std::invalid_argument(fmt::format("robust bounds: the loop's characteristic polynomial has degree {}: at most {} is supported",
                                             std::max({na, nbf, nbd}) - 1, kMaxCoefficients - 1));
@@ -155,10 +161,18 @@ bool BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& ma
   rep.nbf = nbf;
   rep.nbd = nbd;
   rep.c.clear();
+  // The scale of each coefficient for the check: the magnitudes before B_d is merged into B_f
+  // (the stiffness term's B = N (N_a - D_a) cancels at s = 0 to rounding of its parts).
   Eigen::VectorXd scale = Eigen::VectorXd::Zero(na + nbf + nbd);
   for (const auto& l : loops) {
     rep.c.push_back(Flatten(l, na, nbf, nbd));
     scale = scale.cwiseMax(rep.c.back().cwiseAbs());
+  }
+  for (const auto& l : raw) {
+    DelayedAffineLoop m;
+    m.a = l.a;
+    m.b_free = lti::Polynomial(l.b_free.ascending().cwiseAbs()) + lti::Polynomial(l.b_delayed.ascending().cwiseAbs());
+    scale = scale.cwiseMax(Flatten(m, na, nbf, nbd).cwiseAbs());
   }
   for (int i = 0; i < k; ++i) {
     const int d = rep.degree[i];

@@ -270,3 +270,43 @@ fn_hz = [1, 4, 9, 16]
   CHECK(t.find("floor of the disk model") != std::string::npos);
   CHECK(t.find("fitted once for this servo") != std::string::npos);
 }
+
+TEST_CASE("The robust_bounds analysis draws the certified band of an SDOF loop with its nominal margin") {
+  fs::path out;
+  const StudySummary s = RunInlineWithoutLatex(R"(
+[study]
+title = "robust bounds"
+[[loop]]
+name = "eq12"
+[loop.actuator]
+preset = "tang2018"
+[loop.structure]
+damping_ratio = 0.02
+[[analysis]]
+kind = "robust_bounds"
+id = "band"
+loop = "eq12"
+fn_hz = [1, 3, 6, 10]
+)",
+                                               "robust_bounds", &out);
+  REQUIRE(s.analyses.size() == 1);
+  const fs::path csv = out / "figures" / "band.csv";
+  REQUIRE(fs::exists(csv));
+  std::ifstream in(csv);
+  std::string header, row;
+  std::getline(in, header);
+  CHECK(header == "fn_hz,none_nominal,none_lower_bound,none_upper_bound");
+  // Each row: lower <= upper <= nominal (the nominal plant is one plant of the box).
+  int rows = 0;
+  while (std::getline(in, row)) {
+    std::stringstream r(row);
+    std::vector<double> v;
+    for (std::string c; std::getline(r, c, ',');) v.push_back(std::stod(c));
+    REQUIRE(v.size() == 4);
+    CHECK(v[2] <= v[3]);
+    CHECK(v[3] <= v[1] * (1.0 + 1e-9));
+    ++rows;
+  }
+  CHECK(rows == 4);
+  CHECK(ReadText(out / "report.tex").find("certified lower") != std::string::npos);
+}

@@ -1,0 +1,195 @@
+// The study analysis `robust_bounds`: certified lower and upper bounds of a [[loop]]'s margins over
+// its parameter box, beside the nominal margin. SDOF: the band between the bounds over natural
+// frequency. MDOF: the bounds of specimen_scale_margin against the box's size (box_sigmas), a
+// table at the loop's own box with the worst plant, and a Monte Carlo at lambda = 1 from the loop
+// file's distributions.
+
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "compensation/loop_compensator.hpp"
+#include "model/interface_receptance.hpp"
+#include "report/analyses_detail.hpp"
+#include "report/latex.hpp"
+#include "stability/loop_analysis.hpp"
+#include "stability/loop_monte_carlo.hpp"
+
+namespace rths::report::detail {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::optional<lti::TransferFunction> Continuous(const model::LoopDescription& loop, const std::string& name) {
+  model::LoopDescription l = loop;
+  l.compensator.kind = name;
+  const auto c = compensation::MakeLoopCompensator(l);
+  if (c.kind() == compensation::CompensatorKind::kNone) return std::nullopt;
+  return c.continuous();
+}
+
+std::string Label(const std::string& name) { return name == "none" ? "uncompensated" : CompensatorLabel(name); }
+
+std::string Worst(const stability::RobustBoundSummary& r) {
+  std::string out;
+  for (const auto& [k, v] : r.worst_parameters) out += fmt::format("{}{} = {:.4g}", out.empty() ? "" : ", ", k, v);
+  return out;
+}
+
+Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopDescription& loop, Section section) {
+  FigureSpec spec;
+  spec.id = a.id;
+  spec.legend = "outside right top";
+  spec.width_cm = 16.0;
+  spec.x = {{"Natural frequency fn [Hz]", "Natural frequency $f_n$ [Hz]"}, false, a.fn_hz.front(), a.fn_hz.back()};
+  spec.y = {{"Allowable ratio p", "Allowable ratio $p$"}, false, 0.0, 1.05};
+  const int fc = spec.data.AddColumn("fn_hz", a.fn_hz);
+  LatexTable t;
+  t.header = {"compensator", "$f_n$ [Hz]", "nominal", "certified lower", "upper", "gap [\\%]", "worst plant"};
+  t.column_spec = "lrrrrrp{5.2cm}";
+  stability::LoopMarginOptions o;
+  o.natural_frequencies_hz = a.fn_hz;
+  o.compute_robust = false;
+  o.damping_ratio = ctx.study->damping_ratio;
+  const model::SpecimenTerm term = loop.term.value_or(a.term);
+  const uncertainty::Weight none("none", [](double) { return 0.0; });
+  int style = 0, uncertified = 0;
+  for (const auto& name : a.compensators) {
+    const auto c = stability::ComputeLoopMarginCurve(loop, term, none, Continuous(loop, name), name, o);
+    std::vector<double> nominal, lower, upper;
+    for (const auto& p : c.points) {
+      nominal.push_back(p.nominal.scale);
+      lower.push_back(p.robust_parametric && p.robust_parametric->certified ? p.robust_parametric->lower_bound : kNaN);
+      upper.push_back(p.robust_parametric ? p.robust_parametric->upper_bound : kNaN);
+      if (p.robust_parametric && !p.robust_parametric->certified) ++uncertified;
+    }
+    const std::string label = Label(name);
+    Series sn{fc, spec.data.AddColumn(name + "_nominal", nominal), label + ", nominal", Series::Draw::kLines, style++};
+    sn.thin = true;
+    Series sl{fc, spec.data.AddColumn(name + "_lower_bound", lower), label + ", certified lower bound", Series::Draw::kLines, style++};
+    Series su{fc, spec.data.AddColumn(name + "_upper_bound", upper), label + ", upper bound (a plant)", Series::Draw::kLines, style++};
+    su.line_width = 1.0;
+    spec.series.push_back(sn);
+    spec.series.push_back(sl);
+    spec.series.push_back(su);
+    for (std::size_t i : NearestIndices(a.fn_hz, {a.fn_hz.front(), a.fn_hz[a.fn_hz.size() / 2], a.fn_hz.back()})) {
+      const auto& r = c.points[i].robust_parametric;
+      t.rows.push_back({EscapeLatex(label), FormatFixed(a.fn_hz[i], 2), FormatFixed(nominal[i], 4),
+                        r ? FormatFixed(r->lower_bound, 4) + (r->certified ? "" : " (not certified)") : "--", r ? FormatFixed(r->upper_bound, 4) : "--",
+                        r ? FormatFixed(100.0 * r->relative_gap, 2) : "--", r ? EscapeLatex(Worst(*r)) : "--"});
+    }
+  }
+  const FigureFiles files = AddFigure(spec, ctx, &section);
+  section.latex += fmt::format(
+      "Certified bounds of the {} margin of the loop {} over its parameter box. The lower bound is proven for every plant of the "
+      "box and every ratio below it (branch and bound with zero exclusion along the imaginary axis); the upper bound is the margin "
+      "of a concrete plant of the box, which is unstable just above it. The true margin over the box lies in the band between them; "
+      "the thin grey line is the nominal margin.{}\n\n",
+      model::to_string(term), EscapeLatex(a.loop), uncertified ? fmt::format(" {} points could not be certified.", uncertified) : "");
+  section.latex += FigureLatex(files, EscapeLatex(a.title) + ".", a.id);
+  t.caption = EscapeLatex(a.title) + ": bounds at three natural frequencies.";
+  t.label = "tab:" + a.id;
+  section.latex += ToLatex(t);
+  section.note = fmt::format("{} compensator(s), {} natural frequencies", a.compensators.size(), a.fn_hz.size());
+  return section;
+}
+
+Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopDescription& loop, Section section) {
+  const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, loop.ImpedanceAt());
+  std::vector<double> sigmas = a.box_sigmas;
+  if (sigmas.empty())
+    for (int i = 1; i <= 12; ++i) sigmas.push_back(0.25 * i);
+  FigureSpec spec;
+  spec.id = a.id;
+  spec.legend = "outside right top";
+  spec.width_cm = 16.0;
+  spec.x = {{"Box half-width [sigma]", "Box half-width [$\\sigma$]"}, false, 0.0, sigmas.back()};
+  spec.y = {{"Specimen scale margin", "Specimen scale margin $\\lambda$"}, false, 0.0, std::nullopt};
+  const int xc = spec.data.AddColumn("box_sigmas", sigmas);
+  LatexTable t;
+  t.header = {"compensator", "nominal", "certified lower", "upper", "crossing [Hz]", "worst plant", "delay lower [ms]", "delay upper [ms]"};
+  t.column_spec = "lrrrrp{4.2cm}rr";
+  LatexTable mc;
+  mc.header = {"compensator", "$\\lambda$", "samples", "unstable [\\%]", "95\\,\\% interval [\\%]"};
+  stability::ScaleMarginOptions so;
+  so.scale_max = stability::LoopMarginOptions{}.mdof_scale_max;
+  int style = 0;
+  for (const auto& name : a.compensators) {
+    const auto continuous = Continuous(loop, name);
+    const stability::DelayedAffineLoop nominal_loop = stability::MakeMdofLoop(loop.ActuatorAt(), loop.actuator.delay_s, h, loop.ImpedanceAt(), continuous);
+    const auto nominal = stability::ComputeScaleMargin(nominal_loop, so);
+    std::vector<double> lower, upper, flat;
+    for (double s : sigmas) {
+      model::LoopDescription l = loop;
+      l.box_sigmas = s;
+      const auto r = stability::ComputeRobustScaleBound(stability::MakeMdofFamily(l, h, continuous), so);
+      lower.push_back(r.certified ? r.lower_bound : kNaN);
+      upper.push_back(r.upper_bound);
+      flat.push_back(nominal.scale);
+    }
+    const std::string label = Label(name);
+    Series sn{xc, spec.data.AddColumn(name + "_nominal", flat), label + ", nominal", Series::Draw::kLines, style++};
+    sn.thin = true;
+    Series sl{xc, spec.data.AddColumn(name + "_lower_bound", lower), label + ", certified lower bound", Series::Draw::kLines, style++};
+    Series su{xc, spec.data.AddColumn(name + "_upper_bound", upper), label + ", upper bound (a plant)", Series::Draw::kLines, style++};
+    su.line_width = 1.0;
+    spec.series.push_back(sn);
+    spec.series.push_back(sl);
+    spec.series.push_back(su);
+    const auto family = stability::MakeMdofFamily(loop, h, continuous);
+    const auto r = stability::ComputeRobustScaleBound(family, so);
+    const auto d = stability::ComputeRobustDelayBound(family, 1.0);
+    const bool delay_known = d.status != stability::RobustBoundStatus::kUnstableNominal && d.status != stability::RobustBoundStatus::kNotPolynomial;
+    t.rows.push_back({EscapeLatex(label), FormatFixed(nominal.scale, 4),
+                      FormatFixed(r.lower_bound, 4) + (r.certified ? "" : " (not certified)"), FormatFixed(r.upper_bound, 4),
+                      std::isfinite(r.crossing_frequency_hz) ? FormatFixed(r.crossing_frequency_hz, 2) : "--", EscapeLatex(Worst(r)),
+                      delay_known ? FormatFixed(1e3 * d.lower_bound, 2) : "--", delay_known ? FormatFixed(1e3 * d.upper_bound, 2) : "--"});
+    if (a.samples > 0) {
+      stability::LoopMonteCarloOptions o;
+      o.samples = static_cast<std::size_t>(a.samples);
+      o.seed = a.seed;
+      const auto s = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(loop), 1.0, o);
+      mc.rows.push_back({EscapeLatex(label), "1", std::to_string(s.samples), FormatFixed(100.0 * s.continuous.unstable_fraction, 2),
+                         FormatFixed(100.0 * s.continuous.ci95[0], 2) + "--" + FormatFixed(100.0 * s.continuous.ci95[1], 2)});
+    }
+  }
+  const FigureFiles files = AddFigure(spec, ctx, &section);
+  section.latex += fmt::format(
+      "Certified bounds of the specimen scale margin of the loop {} over its parameter box (the numerical substructure nominal). "
+      "The lower bound is proven for every plant of the box and every scale below it (branch and bound with zero exclusion along "
+      "the imaginary axis); the upper bound is the margin of a concrete plant of the box, unstable just above it. The table takes "
+      "the loop file's own box (box\\_sigmas = {:g}); the figure widens the box of the parameters given by a sigma. The delay bounds "
+      "are those of the extra transport delay at $\\lambda = 1$ (-- where the loop is not stable there); thin grey lines are the nominal margins.\n\n",
+      EscapeLatex(a.loop), loop.box_sigmas);
+  t.caption = EscapeLatex(a.title) + ": certified bounds at the loop's own box.";
+  t.label = "tab:" + a.id;
+  section.latex += ToLatex(t);
+  section.latex += FigureLatex(files, EscapeLatex(a.title) + ": bounds against the box's half-width.", a.id);
+  if (!mc.rows.empty()) {
+    mc.caption = EscapeLatex(a.title) + fmt::format(": Monte Carlo at $\\lambda = 1$ from the loop file's distributions (seed {}).", a.seed);
+    mc.label = "tab:" + a.id + "_mc";
+    section.latex += ToLatex(mc);
+  }
+  section.note = fmt::format("MDOF {} DOF, {} box sizes", loop.mdof->dofs(), sigmas.size());
+  return section;
+}
+
+}  // namespace
+
+Section RobustBounds(const AnalysisSpec& a, const Context& ctx) {
+  const model::LoopDescription& loop = ctx.study->Loop(a.loop).description;
+  Section section;
+  section.latex = Heading(a);
+  if (loop.Box().names.empty())
+    throw std::invalid_argument("[[analysis]] '" + a.id + "': the loop '" + a.loop + "' has no uncertain parameters (no box)");
+  if (loop.is_mdof()) return MdofBounds(a, ctx, loop, section);
+  if (a.fn_hz.empty()) throw std::invalid_argument("[[analysis]] '" + a.id + "': an SDOF loop needs fn_hz");
+  return SdofBounds(a, ctx, loop, section);
+}
+
+}  // namespace rths::report::detail
