@@ -50,8 +50,9 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
   spec.y = {{"Allowable ratio p", "Allowable ratio $p$"}, false, 0.0, 1.05};
   const int fc = spec.data.AddColumn("fn_hz", a.fn_hz);
   LatexTable t;
-  t.header = {"compensator", "$f_n$ [Hz]", "nominal", "certified lower", "upper", "gap [\\%]", "worst plant"};
-  t.column_spec = "lrrrrrp{5.2cm}";
+  t.header = {"compensator", "$f_n$ [Hz]", "nominal", "lower", "upper", "gap [\\%]", "worst plant"};
+  t.column_spec = "lrrrrrp{4.4cm}";
+  t.font_size = "\\footnotesize";
   stability::LoopMarginOptions o;
   o.natural_frequencies_hz = a.fn_hz;
   o.compute_robust = false;
@@ -112,8 +113,9 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
   spec.y = {{"Specimen scale margin", "Specimen scale margin $\\lambda$"}, false, 0.0, std::nullopt};
   const int xc = spec.data.AddColumn("box_sigmas", sigmas);
   LatexTable t;
-  t.header = {"compensator", "nominal", "certified lower", "upper", "crossing [Hz]", "worst plant", "delay lower [ms]", "delay upper [ms]"};
-  t.column_spec = "lrrrrp{4.2cm}rr";
+  t.header = {"compensator", "nominal", "lower", "upper", "crossing [Hz]", "worst plant", "delay margin [ms]"};
+  t.column_spec = "lrrrrp{3.6cm}r";
+  t.font_size = "\\footnotesize";
   LatexTable mc;
   mc.header = {"compensator", "$\\lambda$", "samples", "unstable [\\%]", "95\\,\\% interval [\\%]"};
   stability::ScaleMarginOptions so;
@@ -148,7 +150,7 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
     t.rows.push_back({EscapeLatex(label), FormatFixed(nominal.scale, 4),
                       FormatFixed(r.lower_bound, 4) + (r.certified ? "" : " (not certified)"), FormatFixed(r.upper_bound, 4),
                       std::isfinite(r.crossing_frequency_hz) ? FormatFixed(r.crossing_frequency_hz, 2) : "--", EscapeLatex(Worst(r)),
-                      delay_known ? FormatFixed(1e3 * d.lower_bound, 2) : "--", delay_known ? FormatFixed(1e3 * d.upper_bound, 2) : "--"});
+                      delay_known ? FormatFixed(1e3 * d.lower_bound, 2) + "--" + FormatFixed(1e3 * d.upper_bound, 2) : "--"});
     if (a.samples > 0) {
       stability::LoopMonteCarloOptions o;
       o.samples = static_cast<std::size_t>(a.samples);
@@ -163,10 +165,11 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
       "Certified bounds of the specimen scale margin of the loop {} over its parameter box (the numerical substructure nominal). "
       "The lower bound is proven for every plant of the box and every scale below it (branch and bound with zero exclusion along "
       "the imaginary axis); the upper bound is the margin of a concrete plant of the box, unstable just above it. The table takes "
-      "the loop file's own box (box\\_sigmas = {:g}); the figure widens the box of the parameters given by a sigma. The delay bounds "
-      "are those of the extra transport delay at $\\lambda = 1$ (-- where the loop is not stable there); thin grey lines are the nominal margins.\n\n",
+      "the loop file's own box (box\\_sigmas = {:g}); the figure widens the box of the parameters given by a sigma. The delay margin "
+      "column gives the certified lower and the upper bound of the extra transport delay at $\\lambda = 1$ (-- where the loop is not "
+      "stable there); thin grey lines are the nominal margins.\n\n",
       EscapeLatex(a.loop), loop.box_sigmas);
-  t.caption = EscapeLatex(a.title) + ": certified bounds at the loop's own box.";
+  t.caption = EscapeLatex(a.title) + ": certified lower and upper bounds at the loop's own box.";
   t.label = "tab:" + a.id;
   section.latex += ToLatex(t);
   section.latex += FigureLatex(files, EscapeLatex(a.title) + ": bounds against the box's half-width.", a.id);

@@ -308,5 +308,5 @@ fn_hz = [1, 3, 6, 10]
     ++rows;
   }
   CHECK(rows == 4);
-  CHECK(ReadText(out / "report.tex").find("certified lower") != std::string::npos);
+  CHECK(ReadText(out / "report.tex").find("The lower bound is proven for every plant of the box") != std::string::npos);
 }
