@@ -41,6 +41,28 @@ std::string Worst(const stability::RobustBoundSummary& r) {
   return out;
 }
 
+// The nominal margin (thin grey), the certified lower bound and the upper bound of one compensator.
+void AddBand(FigureSpec* spec, int x_column, const std::string& name, const std::vector<double>& nominal, const std::vector<double>& lower,
+             const std::vector<double>& upper, int* style) {
+  const std::string label = Label(name);
+  auto series = [&](const std::string& column, const std::vector<double>& y, const std::string& title) {
+    Series out;
+    out.x_column = x_column;
+    out.y_column = spec->data.AddColumn(name + column, y);
+    out.title = label + title;
+    out.style_index = (*style)++;
+    return out;
+  };
+  Series sn = series("_nominal", nominal, ", nominal");
+  sn.thin = true;
+  const Series sl = series("_lower_bound", lower, ", certified lower bound");
+  Series su = series("_upper_bound", upper, ", upper bound (a plant)");
+  su.line_width = 1.0;
+  spec->series.push_back(sn);
+  spec->series.push_back(sl);
+  spec->series.push_back(su);
+}
+
 Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopDescription& loop, Section section) {
   FigureSpec spec;
   spec.id = a.id;
@@ -70,14 +92,7 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
       if (p.robust_parametric && !p.robust_parametric->certified) ++uncertified;
     }
     const std::string label = Label(name);
-    Series sn{fc, spec.data.AddColumn(name + "_nominal", nominal), label + ", nominal", Series::Draw::kLines, style++};
-    sn.thin = true;
-    Series sl{fc, spec.data.AddColumn(name + "_lower_bound", lower), label + ", certified lower bound", Series::Draw::kLines, style++};
-    Series su{fc, spec.data.AddColumn(name + "_upper_bound", upper), label + ", upper bound (a plant)", Series::Draw::kLines, style++};
-    su.line_width = 1.0;
-    spec.series.push_back(sn);
-    spec.series.push_back(sl);
-    spec.series.push_back(su);
+    AddBand(&spec, fc, name, nominal, lower, upper, &style);
     for (std::size_t i : NearestIndices(a.fn_hz, {a.fn_hz.front(), a.fn_hz[a.fn_hz.size() / 2], a.fn_hz.back()})) {
       const auto& r = c.points[i].robust_parametric;
       t.rows.push_back({EscapeLatex(label), FormatFixed(a.fn_hz[i], 2), FormatFixed(nominal[i], 4),
@@ -135,14 +150,7 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
       flat.push_back(nominal.scale);
     }
     const std::string label = Label(name);
-    Series sn{xc, spec.data.AddColumn(name + "_nominal", flat), label + ", nominal", Series::Draw::kLines, style++};
-    sn.thin = true;
-    Series sl{xc, spec.data.AddColumn(name + "_lower_bound", lower), label + ", certified lower bound", Series::Draw::kLines, style++};
-    Series su{xc, spec.data.AddColumn(name + "_upper_bound", upper), label + ", upper bound (a plant)", Series::Draw::kLines, style++};
-    su.line_width = 1.0;
-    spec.series.push_back(sn);
-    spec.series.push_back(sl);
-    spec.series.push_back(su);
+    AddBand(&spec, xc, name, flat, lower, upper, &style);
     const auto family = stability::MakeMdofFamily(loop, h, continuous);
     const auto r = stability::ComputeRobustScaleBound(family, so);
     const auto d = stability::ComputeRobustDelayBound(family, 1.0);
