@@ -452,6 +452,14 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
       EscapeLatex(sv.name), 100 * sv.uncertainty, model::to_string(a.term), ctx.study->damping_ratio, a.fn_hz.size(), a.fn_hz.front(),
       a.fn_hz.back());
   if (many || a.compensators.front() != "none") section.latex += " " + EscapeLatex(CompensatorDesign(sv, *ctx.study));
+  // Whether each weight covers the box: a robust margin holds for the whole box only when it does.
+  if (a.weights.size() == weights.size() && !weights.empty()) {
+    std::string coverage;
+    for (std::size_t wi = 0; wi < weights.size(); ++wi)
+      coverage += fmt::format("{}{}: {} ({})", wi ? "; " : "", WeightLabel(a.weights[wi]), weights[wi]->covers_box() ? "covers the box" : "does not cover the box",
+                              weights[wi]->coverage());
+    section.latex += " Weights: " + EscapeLatex(coverage) + ".";
+  }
   section.latex += "\n\n";
   if (!skipped.empty())
     section.latex += "\\emph{Compensators not in this build (left out): " + EscapeLatex(fmt::format("{}", fmt::join(skipped, ", "))) + ".}\n\n";
