@@ -150,3 +150,36 @@ TEST_CASE("Bad loop files are refused with one message naming the key") {
     }
   }
 }
+
+TEST_CASE("The uncertainty box of a loop: named parameters with their degrees, or the Eq. 13 box of a3..a0") {
+  const auto named = model::ParseLoopText(
+      "[parameters]\nk = { nominal = 2.0, sigma = 0.5 }\nc = { nominal = 1.0, range = [0.5, 2.0] }\nm = 3.0\n[uncertainty]\nbox_sigmas = 1.6\n"
+      "[actuator]\nexpression = \"k^2*1e4/(s^2 + c*100*s + k^2*1e4)\"\n",
+      "named.toml");
+  const model::UncertaintyBox box = named.Box();
+  REQUIRE(box.size() == 2);
+  CHECK_FALSE(box.coefficient_box);
+  const std::size_t ik = box.names[0] == "k" ? 0 : 1, ic = 1 - ik;
+  REQUIRE(box.names[ik] == "k");
+  REQUIRE(box.names[ic] == "c");
+  CHECK(box.degrees[ik] == 2);
+  CHECK(box.degrees[ic] == 1);
+  CHECK(box.lower[ik] == 2.0 - 1.6 * 0.5);
+  CHECK(box.upper[ic] == 2.0);
+  // Not normalised: at k = 3 the numerator is 9e4 as written (the denominator's s^2 coefficient 1).
+  const auto g = named.ActuatorPolynomialsAt({{"k", 3.0}});
+  CHECK_THAT(g.num()[0] / g.den()[2], Catch::WithinRel(9e4, 1e-12));
+  const auto eq1 = model::ParseLoopText("[actuator]\npreset = \"tang2018\"\n[uncertainty]\nrelative = 0.2\n", "eq1.toml");
+  const model::UncertaintyBox cb = eq1.Box();
+  REQUIRE(cb.coefficient_box);
+  REQUIRE(cb.names == std::vector<std::string>{"a3", "a2", "a1", "a0"});
+  const auto servo = model::ServoModel::Preset("tang2018");
+  for (int k = 0; k < 4; ++k) {
+    CHECK_THAT(cb.lower[k], Catch::WithinRel(0.8 * servo.coefficients()[k], 1e-12));
+    CHECK_THAT(cb.upper[k], Catch::WithinRel(1.2 * servo.coefficients()[k], 1e-12));
+  }
+  // a0 moves the numerator with it (G(0) = 1 at every plant).
+  const auto a = eq1.ActuatorPolynomialsAt({{"a0", cb.upper[3]}, {"a3", cb.lower[0]}});
+  CHECK_THAT(a.num()[0], Catch::WithinRel(a.den()[0], 1e-12));
+  CHECK_THAT(a.den()[3], Catch::WithinRel(cb.lower[0], 1e-12));
+}

@@ -9,6 +9,7 @@
 #include <random>
 #include <vector>
 
+#include "compensation/loop_compensator.hpp"
 #include "lti/stability_tests.hpp"
 #include "model/interface_receptance.hpp"
 #include "model/loop_file.hpp"
@@ -249,4 +250,36 @@ TEST_CASE("Coefficient box: the certified lower bound equals the Edge Theorem ma
       CHECK(r.lower_bound <= edge.ratio * (1.0 + 1e-9));
     }
   }
+}
+
+TEST_CASE("Robust delay bound of the compensated benchmark loop is below every sampled plant's delay margin", "[robust_bounds]") {
+  // PLC makes the benchmark loop stable at lambda = 1; the extra delay that destabilises it is
+  // bounded over the box and compared with the gain-crossover delay margin of sampled plants (a
+  // different algorithm: exact crossovers of |L| = 1, not zero exclusion).
+  model::LoopDescription loop = model::ReadLoopFile(std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1.toml");
+  loop.compensator.kind = "plc";
+  const auto plc = compensation::MakeLoopCompensator(loop);
+  const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, loop.ImpedanceAt());
+  const auto family = stability::MakeMdofFamily(loop, h, plc.continuous());
+  const auto r = stability::ComputeRobustDelayBound(family, 1.0);
+  INFO(r.FullReport());
+  REQUIRE(r.certified);
+  REQUIRE(r.status == stability::RobustBoundStatus::kConverged);
+  CHECK(r.lower_bound > 0.0);
+  std::mt19937_64 rng(99);
+  std::vector<std::uniform_real_distribution<double>> u;
+  for (std::size_t i = 0; i < 4; ++i) u.emplace_back(family.lower[i], family.upper[i]);
+  double smallest = 1e9;
+  for (int n = 0; n < 2000; ++n) {
+    const std::vector<double> q{u[0](rng), u[1](rng), u[2](rng), u[3](rng)};
+    const auto d = stability::ComputeDelayMargin(family.loop_at(q), 1.0);
+    REQUIRE(d.stable);
+    smallest = std::min(smallest, d.delay_margin_s);
+  }
+  CHECK(r.lower_bound <= smallest);
+  CHECK(r.upper_bound <= smallest * (1.0 + 1e-9));
+  // The worst plant's own delay margin is the upper bound.
+  std::vector<double> worst;
+  for (const auto& name : family.names) worst.push_back(r.worst_parameters.at(name));
+  CHECK_THAT(stability::ComputeDelayMargin(family.loop_at(worst), 1.0).delay_margin_s, Catch::WithinRel(r.upper_bound, 1e-12));
 }

@@ -56,3 +56,16 @@ TEST_CASE("Malformed formulas and missing parameters are clear errors") {
   const symbolic::SymbolicTransferFunction tf("a0", "s + a0", "s", {"a0"});
   CHECK_THROWS_WITH(tf.Evaluate({}), Catch::Contains("'a0' has no value"));
 }
+
+TEST_CASE("Parameter degrees are the highest powers in the expanded numerator and denominator") {
+  // The benchmark's actuator: multilinear in a3, beta1, beta2, ke (degree 1 each), not in me.
+  const symbolic::SymbolicTransferFunction g("gain*a1b0/((s^2+beta1*s+beta2)*((s+a3)*(me*s^2+ce*s+ke)+a2*s)+a1b0)", "s",
+                                             {"gain", "a1b0", "a2", "a3", "beta1", "beta2", "me", "ce", "ke"});
+  const auto d = g.ParameterDegrees();
+  for (const char* name : {"gain", "a1b0", "a2", "a3", "beta1", "beta2", "me", "ce", "ke"}) CHECK(d.at(name) == 1);
+  const symbolic::SymbolicTransferFunction q("k^2/(s + k*m^3)", "s", {"k", "m", "unused"});
+  const auto e = q.ParameterDegrees();
+  CHECK(e.at("k") == 2);
+  CHECK(e.at("m") == 3);
+  CHECK(e.at("unused") == 0);
+}
