@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "model/interface_receptance.hpp"
+#include "uncertainty/box_envelope.hpp"
 
 namespace rths::stability {
 
@@ -94,8 +95,16 @@ uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDes
     for (const auto& v : vertices) plants.push_back(v.actuator);
     return uncertainty::PlantEnvelopeWeight(plants, g, "envelope");
   }
-  throw std::invalid_argument("weight '" + spec + "' for a loop file: must be paper or envelope (fitted:N needs an Eq. 1 actuator "
-                              "without delay, given as a preset or coefficients)");
+  if (spec == "box-envelope") {
+    // The common transport delay cancels in G/G0, so the Eq. 1 rational part's box is the box.
+    const auto& d = g.den();
+    if (!loop.Box().coefficient_box || d.degree() != 4 || g.num().degree() != 0)
+      throw std::invalid_argument(loop.source + ": --weight box-envelope needs the Eq. 13 coefficient box of an Eq. 1 actuator; with named "
+                                                "parameters the certified robust_parametric bounds cover the box instead");
+    return uncertainty::BoxEnvelopeWeight(model::ParameterBox(model::ServoModel(d[3], d[2], d[1], d[0], loop.source), loop.relative_uncertainty));
+  }
+  throw std::invalid_argument("weight '" + spec + "' for a loop file: must be paper, envelope or box-envelope (fitted:N needs an Eq. 1 "
+                              "actuator without delay, given as a preset or coefficients)");
 }
 
 LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model::SpecimenTerm term, const uncertainty::Weight& weight,

@@ -102,7 +102,9 @@ ParametricLoopFamily MakeMdofFamily(const model::LoopDescription& loop, const lt
                                     const std::optional<lti::TransferFunction>& compensator);
 
 /// The weight named `spec` for a loop description: `paper` (Eq. 14 from the actuator's poles),
-/// `envelope` (the corners' envelope, model::LoopDescription::Vertices). Throws
+/// `envelope` (the corners' envelope, model::LoopDescription::Vertices; it does not cover the
+/// box's interior and says so), `box-envelope` (the true envelope of the Eq. 13 box of an Eq. 1
+/// actuator, uncertainty::BoxEnvelopeWeight). Throws
 /// std::invalid_argument for another name, or `envelope` with nothing uncertain.
 uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDescription& loop,
                                    const uncertainty::PaperWeightOptions& paper = {});

@@ -54,7 +54,9 @@ class PolynomialLoopFamily {
 struct RobustBoundOptions {
   double relative_tolerance = 0.01;  // stop when upper - lower <= relative_tolerance * upper, > 0
   int max_boxes = 20000;             // budget: parameter sub-boxes examined, >= 1
-  double max_time_s = 30.0;          // budget: wall-clock time [s], > 0
+  /// Budget: wall-clock time [s], > 0. Generous, so that the box budget (deterministic) is what
+  /// normally ends a run and the same inputs give the same bounds on any machine.
+  double max_time_s = 300.0;
   int cells_per_decade = 30;         // initial frequency cells per decade of the sweep, >= 4
   int max_cell_depth = 48;           // halvings of one initial frequency cell, >= 1
   double delay_max_s = 1.0;          // delay bounds are searched on [0, delay_max_s] [s], > 0

@@ -61,17 +61,29 @@ BoxEnvelopePoint BoxEnvelope(const model::ParameterBox& box, double w, const Box
   };
   for (const auto& v : box.Vertices()) consider(v.coefficients(), true);
   auto bound = [&](const Node& node) {
-    // E = a0 D_0 - a00 D(a): coefficient of a_i is -a00 x^i, plus D_0 for a0.
+    // E = a0 D_0 - a00 D(a) and D(a) are affine: on the sub-box each is a zonotope c + sum u_i v_i.
+    // max |E| is attained at one of its 16 sign vertices; |D| >= Re(conj(D_c)/|D_c| D), whose minimum
+    // over the zonotope is |D_c| - sum |Re(conj(D_c)/|D_c| d_i)| (a separating line through D_c's direction).
     const Complex ec = node.centre[3] * d0 - a00 * den(node.centre), dc = den(node.centre);
     double re = kRounding * (std::abs(node.centre[3] * d0) + a00 * (std::abs(x4) + std::abs(dc))), rd = kRounding * (std::abs(x4) + std::abs(dc));
+    std::array<Complex, 4> e{}, d{};
     for (int i = 0; i < 4; ++i) {
-      const Complex ei = node.half[i] * (-a00 * powers[i] + (i == 3 ? d0 : Complex(0.0)));
-      const Complex di = node.half[i] * powers[i];
-      re += std::abs(ei);
-      rd += std::abs(di) + kRounding * std::abs(node.centre[i] * powers[i]);
+      e[i] = node.half[i] * (-a00 * powers[i] + (i == 3 ? d0 : Complex(0.0)));
+      d[i] = node.half[i] * powers[i];
+      rd += kRounding * std::abs(node.centre[i] * powers[i]);
     }
-    const double dmin = std::abs(dc) - rd;
-    return dmin > 0.0 ? (std::abs(ec) + re) / (a00 * dmin) : std::numeric_limits<double>::infinity();
+    double emax = 0.0;
+    for (int mask = 0; mask < 16; ++mask) {
+      Complex v = ec;
+      for (int i = 0; i < 4; ++i) v += ((mask >> i) & 1 ? 1.0 : -1.0) * e[i];
+      emax = std::max(emax, std::abs(v));
+    }
+    const double adc = std::abs(dc);
+    if (adc == 0.0) return std::numeric_limits<double>::infinity();
+    const Complex dir = std::conj(dc) / adc;
+    double dmin = adc - rd;
+    for (int i = 0; i < 4; ++i) dmin -= std::abs((dir * d[i]).real());
+    return dmin > 0.0 ? (emax + re) / (a00 * dmin) : std::numeric_limits<double>::infinity();
   };
   std::priority_queue<Node> heap;
   Node root;

@@ -13,7 +13,7 @@ namespace rths::uncertainty {
 
 /// Options of BoxEnvelope.
 struct BoxEnvelopeOptions {
-  double relative_tolerance = 1e-3;  // stop when (upper - lower) <= relative_tolerance * upper, > 0
+  double relative_tolerance = 1e-2;  // stop when (upper - lower) <= relative_tolerance * upper, > 0 (the weight is then at most 1 % above the true envelope)
   int max_boxes = 20000;             // budget of sub-boxes per frequency, >= 1
   void Validate() const;
 };
