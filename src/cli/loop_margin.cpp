@@ -127,6 +127,9 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     out["delay_margin_frequency_hz"] = Number(s.delay.frequency_hz);
     out["phase_margin_deg"] = Number(s.delay.phase_margin_deg);
     if (s.parametric) out["vertex_bound"] = VertexJson(*s.parametric);
+    if (s.robust_scale && s.robust_delay)
+      out["robust_parametric"] = {{"specimen_scale_margin", RobustParametricToJson(*s.robust_scale)},
+                                  {"delay_margin_s", RobustParametricToJson(*s.robust_delay)}};
     out["solve_time_s"] = s.solve_time_s;
     text += s.FullReport();
     if (!s.specimen_scale.limited)
@@ -164,7 +167,8 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
         sampled_text = sampled_header;
         sampled_text += fmt::format("{:>9}  {:>10}  {:>12}  {:>10}  {:>14}\n", "fn [Hz]", "continuous", "sampled_data", "diff [%]", "crossing [Hz]");
       }
-      nlohmann::json curve = {{"term", model::to_string(term)}, {"weight", c.weight},   {"compensator", c.compensator},
+      nlohmann::json curve = {{"term", model::to_string(term)}, {"weight", c.weight},   {"weight_covers_box", c.weight_covers_box},
+                              {"weight_coverage", c.weight_coverage}, {"compensator", c.compensator},
                               {"delay_s", c.delay_s},           {"solve_time_s", c.solve_time_s}};
       curve["points"] = nlohmann::json::array();
       for (const auto& p : c.points) {
@@ -172,6 +176,7 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
         if (p.robust)
           q["robust"] = {{"ratio", p.robust->ratio}, {"weight", p.robust->weight}, {"critical_frequency_hz", Number(p.robust->critical_frequency_hz)}};
         q["parametric"] = p.parametric ? VertexJson(*p.parametric) : nlohmann::json(nullptr);
+        q["robust_parametric"] = p.robust_parametric ? RobustParametricToJson(*p.robust_parametric) : nlohmann::json(nullptr);
         if (request.sampled_data) {
           const model::Structure structure{p.fn_hz, request.damping_ratio};
           const auto m = NamingTheFile(loop, [&] {

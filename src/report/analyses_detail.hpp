@@ -51,6 +51,7 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
 Section Identification(const AnalysisSpec& a, const Context& ctx);
 Section MinConservatism(const AnalysisSpec& a, const Context& ctx);  // analyses_conservatism.cpp
 Section LoopMargins(const AnalysisSpec& a, const Context& ctx);      // analyses_loop.cpp
+Section RobustBounds(const AnalysisSpec& a, const Context& ctx);     // analyses_robust.cpp
 Section Reproduction(const AnalysisSpec& a, const Context& ctx, const ReproductionSummary& summary);
 /// The analysis' ground motion (ground_motion relative to the study file, scaled to pga, cut to
 /// duration_s with 10 s of zeros after it, at the study's rate). Throws std::invalid_argument

@@ -36,6 +36,7 @@ constexpr KindName kKinds[] = {
     {AnalysisKind::kVirtualRths, "virtual_rths"},     {AnalysisKind::kIdentification, "identification"},
     {AnalysisKind::kReproduction, "reproduction"},    {AnalysisKind::kSoftware, "software"},
     {AnalysisKind::kMinConservatism, "min_conservatism"}, {AnalysisKind::kLoopMargins, "loop_margins"}, {AnalysisKind::kCompensatorDesign, "compensator_design"},
+    {AnalysisKind::kRobustBounds, "robust_bounds"},
 };
 
 std::vector<std::string> CommonKeys() { return {"kind", "id", "title", "caption"}; }
@@ -59,6 +60,7 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
       break;
     case AnalysisKind::kMinConservatism: add({"servo", "fn_hz"}); break;
     case AnalysisKind::kLoopMargins: add({"loop", "term", "fn_hz", "weights", "compensators", "parametric"}); break;
+    case AnalysisKind::kRobustBounds: add({"loop", "term", "fn_hz", "compensators", "samples", "seed", "box_sigmas"}); break;
     case AnalysisKind::kReproduction: break;
     case AnalysisKind::kSoftware: break;
     case AnalysisKind::kCompensatorDesign:
@@ -270,6 +272,12 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
     if (a.intersample != "zoh" && a.intersample != "foh" && a.intersample != "bl")
       r.Fail(*t.get("intersample"), "intersample", "'" + a.intersample + "' must be zoh, foh or bl");
   }
+  if (accepts("box_sigmas"))
+    if (const auto v = r.NumberList("box_sigmas")) {
+      for (double x : *v)
+        if (!(x > 0.0 && x <= 10.0)) r.Fail(*t.get("box_sigmas"), "box_sigmas", fmt::format("{:g} must be in (0, 10]", x));
+      a.box_sigmas = *v;
+    }
   r.Finish(accepted);
   return a;
 }

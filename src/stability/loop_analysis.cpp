@@ -2,11 +2,13 @@
 
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
 #include "model/interface_receptance.hpp"
+#include "uncertainty/box_envelope.hpp"
 
 namespace rths::stability {
 
@@ -33,7 +35,41 @@ VertexMargin SmallestOverVertices(const std::vector<model::LoopVertex>& vertices
   return v;
 }
 
+ParametricLoopFamily FamilyOf(const model::LoopDescription& loop, std::function<DelayedAffineLoop(const model::ParameterValues&)> at) {
+  const model::UncertaintyBox box = loop.Box();
+  ParametricLoopFamily f;
+  f.names = box.names;
+  f.lower = box.lower;
+  f.upper = box.upper;
+  f.nominal = box.nominal;
+  f.degrees = box.degrees;
+  const std::vector<std::string> names = box.names;
+  f.loop_at = [names, at](const std::vector<double>& q) {
+    model::ParameterValues v;
+    for (std::size_t i = 0; i < names.size(); ++i) v[names[i]] = q[i];
+    return at(v);
+  };
+  return f;
+}
+
 }  // namespace
+
+ParametricLoopFamily MakeSdofFamily(const model::LoopDescription& loop, const model::Structure& structure, model::SpecimenTerm term,
+                                    const std::optional<lti::TransferFunction>& compensator) {
+  return FamilyOf(loop, [&loop, structure, term, compensator](const model::ParameterValues& v) {
+    return MakeSdofLoop(loop.ActuatorPolynomialsAt(v), loop.actuator.delay_s, structure, term, compensator);
+  });
+}
+
+ParametricLoopFamily MakeMdofFamily(const model::LoopDescription& loop, const lti::TransferFunction& receptance,
+                                    const std::optional<lti::TransferFunction>& compensator) {
+  const bool coefficient_box = loop.Box().coefficient_box;
+  const lti::Polynomial z_nominal = loop.ImpedanceAt();
+  return FamilyOf(loop, [&loop, receptance, compensator, coefficient_box, z_nominal](const model::ParameterValues& v) {
+    return MakeMdofLoop(loop.ActuatorPolynomialsAt(v), loop.actuator.delay_s, receptance, coefficient_box ? z_nominal : loop.ImpedanceAt(v),
+                        compensator);
+  });
+}
 
 void LoopMarginOptions::Validate() const {
   if (natural_frequencies_hz.empty()) throw std::invalid_argument("LoopMarginOptions::natural_frequencies_hz is empty: give at least one fn");
@@ -63,8 +99,16 @@ uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDes
     }
     return uncertainty::PlantEnvelopeWeight(plants, g, "envelope", delays);
   }
-  throw std::invalid_argument("weight '" + spec + "' for a loop file: must be paper or envelope (fitted:N needs an Eq. 1 actuator "
-                              "without delay, given as a preset or coefficients)");
+  if (spec == "box-envelope") {
+    // The common transport delay cancels in G/G0, so the Eq. 1 rational part's box is the box.
+    const auto& d = g.den();
+    if (!loop.Box().coefficient_box || d.degree() != 4 || g.num().degree() != 0)
+      throw std::invalid_argument(loop.source + ": --weight box-envelope needs the Eq. 13 coefficient box of an Eq. 1 actuator; with named "
+                                                "parameters the certified robust_parametric bounds cover the box instead");
+    return uncertainty::BoxEnvelopeWeight(model::ParameterBox(model::ServoModel(d[3], d[2], d[1], d[0], loop.source), loop.relative_uncertainty));
+  }
+  throw std::invalid_argument("weight '" + spec + "' for a loop file: must be paper, envelope or box-envelope (fitted:N needs an Eq. 1 "
+                              "actuator without delay, given as a preset or coefficients)");
 }
 
 LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model::SpecimenTerm term, const uncertainty::Weight& weight,
@@ -76,6 +120,8 @@ LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model
   LoopMarginCurve c;
   c.term = term;
   c.weight = weight.name();
+  c.weight_covers_box = weight.covers_box();
+  c.weight_coverage = weight.coverage();
   c.compensator = compensator_name;
   c.delay_s = loop.actuator.delay_s;
   const double xi = loop.damping_ratio.value_or(options.damping_ratio);
@@ -96,6 +142,8 @@ LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model
       p.parametric = SmallestOverVertices(vertices, options.scale.scale_max, [&](const model::LoopVertex& v) {
         return ComputeScaleMargin(MakeSdofLoop(v.actuator, v.delay_s, structure, term, compensator), options.scale);
       });
+    if (options.compute_robust_parametric && !vertices.empty())
+      p.robust_parametric = ComputeRobustScaleBound(MakeSdofFamily(loop, structure, term, compensator), options.scale, options.robust_bounds);
     c.points.push_back(p);
   }
   c.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -114,12 +162,16 @@ std::string LoopMarginCurve::BriefReport() const {
 
 std::string LoopMarginCurve::FullReport() const {
   std::string out = BriefReport() + "\n";
-  out += fmt::format("{:>9}  {:>8}  {:>14}  {:>16}  {:>13}\n", "fn [Hz]", "nominal", "robust(" + weight + ")", "vertex_bound", "critical [Hz]");
+  out += fmt::format("weight {} covers the box: {} ({})\n", weight, weight_covers_box ? "yes" : "NO", weight_coverage);
+  out += fmt::format("{:>9}  {:>8}  {:>14}  {:>16}  {:>13}  {:>12}  {:>12}\n", "fn [Hz]", "nominal", "robust(" + weight + ")", "vertex_bound",
+                     "critical [Hz]", "certified_lo", "box_upper");
   for (const auto& p : points) {
     const std::string r = p.robust ? Fixed(p.robust->ratio) : "-";
     const std::string x = p.parametric ? Fixed(p.parametric->scale) : "-";
     const std::string c = p.robust ? Fixed(p.robust->critical_frequency_hz, "{:.3f}") : "-";
-    out += fmt::format("{:>9.3f}  {:>8.4f}  {:>14}  {:>16}  {:>13}\n", p.fn_hz, p.nominal.scale, r, x, c);
+    const std::string lo = p.robust_parametric ? Fixed(p.robust_parametric->lower_bound) + (p.robust_parametric->certified ? "" : "?") : "-";
+    const std::string hi = p.robust_parametric ? Fixed(p.robust_parametric->upper_bound) : "-";
+    out += fmt::format("{:>9.3f}  {:>8.4f}  {:>14}  {:>16}  {:>13}  {:>12}  {:>12}\n", p.fn_hz, p.nominal.scale, r, x, c, lo, hi);
   }
   return out;
 }
@@ -149,6 +201,11 @@ MdofLoopSummary ComputeMdofLoop(const model::LoopDescription& loop, const std::o
         return ComputeScaleMargin(MakeMdofLoop(v.actuator, v.delay_s, h, v.impedance, compensator), so);
       });
   }
+  if (options.compute_parametric && options.compute_robust_parametric && !loop.Box().names.empty()) {
+    const ParametricLoopFamily family = MakeMdofFamily(loop, h, compensator);
+    s.robust_scale = ComputeRobustScaleBound(family, so, options.robust_bounds);
+    s.robust_delay = ComputeRobustDelayBound(family, 1.0, options.scale, options.robust_bounds);
+  }
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;
 }
@@ -172,6 +229,8 @@ std::string MdofLoopSummary::FullReport() const {
     out += "  delay_margin_s         -  (unstable at lambda = 1)\n";
   if (parametric)
     out += fmt::format("  vertex bound           {}  over {} corners: {}\n", Fixed(parametric->scale), parametric->vertices, parametric->method);
+  if (robust_scale) out += "  specimen_scale_margin " + robust_scale->FullReport();
+  if (robust_delay) out += "  delay_margin_s " + robust_delay->FullReport();
   return out;
 }
 

@@ -337,6 +337,16 @@ lti::TransferFunction SymbolicTransferFunction::Evaluate(const ParameterValues& 
   return lti::TransferFunction(to_poly(impl_->num), den, sample_time_s);
 }
 
+std::map<std::string, int> SymbolicTransferFunction::ParameterDegrees() const {
+  const GiNaC::ex num = impl_->num.expand(), den = impl_->den.expand();
+  std::map<std::string, int> out;
+  for (const auto& p : parameters_) {
+    const GiNaC::symbol x = Symbol(p);
+    out[p] = std::max(num.degree(x), den.degree(x));
+  }
+  return out;
+}
+
 SymbolicTransferFunction SymbolicLoop(SymbolicTerm term) {
   const Lock lock(GinacMutex());
   const std::vector<std::string> params{"p", "omega_n", "xi", "a0", "a1", "a2", "a3"};
