@@ -43,9 +43,43 @@ symbolic::ParameterValues Complete(const LoopDescription& loop, const ParameterV
   return v;
 }
 
+std::string ActuatorKey(const ActuatorDescription& a) {
+  switch (a.form) {
+    case ActuatorForm::kPreset: return "actuator.preset";
+    case ActuatorForm::kCoefficients: return "actuator.coefficients";
+    case ActuatorForm::kRational: return "actuator.numerator/denominator";
+    case ActuatorForm::kExpression: return "actuator.expression";
+  }
+  return "actuator";
+}
+
+// Formulas from a file are checked before GiNaC expands them: an integer power above this (or a
+// formula longer than kMaxFormulaLength) would take minutes to expand and means a typo, not a rig.
+constexpr int kMaxPower = 60;
+// A transport delay above this is not an actuator's (they are milliseconds); it would also make the
+// delay sweep's grid, and the sampled-data loop, as long as the delay.
+constexpr double kMaxDelayS = 1.0;
+constexpr std::size_t kMaxFormulaLength = 20000;
+
+void CheckFormula(const std::string& formula, const std::string& where) {
+  if (formula.size() > kMaxFormulaLength)
+    throw std::invalid_argument(fmt::format("{}a formula of {} characters: at most {}", where.empty() ? "" : where + ": ", formula.size(), kMaxFormulaLength));
+  static const std::regex power(R"(\^\s*\(?\s*([0-9]+))");
+  for (auto it = std::sregex_iterator(formula.begin(), formula.end(), power); it != std::sregex_iterator(); ++it) {
+    const std::string digits = (*it)[1].str();
+    if (digits.size() > 3 || std::stoi(digits) > kMaxPower)
+      throw std::invalid_argument(fmt::format("{}the power ^{} in '{}' is above {}: a model of that order is refused", where.empty() ? "" : where + ": ", digits,
+                                              formula.size() > 80 ? formula.substr(0, 80) + "..." : formula, kMaxPower));
+  }
+}
+
 symbolic::SymbolicTransferFunction ActuatorSymbolic(const LoopDescription& loop) {
   const auto names = Names(loop.parameters);
   const auto& a = loop.actuator;
+  const std::string where;  // ActuatorAt names the file and the key
+  CheckFormula(a.expression, where);
+  for (const auto& f : a.numerator) CheckFormula(f, where);
+  for (const auto& f : a.denominator) CheckFormula(f, where);
   switch (a.form) {
     case ActuatorForm::kPreset: {
       const ServoModel servo = ServoModel::Preset(a.preset);
@@ -62,15 +96,6 @@ symbolic::SymbolicTransferFunction ActuatorSymbolic(const LoopDescription& loop)
   throw std::logic_error("unknown actuator form");
 }
 
-std::string ActuatorKey(const ActuatorDescription& a) {
-  switch (a.form) {
-    case ActuatorForm::kPreset: return "actuator.preset";
-    case ActuatorForm::kCoefficients: return "actuator.coefficients";
-    case ActuatorForm::kRational: return "actuator.numerator/denominator";
-    case ActuatorForm::kExpression: return "actuator.expression";
-  }
-  return "actuator";
-}
 
 bool IsSymmetric(const Eigen::MatrixXd& m) {
   const double scale = std::max(1.0, m.cwiseAbs().maxCoeff());
@@ -123,6 +148,9 @@ lti::TransferFunction LoopDescription::ActuatorAt(const ParameterValues& values)
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(fmt::format("{}: {}: {}", source, ActuatorKey(actuator), e.what()));
   }
+  constexpr int kMaxOrder = 60;
+  if (g.den().degree() > kMaxOrder)
+    throw std::invalid_argument(fmt::format("{}: {}: an actuator of order {}: at most {}", source, ActuatorKey(actuator), g.den().degree(), kMaxOrder));
   if (g.num().degree() > g.den().degree())
     throw std::invalid_argument(fmt::format("{}: {}: the actuator is improper (numerator degree {} > denominator degree {}); "
                                             "a physical actuator's response must be proper",
@@ -138,6 +166,7 @@ lti::TransferFunction LoopDescription::ActuatorAt(const ParameterValues& values)
 double LoopDescription::DelayAt(const ParameterValues& values) const {
   if (actuator.delay_formula.empty()) return actuator.delay_s;
   const auto v = Complete(*this, values);
+  CheckFormula(actuator.delay_formula, source + ": actuator.delay_s");
   lti::TransferFunction d;
   try {
     d = symbolic::SymbolicTransferFunction(actuator.delay_formula, "s", Names(parameters)).Evaluate(v);
@@ -147,7 +176,7 @@ double LoopDescription::DelayAt(const ParameterValues& values) const {
   if (d.num().degree() > 0 || d.den().degree() != 0)
     throw std::invalid_argument(fmt::format("{}: actuator.delay_s = '{}': must not depend on s", source, actuator.delay_formula));
   const double tau = d.num()[0] / d.den()[0];
-  if (!(std::isfinite(tau) && tau >= 0.0))
+  if (!(std::isfinite(tau) && tau >= 0.0 && tau <= kMaxDelayS))
     throw std::invalid_argument(fmt::format("{}: actuator.delay_s = '{}' = {:g} s: must be finite and >= 0", source, actuator.delay_formula, tau));
   return tau;
 }
@@ -155,6 +184,7 @@ double LoopDescription::DelayAt(const ParameterValues& values) const {
 lti::Polynomial LoopDescription::ImpedanceAt(const ParameterValues& values) const {
   if (impedance.empty()) throw std::invalid_argument(fmt::format("{}: specimen.impedance is missing (MDOF loops need it)", source));
   const auto v = Complete(*this, values);
+  CheckFormula(impedance, source + ": specimen.impedance");
   lti::TransferFunction z;
   try {
     z = symbolic::SymbolicTransferFunction(impedance, "s", Names(parameters)).Evaluate(v);
@@ -346,8 +376,9 @@ void LoopDescription::Validate() const {
                                               "range or sigma would not enter any margin",
                                               source, p.name));
   }
-  if (!(std::isfinite(actuator.delay_s) && actuator.delay_s >= 0.0))
-    throw std::invalid_argument(fmt::format("{}: actuator.delay_s = {:g} s: must be finite and >= 0", source, actuator.delay_s));
+  if (!(std::isfinite(actuator.delay_s) && actuator.delay_s >= 0.0 && actuator.delay_s <= kMaxDelayS))
+    throw std::invalid_argument(fmt::format("{}: actuator.delay_s = {:g} s: must be in [0, {:g}] s (an actuator's transport delay)", source,
+                                            actuator.delay_s, kMaxDelayS));
   const lti::TransferFunction g = ActuatorAt();
   if (!g.IsStable())
     throw std::invalid_argument(fmt::format("{}: {}: the actuator has a pole in the closed right half-plane at nominal values; "

@@ -1,6 +1,7 @@
 #include "model/loop_file.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -364,6 +365,11 @@ LoopDescription ParseLoopText(const std::string& text, const std::string& source
 }
 
 LoopDescription ReadLoopFile(const std::string& path) {
+  constexpr std::uintmax_t kMaxBytes = 16u << 20;  // a loop file is a page of text
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw std::invalid_argument("loop file '" + path + "' cannot be read (not a regular file)");
+  if (std::filesystem::file_size(path, ec) > kMaxBytes)
+    throw std::invalid_argument("loop file '" + path + "' is larger than 16 MiB: not a loop file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::invalid_argument("loop file '" + path + "' cannot be read");
   std::stringstream buffer;
