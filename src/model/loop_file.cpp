@@ -73,7 +73,8 @@ Eigen::MatrixXd Matrix(TableReader& r, const std::string& key, const toml::node&
 }
 
 void ReadParameters(const toml::table& t, const std::string& file, LoopDescription* loop) {
-  for (auto&& [k, node] : t) {
+  for (auto&& [k, entry] : t) {
+    const toml::node& node = entry;  // a structured binding cannot be captured by a lambda in C++17
     const std::string name(k.str());
     LoopParameter p;
     p.name = name;
