@@ -51,6 +51,14 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
 Section Identification(const AnalysisSpec& a, const Context& ctx);
 Section MinConservatism(const AnalysisSpec& a, const Context& ctx);  // analyses_conservatism.cpp
 Section LoopMargins(const AnalysisSpec& a, const Context& ctx);      // analyses_loop.cpp
+/// A [[loop]]'s compensator named `name` (none | lae | ic | plc | custom), built for the loop's
+/// actuator through compensation::MakeLoopCompensator (analyses_loop.cpp).
+struct LoopCompensatorOf {
+  std::string name;
+  std::optional<lti::TransferFunction> continuous;  ///< the Tustin equivalent; empty for none
+  std::string design;                               ///< "PLC, 103 steps = 25.15 ms, estimated at 4096 Hz"
+};
+LoopCompensatorOf BuildLoopCompensator(const model::LoopDescription& loop, const std::string& name);
 Section RobustBounds(const AnalysisSpec& a, const Context& ctx);     // analyses_robust.cpp
 Section Reproduction(const AnalysisSpec& a, const Context& ctx, const ReproductionSummary& summary);
 /// The analysis' ground motion (ground_motion relative to the study file, scaled to pga, cut to

@@ -24,25 +24,6 @@ namespace {
 constexpr double kTwoPi = 6.283185307179586;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-struct Built {
-  std::string name;
-  std::optional<lti::TransferFunction> continuous;
-  std::string design;  // "PLC, 103 steps = 25.08 ms, estimated"
-};
-
-Built BuildCompensator(const model::LoopDescription& loop, const std::string& name) {
-  model::LoopDescription l = loop;
-  l.compensator.kind = name;
-  const auto c = compensation::MakeLoopCompensator(l);
-  Built b;
-  b.name = name;
-  if (c.compensated()) b.continuous = c.compensator.continuous();
-  b.design = c.choice.Describe() + (c.compensated() && c.choice.source != compensation::DelaySource::kNone
-                                        ? fmt::format(" at {:g} Hz", c.choice.options.sample_rate_hz)
-                                        : std::string());
-  return b;
-}
-
 std::string Cell(double x, int digits) { return std::isfinite(x) ? FormatFixed(x, digits) : "--"; }
 
 Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::LoopDescription& loop, Section section) {
@@ -62,7 +43,7 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
   o.damping_ratio = ctx.study->damping_ratio;
   const model::SpecimenTerm term = loop.term.value_or(a.term);
   for (const auto& name : a.compensators) {
-    const Built b = BuildCompensator(loop, name);
+    const LoopCompensatorOf b = BuildLoopCompensator(loop, name);
     for (const auto& wspec : a.weights) {
       const auto weight = stability::MakeLoopWeight(wspec, loop);
       const auto c = stability::ComputeLoopMarginCurve(loop, term, weight, b.continuous, name, o);
@@ -132,7 +113,7 @@ Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
   stability::LoopMarginOptions o;
   o.compute_parametric = a.parametric;
   for (const auto& name : a.compensators) {
-    const Built b = BuildCompensator(loop, name);
+    const LoopCompensatorOf b = BuildLoopCompensator(loop, name);
     const auto s = stability::ComputeMdofLoop(loop, b.continuous, name, o);
     t.rows.push_back({EscapeLatex(b.design), s.stable ? "yes" : "\\textbf{no}",
                       s.specimen_scale.limited ? FormatFixed(s.specimen_scale.scale, 3) : fmt::format("$>{:g}$", o.mdof_scale_max),
@@ -202,6 +183,19 @@ Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
 }
 
 }  // namespace
+
+LoopCompensatorOf BuildLoopCompensator(const model::LoopDescription& loop, const std::string& name) {
+  model::LoopDescription l = loop;
+  l.compensator.kind = name;
+  const auto c = compensation::MakeLoopCompensator(l);
+  LoopCompensatorOf b;
+  b.name = name;
+  if (c.compensated()) b.continuous = c.compensator.continuous();
+  b.design = c.choice.Describe() + (c.compensated() && c.choice.source != compensation::DelaySource::kNone
+                                        ? fmt::format(" at {:g} Hz", c.choice.options.sample_rate_hz)
+                                        : std::string());
+  return b;
+}
 
 Section LoopMargins(const AnalysisSpec& a, const Context& ctx) {
   const model::LoopDescription& loop = ctx.study->Loop(a.loop).description;

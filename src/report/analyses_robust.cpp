@@ -26,11 +26,7 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::optional<lti::TransferFunction> Continuous(const model::LoopDescription& loop, const std::string& name) {
-  model::LoopDescription l = loop;
-  l.compensator.kind = name;
-  const auto c = compensation::MakeLoopCompensator(l).compensator;
-  if (c.kind() == compensation::CompensatorKind::kNone) return std::nullopt;
-  return c.continuous();
+  return BuildLoopCompensator(loop, name).continuous;
 }
 
 std::string Label(const std::string& name) { return name == "none" ? "uncompensated" : CompensatorLabel(name); }
