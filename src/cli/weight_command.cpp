@@ -8,6 +8,10 @@
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
+#include <complex>
+#include <optional>
+#include "stability/loop_analysis.hpp"
+#include "model/loop_file.hpp"
 #include "uncertainty/weight_fit.hpp"
 
 namespace rths::cli {
@@ -34,9 +38,25 @@ nlohmann::json FiguresJson(const std::vector<double>& num, const std::vector<dou
 }
 
 void RunWeight(WeightFlags f) {
-  const model::ServoModel servo = ParseServoOrLoop(f.servo, f.servo_preset, f.loop, "weight", &f.uncertainty, f.uncertainty_given);
+  // A loop file outside Eq. 1 (another actuator form, a delay, named parameters): the weight is
+  // fitted to the envelope over the corners of its parameter box, and says so.
+  std::optional<model::LoopDescription> loop;
+  if (!f.loop.empty()) {
+    if (!f.servo.empty() || !f.servo_preset.empty())
+      throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
+    model::LoopDescription l = model::ReadLoopFile(f.loop);
+    if (!l.FourPoleServo() || !l.UncertainParameters().empty()) {
+      if (!f.uncertainty_given) f.uncertainty = l.relative_uncertainty;
+      if (f.uncertainty_given && !l.UncertainParameters().empty())
+        throw UsageError("--uncertainty: the loop file's named parameters set its box; --uncertainty applies to Eq. 1 coefficients only");
+      l.relative_uncertainty = f.uncertainty;
+      loop = l;
+    }
+  }
+  const std::optional<model::ServoModel> servo =
+      loop ? std::nullopt : std::optional<model::ServoModel>(ParseServoOrLoop(f.servo, f.servo_preset, f.loop, "weight", &f.uncertainty, f.uncertainty_given));
   if (f.order < 1 || f.order > 4) throw UsageError(fmt::format("--order = {}: must be 1, 2, 3 or 4", f.order));
-  if (!(f.uncertainty > 0.0 && f.uncertainty < 1.0))
+  if (servo && !(f.uncertainty > 0.0 && f.uncertainty < 1.0))
     throw UsageError(fmt::format("--uncertainty = {:g}: must be in (0, 1)", f.uncertainty));
   if (f.max_iterations < 1) throw UsageError(fmt::format("--max-iterations = {}: must be >= 1", f.max_iterations));
   const auto [band_lo, band_hi] = ParseBand(f.band);
@@ -46,7 +66,6 @@ void RunWeight(WeightFlags f) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--weight-pole-rule: ") + e.what());
   }
-  const model::ParameterBox box(servo, f.uncertainty);
   uncertainty::WeightFitOptions options;
   options.order = f.order;
   options.band_low_hz = band_lo;
@@ -56,15 +75,29 @@ void RunWeight(WeightFlags f) {
   // weight is the one `rths margin --weight fitted:N` uses.
   std::vector<int> orders;
   for (int k = 1; k <= f.order; ++k) orders.push_back(k);
-  const auto fit = uncertainty::FitWeights(box, orders, options).back();
-  const auto paper = uncertainty::PaperWeight(servo, paper_options);
+  std::optional<model::ParameterBox> box;
+  uncertainty::EnvelopeFunction envelope;
+  std::vector<std::complex<double>> poles;
+  if (servo) {
+    box.emplace(*servo, f.uncertainty);
+    envelope = [&box](double w) { return uncertainty::VertexEnvelope(*box, w).value; };
+    poles = servo->Poles();
+  } else {
+    const uncertainty::Weight corners = stability::MakeLoopWeight("envelope", *loop);
+    envelope = [corners](double w) { return corners.Magnitude(w); };
+    poles = loop->ActuatorAt().Poles();
+  }
+  const auto fit = box ? uncertainty::FitWeights(*box, orders, options).back() : uncertainty::FitWeights(envelope, orders, options).back();
+  const auto paper = uncertainty::PaperWeight(poles, paper_options);
   const int ppd = options.constraint_points_per_decade * options.certification_factor;
-  const auto paper_fig = uncertainty::EvaluateWeight(paper, box, band_lo, band_hi, options.coverage_low_hz,
+  const auto paper_fig = uncertainty::EvaluateWeight(paper, envelope, band_lo, band_hi, options.coverage_low_hz,
                                                      options.coverage_high_hz, ppd, ppd);
 
   nlohmann::json out = {{"command", "weight"}};
-  out["inputs"] = {{"servo", {{"a3", servo.a3()}, {"a2", servo.a2()}, {"a1", servo.a1()}, {"a0", servo.a0()}}},
+  out["inputs"] = {{"servo", servo ? nlohmann::json({{"a3", servo->a3()}, {"a2", servo->a2()}, {"a1", servo->a1()}, {"a0", servo->a0()}})
+                                   : nlohmann::json(nullptr)},
                    {"servo_preset", f.servo_preset},
+                   {"loop", f.loop},
                    {"uncertainty", f.uncertainty},
                    {"order", f.order},
                    {"band_hz", {band_lo, band_hi}},
@@ -85,11 +118,15 @@ void RunWeight(WeightFlags f) {
   out["coverage_points"] = fit.figures.coverage_points;
   out["paper"] = FiguresJson(paper.rational()->num().Descending(), paper.rational()->den().Descending(), paper_fig,
                              band_lo, band_hi);
-  out["paper"]["pole_rad_s"] = uncertainty::PaperWeightPole(servo, paper_options.pole_rule);
+  out["paper"]["pole_rad_s"] = uncertainty::PaperWeightPole(poles, paper_options.pole_rule);
+  // What the coverage is certified against.
+  out["envelope"] = servo ? "the 16 vertices of the Eq. 13 box (Eq. 16)"
+                          : "the corners of the loop file's parameter box (not its interior: see margin --loop's robust_parametric)";
   out["paper"]["certified"] = paper_fig.max_coverage_ratio <= 1.0;
   out["gap_improvement_db"] = paper_fig.mean_gap_db - fit.figures.mean_gap_db;
   if (!f.json.empty()) WriteJson(f.json, out);
   if (f.json != "-") {
+    if (!servo) std::cout << "envelope: " << out["envelope"].get<std::string>() << " of " << f.loop << "\n";
     std::cout << fit.FullReport();
     std::cout << fmt::format("paper (Eq. 14, p = {:.6g} rad/s): mean gap {:.3f} dB over {:g}-{:g} Hz, max r/|W| {:.6f} at {:.6g} Hz\n",
                              out["paper"]["pole_rad_s"].get<double>(), paper_fig.mean_gap_db, band_lo, band_hi,

@@ -37,10 +37,14 @@ std::vector<double> LogGrid(double lo_hz, double hi_hz, int points_per_decade) {
   return w;
 }
 
-std::vector<double> LogEnvelope(const model::ParameterBox& box, const std::vector<double>& omega) {
+std::vector<double> LogEnvelope(const EnvelopeFunction& envelope, const std::vector<double>& omega) {
   std::vector<double> out(omega.size());
-  for (std::size_t i = 0; i < omega.size(); ++i) out[i] = std::log(VertexEnvelope(box, omega[i]).value);
+  for (std::size_t i = 0; i < omega.size(); ++i) out[i] = std::log(envelope(omega[i]));
   return out;
+}
+
+EnvelopeFunction VertexEnvelopeOf(const model::ParameterBox& box) {
+  return [&box](double w) { return VertexEnvelope(box, w).value; };
 }
 
 void RequireBand(double lo, double hi, const std::string& what) {
@@ -285,12 +289,12 @@ std::vector<Peak> RefinedPeaks(const std::vector<double>& grid, const std::vecto
 }
 
 /// The violations log r - log|W| of x over the certification grid, refined off the grid.
-std::vector<Peak> ViolationPeaks(const std::vector<double>& x, const model::ParameterBox& box,
+std::vector<Peak> ViolationPeaks(const std::vector<double>& x, const EnvelopeFunction& envelope,
                                  const std::vector<double>& omega, const std::vector<double>& log_r, double floor) {
   std::vector<double> v(omega.size());
   for (std::size_t i = 0; i < omega.size(); ++i) v[i] = log_r[i] - detail::LogMagnitude(x, omega[i]);
   return RefinedPeaks(omega, v,
-                      [&](double w) { return std::log(VertexEnvelope(box, w).value) - detail::LogMagnitude(x, w); },
+                      [&](double w) { return std::log(envelope(w)) - detail::LogMagnitude(x, w); },
                       floor);
 }
 
@@ -348,22 +352,28 @@ void WeightFitOptions::Validate() const {
 WeightFigures EvaluateWeight(const Weight& weight, const model::ParameterBox& box, double band_low_hz,
                              double band_high_hz, double coverage_low_hz, double coverage_high_hz,
                              int band_points_per_decade, int coverage_points_per_decade) {
-  RequireBand(band_low_hz, band_high_hz, "band");
-  RequireBand(coverage_low_hz, coverage_high_hz, "coverage range");
   const double d = box.relative_half_width();
   if (!(d > 0.0 && d < 1.0))
     throw std::invalid_argument(fmt::format("uncertainty (box relative half-width) = {:g}: must be in (0, 1)", d));
+  return EvaluateWeight(weight, VertexEnvelopeOf(box), band_low_hz, band_high_hz, coverage_low_hz, coverage_high_hz, band_points_per_decade,
+                        coverage_points_per_decade);
+}
+
+WeightFigures EvaluateWeight(const Weight& weight, const EnvelopeFunction& envelope, double band_low_hz, double band_high_hz,
+                             double coverage_low_hz, double coverage_high_hz, int band_points_per_decade, int coverage_points_per_decade) {
+  RequireBand(band_low_hz, band_high_hz, "band");
+  RequireBand(coverage_low_hz, coverage_high_hz, "coverage range");
   if (band_points_per_decade < 2 || coverage_points_per_decade < 2)
     throw std::invalid_argument("EvaluateWeight: points per decade must be >= 2");
   WeightFigures fig;
   const auto band = LogGrid(band_low_hz, band_high_hz, band_points_per_decade);
   double sum = 0.0;
-  for (double w : band) sum += std::log(weight.Magnitude(w) / VertexEnvelope(box, w).value);
+  for (double w : band) sum += std::log(weight.Magnitude(w) / envelope(w));
   fig.mean_gap_db = kNepersToDb * sum / static_cast<double>(band.size());
   fig.band_points = static_cast<int>(band.size());
   const auto cover = LogGrid(coverage_low_hz, coverage_high_hz, coverage_points_per_decade);
   fig.coverage_points = static_cast<int>(cover.size());
-  auto log_ratio = [&](double w) { return std::log(VertexEnvelope(box, w).value / weight.Magnitude(w)); };
+  auto log_ratio = [&](double w) { return std::log(envelope(w) / weight.Magnitude(w)); };
   std::vector<double> values(cover.size());
   for (std::size_t i = 0; i < cover.size(); ++i) values[i] = log_ratio(cover[i]);
   double worst = -std::numeric_limits<double>::infinity();
@@ -402,20 +412,25 @@ std::string WeightFitSummary::FullReport() const {
 }
 
 WeightFitSummary FitWeight(const model::ParameterBox& box, const WeightFitOptions& options) {
-  const auto t0 = std::chrono::steady_clock::now();
   options.Validate();
   RequireBox(box);
+  return FitWeight(VertexEnvelopeOf(box), options);
+}
+
+WeightFitSummary FitWeight(const EnvelopeFunction& envelope, const WeightFitOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  options.Validate();
   const int n = options.order;
 
   detail::FitProblem problem;
   problem.order = n;
   problem.band_omega = LogGrid(options.band_low_hz, options.band_high_hz, options.band_points_per_decade);
-  problem.band_log_r = LogEnvelope(box, problem.band_omega);
+  problem.band_log_r = LogEnvelope(envelope, problem.band_omega);
   problem.constraint_omega = LogGrid(options.coverage_low_hz, options.coverage_high_hz, options.constraint_points_per_decade);
-  problem.constraint_log_r = LogEnvelope(box, problem.constraint_omega);
+  problem.constraint_log_r = LogEnvelope(envelope, problem.constraint_omega);
   const auto cert_omega = LogGrid(options.coverage_low_hz, options.coverage_high_hz,
                                   options.constraint_points_per_decade * options.certification_factor);
-  const auto cert_log_r = LogEnvelope(box, cert_omega);
+  const auto cert_log_r = LogEnvelope(envelope, cert_omega);
   const double lower = std::log(kTwoPi * options.coverage_low_hz / kRootRangeFactor);
   const double upper = std::log(kTwoPi * options.coverage_high_hz * kRootRangeFactor);
 
@@ -438,7 +453,7 @@ WeightFitSummary FitWeight(const model::ParameterBox& box, const WeightFitOption
   std::vector<double> best;
   double best_objective = std::numeric_limits<double>::infinity();
   auto certify = [&](std::vector<double> candidate) {
-    const double v = WorstOf(ViolationPeaks(candidate, box, cert_omega, cert_log_r, 0.0));
+    const double v = WorstOf(ViolationPeaks(candidate, envelope, cert_omega, cert_log_r, 0.0));
     if (v > -kCoverageMargin) candidate[0] += v + 2.0 * kCoverageMargin;
     return candidate;
   };
@@ -478,7 +493,7 @@ WeightFitSummary FitWeight(const model::ParameterBox& box, const WeightFitOption
       break;
     }
     x = r.x;
-    const auto peaks = ViolationPeaks(x, box, cert_omega, cert_log_r, -kCoverageMargin);
+    const auto peaks = ViolationPeaks(x, envelope, cert_omega, cert_log_r, -kCoverageMargin);
     if (WorstOf(peaks) <= 0.0) {
       // Certified as solved: no gain adjustment needed.
       best = x;
@@ -492,7 +507,7 @@ WeightFitSummary FitWeight(const model::ParameterBox& box, const WeightFitOption
     for (const auto& p : peaks) {
       if (p.value > -kCoverageMargin) {
         problem.constraint_omega.push_back(p.omega);
-        problem.constraint_log_r.push_back(std::log(VertexEnvelope(box, p.omega).value));
+        problem.constraint_log_r.push_back(std::log(envelope(p.omega)));
       }
     }
   }
@@ -507,7 +522,7 @@ WeightFitSummary FitWeight(const model::ParameterBox& box, const WeightFitOption
   }
   s.transfer_function = ToTransferFunction(best, n);
   const int cert_ppd = options.constraint_points_per_decade * options.certification_factor;
-  s.figures = EvaluateWeight(s.weight(), box, options.band_low_hz, options.band_high_hz, options.coverage_low_hz,
+  s.figures = EvaluateWeight(s.weight(), envelope, options.band_low_hz, options.band_high_hz, options.coverage_low_hz,
                              options.coverage_high_hz, cert_ppd, cert_ppd);
   s.certified = s.figures.max_coverage_ratio <= 1.0;
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -516,13 +531,19 @@ WeightFitSummary FitWeight(const model::ParameterBox& box, const WeightFitOption
 
 std::vector<WeightFitSummary> FitWeights(const model::ParameterBox& box, const std::vector<int>& orders,
                                          const WeightFitOptions& options) {
+  RequireBox(box);
+  return FitWeights(VertexEnvelopeOf(box), orders, options);
+}
+
+std::vector<WeightFitSummary> FitWeights(const EnvelopeFunction& envelope, const std::vector<int>& orders,
+                                         const WeightFitOptions& options) {
   std::vector<WeightFitSummary> out;
   for (std::size_t k = 0; k < orders.size(); ++k) {
     WeightFitOptions o = options;
     o.order = orders[k];
     if (k > 0 && orders[k] <= orders[k - 1])
       throw std::invalid_argument(fmt::format("FitWeights: orders must increase, got {} after {}", orders[k], orders[k - 1]));
-    WeightFitSummary fit = FitWeight(box, o);
+    WeightFitSummary fit = FitWeight(envelope, o);
     if (k > 0 && out.back().certified) {
       // The previous optimum, padded with cancelling pairs at the band's geometric centre.
       const auto& prev = out.back();
@@ -533,7 +554,7 @@ std::vector<WeightFitSummary> FitWeights(const model::ParameterBox& box, const s
         o.initial_zeros_rad_s.push_back(centre);
         o.initial_poles_rad_s.push_back(centre);
       }
-      WeightFitSummary warm = FitWeight(box, o);
+      WeightFitSummary warm = FitWeight(envelope, o);
       if (warm.certified && (!fit.certified || warm.figures.mean_gap_db < fit.figures.mean_gap_db)) {
         warm.solve_time_s += fit.solve_time_s;
         warm.iterations += fit.iterations;

@@ -14,6 +14,7 @@
 /// frequencies join the constraints and the problem is solved again (up to
 /// max_tightening_rounds times, after which the gain is raised by the remaining excess).
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -69,6 +70,13 @@ struct WeightFigures {
 /// Figures of a weight over a band (mean gap, log grid with `band_points_per_decade`) and over a
 /// coverage range (log grid with `coverage_points_per_decade`). Throws std::invalid_argument
 /// for an empty or inverted band, or a box of zero width.
+/// An envelope r(w) to cover (e.g. the vertex envelope of a box, or the corners' envelope of a
+/// loop file's parameter box), positive [rad/s -> 1].
+using EnvelopeFunction = std::function<double(double)>;
+
+/// EvaluateWeight against any envelope.
+WeightFigures EvaluateWeight(const Weight& weight, const EnvelopeFunction& envelope, double band_low_hz, double band_high_hz,
+                             double coverage_low_hz, double coverage_high_hz, int band_points_per_decade, int coverage_points_per_decade);
 WeightFigures EvaluateWeight(const Weight& weight, const model::ParameterBox& box, double band_low_hz,
                              double band_high_hz, double coverage_low_hz, double coverage_high_hz,
                              int band_points_per_decade = 200, int coverage_points_per_decade = 200);
@@ -108,11 +116,15 @@ struct WeightFitSummary {
 /// finite zeros). Solver failures come back as a status with the best certified weight. Safe to
 /// call from several threads: the Ipopt solves themselves are serialised (sequential MUMPS).
 WeightFitSummary FitWeight(const model::ParameterBox& box, const WeightFitOptions& options = {});
+/// The same fit against any envelope (the coverage is certified against that envelope only).
+WeightFitSummary FitWeight(const EnvelopeFunction& envelope, const WeightFitOptions& options = {});
 
 /// FitWeight for each order in `orders` (each in 1..4, increasing), the other options shared.
 /// Each order after the first is also started from the previous order's weight with a cancelling
 /// pole-zero pair added (so it starts at the previous optimum); the better certified fit is kept,
 /// so the mean gap does not grow with the order.
+std::vector<WeightFitSummary> FitWeights(const EnvelopeFunction& envelope, const std::vector<int>& orders,
+                                         const WeightFitOptions& options = {});
 std::vector<WeightFitSummary> FitWeights(const model::ParameterBox& box, const std::vector<int>& orders,
                                          const WeightFitOptions& options = {});
 
