@@ -13,15 +13,12 @@
 
 #include "design/compensator_design.hpp"
 #include "uncertainty/weight_spec.hpp"
+#include "bench_timing.hpp"
 
 using namespace rths;
 
-namespace {
-double Seconds(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-double CpuSeconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
-}  // namespace
+using bench::CpuSeconds;
+using bench::Seconds;
 
 int main() {
   omp_set_num_threads(1);

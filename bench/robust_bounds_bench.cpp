@@ -17,20 +17,12 @@
 #include "stability/loop_analysis.hpp"
 #include "stability/margin_curve.hpp"
 #include "stability/robust_bounds.hpp"
+#include "bench_timing.hpp"
 
 using namespace rths;
 
-namespace {
-double CpuSeconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
-
-template <class F>
-std::pair<double, double> Time(int repeats, F&& f) {
-  const auto t0 = std::chrono::steady_clock::now();
-  const double c0 = CpuSeconds();
-  for (int i = 0; i < repeats; ++i) f();
-  return {std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / repeats, (CpuSeconds() - c0) / repeats};
-}
-}  // namespace
+using bench::CpuSeconds;
+using bench::Time;
 
 int main() {
   const model::LoopDescription loop = model::ReadLoopFile(std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1.toml");
