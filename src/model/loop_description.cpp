@@ -303,25 +303,15 @@ std::vector<LoopVertex> LoopDescription::Vertices() const {
   }
   if (actuator.form != ActuatorForm::kPreset && actuator.form != ActuatorForm::kCoefficients) return out;
   if (relative_uncertainty == 0.0) return out;
-  // Eq. 13: each of a3..a0 within (1 +/- relative) x nominal.
+  // Eq. 13: each of a3..a0 within (1 +/- relative) x nominal: ParameterBox's 16 vertices.
   const lti::TransferFunction g = ActuatorAt();
-  const auto& d = g.den();
-  const double a0_num = g.num()[0];
-  const std::array<const char*, 4> names{"a3", "a2", "a1", "a0"};
+  const lti::Polynomial& d = g.den();
+  const ParameterBox box(ServoModel(d[3], d[2], d[1], d[0], source + ": actuator"), relative_uncertainty);
   const lti::Polynomial z = is_mdof() ? ImpedanceAt() : lti::Polynomial();
-  for (int mask = 0; mask < 16; ++mask) {
+  for (const ServoModel& m : box.Vertices()) {
     LoopVertex v;
-    std::vector<double> asc(static_cast<std::size_t>(d.degree() + 1));
-    for (int k = 0; k <= d.degree(); ++k) asc[static_cast<std::size_t>(k)] = d[k];
-    double num0 = a0_num;
-    for (int k = 0; k < 4; ++k) {
-      const int power = 3 - k;  // a3 multiplies s^3
-      const double f = (mask >> k) & 1 ? 1.0 + relative_uncertainty : 1.0 - relative_uncertainty;
-      asc[static_cast<std::size_t>(power)] *= f;
-      v.parameters[names[static_cast<std::size_t>(k)]] = asc[static_cast<std::size_t>(power)];
-      if (power == 0) num0 *= f;
-    }
-    v.actuator = lti::TransferFunction(lti::Polynomial{num0}, lti::Polynomial::FromAscending(asc));
+    v.parameters = {{"a3", m.a3()}, {"a2", m.a2()}, {"a1", m.a1()}, {"a0", m.a0()}};
+    v.actuator = m.TransferFunction();
     v.delay_s = actuator.delay_s;
     v.impedance = z;
     out.push_back(v);
