@@ -136,7 +136,7 @@ LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model
     if (options.compute_robust) {
       RobustMarginOptions r = options.robust;
       p.robust = ComputeRobustScaleMargin(
-          l, weight, {{structure.omega_n(), xi, r.mode_band_low_factor, r.mode_band_high_factor}}, r, options.scale);
+          l, weight, {{structure.omega_n(), xi, r.mode_band_low_factor, r.mode_band_high_factor}}, r, options.scale, &p.nominal);
     }
     if (options.compute_parametric && !vertices.empty())
       p.parametric = SmallestOverVertices(vertices, options.scale.scale_max, [&](const model::LoopVertex& v) {

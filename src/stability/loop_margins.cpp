@@ -280,7 +280,7 @@ DelayMargin ComputeDelayMargin(const DelayedAffineLoop& loop, double scale, cons
 
 RobustMargin ComputeRobustScaleMargin(const DelayedAffineLoop& loop, const uncertainty::Weight& weight,
                                       const std::vector<lti::Resonance>& resonances, const RobustMarginOptions& robust,
-                                      const ScaleMarginOptions& options) {
+                                      const ScaleMarginOptions& options, const ScaleMargin* nominal_given) {
   robust.Validate();
   RobustMargin m;
   m.weight = weight.name();
@@ -303,7 +303,7 @@ RobustMargin ComputeRobustScaleMargin(const DelayedAffineLoop& loop, const uncer
       },
       weight, grid, robust.refine_candidates);
   double best = found.ratio, best_w = found.omega_rad_s;
-  const ScaleMargin nominal = ComputeScaleMargin(loop, options);
+  const ScaleMargin nominal = nominal_given ? *nominal_given : ComputeScaleMargin(loop, options);
   if (nominal.scale < best) {
     best = nominal.scale;
     if (nominal.limited) best_w = nominal.crossing_frequency_hz * kTwoPi;

@@ -93,9 +93,11 @@ struct DelayMargin {
 DelayMargin ComputeDelayMargin(const DelayedAffineLoop& loop, double scale, const ScaleMarginOptions& options = {});
 
 /// The robust margin of Eq. (8) for the loop: the largest scale such that |W L| < |1 + L| for all
-/// smaller scales and all frequencies (never above the nominal scale margin).
+/// smaller scales and all frequencies (never above the nominal scale margin). `nominal`, when
+/// given, is ComputeScaleMargin(loop, options) already computed by the caller (with a delay it is
+/// the costly frequency sweep).
 RobustMargin ComputeRobustScaleMargin(const DelayedAffineLoop& loop, const uncertainty::Weight& weight,
                                       const std::vector<lti::Resonance>& resonances, const RobustMarginOptions& robust = {},
-                                      const ScaleMarginOptions& options = {});
+                                      const ScaleMarginOptions& options = {}, const ScaleMargin* nominal = nullptr);
 
 }  // namespace rths::stability
