@@ -251,6 +251,11 @@ UncertaintyBox LoopDescription::Box() const {
     if (is_mdof())
       for (const auto& [name, d] : symbolic::SymbolicTransferFunction(impedance, "s", Names(parameters)).ParameterDegrees())
         degrees[name] = std::max(degrees[name], d);
+    // A delay formula in the parameters: the robust bounds represent the delay as a polynomial of
+    // these degrees too (and check it; a formula that is not one withdraws the certificate).
+    if (!actuator.delay_formula.empty())
+      for (const auto& [name, d] : symbolic::SymbolicTransferFunction(actuator.delay_formula, "s", Names(parameters)).ParameterDegrees())
+        degrees[name] = std::max(degrees[name], d);
     for (const auto& p : parameters) {
       if (!p.IsUncertain()) continue;
       const auto [lo, hi] = p.Box(box_sigmas);

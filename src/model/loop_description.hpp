@@ -108,8 +108,8 @@ struct LoopVertex {
 /// The uncertainty box as intervals of named parameters: the loop file's uncertain parameters
 /// (LoopParameter::Box), or, with none and a preset/coefficient actuator, a3..a0 of the Eq. 13
 /// coefficient box. `degrees` is the highest power in which each enters the actuator's numerator
-/// and denominator (not normalised) and the specimen impedance, so the loop's polynomials are
-/// polynomials of at most these degrees in the box's parameters.
+/// and denominator (not normalised), the specimen impedance and a delay formula, so the loop's
+/// polynomials (and its delay) are polynomials of at most these degrees in the box's parameters.
 struct UncertaintyBox {
   std::vector<std::string> names;
   std::vector<double> lower, upper, nominal;

@@ -57,7 +57,7 @@ ParametricLoopFamily FamilyOf(const model::LoopDescription& loop, std::function<
 ParametricLoopFamily MakeSdofFamily(const model::LoopDescription& loop, const model::Structure& structure, model::SpecimenTerm term,
                                     const std::optional<lti::TransferFunction>& compensator) {
   return FamilyOf(loop, [&loop, structure, term, compensator](const model::ParameterValues& v) {
-    return MakeSdofLoop(loop.ActuatorPolynomialsAt(v), loop.actuator.delay_s, structure, term, compensator);
+    return MakeSdofLoop(loop.ActuatorPolynomialsAt(v), loop.DelayAt(v), structure, term, compensator);
   });
 }
 
@@ -66,7 +66,7 @@ ParametricLoopFamily MakeMdofFamily(const model::LoopDescription& loop, const lt
   const bool coefficient_box = loop.Box().coefficient_box;
   const lti::Polynomial z_nominal = loop.ImpedanceAt();
   return FamilyOf(loop, [&loop, receptance, compensator, coefficient_box, z_nominal](const model::ParameterValues& v) {
-    return MakeMdofLoop(loop.ActuatorPolynomialsAt(v), loop.actuator.delay_s, receptance, coefficient_box ? z_nominal : loop.ImpedanceAt(v),
+    return MakeMdofLoop(loop.ActuatorPolynomialsAt(v), loop.DelayAt(v), receptance, coefficient_box ? z_nominal : loop.ImpedanceAt(v),
                         compensator);
   });
 }

@@ -24,6 +24,8 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Unit round-off; Horner's error bound is about 2 n u sum |p_k| |z|^k, taken with a factor 2.
 constexpr double kRoundoff = 1.1102230246251565e-16;
+// Rounding of the few products and sums of one envelope bound, relative to the magnitudes involved.
+constexpr double kRounding = 1e-14;
 // The representation must reproduce the loop at fresh points to this relative precision per
 // coefficient (interpolation of exact polynomials loses a few digits; a wrong degree errs by O(1)).
 constexpr double kRepresentationTolerance = 1e-7;
@@ -35,7 +37,8 @@ enum class Kind { kScale, kDelay };
 
 // The loop's three polynomials as a polynomial in the normalised parameters t in [-1, 1]^k
 // (q_i = mid_i + half_i t_i): c[alpha] holds the concatenated ascending coefficients of
-// A | B_f | B_d multiplying t^alpha.
+// A | B_f | B_d, then the transport delay tau, multiplying t^alpha (a delay formula in the
+// parameters is represented, and checked, as a polynomial of the same degrees).
 struct Representation {
   std::vector<int> degree;
   std::vector<int> stride;
@@ -59,13 +62,20 @@ struct Representation {
     }
     return out;
   }
-  DelayedAffineLoop Loop(const Eigen::VectorXd& v, double delay_s) const {
+  int delay_index() const { return na + nbf + nbd; }
+  DelayedAffineLoop Loop(const Eigen::VectorXd& v) const {
     DelayedAffineLoop l;
     l.a = lti::Polynomial(Eigen::VectorXd(v.segment(0, na)));
     l.b_free = lti::Polynomial(Eigen::VectorXd(v.segment(na, nbf)));
     l.b_delayed = lti::Polynomial(Eigen::VectorXd(v.segment(na + nbf, nbd)));
-    l.delay_s = delay_s;
+    l.delay_s = std::max(0.0, v[delay_index()]);
     return l;
+  }
+  // True when the delay is zero over the whole box.
+  bool DelayFree() const {
+    for (const auto& v : c)
+      if (v[delay_index()] != 0.0) return false;
+    return true;
   }
   // Along axis i, replace t_i by centre + half u_i.
   void ShiftAxis(int i, double centre, double half) {
@@ -90,7 +100,8 @@ struct Representation {
 };
 
 Eigen::VectorXd Flatten(const DelayedAffineLoop& l, int na, int nbf, int nbd) {
-  Eigen::VectorXd v = Eigen::VectorXd::Zero(na + nbf + nbd);
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(na + nbf + nbd + 1);
+  v[na + nbf + nbd] = l.delay_s;
   for (int j = 0; j <= l.a.degree(); ++j) v[j] = l.a[j];
   for (int j = 0; j <= l.b_free.degree(); ++j) v[na + j] = l.b_free[j];
   for (int j = 0; j <= l.b_delayed.degree(); ++j) v[na + nbf + j] = l.b_delayed[j];
@@ -163,7 +174,7 @@ bool BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& ma
   rep.c.clear();
   // The scale of each coefficient for the check: the magnitudes before B_d is merged into B_f
   // (the stiffness term's B = N (N_a - D_a) cancels at s = 0 to rounding of its parts).
-  Eigen::VectorXd scale = Eigen::VectorXd::Zero(na + nbf + nbd);
+  Eigen::VectorXd scale = Eigen::VectorXd::Zero(na + nbf + nbd + 1);
   for (const auto& l : loops) {
     rep.c.push_back(Flatten(l, na, nbf, nbd));
     scale = scale.cwiseMax(rep.c.back().cwiseAbs());
@@ -172,6 +183,7 @@ bool BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& ma
     DelayedAffineLoop m;
     m.a = l.a;
     m.b_free = lti::Polynomial(l.b_free.ascending().cwiseAbs()) + lti::Polynomial(l.b_delayed.ascending().cwiseAbs());
+    m.delay_s = l.delay_s;
     scale = scale.cwiseMax(Flatten(m, na, nbf, nbd).cwiseAbs());
   }
   for (int i = 0; i < k; ++i) {
@@ -198,10 +210,11 @@ bool BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& ma
     for (Eigen::Index j = 0; j < direct.size(); ++j) {
       const double tol = kRepresentationTolerance * (std::abs(direct[j]) + scale[j]);
       if (std::abs(direct[j] - fitted[j]) > tol) {
+        const std::string what = j == rep.delay_index() ? std::string("the delay") : fmt::format("coefficient {}", j);
         message = fmt::format(
-            "the loop is not a polynomial of degrees {} in the parameters (coefficient {} differs by {:.3g} at a check point): no "
+            "the loop is not a polynomial of degrees {} in the parameters ({} differs by {:.3g} at a check point): no "
             "certificate",
-            fmt::join(family.degrees, ","), j, std::abs(direct[j] - fitted[j]));
+            fmt::join(family.degrees, ","), what, std::abs(direct[j] - fitted[j]));
         return false;
       }
     }
@@ -296,6 +309,8 @@ struct NodeRep {
   Representation rep;
   Representation reversed;
   std::vector<int> linear_index;  // flat index of u_i (-1 when the loop does not depend on it)
+  double delay_centre = 0.0;      // tau at the sub-box's centre [s]
+  double delay_spread = 0.0;      // |tau - delay_centre| <= delay_spread over the sub-box [s]
 };
 
 NodeRep MakeNodeRep(const Representation& global, const std::vector<double>& centre, const std::vector<double>& half) {
@@ -307,7 +322,7 @@ NodeRep MakeNodeRep(const Representation& global, const std::vector<double>& cen
   n.reversed.na = n.reversed.nbf = n.reversed.nbd = len;
   for (int f = 0; f < global.size; ++f) {
     const Eigen::VectorXd& v = n.rep.c[f];
-    Eigen::VectorXd r = Eigen::VectorXd::Zero(3 * len);
+    Eigen::VectorXd r = Eigen::VectorXd::Zero(3 * len + 1);
     int offset = 0, part = 0;
     for (int count : {global.na, global.nbf, global.nbd}) {
       for (int j = 0; j < count; ++j) r[part * len + (len - 1 - j)] = v[offset + j];
@@ -317,6 +332,14 @@ NodeRep MakeNodeRep(const Representation& global, const std::vector<double>& cen
     n.reversed.c[f] = r;
   }
   for (int i = 0; i < global.k(); ++i) n.linear_index.push_back(global.degree[i] > 0 && half[i] > 0.0 ? global.stride[i] : -1);
+  const int di = global.delay_index();
+  n.delay_centre = std::max(0.0, n.rep.c[0][di]);
+  double spread = 0.0, mag = std::abs(n.rep.c[0][di]);
+  for (int f = 1; f < global.size; ++f) {
+    spread += std::abs(n.rep.c[f][di]);
+    mag += std::abs(n.rep.c[f][di]);
+  }
+  n.delay_spread = spread + 4.0 * (global.size + 1) * kRoundoff * mag;
   return n;
 }
 
@@ -463,7 +486,6 @@ struct CellResult {
 
 struct Problem {
   Kind kind = Kind::kScale;
-  double delay_s = 0.0;
   double cap = 1.0;     // scale_max, or delay_max_s
   double scale = 1.0;   // the scale of a delay bound
 };
@@ -474,14 +496,17 @@ CellResult EvaluateCell(const NodeRep& node, const Cell& cell, const Problem& pb
   CellResult out;
   if (!cell.tail) {
     const std::array<Enclosure, 3> d = CellEnclosures(node.rep, node.linear_index, Complex(0.0, centre), h);
-    const Complex rot = std::exp(Complex(0.0, -centre * pb.delay_s));
-    const double spin = std::min(2.0, pb.delay_s * h);
-    // B_d e^{-j w tau}: rotated by the centre's phase, its cell deviation in the radius.
+    // |e^{-j w tau} - e^{-j w_c tau_c}| <= tau_c |w - w_c| + |w| |tau - tau_c| on the cell and sub-box.
+    const Complex rot = std::exp(Complex(0.0, -centre * node.delay_centre));
+    const double spin_frequency = node.delay_centre * h, spin_parameters = cell.hi * node.delay_spread;
+    const double spin = std::min(2.0, spin_frequency + spin_parameters);
+    // B_d e^{-j w tau}: rotated by the centre's phase, its cell deviation in the radius (the part
+    // from the cell's width counts as frequency remainder, the delay's spread over the sub-box not).
     Enclosure bd = d[2];
     bd.centre *= rot;
     for (int i = 0; i < k; ++i) bd.linear[i] *= rot;
     bd.radius += (std::abs(d[2].centre) + d[2].Disc(k)) * spin;
-    bd.frequency_part += (std::abs(d[2].centre) + d[2].Disc(k)) * spin;
+    if (spin > 0.0) bd.frequency_part += (std::abs(d[2].centre) + d[2].Disc(k)) * spin * (spin_frequency / (spin_frequency + spin_parameters));
     out.frequency_part = d[0].frequency_part + d[1].frequency_part + bd.frequency_part;
     out.radius = d[0].Disc(k) + d[1].Disc(k) + bd.Disc(k);
     if (pb.kind == Kind::kScale) {
@@ -638,12 +663,12 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
     return t;
   };
   const DelayedAffineLoop nominal_loop = family.loop_at(family.nominal);
-  const double delay_s = nominal_loop.delay_s;
   Problem pb = problem;
-  pb.delay_s = delay_s;
   Representation rep;
-  const bool merge = problem.kind == Kind::kScale && delay_s == 0.0;
-  const bool polynomial = BuildRepresentation(family, map, merge, rep, s.message);
+  bool polynomial = BuildRepresentation(family, map, false, rep, s.message);
+  // Without a delay anywhere in the box, B_d joins B_f (one polynomial B).
+  const bool merge = polynomial && problem.kind == Kind::kScale && rep.DelayFree();
+  if (merge) polynomial = BuildRepresentation(family, map, true, rep, s.message);
 
   // Upper bound: the exact margin of concrete plants.
   ScaleMarginOptions so = sweep;
@@ -676,9 +701,7 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
     }
   };
   auto loop_from_t = [&](const std::vector<double>& t) {
-    DelayedAffineLoop l = rep.Loop(rep.At(t), delay_s);
-    if (merge) l.delay_s = 0.0;
-    return l;
+    return rep.Loop(rep.At(t));
   };
   consider_plant(family.nominal, nominal_loop);
   if (k <= 12)
@@ -810,7 +833,6 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
 struct PolynomialLoopFamily::Impl {
   Representation rep;
   FamilyMap map;
-  double delay_s = 0.0;
 };
 
 std::optional<PolynomialLoopFamily> PolynomialLoopFamily::Build(const ParametricLoopFamily& family) {
@@ -822,7 +844,6 @@ std::optional<PolynomialLoopFamily> PolynomialLoopFamily::Build(const Parametric
   }
   std::string message;
   if (!BuildRepresentation(family, impl->map, false, impl->rep, message)) return std::nullopt;
-  impl->delay_s = family.loop_at(family.nominal).delay_s;
   PolynomialLoopFamily out;
   out.impl_ = std::move(impl);
   return out;
@@ -831,7 +852,148 @@ std::optional<PolynomialLoopFamily> PolynomialLoopFamily::Build(const Parametric
 DelayedAffineLoop PolynomialLoopFamily::At(const std::vector<double>& q) const {
   std::vector<double> t(q.size());
   for (std::size_t i = 0; i < q.size(); ++i) t[i] = impl_->map.half[i] > 0.0 ? (q[i] - impl_->map.mid[i]) / impl_->map.half[i] : 0.0;
-  return impl_->rep.Loop(impl_->rep.At(t), impl_->delay_s);
+  return impl_->rep.Loop(impl_->rep.At(t));
+}
+
+struct ActuatorBoxEnvelope::Impl {
+  Representation rep;
+  FamilyMap map;
+  std::vector<double> nominal_t;
+  std::vector<std::vector<double>> vertices_t;
+  std::vector<double> root_half;
+};
+
+std::optional<ActuatorBoxEnvelope> ActuatorBoxEnvelope::Build(const ParametricLoopFamily& actuator, std::string* message) {
+  actuator.Validate();
+  auto impl = std::make_shared<Impl>();
+  const int k = static_cast<int>(actuator.names.size());
+  for (int i = 0; i < k; ++i) {
+    impl->map.mid.push_back(0.5 * (actuator.lower[i] + actuator.upper[i]));
+    impl->map.half.push_back(0.5 * (actuator.upper[i] - actuator.lower[i]));
+  }
+  std::string why;
+  if (!BuildRepresentation(actuator, impl->map, false, impl->rep, why)) {
+    if (message) *message = why;
+    return std::nullopt;
+  }
+  for (int i = 0; i < k; ++i) {
+    impl->nominal_t.push_back(impl->map.half[i] > 0.0 ? (actuator.nominal[i] - impl->map.mid[i]) / impl->map.half[i] : 0.0);
+    impl->root_half.push_back(impl->rep.degree[i] > 0 ? 1.0 : 0.0);
+  }
+  if (k <= 12)
+    for (int mask = 0; mask < (1 << k); ++mask) {
+      std::vector<double> t(k);
+      for (int i = 0; i < k; ++i) t[i] = impl->rep.degree[i] == 0 ? 0.0 : ((mask >> i) & 1 ? 1.0 : -1.0);
+      impl->vertices_t.push_back(std::move(t));
+    }
+  ActuatorBoxEnvelope out;
+  out.impl_ = std::move(impl);
+  return out;
+}
+
+ActuatorBoxEnvelope::Point ActuatorBoxEnvelope::At(double w, const uncertainty::BoxEnvelopeOptions& options) const {
+  options.Validate();
+  if (!(std::isfinite(w) && w >= 0.0)) throw std::invalid_argument(fmt::format("actuator box envelope: frequency {:g} rad/s must be >= 0", w));
+  const Impl& m = *impl_;
+  const int k = m.rep.k();
+  const Complex z(0.0, w);
+  const int na = m.rep.na, nbf = m.rep.nbf, nbd = m.rep.nbd, di = m.rep.delay_index();
+  auto horner = [&](const Eigen::VectorXd& v, int offset, int count) {
+    Complex acc = 0.0;
+    for (int j = count - 1; j >= 0; --j) acc = acc * z + v[offset + j];
+    return acc;
+  };
+  const Eigen::VectorXd v0 = m.rep.At(m.nominal_t);
+  const Complex d0 = horner(v0, 0, na), n0 = horner(v0, na + nbf, nbd);
+  const double tau0 = v0[di];
+  Point out;
+  if (n0 == Complex(0.0) || d0 == Complex(0.0)) {
+    out.upper = out.lower = std::numeric_limits<double>::infinity();
+    out.worst = m.map.Parameters(m.nominal_t);
+    out.status = uncertainty::BoxEnvelopeStatus::kUnbounded;
+    return out;
+  }
+  const Complex kf = d0 / n0;
+  auto consider = [&](const std::vector<double>& t, bool vertex) {
+    const Eigen::VectorXd v = m.rep.At(t);
+    const Complex d = horner(v, 0, na), n = horner(v, na + nbf, nbd);
+    const double value = d == Complex(0.0) ? std::numeric_limits<double>::infinity()
+                                           : std::abs((n * kf * std::exp(Complex(0.0, -w * (v[di] - tau0))) - d) / d);
+    if (value > out.lower || out.worst.empty()) {
+      out.lower = value;
+      out.worst = m.map.Parameters(t);
+      out.at_vertex = vertex;
+    }
+  };
+  struct Box {
+    std::vector<double> centre, half;
+    double upper = 0.0;
+    std::array<double, kMaxParameters> axis{};
+    bool operator<(const Box& o) const { return upper < o.upper; }  // max-heap on the upper bound
+  };
+  auto bound = [&](Box& b) {
+    const NodeRep node = MakeNodeRep(m.rep, b.centre, b.half);
+    const std::array<Enclosure, 3> e = CellEnclosures(node.rep, node.linear_index, z, 0.0);
+    const Complex rot = kf * std::exp(Complex(0.0, -w * (node.delay_centre - tau0)));
+    const double spin = std::min(2.0, w * node.delay_spread);
+    const Enclosure& dd = e[0];
+    const Enclosure& nn = e[2];
+    const Complex ec = nn.centre * rot - dd.centre;
+    double emax = std::abs(ec) + std::abs(kf) * (nn.radius + (std::abs(nn.centre) + nn.Disc(k)) * spin) + dd.radius +
+                  kRounding * (std::abs(nn.centre * rot) + std::abs(dd.centre));
+    const double adc = std::abs(dd.centre);
+    const Complex dir = adc > 0.0 ? std::conj(dd.centre) / adc : Complex(1.0);
+    double dmin = adc - dd.radius - kRounding * adc;
+    const double r_est = adc > 0.0 ? std::abs(ec) / adc : 1.0;
+    for (int i = 0; i < k; ++i) {
+      const Complex ei = nn.linear[i] * rot - dd.linear[i];
+      emax += std::abs(ei);
+      dmin -= std::abs((dir * dd.linear[i]).real());
+      b.axis[i] = std::abs(ei) + r_est * std::abs(dd.linear[i]);
+    }
+    b.upper = dmin > 0.0 ? emax / dmin : std::numeric_limits<double>::infinity();
+  };
+  consider(m.nominal_t, false);
+  for (const auto& t : m.vertices_t) consider(t, true);
+  std::priority_queue<Box> heap;
+  Box root;
+  root.centre.assign(k, 0.0);
+  root.half = m.root_half;
+  bound(root);
+  consider(root.centre, false);
+  heap.push(root);
+  out.boxes = 1;
+  out.status = uncertainty::BoxEnvelopeStatus::kBudgetExhausted;
+  while (true) {
+    out.upper = std::max(heap.top().upper, out.lower);
+    if (out.upper - out.lower <= options.relative_tolerance * out.upper) {
+      out.status = uncertainty::BoxEnvelopeStatus::kCertified;
+      break;
+    }
+    if (out.boxes >= options.max_boxes) break;
+    const Box b = heap.top();
+    heap.pop();
+    int axis = -1;
+    for (int i = 0; i < k; ++i)
+      if (b.half[i] > 0.0 && (axis < 0 || b.axis[i] > b.axis[axis])) axis = i;
+    if (axis < 0) {  // a single plant: its value is exact
+      out.upper = std::max(out.lower, b.upper);
+      break;
+    }
+    for (int side : {-1, 1}) {
+      Box child;
+      child.centre = b.centre;
+      child.half = b.half;
+      child.half[axis] *= 0.5;
+      child.centre[axis] += side * child.half[axis];
+      bound(child);
+      consider(child.centre, false);
+      heap.push(std::move(child));
+      ++out.boxes;
+    }
+  }
+  if (!std::isfinite(out.upper)) out.status = uncertainty::BoxEnvelopeStatus::kUnbounded;
+  return out;
 }
 
 void ParametricLoopFamily::Validate() const {

@@ -14,6 +14,7 @@
 
 #include "model/loop_description.hpp"
 #include "stability/loop_margins.hpp"
+#include "uncertainty/box_envelope.hpp"
 
 namespace rths::stability {
 
@@ -44,6 +45,37 @@ class PolynomialLoopFamily {
   static std::optional<PolynomialLoopFamily> Build(const ParametricLoopFamily& family);
   /// The loop at parameter values in the family's order (any values, inside the box or not).
   DelayedAffineLoop At(const std::vector<double>& parameters) const;
+
+ private:
+  struct Impl;
+  std::shared_ptr<const Impl> impl_;
+};
+
+/// The true envelope of an actuator over a parameter box:
+/// @f$ r(\omega) = \max_{q \in \text{box}} |G_q(j\omega) e^{-j\omega\tau_q} / (G_0(j\omega) e^{-j\omega\tau_0}) - 1| @f$,
+/// over vertices, edges and interior, with a certified upper bound at every frequency. The
+/// actuator is given as a ParametricLoopFamily whose loop_at(q) holds the denominator D_q in `a`,
+/// the numerator N_q in `b_delayed` (`b_free` zero) and the delay tau_q, each a polynomial in the
+/// parameters of the family's degrees (checked off the interpolation grid).
+class ActuatorBoxEnvelope {
+ public:
+  /// nullopt (and `message` says why) when the actuator is not a polynomial of those degrees.
+  static std::optional<ActuatorBoxEnvelope> Build(const ParametricLoopFamily& actuator, std::string* message = nullptr);
+
+  /// The envelope at one frequency: `lower` is attained by the plant `worst` (in the family's
+  /// order), `upper` is proven (no plant of the box exceeds it). Branch and bound over the box:
+  /// on a sub-box, E = N e^{-jw(tau - tau_0)} D_0/N_0 - D is its centre plus first-order terms
+  /// plus a disc (higher-order parameter terms, the delay's spread, rounding), so
+  /// |E| <= |E_c| + sum |e_i| + r_E and |D| >= |D_c| - sum |d_i| - r_D; the sub-box with the
+  /// largest bound is split until upper - lower <= relative_tolerance * upper or the budget is spent.
+  struct Point {
+    double lower = 0.0, upper = 0.0;
+    std::vector<double> worst;
+    bool at_vertex = false;
+    int boxes = 0;
+    uncertainty::BoxEnvelopeStatus status = uncertainty::BoxEnvelopeStatus::kCertified;
+  };
+  Point At(double omega_rad_s, const uncertainty::BoxEnvelopeOptions& options = {}) const;
 
  private:
   struct Impl;

@@ -283,3 +283,45 @@ TEST_CASE("Robust delay bound of the compensated benchmark loop is below every s
   for (const auto& name : family.names) worst.push_back(r.worst_parameters.at(name));
   CHECK_THAT(stability::ComputeDelayMargin(family.loop_at(worst), 1.0).delay_margin_s, Catch::WithinRel(r.upper_bound, 1e-12));
 }
+
+TEST_CASE("Robust bound over a delay that is a parameter covers the longest delay of the box", "[robust_bounds]") {
+  // Eq. 22's actuator with its delay a parameter of the box (as `identify --write-loop` writes
+  // it): the worst plant has the longest delay, whose margin must not be above the lower bound.
+  const model::LoopDescription loop = model::ParseLoopText(
+      "[parameters]\ntau = { nominal = 0.002, range = [0.001, 0.004] }\n[actuator]\npreset = \"experimental\"\ndelay_s = \"tau\"\n"
+      "[structure]\ndamping_ratio = 0.02\n",
+      "delay_box.toml");
+  const model::Structure structure{5.0, 0.02};
+  const stability::ParametricLoopFamily f = stability::MakeSdofFamily(loop, structure, model::SpecimenTerm::kStiffness, std::nullopt);
+  REQUIRE(f.degrees == std::vector<int>{1});
+  CHECK(f.loop_at({0.004}).delay_s == 0.004);
+  // Each plant built here from the preset's coefficients and its own delay.
+  const lti::TransferFunction g = model::ServoModel::Preset("experimental").TransferFunction();
+  auto margin_at = [&](double tau) {
+    return stability::ComputeScaleMargin(stability::MakeSdofLoop(g, tau, structure, model::SpecimenTerm::kStiffness, std::nullopt)).scale;
+  };
+  const auto r = stability::ComputeRobustScaleBound(f);
+  INFO(r.FullReport());
+  REQUIRE(r.certified);
+  CHECK(r.status == stability::RobustBoundStatus::kConverged);
+  const double longest = margin_at(0.004);
+  CHECK(longest < margin_at(0.002));  // the delay matters: the nominal margin would be a false bound
+  CHECK(r.lower_bound <= longest);
+  CHECK(r.upper_bound == Approx(longest).epsilon(1e-6));
+  CHECK(r.worst_parameters.at("tau") == Approx(0.004));
+  for (double tau = 0.001; tau <= 0.004; tau += 0.0001) CHECK(r.lower_bound <= margin_at(tau));
+  // The sampled family reproduces each plant's delay.
+  const auto poly = stability::PolynomialLoopFamily::Build(f);
+  REQUIRE(poly.has_value());
+  CHECK(poly->At({0.003}).delay_s == Approx(0.003).epsilon(1e-12));
+
+  // A delay that is not a polynomial of the stated degree withdraws the certificate.
+  const model::LoopDescription rational = model::ParseLoopText(
+      "[parameters]\nw = { nominal = 1.5, range = [1, 2] }\n[actuator]\npreset = \"experimental\"\ndelay_s = \"0.003/w\"\n"
+      "[structure]\ndamping_ratio = 0.02\n",
+      "rational_delay.toml");
+  const auto nr = stability::ComputeRobustScaleBound(stability::MakeSdofFamily(rational, structure, model::SpecimenTerm::kStiffness, std::nullopt));
+  CHECK_FALSE(nr.certified);
+  CHECK(nr.status == stability::RobustBoundStatus::kNotPolynomial);
+  CHECK(nr.message.find("delay") != std::string::npos);
+}
