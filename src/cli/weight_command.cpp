@@ -78,14 +78,23 @@ void RunWeight(WeightFlags f) {
   std::optional<model::ParameterBox> box;
   uncertainty::EnvelopeFunction envelope;
   std::vector<std::complex<double>> poles;
+  std::string envelope_basis = "the 16 vertices of the Eq. 13 box (Eq. 16)";
   if (servo) {
     box.emplace(*servo, f.uncertainty);
     envelope = [&box](double w) { return uncertainty::VertexEnvelope(*box, w).value; };
     poles = servo->Poles();
   } else {
-    const uncertainty::Weight corners = stability::MakeLoopWeight("envelope", *loop);
-    envelope = [corners](double w) { return corners.Magnitude(w); };
+    // The true envelope over the whole box when the actuator is polynomial in its parameters (a
+    // certified upper bound at each frequency); otherwise the corners', which says so.
+    std::string why;
+    const bool whole_box = loop->Box().size() > 0 && stability::ActuatorBoxEnvelope::Build(stability::ActuatorFamily(*loop), &why).has_value();
+    const uncertainty::Weight target = stability::MakeLoopWeight(whole_box ? "box-envelope" : "envelope", *loop);
+    envelope = [target](double w) { return target.Magnitude(w); };
     poles = loop->ActuatorAt().Poles();
+    envelope_basis = whole_box ? "the whole parameter box of the loop file (vertices, edges and interior: a certified upper bound of the true "
+                                 "envelope by branch and bound)"
+                               : "the corners of the loop file's parameter box, not its interior (" + why +
+                                     "; see margin --loop's robust_parametric)";
   }
   const auto fit = box ? uncertainty::FitWeights(*box, orders, options).back() : uncertainty::FitWeights(envelope, orders, options).back();
   const auto paper = uncertainty::PaperWeight(poles, paper_options);
@@ -120,8 +129,7 @@ void RunWeight(WeightFlags f) {
                              band_lo, band_hi);
   out["paper"]["pole_rad_s"] = uncertainty::PaperWeightPole(poles, paper_options.pole_rule);
   // What the coverage is certified against.
-  out["envelope"] = servo ? "the 16 vertices of the Eq. 13 box (Eq. 16)"
-                          : "the corners of the loop file's parameter box (not its interior: see margin --loop's robust_parametric)";
+  out["envelope"] = envelope_basis;
   out["paper"]["certified"] = paper_fig.max_coverage_ratio <= 1.0;
   out["gap_improvement_db"] = paper_fig.mean_gap_db - fit.figures.mean_gap_db;
   if (!f.json.empty()) WriteJson(f.json, out);

@@ -3,6 +3,9 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <stdexcept>
 
 #include <fmt/format.h>
@@ -83,6 +86,52 @@ void LoopMarginOptions::Validate() const {
   scale.Validate();
 }
 
+ParametricLoopFamily ActuatorFamily(const model::LoopDescription& loop) {
+  return FamilyOf(loop, [&loop](const model::ParameterValues& v) {
+    const lti::TransferFunction g = loop.ActuatorPolynomialsAt(v);
+    DelayedAffineLoop l;
+    l.a = g.den();
+    l.b_delayed = g.num();
+    l.delay_s = loop.DelayAt(v);
+    return l;
+  });
+}
+
+uncertainty::Weight LoopBoxEnvelopeWeight(const model::LoopDescription& loop, const uncertainty::BoxEnvelopeOptions& options) {
+  options.Validate();
+  if (loop.Box().size() == 0)
+    throw std::invalid_argument(loop.source + ": the box envelope needs uncertain parameters (a range, relative or sigma) or a coefficient box");
+  std::string why;
+  const auto envelope = ActuatorBoxEnvelope::Build(ActuatorFamily(loop), &why);
+  if (!envelope)
+    throw std::invalid_argument(loop.source + ": --weight box-envelope: " + why +
+                                " (use --weight envelope, the corners' envelope, which does not cover the box and says so)");
+  // Each frequency's bound is a branch and bound: kept once computed (fits and margins ask for the
+  // same frequencies again), behind a lock, since margins evaluate weights in threads.
+  struct Memo {
+    explicit Memo(ActuatorBoxEnvelope e) : envelope(std::move(e)) {}
+    ActuatorBoxEnvelope envelope;
+    std::mutex lock;
+    std::map<double, double> upper;
+  };
+  auto memo = std::make_shared<Memo>(*envelope);
+  return uncertainty::Weight("box-envelope",
+                             [memo, options](double w) {
+                               {
+                                 const std::lock_guard<std::mutex> guard(memo->lock);
+                                 const auto it = memo->upper.find(w);
+                                 if (it != memo->upper.end()) return it->second;
+                               }
+                               const double u = memo->envelope.At(w, options).upper;
+                               const std::lock_guard<std::mutex> guard(memo->lock);
+                               memo->upper.emplace(w, u);
+                               return u;
+                             })
+      .WithCoverage(true, fmt::format("the whole box of the named parameters (vertices, edges and interior): certified upper bound of "
+                                      "max |G e^(-s tau)/(G0 e^(-s tau0)) - 1| by branch and bound (relative tolerance {:g})",
+                                      options.relative_tolerance));
+}
+
 uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDescription& loop, const uncertainty::PaperWeightOptions& paper) {
   const lti::TransferFunction g = loop.ActuatorAt();
   if (spec == "paper") return uncertainty::PaperWeight(g.Poles(), paper);
@@ -100,12 +149,15 @@ uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDes
     return uncertainty::PlantEnvelopeWeight(plants, g, "envelope", delays);
   }
   if (spec == "box-envelope") {
+    const model::UncertaintyBox box = loop.Box();
+    if (box.size() == 0)
+      throw std::invalid_argument(loop.source + ": --weight box-envelope needs uncertain parameters (a range, relative or sigma) or a "
+                                                "coefficient box; this loop has none");
     // The common transport delay cancels in G/G0, so the Eq. 1 rational part's box is the box.
     const auto& d = g.den();
-    if (!loop.Box().coefficient_box || d.degree() != 4 || g.num().degree() != 0)
-      throw std::invalid_argument(loop.source + ": --weight box-envelope needs the Eq. 13 coefficient box of an Eq. 1 actuator; with named "
-                                                "parameters the certified robust_parametric bounds cover the box instead");
-    return uncertainty::BoxEnvelopeWeight(model::ParameterBox(model::ServoModel(d[3], d[2], d[1], d[0], loop.source), loop.relative_uncertainty));
+    if (box.coefficient_box && d.degree() == 4 && g.num().degree() == 0)
+      return uncertainty::BoxEnvelopeWeight(model::ParameterBox(model::ServoModel(d[3], d[2], d[1], d[0], loop.source), loop.relative_uncertainty));
+    return LoopBoxEnvelopeWeight(loop);
   }
   throw std::invalid_argument("weight '" + spec + "' for a loop file: must be paper, envelope or box-envelope (fitted:N needs an Eq. 1 "
                               "actuator without delay, given as a preset or coefficients)");

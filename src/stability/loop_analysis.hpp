@@ -103,9 +103,20 @@ ParametricLoopFamily MakeMdofFamily(const model::LoopDescription& loop, const lt
 
 /// The weight named `spec` for a loop description: `paper` (Eq. 14 from the actuator's poles),
 /// `envelope` (the corners' envelope, model::LoopDescription::Vertices; it does not cover the
-/// box's interior and says so), `box-envelope` (the true envelope of the Eq. 13 box of an Eq. 1
-/// actuator, uncertainty::BoxEnvelopeWeight). Throws
+/// box's interior and says so), `box-envelope` (the true envelope over the whole box, certified:
+/// uncertainty::BoxEnvelopeWeight for the Eq. 13 box of an Eq. 1 actuator, else
+/// LoopBoxEnvelopeWeight over the named parameters). Throws
 /// std::invalid_argument for another name, or `envelope` with nothing uncertain.
+/// The loop's actuator as a ParametricLoopFamily for ActuatorBoxEnvelope: D_q in `a`, N_q in
+/// `b_delayed`, the delay (a formula in the parameters or the number) in `delay_s`.
+ParametricLoopFamily ActuatorFamily(const model::LoopDescription& loop);
+
+/// The true envelope of the loop's actuator over its box as a weight ("box-envelope"): |W(jw)| is
+/// ActuatorBoxEnvelope's certified upper bound at every frequency it is evaluated at. Throws
+/// std::invalid_argument when nothing is uncertain or the actuator is not polynomial in the
+/// parameters (no certificate).
+uncertainty::Weight LoopBoxEnvelopeWeight(const model::LoopDescription& loop, const uncertainty::BoxEnvelopeOptions& options = {});
+
 uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDescription& loop,
                                    const uncertainty::PaperWeightOptions& paper = {});
 

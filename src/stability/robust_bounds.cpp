@@ -311,6 +311,7 @@ struct NodeRep {
   std::vector<int> linear_index;  // flat index of u_i (-1 when the loop does not depend on it)
   double delay_centre = 0.0;      // tau at the sub-box's centre [s]
   double delay_spread = 0.0;      // |tau - delay_centre| <= delay_spread over the sub-box [s]
+  std::array<double, kMaxParameters> delay_linear{};  // |first-order term of tau in u_i| [s]
 };
 
 NodeRep MakeNodeRep(const Representation& global, const std::vector<double>& centre, const std::vector<double>& half) {
@@ -340,6 +341,8 @@ NodeRep MakeNodeRep(const Representation& global, const std::vector<double>& cen
     mag += std::abs(n.rep.c[f][di]);
   }
   n.delay_spread = spread + 4.0 * (global.size + 1) * kRoundoff * mag;
+  for (int i = 0; i < global.k(); ++i)
+    if (n.linear_index[i] >= 0) n.delay_linear[i] = std::abs(n.rep.c[n.linear_index[i]][di]);
   return n;
 }
 
@@ -516,12 +519,15 @@ CellResult EvaluateCell(const NodeRep& node, const Cell& cell, const Problem& pb
       b.radius += bd.radius;
       out.bound = ExclusionBound(d[0], b, k, pb.cap, target);
       const double l = std::isfinite(out.bound) ? out.bound : 0.0;
-      for (int i = 0; i < k; ++i) out.axis_weight[i] = std::abs(d[0].linear[i] + l * b.linear[i]);
+      const double bd_size = std::abs(d[2].centre) + d[2].Disc(k);
+      for (int i = 0; i < k; ++i) out.axis_weight[i] = std::abs(d[0].linear[i] + l * b.linear[i]) + l * bd_size * cell.hi * node.delay_linear[i];
     } else {
       const Complex p = d[0].centre + pb.scale * d[1].centre;
       const Complex q = pb.scale * bd.centre;
       const double r = d[0].Disc(k) + pb.scale * (d[1].Disc(k) + bd.Disc(k));
-      for (int i = 0; i < k; ++i) out.axis_weight[i] = std::abs(d[0].linear[i] + pb.scale * (d[1].linear[i] + bd.linear[i]));
+      const double bd_size = std::abs(d[2].centre) + d[2].Disc(k);
+      for (int i = 0; i < k; ++i)
+        out.axis_weight[i] = std::abs(d[0].linear[i] + pb.scale * (d[1].linear[i] + bd.linear[i])) + pb.scale * bd_size * cell.hi * node.delay_linear[i];
       if (std::abs(p + q) <= r) {
         out.bound = 0.0;
       } else {
@@ -931,27 +937,88 @@ ActuatorBoxEnvelope::Point ActuatorBoxEnvelope::At(double w, const uncertainty::
     std::array<double, kMaxParameters> axis{};
     bool operator<(const Box& o) const { return upper < o.upper; }  // max-heap on the upper bound
   };
+  // Horner's value at z and the magnitude sum |p_j| |z|^j (for its rounding bound).
+  auto horner_mag = [&](const Eigen::VectorXd& v, int offset, int count, double& mag) {
+    Complex acc = 0.0;
+    double pw = 1.0;
+    mag = 0.0;
+    for (int j = count - 1; j >= 0; --j) acc = acc * z + v[offset + j];
+    for (int j = 0; j < count; ++j) {
+      mag += std::abs(v[offset + j]) * pw;
+      pw *= w;
+    }
+    return acc;
+  };
+  const double horner_rounding = 4.0 * (std::max(na, nbd) + 1) * kRoundoff;
   auto bound = [&](Box& b) {
     const NodeRep node = MakeNodeRep(m.rep, b.centre, b.half);
-    const std::array<Enclosure, 3> e = CellEnclosures(node.rep, node.linear_index, z, 0.0);
+    const int size = node.rep.size;
+    // On the sub-box N = sum_alpha u^alpha n_alpha and D = sum_alpha u^alpha d_alpha (|u^alpha| <= 1),
+    // so E = N rot - D has the terms e_alpha = n_alpha rot - d_alpha: N's and D's common parts cancel.
     const Complex rot = kf * std::exp(Complex(0.0, -w * (node.delay_centre - tau0)));
     const double spin = std::min(2.0, w * node.delay_spread);
-    const Enclosure& dd = e[0];
-    const Enclosure& nn = e[2];
-    const Complex ec = nn.centre * rot - dd.centre;
-    double emax = std::abs(ec) + std::abs(kf) * (nn.radius + (std::abs(nn.centre) + nn.Disc(k)) * spin) + dd.radius +
-                  kRounding * (std::abs(nn.centre * rot) + std::abs(dd.centre));
-    const double adc = std::abs(dd.centre);
-    const Complex dir = adc > 0.0 ? std::conj(dd.centre) / adc : Complex(1.0);
-    double dmin = adc - dd.radius - kRounding * adc;
+    std::vector<Complex> nf(size), df(size);
+    double rounding = 0.0, n_terms = 0.0, d_terms = 0.0, e_terms = 0.0;
+    for (int f = 0; f < size; ++f) {
+      double mn = 0.0, md = 0.0;
+      nf[f] = horner_mag(node.rep.c[f], na + nbf, nbd, mn);
+      df[f] = horner_mag(node.rep.c[f], 0, na, md);
+      rounding += horner_rounding * (std::abs(kf) * mn + md);
+      if (f == 0) continue;
+      n_terms += std::abs(nf[f]);
+      d_terms += std::abs(df[f]);
+      e_terms += std::abs(nf[f] * rot - df[f]);
+    }
+    rounding += kRounding * (std::abs(nf[0] * rot) + std::abs(df[0]) + std::abs(kf) * n_terms + d_terms);
+    const Complex ec = nf[0] * rot - df[0];
+    // Bound 1: E's terms together, the delay's spread as a rotation of N.
+    const double emax_terms = std::abs(ec) + e_terms + std::abs(kf) * (std::abs(nf[0]) + n_terms) * spin + rounding;
+    // Bound 2: the delay's whole arc exactly, max over phi in [phi_lo, phi_hi] of
+    // |A e^{-j phi} - B| (A = N_c D_0/N_0, B = D_c), plus N's and D's terms apart.
+    const Complex a = nf[0] * kf, bc = df[0];
+    const double phi_lo = w * (node.delay_centre - node.delay_spread - tau0), phi_hi = w * (node.delay_centre + node.delay_spread - tau0);
+    auto arc_value = [&](double phi) { return std::abs(a * std::exp(Complex(0.0, -phi)) - bc); };
+    double best_phi = arc_value(phi_lo) >= arc_value(phi_hi) ? phi_lo : phi_hi;
+    double arc = arc_value(best_phi);
+    if (a != Complex(0.0) && bc != Complex(0.0)) {
+      // |A e^{-j phi} - B| is largest where A e^{-j phi} points away from B: phi = arg A - arg B - pi (mod 2 pi).
+      const double anti = std::arg(a) - std::arg(bc) - kPi;
+      const double phi = anti + kTwoPi * std::ceil((phi_lo - anti) / kTwoPi);
+      if (phi <= phi_hi) {
+        best_phi = phi;
+        arc = std::abs(a) + std::abs(bc);
+      }
+    }
+    const double emax_arc = arc + std::abs(kf) * n_terms + d_terms + rounding;
+    const bool arc_tighter = emax_arc < emax_terms;
+    const double adc = std::abs(df[0]);
+    const Complex dir = adc > 0.0 ? std::conj(df[0]) / adc : Complex(1.0);
+    double dmin = adc - kRounding * adc - horner_rounding * adc;
+    for (int f = 1; f < size; ++f) dmin -= std::abs((dir * df[f]).real());
     const double r_est = adc > 0.0 ? std::abs(ec) / adc : 1.0;
     for (int i = 0; i < k; ++i) {
-      const Complex ei = nn.linear[i] * rot - dd.linear[i];
-      emax += std::abs(ei);
-      dmin -= std::abs((dir * dd.linear[i]).real());
-      b.axis[i] = std::abs(ei) + r_est * std::abs(dd.linear[i]);
+      const int f = node.linear_index[i];
+      if (f < 0) {
+        b.axis[i] = 0.0;
+        continue;
+      }
+      b.axis[i] = arc_tighter ? std::abs(kf) * std::abs(nf[f]) + (1.0 + r_est) * std::abs(df[f])
+                              : std::abs(nf[f] * rot - df[f]) + r_est * std::abs(df[f]) +
+                                    std::abs(kf) * (std::abs(nf[0]) + n_terms) * w * node.delay_linear[i];
     }
+    const double emax = std::min(emax_terms, emax_arc);
     b.upper = dmin > 0.0 ? emax / dmin : std::numeric_limits<double>::infinity();
+    // A plant of the sub-box near the arc's worst phase: each axis the delay depends on moved
+    // (to first order) to reach it; its value is exact, so it serves the lower bound.
+    if (node.delay_spread > 0.0 && w > 0.0)
+      for (int i = 0; i < k; ++i) {
+        if (node.linear_index[i] < 0 || node.delay_linear[i] == 0.0) continue;
+        const double slope = node.rep.c[node.linear_index[i]][di];
+        const double u = std::clamp((tau0 + best_phi / w - node.delay_centre) / slope, -1.0, 1.0);
+        std::vector<double> t = b.centre;
+        t[i] += b.half[i] * u;
+        consider(t, false);
+      }
   };
   consider(m.nominal_t, false);
   for (const auto& t : m.vertices_t) consider(t, true);
@@ -966,7 +1033,7 @@ ActuatorBoxEnvelope::Point ActuatorBoxEnvelope::At(double w, const uncertainty::
   out.status = uncertainty::BoxEnvelopeStatus::kBudgetExhausted;
   while (true) {
     out.upper = std::max(heap.top().upper, out.lower);
-    if (out.upper - out.lower <= options.relative_tolerance * out.upper) {
+    if (std::isfinite(out.upper) && out.upper - out.lower <= options.relative_tolerance * out.upper) {
       out.status = uncertainty::BoxEnvelopeStatus::kCertified;
       break;
     }

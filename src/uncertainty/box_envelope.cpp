@@ -98,7 +98,7 @@ BoxEnvelopePoint BoxEnvelope(const model::ParameterBox& box, double w, const Box
   out.status = BoxEnvelopeStatus::kBudgetExhausted;
   while (true) {
     out.upper = heap.top().upper;
-    if (out.upper - out.lower <= options.relative_tolerance * out.upper) {
+    if (std::isfinite(out.upper) && out.upper - out.lower <= options.relative_tolerance * out.upper) {
       out.status = BoxEnvelopeStatus::kCertified;
       break;
     }

@@ -212,26 +212,28 @@ TEST_CASE("rths margin --loop --sampled-data writes sampled_data {specimen_scale
   CHECK(std::abs(sampled - continuous) < 0.05 * continuous);
 }
 
-TEST_CASE("rths weight --loop fits the corners' envelope: a common delay cancels, named parameters set the box") {
+TEST_CASE("rths weight --loop fits the true envelope of the box: a common delay cancels, named parameters set the box") {
   const auto dir = rths::test::ScratchDir("weight_loop");
   std::ofstream(dir / "delayed.toml") << "[actuator]\npreset = \"tang2018\"\ndelay_s = 0.001\n";
+  std::ofstream(dir / "delayed3.toml") << "[actuator]\npreset = \"tang2018\"\ndelay_s = 0.003\n";
   const auto a = RunRths("weight --loop " + (dir / "delayed.toml").string() + " --order 1 --json -");
-  const auto b = RunRths("weight --servo-preset tang2018 --order 1 --json -");
+  const auto b = RunRths("weight --loop " + (dir / "delayed3.toml").string() + " --order 1 --json -");
   REQUIRE(a.status == 0);
   REQUIRE(b.status == 0);
   const auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
-  // |G_v e^{-s tau} / (G e^{-s tau}) - 1| = |G_v / G - 1|: the same envelope (evaluated by another
-  // route, so Ipopt may stop at a slightly different point of a flat optimum: the low-frequency
-  // zero is barely determined). The fit's quality must agree to 0.01 dB.
+  // |G_v e^{-s tau} / (G e^{-s tau}) - 1| = |G_v / G - 1|: the same envelope for any common delay
+  // (Ipopt may stop at a slightly different point of a flat optimum: the low-frequency zero is
+  // barely determined). The fit's quality must agree to 0.01 dB.
   constexpr double kSameFitDb = 0.01;
   CHECK_THAT(ja["mean_gap_db"].get<double>(), Catch::Matchers::WithinAbs(jb["mean_gap_db"].get<double>(), kSameFitDb));
   CHECK(ja["certified"] == true);
-  CHECK_THAT(ja["envelope"].get<std::string>(), Catch::Contains("corners"));
+  CHECK_THAT(ja["envelope"].get<std::string>(), Catch::Contains("whole parameter box"));
   const auto c = RunRths("weight --loop " + std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1.toml --order 1 --json -");
   REQUIRE(c.status == 0);
   const auto jc = nlohmann::json::parse(c.out);
   CHECK(jc["certified"] == true);
   CHECK(jc["inputs"]["servo"].is_null());
+  CHECK_THAT(jc["envelope"].get<std::string>(), Catch::Contains("whole parameter box"));
   const auto d = RunRths("weight --loop " + std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1.toml --uncertainty 0.2");
   CHECK(d.status == 2);
   CHECK_THAT(d.err, Catch::Contains("--uncertainty"));

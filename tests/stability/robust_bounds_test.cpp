@@ -325,3 +325,182 @@ TEST_CASE("Robust bound over a delay that is a parameter covers the longest dela
   CHECK(nr.status == stability::RobustBoundStatus::kNotPolynomial);
   CHECK(nr.message.find("delay") != std::string::npos);
 }
+
+namespace {
+
+// |G_q e^{-jw tau_q} / (G_0 e^{-jw tau_0}) - 1| of the benchmark actuator, from BenchmarkPlant.
+double BenchmarkPerturbation(const BenchmarkPlant& q, const BenchmarkPlant& q0, double w) {
+  const std::complex<double> z(0.0, w);
+  auto at = [&](const lti::Polynomial& p) {
+    std::complex<double> acc = 0.0;
+    for (int j = p.degree(); j >= 0; --j) acc = acc * z + p[j];
+    return acc;
+  };
+  auto g = [&](const BenchmarkPlant& p) { return at(p.num()) / at(p.den()); };
+  return std::abs(g(q) / g(q0) - 1.0);
+}
+
+}  // namespace
+
+TEST_CASE("The true envelope of the benchmark actuator covers 100,000 random interior plants at +/-10 % and +/-30 % boxes",
+          "[robust_bounds][box_envelope]") {
+  model::LoopDescription loop = model::ReadLoopFile(std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1.toml");
+  const BenchmarkPlant q0{3.3, 425.0, 9.9976e4, 1.19e6};
+  const std::vector<double> frequencies_hz{0.5, 2.0, 5.0, 10.0, 20.0, 35.0, 50.0, 80.0, 120.0, 200.0};
+  for (double half : {0.10, 0.30}) {
+    for (auto& p : loop.parameters)
+      if (p.IsUncertain()) {
+        p.lower = p.nominal * (1.0 - half);
+        p.upper = p.nominal * (1.0 + half);
+      }
+    const auto envelope = stability::ActuatorBoxEnvelope::Build(stability::ActuatorFamily(loop));
+    REQUIRE(envelope.has_value());
+    std::vector<double> upper;
+    for (double f : frequencies_hz) {
+      const auto p = envelope->At(kTwoPi * f);
+      INFO("half-width " << half << ", " << f << " Hz");
+      CHECK(p.status == uncertainty::BoxEnvelopeStatus::kCertified);
+      CHECK(p.lower <= p.upper);
+      CHECK(p.upper - p.lower <= 1e-2 * p.upper * (1.0 + 1e-12));
+      upper.push_back(p.upper);
+      // The attained value is the perturbation of the reported plant (order a3, beta1, beta2, ke).
+      const BenchmarkPlant worst{p.worst[0], p.worst[1], p.worst[2], p.worst[3]};
+      CHECK(BenchmarkPerturbation(worst, q0, kTwoPi * f) == Approx(p.lower).epsilon(1e-6));
+    }
+    std::mt19937_64 rng(half == 0.10 ? 11 : 13);
+    std::uniform_real_distribution<double> u(-half, half);
+    int exceed = 0;
+    double worst_ratio = 0.0;
+    for (int n = 0; n < 100000; ++n) {
+      const BenchmarkPlant q{3.3 * (1.0 + u(rng)), 425.0 * (1.0 + u(rng)), 9.9976e4 * (1.0 + u(rng)), 1.19e6 * (1.0 + u(rng))};
+      for (std::size_t i = 0; i < frequencies_hz.size(); ++i) {
+        const double r = BenchmarkPerturbation(q, q0, kTwoPi * frequencies_hz[i]);
+        worst_ratio = std::max(worst_ratio, r / upper[i]);
+        if (r > upper[i] * (1.0 + 1e-9)) ++exceed;
+      }
+    }
+    INFO("half-width " << half << ": largest r/upper " << worst_ratio);
+    CHECK(exceed == 0);
+    CHECK(worst_ratio > 0.5);  // the bound is not vacuous
+  }
+}
+
+TEST_CASE("The true envelope finds an interior worst plant that the vertices miss", "[robust_bounds][box_envelope]") {
+  // G = k/(s^2 + 0.2 s + k), k in [50, 200]: at w = sqrt(120) the plant k = 120 resonates, inside
+  // the box; brute force over a dense grid of k is the reference.
+  stability::ParametricLoopFamily f;
+  f.names = {"k"};
+  f.lower = {50.0};
+  f.upper = {200.0};
+  f.nominal = {100.0};
+  f.degrees = {1};
+  f.loop_at = [](const std::vector<double>& q) {
+    stability::DelayedAffineLoop l;
+    l.a = P({q[0], 0.2, 1.0});
+    l.b_delayed = P({q[0]});
+    return l;
+  };
+  const auto envelope = stability::ActuatorBoxEnvelope::Build(f);
+  REQUIRE(envelope.has_value());
+  const double w = std::sqrt(120.0);
+  auto r = [&](double k) {
+    const std::complex<double> z(0.0, w);
+    return std::abs((k / (z * z + 0.2 * z + k)) / (100.0 / (z * z + 0.2 * z + 100.0)) - 1.0);
+  };
+  double brute = 0.0, at_brute = 0.0;
+  for (int i = 0; i <= 150000; ++i) {
+    const double k = 50.0 + 150.0 * i / 150000.0;
+    if (r(k) > brute) {
+      brute = r(k);
+      at_brute = k;
+    }
+  }
+  const auto p = envelope->At(w);
+  INFO("status " << uncertainty::to_string(p.status) << ", " << p.boxes << " boxes, [" << p.lower << ", " << p.upper << "]");
+  CHECK_FALSE(p.at_vertex);
+  CHECK(std::max(r(50.0), r(200.0)) < 0.5 * p.lower);  // the vertices see far less
+  CHECK(p.upper >= brute * (1.0 - 1e-12));
+  CHECK(p.lower >= brute * (1.0 - 1e-2));
+  CHECK(p.worst[0] == Approx(at_brute).epsilon(1e-2));
+}
+
+TEST_CASE("The true envelope over a delay that is a parameter bounds every delayed plant", "[robust_bounds][box_envelope]") {
+  const model::LoopDescription loop = model::ParseLoopText(
+      "[parameters]\ntau = { nominal = 0.002, range = [0.001, 0.004] }\nwn = { nominal = 120, range = [100, 140] }\n"
+      "[actuator]\nexpression = \"wn^2/(s^2 + 0.9*wn*s + wn^2)\"\ndelay_s = \"tau\"\n[structure]\ndamping_ratio = 0.02\n",
+      "delay_env.toml");
+  const auto envelope = stability::ActuatorBoxEnvelope::Build(stability::ActuatorFamily(loop));
+  REQUIRE(envelope.has_value());
+  auto r = [](double tau, double wn, double w) {
+    const std::complex<double> z(0.0, w);
+    auto g = [&](double t, double n) { return n * n / (z * z + 0.9 * n * z + n * n) * std::exp(-z * t); };
+    return std::abs(g(tau, wn) / g(0.002, 120.0) - 1.0);
+  };
+  for (double f : {1.0, 10.0, 40.0, 100.0}) {
+    const double w = kTwoPi * f;
+    const auto p = envelope->At(w);
+    double brute = 0.0;
+    for (int i = 0; i <= 200; ++i)
+      for (int j = 0; j <= 200; ++j) brute = std::max(brute, r(0.001 + 0.003 * i / 200.0, 100.0 + 40.0 * j / 200.0, w));
+    INFO(f << " Hz: upper " << p.upper << ", brute force " << brute);
+    CHECK(p.upper >= brute * (1.0 - 1e-12));
+    CHECK(p.upper <= brute * 1.02);
+  }
+  // As a weight: the loop's box-envelope is this bound and says it covers the box.
+  const uncertainty::Weight weight = stability::MakeLoopWeight("box-envelope", loop);
+  CHECK(weight.covers_box());
+  CHECK(weight.Magnitude(kTwoPi * 10.0) == Approx(envelope->At(kTwoPi * 10.0).upper));
+}
+
+TEST_CASE("The true envelope of the Eq. 13 box agrees with the coefficient-box envelope's branch and bound", "[robust_bounds][box_envelope]") {
+  // Two algorithms for the same box: the named-parameter family (interpolated, centred bounds)
+  // and uncertainty::BoxEnvelope (affine zonotope in a3..a0). Each certified value must lie
+  // within the other's [lower, upper].
+  const model::ServoModel servo = model::ServoModel::Preset("tang2018");
+  for (double half : {0.1, 0.3}) {
+    const model::LoopDescription loop = model::LoopDescription::FromServo(servo, half);
+    const auto envelope = stability::ActuatorBoxEnvelope::Build(stability::ActuatorFamily(loop));
+    REQUIRE(envelope.has_value());
+    const model::ParameterBox box(servo, half);
+    for (double f : {1.0, 5.0, 20.0, 60.0, 150.0}) {
+      const auto a = envelope->At(kTwoPi * f);
+      const auto b = uncertainty::BoxEnvelope(box, kTwoPi * f);
+      INFO(half << ", " << f << " Hz: [" << a.lower << ", " << a.upper << "] vs [" << b.lower << ", " << b.upper << "]");
+      CHECK(a.lower <= b.upper * (1.0 + 1e-9));
+      CHECK(b.lower <= a.upper * (1.0 + 1e-9));
+    }
+  }
+}
+
+TEST_CASE("The robust margin with the true envelope is below the margin of every sampled plant of a named box with a delay",
+          "[robust_bounds][box_envelope]") {
+  // Small gain with a weight that covers the box is sufficient: Eq. 8's ratio must not exceed the
+  // margin of any plant of the box (each built here from its parameters and its own delay).
+  const model::LoopDescription loop = model::ParseLoopText(
+      "[parameters]\ntau = { nominal = 0.002, range = [0.001, 0.003] }\nwn = { nominal = 120, relative = 0.1 }\n"
+      "[actuator]\nexpression = \"wn^2/(s^2 + 0.9*wn*s + wn^2)\"\ndelay_s = \"tau\"\n[structure]\ndamping_ratio = 0.02\n",
+      "named_delay.toml");
+  const uncertainty::Weight weight = stability::MakeLoopWeight("box-envelope", loop);
+  stability::LoopMarginOptions o;
+  o.natural_frequencies_hz = {1.0, 5.0, 10.0};
+  o.compute_robust_parametric = false;
+  const auto curve = stability::ComputeLoopMarginCurve(loop, model::SpecimenTerm::kStiffness, weight, std::nullopt, "none", o);
+  REQUIRE(curve.weight_covers_box);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (const auto& point : curve.points) {
+    REQUIRE(point.robust.has_value());
+    const model::Structure structure{point.fn_hz, 0.02};
+    double smallest = 1.0;
+    for (int n = 0; n < 300; ++n) {
+      const double tau = n < 4 ? (n % 2 ? 0.003 : 0.001) : 0.001 + 0.002 * u(rng);
+      const double wn = n < 4 ? (n / 2 ? 132.0 : 108.0) : 108.0 + 24.0 * u(rng);
+      const lti::TransferFunction g(P({wn * wn}), P({wn * wn, 0.9 * wn, 1.0}));
+      smallest = std::min(smallest, stability::ComputeScaleMargin(
+                                        stability::MakeSdofLoop(g, tau, structure, model::SpecimenTerm::kStiffness, std::nullopt)).scale);
+    }
+    INFO(point.fn_hz << " Hz: robust " << point.robust->ratio << ", smallest sampled " << smallest);
+    CHECK(point.robust->ratio <= smallest * (1.0 + 1e-9));
+    CHECK(point.robust->ratio > 0.5 * smallest);  // and not vacuous
+  }
+}
