@@ -115,6 +115,7 @@ void MakeFiles(const fs::path& dir) {
   Write(dir / "loop_outside.toml", "[parameters]\nk = { nominal = 3.0, range = [0.5, 2.0] }\n" + act);
   Write(dir / "loop_box_sigmas.toml", "[parameters]\nk = { nominal = 1.0, sigma = 0.1 }\n[uncertainty]\nbox_sigmas = 0\n" + act);
   Write(dir / "loop_named.toml", "[parameters]\nk = { nominal = 1.0, sigma = 0.1 }\n" + act);
+  Write(dir / "loop_fixed.toml", "[actuator]\nnumerator = [9e6]\ndenominator = [1, 450, 1.2e5, 9e6]\n" + sdof);
   Write(dir / "loop_ok.toml", "[actuator]\npreset = \"tang2018\"\ndelay_s = 0.001\n" + sdof);
   // A relative-degree-1 actuator cannot give a mass specimen's measured force (impulses).
   Write(dir / "loop_measured_rd1.toml", "[actuator]\nnumerator = [30, 1.2e4, 9e6]\ndenominator = [1, 450, 1.2e5, 9e6]\n" + sdof +
@@ -176,7 +177,7 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"margin --loop " + d + "loop_range.toml --fn 5", "'parameters.k': range"},
       {"margin --loop " + d + "loop_outside.toml --fn 5", "'parameters.k': nominal"},
       {"margin --loop " + d + "loop_box_sigmas.toml --fn 5", "'box_sigmas' in [uncertainty]"},
-      {"margin --loop " + d + "loop_named.toml --fn 5 --weight box-envelope", "box-envelope"},
+      {"margin --loop " + d + "loop_fixed.toml --fn 5 --weight box-envelope", "box-envelope needs uncertain parameters"},
       // montecarlo --loop
       {"montecarlo --loop " + d + "loop_sigma.toml --fn 5 --ratio 0.1", "'parameters.k': sigma"},
       {"montecarlo --loop " + d + "loop_range.toml --fn 5 --ratio 0.1", "'parameters.k': range"},
