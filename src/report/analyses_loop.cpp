@@ -42,10 +42,20 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
   o.compute_parametric = a.parametric;
   o.damping_ratio = ctx.study->damping_ratio;
   const model::SpecimenTerm term = loop.term.value_or(a.term);
+  // Each weight once (a box envelope is a branch and bound per frequency, kept by the weight).
+  std::vector<uncertainty::Weight> weights;
+  std::string coverage;
+  for (const auto& wspec : a.weights) {
+    weights.push_back(stability::MakeLoopWeight(wspec, loop));
+    coverage += fmt::format(" The weight {} {} ({}).", EscapeLatex(WeightLabel(wspec)),
+                            weights.back().covers_box() ? "covers the box" : "does not cover the box, so its robust margin is not certified over the box",
+                            EscapeLatex(weights.back().coverage()));
+  }
   for (const auto& name : a.compensators) {
     const LoopCompensatorOf b = BuildLoopCompensator(loop, name);
-    for (const auto& wspec : a.weights) {
-      const auto weight = stability::MakeLoopWeight(wspec, loop);
+    for (std::size_t wi = 0; wi < a.weights.size(); ++wi) {
+      const std::string& wspec = a.weights[wi];
+      const uncertainty::Weight& weight = weights[wi];
       const auto c = stability::ComputeLoopMarginCurve(loop, term, weight, b.continuous, name, o);
       std::vector<double> nominal, robust, vertex;
       for (const auto& p : c.points) {
@@ -54,7 +64,7 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
         vertex.push_back(p.parametric ? p.parametric->scale : kNaN);
       }
       const std::string label = name == "none" ? "uncompensated" : CompensatorLabel(name);
-      if (&wspec == &a.weights.front()) {
+      if (wi == 0) {
         const int col = spec.data.AddColumn(name + "_nominal", nominal);
         spec.series.push_back({fc, col, label + ", nominal", Series::Draw::kLines, style++});
         if (a.parametric) {
@@ -72,9 +82,9 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
   const FigureFiles files = AddFigure(spec, ctx, &section);
   section.latex += fmt::format("The {} margin of the loop {} (actuator given as {}, transport delay {:g}~ms, exact in the crossing "
                                "condition). The vertex bound is the smallest margin over the corners of the uncertainty box: an "
-                               "upper bound of the margin over the box, not a certified lower bound.\n\n",
+                               "upper bound of the margin over the box, not a certified lower bound.{}\n\n",
                                model::to_string(term), EscapeLatex(a.loop), EscapeLatex(model::to_string(loop.actuator.form)),
-                               1e3 * loop.actuator.delay_s);
+                               1e3 * loop.actuator.delay_s, coverage);
   section.latex += FigureLatex(files, EscapeLatex(a.title) + ".", a.id);
   t.caption = EscapeLatex(a.title) + ": margins at three natural frequencies.";
   t.label = "tab:" + a.id;

@@ -191,8 +191,8 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
   };
   if (accepts("weights"))
     if (const auto v = r.StringList("weights")) {
-      check_names("weights", *v, std::regex("paper|paper-smallest-real-part|envelope|fitted:[1-4]"),
-                  "paper, paper-smallest-real-part, envelope, fitted:N (N = 1..4)");
+      check_names("weights", *v, std::regex("paper|paper-smallest-real-part|envelope|box-envelope|fitted:[1-4]"),
+                  "paper, paper-smallest-real-part, envelope, box-envelope, fitted:N (N = 1..4)");
       a.weights = *v;
     }
   if (accepts("compensators"))

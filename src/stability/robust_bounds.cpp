@@ -78,7 +78,11 @@ struct Representation {
     return true;
   }
   // Along axis i, replace t_i by centre + half u_i.
-  void ShiftAxis(int i, double centre, double half) {
+  void ShiftAxis(int i, double centre, double half) { ShiftTerms(c, i, centre, half); }
+  // The same substitution on any coefficients of the monomials t^alpha (vectors, or one frequency's
+  // complex values).
+  template <class T>
+  void ShiftTerms(std::vector<T>& terms, int i, double centre, double half) const {
     const int d = degree[i];
     if (d == 0) return;
     std::vector<double> binom((d + 1) * (d + 1), 0.0);
@@ -86,14 +90,14 @@ struct Representation {
       binom[j * (d + 1)] = 1.0;
       for (int m = 1; m <= j; ++m) binom[j * (d + 1) + m] = binom[(j - 1) * (d + 1) + m - 1] + (m <= j - 1 ? binom[(j - 1) * (d + 1) + m] : 0.0);
     }
+    std::vector<T> old(d + 1);
     for (int f = 0; f < size; ++f) {
       if ((f / stride[i]) % (d + 1) != 0) continue;
-      std::vector<Eigen::VectorXd> old(d + 1);
-      for (int j = 0; j <= d; ++j) old[j] = c[f + j * stride[i]];
+      for (int j = 0; j <= d; ++j) old[j] = terms[f + j * stride[i]];
       for (int m = 0; m <= d; ++m) {
-        Eigen::VectorXd acc = Eigen::VectorXd::Zero(old[0].size());
-        for (int j = m; j <= d; ++j) acc += binom[j * (d + 1) + m] * std::pow(centre, j - m) * old[j];
-        c[f + m * stride[i]] = std::pow(half, m) * acc;
+        T acc = binom[d * (d + 1) + m] * std::pow(centre, d - m) * old[d];
+        for (int j = d - 1; j >= m; --j) acc = acc + binom[j * (d + 1) + m] * std::pow(centre, j - m) * old[j];
+        terms[f + m * stride[i]] = std::pow(half, m) * acc;
       }
     }
   }
@@ -867,6 +871,7 @@ struct ActuatorBoxEnvelope::Impl {
   std::vector<double> nominal_t;
   std::vector<std::vector<double>> vertices_t;
   std::vector<double> root_half;
+  std::vector<int> exponents;  // exponents[f * k + i]: the power of t_i in monomial f
 };
 
 std::optional<ActuatorBoxEnvelope> ActuatorBoxEnvelope::Build(const ParametricLoopFamily& actuator, std::string* message) {
@@ -892,6 +897,8 @@ std::optional<ActuatorBoxEnvelope> ActuatorBoxEnvelope::Build(const ParametricLo
       for (int i = 0; i < k; ++i) t[i] = impl->rep.degree[i] == 0 ? 0.0 : ((mask >> i) & 1 ? 1.0 : -1.0);
       impl->vertices_t.push_back(std::move(t));
     }
+  for (int f = 0; f < impl->rep.size; ++f)
+    for (int i = 0; i < k; ++i) impl->exponents.push_back((f / impl->rep.stride[i]) % (impl->rep.degree[i] + 1));
   ActuatorBoxEnvelope out;
   out.impl_ = std::move(impl);
   return out;
@@ -920,19 +927,36 @@ ActuatorBoxEnvelope::Point ActuatorBoxEnvelope::At(double w, const uncertainty::
     return out;
   }
   const Complex kf = d0 / n0;
+  std::vector<Complex> n_global, d_global;
+  std::vector<double> tau_global;
   auto consider = [&](const std::vector<double>& t, bool vertex) {
-    const Eigen::VectorXd v = m.rep.At(t);
-    const Complex d = horner(v, 0, na), n = horner(v, na + nbf, nbd);
+    // The plant at t from this frequency's terms: sum_alpha t^alpha (n_alpha, d_alpha, tau_alpha).
+    Complex n = 0.0, d = 0.0;
+    double tau = 0.0;
+    for (int f = 0; f < m.rep.size; ++f) {
+      double mono = 1.0;
+      const int* a = m.exponents.data() + static_cast<std::size_t>(f) * k;
+      for (int i = 0; i < k; ++i)
+        for (int j = 0; j < a[i]; ++j) mono *= t[i];
+      n += mono * n_global[f];
+      d += mono * d_global[f];
+      tau += mono * tau_global[f];
+    }
     const double value = d == Complex(0.0) ? std::numeric_limits<double>::infinity()
-                                           : std::abs((n * kf * std::exp(Complex(0.0, -w * (v[di] - tau0))) - d) / d);
+                                           : std::abs((n * kf * std::exp(Complex(0.0, -w * (tau - tau0))) - d) / d);
     if (value > out.lower || out.worst.empty()) {
       out.lower = value;
       out.worst = m.map.Parameters(t);
       out.at_vertex = vertex;
     }
   };
+  // A sub-box: its centre and half-widths in t, and this frequency's terms of N, D and tau as
+  // polynomials in its own u in [-1, 1]^k (a child shifts its parent's along the split axis).
   struct Box {
     std::vector<double> centre, half;
+    std::vector<Complex> n, d;
+    std::vector<double> t;
+    double err = 0.0, tau_err = 0.0;  // rounding accumulated by the shifts
     double upper = 0.0;
     std::array<double, kMaxParameters> axis{};
     bool operator<(const Box& o) const { return upper < o.upper; }  // max-heap on the upper bound
@@ -949,34 +973,85 @@ ActuatorBoxEnvelope::Point ActuatorBoxEnvelope::At(double w, const uncertainty::
     }
     return acc;
   };
-  const double horner_rounding = 4.0 * (std::max(na, nbd) + 1) * kRoundoff;
+  // At this frequency the numerator, denominator and delay are polynomials in t with scalar
+  // coefficients (one per monomial t^alpha): sub-boxes shift those, not the polynomials in s.
+  const int size = m.rep.size;
+  n_global.resize(size);
+  d_global.resize(size);
+  tau_global.resize(size);
+  double magnitude = 0.0, tau_magnitude = 0.0;
+  int total_degree = 0;
+  for (int i = 0; i < k; ++i) total_degree += m.rep.degree[i];
+  for (int f = 0; f < size; ++f) {
+    double mn = 0.0, md = 0.0;
+    n_global[f] = horner_mag(m.rep.c[f], na + nbf, nbd, mn);
+    d_global[f] = horner_mag(m.rep.c[f], 0, na, md);
+    tau_global[f] = m.rep.c[f][di];
+    magnitude += std::abs(kf) * mn + md;
+    tau_magnitude += std::abs(tau_global[f]);
+  }
+  // Rounding of Horner's evaluation (a generous multiple of its bound); the shifts add theirs per
+  // box (a shift by +/- 1/2 with half-width 1/2 does not enlarge the sum of the terms' moduli).
+  const double horner_rounding = 8.0 * (total_degree + std::max(na, nbd) + 2) * kRoundoff * magnitude;
+  const double horner_tau_rounding = 8.0 * (total_degree + 2) * kRoundoff * tau_magnitude;
   auto bound = [&](Box& b) {
-    const NodeRep node = MakeNodeRep(m.rep, b.centre, b.half);
-    const int size = node.rep.size;
+    const std::vector<Complex>& nf = b.n;
+    const std::vector<Complex>& df = b.d;
+    const std::vector<double>& tf = b.t;
+    const double rounding = horner_rounding + b.err;
+    std::array<int, kMaxParameters> linear_index{};
+    for (int i = 0; i < k; ++i) linear_index[i] = m.rep.degree[i] > 0 && b.half[i] > 0.0 ? m.rep.stride[i] : -1;
+    const double delay_centre = std::max(0.0, tf[0]);
+    double delay_spread = horner_tau_rounding + b.tau_err;
+    for (int f = 1; f < size; ++f) delay_spread += std::abs(tf[f]);
     // On the sub-box N = sum_alpha u^alpha n_alpha and D = sum_alpha u^alpha d_alpha (|u^alpha| <= 1),
     // so E = N rot - D has the terms e_alpha = n_alpha rot - d_alpha: N's and D's common parts cancel.
-    const Complex rot = kf * std::exp(Complex(0.0, -w * (node.delay_centre - tau0)));
-    const double spin = std::min(2.0, w * node.delay_spread);
-    std::vector<Complex> nf(size), df(size);
-    double rounding = 0.0, n_terms = 0.0, d_terms = 0.0, e_terms = 0.0;
-    for (int f = 0; f < size; ++f) {
-      double mn = 0.0, md = 0.0;
-      nf[f] = horner_mag(node.rep.c[f], na + nbf, nbd, mn);
-      df[f] = horner_mag(node.rep.c[f], 0, na, md);
-      rounding += horner_rounding * (std::abs(kf) * mn + md);
-      if (f == 0) continue;
+    const Complex rot = kf * std::exp(Complex(0.0, -w * (delay_centre - tau0)));
+    const double spin = std::min(2.0, w * delay_spread);
+    double n_terms = 0.0, d_terms = 0.0, e_terms = 0.0;
+    for (int f = 1; f < size; ++f) {
       n_terms += std::abs(nf[f]);
       d_terms += std::abs(df[f]);
       e_terms += std::abs(nf[f] * rot - df[f]);
     }
-    rounding += kRounding * (std::abs(nf[0] * rot) + std::abs(df[0]) + std::abs(kf) * n_terms + d_terms);
     const Complex ec = nf[0] * rot - df[0];
-    // Bound 1: E's terms together, the delay's spread as a rotation of N.
-    const double emax_terms = std::abs(ec) + e_terms + std::abs(kf) * (std::abs(nf[0]) + n_terms) * spin + rounding;
+    // Bound 1: E's terms together, the delay's spread as a rotation of N. The first-order terms
+    // form a zonotope whose largest modulus is at one of its sign vertices; higher terms a disc.
+    std::array<Complex, kMaxParameters> e_linear{}, d_linear{};
+    std::vector<char> is_linear(size, 0);
+    int linear_count = 0;
+    for (int i = 0; i < k; ++i) {
+      const int f = linear_index[i];
+      if (f < 0) continue;
+      e_linear[linear_count] = nf[f] * rot - df[f];
+      d_linear[linear_count] = df[f];
+      is_linear[f] = 1;
+      ++linear_count;
+    }
+    double e_higher = 0.0, d_higher = 0.0;
+    for (int f = 1; f < size; ++f)
+      if (!is_linear[f]) {
+        e_higher += std::abs(nf[f] * rot - df[f]);
+        d_higher += std::abs(df[f]);
+      }
+    constexpr int kMaxVertexAxes = 10;
+    double e_zonotope = std::abs(ec);
+    if (linear_count <= kMaxVertexAxes) {
+      e_zonotope = 0.0;
+      for (int mask = 0; mask < (1 << linear_count); ++mask) {
+        Complex v = ec;
+        for (int i = 0; i < linear_count; ++i) v += ((mask >> i) & 1) ? e_linear[i] : -e_linear[i];
+        e_zonotope = std::max(e_zonotope, std::abs(v));
+      }
+    } else {
+      for (int i = 0; i < linear_count; ++i) e_zonotope += std::abs(e_linear[i]);
+    }
+    const double emax_terms = std::min(std::abs(ec) + e_terms, e_zonotope + e_higher) +
+                              std::abs(kf) * (std::abs(nf[0]) + n_terms) * spin + rounding;
     // Bound 2: the delay's whole arc exactly, max over phi in [phi_lo, phi_hi] of
     // |A e^{-j phi} - B| (A = N_c D_0/N_0, B = D_c), plus N's and D's terms apart.
     const Complex a = nf[0] * kf, bc = df[0];
-    const double phi_lo = w * (node.delay_centre - node.delay_spread - tau0), phi_hi = w * (node.delay_centre + node.delay_spread - tau0);
+    const double phi_lo = w * (delay_centre - delay_spread - tau0), phi_hi = w * (delay_centre + delay_spread - tau0);
     auto arc_value = [&](double phi) { return std::abs(a * std::exp(Complex(0.0, -phi)) - bc); };
     double best_phi = arc_value(phi_lo) >= arc_value(phi_hi) ? phi_lo : phi_hi;
     double arc = arc_value(best_phi);
@@ -992,29 +1067,30 @@ ActuatorBoxEnvelope::Point ActuatorBoxEnvelope::At(double w, const uncertainty::
     const double emax_arc = arc + std::abs(kf) * n_terms + d_terms + rounding;
     const bool arc_tighter = emax_arc < emax_terms;
     const double adc = std::abs(df[0]);
-    const Complex dir = adc > 0.0 ? std::conj(df[0]) / adc : Complex(1.0);
-    double dmin = adc - kRounding * adc - horner_rounding * adc;
-    for (int f = 1; f < size; ++f) dmin -= std::abs((dir * df[f]).real());
+    // |D| >= Re(d D) for a unit d: the line that best separates D's zonotope from 0, less the disc.
+    const Complex dir = adc > 0.0 ? SeparatingDirection(df[0], d_linear, linear_count) : Complex(1.0);
+    double dmin = (dir * df[0]).real() - d_higher - rounding;
+    for (int i = 0; i < linear_count; ++i) dmin -= std::abs((dir * d_linear[i]).real());
     const double r_est = adc > 0.0 ? std::abs(ec) / adc : 1.0;
     for (int i = 0; i < k; ++i) {
-      const int f = node.linear_index[i];
+      const int f = linear_index[i];
       if (f < 0) {
         b.axis[i] = 0.0;
         continue;
       }
       b.axis[i] = arc_tighter ? std::abs(kf) * std::abs(nf[f]) + (1.0 + r_est) * std::abs(df[f])
                               : std::abs(nf[f] * rot - df[f]) + r_est * std::abs(df[f]) +
-                                    std::abs(kf) * (std::abs(nf[0]) + n_terms) * w * node.delay_linear[i];
+                                    std::abs(kf) * (std::abs(nf[0]) + n_terms) * w * (f >= 0 ? std::abs(tf[f]) : 0.0);
     }
     const double emax = std::min(emax_terms, emax_arc);
     b.upper = dmin > 0.0 ? emax / dmin : std::numeric_limits<double>::infinity();
     // A plant of the sub-box near the arc's worst phase: each axis the delay depends on moved
     // (to first order) to reach it; its value is exact, so it serves the lower bound.
-    if (node.delay_spread > 0.0 && w > 0.0)
+    if (delay_spread > 0.0 && w > 0.0)
       for (int i = 0; i < k; ++i) {
-        if (node.linear_index[i] < 0 || node.delay_linear[i] == 0.0) continue;
-        const double slope = node.rep.c[node.linear_index[i]][di];
-        const double u = std::clamp((tau0 + best_phi / w - node.delay_centre) / slope, -1.0, 1.0);
+        if (linear_index[i] < 0 || tf[linear_index[i]] == 0.0) continue;
+        const double slope = tf[linear_index[i]];
+        const double u = std::clamp((tau0 + best_phi / w - delay_centre) / slope, -1.0, 1.0);
         std::vector<double> t = b.centre;
         t[i] += b.half[i] * u;
         consider(t, false);
@@ -1026,6 +1102,9 @@ ActuatorBoxEnvelope::Point ActuatorBoxEnvelope::At(double w, const uncertainty::
   Box root;
   root.centre.assign(k, 0.0);
   root.half = m.root_half;
+  root.n = n_global;
+  root.d = d_global;
+  root.t = tau_global;
   bound(root);
   consider(root.centre, false);
   heap.push(root);
@@ -1053,6 +1132,20 @@ ActuatorBoxEnvelope::Point ActuatorBoxEnvelope::At(double w, const uncertainty::
       child.half = b.half;
       child.half[axis] *= 0.5;
       child.centre[axis] += side * child.half[axis];
+      child.n = b.n;
+      child.d = b.d;
+      child.t = b.t;
+      m.rep.ShiftTerms(child.n, axis, 0.5 * side, 0.5);
+      m.rep.ShiftTerms(child.d, axis, 0.5 * side, 0.5);
+      m.rep.ShiftTerms(child.t, axis, 0.5 * side, 0.5);
+      double sum = 0.0, tau_sum = 0.0;
+      for (int f = 0; f < size; ++f) {
+        sum += std::abs(kf) * std::abs(b.n[f]) + std::abs(b.d[f]);
+        tau_sum += std::abs(b.t[f]);
+      }
+      const double per_shift = 8.0 * (m.rep.degree[axis] + 2) * kRoundoff;
+      child.err = b.err + per_shift * sum;
+      child.tau_err = b.tau_err + per_shift * tau_sum;
       bound(child);
       consider(child.centre, false);
       heap.push(std::move(child));
