@@ -119,6 +119,7 @@ std::string WeightLabel(const std::string& spec, const ServoSpec* servo) {
   if (spec == "paper") return eq12 ? "Eq. 15 W" : "Eq. 14 W";
   if (spec == "paper-smallest-real-part") return "Eq. 14 W, smallest real part";
   if (spec == "envelope") return "vertex envelope";
+  if (spec == "box-envelope") return "true box envelope";
   if (spec.rfind("fitted:", 0) == 0) return "fitted W, order " + spec.substr(7);
   return spec;
 }

@@ -63,28 +63,41 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
         robust.push_back(p.robust ? p.robust->ratio : kNaN);
         vertex.push_back(p.parametric ? p.parametric->scale : kNaN);
       }
-      const std::string label = name == "none" ? "uncompensated" : CompensatorLabel(name);
+      // With one compensator the legend need not repeat it (the caption names it).
+      const std::string label =
+          a.compensators.size() > 1 ? (name == "none" ? "uncompensated" : CompensatorLabel(name)) + ", " : std::string();
       if (wi == 0) {
         const int col = spec.data.AddColumn(name + "_nominal", nominal);
-        spec.series.push_back({fc, col, label + ", nominal", Series::Draw::kLines, style++});
+        spec.series.push_back({fc, col, label + "nominal", Series::Draw::kLines, style++});
         if (a.parametric) {
           const int vcol = spec.data.AddColumn(name + "_vertex_bound", vertex);
-          spec.series.push_back({fc, vcol, label + ", vertex bound", Series::Draw::kLines, style++});
+          spec.series.push_back({fc, vcol, label + "vertex bound", Series::Draw::kLines, style++});
         }
       }
       const int rcol = spec.data.AddColumn(name + "_robust_" + wspec, robust);
-      spec.series.push_back({fc, rcol, label + ", robust (" + WeightLabel(wspec) + ")", Series::Draw::kLines, style++});
+      spec.series.push_back({fc, rcol, label + "robust (" + WeightLabel(wspec) + ")", Series::Draw::kLines, style++});
       for (std::size_t i : NearestIndices(a.fn_hz, {a.fn_hz.front(), a.fn_hz[a.fn_hz.size() / 2], a.fn_hz.back()}))
         t.rows.push_back({EscapeLatex(b.design), FormatFixed(a.fn_hz[i], 2), Cell(nominal[i], 4), Cell(robust[i], 4), EscapeLatex(WeightLabel(wspec)),
                           Cell(vertex[i], 4)});
     }
   }
+  // The ratio axis up to a little above the largest margin drawn (the curves of a fast actuator
+  // would lie flat against 0 on [0, 1]).
+  double top = 0.0;
+  for (std::size_t c = 0; c < spec.data.columns.size(); ++c)
+    if (spec.data.column_names[c] != "fn_hz")
+      for (double v : spec.data.columns[c])
+        if (std::isfinite(v)) top = std::max(top, v);
+  if (top > 0.0) spec.y.max = std::min(1.05, 1.15 * top);
   const FigureFiles files = AddFigure(spec, ctx, &section);
-  section.latex += fmt::format("The {} margin of the loop {} (actuator given as {}, transport delay {:g}~ms, exact in the crossing "
+  std::string compensator_names;
+  for (const auto& name : a.compensators)
+    compensator_names += (compensator_names.empty() ? "" : ", ") + (name == "none" ? std::string("uncompensated") : CompensatorLabel(name));
+  section.latex += fmt::format("The {} margin of the loop {} ({}; actuator given as {}, transport delay {:g}~ms, exact in the crossing "
                                "condition). The vertex bound is the smallest margin over the corners of the uncertainty box: an "
                                "upper bound of the margin over the box, not a certified lower bound.{}\n\n",
-                               model::to_string(term), EscapeLatex(a.loop), EscapeLatex(model::to_string(loop.actuator.form)),
-                               1e3 * loop.actuator.delay_s, coverage);
+                               model::to_string(term), EscapeLatex(a.loop), EscapeLatex(compensator_names),
+                               EscapeLatex(model::to_string(loop.actuator.form)), 1e3 * loop.actuator.delay_s, coverage);
   section.latex += FigureLatex(files, EscapeLatex(a.title) + ".", a.id);
   t.caption = EscapeLatex(a.title) + ": margins at three natural frequencies.";
   t.label = "tab:" + a.id;
