@@ -3,13 +3,16 @@
 //    lower and upper bounds of specimen_scale_margin within 1 % in < 2 s;
 //  - a 200-point SDOF curve of certified bounds over the 4-coefficient box of Eq. 13 in < 5 s.
 // Baselines in the same run: the 16-corner bound of the benchmark loop and today's Edge-Theorem
-// curve (ComputeParametricMargin) over the same 200 natural frequencies.
+// curve (ComputeParametricMargin) over the same 200 natural frequencies; and the true envelope of
+// the benchmark actuator over its box against the corners' envelope at the same 200 frequencies.
 // Times are wall and process CPU on one core (CPU is the fairer figure on a shared machine).
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cmath>
 #include <ctime>
+#include <vector>
 #include <string>
 
 #include "model/interface_receptance.hpp"
@@ -67,5 +70,33 @@ int main() {
               "(%d/200 within 1 %%, largest gap %.2f %%, Edge margin - lower at most %.2e)\n",
               cwall, ccpu, converged, 100.0 * worst_gap, worst_diff);
   std::printf("  baseline: Edge-Theorem curve (5 samples per edge, not a bound from below): %.3f s wall, %.3f s CPU\n", ewall, ecpu);
+
+  // The true envelope of the benchmark actuator over its named box (+/-1.6 sigma, 4 parameters)
+  // at 200 frequencies, against the corners' envelope (16 plants, not a bound) at the same ones.
+  const std::vector<double> grid = [] {
+    std::vector<double> g;
+    for (int i = 0; i < 200; ++i) g.push_back(6.283185307179586 * std::pow(10.0, -2.0 + 5.0 * i / 199.0));
+    return g;
+  }();
+  const auto envelope = stability::ActuatorBoxEnvelope::Build(stability::ActuatorFamily(loop));
+  int within = 0, boxes = 0;
+  double true_max = 0.0;
+  const auto [bwall, bcpu] = Time(1, [&] {
+    for (double w : grid) {
+      const auto p = envelope->At(w);
+      true_max = std::max(true_max, p.upper);
+      within += p.status == uncertainty::BoxEnvelopeStatus::kCertified;
+      boxes += p.boxes;
+    }
+  });
+  const uncertainty::Weight corners_weight = stability::MakeLoopWeight("envelope", loop);
+  double corners_max = 0.0;
+  const auto [vw, vc] = Time(1, [&] {
+    for (double w : grid) corners_max = std::max(corners_max, corners_weight.Magnitude(w));
+  });
+  std::printf("true envelope of the benchmark actuator over its 4-parameter box, 200 frequencies 0.01 Hz-1 kHz: %.3f s wall, %.3f s CPU "
+              "(%d/200 within 1 %%, %d sub-boxes; largest r %.5f)\n",
+              bwall, bcpu, within, boxes, true_max);
+  std::printf("  baseline: the 16 corners' envelope at the same frequencies: %.4f s wall, %.4f s CPU (largest r %.5f)\n", vw, vc, corners_max);
   return 0;
 }
