@@ -202,7 +202,10 @@ Section Reproduction(const AnalysisSpec& a, const Context&, const ReproductionSu
   section.latex = Heading(a);
   std::string& L = section.latex;
   L += fmt::format(
-      "Each numeric statement of the paper beside the number computed here. \\emph{{Agrees}} applies the statement's own "
+      "Each numeric statement of the paper beside the number this study's analyses computed for it; the reading names the "
+      "analysis (and its grid) the number comes from, and a statement no analysis of the study computes says so. "
+      "Thresholds in natural frequency are the last $f_n$ of that analysis' grid before the statement first fails. "
+      "\\emph{{Agrees}} applies the statement's own "
       "rule: a printed value agrees when ours rounds to it at the printed precision (half a unit of its last digit); "
       "``less than''/``more than'' statements agree when ours satisfies the inequality; yes/no statements when our check "
       "holds. {} of {} statements are computed by this study's analyses and {} of them agree.\n\n",
@@ -222,7 +225,8 @@ Section Reproduction(const AnalysisSpec& a, const Context&, const ReproductionSu
   }
   L += ToLatex(t);
   L += "\\subsection{Where the paper contradicts itself}\\label{sec:contradictions}\n";
-  L += "Each point is recomputed by the toolkit; the reading that reproduces the paper's printed numbers is the one used.\n";
+  L += "Each point is shown with the toolkit's numbers (from the analyses it names); the reading that reproduces the paper's "
+       "printed numbers is the one used.\n";
   for (const auto& c : r.contradictions) L += "\\paragraph{" + EscapeLatex(c.title) + ".}\n" + c.latex + "\n\n";
   L += "\\subsection{Conclusions from the computed rows}\n" + r.conclusions + "\n\n";
   section.note = r.BriefReport();

@@ -42,8 +42,10 @@ std::string FigureLatex(const FigureFiles& files, const std::string& caption_lat
 FigureFiles AddFigure(const FigureSpec& spec, const Context& ctx, Section* section);
 
 Section ServoResponse(const AnalysisSpec& a, const Context& ctx);
-Section Perturbations(const AnalysisSpec& a, const Context& ctx);
-Section MarginCurve(const AnalysisSpec& a, const Context& ctx);
+/// Fig. 7's perturbations and weights; each weight's coverage of the envelope goes into `inputs`.
+Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
+/// Margin curves; each curve goes into `inputs` for the reproduction table.
+Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section Equations(const AnalysisSpec& a, const Context& ctx);
 Section Compensators(const AnalysisSpec& a, const Context& ctx);
 Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);

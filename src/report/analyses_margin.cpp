@@ -19,7 +19,7 @@
 
 namespace rths::report::detail {
 
-Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
+Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);
   const model::ServoModel servo = sv.Model();
   const model::ParameterBox box(servo, sv.uncertainty);
@@ -52,6 +52,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
   struct Job {
     std::size_t ci = 0, wi = 0;
     std::optional<lti::TransferFunction> comp;
+    std::string design;  // how the compensator was built ("none")
     std::shared_ptr<uncertainty::Weight> weight;
     stability::MarginCurveSummary curve;
   };
@@ -62,7 +63,8 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
     const std::string& cname = a.compensators[ci];
     std::optional<lti::TransferFunction> comp;
     if (cname != "none") comp = ContinuousCompensator(cname, sv, *ctx.study);
-    for (std::size_t wi = 0; wi < a.weights.size(); ++wi) jobs.push_back({ci, wi, comp, weights[wi], {}});
+    const std::string design = CompensatorChoiceFor(cname, sv, *ctx.study).Describe();
+    for (std::size_t wi = 0; wi < a.weights.size(); ++wi) jobs.push_back({ci, wi, comp, design, weights[wi], {}});
   }
   // Bad options throw here, never inside the parallel region.
   opt.Validate();
@@ -77,6 +79,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
     const std::string& cname = a.compensators[ci];
     const std::string& wspec = a.weights[wi];
     const auto& curve = job.curve;
+    if (inputs) inputs->margin_curves.push_back({a.id, sv.name, wspec, cname, job.design, curve});
     const std::string suffix = many ? ", " + (cname == "none" ? std::string("none") : CompensatorLabel(cname)) : "";
     const char* grey = kCompensatorGreys[ci % 4];
     {

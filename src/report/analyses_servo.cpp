@@ -93,7 +93,7 @@ Section ServoResponse(const AnalysisSpec& a, const Context& ctx) {
   return section;
 }
 
-Section Perturbations(const AnalysisSpec& a, const Context& ctx) {
+Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);
   const model::ServoModel servo = sv.Model();
   const model::ParameterBox box(servo, sv.uncertainty);
@@ -142,13 +142,20 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx) {
     const uncertainty::Weight w = StudyWeight(wspec, box);
     std::vector<double> y;
     double worst_band = 0.0, worst_all = 0.0, gap = 0.0;
-    int gap_n = 0;
+    double worst_band_hz = 0.0;
+    int gap_n = 0, band_n = 0;
     for (std::size_t i = 0; i < f.size(); ++i) {
       const double m = w.Magnitude(kTwoPi * f[i]);
       y.push_back(20.0 * std::log10(m));
       const double ratio = env[i] / m;
       worst_all = std::max(worst_all, ratio);
-      if (f[i] <= 100.0) worst_band = std::max(worst_band, ratio);
+      if (f[i] <= 100.0) {
+        ++band_n;
+        if (ratio > worst_band) {
+          worst_band = ratio;
+          worst_band_hz = f[i];
+        }
+      }
       if (f[i] >= 0.1 && f[i] <= 100.0) {
         gap += 20.0 * std::log10(m / env[i]);
         ++gap_n;
@@ -180,6 +187,8 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx) {
       const auto n = tf.Normalized();
       formula = "$\\frac{" + poly(n.num()) + "}{" + poly(n.den()) + "}$";
     }
+    if (inputs && band_n > 0)
+      inputs->coverages.push_back({a.id, servo.coefficients(), sv.uncertainty, wspec, f.front(), f[band_n - 1], band_n, worst_band, worst_band_hz});
     t.rows.push_back({EscapeLatex(WeightLabel(wspec, &sv)), formula, fmt::format("{:.3f}", worst_band), fmt::format("{:.3f}", worst_all),
                       gap_n ? fmt::format("{:.2f}", gap / gap_n) : "--"});
   }

@@ -3,112 +3,75 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <functional>
-#include <map>
-#include <optional>
+#include <limits>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
-#include "model/rths_loop.hpp"
+#include "compensation/compensator.hpp"
 #include "model/servo_model.hpp"
 #include "report/latex.hpp"
-#include "stability/margins.hpp"
+#include "report/reproduction_detail.hpp"
 #include "uncertainty/weight.hpp"
-#include "uncertainty/weight_spec.hpp"
-#include "compensation/compensator.hpp"
 
 namespace rths::report {
+
+namespace reproduction_detail {
+
+std::string Percent(double ratio, int digits) { return FormatFixed(100.0 * ratio, digits) + " %"; }
+
+void RowBuilder::Set(const std::string& id, double ours, const std::string& text, const std::string& reading) {
+  ReproductionRow& r = Row(id);
+  r.computed = true;
+  r.ours = ours;
+  r.ours_text = text;
+  r.agrees = Agrees(r.claim, ours);
+  r.reading = reading;
+}
+
+void RowBuilder::SetHolds(const std::string& id, bool holds, double ours, const std::string& text, const std::string& reading) {
+  ReproductionRow& r = Row(id);
+  r.computed = true;
+  r.ours = ours;
+  r.ours_text = text;
+  r.agrees = holds;
+  r.reading = reading;
+}
+
+void RowBuilder::NotComputed(const std::vector<std::string>& ids, const std::string& needs) {
+  for (const auto& id : ids) {
+    ReproductionRow& r = Row(id);
+    r.computed = false;
+    r.ours_text = "--";
+    r.reading = kNotComputedByStudy + std::string(": ") + needs;
+  }
+}
+
+ReproductionRow& RowBuilder::Row(const std::string& id) {
+  for (auto& r : s_->rows)
+    if (r.claim.id == id) return r;
+  throw std::logic_error("reproduction: no row " + id);
+}
+
+}  // namespace reproduction_detail
 
 namespace {
 
 using model::ServoModel;
-using model::SpecimenTerm;
-using Compensator = std::optional<lti::TransferFunction>;
+using reproduction_detail::Findings;
+using reproduction_detail::Percent;
+using reproduction_detail::RowBuilder;
 
 constexpr double kTwoPi = 6.283185307179586;
-/// A margin counts as "100 %" when it is within this of 1: the margins are exact crossings or
-/// roots of quadratics, so 1 is returned exactly when no loss of stability occurs in [0, 1].
-constexpr double kFullRatioTolerance = 1e-9;
-
-struct Margins {
-  double nominal = 0.0;
-  double robust = 0.0;
-};
-
-Margins MarginsAt(const ServoModel& servo, SpecimenTerm term, double fn_hz, double xi, const Compensator& c,
-                  const uncertainty::Weight* weight) {
-  const model::RthsLoop loop({fn_hz, xi}, term, servo, c);
-  Margins m;
-  m.nominal = stability::ComputeNominalMargin(loop.Affine()).ratio;
-  m.robust = weight ? stability::ComputeRobustMargin(loop, *weight).ratio : std::numeric_limits<double>::quiet_NaN();
-  return m;
-}
-
-std::vector<double> FrequencySteps(double hi_hz, int steps) {
-  std::vector<double> f;
-  for (int i = 1; i <= steps; ++i) f.push_back(hi_hz * i / steps);
-  return f;
-}
-
-/// The largest fn in [lo, hi] such that `holds` is true on a grid of [lo, fn] (the first grid
-/// point where it fails, refined by bisection to `resolution`). hi when it never fails, lo when it
-/// already fails at lo.
-double LastFrequencyWhere(const std::function<bool(double)>& holds, double lo, double hi, int steps, double resolution) {
-  if (!holds(lo)) return lo;
-  double prev = lo;
-  for (int i = 1; i <= steps; ++i) {
-    const double f = lo + (hi - lo) * i / steps;
-    if (!holds(f)) {
-      double a = prev, b = f;
-      while (b - a > resolution) {
-        const double m = 0.5 * (a + b);
-        (holds(m) ? a : b) = m;
-      }
-      return a;
-    }
-    prev = f;
-  }
-  return hi;
-}
-
-std::string Percent(double ratio, int digits = 1) { return FormatFixed(100.0 * ratio, digits) + " %"; }
-
-class RowBuilder {
- public:
-  explicit RowBuilder(ReproductionSummary* s) : s_(s) {}
-  void Set(const std::string& id, double ours, const std::string& text, const std::string& reading) {
-    ReproductionRow& r = Row(id);
-    r.computed = true;
-    r.ours = ours;
-    r.ours_text = text;
-    r.agrees = Agrees(r.claim, ours);
-    r.reading = reading;
-  }
-  void SetHolds(const std::string& id, bool holds, double ours, const std::string& text, const std::string& reading) {
-    ReproductionRow& r = Row(id);
-    r.computed = true;
-    r.ours = ours;
-    r.ours_text = text;
-    r.agrees = holds;
-    r.reading = reading;
-  }
-
- private:
-  ReproductionRow& Row(const std::string& id) {
-    for (auto& r : s_->rows)
-      if (r.claim.id == id) return r;
-    throw std::logic_error("reproduction: no row " + id);
-  }
-  ReproductionSummary* s_;
-};
 
 std::string Sci(double v) { return fmt::format("{:.4g}", v); }
 
-void Section3(const ReproductionOptions& o, RowBuilder& rows, ReproductionSummary& s) {
+// Section 3: the Eq. 13 box and Eq. 15's weight of the paper's servo model (model facts, no margins).
+void Section3(RowBuilder& rows) {
   const ServoModel servo = ServoModel::Preset("tang2018");
   const model::ParameterBox box(servo, 0.10);
   const char* names[] = {"a3", "a2", "a1", "a0"};
+  // Eq. 13 and Eq. 15 are statements about the paper's Eq. 12 itself, whichever servos the study has.
   for (int k = 0; k < 4; ++k) {
     rows.Set(fmt::format("eq13_{}_min", names[k]), box.Lower(k), Sci(box.Lower(k)), "0.9 x Eq. 12");
     rows.Set(fmt::format("eq13_{}_max", names[k]), box.Upper(k), Sci(box.Upper(k)), "1.1 x Eq. 12");
@@ -119,121 +82,6 @@ void Section3(const ReproductionOptions& o, RowBuilder& rows, ReproductionSummar
   const double zero_coefficient = w.rational()->num()[0] / w.rational()->den()[1];
   rows.Set("eq15_zero_coefficient", zero_coefficient, fmt::format("{:.4g}", zero_coefficient), "0.85/p, W normalised to a monic denominator");
 
-  // Fig. 7: coverage of the normalised perturbations by W between 0.001 Hz and 100 Hz.
-  double worst = 0.0, worst_f = 0.0;
-  for (int i = 0; i <= 2500; ++i) {
-    const double f = std::pow(10.0, -3.0 + 5.0 * i / 2500.0);
-    const double r = uncertainty::VertexEnvelope(box, kTwoPi * f).value / w.Magnitude(kTwoPi * f);
-    if (r > worst) {
-      worst = r;
-      worst_f = f;
-    }
-  }
-  rows.SetHolds("s32_fig7_cover", worst <= 1.0, worst,
-                fmt::format("max r/|W| = {:.3f} at {:.3g} Hz", worst, worst_f), "2501 log-spaced frequencies, 16 vertices");
-
-  const double xi = o.damping_ratio;
-  auto nominal = [&](double fn) { return MarginsAt(servo, SpecimenTerm::kStiffness, fn, xi, std::nullopt, nullptr).nominal; };
-  const double full_until = LastFrequencyWhere([&](double fn) { return nominal(fn) >= 1.0 - kFullRatioTolerance; }, 0.01, 5.0,
-                                               500, o.threshold_resolution_hz);
-  rows.SetHolds("s32_full_stiffness_below_hz", full_until >= 0.5, full_until, fmt::format("100 % up to {:.2f} Hz", full_until),
-                "nominal, Eq. 12, exact crossing");
-  double max_above_6 = 0.0;
-  for (double fn : FrequencySteps(20.0, o.frequency_steps))
-    if (fn >= 6.0) max_above_6 = std::max(max_above_6, nominal(fn));
-  const double ten_percent_from =
-      LastFrequencyWhere([&](double fn) { return nominal(fn) >= 0.10; }, 0.5, 20.0, 400, o.threshold_resolution_hz);
-  rows.Set("s32_below_10pct_above_6hz", max_above_6,
-           fmt::format("max {} on [6, 20] Hz (10 % at {:.2f} Hz)", Percent(max_above_6), ten_percent_from),
-           "nominal, Eq. 12");
-  s.contradictions.push_back(
-      {"Eq. 14's pole rule against Eq. 15", [&] {
-         const auto poles = servo.Poles();
-         std::string t = "The poles of Eq.~12 are ";
-         std::vector<std::string> items;
-         for (const auto& z : poles)
-           if (z.imag() >= 0.0)
-             items.push_back(fmt::format("${:.2f} \\pm {:.2f}j$ (damping ratio {:.2f})", z.real(), z.imag(), -z.real() / std::abs(z)));
-         for (std::size_t i = 0; i < items.size(); ++i) t += (i ? " and " : "") + items[i];
-         const double p_small = uncertainty::PaperWeightPole(servo, uncertainty::PaperWeightPoleRule::kSmallestRealPart);
-         t += fmt::format(
-             ". Eq.~14 takes $p$ as ``the real part of the stable pole closest to the imaginary axis'', which gives "
-             "$p = {:.2f}$; Eq.~15 prints $p = 221.11$, which is the real part of the \\emph{{least-damped}} pair "
-             "(our value {:.2f}). Eq.~15 is reproduced by the least-damped reading, which this report uses. ",
-             p_small, p);
-         const auto w_small = uncertainty::PaperWeight(servo, {uncertainty::PaperWeightPoleRule::kSmallestRealPart, 0.85});
-         const auto m_ld = MarginsAt(servo, SpecimenTerm::kStiffness, 5.0, xi, std::nullopt, &w);
-         const auto m_sr = MarginsAt(servo, SpecimenTerm::kStiffness, 5.0, xi, std::nullopt, &w_small);
-         t += fmt::format(
-             "The choice matters: at $f_n = 5$~Hz the robust stiffness ratio is {:.4f} with the least-damped reading "
-             "and {:.4f} with the literal reading.",
-             m_ld.robust, m_sr.robust);
-         return t;
-       }()});
-  const auto env = uncertainty::VertexEnvelopeWeight(box);
-  std::string t = "With Eq.~15's $W$ taken literally the robust stiffness margin of Eq.~12 is lower than with the worst-case "
-                  "vertex envelope $r(\\omega)=\\max_v |G_v/G - 1|$: ";
-  std::vector<std::string> cells;
-  for (double fn : {1.0, 2.0, 5.0, 10.0, 20.0}) {
-    const auto a = MarginsAt(servo, SpecimenTerm::kStiffness, fn, xi, std::nullopt, &w);
-    const auto b = MarginsAt(servo, SpecimenTerm::kStiffness, fn, xi, std::nullopt, &env);
-    cells.push_back(fmt::format("{:g}~Hz: {:.4f} vs {:.4f} ({:+.1f} \\%)", fn, a.robust, b.robust, 100.0 * (a.robust / b.robust - 1.0)));
-  }
-  for (std::size_t i = 0; i < cells.size(); ++i) t += (i ? "; " : "") + cells[i];
-  t += ". Which reading reproduces which statement is in the conclusions below, drawn from the computed rows.";
-  s.contradictions.push_back({"Eq. 15's weight against the envelope (Table 1, Section 4.3)", t});
-}
-
-void Section6(const ReproductionOptions& o, RowBuilder& rows) {
-  const ServoModel servo = ServoModel::Preset("tang2018");
-  const auto w = uncertainty::PaperWeight(servo);
-  const double xi = o.damping_ratio;
-  const auto grid = FrequencySteps(20.0, o.frequency_steps);
-  double mass_nominal_max = 0.0, mass_robust_min = 1.0;
-  for (double fn : grid) {
-    const auto m = MarginsAt(servo, SpecimenTerm::kMass, fn, xi, std::nullopt, &w);
-    mass_nominal_max = std::max(mass_nominal_max, m.nominal);
-    mass_robust_min = std::min(mass_robust_min, m.robust);
-  }
-  const auto m20 = MarginsAt(servo, SpecimenTerm::kMass, 20.0, xi, std::nullopt, &w);
-  const std::string grid_text = fmt::format("{} steps on (0, 20] Hz", o.frequency_steps);
-  rows.Set("s61_mass_nominal_max", mass_nominal_max, Percent(mass_nominal_max), "nominal, max over " + grid_text);
-  rows.Set("s61_mass_nominal_20hz", m20.nominal, Percent(m20.nominal), "nominal at 20 Hz");
-  rows.Set("s61_mass_robust_min", mass_robust_min, Percent(mass_robust_min), "robust, Eq. 15 W, min over " + grid_text);
-  double damping_nominal_min = 1.0;
-  for (double fn : grid)
-    damping_nominal_min = std::min(damping_nominal_min, MarginsAt(servo, SpecimenTerm::kDamping, fn, xi, std::nullopt, nullptr).nominal);
-  rows.SetHolds("s62_damping_nominal_full", damping_nominal_min >= 1.0 - kFullRatioTolerance, damping_nominal_min,
-                "min " + Percent(damping_nominal_min), "nominal, min over " + grid_text);
-  const double onset = LastFrequencyWhere(
-      [&](double fn) {
-        return MarginsAt(servo, SpecimenTerm::kDamping, fn, xi, std::nullopt, &w).robust >= 1.0 - kFullRatioTolerance;
-      },
-      0.1, 20.0, 199, o.threshold_resolution_hz);
-  rows.Set("s62_damping_robust_onset", onset, fmt::format("{:.2f} Hz", onset), "robust, Eq. 15 W: last fn with 100 %");
-  const auto d20 = MarginsAt(servo, SpecimenTerm::kDamping, 20.0, xi, std::nullopt, &w);
-  rows.Set("s62_damping_robust_20hz", d20.robust, Percent(d20.robust), "robust, Eq. 15 W, at 20 Hz");
-}
-
-void Section52(const ReproductionOptions& o, RowBuilder& rows) {
-  const ServoModel servo = ServoModel::Preset("experimental");
-  const model::ParameterBox box(servo, 0.10);
-  const auto w = uncertainty::PaperWeight(servo);
-  const auto env = uncertainty::VertexEnvelopeWeight(box);
-  const model::RthsLoop loop({5.0, o.damping_ratio}, SpecimenTerm::kStiffness, servo);
-  const double nominal = stability::ComputeNominalMargin(loop.Affine()).ratio;
-  const double robust_w = stability::ComputeRobustMargin(loop, w).ratio;
-  const double robust_env = stability::ComputeRobustMargin(loop, env).ratio;
-  const double exact = stability::ComputeParametricMargin(loop, box).ratio;
-  rows.Set("s52_nominal_5hz", nominal, fmt::format("{:.4f}", nominal), "nominal, Eq. 22, exact crossing");
-  rows.Set("s52_robust_5hz", robust_w, fmt::format("{:.4f}", robust_w),
-           fmt::format("robust with Eq. 14's W for Eq. 22; envelope gives {:.4f}, exact parametric {:.4f}", robust_env, exact));
-}
-
-Compensator Continuous(compensation::CompensatorKind kind, const compensation::CompensatorOptions& base) {
-  compensation::CompensatorOptions opt = base;
-  opt.kind = kind;
-  return compensation::MakeCompensator(opt).continuous();
 }
 
 /// Numerator and denominator of C(z) in descending powers, normalised so that the denominator's
@@ -243,12 +91,6 @@ void Descending(const lti::TransferFunction& tf, std::vector<double>* num, std::
   *num = tf.num().Descending();
   *den = tf.den().Descending();
 }
-
-// Numbers the conclusions need beside the rows.
-struct Findings {
-  double robust_full_envelope_hz = 0.0;  // last fn with 100 % robust stiffness, all three compensators, envelope
-  double robust_full_paper_hz = 0.0;     // the same with Eq. 15's W
-};
 
 struct CompensatorSet {
   compensation::DelayEstimate delay;  // the estimated delay of Eq. 12
@@ -312,125 +154,6 @@ CompensatorSet CompensatorRows(const ReproductionOptions& o, RowBuilder& rows) {
   return {delay, steps12, lae, ic, plc};
 }
 
-// Section 4.3: the compensated stiffness margins of Eq. 12 (LAE with the estimated tau, IC and PLC with whole steps).
-void Section43Rows(const ReproductionOptions& o, const CompensatorSet& set, RowBuilder& rows, Findings* findings) {
-  const ServoModel servo = ServoModel::Preset("tang2018");
-  const Compensator c_lae = set.lae.continuous(), c_ic = set.ic.continuous(), c_plc = set.plc.continuous();
-  const double xi = o.damping_ratio;
-  const model::ParameterBox box(servo, 0.10);
-  const auto env = uncertainty::VertexEnvelopeWeight(box);
-  const auto w = uncertainty::PaperWeight(servo);
-  const auto grid = FrequencySteps(20.0, o.frequency_steps);
-  double lae_nominal_min = 1.0;
-  bool plc_better = true;
-  double ic_plc_full_until = 20.0;
-  for (double fn : grid) {
-    lae_nominal_min = std::min(lae_nominal_min, MarginsAt(servo, SpecimenTerm::kStiffness, fn, xi, c_lae, nullptr).nominal);
-    const double a = MarginsAt(servo, SpecimenTerm::kStiffness, fn, xi, c_ic, nullptr).nominal;
-    const double b = MarginsAt(servo, SpecimenTerm::kStiffness, fn, xi, c_plc, nullptr).nominal;
-    plc_better = plc_better && b >= a - kFullRatioTolerance;
-  }
-  for (const Compensator* c : {&c_ic, &c_plc})
-    ic_plc_full_until = std::min(
-        ic_plc_full_until,
-        LastFrequencyWhere([&](double fn) { return MarginsAt(servo, SpecimenTerm::kStiffness, fn, xi, *c, nullptr).nominal >= 1.0 - kFullRatioTolerance; },
-                           0.1, 20.0, 199, o.threshold_resolution_hz));
-  rows.SetHolds("s43_lae_nominal_full", lae_nominal_min >= 1.0 - kFullRatioTolerance, lae_nominal_min,
-                "min " + Percent(lae_nominal_min), "nominal, LAE (Eq. 17), (0, 20] Hz");
-  // "Drops significantly above 8 Hz", read as: below 80 % at every fn above 8 Hz.
-  double ic_plc_max_above_8 = 0.0;
-  for (double fn : grid)
-    if (fn > 8.0)
-      for (const Compensator* c : {&c_ic, &c_plc})
-        ic_plc_max_above_8 = std::max(ic_plc_max_above_8, MarginsAt(servo, SpecimenTerm::kStiffness, fn, xi, *c, nullptr).nominal);
-  rows.SetHolds("s43_ic_plc_drop_8hz", ic_plc_max_above_8 < 0.8, ic_plc_max_above_8,
-                fmt::format("max {} above 8 Hz; 100 % up to {:.2f} Hz", Percent(ic_plc_max_above_8), ic_plc_full_until),
-                fmt::format("nominal, IC and PLC ({} steps): read as below 80 % at every fn above 8 Hz", set.steps12));
-  rows.SetHolds("s43_plc_better_than_ic", plc_better, plc_better ? 1.0 : 0.0, plc_better ? "PLC >= IC" : "PLC < IC somewhere",
-                "nominal margins compared on " + std::to_string(o.frequency_steps) + " frequencies");
-  // Last fn with a robust margin of 100 %, per compensator.
-  auto robust_full_until = [&](const uncertainty::Weight& weight, std::string* text) {
-    double until = 20.0;
-    const char* names[] = {"LAE", "IC", "PLC"};
-    int k = 0;
-    for (const Compensator* c : {&c_lae, &c_ic, &c_plc}) {
-      const double f = LastFrequencyWhere(
-          [&](double fn) { return MarginsAt(servo, SpecimenTerm::kStiffness, fn, xi, *c, &weight).robust >= 1.0 - kFullRatioTolerance; },
-          0.1, 20.0, 199, o.threshold_resolution_hz);
-      *text += fmt::format("{}{} {:.2f}", k ? ", " : "", names[k], f);
-      ++k;
-      until = std::min(until, f);
-    }
-    return until;
-  };
-  std::string env_text, w_text;
-  const double full_env = robust_full_until(env, &env_text);
-  const double full_w = robust_full_until(w, &w_text);  // the Eq. 15 W reading goes into the text and the conclusions
-  findings->robust_full_envelope_hz = full_env;
-  findings->robust_full_paper_hz = full_w;
-  rows.SetHolds("s43_robust_full_below_1p8", full_env >= 1.8, full_env, "100 % up to: " + env_text + " Hz",
-                fmt::format("robust, envelope weight; with Eq. 15 W: {} Hz", w_text));
-  const double lae20_env = MarginsAt(servo, SpecimenTerm::kStiffness, 20.0, xi, c_lae, &env).robust;
-  const double lae20_w = MarginsAt(servo, SpecimenTerm::kStiffness, 20.0, xi, c_lae, &w).robust;
-  rows.Set("s43_lae_robust_20hz", lae20_env, Percent(lae20_env), fmt::format("robust, envelope weight (Eq. 15 W: {})", Percent(lae20_w)));
-}
-
-// Section 5.2: Eq. 22 with its compensators (the study's delay, else the estimate: 18 steps).
-void Section52CompensatedRows(const ReproductionOptions& o, RowBuilder& rows) {
-  using compensation::CompensatorKind;
-  compensation::DelayEstimateOptions de;
-  de.sample_rate_hz = o.sample_rate_hz;
-  const double xi = o.damping_ratio;
-    const ServoModel exp = ServoModel::Preset("experimental");
-    const auto w22 = uncertainty::PaperWeight(exp);
-    compensation::CompensatorOptions e;
-    e.sample_rate_hz = o.sample_rate_hz;
-    e.delay_steps = o.experimental_delay_steps > 0 ? o.experimental_delay_steps : compensation::EstimateDelay(exp, de).delay_steps;
-    bool below_all = true, between_all = true;
-    double robust5_min = 1.0, robust15_max = 0.0;
-    std::string t5, t15;
-    for (auto kind : {CompensatorKind::kLae, CompensatorKind::kIc, CompensatorKind::kPlc}) {
-      const Compensator c = Continuous(kind, e);
-      const auto m5 = MarginsAt(exp, SpecimenTerm::kStiffness, 5.0, xi, c, &w22);
-      const auto m15 = MarginsAt(exp, SpecimenTerm::kStiffness, 15.0, xi, c, &w22);
-      below_all = below_all && 0.20 < m5.robust;
-      between_all = between_all && m15.robust < 0.20 && 0.20 < m15.nominal;
-      robust5_min = std::min(robust5_min, m5.robust);
-      robust15_max = std::max(robust15_max, m15.robust);
-      t5 += fmt::format("{}{} {:.2f}", t5.empty() ? "" : ", ", compensation::to_string(kind), m5.robust);
-      t15 += fmt::format("{}{} {:.2f}-{:.2f}", t15.empty() ? "" : ", ", compensation::to_string(kind), m15.robust, m15.nominal);
-    }
-    const std::string reading = fmt::format("Eq. 22, {} steps, Eq. 14 W", e.delay_steps);
-    // Ours is the computed margin the statement rests on: the smallest robust margin at 5 Hz
-    // (0.20 must be below it), the largest robust margin at 15 Hz (0.20 must be above it).
-    rows.SetHolds("s52_p020_compensated_5hz", below_all, robust5_min, "robust " + t5, reading + "; ours = the smallest robust margin");
-    rows.SetHolds("s52_p020_between_15hz", between_all, robust15_max, t15,
-                  reading + " (robust-nominal); ours = the largest robust margin");
-}
-
-// Section 6: compensated mass (robust smaller than none) and damping (100 %).
-void Section6CompensatedRows(const ReproductionOptions& o, const CompensatorSet& set, RowBuilder& rows) {
-  const ServoModel servo = ServoModel::Preset("tang2018");
-  const Compensator c_lae = set.lae.continuous(), c_ic = set.ic.continuous(), c_plc = set.plc.continuous();
-  const double xi = o.damping_ratio;
-  const auto w = uncertainty::PaperWeight(servo);
-    bool smaller = true, damping_full = true;
-    double worst_gain = -1.0;
-    for (double fn : FrequencySteps(20.0, 40)) {
-      const double none = MarginsAt(servo, SpecimenTerm::kMass, fn, xi, std::nullopt, &w).robust;
-      for (const Compensator* c : {&c_lae, &c_ic, &c_plc}) {
-        const double r = MarginsAt(servo, SpecimenTerm::kMass, fn, xi, *c, &w).robust;
-        smaller = smaller && r <= none + kFullRatioTolerance;
-        worst_gain = std::max(worst_gain, r - none);
-        damping_full = damping_full && MarginsAt(servo, SpecimenTerm::kDamping, fn, xi, *c, &w).robust >= 1.0 - kFullRatioTolerance;
-      }
-    }
-    rows.SetHolds("s61_mass_compensated_smaller", smaller, worst_gain, fmt::format("max gain {:+.3f}", worst_gain),
-                  "robust, Eq. 15 W, 40 frequencies on (0, 20] Hz");
-    rows.SetHolds("s62_damping_compensated_full", damping_full, damping_full ? 1.0 : 0.0, damping_full ? "100 % throughout" : "below 100 % somewhere",
-                  "robust, Eq. 15 W, 40 frequencies on (0, 20] Hz");
-}
-
 // The contradictions of the compensators: Eq. 19's denominator and Eq. 17's delay.
 void CompensatorContradictions(const ReproductionOptions& o, const CompensatorSet& set, ReproductionSummary& s) {
   const ServoModel servo = ServoModel::Preset("tang2018");
@@ -480,11 +203,8 @@ void CompensatorContradictions(const ReproductionOptions& o, const CompensatorSe
     s.contradictions.push_back({"Eq. 17 against 24 delay steps", u});
 }
 
-void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSummary& s, Findings* findings) {
+void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSummary& s) {
   const CompensatorSet set = CompensatorRows(o, rows);
-  Section43Rows(o, set, rows, findings);
-  Section52CompensatedRows(o, rows);
-  Section6CompensatedRows(o, set, rows);
   CompensatorContradictions(o, set, s);
 }
 
@@ -521,13 +241,17 @@ const ReproductionRow* FindRow(const ReproductionSummary& s, const std::string& 
 std::string Conclusions(const ReproductionSummary& s, const Findings& f, const ReproductionInputs& in) {
   std::string t;
   // Section 4.3's "100 % with all three compensators below 1.8 Hz", for both weights.
-  const double e = f.robust_full_envelope_hz, w = f.robust_full_paper_hz;
-  const bool e_holds = e >= 1.8, w_holds = w >= 1.8;
-  const char* closer = std::abs(e - 1.8) < std::abs(w - 1.8) ? "the envelope" : "Eq.~15's $W$";
-  t += fmt::format(
-      "Section~4.3's 1.8~Hz statement: with the vertex envelope the three compensators keep 100~\\% of the stiffness up to "
-      "{:.2f}~Hz (the statement {}), with Eq.~15's $W$ up to {:.2f}~Hz (it {}); {} is the closer to 1.8~Hz. ",
-      e, e_holds ? "holds" : "fails", w, w_holds ? "holds" : "fails", closer);
+  if (f.robust_full_envelope_hz && f.robust_full_paper_hz) {
+    const double e = *f.robust_full_envelope_hz, w = *f.robust_full_paper_hz;
+    const char* closer = std::abs(e - 1.8) < std::abs(w - 1.8) ? "the envelope" : "Eq.~15's $W$";
+    t += fmt::format(
+        "Section~4.3's 1.8~Hz statement: with the vertex envelope the three compensators keep 100~\\% of the stiffness up to "
+        "{:g}~Hz (the statement {}), with Eq.~15's $W$ up to {:g}~Hz (it {}); {} is the closer to 1.8~Hz. ",
+        e, reproduction_detail::Reaches(e, 1.8) ? "holds" : "fails", w, reproduction_detail::Reaches(w, 1.8) ? "holds" : "fails", closer);
+  } else {
+    t += "Section~4.3's 1.8~Hz statement: the robust stiffness margins of the three compensators with both the vertex envelope and "
+         "Eq.~15's $W$ are not computed by this study. ";
+  }
   // Table 1, when a monte_carlo analysis ran: its difference from the printed table.
   if (!in.table1.empty()) {
     double sum = 0.0;
@@ -562,13 +286,8 @@ void ReproductionOptions::Validate() const {
   if (!(damping_ratio > 0.0 && damping_ratio < 1.0))
     throw std::invalid_argument(fmt::format("ReproductionOptions::damping_ratio = {:g} must be in (0, 1)", damping_ratio));
   if (!(sample_rate_hz > 0.0)) throw std::invalid_argument(fmt::format("ReproductionOptions::sample_rate_hz = {:g} must be > 0", sample_rate_hz));
-  if (experimental_delay_steps < 0)
-    throw std::invalid_argument(fmt::format("ReproductionOptions::experimental_delay_steps = {} must be >= 0", experimental_delay_steps));
   if (tang2018_delay_steps < 0)
     throw std::invalid_argument(fmt::format("ReproductionOptions::tang2018_delay_steps = {} must be >= 0", tang2018_delay_steps));
-  if (frequency_steps < 10) throw std::invalid_argument(fmt::format("ReproductionOptions::frequency_steps = {} must be >= 10", frequency_steps));
-  if (!(threshold_resolution_hz > 0.0 && threshold_resolution_hz < 0.1))
-    throw std::invalid_argument(fmt::format("ReproductionOptions::threshold_resolution_hz = {:g} must be in (0, 0.1)", threshold_resolution_hz));
 }
 
 std::string ReproductionRow::AgreementText() const {
@@ -609,21 +328,20 @@ ReproductionSummary ComputeReproduction(const ReproductionOptions& options, cons
   ReproductionSummary s;
   for (const auto& c : PaperClaims()) s.rows.push_back({c, false, std::numeric_limits<double>::quiet_NaN(), "--", false, ""});
   RowBuilder rows(&s);
-  Section3(options, rows, s);
-  Section6(options, rows);
-  Section52(options, rows);
+  Section3(rows);
   Findings findings;
-  Compensation(options, rows, s, &findings);
+  reproduction_detail::MarginRows(options, inputs, rows, s, &findings);
+  Compensation(options, rows, s);
   Inputs(inputs, rows);
   s.conclusions = Conclusions(s, findings, inputs);
   for (auto& r : s.rows)
     if (!r.computed && r.reading.empty()) {
       if (r.claim.id.rfind("s32_mc_", 0) == 0)
-        r.reading = "needs the Monte Carlo of Table 1 (monte_carlo analysis)";
+        r.reading = std::string(kNotComputedByStudy) + ": needs the Monte Carlo of Table 1 (monte_carlo analysis)";
       else if (r.claim.id.rfind("s52_sim_", 0) == 0)
-        r.reading = "needs the virtual RTHS (virtual_rths analysis)";
+        r.reading = std::string(kNotComputedByStudy) + ": needs the virtual RTHS (virtual_rths analysis)";
       else
-        r.reading = "not computed";
+        r.reading = kNotComputedByStudy;
     }
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;

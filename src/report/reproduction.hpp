@@ -1,7 +1,14 @@
 #pragma once
 /// @file
 /// The reproduction table: each numeric statement of the paper (paper_reference.hpp) beside the
-/// number this toolkit computes for it, and the paper's self-contradictions, recomputed.
+/// number the study's own analyses computed for it, and the paper's self-contradictions.
+///
+/// The margins are never recomputed here: each row reads the margin curves, Monte Carlo cells,
+/// weight coverages and virtual RTHS verdicts the study's analyses produced (ReproductionInputs),
+/// names the analysis it read, and says "not computed by this study" when no analysis of the
+/// study computes what it needs. Only model facts (the Eq. 13 box, Eq. 15's pole, the
+/// compensators' coefficients and delay) are evaluated here, from the paper's servo models and
+/// the study's delays.
 
 #include <array>
 #include <cstddef>
@@ -10,33 +17,31 @@
 #include <vector>
 
 #include "report/paper_reference.hpp"
+#include "stability/margin_curve.hpp"
 
 namespace rths::report {
 
 /// Options of ComputeReproduction.
 struct ReproductionOptions {
-  double damping_ratio = 0.02;    // structural damping ratio xi (Section 3.2: 2 % throughout)
+  double damping_ratio = 0.02;    // structural damping ratio xi (Section 3.2: 2 %); only margin curves computed with it are read
   double sample_rate_hz = 2000.0; // controller rate [Hz] (Section 4.1)
-  /// Compensator delays [samples] of the study's servos of Eq. 12 (IC, PLC) and Eq. 22 (all three),
-  /// as the study's [[servo]] tables give them; 0 = the servo's estimated delay (24 and 18 steps,
-  /// the paper's values of Sections 4.1 and 5.1).
+  /// Whole delay steps [samples] of IC and PLC for Eq. 12 (Eqs. 18, 20), as the study's [[servo]]
+  /// table of Eq. 12 gives them; 0 = the servo's estimated delay (24 steps, Section 4.1).
   int tang2018_delay_steps = 0;
-  int experimental_delay_steps = 0;
-  /// Natural frequencies scanned for "over 0-20 Hz" statements: this many equal steps on (0, 20] Hz.
-  int frequency_steps = 200;
-  /// Resolution of the frequency thresholds found by bisection [Hz].
-  double threshold_resolution_hz = 1e-3;
   void Validate() const;
 };
+
+/// The reading of a row that no analysis of the study computes, followed by what it needs.
+inline constexpr const char* kNotComputedByStudy = "not computed by this study";
 
 /// One row: the paper's claim and ours.
 struct ReproductionRow {
   PaperClaim claim;
-  bool computed = false;     ///< false when the analysis it needs is not in the study
+  bool computed = false;     ///< false when no analysis of the study computes what it needs
   double ours = 0.0;         ///< our number, in the claim's units (NaN for pure yes/no checks)
   std::string ours_text;     ///< our number as shown in the table
   bool agrees = false;       ///< the agreement rule of claim.kind applied to ours (only when computed)
-  std::string reading;       ///< which reading / weight / settings produced `ours`
+  std::string reading;       ///< which analysis, point, weight and settings produced `ours`
   /// "yes", "no" or "n/a" (not computed).
   std::string AgreementText() const;
 };
@@ -67,8 +72,33 @@ struct Table1Computed {
   std::size_t samples = 0;
 };
 
-/// Results of other analyses of the study that some claims need (Table 1, the virtual RTHS).
+/// A margin curve that a margin_curve analysis of the study computed.
+struct MarginCurveResult {
+  std::string analysis_id;          ///< the analysis that computed it
+  std::string servo;                ///< the study's servo name
+  std::string weight;               ///< the weight as the study names it: paper | envelope | fitted:N | ...
+  std::string compensator = "none"; ///< none | lae | ic | plc
+  std::string compensator_design;   ///< "LAE, tau = 11.85 ms (23.7 steps), estimated"; "none"
+  stability::MarginCurveSummary curve;  ///< servo coefficients, box, damping ratio, term and the points
+};
+
+/// How far a weight is from covering the vertex envelope, as a perturbations analysis found it.
+struct WeightCoverageResult {
+  std::string analysis_id;
+  std::array<double, 4> servo{};      ///< nominal {a3, a2, a1, a0}
+  double relative_half_width = 0.10;  ///< the box
+  std::string weight;                 ///< as the study names it
+  double band_low_hz = 0.0;           ///< the frequencies checked [Hz]
+  double band_high_hz = 0.0;
+  int points = 0;
+  double worst_ratio = 0.0;           ///< max r/|W| over the band (at most 1: W covers the envelope)
+  double worst_frequency_hz = 0.0;
+};
+
+/// Results of the study's analyses that the claims read (margin curves, Table 1, the virtual RTHS).
 struct ReproductionInputs {
+  std::vector<MarginCurveResult> margin_curves;   ///< every margin_curve analysis' curves
+  std::vector<WeightCoverageResult> coverages;    ///< every perturbations analysis' weights
   std::vector<Table1Computed> table1;          ///< empty when no monte_carlo analysis ran
   std::string table1_reading;                  ///< the weight and sampling used for Table 1
   /// Verdicts of virtual RTHS runs by claim id (s52_sim_*): true = the claim holds.
@@ -79,7 +109,8 @@ struct ReproductionInputs {
 /// Applies a claim's agreement rule (ClaimKind) to a number.
 bool Agrees(const PaperClaim& claim, double ours);
 
-/// Computes every row of PaperClaims() that this build can compute, and the contradictions.
+/// Fills every row of PaperClaims() from the analyses' results in `inputs` (a row whose analysis
+/// is not in the study says so), and the contradictions.
 ReproductionSummary ComputeReproduction(const ReproductionOptions& options = {}, const ReproductionInputs& inputs = {});
 
 }  // namespace rths::report

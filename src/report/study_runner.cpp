@@ -173,8 +173,8 @@ std::string StudySummaryJson(const StudySummary& summary) {
 
 namespace {
 
-// The reproduction's settings from the study: its damping and rate, and the delays of its own
-// [[servo]] tables for the paper's two actuators.
+// The reproduction's settings from the study: its damping and rate, and the delay of its own
+// [[servo]] table for Eq. 12 (the compensators' coefficient rows; the margins come from the analyses).
 ReproductionOptions ReproductionOptionsOf(const Study& study) {
   ReproductionOptions ro;
   ro.damping_ratio = study.damping_ratio;
@@ -183,8 +183,6 @@ ReproductionOptions ReproductionOptionsOf(const Study& study) {
     const auto c = sv.Model().coefficients();
     const int steps = detail::CompensatorChoiceFor("ic", sv, study).options.DelaySteps();
     if (c == model::ServoModel::Preset("tang2018").coefficients() && ro.tang2018_delay_steps == 0) ro.tang2018_delay_steps = steps;
-    if (c == model::ServoModel::Preset("experimental").coefficients() && ro.experimental_delay_steps == 0)
-      ro.experimental_delay_steps = steps;
   }
   return ro;
 }
@@ -267,8 +265,8 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
     detail::Section s;
     switch (a.kind) {
       case AnalysisKind::kServoResponse: s = detail::ServoResponse(a, ctx); break;
-      case AnalysisKind::kPerturbations: s = detail::Perturbations(a, ctx); break;
-      case AnalysisKind::kMarginCurve: s = detail::MarginCurve(a, ctx); break;
+      case AnalysisKind::kPerturbations: s = detail::Perturbations(a, ctx, &inputs); break;
+      case AnalysisKind::kMarginCurve: s = detail::MarginCurve(a, ctx, &inputs); break;
       case AnalysisKind::kEquations: s = detail::Equations(a, ctx); break;
       case AnalysisKind::kCompensators: s = detail::Compensators(a, ctx); break;
       case AnalysisKind::kMonteCarlo: s = detail::MonteCarlo(a, ctx, &inputs); break;
@@ -301,7 +299,8 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
                     left > 0 ? fmt::format(", about {:.0f} s left", elapsed_s / static_cast<double>(done) * static_cast<double>(left)) : ""));
     sections[i] = std::move(s);
   };
-  // The reproduction uses the results of the other analyses (Table 1, the virtual RTHS): it runs last.
+  // The reproduction reads the results of the other analyses (margin curves, weight coverage,
+  // Table 1, the virtual RTHS): it runs last.
   for (std::size_t i = 0; i < study.analyses.size(); ++i)
     if (study.analyses[i].kind != AnalysisKind::kReproduction) run(i);
   for (std::size_t i = 0; i < study.analyses.size(); ++i)

@@ -3,15 +3,57 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include <catch2/catch.hpp>
 
 #include "compensation/compensator.hpp"
 #include "model/rths_loop.hpp"
+#include "stability/margin_curve.hpp"
 #include "stability/margins.hpp"
 #include "uncertainty/weight.hpp"
 
 using namespace rths::report;
+namespace model = rths::model;
+namespace stability = rths::stability;
+
+namespace {
+
+const ReproductionRow& RowOf(const ReproductionSummary& s, const std::string& id) {
+  for (const auto& r : s.rows)
+    if (r.claim.id == id) return r;
+  FAIL("no row " << id);
+  return s.rows.front();
+}
+
+// A margin curve as a margin_curve analysis of the study hands it over, with the margins given
+// (not computed), so that a test can see which numbers a row reads.
+MarginCurveResult GivenCurve(const std::string& id, const char* preset, model::SpecimenTerm term, const std::string& compensator,
+                             const std::string& weight, const std::vector<double>& fn_hz, const std::vector<double>& nominal,
+                             const std::vector<double>& robust) {
+  MarginCurveResult r;
+  r.analysis_id = id;
+  r.servo = preset;
+  r.weight = weight;
+  r.compensator = compensator;
+  r.compensator_design = compensator;
+  r.curve.term = term;
+  r.curve.servo = model::ServoModel::Preset(preset).coefficients();
+  r.curve.relative_half_width = 0.10;
+  r.curve.damping_ratio = 0.02;
+  r.curve.compensator = compensator;
+  for (std::size_t i = 0; i < fn_hz.size(); ++i) {
+    stability::MarginPoint p;
+    p.fn_hz = fn_hz[i];
+    p.nominal.ratio = nominal[i];
+    p.robust = stability::RobustMargin{};
+    p.robust->ratio = robust[i];
+    r.curve.points.push_back(p);
+  }
+  return r;
+}
+
+}  // namespace
 
 TEST_CASE("A printed value agrees within half a unit of its last digit") {
   PaperClaim c;
@@ -32,19 +74,28 @@ TEST_CASE("A printed value agrees within half a unit of its last digit") {
   CHECK_FALSE(Agrees(c, 0.76));
 }
 
-TEST_CASE("Every claim of the paper gets a row, computed or marked as needing another analysis") {
+TEST_CASE("Every claim of the paper gets a row, computed or saying that this study does not compute it") {
   const ReproductionSummary s = ComputeReproduction();
   REQUIRE(s.rows.size() == PaperClaims().size());
   for (const auto& r : s.rows) {
     INFO(r.claim.id);
     CHECK((r.computed || !r.reading.empty()));
     CHECK(r.AgreementText() == (!r.computed ? "n/a" : r.agrees ? "yes" : "no"));
+    // Without the analyses' results only the model facts (Eq. 13's box, Eq. 15's pole, the
+    // compensators' coefficients and delay) are filled: every other row says what it needs.
+    if (!r.computed) CHECK_THAT(r.reading, Catch::StartsWith(kNotComputedByStudy));
   }
-  // Without Table 1 and the virtual RTHS in the inputs, their rows stay uncomputed.
-  for (const auto& r : s.rows)
-    if (r.claim.id.rfind("s32_mc_", 0) == 0) CHECK_FALSE(r.computed);
+  for (const char* id : {"s32_mc_half_at_pkn", "s32_fig7_cover", "s32_full_stiffness_below_hz", "s43_robust_full_below_1p8",
+                         "s52_nominal_5hz", "s52_p020_compensated_5hz", "s61_mass_robust_min", "s62_damping_compensated_full"}) {
+    INFO(id);
+    CHECK_FALSE(RowOf(s, id).computed);
+  }
+  CHECK_THAT(RowOf(s, "s52_nominal_5hz").reading, Catch::Contains("margin_curve analysis of Eq. 22 (stiffness, compensator none"));
+  CHECK(RowOf(s, "eq15_pole").computed);
+  CHECK(RowOf(s, "eq17_b2").computed);
   CHECK(s.contradictions.size() >= 2);
 }
+
 
 TEST_CASE("Table 1 inputs fill the Monte Carlo rows") {
   ReproductionInputs in;
@@ -72,49 +123,113 @@ TEST_CASE("Each paper claim id is unique and has a printed form") {
   CHECK(PaperTable1().size() == 20);
 }
 
-namespace {
-const ReproductionRow& RowOf(const ReproductionSummary& s, const std::string& id) {
-  for (const auto& r : s.rows)
-    if (r.claim.id == id) return r;
-  FAIL("no row " << id);
-  return s.rows.front();
-}
-}  // namespace
 
-TEST_CASE("Section 5.2's p = 0.20 rows store the computed margins, not the paper's 0.20") {
-  const ReproductionSummary s = ComputeReproduction();
-  // Independently: the robust margins of Eq. 22 with Eq. 14's W at 5 and 15 Hz, each compensator
-  // with the estimated 18 steps (Section 5.1), through the stability module directly.
-  const auto servo = rths::model::ServoModel::Preset("experimental");
+TEST_CASE("Section 5.2's p = 0.20 rows store the margins of the study's curves, not the paper's 0.20") {
+  // The curves as the margin_curve analysis computes them: Eq. 22, Eq. 14's W, each compensator
+  // with the 18 steps of Section 5.1, at 5 and 15 Hz.
+  const auto servo = model::ServoModel::Preset("experimental");
+  const model::ParameterBox box(servo, 0.10);
   const auto w = rths::uncertainty::PaperWeight(servo);
+  stability::MarginCurveOptions mo;
+  mo.natural_frequencies_hz = {5.0, 15.0};
+  mo.compute_parametric = false;
+  ReproductionInputs in;
   double min5 = 1.0, max15 = 0.0;
   for (const char* kind : {"lae", "ic", "plc"}) {
     rths::compensation::CompensatorOptions o;
     o.kind = rths::compensation::ParseCompensatorKind(kind);
     o.delay_steps = 18;
     const auto c = rths::compensation::MakeCompensator(o).continuous();
-    const rths::model::RthsLoop at5({5.0, 0.02}, rths::model::SpecimenTerm::kStiffness, servo, c);
-    const rths::model::RthsLoop at15({15.0, 0.02}, rths::model::SpecimenTerm::kStiffness, servo, c);
-    min5 = std::min(min5, rths::stability::ComputeRobustMargin(at5, w).ratio);
-    max15 = std::max(max15, rths::stability::ComputeRobustMargin(at15, w).ratio);
+    in.margin_curves.push_back({"fig13_test", "eq22", "paper", kind, std::string(kind) + ", 18 steps",
+                                stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, w, c, kind, mo)});
+    // Independently: the robust margins through the stability module's single-point function.
+    const model::RthsLoop at5({5.0, 0.02}, model::SpecimenTerm::kStiffness, servo, c);
+    const model::RthsLoop at15({15.0, 0.02}, model::SpecimenTerm::kStiffness, servo, c);
+    min5 = std::min(min5, stability::ComputeRobustMargin(at5, w).ratio);
+    max15 = std::max(max15, stability::ComputeRobustMargin(at15, w).ratio);
   }
-  constexpr double kSameComputation = 1e-12;  // the same margins, computed twice
+  const ReproductionSummary s = ComputeReproduction({}, in);
+  // The curve's point and the single-point margin are the same computation of the same loop.
+  constexpr double kSameComputation = 1e-9;
   const auto& r5 = RowOf(s, "s52_p020_compensated_5hz");
+  REQUIRE(r5.computed);
   CHECK_THAT(r5.ours, Catch::WithinAbs(min5, kSameComputation));
   CHECK(r5.agrees == (0.20 < min5));
+  CHECK_THAT(r5.reading, Catch::Contains("fig13_test") && Catch::Contains("18 steps"));
   const auto& r15 = RowOf(s, "s52_p020_between_15hz");
   CHECK_THAT(r15.ours, Catch::WithinAbs(max15, kSameComputation));
-  // The delay of Eq. 22's servo as a study gives it is used: 18 given equals 18 estimated.
-  ReproductionOptions o;
-  o.experimental_delay_steps = 18;
-  CHECK(ComputeReproduction(o).rows.size() == s.rows.size());
-  CHECK(RowOf(ComputeReproduction(o), "s52_p020_compensated_5hz").ours == r5.ours);
+  // The uncompensated rows need a curve without compensator: these inputs have none.
+  CHECK_FALSE(RowOf(s, "s52_nominal_5hz").computed);
+}
+
+TEST_CASE("A margin row takes its number from the analysis' curve and names the analysis") {
+  // Margins made up for the test: a recomputation would give Eq. 22's 0.1476 and 0.1027.
+  ReproductionInputs in;
+  in.margin_curves.push_back(GivenCurve("my_eq22", "experimental", model::SpecimenTerm::kStiffness, "none", "paper", {4.0, 5.0, 6.0},
+                                        {0.9, 0.151, 0.7}, {0.8, 0.112, 0.6}));
+  const ReproductionSummary s = ComputeReproduction({}, in);
+  const auto& nominal = RowOf(s, "s52_nominal_5hz");
+  REQUIRE(nominal.computed);
+  CHECK(nominal.ours == 0.151);
+  CHECK(nominal.agrees);  // 0.15 printed: 0.151 is within half a unit of its last digit
+  CHECK_THAT(nominal.reading, Catch::Contains("at 5 Hz of my_eq22"));
+  CHECK(RowOf(s, "s52_robust_5hz").ours == 0.112);
+  // A curve of another box or damping ratio is a different setting: it is not read.
+  ReproductionInputs other = in;
+  other.margin_curves.front().curve.relative_half_width = 0.05;
+  CHECK_FALSE(RowOf(ComputeReproduction({}, other), "s52_nominal_5hz").computed);
+  ReproductionOptions xi;
+  xi.damping_ratio = 0.05;
+  CHECK_FALSE(RowOf(ComputeReproduction(xi, in), "s52_nominal_5hz").computed);
+  // Nor a curve without the statement's frequency.
+  ReproductionInputs off_grid;
+  off_grid.margin_curves.push_back(GivenCurve("coarse", "experimental", model::SpecimenTerm::kStiffness, "none", "paper", {4.0, 6.0},
+                                              {0.9, 0.7}, {0.8, 0.6}));
+  const ReproductionSummary c = ComputeReproduction({}, off_grid);
+  CHECK_FALSE(RowOf(c, "s52_nominal_5hz").computed);
+  CHECK_THAT(RowOf(c, "s52_nominal_5hz").reading, Catch::Contains("fn = 5 Hz"));
+}
+
+TEST_CASE("A threshold row is the last natural frequency of the analysis' grid before the statement first fails") {
+  // Robust damping margin of 100 % up to 16 Hz, then below (made-up numbers on a 1 Hz grid).
+  std::vector<double> fn, nominal, robust;
+  for (int i = 1; i <= 20; ++i) {
+    fn.push_back(i);
+    nominal.push_back(1.0);
+    robust.push_back(i <= 16 ? 1.0 : 0.9 - 0.01 * i);
+  }
+  robust[18] = 1.0;  // a later point back at 100 % does not extend the threshold
+  ReproductionInputs in;
+  in.margin_curves.push_back(GivenCurve("damping_grid", "tang2018", model::SpecimenTerm::kDamping, "none", "paper", fn, nominal, robust));
+  const ReproductionSummary s = ComputeReproduction({}, in);
+  const auto& onset = RowOf(s, "s62_damping_robust_onset");
+  REQUIRE(onset.computed);
+  CHECK(onset.ours == 16.0);
+  CHECK_THAT(onset.reading, Catch::Contains("damping_grid (20 fn on [1, 20] Hz)"));
+  CHECK(RowOf(s, "s62_damping_robust_20hz").ours == robust.back());
+  CHECK(RowOf(s, "s62_damping_nominal_full").agrees);
 }
 
 TEST_CASE("The conclusions name the weight that is closer to each statement from the computed rows") {
-  const ReproductionSummary s = ComputeReproduction();
-  CHECK_THAT(s.conclusions, Catch::Contains("1.8~Hz statement"));
-  CHECK_THAT(s.conclusions, Catch::Contains("is the closer to 1.8~Hz"));
+  const ReproductionSummary none = ComputeReproduction();
+  CHECK_THAT(none.conclusions, Catch::Contains("1.8~Hz statement") && Catch::Contains("not computed by this study"));
+  // Made-up compensated stiffness curves: 100 % up to 3 Hz with the envelope, up to 1.5 Hz with Eq. 15's W.
+  ReproductionInputs in;
+  std::vector<double> fn, nominal, env, w;
+  for (int i = 1; i <= 40; ++i) {
+    fn.push_back(0.5 * i);
+    nominal.push_back(1.0);
+    env.push_back(0.5 * i <= 3.0 ? 1.0 : 0.5);
+    w.push_back(0.5 * i <= 1.5 ? 1.0 : 0.4);
+  }
+  for (const char* kind : {"lae", "ic", "plc"}) {
+    in.margin_curves.push_back(GivenCurve("env", "tang2018", model::SpecimenTerm::kStiffness, kind, "envelope", fn, nominal, env));
+    in.margin_curves.push_back(GivenCurve("w", "tang2018", model::SpecimenTerm::kStiffness, kind, "paper", fn, nominal, w));
+  }
+  const ReproductionSummary s = ComputeReproduction({}, in);
+  CHECK(RowOf(s, "s43_robust_full_below_1p8").ours == 3.0);
+  CHECK_THAT(s.conclusions, Catch::Contains("up to 3~Hz (the statement holds)") && Catch::Contains("up to 1.5~Hz (it fails)"));
+  CHECK_THAT(s.conclusions, Catch::Contains("Eq.~15's $W$ is the closer to 1.8~Hz"));
   // The sentence names no weight as reproducing Table 1 unless a Table 1 was computed.
   CHECK_THAT(s.conclusions, !Catch::Contains("Table~1"));
   CHECK_THAT(s.conclusions, Catch::Contains("Section~6's robust mass and damping statements"));

@@ -334,6 +334,56 @@ parametric = false
   CHECK(p.find("[2/2] rep (reproduction)") != std::string::npos);
 }
 
+TEST_CASE("The reproduction table reads the study's own margin curve and names it; without one it says so") {
+  const ScratchOutput out("reads-curves");
+  const StudySummary s = out.Run(R"(
+[study]
+title = "reads"
+compile = false
+[[servo]]
+name = "eq22"
+preset = "experimental"
+delay_steps = 18
+[[analysis]]
+kind = "reproduction"
+id = "rep"
+[[analysis]]
+kind = "margin_curve"
+id = "my_fig13"
+servo = "eq22"
+fn_hz = [5, 15]
+weights = ["paper"]
+compensators = ["none", "lae"]
+parametric = false
+)");
+  REQUIRE(s.has_reproduction);
+  auto row = [&](const std::string& id) {
+    for (const auto& r : s.reproduction.rows)
+      if (r.claim.id == id) return r;
+    FAIL("no row " << id);
+    return s.reproduction.rows.front();
+  };
+  // The analysis' CSV holds the nominal margin at 5 Hz it computed; the row shows that number.
+  std::ifstream csv(out.path / "figures" / "my_fig13.csv");
+  std::string header, first;
+  std::getline(csv, header);
+  std::getline(csv, first);
+  REQUIRE(header.rfind("fn_hz,nominal_none,", 0) == 0);
+  const double nominal_in_csv = std::stod(first.substr(first.find(',') + 1));
+  const auto nominal = row("s52_nominal_5hz");
+  REQUIRE(nominal.computed);
+  constexpr double kCsvDigits = 1e-9;  // the CSV prints the margin with at least ten significant digits
+  CHECK_THAT(nominal.ours, Catch::WithinRel(nominal_in_csv, kCsvDigits));
+  CHECK_THAT(nominal.reading, Catch::Contains("my_fig13"));
+  // IC and PLC are not in the study: the compensated rows say what they need instead of computing it.
+  const auto compensated = row("s52_p020_compensated_5hz");
+  CHECK_FALSE(compensated.computed);
+  CHECK_THAT(compensated.reading, Catch::StartsWith(kNotComputedByStudy) && Catch::Contains("compensator ic"));
+  // Nor is Eq. 12: its margin rows are not computed, while its model facts (Eq. 13) are.
+  CHECK_FALSE(row("s61_mass_robust_min").computed);
+  CHECK(row("eq13_a0_max").computed);
+}
+
 TEST_CASE("The min_conservatism analysis draws every weight's conservatism for the three terms from one fit") {
   // An actuator of its own: pole pairs at 25 Hz (damping 0.7) and 60 Hz (0.35), multiplied out.
   fs::path out;
