@@ -75,7 +75,7 @@ std::string CompensatorEquations(const AnalysisSpec& a, const Context& ctx) {
   return L;
 }
 
-Section Compensators(const AnalysisSpec& a, const Context& ctx) {
+Section Compensators(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);
   Section section;
   section.latex = Heading(a);
@@ -98,7 +98,9 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx) {
   int ci = 0;
   for (const auto& name : a.compensators) {
     if (name == "none") continue;
-    const auto c = compensation::MakeCompensator(Options(name, sv, *ctx.study));
+    const auto choice = CompensatorChoiceFor(name, sv, *ctx.study);
+    const auto c = compensation::MakeCompensator(choice.options);
+    if (inputs) inputs->compensators.push_back({a.id, sv.Model().coefficients(), name, choice.Describe(), choice.estimate, c});
     std::vector<std::complex<double>> hd, hc;
     for (double x : f) {
       hd.push_back(c.discrete().FrequencyResponse(kTwoPi * x));

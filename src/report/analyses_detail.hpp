@@ -47,7 +47,8 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInp
 /// Margin curves; each curve goes into `inputs` for the reproduction table.
 Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section Equations(const AnalysisSpec& a, const Context& ctx);
-Section Compensators(const AnalysisSpec& a, const Context& ctx);
+/// Fig. 9's compensators; each compensator goes into `inputs` for the reproduction table.
+Section Compensators(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section Identification(const AnalysisSpec& a, const Context& ctx);

@@ -84,82 +84,97 @@ void Section3(RowBuilder& rows) {
 
 }
 
-/// Numerator and denominator of C(z) in descending powers, normalised so that the denominator's
-/// leading coefficient is that of the paper's form (1 for LAE and IC; W1 for PLC): the scale is
-/// chosen so that the denominator's lowest non-zero coefficient is 1 for PLC.
+// C(z)'s numerator and denominator in descending powers.
 void Descending(const lti::TransferFunction& tf, std::vector<double>* num, std::vector<double>* den) {
   *num = tf.num().Descending();
   *den = tf.den().Descending();
 }
 
+// The compensators of Eq. 12 that a compensators analysis of the study built (LAE, IC, PLC);
+// nullptr for one it did not build.
 struct CompensatorSet {
-  compensation::DelayEstimate delay;  // the estimated delay of Eq. 12
-  int steps12 = 24;                   // whole steps of IC and PLC for Eq. 12
-  compensation::Compensator lae, ic, plc;
+  const CompensatorResult* lae = nullptr;
+  const CompensatorResult* ic = nullptr;
+  const CompensatorResult* plc = nullptr;
+  bool complete() const { return lae && ic && plc; }
 };
 
-// The compensators of Eq. 12 as the paper builds them, and the rows of their coefficients (Eqs. 17, 18, 20) and Tustin fit.
-CompensatorSet CompensatorRows(const ReproductionOptions& o, RowBuilder& rows) {
-  using compensation::CompensatorKind;
-  const ServoModel servo = ServoModel::Preset("tang2018");
-  compensation::DelayEstimateOptions de;
-  de.sample_rate_hz = o.sample_rate_hz;
-  const auto delay = compensation::EstimateDelay(servo, de);
-  const int steps12 = o.tang2018_delay_steps > 0 ? o.tang2018_delay_steps : delay.delay_steps;
-  rows.Set("s41_delay_s", delay.delay_s, fmt::format("{:.2f} ms", 1e3 * delay.delay_s), delay.rule);
-  rows.Set("s41_delay_steps", delay.delay_steps, fmt::format("{} ({:.2f})", delay.delay_steps, delay.steps_exact), delay.rule);
+CompensatorSet FindCompensators(const ReproductionInputs& in) {
+  const std::array<double, 4> eq12 = ServoModel::Preset("tang2018").coefficients();
+  CompensatorSet set;
+  for (const auto& c : in.compensators) {
+    if (c.servo != eq12) continue;
+    const CompensatorResult** slot = c.name == "lae" ? &set.lae : c.name == "ic" ? &set.ic : c.name == "plc" ? &set.plc : nullptr;
+    if (slot && !*slot) *slot = &c;
+  }
+  return set;
+}
 
-  compensation::CompensatorOptions lae_opt;
-  lae_opt.kind = CompensatorKind::kLae;
-  lae_opt.sample_rate_hz = o.sample_rate_hz;
-  lae_opt.delay_s = delay.delay_s;
-  const auto lae = compensation::MakeCompensator(lae_opt);
+constexpr const char* kNeedsCompensators = "needs a compensators analysis of Eq. 12 with lae, ic and plc";
+
+// Section 4.1's delay and the coefficients of Eqs. 17, 18, 20 and the Tustin fit, from the
+// compensators the study's compensators analysis built for Eq. 12.
+void CompensatorRows(const CompensatorSet& set, RowBuilder& rows) {
+  if (set.lae && set.lae->estimate) {
+    const auto& delay = *set.lae->estimate;
+    const std::string reading = set.lae->analysis_id + ": " + delay.rule;
+    rows.Set("s41_delay_s", delay.delay_s, fmt::format("{:.2f} ms", 1e3 * delay.delay_s), reading);
+    rows.Set("s41_delay_steps", delay.delay_steps, fmt::format("{} ({:.2f})", delay.delay_steps, delay.steps_exact), reading);
+  } else {
+    rows.NotComputed({"s41_delay_s", "s41_delay_steps"}, "needs a compensators analysis of Eq. 12 whose LAE delay is estimated (estimate_delay)");
+  }
   std::vector<double> num, den;
-  Descending(lae.discrete(), &num, &den);
-  const double scale = den.front();
-  // C(z) = (b2 z^2 + b1 z + b0)/z^2 after cancelling z: the numerator has three coefficients.
-  const std::string lae_reading = fmt::format("Table 2, beta = 0, gamma = 0.5, tau = {:.3f} ms ({:.2f} steps)", 1e3 * delay.delay_s,
-                                              delay.steps_exact);
-  if (num.size() >= 3) {
-    rows.Set("eq17_b2", num[0] / scale, fmt::format("{:.1f}", num[0] / scale), lae_reading);
-    rows.Set("eq17_b1", num[1] / scale, fmt::format("{:.1f}", num[1] / scale), lae_reading);
-    rows.Set("eq17_b0", num[2] / scale, fmt::format("{:.1f}", num[2] / scale), lae_reading);
+  if (set.lae) {
+    Descending(set.lae->compensator.discrete(), &num, &den);
+    const double scale = den.front();
+    // C(z) = (b2 z^2 + b1 z + b0)/z^2 after cancelling z: the numerator has three coefficients.
+    const std::string reading = set.lae->analysis_id + ": Table 2, beta = 0, gamma = 0.5, " + set.lae->design;
+    if (num.size() >= 3) {
+      rows.Set("eq17_b2", num[0] / scale, fmt::format("{:.1f}", num[0] / scale), reading);
+      rows.Set("eq17_b1", num[1] / scale, fmt::format("{:.1f}", num[1] / scale), reading);
+      rows.Set("eq17_b0", num[2] / scale, fmt::format("{:.1f}", num[2] / scale), reading);
+    }
+  } else {
+    rows.NotComputed({"eq17_b2", "eq17_b1", "eq17_b0"}, kNeedsCompensators);
   }
-  compensation::CompensatorOptions steps_opt;
-  steps_opt.sample_rate_hz = o.sample_rate_hz;
-  steps_opt.delay_steps = steps12;
-  steps_opt.kind = CompensatorKind::kIc;
-  const auto ic = compensation::MakeCompensator(steps_opt);
-  Descending(ic.discrete(), &num, &den);
-  if (num.size() >= 2) {
-    const std::string reading = fmt::format("Eq. 18 formula, n = {}", steps12);
-    rows.Set("eq18_b1", num[0] / den[0], fmt::format("{:g}", num[0] / den[0]), reading);
-    rows.Set("eq18_b0", num[1] / den[0], fmt::format("{:g}", num[1] / den[0]), reading);
+  if (set.ic) {
+    Descending(set.ic->compensator.discrete(), &num, &den);
+    const std::string reading = set.ic->analysis_id + ": Eq. 18 formula, " + set.ic->design;
+    if (num.size() >= 2) {
+      rows.Set("eq18_b1", num[0] / den[0], fmt::format("{:g}", num[0] / den[0]), reading);
+      rows.Set("eq18_b0", num[1] / den[0], fmt::format("{:g}", num[1] / den[0]), reading);
+    }
+  } else {
+    rows.NotComputed({"eq18_b1", "eq18_b0"}, kNeedsCompensators);
   }
-  steps_opt.kind = CompensatorKind::kPlc;
-  const auto plc = compensation::MakeCompensator(steps_opt);
-  Descending(plc.discrete(), &num, &den);
-  if (num.size() >= 3 && den.size() >= 3) {
-    const double k = den[2];  // Eq. 20's form has the denominator's constant term 1
-    const std::string reading = fmt::format("Eq. 19 with denominator W1 z^2 + W2 z + 1, W1 = 3, W2 = 2, alpha = {}", steps12);
-    rows.Set("eq20_b2", num[0] / k, fmt::format("{:g}", num[0] / k), reading);
-    rows.Set("eq20_b1", num[1] / k, fmt::format("{:g}", num[1] / k), reading);
-    rows.Set("eq20_b0", num[2] / k, fmt::format("{:g}", num[2] / k), reading);
-    rows.Set("eq20_a2", den[0] / k, fmt::format("{:g}", den[0] / k), reading);
-    rows.Set("eq20_a1", den[1] / k, fmt::format("{:g}", den[1] / k), reading);
+  if (set.plc) {
+    Descending(set.plc->compensator.discrete(), &num, &den);
+    if (num.size() >= 3 && den.size() >= 3) {
+      const double k = den[2];  // Eq. 20's form has the denominator's constant term 1
+      const std::string reading =
+          set.plc->analysis_id + ": Eq. 19 with denominator W1 z^2 + W2 z + 1, W1 = 3, W2 = 2, " + set.plc->design;
+      rows.Set("eq20_b2", num[0] / k, fmt::format("{:g}", num[0] / k), reading);
+      rows.Set("eq20_b1", num[1] / k, fmt::format("{:g}", num[1] / k), reading);
+      rows.Set("eq20_b0", num[2] / k, fmt::format("{:g}", num[2] / k), reading);
+      rows.Set("eq20_a2", den[0] / k, fmt::format("{:g}", den[0] / k), reading);
+      rows.Set("eq20_a1", den[1] / k, fmt::format("{:g}", den[1] / k), reading);
+    }
+  } else {
+    rows.NotComputed({"eq20_b2", "eq20_b1", "eq20_b0", "eq20_a2", "eq20_a1"}, kNeedsCompensators);
   }
-  const double limit = std::min({lae.agreement_limit_hz(), ic.agreement_limit_hz(), plc.agreement_limit_hz()});
-  rows.SetHolds("s42_tustin_250hz", limit >= 250.0, limit, fmt::format("agree to {:.0f} Hz", limit),
-                "smallest agreement limit (1 dB, 5 deg) of the three compensators");
-  return {delay, steps12, lae, ic, plc};
+  if (set.complete()) {
+    const double limit = std::min({set.lae->compensator.agreement_limit_hz(), set.ic->compensator.agreement_limit_hz(),
+                                   set.plc->compensator.agreement_limit_hz()});
+    rows.SetHolds("s42_tustin_250hz", limit >= 250.0, limit, fmt::format("agree to {:.0f} Hz", limit),
+                  set.lae->analysis_id + ": smallest agreement limit (1 dB, 5 deg) of the three compensators");
+  } else {
+    rows.NotComputed({"s42_tustin_250hz"}, kNeedsCompensators);
+  }
 }
 
 // The contradictions of the compensators: Eq. 19's denominator and Eq. 17's delay.
 void CompensatorContradictions(const ReproductionOptions& o, const CompensatorSet& set, ReproductionSummary& s) {
   const ServoModel servo = ServoModel::Preset("tang2018");
-  const compensation::Compensator& plc = set.plc;
-  const compensation::DelayEstimate& delay = set.delay;
-  const int steps12 = set.steps12;
     auto eval = [](const std::vector<double>& desc, double z) {
       double v = 0.0;
       for (double c : desc) v = v * z + c;
@@ -174,7 +189,11 @@ void CompensatorContradictions(const ReproductionOptions& o, const CompensatorSe
         "$C(1) = {:.4f}$, while Eq.~20 prints $3z^2 + 2z + 1$, i.e.\\ $W_1 z^2 + W_2 z + 1$, with $C(1) = {:.4f}$. ",
         num19[0], num19[1], num19[2], den_printed[0], den_printed[1], den_printed[2], eval(num19, 1.0) / eval(den_printed, 1.0),
         eval(num19, 1.0) / eval(den_fixed, 1.0));
-    t += fmt::format("The toolkit's PLC (built from its formula) has DC gain {:.6f}; it uses $W_1 z^2 + W_2 z + 1$.", plc.dc_gain());
+    if (set.plc)
+      t += fmt::format("The toolkit's PLC (built from its formula, \\texttt{{{}}}) has DC gain {:.6f}; it uses $W_1 z^2 + W_2 z + 1$.",
+                       EscapeLatex(set.plc->analysis_id), set.plc->compensator.dc_gain());
+    else
+      t += "The toolkit's PLC uses $W_1 z^2 + W_2 z + 1$ (its DC gain is not computed by this study: it " + std::string(kNeedsCompensators) + ").";
     s.contradictions.push_back({"Eq. 19's denominator", t});
 
     std::vector<double> n24, d24;
@@ -196,15 +215,18 @@ void CompensatorContradictions(const ReproductionOptions& o, const CompensatorSe
     }
     u += fmt::format(
         "Eq.~17's leading coefficient 317.3 corresponds to $\\tau/\\Delta t = {:.3f}$ ($\\tau = {:.3f}$~ms, back-derived here, "
-        "not printed); the phase delay of Eq.~12 at 20~Hz is {:.3f}~ms ({:.2f} steps). This report builds the LAE from the "
-        "estimated delay ({}) and IC/PLC from {} whole steps.",
+        "not printed); the phase delay of Eq.~12 at 20~Hz is {:.3f}~ms ({:.2f} steps). ",
         0.5 * (lo + hi), 1e3 * 0.5 * (lo + hi) / o.sample_rate_hz, 1e3 * compensation::PhaseDelayS(servo, kTwoPi * 20.0),
-        compensation::PhaseDelayS(servo, kTwoPi * 20.0) * o.sample_rate_hz, EscapeLatex(delay.rule), steps12);
+        compensation::PhaseDelayS(servo, kTwoPi * 20.0) * o.sample_rate_hz);
+    if (set.lae && set.ic)
+      u += fmt::format("This study's compensators (\\texttt{{{}}}): {}; {}.", EscapeLatex(set.lae->analysis_id), EscapeLatex(set.lae->design),
+                       EscapeLatex(set.ic->design));
     s.contradictions.push_back({"Eq. 17 against 24 delay steps", u});
 }
 
-void Compensation(const ReproductionOptions& o, RowBuilder& rows, ReproductionSummary& s) {
-  const CompensatorSet set = CompensatorRows(o, rows);
+void Compensation(const ReproductionOptions& o, const ReproductionInputs& in, RowBuilder& rows, ReproductionSummary& s) {
+  const CompensatorSet set = FindCompensators(in);
+  CompensatorRows(set, rows);
   CompensatorContradictions(o, set, s);
 }
 
@@ -286,8 +308,6 @@ void ReproductionOptions::Validate() const {
   if (!(damping_ratio > 0.0 && damping_ratio < 1.0))
     throw std::invalid_argument(fmt::format("ReproductionOptions::damping_ratio = {:g} must be in (0, 1)", damping_ratio));
   if (!(sample_rate_hz > 0.0)) throw std::invalid_argument(fmt::format("ReproductionOptions::sample_rate_hz = {:g} must be > 0", sample_rate_hz));
-  if (tang2018_delay_steps < 0)
-    throw std::invalid_argument(fmt::format("ReproductionOptions::tang2018_delay_steps = {} must be >= 0", tang2018_delay_steps));
 }
 
 std::string ReproductionRow::AgreementText() const {
@@ -331,7 +351,7 @@ ReproductionSummary ComputeReproduction(const ReproductionOptions& options, cons
   Section3(rows);
   Findings findings;
   reproduction_detail::MarginRows(options, inputs, rows, s, &findings);
-  Compensation(options, rows, s);
+  Compensation(options, inputs, rows, s);
   Inputs(inputs, rows);
   s.conclusions = Conclusions(s, findings, inputs);
   for (auto& r : s.rows)

@@ -6,16 +6,17 @@
 /// The margins are never recomputed here: each row reads the margin curves, Monte Carlo cells,
 /// weight coverages and virtual RTHS verdicts the study's analyses produced (ReproductionInputs),
 /// names the analysis it read, and says "not computed by this study" when no analysis of the
-/// study computes what it needs. Only model facts (the Eq. 13 box, Eq. 15's pole, the
-/// compensators' coefficients and delay) are evaluated here, from the paper's servo models and
-/// the study's delays.
+/// study computes what it needs. Only model facts of the paper's Eq. 12 (the Eq. 13 box, Eq. 15's
+/// pole) and the paper's own formulas in its contradictions are evaluated here.
 
 #include <array>
 #include <cstddef>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "compensation/compensator.hpp"
 #include "report/paper_reference.hpp"
 #include "stability/margin_curve.hpp"
 
@@ -24,10 +25,7 @@ namespace rths::report {
 /// Options of ComputeReproduction.
 struct ReproductionOptions {
   double damping_ratio = 0.02;    // structural damping ratio xi (Section 3.2: 2 %); only margin curves computed with it are read
-  double sample_rate_hz = 2000.0; // controller rate [Hz] (Section 4.1)
-  /// Whole delay steps [samples] of IC and PLC for Eq. 12 (Eqs. 18, 20), as the study's [[servo]]
-  /// table of Eq. 12 gives them; 0 = the servo's estimated delay (24 steps, Section 4.1).
-  int tang2018_delay_steps = 0;
+  double sample_rate_hz = 2000.0; // controller rate [Hz] (Section 4.1), for Table 2 at exactly 24 steps (a contradiction)
   void Validate() const;
 };
 
@@ -95,10 +93,21 @@ struct WeightCoverageResult {
   double worst_frequency_hz = 0.0;
 };
 
+/// A compensator that a compensators analysis of the study built (Fig. 9).
+struct CompensatorResult {
+  std::string analysis_id;
+  std::array<double, 4> servo{};  ///< nominal {a3, a2, a1, a0} of the servo it is designed for
+  std::string name;               ///< lae | ic | plc
+  std::string design;             ///< compensation::CompensatorChoice::Describe(): "IC, 24 steps = 12 ms, estimated"
+  std::optional<compensation::DelayEstimate> estimate;  ///< the servo's delay estimate, when the delay was estimated
+  compensation::Compensator compensator;
+};
+
 /// Results of the study's analyses that the claims read (margin curves, Table 1, the virtual RTHS).
 struct ReproductionInputs {
   std::vector<MarginCurveResult> margin_curves;   ///< every margin_curve analysis' curves
   std::vector<WeightCoverageResult> coverages;    ///< every perturbations analysis' weights
+  std::vector<CompensatorResult> compensators;    ///< every compensators analysis' compensators
   std::vector<Table1Computed> table1;          ///< empty when no monte_carlo analysis ran
   std::string table1_reading;                  ///< the weight and sampling used for Table 1
   /// Verdicts of virtual RTHS runs by claim id (s52_sim_*): true = the claim holds.

@@ -173,17 +173,12 @@ std::string StudySummaryJson(const StudySummary& summary) {
 
 namespace {
 
-// The reproduction's settings from the study: its damping and rate, and the delay of its own
-// [[servo]] table for Eq. 12 (the compensators' coefficient rows; the margins come from the analyses).
+// The reproduction's settings from the study: its damping ratio (only curves computed with it are
+// read) and rate. Everything else comes from the analyses' results.
 ReproductionOptions ReproductionOptionsOf(const Study& study) {
   ReproductionOptions ro;
   ro.damping_ratio = study.damping_ratio;
   ro.sample_rate_hz = study.sample_rate_hz;
-  for (const ServoSpec& sv : study.servos) {
-    const auto c = sv.Model().coefficients();
-    const int steps = detail::CompensatorChoiceFor("ic", sv, study).options.DelaySteps();
-    if (c == model::ServoModel::Preset("tang2018").coefficients() && ro.tang2018_delay_steps == 0) ro.tang2018_delay_steps = steps;
-  }
   return ro;
 }
 
@@ -268,7 +263,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
       case AnalysisKind::kPerturbations: s = detail::Perturbations(a, ctx, &inputs); break;
       case AnalysisKind::kMarginCurve: s = detail::MarginCurve(a, ctx, &inputs); break;
       case AnalysisKind::kEquations: s = detail::Equations(a, ctx); break;
-      case AnalysisKind::kCompensators: s = detail::Compensators(a, ctx); break;
+      case AnalysisKind::kCompensators: s = detail::Compensators(a, ctx, &inputs); break;
       case AnalysisKind::kMonteCarlo: s = detail::MonteCarlo(a, ctx, &inputs); break;
       case AnalysisKind::kVirtualRths: s = detail::VirtualRths(a, ctx, &inputs); break;
       case AnalysisKind::kIdentification: s = detail::Identification(a, ctx); break;

@@ -92,7 +92,8 @@ TEST_CASE("Every claim of the paper gets a row, computed or saying that this stu
   }
   CHECK_THAT(RowOf(s, "s52_nominal_5hz").reading, Catch::Contains("margin_curve analysis of Eq. 22 (stiffness, compensator none"));
   CHECK(RowOf(s, "eq15_pole").computed);
-  CHECK(RowOf(s, "eq17_b2").computed);
+  CHECK_FALSE(RowOf(s, "eq17_b2").computed);
+  CHECK_THAT(RowOf(s, "eq17_b2").reading, Catch::Contains("compensators analysis of Eq. 12"));
   CHECK(s.contradictions.size() >= 2);
 }
 
@@ -188,6 +189,29 @@ TEST_CASE("A margin row takes its number from the analysis' curve and names the 
   const ReproductionSummary c = ComputeReproduction({}, off_grid);
   CHECK_FALSE(RowOf(c, "s52_nominal_5hz").computed);
   CHECK_THAT(RowOf(c, "s52_nominal_5hz").reading, Catch::Contains("fn = 5 Hz"));
+}
+
+TEST_CASE("The compensator rows read the compensators the study's analysis built, not the paper's settings") {
+  // An LAE of exactly 24 steps: Table 2 with beta = 0, gamma = 0.5 then gives
+  // (n^2 + 3n + 2)/2 = 325, -(n^2 + 2n) = -624, (n^2 + n)/2 = 300 (NOTES.md), not Eq. 17's 317.3, -608.8, 292.6.
+  ReproductionInputs in;
+  rths::compensation::CompensatorOptions o;
+  o.kind = rths::compensation::CompensatorKind::kLae;
+  o.delay_steps = 24;
+  in.compensators.push_back({"my_fig09", model::ServoModel::Preset("tang2018").coefficients(), "lae", "LAE, 24 steps = 12 ms, given",
+                             std::nullopt, rths::compensation::MakeCompensator(o)});
+  const ReproductionSummary s = ComputeReproduction({}, in);
+  constexpr double kCoefficientRounding = 1e-9;  // integers from a symbolic formula evaluated in double
+  CHECK_THAT(RowOf(s, "eq17_b2").ours, Catch::WithinAbs(325.0, kCoefficientRounding));
+  CHECK_THAT(RowOf(s, "eq17_b1").ours, Catch::WithinAbs(-624.0, kCoefficientRounding));
+  CHECK_THAT(RowOf(s, "eq17_b0").ours, Catch::WithinAbs(300.0, kCoefficientRounding));
+  CHECK_FALSE(RowOf(s, "eq17_b2").agrees);
+  CHECK_THAT(RowOf(s, "eq17_b2").reading, Catch::Contains("my_fig09") && Catch::Contains("24 steps"));
+  // The delay was given, not estimated: Section 4.1's estimate is not computed by this study.
+  CHECK_FALSE(RowOf(s, "s41_delay_s").computed);
+  // IC and PLC were not built: their rows and the Tustin limit of all three say what they need.
+  CHECK_FALSE(RowOf(s, "eq18_b1").computed);
+  CHECK_FALSE(RowOf(s, "s42_tustin_250hz").computed);
 }
 
 TEST_CASE("A threshold row is the last natural frequency of the analysis' grid before the statement first fails") {
