@@ -8,6 +8,7 @@
 #include "cli/commands.hpp"
 #include "report/study.hpp"
 #include "report/study_runner.hpp"
+#include "stability/progress_bar.hpp"
 
 namespace rths::cli {
 
@@ -28,6 +29,7 @@ void RunStudyCommand(const StudyFlags& f) {
   o.latexmk = f.latexmk;
   o.gnuplot = f.gnuplot;
   o.progress = f.quiet ? nullptr : &std::cerr;
+  o.progress_bars = !f.quiet && stability::detail::StderrShowsProgress();
   o.force = f.force;
   const report::StudySummary s = report::RunStudy(study, o);
   if (!f.json.empty()) {
@@ -50,7 +52,7 @@ Command StudyCommand() {
             app.add_flag("--no-latex", f->no_latex, "write report.tex, figures and data but do not run latexmk");
             app.add_option("--latexmk", f->latexmk, "the latexmk executable");
             app.add_option("--gnuplot", f->gnuplot, "the gnuplot executable");
-            app.add_flag("--quiet", f->quiet, "no progress on stderr");
+            app.add_flag("--quiet", f->quiet, "no progress on stderr (step lines, and bars when stderr is a terminal)");
             app.add_flag("--force", f->force, "write into a non-empty output folder that holds no earlier run (its other files stay)");
             app.add_option("--json", f->json, "write a JSON summary to FILE (- for stdout)");
             return [f] { RunStudyCommand(*f); };

@@ -11,6 +11,7 @@
 #include <complex>
 #include <optional>
 #include "stability/loop_analysis.hpp"
+#include "stability/progress_bar.hpp"
 #include "model/loop_file.hpp"
 #include "uncertainty/weight_fit.hpp"
 
@@ -25,6 +26,7 @@ struct WeightFlags {
   int max_iterations = 300;
   std::string loop;                 // --loop FILE (an Eq. 1 actuator)
   bool uncertainty_given = false;   // --uncertainty overrides the loop file's
+  bool quiet = false;               // --quiet: no progress bar
 };
 
 nlohmann::json FiguresJson(const std::vector<double>& num, const std::vector<double>& den,
@@ -87,11 +89,17 @@ void RunWeight(WeightFlags f) {
     envelope = [corners](double w) { return corners.Magnitude(w); };
     poles = loop->ActuatorAt().Poles();
   }
-  const auto fit = box ? uncertainty::FitWeights(*box, orders, options).back() : uncertainty::FitWeights(envelope, orders, options).back();
+  // The bar's steps: each order's Ipopt fit, then the paper weight's coverage evaluation.
+  stability::detail::ProgressBar bar("weight", orders.size() + 1, !f.quiet);
+  bar.Update(0);
+  const uncertainty::FitProgress fitted = [&bar](std::size_t done, std::size_t) { bar.Update(done); };
+  const auto fit = box ? uncertainty::FitWeights(*box, orders, options, fitted).back()
+                       : uncertainty::FitWeights(envelope, orders, options, fitted).back();
   const auto paper = uncertainty::PaperWeight(poles, paper_options);
   const int ppd = options.constraint_points_per_decade * options.certification_factor;
   const auto paper_fig = uncertainty::EvaluateWeight(paper, envelope, band_lo, band_hi, options.coverage_low_hz,
                                                      options.coverage_high_hz, ppd, ppd);
+  bar.Update(orders.size() + 1);
 
   nlohmann::json out = {{"command", "weight"}};
   out["inputs"] = {{"servo", servo ? nlohmann::json({{"a3", servo->a3()}, {"a2", servo->a2()}, {"a1", servo->a1()}, {"a0", servo->a0()}})
@@ -151,6 +159,7 @@ Command WeightCommand() {
             app.add_option("--weight-pole-rule", f->pole_rule, "paper weight: least-damped-pair (Eq. 15) | smallest-real-part");
             app.add_option("--max-iterations", f->max_iterations, "Ipopt iteration limit per solve");
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
+            app.add_flag("--quiet", f->quiet, "no progress bar on stderr");
             return [f, &app] {
               f->uncertainty_given = app.count("--uncertainty") > 0;
               RunWeight(*f);

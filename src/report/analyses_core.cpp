@@ -8,6 +8,8 @@
 #include <map>
 #include <memory>
 
+#include <iostream>
+
 #include <fmt/format.h>
 
 #include "model/rths_loop.hpp"
@@ -195,6 +197,11 @@ Section Equations(const AnalysisSpec& a, const Context& ctx) {
   section.latex += CompensatorEquations(a, ctx);
   section.note = "typeset from the symbolic expressions";
   return section;
+}
+
+stability::detail::ProgressBar AnalysisBar(const AnalysisSpec& a, std::size_t steps, const Context& ctx) {
+  const bool shown = ctx.progress_bars && ctx.progress != nullptr;
+  return stability::detail::ProgressBar("  " + a.id, steps, shown, shown ? *ctx.progress : std::cerr);
 }
 
 Section Reproduction(const AnalysisSpec& a, const Context&, const ReproductionSummary& r) {

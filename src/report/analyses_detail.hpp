@@ -18,6 +18,7 @@
 #include "report/reproduction.hpp"
 #include "report/study.hpp"
 #include "simulation/ground_motion.hpp"
+#include "stability/progress_bar.hpp"
 
 namespace rths::report::detail {
 
@@ -27,7 +28,12 @@ struct Context {
   std::string out_dir;          ///< absolute output folder
   FigureOptions figure_options;
   std::ostream* progress = nullptr;
+  bool progress_bars = false;   ///< bars inside long analyses, on `progress` (StudyRunOptions::progress_bars)
 };
+
+/// A progress bar inside an analysis over `steps` steps, drawn on the study's progress stream when
+/// the study shows bars (labelled with the analysis id), else inactive.
+stability::detail::ProgressBar AnalysisBar(const AnalysisSpec& a, std::size_t steps, const Context& ctx);
 
 /// What an analysis produced.
 struct Section {

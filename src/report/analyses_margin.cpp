@@ -68,11 +68,16 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   }
   // Bad options throw here, never inside the parallel region.
   opt.Validate();
+  auto bar = AnalysisBar(a, jobs.size(), ctx);
+  bar.Update(0);
+  std::size_t curves_done = 0;
 #pragma omp parallel for schedule(dynamic)
   for (std::size_t j = 0; j < jobs.size(); ++j) {
     stability::MarginCurveOptions o = opt;
     o.compute_parametric = a.parametric && jobs[j].wi == 0;
     jobs[j].curve = stability::ComputeMarginCurve(servo, a.term, box, *jobs[j].weight, jobs[j].comp, a.compensators[jobs[j].ci], o);
+#pragma omp critical(rths_margin_curve_bar)
+    bar.Update(++curves_done);
   }
   for (const Job& job : jobs) {
     const std::size_t ci = job.ci, wi = job.wi;

@@ -31,7 +31,8 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
   o.damping_ratio = ctx.study->damping_ratio;
   o.monte_carlo.samples = static_cast<std::size_t>(a.samples);
   o.monte_carlo.seed = a.seed;
-  o.monte_carlo.progress = false;
+  // Table 1's own bar over its cells (on stderr, as `rths montecarlo --table1` draws it).
+  o.monte_carlo.progress = ctx.progress_bars && ctx.progress != nullptr;
   o.monte_carlo.find_worst_sample = false;
   // Only the paper's Table 1 set-up has the printed values beside ours.
   const bool paper_setup = IsPaperTable1Setup(servo.coefficients(), sv.uncertainty, o.term, o.damping_ratio, false);
@@ -175,6 +176,8 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   std::vector<double> time;
   for (std::size_t k = 0; k < excitation.size(); k += stride) time.push_back(k * excitation.time_step_s);
   const int tc = spec.data.AddColumn("time_s", time);
+  auto bar = AnalysisBar(a, static_cast<std::size_t>(panels), ctx);
+  bar.Update(0);
   // Every natural frequency of the analysis, each with every compensator and ratio.
   for (const double fn : a.fn_hz)
   for (const auto& cname : a.compensators) {
@@ -192,8 +195,8 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
     }
     const simulation::VirtualRths rths(servo, excitation, o);
     for (double p : ratios) {
-      ++panel;
       const auto r = rths.Run(p);
+      bar.Update(static_cast<std::size_t>(++panel));
       auto padded = [&](const std::vector<double>& v) {
         std::vector<double> out(time.size(), NAN);
         for (std::size_t i = 0; i < out.size() && i * stride < v.size(); ++i) out[i] = 1e3 * v[i * stride];

@@ -8,6 +8,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 #include <stdexcept>
 
@@ -24,6 +25,7 @@
 #include "report/figure.hpp"
 #include "report/latex.hpp"
 #include "report/report_template.hpp"
+#include "stability/progress_bar.hpp"
 
 namespace rths::report {
 
@@ -240,16 +242,25 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
   StagedOutputFolder folder(out, options.force);
   const fs::path root = folder.staging();
   summary.output_dir = out;
+  // The bar over the analyses; the step lines go above it (or alone without a bar).
+  stability::detail::ProgressBar bar("rths study", study.analyses.size(), options.progress && options.progress_bars,
+                                     options.progress ? *options.progress : std::cerr);
   auto say = [&](const std::string& line) {
-    if (options.progress) *options.progress << "rths study: " << line << std::endl;
+    if (!options.progress) return;
+    if (bar.active())
+      bar.Print("rths study: " + line);
+    else
+      *options.progress << "rths study: " << line << std::endl;
   };
   say(fmt::format("{} analyses from {} -> {}", study.analyses.size(), study.file, out));
+  bar.Update(0);
 
   detail::Context ctx;
   ctx.study = &study;
   ctx.out_dir = root.string();
   ctx.figure_options.gnuplot = options.gnuplot;
   ctx.progress = options.progress;
+  ctx.progress_bars = options.progress_bars;
   ReproductionInputs inputs;
   std::vector<detail::Section> sections(study.analyses.size());
   summary.analyses.resize(study.analyses.size());
@@ -292,6 +303,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
     const std::size_t left = study.analyses.size() - done;
     say(fmt::format("[{}/{}] {} ({}) {:.2f} s{}", done, study.analyses.size(), a.id, rec.kind, rec.seconds,
                     left > 0 ? fmt::format(", about {:.0f} s left", elapsed_s / static_cast<double>(done) * static_cast<double>(left)) : ""));
+    bar.Update(done);
     sections[i] = std::move(s);
   };
   // The reproduction reads the results of the other analyses (margin curves, weight coverage,

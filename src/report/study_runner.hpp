@@ -19,6 +19,10 @@ struct StudyRunOptions {
   std::string latexmk = "latexmk";  // the latexmk executable
   std::string gnuplot = "gnuplot";  // the gnuplot executable
   std::ostream* progress = nullptr; // one line per step (the CLI passes std::cerr); nullptr = quiet
+  /// Also progress bars on `progress`: one over the analyses (with an estimate of the time left)
+  /// and one inside each long analysis (margin curves, Table 1's Monte Carlo, virtual RTHS runs).
+  /// The CLI sets it when stderr is a terminal (stability::detail::StderrShowsProgress).
+  bool progress_bars = false;
   bool force = false;               // write into a non-empty output folder that holds no earlier run's summary.json
   /// Throws std::invalid_argument naming the field.
   void Validate() const;

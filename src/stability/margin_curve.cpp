@@ -70,6 +70,7 @@ MarginCurveSummary ComputeMarginCurve(const model::ServoModel& servo, model::Spe
     if (options.compute_robust_parametric) p.robust_parametric = ComputeRobustScaleBound(MakeCoefficientBoxFamily(loop, box), {}, options.robust_bounds);
     s.points.push_back(p);
   }
+  bar.Update(n);
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;
 }

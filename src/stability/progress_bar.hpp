@@ -1,35 +1,52 @@
 #pragma once
 /// @file
 /// A one-line progress bar with an estimate of the time left, for long computations (Monte
-/// Carlo, Table 1, margin curves). Drawn on stderr only when enabled and stderr is a terminal, so
-/// that logs and pipes stay clean; `rths … --quiet` disables it.
+/// Carlo, Table 1, margin curves, weight fits, study analyses). Drawn on stderr only when enabled
+/// and stderr is a terminal (or the environment sets RTHS_PROGRESS=always), so that logs and
+/// pipes stay clean; `rths … --quiet` disables it.
 
 #include <chrono>
 #include <cstddef>
-#include <cstdio>
+#include <ostream>
 #include <string>
 
 namespace rths::stability::detail {
 
-/// A one-line progress bar: "label [#####     ]  42 %  3.1 s, about 4.3 s left".
+/// True when a bar on stderr would be seen: stderr is a terminal, or the environment variable
+/// RTHS_PROGRESS is "always" (for logs that want the bars, and for tests).
+bool StderrShowsProgress();
+
+/// A one-line progress bar: "label [#####     ]  42 %  3.1 s, about 4.3 s left", redrawn in
+/// place with a carriage return. At 100 % (or when destroyed before) the bar is left on its line
+/// and the line is ended, so that what follows on stdout or stderr starts on a fresh line.
 class ProgressBar {
  public:
-  /// Draws on `out` when `enabled`, `total` > 0 and (unless `any_stream`) `out` is a terminal.
-  ProgressBar(std::string label, std::size_t total, bool enabled, std::FILE* out = stderr, bool any_stream = false);
-  /// Clears the line it drew.
+  /// Draws on stderr when `enabled`, `total` > 0 and StderrShowsProgress().
+  ProgressBar(std::string label, std::size_t total, bool enabled);
+  /// Draws on `out` when `enabled` and `total` > 0 (the caller has decided that `out` is watched).
+  ProgressBar(std::string label, std::size_t total, bool enabled, std::ostream& out);
+  /// Ends the bar's line when it is drawn and not finished (an exception, or work cut short).
   ~ProgressBar();
   ProgressBar(const ProgressBar&) = delete;
   ProgressBar& operator=(const ProgressBar&) = delete;
-  /// Redraws for `done` of `total` (call from one thread); redraws only when the percentage changes.
+  /// Redraws for `done` of `total` (call from one thread); redraws only when the percentage
+  /// changes; at `total` draws 100 % and ends the line (later updates draw nothing).
   void Update(std::size_t done);
+  /// Writes `line` and a newline above the bar (the bar's line is cleared first, then redrawn),
+  /// so that messages and the bar share the stream; after 100 % just the line; without an active
+  /// bar, nothing (the caller writes its messages itself).
+  void Print(const std::string& line);
   bool active() const { return active_; }
 
  private:
+  void Draw();
   std::string label_;
   std::size_t total_;
-  std::FILE* out_;
+  std::ostream* out_;
   bool active_;
+  std::size_t done_ = 0;
   int last_percent_ = -1;
+  bool finished_ = false;
   std::chrono::steady_clock::time_point start_;
 };
 

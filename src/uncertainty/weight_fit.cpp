@@ -530,13 +530,13 @@ WeightFitSummary FitWeight(const EnvelopeFunction& envelope, const WeightFitOpti
 }
 
 std::vector<WeightFitSummary> FitWeights(const model::ParameterBox& box, const std::vector<int>& orders,
-                                         const WeightFitOptions& options) {
+                                         const WeightFitOptions& options, const FitProgress& progress) {
   RequireBox(box);
-  return FitWeights(VertexEnvelopeOf(box), orders, options);
+  return FitWeights(VertexEnvelopeOf(box), orders, options, progress);
 }
 
 std::vector<WeightFitSummary> FitWeights(const EnvelopeFunction& envelope, const std::vector<int>& orders,
-                                         const WeightFitOptions& options) {
+                                         const WeightFitOptions& options, const FitProgress& progress) {
   std::vector<WeightFitSummary> out;
   for (std::size_t k = 0; k < orders.size(); ++k) {
     WeightFitOptions o = options;
@@ -570,6 +570,7 @@ std::vector<WeightFitSummary> FitWeights(const EnvelopeFunction& envelope, const
       }
     }
     out.push_back(fit);
+    if (progress) progress(out.size(), orders.size());
   }
   return out;
 }

@@ -14,6 +14,7 @@
 /// frequencies join the constraints and the problem is solved again (up to
 /// max_tightening_rounds times, after which the gain is raised by the remaining excess).
 
+#include <cstddef>
 #include <functional>
 #include <string>
 #include <vector>
@@ -119,14 +120,17 @@ WeightFitSummary FitWeight(const model::ParameterBox& box, const WeightFitOption
 /// The same fit against any envelope (the coverage is certified against that envelope only).
 WeightFitSummary FitWeight(const EnvelopeFunction& envelope, const WeightFitOptions& options = {});
 
+/// Called by FitWeights after each order is fitted: how many of the orders are done, of how many.
+using FitProgress = std::function<void(std::size_t orders_done, std::size_t orders_total)>;
+
 /// FitWeight for each order in `orders` (each in 1..4, increasing), the other options shared.
 /// Each order after the first is also started from the previous order's weight with a cancelling
 /// pole-zero pair added (so it starts at the previous optimum); the better certified fit is kept,
-/// so the mean gap does not grow with the order.
+/// so the mean gap does not grow with the order. `progress`, when given, is called after each order.
 std::vector<WeightFitSummary> FitWeights(const EnvelopeFunction& envelope, const std::vector<int>& orders,
-                                         const WeightFitOptions& options = {});
+                                         const WeightFitOptions& options = {}, const FitProgress& progress = {});
 std::vector<WeightFitSummary> FitWeights(const model::ParameterBox& box, const std::vector<int>& orders,
-                                         const WeightFitOptions& options = {});
+                                         const WeightFitOptions& options = {}, const FitProgress& progress = {});
 
 namespace detail {
 

@@ -334,7 +334,7 @@ parametric = false
   CHECK(p.find("[2/2] rep (reproduction)") != std::string::npos);
 }
 
-TEST_CASE("The reproduction table reads the study's own margin curve and names it; without one it says so") {
+TEST_CASE("The reproduction table reads the study's own margin curve and names it, and without one it says so") {
   const ScratchOutput out("reads-curves");
   const StudySummary s = out.Run(R"(
 [study]
@@ -382,6 +382,51 @@ parametric = false
   // Nor is Eq. 12: its margin rows are not computed, while its model facts (Eq. 13) are.
   CHECK_FALSE(row("s61_mass_robust_min").computed);
   CHECK(row("eq13_a0_max").computed);
+}
+
+TEST_CASE("With progress bars a study draws one over its analyses and one inside a margin curve analysis") {
+  const ScratchOutput out("bars");
+  std::ostringstream progress;
+  StudyRunOptions o;
+  o.output_dir = out.path.string();
+  o.progress = &progress;
+  o.progress_bars = true;
+  RunStudy(ParseStudy(R"(
+[study]
+title = "bars"
+compile = false
+[[servo]]
+name = "eq12"
+preset = "tang2018"
+[[analysis]]
+kind = "margin_curve"
+id = "curves"
+fn_hz = [1, 5]
+weights = ["paper", "envelope"]
+parametric = false
+[[analysis]]
+kind = "software"
+id = "sw"
+)",
+                      "inline.toml"),
+           o);
+  const std::string p = progress.str();
+  INFO(p);
+  CHECK(p.find("rths study [") != std::string::npos);        // the bar over the analyses
+  CHECK(p.find("  curves [") != std::string::npos);          // the bar inside the margin curve analysis (2 curves)
+  CHECK(p.find(" 50 %") != std::string::npos);
+  CHECK(p.find("100 %") != std::string::npos);
+  CHECK(p.find("rths study: [1/2] curves (margin_curve)") != std::string::npos);  // the step lines stay
+  REQUIRE(!p.empty());
+  CHECK(p.back() == '\n');
+  // Without bars only the step lines are written.
+  std::ostringstream lines;
+  o.progress = &lines;
+  o.progress_bars = false;
+  o.force = true;
+  RunStudy(ParseStudy("[study]\ncompile = false\n[[analysis]]\nkind = \"software\"\nid = \"sw\"\n", "inline.toml"), o);
+  CHECK(lines.str().find('[') == lines.str().find("[1/1]"));
+  CHECK(lines.str().find('%') == std::string::npos);
 }
 
 TEST_CASE("The min_conservatism analysis draws every weight's conservatism for the three terms from one fit") {

@@ -1,51 +1,93 @@
 #include "stability/progress_bar.hpp"
 
-#include <cstdio>
+#include <cstdlib>
+#include <sstream>
 #include <string>
 
 #include <catch2/catch.hpp>
 
 using rths::stability::detail::ProgressBar;
+using rths::stability::detail::StderrShowsProgress;
 
-namespace {
-std::string Contents(std::FILE* f) {
-  std::fflush(f);
-  std::rewind(f);
-  std::string s;
-  for (int c; (c = std::fgetc(f)) != EOF;) s.push_back(static_cast<char>(c));
-  return s;
-}
-}  // namespace
-
-TEST_CASE("The progress bar shows the percentage and an estimate of the time left, and clears its line") {
-  std::FILE* f = std::tmpfile();
-  REQUIRE(f != nullptr);
+TEST_CASE("The progress bar shows its label, the percentage and an estimate of the time left, and ends its line") {
+  std::ostringstream out;
   {
-    ProgressBar bar("margin", 4, /*enabled=*/true, f, /*any_stream=*/true);
+    ProgressBar bar("margin", 4, /*enabled=*/true, out);
     REQUIRE(bar.active());
     bar.Update(1);
     bar.Update(1);  // the same percentage: not redrawn
     bar.Update(4);
   }
-  const std::string s = Contents(f);
+  const std::string s = out.str();
   CHECK(s.find("margin [") != std::string::npos);
   CHECK(s.find(" 25 %") != std::string::npos);
+  CHECK(s.find(" 25 %") == s.rfind(" 25 %"));   // drawn once
   CHECK(s.find("left") != std::string::npos);  // an estimate while work remains
   CHECK(s.find("100 %") != std::string::npos);
-  CHECK(s.rfind("\r\033[K") == s.size() - 4);  // the line is cleared at the end
-  std::fclose(f);
+  CHECK(s.rfind("left") < s.find("100 %"));     // no estimate once done
+  REQUIRE(!s.empty());
+  CHECK(s.back() == '\n');  // the finished bar keeps its line; what follows starts on the next
+  CHECK(s.find('\n') == s.size() - 1);  // one line, redrawn in place
 }
 
-TEST_CASE("A disabled progress bar, or one on a stream that is not a terminal, writes nothing") {
-  std::FILE* f = std::tmpfile();
-  REQUIRE(f != nullptr);
+TEST_CASE("A progress bar cut short ends its line, and after 100 % messages are plain lines") {
+  std::ostringstream cut;
   {
-    ProgressBar quiet("x", 10, /*enabled=*/false, f, /*any_stream=*/true);
-    quiet.Update(5);
-    ProgressBar not_a_terminal("x", 10, /*enabled=*/true, f);
-    CHECK_FALSE(not_a_terminal.active());
-    not_a_terminal.Update(5);
+    ProgressBar bar("fit", 3, true, cut);
+    bar.Update(1);
   }
-  CHECK(Contents(f).empty());
-  std::fclose(f);
+  CHECK_THAT(cut.str(), Catch::Contains(" 33 %") && Catch::EndsWith("\n"));
+  std::ostringstream done;
+  {
+    ProgressBar bar("fit", 2, true, done);
+    bar.Update(2);
+    bar.Update(2);  // finished: nothing more
+    bar.Print("after");
+  }
+  const std::string s = done.str();
+  CHECK(s.find("100 %") == s.rfind("100 %"));
+  CHECK_THAT(s, Catch::EndsWith("\nafter\n"));
+}
+
+TEST_CASE("A message printed during the bar goes above it and the bar is redrawn") {
+  std::ostringstream out;
+  {
+    ProgressBar bar("study", 2, true, out);
+    bar.Update(1);
+    bar.Print("step one done");
+    bar.Update(2);
+  }
+  const std::string s = out.str();
+  const auto message = s.find("step one done\n");
+  REQUIRE(message != std::string::npos);
+  CHECK(s.find(" 50 %") < message);                  // the bar before the message
+  CHECK(s.find(" 50 %", message) != std::string::npos);  // and redrawn after it
+  CHECK(s.find("100 %", message) != std::string::npos);
+  CHECK(s.back() == '\n');
+}
+
+TEST_CASE("A disabled progress bar, or one with nothing to do, writes nothing") {
+  std::ostringstream out;
+  {
+    ProgressBar quiet("x", 10, /*enabled=*/false, out);
+    quiet.Update(5);
+    quiet.Print("not shown");
+    ProgressBar empty("x", 0, true, out);
+    CHECK_FALSE(empty.active());
+    empty.Update(1);
+  }
+  CHECK(out.str().empty());
+}
+
+TEST_CASE("RTHS_PROGRESS=always shows the bars on a stderr that is not a terminal") {
+  const char* before = std::getenv("RTHS_PROGRESS");
+  const std::string saved = before ? before : "";
+  ::setenv("RTHS_PROGRESS", "always", 1);
+  CHECK(StderrShowsProgress());
+  CHECK(ProgressBar("x", 3, true).active());
+  CHECK_FALSE(ProgressBar("x", 3, false).active());  // --quiet wins
+  if (before)
+    ::setenv("RTHS_PROGRESS", saved.c_str(), 1);
+  else
+    ::unsetenv("RTHS_PROGRESS");
 }
