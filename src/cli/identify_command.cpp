@@ -11,6 +11,7 @@
 #include "cli/commands.hpp"
 #include "identification/identify.hpp"
 #include "identification/loop_file_writer.hpp"
+#include "stability/progress_bar.hpp"
 
 namespace rths::cli {
 namespace {
@@ -22,6 +23,7 @@ struct IdentifyFlags {
   double band_min_hz = std::nan(""), band_max_hz = std::nan("");
   double fn_hz = 5.0, damping_ratio = 0.02, uncertainty = 0.10, false_alarm = 1e-6;
   bool no_backlash = false, no_friction = false;
+  bool quiet = false;  // --quiet: no progress bar
 };
 
 nlohmann::json Finite(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
@@ -158,8 +160,10 @@ void RunIdentify(const IdentifyFlags& f) {
   }
   const identification::MeasuredData data = identification::ReadMeasuredData(f.data, columns);
   const identification::IdentificationSummary s = [&] {
+    stability::detail::ProgressBar bar("identify", identification::kIdentifyStages, !f.quiet);
+    bar.Update(0);
     try {
-      return identification::Identify(data, o);
+      return identification::Identify(data, o, [&bar](std::size_t done, std::size_t) { bar.Update(done); });
     } catch (const std::invalid_argument& e) {
       throw UsageError("--data " + f.data + ": " + e.what());
     }
@@ -286,6 +290,7 @@ Command IdentifyCommand() {
             app.add_option("--false-alarm", f->false_alarm, "per-candidate false-alarm probability of the diagnosis");
             app.add_flag("--no-backlash", f->no_backlash, "skip the (time-domain) backlash candidate");
             app.add_flag("--no-friction", f->no_friction, "skip the (time-domain) Coulomb + viscous friction candidate");
+            app.add_flag("--quiet", f->quiet, "no progress bar on stderr");
             return [f] { RunIdentify(*f); };
           }};
 }

@@ -205,8 +205,12 @@ StationarityCheck CheckStationarity(const MeasuredData& data, const FitBand& ban
 
 }  // namespace
 
-IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions& options) {
+IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions& options, const IdentifyProgress& progress) {
   options.Validate();
+  std::size_t stages = 0;
+  auto stage_done = [&] {
+    if (progress) progress(++stages, kIdentifyStages);
+  };
   const auto start = std::chrono::steady_clock::now();
   IdentificationSummary s;
   DetrendedData detrended;
@@ -219,9 +223,12 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
   }
   const MeasuredData& data = detrended.data;
   s.estimate = EstimateFrequencyResponse(data.command, data.measured, data.sample_rate_hz, options.welch);
+  stage_done();
   s.band = SelectFitBand(s.estimate, options.fit);
   s.plain = FitFourPole(s.band, options.fit);
+  stage_done();
   s.diagnosis = Diagnose(s.band, s.plain, data, options.fit, options.diagnosis);
+  stage_done();
   const Diagnosis& d = s.diagnosis;
 
   s.frf_before = ComputeFrfResiduals(s.band, s.plain);
@@ -250,6 +257,7 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
   }
   s.before = ErrorsOf(s.frf_before, s.time_before);
   s.after = ErrorsOf(s.frf_after, s.time_after);
+  stage_done();
   if (s.plain.status == FitStatus::kNotPhysical) {
     s.margins_before.computed = false;
     s.margins_before.nominal.ratio = s.margins_before.robust.ratio = std::numeric_limits<double>::quiet_NaN();
@@ -291,10 +299,12 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
       s.margins_after = m;
     }
   }
+  stage_done();
   if (options.check_stationarity && d.linear.status != FitStatus::kNotPhysical) {
     s.stationarity = CheckStationarity(data, s.band, d.linear, options);
     if (!s.stationarity.stationary) s.warnings.push_back(s.stationarity.message);
   }
+  stage_done();
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;
 }

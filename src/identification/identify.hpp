@@ -23,6 +23,8 @@
 /// z standard deviations of the difference raises a warning, z the two-sided normal quantile at
 /// 10^-3 / m (m parameters compared, Bonferroni).
 
+#include <cstddef>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -112,10 +114,17 @@ struct IdentificationSummary {
   std::string BriefReport() const;
 };
 
+/// The stages of Identify, for a progress report: the H1 estimate, the four-pole fit, the
+/// diagnosis, the residuals, the margins and the stationarity check.
+inline constexpr std::size_t kIdentifyStages = 6;
+/// Called by Identify after each stage: stages done, of kIdentifyStages.
+using IdentifyProgress = std::function<void(std::size_t stages_done, std::size_t stages_total)>;
+
 /// Runs the chain. Throws std::invalid_argument for unusable data (see EstimateFrequencyResponse
 /// and SelectFitBand) or invalid options. A four-pole fit that is not a stable positive model is
 /// not a refusal: it is reported (margins_before not computed) and the augmented fits still run.
-IdentificationSummary Identify(const MeasuredData& data, const IdentifyOptions& options = {});
+/// `progress`, when given, is called after each stage.
+IdentificationSummary Identify(const MeasuredData& data, const IdentifyOptions& options = {}, const IdentifyProgress& progress = {});
 
 /// The automatic Pade order for a delay (see file comment).
 int AutomaticPadeOrder(double delay_s);

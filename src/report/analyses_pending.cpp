@@ -381,7 +381,9 @@ Section Identification(const AnalysisSpec& a, const Context& ctx) {
   io.loop.fn_hz = a.fn_hz.empty() ? 5.0 : a.fn_hz.front();
   io.loop.damping_ratio = ctx.study->damping_ratio;
   io.loop.box_half_width = sv.uncertainty;
-  const auto r = identification::Identify(data, io);
+  auto bar = AnalysisBar(a, identification::kIdentifyStages, ctx);
+  bar.Update(0);
+  const auto r = identification::Identify(data, io, [&bar](std::size_t done, std::size_t) { bar.Update(done); });
 
   Section section;
   section.latex = Heading(a);

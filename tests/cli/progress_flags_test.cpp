@@ -51,3 +51,18 @@ TEST_CASE("rths study shows a bar over its analyses and --quiet prints nothing o
   REQUIRE(quiet.status == 0);
   CHECK(quiet.err.empty());
 }
+
+TEST_CASE("rths identify shows a bar over its stages and --quiet prints nothing on stderr") {
+  const ProgressAlways always;
+  const auto dir = rths::test::ScratchDir("progress-identify");
+  const std::string record = (dir / "lab.csv").string();
+  REQUIRE(RunRths("virtual-lab --servo-preset experimental --duration 30 --out " + record).status == 0);
+  const auto shown = RunRths("identify --data " + record);
+  INFO(shown.err);
+  REQUIRE(shown.status == 0);
+  CHECK(shown.err.find("identify [") != std::string::npos);
+  CHECK(shown.err.find("100 %") != std::string::npos);
+  const auto quiet = RunRths("identify --data " + record + " --quiet");
+  REQUIRE(quiet.status == 0);
+  CHECK(quiet.err.empty());
+}
