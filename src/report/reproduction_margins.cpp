@@ -305,13 +305,15 @@ void Section43(const Curves& curves, RowBuilder& rows, Findings* findings) {
   const MarginCurveResult* ic = curves.Find(ic_need);
   const MarginCurveResult* plc = curves.Find(plc_need);
   if (ic && plc) {
-    bool plc_better = true;
+    // Ours is the smallest PLC - IC difference of the nominal margins (at least 0 when PLC is better).
+    double least_gain = 1.0;
     int compared = 0;
     for (const auto& b : plc->curve.points)
       if (const MarginPoint* a = At(*ic, b.fn_hz)) {
-        plc_better = plc_better && b.nominal.ratio >= a->nominal.ratio - kFullRatioTolerance;
+        least_gain = std::min(least_gain, b.nominal.ratio - a->nominal.ratio);
         ++compared;
       }
+    const bool plc_better = compared > 0 && least_gain >= -kFullRatioTolerance;
     // "Drops significantly above 8 Hz", read as: below 80 % at every fn above 8 Hz.
     double max_above_8 = 0.0;
     for (const auto* c : {ic, plc})
@@ -322,7 +324,8 @@ void Section43(const Curves& curves, RowBuilder& rows, Findings* findings) {
     rows.SetHolds("s43_ic_plc_drop_8hz", max_above_8 < 0.8, max_above_8,
                   fmt::format("max {} above 8 Hz; 100 % up to {:g} Hz", Percent(max_above_8), full_until),
                   "nominal, " + Designs({ic, plc}) + ": read as below 80 % at every fn above 8 Hz");
-    rows.SetHolds("s43_plc_better_than_ic", plc_better, plc_better ? 1.0 : 0.0, plc_better ? "PLC >= IC" : "PLC < IC somewhere",
+    rows.SetHolds("s43_plc_better_than_ic", plc_better, least_gain,
+                  fmt::format("{}; min PLC - IC {:+.4f}", plc_better ? "PLC >= IC" : "PLC < IC somewhere", least_gain),
                   fmt::format("nominal margins compared at the {} common fn of {}", compared, Designs({ic, plc})));
   } else {
     rows.NotComputed({"s43_ic_plc_drop_8hz", "s43_plc_better_than_ic"}, (ic ? plc_need : ic_need).Describe());
