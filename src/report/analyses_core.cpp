@@ -204,6 +204,19 @@ stability::detail::ProgressBar AnalysisBar(const AnalysisSpec& a, std::size_t st
   return stability::detail::ProgressBar("  " + a.id, steps, shown, shown ? *ctx.progress : std::cerr);
 }
 
+namespace {
+// Escaped text that may break after each underscore: the readings name analyses such as
+// fig10_stiffness_compensated_eq15, longer than the table's narrow columns.
+std::string BreakableLatex(const std::string& text) {
+  std::string out;
+  for (char c : EscapeLatex(text)) {
+    out += c;
+    if (c == '_') out += "\\allowbreak{}";
+  }
+  return out;
+}
+}  // namespace
+
 Section Reproduction(const AnalysisSpec& a, const Context&, const ReproductionSummary& r) {
   Section section;
   section.latex = Heading(a);
@@ -227,8 +240,8 @@ Section Reproduction(const AnalysisSpec& a, const Context&, const ReproductionSu
   for (const auto& row : r.rows) {
     const std::string agree = !row.computed ? "n/a" : row.agrees ? "yes" : "\\textbf{no}";
     t.rows.push_back({"{\\scriptsize\\texttt{" + TypewriterId(row.claim.id) + "}}", EscapeLatex(row.claim.section), EscapeLatex(row.claim.printed),
-                      EscapeLatex(row.ours_text), agree,
-                      EscapeLatex(row.claim.statement) + (row.reading.empty() ? "" : " \\emph{(" + EscapeLatex(row.reading) + ")}")});
+                      BreakableLatex(row.ours_text), agree,
+                      EscapeLatex(row.claim.statement) + (row.reading.empty() ? "" : " \\emph{(" + BreakableLatex(row.reading) + ")}")});
   }
   L += ToLatex(t);
   L += "\\subsection{Where the paper contradicts itself}\\label{sec:contradictions}\n";
