@@ -128,7 +128,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
       c.samples = t.samples_per_cell;
       inputs->table1.push_back(c);
     }
-    inputs->table1_reading = fmt::format("{} samples per cell, p_ku with {}", t.samples_per_cell, WeightLabel(wspec, &sv));
+    inputs->table1_reading = fmt::format("{}: {} samples per cell, p_ku with {}", a.id, t.samples_per_cell, WeightLabel(wspec, &sv));
   }
   section.note = t.BriefReport();
   return section;
@@ -236,30 +236,32 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
       const bool eq22 = servo.coefficients() == model::ServoModel::Preset("experimental").coefficients() &&
                         a.term == model::SpecimenTerm::kStiffness && a.effects.empty();
       if (inputs && eq22) {
-        const std::string what = fmt::format("virtual RTHS, Eq. 22, fn = {:g} Hz, El Centro PGA {:g} m/s^2, nominal plant", fn, a.pga);
-        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.08) < 1e-9) {
-          inputs->simulation_verdicts["s52_sim_008_stable"] = r.stable;
-          inputs->simulation_texts["s52_sim_008_stable"] = what;
-        }
-        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.14) < 1e-9) {
-          inputs->simulation_verdicts["s52_sim_014_unstable"] = !r.stable;
-          inputs->simulation_texts["s52_sim_014_unstable"] = what;
-        }
-        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.20) < 1e-9) {
-          inputs->simulation_verdicts["s52_sim_020_unstable"] = !r.stable;
-          inputs->simulation_texts["s52_sim_020_unstable"] = what;
-        }
+        const std::string what =
+            fmt::format("{}: virtual RTHS, Eq. 22, fn = {:g} Hz, El Centro PGA {:g} m/s^2, nominal plant", a.id, fn, a.pga);
+        // Each verdict with the growth rate it rests on: the run's own, the largest of "all
+        // stable" runs, the smallest of "all unstable" runs.
+        auto record = [&](const char* id, bool verdict, double growth_rate_per_s) {
+          inputs->simulation_verdicts[id] = verdict;
+          inputs->simulation_texts[id] = what;
+          inputs->simulation_growth_rates[id] = growth_rate_per_s;
+        };
+        auto recorded = [&](const char* id, double fallback) {
+          const auto it = inputs->simulation_growth_rates.find(id);
+          return it == inputs->simulation_growth_rates.end() ? fallback : it->second;
+        };
+        const double g = r.growth_rate_per_s;
+        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.08) < 1e-9) record("s52_sim_008_stable", r.stable, g);
+        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.14) < 1e-9) record("s52_sim_014_unstable", !r.stable, g);
+        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.20) < 1e-9) record("s52_sim_020_unstable", !r.stable, g);
         if (std::fabs(fn - 5.0) < 1e-9 && cname != "none" && std::fabs(p - 0.20) < 1e-9) {
           any_compensated = true;
           compensated_all_stable = compensated_all_stable && r.stable;
-          inputs->simulation_verdicts["s52_sim_020_comp_stable"] = compensated_all_stable;
-          inputs->simulation_texts["s52_sim_020_comp_stable"] = what;
+          record("s52_sim_020_comp_stable", compensated_all_stable, std::max(g, recorded("s52_sim_020_comp_stable", g)));
         }
         if (std::fabs(fn - 15.0) < 1e-9 && cname != "none" && std::fabs(p - 0.20) < 1e-9) {
           const auto it = inputs->simulation_verdicts.find("s52_sim_15hz_comp_unstable");
           const bool prev = it == inputs->simulation_verdicts.end() ? true : it->second;
-          inputs->simulation_verdicts["s52_sim_15hz_comp_unstable"] = prev && !r.stable;
-          inputs->simulation_texts["s52_sim_15hz_comp_unstable"] = what;
+          record("s52_sim_15hz_comp_unstable", prev && !r.stable, std::min(g, recorded("s52_sim_15hz_comp_unstable", g)));
         }
       }
     }

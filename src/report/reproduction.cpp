@@ -241,15 +241,19 @@ void Inputs(const ReproductionInputs& in, RowBuilder& rows) {
       at_pkn_max = std::max(at_pkn_max, r.unstable_fraction[4]);
       at_pkn_mean += r.unstable_fraction[4] / static_cast<double>(in.table1.size());
     }
-    const std::string n = fmt::format("{} natural frequencies; {}", in.table1.size(), in.table1_reading);
+    const std::string n = fmt::format("{}; {} natural frequencies", in.table1_reading, in.table1.size());
     rows.Set("s32_mc_half_at_pkn", at_pkn_mean,
              fmt::format("mean {} ({}-{})", Percent(at_pkn_mean), Percent(at_pkn_min), Percent(at_pkn_max)), n);
     rows.Set("s32_mc_none_at_pku", at_pku_max, "max " + Percent(at_pku_max, 2), n);
     rows.Set("s32_mc_first_quartile", q1_max, "max " + Percent(q1_max, 2), n);
   }
   for (const auto& [id, holds] : in.simulation_verdicts) {
-    const auto it = in.simulation_texts.find(id);
-    rows.SetHolds(id, holds, holds ? 1.0 : 0.0, holds ? "holds" : "does not hold", it == in.simulation_texts.end() ? "" : it->second);
+    const auto text = in.simulation_texts.find(id);
+    const auto rate = in.simulation_growth_rates.find(id);
+    const double growth = rate == in.simulation_growth_rates.end() ? std::numeric_limits<double>::quiet_NaN() : rate->second;
+    rows.SetHolds(id, holds, growth,
+                  std::string(holds ? "holds" : "does not hold") + (std::isnan(growth) ? "" : fmt::format(" (growth {:+.3f} 1/s)", growth)),
+                  text == in.simulation_texts.end() ? "" : text->second);
   }
 }
 

@@ -113,6 +113,9 @@ struct ReproductionInputs {
   /// Verdicts of virtual RTHS runs by claim id (s52_sim_*): true = the claim holds.
   std::map<std::string, bool> simulation_verdicts;
   std::map<std::string, std::string> simulation_texts;  ///< what was simulated, by claim id
+  /// The growth rate [1/s] of the free-vibration tail each verdict rests on, by claim id (the
+  /// largest of the runs that must all be stable, the smallest of those that must all be unstable).
+  std::map<std::string, double> simulation_growth_rates;
 };
 
 /// Applies a claim's agreement rule (ClaimKind) to a number.

@@ -113,6 +113,21 @@ TEST_CASE("Table 1 inputs fill the Monte Carlo rows") {
     }
 }
 
+TEST_CASE("A virtual RTHS row stores the growth rate its verdict rests on and names the analysis") {
+  ReproductionInputs in;
+  in.simulation_verdicts["s52_sim_014_unstable"] = true;
+  in.simulation_texts["s52_sim_014_unstable"] = "my_fig14: virtual RTHS";
+  in.simulation_growth_rates["s52_sim_014_unstable"] = 0.25;  // made up: the row must show this number
+  const ReproductionSummary s = ComputeReproduction({}, in);
+  const auto& r = RowOf(s, "s52_sim_014_unstable");
+  REQUIRE(r.computed);
+  CHECK(r.agrees);
+  CHECK(r.ours == 0.25);
+  CHECK_THAT(r.ours_text, Catch::Contains("+0.250 1/s"));
+  CHECK_THAT(r.reading, Catch::StartsWith("my_fig14"));
+  CHECK_FALSE(RowOf(s, "s52_sim_008_stable").computed);
+}
+
 TEST_CASE("Each paper claim id is unique and has a printed form") {
   const auto& claims = PaperClaims();
   for (std::size_t i = 0; i < claims.size(); ++i) {
