@@ -8,6 +8,8 @@
 #include <map>
 #include <memory>
 
+#include <iostream>
+
 #include <fmt/format.h>
 
 #include "model/rths_loop.hpp"
@@ -198,12 +200,33 @@ Section Equations(const AnalysisSpec& a, const Context& ctx) {
   return section;
 }
 
+stability::detail::ProgressBar AnalysisBar(const AnalysisSpec& a, std::size_t steps, const Context& ctx) {
+  const bool shown = ctx.progress_bars && ctx.progress != nullptr;
+  return stability::detail::ProgressBar("  " + a.id, steps, shown, shown ? *ctx.progress : std::cerr);
+}
+
+namespace {
+// Escaped text that may break after each underscore: the readings name analyses such as
+// fig10_stiffness_compensated_eq15, longer than the table's narrow columns.
+std::string BreakableLatex(const std::string& text) {
+  std::string out;
+  for (char c : EscapeLatex(text)) {
+    out += c;
+    if (c == '_') out += "\\allowbreak{}";
+  }
+  return out;
+}
+}  // namespace
+
 Section Reproduction(const AnalysisSpec& a, const Context&, const ReproductionSummary& r) {
   Section section;
   section.latex = Heading(a);
   std::string& L = section.latex;
   L += fmt::format(
-      "Each numeric statement of the paper beside the number computed here. \\emph{{Agrees}} applies the statement's own "
+      "Each numeric statement of the paper beside the number this study's analyses computed for it; the reading names the "
+      "analysis (and its grid) the number comes from, and a statement no analysis of the study computes says so. "
+      "Thresholds in natural frequency are the last $f_n$ of that analysis' grid before the statement first fails. "
+      "\\emph{{Agrees}} applies the statement's own "
       "rule: a printed value agrees when ours rounds to it at the printed precision (half a unit of its last digit); "
       "``less than''/``more than'' statements agree when ours satisfies the inequality; yes/no statements when our check "
       "holds. {} of {} statements are computed by this study's analyses and {} of them agree.\n\n",
@@ -218,12 +241,13 @@ Section Reproduction(const AnalysisSpec& a, const Context&, const ReproductionSu
   for (const auto& row : r.rows) {
     const std::string agree = !row.computed ? "n/a" : row.agrees ? "yes" : "\\textbf{no}";
     t.rows.push_back({"{\\scriptsize\\texttt{" + TypewriterId(row.claim.id) + "}}", EscapeLatex(row.claim.section), EscapeLatex(row.claim.printed),
-                      EscapeLatex(row.ours_text), agree,
-                      EscapeLatex(row.claim.statement) + (row.reading.empty() ? "" : " \\emph{(" + EscapeLatex(row.reading) + ")}")});
+                      BreakableLatex(row.ours_text), agree,
+                      EscapeLatex(row.claim.statement) + (row.reading.empty() ? "" : " \\emph{(" + BreakableLatex(row.reading) + ")}")});
   }
   L += ToLatex(t);
   L += "\\subsection{Where the paper contradicts itself}\\label{sec:contradictions}\n";
-  L += "Each point is recomputed by the toolkit; the reading that reproduces the paper's printed numbers is the one used.\n";
+  L += "Each point is shown with the toolkit's numbers (from the analyses it names); the reading that reproduces the paper's "
+       "printed numbers is the one used.\n";
   for (const auto& c : r.contradictions) L += "\\paragraph{" + EscapeLatex(c.title) + ".}\n" + c.latex + "\n\n";
   L += "\\subsection{Conclusions from the computed rows}\n" + r.conclusions + "\n\n";
   section.note = r.BriefReport();

@@ -18,6 +18,7 @@
 #include "report/reproduction.hpp"
 #include "report/study.hpp"
 #include "simulation/ground_motion.hpp"
+#include "stability/progress_bar.hpp"
 
 namespace rths::report::detail {
 
@@ -27,7 +28,12 @@ struct Context {
   std::string out_dir;          ///< absolute output folder
   FigureOptions figure_options;
   std::ostream* progress = nullptr;
+  bool progress_bars = false;   ///< bars inside long analyses, on `progress` (StudyRunOptions::progress_bars)
 };
+
+/// A progress bar inside an analysis over `steps` steps, drawn on the study's progress stream when
+/// the study shows bars (labelled with the analysis id), else inactive.
+stability::detail::ProgressBar AnalysisBar(const AnalysisSpec& a, std::size_t steps, const Context& ctx);
 
 /// What an analysis produced.
 struct Section {
@@ -42,10 +48,13 @@ std::string FigureLatex(const FigureFiles& files, const std::string& caption_lat
 FigureFiles AddFigure(const FigureSpec& spec, const Context& ctx, Section* section);
 
 Section ServoResponse(const AnalysisSpec& a, const Context& ctx);
-Section Perturbations(const AnalysisSpec& a, const Context& ctx);
-Section MarginCurve(const AnalysisSpec& a, const Context& ctx);
+/// Fig. 7's perturbations and weights; each weight's coverage of the envelope goes into `inputs`.
+Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
+/// Margin curves; each curve goes into `inputs` for the reproduction table.
+Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section Equations(const AnalysisSpec& a, const Context& ctx);
-Section Compensators(const AnalysisSpec& a, const Context& ctx);
+/// Fig. 9's compensators; each compensator goes into `inputs` for the reproduction table.
+Section Compensators(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs);
 Section Identification(const AnalysisSpec& a, const Context& ctx);

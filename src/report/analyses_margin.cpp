@@ -19,7 +19,7 @@
 
 namespace rths::report::detail {
 
-Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
+Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);
   const model::ServoModel servo = sv.Model();
   const model::ParameterBox box(servo, sv.uncertainty);
@@ -52,6 +52,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
   struct Job {
     std::size_t ci = 0, wi = 0;
     std::optional<lti::TransferFunction> comp;
+    std::string design;  // how the compensator was built ("none")
     std::shared_ptr<uncertainty::Weight> weight;
     stability::MarginCurveSummary curve;
   };
@@ -62,21 +63,28 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx) {
     const std::string& cname = a.compensators[ci];
     std::optional<lti::TransferFunction> comp;
     if (cname != "none") comp = ContinuousCompensator(cname, sv, *ctx.study);
-    for (std::size_t wi = 0; wi < a.weights.size(); ++wi) jobs.push_back({ci, wi, comp, weights[wi], {}});
+    const std::string design = CompensatorChoiceFor(cname, sv, *ctx.study).Describe();
+    for (std::size_t wi = 0; wi < a.weights.size(); ++wi) jobs.push_back({ci, wi, comp, design, weights[wi], {}});
   }
   // Bad options throw here, never inside the parallel region.
   opt.Validate();
+  auto bar = AnalysisBar(a, jobs.size(), ctx);
+  bar.Update(0);
+  std::size_t curves_done = 0;
 #pragma omp parallel for schedule(dynamic)
   for (std::size_t j = 0; j < jobs.size(); ++j) {
     stability::MarginCurveOptions o = opt;
     o.compute_parametric = a.parametric && jobs[j].wi == 0;
     jobs[j].curve = stability::ComputeMarginCurve(servo, a.term, box, *jobs[j].weight, jobs[j].comp, a.compensators[jobs[j].ci], o);
+#pragma omp critical(rths_margin_curve_bar)
+    bar.Update(++curves_done);
   }
   for (const Job& job : jobs) {
     const std::size_t ci = job.ci, wi = job.wi;
     const std::string& cname = a.compensators[ci];
     const std::string& wspec = a.weights[wi];
     const auto& curve = job.curve;
+    if (inputs) inputs->margin_curves.push_back({a.id, sv.name, wspec, cname, job.design, curve});
     const std::string suffix = many ? ", " + (cname == "none" ? std::string("none") : CompensatorLabel(cname)) : "";
     const char* grey = kCompensatorGreys[ci % 4];
     {

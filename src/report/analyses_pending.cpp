@@ -31,7 +31,8 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
   o.damping_ratio = ctx.study->damping_ratio;
   o.monte_carlo.samples = static_cast<std::size_t>(a.samples);
   o.monte_carlo.seed = a.seed;
-  o.monte_carlo.progress = false;
+  // Table 1's own bar over its cells (on stderr, as `rths montecarlo --table1` draws it).
+  o.monte_carlo.progress = ctx.progress_bars && ctx.progress != nullptr;
   o.monte_carlo.find_worst_sample = false;
   // Only the paper's Table 1 set-up has the printed values beside ours.
   const bool paper_setup = IsPaperTable1Setup(servo.coefficients(), sv.uncertainty, o.term, o.damping_ratio, false);
@@ -127,7 +128,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
       c.samples = t.samples_per_cell;
       inputs->table1.push_back(c);
     }
-    inputs->table1_reading = fmt::format("{} samples per cell, p_ku with {}", t.samples_per_cell, WeightLabel(wspec, &sv));
+    inputs->table1_reading = fmt::format("{}: {} samples per cell, p_ku with {}", a.id, t.samples_per_cell, WeightLabel(wspec, &sv));
   }
   section.note = t.BriefReport();
   return section;
@@ -175,6 +176,8 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   std::vector<double> time;
   for (std::size_t k = 0; k < excitation.size(); k += stride) time.push_back(k * excitation.time_step_s);
   const int tc = spec.data.AddColumn("time_s", time);
+  auto bar = AnalysisBar(a, static_cast<std::size_t>(panels), ctx);
+  bar.Update(0);
   // Every natural frequency of the analysis, each with every compensator and ratio.
   for (const double fn : a.fn_hz)
   for (const auto& cname : a.compensators) {
@@ -192,8 +195,8 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
     }
     const simulation::VirtualRths rths(servo, excitation, o);
     for (double p : ratios) {
-      ++panel;
       const auto r = rths.Run(p);
+      bar.Update(static_cast<std::size_t>(++panel));
       auto padded = [&](const std::vector<double>& v) {
         std::vector<double> out(time.size(), NAN);
         for (std::size_t i = 0; i < out.size() && i * stride < v.size(); ++i) out[i] = 1e3 * v[i * stride];
@@ -233,30 +236,32 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
       const bool eq22 = servo.coefficients() == model::ServoModel::Preset("experimental").coefficients() &&
                         a.term == model::SpecimenTerm::kStiffness && a.effects.empty();
       if (inputs && eq22) {
-        const std::string what = fmt::format("virtual RTHS, Eq. 22, fn = {:g} Hz, El Centro PGA {:g} m/s^2, nominal plant", fn, a.pga);
-        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.08) < 1e-9) {
-          inputs->simulation_verdicts["s52_sim_008_stable"] = r.stable;
-          inputs->simulation_texts["s52_sim_008_stable"] = what;
-        }
-        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.14) < 1e-9) {
-          inputs->simulation_verdicts["s52_sim_014_unstable"] = !r.stable;
-          inputs->simulation_texts["s52_sim_014_unstable"] = what;
-        }
-        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.20) < 1e-9) {
-          inputs->simulation_verdicts["s52_sim_020_unstable"] = !r.stable;
-          inputs->simulation_texts["s52_sim_020_unstable"] = what;
-        }
+        const std::string what =
+            fmt::format("{}: virtual RTHS, Eq. 22, fn = {:g} Hz, El Centro PGA {:g} m/s^2, nominal plant", a.id, fn, a.pga);
+        // Each verdict with the growth rate it rests on: the run's own, the largest of "all
+        // stable" runs, the smallest of "all unstable" runs.
+        auto record = [&](const char* id, bool verdict, double growth_rate_per_s) {
+          inputs->simulation_verdicts[id] = verdict;
+          inputs->simulation_texts[id] = what;
+          inputs->simulation_growth_rates[id] = growth_rate_per_s;
+        };
+        auto recorded = [&](const char* id, double fallback) {
+          const auto it = inputs->simulation_growth_rates.find(id);
+          return it == inputs->simulation_growth_rates.end() ? fallback : it->second;
+        };
+        const double g = r.growth_rate_per_s;
+        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.08) < 1e-9) record("s52_sim_008_stable", r.stable, g);
+        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.14) < 1e-9) record("s52_sim_014_unstable", !r.stable, g);
+        if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.20) < 1e-9) record("s52_sim_020_unstable", !r.stable, g);
         if (std::fabs(fn - 5.0) < 1e-9 && cname != "none" && std::fabs(p - 0.20) < 1e-9) {
           any_compensated = true;
           compensated_all_stable = compensated_all_stable && r.stable;
-          inputs->simulation_verdicts["s52_sim_020_comp_stable"] = compensated_all_stable;
-          inputs->simulation_texts["s52_sim_020_comp_stable"] = what;
+          record("s52_sim_020_comp_stable", compensated_all_stable, std::max(g, recorded("s52_sim_020_comp_stable", g)));
         }
         if (std::fabs(fn - 15.0) < 1e-9 && cname != "none" && std::fabs(p - 0.20) < 1e-9) {
           const auto it = inputs->simulation_verdicts.find("s52_sim_15hz_comp_unstable");
           const bool prev = it == inputs->simulation_verdicts.end() ? true : it->second;
-          inputs->simulation_verdicts["s52_sim_15hz_comp_unstable"] = prev && !r.stable;
-          inputs->simulation_texts["s52_sim_15hz_comp_unstable"] = what;
+          record("s52_sim_15hz_comp_unstable", prev && !r.stable, std::min(g, recorded("s52_sim_15hz_comp_unstable", g)));
         }
       }
     }
@@ -378,7 +383,9 @@ Section Identification(const AnalysisSpec& a, const Context& ctx) {
   io.loop.fn_hz = a.fn_hz.empty() ? 5.0 : a.fn_hz.front();
   io.loop.damping_ratio = ctx.study->damping_ratio;
   io.loop.box_half_width = sv.uncertainty;
-  const auto r = identification::Identify(data, io);
+  auto bar = AnalysisBar(a, identification::kIdentifyStages, ctx);
+  bar.Update(0);
+  const auto r = identification::Identify(data, io, [&bar](std::size_t done, std::size_t) { bar.Update(done); });
 
   Section section;
   section.latex = Heading(a);

@@ -8,6 +8,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 #include <stdexcept>
 
@@ -24,6 +25,7 @@
 #include "report/figure.hpp"
 #include "report/latex.hpp"
 #include "report/report_template.hpp"
+#include "stability/progress_bar.hpp"
 
 namespace rths::report {
 
@@ -173,19 +175,12 @@ std::string StudySummaryJson(const StudySummary& summary) {
 
 namespace {
 
-// The reproduction's settings from the study: its damping and rate, and the delays of its own
-// [[servo]] tables for the paper's two actuators.
+// The reproduction's settings from the study: its damping ratio (only curves computed with it are
+// read) and rate. Everything else comes from the analyses' results.
 ReproductionOptions ReproductionOptionsOf(const Study& study) {
   ReproductionOptions ro;
   ro.damping_ratio = study.damping_ratio;
   ro.sample_rate_hz = study.sample_rate_hz;
-  for (const ServoSpec& sv : study.servos) {
-    const auto c = sv.Model().coefficients();
-    const int steps = detail::CompensatorChoiceFor("ic", sv, study).options.DelaySteps();
-    if (c == model::ServoModel::Preset("tang2018").coefficients() && ro.tang2018_delay_steps == 0) ro.tang2018_delay_steps = steps;
-    if (c == model::ServoModel::Preset("experimental").coefficients() && ro.experimental_delay_steps == 0)
-      ro.experimental_delay_steps = steps;
-  }
   return ro;
 }
 
@@ -247,16 +242,25 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
   StagedOutputFolder folder(out, options.force);
   const fs::path root = folder.staging();
   summary.output_dir = out;
+  // The bar over the analyses; the step lines go above it (or alone without a bar).
+  stability::detail::ProgressBar bar("rths study", study.analyses.size(), options.progress && options.progress_bars,
+                                     options.progress ? *options.progress : std::cerr);
   auto say = [&](const std::string& line) {
-    if (options.progress) *options.progress << "rths study: " << line << std::endl;
+    if (!options.progress) return;
+    if (bar.active())
+      bar.Print("rths study: " + line);
+    else
+      *options.progress << "rths study: " << line << std::endl;
   };
   say(fmt::format("{} analyses from {} -> {}", study.analyses.size(), study.file, out));
+  bar.Update(0);
 
   detail::Context ctx;
   ctx.study = &study;
   ctx.out_dir = root.string();
   ctx.figure_options.gnuplot = options.gnuplot;
   ctx.progress = options.progress;
+  ctx.progress_bars = options.progress_bars;
   ReproductionInputs inputs;
   std::vector<detail::Section> sections(study.analyses.size());
   summary.analyses.resize(study.analyses.size());
@@ -267,10 +271,10 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
     detail::Section s;
     switch (a.kind) {
       case AnalysisKind::kServoResponse: s = detail::ServoResponse(a, ctx); break;
-      case AnalysisKind::kPerturbations: s = detail::Perturbations(a, ctx); break;
-      case AnalysisKind::kMarginCurve: s = detail::MarginCurve(a, ctx); break;
+      case AnalysisKind::kPerturbations: s = detail::Perturbations(a, ctx, &inputs); break;
+      case AnalysisKind::kMarginCurve: s = detail::MarginCurve(a, ctx, &inputs); break;
       case AnalysisKind::kEquations: s = detail::Equations(a, ctx); break;
-      case AnalysisKind::kCompensators: s = detail::Compensators(a, ctx); break;
+      case AnalysisKind::kCompensators: s = detail::Compensators(a, ctx, &inputs); break;
       case AnalysisKind::kMonteCarlo: s = detail::MonteCarlo(a, ctx, &inputs); break;
       case AnalysisKind::kVirtualRths: s = detail::VirtualRths(a, ctx, &inputs); break;
       case AnalysisKind::kIdentification: s = detail::Identification(a, ctx); break;
@@ -299,9 +303,11 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
     const std::size_t left = study.analyses.size() - done;
     say(fmt::format("[{}/{}] {} ({}) {:.2f} s{}", done, study.analyses.size(), a.id, rec.kind, rec.seconds,
                     left > 0 ? fmt::format(", about {:.0f} s left", elapsed_s / static_cast<double>(done) * static_cast<double>(left)) : ""));
+    bar.Update(done);
     sections[i] = std::move(s);
   };
-  // The reproduction uses the results of the other analyses (Table 1, the virtual RTHS): it runs last.
+  // The reproduction reads the results of the other analyses (margin curves, weight coverage,
+  // Table 1, the virtual RTHS): it runs last.
   for (std::size_t i = 0; i < study.analyses.size(); ++i)
     if (study.analyses[i].kind != AnalysisKind::kReproduction) run(i);
   for (std::size_t i = 0; i < study.analyses.size(); ++i)

@@ -334,6 +334,101 @@ parametric = false
   CHECK(p.find("[2/2] rep (reproduction)") != std::string::npos);
 }
 
+TEST_CASE("The reproduction table reads the study's own margin curve and names it, and without one it says so") {
+  const ScratchOutput out("reads-curves");
+  const StudySummary s = out.Run(R"(
+[study]
+title = "reads"
+compile = false
+[[servo]]
+name = "eq22"
+preset = "experimental"
+delay_steps = 18
+[[analysis]]
+kind = "reproduction"
+id = "rep"
+[[analysis]]
+kind = "margin_curve"
+id = "my_fig13"
+servo = "eq22"
+fn_hz = [5, 15]
+weights = ["paper"]
+compensators = ["none", "lae"]
+parametric = false
+)");
+  REQUIRE(s.has_reproduction);
+  auto row = [&](const std::string& id) {
+    for (const auto& r : s.reproduction.rows)
+      if (r.claim.id == id) return r;
+    FAIL("no row " << id);
+    return s.reproduction.rows.front();
+  };
+  // The analysis' CSV holds the nominal margin at 5 Hz it computed; the row shows that number.
+  std::ifstream csv(out.path / "figures" / "my_fig13.csv");
+  std::string header, first;
+  std::getline(csv, header);
+  std::getline(csv, first);
+  REQUIRE(header.rfind("fn_hz,nominal_none,", 0) == 0);
+  const double nominal_in_csv = std::stod(first.substr(first.find(',') + 1));
+  const auto nominal = row("s52_nominal_5hz");
+  REQUIRE(nominal.computed);
+  constexpr double kCsvDigits = 1e-9;  // the CSV prints the margin with at least ten significant digits
+  CHECK_THAT(nominal.ours, Catch::WithinRel(nominal_in_csv, kCsvDigits));
+  CHECK_THAT(nominal.reading, Catch::Contains("my_fig13"));
+  // IC and PLC are not in the study: the compensated rows say what they need instead of computing it.
+  const auto compensated = row("s52_p020_compensated_5hz");
+  CHECK_FALSE(compensated.computed);
+  CHECK_THAT(compensated.reading, Catch::StartsWith(kNotComputedByStudy) && Catch::Contains("compensator ic"));
+  // Nor is Eq. 12: its margin rows are not computed, while its model facts (Eq. 13) are.
+  CHECK_FALSE(row("s61_mass_robust_min").computed);
+  CHECK(row("eq13_a0_max").computed);
+}
+
+TEST_CASE("With progress bars a study draws one over its analyses and one inside a margin curve analysis") {
+  const ScratchOutput out("bars");
+  std::ostringstream progress;
+  StudyRunOptions o;
+  o.output_dir = out.path.string();
+  o.progress = &progress;
+  o.progress_bars = true;
+  RunStudy(ParseStudy(R"(
+[study]
+title = "bars"
+compile = false
+[[servo]]
+name = "eq12"
+preset = "tang2018"
+[[analysis]]
+kind = "margin_curve"
+id = "curves"
+fn_hz = [1, 5]
+weights = ["paper", "envelope"]
+parametric = false
+[[analysis]]
+kind = "software"
+id = "sw"
+)",
+                      "inline.toml"),
+           o);
+  const std::string p = progress.str();
+  INFO(p);
+  CHECK(p.find("rths study [") != std::string::npos);        // the bar over the analyses
+  CHECK(p.find("  curves [") != std::string::npos);          // the bar inside the margin curve analysis (2 curves)
+  CHECK(p.find(" 50 %") != std::string::npos);
+  CHECK(p.find("100 %") != std::string::npos);
+  CHECK(p.find("rths study: [1/2] curves (margin_curve)") != std::string::npos);  // the step lines stay
+  REQUIRE(!p.empty());
+  CHECK(p.back() == '\n');
+  // Without bars only the step lines are written.
+  std::ostringstream lines;
+  o.progress = &lines;
+  o.progress_bars = false;
+  o.force = true;
+  RunStudy(ParseStudy("[study]\ncompile = false\n[[analysis]]\nkind = \"software\"\nid = \"sw\"\n", "inline.toml"), o);
+  CHECK(lines.str().find('[') == lines.str().find("[1/1]"));
+  CHECK(lines.str().find('%') == std::string::npos);
+}
+
 TEST_CASE("The min_conservatism analysis draws every weight's conservatism for the three terms from one fit") {
   // An actuator of its own: pole pairs at 25 Hz (damping 0.7) and 60 Hz (0.35), multiplied out.
   fs::path out;
