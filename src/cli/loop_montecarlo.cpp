@@ -12,7 +12,7 @@
 #include "model/loop_file.hpp"
 #include "stability/loop_analysis.hpp"
 #include "stability/loop_monte_carlo.hpp"
-#include "stability/sampled_data_margin.hpp"
+#include "stability/loop_sampled_data.hpp"
 
 namespace rths::cli {
 
@@ -39,7 +39,8 @@ nlohmann::json TestJson(const stability::LoopMonteCarloTest& t) {
 }  // namespace
 
 void RunLoopMonteCarloCommand(const LoopMonteCarloRequest& r) {
-  const model::LoopDescription loop = model::ReadLoopFile(r.loop);
+  model::LoopDescription loop = model::ReadLoopFile(r.loop);
+  if (r.compensator) r.compensator(&loop.compensator);
   if (r.samples < 1 || r.samples > 1000000000LL) throw UsageError(fmt::format("--samples = {}: must be in 1..1e9", r.samples));
   if (r.threads < 0) throw UsageError(fmt::format("--threads = {}: must be >= 0", r.threads));
   const auto distributions = stability::LoopDistributions(loop);
@@ -49,6 +50,8 @@ void RunLoopMonteCarloCommand(const LoopMonteCarloRequest& r) {
   const bool compensated = compensator.kind() != compensation::CompensatorKind::kNone;
   const std::optional<lti::TransferFunction> continuous =
       compensated ? std::optional<lti::TransferFunction>(compensator.continuous()) : std::nullopt;
+  const std::optional<lti::TransferFunction> discrete =
+      compensated ? std::optional<lti::TransferFunction>(compensator.discrete()) : std::nullopt;
   stability::LoopMonteCarloOptions o;
   o.samples = static_cast<std::size_t>(r.samples);
   o.seed = r.seed;
@@ -60,7 +63,8 @@ void RunLoopMonteCarloCommand(const LoopMonteCarloRequest& r) {
     const double lambda = r.ratio.empty() ? 1.0 : ParseNumber(r.ratio, "--ratio");
     if (!(lambda >= 0.0)) throw UsageError(fmt::format("--ratio = {:g}: the specimen scale must be >= 0", lambda));
     const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, loop.ImpedanceAt());
-    s = stability::RunLoopMonteCarlo(stability::MakeMdofFamily(loop, h, continuous), distributions, lambda, o);
+    s = stability::RunLoopMonteCarlo(stability::MakeMdofFamily(loop, h, continuous), distributions, lambda, o,
+                                     stability::MakeMdofSampledDataTest(loop, discrete));
     out["specimen_scale"] = lambda;
   } else {
     if (r.fn.empty()) throw UsageError("--fn: give the structure's natural frequency [Hz]");
@@ -78,18 +82,8 @@ void RunLoopMonteCarloCommand(const LoopMonteCarloRequest& r) {
       }
     }
     const model::Structure structure{fn, loop.damping_ratio.value_or(0.02)};
-    // The sampled-data polynomial applies where the loop is Eq. 1 (the coefficient box).
-    stability::SampledDataCharacteristic sampled;
-    if (loop.Box().coefficient_box && loop.FourPoleServo()) {
-      stability::SampledDataOptions sd;
-      sd.sample_rate_hz = loop.compensator.sample_rate_hz;
-      const std::optional<lti::TransferFunction> discrete =
-          compensated ? std::optional<lti::TransferFunction>(compensator.discrete()) : std::nullopt;
-      sampled = [structure, term, discrete, sd, ratio](const std::vector<double>& a) {
-        return stability::BuildSampledDataLoop(structure, term, model::ServoModel(a[0], a[1], a[2], a[3]), discrete, sd).Characteristic(ratio);
-      };
-    }
-    s = stability::RunLoopMonteCarlo(stability::MakeSdofFamily(loop, structure, term, continuous), distributions, ratio, o, sampled);
+    s = stability::RunLoopMonteCarlo(stability::MakeSdofFamily(loop, structure, term, continuous), distributions, ratio, o,
+                                     stability::MakeSdofSampledDataTest(loop, structure, term, discrete));
     out["fn_hz"] = fn;
     out["term"] = model::to_string(term);
     out["ratio"] = ratio;
@@ -105,6 +99,12 @@ void RunLoopMonteCarloCommand(const LoopMonteCarloRequest& r) {
   const nlohmann::json c = TestJson(s.continuous);
   for (const auto& [k, v] : c.items()) out[k] = v;
   out["sampled_data"] = s.sampled_data ? TestJson(*s.sampled_data) : nlohmann::json(nullptr);
+  if (s.sampled_data) {
+    out["sampled_data"]["sample_rate_hz"] = loop.compensator.sample_rate_hz;
+    out["sampled_data"]["computation_delay_steps"] = loop.sampled_data.computation_delay_steps;
+    out["sampled_data"]["specimen_force"] = loop.sampled_data.specimen_force;
+    out["sampled_data"]["conventions"] = stability::DescribeConventions(loop.sampled_data);
+  }
   out["solve_time_s"] = s.solve_time_s;
   if (!r.json.empty()) WriteJson(r.json, out);
   if (r.json != "-") std::cout << s.FullReport();

@@ -3,7 +3,10 @@
 /// `rths montecarlo --loop FILE`: Monte Carlo over the loop file's own distributions.
 
 #include <cstdint>
+#include <functional>
 #include <string>
+
+#include "model/loop_description.hpp"
 
 namespace rths::cli {
 
@@ -17,6 +20,8 @@ struct LoopMonteCarloRequest {
   std::uint64_t seed = 1;        ///< --seed
   int threads = 0;               ///< --threads
   std::string json;              ///< --json FILE
+  /// Applies the compensator flags given on the command line to the loop file's [compensator].
+  std::function<void(model::CompensatorDescription*)> compensator;
 };
 
 /// Runs the Monte Carlo and prints (or writes as JSON) the summary.

@@ -6,6 +6,7 @@
 #include <limits>
 #include <memory>
 #include <optional>
+#include <set>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -37,6 +38,7 @@ struct MonteCarloFlags {
   long long samples = 10000;
   unsigned long long seed = 1;
   bool table1 = false, no_worst = false, no_parametric = false, quiet = false;
+  std::set<std::string> given;  // the flags given on the command line (compensator flags override a loop file's)
 };
 
 nlohmann::json ServoJson(const std::array<double, 4>& a) {
@@ -120,7 +122,9 @@ void RunMonteCarloCommand(const MonteCarloFlags& f) {
     if (!f.servo.empty() || !f.servo_preset.empty())
       throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
     if (f.table1) throw UsageError("--table1: not with --loop (the table is the paper's Eq. 1 box)");
-    RunLoopMonteCarloCommand({f.loop, f.term_given ? f.term : "", f.fn, f.ratio, f.samples, f.seed, f.threads, f.json});
+    LoopMonteCarloRequest r{f.loop, f.term_given ? f.term : "", f.fn, f.ratio, f.samples, f.seed, f.threads, f.json, {}};
+    r.compensator = [&f](model::CompensatorDescription* c) { ApplyCompensatorFlags(f.compensator, f.given, c); };
+    RunLoopMonteCarloCommand(r);
     return;
   }
   const model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
@@ -272,7 +276,11 @@ Command MonteCarloCommand() {
             app.add_option("--csv", f->csv, "with --table1: write the table as CSV to FILE");
             app.add_flag("--quiet", f->quiet, "no progress bar on stderr");
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
-            return [f] { RunMonteCarloCommand(*f); };
+            return [f, &app] {
+              for (const CLI::Option* o : app.get_options())
+                if (o->count() > 0) f->given.insert(o->get_name());
+              RunMonteCarloCommand(*f);
+            };
           }};
 }
 

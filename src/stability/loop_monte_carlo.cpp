@@ -19,13 +19,133 @@ constexpr double kTwoPi = 6.283185307179586;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Truncated normal draws are redrawn (with fresh counters) at most this often, then clamped.
 constexpr int kMaxRedraws = 64;
+// Sampled-data plants are evaluated serially this many at a time before their parallel tests
+// (bounds the memory of a long run; the results do not depend on it).
+constexpr std::size_t kSampledDataBlock = 2048;
 
 double NormalDraw(std::uint64_t seed, std::uint64_t index, std::uint32_t draw) {
   const double u1 = CounterUniform(seed, 0, index, 2 * draw), u2 = CounterUniform(seed, 0, index, 2 * draw + 1);
   return std::sqrt(-2.0 * std::log(1.0 - u1)) * std::cos(kTwoPi * u2);
 }
 
+model::ParameterValues Named(const std::vector<std::string>& names, const std::vector<double>& q) {
+  model::ParameterValues v;
+  for (std::size_t j = 0; j < q.size(); ++j) v[names[j]] = q[j];
+  return v;
+}
+
+lti::TransferFunction Monic(const lti::TransferFunction& g) {
+  const double lead = g.den().leading();
+  return lti::TransferFunction(g.num() * (1.0 / lead), g.den() * (1.0 / lead));
+}
+
+LoopSampledDataOptions SampledDataOptionsOf(const model::LoopDescription& loop, model::IntegrationScheme scheme) {
+  LoopSampledDataOptions o;
+  o.sample_rate_hz = loop.compensator.sample_rate_hz;
+  o.scheme = scheme;
+  o.conventions = loop.sampled_data;
+  return o;
+}
+
+// Loop-file errors (a measured force the actuator cannot give) name the file.
+template <class F>
+auto NamingTheFile(const model::LoopDescription& loop, F&& f) {
+  try {
+    return f();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(loop.source + ": " + e.what());
+  }
+}
+
+// The actuator's numerator and denominator (not normalised) and the specimen impedance as
+// polynomials in the box's parameters, evaluated without the symbolic layer: PolynomialLoopFamily
+// interpolates any three polynomials of the box's degrees (here a = den, b_free = num,
+// b_delayed = impedance). Empty where they are not such polynomials (then the loop file's
+// expressions are evaluated per sample).
+std::function<lti::TransferFunction(const std::vector<double>&, lti::Polynomial*)> PlantPolynomials(const model::LoopDescription& loop,
+                                                                                                  bool specimen_varies) {
+  const model::UncertaintyBox box = loop.Box();
+  ParametricLoopFamily triple;
+  triple.names = box.names;
+  triple.lower = box.lower;
+  triple.upper = box.upper;
+  triple.nominal = box.nominal;
+  triple.degrees = box.degrees;
+  const lti::Polynomial z_nominal = loop.is_mdof() ? loop.ImpedanceAt() : lti::Polynomial();
+  triple.loop_at = [&loop, &box, specimen_varies, z_nominal](const std::vector<double>& q) {
+    const model::ParameterValues v = Named(box.names, q);
+    const lti::TransferFunction g = loop.ActuatorPolynomialsAt(v);
+    DelayedAffineLoop l;
+    l.a = g.den();
+    l.b_free = g.num();
+    l.b_delayed = specimen_varies ? loop.ImpedanceAt(v) : z_nominal;
+    return l;
+  };
+  std::optional<PolynomialLoopFamily> fast;
+  try {
+    fast = PolynomialLoopFamily::Build(triple);
+  } catch (const std::invalid_argument&) {
+    fast.reset();
+  }
+  if (!fast) return {};
+  return [fast = *fast](const std::vector<double>& q, lti::Polynomial* impedance) {
+    const DelayedAffineLoop l = fast.At(q);
+    if (impedance) *impedance = l.b_delayed;
+    return Monic(lti::TransferFunction(l.b_free, l.a));
+  };
+}
+
 }  // namespace
+
+SampledDataTest MakeSdofSampledDataTest(const model::LoopDescription& loop, const model::Structure& structure, model::SpecimenTerm term,
+                                        const std::optional<lti::TransferFunction>& compensator, model::IntegrationScheme scheme) {
+  const LoopSampledDataOptions options = SampledDataOptionsOf(loop, scheme);
+  const model::UncertaintyBox box = loop.Box();
+  const std::vector<std::string> names = box.names;
+  const bool coefficient_box = box.coefficient_box;
+  const double delay_nominal_s = loop.DelayAt();
+  SampledDataTest t;
+  t.conventions = DescribeConventions(loop.sampled_data);
+  const auto fast = PlantPolynomials(loop, false);
+  t.plant_at = [loop, names, coefficient_box, delay_nominal_s, fast](const std::vector<double>& q) {
+    const model::ParameterValues v = Named(names, q);
+    const double delay_s = coefficient_box ? delay_nominal_s : loop.DelayAt(v);
+    return SampledDataPlant{fast ? fast(q, nullptr) : Monic(loop.ActuatorPolynomialsAt(v)), delay_s, {}};
+  };
+  t.loop_of = [structure, term, compensator, options](const SampledDataPlant& p) {
+    return BuildSdofSampledDataLoop(p.actuator, p.delay_s, structure, term, compensator, options);
+  };
+  NamingTheFile(loop, [&] { return t.loop_of(t.plant_at(box.nominal)); });
+  return t;
+}
+
+SampledDataTest MakeMdofSampledDataTest(const model::LoopDescription& loop, const std::optional<lti::TransferFunction>& compensator) {
+  const LoopSampledDataOptions options = SampledDataOptionsOf(loop, model::IntegrationScheme::kCentralDifference);
+  const model::UncertaintyBox box = loop.Box();
+  const std::vector<std::string> names = box.names;
+  const bool coefficient_box = box.coefficient_box;
+  const lti::Polynomial z_nominal = loop.ImpedanceAt();
+  const double delay_nominal_s = loop.DelayAt();
+  SampledDataTest t;
+  t.conventions = DescribeConventions(loop.sampled_data);
+  const auto fast = PlantPolynomials(loop, !coefficient_box);
+  t.plant_at = [loop, names, coefficient_box, z_nominal, delay_nominal_s, fast](const std::vector<double>& q) {
+    const model::ParameterValues v = Named(names, q);
+    const double delay_s = coefficient_box ? delay_nominal_s : loop.DelayAt(v);
+    if (fast) {
+      SampledDataPlant p{{}, delay_s, {}};
+      p.actuator = fast(q, &p.impedance);
+      return p;
+    }
+    return SampledDataPlant{Monic(loop.ActuatorPolynomialsAt(v)), delay_s, coefficient_box ? z_nominal : loop.ImpedanceAt(v)};
+  };
+  const model::MdofStructure structure = *loop.mdof;
+  t.loop_of = [structure, z_nominal, compensator, options](const SampledDataPlant& p) {
+    return BuildMdofSampledDataLoop(p.actuator, p.delay_s, structure, p.impedance, compensator, options, z_nominal);
+  };
+  NamingTheFile(loop, [&] { return t.loop_of(t.plant_at(box.nominal)); });
+  return t;
+}
 
 void LoopMonteCarloOptions::Validate() const {
   if (samples < 1) throw std::invalid_argument("LoopMonteCarloOptions::samples = 0 must be >= 1");
@@ -76,7 +196,7 @@ std::vector<double> DrawParameters(const std::vector<ParameterDistribution>& law
 }
 
 LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, const std::vector<ParameterDistribution>& distributions, double scale,
-                                        const LoopMonteCarloOptions& options, const SampledDataCharacteristic& sampled_data) {
+                                        const LoopMonteCarloOptions& options, const std::optional<SampledDataTest>& sampled_data) {
   options.Validate();
   family.Validate();
   if (distributions.size() != family.names.size())
@@ -93,7 +213,7 @@ LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, cons
   s.threads = fast ? (options.threads > 0 ? options.threads : omp_get_max_threads()) : 1;
   const double delay_s = family.loop_at(family.nominal).delay_s;
   const std::size_t n = options.samples;
-  std::vector<double> abscissa(n, kNaN), margin(n, kNaN), z_abscissa(n, kNaN);
+  std::vector<double> abscissa(n, kNaN), margin(n, kNaN), z_abscissa(n, kNaN), z_margin(n, kNaN);
   std::vector<char> stable(n, 1), z_stable(n, 1);
   ScaleMarginOptions so;
   so.scale_max = std::max(scale, 1e-12);
@@ -111,20 +231,49 @@ LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, cons
       stable[i] = m.status != MarginStatus::kUnstableAtZero && !(m.limited && m.scale <= scale);
       margin[i] = m.status == MarginStatus::kUnstableAtZero ? 0.0 : m.scale;
     }
-    if (sampled_data) {
-      const lti::Polynomial chi = sampled_data(q);
-      z_stable[i] = lti::IsSchur(chi);
-      z_abscissa[i] = lti::SpectralRadius(chi) - 1.0;
+  }
+  if (sampled_data) {
+    // The plants serially (the loop file's expressions go through the symbolic layer), then the
+    // numerical loops and their Schur tests in parallel; an error is rethrown for the first
+    // sample that raised one.
+    const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+    for (std::size_t first = 0; first < n; first += kSampledDataBlock) {
+      const std::size_t count = std::min(kSampledDataBlock, n - first);
+      std::vector<SampledDataPlant> plants;
+      plants.reserve(count);
+      for (std::size_t i = first; i < first + count; ++i) plants.push_back(sampled_data->plant_at(DrawParameters(distributions, options.seed, i)));
+      std::vector<std::string> errors(count);
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 8)
+      for (long long k = 0; k < static_cast<long long>(count); ++k) {
+        const auto j = static_cast<std::size_t>(k);
+        try {
+          const SampledDataStability r = TestSampledDataLoop(sampled_data->loop_of(plants[j]), scale, sampled_data->schur);
+          z_stable[first + j] = r.stable;
+          z_abscissa[first + j] = r.spectral_radius - 1.0;
+          z_margin[first + j] = r.margin;
+        } catch (const std::exception& e) {
+          errors[j] = e.what();
+        }
+      }
+      for (std::size_t j = 0; j < count; ++j)
+        if (!errors[j].empty()) throw std::invalid_argument(fmt::format("loop Monte Carlo, sampled-data sample #{}: {}", first + j, errors[j]));
     }
+    s.threads = std::max(s.threads, threads);
   }
   auto summarise = [&](const std::vector<char>& ok, const std::vector<double>& abscissa_of, const std::vector<double>& margin_of, std::string test) {
     LoopMonteCarloTest t;
     t.test = std::move(test);
+    // An unstable sample is worse than a stable one; then the larger abscissa, else the smaller
+    // margin (a parameter-dependent delay may decide some samples by each).
+    auto worse = [&](std::size_t i, std::size_t w) {
+      if (ok[i] != ok[w]) return !ok[i];
+      if (std::isfinite(abscissa_of[i]) && std::isfinite(abscissa_of[w])) return abscissa_of[i] > abscissa_of[w];
+      return margin_of[i] < margin_of[w];
+    };
     std::size_t worst = 0;
     for (std::size_t i = 0; i < n; ++i) {
       t.unstable += ok[i] ? 0 : 1;
-      const bool worse = std::isfinite(abscissa_of[i]) ? abscissa_of[i] > abscissa_of[worst] : margin_of[i] < margin_of[worst];
-      if (worse) worst = i;
+      if (worse(i, worst)) worst = i;
     }
     t.unstable_fraction = static_cast<double>(t.unstable) / static_cast<double>(n);
     t.ci95 = WilsonInterval(t.unstable, n);
@@ -140,7 +289,7 @@ LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, cons
   s.continuous = summarise(stable, abscissa, margin,
                            delay_s == 0.0 ? "Routh test of A + scale B (continuous loop, Tustin compensator)"
                                           : "exact margin with the transport delay above the scale (frequency sweep)");
-  if (sampled_data) s.sampled_data = summarise(z_stable, z_abscissa, margin, "Schur test of the sampled-data characteristic polynomial");
+  if (sampled_data) s.sampled_data = summarise(z_stable, z_abscissa, z_margin, "Schur test of the sampled-data characteristic polynomial");
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;
 }

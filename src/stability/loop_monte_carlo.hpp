@@ -16,6 +16,7 @@
 
 #include "model/loop_description.hpp"
 #include "stability/loop_margins.hpp"
+#include "stability/loop_sampled_data.hpp"
 #include "stability/robust_bounds.hpp"
 
 namespace rths::stability {
@@ -44,7 +45,9 @@ std::vector<double> DrawParameters(const std::vector<ParameterDistribution>& law
 struct LoopSample {
   std::size_t index = 0;
   model::ParameterValues parameters;
-  double spectral_abscissa = 0.0;  ///< largest real part of the closed-loop roots [rad/s] (s) or largest |z| - 1 (z)
+  /// Largest real part of the closed-loop roots [rad/s] (s) or largest |z| - 1 (z); NaN where the
+  /// test was decided by a margin (a transport delay, or a long sampled-data delay).
+  double spectral_abscissa = 0.0;
   bool stable = true;
 };
 
@@ -54,7 +57,9 @@ struct LoopMonteCarloTest {
   std::size_t unstable = 0;
   double unstable_fraction = 0.0;
   std::array<double, 2> ci95{0.0, 1.0};  ///< Wilson 95 % interval
-  std::optional<LoopSample> worst;       ///< the sample with the largest spectral abscissa (delay-free loops)
+  /// The sample with the largest spectral abscissa (continuous, delay-free loops), the largest
+  /// spectral radius (sampled data), or else the smallest margin.
+  std::optional<LoopSample> worst;
 };
 
 /// The outcome of RunLoopMonteCarlo.
@@ -71,16 +76,48 @@ struct LoopMonteCarloSummary {
   std::string FullReport() const;
 };
 
-/// The sampled-data characteristic polynomial in z of a sample (for the Schur test), or nullopt
-/// when it does not apply to the loop.
-using SampledDataCharacteristic = std::function<lti::Polynomial(const std::vector<double>& parameters)>;
+/// What the sampled-data loop of a sample takes from its parameters.
+struct SampledDataPlant {
+  lti::TransferFunction actuator;  ///< the actuator's rational part, monic denominator
+  double delay_s = 0.0;            ///< its transport delay [s]
+  lti::Polynomial impedance;       ///< MDOF: the physical specimen's impedance (empty for SDOF)
+};
+
+/// The sampled-data test of a loop Monte Carlo, in two stages so that the symbolic layer (which
+/// is not thread-safe) is only used serially.
+struct SampledDataTest {
+  /// The plant at parameter values in the family's order. Called serially: it may evaluate the
+  /// loop file's expressions.
+  std::function<SampledDataPlant(const std::vector<double>& parameters)> plant_at;
+  /// The sampled-data loop of a plant (BuildSdofSampledDataLoop / BuildMdofSampledDataLoop).
+  /// Called from the OpenMP threads: numerical only.
+  std::function<DelayedSampledDataLoop(const SampledDataPlant& plant)> loop_of;
+  SampledDataScaleOptions schur;  ///< exact_shift_max: where TestSampledDataLoop turns to the factored form
+  std::string conventions;        ///< DescribeConventions of the loop, for reports
+};
+
+/// The sampled-data test of an SDOF loop at `structure` and `term`: each sample's actuator
+/// (LoopDescription::ActuatorPolynomialsAt, normalised) and delay (DelayAt) with the loop's
+/// `[sampled_data]` conventions, its rate and `compensator` C(z) (discrete at that rate; empty:
+/// none). Checks the nominal loop now, so that a loop the conventions refuse fails here, naming
+/// the file.
+SampledDataTest MakeSdofSampledDataTest(const model::LoopDescription& loop, const model::Structure& structure, model::SpecimenTerm term,
+                                        const std::optional<lti::TransferFunction>& compensator,
+                                        model::IntegrationScheme scheme = model::IntegrationScheme::kCentralDifference);
+/// The sampled-data test of an MDOF loop: each sample's actuator, delay and physical specimen
+/// impedance (ImpedanceAt, so a parameter shared by the actuator and the specimen is one value),
+/// the numerical substructure built from the nominal specimen (for the Eq. 13 coefficient box
+/// the specimen stays nominal too).
+SampledDataTest MakeMdofSampledDataTest(const model::LoopDescription& loop, const std::optional<lti::TransferFunction>& compensator);
 
 /// Draws `options.samples` plants from `distributions` and tests each loop of `family` at
 /// `scale`: Routh's test on A + scale B without delay (the worst sample from the roots), and
 /// with a delay the exact margin of the sample (ComputeScaleMargin up to `scale`).
-/// `sampled_data`, when given, is tested with Schur's test as well.
+/// `sampled_data`, when given, is tested with TestSampledDataLoop as well: the plants of a block
+/// of samples are evaluated serially, then their loops are built and tested in parallel, so the
+/// result does not depend on the number of threads.
 LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, const std::vector<ParameterDistribution>& distributions,
                                         double scale, const LoopMonteCarloOptions& options = {},
-                                        const SampledDataCharacteristic& sampled_data = {});
+                                        const std::optional<SampledDataTest>& sampled_data = std::nullopt);
 
 }  // namespace rths::stability

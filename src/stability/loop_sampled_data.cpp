@@ -202,7 +202,7 @@ DelayedSampledDataLoop BuildSdofSampledDataLoop(const lti::TransferFunction& act
 
 DelayedSampledDataLoop BuildMdofSampledDataLoop(const lti::TransferFunction& actuator, double delay_s, const model::MdofStructure& structure,
                                                 const lti::Polynomial& impedance, const std::optional<lti::TransferFunction>& compensator,
-                                                const LoopSampledDataOptions& options) {
+                                                const LoopSampledDataOptions& options, const std::optional<lti::Polynomial>& substructure_impedance) {
   options.Validate();
   if (options.scheme != model::IntegrationScheme::kCentralDifference)
     throw std::invalid_argument("sampled-data margin of an MDOF loop: the integrator must be central_difference (got " +
@@ -215,9 +215,10 @@ DelayedSampledDataLoop BuildMdofSampledDataLoop(const lti::TransferFunction& act
   loop.compensator = CompensatorOrUnit(compensator, T);
   const int i = structure.interface_dof;
   Eigen::MatrixXd m = structure.mass, c = structure.damping, k = structure.stiffness;
-  m(i, i) -= impedance[2];
-  c(i, i) -= impedance[1];
-  k(i, i) -= impedance[0];
+  const lti::Polynomial& taken_out = substructure_impedance ? *substructure_impedance : impedance;
+  m(i, i) -= taken_out[2];
+  c(i, i) -= taken_out[1];
+  k(i, i) -= taken_out[0];
   // Q(z) = (M/T^2 + C/2T) z^2 + (K - 2M/T^2) z + (M/T^2 - C/2T); (1-w)^2 Q = (4M/T^2 - K) w^2 + (2C/T) w + K.
   const auto det_z = [&](const Eigen::MatrixXd& mm, const Eigen::MatrixXd& cc, const Eigen::MatrixXd& kk) {
     return model::QuadraticMatrixDeterminant(mm / (T * T) + cc / (2.0 * T), kk - 2.0 * mm / (T * T), mm / (T * T) - cc / (2.0 * T));
@@ -364,6 +365,35 @@ SampledDataMargin ComputeSampledDataScaleMargin(const DelayedSampledDataLoop& lo
     m.crossing_frequency_hz = kNaN;
   }
   return m;
+}
+
+SampledDataStability TestSampledDataLoop(const DelayedSampledDataLoop& loop, double scale, const SampledDataScaleOptions& options) {
+  options.Validate();
+  if (!(std::isfinite(scale) && scale >= 0.0)) throw std::invalid_argument(fmt::format("sampled-data test: scale = {:g} must be >= 0", scale));
+  SampledDataStability out;
+  if (loop.shift > options.exact_shift_max) {
+    SampledDataScaleOptions o = options;
+    o.scale_max = std::max(scale, 1e-12);
+    const SampledDataMargin m = ComputeSampledDataScaleMargin(loop, o);
+    out.stable = m.status != MarginStatus::kUnstableAtZero && !(m.limited && m.ratio <= scale);
+    out.margin = m.status == MarginStatus::kUnstableAtZero ? 0.0 : m.ratio;
+    return out;
+  }
+  const lti::Polynomial chi_w = loop.full.a_w + loop.full.b_w * scale;
+  const int n = std::max(loop.full.a_w.degree(), loop.full.b_w.degree());
+  double largest = 0.0;
+  for (int i = 0; i <= n; ++i) largest = std::max(largest, std::abs(chi_w[i]));
+  // The w^n coefficient is chi(-1) up to a factor: zero means a root on the unit circle at z = -1.
+  constexpr double kRelativeZero = 1e-12;
+  const bool full_degree = std::abs(chi_w[n]) > kRelativeZero * largest;
+  out.stable = full_degree && lti::IsHurwitz(chi_w.ScaledVariable(FrequencyScaleOf(chi_w)));
+  double radius = full_degree ? 0.0 : 1.0;
+  for (const auto& w : chi_w.Roots()) {
+    const std::complex<double> z = (1.0 + w) / (1.0 - w);
+    radius = std::max(radius, std::isfinite(std::abs(z)) ? std::abs(z) : kInf);
+  }
+  out.spectral_radius = radius;
+  return out;
 }
 
 }  // namespace rths::stability

@@ -16,6 +16,7 @@
 ///   force exists as a function only when deg Z_e <= the actuator's relative degree (otherwise it
 ///   holds impulses at the command steps); other loops are refused.
 
+#include <limits>
 #include <optional>
 #include <string>
 
@@ -79,9 +80,13 @@ DelayedSampledDataLoop BuildSdofSampledDataLoop(const lti::TransferFunction& act
 /// M the force per unit command (reconstructed: G_{zoh,\tau} (k + c \nabla/T + m \nabla^2/T^2),
 /// \nabla = 1 - z^{-1}; measured: the ZOH of G Z_e e^{-s tau}). The w images come from
 /// det((1-w)^2 Q) = det((4M_n/T^2 - K_n) w^2 + (2C_n/T) w + K_n) directly.
+/// `substructure_impedance` is the specimen the lab took out of the structure to build its
+/// numerical substructure (default: `impedance`): a Monte Carlo keeps it nominal while the
+/// physical specimen `impedance` varies.
 DelayedSampledDataLoop BuildMdofSampledDataLoop(const lti::TransferFunction& actuator, double delay_s, const model::MdofStructure& structure,
                                          const lti::Polynomial& impedance, const std::optional<lti::TransferFunction>& compensator,
-                                         const LoopSampledDataOptions& options = {});
+                                         const LoopSampledDataOptions& options = {},
+                                         const std::optional<lti::Polynomial>& substructure_impedance = std::nullopt);
 
 /// The largest scale in [0, scale_max] with chi(z; lambda) Schur-stable for every scale below it;
 /// `ratio` holds the scale. K <= exact_shift_max: ComputeSampledDataMargin on the expanded loop
@@ -92,5 +97,23 @@ DelayedSampledDataLoop BuildMdofSampledDataLoop(const lti::TransferFunction& act
 /// more than max_phase_step_rad, and each sign change of the imaginary part is refined by
 /// bisection; z = 1 and z = -1 are checked directly. The smallest positive candidate is the margin.
 SampledDataMargin ComputeSampledDataScaleMargin(const DelayedSampledDataLoop& loop, const SampledDataScaleOptions& options = {});
+
+/// Schur stability of the sampled-data loop at one scale.
+struct SampledDataStability {
+  bool stable = false;
+  /// The largest |z| of the closed-loop roots (from the roots of the w image, z = (1+w)/(1-w));
+  /// NaN where the loop is decided by its margin (K > exact_shift_max).
+  double spectral_radius = std::numeric_limits<double>::quiet_NaN();
+  /// The sampled-data scale margin up to `scale` (K > exact_shift_max), else NaN.
+  double margin = std::numeric_limits<double>::quiet_NaN();
+};
+
+/// Schur's test of @f$ \chi(z; \lambda) @f$ at `scale`. K <= options.exact_shift_max: Routh's test
+/// on its w image a_w + scale b_w (in a scaled variable; a vanishing leading coefficient is a
+/// root at z = -1, hence not Schur), which keeps the precision that the expanded coefficients in
+/// z lose to poles clustered near z = 1. Longer K: ComputeSampledDataScaleMargin up to `scale`
+/// on the factored form (stable when no root reaches the unit circle for a scale <= `scale`).
+/// Numerical only: safe to call from several threads.
+SampledDataStability TestSampledDataLoop(const DelayedSampledDataLoop& loop, double scale, const SampledDataScaleOptions& options = {});
 
 }  // namespace rths::stability
