@@ -119,6 +119,9 @@ void MakeFiles(const fs::path& dir) {
   // A relative-degree-1 actuator cannot give a mass specimen's measured force (impulses).
   Write(dir / "loop_measured_rd1.toml", "[actuator]\nnumerator = [30, 1.2e4, 9e6]\ndenominator = [1, 450, 1.2e5, 9e6]\n" + sdof +
                                             "[specimen]\nterm = \"mass\"\n[sampled_data]\nspecimen_force = \"measured\"\n");
+  Write(dir / "loop_measured_named.toml", "[parameters]\ng = { nominal = 1.0, range = [0.9, 1.1] }\n[actuator]\n"
+                                             "numerator = [\"30*g\", \"1.2e4*g\", \"9e6*g\"]\ndenominator = [1, 450, 1.2e5, 9e6]\n" + sdof +
+                                             "[specimen]\nterm = \"mass\"\n[sampled_data]\nspecimen_force = \"measured\"\n");
   Write(dir / "binary.csv", Binary(4096, 2));
   std::string quiet = "time,command,measured\n";
   for (int i = 0; i < 8192; ++i) quiet += std::to_string(i / 1024.0) + ",0,0\n";
@@ -187,6 +190,8 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"montecarlo --loop " + d + "loop_ok.toml --ratio 0.1", "--fn"},
       {"montecarlo --loop " + d + "loop_ok.toml --fn 5 --ratio 0.1 --servo-preset tang2018", "--loop"},
       {"montecarlo --loop " + d + "missing_loop.toml --fn 5 --ratio 0.1", "cannot be read"},
+      {"montecarlo --loop " + d + "loop_named.toml --fn 5 --ratio 0.1 --compensator foo", "compensator 'foo'"},
+      {"montecarlo --loop " + d + "loop_measured_named.toml --fn 2 --ratio 0.1", "specimen_force"},
       // compensator
       {"compensator --kind lae --delay-steps 0", "--delay-steps"},
       {"compensator --kind lae --delay-steps x", "--delay-steps"},
