@@ -56,6 +56,7 @@ Section LoopMargins(const AnalysisSpec& a, const Context& ctx);      // analyses
 struct LoopCompensatorOf {
   std::string name;
   std::optional<lti::TransferFunction> continuous;  ///< the Tustin equivalent; empty for none
+  std::optional<lti::TransferFunction> discrete;    ///< C(z) at the loop's rate; empty for none
   std::string design;                               ///< "PLC, 103 steps = 25.15 ms, estimated at 4096 Hz"
 };
 LoopCompensatorOf BuildLoopCompensator(const model::LoopDescription& loop, const std::string& name);

@@ -190,7 +190,10 @@ LoopCompensatorOf BuildLoopCompensator(const model::LoopDescription& loop, const
   const auto c = compensation::MakeLoopCompensator(l);
   LoopCompensatorOf b;
   b.name = name;
-  if (c.compensated()) b.continuous = c.compensator.continuous();
+  if (c.compensated()) {
+    b.continuous = c.compensator.continuous();
+    b.discrete = c.compensator.discrete();
+  }
   b.design = c.choice.Describe() + (c.compensated() && c.choice.source != compensation::DelaySource::kNone
                                         ? fmt::format(" at {:g} Hz", c.choice.options.sample_rate_hz)
                                         : std::string());

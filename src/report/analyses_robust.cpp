@@ -4,6 +4,7 @@
 // table at the loop's own box with the worst plant, and a Monte Carlo at lambda = 1 from the loop
 // file's distributions.
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -18,6 +19,7 @@
 #include "report/latex.hpp"
 #include "stability/loop_analysis.hpp"
 #include "stability/loop_monte_carlo.hpp"
+#include "stability/loop_sampled_data.hpp"
 
 namespace rths::report::detail {
 
@@ -25,11 +27,32 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::optional<lti::TransferFunction> Continuous(const model::LoopDescription& loop, const std::string& name) {
-  return BuildLoopCompensator(loop, name).continuous;
+std::string Label(const std::string& name) { return name == "none" ? "uncompensated" : CompensatorLabel(name); }
+
+std::string Interval(const std::array<double, 2>& ci) { return FormatFixed(100.0 * ci[0], 2) + "--" + FormatFixed(100.0 * ci[1], 2); }
+
+// A Monte Carlo table (the sample count goes in the caption): the continuous and the
+// sampled-data test, and the sampled-data test's worst sample.
+LatexTable MonteCarloTable(const std::string& scale_header) {
+  LatexTable mc;
+  mc.header = {"compensator", scale_header, "unstable [\\%]", "95\\,\\% CI [\\%]", "sampled data [\\%]", "95\\,\\% CI [\\%]",
+               "worst sample (sampled data)"};
+  mc.column_spec = "lrrrrr>{\\raggedright\\arraybackslash}p{2.8cm}";
+  mc.font_size = "\\footnotesize";
+  return mc;
 }
 
-std::string Label(const std::string& name) { return name == "none" ? "uncompensated" : CompensatorLabel(name); }
+std::vector<std::string> MonteCarloRow(const std::string& label, const std::string& scale, const stability::LoopMonteCarloSummary& s) {
+  std::vector<std::string> row{EscapeLatex(label), scale, FormatFixed(100.0 * s.continuous.unstable_fraction, 2), Interval(s.continuous.ci95)};
+  if (!s.sampled_data) return {row[0], row[1], row[2], row[3], "--", "--", "--"};
+  std::string worst;
+  if (s.sampled_data->worst)
+    for (const auto& [k, v] : s.sampled_data->worst->parameters) worst += fmt::format("{}{} = {:.4g}", worst.empty() ? "" : ", ", k, v);
+  row.push_back(FormatFixed(100.0 * s.sampled_data->unstable_fraction, 2));
+  row.push_back(Interval(s.sampled_data->ci95));
+  row.push_back(EscapeLatex(worst));
+  return row;
+}
 
 std::string Worst(const stability::RobustBoundSummary& r) {
   std::string out;
@@ -37,26 +60,37 @@ std::string Worst(const stability::RobustBoundSummary& r) {
   return out;
 }
 
-// The nominal margin (thin grey), the certified lower bound and the upper bound of one compensator.
+// One compensator's band between the certified lower bound and the upper bound (filled,
+// semi-transparent, in the compensator's band colour, its lower edge solid and its upper edge
+// dashed) and its nominal margin as a line of the same colour. A point without a certified lower
+// bound is a gap in the band.
 void AddBand(FigureSpec* spec, int x_column, const std::string& name, const std::vector<double>& nominal, const std::vector<double>& lower,
              const std::vector<double>& upper, int* style) {
   const std::string label = Label(name);
-  auto series = [&](const std::string& column, const std::vector<double>& y, const std::string& title) {
+  const int band = (*style)++;
+  const std::string colour = BandColour(band);
+  const int lc = spec->data.AddColumn(name + "_lower_bound", lower), uc = spec->data.AddColumn(name + "_upper_bound", upper);
+  Series fill;
+  fill.x_column = x_column;
+  fill.y_column = lc;
+  fill.band_upper_column = uc;
+  fill.draw = Series::Draw::kBand;
+  fill.style_index = band;
+  fill.title = label + ", bounds";
+  spec->series.push_back(fill);
+  auto line = [&](int column, int dash, double width, const std::string& title) {
     Series out;
     out.x_column = x_column;
-    out.y_column = spec->data.AddColumn(name + column, y);
-    out.title = label + title;
-    out.style_index = (*style)++;
-    return out;
+    out.y_column = column;
+    out.colour = colour;
+    out.dash = dash;
+    out.line_width = width;
+    out.title = title;
+    spec->series.push_back(out);
   };
-  Series sn = series("_nominal", nominal, ", nominal");
-  sn.thin = true;
-  const Series sl = series("_lower_bound", lower, ", certified lower bound");
-  Series su = series("_upper_bound", upper, ", upper bound (a plant)");
-  su.line_width = 1.0;
-  spec->series.push_back(sn);
-  spec->series.push_back(sl);
-  spec->series.push_back(su);
+  line(lc, 1, 1.0, "");
+  line(uc, 2, 1.0, "");
+  line(spec->data.AddColumn(name + "_nominal", nominal), band % 2 == 0 ? 1 : 4, 2.0, label + ", nominal");
 }
 
 Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopDescription& loop, Section section) {
@@ -77,9 +111,11 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
   o.damping_ratio = ctx.study->damping_ratio;
   const model::SpecimenTerm term = loop.term.value_or(a.term);
   const uncertainty::Weight none("none", [](double) { return 0.0; });
+  LatexTable mc = MonteCarloTable("$f_n$ [Hz] / $p$");
   int style = 0, uncertified = 0;
   for (const auto& name : a.compensators) {
-    const auto c = stability::ComputeLoopMarginCurve(loop, term, none, Continuous(loop, name), name, o);
+    const LoopCompensatorOf compensator = BuildLoopCompensator(loop, name);
+    const auto c = stability::ComputeLoopMarginCurve(loop, term, none, compensator.continuous, name, o);
     std::vector<double> nominal, lower, upper;
     for (const auto& p : c.points) {
       nominal.push_back(p.nominal.scale);
@@ -94,6 +130,18 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
       t.rows.push_back({EscapeLatex(label), FormatFixed(a.fn_hz[i], 2), FormatFixed(nominal[i], 4),
                         r ? FormatFixed(r->lower_bound, 4) + (r->certified ? "" : " (not certified)") : "--", r ? FormatFixed(r->upper_bound, 4) : "--",
                         r ? FormatFixed(100.0 * r->relative_gap, 2) : "--", r ? EscapeLatex(Worst(*r)) : "--"});
+      // The Monte Carlo at the certified lower bound: plants inside the box are stable there (in
+      // the continuous loop), so what fails comes from the distributions' tails beyond the box.
+      if (a.samples > 0 && r && r->certified && r->lower_bound > 0.0) {
+        const model::Structure structure{a.fn_hz[i], ctx.study->damping_ratio};
+        stability::LoopMonteCarloOptions mo;
+        mo.samples = static_cast<std::size_t>(a.samples);
+        mo.seed = a.seed;
+        const auto s = stability::RunLoopMonteCarlo(stability::MakeSdofFamily(loop, structure, term, compensator.continuous),
+                                                    stability::LoopDistributions(loop), r->lower_bound, mo,
+                                                    stability::MakeSdofSampledDataTest(loop, structure, term, compensator.discrete));
+        mc.rows.push_back(MonteCarloRow(label, FormatFixed(a.fn_hz[i], 2) + " / " + FormatFixed(r->lower_bound, 4), s));
+      }
     }
   }
   const FigureFiles files = AddFigure(spec, ctx, &section);
@@ -101,12 +149,22 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
       "Certified bounds of the {} margin of the loop {} over its parameter box. The lower bound is proven for every plant of the "
       "box and every ratio below it (branch and bound with zero exclusion along the imaginary axis); the upper bound is the margin "
       "of a concrete plant of the box, which is unstable just above it. The true margin over the box lies in the band between them; "
-      "the thin grey line is the nominal margin.{}\n\n",
+      "the thick line of the same colour is the nominal margin.{}\n\n",
       model::to_string(term), EscapeLatex(a.loop), uncertified ? fmt::format(" {} points could not be certified.", uncertified) : "");
   section.latex += FigureLatex(files, EscapeLatex(a.title) + ".", a.id);
   t.caption = EscapeLatex(a.title) + ": bounds at three natural frequencies.";
   t.label = "tab:" + a.id;
   section.latex += ToLatex(t);
+  if (!mc.rows.empty()) {
+    mc.caption = EscapeLatex(a.title) +
+                 fmt::format(": Monte Carlo, {} samples from the loop file's distributions (seed {}) at the certified lower bound $p$, the continuous loop "
+                             "(Tustin compensator) and the sampled-data loop at {:g} Hz (Schur test of its characteristic polynomial; {}). "
+                             "Every plant of the box is stable there in the continuous loop, so its unstable samples lie beyond the box; the "
+                             "sampled-data loop has margins of its own, which the certificate does not cover.",
+                             a.samples, a.seed, loop.compensator.sample_rate_hz, EscapeLatex(stability::DescribeConventions(loop.sampled_data)));
+    mc.label = "tab:" + a.id + "_mc";
+    section.latex += ToLatex(mc);
+  }
   section.note = fmt::format("{} compensator(s), {} natural frequencies", a.compensators.size(), a.fn_hz.size());
   return section;
 }
@@ -127,13 +185,13 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
   t.header = {"compensator", "nominal", "lower", "upper", "crossing [Hz]", "worst plant", "delay margin [ms]"};
   t.column_spec = "lrrrrp{3.6cm}r";
   t.font_size = "\\footnotesize";
-  LatexTable mc;
-  mc.header = {"compensator", "$\\lambda$", "samples", "unstable [\\%]", "95\\,\\% interval [\\%]"};
+  LatexTable mc = MonteCarloTable("$\\lambda$");
   stability::ScaleMarginOptions so;
   so.scale_max = stability::LoopMarginOptions{}.mdof_scale_max;
   int style = 0;
   for (const auto& name : a.compensators) {
-    const auto continuous = Continuous(loop, name);
+    const LoopCompensatorOf compensator = BuildLoopCompensator(loop, name);
+    const auto& continuous = compensator.continuous;
     const stability::DelayedAffineLoop nominal_loop = stability::MakeMdofLoop(loop.ActuatorAt(), loop.actuator.delay_s, h, loop.ImpedanceAt(), continuous);
     const auto nominal = stability::ComputeScaleMargin(nominal_loop, so);
     std::vector<double> lower, upper, flat;
@@ -159,9 +217,9 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
       stability::LoopMonteCarloOptions o;
       o.samples = static_cast<std::size_t>(a.samples);
       o.seed = a.seed;
-      const auto s = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(loop), 1.0, o);
-      mc.rows.push_back({EscapeLatex(label), "1", std::to_string(s.samples), FormatFixed(100.0 * s.continuous.unstable_fraction, 2),
-                         FormatFixed(100.0 * s.continuous.ci95[0], 2) + "--" + FormatFixed(100.0 * s.continuous.ci95[1], 2)});
+      const auto s = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(loop), 1.0, o,
+                                                  stability::MakeMdofSampledDataTest(loop, compensator.discrete));
+      mc.rows.push_back(MonteCarloRow(label, "1", s));
     }
   }
   const FigureFiles files = AddFigure(spec, ctx, &section);
@@ -171,14 +229,18 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
       "the imaginary axis); the upper bound is the margin of a concrete plant of the box, unstable just above it. The table takes "
       "the loop file's own box (box\\_sigmas = {:g}); the figure widens the box of the parameters given by a sigma. The delay margin "
       "column gives the certified lower and the upper bound of the extra transport delay at $\\lambda = 1$ (-- where the loop is not "
-      "stable there); thin grey lines are the nominal margins.\n\n",
+      "stable there). In the figure each compensator's band runs from the certified lower bound (solid edge) to the upper bound (dashed "
+      "edge); the thick line of its colour is the nominal margin.\n\n",
       EscapeLatex(a.loop), loop.box_sigmas);
   t.caption = EscapeLatex(a.title) + ": certified lower and upper bounds at the loop's own box.";
   t.label = "tab:" + a.id;
   section.latex += ToLatex(t);
   section.latex += FigureLatex(files, EscapeLatex(a.title) + ": bounds against the box's half-width.", a.id);
   if (!mc.rows.empty()) {
-    mc.caption = EscapeLatex(a.title) + fmt::format(": Monte Carlo at $\\lambda = 1$ from the loop file's distributions (seed {}).", a.seed);
+    mc.caption = EscapeLatex(a.title) +
+                 fmt::format(": Monte Carlo at $\\lambda = 1$, {} samples from the loop file's distributions (seed {}), the continuous loop (Tustin "
+                             "compensator) and the sampled-data loop at {:g} Hz (Schur test of its characteristic polynomial; {}).",
+                             a.samples, a.seed, loop.compensator.sample_rate_hz, EscapeLatex(stability::DescribeConventions(loop.sampled_data)));
     mc.label = "tab:" + a.id + "_mc";
     section.latex += ToLatex(mc);
   }

@@ -46,6 +46,10 @@ constexpr std::array<Style, 8> kStyles{{{"#000000", 1, 6},
                                         {"#a0a0a0", 1, 1},
                                         {"#6e6e6e", 5, 14}}};
 
+// Blue, orange, green, purple: lightness 0.36, 0.70, 0.50, 0.40 (Rec. 601 luma), so two
+// neighbours never print as one grey.
+constexpr std::array<const char*, 4> kBandColours{{"#1f4e9c", "#f0a030", "#2e8b3e", "#7b3f9e"}};
+
 std::string Quote(const std::string& s) {
   // gnuplot single-quoted strings: a quote is written twice.
   std::string out = "'";
@@ -73,6 +77,11 @@ void CheckSpec(const FigureSpec& spec) {
     if (s.x_column < 0 || s.x_column >= n || s.y_column < 0 || s.y_column >= n)
       throw std::invalid_argument(fmt::format("figure {}: series '{}' names column {} or {}, the data has {}", spec.id,
                                               s.title.plain, s.x_column, s.y_column, n));
+    if (s.draw == Series::Draw::kBand && (s.band_upper_column < 0 || s.band_upper_column >= n))
+      throw std::invalid_argument(fmt::format("figure {}: band '{}' names upper column {}, the data has {}", spec.id, s.title.plain,
+                                              s.band_upper_column, n));
+    if (s.draw == Series::Draw::kBand && !(s.band_opacity > 0.0 && s.band_opacity <= 1.0))
+      throw std::invalid_argument(fmt::format("figure {}: band '{}' opacity {:g} must be in (0, 1]", spec.id, s.title.plain, s.band_opacity));
   }
   if (spec.panels < 1) throw std::invalid_argument(fmt::format("figure {}: panels = {} must be >= 1", spec.id, spec.panels));
   if (spec.panels > 1 && static_cast<int>(spec.panel_y.size()) != spec.panels)
@@ -101,12 +110,22 @@ std::string PlotCommand(const FigureSpec& spec, const std::string& csv, bool lat
     if (spec.panels > 1 && s.y_axis != panel) continue;
     const Style& st = kStyles[static_cast<std::size_t>(s.style_index) % kStyles.size()];
     const std::string title = latex ? s.title.Latex() : s.title.plain;
+    if (s.draw == Series::Draw::kBand) {
+      const std::string fill = s.colour.empty() ? BandColour(s.style_index) : s.colour;
+      cmd += fmt::format("{}{} using {}:{}:{}{} with filledcurves fs transparent solid {:g} noborder fc rgb '{}' {}", first ? "" : ", \\\n     ",
+                         Quote(csv), s.x_column + 1, s.y_column + 1, s.band_upper_column + 1,
+                         (spec.panels == 1 && s.y_axis == 2) ? " axes x1y2" : "", s.band_opacity, fill,
+                         title.empty() ? "notitle" : "title " + Quote(title));
+      first = false;
+      continue;
+    }
     std::string with;
     switch (s.draw) {
       case Series::Draw::kLines: with = "lines"; break;
       case Series::Draw::kPoints: with = "points"; break;
       case Series::Draw::kLinesPoints: with = "linespoints"; break;
       case Series::Draw::kSteps: with = "steps"; break;
+      case Series::Draw::kBand: break;
     }
     std::string style;
     if (s.thin)
@@ -165,6 +184,10 @@ std::string DrawCommands(const FigureSpec& spec, const std::string& csv, bool la
 }
 
 }  // namespace
+
+std::string BandColour(int style_index) {
+  return kBandColours[static_cast<std::size_t>(std::max(0, style_index)) % kBandColours.size()];
+}
 
 void WriteCsv(const std::string& path, const FigureData& data) {
   std::ostringstream out;

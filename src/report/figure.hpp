@@ -28,7 +28,12 @@ struct Series {
   int x_column = 0;           ///< column of FigureData::columns for x
   int y_column = 1;           ///< column for y
   Text title;                 ///< legend entry; empty plain text hides it from the legend
-  enum class Draw { kLines, kPoints, kLinesPoints, kSteps } draw = Draw::kLines;
+  /// kBand: the area between y_column (lower edge) and band_upper_column (upper edge), filled
+  /// semi-transparent (`fs transparent solid band_opacity`) in the band palette's colour of
+  /// style_index, so that overlapping bands stay visible and differ in lightness in greyscale.
+  enum class Draw { kLines, kPoints, kLinesPoints, kSteps, kBand } draw = Draw::kLines;
+  int band_upper_column = -1;  ///< kBand: column of the upper edge
+  double band_opacity = 0.3;   ///< kBand: fill opacity in (0, 1]
   int style_index = 0;        ///< index into the shared style cycle
   double line_width = 2.0;    ///< [pt]
   bool thin = false;          ///< a thin light-grey line (many similar curves, e.g. 16 vertices)
@@ -36,6 +41,11 @@ struct Series {
   int dash = 0;               ///< dash type overriding the style's (0 = the style's)
   std::string colour;         ///< "#rrggbb" overriding the style's grey (empty = the style's)
 };
+
+/// The fill colour of a band of `style_index` ("#rrggbb"), from a palette whose neighbours differ
+/// in hue and in lightness (they stay apart printed in greyscale). Lines that belong to the band
+/// (its edges, its nominal) take the same colour.
+std::string BandColour(int style_index);
 
 /// The figure's data: named columns of equal length; NaN marks a missing value (an empty CSV cell).
 struct FigureData {
