@@ -69,6 +69,7 @@ void AddBand(FigureSpec* spec, int x_column, const std::string& name, const std:
   const std::string label = Label(name);
   const int band = (*style)++;
   const std::string colour = BandColour(band);
+  const int nc = spec->data.AddColumn(name + "_nominal", nominal);
   const int lc = spec->data.AddColumn(name + "_lower_bound", lower), uc = spec->data.AddColumn(name + "_upper_bound", upper);
   Series fill;
   fill.x_column = x_column;
@@ -90,7 +91,7 @@ void AddBand(FigureSpec* spec, int x_column, const std::string& name, const std:
   };
   line(lc, 1, 1.0, "");
   line(uc, 2, 1.0, "");
-  line(spec->data.AddColumn(name + "_nominal", nominal), band % 2 == 0 ? 1 : 4, 2.0, label + ", nominal");
+  line(nc, band % 2 == 0 ? 1 : 4, 2.0, label + ", nominal");
 }
 
 Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopDescription& loop, Section section) {

@@ -46,9 +46,9 @@ constexpr std::array<Style, 8> kStyles{{{"#000000", 1, 6},
                                         {"#a0a0a0", 1, 1},
                                         {"#6e6e6e", 5, 14}}};
 
-// Blue, orange, green, purple: lightness 0.36, 0.70, 0.50, 0.40 (Rec. 601 luma), so two
-// neighbours never print as one grey.
-constexpr std::array<const char*, 4> kBandColours{{"#1f4e9c", "#f0a030", "#2e8b3e", "#7b3f9e"}};
+// Dark blue, orange, purple, light green: alternately dark and light (Rec. 601 luma 0.29, 0.67,
+// 0.26, 0.74), so two neighbours never print as one grey.
+constexpr std::array<const char*, 4> kBandColours{{"#1f4e9c", "#f0a030", "#6a2c8e", "#8fd18f"}};
 
 std::string Quote(const std::string& s) {
   // gnuplot single-quoted strings: a quote is written twice.

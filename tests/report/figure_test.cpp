@@ -120,3 +120,34 @@ TEST_CASE("A gnuplot that cannot run is an error naming the file it did not writ
   o.gnuplot = "/nonexistent/gnuplot";
   CHECK_THROWS_WITH(WriteFigure(Sine(), dir.string(), "figures", o), Catch::Contains("did not write"));
 }
+
+TEST_CASE("A band is filled semi-transparent between its two columns, and a band without an upper column is rejected") {
+  const fs::path dir = TempDir("band");
+  FigureSpec spec = Sine();
+  spec.id = "band";
+  Series band;
+  band.x_column = 0;
+  band.y_column = 1;
+  band.band_upper_column = 2;
+  band.draw = Series::Draw::kBand;
+  band.style_index = 1;
+  band.title = "between sin and cos";
+  spec.series = {band, spec.series[0]};
+  const FigureFiles f = WriteFigure(spec, dir.string());
+  std::ifstream gp(dir / f.script);
+  const std::string script((std::istreambuf_iterator<char>(gp)), std::istreambuf_iterator<char>());
+  CHECK(script.find("using 1:2:3 with filledcurves fs transparent solid 0.3 noborder fc rgb '" + BandColour(1) + "'") != std::string::npos);
+  CHECK(fs::file_size(dir / f.png) > 0);
+  // Neighbouring band colours differ in lightness (Rec. 601 luma) by at least a fifth of the range,
+  // so two bands stay apart in greyscale.
+  auto luma = [](const std::string& hex) {
+    const int r = std::stoi(hex.substr(1, 2), nullptr, 16), g = std::stoi(hex.substr(3, 2), nullptr, 16), b = std::stoi(hex.substr(5, 2), nullptr, 16);
+    return (0.299 * r + 0.587 * g + 0.114 * b) / 255.0;
+  };
+  for (int i = 0; i < 4; ++i) CHECK(std::abs(luma(BandColour(i)) - luma(BandColour(i + 1))) >= 0.2);
+  spec.series[0].band_upper_column = -1;
+  CHECK_THROWS_AS(WriteFigure(spec, dir.string()), std::invalid_argument);
+  spec.series[0].band_upper_column = 2;
+  spec.series[0].band_opacity = 0.0;
+  CHECK_THROWS_AS(WriteFigure(spec, dir.string()), std::invalid_argument);
+}

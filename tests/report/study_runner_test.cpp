@@ -528,4 +528,45 @@ fn_hz = [1, 3, 6, 10]
   }
   CHECK(rows == 4);
   CHECK(ReadText(out / "report.tex").find("The lower bound is proven for every plant of the box") != std::string::npos);
+  // The band is filled between the lower (column 3) and the upper bound (column 4).
+  CHECK(ReadText(out / "figures" / "band.gp").find("using 1:3:4 with filledcurves fs transparent solid 0.3") != std::string::npos);
+}
+
+TEST_CASE("The robust_bounds analysis of an SDOF loop with samples adds the Monte Carlo of both tests at the certified bound") {
+  fs::path out;
+  const StudySummary s = RunInlineWithoutLatex(R"(
+[study]
+title = "robust bounds with Monte Carlo"
+[[loop]]
+name = "eq12"
+[loop.actuator]
+preset = "tang2018"
+[loop.structure]
+damping_ratio = 0.02
+[loop.compensator]
+sample_rate_hz = 2000
+[[analysis]]
+kind = "robust_bounds"
+id = "band_mc"
+loop = "eq12"
+fn_hz = [1, 3, 6]
+compensators = ["lae"]
+samples = 400
+seed = 5
+)",
+                                               "robust_bounds_mc", &out);
+  REQUIRE(s.analyses.size() == 1);
+  const std::string tex = ReadText(out / "report.tex");
+  const auto at = tex.find("tab:band_mc_mc");
+  REQUIRE(at != std::string::npos);
+  CHECK(tex.find("sampled data [\\%]") != std::string::npos);
+  CHECK(tex.find("400 samples") != std::string::npos);
+  // Three rows (one per table frequency), each with a sampled-data fraction (not "--").
+  const std::string table = tex.substr(at, tex.find("\\end{tabular}", at) - at);
+  int rows = 0;
+  for (std::size_t p = table.find("\nLAE &"); p != std::string::npos; p = table.find("\nLAE &", p + 1)) {
+    ++rows;
+    CHECK(table.substr(p, table.find('\n', p + 1) - p).find("& -- &") == std::string::npos);
+  }
+  CHECK(rows == 3);
 }

@@ -260,3 +260,53 @@ TEST_CASE("The unit-circle sweep equals the exact crossing where both apply") {
         CHECK_THAT(sweep.ratio, Catch::Matchers::WithinRel(exact.ratio, kSameCrossing));
       }
 }
+
+TEST_CASE("Schur's test of the sampled-data loop at one scale agrees with its margin on both sides, expanded and factored") {
+  // A scale 0.1 % below the margin is stable and 0.1 % above it is not: far wider than the margin's
+  // own precision (1e-8, the case above), far narrower than any change of the loop.
+  constexpr double kSide = 1e-3;
+  const auto servo = model::ServoModel::Preset("tang2018");
+  for (double tau : {0.0, 1.7e-3, 9.3e-3})
+    for (auto term : model::AllSpecimenTerms()) {
+      const auto loop = stability::BuildSdofSampledDataLoop(servo.TransferFunction(), tau, {3.0, 0.02}, term, Plc(), Options(2000.0));
+      const auto margin = stability::ComputeSampledDataScaleMargin(loop, Scale(1.0));
+      INFO("tau " << tau << " " << model::to_string(term) << ": margin " << margin.ratio << ", K = " << loop.shift);
+      if (!margin.limited) continue;
+      for (int exact_shift_max : {100, 0}) {
+        const auto below = stability::TestSampledDataLoop(loop, margin.ratio * (1.0 - kSide), Scale(1.0, exact_shift_max));
+        const auto above = stability::TestSampledDataLoop(loop, margin.ratio * (1.0 + kSide), Scale(1.0, exact_shift_max));
+        CHECK(below.stable);
+        CHECK_FALSE(above.stable);
+        if (loop.shift <= exact_shift_max) {
+          // The radius from the w image is that of the bisection's roots: inside below, outside above.
+          CHECK(below.spectral_radius < 1.0);
+          CHECK(above.spectral_radius > 1.0);
+          CHECK(std::isnan(below.margin));
+        } else {
+          // Factored: decided by the margin searched up to the scale; above it, the crossing itself.
+          CHECK(std::isnan(below.spectral_radius));
+          CHECK_THAT(above.margin, Catch::Matchers::WithinRel(margin.ratio, 1e-6));
+        }
+      }
+    }
+}
+
+TEST_CASE("MDOF: the numerical substructure can be built from another specimen than the physical one") {
+  const auto loop = Benchmark();
+  const lti::Polynomial ze = loop.ImpedanceAt();
+  const auto g = loop.ActuatorAt();
+  // Default: the physical specimen is the one taken out; passing it explicitly changes nothing.
+  const auto a = stability::BuildMdofSampledDataLoop(g, loop.actuator.delay_s, *loop.mdof, ze, std::nullopt, Options(2000.0));
+  const auto b = stability::BuildMdofSampledDataLoop(g, loop.actuator.delay_s, *loop.mdof, ze, std::nullopt, Options(2000.0), ze);
+  CHECK(a.full.a_w.ascending() == b.full.a_w.ascending());
+  CHECK(a.full.b_w.ascending() == b.full.b_w.ascending());
+  // A stiffer physical specimen over the nominal substructure: the substructure's polynomial (A at
+  // lambda = 0) is the nominal one, the loop term follows the physical specimen.
+  lti::Polynomial stiffer = ze;
+  stiffer = stiffer + lti::Polynomial{0.1 * ze[0]};
+  const auto c = stability::BuildMdofSampledDataLoop(g, loop.actuator.delay_s, *loop.mdof, stiffer, std::nullopt, Options(2000.0), ze);
+  const auto d = stability::BuildMdofSampledDataLoop(g, loop.actuator.delay_s, *loop.mdof, stiffer, std::nullopt, Options(2000.0));
+  CHECK(c.full.a_w.ascending() == a.full.a_w.ascending());
+  CHECK_FALSE(c.full.b_w.ascending() == a.full.b_w.ascending());
+  CHECK_FALSE(d.full.a_w.ascending() == a.full.a_w.ascending());
+}
