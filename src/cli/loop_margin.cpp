@@ -58,16 +58,6 @@ nlohmann::json LoopJson(const model::LoopDescription& loop) {
                             {"specimen_force", loop.sampled_data.specimen_force}}}};
 }
 
-// Loop-file errors of the sampled-data analysis (a measured force the actuator cannot give) name the file.
-template <class F>
-auto NamingTheFile(const model::LoopDescription& loop, F&& f) {
-  try {
-    return f();
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(loop.source + ": " + e.what());
-  }
-}
-
 nlohmann::json ConventionsJson(const model::LoopDescription& loop, const stability::SampledDataMargin& m) {
   return {{"status", stability::to_string(m.status)},
           {"scheme", m.scheme},
@@ -137,7 +127,7 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     if (request.sampled_data) {
       stability::SampledDataScaleOptions so;
       so.scale_max = options.mdof_scale_max;
-      const auto m = NamingTheFile(loop, [&] {
+      const auto m = stability::NamingTheLoopFile(loop, [&] {
         return stability::ComputeSampledDataScaleMargin(
             stability::BuildMdofSampledDataLoop(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), discrete, sampled), so);
       });
@@ -179,7 +169,7 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
         q["robust_parametric"] = p.robust_parametric ? RobustParametricToJson(*p.robust_parametric) : nlohmann::json(nullptr);
         if (request.sampled_data) {
           const model::Structure structure{p.fn_hz, request.damping_ratio};
-          const auto m = NamingTheFile(loop, [&] {
+          const auto m = stability::NamingTheLoopFile(loop, [&] {
             return stability::ComputeSampledDataScaleMargin(
                 stability::BuildSdofSampledDataLoop(actuator, loop.actuator.delay_s, structure, term, discrete, sampled));
           });

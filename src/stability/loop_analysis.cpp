@@ -35,7 +35,10 @@ VertexMargin SmallestOverVertices(const std::vector<model::LoopVertex>& vertices
   return v;
 }
 
-ParametricLoopFamily FamilyOf(const model::LoopDescription& loop, std::function<DelayedAffineLoop(const model::ParameterValues&)> at) {
+
+}  // namespace
+
+ParametricLoopFamily LoopBoxFamily(const model::LoopDescription& loop, std::function<DelayedAffineLoop(const model::ParameterValues&)> at) {
   const model::UncertaintyBox box = loop.Box();
   ParametricLoopFamily f;
   f.names = box.names;
@@ -52,11 +55,9 @@ ParametricLoopFamily FamilyOf(const model::LoopDescription& loop, std::function<
   return f;
 }
 
-}  // namespace
-
 ParametricLoopFamily MakeSdofFamily(const model::LoopDescription& loop, const model::Structure& structure, model::SpecimenTerm term,
                                     const std::optional<lti::TransferFunction>& compensator) {
-  return FamilyOf(loop, [&loop, structure, term, compensator](const model::ParameterValues& v) {
+  return LoopBoxFamily(loop, [&loop, structure, term, compensator](const model::ParameterValues& v) {
     return MakeSdofLoop(loop.ActuatorPolynomialsAt(v), loop.actuator.delay_s, structure, term, compensator);
   });
 }
@@ -65,7 +66,7 @@ ParametricLoopFamily MakeMdofFamily(const model::LoopDescription& loop, const lt
                                     const std::optional<lti::TransferFunction>& compensator) {
   const bool coefficient_box = loop.Box().coefficient_box;
   const lti::Polynomial z_nominal = loop.ImpedanceAt();
-  return FamilyOf(loop, [&loop, receptance, compensator, coefficient_box, z_nominal](const model::ParameterValues& v) {
+  return LoopBoxFamily(loop, [&loop, receptance, compensator, coefficient_box, z_nominal](const model::ParameterValues& v) {
     return MakeMdofLoop(loop.ActuatorPolynomialsAt(v), loop.actuator.delay_s, receptance, coefficient_box ? z_nominal : loop.ImpedanceAt(v),
                         compensator);
   });

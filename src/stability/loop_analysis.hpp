@@ -4,6 +4,7 @@
 /// frequency and the MDOF stability summary, for any actuator and compensator.
 
 #include <limits>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -92,6 +93,10 @@ struct MdofLoopSummary {
 /// with the numerical substructure nominal at every corner of the box.
 MdofLoopSummary ComputeMdofLoop(const model::LoopDescription& loop, const std::optional<lti::TransferFunction>& compensator,
                                 const std::string& compensator_name, const LoopMarginOptions& options = {});
+
+/// A family over the loop's uncertainty box (model::LoopDescription::Box: names, ends, nominal,
+/// degrees) whose loop at parameter values (in the box's order) is `at` of those values by name.
+ParametricLoopFamily LoopBoxFamily(const model::LoopDescription& loop, std::function<DelayedAffineLoop(const model::ParameterValues&)> at);
 
 /// The SDOF loop family over the loop's uncertainty box (model::LoopDescription::Box), the
 /// compensator nominal. Empty names when nothing is uncertain.

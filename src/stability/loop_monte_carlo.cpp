@@ -9,6 +9,7 @@
 #include <omp.h>
 
 #include "lti/stability_tests.hpp"
+#include "stability/loop_analysis.hpp"
 #include "stability/monte_carlo.hpp"
 
 namespace rths::stability {
@@ -47,16 +48,6 @@ LoopSampledDataOptions SampledDataOptionsOf(const model::LoopDescription& loop, 
   return o;
 }
 
-// Loop-file errors (a measured force the actuator cannot give) name the file.
-template <class F>
-auto NamingTheFile(const model::LoopDescription& loop, F&& f) {
-  try {
-    return f();
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(loop.source + ": " + e.what());
-  }
-}
-
 // The actuator's numerator and denominator (not normalised) and the specimen impedance as
 // polynomials in the box's parameters, evaluated without the symbolic layer: PolynomialLoopFamily
 // interpolates any three polynomials of the box's degrees (here a = den, b_free = num,
@@ -64,23 +55,15 @@ auto NamingTheFile(const model::LoopDescription& loop, F&& f) {
 // expressions are evaluated per sample).
 std::function<lti::TransferFunction(const std::vector<double>&, lti::Polynomial*)> PlantPolynomials(const model::LoopDescription& loop,
                                                                                                   bool specimen_varies) {
-  const model::UncertaintyBox box = loop.Box();
-  ParametricLoopFamily triple;
-  triple.names = box.names;
-  triple.lower = box.lower;
-  triple.upper = box.upper;
-  triple.nominal = box.nominal;
-  triple.degrees = box.degrees;
   const lti::Polynomial z_nominal = loop.is_mdof() ? loop.ImpedanceAt() : lti::Polynomial();
-  triple.loop_at = [&loop, &box, specimen_varies, z_nominal](const std::vector<double>& q) {
-    const model::ParameterValues v = Named(box.names, q);
+  const ParametricLoopFamily triple = LoopBoxFamily(loop, [&loop, specimen_varies, z_nominal](const model::ParameterValues& v) {
     const lti::TransferFunction g = loop.ActuatorPolynomialsAt(v);
     DelayedAffineLoop l;
     l.a = g.den();
     l.b_free = g.num();
     l.b_delayed = specimen_varies ? loop.ImpedanceAt(v) : z_nominal;
     return l;
-  };
+  });
   std::optional<PolynomialLoopFamily> fast;
   try {
     fast = PolynomialLoopFamily::Build(triple);
@@ -115,7 +98,7 @@ SampledDataTest MakeSdofSampledDataTest(const model::LoopDescription& loop, cons
   t.loop_of = [structure, term, compensator, options](const SampledDataPlant& p) {
     return BuildSdofSampledDataLoop(p.actuator, p.delay_s, structure, term, compensator, options);
   };
-  NamingTheFile(loop, [&] { return t.loop_of(t.plant_at(box.nominal)); });
+  NamingTheLoopFile(loop, [&] { return t.loop_of(t.plant_at(box.nominal)); });
   return t;
 }
 
@@ -143,7 +126,7 @@ SampledDataTest MakeMdofSampledDataTest(const model::LoopDescription& loop, cons
   t.loop_of = [structure, z_nominal, compensator, options](const SampledDataPlant& p) {
     return BuildMdofSampledDataLoop(p.actuator, p.delay_s, structure, p.impedance, compensator, options, z_nominal);
   };
-  NamingTheFile(loop, [&] { return t.loop_of(t.plant_at(box.nominal)); });
+  NamingTheLoopFile(loop, [&] { return t.loop_of(t.plant_at(box.nominal)); });
   return t;
 }
 

@@ -18,6 +18,7 @@
 
 #include <limits>
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 #include "lti/transfer_function.hpp"
@@ -27,6 +28,18 @@
 #include "stability/sampled_data_margin.hpp"
 
 namespace rths::stability {
+
+/// Runs `f`, prefixing the message of a std::invalid_argument with the loop file's name: a loop
+/// that its `[sampled_data]` conventions refuse (a measured force the actuator cannot give) is a
+/// bad loop file.
+template <class F>
+auto NamingTheLoopFile(const model::LoopDescription& loop, F&& f) {
+  try {
+    return f();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(loop.source + ": " + e.what());
+  }
+}
 
 /// Options of the sampled-data analysis of any loop.
 struct LoopSampledDataOptions {

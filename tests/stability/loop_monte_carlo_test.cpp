@@ -156,6 +156,33 @@ double HandUnstableFraction(double fn_hz, double p, double tau_lo, double tau_hi
 // The C(z) of SdofLoopText at 1000 Hz.
 lti::TransferFunction Extrapolation() { return lti::TransferFunction(P({-1.5, 2.5}), P({0.0, 1.0}), 1e-3); }
 
+// The Monte Carlo of the SDOF test loop at (fn, p) with the sampled-data test, checked against
+// the hand sampler: a fraction well inside (0, 1) and overlapping 95 % Wilson intervals (two
+// independent estimates of one proportion). Returns the summary for further checks.
+stability::LoopMonteCarloSummary SdofAgainstHand(double fn_hz, double p, double tau_lo, double tau_hi, int samples, std::uint64_t seed) {
+  const model::LoopDescription loop = model::ParseLoopText(SdofLoopText(tau_lo, tau_hi), "sdof.toml");
+  const model::Structure structure{fn_hz, 0.02};
+  const auto family = stability::MakeSdofFamily(loop, structure, SpecimenTerm::kStiffness, std::nullopt);
+  const auto test = stability::MakeSdofSampledDataTest(loop, structure, SpecimenTerm::kStiffness, Extrapolation());
+  stability::LoopMonteCarloOptions o;
+  o.samples = static_cast<std::size_t>(samples);
+  o.seed = seed;
+  o.threads = 2;
+  const auto mc = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(loop), p, o, test);
+  REQUIRE(mc.sampled_data);
+  INFO(mc.FullReport());
+  std::size_t unstable = 0;
+  const double independent = HandUnstableFraction(fn_hz, p, tau_lo, tau_hi, samples, &unstable);
+  INFO("independent fraction " << independent << ", Monte Carlo " << mc.sampled_data->unstable_fraction);
+  REQUIRE(mc.sampled_data->unstable_fraction > 0.05);
+  REQUIRE(mc.sampled_data->unstable_fraction < 0.95);
+  const auto ci = stability::WilsonInterval(unstable, static_cast<std::size_t>(samples));
+  CHECK(ci[0] <= mc.sampled_data->ci95[1]);
+  CHECK(mc.sampled_data->ci95[0] <= ci[1]);
+  REQUIRE(mc.sampled_data->worst);
+  return mc;
+}
+
 }  // namespace
 
 TEST_CASE("Loop Monte Carlo agrees with an independent root sampler within the binomial interval", "[loop_monte_carlo]") {
@@ -243,32 +270,12 @@ TEST_CASE("Loop distributions: normal for sigma, truncated to a range, uniform o
 TEST_CASE("Sampled-data Monte Carlo of an SDOF loop with a parameter delay agrees with a loop written out by hand", "[loop_monte_carlo]") {
   // tau in [2, 3] ms at 1 kHz: whole-sample delays of 2 and 3 and every fraction; the Schur test
   // on the w image (K <= exact_shift_max).
-  constexpr double kFn = 2.0, kRatio = 0.12, kTauLo = 0.002, kTauHi = 0.003;
-  const model::LoopDescription loop = model::ParseLoopText(SdofLoopText(kTauLo, kTauHi), "sdof.toml");
-  const model::Structure structure{kFn, 0.02};
-  const auto family = stability::MakeSdofFamily(loop, structure, SpecimenTerm::kStiffness, std::nullopt);
-  const auto test = stability::MakeSdofSampledDataTest(loop, structure, SpecimenTerm::kStiffness, Extrapolation());
-  stability::LoopMonteCarloOptions o;
-  o.samples = 4000;
-  o.seed = 19;
-  o.threads = 2;
-  const auto mc = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(loop), kRatio, o, test);
-  REQUIRE(mc.sampled_data);
-  INFO(mc.FullReport());
-  std::size_t unstable = 0;
-  const double independent = HandUnstableFraction(kFn, kRatio, kTauLo, kTauHi, 4000, &unstable);
-  INFO("independent fraction " << independent << ", Monte Carlo " << mc.sampled_data->unstable_fraction);
-  REQUIRE(mc.sampled_data->unstable_fraction > 0.05);
-  REQUIRE(mc.sampled_data->unstable_fraction < 0.95);
-  // Two independent estimates of one proportion: their 95 % Wilson intervals overlap.
-  const auto ci = stability::WilsonInterval(unstable, 4000);
-  CHECK(ci[0] <= mc.sampled_data->ci95[1]);
-  CHECK(mc.sampled_data->ci95[0] <= ci[1]);
+  constexpr double kFn = 2.0, kRatio = 0.12;
+  const auto mc = SdofAgainstHand(kFn, kRatio, 0.002, 0.003, 4000, 19);
   // The worst sample's spectral radius is the hand loop's at its parameters: roots of the w image
   // against eigenvalues of an O(1) matrix (scaled time); the two agree to ~1e-11 for a root of
   // |z| - 1 ~ 1e-4, so 1e-9 still tells a one-step or a fractional-delay slip (~1e-5) apart.
   constexpr double kRadiusTolerance = 1e-9;
-  REQUIRE(mc.sampled_data->worst);
   const auto& w = mc.sampled_data->worst->parameters;
   const double hand = HandSpectralRadius(SdofHand(kFn, kRatio, w.at("wn"), w.at("zeta"), w.at("tau")));
   CHECK_THAT(1.0 + mc.sampled_data->worst->spectral_abscissa, Catch::WithinAbs(hand, kRadiusTolerance));
@@ -278,26 +285,8 @@ TEST_CASE("Sampled-data Monte Carlo of an SDOF loop with a parameter delay agree
 TEST_CASE("Sampled-data Monte Carlo of a loop with a long delay (factored form) agrees with the hand loop", "[loop_monte_carlo]") {
   // tau in [14, 15] ms at 1 kHz: K = 15 or 16 > exact_shift_max = 12, decided by the unit-circle
   // sweep on the factored form; the worst sample is then the smallest margin.
-  constexpr double kFn = 2.0, kRatio = 0.086, kTauLo = 0.014, kTauHi = 0.015;
-  const model::LoopDescription loop = model::ParseLoopText(SdofLoopText(kTauLo, kTauHi), "sdof_long.toml");
-  const model::Structure structure{kFn, 0.02};
-  const auto family = stability::MakeSdofFamily(loop, structure, SpecimenTerm::kStiffness, std::nullopt);
-  const auto test = stability::MakeSdofSampledDataTest(loop, structure, SpecimenTerm::kStiffness, Extrapolation());
-  stability::LoopMonteCarloOptions o;
-  o.samples = 1500;
-  o.seed = 23;
-  const auto mc = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(loop), kRatio, o, test);
-  REQUIRE(mc.sampled_data);
-  INFO(mc.FullReport());
-  std::size_t unstable = 0;
-  const double independent = HandUnstableFraction(kFn, kRatio, kTauLo, kTauHi, 1500, &unstable);
-  INFO("independent fraction " << independent << ", Monte Carlo " << mc.sampled_data->unstable_fraction);
-  REQUIRE(mc.sampled_data->unstable_fraction > 0.05);
-  REQUIRE(mc.sampled_data->unstable_fraction < 0.95);
-  const auto ci = stability::WilsonInterval(unstable, 1500);
-  CHECK(ci[0] <= mc.sampled_data->ci95[1]);
-  CHECK(mc.sampled_data->ci95[0] <= ci[1]);
-  REQUIRE(mc.sampled_data->worst);
+  constexpr double kFn = 2.0, kRatio = 0.086;
+  const auto mc = SdofAgainstHand(kFn, kRatio, 0.014, 0.015, 1500, 23);
   CHECK(std::isnan(mc.sampled_data->worst->spectral_abscissa));
   const auto& w = mc.sampled_data->worst->parameters;
   CHECK(HandSpectralRadius(SdofHand(kFn, kRatio, w.at("wn"), w.at("zeta"), w.at("tau"))) > 1.0);
