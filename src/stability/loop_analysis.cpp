@@ -36,6 +36,11 @@ VertexMargin SmallestOverVertices(const std::vector<model::LoopVertex>& vertices
 }
 
 
+// The plant's transport delay: a `delay_s` formula of the parameters is evaluated there.
+double DelayOf(const model::LoopDescription& loop, const model::ParameterValues& v) {
+  return loop.actuator.delay_formula.empty() ? loop.actuator.delay_s : loop.DelayAt(v);
+}
+
 }  // namespace
 
 ParametricLoopFamily LoopBoxFamily(const model::LoopDescription& loop, std::function<DelayedAffineLoop(const model::ParameterValues&)> at) {
@@ -57,8 +62,9 @@ ParametricLoopFamily LoopBoxFamily(const model::LoopDescription& loop, std::func
 
 ParametricLoopFamily MakeSdofFamily(const model::LoopDescription& loop, const model::Structure& structure, model::SpecimenTerm term,
                                     const std::optional<lti::TransferFunction>& compensator) {
-  return LoopBoxFamily(loop, [&loop, structure, term, compensator](const model::ParameterValues& v) {
-    return MakeSdofLoop(loop.ActuatorPolynomialsAt(v), loop.actuator.delay_s, structure, term, compensator);
+  const bool coefficient_box = loop.Box().coefficient_box;
+  return LoopBoxFamily(loop, [&loop, structure, term, compensator, coefficient_box](const model::ParameterValues& v) {
+    return MakeSdofLoop(loop.ActuatorPolynomialsAt(v), coefficient_box ? loop.actuator.delay_s : DelayOf(loop, v), structure, term, compensator);
   });
 }
 
@@ -67,8 +73,8 @@ ParametricLoopFamily MakeMdofFamily(const model::LoopDescription& loop, const lt
   const bool coefficient_box = loop.Box().coefficient_box;
   const lti::Polynomial z_nominal = loop.ImpedanceAt();
   return LoopBoxFamily(loop, [&loop, receptance, compensator, coefficient_box, z_nominal](const model::ParameterValues& v) {
-    return MakeMdofLoop(loop.ActuatorPolynomialsAt(v), loop.actuator.delay_s, receptance, coefficient_box ? z_nominal : loop.ImpedanceAt(v),
-                        compensator);
+    return MakeMdofLoop(loop.ActuatorPolynomialsAt(v), coefficient_box ? loop.actuator.delay_s : DelayOf(loop, v), receptance,
+                        coefficient_box ? z_nominal : loop.ImpedanceAt(v), compensator);
   });
 }
 

@@ -205,7 +205,7 @@ LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, cons
     const auto i = static_cast<std::size_t>(k);
     const std::vector<double> q = DrawParameters(distributions, options.seed, i);
     const DelayedAffineLoop l = fast ? fast->At(q) : family.loop_at(q);
-    if (delay_s == 0.0) {
+    if (l.delay_s == 0.0) {
       const lti::Polynomial chi = l.a + (l.b_free + l.b_delayed) * scale;
       stable[i] = lti::IsHurwitz(chi);
       abscissa[i] = lti::SpectralAbscissa(chi);

@@ -142,6 +142,28 @@ bool BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& ma
   }
   std::vector<DelayedAffineLoop> check_loops;
   for (const auto& t : checks) check_loops.push_back(merged(family.loop_at(map.Parameters(t))));
+  // The representation holds one transport delay: a delay that depends on the parameters is
+  // outside it (the plants' own margins still give the upper bound). A parameter that is only in
+  // the delay has degree 0, so the delay is checked at two corners of the whole box.
+  double delay_lo = raw.front().delay_s, delay_hi = raw.front().delay_s;
+  std::vector<DelayedAffineLoop> delay_checks = check_loops;
+  for (double corner : {-1.0, 1.0}) {
+    std::vector<double> t(k);
+    for (int i = 0; i < k; ++i) t[i] = map.half[i] > 0.0 ? corner * ((i % 2) ? -1.0 : 1.0) : 0.0;
+    delay_checks.push_back(family.loop_at(map.Parameters(t)));
+  }
+  for (const auto* set : {&raw, &delay_checks})
+    for (const auto& l : *set) {
+      delay_lo = std::min(delay_lo, l.delay_s);
+      delay_hi = std::max(delay_hi, l.delay_s);
+    }
+  if (delay_hi > delay_lo) {
+    message = fmt::format(
+        "the transport delay depends on the parameters ({:.6g} to {:.6g} s over the box): the zero exclusion holds one delay, so no "
+        "certificate",
+        delay_lo, delay_hi);
+    return false;
+  }
   int na = 1, nbf = 1, nbd = 1;
   for (const auto* set : {&loops, &check_loops})
     for (const auto& l : *set) {

@@ -210,6 +210,30 @@ TEST_CASE("Robust bound withdraws the certificate when the loop is not polynomia
   CHECK(ok.lower_bound > 0.0);
 }
 
+TEST_CASE("Robust bound withdraws the certificate when the transport delay is a parameter of the box", "[robust_bounds]") {
+  // tau in [2, 3] ms enters only the delay: the zero exclusion, which holds one delay, would
+  // otherwise certify the nominal delay's bound above the margin of the box's longest delay.
+  const model::LoopDescription loop = model::ParseLoopText(
+      "[parameters]\nwn = { nominal = 120.0, sigma = 12.0 }\ntau = { nominal = 0.0025, range = [0.002, 0.003] }\n[actuator]\n"
+      "expression = \"wn^2/(s^2 + 1.2*wn*s + wn^2)\"\ndelay_s = \"tau\"\n[structure]\ndamping_ratio = 0.02\n",
+      "tau.toml");
+  const model::Structure structure{2.0, 0.02};
+  const auto family = stability::MakeSdofFamily(loop, structure, model::SpecimenTerm::kStiffness, std::nullopt);
+  const auto r = stability::ComputeRobustScaleBound(family);
+  INFO(r.FullReport());
+  CHECK_FALSE(r.certified);
+  CHECK(r.status == stability::RobustBoundStatus::kNotPolynomial);
+  CHECK(r.message.find("transport delay depends on the parameters") != std::string::npos);
+  // The upper bound is still a plant's margin: no more than the plant with the longest delay.
+  const auto longest = stability::ComputeScaleMargin(
+      stability::MakeSdofLoop(loop.ActuatorAt({{"wn", 120.0}}), 0.003, structure, model::SpecimenTerm::kStiffness, std::nullopt));
+  CHECK(r.upper_bound <= longest.scale * (1.0 + 1e-9));
+  // Each plant of the family carries its own delay.
+  std::vector<double> q;
+  for (const auto& name : family.names) q.push_back(name == "tau" ? 0.003 : 120.0);
+  CHECK(family.loop_at(q).delay_s == 0.003);
+}
+
 TEST_CASE("Robust bound options and families reject bad fields", "[robust_bounds]") {
   stability::RobustBoundOptions o;
   o.relative_tolerance = 0.0;
