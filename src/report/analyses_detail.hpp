@@ -61,6 +61,9 @@ struct LoopCompensatorOf {
 };
 LoopCompensatorOf BuildLoopCompensator(const model::LoopDescription& loop, const std::string& name);
 Section RobustBounds(const AnalysisSpec& a, const Context& ctx);     // analyses_robust.cpp
+/// `monte_carlo` on a [[loop]]: the loop file's distributions, the continuous and the
+/// sampled-data test, per compensator (MDOF at lambda = 1, SDOF at each fn_hz and ratio).
+Section LoopMonteCarlo(const AnalysisSpec& a, const Context& ctx);  // analyses_robust.cpp
 Section Reproduction(const AnalysisSpec& a, const Context& ctx, const ReproductionSummary& summary);
 /// The analysis' ground motion (ground_motion relative to the study file, scaled to pga, cut to
 /// duration_s with 10 s of zeros after it, at the study's rate). Throws std::invalid_argument

@@ -251,6 +251,62 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
 
 }  // namespace
 
+Section LoopMonteCarlo(const AnalysisSpec& a, const Context& ctx) {
+  const model::LoopDescription& loop = ctx.study->Loop(a.loop).description;
+  if (loop.Box().names.empty())
+    throw std::invalid_argument("[[analysis]] '" + a.id + "': the loop '" + a.loop + "' has no uncertain parameters (no distributions)");
+  if (!loop.is_mdof() && (a.fn_hz.empty() || a.ratios.empty()))
+    throw std::invalid_argument("[[analysis]] '" + a.id + "': a monte_carlo on an SDOF loop needs fn_hz and ratios");
+  if (loop.is_mdof() && !(a.fn_hz.empty() && a.ratios.empty()))
+    throw std::invalid_argument("[[analysis]] '" + a.id + "': fn_hz and ratios are for an SDOF loop; the MDOF loop '" + a.loop +
+                                "' is tested at its design scale lambda = 1");
+  Section section;
+  section.latex = Heading(a);
+  LatexTable mc = MonteCarloTable(loop.is_mdof() ? "$\\lambda$" : "$f_n$ [Hz] / $p$");
+  stability::LoopMonteCarloOptions o;
+  o.samples = static_cast<std::size_t>(a.samples);
+  o.seed = a.seed;
+  const auto laws = stability::LoopDistributions(loop);
+  int unstable_rows = 0;
+  auto add = [&](const std::string& label, const std::string& scale, const stability::LoopMonteCarloSummary& s) {
+    mc.rows.push_back(MonteCarloRow(label, scale, s));
+    if (s.continuous.unstable > 0 || (s.sampled_data && s.sampled_data->unstable > 0)) ++unstable_rows;
+  };
+  for (const auto& name : a.compensators) {
+    const LoopCompensatorOf compensator = BuildLoopCompensator(loop, name);
+    if (loop.is_mdof()) {
+      const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, loop.ImpedanceAt());
+      add(Label(name), "1",
+          stability::RunLoopMonteCarlo(stability::MakeMdofFamily(loop, h, compensator.continuous), laws, 1.0, o,
+                                       stability::MakeMdofSampledDataTest(loop, compensator.discrete)));
+      continue;
+    }
+    const model::SpecimenTerm term = loop.term.value_or(a.term);
+    for (double fn : a.fn_hz)
+      for (double p : a.ratios) {
+        const model::Structure structure{fn, ctx.study->damping_ratio};
+        add(Label(name), FormatFixed(fn, 2) + " / " + FormatFixed(p, 3),
+            stability::RunLoopMonteCarlo(stability::MakeSdofFamily(loop, structure, term, compensator.continuous), laws, p, o,
+                                         stability::MakeSdofSampledDataTest(loop, structure, term, compensator.discrete)));
+      }
+  }
+  std::string distributions;
+  for (const auto& d : laws)
+    distributions += (distributions.empty() ? "" : ", ") + (d.law == "uniform" ? fmt::format("{} uniform on [{:.4g}, {:.4g}]", d.name, d.lower, d.upper)
+                                                                               : fmt::format("{} {} (mean {:.4g}, sigma {:.4g})", d.name, d.law, d.nominal, d.sigma));
+  section.latex += fmt::format(
+      "Monte Carlo of the loop {} from its file's distributions ({}), the numerical substructure nominal. Each sample is tested twice: "
+      "the continuous loop with the Tustin equivalent of the compensator, and the sampled-data loop at {:g} Hz (the exact ZOH of the "
+      "actuator with its delay, the compensator's C(z), the central difference; Schur test of its characteristic polynomial).\n\n",
+      EscapeLatex(a.loop), EscapeLatex(distributions), loop.compensator.sample_rate_hz);
+  mc.caption = EscapeLatex(a.title) + fmt::format(": {} samples (seed {}), {}.", a.samples, a.seed,
+                                                  EscapeLatex(stability::DescribeConventions(loop.sampled_data)));
+  mc.label = "tab:" + a.id;
+  section.latex += ToLatex(mc);
+  section.note = fmt::format("{} rows, {} with unstable samples", mc.rows.size(), unstable_rows);
+  return section;
+}
+
 Section RobustBounds(const AnalysisSpec& a, const Context& ctx) {
   const model::LoopDescription& loop = ctx.study->Loop(a.loop).description;
   Section section;

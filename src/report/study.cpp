@@ -50,7 +50,8 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
     case AnalysisKind::kMarginCurve: add({"servo", "term", "fn_hz", "weights", "compensators", "parametric", "nominal"}); break;
     case AnalysisKind::kEquations: add({"servo", "compensators"}); break;
     case AnalysisKind::kCompensators: add({"servo", "compensators", "frequency_min_hz", "frequency_max_hz", "points"}); break;
-    case AnalysisKind::kMonteCarlo: add({"servo", "fn_hz", "samples", "seed", "weights"}); break;
+    // With `loop` instead of `servo`: the loop file's distributions (compensators, SDOF fn_hz and ratios).
+    case AnalysisKind::kMonteCarlo: add({"servo", "loop", "fn_hz", "samples", "seed", "weights", "compensators", "ratios"}); break;
     case AnalysisKind::kVirtualRths:
       add({"servo", "term", "fn_hz", "ratios", "compensators", "ground_motion", "pga", "duration_s", "effects"});
       break;
@@ -138,11 +139,20 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
   TableReader r(t, "[[analysis]] '" + a.id + "' (kind " + *kind + ")", file);
   const auto accepted = KeysOf(a.kind);
   auto accepts = [&](const char* key) { return std::find(accepted.begin(), accepted.end(), key) != accepted.end(); };
+  // monte_carlo takes a [[servo]] (the paper's Table 1 set-up) or a [[loop]] (its own distributions).
+  const bool loop_monte_carlo = a.kind == AnalysisKind::kMonteCarlo && t.contains("loop");
+  if (a.kind == AnalysisKind::kMonteCarlo) {
+    for (const char* key : {"weights"})
+      if (loop_monte_carlo && t.contains(key)) r.Fail(*t.get(key), key, "is for a monte_carlo on a servo, not on a loop");
+    for (const char* key : {"compensators", "ratios"})
+      if (!loop_monte_carlo && t.contains(key)) r.Fail(*t.get(key), key, "is for a monte_carlo on a loop (loop = \"NAME\")");
+    if (loop_monte_carlo && t.contains("servo")) r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
+  }
   r.Get("kind");
   r.Get("id");
   a.title = r.String("title").value_or(a.id);
   a.caption = r.String("caption").value_or("");
-  if (accepts("servo")) {
+  if (accepts("servo") && !loop_monte_carlo) {
     if (const auto s = r.String("servo")) {
       a.servo = *s;
       try {
@@ -156,7 +166,7 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
       r.FailTable("needs servo = \"NAME\" naming a [[servo]] table");
     }
   }
-  if (accepts("loop")) {
+  if (accepts("loop") && (a.kind != AnalysisKind::kMonteCarlo || loop_monte_carlo)) {
     const auto s = r.String("loop");
     if (!s) r.FailTable("needs loop = \"NAME\" naming a [[loop]] table");
     a.loop = *s;
@@ -179,7 +189,8 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
       for (double f : *v)
         if (!(f > 0.0 && f <= 1000.0)) r.Fail(*t.get("fn_hz"), "fn_hz", fmt::format("{:g} Hz must be in (0, 1000]", f));
       a.fn_hz = *v;
-    } else if (a.kind == AnalysisKind::kMarginCurve || a.kind == AnalysisKind::kMonteCarlo || a.kind == AnalysisKind::kVirtualRths ||
+    } else if (a.kind == AnalysisKind::kMarginCurve || (a.kind == AnalysisKind::kMonteCarlo && !loop_monte_carlo) ||
+               a.kind == AnalysisKind::kVirtualRths ||
                a.kind == AnalysisKind::kMinConservatism ||
                a.kind == AnalysisKind::kCompensatorDesign) {
       r.FailTable("needs fn_hz = [...] or {start, stop, count}");

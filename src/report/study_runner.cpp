@@ -271,7 +271,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
       case AnalysisKind::kMarginCurve: s = detail::MarginCurve(a, ctx); break;
       case AnalysisKind::kEquations: s = detail::Equations(a, ctx); break;
       case AnalysisKind::kCompensators: s = detail::Compensators(a, ctx); break;
-      case AnalysisKind::kMonteCarlo: s = detail::MonteCarlo(a, ctx, &inputs); break;
+      case AnalysisKind::kMonteCarlo: s = a.loop.empty() ? detail::MonteCarlo(a, ctx, &inputs) : detail::LoopMonteCarlo(a, ctx); break;
       case AnalysisKind::kVirtualRths: s = detail::VirtualRths(a, ctx, &inputs); break;
       case AnalysisKind::kIdentification: s = detail::Identification(a, ctx); break;
       case AnalysisKind::kMinConservatism: s = detail::MinConservatism(a, ctx); break;

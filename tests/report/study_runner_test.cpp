@@ -570,3 +570,45 @@ seed = 5
   }
   CHECK(rows == 3);
 }
+
+TEST_CASE("A monte_carlo analysis on an SDOF loop tabulates both tests per compensator, natural frequency and ratio") {
+  fs::path out;
+  const StudySummary s = RunInlineWithoutLatex(R"toml(
+[study]
+title = "loop Monte Carlo"
+[[loop]]
+name = "lab"
+[loop.parameters]
+wn = { nominal = 120.0, sigma = 12.0 }
+[loop.actuator]
+expression = "wn^2/(s^2 + 1.2*wn*s + wn^2)"
+delay_s = 0.0021
+[loop.structure]
+damping_ratio = 0.02
+[loop.compensator]
+sample_rate_hz = 1000
+[[analysis]]
+kind = "monte_carlo"
+id = "lab_mc"
+loop = "lab"
+fn_hz = [2, 4]
+ratios = [0.05, 0.2]
+compensators = ["none", "lae"]
+samples = 300
+seed = 9
+)toml",
+                                               "loop_monte_carlo", &out);
+  REQUIRE(s.analyses.size() == 1);
+  const std::string tex = ReadText(out / "report.tex");
+  const auto at = tex.find("tab:lab_mc");
+  REQUIRE(at != std::string::npos);
+  const std::string table = tex.substr(at, tex.find("\\end{tabular}", at) - at);
+  int rows = 0;
+  for (const char* label : {"\nuncompensated &", "\nLAE &"})
+    for (std::size_t p = table.find(label); p != std::string::npos; p = table.find(label, p + 1)) {
+      ++rows;
+      CHECK(table.substr(p, table.find('\n', p + 1) - p).find("& -- &") == std::string::npos);
+    }
+  CHECK(rows == 8);  // 2 compensators x 2 natural frequencies x 2 ratios
+  CHECK(tex.find("300 samples (seed 9)") != std::string::npos);
+}

@@ -173,3 +173,23 @@ TEST_CASE("A [[loop]] table is read inline or from a file, and loop_margins name
   CHECK_THAT(ErrorOf("[[loop]]\nname = \"x\"\n[loop.actuator]\nexpression = \"1/(s+k)\"\n" + analysis), Catch::Contains("lab.toml") && Catch::Contains("actuator.expression"));
   CHECK_THAT(ErrorOf("[[loop]]\nname = \"x\"\nfile = \"a.toml\"\n[loop.actuator]\npreset = \"tang2018\"\n" + analysis), Catch::Contains("inline"));
 }
+
+TEST_CASE("A monte_carlo analysis takes a servo or a loop, with the keys of each") {
+  const std::string servo = "[[servo]]\nname = \"s\"\npreset = \"tang2018\"\n";
+  const std::string loop = "[[loop]]\nname = \"lab\"\n[loop.parameters]\nk = { nominal = 1.0, sigma = 0.1 }\n[loop.actuator]\n"
+                           "expression = \"k*1e4/(s^2 + 100*s + k*1e4)\"\n[loop.structure]\ndamping_ratio = 0.02\n";
+  const std::string head = "[[analysis]]\nkind = \"monte_carlo\"\nid = \"mc\"\n";
+  const Study s = ParseStudy(loop + head + "loop = \"lab\"\nfn_hz = [2]\nratios = [0.1, 0.2]\ncompensators = [\"none\", \"lae\"]\n", "lab.toml");
+  REQUIRE(s.analyses.size() == 1);
+  CHECK(s.analyses[0].loop == "lab");
+  CHECK(s.analyses[0].servo.empty());
+  CHECK(s.analyses[0].ratios == std::vector<double>{0.1, 0.2});
+  // An MDOF loop needs no fn_hz, so a loop monte_carlo parses without it.
+  CHECK(ParseStudy(loop + head + "loop = \"lab\"\n", "lab.toml").analyses.size() == 1);
+  // The servo form still needs fn_hz, and each form refuses the other's keys.
+  CHECK_THAT(ErrorOf(servo + head), Catch::Contains("fn_hz"));
+  CHECK_THAT(ErrorOf(servo + head + "fn_hz = [2]\nratios = [0.1]\n"), Catch::Contains("ratios") && Catch::Contains("on a loop"));
+  CHECK_THAT(ErrorOf(loop + head + "loop = \"lab\"\nweights = [\"paper\"]\n"), Catch::Contains("weights") && Catch::Contains("servo"));
+  CHECK_THAT(ErrorOf(servo + loop + head + "loop = \"lab\"\nservo = \"s\"\n"), Catch::Contains("servo or loop"));
+  CHECK_THAT(ErrorOf(loop + head + "loop = \"nope\"\n"), Catch::Contains("nope"));
+}
