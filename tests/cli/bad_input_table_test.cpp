@@ -134,6 +134,9 @@ void MakeFiles(const fs::path& dir) {
   Write(dir / "binary.toml", Binary(4096, 3));
   Write(dir / "bad_intersample.toml", "[[servo]]\nname = \"s\"\npreset = \"tang2018\"\n[[analysis]]\nkind = \"identification\"\n"
                                          "intersample = \"linear\"\n");
+  Write(dir / "mc_loop_weights.toml", "[[loop]]\nname = \"lab\"\n[loop.parameters]\nk = { nominal = 1.0, sigma = 0.1 }\n[loop.actuator]\n"
+                                       "expression = \"k*1e4/(s^2 + 100*s + k*1e4)\"\n[[analysis]]\nkind = \"monte_carlo\"\nid = \"mc\"\n"
+                                       "loop = \"lab\"\nfn_hz = [2]\nratios = [0.1]\nweights = [\"paper\"]\n");
   Write(dir / "empty_analyses.toml", "[study]\ntitle = \"t\"\n[[servo]]\nname = \"s\"\npreset = \"nonsense\"\n");
   Write(dir / "empty_weights.toml", "[study]\ntitle = \"t\"\n[[servo]]\nname = \"s\"\npreset = \"tang2018\"\n[[analysis]]\n"
                                     "kind = \"margin_curve\"\nid = \"m\"\ntitle = \"m\"\nservo = \"s\"\nfn_hz = [5]\nweights = []\n");
@@ -291,6 +294,7 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"study " + d + "empty_analyses.toml", "nonsense"},
       {"study " + d + "empty_weights.toml", "weights"},
       {"study " + d + "bad_intersample.toml", "intersample"},
+      {"study " + d + "mc_loop_weights.toml", "weights"},
       {"study " + d + "absent.toml", "absent.toml"},
   };
   for (const auto& c : cases) {
