@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <map>
 #include <sstream>
 
@@ -131,6 +132,23 @@ struct ScratchOutput {
     return RunStudy(ParseStudy(toml, "inline.toml", directory), o);
   }
 };
+
+// The rows of the report's table labelled `label` that start with one of `first_cells`; each must
+// carry a sampled-data fraction (a Monte Carlo row without one has "--" there).
+int MonteCarloRows(const std::string& tex, const std::string& label, std::initializer_list<const char*> first_cells) {
+  const auto at = tex.find(label);
+  REQUIRE(at != std::string::npos);
+  const std::string table = tex.substr(at, tex.find("\\end{tabular}", at) - at);
+  int rows = 0;
+  for (const char* cell : first_cells) {
+    const std::string start = std::string("\n") + cell + " &";
+    for (std::size_t p = table.find(start); p != std::string::npos; p = table.find(start, p + 1)) {
+      ++rows;
+      CHECK(table.substr(p, table.find('\n', p + 1) - p).find("& -- &") == std::string::npos);
+    }
+  }
+  return rows;
+}
 
 }  // namespace
 
@@ -557,18 +575,9 @@ seed = 5
                                                "robust_bounds_mc", &out);
   REQUIRE(s.analyses.size() == 1);
   const std::string tex = ReadText(out / "report.tex");
-  const auto at = tex.find("tab:band_mc_mc");
-  REQUIRE(at != std::string::npos);
   CHECK(tex.find("sampled data [\\%]") != std::string::npos);
   CHECK(tex.find("400 samples") != std::string::npos);
-  // Three rows (one per table frequency), each with a sampled-data fraction (not "--").
-  const std::string table = tex.substr(at, tex.find("\\end{tabular}", at) - at);
-  int rows = 0;
-  for (std::size_t p = table.find("\nLAE &"); p != std::string::npos; p = table.find("\nLAE &", p + 1)) {
-    ++rows;
-    CHECK(table.substr(p, table.find('\n', p + 1) - p).find("& -- &") == std::string::npos);
-  }
-  CHECK(rows == 3);
+  CHECK(MonteCarloRows(tex, "tab:band_mc_mc", {"LAE"}) == 3);  // one per table frequency
 }
 
 TEST_CASE("A monte_carlo analysis on an SDOF loop tabulates both tests per compensator, natural frequency and ratio") {
@@ -600,15 +609,6 @@ seed = 9
                                                "loop_monte_carlo", &out);
   REQUIRE(s.analyses.size() == 1);
   const std::string tex = ReadText(out / "report.tex");
-  const auto at = tex.find("tab:lab_mc");
-  REQUIRE(at != std::string::npos);
-  const std::string table = tex.substr(at, tex.find("\\end{tabular}", at) - at);
-  int rows = 0;
-  for (const char* label : {"\nuncompensated &", "\nLAE &"})
-    for (std::size_t p = table.find(label); p != std::string::npos; p = table.find(label, p + 1)) {
-      ++rows;
-      CHECK(table.substr(p, table.find('\n', p + 1) - p).find("& -- &") == std::string::npos);
-    }
-  CHECK(rows == 8);  // 2 compensators x 2 natural frequencies x 2 ratios
+  CHECK(MonteCarloRows(tex, "tab:lab_mc", {"uncompensated", "LAE"}) == 8);  // 2 compensators x 2 fn x 2 ratios
   CHECK(tex.find("300 samples (seed 9)") != std::string::npos);
 }
