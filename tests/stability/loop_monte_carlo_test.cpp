@@ -20,6 +20,7 @@
 #include "stability/loop_analysis.hpp"
 #include "stability/loop_monte_carlo.hpp"
 #include "stability/monte_carlo.hpp"
+#include "stability/sampled_data_margin.hpp"
 #include "compensation/loop_compensator.hpp"
 
 using namespace rths;
@@ -380,4 +381,27 @@ TEST_CASE("Sampled-data Monte Carlo of the benchmark loop with PLC at lambda = 1
   // PLC stabilises the benchmark at lambda = 1 (its nominal specimen_scale_margin is 2.5, README):
   // the worst sample of the box's distributions stays inside the unit circle.
   CHECK(one.sampled_data->worst->spectral_abscissa < 0.0);
+}
+
+TEST_CASE("The sampled-data test of an Eq. 1 coefficient box is the Eq. 1 engine's loop at each sample", "[loop_monte_carlo]") {
+  // The general builder (any actuator) against BuildSampledDataLoop (ServoModel): one corner-ish
+  // plant of the box, its characteristic roots' largest modulus. Both are exact ZOH loops of the
+  // same plant: they agree to round-off of their root computations.
+  constexpr double kSameRadius = 1e-9;
+  const model::LoopDescription loop = model::ParseLoopText(
+      "[actuator]\npreset = \"tang2018\"\n[structure]\ndamping_ratio = 0.02\n[compensator]\nkind = \"none\"\nsample_rate_hz = 2000\n", "eq1.toml");
+  REQUIRE(loop.Box().coefficient_box);
+  const model::Structure structure{5.0, 0.02};
+  const lti::TransferFunction ic(P({-24.0, 25.0}), P({0.0, 1.0}), 0.5e-3);
+  const auto test = stability::MakeSdofSampledDataTest(loop, structure, SpecimenTerm::kStiffness, ic);
+  const auto laws = stability::LoopDistributions(loop);
+  REQUIRE(laws.size() == 4);
+  for (std::uint64_t i = 0; i < 5; ++i) {
+    const std::vector<double> q = stability::DrawParameters(laws, 17, i);
+    const auto mine = stability::TestSampledDataLoop(test.loop_of(test.plant_at(q)), 0.3);
+    const auto eq1 = stability::BuildSampledDataLoop(structure, SpecimenTerm::kStiffness, model::ServoModel(q[0], q[1], q[2], q[3]), ic);
+    double radius = 0.0;
+    for (const auto& w : (eq1.a_w + eq1.b_w * 0.3).Roots()) radius = std::max(radius, std::abs((1.0 + w) / (1.0 - w)));
+    CHECK_THAT(mine.spectral_radius, Catch::WithinAbs(radius, kSameRadius));
+  }
 }
