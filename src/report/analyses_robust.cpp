@@ -62,13 +62,13 @@ std::string Worst(const stability::RobustBoundSummary& r) {
 
 // One compensator's band between the certified lower bound and the upper bound (filled,
 // semi-transparent, in the compensator's band colour, its lower edge solid and its upper edge
-// dashed) and its nominal margin as a line of the same colour. A point without a certified lower
+// dashed, in a darker shade) and its nominal margin as a line of that shade. A point without a certified lower
 // bound is a gap in the band.
 void AddBand(FigureSpec* spec, int x_column, const std::string& name, const std::vector<double>& nominal, const std::vector<double>& lower,
              const std::vector<double>& upper, int* style) {
   const std::string label = Label(name);
   const int band = (*style)++;
-  const std::string colour = BandColour(band);
+  const std::string colour = BandLineColour(band);
   const int nc = spec->data.AddColumn(name + "_nominal", nominal);
   const int lc = spec->data.AddColumn(name + "_lower_bound", lower), uc = spec->data.AddColumn(name + "_upper_bound", upper);
   Series fill;

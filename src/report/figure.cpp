@@ -49,6 +49,8 @@ constexpr std::array<Style, 8> kStyles{{{"#000000", 1, 6},
 // Dark blue, orange, purple, light green: alternately dark and light (Rec. 601 luma 0.29, 0.67,
 // 0.26, 0.74), so two neighbours never print as one grey.
 constexpr std::array<const char*, 4> kBandColours{{"#1f4e9c", "#f0a030", "#6a2c8e", "#8fd18f"}};
+// Their lines: the same hues, darker (luma 0.29, 0.41, 0.29, 0.36).
+constexpr std::array<const char*, 4> kBandLineColours{{"#1f4e9c", "#a85c00", "#6a2c8e", "#2e7d32"}};
 
 std::string Quote(const std::string& s) {
   // gnuplot single-quoted strings: a quote is written twice.
@@ -187,6 +189,10 @@ std::string DrawCommands(const FigureSpec& spec, const std::string& csv, bool la
 
 std::string BandColour(int style_index) {
   return kBandColours[static_cast<std::size_t>(std::max(0, style_index)) % kBandColours.size()];
+}
+
+std::string BandLineColour(int style_index) {
+  return kBandLineColours[static_cast<std::size_t>(std::max(0, style_index)) % kBandLineColours.size()];
 }
 
 void WriteCsv(const std::string& path, const FigureData& data) {

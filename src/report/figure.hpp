@@ -43,9 +43,11 @@ struct Series {
 };
 
 /// The fill colour of a band of `style_index` ("#rrggbb"), from a palette whose neighbours differ
-/// in hue and in lightness (they stay apart printed in greyscale). Lines that belong to the band
-/// (its edges, its nominal) take the same colour.
+/// in hue and in lightness (they stay apart printed in greyscale).
 std::string BandColour(int style_index);
+/// A darker shade of BandColour(style_index) for the lines that belong to the band (its edges, its
+/// nominal), dark enough to read in greyscale on the light fills.
+std::string BandLineColour(int style_index);
 
 /// The figure's data: named columns of equal length; NaN marks a missing value (an empty CSV cell).
 struct FigureData {
