@@ -65,10 +65,14 @@ Section LoopMargins(const AnalysisSpec& a, const Context& ctx);      // analyses
 struct LoopCompensatorOf {
   std::string name;
   std::optional<lti::TransferFunction> continuous;  ///< the Tustin equivalent; empty for none
+  std::optional<lti::TransferFunction> discrete;    ///< C(z) at the loop's rate; empty for none
   std::string design;                               ///< "PLC, 103 steps = 25.15 ms, estimated at 4096 Hz"
 };
 LoopCompensatorOf BuildLoopCompensator(const model::LoopDescription& loop, const std::string& name);
 Section RobustBounds(const AnalysisSpec& a, const Context& ctx);     // analyses_robust.cpp
+/// `monte_carlo` on a [[loop]]: the loop file's distributions, the continuous and the
+/// sampled-data test, per compensator (MDOF at lambda = 1, SDOF at each fn_hz and ratio).
+Section LoopMonteCarlo(const AnalysisSpec& a, const Context& ctx);  // analyses_robust.cpp
 Section Reproduction(const AnalysisSpec& a, const Context& ctx, const ReproductionSummary& summary);
 /// The analysis' ground motion (ground_motion relative to the study file, scaled to pga, cut to
 /// duration_s with 10 s of zeros after it, at the study's rate). Throws std::invalid_argument

@@ -38,7 +38,15 @@ VertexMargin SmallestOverVertices(const std::vector<model::LoopVertex>& vertices
   return v;
 }
 
-ParametricLoopFamily FamilyOf(const model::LoopDescription& loop, std::function<DelayedAffineLoop(const model::ParameterValues&)> at) {
+
+// The plant's transport delay: a `delay_s` formula of the parameters is evaluated there.
+double DelayOf(const model::LoopDescription& loop, const model::ParameterValues& v) {
+  return loop.actuator.delay_formula.empty() ? loop.actuator.delay_s : loop.DelayAt(v);
+}
+
+}  // namespace
+
+ParametricLoopFamily LoopBoxFamily(const model::LoopDescription& loop, std::function<DelayedAffineLoop(const model::ParameterValues&)> at) {
   const model::UncertaintyBox box = loop.Box();
   ParametricLoopFamily f;
   f.names = box.names;
@@ -55,12 +63,11 @@ ParametricLoopFamily FamilyOf(const model::LoopDescription& loop, std::function<
   return f;
 }
 
-}  // namespace
-
 ParametricLoopFamily MakeSdofFamily(const model::LoopDescription& loop, const model::Structure& structure, model::SpecimenTerm term,
                                     const std::optional<lti::TransferFunction>& compensator) {
-  return FamilyOf(loop, [&loop, structure, term, compensator](const model::ParameterValues& v) {
-    return MakeSdofLoop(loop.ActuatorPolynomialsAt(v), loop.DelayAt(v), structure, term, compensator);
+  const bool coefficient_box = loop.Box().coefficient_box;
+  return LoopBoxFamily(loop, [&loop, structure, term, compensator, coefficient_box](const model::ParameterValues& v) {
+    return MakeSdofLoop(loop.ActuatorPolynomialsAt(v), coefficient_box ? loop.actuator.delay_s : DelayOf(loop, v), structure, term, compensator);
   });
 }
 
@@ -68,9 +75,9 @@ ParametricLoopFamily MakeMdofFamily(const model::LoopDescription& loop, const lt
                                     const std::optional<lti::TransferFunction>& compensator) {
   const bool coefficient_box = loop.Box().coefficient_box;
   const lti::Polynomial z_nominal = loop.ImpedanceAt();
-  return FamilyOf(loop, [&loop, receptance, compensator, coefficient_box, z_nominal](const model::ParameterValues& v) {
-    return MakeMdofLoop(loop.ActuatorPolynomialsAt(v), loop.DelayAt(v), receptance, coefficient_box ? z_nominal : loop.ImpedanceAt(v),
-                        compensator);
+  return LoopBoxFamily(loop, [&loop, receptance, compensator, coefficient_box, z_nominal](const model::ParameterValues& v) {
+    return MakeMdofLoop(loop.ActuatorPolynomialsAt(v), coefficient_box ? loop.actuator.delay_s : DelayOf(loop, v), receptance,
+                        coefficient_box ? z_nominal : loop.ImpedanceAt(v), compensator);
   });
 }
 
@@ -87,12 +94,13 @@ void LoopMarginOptions::Validate() const {
 }
 
 ParametricLoopFamily ActuatorFamily(const model::LoopDescription& loop) {
-  return FamilyOf(loop, [&loop](const model::ParameterValues& v) {
+  const bool coefficient_box = loop.Box().coefficient_box;
+  return LoopBoxFamily(loop, [&loop, coefficient_box](const model::ParameterValues& v) {
     const lti::TransferFunction g = loop.ActuatorPolynomialsAt(v);
     DelayedAffineLoop l;
     l.a = g.den();
     l.b_delayed = g.num();
-    l.delay_s = loop.DelayAt(v);
+    l.delay_s = coefficient_box ? loop.actuator.delay_s : DelayOf(loop, v);
     return l;
   });
 }

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
 #include <map>
 #include <sstream>
 
@@ -131,6 +132,23 @@ struct ScratchOutput {
     return RunStudy(ParseStudy(toml, "inline.toml", directory), o);
   }
 };
+
+// The rows of the report's table labelled `label` that start with one of `first_cells`; each must
+// carry a sampled-data fraction (a Monte Carlo row without one has "--" there).
+int MonteCarloRows(const std::string& tex, const std::string& label, std::initializer_list<const char*> first_cells) {
+  const auto at = tex.find(label);
+  REQUIRE(at != std::string::npos);
+  const std::string table = tex.substr(at, tex.find("\\end{tabular}", at) - at);
+  int rows = 0;
+  for (const char* cell : first_cells) {
+    const std::string start = std::string("\n") + cell + " &";
+    for (std::size_t p = table.find(start); p != std::string::npos; p = table.find(start, p + 1)) {
+      ++rows;
+      CHECK(table.substr(p, table.find('\n', p + 1) - p).find("& -- &") == std::string::npos);
+    }
+  }
+  return rows;
+}
 
 }  // namespace
 
@@ -623,4 +641,69 @@ fn_hz = [1, 3, 6, 10]
   }
   CHECK(rows == 4);
   CHECK(ReadText(out / "report.tex").find("The lower bound is proven for every plant of the box") != std::string::npos);
+  // The band is filled between the lower (column 3) and the upper bound (column 4).
+  CHECK(ReadText(out / "figures" / "band.gp").find("using 1:3:4 with filledcurves fs transparent solid 0.3") != std::string::npos);
+}
+
+TEST_CASE("The robust_bounds analysis of an SDOF loop with samples adds the Monte Carlo of both tests at the certified bound") {
+  fs::path out;
+  const StudySummary s = RunInlineWithoutLatex(R"(
+[study]
+title = "robust bounds with Monte Carlo"
+[[loop]]
+name = "eq12"
+[loop.actuator]
+preset = "tang2018"
+[loop.structure]
+damping_ratio = 0.02
+[loop.compensator]
+sample_rate_hz = 2000
+[[analysis]]
+kind = "robust_bounds"
+id = "band_mc"
+loop = "eq12"
+fn_hz = [1, 3, 6]
+compensators = ["lae"]
+samples = 400
+seed = 5
+)",
+                                               "robust_bounds_mc", &out);
+  REQUIRE(s.analyses.size() == 1);
+  const std::string tex = ReadText(out / "report.tex");
+  CHECK(tex.find("sampled data [\\%]") != std::string::npos);
+  CHECK(tex.find("400 samples") != std::string::npos);
+  CHECK(MonteCarloRows(tex, "tab:band_mc_mc", {"LAE"}) == 3);  // one per table frequency
+}
+
+TEST_CASE("A monte_carlo analysis on an SDOF loop tabulates both tests per compensator, natural frequency and ratio") {
+  fs::path out;
+  const StudySummary s = RunInlineWithoutLatex(R"toml(
+[study]
+title = "loop Monte Carlo"
+[[loop]]
+name = "lab"
+[loop.parameters]
+wn = { nominal = 120.0, sigma = 12.0 }
+[loop.actuator]
+expression = "wn^2/(s^2 + 1.2*wn*s + wn^2)"
+delay_s = 0.0021
+[loop.structure]
+damping_ratio = 0.02
+[loop.compensator]
+sample_rate_hz = 1000
+[[analysis]]
+kind = "monte_carlo"
+id = "lab_mc"
+loop = "lab"
+fn_hz = [2, 4]
+ratios = [0.05, 0.2]
+compensators = ["none", "lae"]
+samples = 300
+seed = 9
+)toml",
+                                               "loop_monte_carlo", &out);
+  REQUIRE(s.analyses.size() == 1);
+  const std::string tex = ReadText(out / "report.tex");
+  CHECK(MonteCarloRows(tex, "tab:lab_mc", {"uncompensated", "LAE"}) == 8);  // 2 compensators x 2 fn x 2 ratios
+  CHECK(tex.find("300 samples (seed 9)") != std::string::npos);
 }

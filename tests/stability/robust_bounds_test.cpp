@@ -210,6 +210,39 @@ TEST_CASE("Robust bound withdraws the certificate when the loop is not polynomia
   CHECK(ok.lower_bound > 0.0);
 }
 
+TEST_CASE("Robust bound over a transport delay that is a parameter of the box, with another parameter, is certified below every plant",
+          "[robust_bounds]") {
+  // tau in [2, 3] ms enters only the delay, wn only the rational part: a bound that held one delay
+  // would certify the nominal delay's margin, above the margin of the box's longest delay.
+  const model::LoopDescription loop = model::ParseLoopText(
+      "[parameters]\nwn = { nominal = 120.0, sigma = 12.0 }\ntau = { nominal = 0.0025, range = [0.002, 0.003] }\n[actuator]\n"
+      "expression = \"wn^2/(s^2 + 1.2*wn*s + wn^2)\"\ndelay_s = \"tau\"\n[structure]\ndamping_ratio = 0.02\n",
+      "tau.toml");
+  const model::Structure structure{2.0, 0.02};
+  const auto family = stability::MakeSdofFamily(loop, structure, model::SpecimenTerm::kStiffness, std::nullopt);
+  const auto r = stability::ComputeRobustScaleBound(family);
+  INFO(r.FullReport());
+  REQUIRE(r.certified);
+  CHECK(r.status == stability::RobustBoundStatus::kConverged);
+  // Every plant built here from its own wn and delay (wn's box is +/- 1 sigma: [108, 132]).
+  auto margin_of = [&](double wn, double tau) {
+    const lti::TransferFunction g(P({wn * wn}), P({wn * wn, 1.2 * wn, 1.0}));
+    return stability::ComputeScaleMargin(stability::MakeSdofLoop(g, tau, structure, model::SpecimenTerm::kStiffness, std::nullopt)).scale;
+  };
+  const double nominal_delay_worst = std::min(margin_of(108.0, 0.0025), margin_of(132.0, 0.0025));
+  const double longest = std::min(margin_of(108.0, 0.003), margin_of(132.0, 0.003));
+  CHECK(longest < nominal_delay_worst);
+  CHECK(r.lower_bound <= longest);
+  CHECK(r.upper_bound <= longest * (1.0 + 1e-9));
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int n = 0; n < 300; ++n) CHECK(r.lower_bound <= margin_of(108.0 + 24.0 * u(rng), 0.002 + 0.001 * u(rng)));
+  // Each plant of the family carries its own delay.
+  std::vector<double> q;
+  for (const auto& name : family.names) q.push_back(name == "tau" ? 0.003 : 120.0);
+  CHECK(family.loop_at(q).delay_s == 0.003);
+}
+
 TEST_CASE("Robust bound options and families reject bad fields", "[robust_bounds]") {
   stability::RobustBoundOptions o;
   o.relative_tolerance = 0.0;
