@@ -132,6 +132,15 @@ uncertainty::Weight StudyWeight(const std::string& spec, const model::ParameterB
   return uncertainty::MakeWeight(spec, box);
 }
 
+void FitRatioAxisTop(FigureSpec& spec, const std::string& x_column) {
+  double top = 0.0;
+  for (std::size_t c = 0; c < spec.data.columns.size(); ++c)
+    if (spec.data.column_names[c] != x_column)
+      for (double v : spec.data.columns[c])
+        if (std::isfinite(v)) top = std::max(top, v);
+  if (top > 0.0) spec.y.max = std::min(1.05, 1.15 * top);
+}
+
 std::pair<double, double> FrequencyAxisRange(const std::vector<double>& fn_hz) {
   const auto [lo_it, hi_it] = std::minmax_element(fn_hz.begin(), fn_hz.end());
   const double lo = *lo_it, hi = *hi_it, span = hi - lo;

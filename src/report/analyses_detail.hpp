@@ -106,6 +106,9 @@ uncertainty::Weight StudyWeight(const std::string& spec, const model::ParameterB
 /// The x range [Hz] of a plot over these natural frequencies: from 0 for a dense grid that starts
 /// near 0, else the points' span with a margin (so that a two-point plot is not squashed against 0).
 std::pair<double, double> FrequencyAxisRange(const std::vector<double>& fn_hz);
+/// The top of a ratio axis [0, 1.05] brought down to a little above the largest value of the
+/// figure's columns other than `x_column` (curves of a fast actuator lie flat on [0, 1]).
+void FitRatioAxisTop(FigureSpec& spec, const std::string& x_column);
 /// Logarithmically spaced frequencies [Hz].
 std::vector<double> LogGrid(double lo_hz, double hi_hz, int points);
 

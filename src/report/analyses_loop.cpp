@@ -81,14 +81,7 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
                           Cell(vertex[i], 4)});
     }
   }
-  // The ratio axis up to a little above the largest margin drawn (the curves of a fast actuator
-  // would lie flat against 0 on [0, 1]).
-  double top = 0.0;
-  for (std::size_t c = 0; c < spec.data.columns.size(); ++c)
-    if (spec.data.column_names[c] != "fn_hz")
-      for (double v : spec.data.columns[c])
-        if (std::isfinite(v)) top = std::max(top, v);
-  if (top > 0.0) spec.y.max = std::min(1.05, 1.15 * top);
+  FitRatioAxisTop(spec, "fn_hz");
   const FigureFiles files = AddFigure(spec, ctx, &section);
   std::string compensator_names;
   for (const auto& name : a.compensators)

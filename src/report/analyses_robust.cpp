@@ -145,6 +145,7 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
       }
     }
   }
+  FitRatioAxisTop(spec, "fn_hz");
   const FigureFiles files = AddFigure(spec, ctx, &section);
   section.latex += fmt::format(
       "Certified bounds of the {} margin of the loop {} over its parameter box. The lower bound is proven for every plant of the "
