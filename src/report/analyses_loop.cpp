@@ -51,9 +51,13 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
                             weights.back().covers_box() ? "covers the box" : "does not cover the box, so its robust margin is not certified over the box",
                             EscapeLatex(weights.back().coverage()));
   }
+  const std::size_t bar_steps = a.compensators.size() * a.weights.size();
+  auto bar = AnalysisBar(a, bar_steps, ctx);
+  std::size_t bar_step = 0;
   for (const auto& name : a.compensators) {
     const LoopCompensatorOf b = BuildLoopCompensator(loop, name);
     for (std::size_t wi = 0; wi < a.weights.size(); ++wi) {
+      bar.Update(bar_step++);
       const std::string& wspec = a.weights[wi];
       const uncertainty::Weight& weight = weights[wi];
       const auto c = stability::ComputeLoopMarginCurve(loop, term, weight, b.continuous, name, o);
@@ -81,6 +85,7 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
                           Cell(vertex[i], 4)});
     }
   }
+  bar.Update(bar_steps);
   FitRatioAxisTop(spec, "fn_hz");
   const FigureFiles files = AddFigure(spec, ctx, &section);
   std::string compensator_names;
@@ -128,7 +133,11 @@ Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
   std::string stable_list, unstable_list;
   stability::LoopMarginOptions o;
   o.compute_parametric = a.parametric;
+  const std::size_t bar_steps = a.compensators.size();
+  auto bar = AnalysisBar(a, bar_steps, ctx);
+  std::size_t bar_step = 0;
   for (const auto& name : a.compensators) {
+    bar.Update(bar_step++);
     const LoopCompensatorOf b = BuildLoopCompensator(loop, name);
     const auto s = stability::ComputeMdofLoop(loop, b.continuous, name, o);
     t.rows.push_back({EscapeLatex(b.design), s.stable ? "yes" : "\\textbf{no}",
@@ -161,6 +170,7 @@ Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
     delay.series.push_back({dx, mc, label, Series::Draw::kLines, style});
     ++style;
   }
+  bar.Update(bar_steps);
   // The critical point -1 and the design scale lambda = 1.
   {
     std::vector<double> pad(static_cast<std::size_t>(n_w), kNaN), pad_im(static_cast<std::size_t>(n_w), kNaN);
