@@ -105,12 +105,18 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
   t.font_size = "\\scriptsize";
   std::vector<design::DesignSummary> middle;  // the designs at fn_mid, per family
   std::vector<design::DesignSummary> all;     // every feasible design
+  auto bar = AnalysisBar(a, families.size() * a.fn_hz.size(), ctx);
+  std::size_t designs = 0;
   for (const auto& name : families) {
     design::DesignOptions o = base;
     o.family = design::ParseDesignFamily(name);
     for (double fn : a.fn_hz) {
+      bar.Update(designs++);
       const auto s = design::DesignCompensator(servo, box, weight, fn, o);
-      if (ctx.progress) *ctx.progress << "  " << s.BriefReport() << "\n";
+      if (bar.active())
+        bar.Print("  " + s.BriefReport());
+      else if (ctx.progress)
+        *ctx.progress << "  " << s.BriefReport() << "\n";
       if (s.status != design::DesignStatus::kOk) {
         t.rows.push_back({EscapeLatex(FamilyLabel(o.family)), fmt::format("{:g}", fn), "--", FormatFixed(s.paper.margin, 4),
                           "\\emph{infeasible}", "", "", "", ""});
@@ -125,6 +131,7 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
       all.push_back(s);
     }
   }
+  bar.Update(families.size() * a.fn_hz.size());
   section.latex += ToLatex(t);
 
   // The margin against the one free parameter of LAE and IC, at the middle natural frequency.
