@@ -1,5 +1,6 @@
 #include "cli/loop_margin.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <iostream>
 #include <optional>
@@ -147,7 +148,15 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     }
   } else {
     options.natural_frequencies_hz = request.fn_hz;
+    const auto fit_start = std::chrono::steady_clock::now();
     uncertainty::Weight weight = stability::MakeLoopWeight(request.weight, loop);
+    if (request.weight.rfind("fitted:", 0) == 0 && weight.rational())
+      out["weight_fit"] = {{"order", std::stoi(request.weight.substr(7))},
+                           {"num", weight.rational()->num().Descending()},
+                           {"den", weight.rational()->den().Descending()},
+                           {"certified", weight.covers_box()},
+                           {"status", weight.coverage()},
+                           {"fit_time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - fit_start).count()}};
     out["curves"] = nlohmann::json::array();
     const lti::TransferFunction actuator = loop.ActuatorAt();
     for (auto term : request.terms) {

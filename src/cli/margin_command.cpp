@@ -227,7 +227,7 @@ Command MarginCommand() {
             app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
             app.add_option("--term", f->term, "stiffness | mass | damping | all");
             app.add_option("--fn", f->fn, "natural frequencies [Hz]: 1,5,10 or START:STOP:COUNT");
-            app.add_option("--weight", f->weight, "paper | envelope | fitted:N (N = 1..4, fitted by Ipopt)");
+            app.add_option("--weight", f->weight, "paper | envelope | box-envelope | fitted:N (N = 1..4, fitted by Ipopt)");
             app.add_option("--weight-pole-rule", f->pole_rule, "least-damped-pair (reproduces Eq. 15) | smallest-real-part");
             app.add_option("--uncertainty", f->uncertainty, "relative half-width of the parameter box");
             app.add_option("--damping-ratio", f->damping_ratio, "structural damping ratio xi");

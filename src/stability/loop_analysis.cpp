@@ -12,6 +12,7 @@
 
 #include "model/interface_receptance.hpp"
 #include "uncertainty/box_envelope.hpp"
+#include "uncertainty/weight_fit.hpp"
 
 namespace rths::stability {
 
@@ -167,8 +168,25 @@ uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDes
       return uncertainty::BoxEnvelopeWeight(model::ParameterBox(model::ServoModel(d[3], d[2], d[1], d[0], loop.source), loop.relative_uncertainty));
     return LoopBoxEnvelopeWeight(loop);
   }
-  throw std::invalid_argument("weight '" + spec + "' for a loop file: must be paper, envelope or box-envelope (fitted:N needs an Eq. 1 "
-                              "actuator without delay, given as a preset or coefficients)");
+  const std::string fitted = "fitted:";
+  if (spec.compare(0, fitted.size(), fitted) == 0) {
+    const std::string digits = spec.substr(fitted.size());
+    if (!(digits.size() == 1 && digits[0] >= '1' && digits[0] <= '4'))
+      throw std::invalid_argument("weight '" + spec + "': the order of a fitted weight must be 1, 2, 3 or 4 (fitted:N)");
+    // Ipopt's fit (orders 1..N chained, as `rths weight --loop` runs it) to the true envelope of
+    // the box; its coverage is certified against that envelope on the dense grid.
+    if (loop.Box().size() == 0)
+      throw std::invalid_argument(loop.source + ": --weight " + spec + " is fitted to the true envelope of the uncertainty box, and this loop has "
+                                                "no uncertain parameters (a range, relative or sigma) or coefficient box");
+    const uncertainty::Weight target = MakeLoopWeight("box-envelope", loop, paper);
+    std::vector<int> orders;
+    for (int k = 1; k <= digits[0] - '0'; ++k) orders.push_back(k);
+    const auto fit = uncertainty::FitWeights([target](double w) { return target.Magnitude(w); }, orders).back();
+    return fit.weight().WithCoverage(fit.certified, fmt::format("fitted by Ipopt to the true envelope of the box: {} on the dense grid "
+                                                                "({})",
+                                                                fit.certified ? "certified" : "NOT certified", uncertainty::to_string(fit.status)));
+  }
+  throw std::invalid_argument("weight '" + spec + "' for a loop file: must be paper, envelope, box-envelope or fitted:N (N = 1..4)");
 }
 
 LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model::SpecimenTerm term, const uncertainty::Weight& weight,

@@ -164,7 +164,7 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"margin --loop " + d + "missing_loop.toml", "cannot be read"},
       {"margin --loop " + d + "binary.toml", "binary.toml"},
       {"margin --loop " + d + "loop_ok.toml --servo-preset tang2018", "--loop"},
-      {"margin --loop " + d + "loop_ok.toml --weight fitted:2", "fitted"},
+      {"margin --loop " + d + "loop_fixed.toml --fn 5 --weight fitted:2", "fitted:2 is fitted to the true envelope"},
       {"weight --loop " + d + "loop_ok.toml --servo-preset tang2018", "--loop"},
       {"conservatism --loop " + d + "loop_ok.toml --fn 5", "without delay"},
       {"design --loop " + d + "loop_ok.toml --fn 5 --compensator ic", "without delay"},

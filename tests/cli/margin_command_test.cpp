@@ -238,3 +238,26 @@ TEST_CASE("rths weight --loop fits the true envelope of the box: a common delay 
   CHECK(d.status == 2);
   CHECK_THAT(d.err, Catch::Contains("--uncertainty"));
 }
+
+TEST_CASE("rths margin --loop --weight fitted:N fits the true envelope of a named box and carries the fit") {
+  const auto dir = rths::test::ScratchDir("margin_loop_fitted");
+  std::ofstream(dir / "named.toml") << "[parameters]\ntau = { nominal = 0.002, range = [0.001, 0.003] }\nwn = { nominal = 120, relative = 0.1 }\n"
+                                       "[actuator]\nexpression = \"wn^2/(s^2 + 0.9*wn*s + wn^2)\"\ndelay_s = \"tau\"\n"
+                                       "[structure]\ndamping_ratio = 0.02\n";
+  const auto r = RunRths("margin --loop " + (dir / "named.toml").string() + " --fn 5 --weight fitted:2 --json -");
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  REQUIRE(j.contains("weight_fit"));
+  CHECK(j["weight_fit"]["order"] == 2);
+  CHECK(j["weight_fit"]["certified"] == true);
+  CHECK(j["weight_fit"]["den"].size() == 3);
+  const auto& curve = j["curves"][0];
+  CHECK(curve["weight_covers_box"] == true);
+  CHECK_THAT(curve["weight_coverage"].get<std::string>(), Catch::Contains("true envelope"));
+  const auto& p = curve["points"][0];
+  // A weight above the true envelope keeps the robust margin below every plant's: below the
+  // certified bounds' upper end (a concrete plant of the box) and at least above zero.
+  const double robust = p["robust"]["ratio"], upper = p["robust_parametric"]["upper_bound"];
+  CHECK(robust > 0.0);
+  CHECK(robust <= upper * (1.0 + 1e-9));
+}
