@@ -61,80 +61,29 @@ double Steps(const design::DesignSummary& s, double value, double sample_rate_hz
   return s.parameters.front() == design::FreeParameter::kLeadTime ? value * sample_rate_hz : value;
 }
 
-}  // namespace
+// What the design analysis's figures share: the study's inputs and the designs made.
+struct DesignFigures {
+  const AnalysisSpec& a;
+  const Context& ctx;
+  const model::ServoModel& servo;
+  const model::ParameterBox& box;
+  const uncertainty::Weight& weight;
+  const design::DesignOptions& base;
+  double fn_mid;
+  const std::vector<std::string>& families;
+  const std::vector<design::DesignSummary>& middle;  // the designs at fn_mid, per family
+  const std::vector<design::DesignSummary>& all;     // every feasible design
+  Section& section;
+};
 
-Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
-  const ServoSpec& sv = ctx.study->Servo(a.servo);
-  const model::ServoModel servo = sv.Model();
-  const model::ParameterBox box(servo, sv.uncertainty);
-  const std::string wspec = a.weights.empty() ? "paper" : a.weights.front();
-  const auto weight = uncertainty::MakeWeight(wspec, box);
-  Section section;
-  section.latex = Heading(a);
-  design::DesignOptions base;
-  base.term = a.term;
-  base.damping_ratio = ctx.study->damping_ratio;
-  base.sample_rate_hz = ctx.study->sample_rate_hz;
-  base.delay_steps = sv.delay_steps > 0 ? sv.delay_steps : ctx.study->delay_steps;
-  base.constraints.max_pole_radius = a.max_pole_radius;
-  base.constraints.max_hf_gain = a.max_hf_gain;
-  base.constraints.max_tracking_error = a.max_tracking_error;
-  base.constraints.tracking_band_hz = a.tracking_band_hz;
-  base.evaluate_infeasible = true;
-  std::vector<std::string> families = a.compensators;
-  if (families.size() == 1 && families.front() == "none") families = {"lae", "ic", "plc"};
-  const double fn_mid = a.fn_hz[a.fn_hz.size() / 2];
-
-  std::string constraints;
-  auto add_constraint = [&](const std::string& text) { constraints += (constraints.empty() ? "" : ", ") + text; };
-  if (std::isfinite(a.max_pole_radius)) add_constraint(fmt::format("poles inside $|z| \\le {:g}$", a.max_pole_radius));
-  if (std::isfinite(a.max_hf_gain)) add_constraint(fmt::format("$|C(-1)| \\le {:g}$", a.max_hf_gain));
-  if (std::isfinite(a.max_tracking_error))
-    add_constraint(fmt::format("$\\max_{{0<f\\le {:g}\\,\\mathrm{{Hz}}}} |C G - 1| \\le {:g}$", a.tracking_band_hz, a.max_tracking_error));
-  section.latex += fmt::format(
-      "Each compensator's free parameters (LAE: lead time $\\tau$; IC: delay steps $n$; PLC: $W_1, W_2$ at $\\alpha = {}$) are "
-      "chosen to maximise the {} margin ({}) at each natural frequency: a scan of the parameters, then a pattern search from the "
-      "best feasible points. Constraints: {}. Every margin is recomputed by the path of \\texttt{{rths margin}}.\n\n",
-      base.delay_steps, design::MarginName(base.objective), EscapeLatex(WeightLabel(wspec)),
-      constraints.empty() ? "a stable compensator only" : constraints);
-
-  LatexTable t;
-  t.caption = "Best design of each compensator and natural frequency beside the paper setting.";
-  t.header = {"compensator", "$f_n$ [Hz]", "margin", "paper", "parameters", "$|z|_{\\max}$", "$|C(-1)|$", "track.\\ err.", "active"};
-  t.column_spec = "lrrr>{\\raggedright\\arraybackslash}p{3.6cm}rrrl";
-  t.font_size = "\\scriptsize";
-  std::vector<design::DesignSummary> middle;  // the designs at fn_mid, per family
-  std::vector<design::DesignSummary> all;     // every feasible design
-  auto bar = AnalysisBar(a, families.size() * a.fn_hz.size(), ctx);
-  std::size_t designs = 0;
-  for (const auto& name : families) {
-    design::DesignOptions o = base;
-    o.family = design::ParseDesignFamily(name);
-    for (double fn : a.fn_hz) {
-      bar.Update(designs++);
-      const auto s = design::DesignCompensator(servo, box, weight, fn, o);
-      if (bar.active())
-        bar.Print("  " + s.BriefReport());
-      else if (ctx.progress)
-        *ctx.progress << "  " << s.BriefReport() << "\n";
-      if (s.status != design::DesignStatus::kOk) {
-        t.rows.push_back({EscapeLatex(FamilyLabel(o.family)), fmt::format("{:g}", fn), "--", FormatFixed(s.paper.margin, 4),
-                          "\\emph{infeasible}", "", "", "", ""});
-        continue;
-      }
-      std::string active;
-      for (const auto& c : s.active_constraints) active += (active.empty() ? "" : ", ") + c;
-      t.rows.push_back({EscapeLatex(FamilyLabel(o.family)), fmt::format("{:g}", fn), FormatFixed(s.best.margin, 4),
-                        FormatFixed(s.paper.margin, 4), EscapeLatex(Values(s, s.best.values)), FormatFixed(s.best.pole_radius, 3),
-                        fmt::format("{:.4g}", s.best.hf_gain), FormatFixed(s.best.tracking_error, 3), EscapeLatex(active)});
-      if (fn == fn_mid) middle.push_back(s);
-      all.push_back(s);
-    }
-  }
-  bar.Update(families.size() * a.fn_hz.size());
-  section.latex += ToLatex(t);
-
-  // The margin against the one free parameter of LAE and IC, at the middle natural frequency.
+// The margin against the one free parameter of LAE and IC, at the middle natural frequency.
+void ParameterFigure(DesignFigures& d) {
+  const AnalysisSpec& a = d.a;
+  const Context& ctx = d.ctx;
+  const design::DesignOptions& base = d.base;
+  const double fn_mid = d.fn_mid;
+  const std::vector<design::DesignSummary>& middle = d.middle;
+  Section& section = d.section;
   {
     FigureSpec spec;
     spec.id = a.id + "_parameter";
@@ -184,8 +133,15 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
                                    "fig:" + spec.id);
     }
   }
+}
 
-  // The PLC's (W1, W2) map: feasible, infeasible and unstable scan points, optimum and Eq. 20.
+// The PLC's (W1, W2) map: feasible, infeasible and unstable scan points, optimum and Eq. 20.
+void PlcMapFigures(DesignFigures& d) {
+  const AnalysisSpec& a = d.a;
+  const Context& ctx = d.ctx;
+  const double fn_mid = d.fn_mid;
+  const std::vector<design::DesignSummary>& middle = d.middle;
+  Section& section = d.section;
   for (const auto& s : middle) {
     if (s.family != design::DesignFamily::kPlc) continue;
     FigureSpec spec;
@@ -241,8 +197,19 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
                                                     "its best points and the optimum.", fn_mid),
                                  "fig:" + spec.id);
   }
+}
 
-  // The Pareto front of margin against noise gain: LAE (else the first compensator) designed with |C(-1)| <= H, H swept.
+// The Pareto front of margin against noise gain: LAE (else the first compensator) designed with |C(-1)| <= H, H swept.
+void ParetoFigure(DesignFigures& d) {
+  const AnalysisSpec& a = d.a;
+  const Context& ctx = d.ctx;
+  const model::ServoModel& servo = d.servo;
+  const model::ParameterBox& box = d.box;
+  const uncertainty::Weight& weight = d.weight;
+  const design::DesignOptions& base = d.base;
+  const double fn_mid = d.fn_mid;
+  const std::vector<std::string>& families = d.families;
+  Section& section = d.section;
   {
     design::DesignOptions o = base;
     o.family = std::find(families.begin(), families.end(), "lae") != families.end() ? design::DesignFamily::kLae
@@ -287,8 +254,16 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
                                    "fig:" + spec.id);
     }
   }
+}
 
-  // A virtual RTHS of a best design beside its paper setting, at a ratio between their margins.
+// A virtual RTHS of a best design beside its paper setting, at a ratio between their margins.
+void DesignVirtualRths(DesignFigures& d) {
+  const AnalysisSpec& a = d.a;
+  const Context& ctx = d.ctx;
+  const model::ServoModel& servo = d.servo;
+  const design::DesignOptions& base = d.base;
+  const std::vector<design::DesignSummary>& all = d.all;
+  Section& section = d.section;
   if (!a.ground_motion.empty()) {
     // The design that gains most over its paper setting in the exact sampled-data nominal margin
     // (the virtual RTHS is that discrete-time loop with the nominal actuator), run at a ratio
@@ -373,6 +348,86 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
                                    "fig:" + spec.id);
     }
   }
+}
+
+}  // namespace
+
+Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
+  const ServoSpec& sv = ctx.study->Servo(a.servo);
+  const model::ServoModel servo = sv.Model();
+  const model::ParameterBox box(servo, sv.uncertainty);
+  const std::string wspec = a.weights.empty() ? "paper" : a.weights.front();
+  const auto weight = uncertainty::MakeWeight(wspec, box);
+  Section section;
+  section.latex = Heading(a);
+  design::DesignOptions base;
+  base.term = a.term;
+  base.damping_ratio = ctx.study->damping_ratio;
+  base.sample_rate_hz = ctx.study->sample_rate_hz;
+  base.delay_steps = sv.delay_steps > 0 ? sv.delay_steps : ctx.study->delay_steps;
+  base.constraints.max_pole_radius = a.max_pole_radius;
+  base.constraints.max_hf_gain = a.max_hf_gain;
+  base.constraints.max_tracking_error = a.max_tracking_error;
+  base.constraints.tracking_band_hz = a.tracking_band_hz;
+  base.evaluate_infeasible = true;
+  std::vector<std::string> families = a.compensators;
+  if (families.size() == 1 && families.front() == "none") families = {"lae", "ic", "plc"};
+  const double fn_mid = a.fn_hz[a.fn_hz.size() / 2];
+
+  std::string constraints;
+  auto add_constraint = [&](const std::string& text) { constraints += (constraints.empty() ? "" : ", ") + text; };
+  if (std::isfinite(a.max_pole_radius)) add_constraint(fmt::format("poles inside $|z| \\le {:g}$", a.max_pole_radius));
+  if (std::isfinite(a.max_hf_gain)) add_constraint(fmt::format("$|C(-1)| \\le {:g}$", a.max_hf_gain));
+  if (std::isfinite(a.max_tracking_error))
+    add_constraint(fmt::format("$\\max_{{0<f\\le {:g}\\,\\mathrm{{Hz}}}} |C G - 1| \\le {:g}$", a.tracking_band_hz, a.max_tracking_error));
+  section.latex += fmt::format(
+      "Each compensator's free parameters (LAE: lead time $\\tau$; IC: delay steps $n$; PLC: $W_1, W_2$ at $\\alpha = {}$) are "
+      "chosen to maximise the {} margin ({}) at each natural frequency: a scan of the parameters, then a pattern search from the "
+      "best feasible points. Constraints: {}. Every margin is recomputed by the path of \\texttt{{rths margin}}.\n\n",
+      base.delay_steps, design::MarginName(base.objective), EscapeLatex(WeightLabel(wspec)),
+      constraints.empty() ? "a stable compensator only" : constraints);
+
+  LatexTable t;
+  t.caption = "Best design of each compensator and natural frequency beside the paper setting.";
+  t.header = {"compensator", "$f_n$ [Hz]", "margin", "paper", "parameters", "$|z|_{\\max}$", "$|C(-1)|$", "track.\\ err.", "active"};
+  t.column_spec = "lrrr>{\\raggedright\\arraybackslash}p{3.6cm}rrrl";
+  t.font_size = "\\scriptsize";
+  std::vector<design::DesignSummary> middle;  // the designs at fn_mid, per family
+  std::vector<design::DesignSummary> all;     // every feasible design
+  auto bar = AnalysisBar(a, families.size() * a.fn_hz.size(), ctx);
+  std::size_t designs = 0;
+  for (const auto& name : families) {
+    design::DesignOptions o = base;
+    o.family = design::ParseDesignFamily(name);
+    for (double fn : a.fn_hz) {
+      bar.Update(designs++);
+      const auto s = design::DesignCompensator(servo, box, weight, fn, o);
+      if (bar.active())
+        bar.Print("  " + s.BriefReport());
+      else if (ctx.progress)
+        *ctx.progress << "  " << s.BriefReport() << "\n";
+      if (s.status != design::DesignStatus::kOk) {
+        t.rows.push_back({EscapeLatex(FamilyLabel(o.family)), fmt::format("{:g}", fn), "--", FormatFixed(s.paper.margin, 4),
+                          "\\emph{infeasible}", "", "", "", ""});
+        continue;
+      }
+      std::string active;
+      for (const auto& c : s.active_constraints) active += (active.empty() ? "" : ", ") + c;
+      t.rows.push_back({EscapeLatex(FamilyLabel(o.family)), fmt::format("{:g}", fn), FormatFixed(s.best.margin, 4),
+                        FormatFixed(s.paper.margin, 4), EscapeLatex(Values(s, s.best.values)), FormatFixed(s.best.pole_radius, 3),
+                        fmt::format("{:.4g}", s.best.hf_gain), FormatFixed(s.best.tracking_error, 3), EscapeLatex(active)});
+      if (fn == fn_mid) middle.push_back(s);
+      all.push_back(s);
+    }
+  }
+  bar.Update(families.size() * a.fn_hz.size());
+  section.latex += ToLatex(t);
+
+  DesignFigures d{a, ctx, servo, box, weight, base, fn_mid, families, middle, all, section};
+  ParameterFigure(d);
+  PlcMapFigures(d);
+  ParetoFigure(d);
+  DesignVirtualRths(d);
   section.note = fmt::format("{} compensators at {} natural frequencies", families.size(), a.fn_hz.size());
   return section;
 }
