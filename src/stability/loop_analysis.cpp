@@ -39,12 +39,6 @@ VertexMargin SmallestOverVertices(const std::vector<model::LoopVertex>& vertices
   return v;
 }
 
-
-// The plant's transport delay: a `delay_s` formula of the parameters is evaluated there.
-double DelayOf(const model::LoopDescription& loop, const model::ParameterValues& v) {
-  return loop.actuator.delay_formula.empty() ? loop.actuator.delay_s : loop.DelayAt(v);
-}
-
 }  // namespace
 
 ParametricLoopFamily LoopBoxFamily(const model::LoopDescription& loop, std::function<DelayedAffineLoop(const model::ParameterValues&)> at) {
@@ -68,7 +62,7 @@ ParametricLoopFamily MakeSdofFamily(const model::LoopDescription& loop, const mo
                                     const std::optional<lti::TransferFunction>& compensator) {
   const bool coefficient_box = loop.Box().coefficient_box;
   return LoopBoxFamily(loop, [&loop, structure, term, compensator, coefficient_box](const model::ParameterValues& v) {
-    return MakeSdofLoop(loop.ActuatorPolynomialsAt(v), coefficient_box ? loop.actuator.delay_s : DelayOf(loop, v), structure, term, compensator);
+    return MakeSdofLoop(loop.ActuatorPolynomialsAt(v), coefficient_box ? loop.actuator.delay_s : loop.DelayAt(v), structure, term, compensator);
   });
 }
 
@@ -77,7 +71,7 @@ ParametricLoopFamily MakeMdofFamily(const model::LoopDescription& loop, const lt
   const bool coefficient_box = loop.Box().coefficient_box;
   const lti::Polynomial z_nominal = loop.ImpedanceAt();
   return LoopBoxFamily(loop, [&loop, receptance, compensator, coefficient_box, z_nominal](const model::ParameterValues& v) {
-    return MakeMdofLoop(loop.ActuatorPolynomialsAt(v), coefficient_box ? loop.actuator.delay_s : DelayOf(loop, v), receptance,
+    return MakeMdofLoop(loop.ActuatorPolynomialsAt(v), coefficient_box ? loop.actuator.delay_s : loop.DelayAt(v), receptance,
                         coefficient_box ? z_nominal : loop.ImpedanceAt(v), compensator);
   });
 }
@@ -101,7 +95,7 @@ ParametricLoopFamily ActuatorFamily(const model::LoopDescription& loop) {
     DelayedAffineLoop l;
     l.a = g.den();
     l.b_delayed = g.num();
-    l.delay_s = coefficient_box ? loop.actuator.delay_s : DelayOf(loop, v);
+    l.delay_s = coefficient_box ? loop.actuator.delay_s : loop.DelayAt(v);
     return l;
   });
 }
