@@ -14,6 +14,7 @@
 #include "stability/loop_analysis.hpp"
 #include "stability/loop_sampled_data.hpp"
 #include "stability/sampled_data_margin.hpp"
+#include "uncertainty/weight_spec.hpp"
 
 namespace rths::cli {
 
@@ -150,8 +151,9 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     options.natural_frequencies_hz = request.fn_hz;
     const auto fit_start = std::chrono::steady_clock::now();
     uncertainty::Weight weight = stability::MakeLoopWeight(request.weight, loop);
-    if (request.weight.rfind("fitted:", 0) == 0 && weight.rational())
-      out["weight_fit"] = {{"order", std::stoi(request.weight.substr(7))},
+    const std::optional<int> fitted_order = uncertainty::FittedWeightOrder(request.weight);
+    if (fitted_order && weight.rational())
+      out["weight_fit"] = {{"order", *fitted_order},
                            {"num", weight.rational()->num().Descending()},
                            {"den", weight.rational()->den().Descending()},
                            {"certified", weight.covers_box()},

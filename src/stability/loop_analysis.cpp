@@ -13,6 +13,7 @@
 #include "model/interface_receptance.hpp"
 #include "uncertainty/box_envelope.hpp"
 #include "uncertainty/weight_fit.hpp"
+#include "uncertainty/weight_spec.hpp"
 
 namespace rths::stability {
 
@@ -162,11 +163,7 @@ uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDes
       return uncertainty::BoxEnvelopeWeight(model::ParameterBox(model::ServoModel(d[3], d[2], d[1], d[0], loop.source), loop.relative_uncertainty));
     return LoopBoxEnvelopeWeight(loop);
   }
-  const std::string fitted = "fitted:";
-  if (spec.compare(0, fitted.size(), fitted) == 0) {
-    const std::string digits = spec.substr(fitted.size());
-    if (!(digits.size() == 1 && digits[0] >= '1' && digits[0] <= '4'))
-      throw std::invalid_argument("weight '" + spec + "': the order of a fitted weight must be 1, 2, 3 or 4 (fitted:N)");
+  if (const auto order = uncertainty::FittedWeightOrder(spec)) {
     // Ipopt's fit (orders 1..N chained, as `rths weight --loop` runs it) to the true envelope of
     // the box; its coverage is certified against that envelope on the dense grid.
     if (loop.Box().size() == 0)
@@ -174,7 +171,7 @@ uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDes
                                                 "no uncertain parameters (a range, relative or sigma) or coefficient box");
     const uncertainty::Weight target = MakeLoopWeight("box-envelope", loop, paper);
     std::vector<int> orders;
-    for (int k = 1; k <= digits[0] - '0'; ++k) orders.push_back(k);
+    for (int k = 1; k <= *order; ++k) orders.push_back(k);
     const auto fit = uncertainty::FitWeights([target](double w) { return target.Magnitude(w); }, orders).back();
     return fit.weight().WithCoverage(fit.certified, fmt::format("fitted by Ipopt to the true envelope of the box: {} on the dense grid "
                                                                 "({})",

@@ -11,6 +11,10 @@
 
 namespace rths::uncertainty {
 
+/// The order N of a `fitted:N` spec; nullopt for any other name. Throws std::invalid_argument
+/// when the order is not 1, 2, 3 or 4.
+std::optional<int> FittedWeightOrder(const std::string& spec);
+
 /// The weight named by `spec`: `paper` (Eq. 14 with options.pole_rule), `envelope` (the
 /// worst-case vertex envelope of the box), `box-envelope` (the true envelope over the whole box,
 /// certified: BoxEnvelopeWeight), `fitted:N` (N = 1..4: the rational weight of order N
