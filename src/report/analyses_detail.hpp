@@ -34,6 +34,17 @@ struct Context {
 /// A progress bar inside an analysis over `steps` steps, drawn on the study's progress stream when
 /// the study shows bars (labelled with the analysis id), else inactive.
 stability::detail::ProgressBar AnalysisBar(const AnalysisSpec& a, std::size_t steps, const Context& ctx);
+/// Runs `body(name)` for each of the analysis' compensators in order, with the analysis' bar
+/// (AnalysisBar) advancing over them.
+template <class Body>
+void ForEachCompensator(const AnalysisSpec& a, const Context& ctx, Body&& body) {
+  auto bar = AnalysisBar(a, a.compensators.size(), ctx);
+  for (std::size_t i = 0; i < a.compensators.size(); ++i) {
+    bar.Update(i);
+    body(a.compensators[i]);
+  }
+  bar.Update(a.compensators.size());
+}
 
 /// What an analysis produced.
 struct Section {

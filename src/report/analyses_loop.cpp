@@ -133,11 +133,7 @@ Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
   std::string stable_list, unstable_list;
   stability::LoopMarginOptions o;
   o.compute_parametric = a.parametric;
-  const std::size_t bar_steps = a.compensators.size();
-  auto bar = AnalysisBar(a, bar_steps, ctx);
-  std::size_t bar_step = 0;
-  for (const auto& name : a.compensators) {
-    bar.Update(bar_step++);
+  ForEachCompensator(a, ctx, [&](const std::string& name) {
     const LoopCompensatorOf b = BuildLoopCompensator(loop, name);
     const auto s = stability::ComputeMdofLoop(loop, b.continuous, name, o);
     t.rows.push_back({EscapeLatex(b.design), s.stable ? "yes" : "\\textbf{no}",
@@ -169,8 +165,7 @@ Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
     const int mc = delay.data.AddColumn(name + "_specimen_scale_margin", margins);
     delay.series.push_back({dx, mc, label, Series::Draw::kLines, style});
     ++style;
-  }
-  bar.Update(bar_steps);
+  });
   // The critical point -1 and the design scale lambda = 1.
   {
     std::vector<double> pad(static_cast<std::size_t>(n_w), kNaN), pad_im(static_cast<std::size_t>(n_w), kNaN);

@@ -114,11 +114,7 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
   const uncertainty::Weight none("none", [](double) { return 0.0; });
   LatexTable mc = MonteCarloTable("$f_n$ [Hz] / $p$");
   int style = 0, uncertified = 0;
-  const std::size_t bar_steps = a.compensators.size();
-  auto bar = AnalysisBar(a, bar_steps, ctx);
-  std::size_t bar_step = 0;
-  for (const auto& name : a.compensators) {
-    bar.Update(bar_step++);
+  ForEachCompensator(a, ctx, [&](const std::string& name) {
     const LoopCompensatorOf compensator = BuildLoopCompensator(loop, name);
     const auto c = stability::ComputeLoopMarginCurve(loop, term, none, compensator.continuous, name, o);
     std::vector<double> nominal, lower, upper;
@@ -148,8 +144,7 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
         mc.rows.push_back(MonteCarloRow(label, FormatFixed(a.fn_hz[i], 2) + " / " + FormatFixed(r->lower_bound, 4), s));
       }
     }
-  }
-  bar.Update(bar_steps);
+  });
   FitRatioAxisTop(spec, "fn_hz");
   const FigureFiles files = AddFigure(spec, ctx, &section);
   section.latex += fmt::format(
@@ -196,11 +191,7 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
   stability::ScaleMarginOptions so;
   so.scale_max = stability::LoopMarginOptions{}.mdof_scale_max;
   int style = 0;
-  const std::size_t bar_steps = a.compensators.size();
-  auto bar = AnalysisBar(a, bar_steps, ctx);
-  std::size_t bar_step = 0;
-  for (const auto& name : a.compensators) {
-    bar.Update(bar_step++);
+  ForEachCompensator(a, ctx, [&](const std::string& name) {
     const LoopCompensatorOf compensator = BuildLoopCompensator(loop, name);
     const auto& continuous = compensator.continuous;
     const stability::DelayedAffineLoop nominal_loop = stability::MakeMdofLoop(loop.ActuatorAt(), loop.actuator.delay_s, h, loop.ImpedanceAt(), continuous);
@@ -232,8 +223,7 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
                                                   stability::MakeMdofSampledDataTest(loop, compensator.discrete));
       mc.rows.push_back(MonteCarloRow(label, "1", s));
     }
-  }
-  bar.Update(bar_steps);
+  });
   const FigureFiles files = AddFigure(spec, ctx, &section);
   section.latex += fmt::format(
       "Certified bounds of the specimen scale margin of the loop {} over its parameter box (the numerical substructure nominal). "
@@ -283,18 +273,14 @@ Section LoopMonteCarlo(const AnalysisSpec& a, const Context& ctx) {
     mc.rows.push_back(MonteCarloRow(label, scale, s));
     if (s.continuous.unstable > 0 || (s.sampled_data && s.sampled_data->unstable > 0)) ++unstable_rows;
   };
-  const std::size_t bar_steps = a.compensators.size();
-  auto bar = AnalysisBar(a, bar_steps, ctx);
-  std::size_t bar_step = 0;
-  for (const auto& name : a.compensators) {
-    bar.Update(bar_step++);
+  ForEachCompensator(a, ctx, [&](const std::string& name) {
     const LoopCompensatorOf compensator = BuildLoopCompensator(loop, name);
     if (loop.is_mdof()) {
       const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, loop.ImpedanceAt());
       add(Label(name), "1",
           stability::RunLoopMonteCarlo(stability::MakeMdofFamily(loop, h, compensator.continuous), laws, 1.0, o,
                                        stability::MakeMdofSampledDataTest(loop, compensator.discrete)));
-      continue;
+      return;
     }
     const model::SpecimenTerm term = loop.term.value_or(a.term);
     for (double fn : a.fn_hz)
@@ -304,8 +290,7 @@ Section LoopMonteCarlo(const AnalysisSpec& a, const Context& ctx) {
             stability::RunLoopMonteCarlo(stability::MakeSdofFamily(loop, structure, term, compensator.continuous), laws, p, o,
                                          stability::MakeSdofSampledDataTest(loop, structure, term, compensator.discrete)));
       }
-  }
-  bar.Update(bar_steps);
+  });
   std::string distributions;
   for (const auto& d : laws)
     distributions += (distributions.empty() ? "" : ", ") + (d.law == "uniform" ? fmt::format("{} uniform on [{:.4g}, {:.4g}]", d.name, d.lower, d.upper)
