@@ -911,13 +911,21 @@ ActuatorBoxEnvelope::Point ActuatorBoxEnvelope::At(double w, const uncertainty::
   const int k = m.rep.k();
   const Complex z(0.0, w);
   const int na = m.rep.na, nbf = m.rep.nbf, nbd = m.rep.nbd, di = m.rep.delay_index();
-  auto horner = [&](const Eigen::VectorXd& v, int offset, int count) {
+  // Horner's value at z and the magnitude sum |p_j| |z|^j (for its rounding bound).
+  auto horner_mag = [&](const Eigen::VectorXd& v, int offset, int count, double& mag) {
     Complex acc = 0.0;
+    double pw = 1.0;
+    mag = 0.0;
     for (int j = count - 1; j >= 0; --j) acc = acc * z + v[offset + j];
+    for (int j = 0; j < count; ++j) {
+      mag += std::abs(v[offset + j]) * pw;
+      pw *= w;
+    }
     return acc;
   };
   const Eigen::VectorXd v0 = m.rep.At(m.nominal_t);
-  const Complex d0 = horner(v0, 0, na), n0 = horner(v0, na + nbf, nbd);
+  double unused_magnitude = 0.0;
+  const Complex d0 = horner_mag(v0, 0, na, unused_magnitude), n0 = horner_mag(v0, na + nbf, nbd, unused_magnitude);
   const double tau0 = v0[di];
   Point out;
   if (n0 == Complex(0.0) || d0 == Complex(0.0)) {
@@ -960,18 +968,6 @@ ActuatorBoxEnvelope::Point ActuatorBoxEnvelope::At(double w, const uncertainty::
     double upper = 0.0;
     std::array<double, kMaxParameters> axis{};
     bool operator<(const Box& o) const { return upper < o.upper; }  // max-heap on the upper bound
-  };
-  // Horner's value at z and the magnitude sum |p_j| |z|^j (for its rounding bound).
-  auto horner_mag = [&](const Eigen::VectorXd& v, int offset, int count, double& mag) {
-    Complex acc = 0.0;
-    double pw = 1.0;
-    mag = 0.0;
-    for (int j = count - 1; j >= 0; --j) acc = acc * z + v[offset + j];
-    for (int j = 0; j < count; ++j) {
-      mag += std::abs(v[offset + j]) * pw;
-      pw *= w;
-    }
-    return acc;
   };
   // At this frequency the numerator, denominator and delay are polynomials in t with scalar
   // coefficients (one per monomial t^alpha): sub-boxes shift those, not the polynomials in s.
