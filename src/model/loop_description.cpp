@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "symbolic/formula_limits.hpp"
 #include "symbolic/symbolic_transfer_function.hpp"
 
 namespace rths::model {
@@ -53,23 +54,19 @@ std::string ActuatorKey(const ActuatorDescription& a) {
   return "actuator";
 }
 
-// Formulas from a file are checked before GiNaC expands them: an integer power above this (or a
-// formula longer than kMaxFormulaLength) would take minutes to expand and means a typo, not a rig.
-constexpr int kMaxPower = 60;
 // A transport delay above this is not an actuator's (they are milliseconds); it would also make the
 // delay sweep's grid, and the sampled-data loop, as long as the delay.
 constexpr double kMaxDelayS = 1.0;
-constexpr std::size_t kMaxFormulaLength = 20000;
 
+// Formulas from a file are checked before GiNaC reads them (symbolic::CheckFormulaCost): a power
+// above 60, a number of thousands of digits or an expansion to tens of thousands of terms means a
+// typo, not a rig, and would take GiNaC minutes.
 void CheckFormula(const std::string& formula, const std::string& where) {
-  if (formula.size() > kMaxFormulaLength)
-    throw std::invalid_argument(fmt::format("{}a formula of {} characters: at most {}", where.empty() ? "" : where + ": ", formula.size(), kMaxFormulaLength));
-  static const std::regex power(R"(\^\s*\(?\s*([0-9]+))");
-  for (auto it = std::sregex_iterator(formula.begin(), formula.end(), power); it != std::sregex_iterator(); ++it) {
-    const std::string digits = (*it)[1].str();
-    if (digits.size() > 3 || std::stoi(digits) > kMaxPower)
-      throw std::invalid_argument(fmt::format("{}the power ^{} in '{}' is above {}: a model of that order is refused", where.empty() ? "" : where + ": ", digits,
-                                              formula.size() > 80 ? formula.substr(0, 80) + "..." : formula, kMaxPower));
+  if (formula.empty()) return;  // a block the file does not give
+  try {
+    symbolic::CheckFormulaCost(formula);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(where.empty() ? e.what() : where + ": " + e.what());
   }
 }
 

@@ -152,6 +152,14 @@ ScaleMargin ComputeScaleMargin(const DelayedAffineLoop& loop, const ScaleMarginO
   const int n_log = std::max(2, decades * options.points_per_decade);
   for (int i = 0; i <= n_log; ++i) grid.push_back(w_lo * std::pow(w_hi / w_lo, static_cast<double>(i) / n_log));
   const double linear_step = options.max_phase_step_rad / loop.delay_s;
+  // The delay turns the phase by w*delay: the sweep needs a point every linear_step up to w_hi.
+  // Features at 1e100 rad/s (a coefficient typed wrong) would ask for more points than memory holds.
+  constexpr double kMaxLinearPoints = 4e6;
+  if (w_hi / linear_step > kMaxLinearPoints)
+    throw std::invalid_argument(fmt::format(
+        "the loop's features reach {:.3g} rad/s; with a transport delay of {:.3g} s the frequency sweep would need {:.3g} points "
+        "(at most {:.0g}): check the actuator's coefficients and the delay",
+        w_hi, loop.delay_s, w_hi / linear_step, kMaxLinearPoints));
   for (double w = linear_step; w < w_hi; w += linear_step) grid.push_back(w);
   for (const auto& r : roots) {
     const double centre = std::abs(r.imag()) > 0.0 ? std::abs(r.imag()) : std::abs(r);

@@ -10,6 +10,8 @@
 
 #include <ginac/ginac.h>
 
+#include "symbolic/formula_limits.hpp"
+
 namespace rths::symbolic {
 
 struct SymbolicTransferFunction::Impl {
@@ -66,6 +68,7 @@ GiNaC::symtab Table(const std::string& variable, const std::vector<std::string>&
 }
 
 GiNaC::ex Parse(const std::string& formula, const GiNaC::symtab& table) {
+  CheckFormulaCost(formula);  // before GiNaC evaluates its numbers exactly
   GiNaC::parser reader(table, /*strict=*/true);
   try {
     return reader(formula);
