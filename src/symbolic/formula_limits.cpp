@@ -35,7 +35,7 @@ Bound Constant(double value, double digits) {
   return b;
 }
 
-// A symbol, or a piece GiNaC keeps unexpanded (a call, a fractional power) with the symbols in it.
+// A symbol, or a piece GiNaC keeps unexpanded (a fractional or symbolic power), with its symbols.
 Bound Opaque(double digits, std::set<std::string> names) {
   Bound b;
   b.digits = digits;
@@ -230,24 +230,8 @@ class Checker {
         if (name == "Euler" || name == "Catalan") return Constant(0.6, 20);
         return Opaque(0.0, {name});
       }
-      Next();
-      std::vector<Bound> args;
-      if (token_ != ')') {
-        args.push_back(Expression());
-        while (token_ == ',') {
-          Next();
-          args.push_back(Expression());
-        }
-      }
-      Expect(')');
-      if (name == "pow" && args.size() == 2) return Checked(Raise(args[0], args[1]));
-      double digits = 1.0;
-      std::set<std::string> names;
-      for (const auto& a : args) {
-        digits = std::max(digits, a.digits);
-        names = Union(std::move(names), a.names);
-      }
-      return Opaque(digits, std::move(names));
+      // GiNaC's functions are not rational (and some crash its parser on a wrong argument count).
+      Fail(fmt::format("is not a rational function: it calls {}() (only numbers, names, + - * / ^ and parentheses are allowed)", name));
     }
     if (token_ == '(') {
       Next();

@@ -23,7 +23,8 @@ struct FormulaLimits {
 };
 
 /// Throws std::invalid_argument naming the piece of `formula` that is above `limits`, or that
-/// does not parse (numbers, names, + - * / ^, parentheses and calls f(a, b) only). Cheap: linear in
+/// does not parse (numbers, names, + - * / ^ and parentheses only: a function call is refused, GiNaC's
+/// functions are not rational). Cheap: linear in
 /// the formula's length, whatever it contains.
 void CheckFormulaCost(const std::string& formula, const FormulaLimits& limits = {});
 

@@ -37,7 +37,11 @@ TEST_CASE("Formulas whose exact evaluation or expansion would take GiNaC minutes
       {"k*10^-9999999/(s+1)", "numbers of more than 10000 digits"},
       {"k*9^9^9/(s+1)", "numbers of more than 10000 digits"},
       {"k*(9^9)^(9^9)/(s+1)", "numbers of more than 10000 digits"},
-      {"k*pow(9, 999999999)/(s+1)", "numbers of more than 10000 digits"},
+      // GiNaC's functions are refused: not rational, and exp() crashed its parser (found by fuzzing).
+      {"k*pow(9, 999999999)/(s+1)", "calls pow()"},
+      {"exp()", "calls exp()"},
+      {"exp(-s)/(s+1)", "not a rational function"},
+      {"zeta(1)*s", "calls zeta()"},
       {"k*10^(99999999/2)/(s+1)", "numbers of more than 10000 digits"},
       {"1/(s+k)^61", "power ^61"},
       {"1/(s+k)^-61", "power ^-61"},
@@ -70,10 +74,9 @@ TEST_CASE("Formulas of real rigs pass the cost check and keep their meaning") {
       "2.13e13/((s + 4.2e3)*(s^2 + 2*0.7*1.2e3*s + 1.44e6)*(s + 1e-6))",
       "1/(s+1)^60",
       "(1 + s*T/2)/(1 - s*T/2)",
-      "exp(-s)/(s+1)",  // parses; refused later as not rational
       "Delta_t*beta + gamma^2 # a comment",
       "1e-300*s + 1e300",
-      "pow(s + 1, 3)",
+      "zeta*s + beta",  // names GiNaC uses for functions are parameters when not called
       "-(-s)^2 + +s",
       Fractions(10),
   };
