@@ -212,6 +212,9 @@ class Checker {
     const Bound base = Primary();
     if (token_ != '^') return base;
     Next();
+    // GiNaC reads a signed exponent up to the end of the sum: s^-2 - 5 is s^(-7) to it.
+    if (token_ == '-' || token_ == '+')
+      Fail(fmt::format("has a signed exponent without parentheses at character {}: GiNaC reads s^-2 - 5 as s^(-2-5); write s^(-2)", start_ + 1));
     return Checked(Raise(base, Unary()));
   }
 

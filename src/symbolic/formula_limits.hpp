@@ -7,7 +7,8 @@
 /// expands to tens of thousands of terms. A formula from a file is therefore read first by a small
 /// parser of its own that bounds, for every piece, the digits of each exact number, the total
 /// degree and the number of terms the expansion (and the common denominator of a sum of fractions)
-/// can reach, and refuses the formula when one is above the limits below.
+/// can reach, and refuses the formula when one is above the limits below. It also refuses
+/// `s^-2 - 5`, which GiNaC reads as s^(-7): a signed exponent must be in parentheses.
 
 #include <string>
 

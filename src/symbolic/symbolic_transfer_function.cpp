@@ -67,6 +67,20 @@ GiNaC::symtab Table(const std::string& variable, const std::vector<std::string>&
   return t;
 }
 
+// GiNaC and CLN throw their own runtime errors on some inputs (a power of s beyond 2^31: "Not a
+// 32-bit integer"). For a formula from a file those are bad input, and say so.
+std::string Shown(const std::string& formula) { return formula.size() > 80 ? formula.substr(0, 80) + "..." : formula; }
+template <class F>
+auto Guarded(const std::string& what, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const std::invalid_argument&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw std::invalid_argument(what + ": GiNaC cannot evaluate it (" + e.what() + ")");
+  }
+}
+
 GiNaC::ex Parse(const std::string& formula, const GiNaC::symtab& table) {
   CheckFormulaCost(formula);  // before GiNaC evaluates its numbers exactly
   GiNaC::parser reader(table, /*strict=*/true);
@@ -187,22 +201,26 @@ SymbolicTransferFunction::SymbolicTransferFunction(const std::string& numerator,
                                                    const std::string& variable, const std::vector<std::string>& parameters)
     : impl_(NewImpl()), variable_(variable), parameters_(parameters) {
   const Lock lock(GinacMutex());
-  impl_->table = Table(variable, parameters);
-  impl_->num = Parse(numerator, impl_->table);
-  impl_->den = Parse(denominator, impl_->table);
-  if (impl_->den.is_zero()) throw std::invalid_argument("denominator '" + denominator + "' is zero");
-  RequireRational(numerator + " / (" + denominator + ")");
+  Guarded("formula '" + Shown(numerator) + "' / '" + Shown(denominator) + "'", [&] {
+    impl_->table = Table(variable, parameters);
+    impl_->num = Parse(numerator, impl_->table);
+    impl_->den = Parse(denominator, impl_->table);
+    if (impl_->den.is_zero()) throw std::invalid_argument("denominator '" + denominator + "' is zero");
+    RequireRational(numerator + " / (" + denominator + ")");
+  });
 }
 
 SymbolicTransferFunction::SymbolicTransferFunction(const std::string& formula, const std::string& variable,
                                                    const std::vector<std::string>& parameters)
     : impl_(NewImpl()), variable_(variable), parameters_(parameters) {
   const Lock lock(GinacMutex());
-  impl_->table = Table(variable, parameters);
-  const GiNaC::ex nd = Parse(formula, impl_->table).normal().numer_denom();
-  impl_->num = nd.op(0);
-  impl_->den = nd.op(1);
-  RequireRational(formula);
+  Guarded("formula '" + Shown(formula) + "'", [&] {
+    impl_->table = Table(variable, parameters);
+    const GiNaC::ex nd = Parse(formula, impl_->table).normal().numer_denom();
+    impl_->num = nd.op(0);
+    impl_->den = nd.op(1);
+    RequireRational(formula);
+  });
 }
 
 void SymbolicTransferFunction::RequireRational(const std::string& formula) const {
@@ -306,7 +324,8 @@ std::vector<std::string> SymbolicTransferFunction::DenominatorCoefficientsLatex(
 std::string SymbolicTransferFunction::Latex() const {
   const Lock lock(GinacMutex());
   const GiNaC::symbol x = Symbol(variable_);
-  return "\\frac{" + PolynomialLatex(impl_->num, x) + "}{" + PolynomialLatex(impl_->den, x) + "}";
+  return Guarded("the LaTeX of a transfer function",
+                 [&] { return "\\frac{" + PolynomialLatex(impl_->num, x) + "}{" + PolynomialLatex(impl_->den, x) + "}"; });
 }
 
 std::string SymbolicTransferFunction::Text() const {
@@ -335,19 +354,24 @@ lti::TransferFunction SymbolicTransferFunction::Evaluate(const ParameterValues& 
     }
     return lti::Polynomial::FromAscending(asc);
   };
-  lti::Polynomial den = to_poly(impl_->den);
-  if (den.is_zero()) throw std::invalid_argument("denominator of " + Text() + " vanishes for the given parameters");
-  return lti::TransferFunction(to_poly(impl_->num), den, sample_time_s);
+  return Guarded("evaluating a transfer function", [&] {
+    lti::Polynomial den = to_poly(impl_->den);
+    if (den.is_zero()) throw std::invalid_argument("denominator of " + Text() + " vanishes for the given parameters");
+    return lti::TransferFunction(to_poly(impl_->num), den, sample_time_s);
+  });
 }
 
 std::map<std::string, int> SymbolicTransferFunction::ParameterDegrees() const {
-  const GiNaC::ex num = impl_->num.expand(), den = impl_->den.expand();
-  std::map<std::string, int> out;
-  for (const auto& p : parameters_) {
-    const GiNaC::symbol x = Symbol(p);
-    out[p] = std::max(num.degree(x), den.degree(x));
-  }
-  return out;
+  const Lock lock(GinacMutex());
+  return Guarded("the parameter degrees of a transfer function", [&] {
+    const GiNaC::ex num = impl_->num.expand(), den = impl_->den.expand();
+    std::map<std::string, int> out;
+    for (const auto& p : parameters_) {
+      const GiNaC::symbol x = Symbol(p);
+      out[p] = std::max(num.degree(x), den.degree(x));
+    }
+    return out;
+  });
 }
 
 SymbolicTransferFunction SymbolicLoop(SymbolicTerm term) {

@@ -34,7 +34,7 @@ TEST_CASE("Formulas whose exact evaluation or expansion would take GiNaC minutes
       // Each of these took GiNaC from 30 s to hours before the check (the first was found by fuzzing).
       {"k/(s^3 + 600*s^2 + 9.0e4*s + k)*1e999999999", "more than 10000 digits"},
       {"k/(s + 1.5E+123456)", "more than 10000 digits"},
-      {"k*10^-9999999/(s+1)", "numbers of more than 10000 digits"},
+      {"k*10^(-9999999)/(s+1)", "numbers of more than 10000 digits"},
       {"k*9^9^9/(s+1)", "numbers of more than 10000 digits"},
       {"k*(9^9)^(9^9)/(s+1)", "numbers of more than 10000 digits"},
       // GiNaC's functions are refused: not rational, and exp() crashed its parser (found by fuzzing).
@@ -44,7 +44,10 @@ TEST_CASE("Formulas whose exact evaluation or expansion would take GiNaC minutes
       {"zeta(1)*s", "calls zeta()"},
       {"k*10^(99999999/2)/(s+1)", "numbers of more than 10000 digits"},
       {"1/(s+k)^61", "power ^61"},
-      {"1/(s+k)^-61", "power ^-61"},
+      {"1/(s+k)^(-61)", "power ^-61"},
+      // GiNaC reads a signed exponent to the end of the sum: s^-2 - 5 would be s^(-7).
+      {"s^-2 - 5", "signed exponent without parentheses"},
+      {"k*s^+2", "signed exponent without parentheses"},
       {"1/((s+k)^60)^60", "total degree of 3600"},
       {"1/(" + Repeat("(s+1)^60", 9, "*") + ")", "total degree of 540"},
       {"1/(s+a+b+c+d+k)^20", "more than 5000 terms"},
@@ -95,6 +98,14 @@ TEST_CASE("Formulas of real rigs pass the cost check and keep their meaning") {
   const auto tf = symbolic::SymbolicTransferFunction("1", poly, "s", {}).Evaluate({});
   CHECK(tf.den().degree() == 60);
   CHECK(tf.den().leading() == Approx(1234.567891));
+  // What is accepted means what it says: the same value as the formula evaluated by hand at s = 2.
+  for (const auto& [formula, expected] : std::vector<std::pair<std::string, double>>{
+           {"s^(-2) - 5", 0.25 - 5.0}, {"-s^2 + 1", -3.0}, {"-(-s)^2 + +s", -2.0}}) {
+    INFO(formula);
+    const auto g = symbolic::SymbolicTransferFunction(formula, "s", {}).Evaluate({});
+    const double at2 = g.num()(2.0) / g.den()(2.0);
+    CHECK(at2 == Approx(expected));
+  }
   // The limits are parameters: a tighter one refuses what the default accepts.
   symbolic::FormulaLimits tight;
   tight.max_power = 4;
