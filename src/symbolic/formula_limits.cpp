@@ -229,9 +229,7 @@ class Checker {
       const std::string name = Token();
       Next();
       if (token_ != '(') {
-        if (name == "Pi") return Constant(M_PI, 20);
-        if (name == "Euler" || name == "Catalan") return Constant(0.6, 20);
-        return Opaque(0.0, {name});
+        return Opaque(0.0, {name});  // Pi, Euler and Catalan too: GiNaC keeps them as symbols
       }
       // GiNaC's functions are not rational (and some crash its parser on a wrong argument count).
       Fail(fmt::format("is not a rational function: it calls {}() (only numbers, names, + - * / ^ and parentheses are allowed)", name));

@@ -51,6 +51,8 @@ TEST_CASE("Formulas whose exact evaluation or expansion would take GiNaC minutes
       {"1/((s+k)^60)^60", "total degree of 3600"},
       {"1/(" + Repeat("(s+1)^60", 9, "*") + ")", "total degree of 540"},
       {"1/(s+a+b+c+d+k)^20", "more than 5000 terms"},
+      // Pi is a symbol to GiNaC: C(63, 3) = 39711 monomials (found by fuzzing: minutes in Latex()).
+      {"beta*(s - Pi - beta + 6 - 32)^60", "more than 5000 terms"},
       {"1/(" + Repeat("(s+a+b+c)^10", 3, "*") + ")", "more than 5000 terms"},
       // A sum of fractions is put over a common denominator: 40 distinct ones multiply, C(40 + 3, 3) terms.
       {Fractions(40), "more than 5000 terms"},
