@@ -2,7 +2,14 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "model/loop_file.hpp"
 #include "simulation/ground_motion.hpp"
+#include "stability/loop_analysis.hpp"
 #include "simulation/virtual_rths.hpp"
 
 using namespace rths;
@@ -32,6 +39,37 @@ TEST_CASE("The delay's Pade order converges: margins with order n and n + 2 agre
   constexpr double kPadeConvergence = 1e-6;
   CHECK_THAT(ComputeLoopMargins(servo, {delay}, a).nominal.ratio,
              Catch::Matchers::WithinAbs(ComputeLoopMargins(servo, {delay}, b).nominal.ratio, kPadeConvergence));
+}
+
+TEST_CASE("The identified delay's margins (Pade) equal the exact-delay margins of the loop engine") {
+  // A different algorithm: the loop engine keeps e^{-s tau} exact (frequency sweep + root
+  // refinement on the quasi-polynomial), identification replaces it by its (n, n) Pade approximant.
+  const auto servo = model::ServoModel::Preset("experimental");
+  const auto& c = servo.coefficients();
+  for (double tau : {0.001, 0.002, 0.004, 0.008}) {
+    const auto delay = model::ActuatorEffect::Parse(fmt::format("transport_delay:delay_s={}", tau));
+    const auto loop = model::ParseLoopText(fmt::format("[actuator]\ncoefficients = [{:.17g}, {:.17g}, {:.17g}, {:.17g}]\ndelay_s = {}\n"
+                                                       "[structure]\ndamping_ratio = 0.02\n",
+                                                       c[0], c[1], c[2], c[3], tau),
+                                           "exact_delay.toml");
+    const auto weight = stability::MakeLoopWeight("paper", loop);
+    for (auto term : model::AllSpecimenTerms())
+      for (double fn : {1.0, 5.0, 10.0, 20.0}) {
+        LoopScenario scenario;
+        scenario.fn_hz = fn;
+        scenario.term = term;
+        const double pade = ComputeLoopMargins(servo, {delay}, scenario).nominal.ratio;
+        stability::LoopMarginOptions o;
+        o.natural_frequencies_hz = {fn};
+        o.compute_robust = o.compute_parametric = o.compute_robust_parametric = false;
+        const double exact = stability::ComputeLoopMarginCurve(loop, term, weight, std::nullopt, "none", o).points.at(0).nominal.scale;
+        INFO(model::to_string(term) << " at " << fn << " Hz, tau = " << tau << " s: Pade " << pade << ", exact " << exact);
+        // The automatic order keeps the phase error below 1e-3 rad up to 50 Hz, far above these
+        // crossings; both crossing searches refine to ~1e-9. Measured: 2e-10 at most.
+        constexpr double kPadeAgreement = 1e-6;
+        CHECK_THAT(pade, Catch::Matchers::WithinAbs(exact, kPadeAgreement * std::max(exact, 1e-3)));
+      }
+  }
 }
 
 TEST_CASE("The virtual RTHS with the true actuator goes unstable at p = 0.14, as the augmented model predicts") {
