@@ -157,7 +157,16 @@ lti::TransferFunction LoopDescription::ActuatorAt(const ParameterValues& values)
   for (double c : g.den().ascending())
     if (!std::isfinite(c)) throw std::invalid_argument(fmt::format("{}: {}: a coefficient is not finite", source, ActuatorKey(actuator)));
   const double lead = g.den().leading();
-  return lti::TransferFunction(g.num() * (1.0 / lead), g.den() * (1.0 / lead));
+  const lti::TransferFunction monic(g.num() * (1.0 / lead), g.den() * (1.0 / lead));
+  // The margins square the loop's polynomials (|A(jw)|^2, Hurwitz products): coefficients beyond
+  // this overflow double precision there, and the answers would be built on infinities.
+  constexpr double kMaxCoefficient = 1e100;
+  const double largest = std::max(monic.num().ascending().cwiseAbs().maxCoeff(), monic.den().ascending().cwiseAbs().maxCoeff());
+  if (largest > kMaxCoefficient)
+    throw std::invalid_argument(fmt::format("{}: {}: a coefficient of magnitude {:.3g} (denominator made monic): at most {:.0e}, since the "
+                                            "margins square the loop's polynomials; write the model in other units or check the coefficients",
+                                            source, ActuatorKey(actuator), largest, kMaxCoefficient));
+  return monic;
 }
 
 double LoopDescription::DelayAt(const ParameterValues& values) const {

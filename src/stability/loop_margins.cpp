@@ -146,6 +146,9 @@ ScaleMargin ComputeScaleMargin(const DelayedAffineLoop& loop, const ScaleMarginO
   } else {
     m.method += fmt::format(", swept to {:.3g} rad/s", w_hi);
   }
+  if (!std::isfinite(w_hi) || !q.ascending().allFinite())
+    throw std::invalid_argument("the loop's polynomials overflow double precision on the imaginary axis (|A(jw)|^2 - |B(jw)|^2): "
+                                "check the actuator's coefficients");
   const double w_lo = 1e-4 * lo_feature;
   std::vector<double> grid;
   const int decades = static_cast<int>(std::ceil(std::log10(w_hi / w_lo)));

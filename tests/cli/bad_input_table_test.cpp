@@ -97,8 +97,11 @@ void MakeFiles(const fs::path& dir) {
   Write(dir / "loop_non_rational.toml", "[actuator]\nexpression = \"exp(-s)/(s+1)\"\n" + sdof);
   // GiNaC would spend minutes on the exact value of this number (found by fuzzing the study loader).
   Write(dir / "loop_huge_number.toml", "[actuator]\nexpression = \"1e999999999/(s+1e999999999)\"\n" + sdof);
-  // A gain of 1e300 with a delay: the sweep would need more points than memory holds.
-  Write(dir / "loop_huge_features.toml", "[actuator]\nexpression = \"1e300/(s^3 + 600*s^2 + 9e4*s + 2e7)\"\ndelay_s = 0.0015\n" + sdof);
+  // A gain of 1e300: the margins' squared polynomials would overflow (and a release and a sanitizer
+  // build then disagreed on the answer).
+  Write(dir / "loop_huge_gain.toml", "[actuator]\nexpression = \"1e300/(s^3 + 600*s^2 + 9e4*s + 2e7)\"\ndelay_s = 0.0015\n" + sdof);
+  // A loop gain of 1e50: |A| passes |B| near 1e17 rad/s, and the delay sweep would need ~4e14 points.
+  Write(dir / "loop_long_sweep.toml", "[actuator]\nexpression = \"1e50/(s+1)\"\ndelay_s = 0.0015\n" + sdof);
   Write(dir / "loop_improper.toml", "[actuator]\nnumerator = [1, 0, 0]\ndenominator = [1, 1]\n" + sdof);
   Write(dir / "loop_two_forms.toml", "[actuator]\npreset = \"tang2018\"\nexpression = \"1/(s+1)\"\n" + sdof);
   Write(dir / "loop_asymmetric.toml",
@@ -160,7 +163,8 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"margin --loop " + d + "loop_unknown_param.toml", "actuator.expression"},
       {"margin --loop " + d + "loop_non_rational.toml", "not a rational function"},
       {"margin --loop " + d + "loop_huge_number.toml", "more than 10000 digits"},
-      {"margin --loop " + d + "loop_huge_features.toml", "frequency sweep would need"},
+      {"margin --loop " + d + "loop_huge_gain.toml", "a coefficient of magnitude 1e+300"},
+      {"margin --loop " + d + "loop_long_sweep.toml", "frequency sweep would need"},
       {"margin --loop " + d + "loop_improper.toml", "improper"},
       {"margin --loop " + d + "loop_two_forms.toml", "preset and expression"},
       {"margin --loop " + d + "loop_asymmetric.toml", "structure.mass"},
