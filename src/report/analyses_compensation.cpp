@@ -68,9 +68,12 @@ std::string CompensatorEquations(const AnalysisSpec& a, const Context& ctx) {
   L += EscapeLatex(CompensatorDesign(sv, *ctx.study)) + "\n";
   for (const char* name : {"lae", "ic", "plc"}) {
     const auto c = compensation::MakeCompensator(Options(name, sv, *ctx.study));
-    L += fmt::format("\\paragraph{{{}.}} \\[ C(z) = {} \\]\n\\[ C(z) = {} \\]\nDC gain $C(1) = {:.6f}$; Tustin equivalent agrees "
+    // The LAE's symbolic fraction is wider than the page: its coefficients are the table above.
+    const std::string symbolic = std::string(name) == "lae" ? "(symbolic coefficients: the table above)\n"
+                                                            : fmt::format("\\[ C(z) = {} \\]\n", c.latex());
+    L += fmt::format("\\paragraph{{{}.}} {}\\[ C(z) = {} \\]\nDC gain $C(1) = {:.6f}$; Tustin equivalent agrees "
                      "with $C(z)$ (1~dB, 5$^\\circ$) up to {:.0f}~Hz.\n",
-                     CompensatorLabel(name), c.latex(), c.latex_numeric(), c.dc_gain(), c.agreement_limit_hz());
+                     CompensatorLabel(name), symbolic, c.latex_numeric(), c.dc_gain(), c.agreement_limit_hz());
   }
   return L;
 }

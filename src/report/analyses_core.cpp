@@ -200,9 +200,25 @@ Section Equations(const AnalysisSpec& a, const Context& ctx) {
   L += "\\subsection*{Loop transfer functions (Eqs.~7, 11, 24, 26)}\n";
   const std::pair<symbolic::SymbolicTerm, const char*> terms[] = {
       {symbolic::SymbolicTerm::kStiffness, "stiffness"}, {symbolic::SymbolicTerm::kMass, "mass"}, {symbolic::SymbolicTerm::kDamping, "damping"}};
+  // A sixth-order denominator with symbolic coefficients is wider than the page as one fraction:
+  // each loop is a table of its coefficients, as Table 2 is for the LAE.
   for (const auto& [term, name] : terms) {
     const auto loop = symbolic::SymbolicLoop(term).Normalized();
-    L += fmt::format("{}: \\[ L(s) = {} \\]\n", name, loop.Latex());
+    const auto num = loop.NumeratorCoefficientsLatex(), den = loop.DenominatorCoefficientsLatex();
+    LatexTable t;
+    t.caption = fmt::format("The loop transfer function $L(s)$ of the {} specimen (Fig.~4): coefficients of its numerator and "
+                            "denominator, from the toolkit's symbolic loop.",
+                            name);
+    t.header = {"coefficient", "numerator", "denominator"};
+    t.column_spec = "l>{\\raggedright\\arraybackslash}p{3.2cm}>{\\raggedright\\arraybackslash}p{9.5cm}";
+    t.font_size = "\\scriptsize";
+    const std::size_t degree = den.size() - 1;
+    for (std::size_t k = 0; k <= degree; ++k) {
+      const std::size_t power = degree - k;  // num has num.size() - 1 as its degree
+      const std::string n = power < num.size() ? num[num.size() - 1 - power] : "0";
+      t.rows.push_back({fmt::format("$s^{}$", power), "$" + n + "$", "$" + den[k] + "$"});
+    }
+    L += ToLatex(t);
   }
   section.latex += CompensatorEquations(a, ctx);
   section.note = "typeset from the symbolic expressions";
@@ -214,18 +230,6 @@ stability::detail::ProgressBar AnalysisBar(const AnalysisSpec& a, std::size_t st
   return stability::detail::ProgressBar("  " + a.id, steps, shown, shown ? *ctx.progress : std::cerr);
 }
 
-namespace {
-// Escaped text that may break after each underscore: the readings name analyses such as
-// fig10_stiffness_compensated_eq15, longer than the table's narrow columns.
-std::string BreakableLatex(const std::string& text) {
-  std::string out;
-  for (char c : EscapeLatex(text)) {
-    out += c;
-    if (c == '_') out += "\\allowbreak{}";
-  }
-  return out;
-}
-}  // namespace
 
 Section Reproduction(const AnalysisSpec& a, const Context&, const ReproductionSummary& r) {
   Section section;

@@ -390,7 +390,7 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
   LatexTable t;
   t.caption = "Best design of each compensator and natural frequency beside the paper setting.";
   t.header = {"compensator", "$f_n$ [Hz]", "margin", "paper", "parameters", "$|z|_{\\max}$", "$|C(-1)|$", "track.\\ err.", "active"};
-  t.column_spec = "lrrr>{\\raggedright\\arraybackslash}p{3.6cm}rrrl";
+  t.column_spec = "lrrr>{\\raggedright\\arraybackslash}p{3.2cm}rrr>{\\raggedright\\arraybackslash}p{1.9cm}";
   t.font_size = "\\scriptsize";
   std::vector<design::DesignSummary> middle;  // the designs at fn_mid, per family
   std::vector<design::DesignSummary> all;     // every feasible design
@@ -415,7 +415,7 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
       for (const auto& c : s.active_constraints) active += (active.empty() ? "" : ", ") + c;
       t.rows.push_back({EscapeLatex(FamilyLabel(o.family)), fmt::format("{:g}", fn), FormatFixed(s.best.margin, 4),
                         FormatFixed(s.paper.margin, 4), EscapeLatex(Values(s, s.best.values)), FormatFixed(s.best.pole_radius, 3),
-                        fmt::format("{:.4g}", s.best.hf_gain), FormatFixed(s.best.tracking_error, 3), EscapeLatex(active)});
+                        fmt::format("{:.4g}", s.best.hf_gain), FormatFixed(s.best.tracking_error, 3), BreakableLatex(active)});
       if (fn == fn_mid) middle.push_back(s);
       all.push_back(s);
     }

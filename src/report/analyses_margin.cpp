@@ -43,8 +43,9 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   LatexTable t;
   const auto table_fn = NearestIndices(a.fn_hz, {1.0, 2.0, 5.0, 10.0, 15.0, 20.0});
   t.header = {"compensator", "margin"};
-  for (auto i : table_fn) t.header.push_back(fmt::format("{:g} Hz", a.fn_hz[i]));
+  for (auto i : table_fn) t.header.push_back(fmt::format("{:.3g} Hz", a.fn_hz[i]));
   t.column_spec = "ll" + std::string(table_fn.size(), 'r');
+  t.font_size = "\\small";
   double time_s = 0.0;
   const bool many = a.compensators.size() > 1;
   // The compensators (GiNaC) and weights (a fit runs Ipopt) are built one after the other; the

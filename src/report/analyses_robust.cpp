@@ -37,7 +37,7 @@ LatexTable MonteCarloTable(const std::string& scale_header) {
   LatexTable mc;
   mc.header = {"compensator", scale_header, "unstable [\\%]", "95\\,\\% CI [\\%]", "sampled data [\\%]", "95\\,\\% CI [\\%]",
                "worst sample (sampled data)"};
-  mc.column_spec = "lrrrrr>{\\raggedright\\arraybackslash}p{2.8cm}";
+  mc.column_spec = "lrrrrr>{\\raggedright\\arraybackslash}p{2.2cm}";
   mc.font_size = "\\footnotesize";
   return mc;
 }

@@ -7,6 +7,15 @@
 
 namespace rths::report {
 
+std::string BreakableLatex(const std::string& text) {
+  std::string out;
+  for (char c : EscapeLatex(text)) {
+    out += c;
+    if (c == '_') out += "\\allowbreak{}";
+  }
+  return out;
+}
+
 std::string EscapeLatex(const std::string& text) {
   std::string out;
   out.reserve(text.size());

@@ -11,6 +11,9 @@ namespace rths::report {
 /// `<`, `>`, `|` become commands that print them; control characters are dropped. Use it on
 /// every user-supplied string (titles, captions, legend entries) before it reaches a `.tex` file.
 std::string EscapeLatex(const std::string& text);
+/// EscapeLatex's text that may break after each underscore, for identifiers in narrow columns
+/// (fig10_stiffness_compensated_eq15, max_tracking_error).
+std::string BreakableLatex(const std::string& text);
 
 /// A number for a table: fixed with `digits` decimals, or `--` when not finite.
 std::string FormatFixed(double value, int digits);

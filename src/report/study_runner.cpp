@@ -96,7 +96,7 @@ detail::Section SoftwareSection(const AnalysisSpec& a, const StudyRunOptions& o)
   LatexTable t;
   t.caption = "Software used to produce this report.";
   t.header = {"component", "version"};
-  t.column_spec = "l>{\\raggedright\\arraybackslash}p{11cm}";
+  t.column_spec = "l>{\\raggedright\\arraybackslash}p{9.5cm}";
   for (const auto& [k, v] : SoftwareVersions(o)) t.rows.push_back({EscapeLatex(k), EscapeLatex(v)});
   s.latex += ToLatex(t);
   s.note = "versions";

@@ -293,6 +293,12 @@ SymbolicTransferFunction SymbolicTransferFunction::Normalized() const {
   const GiNaC::symbol x = Symbol(variable_);
   impl->num = nd.op(0).expand().collect(x);
   impl->den = nd.op(1).expand().collect(x);
+  // numer_denom's overall sign follows GiNaC's term order, which is hash order and can change from
+  // run to run: the denominator's leading coefficient is made to print without a leading minus.
+  if (CanonicalLatex(impl->den.lcoeff(x).expand()).rfind('-', 0) == 0) {
+    impl->num = (-impl->num).expand().collect(x);
+    impl->den = (-impl->den).expand().collect(x);
+  }
   return SymbolicTransferFunction(std::move(impl), variable_, parameters_);
 }
 
