@@ -164,6 +164,14 @@ TEST_CASE("The paper study produces a PDF whose text holds every reproduction ro
   }
   CHECK(run.text.find("Where the paper contradicts itself") != std::string::npos);
   CHECK(run.text.find("Software versions") != std::string::npos);
+  // Nothing runs off the page: LaTeX reports every box wider than the text (the loop transfer
+  // functions and the software table did).
+  std::ifstream log(run.out / "report.log");
+  REQUIRE(log);
+  std::string line, overfull;
+  while (std::getline(log, line))
+    if (line.rfind("Overfull \\hbox", 0) == 0) overfull += line + "\n";
+  CHECK(overfull == "");
 }
 
 TEST_CASE("The PDF's agreement column matches agreement computed here from the toolkit") {
