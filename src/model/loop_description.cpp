@@ -8,7 +8,6 @@
 
 #include <fmt/format.h>
 
-#include "symbolic/formula_limits.hpp"
 #include "symbolic/symbolic_transfer_function.hpp"
 
 namespace rths::model {
@@ -58,25 +57,11 @@ std::string ActuatorKey(const ActuatorDescription& a) {
 // delay sweep's grid, and the sampled-data loop, as long as the delay.
 constexpr double kMaxDelayS = 1.0;
 
-// Formulas from a file are checked before GiNaC reads them (symbolic::CheckFormulaCost): a power
-// above 60, a number of thousands of digits or an expansion to tens of thousands of terms means a
-// typo, not a rig, and would take GiNaC minutes.
-void CheckFormula(const std::string& formula, const std::string& where) {
-  if (formula.empty()) return;  // a block the file does not give
-  try {
-    symbolic::CheckFormulaCost(formula);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(where.empty() ? e.what() : where + ": " + e.what());
-  }
-}
-
 symbolic::SymbolicTransferFunction ActuatorSymbolic(const LoopDescription& loop) {
   const auto names = Names(loop.parameters);
   const auto& a = loop.actuator;
-  const std::string where;  // ActuatorAt names the file and the key
-  CheckFormula(a.expression, where);
-  for (const auto& f : a.numerator) CheckFormula(f, where);
-  for (const auto& f : a.denominator) CheckFormula(f, where);
+  // Every formula is checked for its cost by symbolic::CheckFormulaCost as it is parsed; the
+  // callers add the file and the key to the message.
   switch (a.form) {
     case ActuatorForm::kPreset: {
       const ServoModel servo = ServoModel::Preset(a.preset);
@@ -172,7 +157,6 @@ lti::TransferFunction LoopDescription::ActuatorAt(const ParameterValues& values)
 double LoopDescription::DelayAt(const ParameterValues& values) const {
   if (actuator.delay_formula.empty()) return actuator.delay_s;
   const auto v = Complete(*this, values);
-  CheckFormula(actuator.delay_formula, source + ": actuator.delay_s");
   lti::TransferFunction d;
   try {
     d = symbolic::SymbolicTransferFunction(actuator.delay_formula, "s", Names(parameters)).Evaluate(v);
@@ -190,7 +174,6 @@ double LoopDescription::DelayAt(const ParameterValues& values) const {
 lti::Polynomial LoopDescription::ImpedanceAt(const ParameterValues& values) const {
   if (impedance.empty()) throw std::invalid_argument(fmt::format("{}: specimen.impedance is missing (MDOF loops need it)", source));
   const auto v = Complete(*this, values);
-  CheckFormula(impedance, source + ": specimen.impedance");
   lti::TransferFunction z;
   try {
     z = symbolic::SymbolicTransferFunction(impedance, "s", Names(parameters)).Evaluate(v);
