@@ -42,7 +42,7 @@ int main() {
   stability::MdofLoopSummary v;
   const auto [vwall, vcpu] = Time(3, [&] { v = stability::ComputeMdofLoop(loop, std::nullopt, "none", corners); });
   std::printf("  baseline: 16-corner bound %.5f (an upper bound only) with the nominal margins: %.3f s wall, %.3f s CPU\n",
-              v.parametric->scale, vwall, vcpu);
+              v.vertex_bound->scale, vwall, vcpu);
 
   const model::ServoModel servo = model::ServoModel::Preset("tang2018");
   const model::ParameterBox box(servo, 0.10);

@@ -1,6 +1,7 @@
 #include "cli/command_common.hpp"
 #include "cli/commands.hpp"
 #include "model/loop_file.hpp"
+#include "stability/engine_choice.hpp"
 #include "report/atomic_file.hpp"
 
 #include <cerrno>
@@ -96,15 +97,11 @@ model::ServoModel ParseServoOrLoop(const std::string& servo, const std::string& 
   if (!servo.empty() || !preset.empty())
     throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
   const model::LoopDescription l = model::ReadLoopFile(loop);
-  const auto four_pole = l.FourPoleServo();
-  if (!four_pole || l.is_mdof())
-    throw UsageError(fmt::format("--loop {}: `rths {}` takes loop files whose actuator is Eq. 1 without delay (a preset or coefficients) on "
-                                 "an SDOF structure; this one has {}{}{}; `rths margin --loop` analyses it",
-                                 loop, command, model::to_string(l.actuator.form) + " actuator",
-                                 l.actuator.delay_s > 0.0 ? fmt::format(", a {:g} s transport delay", l.actuator.delay_s) : "",
-                                 l.is_mdof() ? ", an MDOF structure" : ""));
+  // The Eq. 1 engine's answer holds for the Eq. 13 box only: any other loop is refused, never
+  // analysed over a box it does not have.
+  const model::ParameterBox box = stability::RequireEq1Family(l, command);
   if (uncertainty && !uncertainty_given) *uncertainty = l.relative_uncertainty;
-  return *four_pole;
+  return box.nominal();
 }
 
 void WriteFileAtomically(const std::string& path, const std::string& text) {

@@ -12,6 +12,7 @@
 
 #include "cli/commands.hpp"
 #include "compensation/compensator.hpp"
+#include "compensation/compensator_settings.hpp"
 #include "stability/min_conservatism.hpp"
 
 namespace rths::cli {
@@ -67,7 +68,7 @@ std::vector<int> ParseOrders(const std::string& text) {
   return out;
 }
 
-std::optional<lti::TransferFunction> ContinuousCompensator(const ConservatismFlags& f, nlohmann::json* json) {
+std::optional<lti::TransferFunction> ContinuousCompensator(const ConservatismFlags& f, const model::ServoModel& servo, nlohmann::json* json) {
   compensation::CompensatorOptions o;
   try {
     o.kind = compensation::ParseCompensatorKind(f.compensator);
@@ -79,11 +80,18 @@ std::optional<lti::TransferFunction> ContinuousCompensator(const ConservatismFla
     throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be finite and > 0", f.sample_rate_hz));
   if (f.delay_steps != kNotGiven && f.delay_steps < 1)
     throw UsageError(fmt::format("--delay-steps = {}: must be >= 1", f.delay_steps));
-  o.sample_rate_hz = f.sample_rate_hz;
-  o.delay_steps = f.delay_steps != kNotGiven ? f.delay_steps : 24;
+  // The one default of every command: the estimated delay of this actuator, in whole samples.
+  compensation::CompensatorSettings settings;
+  settings.kind = o.kind;
+  settings.sample_rate_hz = f.sample_rate_hz;
+  if (f.delay_steps != kNotGiven) settings.delay_steps = f.delay_steps;
   try {
-    const auto c = compensation::MakeCompensator(o);
-    *json = {{"kind", f.compensator}, {"delay_steps", o.delay_steps}, {"sample_rate_hz", o.sample_rate_hz}};
+    const compensation::CompensatorChoice choice = compensation::CompensatorOptionsFor(servo, settings);
+    const auto c = compensation::MakeCompensator(choice.options);
+    *json = {{"kind", f.compensator},
+             {"delay_steps", choice.options.DelaySteps()},
+             {"delay_source", compensation::to_string(choice.source)},
+             {"sample_rate_hz", choice.options.sample_rate_hz}};
     return c.continuous();
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--compensator ") + f.compensator + ": " + e.what());
@@ -168,7 +176,7 @@ void RunConservatism(const ConservatismFlags& f) {
     throw UsageError("--fit-band = '" + f.fit_band + "': must be auto or uniform");
   o.fit_band = stability::ParseFitBand(f.fit_band);
   nlohmann::json compensator_json;
-  const auto compensator = ContinuousCompensator(f, &compensator_json);
+  const auto compensator = ContinuousCompensator(f, actuator.servo, &compensator_json);
 
   const auto s = stability::ComputeConservatism(actuator.servo, actuator.box, compensator, o);
   const bool with_auto = o.fit_band == stability::FitBand::kAuto;
@@ -237,7 +245,8 @@ Command ConservatismCommand() {
                            "condition is tightest (coverage kept over the whole range)");
             app.add_option("--damping-ratio", f->damping_ratio, "structural damping ratio xi");
             app.add_option("--compensator", f->compensator, "none | lae | ic | plc (Tustin equivalent in the loop)");
-            app.add_option("--delay-steps", f->delay_steps, "compensator delay in samples (default 24)");
+            app.add_option("--delay-steps", f->delay_steps, "compensator delay in samples")
+                ->default_str("the estimated delay of the servo, rounded to samples");
             app.add_option("--sample-rate", f->sample_rate_hz, "controller sample rate [Hz]");
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
             return [f, &app] {

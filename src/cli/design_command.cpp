@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
+#include "compensation/compensator_settings.hpp"
 #include "design/compensator_design.hpp"
 #include "uncertainty/weight_spec.hpp"
 
@@ -23,7 +24,7 @@ struct DesignFlags {
   std::string servo, servo_preset, compensator, fn, term = "stiffness", weight = "paper", objective = "robust", free, json;
   double uncertainty = 0.10, damping_ratio = 0.02, sample_rate_hz = 2000.0;
   double max_pole_radius = kNotGiven, max_hf_gain = kNotGiven, max_tracking_error = kNotGiven, tracking_band_hz = 20.0;
-  int delay_steps = 24;
+  int delay_steps = std::numeric_limits<int>::min();  // not given: the actuator's estimated delay
   std::string loop;                 // --loop FILE (an Eq. 1 actuator)
   bool uncertainty_given = false;   // --uncertainty overrides the loop file's
 };
@@ -110,7 +111,15 @@ void RunDesign(DesignFlags f) {
     throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", f.damping_ratio));
   if (!(std::isfinite(f.sample_rate_hz) && f.sample_rate_hz > 0.0))
     throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be finite and > 0", f.sample_rate_hz));
-  if (f.delay_steps < 1) throw UsageError(fmt::format("--delay-steps = {}: must be >= 1", f.delay_steps));
+  const bool delay_given = f.delay_steps != std::numeric_limits<int>::min();
+  if (delay_given && f.delay_steps < 1) throw UsageError(fmt::format("--delay-steps = {}: must be >= 1", f.delay_steps));
+  if (!delay_given) {
+    // The one default of every command: the estimated delay of this actuator, in whole samples.
+    compensation::CompensatorSettings lae;
+    lae.kind = compensation::CompensatorKind::kLae;
+    lae.sample_rate_hz = f.sample_rate_hz;
+    f.delay_steps = compensation::CompensatorOptionsFor(servo, lae).options.DelaySteps();
+  }
   if (!std::isnan(f.max_pole_radius) && !(f.max_pole_radius > 0.0 && f.max_pole_radius < 1.0))
     throw UsageError(fmt::format("--max-pole-radius = {:g}: must be in (0, 1) (a pole on or outside the unit circle is unstable)",
                                  f.max_pole_radius));
@@ -147,6 +156,7 @@ void RunDesign(DesignFlags f) {
                    {"objective", f.objective},
                    {"compensator", f.compensator},
                    {"delay_steps", f.delay_steps},
+                   {"delay_source", delay_given ? "steps" : "estimated"},
                    {"sample_rate_hz", f.sample_rate_hz},
                    {"fn_hz", fns}};
   nlohmann::json constraints = nlohmann::json::object();
@@ -193,7 +203,8 @@ Command DesignCommand() {
             app.add_option("--max-hf-gain", f->max_hf_gain, "|C(-1)| <= H (noise gain at Nyquist), H >= 1");
             app.add_option("--max-tracking-error", f->max_tracking_error, "max over 0 < f <= F of |C G - 1| <= E, E > 0");
             app.add_option("--tracking-band-hz", f->tracking_band_hz, "F, the tracking band's upper end [Hz] (default 20)");
-            app.add_option("--delay-steps", f->delay_steps, "the fixed delay (PLC alpha) and the paper setting, in samples (default 24)");
+            app.add_option("--delay-steps", f->delay_steps, "the fixed delay (PLC alpha) and the paper setting, in samples")
+                ->default_str("the estimated delay of the servo, rounded to samples");
             app.add_option("--free", f->free, "extra free parameters: beta,gamma (lae) | alpha (plc)");
             app.add_option("--sample-rate", f->sample_rate_hz, "controller sample rate [Hz]");
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");

@@ -14,6 +14,8 @@
 #include "stability/loop_analysis.hpp"
 #include "stability/loop_sampled_data.hpp"
 #include "stability/sampled_data_margin.hpp"
+#include "stability/engine_choice.hpp"
+#include "stability/margin_curve.hpp"
 #include "uncertainty/weight_spec.hpp"
 
 namespace rths::cli {
@@ -22,11 +24,23 @@ namespace {
 
 nlohmann::json Number(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
 
+std::string ScaleMarginMessage(const stability::ScaleMargin& m) {
+  switch (m.status) {
+    case stability::MarginStatus::kUnstableAtZero: return "the loop is unstable without the specimen: margin 0";
+    case stability::MarginStatus::kFallbackBisection:
+      return "the exact crossing disagreed with Routh's test; the margin was found by bisection on Routh's test";
+    case stability::MarginStatus::kOk: break;
+  }
+  return m.limited ? fmt::format("the nominal loop first loses stability at this ratio ({})", m.method)
+                   : fmt::format("no ratio up to {:g} destabilises the nominal loop ({})", m.scale, m.method);
+}
+
 nlohmann::json ScaleMarginJson(const stability::ScaleMargin& m) {
   return {{"ratio", m.scale},
           {"crossing_frequency_hz", Number(m.crossing_frequency_hz)},
           {"limited", m.limited},
           {"status", stability::to_string(m.status)},
+          {"message", ScaleMarginMessage(m)},
           {"method", m.method}};
 }
 
@@ -37,8 +51,36 @@ nlohmann::json VertexJson(const stability::VertexMargin& v) {
           {"crossing_frequency_hz", Number(v.crossing_frequency_hz)},
           {"worst_parameters", v.limited ? worst : nlohmann::json(nullptr)},
           {"vertices", v.vertices},
-          {"certified", v.certified},
+          {"certified", false},
+          {"status", "upper_bound"},
+          {"message", "the smallest margin over the corners of the box: an upper bound of the margin over the box, not certified"},
           {"method", v.method}};
+}
+
+// The Edge Theorem's exact margin over the Eq. 1 family's coefficient box.
+nlohmann::json ExactBoxJson(const stability::ParametricMargin& p) {
+  const auto& a = p.destabilising;
+  const bool none = stability::NothingFails(p.ratio);
+  return {{"ratio", p.ratio},
+          {"crossing_frequency_hz", none ? nlohmann::json(nullptr) : Number(p.crossing_frequency_hz)},
+          {"worst_parameters", none ? nlohmann::json(nullptr) : nlohmann::json({{"a3", a[0]}, {"a2", a[1]}, {"a1", a[2]}, {"a0", a[3]}})},
+          {"vertex", !none && p.vertex >= 0 ? nlohmann::json(p.vertex) : nlohmann::json(nullptr)},
+          {"margins_evaluated", p.margins_evaluated},
+          {"certified", p.certified},
+          {"status", p.certified ? "exact" : "not_proven"},
+          {"message", p.certificate},
+          {"method", "Edge Theorem over the Eq. 13 coefficient box"}};
+}
+
+nlohmann::json RobustJson(const stability::RobustMargin& r, bool covers_box) {
+  // A margin of 1 means nothing in [0, 1] fails: there is no critical frequency to report.
+  const nlohmann::json critical = stability::NothingFails(r.ratio) ? nlohmann::json(nullptr) : Number(r.critical_frequency_hz);
+  return {{"ratio", r.ratio},
+          {"weight", r.weight},
+          {"critical_frequency_hz", critical},
+          {"status", stability::to_string(r.status)},
+          {"message", covers_box ? "robust margin of Eq. 8 for a weight that covers the box"
+                                 : "robust margin of Eq. 8 for a weight NOT proven to cover the box: not a guarantee over the box"}};
 }
 
 nlohmann::json LoopJson(const model::LoopDescription& loop) {
@@ -54,7 +96,10 @@ nlohmann::json LoopJson(const model::LoopDescription& loop) {
           {"actuator_form", model::to_string(loop.actuator.form)},
           {"actuator", {{"num", g.num().Descending()}, {"den", g.den().Descending()}}},
           {"delay_s", loop.actuator.delay_s},
+          {"delay_formula", loop.actuator.delay_formula.empty() ? nlohmann::json(nullptr) : nlohmann::json(loop.actuator.delay_formula)},
           {"parameters", params},
+          {"relative_uncertainty", loop.UncertainParameters().empty() ? nlohmann::json(loop.relative_uncertainty) : nlohmann::json(nullptr)},
+          {"damping_ratio", loop.damping_ratio ? nlohmann::json(*loop.damping_ratio) : nlohmann::json(nullptr)},
           {"mdof", loop.is_mdof()},
           {"sampled_data", {{"computation_delay_steps", loop.sampled_data.computation_delay_steps},
                             {"specimen_force", loop.sampled_data.specimen_force}}}};
@@ -79,7 +124,18 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
   const std::optional<lti::TransferFunction> continuous =
       compensated ? std::optional<lti::TransferFunction>(compensator.continuous()) : std::nullopt;
   const std::string cname = compensation::to_string(compensator.kind());
-  nlohmann::json out = {{"command", "margin"}, {"loop", LoopJson(loop)}};
+  const stability::EngineChoice engine = stability::ChooseEngine(loop);
+  nlohmann::json out = {{"command", "margin"},
+                        {"loop", LoopJson(loop)},
+                        {"engine", {{"eq1_family", engine.eq1()}, {"why_not_eq1", engine.why_not_eq1}}}};
+  nlohmann::json terms = nlohmann::json::array();
+  for (auto t : request.terms) terms.push_back(model::to_string(t));
+  out["request"] = {{"terms", loop.is_mdof() ? nlohmann::json(nullptr) : terms},
+                    {"fn_hz", loop.is_mdof() ? nlohmann::json(nullptr) : nlohmann::json(request.fn_hz)},
+                    {"weight", request.weight},
+                    {"weight_pole_rule", uncertainty::to_string(request.paper.pole_rule)},
+                    {"parametric", request.parametric},
+                    {"sampled_data", request.sampled_data}};
   if (compensated) {
     out["compensator"] = CompensatorToJson(compensator);
     out["compensator"]["stable"] = compensator.is_stable();
@@ -93,7 +149,11 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     text += fmt::format("compensator custom: C(z) of the loop file, Tustin equivalent agrees within 1 dB / 5 deg below {:.1f} Hz\n",
                         compensator.agreement_limit_hz());
   else if (compensated)
-    text += fmt::format("compensator {}\n", built.choice.Describe());
+    text += fmt::format("compensator {}\ncompensator {}: Tustin equivalent agrees with C(z) within 1 dB / 5 deg below {:.1f} Hz\n",
+                        built.choice.Describe(), cname, compensator.agreement_limit_hz());
+  if (compensated && !compensator.is_stable())
+    text += fmt::format("compensator {} is UNSTABLE (--allow-unstable): the open loop has an unstable pole, so the loop is unstable at every "
+                        "ratio\n", cname);
   stability::LoopSampledDataOptions sampled;
   sampled.sample_rate_hz = loop.compensator.sample_rate_hz;
   sampled.scheme = loop.is_mdof() ? model::IntegrationScheme::kCentralDifference : request.scheme;
@@ -107,7 +167,9 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
                            : std::string();
   stability::LoopMarginOptions options;
   options.compute_parametric = request.parametric;
+  options.compute_robust_parametric = request.parametric;
   options.damping_ratio = request.damping_ratio;
+  options.progress = request.progress;
   if (loop.is_mdof()) {
     const auto s = stability::ComputeMdofLoop(loop, continuous, cname, options);
     out["stable"] = s.stable;
@@ -118,7 +180,7 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     out["delay_margin_s"] = s.delay.stable ? Number(s.delay.delay_margin_s) : nlohmann::json(nullptr);
     out["delay_margin_frequency_hz"] = Number(s.delay.frequency_hz);
     out["phase_margin_deg"] = Number(s.delay.phase_margin_deg);
-    if (s.parametric) out["vertex_bound"] = VertexJson(*s.parametric);
+    out["vertex_bound"] = s.vertex_bound ? VertexJson(*s.vertex_bound) : nlohmann::json(nullptr);
     if (s.robust_scale && s.robust_delay)
       out["robust_parametric"] = {{"specimen_scale_margin", RobustParametricToJson(*s.robust_scale)},
                                   {"delay_margin_s", RobustParametricToJson(*s.robust_delay)}};
@@ -149,16 +211,25 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     }
   } else {
     options.natural_frequencies_hz = request.fn_hz;
-    const auto fit_start = std::chrono::steady_clock::now();
-    uncertainty::Weight weight = stability::MakeLoopWeight(request.weight, loop);
-    const std::optional<int> fitted_order = uncertainty::FittedWeightOrder(request.weight);
-    if (fitted_order && weight.rational())
-      out["weight_fit"] = {{"order", *fitted_order},
-                           {"num", weight.rational()->num().Descending()},
-                           {"den", weight.rational()->den().Descending()},
-                           {"certified", weight.covers_box()},
-                           {"status", weight.coverage()},
-                           {"fit_time_s", std::chrono::duration<double>(std::chrono::steady_clock::now() - fit_start).count()}};
+    const uncertainty::WeightChoice chosen = [&] {
+      try {
+        return stability::ChooseLoopWeight(request.weight, loop, request.paper);
+      } catch (const std::invalid_argument& e) {
+        throw UsageError(std::string("--weight: ") + e.what());
+      }
+    }();
+    const uncertainty::Weight& weight = chosen.weight;
+    if (chosen.fit) {
+      const auto& fit = *chosen.fit;
+      out["weight_fit"] = {{"order", fit.order},
+                           {"num", fit.NumeratorDescending()},
+                           {"den", fit.DenominatorDescending()},
+                           {"certified", fit.certified},
+                           {"status", uncertainty::to_string(fit.status)},
+                           {"message", weight.coverage()},
+                           {"fit_time_s", chosen.fit_time_s}};
+      text += "weight " + fit.BriefReport() + "\n";
+    }
     out["curves"] = nlohmann::json::array();
     const lti::TransferFunction actuator = loop.ActuatorAt();
     for (auto term : request.terms) {
@@ -168,15 +239,21 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
         sampled_text = sampled_header;
         sampled_text += fmt::format("{:>9}  {:>10}  {:>12}  {:>10}  {:>14}\n", "fn [Hz]", "continuous", "sampled_data", "diff [%]", "crossing [Hz]");
       }
-      nlohmann::json curve = {{"term", model::to_string(term)}, {"weight", c.weight},   {"weight_covers_box", c.weight_covers_box},
-                              {"weight_coverage", c.weight_coverage}, {"compensator", c.compensator},
-                              {"delay_s", c.delay_s},           {"solve_time_s", c.solve_time_s}};
+      nlohmann::json curve = {{"term", model::to_string(term)},
+                              {"weight", c.weight},
+                              {"weight_covers_box", c.weight_covers_box},
+                              {"weight_coverage", c.weight_coverage},
+                              {"compensator", c.compensator},
+                              {"delay_s", c.delay_s},
+                              {"damping_ratio", request.damping_ratio},
+                              {"solve_time_s", c.solve_time_s}};
       curve["points"] = nlohmann::json::array();
       for (const auto& p : c.points) {
         nlohmann::json q = {{"fn_hz", p.fn_hz}, {"nominal", ScaleMarginJson(p.nominal)}};
-        if (p.robust)
-          q["robust"] = {{"ratio", p.robust->ratio}, {"weight", p.robust->weight}, {"critical_frequency_hz", Number(p.robust->critical_frequency_hz)}};
-        q["parametric"] = p.parametric ? VertexJson(*p.parametric) : nlohmann::json(nullptr);
+        q["robust"] = p.robust ? RobustJson(*p.robust, c.weight_covers_box) : nlohmann::json(nullptr);
+        q["critical_frequency_hz"] = p.robust && !stability::NothingFails(p.robust->ratio) ? Number(p.robust->critical_frequency_hz) : nlohmann::json(nullptr);
+        q["parametric_exact"] = p.parametric_exact ? ExactBoxJson(*p.parametric_exact) : nlohmann::json(nullptr);
+        q["vertex_bound"] = p.vertex_bound ? VertexJson(*p.vertex_bound) : nlohmann::json(nullptr);
         q["robust_parametric"] = p.robust_parametric ? RobustParametricToJson(*p.robust_parametric) : nlohmann::json(nullptr);
         if (request.sampled_data) {
           const model::Structure structure{p.fn_hz, request.damping_ratio};
@@ -201,6 +278,9 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
       text += sampled_text;
     }
     text += "vertex_bound: the smallest margin over the corners of the uncertainty box, an upper bound of the margin over the box (not certified)\n";
+    text += engine.exact_box_margin() ? "parametric_exact: the exact margin over the Eq. 13 box (Edge Theorem)\n"
+                                      : "parametric_exact: - (exact only for the Eq. 1 family over its Eq. 13 box; this loop has " + engine.why_not_eq1 +
+                                            "; certified_lo is the proven bound)\n";
   }
   if (!request.json.empty()) WriteJson(request.json, out);
   if (request.json != "-") std::cout << text;

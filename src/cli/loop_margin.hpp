@@ -1,13 +1,15 @@
 #pragma once
 /// @file
-/// `rths margin --loop FILE` for loops outside the Eq. 1 engine: any actuator form with an exact
-/// delay (SDOF curves) and MDOF loops (stable, specimen_scale_margin, delay_margin_s).
+/// `rths margin` of any loop (--servo, --servo-preset and --loop all arrive here): SDOF curves over
+/// natural frequency and MDOF loops (stable, specimen_scale_margin, delay_margin_s), with one JSON
+/// schema whichever engine computed a quantity (stability::ChooseEngine).
 
 #include <string>
 #include <vector>
 
 #include "model/loop_description.hpp"
 #include "model/substructure_integrator.hpp"
+#include "uncertainty/weight.hpp"
 
 namespace rths::cli {
 
@@ -15,9 +17,11 @@ namespace rths::cli {
 struct LoopMarginRequest {
   std::vector<model::SpecimenTerm> terms;  ///< SDOF terms
   std::vector<double> fn_hz;               ///< SDOF natural frequencies
-  std::string weight = "paper";            ///< paper | envelope
+  std::string weight = "paper";            ///< paper | envelope | box-envelope | fitted:N
+  uncertainty::PaperWeightOptions paper;   ///< --weight-pole-rule
   double damping_ratio = 0.02;             ///< SDOF, when the file gives none
-  bool parametric = true;                  ///< the vertex bound over the box
+  bool parametric = true;                  ///< the box margins (vertex bound, exact, certified bounds)
+  bool progress = false;                   ///< a progress bar on stderr for long curves
   std::string json;                        ///< --json FILE
   /// --sampled-data: the exact sampled-data margin with the loop file's `[sampled_data]` conventions.
   bool sampled_data = false;

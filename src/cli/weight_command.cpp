@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
+#include "stability/engine_choice.hpp"
 #include <complex>
 #include <optional>
 #include "stability/loop_analysis.hpp"
@@ -47,7 +48,7 @@ void RunWeight(WeightFlags f) {
     if (!f.servo.empty() || !f.servo_preset.empty())
       throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
     model::LoopDescription l = model::ReadLoopFile(f.loop);
-    if (!l.FourPoleServo() || !l.UncertainParameters().empty()) {
+    if (!stability::ChooseEngine(l).eq1()) {
       if (!f.uncertainty_given) f.uncertainty = l.relative_uncertainty;
       if (f.uncertainty_given && !l.UncertainParameters().empty())
         throw UsageError("--uncertainty: the loop file's named parameters set its box; --uncertainty applies to Eq. 1 coefficients only");

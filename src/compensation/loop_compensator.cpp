@@ -22,6 +22,7 @@ CompensatorSettings LoopCompensatorSettings(const model::LoopDescription& loop) 
   s.delay_steps = d.delay_steps;
   s.delay_s = d.delay_s;
   s.estimate_exact = d.delay_auto;
+  s.allow_unstable = d.allow_unstable;
   return s;
 }
 

@@ -189,16 +189,6 @@ lti::Polynomial LoopDescription::ImpedanceAt(const ParameterValues& values) cons
   return p;
 }
 
-std::optional<ServoModel> LoopDescription::FourPoleServo() const {
-  if (actuator.delay_s != 0.0) return std::nullopt;
-  if (actuator.form == ActuatorForm::kPreset) return ServoModel::Preset(actuator.preset);
-  if (actuator.form != ActuatorForm::kCoefficients) return std::nullopt;
-  const auto g = ActuatorAt();
-  const auto& d = g.den();
-  if (d.degree() != 4 || g.num().degree() != 0) return std::nullopt;
-  return ServoModel(d[3], d[2], d[1], d[0], source + ": actuator.coefficients");
-}
-
 namespace {
 constexpr std::array<const char*, 4> kCoefficientNames{"a3", "a2", "a1", "a0"};
 bool HasCoefficientBox(const LoopDescription& loop) {
@@ -229,6 +219,11 @@ lti::TransferFunction LoopDescription::ActuatorPolynomialsAt(const ParameterValu
     if (power == 0) num_factor = it->second / asc[0];
     asc[power] = it->second;
   }
+  // Eq. 1's numerator is a0 itself: take the value as given (a0 * (a0' / a0) is not a0' in floating
+  // point, and the same box written with named parameters must give the same polynomials).
+  const auto a0 = values.find("a0");
+  if (a0 != values.end() && g.num().degree() == 0 && g.num()[0] == g.den()[0])
+    return lti::TransferFunction(lti::Polynomial::FromAscending({a0->second}), lti::Polynomial::FromAscending(asc));
   return lti::TransferFunction(g.num() * num_factor, lti::Polynomial::FromAscending(asc));
 }
 

@@ -82,6 +82,7 @@ struct CompensatorDescription {
   bool delay_auto = false;            ///< `delay = "auto"`: the actuator's estimated delay
   double sample_rate_hz = 2000.0;     ///< controller rate [Hz]
   std::optional<double> beta, gamma, w1, w2;  ///< LAE's Newmark parameters, PLC's weightings
+  bool allow_unstable = false;  ///< build an unstable PLC anyway (`--allow-unstable`)
 };
 
 /// How the sampled-data (z-domain) loop and the virtual RTHS are timed: `[sampled_data]`.
@@ -156,9 +157,6 @@ class LoopDescription {
   UncertaintyBox Box() const;
   /// The specimen impedance Z_e(s) (MDOF) at the parameter values.
   lti::Polynomial ImpedanceAt(const ParameterValues& values = {}) const;
-  /// The Eq. (1) servo model when the actuator is a preset or Eq. 1 coefficients at nominal
-  /// values with no delay; the paper's own engine (Edge Theorem, Table 1) then applies exactly.
-  std::optional<ServoModel> FourPoleServo() const;
 
   /// The corners of the uncertainty box: the 2^k combinations of the k uncertain parameters'
   /// box ends (k <= 12), or, with none and a preset/coefficient actuator, the 16 vertices of the

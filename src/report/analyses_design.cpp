@@ -364,7 +364,9 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
   base.term = a.term;
   base.damping_ratio = ctx.study->damping_ratio;
   base.sample_rate_hz = ctx.study->sample_rate_hz;
-  base.delay_steps = sv.delay_steps > 0 ? sv.delay_steps : ctx.study->delay_steps;
+  // The one resolution of every command and analysis: the servo's keys, the study's
+  // [defaults] delay_steps, else the servo's estimated delay (in whole samples).
+  base.delay_steps = CompensatorChoiceFor("ic", sv, *ctx.study).options.DelaySteps();
   base.constraints.max_pole_radius = a.max_pole_radius;
   base.constraints.max_hf_gain = a.max_hf_gain;
   base.constraints.max_tracking_error = a.max_tracking_error;

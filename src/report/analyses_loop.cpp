@@ -65,7 +65,7 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
       for (const auto& p : c.points) {
         nominal.push_back(p.nominal.scale);
         robust.push_back(p.robust ? p.robust->ratio : kNaN);
-        vertex.push_back(p.parametric ? p.parametric->scale : kNaN);
+        vertex.push_back(p.vertex_bound ? p.vertex_bound->scale : kNaN);
       }
       // With one compensator the legend need not repeat it (the caption names it).
       const std::string label =
@@ -139,7 +139,7 @@ Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
     t.rows.push_back({EscapeLatex(b.design), s.stable ? "yes" : "\\textbf{no}",
                       s.specimen_scale.limited ? FormatFixed(s.specimen_scale.scale, 3) : fmt::format("$>{:g}$", o.mdof_scale_max),
                       Cell(s.specimen_scale.crossing_frequency_hz, 2), s.delay.stable ? Cell(1e3 * s.delay.delay_margin_s, 2) : "--",
-                      s.parametric ? FormatFixed(s.parametric->scale, 3) : "--"});
+                      s.vertex_bound ? FormatFixed(s.vertex_bound->scale, 3) : "--"});
     (s.stable ? stable_list : unstable_list) += (name == "none" ? std::string("uncompensated") : CompensatorLabel(name)) + ", ";
     const stability::DelayedAffineLoop l = stability::MakeMdofLoop(g, loop.actuator.delay_s, h, z, b.continuous);
     std::vector<double> re, im;

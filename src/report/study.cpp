@@ -206,14 +206,29 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
                   "paper, paper-smallest-real-part, envelope, box-envelope, fitted:N (N = 1..4)");
       a.weights = *v;
     }
-  if (accepts("compensators"))
+  if (accepts("compensators")) {
+    // On a loop file: `custom` is the file's own C(z), and without the key the analysis keeps the
+    // file's own compensator (never silently none).
+    const LoopSpec* of_loop = a.loop.empty() ? nullptr : &study.Loop(a.loop);
     if (const auto v = r.StringList("compensators")) {
-      if (a.kind == AnalysisKind::kCompensatorDesign)
+      if (a.kind == AnalysisKind::kCompensatorDesign) {
         check_names("compensators", *v, std::regex("lae|ic|plc|custom-family"), "lae, ic, plc, custom-family");
-      else
+      } else if (of_loop) {
+        check_names("compensators", *v, std::regex("none|lae|ic|plc|custom"), "none, lae, ic, plc, custom");
+        for (const auto& n : *v)
+          if (n == "custom" && of_loop->description.compensator.kind != "custom")
+            r.Fail(*t.get("compensators"), "compensators",
+                   fmt::format("'custom' is the loop file's own C(z), and loop '{}' ({}) has compensator kind '{}' (give [compensator] kind = "
+                               "\"custom\" with numerator_z and denominator_z)",
+                               a.loop, of_loop->description.source, of_loop->description.compensator.kind));
+      } else {
         check_names("compensators", *v, std::regex("none|lae|ic|plc"), "none, lae, ic, plc");
+      }
       a.compensators = *v;
+    } else if (of_loop && a.kind != AnalysisKind::kCompensatorDesign) {
+      a.compensators = {of_loop->description.compensator.kind};
     }
+  }
   if (accepts("parametric")) a.parametric = r.Bool("parametric").value_or(a.parametric);
   if (accepts("nominal")) a.nominal = r.Bool("nominal").value_or(a.nominal);
   if (accepts("frequency_min_hz")) a.frequency_min_hz = r.Number("frequency_min_hz").value_or(a.frequency_min_hz);

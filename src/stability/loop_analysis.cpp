@@ -11,6 +11,10 @@
 #include <fmt/format.h>
 
 #include "model/interface_receptance.hpp"
+#include "model/rths_loop.hpp"
+#include "stability/engine_choice.hpp"
+#include "stability/margin_curve.hpp"
+#include "stability/progress_bar.hpp"
 #include "uncertainty/box_envelope.hpp"
 #include "uncertainty/weight_fit.hpp"
 #include "uncertainty/weight_spec.hpp"
@@ -87,6 +91,7 @@ void LoopMarginOptions::Validate() const {
     throw std::invalid_argument(fmt::format("LoopMarginOptions::mdof_scale_max = {:g} must be finite and > 0", mdof_scale_max));
   robust.Validate();
   scale.Validate();
+  parametric_exact.Validate();
 }
 
 ParametricLoopFamily ActuatorFamily(const model::LoopDescription& loop) {
@@ -163,21 +168,30 @@ uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDes
       return uncertainty::BoxEnvelopeWeight(model::ParameterBox(model::ServoModel(d[3], d[2], d[1], d[0], loop.source), loop.relative_uncertainty));
     return LoopBoxEnvelopeWeight(loop);
   }
-  if (const auto order = uncertainty::FittedWeightOrder(spec)) {
-    // Ipopt's fit (orders 1..N chained, as `rths weight --loop` runs it) to the true envelope of
-    // the box; its coverage is certified against that envelope on the dense grid.
-    if (loop.Box().size() == 0)
-      throw std::invalid_argument(loop.source + ": --weight " + spec + " is fitted to the true envelope of the uncertainty box, and this loop has "
-                                                "no uncertain parameters (a range, relative or sigma) or coefficient box");
-    const uncertainty::Weight target = MakeLoopWeight("box-envelope", loop, paper);
-    std::vector<int> orders;
-    for (int k = 1; k <= *order; ++k) orders.push_back(k);
-    const auto fit = uncertainty::FitWeights([target](double w) { return target.Magnitude(w); }, orders).back();
-    return fit.weight().WithCoverage(fit.certified, fmt::format("fitted by Ipopt to the true envelope of the box: {} on the dense grid "
-                                                                "({})",
-                                                                fit.certified ? "certified" : "NOT certified", uncertainty::to_string(fit.status)));
-  }
+  if (uncertainty::FittedWeightOrder(spec)) return ChooseLoopWeight(spec, loop, paper).weight;
   throw std::invalid_argument("weight '" + spec + "' for a loop file: must be paper, envelope, box-envelope or fitted:N (N = 1..4)");
+}
+
+uncertainty::WeightChoice ChooseLoopWeight(const std::string& spec, const model::LoopDescription& loop, const uncertainty::PaperWeightOptions& paper) {
+  const auto order = uncertainty::FittedWeightOrder(spec);
+  if (!order) return {MakeLoopWeight(spec, loop, paper), std::nullopt, 0.0};
+  // Ipopt's fit (orders 1..N chained, as `rths weight --loop` runs it) to the true envelope of
+  // the box; its coverage is certified against that envelope on the dense grid.
+  if (loop.Box().size() == 0)
+    throw std::invalid_argument(loop.source + ": --weight " + spec + " is fitted to the true envelope of the uncertainty box, and this loop has "
+                                              "no uncertain parameters (a range, relative or sigma) or coefficient box");
+  const auto start = std::chrono::steady_clock::now();
+  const uncertainty::Weight target = MakeLoopWeight("box-envelope", loop, paper);
+  std::vector<int> orders;
+  for (int k = 1; k <= *order; ++k) orders.push_back(k);
+  const auto fit = uncertainty::FitWeights([target](double w) { return target.Magnitude(w); }, orders).back();
+  uncertainty::WeightChoice c{fit.weight().WithCoverage(fit.certified, fmt::format("fitted by Ipopt to the true envelope of the box: {} on the "
+                                                                                   "dense grid ({})",
+                                                                                   fit.certified ? "certified" : "NOT certified",
+                                                                                   uncertainty::to_string(fit.status))),
+                              fit, 0.0};
+  c.fit_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return c;
 }
 
 LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model::SpecimenTerm term, const uncertainty::Weight& weight,
@@ -196,7 +210,11 @@ LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model
   const double xi = loop.damping_ratio.value_or(options.damping_ratio);
   const lti::TransferFunction g = loop.ActuatorAt();
   const std::vector<model::LoopVertex> vertices = options.compute_parametric ? loop.Vertices() : std::vector<model::LoopVertex>{};
+  const EngineChoice engine = ChooseEngine(loop);
+  const std::size_t n = options.natural_frequencies_hz.size();
+  detail::ProgressBar bar(model::to_string(term) + " margins", n, options.progress && n >= kMarginCurveProgressPoints);
   for (double fn : options.natural_frequencies_hz) {
+    bar.Update(c.points.size());
     const model::Structure structure{fn, xi};
     LoopMarginPoint p;
     p.fn_hz = fn;
@@ -208,13 +226,18 @@ LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model
           l, weight, {{structure.omega_n(), xi, r.mode_band_low_factor, r.mode_band_high_factor}}, r, options.scale, &p.nominal);
     }
     if (options.compute_parametric && !vertices.empty())
-      p.parametric = SmallestOverVertices(vertices, options.scale.scale_max, [&](const model::LoopVertex& v) {
+      p.vertex_bound = SmallestOverVertices(vertices, options.scale.scale_max, [&](const model::LoopVertex& v) {
         return ComputeScaleMargin(MakeSdofLoop(v.actuator, v.delay_s, structure, term, compensator), options.scale);
       });
+    // The Edge Theorem is exact on the Eq. 1 family over its coefficient box, and only there.
+    if (options.compute_parametric && engine.exact_box_margin() && options.scale.scale_max == 1.0)
+      p.parametric_exact = ComputeParametricMargin(model::RthsLoop(structure, term, engine.eq1_box->nominal(), compensator), *engine.eq1_box,
+                                                   options.parametric_exact);
     if (options.compute_robust_parametric && !vertices.empty())
       p.robust_parametric = ComputeRobustScaleBound(MakeSdofFamily(loop, structure, term, compensator), options.scale, options.robust_bounds);
     c.points.push_back(p);
   }
+  bar.Update(n);
   c.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return c;
 }
@@ -232,15 +255,16 @@ std::string LoopMarginCurve::BriefReport() const {
 std::string LoopMarginCurve::FullReport() const {
   std::string out = BriefReport() + "\n";
   out += fmt::format("weight {} covers the box: {} ({})\n", weight, weight_covers_box ? "yes" : "NO", weight_coverage);
-  out += fmt::format("{:>9}  {:>8}  {:>14}  {:>16}  {:>13}  {:>12}  {:>12}\n", "fn [Hz]", "nominal", "robust(" + weight + ")", "vertex_bound",
-                     "critical [Hz]", "certified_lo", "box_upper");
+  out += fmt::format("{:>9}  {:>8}  {:>14}  {:>16}  {:>12}  {:>13}  {:>12}  {:>12}\n", "fn [Hz]", "nominal", "robust(" + weight + ")",
+                     "parametric_exact", "vertex_bound", "critical [Hz]", "certified_lo", "box_upper");
   for (const auto& p : points) {
     const std::string r = p.robust ? Fixed(p.robust->ratio) : "-";
-    const std::string x = p.parametric ? Fixed(p.parametric->scale) : "-";
-    const std::string c = p.robust ? Fixed(p.robust->critical_frequency_hz, "{:.3f}") : "-";
-    const std::string lo = p.robust_parametric ? Fixed(p.robust_parametric->lower_bound) + (p.robust_parametric->certified ? "" : "?") : "-";
+    const std::string e = p.parametric_exact ? Fixed(p.parametric_exact->ratio) : "-";
+    const std::string x = p.vertex_bound ? Fixed(p.vertex_bound->scale) : "-";
+    const std::string c = p.robust && !NothingFails(p.robust->ratio) ? Fixed(p.robust->critical_frequency_hz, "{:.3f}") : "-";
+    const std::string lo = p.robust_parametric ? Fixed(p.robust_parametric->lower_bound) + (IsCertified(*p.robust_parametric) ? "" : "?") : "-";
     const std::string hi = p.robust_parametric ? Fixed(p.robust_parametric->upper_bound) : "-";
-    out += fmt::format("{:>9.3f}  {:>8.4f}  {:>14}  {:>16}  {:>13}  {:>12}  {:>12}\n", p.fn_hz, p.nominal.scale, r, x, c, lo, hi);
+    out += fmt::format("{:>9.3f}  {:>8.4f}  {:>14}  {:>16}  {:>12}  {:>13}  {:>12}  {:>12}\n", p.fn_hz, p.nominal.scale, r, e, x, c, lo, hi);
   }
   return out;
 }
@@ -266,7 +290,7 @@ MdofLoopSummary ComputeMdofLoop(const model::LoopDescription& loop, const std::o
   if (options.compute_parametric) {
     const auto vertices = loop.Vertices();
     if (!vertices.empty())
-      s.parametric = SmallestOverVertices(vertices, so.scale_max, [&](const model::LoopVertex& v) {
+      s.vertex_bound = SmallestOverVertices(vertices, so.scale_max, [&](const model::LoopVertex& v) {
         return ComputeScaleMargin(MakeMdofLoop(v.actuator, v.delay_s, h, v.impedance, compensator), so);
       });
   }
@@ -296,8 +320,8 @@ std::string MdofLoopSummary::FullReport() const {
                                                            : "  (|L| < 1 at every frequency)");
   else
     out += "  delay_margin_s         -  (unstable at lambda = 1)\n";
-  if (parametric)
-    out += fmt::format("  vertex bound           {}  over {} corners: {}\n", Fixed(parametric->scale), parametric->vertices, parametric->method);
+  if (vertex_bound)
+    out += fmt::format("  vertex bound           {}  over {} corners: {}\n", Fixed(vertex_bound->scale), vertex_bound->vertices, vertex_bound->method);
   if (robust_scale) out += "  specimen_scale_margin " + robust_scale->FullReport();
   if (robust_delay) out += "  delay_margin_s " + robust_delay->FullReport();
   return out;

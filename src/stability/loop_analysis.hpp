@@ -13,6 +13,7 @@
 #include "stability/loop_margins.hpp"
 #include "stability/robust_bounds.hpp"
 #include "uncertainty/weight.hpp"
+#include "uncertainty/weight_spec.hpp"
 
 namespace rths::stability {
 
@@ -34,13 +35,18 @@ struct LoopMarginOptions {
   std::vector<double> natural_frequencies_hz{1.0};  // SDOF: natural frequencies [Hz], each > 0
   double damping_ratio = 0.02;  // SDOF damping ratio when the loop file gives none, in (0, 1)
   bool compute_robust = true;      // the robust margin (Eq. 8) with the weight given to the analysis
-  bool compute_parametric = true;  // the smallest margin over the box's corners
+  /// The smallest margin over the box's corners (vertex_bound) and, on the Eq. 1 family
+  /// (ChooseEngine), the exact margin over the box by the Edge Theorem (parametric_exact).
+  bool compute_parametric = true;
+  ParametricMarginOptions parametric_exact;
   /// Certified lower and upper bounds over the whole box (robust_bounds.hpp) for every margin.
   bool compute_robust_parametric = true;
   RobustBoundOptions robust_bounds;
   double mdof_scale_max = 1000.0;  // MDOF: the specimen scales searched, [0, mdof_scale_max]
   RobustMarginOptions robust;
   ScaleMarginOptions scale;
+  /// A progress bar on stderr for SDOF curves of at least kMarginCurveProgressPoints frequencies.
+  bool progress = false;
   void Validate() const;
 };
 
@@ -49,7 +55,10 @@ struct LoopMarginPoint {
   double fn_hz = 0.0;
   ScaleMargin nominal;
   std::optional<RobustMargin> robust;
-  std::optional<VertexMargin> parametric;
+  std::optional<VertexMargin> vertex_bound;  ///< the smallest margin over the box's corners (not certified)
+  /// The exact margin over the box (Edge Theorem), computed only where it is exact: the Eq. 1
+  /// family over its Eq. 13 box (ChooseEngine).
+  std::optional<ParametricMargin> parametric_exact;
   std::optional<RobustBoundSummary> robust_parametric;  ///< the ratio's certified bounds over the box
 };
 
@@ -78,7 +87,7 @@ struct MdofLoopSummary {
   bool stable = false;  ///< stable at lambda = 1
   ScaleMargin specimen_scale;  ///< specimen_scale_margin: the largest lambda with the loop stable on [0, lambda]
   DelayMargin delay;           ///< delay_margin_s at lambda = 1
-  std::optional<VertexMargin> parametric;  ///< the smallest specimen_scale_margin over the box's corners
+  std::optional<VertexMargin> vertex_bound;  ///< the smallest specimen_scale_margin over the box's corners
   std::optional<RobustBoundSummary> robust_scale;  ///< specimen_scale_margin's certified bounds over the box
   std::optional<RobustBoundSummary> robust_delay;  ///< delay_margin_s's certified bounds over the box (lambda = 1)
   std::string compensator = "none";
@@ -124,5 +133,9 @@ uncertainty::Weight LoopBoxEnvelopeWeight(const model::LoopDescription& loop, co
 
 uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDescription& loop,
                                    const uncertainty::PaperWeightOptions& paper = {});
+/// MakeLoopWeight with, for `fitted:N`, the summary of the fit (order, coefficients, status) and
+/// its time: the one weight choice of every command.
+uncertainty::WeightChoice ChooseLoopWeight(const std::string& spec, const model::LoopDescription& loop,
+                                           const uncertainty::PaperWeightOptions& paper = {});
 
 }  // namespace rths::stability

@@ -129,6 +129,10 @@ struct RobustBoundSummary {
   std::string FullReport() const;
 };
 
+/// The one predicate for "certified": the lower bound is proven (`certified`), finite and >= 0.
+/// Every output (tables, JSON, studies) asks this, never the field alone.
+inline bool IsCertified(const RobustBoundSummary& s) { return s.certified && s.lower_bound >= 0.0 && s.lower_bound <= 1e300; }
+
 /// The largest scale L in [0, scale.scale_max] such that every plant of the box is stable for
 /// every scale in [0, L]. Zero exclusion: the nominal A is Hurwitz, and on every frequency cell
 /// [w0, w1] (and on the cells in x = 1/w beyond the sweep, with the polynomials reversed) and

@@ -19,18 +19,23 @@ TEST_CASE("rths margin writes the documented JSON fields per natural frequency")
   const auto r = RunRths("margin --servo-preset experimental --term stiffness --fn 1,5 --json " + file);
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(rths::test::ReadAll(file));
-  CHECK(j["inputs"]["servo"]["a0"] == 1.942e10);
-  CHECK(j["inputs"]["fn_hz"].size() == 2);
+  CHECK(j["loop"]["actuator"]["num"][0] == 1.942e10);
+  CHECK(j["loop"]["relative_uncertainty"] == 0.10);
+  CHECK(j["request"]["fn_hz"].size() == 2);
+  CHECK(j["engine"]["eq1_family"] == true);
   const auto& p = j["curves"][0]["points"][1];
   CHECK(p["fn_hz"] == 5.0);
-  for (const char* key : {"nominal", "robust", "parametric_exact", "critical_frequency_hz", "robust_parametric"}) CHECK(p.contains(key));
+  for (const char* key : {"nominal", "robust", "parametric_exact", "vertex_bound", "critical_frequency_hz", "robust_parametric"}) CHECK(p.contains(key));
+  CHECK(p["vertex_bound"]["certified"] == false);
+  CHECK(p["vertex_bound"]["ratio"].get<double>() >= p["parametric_exact"]["ratio"].get<double>());
   CHECK(p["parametric_exact"]["certified"] == true);
   CHECK(p["robust_parametric"]["lower_bound"].get<double>() <= p["parametric_exact"]["ratio"].get<double>());
   CHECK(p["robust"]["weight"] == "paper");
-  const double nominal = p["nominal"];
+  const double nominal = p["nominal"]["ratio"];
+  for (const char* key : {"ratio", "crossing_frequency_hz", "limited", "status", "message", "method"}) CHECK(p["nominal"].contains(key));
   CHECK(nominal > 0.145);
   CHECK(nominal < 0.155);
-  CHECK(p["parametric_exact"]["destabilising"].contains("a3"));
+  CHECK(p["parametric_exact"]["worst_parameters"].contains("a3"));
 }
 
 TEST_CASE("rths margin prints a table without --json") {
@@ -133,7 +138,7 @@ TEST_CASE("rths margin reports no destabilising plant, vertex or critical freque
   const auto& p = j["curves"][0]["points"][0];
   REQUIRE(p["parametric_exact"]["ratio"] == 1.0);
   CHECK(p["parametric_exact"]["vertex"].is_null());
-  CHECK(p["parametric_exact"]["destabilising"].is_null());
+  CHECK(p["parametric_exact"]["worst_parameters"].is_null());
   CHECK(p["parametric_exact"]["crossing_frequency_hz"].is_null());
   REQUIRE(p["robust"]["ratio"] == 1.0);
   CHECK(p["critical_frequency_hz"].is_null());

@@ -62,8 +62,6 @@ TEST_CASE("Every actuator form of the loop file gives the same transfer function
     const auto ref = servo.FrequencyResponse(w);
     for (const auto* g : {&preset, &coefficients, &rational, &expression}) CHECK(std::abs(g->FrequencyResponse(w) / ref - 1.0) < kSame);
   }
-  CHECK(model::ParseLoopText(Eq12Loop("preset = \"tang2018\""), "p.toml").FourPoleServo().has_value());
-  CHECK_FALSE(model::ParseLoopText(Eq12Loop("preset = \"tang2018\"\ndelay_s = 0.001"), "p.toml").FourPoleServo().has_value());
 }
 
 TEST_CASE("A parameter shared between the actuator and the specimen is one value in both") {

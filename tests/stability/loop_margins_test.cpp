@@ -190,10 +190,14 @@ TEST_CASE("Without delay the general loop engine equals the Eq. 1 engine for eve
       CHECK_THAT(b.points[i].nominal.scale, Catch::Matchers::WithinAbs(a.points[i].nominal.ratio, kSame));
       CHECK_THAT(b.points[i].robust->ratio, Catch::Matchers::WithinAbs(a.points[i].robust->ratio, kSame));
       // The Edge Theorem's minimum is at or below every vertex; here the worst plant is a vertex.
-      REQUIRE(v.points[i].parametric);
-      CHECK(v.points[i].parametric->scale >= a.points[i].parametric->ratio - kSame);
+      REQUIRE(v.points[i].vertex_bound);
+      CHECK(v.points[i].vertex_bound->scale >= a.points[i].parametric->ratio - kSame);
       if (a.points[i].parametric->vertex >= 0)
-        CHECK_THAT(v.points[i].parametric->scale, Catch::Matchers::WithinAbs(a.points[i].parametric->ratio, 1e-6));
+        CHECK_THAT(v.points[i].vertex_bound->scale, Catch::Matchers::WithinAbs(a.points[i].parametric->ratio, 1e-6));
+      // The loop engine runs the Edge Theorem on the Eq. 1 family itself (ChooseEngine): the same number.
+      REQUIRE(v.points[i].parametric_exact);
+      CHECK(v.points[i].parametric_exact->ratio == a.points[i].parametric->ratio);
+      CHECK_FALSE(b.points[i].parametric_exact);
     }
   }
 }

@@ -1,0 +1,332 @@
+// One rig written in several ways must give one answer, through every command. The loops here
+// are drawn at random by a generator of this test (stable actuators of order 2-6, with and
+// without a transport delay, 1-4 uncertain named parameters, random compensators) and written
+// out as TOML text by hand, independently of the loop reader under test.
+
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <complex>
+#include <fstream>
+#include <random>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "cli_test_support.hpp"
+
+using rths::test::RunRths;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// The probe of the report: Eq. 22's actuator with a0 uncertain over [0.6, 1.4] x nominal.
+const char* const kProbeParameters = "[parameters]\na0 = { nominal = 1.942e10, range = [1.1652e10, 2.7188e10] }\n";
+const char* const kProbeStructure = "[structure]\ndamping_ratio = 0.02\n[specimen]\nterm = \"stiffness\"\n";
+
+std::string Probe(const std::string& actuator) { return std::string(kProbeParameters) + "[actuator]\n" + actuator + "\n" + kProbeStructure; }
+
+std::string Write(const std::filesystem::path& dir, const std::string& name, const std::string& text) {
+  const auto path = dir / name;
+  std::ofstream(path) << text;
+  return path.string();
+}
+
+nlohmann::json Json(const std::string& args) {
+  const auto r = RunRths("--reproducible " + args + " --json -");
+  INFO(args << "\n" << r.err);
+  REQUIRE(r.status == 0);
+  return nlohmann::json::parse(r.out);
+}
+
+// Every key path of `j` (arrays by index), for comparing key sets.
+void Keys(const nlohmann::json& j, const std::string& at, std::set<std::string>* out) {
+  if (j.is_object()) {
+    for (const auto& [k, v] : j.items()) {
+      out->insert(at + "/" + k);
+      Keys(v, at + "/" + k, out);
+    }
+  } else if (j.is_array()) {
+    for (std::size_t i = 0; i < j.size(); ++i) Keys(j[i], at + "/" + std::to_string(i), out);
+  }
+}
+
+// Numbers agree to `tolerance` relative, strings and booleans exactly, null with null; `skip`
+// names top-level keys that describe the spelling itself (the input echo, the engine).
+void Same(const nlohmann::json& a, const nlohmann::json& b, const std::string& at, double tolerance, std::string* why) {
+  if (!why->empty()) return;
+  if (a.is_number() && b.is_number()) {
+    const double x = a.get<double>(), y = b.get<double>();
+    if (!(std::abs(x - y) <= tolerance * std::max({1e-300, std::abs(x), std::abs(y)})))
+      *why = fmt::format("{}: {:.17g} vs {:.17g}", at, x, y);
+  } else if (a.is_object() && b.is_object()) {
+    // Work counters say how a search went (how many sub-boxes or plants it visited), not what it
+    // found: a last-digit difference of the spelling may send a pattern search one step further.
+    static const std::set<std::string> kWork = {"boxes", "plants_evaluated", "margins_evaluated", "frequencies_evaluated"};
+    for (const auto& [k, v] : a.items())
+      if (b.contains(k) && !kWork.count(k)) Same(v, b[k], at + "/" + k, tolerance, why);
+  } else if (a.is_array() && b.is_array()) {
+    if (a.size() != b.size()) *why = fmt::format("{}: {} vs {} items", at, a.size(), b.size());
+    for (std::size_t i = 0; i < a.size() && i < b.size(); ++i) Same(a[i], b[i], at + "/" + std::to_string(i), tolerance, why);
+  } else if (a != b) {
+    *why = at + ": " + a.dump() + " vs " + b.dump();
+  }
+}
+
+// The JSON of one spelling against another's: identical key sets, equal values, except the
+// spelling's own echo.
+void RequireSameAnswer(nlohmann::json a, nlohmann::json b, double tolerance, const std::vector<std::string>& skip = {"loop", "engine"}) {
+  for (const auto& k : skip) {
+    a.erase(k);
+    b.erase(k);
+  }
+  std::set<std::string> ka, kb;
+  Keys(a, "", &ka);
+  Keys(b, "", &kb);
+  CHECK(ka == kb);
+  std::string why;
+  Same(a, b, "", tolerance, &why);
+  INFO(why);
+  CHECK(why.empty());
+}
+
+// A random stable actuator: a monic denominator of order n (pairs wn^2 + 2 zeta wn s + s^2 and
+// real poles), DC gain 1, and which coefficient each uncertain parameter multiplies.
+struct RandomLoop {
+  int order = 0;
+  std::vector<double> den;  // descending, den[0] = 1
+  struct Parameter {
+    std::string name;
+    int coefficient = 0;  // index into den it multiplies (0 < index <= order); `order` also scales the numerator
+    double lower = 0.0, upper = 0.0;
+    double sigma = 0.0;  // > 0: written as a sigma (box nominal +- sigma)
+  };
+  std::vector<Parameter> parameters;
+  double delay_s = 0.0;
+  bool delay_parameter = false;  // delay_s = "tau", tau uncertain over [delay/2, 1.5 delay]
+  std::string compensator = "none";
+};
+
+std::vector<double> Multiply(const std::vector<double>& a, const std::vector<double>& b) {
+  std::vector<double> c(a.size() + b.size() - 1, 0.0);
+  for (std::size_t i = 0; i < a.size(); ++i)
+    for (std::size_t j = 0; j < b.size(); ++j) c[i + j] += a[i] * b[j];
+  return c;
+}
+
+RandomLoop Draw(std::mt19937_64& g) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  RandomLoop l;
+  l.order = 2 + static_cast<int>(g() % 5);
+  l.den = {1.0};
+  for (int k = 0; k + 1 < l.order; k += 2) {
+    const double wn = 2.0 * kPi * (15.0 + 105.0 * u(g)), zeta = 0.3 + 0.6 * u(g);
+    l.den = Multiply(l.den, {1.0, 2.0 * zeta * wn, wn * wn});
+  }
+  if (l.order % 2 == 1) l.den = Multiply(l.den, {1.0, 2.0 * kPi * (15.0 + 185.0 * u(g))});
+  const int uncertain = 1 + static_cast<int>(g() % 4);
+  std::vector<int> coefficients;
+  for (int k = 1; k <= l.order; ++k) coefficients.push_back(k);
+  std::shuffle(coefficients.begin(), coefficients.end(), g);
+  const bool delayed = u(g) < 0.5;
+  if (delayed) l.delay_s = 0.0005 + 0.0035 * u(g);
+  l.delay_parameter = delayed && uncertain >= 2 && u(g) < 0.5;
+  const int in_coefficients = std::min<int>(l.order, uncertain - (l.delay_parameter ? 1 : 0));
+  for (int j = 0; j < in_coefficients; ++j) {
+    RandomLoop::Parameter p;
+    p.name = "q" + std::to_string(j + 1);
+    p.coefficient = coefficients[static_cast<std::size_t>(j)];
+    if (u(g) < 0.7) {
+      p.lower = 1.0 - 0.15 * u(g);
+      p.upper = 1.0 + 0.15 * u(g);
+    } else {
+      p.sigma = 0.02 + 0.04 * u(g);
+    }
+    l.parameters.push_back(p);
+  }
+  const char* kinds[] = {"none", "lae", "ic", "plc"};
+  l.compensator = kinds[g() % 4];
+  return l;
+}
+
+std::string ParametersToml(const RandomLoop& l, bool sigma_as_range) {
+  std::string t = "[parameters]\n";
+  for (const auto& p : l.parameters) {
+    if (p.sigma > 0.0 && !sigma_as_range)
+      t += fmt::format("{} = {{ nominal = 1.0, sigma = {:.17g} }}\n", p.name, p.sigma);
+    else if (p.sigma > 0.0)
+      t += fmt::format("{} = {{ nominal = 1.0, range = [{:.17g}, {:.17g}] }}\n", p.name, 1.0 - p.sigma, 1.0 + p.sigma);
+    else
+      t += fmt::format("{} = {{ nominal = 1.0, range = [{:.17g}, {:.17g}] }}\n", p.name, p.lower, p.upper);
+  }
+  if (l.delay_parameter) t += fmt::format("tau = {{ nominal = {:.17g}, range = [{:.17g}, {:.17g}] }}\n", l.delay_s, 0.5 * l.delay_s, 1.5 * l.delay_s);
+  return t;
+}
+
+// Coefficient k of the denominator (and the numerator's, for k = order) as a formula.
+std::string Coefficient(const RandomLoop& l, int k) {
+  std::string f = fmt::format("{:.17g}", l.den[static_cast<std::size_t>(k)]);
+  for (const auto& p : l.parameters)
+    if (p.coefficient == k) f += "*" + p.name;
+  return f;
+}
+
+std::string Tail(const RandomLoop& l) {
+  std::string t;
+  if (l.delay_parameter) t += "delay_s = \"tau\"\n";
+  else if (l.delay_s > 0.0) t += fmt::format("delay_s = {:.17g}\n", l.delay_s);
+  t += "[structure]\ndamping_ratio = 0.03\n[specimen]\nterm = \"stiffness\"\n";
+  if (l.compensator != "none") t += fmt::format("[compensator]\nkind = \"{}\"\n", l.compensator);
+  return t;
+}
+
+// numerator = [...] / denominator = [...], formulas per coefficient.
+std::string AsRational(const RandomLoop& l, bool sigma_as_range = false) {
+  std::string num = "\"" + Coefficient(l, l.order) + "\"", den = "\"1\"";
+  for (int k = 1; k <= l.order; ++k) den += ", \"" + Coefficient(l, k) + "\"";
+  return ParametersToml(l, sigma_as_range) + "[actuator]\nnumerator = [" + num + "]\ndenominator = [" + den + "]\n" + Tail(l);
+}
+
+// expression = "(...)/(s^n + ...)", one formula; the denominator's terms in a shuffled order.
+std::string AsExpression(const RandomLoop& l, std::mt19937_64& g) {
+  std::vector<std::string> terms{fmt::format("s^{}", l.order)};
+  for (int k = 1; k <= l.order; ++k) {
+    const int power = l.order - k;
+    terms.push_back(Coefficient(l, k) + (power == 0 ? "" : power == 1 ? "*s" : fmt::format("*s^{}", power)));
+  }
+  std::shuffle(terms.begin(), terms.end(), g);
+  std::string den;
+  for (const auto& t : terms) den += (den.empty() ? "" : " + ") + t;
+  return ParametersToml(l, false) + "[actuator]\nexpression = \"(" + Coefficient(l, l.order) + ")/(" + den + ")\"\n" + Tail(l);
+}
+
+// coefficients = [a3, a2, a1, a0] (Eq. 1 form), for a fourth-order actuator.
+std::string AsCoefficients(const RandomLoop& l) {
+  std::string c;
+  for (int k = 1; k <= 4; ++k) c += (k > 1 ? ", " : "") + std::string("\"") + Coefficient(l, k) + "\"";
+  return ParametersToml(l, false) + "[actuator]\ncoefficients = [" + c + "]\n" + Tail(l);
+}
+
+}  // namespace
+
+TEST_CASE("The reported probe: one certified bound in every spelling and no command computes it over another box") {
+  const auto dir = rths::test::ScratchDir("same_rig_probe");
+  const std::vector<std::string> files = {
+      Write(dir, "coefficients.toml", Probe("coefficients = [954.5, 5.712e5, 1.716e8, \"a0\"]")),
+      Write(dir, "rational.toml", Probe("numerator = [\"a0\"]\ndenominator = [1, 954.5, 5.712e5, 1.716e8, \"a0\"]")),
+      Write(dir, "expression.toml", Probe("expression = \"a0/(s^4 + 954.5*s^3 + 5.712e5*s^2 + 1.716e8*s + a0)\"")),
+  };
+  std::vector<nlohmann::json> answers;
+  for (const auto& f : files) answers.push_back(Json("margin --loop " + f + " --fn 5"));
+  const auto& p = answers[0]["curves"][0]["points"][0];
+  const auto& rp = p["robust_parametric"];
+  REQUIRE(rp["certified"] == true);
+  // The bound over the file's own box (0.6 to 1.4 x a0), not over the Eq. 13 +-10 % box (0.1225).
+  CHECK(std::round(rp["lower_bound"].get<double>() * 1e4) / 1e4 == Approx(0.0962).margin(1e-12));
+  CHECK(p["parametric_exact"].is_null());
+  CHECK(answers[0]["engine"]["eq1_family"] == false);
+  for (std::size_t i = 1; i < answers.size(); ++i) {
+    INFO(files[i]);
+    RequireSameAnswer(answers[0], answers[i], 1e-9);
+  }
+  // Monte Carlo over the file's box at the certified bound finds no unstable plant; above the
+  // vertex bound it finds some.
+  const double lower = rp["lower_bound"], vertex = p["vertex_bound"]["ratio"];
+  for (const auto& f : files) {
+    const auto below = Json(fmt::format("montecarlo --loop {} --fn 5 --ratio {:.17g} --samples 5000 --seed 3", f, 0.999 * lower));
+    CHECK(below["unstable"] == 0);
+  }
+  const auto above = Json(fmt::format("montecarlo --loop {} --fn 5 --ratio {:.17g} --samples 5000 --seed 3", files[0], 1.01 * vertex));
+  CHECK(above["unstable"].get<int>() > 0);
+  // The commands whose engine is Eq. 1 only refuse this loop instead of using the Eq. 13 box.
+  for (const char* command : {"conservatism --fn 5", "design --compensator lae --fn 5"}) {
+    const auto r = RunRths(std::string(command) + " --loop " + files[0]);
+    INFO(command << ": " << r.err);
+    CHECK(r.status == 2);
+    CHECK_THAT(r.err, Catch::Contains("uncertain named parameters"));
+  }
+}
+
+TEST_CASE("Same rig in any spelling: 50 random loops give one JSON answer and their certificates hold under Monte Carlo") {
+  const auto dir = rths::test::ScratchDir("same_rig_random");
+  std::mt19937_64 g(20261220);
+  int fourth_order = 0, delayed = 0, compensated = 0, certified = 0;
+  for (int i = 0; i < 50; ++i) {
+    const RandomLoop l = Draw(g);
+    fourth_order += l.order == 4;
+    delayed += l.delay_s > 0.0;
+    compensated += l.compensator != "none";
+    std::vector<std::string> files = {Write(dir, fmt::format("{}_rational.toml", i), AsRational(l)),
+                                      Write(dir, fmt::format("{}_expression.toml", i), AsExpression(l, g))};
+    if (l.order == 4) files.push_back(Write(dir, fmt::format("{}_coefficients.toml", i), AsCoefficients(l)));
+    // The natural frequency near the actuator's first mode, where the specimen's margin is small.
+    const double fn = 2.0 + 8.0 * std::uniform_real_distribution<double>(0.0, 1.0)(g);
+    const std::string flags = fmt::format(" --fn {:.17g} --term all", fn);
+    const nlohmann::json reference = Json("margin --loop " + files[0] + flags);
+    for (std::size_t k = 1; k < files.size(); ++k) {
+      INFO("loop " << i << ": " << files[k] << "\n" << rths::test::ReadAll(files[k]));
+      RequireSameAnswer(reference, Json("margin --loop " + files[k] + flags), 1e-9);
+    }
+    // A certificate is never contradicted: no unstable sample in 20,000 draws from the box at
+    // 0.999 x the lower bound, and the vertex bound is never below the lower bound.
+    const std::string box_file = Write(dir, fmt::format("{}_box.toml", i), AsRational(l, true));
+    for (const auto& curve : reference["curves"]) {
+      const auto& p = curve["points"][0];
+      INFO("loop " << i << " " << curve["term"] << "\n" << rths::test::ReadAll(box_file));
+      REQUIRE(p["robust_parametric"].is_object());
+      const auto& rp = p["robust_parametric"];
+      if (rp["certified"] != true) continue;
+      ++certified;
+      const double lower = rp["lower_bound"];
+      CHECK(p["vertex_bound"]["ratio"].get<double>() >= lower);
+      CHECK(rp["upper_bound"].get<double>() >= lower);
+      if (!(lower > 0.0)) continue;
+      const auto mc = Json(fmt::format("montecarlo --loop {} --fn {:.17g} --term {} --ratio {:.17g} --samples 20000 --seed {}", box_file, fn,
+                                       curve["term"].get<std::string>(), 0.999 * lower, i + 1));
+      CHECK(mc["unstable"] == 0);
+    }
+  }
+  // The generator reached the cases it is meant to cover.
+  CHECK(fourth_order >= 3);
+  CHECK(delayed >= 10);
+  CHECK(compensated >= 10);
+  CHECK(certified >= 100);
+}
+
+TEST_CASE("The Eq. 1 family: --servo-preset and coefficients and the same box as named parameters give one answer") {
+  const auto dir = rths::test::ScratchDir("same_rig_eq1");
+  const double a[4] = {954.5, 5.712e5, 1.716e8, 1.942e10};
+  const char* names[4] = {"a3", "a2", "a1", "a0"};
+  std::string parameters = "[parameters]\n";
+  for (int k = 0; k < 4; ++k)
+    parameters += fmt::format("{} = {{ nominal = {:.17g}, range = [{:.17g}, {:.17g}] }}\n", names[k], a[k], 0.9 * a[k], 1.1 * a[k]);
+  const std::string tail = "[structure]\ndamping_ratio = 0.02\n";
+  const auto coefficients = Write(dir, "coefficients.toml", fmt::format("[actuator]\ncoefficients = [{}, {}, {}, {}]\n", a[0], a[1], a[2], a[3]) + tail);
+  const auto named = Write(dir, "named.toml", parameters + "[actuator]\nnumerator = [\"a0\"]\ndenominator = [1, \"a3\", \"a2\", \"a1\", \"a0\"]\n" + tail);
+  const std::string flags = " --fn 1,5,10 --term all";
+  const auto preset = Json("margin --servo-preset experimental" + flags);
+  RequireSameAnswer(preset, Json("margin --loop " + coefficients + flags), 1e-9);
+  const auto general = Json("margin --loop " + named + flags);
+  CHECK(preset["engine"]["eq1_family"] == true);
+  CHECK(general["engine"]["eq1_family"] == false);
+  // The exact box margin exists only where it is exact; everything else is the same number.
+  for (std::size_t c = 0; c < 3; ++c)
+    for (std::size_t i = 0; i < 3; ++i) {
+      auto& p = preset["curves"][c]["points"][i];
+      const auto& q = general["curves"][c]["points"][i];
+      REQUIRE(p["parametric_exact"].is_object());
+      CHECK(q["parametric_exact"].is_null());
+      const double exact = p["parametric_exact"]["ratio"];
+      CHECK(exact >= q["robust_parametric"]["lower_bound"].get<double>() - 1e-9);
+      CHECK(exact <= q["vertex_bound"]["ratio"].get<double>() + 1e-9);
+    }
+  nlohmann::json p = preset, q = general;
+  for (auto* j : {&p, &q})
+    for (auto& c : (*j)["curves"])
+      for (auto& pt : c["points"]) pt.erase("parametric_exact");
+  RequireSameAnswer(p, q, 1e-9);
+}
