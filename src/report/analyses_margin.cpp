@@ -9,6 +9,7 @@
 
 #include <fmt/format.h>
 
+#include "lti/parallel_errors.hpp"
 #include "model/rths_loop.hpp"
 #include "report/analyses_detail.hpp"
 #include "report/latex.hpp"
@@ -72,14 +73,17 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   auto bar = AnalysisBar(a, jobs.size(), ctx);
   bar.Update(0);
   std::size_t curves_done = 0;
+  lti::ParallelErrors errors;
 #pragma omp parallel for schedule(dynamic)
-  for (std::size_t j = 0; j < jobs.size(); ++j) {
-    stability::MarginCurveOptions o = opt;
-    o.compute_parametric = a.parametric && jobs[j].wi == 0;
-    jobs[j].curve = stability::ComputeMarginCurve(servo, a.term, box, *jobs[j].weight, jobs[j].comp, a.compensators[jobs[j].ci], o);
+  for (std::size_t j = 0; j < jobs.size(); ++j)
+    errors.Run([&] {
+      stability::MarginCurveOptions o = opt;
+      o.compute_parametric = a.parametric && jobs[j].wi == 0;
+      jobs[j].curve = stability::ComputeMarginCurve(servo, a.term, box, *jobs[j].weight, jobs[j].comp, a.compensators[jobs[j].ci], o);
 #pragma omp critical(rths_margin_curve_bar)
-    bar.Update(++curves_done);
-  }
+      bar.Update(++curves_done);
+    });
+  errors.Rethrow();
   for (const Job& job : jobs) {
     const std::size_t ci = job.ci, wi = job.wi;
     const std::string& cname = a.compensators[ci];

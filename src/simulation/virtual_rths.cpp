@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "lti/parallel_errors.hpp"
 #include "simulation/difference_equation.hpp"
 #include "stability/sampled_data_margin.hpp"
 
@@ -116,12 +117,15 @@ VirtualRthsSummary VirtualRths::Run(double ratio) const {
 }
 
 std::vector<VirtualRthsSummary> VirtualRths::Sweep(const std::vector<double>& ratios) const {
-  // Every input is checked before the parallel region: an exception may not leave it.
+  // Every input is checked before the parallel region; whatever a run still throws (an allocation
+  // failure) is carried out of the region and rethrown after it.
   for (double p : ratios) CheckRatio(p);
   std::vector<VirtualRthsSummary> out(ratios.size());
   const auto n = static_cast<long>(ratios.size());
+  lti::ParallelErrors errors;
 #pragma omp parallel for schedule(dynamic, 1)
-  for (long i = 0; i < n; ++i) out[static_cast<std::size_t>(i)] = RunImpl(ratios[static_cast<std::size_t>(i)], false);
+  for (long i = 0; i < n; ++i) errors.Run([&] { out[static_cast<std::size_t>(i)] = RunImpl(ratios[static_cast<std::size_t>(i)], false); });
+  errors.Rethrow();
   return out;
 }
 

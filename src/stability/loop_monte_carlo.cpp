@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <omp.h>
 
+#include "lti/parallel_errors.hpp"
 #include "lti/stability_tests.hpp"
 #include "stability/loop_analysis.hpp"
 #include "stability/monte_carlo.hpp"
@@ -200,21 +201,24 @@ LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, cons
   std::vector<char> stable(n, 1), z_stable(n, 1);
   ScaleMarginOptions so;
   so.scale_max = std::max(scale, 1e-12);
+  lti::ParallelErrors sample_errors;
 #pragma omp parallel for num_threads(s.threads) schedule(dynamic, 16)
-  for (long long k = 0; k < static_cast<long long>(n); ++k) {
-    const auto i = static_cast<std::size_t>(k);
-    const std::vector<double> q = DrawParameters(distributions, options.seed, i);
-    const DelayedAffineLoop l = fast ? fast->At(q) : family.loop_at(q);
-    if (l.delay_s == 0.0) {
-      const lti::Polynomial chi = l.a + (l.b_free + l.b_delayed) * scale;
-      stable[i] = lti::IsHurwitz(chi);
-      abscissa[i] = lti::SpectralAbscissa(chi);
-    } else {
-      const ScaleMargin m = ComputeScaleMargin(l, so);
-      stable[i] = m.status != MarginStatus::kUnstableAtZero && !(m.limited && m.scale <= scale);
-      margin[i] = m.status == MarginStatus::kUnstableAtZero ? 0.0 : m.scale;
-    }
-  }
+  for (long long k = 0; k < static_cast<long long>(n); ++k)
+    sample_errors.Run([&] {
+      const auto i = static_cast<std::size_t>(k);
+      const std::vector<double> q = DrawParameters(distributions, options.seed, i);
+      const DelayedAffineLoop l = fast ? fast->At(q) : family.loop_at(q);
+      if (l.delay_s == 0.0) {
+        const lti::Polynomial chi = l.a + (l.b_free + l.b_delayed) * scale;
+        stable[i] = lti::IsHurwitz(chi);
+        abscissa[i] = lti::SpectralAbscissa(chi);
+      } else {
+        const ScaleMargin m = ComputeScaleMargin(l, so);
+        stable[i] = m.status != MarginStatus::kUnstableAtZero && !(m.limited && m.scale <= scale);
+        margin[i] = m.status == MarginStatus::kUnstableAtZero ? 0.0 : m.scale;
+      }
+    });
+  sample_errors.Rethrow();
   if (sampled_data) {
     // The plants serially (the loop file's expressions go through the symbolic layer), then the
     // numerical loops and their Schur tests in parallel; an error is rethrown for the first
@@ -226,18 +230,21 @@ LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, cons
       plants.reserve(count);
       for (std::size_t i = first; i < first + count; ++i) plants.push_back(sampled_data->plant_at(DrawParameters(distributions, options.seed, i)));
       std::vector<std::string> errors(count);
+      lti::ParallelErrors region_errors;
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 8)
-      for (long long k = 0; k < static_cast<long long>(count); ++k) {
-        const auto j = static_cast<std::size_t>(k);
-        try {
-          const SampledDataStability r = TestSampledDataLoop(sampled_data->loop_of(plants[j]), scale, sampled_data->schur);
-          z_stable[first + j] = r.stable;
-          z_abscissa[first + j] = r.spectral_radius - 1.0;
-          z_margin[first + j] = r.margin;
-        } catch (const std::exception& e) {
-          errors[j] = e.what();
-        }
-      }
+      for (long long k = 0; k < static_cast<long long>(count); ++k)
+        region_errors.Run([&] {
+          const auto j = static_cast<std::size_t>(k);
+          try {
+            const SampledDataStability r = TestSampledDataLoop(sampled_data->loop_of(plants[j]), scale, sampled_data->schur);
+            z_stable[first + j] = r.stable;
+            z_abscissa[first + j] = r.spectral_radius - 1.0;
+            z_margin[first + j] = r.margin;
+          } catch (const std::exception& e) {
+            errors[j] = e.what();
+          }
+        });
+      region_errors.Rethrow();
       for (std::size_t j = 0; j < count; ++j)
         if (!errors[j].empty()) throw std::invalid_argument(fmt::format("loop Monte Carlo, sampled-data sample #{}: {}", first + j, errors[j]));
     }

@@ -9,6 +9,8 @@
 
 #include <fmt/format.h>
 
+#include "lti/parallel_errors.hpp"
+
 namespace rths::stability {
 
 namespace {
@@ -99,32 +101,38 @@ MinConservatismSummary ComputeMinConservatism(const model::ServoModel& servo, mo
   const auto& fns = options.natural_frequencies_hz;
   s.points.resize(fns.size());
   // Plain numerics on shared read-only data: the points run in parallel.
+  lti::ParallelErrors point_errors;
 #pragma omp parallel for schedule(dynamic)
-  for (std::size_t i = 0; i < fns.size(); ++i) {
-    const model::RthsLoop loop({fns[i], options.damping_ratio}, term, servo, compensator);
-    MinConservatismPoint& p = s.points[i];
-    p.fn_hz = fns[i];
-    p.parametric = ComputeParametricMargin(loop, box, options.parametric);
-    p.paper = ComputeRobustMargin(loop, paper, options.robust);
-    p.paper_conservatism = Conservatism(p.paper.ratio, p.parametric.ratio);
-    p.envelope = ComputeRobustMargin(loop, envelope, options.robust);
-    p.envelope_conservatism = Conservatism(p.envelope.ratio, p.parametric.ratio);
-    for (std::size_t k = 0; k < fits.size(); ++k)
-      p.fitted.push_back(FittedMargin(loop, fits[k], weights[k], p.parametric.ratio, options.robust));
-  }
+  for (std::size_t i = 0; i < fns.size(); ++i)
+    point_errors.Run([&] {
+      const model::RthsLoop loop({fns[i], options.damping_ratio}, term, servo, compensator);
+      MinConservatismPoint& p = s.points[i];
+      p.fn_hz = fns[i];
+      p.parametric = ComputeParametricMargin(loop, box, options.parametric);
+      p.paper = ComputeRobustMargin(loop, paper, options.robust);
+      p.paper_conservatism = Conservatism(p.paper.ratio, p.parametric.ratio);
+      p.envelope = ComputeRobustMargin(loop, envelope, options.robust);
+      p.envelope_conservatism = Conservatism(p.envelope.ratio, p.parametric.ratio);
+      for (std::size_t k = 0; k < fits.size(); ++k)
+        p.fitted.push_back(FittedMargin(loop, fits[k], weights[k], p.parametric.ratio, options.robust));
+    });
+  point_errors.Rethrow();
   if (auto_fits_for) {
     // The fits (Ipopt, serialised) one after the other, then their margins in parallel.
     std::vector<const AutoBandFits*> bands(fns.size());
     for (std::size_t i = 0; i < fns.size(); ++i) bands[i] = &auto_fits_for(s.points[i].envelope.critical_frequency_hz);
+    lti::ParallelErrors auto_errors;
 #pragma omp parallel for schedule(dynamic)
-    for (std::size_t i = 0; i < fns.size(); ++i) {
-      const model::RthsLoop loop({fns[i], options.damping_ratio}, term, servo, compensator);
-      MinConservatismPoint& p = s.points[i];
-      p.auto_band_low_hz = bands[i]->band_low_hz;
-      p.auto_band_high_hz = bands[i]->band_high_hz;
-      for (const auto& f : bands[i]->fits)
-        p.fitted_auto.push_back(FittedMargin(loop, f, f.weight(), p.parametric.ratio, options.robust));
-    }
+    for (std::size_t i = 0; i < fns.size(); ++i)
+      auto_errors.Run([&] {
+        const model::RthsLoop loop({fns[i], options.damping_ratio}, term, servo, compensator);
+        MinConservatismPoint& p = s.points[i];
+        p.auto_band_low_hz = bands[i]->band_low_hz;
+        p.auto_band_high_hz = bands[i]->band_high_hz;
+        for (const auto& f : bands[i]->fits)
+          p.fitted_auto.push_back(FittedMargin(loop, f, f.weight(), p.parametric.ratio, options.robust));
+      });
+    auto_errors.Rethrow();
   }
   for (auto& p : s.points) ChooseBest(&p, s.paper_certified);
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

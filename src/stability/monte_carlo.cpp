@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "lti/check.hpp"
+#include "lti/parallel_errors.hpp"
 
 namespace rths::stability {
 
@@ -118,35 +119,38 @@ MonteCarloSummary RunMonteCarlo(const model::RthsLoop& loop, const model::Parame
   detail::ProgressBar bar("montecarlo", blocks, options.progress);
   std::atomic<std::size_t> done{0};
   std::size_t unstable = 0;
+  lti::ParallelErrors errors;
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1) reduction(+ : unstable)
-  for (std::size_t b = 0; b < blocks; ++b) {
-    const std::size_t first = b * kBlockSize, count = std::min(kBlockSize, n - first);
-    double m[4][kBlockSize];
-    std::uint8_t stable[kBlockSize];
-    for (std::size_t i = 0; i < count; ++i) {
-      const auto s = MultipliersFromKey(Key(options.seed, options.case_index, first + i), options.distribution, spread);
-      for (int k = 0; k < 4; ++k) m[k][i] = s[k];
-    }
-    unstable += kernel.CountUnstable(m[0], m[1], m[2], m[3], count, options.find_worst_sample ? stable : nullptr);
-    if (options.find_worst_sample) {
-      WorstSample w;
-      w.spectral_abscissa_rad_s = -std::numeric_limits<double>::infinity();
+  for (std::size_t b = 0; b < blocks; ++b)
+    errors.Run([&] {
+      const std::size_t first = b * kBlockSize, count = std::min(kBlockSize, n - first);
+      double m[4][kBlockSize];
+      std::uint8_t stable[kBlockSize];
       for (std::size_t i = 0; i < count; ++i) {
-        const std::array<double, 4> mi{m[0][i], m[1][i], m[2][i], m[3][i]};
-        const double a = kernel.SpectralAbscissa(mi);
-        if (a > w.spectral_abscissa_rad_s || !w.available) {
-          w.available = true;
-          w.index = first + i;
-          w.spectral_abscissa_rad_s = a;
-          w.stable = stable[i] != 0;
-          for (int k = 0; k < 4; ++k) w.servo[k] = mi[k] * kernel.nominal()[k];
-        }
+        const auto s = MultipliersFromKey(Key(options.seed, options.case_index, first + i), options.distribution, spread);
+        for (int k = 0; k < 4; ++k) m[k][i] = s[k];
       }
-      block_worst[b] = w;
-    }
-    const std::size_t finished = ++done;
-    if (omp_get_thread_num() == 0) bar.Update(finished);
-  }
+      unstable += kernel.CountUnstable(m[0], m[1], m[2], m[3], count, options.find_worst_sample ? stable : nullptr);
+      if (options.find_worst_sample) {
+        WorstSample w;
+        w.spectral_abscissa_rad_s = -std::numeric_limits<double>::infinity();
+        for (std::size_t i = 0; i < count; ++i) {
+          const std::array<double, 4> mi{m[0][i], m[1][i], m[2][i], m[3][i]};
+          const double a = kernel.SpectralAbscissa(mi);
+          if (a > w.spectral_abscissa_rad_s || !w.available) {
+            w.available = true;
+            w.index = first + i;
+            w.spectral_abscissa_rad_s = a;
+            w.stable = stable[i] != 0;
+            for (int k = 0; k < 4; ++k) w.servo[k] = mi[k] * kernel.nominal()[k];
+          }
+        }
+        block_worst[b] = w;
+      }
+      const std::size_t finished = ++done;
+      if (omp_get_thread_num() == 0) bar.Update(finished);
+    });
+  errors.Rethrow();
   bar.Update(blocks);
   out.unstable = unstable;
   out.unstable_fraction = static_cast<double>(unstable) / static_cast<double>(n);

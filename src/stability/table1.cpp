@@ -8,6 +8,8 @@
 #include <fmt/format.h>
 #include <omp.h>
 
+#include "lti/parallel_errors.hpp"
+
 namespace rths::stability {
 
 namespace {
@@ -62,15 +64,18 @@ Table1Summary ComputeTable1(const model::ParameterBox& box, const uncertainty::W
 
   // The margins that define the ratios.
   auto t = std::chrono::steady_clock::now();
+  lti::ParallelErrors margin_errors;
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
-  for (int r = 0; r < n_rows; ++r) {
-    Table1Row& row = out.rows[r];
-    row.fn_hz = options.natural_frequencies_hz[r];
-    row.nominal = ComputeNominalMargin(loops[r].Affine());
-    row.robust = ComputeRobustMargin(loops[r], weight, options.robust);
-    const double ku = row.robust.ratio, kn = row.nominal.ratio;
-    for (int c = 0; c < kTable1Columns; ++c) row.ratios[c] = ku + 0.25 * c * (kn - ku);
-  }
+  for (int r = 0; r < n_rows; ++r)
+    margin_errors.Run([&] {
+      Table1Row& row = out.rows[r];
+      row.fn_hz = options.natural_frequencies_hz[r];
+      row.nominal = ComputeNominalMargin(loops[r].Affine());
+      row.robust = ComputeRobustMargin(loops[r], weight, options.robust);
+      const double ku = row.robust.ratio, kn = row.nominal.ratio;
+      for (int c = 0; c < kTable1Columns; ++c) row.ratios[c] = ku + 0.25 * c * (kn - ku);
+    });
+  margin_errors.Rethrow();
   out.margins_time_s = Seconds(t);
 
   // The cells: one Monte Carlo run each, in parallel over cells (each run on one thread).
@@ -81,17 +86,20 @@ Table1Summary ComputeTable1(const model::ParameterBox& box, const uncertainty::W
   const int n_cells = n_rows * kTable1Columns;
   detail::ProgressBar bar("table1", static_cast<std::size_t>(n_cells), options.monte_carlo.progress);
   int cells_done = 0;
+  lti::ParallelErrors cell_errors;
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
-  for (int i = 0; i < n_cells; ++i) {
-    const int r = i / kTable1Columns, c = i % kTable1Columns;
-    MonteCarloOptions o = cell_options;
-    o.case_index = static_cast<std::uint64_t>(i);
-    out.rows[r].cells[c] = RunMonteCarlo(loops[r], box, out.rows[r].ratios[c], o);
-    int finished = 0;
+  for (int i = 0; i < n_cells; ++i)
+    cell_errors.Run([&] {
+      const int r = i / kTable1Columns, c = i % kTable1Columns;
+      MonteCarloOptions o = cell_options;
+      o.case_index = static_cast<std::uint64_t>(i);
+      out.rows[r].cells[c] = RunMonteCarlo(loops[r], box, out.rows[r].ratios[c], o);
+      int finished = 0;
 #pragma omp atomic capture
-    finished = ++cells_done;
-    if (omp_get_thread_num() == 0) bar.Update(static_cast<std::size_t>(finished));
-  }
+      finished = ++cells_done;
+      if (omp_get_thread_num() == 0) bar.Update(static_cast<std::size_t>(finished));
+    });
+  cell_errors.Rethrow();
   bar.Update(static_cast<std::size_t>(n_cells));
   out.monte_carlo_time_s = Seconds(t);
   out.checks = static_cast<std::size_t>(n_cells) * options.monte_carlo.samples;
@@ -99,16 +107,19 @@ Table1Summary ComputeTable1(const model::ParameterBox& box, const uncertainty::W
   // The same validation at the exact parametric margin.
   if (options.validate_parametric) {
     t = std::chrono::steady_clock::now();
+    lti::ParallelErrors parametric_errors;
 #pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
-    for (int r = 0; r < n_rows; ++r) {
-      Table1Row& row = out.rows[r];
-      row.parametric = ComputeParametricMargin(loops[r], box, options.parametric);
-      const double below = row.parametric->ratio * (1.0 - options.parametric_relative_offset);
-      MonteCarloOptions o = cell_options;
-      o.case_index = static_cast<std::uint64_t>(n_cells + r);
-      row.parametric_check = RunMonteCarlo(loops[r], box, below, o);
-      row.family_stable_below_exact = IsFamilyStable(loops[r], box, below);
-    }
+    for (int r = 0; r < n_rows; ++r)
+      parametric_errors.Run([&] {
+        Table1Row& row = out.rows[r];
+        row.parametric = ComputeParametricMargin(loops[r], box, options.parametric);
+        const double below = row.parametric->ratio * (1.0 - options.parametric_relative_offset);
+        MonteCarloOptions o = cell_options;
+        o.case_index = static_cast<std::uint64_t>(n_cells + r);
+        row.parametric_check = RunMonteCarlo(loops[r], box, below, o);
+        row.family_stable_below_exact = IsFamilyStable(loops[r], box, below);
+      });
+    parametric_errors.Rethrow();
     out.parametric_time_s = Seconds(t);
     out.checks += static_cast<std::size_t>(n_rows) * options.monte_carlo.samples;
     out.parametric_all_stable = true;

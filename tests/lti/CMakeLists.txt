@@ -1,1 +1,1 @@
-rths_test(lti DEPS rths_lti)
+rths_test(lti DEPS rths_lti OpenMP::OpenMP_CXX)

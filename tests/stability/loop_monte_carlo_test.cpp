@@ -405,3 +405,39 @@ TEST_CASE("The sampled-data test of an Eq. 1 coefficient box is the Eq. 1 engine
     CHECK_THAT(mine.spectral_radius, Catch::WithinAbs(radius, kSameRadius));
   }
 }
+
+TEST_CASE("An exception thrown by some samples of a loop Monte Carlo reaches the caller", "[loop_monte_carlo][fail_closed]") {
+  // Not polynomial (e^q), so the samples call loop_at inside the parallel region; it throws for
+  // q in (0.1, 0.3), clear of the representation's grid (q = +/-1) and check points (q = +/-0.5).
+  stability::ParametricLoopFamily f;
+  f.names = {"q"};
+  f.lower = {-1.0};
+  f.upper = {1.0};
+  f.nominal = {0.0};
+  f.degrees = {1};
+  f.loop_at = [](const std::vector<double>& q) {
+    if (q[0] > 0.1 && q[0] < 0.3) throw std::runtime_error(fmt::format("plant evaluation failed at q = {}", q[0]));
+    stability::DelayedAffineLoop l;
+    l.a = lti::Polynomial({2.0 + std::exp(q[0]), 3.0, 1.0});
+    l.b_delayed = lti::Polynomial({1.0});
+    l.delay_s = 0.01;
+    return l;
+  };
+  const std::vector<stability::ParameterDistribution> laws{{"q", "uniform", 0.0, 0.0, -1.0, 1.0}};
+  stability::LoopMonteCarloOptions options;
+  options.samples = 200;
+  options.threads = 2;
+  CHECK_THROWS_WITH(stability::RunLoopMonteCarlo(f, laws, 0.5, options), Catch::Contains("plant evaluation failed"));
+  // The fast (polynomial, multi-threaded) path: the margin of every sample with q != 0 throws (a
+  // delayed term of A's degree is of neutral type).
+  stability::ParametricLoopFamily g = f;
+  g.loop_at = [](const std::vector<double>& q) {
+    stability::DelayedAffineLoop l;
+    l.a = lti::Polynomial({2.0, 3.0, 1.0});
+    l.b_delayed = lti::Polynomial({1.0, 0.0, 0.5 + 0.5 * q[0]});
+    l.delay_s = 0.01;
+    return l;
+  };
+  REQUIRE(stability::PolynomialLoopFamily::Build(g));
+  CHECK_THROWS_AS(stability::RunLoopMonteCarlo(g, laws, 0.5, options), std::invalid_argument);
+}
