@@ -88,6 +88,7 @@ std::string to_string(MarginStatus status) {
     case MarginStatus::kOk: return "ok";
     case MarginStatus::kUnstableAtZero: return "unstable_at_zero_ratio";
     case MarginStatus::kFallbackBisection: return "fallback_bisection";
+    case MarginStatus::kNonFinite: return "non_finite";
   }
   return "?";
 }
@@ -154,8 +155,13 @@ double RobustRatioAt(const LoopAtFrequency& v, double weight_magnitude) {
   const double qb = 2.0 * std::real(a * std::conj(b));
   const double qa = std::norm(b) - weight_magnitude * weight_magnitude * std::norm(nl);
   const double inf = std::numeric_limits<double>::infinity();
+  // Fail closed: "never fails" (infinity) must be proven. An infinite weight makes |W L| infinite
+  // for every p > 0, and a NaN or an overflow in the loop's values proves nothing: the robust
+  // test fails at p = 0.
+  if (!(std::isfinite(weight_magnitude) && std::isfinite(qa) && std::isfinite(qb) && std::isfinite(qc))) return 0.0;
   if (qa == 0.0) return qb < 0.0 ? -qc / qb : inf;
   const double disc = qb * qb - 4.0 * qa * qc;
+  if (!std::isfinite(disc)) return 0.0;
   if (disc < 0.0) return inf;
   const double q = -0.5 * (qb + std::copysign(std::sqrt(disc), qb));
   double best = inf;

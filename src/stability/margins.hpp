@@ -18,6 +18,10 @@ enum class MarginStatus {
   kOk,                 ///< the margin is the first loss of stability (or 1.0 when none in [0, 1])
   kUnstableAtZero,     ///< the loop is unstable with no specimen at all (p = 0): margin 0
   kFallbackBisection,  ///< the exact crossing was inconsistent with Routh's test; bisection used
+  /// A NaN or an infinity was met (a coefficient of the loop, or its value at a frequency of the
+  /// sweep): nothing is proven, the margin is 0 and counts as limited, so that no stability test
+  /// built on (status, limited, margin) reads it as stable.
+  kNonFinite,
 };
 std::string to_string(MarginStatus status);
 
@@ -65,7 +69,8 @@ struct RobustMargin {
 RobustMargin ComputeRobustMargin(const model::RthsLoop& loop, const uncertainty::Weight& weight,
                                  const RobustMarginOptions& options = {});
 
-/// The first ratio at which the robust condition fails at one frequency (infinity if never).
+/// The first ratio at which the robust condition fails at one frequency (infinity if never; 0 when
+/// the weight magnitude or a value of the loop is not finite, or overflows: nothing is proven).
 double RobustRatioAtFrequency(const model::AffineLoop& loop, double weight_magnitude, double omega_rad_s);
 
 /// Options of the exact parametric margin.

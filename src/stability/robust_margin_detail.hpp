@@ -18,7 +18,8 @@ struct LoopAtFrequency {
 };
 using LoopEvaluator = std::function<LoopAtFrequency(double omega_rad_s)>;
 
-/// The first scale at which |W| |loop_num| p = |a + p b| (infinity if never).
+/// The first scale at which |W| |loop_num| p = |a + p b| (infinity if never; 0 when the weight
+/// magnitude or a value is not finite, or the quadratic overflows: a non-finite value proves nothing).
 double RobustRatioAt(const LoopAtFrequency& value, double weight_magnitude);
 
 struct RobustSearch {

@@ -1,11 +1,14 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <complex>
+#include <limits>
 #include <random>
 
 #include "lti/frequency_grid.hpp"
 #include "lti/stability_tests.hpp"
 #include "stability/margins.hpp"
+#include "stability/robust_margin_detail.hpp"
 #include "uncertainty/weight_spec.hpp"
 
 using namespace rths;
@@ -156,4 +159,36 @@ TEST_CASE("A loop that is unstable without a specimen reports a zero margin with
   const auto m = stability::ComputeNominalMargin(loop.Affine());
   CHECK(m.status == stability::MarginStatus::kUnstableAtZero);
   CHECK(m.ratio == 0.0);
+}
+
+TEST_CASE("The robust test fails at ratio 0 for an infinite weight and proves nothing for a NaN", "[margin][fail_closed]") {
+  // chi = (s + 1)(s + 2) + p (s + 3), N_L = 1: finite weights give a positive first failing ratio.
+  model::AffineLoop loop;
+  loop.a = lti::Polynomial({2.0, 3.0, 1.0});
+  loop.b = lti::Polynomial({3.0, 1.0});
+  loop.loop_num = lti::Polynomial({1.0});
+  const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
+  for (double w : {0.0, 0.5, 10.0}) {
+    INFO("omega = " << w << " rad/s");
+    CHECK(stability::RobustRatioAtFrequency(loop, 0.5, w) > 0.0);
+    CHECK(stability::RobustRatioAtFrequency(loop, inf, w) == 0.0);
+    CHECK(stability::RobustRatioAtFrequency(loop, nan, w) == 0.0);
+  }
+  // A NaN or an infinity in the loop's values is not "never fails" either.
+  for (double bad : {nan, inf}) {
+    const std::complex<double> ok(1.0, 1.0), spoilt(bad, 0.0);
+    CHECK(stability::detail::RobustRatioAt({spoilt, ok, ok}, 0.5) == 0.0);
+    CHECK(stability::detail::RobustRatioAt({ok, spoilt, ok}, 0.5) == 0.0);
+    CHECK(stability::detail::RobustRatioAt({ok, ok, spoilt}, 0.5) == 0.0);
+  }
+  // A zero weight never fails where B does not oppose A (the control: infinity is still reachable).
+  CHECK(std::isinf(stability::detail::RobustRatioAt({{1.0, 0.0}, {1.0, 0.0}, {1.0, 0.0}}, 0.0)));
+}
+
+TEST_CASE("The robust margin is 0 when the weight is infinite at some frequency", "[margin][fail_closed]") {
+  const model::RthsLoop loop({4.0, 0.02}, model::SpecimenTerm::kStiffness, model::ServoModel::Preset("tang2018"));
+  const uncertainty::Weight spiked("spiked", [](double w) { return w > 10.0 && w < 20.0 ? std::numeric_limits<double>::infinity() : 0.01; });
+  const uncertainty::Weight flat("flat", [](double) { return 0.01; });
+  CHECK(stability::ComputeRobustMargin(loop, flat).ratio > 0.0);
+  CHECK(stability::ComputeRobustMargin(loop, spiked).ratio == 0.0);
 }
