@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
+#include <utility>
 
 #include <fmt/format.h>
 
@@ -30,6 +32,26 @@ std::vector<std::complex<double>> FeatureRoots(const DelayedAffineLoop& loop) {
     if (p->degree() > 0)
       for (const auto& r : p->Roots()) roots.push_back(r);
   return roots;
+}
+
+// The first non-finite coefficient of the loop (or its delay), named, or empty when all are finite.
+std::string NonFiniteCoefficient(const DelayedAffineLoop& loop) {
+  const std::pair<const char*, const lti::Polynomial*> parts[] = {{"A", &loop.a}, {"B_f", &loop.b_free}, {"B_d", &loop.b_delayed}};
+  for (const auto& [name, p] : parts)
+    for (int j = 0; j <= p->degree(); ++j)
+      if (!std::isfinite((*p)[j])) return fmt::format("coefficient {} of {} = {:g}", j, name, (*p)[j]);
+  if (!std::isfinite(loop.delay_s)) return fmt::format("the delay = {:g} s", loop.delay_s);
+  return {};
+}
+
+// A margin that is not proven: 0, counted as limited (every caller's stability test then fails).
+ScaleMargin NotProven(ScaleMargin m, std::string message) {
+  m.status = MarginStatus::kNonFinite;
+  m.scale = 0.0;
+  m.limited = true;
+  m.crossing_frequency_hz = kNaN;
+  m.message = std::move(message);
+  return m;
 }
 
 double FrequencyScale(const lti::Polynomial& p) {
@@ -101,6 +123,8 @@ ScaleMargin ComputeScaleMargin(const DelayedAffineLoop& loop, const ScaleMarginO
   options.Validate();
   ScaleMargin m;
   const double smax = options.scale_max;
+  if (const std::string bad = NonFiniteCoefficient(loop); !bad.empty())
+    return NotProven(m, "the loop has a non-finite value (" + bad + "): no margin is proven");
   if (!lti::IsHurwitz(loop.a)) {
     m.status = MarginStatus::kUnstableAtZero;
     m.method = "unstable without the specimen";
@@ -174,7 +198,15 @@ ScaleMargin ComputeScaleMargin(const DelayedAffineLoop& loop, const ScaleMarginO
   }
   std::sort(grid.begin(), grid.end());
   grid.erase(std::unique(grid.begin(), grid.end()), grid.end());
-  auto ratio = [&](double w) { return -loop.A(w) / loop.B(w); };
+  // A or B non-finite at a sweep point (overflow) leaves the sweep unable to see a crossing there:
+  // the first such frequency is kept and the margin is withdrawn at the end, never skipped.
+  double non_finite_w = kNaN;
+  auto ratio = [&](double w) {
+    const std::complex<double> a = loop.A(w), b = loop.B(w);
+    const bool finite = std::isfinite(a.real()) && std::isfinite(a.imag()) && std::isfinite(b.real()) && std::isfinite(b.imag());
+    if (!finite && std::isnan(non_finite_w)) non_finite_w = w;
+    return -a / b;
+  };
   // Refine the sweep where arg(-A/B) moves more than the step allows.
   std::vector<double> w_pts{grid.front()};
   std::vector<std::complex<double>> r_pts{ratio(grid.front())};
@@ -257,6 +289,8 @@ ScaleMargin ComputeScaleMargin(const DelayedAffineLoop& loop, const ScaleMarginO
     consider(ratio(w1).real(), w1);
     consider(ratio(w2).real(), w2);
   }
+  if (!std::isnan(non_finite_w))
+    return NotProven(m, fmt::format("A or B is not finite at {:.6g} rad/s of the frequency sweep: no margin is proven", non_finite_w));
   if (std::isfinite(best)) {
     m.scale = best;
     m.limited = true;
@@ -295,6 +329,11 @@ RobustMargin ComputeRobustScaleMargin(const DelayedAffineLoop& loop, const uncer
   robust.Validate();
   RobustMargin m;
   m.weight = weight.name();
+  if (!NonFiniteCoefficient(loop).empty()) {
+    m.status = MarginStatus::kNonFinite;
+    m.critical_frequency_hz = kNaN;
+    return m;
+  }
   if (!lti::IsHurwitz(loop.a)) {
     m.status = MarginStatus::kUnstableAtZero;
     m.critical_frequency_hz = kNaN;
@@ -315,6 +354,12 @@ RobustMargin ComputeRobustScaleMargin(const DelayedAffineLoop& loop, const uncer
       weight, grid, robust.refine_candidates);
   double best = found.ratio, best_w = found.omega_rad_s;
   const ScaleMargin nominal = nominal_given ? *nominal_given : ComputeScaleMargin(loop, options);
+  if (nominal.status == MarginStatus::kNonFinite) {
+    m.status = MarginStatus::kNonFinite;
+    m.ratio = 0.0;
+    m.critical_frequency_hz = kNaN;
+    return m;
+  }
   if (nominal.scale < best) {
     best = nominal.scale;
     if (nominal.limited) best_w = nominal.crossing_frequency_hz * kTwoPi;

@@ -67,6 +67,7 @@ struct ScaleMargin {
   MarginStatus status = MarginStatus::kOk;
   /// "exact crossing (polynomial)" without delay; "frequency sweep + root refinement" with one.
   std::string method;
+  std::string message;  ///< why the margin is not proven (status kNonFinite), else empty
   int frequencies_evaluated = 0;
 };
 
@@ -76,7 +77,9 @@ struct ScaleMargin {
 /// B_d, halving steps where the argument moves more than max_phase_step_rad, up to the frequency
 /// beyond which |A| > scale_max (|B_f| + |B_d|) (found exactly as a polynomial root), and each
 /// sign change of Im(-A/B) is refined by bisection. A retarded loop (deg B_d < deg A) can lose
-/// stability only there; a neutral one (deg B_d >= deg A with a delay) is refused.
+/// stability only there; a neutral one (deg B_d >= deg A with a delay) is refused. A NaN or an
+/// infinity in the loop's coefficients or delay, or in A or B at any frequency of the sweep, gives
+/// MarginStatus::kNonFinite (margin 0, limited): no sweep point is skipped.
 ScaleMargin ComputeScaleMargin(const DelayedAffineLoop& loop, const ScaleMarginOptions& options = {});
 
 /// The extra transport delay that destabilises the loop at a scale.

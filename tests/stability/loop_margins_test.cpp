@@ -6,6 +6,7 @@
 #include <cmath>
 #include <complex>
 #include <deque>
+#include <limits>
 #include <vector>
 
 #include <fmt/format.h>
@@ -310,4 +311,39 @@ impedance = "me*s^2 + ce*s + ke"
       CHECK_FALSE(std::isfinite(dm.delay_margin_s));
     }
   }
+}
+
+TEST_CASE("A NaN or an infinity in the loop makes the scale margin not proven, never 'no crossing'", "[loop_margins][fail_closed]") {
+  // A = (s + 1)(s + 2)(s + 3), B_d = 6 e^{-0.01 s}: stable up to a crossing well above scale 1.
+  stability::DelayedAffineLoop good;
+  good.a = lti::Polynomial({6.0, 11.0, 6.0, 1.0});
+  good.b_delayed = lti::Polynomial({6.0});
+  good.delay_s = 0.01;
+  stability::ScaleMarginOptions options;
+  options.scale_max = 1.0;
+  const stability::ScaleMargin control = stability::ComputeScaleMargin(good, options);
+  REQUIRE(control.status == stability::MarginStatus::kOk);
+  REQUIRE(control.scale == 1.0);  // nothing limits it below scale_max: the "never fails" answer
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  for (double bad : {nan, inf})
+    for (int where = 0; where < 4; ++where)
+      for (double delay_s : {0.0, 0.01}) {
+        stability::DelayedAffineLoop l = good;
+        l.delay_s = delay_s;
+        if (where == 0) l.a = lti::Polynomial({6.0, bad, 6.0, 1.0});
+        if (where == 1) l.b_delayed = lti::Polynomial({bad});
+        if (where == 2) l.b_free = lti::Polynomial({0.0, bad});
+        if (where == 3) l.delay_s = bad;
+        INFO("bad value " << bad << " in part " << where << ", delay " << delay_s);
+        const stability::ScaleMargin m = stability::ComputeScaleMargin(l, options);
+        CHECK(m.status == stability::MarginStatus::kNonFinite);
+        CHECK(m.scale == 0.0);
+        CHECK(m.limited);  // so that every (status, limited, scale) stability test fails
+        CHECK_THAT(m.message, Catch::Contains("non-finite"));
+        CHECK_FALSE(stability::ComputeDelayMargin(l, 0.5, options).stable);
+        const stability::RobustMargin r = stability::ComputeRobustScaleMargin(l, uncertainty::Weight("flat", [](double) { return 0.01; }), {});
+        CHECK(r.status == stability::MarginStatus::kNonFinite);
+        CHECK(r.ratio == 0.0);
+      }
+  CHECK(stability::to_string(stability::MarginStatus::kNonFinite) == "non_finite");
 }
