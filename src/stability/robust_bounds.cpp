@@ -29,6 +29,12 @@ constexpr double kRounding = 1e-14;
 // The representation must reproduce the loop at fresh points to this relative precision per
 // coefficient (interpolation of exact polynomials loses a few digits; a wrong degree errs by O(1)).
 constexpr double kRepresentationTolerance = 1e-7;
+// The bounds are proven for the interpolant, not for loop_at itself: their enclosures add, per
+// coefficient, this multiple of the larger of the residual measured at the check points and the
+// representation's own rounding. Two check points see the residual at two places only; for the
+// shipped (multilinear) loops the residual is rounding, and a deviation of one degree too many
+// is largest in the box within a factor 1.4 of its value at the check points.
+constexpr double kRepresentationSafety = 10.0;
 
 // The longest polynomial (coefficients) the frequency cells handle.
 constexpr int kMaxCoefficients = 64;
@@ -45,6 +51,8 @@ struct Representation {
   int size = 1;
   int na = 0, nbf = 0, nbd = 0;
   std::vector<Eigen::VectorXd> c;
+  // |loop_at(q) - representation(q)| <= error, per coefficient, over the box (same layout as c[f]).
+  Eigen::VectorXd error;
 
   int k() const { return static_cast<int>(degree.size()); }
   std::vector<int> Index(int flat) const {
@@ -121,10 +129,18 @@ struct FamilyMap {
   }
 };
 
+enum class RepresentationCheck { kPolynomial, kNotPolynomial, kNonFinite };
+
+bool AllFinite(const DelayedAffineLoop& l) {
+  return l.a.ascending().allFinite() && l.b_free.ascending().allFinite() && l.b_delayed.ascending().allFinite() && std::isfinite(l.delay_s);
+}
+
 // Builds the representation by interpolation on a tensor grid of Chebyshev-Lobatto points and
-// checks it at two further points. Returns false when the check fails.
-bool BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& map, bool merge_delayed, Representation& rep,
-                         std::string& message) {
+// checks it at two further points; `rep.error` bounds what the interpolant leaves out. A NaN or
+// an infinity anywhere (the loop at a grid or check point, or the interpolated coefficients) is
+// kNonFinite: nothing can be proven from such a representation.
+RepresentationCheck BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& map, bool merge_delayed, Representation& rep,
+                                        std::string& message) {
   const int k = static_cast<int>(family.names.size());
   rep.degree.assign(k, 0);
   rep.stride.assign(k, 1);
@@ -143,11 +159,13 @@ bool BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& ma
     return l;
   };
   std::vector<DelayedAffineLoop> loops, raw;
+  std::vector<std::vector<double>> raw_t;
   for (int f = 0; f < rep.size; ++f) {
     std::vector<double> t(k);
     for (int i = 0; i < k; ++i) t[i] = node(rep.degree[i], (f / rep.stride[i]) % (rep.degree[i] + 1));
     raw.push_back(family.loop_at(map.Parameters(t)));
     loops.push_back(merged(raw.back()));
+    raw_t.push_back(std::move(t));
   }
   // Two check points off the grid (fixed, so results are reproducible).
   std::vector<std::vector<double>> checks(2, std::vector<double>(k));
@@ -157,6 +175,13 @@ bool BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& ma
   }
   std::vector<DelayedAffineLoop> check_loops;
   for (const auto& t : checks) check_loops.push_back(merged(family.loop_at(map.Parameters(t))));
+  for (std::size_t n = 0; n < raw.size() + check_loops.size(); ++n) {
+    const bool grid = n < raw.size();
+    if (AllFinite(grid ? raw[n] : check_loops[n - raw.size()])) continue;
+    message = fmt::format("the loop has a non-finite coefficient or delay at parameters ({:.6g}): no certificate",
+                          fmt::join(map.Parameters(grid ? raw_t[n] : checks[n - raw.size()]), ", "));
+    return RepresentationCheck::kNonFinite;
+  }
   int na = 1, nbf = 1, nbd = 1;
   for (const auto* set : {&loops, &check_loops})
     for (const auto& l : *set) {
@@ -208,9 +233,31 @@ bool BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& ma
       }
     }
   }
+  for (const auto& v : rep.c)
+    if (!v.allFinite()) {
+      message = "the loop's interpolated coefficients overflow double precision: no certificate";
+      return RepresentationCheck::kNonFinite;
+    }
+  // The interpolant's own rounding, relative to the coefficients' scale: the values pass through
+  // each axis's inverse Vandermonde matrix (entries summing to `amplification`), and evaluating
+  // the monomials (|t^alpha| <= 1) adds one rounding per term.
+  double amplification = 1.0;
+  int operations = rep.size;
+  for (int i = 0; i < k; ++i) {
+    const int d = rep.degree[i];
+    if (d == 0) continue;
+    Eigen::MatrixXd v(d + 1, d + 1);
+    for (int j = 0; j <= d; ++j)
+      for (int m = 0; m <= d; ++m) v(j, m) = std::pow(node(d, j), m);
+    amplification *= v.inverse().cwiseAbs().sum();
+    operations += 2 * (d + 1);
+  }
+  const Eigen::VectorXd rounding = (4.0 * operations * kRoundoff * amplification) * scale;
+  Eigen::VectorXd residual = Eigen::VectorXd::Zero(scale.size());
   for (std::size_t n = 0; n < checks.size(); ++n) {
     const Eigen::VectorXd direct = Flatten(check_loops[n], na, nbf, nbd);
     const Eigen::VectorXd fitted = rep.At(checks[n]);
+    residual = residual.cwiseMax((direct - fitted).cwiseAbs());
     for (Eigen::Index j = 0; j < direct.size(); ++j) {
       const double tol = kRepresentationTolerance * (std::abs(direct[j]) + scale[j]);
       if (std::abs(direct[j] - fitted[j]) > tol) {
@@ -219,11 +266,15 @@ bool BuildRepresentation(const ParametricLoopFamily& family, const FamilyMap& ma
             "the loop is not a polynomial of degrees {} in the parameters ({} differs by {:.3g} at a check point): no "
             "certificate",
             fmt::join(family.degrees, ","), what, std::abs(direct[j] - fitted[j]));
-        return false;
+        return RepresentationCheck::kNotPolynomial;
       }
     }
   }
-  return true;
+  // Interpolation error in the enclosures (rather than certifying the exact loop): loop_at is a
+  // black box (often the symbolic layer, neither cheap nor thread-safe), so the bounds work on its
+  // polynomial representation and widen every coefficient by what the representation may miss.
+  rep.error = kRepresentationSafety * residual.cwiseMax(rounding);
+  return RepresentationCheck::kPolynomial;
 }
 
 // A polynomial segment: ascending coefficients.
@@ -295,6 +346,12 @@ struct Enclosure {
   std::array<Complex, kMaxParameters> linear{};
   double radius = 0.0;
   double frequency_part = 0.0;  // of the radius: the frequency remainders
+  bool Finite(int k) const {
+    if (!(std::isfinite(centre.real()) && std::isfinite(centre.imag()) && std::isfinite(radius) && std::isfinite(frequency_part))) return false;
+    for (int i = 0; i < k; ++i)
+      if (!(std::isfinite(linear[i].real()) && std::isfinite(linear[i].imag()))) return false;
+    return std::isfinite(Disc(k));
+  }
   double Disc(int k) const {
     double r = radius;
     for (int i = 0; i < k; ++i) r += std::abs(linear[i]);
@@ -336,6 +393,17 @@ NodeRep MakeNodeRep(const Representation& global, const std::vector<double>& cen
     }
     n.reversed.c[f] = r;
   }
+  {
+    Eigen::VectorXd r = Eigen::VectorXd::Zero(3 * len + 1);
+    int offset = 0, part = 0;
+    for (int count : {global.na, global.nbf, global.nbd}) {
+      for (int j = 0; j < count; ++j) r[part * len + (len - 1 - j)] = global.error[offset + j];
+      offset += count;
+      ++part;
+    }
+    r[3 * len] = global.error[global.delay_index()];
+    n.reversed.error = r;
+  }
   for (int i = 0; i < global.k(); ++i) n.linear_index.push_back(global.degree[i] > 0 && half[i] > 0.0 ? global.stride[i] : -1);
   const int di = global.delay_index();
   n.delay_centre = std::max(0.0, n.rep.c[0][di]);
@@ -344,7 +412,7 @@ NodeRep MakeNodeRep(const Representation& global, const std::vector<double>& cen
     spread += std::abs(n.rep.c[f][di]);
     mag += std::abs(n.rep.c[f][di]);
   }
-  n.delay_spread = spread + 4.0 * (global.size + 1) * kRoundoff * mag;
+  n.delay_spread = spread + 4.0 * (global.size + 1) * kRoundoff * mag + global.error[di];
   for (int i = 0; i < global.k(); ++i)
     if (n.linear_index[i] >= 0) n.delay_linear[i] = std::abs(n.rep.c[n.linear_index[i]][di]);
   return n;
@@ -373,15 +441,24 @@ std::array<Enclosure, 3> CellEnclosures(const Representation& rep, const std::ve
       d[part].radius += t.remainder + t.roundoff;
       d[part].frequency_part += t.remainder;
     }
+    // What the interpolant may miss of the loop: sum_j error_j |z'|^j over the cell.
+    double pw = 1.0;
+    for (int j = 0; j < counts[part]; ++j) {
+      d[part].radius += rep.error[offsets[part] + j] * pw;
+      pw *= std::abs(z) + h;
+    }
   }
   return d;
 }
 
 // The first lambda > 0 with |a + lambda b| = ra + lambda rb, given |a| > ra (infinity if none).
+// NaN when a value (of the discs or of the quadratic) is not finite: nothing is proven, and the
+// caller counts the cell as non-finite (never as excluded).
 double FirstDiscContact(Complex a, double ra, Complex b, double rb) {
   const double qa = std::norm(b) - rb * rb;
   const double qb = 2.0 * ((a * std::conj(b)).real() - ra * rb);
   const double qc = std::norm(a) - ra * ra;
+  if (!(std::isfinite(qa) && std::isfinite(qb) && std::isfinite(qc) && std::isfinite(qb * qb - 4.0 * qa * qc))) return kNaN;
   if (qc <= 0.0) return 0.0;
   double best = kInf;
   auto consider = [&](double r) {
@@ -446,9 +523,11 @@ Complex SeparatingDirection(Complex c, const std::array<Complex, kMaxParameters>
 // separating lines: for a unit direction d, h(lambda) = Re(d (a + lambda b)) - sum_i |Re(d (va_i
 // + lambda vb_i))| - ra - lambda rb > 0 proves exclusion; h is concave, so from a lambda where it
 // is positive it stays positive up to its next root. d is taken along the centre at the
-// frontier. Returns L (capped).
+// frontier. Returns L (capped), or NaN when a value is not finite (nothing proven).
 double ExclusionBound(const Enclosure& ea, const Enclosure& eb, int k, double cap, double target) {
+  if (!ea.Finite(k) || !eb.Finite(k)) return kNaN;
   double l = FirstDiscContact(ea.centre, ea.Disc(k), eb.centre, eb.Disc(k));
+  if (std::isnan(l)) return l;
   if (l >= cap || l >= target) return std::min(l, cap);
   for (int round = 0; round < 16; ++round) {
     std::array<Complex, kMaxParameters> w{};
@@ -486,6 +565,7 @@ double ExclusionBound(const Enclosure& ea, const Enclosure& eb, int k, double ca
 
 struct CellResult {
   double bound = 0.0;
+  bool non_finite = false;  // an enclosure or the bound was not finite: bound 0, nothing proven
   double frequency_part = 0.0;
   double radius = 0.0;
   std::array<double, kMaxParameters> axis_weight{};  // |first-order term of axis i| at the bound
@@ -503,6 +583,7 @@ CellResult EvaluateCell(const NodeRep& node, const Cell& cell, const Problem& pb
   CellResult out;
   if (!cell.tail) {
     const std::array<Enclosure, 3> d = CellEnclosures(node.rep, node.linear_index, Complex(0.0, centre), h);
+    for (const Enclosure& e : d) out.non_finite = out.non_finite || !e.Finite(k);
     // |e^{-j w tau} - e^{-j w_c tau_c}| <= tau_c |w - w_c| + |w| |tau - tau_c| on the cell and sub-box.
     const Complex rot = std::exp(Complex(0.0, -centre * node.delay_centre));
     const double spin_frequency = node.delay_centre * h, spin_parameters = cell.hi * node.delay_spread;
@@ -532,7 +613,9 @@ CellResult EvaluateCell(const NodeRep& node, const Cell& cell, const Problem& pb
       const double bd_size = std::abs(d[2].centre) + d[2].Disc(k);
       for (int i = 0; i < k; ++i)
         out.axis_weight[i] = std::abs(d[0].linear[i] + pb.scale * (d[1].linear[i] + bd.linear[i])) + pb.scale * bd_size * cell.hi * node.delay_linear[i];
-      if (std::abs(p + q) <= r) {
+      if (!(std::isfinite(std::norm(p)) && std::isfinite(std::norm(q)) && std::isfinite(r * r) && std::isfinite(std::abs(p * std::conj(q))))) {
+        out.bound = kNaN;
+      } else if (std::abs(p + q) <= r) {
         out.bound = 0.0;
       } else {
         const double w = std::abs(p * std::conj(q));
@@ -555,6 +638,7 @@ CellResult EvaluateCell(const NodeRep& node, const Cell& cell, const Problem& pb
   } else {
     // y = 1/(j w) = -j x; the delay's phase is unknown there, so B_d is a disc around 0.
     const std::array<Enclosure, 3> d = CellEnclosures(node.reversed, node.linear_index, Complex(0.0, -centre), h);
+    for (const Enclosure& e : d) out.non_finite = out.non_finite || !e.Finite(k);
     out.frequency_part = d[0].frequency_part + d[1].frequency_part + d[2].frequency_part;
     out.radius = d[0].Disc(k) + d[1].Disc(k) + d[2].Disc(k);
     const double rbd = std::abs(d[2].centre) + d[2].Disc(k);
@@ -563,10 +647,12 @@ CellResult EvaluateCell(const NodeRep& node, const Cell& cell, const Problem& pb
       out.bound = FirstDiscContact(d[0].centre, d[0].Disc(k), d[1].centre, d[1].Disc(k) + rbd);
     } else {
       const double p = std::abs(d[0].centre + pb.scale * d[1].centre) - d[0].Disc(k) - pb.scale * d[1].Disc(k);
-      out.bound = p > pb.scale * rbd ? kInf : 0.0;
+      out.bound = !std::isfinite(p) ? kNaN : p > pb.scale * rbd ? kInf : 0.0;
     }
   }
-  out.bound = std::min(out.bound, pb.cap);
+  // Fail closed: a NaN bound (or a NaN or an infinity in any enclosure) is not an exclusion.
+  out.non_finite = out.non_finite || std::isnan(out.bound) || !std::isfinite(node.delay_spread) || !std::isfinite(node.delay_centre);
+  out.bound = out.non_finite ? 0.0 : std::min(out.bound, pb.cap);
   return out;
 }
 
@@ -578,8 +664,9 @@ constexpr double kFrequencyShare = 0.02;
 // The node's bound: the smallest cell bound, cells refined until each reaches `target`, is
 // limited by the parameter part of its radius, or reaches the depth limit. `axis_weight` gets
 // the first-order terms of the worst cell (where splitting the sub-box helps most).
+// `non_finite` is set when a cell met a NaN or an infinity (that cell's bound is 0).
 double NodeBound(const NodeRep& node, std::vector<Cell>& cells, double target, const Problem& pb, const RobustBoundOptions& options,
-                 long& evaluated, std::array<double, kMaxParameters>& axis_weight) {
+                 long& evaluated, std::array<double, kMaxParameters>& axis_weight, bool& non_finite) {
   std::vector<Cell> out;
   out.reserve(cells.size());
   double bound = pb.cap;
@@ -591,6 +678,7 @@ double NodeBound(const NodeRep& node, std::vector<Cell>& cells, double target, c
     stack.pop_back();
     const CellResult r = EvaluateCell(node, c, pb, target);
     ++evaluated;
+    non_finite = non_finite || r.non_finite;
     const bool frequency_limited = r.frequency_part > kFrequencyShare * r.radius;
     if (r.bound < target && frequency_limited && c.depth < options.max_cell_depth) {
       const double mid = 0.5 * (c.lo + c.hi);
@@ -598,8 +686,8 @@ double NodeBound(const NodeRep& node, std::vector<Cell>& cells, double target, c
       stack.push_back({c.lo, mid, c.tail, c.depth + 1});
       continue;
     }
-    if (r.bound < bound) {
-      bound = r.bound;
+    if (r.non_finite || r.bound < bound) {
+      bound = r.non_finite ? 0.0 : r.bound;
       axis_weight = r.axis_weight;
     }
     out.push_back(c);
@@ -644,6 +732,7 @@ struct PlantMargin {
   double value = 0.0;
   bool limited = false;
   double frequency_hz = kNaN;
+  std::string not_proven;  // why the plant's margin is not proven (a non-finite value), else empty
 };
 
 RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& problem, const ScaleMarginOptions& sweep,
@@ -675,10 +764,18 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
   const DelayedAffineLoop nominal_loop = family.loop_at(family.nominal);
   Problem pb = problem;
   Representation rep;
-  bool polynomial = BuildRepresentation(family, map, false, rep, s.message);
+  RepresentationCheck check = BuildRepresentation(family, map, false, rep, s.message);
   // Without a delay anywhere in the box, B_d joins B_f (one polynomial B).
-  const bool merge = polynomial && problem.kind == Kind::kScale && rep.DelayFree();
-  if (merge) polynomial = BuildRepresentation(family, map, true, rep, s.message);
+  const bool merge = check == RepresentationCheck::kPolynomial && problem.kind == Kind::kScale && rep.DelayFree();
+  if (merge) check = BuildRepresentation(family, map, true, rep, s.message);
+  if (check == RepresentationCheck::kPolynomial && !AllFinite(nominal_loop)) {
+    check = RepresentationCheck::kNonFinite;
+    s.message = "the nominal loop has a non-finite coefficient or delay: no certificate";
+  }
+  const bool polynomial = check == RepresentationCheck::kPolynomial;
+  // A plant whose own margin met a NaN or an infinity sets no upper bound and withdraws the
+  // certificate (the representation's values are then beyond double precision somewhere).
+  std::string plant_non_finite;
 
   // Upper bound: the exact margin of concrete plants.
   ScaleMarginOptions so = sweep;
@@ -687,6 +784,10 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
     PlantMargin m;
     if (problem.kind == Kind::kScale) {
       const ScaleMargin sm = ComputeScaleMargin(l, so);
+      if (sm.status == MarginStatus::kNonFinite) {
+        m.not_proven = sm.message;
+        return m;
+      }
       m.value = sm.status == MarginStatus::kUnstableAtZero ? 0.0 : sm.scale;
       m.limited = sm.limited || sm.status == MarginStatus::kUnstableAtZero;
       m.frequency_hz = sm.crossing_frequency_hz;
@@ -703,6 +804,10 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
   auto consider_plant = [&](const std::vector<double>& q, const DelayedAffineLoop& l) {
     const PlantMargin m = plant_margin(l);
     ++s.plants_evaluated;
+    if (!m.not_proven.empty()) {
+      if (plant_non_finite.empty()) plant_non_finite = m.not_proven;
+      return;
+    }
     if (m.value < s.upper_bound || (m.limited && !s.limited && m.value <= s.upper_bound)) {
       s.upper_bound = m.value;
       s.limited = m.limited;
@@ -721,6 +826,12 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
       consider_plant(q, polynomial ? loop_from_t(to_t(q)) : family.loop_at(q));
     }
   auto finish = [&] {
+    if (!plant_non_finite.empty() && s.status != RobustBoundStatus::kNotPolynomial) {
+      s.status = RobustBoundStatus::kNonFinite;
+      s.certified = false;
+      s.lower_bound = 0.0;
+      s.message = "a plant's margin met a non-finite value (" + plant_non_finite + "): no certificate";
+    }
     s.lower_bound = std::min(s.lower_bound, s.upper_bound);
     s.gap = s.upper_bound - s.lower_bound;
     s.relative_gap = s.upper_bound > 0.0 ? s.gap / s.upper_bound : 0.0;
@@ -729,7 +840,7 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
     return s;
   };
   if (!polynomial) {
-    s.status = RobustBoundStatus::kNotPolynomial;
+    s.status = check == RepresentationCheck::kNonFinite ? RobustBoundStatus::kNonFinite : RobustBoundStatus::kNotPolynomial;
     s.certified = false;
     s.lower_bound = 0.0;
     return finish();
@@ -784,8 +895,21 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
     if (rep.degree[i] == 0) root.half[i] = 0.0;
   root.cells = cells0;
   consider_plant(map.Parameters(std::vector<double>(k, 0.0)), centre_loop);
-  root.bound = NodeBound(MakeNodeRep(rep, root.centre, root.half), root.cells, target(), pb, options, s.frequency_cells, root.axis_weight);
+  // A cell that met a NaN or an infinity cannot be cured by refinement: the representation's
+  // coefficients are finite, so only the powers of the frequency overflow, and neither a smaller
+  // sub-box nor a narrower cell lowers them. The certificate is withdrawn at once.
+  bool cell_non_finite = false;
+  auto withdraw = [&] {
+    s.status = RobustBoundStatus::kNonFinite;
+    s.certified = false;
+    s.lower_bound = 0.0;
+    s.message = "a frequency cell's enclosure met a non-finite value (NaN or infinity): no certificate";
+    return finish();
+  };
+  root.bound = NodeBound(MakeNodeRep(rep, root.centre, root.half), root.cells, target(), pb, options, s.frequency_cells, root.axis_weight,
+                         cell_non_finite);
   s.boxes = 1;
+  if (cell_non_finite) return withdraw();
   refine_upper();
   double refined_at = s.upper_bound;
   heap.push(std::move(root));
@@ -826,8 +950,10 @@ RobustBoundSummary Run(const ParametricLoopFamily& family, const Problem& proble
       child.cells = node.cells;
       std::vector<double> q = map.Parameters(child.centre);
       consider_plant(q, loop_from_t(child.centre));
-      child.bound = NodeBound(MakeNodeRep(rep, child.centre, child.half), child.cells, target(), pb, options, s.frequency_cells, child.axis_weight);
+      child.bound = NodeBound(MakeNodeRep(rep, child.centre, child.half), child.cells, target(), pb, options, s.frequency_cells,
+                              child.axis_weight, cell_non_finite);
       ++s.boxes;
+      if (cell_non_finite) return withdraw();
       heap.push(std::move(child));
     }
   }
@@ -853,7 +979,7 @@ std::optional<PolynomialLoopFamily> PolynomialLoopFamily::Build(const Parametric
     impl->map.half.push_back(0.5 * (family.upper[i] - family.lower[i]));
   }
   std::string message;
-  if (!BuildRepresentation(family, impl->map, false, impl->rep, message)) return std::nullopt;
+  if (BuildRepresentation(family, impl->map, false, impl->rep, message) != RepresentationCheck::kPolynomial) return std::nullopt;
   PolynomialLoopFamily out;
   out.impl_ = std::move(impl);
   return out;
@@ -864,6 +990,8 @@ DelayedAffineLoop PolynomialLoopFamily::At(const std::vector<double>& q) const {
   for (std::size_t i = 0; i < q.size(); ++i) t[i] = impl_->map.half[i] > 0.0 ? (q[i] - impl_->map.mid[i]) / impl_->map.half[i] : 0.0;
   return impl_->rep.Loop(impl_->rep.At(t));
 }
+
+DelayedAffineLoop PolynomialLoopFamily::ErrorBound() const { return impl_->rep.Loop(impl_->rep.error); }
 
 struct ActuatorBoxEnvelope::Impl {
   Representation rep;
@@ -883,7 +1011,7 @@ std::optional<ActuatorBoxEnvelope> ActuatorBoxEnvelope::Build(const ParametricLo
     impl->map.half.push_back(0.5 * (actuator.upper[i] - actuator.lower[i]));
   }
   std::string why;
-  if (!BuildRepresentation(actuator, impl->map, false, impl->rep, why)) {
+  if (BuildRepresentation(actuator, impl->map, false, impl->rep, why) != RepresentationCheck::kPolynomial) {
     if (message) *message = why;
     return std::nullopt;
   }
@@ -988,8 +1116,12 @@ ActuatorBoxEnvelope::Point ActuatorBoxEnvelope::At(double w, const uncertainty::
   }
   // Rounding of Horner's evaluation (a generous multiple of its bound); the shifts add theirs per
   // box (a shift by +/- 1/2 with half-width 1/2 does not enlarge the sum of the terms' moduli).
-  const double horner_rounding = 8.0 * (total_degree + std::max(na, nbd) + 2) * kRoundoff * magnitude;
-  const double horner_tau_rounding = 8.0 * (total_degree + 2) * kRoundoff * tau_magnitude;
+  // The interpolation error of the representation (BuildRepresentation) joins the rounding.
+  double error_n = 0.0, error_d = 0.0;  // sum_j error_j w^j of N and of D
+  horner_mag(m.rep.error, na + nbf, nbd, error_n);
+  horner_mag(m.rep.error, 0, na, error_d);
+  const double horner_rounding = 8.0 * (total_degree + std::max(na, nbd) + 2) * kRoundoff * magnitude + std::abs(kf) * error_n + error_d;
+  const double horner_tau_rounding = 8.0 * (total_degree + 2) * kRoundoff * tau_magnitude + m.rep.error[di];
   auto bound = [&](Box& b) {
     const std::vector<Complex>& nf = b.n;
     const std::vector<Complex>& df = b.d;
@@ -1079,7 +1211,8 @@ ActuatorBoxEnvelope::Point ActuatorBoxEnvelope::At(double w, const uncertainty::
                                     std::abs(kf) * (std::abs(nf[0]) + n_terms) * w * (f >= 0 ? std::abs(tf[f]) : 0.0);
     }
     const double emax = std::min(emax_terms, emax_arc);
-    b.upper = dmin > 0.0 ? emax / dmin : std::numeric_limits<double>::infinity();
+    // Fail closed: a NaN or an infinity bounds nothing but by infinity.
+    b.upper = dmin > 0.0 && std::isfinite(emax) ? emax / dmin : std::numeric_limits<double>::infinity();
     // A plant of the sub-box near the arc's worst phase: each axis the delay depends on moved
     // (to first order) to reach it; its value is exact, so it serves the lower bound.
     if (delay_spread > 0.0 && w > 0.0)
@@ -1190,6 +1323,7 @@ std::string to_string(RobustBoundStatus status) {
     case RobustBoundStatus::kBudgetExhausted: return "budget_exhausted";
     case RobustBoundStatus::kNotPolynomial: return "not_polynomial";
     case RobustBoundStatus::kUnstableNominal: return "unstable_nominal";
+    case RobustBoundStatus::kNonFinite: return "non_finite";
   }
   return "?";
 }

@@ -45,6 +45,11 @@ class PolynomialLoopFamily {
   static std::optional<PolynomialLoopFamily> Build(const ParametricLoopFamily& family);
   /// The loop at parameter values in the family's order (any values, inside the box or not).
   DelayedAffineLoop At(const std::vector<double>& parameters) const;
+  /// A bound of |family.loop_at(q) - At(q)| over the box, per coefficient (in `a`, `b_free`,
+  /// `b_delayed`; a missing coefficient bounds by 0) and for the delay (`delay_s`): the residual
+  /// measured off the grid or the representation's rounding, whichever is larger, times a safety
+  /// factor. The robust bounds add it to their enclosures.
+  DelayedAffineLoop ErrorBound() const;
 
  private:
   struct Impl;
@@ -101,6 +106,9 @@ enum class RobustBoundStatus {
   kBudgetExhausted,  ///< the lower bound is proven but the gap is above the tolerance
   kNotPolynomial,    ///< the loop is not a polynomial of the declared degrees: no certificate
   kUnstableNominal,  ///< the nominal loop is unstable without the specimen (or at the scale of a delay bound)
+  /// A NaN or an infinity was met (the loop at a point of the box, the interpolated coefficients,
+  /// a frequency cell's enclosure or a plant's margin): no certificate.
+  kNonFinite,
 };
 std::string to_string(RobustBoundStatus status);
 
@@ -117,7 +125,7 @@ struct RobustBoundSummary {
   bool limited = false;       ///< the upper bound is a crossing (not the end of the searched range)
   double crossing_frequency_hz = std::numeric_limits<double>::quiet_NaN();  ///< the worst plant's crossing [Hz]
   model::ParameterValues worst_parameters;  ///< the plant that sets the upper bound
-  bool certified = false;     ///< the lower bound is proven (false only for kNotPolynomial)
+  bool certified = false;     ///< the lower bound is proven (false for kNotPolynomial and kNonFinite)
   std::string method;
   RobustBoundStatus status = RobustBoundStatus::kConverged;
   std::string message;

@@ -6,6 +6,8 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <functional>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -536,4 +538,115 @@ TEST_CASE("The robust margin with the true envelope is below the margin of every
     CHECK(point.robust->ratio <= smallest * (1.0 + 1e-9));
     CHECK(point.robust->ratio > 0.5 * smallest);  // and not vacuous
   }
+}
+
+namespace {
+
+// The SDOF family of the not-polynomial test above (degree 2 in k, certified), with the loop
+// replaced by `bad` (NaN or infinity in every coefficient) where `spoilt(k)` holds.
+stability::ParametricLoopFamily SpoiltFamily(std::function<bool(double)> spoilt, double bad, double delay_s = 0.0) {
+  const model::Structure structure{5.0, 0.02};
+  stability::ParametricLoopFamily f;
+  f.names = {"k"};
+  f.lower = {1.0};
+  f.upper = {4.0};
+  f.nominal = {2.0};
+  f.degrees = {2};
+  f.loop_at = [=](const std::vector<double>& q) {
+    const lti::TransferFunction g(P({q[0] * q[0] * 1e4}), P({q[0] * q[0] * 1e4, 200.0, 1.0}));
+    stability::DelayedAffineLoop l = stability::MakeSdofLoop(g, delay_s, structure, model::SpecimenTerm::kStiffness, std::nullopt);
+    if (spoilt(q[0])) {
+      l.a = l.a * bad;
+      l.b_free = l.b_free * bad;
+      l.b_delayed = l.b_delayed * bad;
+    }
+    return l;
+  };
+  return f;
+}
+
+}  // namespace
+
+TEST_CASE("Robust bounds withdraw the certificate when the loop is NaN or infinite over part of the box", "[robust_bounds][fail_closed]") {
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  // k > 3 holds the grid point k = 4; k in (3.2, 3.3) holds only the check point k = 3.25.
+  const std::vector<std::function<bool(double)>> parts{[](double k) { return k > 3.0; }, [](double k) { return k > 3.2 && k < 3.3; }};
+  for (double bad : {nan, inf})
+    for (std::size_t part = 0; part < parts.size(); ++part) {
+      INFO("bad value " << bad << ", part " << part);
+      const auto scale = stability::ComputeRobustScaleBound(SpoiltFamily(parts[part], bad));
+      CHECK_FALSE(scale.certified);
+      CHECK(scale.status == stability::RobustBoundStatus::kNonFinite);
+      CHECK(scale.lower_bound == 0.0);
+      CHECK_THAT(scale.message, Catch::Contains("non-finite"));
+      const auto delay = stability::ComputeRobustDelayBound(SpoiltFamily(parts[part], bad, 0.01), 0.5);
+      CHECK_FALSE(delay.certified);
+      CHECK(delay.status == stability::RobustBoundStatus::kNonFinite);
+      CHECK(delay.lower_bound == 0.0);
+    }
+  // The same family without the spoilt part is certified (the test's own control).
+  const auto ok = stability::ComputeRobustScaleBound(SpoiltFamily([](double) { return false; }, nan));
+  CHECK(ok.certified);
+  CHECK(ok.lower_bound > 0.0);
+}
+
+TEST_CASE("Robust bound withdraws the certificate when a frequency cell's enclosure overflows", "[robust_bounds][fail_closed]") {
+  // A = s + 1e200 (1 + 0.1 q), B = 1: every coefficient is finite, but |A(jw)|^2 near the root
+  // (1e200 rad/s) overflows, so the discs prove nothing there; before, that counted as excluded.
+  stability::ParametricLoopFamily f;
+  f.names = {"q"};
+  f.lower = {-1.0};
+  f.upper = {1.0};
+  f.nominal = {0.0};
+  f.degrees = {1};
+  f.loop_at = [](const std::vector<double>& q) {
+    stability::DelayedAffineLoop l;
+    l.a = P({1e200 * (1.0 + 0.1 * q[0]), 1.0});
+    l.b_free = P({1.0});
+    return l;
+  };
+  const auto r = stability::ComputeRobustScaleBound(f);
+  CHECK_FALSE(r.certified);
+  CHECK(r.status == stability::RobustBoundStatus::kNonFinite);
+  CHECK(r.lower_bound == 0.0);
+  CHECK(stability::to_string(r.status) == "non_finite");
+}
+
+TEST_CASE("The polynomial representation's error bound covers the loop's departure from it over the box", "[robust_bounds][fail_closed]") {
+  // Declared multilinear, but with a quadratic term eps k^2 in A's constant coefficient, small
+  // enough to pass the check points (relative 1e-7): the interpolant on k = 1, 4 misses it by up
+  // to eps (k - 1)(4 - k) at k = 2.5, more than at the check points (k = 1.75 and 3.25).
+  const model::Structure structure{5.0, 0.02};
+  const double eps = 1e-3;
+  stability::ParametricLoopFamily f;
+  f.names = {"k"};
+  f.lower = {1.0};
+  f.upper = {4.0};
+  f.nominal = {2.0};
+  f.degrees = {1};
+  f.loop_at = [&](const std::vector<double>& q) {
+    const lti::TransferFunction g(P({q[0] * 1e4}), P({q[0] * 1e4, 200.0, 1.0}));
+    stability::DelayedAffineLoop l = stability::MakeSdofLoop(g, 0.0, structure, model::SpecimenTerm::kStiffness, std::nullopt);
+    l.a = l.a + P({eps * q[0] * q[0]});
+    return l;
+  };
+  const auto fast = stability::PolynomialLoopFamily::Build(f);
+  REQUIRE(fast);
+  const stability::DelayedAffineLoop error = fast->ErrorBound();
+  REQUIRE(error.a.degree() >= 0);
+  const double deviation_max = eps * 1.5 * 1.5;  // at k = 2.5
+  CHECK(error.a[0] >= deviation_max);
+  for (int i = 0; i <= 300; ++i) {
+    const double k = 1.0 + 3.0 * i / 300.0;
+    const stability::DelayedAffineLoop exact = f.loop_at({k}), fitted = fast->At({k});
+    for (int j = 0; j <= exact.a.degree(); ++j) {
+      INFO("k = " << k << ", coefficient " << j << " of A");
+      CHECK(std::abs(exact.a[j] - fitted.a[j]) <= (j <= error.a.degree() ? error.a[j] : 0.0));
+    }
+  }
+  // Where the loop is exactly polynomial the bound is rounding only: the benchmark-size family
+  // above without the quadratic term stays certified (the error adds ~1e-15 of each coefficient).
+  const auto cert = stability::ComputeRobustScaleBound(SpoiltFamily([](double) { return false; }, 0.0));
+  CHECK(cert.certified);
+  CHECK(cert.status == stability::RobustBoundStatus::kConverged);
 }
