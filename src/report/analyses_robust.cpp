@@ -210,7 +210,7 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
     const auto family = stability::MakeMdofFamily(loop, h, continuous);
     const auto r = stability::ComputeRobustScaleBound(family, so);
     const auto d = stability::ComputeRobustDelayBound(family, 1.0);
-    const bool delay_known = d.status != stability::RobustBoundStatus::kUnstableNominal && d.status != stability::RobustBoundStatus::kNotPolynomial;
+    const bool delay_known = d.certified && d.status != stability::RobustBoundStatus::kUnstableNominal;
     t.rows.push_back({EscapeLatex(label), FormatFixed(nominal.scale, 4),
                       FormatFixed(r.lower_bound, 4) + (r.certified ? "" : " (not certified)"), FormatFixed(r.upper_bound, 4),
                       std::isfinite(r.crossing_frequency_hz) ? FormatFixed(r.crossing_frequency_hz, 2) : "--", EscapeLatex(Worst(r)),

@@ -31,9 +31,11 @@ constexpr double kRounding = 1e-14;
 constexpr double kRepresentationTolerance = 1e-7;
 // The bounds are proven for the interpolant, not for loop_at itself: their enclosures add, per
 // coefficient, this multiple of the larger of the residual measured at the check points and the
-// representation's own rounding. Two check points see the residual at two places only; for the
-// shipped (multilinear) loops the residual is rounding, and a deviation of one degree too many
-// is largest in the box within a factor 1.4 of its value at the check points.
+// representation's own rounding. Two check points see the residual at two places only, so this
+// is an estimate, not a proof: for the shipped (multilinear) loops the residual is rounding; a
+// term of one degree too many in one parameter is largest in the box within a factor of about 1.6
+// of the larger of its values at the check points, and within about 8 when it also multiplies
+// another parameter.
 constexpr double kRepresentationSafety = 10.0;
 
 // The longest polynomial (coefficients) the frequency cells handle.
