@@ -35,6 +35,8 @@ option(RTHS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer
 if(RTHS_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g)
   add_link_options(-fsanitize=address,undefined)
+  # Tests that scale their size to the build (the sanitizers make every call about ten times slower).
+  add_compile_definitions(RTHS_SANITIZED=1)
 endif()
 
 # RTHS_FUZZ=ON (with clang++) instruments everything for libFuzzer and builds tests/fuzz.

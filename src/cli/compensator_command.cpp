@@ -11,7 +11,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/compensator_flags.hpp"
-#include "cli/margin_json.hpp"
+#include "report/result_json.hpp"
 #include "compensation/compensator.hpp"
 
 namespace rths::cli {
@@ -40,7 +40,7 @@ void RunCompensator(const CompensatorCommandFlags& f) {
   const compensation::Compensator& c = resolved.compensator;
   const compensation::CompensatorOptions& o = c.options();
   const std::optional<compensation::DelayEstimate>& estimate = resolved.choice.estimate;
-  nlohmann::json out = CompensatorToJson(c);
+  nlohmann::json out = report::CompensatorJson(c);
   if (estimate) out["inputs"]["delay_estimate"] = {{"delay_s", estimate->delay_s}, {"rule", estimate->rule}};
   out["inputs"]["delay_source"] = compensation::to_string(resolved.choice.source);
   if (!c.is_stable()) std::cerr << "warning: the " << flags.kind << " compensator is unstable (reported as asked by --allow-unstable)\n";

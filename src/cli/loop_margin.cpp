@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/command_common.hpp"
-#include "cli/margin_json.hpp"
+#include "report/result_json.hpp"
 #include "compensation/loop_compensator.hpp"
 #include "stability/loop_analysis.hpp"
 #include "stability/loop_sampled_data.hpp"
@@ -21,89 +21,6 @@
 namespace rths::cli {
 
 namespace {
-
-nlohmann::json Number(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
-
-std::string ScaleMarginMessage(const stability::ScaleMargin& m) {
-  switch (m.status) {
-    case stability::MarginStatus::kUnstableAtZero: return "the loop is unstable without the specimen: margin 0";
-    case stability::MarginStatus::kFallbackBisection:
-      return "the exact crossing disagreed with Routh's test; the margin was found by bisection on Routh's test";
-    case stability::MarginStatus::kOk: break;
-  }
-  return m.limited ? fmt::format("the nominal loop first loses stability at this ratio ({})", m.method)
-                   : fmt::format("no ratio up to {:g} destabilises the nominal loop ({})", m.scale, m.method);
-}
-
-nlohmann::json ScaleMarginJson(const stability::ScaleMargin& m) {
-  return {{"ratio", m.scale},
-          {"crossing_frequency_hz", Number(m.crossing_frequency_hz)},
-          {"limited", m.limited},
-          {"status", stability::to_string(m.status)},
-          {"message", ScaleMarginMessage(m)},
-          {"method", m.method}};
-}
-
-nlohmann::json VertexJson(const stability::VertexMargin& v) {
-  nlohmann::json worst = nlohmann::json::object();
-  for (const auto& [k, x] : v.worst_parameters) worst[k] = x;
-  return {{"ratio", v.scale},
-          {"crossing_frequency_hz", Number(v.crossing_frequency_hz)},
-          {"worst_parameters", v.limited ? worst : nlohmann::json(nullptr)},
-          {"vertices", v.vertices},
-          {"certified", false},
-          {"status", "upper_bound"},
-          {"message", "the smallest margin over the corners of the box: an upper bound of the margin over the box, not certified"},
-          {"method", v.method}};
-}
-
-// The Edge Theorem's exact margin over the Eq. 1 family's coefficient box.
-nlohmann::json ExactBoxJson(const stability::ParametricMargin& p) {
-  const auto& a = p.destabilising;
-  const bool none = stability::NothingFails(p.ratio);
-  return {{"ratio", p.ratio},
-          {"crossing_frequency_hz", none ? nlohmann::json(nullptr) : Number(p.crossing_frequency_hz)},
-          {"worst_parameters", none ? nlohmann::json(nullptr) : nlohmann::json({{"a3", a[0]}, {"a2", a[1]}, {"a1", a[2]}, {"a0", a[3]}})},
-          {"vertex", !none && p.vertex >= 0 ? nlohmann::json(p.vertex) : nlohmann::json(nullptr)},
-          {"margins_evaluated", p.margins_evaluated},
-          {"certified", p.certified},
-          {"status", p.certified ? "exact" : "not_proven"},
-          {"message", p.certificate},
-          {"method", "Edge Theorem over the Eq. 13 coefficient box"}};
-}
-
-nlohmann::json RobustJson(const stability::RobustMargin& r, bool covers_box) {
-  // A margin of 1 means nothing in [0, 1] fails: there is no critical frequency to report.
-  const nlohmann::json critical = stability::NothingFails(r.ratio) ? nlohmann::json(nullptr) : Number(r.critical_frequency_hz);
-  return {{"ratio", r.ratio},
-          {"weight", r.weight},
-          {"critical_frequency_hz", critical},
-          {"status", stability::to_string(r.status)},
-          {"message", covers_box ? "robust margin of Eq. 8 for a weight that covers the box"
-                                 : "robust margin of Eq. 8 for a weight NOT proven to cover the box: not a guarantee over the box"}};
-}
-
-nlohmann::json LoopJson(const model::LoopDescription& loop) {
-  nlohmann::json params = nlohmann::json::object();
-  for (const auto& p : loop.parameters) {
-    nlohmann::json q = {{"nominal", p.nominal}};
-    if (std::isfinite(p.sigma)) q["sigma"] = p.sigma;
-    if (std::isfinite(p.lower)) q["range"] = {p.lower, p.upper};
-    params[p.name] = q;
-  }
-  const auto g = loop.ActuatorAt();
-  return {{"source", loop.source},
-          {"actuator_form", model::to_string(loop.actuator.form)},
-          {"actuator", {{"num", g.num().Descending()}, {"den", g.den().Descending()}}},
-          {"delay_s", loop.actuator.delay_s},
-          {"delay_formula", loop.actuator.delay_formula.empty() ? nlohmann::json(nullptr) : nlohmann::json(loop.actuator.delay_formula)},
-          {"parameters", params},
-          {"relative_uncertainty", loop.UncertainParameters().empty() ? nlohmann::json(loop.relative_uncertainty) : nlohmann::json(nullptr)},
-          {"damping_ratio", loop.damping_ratio ? nlohmann::json(*loop.damping_ratio) : nlohmann::json(nullptr)},
-          {"mdof", loop.is_mdof()},
-          {"sampled_data", {{"computation_delay_steps", loop.sampled_data.computation_delay_steps},
-                            {"specimen_force", loop.sampled_data.specimen_force}}}};
-}
 
 nlohmann::json ConventionsJson(const model::LoopDescription& loop, const stability::SampledDataMargin& m) {
   return {{"status", stability::to_string(m.status)},
@@ -126,8 +43,8 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
   const std::string cname = compensation::to_string(compensator.kind());
   const stability::EngineChoice engine = stability::ChooseEngine(loop);
   nlohmann::json out = {{"command", "margin"},
-                        {"loop", LoopJson(loop)},
-                        {"engine", {{"eq1_family", engine.eq1()}, {"why_not_eq1", engine.why_not_eq1}}}};
+                        {"loop", report::LoopJson(loop)},
+                        {"engine", report::EngineJson(engine)}};
   nlohmann::json terms = nlohmann::json::array();
   for (auto t : request.terms) terms.push_back(model::to_string(t));
   out["request"] = {{"terms", loop.is_mdof() ? nlohmann::json(nullptr) : terms},
@@ -137,7 +54,7 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
                     {"parametric", request.parametric},
                     {"sampled_data", request.sampled_data}};
   if (compensated) {
-    out["compensator"] = CompensatorToJson(compensator);
+    out["compensator"] = report::CompensatorJson(compensator);
     out["compensator"]["stable"] = compensator.is_stable();
     if (estimate)
       out["compensator"]["delay_estimate"] = {
@@ -172,19 +89,7 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
   options.progress = request.progress;
   if (loop.is_mdof()) {
     const auto s = stability::ComputeMdofLoop(loop, continuous, cname, options);
-    out["stable"] = s.stable;
-    out["specimen_scale_margin"] = s.specimen_scale.limited ? nlohmann::json(s.specimen_scale.scale) : nlohmann::json(nullptr);
-    out["specimen_scale_crossing_frequency_hz"] = Number(s.specimen_scale.crossing_frequency_hz);
-    out["specimen_scale_searched_to"] = options.mdof_scale_max;
-    out["specimen_scale_method"] = s.specimen_scale.method;
-    out["delay_margin_s"] = s.delay.stable ? Number(s.delay.delay_margin_s) : nlohmann::json(nullptr);
-    out["delay_margin_frequency_hz"] = Number(s.delay.frequency_hz);
-    out["phase_margin_deg"] = Number(s.delay.phase_margin_deg);
-    out["vertex_bound"] = s.vertex_bound ? VertexJson(*s.vertex_bound) : nlohmann::json(nullptr);
-    if (s.robust_scale && s.robust_delay)
-      out["robust_parametric"] = {{"specimen_scale_margin", RobustParametricToJson(*s.robust_scale)},
-                                  {"delay_margin_s", RobustParametricToJson(*s.robust_delay)}};
-    out["solve_time_s"] = s.solve_time_s;
+    out.update(report::MdofLoopJson(s, options.mdof_scale_max));
     text += s.FullReport();
     if (!s.specimen_scale.limited)
       text += fmt::format("  (no scale up to {:g} destabilises: specimen_scale_margin is null in the JSON)\n", options.mdof_scale_max);
@@ -199,7 +104,7 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
       nlohmann::json j = ConventionsJson(loop, m);
       j["specimen_scale_margin"] = m.limited ? nlohmann::json(m.ratio) : nlohmann::json(nullptr);
       j["stable"] = stable;
-      j["crossing_frequency_hz"] = Number(m.crossing_frequency_hz);
+      j["crossing_frequency_hz"] = report::JsonNumber(m.crossing_frequency_hz);
       j["specimen_scale_searched_to"] = options.mdof_scale_max;
       out["sampled_data"] = j;
       text += sampled_header;
@@ -220,15 +125,8 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     }();
     const uncertainty::Weight& weight = chosen.weight;
     if (chosen.fit) {
-      const auto& fit = *chosen.fit;
-      out["weight_fit"] = {{"order", fit.order},
-                           {"num", fit.NumeratorDescending()},
-                           {"den", fit.DenominatorDescending()},
-                           {"certified", fit.certified},
-                           {"status", uncertainty::to_string(fit.status)},
-                           {"message", weight.coverage()},
-                           {"fit_time_s", chosen.fit_time_s}};
-      text += "weight " + fit.BriefReport() + "\n";
+      out["weight_fit"] = report::WeightFitJson(chosen);
+      text += "weight " + chosen.fit->BriefReport() + "\n";
     }
     out["curves"] = nlohmann::json::array();
     const lti::TransferFunction actuator = loop.ActuatorAt();
@@ -239,22 +137,10 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
         sampled_text = sampled_header;
         sampled_text += fmt::format("{:>9}  {:>10}  {:>12}  {:>10}  {:>14}\n", "fn [Hz]", "continuous", "sampled_data", "diff [%]", "crossing [Hz]");
       }
-      nlohmann::json curve = {{"term", model::to_string(term)},
-                              {"weight", c.weight},
-                              {"weight_covers_box", c.weight_covers_box},
-                              {"weight_coverage", c.weight_coverage},
-                              {"compensator", c.compensator},
-                              {"delay_s", c.delay_s},
-                              {"damping_ratio", request.damping_ratio},
-                              {"solve_time_s", c.solve_time_s}};
-      curve["points"] = nlohmann::json::array();
-      for (const auto& p : c.points) {
-        nlohmann::json q = {{"fn_hz", p.fn_hz}, {"nominal", ScaleMarginJson(p.nominal)}};
-        q["robust"] = p.robust ? RobustJson(*p.robust, c.weight_covers_box) : nlohmann::json(nullptr);
-        q["critical_frequency_hz"] = p.robust && !stability::NothingFails(p.robust->ratio) ? Number(p.robust->critical_frequency_hz) : nlohmann::json(nullptr);
-        q["parametric_exact"] = p.parametric_exact ? ExactBoxJson(*p.parametric_exact) : nlohmann::json(nullptr);
-        q["vertex_bound"] = p.vertex_bound ? VertexJson(*p.vertex_bound) : nlohmann::json(nullptr);
-        q["robust_parametric"] = p.robust_parametric ? RobustParametricToJson(*p.robust_parametric) : nlohmann::json(nullptr);
+      nlohmann::json curve = report::LoopMarginCurveJson(c, request.damping_ratio);
+      for (std::size_t i = 0; i < c.points.size(); ++i) {
+        const auto& p = c.points[i];
+        nlohmann::json& q = curve["points"][i];
         if (request.sampled_data) {
           const model::Structure structure{p.fn_hz, request.damping_ratio};
           const auto m = stability::NamingTheLoopFile(loop, [&] {
@@ -264,14 +150,13 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
           const double diff = stability::RelativeDisagreement(m.ratio, p.nominal.scale);
           nlohmann::json j = ConventionsJson(loop, m);
           j["ratio"] = m.ratio;
-          j["crossing_frequency_hz"] = Number(m.crossing_frequency_hz);
+          j["crossing_frequency_hz"] = report::JsonNumber(m.crossing_frequency_hz);
           j["limited"] = m.limited;
           j["relative_difference_from_continuous"] = diff;
           q["sampled_data"] = j;
           sampled_text += fmt::format("{:>9.3f}  {:>10.4f}  {:>12.4f}  {:>10.2f}  {:>14}\n", p.fn_hz, p.nominal.scale, m.ratio, 100.0 * diff,
                                       std::isfinite(m.crossing_frequency_hz) ? fmt::format("{:.3f}", m.crossing_frequency_hz) : "-");
         }
-        curve["points"].push_back(q);
       }
       out["curves"].push_back(curve);
       text += c.FullReport();

@@ -13,7 +13,7 @@
 #include "compensation/compensator.hpp"
 #include "simulation/virtual_rths.hpp"
 #include <set>
-#include "cli/margin_json.hpp"
+#include "report/result_json.hpp"
 #include "compensation/loop_compensator.hpp"
 #include "model/loop_file.hpp"
 #include "simulation/loop_virtual_rths.hpp"
@@ -161,7 +161,7 @@ void RunSimulateOfLoop(const SimulateFlags& f) {
   const simulation::LoopVirtualRthsSummary s = rths->Run(scale);
   nlohmann::json out = {{"command", "simulate"}, {"inputs", inputs}};
   if (compensated) {
-    out["compensator"] = CompensatorToJson(compensator);
+    out["compensator"] = report::CompensatorJson(compensator);
     if (estimate) out["compensator"]["delay_estimate"] = {{"delay_s", estimate->delay_s}, {"rule", estimate->rule}};
   }
   out["conventions"] = s.conventions;

@@ -261,7 +261,10 @@ std::string LoopMarginCurve::FullReport() const {
     const std::string r = p.robust ? Fixed(p.robust->ratio) : "-";
     const std::string e = p.parametric_exact ? Fixed(p.parametric_exact->ratio) : "-";
     const std::string x = p.vertex_bound ? Fixed(p.vertex_bound->scale) : "-";
-    const std::string c = p.robust && !NothingFails(p.robust->ratio) ? Fixed(p.robust->critical_frequency_hz, "{:.3f}") : "-";
+    // A margin of 1 has no critical frequency: "—" (one column wide but three bytes, padded by hand).
+    const std::string c = !p.robust                     ? "-"
+                          : NothingFails(p.robust->ratio) ? "            —"
+                                                          : Fixed(p.robust->critical_frequency_hz, "{:.3f}");
     const std::string lo = p.robust_parametric ? Fixed(p.robust_parametric->lower_bound) + (IsCertified(*p.robust_parametric) ? "" : "?") : "-";
     const std::string hi = p.robust_parametric ? Fixed(p.robust_parametric->upper_bound) : "-";
     out += fmt::format("{:>9.3f}  {:>8.4f}  {:>14}  {:>16}  {:>12}  {:>13}  {:>12}  {:>12}\n", p.fn_hz, p.nominal.scale, r, e, x, c, lo, hi);

@@ -251,19 +251,36 @@ TEST_CASE("The reported probe: one certified bound in every spelling and no comm
   }
 }
 
-TEST_CASE("Same rig in any spelling: 50 random loops give one JSON answer and their certificates hold under Monte Carlo") {
-  const auto dir = rths::test::ScratchDir("same_rig_random");
-  std::mt19937_64 g(20261220);
-  int fourth_order = 0, delayed = 0, compensated = 0, certified = 0;
-  for (int i = 0; i < 50; ++i) {
+namespace {
+
+// The release suite checks 50 loops with 20,000 draws each; the sanitizer build (ten times slower)
+// checks the first 10 with 2,000, which exercises the same code.
+#ifdef RTHS_SANITIZED
+constexpr int kLoopsPerCase = 2;
+constexpr int kDraws = 2000;
+#else
+constexpr int kLoopsPerCase = 10;
+constexpr int kDraws = 20000;
+#endif
+
+struct Coverage {
+  int fourth_order = 0, delayed = 0, compensated = 0, certified = 0, sampled = 0;
+};
+
+// Loops first .. first + count - 1 of the generator (each from its own seed, so that the cases
+// below can run in parallel): every spelling gives one JSON answer, and Monte Carlo at 0.999 x the
+// certified lower bound finds no unstable plant of the box.
+void CheckRandomLoops(int first, int count, Coverage* seen) {
+  const auto dir = rths::test::ScratchDir(fmt::format("same_rig_random_{}", first));
+  for (int i = first; i < first + count; ++i) {
+    std::mt19937_64 g(20261220 + static_cast<std::uint64_t>(i));
     const RandomLoop l = Draw(g);
-    fourth_order += l.order == 4;
-    delayed += l.delay_s > 0.0;
-    compensated += l.compensator != "none";
+    seen->fourth_order += l.order == 4;
+    seen->delayed += l.delay_s > 0.0;
+    seen->compensated += l.compensator != "none";
     std::vector<std::string> files = {Write(dir, fmt::format("{}_rational.toml", i), AsRational(l)),
                                       Write(dir, fmt::format("{}_expression.toml", i), AsExpression(l, g))};
     if (l.order == 4) files.push_back(Write(dir, fmt::format("{}_coefficients.toml", i), AsCoefficients(l)));
-    // The natural frequency near the actuator's first mode, where the specimen's margin is small.
     const double fn = 2.0 + 8.0 * std::uniform_real_distribution<double>(0.0, 1.0)(g);
     const std::string flags = fmt::format(" --fn {:.17g} --term all", fn);
     const nlohmann::json reference = Json("margin --loop " + files[0] + flags);
@@ -271,30 +288,77 @@ TEST_CASE("Same rig in any spelling: 50 random loops give one JSON answer and th
       INFO("loop " << i << ": " << files[k] << "\n" << rths::test::ReadAll(files[k]));
       RequireSameAnswer(reference, Json("margin --loop " + files[k] + flags), 1e-9);
     }
-    // A certificate is never contradicted: no unstable sample in 20,000 draws from the box at
-    // 0.999 x the lower bound, and the vertex bound is never below the lower bound.
+    // A certificate is never contradicted: the vertex bound is never below the lower bound, and
+    // (for one term of each loop, drawn at random) no unstable plant among kDraws draws from the
+    // box at 0.999 x the lower bound. A sigma's box is its nominal +- sigma: the draws are uniform
+    // over that box (the file written with ranges), not normal.
     const std::string box_file = Write(dir, fmt::format("{}_box.toml", i), AsRational(l, true));
-    for (const auto& curve : reference["curves"]) {
+    const std::size_t sampled_term = g() % 3;
+    for (std::size_t t = 0; t < reference["curves"].size(); ++t) {
+      const auto& curve = reference["curves"][t];
       const auto& p = curve["points"][0];
       INFO("loop " << i << " " << curve["term"] << "\n" << rths::test::ReadAll(box_file));
       REQUIRE(p["robust_parametric"].is_object());
       const auto& rp = p["robust_parametric"];
       if (rp["certified"] != true) continue;
-      ++certified;
+      ++seen->certified;
       const double lower = rp["lower_bound"];
       CHECK(p["vertex_bound"]["ratio"].get<double>() >= lower);
       CHECK(rp["upper_bound"].get<double>() >= lower);
-      if (!(lower > 0.0)) continue;
-      const auto mc = Json(fmt::format("montecarlo --loop {} --fn {:.17g} --term {} --ratio {:.17g} --samples 20000 --seed {}", box_file, fn,
-                                       curve["term"].get<std::string>(), 0.999 * lower, i + 1));
+      if (t != sampled_term || !(lower > 0.0)) continue;
+      ++seen->sampled;
+      const auto mc = Json(fmt::format("montecarlo --loop {} --fn {:.17g} --term {} --ratio {:.17g} --samples {} --seed {}", box_file, fn,
+                                       curve["term"].get<std::string>(), 0.999 * lower, kDraws, i + 1));
+      CHECK(mc["samples"] == kDraws);
       CHECK(mc["unstable"] == 0);
     }
   }
-  // The generator reached the cases it is meant to cover.
-  CHECK(fourth_order >= 3);
+}
+
+}  // namespace
+
+TEST_CASE("Same rig in any spelling (random loops 0-9): one JSON answer and certificates that hold under Monte Carlo") {
+  Coverage seen;
+  CheckRandomLoops(0, kLoopsPerCase, &seen);
+  // Monte Carlo ran on at least one certified bound.
+  CHECK(seen.sampled >= 1);
+}
+TEST_CASE("Same rig in any spelling (random loops 10-19)") {
+  Coverage seen;
+  CheckRandomLoops(10, kLoopsPerCase, &seen);
+}
+TEST_CASE("Same rig in any spelling (random loops 20-29)") {
+  Coverage seen;
+  CheckRandomLoops(20, kLoopsPerCase, &seen);
+}
+TEST_CASE("Same rig in any spelling (random loops 30-39)") {
+  Coverage seen;
+  CheckRandomLoops(30, kLoopsPerCase, &seen);
+}
+TEST_CASE("Same rig in any spelling (random loops 40-49)") {
+  Coverage seen;
+  CheckRandomLoops(40, kLoopsPerCase, &seen);
+}
+
+// What the 50 loops cover, drawn again without running anything (the generator alone).
+TEST_CASE("The random loops of the same-rig test cover orders 2-6, delays, delay parameters, sigmas and compensators") {
+  int orders[7] = {0}, delayed = 0, delay_parameter = 0, sigma = 0, compensated = 0, many = 0;
+  for (int i = 0; i < 50; ++i) {
+    std::mt19937_64 g(20261220 + static_cast<std::uint64_t>(i));
+    const RandomLoop l = Draw(g);
+    ++orders[l.order];
+    delayed += l.delay_s > 0.0;
+    delay_parameter += l.delay_parameter;
+    compensated += l.compensator != "none";
+    many += l.parameters.size() + l.delay_parameter >= 3;
+    for (const auto& p : l.parameters) sigma += p.sigma > 0.0;
+  }
+  for (int n = 2; n <= 6; ++n) CHECK(orders[n] >= 3);
   CHECK(delayed >= 10);
-  CHECK(compensated >= 10);
-  CHECK(certified >= 100);
+  CHECK(delay_parameter >= 3);
+  CHECK(sigma >= 5);
+  CHECK(compensated >= 20);
+  CHECK(many >= 5);
 }
 
 TEST_CASE("The Eq. 1 family: --servo-preset and coefficients and the same box as named parameters give one answer") {

@@ -24,7 +24,9 @@ TEST_CASE("ParallelErrors carries an exception thrown on iteration 37 of 1000 ou
     });
   CHECK(errors.failed());
   CHECK_THROWS_WITH(errors.Rethrow(), "iteration 37 failed");
-  CHECK(ran.load() < 1000);  // the iterations after the failure returned at once (most of them)
+  // How many later iterations are skipped depends on the threads' timing (the other thread may run
+  // all of its iterations before the failure is recorded): the one-thread case below pins it down.
+  CHECK(ran.load() >= 1);
 }
 
 TEST_CASE("ParallelErrors keeps the first exception and skips every later iteration on one thread", "[parallel_errors]") {

@@ -1,0 +1,198 @@
+#include "report/result_json.hpp"
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "stability/margin_curve.hpp"
+
+namespace rths::report {
+
+namespace {
+std::string ScaleMarginMessage(const stability::ScaleMargin& m) {
+  if (!m.message.empty()) return m.message;
+  switch (m.status) {
+    case stability::MarginStatus::kNonFinite: return "a non-finite value in the loop: nothing is proven (margin 0)";
+    case stability::MarginStatus::kUnstableAtZero: return "the loop is unstable without the specimen: margin 0";
+    case stability::MarginStatus::kFallbackBisection:
+      return "the exact crossing disagreed with Routh's test; the margin was found by bisection on Routh's test";
+    case stability::MarginStatus::kOk: break;
+  }
+  return m.limited ? fmt::format("the nominal loop first loses stability at this ratio ({})", m.method)
+                   : fmt::format("no ratio up to {:g} destabilises the nominal loop ({})", m.scale, m.method);
+}
+
+}  // namespace
+
+nlohmann::json JsonNumber(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
+
+nlohmann::json ScaleMarginJson(const stability::ScaleMargin& m) {
+  return {{"ratio", m.scale},
+          {"crossing_frequency_hz", JsonNumber(m.crossing_frequency_hz)},
+          {"limited", m.limited},
+          {"status", stability::to_string(m.status)},
+          {"message", ScaleMarginMessage(m)},
+          {"method", m.method}};
+}
+
+nlohmann::json VertexBoundJson(const stability::VertexMargin& v) {
+  nlohmann::json worst = nlohmann::json::object();
+  for (const auto& [k, x] : v.worst_parameters) worst[k] = x;
+  return {{"ratio", v.scale},
+          {"crossing_frequency_hz", JsonNumber(v.crossing_frequency_hz)},
+          {"worst_parameters", v.limited ? worst : nlohmann::json(nullptr)},
+          {"vertices", v.vertices},
+          {"certified", false},
+          {"status", "upper_bound"},
+          {"message", "the smallest margin over the corners of the box: an upper bound of the margin over the box, not certified"},
+          {"method", v.method}};
+}
+
+// The Edge Theorem's exact margin over the Eq. 1 family's coefficient box.
+nlohmann::json ExactBoxMarginJson(const stability::ParametricMargin& p) {
+  const auto& a = p.destabilising;
+  const bool none = stability::NothingFails(p.ratio);
+  return {{"ratio", p.ratio},
+          {"crossing_frequency_hz", none ? nlohmann::json(nullptr) : JsonNumber(p.crossing_frequency_hz)},
+          {"worst_parameters", none ? nlohmann::json(nullptr) : nlohmann::json({{"a3", a[0]}, {"a2", a[1]}, {"a1", a[2]}, {"a0", a[3]}})},
+          {"vertex", !none && p.vertex >= 0 ? nlohmann::json(p.vertex) : nlohmann::json(nullptr)},
+          {"margins_evaluated", p.margins_evaluated},
+          {"certified", p.certified},
+          {"status", p.certified ? "exact" : "not_proven"},
+          {"message", p.certificate},
+          {"method", "Edge Theorem over the Eq. 13 coefficient box"}};
+}
+
+nlohmann::json RobustMarginJson(const stability::RobustMargin& r, bool covers_box) {
+  // A margin of 1 means nothing in [0, 1] fails: there is no critical frequency to report.
+  const nlohmann::json critical = stability::NothingFails(r.ratio) ? nlohmann::json(nullptr) : JsonNumber(r.critical_frequency_hz);
+  return {{"ratio", r.ratio},
+          {"weight", r.weight},
+          {"critical_frequency_hz", critical},
+          {"status", stability::to_string(r.status)},
+          {"message", covers_box ? "robust margin of Eq. 8 for a weight that covers the box"
+                                 : "robust margin of Eq. 8 for a weight NOT proven to cover the box: not a guarantee over the box"}};
+}
+
+nlohmann::json LoopJson(const model::LoopDescription& loop) {
+  nlohmann::json params = nlohmann::json::object();
+  for (const auto& p : loop.parameters) {
+    nlohmann::json q = {{"nominal", p.nominal}};
+    if (std::isfinite(p.sigma)) q["sigma"] = p.sigma;
+    if (std::isfinite(p.lower)) q["range"] = {p.lower, p.upper};
+    params[p.name] = q;
+  }
+  const auto g = loop.ActuatorAt();
+  return {{"source", loop.source},
+          {"actuator_form", model::to_string(loop.actuator.form)},
+          {"actuator", {{"num", g.num().Descending()}, {"den", g.den().Descending()}}},
+          {"delay_s", loop.actuator.delay_s},
+          {"delay_formula", loop.actuator.delay_formula.empty() ? nlohmann::json(nullptr) : nlohmann::json(loop.actuator.delay_formula)},
+          {"parameters", params},
+          {"relative_uncertainty", loop.UncertainParameters().empty() ? nlohmann::json(loop.relative_uncertainty) : nlohmann::json(nullptr)},
+          {"damping_ratio", loop.damping_ratio ? nlohmann::json(*loop.damping_ratio) : nlohmann::json(nullptr)},
+          {"mdof", loop.is_mdof()},
+          {"sampled_data", {{"computation_delay_steps", loop.sampled_data.computation_delay_steps},
+                            {"specimen_force", loop.sampled_data.specimen_force}}}};
+}
+
+nlohmann::json RobustBoundJson(const stability::RobustBoundSummary& r) {
+  nlohmann::json worst = nlohmann::json::object();
+  for (const auto& [k, x] : r.worst_parameters) worst[k] = x;
+  return {{"lower_bound", r.lower_bound},
+          {"upper_bound", JsonNumber(r.upper_bound)},
+          {"gap", JsonNumber(r.gap)},
+          {"relative_gap", JsonNumber(r.relative_gap)},
+          {"limited", r.limited},
+          {"worst_parameters", worst},
+          {"crossing_frequency_hz", JsonNumber(r.crossing_frequency_hz)},
+          {"method", r.method},
+          {"certified", stability::IsCertified(r)},
+          {"status", stability::to_string(r.status)},
+          {"message", r.message},
+          {"boxes", r.boxes},
+          {"plants_evaluated", r.plants_evaluated}};
+}
+
+nlohmann::json CompensatorJson(const compensation::Compensator& c) {
+  const auto& o = c.options();
+  return {{"kind", compensation::to_string(c.kind())},
+          {"inputs",
+           {{"sample_rate_hz", o.sample_rate_hz},
+            {"delay_steps", o.DelaySteps()},
+            {"delay_s", o.DelayS()},
+            {"beta", o.beta},
+            {"gamma", o.gamma},
+            {"w1", o.w1},
+            {"w2", o.w2},
+            {"allow_unstable", o.allow_unstable}}},
+          {"discrete", {{"num", c.discrete().num().Descending()}, {"den", c.discrete().den().Descending()}}},
+          {"continuous_tustin", {{"num", c.continuous().num().Descending()}, {"den", c.continuous().den().Descending()}}},
+          {"dc_gain", c.dc_gain()},
+          {"agreement_limit_hz", c.agreement_limit_hz()},
+          {"latex", c.latex()}};
+}
+
+nlohmann::json EngineJson(const stability::EngineChoice& engine) {
+  return {{"eq1_family", engine.eq1()}, {"why_not_eq1", engine.why_not_eq1}};
+}
+
+nlohmann::json LoopMarginPointJson(const stability::LoopMarginPoint& p, bool weight_covers_box) {
+  nlohmann::json q = {{"fn_hz", p.fn_hz}, {"nominal", ScaleMarginJson(p.nominal)}};
+  q["robust"] = p.robust ? RobustMarginJson(*p.robust, weight_covers_box) : nlohmann::json(nullptr);
+  q["critical_frequency_hz"] =
+      p.robust && !stability::NothingFails(p.robust->ratio) ? JsonNumber(p.robust->critical_frequency_hz) : nlohmann::json(nullptr);
+  q["parametric_exact"] = p.parametric_exact ? ExactBoxMarginJson(*p.parametric_exact) : nlohmann::json(nullptr);
+  q["vertex_bound"] = p.vertex_bound ? VertexBoundJson(*p.vertex_bound) : nlohmann::json(nullptr);
+  q["robust_parametric"] = p.robust_parametric ? RobustBoundJson(*p.robust_parametric) : nlohmann::json(nullptr);
+  return q;
+}
+
+nlohmann::json LoopMarginCurveJson(const stability::LoopMarginCurve& c, double damping_ratio) {
+  nlohmann::json curve = {{"term", model::to_string(c.term)},
+                          {"weight", c.weight},
+                          {"weight_covers_box", c.weight_covers_box},
+                          {"weight_coverage", c.weight_coverage},
+                          {"compensator", c.compensator},
+                          {"delay_s", c.delay_s},
+                          {"damping_ratio", damping_ratio},
+                          {"solve_time_s", c.solve_time_s}};
+  curve["points"] = nlohmann::json::array();
+  for (const auto& p : c.points) curve["points"].push_back(LoopMarginPointJson(p, c.weight_covers_box));
+  return curve;
+}
+
+nlohmann::json MdofLoopJson(const stability::MdofLoopSummary& s, double scale_searched_to) {
+  nlohmann::json out;
+  out["stable"] = s.stable;
+  out["specimen_scale_margin"] = s.specimen_scale.limited ? nlohmann::json(s.specimen_scale.scale) : nlohmann::json(nullptr);
+  out["specimen_scale_crossing_frequency_hz"] = JsonNumber(s.specimen_scale.crossing_frequency_hz);
+  out["specimen_scale_searched_to"] = scale_searched_to;
+  out["specimen_scale_method"] = s.specimen_scale.method;
+  out["specimen_scale_status"] = stability::to_string(s.specimen_scale.status);
+  out["specimen_scale_message"] = ScaleMarginMessage(s.specimen_scale);
+  out["delay_margin_s"] = s.delay.stable ? JsonNumber(s.delay.delay_margin_s) : nlohmann::json(nullptr);
+  out["delay_margin_frequency_hz"] = JsonNumber(s.delay.frequency_hz);
+  out["phase_margin_deg"] = JsonNumber(s.delay.phase_margin_deg);
+  out["vertex_bound"] = s.vertex_bound ? VertexBoundJson(*s.vertex_bound) : nlohmann::json(nullptr);
+  out["robust_parametric"] = s.robust_scale && s.robust_delay
+                                 ? nlohmann::json({{"specimen_scale_margin", RobustBoundJson(*s.robust_scale)},
+                                                   {"delay_margin_s", RobustBoundJson(*s.robust_delay)}})
+                                 : nlohmann::json(nullptr);
+  out["solve_time_s"] = s.solve_time_s;
+  return out;
+}
+
+nlohmann::json WeightFitJson(const uncertainty::WeightChoice& chosen) {
+  if (!chosen.fit) return nullptr;
+  const auto& fit = *chosen.fit;
+  return {{"order", fit.order},
+          {"num", fit.NumeratorDescending()},
+          {"den", fit.DenominatorDescending()},
+          {"certified", fit.certified},
+          {"status", uncertainty::to_string(fit.status)},
+          {"message", chosen.weight.coverage()},
+          {"fit_time_s", chosen.fit_time_s}};
+}
+
+}  // namespace rths::report

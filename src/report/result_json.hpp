@@ -1,0 +1,59 @@
+#pragma once
+/// @file
+/// The JSON of each result, one writer per result type, the same keys whichever engine computed
+/// it (stability::ChooseEngine): the command line and any other client write these. Every
+/// summary carries `status` and `message` (what it means, whether it is proven); numbers that do
+/// not apply are null. README.md's JSON section lists the schema.
+
+#include <nlohmann/json.hpp>
+
+#include "compensation/compensator.hpp"
+#include "model/loop_description.hpp"
+#include "stability/engine_choice.hpp"
+#include "stability/loop_analysis.hpp"
+#include "stability/margins.hpp"
+#include "stability/robust_bounds.hpp"
+#include "uncertainty/weight_spec.hpp"
+
+namespace rths::report {
+
+/// A finite number, or null.
+nlohmann::json JsonNumber(double x);
+/// The nominal margin: {ratio, crossing_frequency_hz, limited, status, message, method}.
+nlohmann::json ScaleMarginJson(const stability::ScaleMargin& m);
+/// The smallest margin over the box's corners: {ratio, crossing_frequency_hz, worst_parameters,
+/// vertices, certified (always false: an upper bound), status "upper_bound", message, method}.
+nlohmann::json VertexBoundJson(const stability::VertexMargin& v);
+/// The Edge Theorem's exact margin over the Eq. 13 box: {ratio, crossing_frequency_hz,
+/// worst_parameters {a3..a0}, vertex, margins_evaluated, certified, status, message, method}.
+nlohmann::json ExactBoxMarginJson(const stability::ParametricMargin& p);
+/// Eq. 8's robust margin: {ratio, weight, critical_frequency_hz, status, message}.
+nlohmann::json RobustMarginJson(const stability::RobustMargin& r, bool weight_covers_box);
+/// Certified bounds over the box: {lower_bound, upper_bound, gap, relative_gap, limited,
+/// worst_parameters, crossing_frequency_hz, method, certified (stability::IsCertified), status,
+/// message, boxes, plants_evaluated}.
+nlohmann::json RobustBoundJson(const stability::RobustBoundSummary& bounds);
+/// The `rths compensator` contract: {kind, inputs {sample_rate_hz, delay_steps, delay_s, beta,
+/// gamma, w1, w2, allow_unstable}, discrete {num, den} (descending powers of z),
+/// continuous_tustin {num, den} (descending powers of s), dc_gain, agreement_limit_hz, latex}.
+nlohmann::json CompensatorJson(const compensation::Compensator& compensator);
+/// The loop as analysed: {source, actuator_form, actuator {num, den}, delay_s, delay_formula,
+/// parameters, relative_uncertainty, damping_ratio, mdof, sampled_data}.
+nlohmann::json LoopJson(const model::LoopDescription& loop);
+/// {eq1_family, why_not_eq1}.
+nlohmann::json EngineJson(const stability::EngineChoice& engine);
+/// One SDOF natural frequency: {fn_hz, nominal, robust, critical_frequency_hz, parametric_exact,
+/// vertex_bound, robust_parametric} (null where not computed or not exact).
+nlohmann::json LoopMarginPointJson(const stability::LoopMarginPoint& p, bool weight_covers_box);
+/// {term, weight, weight_covers_box, weight_coverage, compensator, delay_s, damping_ratio,
+/// solve_time_s, points}.
+nlohmann::json LoopMarginCurveJson(const stability::LoopMarginCurve& c, double damping_ratio);
+/// An MDOF loop: {stable, specimen_scale_margin, specimen_scale_*, delay_margin_s,
+/// delay_margin_frequency_hz, phase_margin_deg, vertex_bound, robust_parametric
+/// {specimen_scale_margin, delay_margin_s} or null, solve_time_s}.
+nlohmann::json MdofLoopJson(const stability::MdofLoopSummary& s, double scale_searched_to);
+/// `weight_fit` of a fitted weight ({order, num, den, certified, status, message, fit_time_s}),
+/// null for the other weights.
+nlohmann::json WeightFitJson(const uncertainty::WeightChoice& chosen);
+
+}  // namespace rths::report
