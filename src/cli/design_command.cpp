@@ -12,6 +12,10 @@
 #include "cli/commands.hpp"
 #include "compensation/compensator_settings.hpp"
 #include "design/compensator_design.hpp"
+#include "model/loop_file.hpp"
+#include "report/result_json.hpp"
+#include "stability/engine_choice.hpp"
+#include "stability/loop_analysis.hpp"
 #include "uncertainty/weight_spec.hpp"
 
 namespace rths::cli {
@@ -27,6 +31,7 @@ struct DesignFlags {
   int delay_steps = std::numeric_limits<int>::min();  // not given: the actuator's estimated delay
   std::string loop;                 // --loop FILE (an Eq. 1 actuator)
   bool uncertainty_given = false;   // --uncertainty overrides the loop file's
+  bool damping_ratio_given = false; // --damping-ratio overrides the loop file's
 };
 
 // The command-line flag of a constraint named by the library.
@@ -49,6 +54,7 @@ nlohmann::json DesignToJson(const design::DesignSummary& s, const design::Design
   nlohmann::json j = {{"compensator", design::to_string(s.family)},
                       {"fn_hz", s.fn_hz},
                       {"objective", design::to_string(s.objective)},
+                      {"margin_method", s.margin_method},
                       {margin, s.best.margin},
                       {"parameters", Parameters(s, s.best.values)},
                       {"discrete", {{"num", s.discrete.num().Descending()}, {"den", s.discrete.den().Descending()}}},
@@ -76,7 +82,26 @@ nlohmann::json DesignToJson(const design::DesignSummary& s, const design::Design
 double Bound(double value, double none) { return std::isnan(value) ? none : value; }
 
 void RunDesign(DesignFlags f) {
-  const model::ServoModel servo = ParseServoOrLoop(f.servo, f.servo_preset, f.loop, "design", &f.uncertainty, f.uncertainty_given);
+  // One input model: --servo and --servo-preset build the loop --loop reads.
+  model::LoopDescription loop;
+  if (!f.loop.empty()) {
+    if (!f.servo.empty() || !f.servo_preset.empty())
+      throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
+    loop = model::ReadLoopFile(f.loop);
+  } else {
+    loop = model::LoopDescription::FromServo(ParseServo(f.servo, f.servo_preset), f.uncertainty, f.servo_preset);
+  }
+  if (f.uncertainty_given) {
+    if (!loop.UncertainParameters().empty())
+      throw UsageError("--uncertainty: the loop file's named parameters set its box; --uncertainty is the Eq. 13 box of a preset or "
+                       "coefficient actuator");
+    loop.relative_uncertainty = f.uncertainty;
+  } else {
+    f.uncertainty = loop.relative_uncertainty;
+  }
+  if (loop.is_mdof()) throw UsageError("--loop " + f.loop + ": `rths design` tunes a compensator for an SDOF loop (a specimen term at --fn)");
+  if (f.damping_ratio_given || !loop.damping_ratio) loop.damping_ratio = f.damping_ratio;
+  f.damping_ratio = *loop.damping_ratio;
   design::DesignOptions o;
   if (f.compensator.empty()) throw UsageError("--compensator: required, one of lae, ic, plc, custom-family");
   try {
@@ -105,7 +130,7 @@ void RunDesign(DesignFlags f) {
   const std::vector<double> fns = ParseList(f.fn, "--fn");
   for (double fn : fns)
     if (!(fn > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: natural frequencies must be > 0", fn));
-  if (!(f.uncertainty > 0.0 && f.uncertainty < 1.0))
+  if (loop.UncertainParameters().empty() && !(f.uncertainty > 0.0 && f.uncertainty < 1.0))
     throw UsageError(fmt::format("--uncertainty = {:g}: must be in (0, 1)", f.uncertainty));
   if (!(f.damping_ratio > 0.0 && f.damping_ratio < 1.0))
     throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", f.damping_ratio));
@@ -118,7 +143,7 @@ void RunDesign(DesignFlags f) {
     compensation::CompensatorSettings lae;
     lae.kind = compensation::CompensatorKind::kLae;
     lae.sample_rate_hz = f.sample_rate_hz;
-    f.delay_steps = compensation::CompensatorOptionsFor(servo, lae).options.DelaySteps();
+    f.delay_steps = compensation::CompensatorOptionsFor(loop.ActuatorAt(), loop.actuator.delay_s, lae).options.DelaySteps();
   }
   if (!std::isnan(f.max_pole_radius) && !(f.max_pole_radius > 0.0 && f.max_pole_radius < 1.0))
     throw UsageError(fmt::format("--max-pole-radius = {:g}: must be in (0, 1) (a pole on or outside the unit circle is unstable)",
@@ -138,18 +163,15 @@ void RunDesign(DesignFlags f) {
   o.constraints.max_hf_gain = Bound(f.max_hf_gain, o.constraints.max_hf_gain);
   o.constraints.max_tracking_error = Bound(f.max_tracking_error, o.constraints.max_tracking_error);
   o.constraints.tracking_band_hz = f.tracking_band_hz;
-  const model::ParameterBox box(servo, f.uncertainty);
   std::unique_ptr<uncertainty::Weight> weight;
   try {
-    weight = std::make_unique<uncertainty::Weight>(uncertainty::MakeWeight(f.weight, box));
+    weight = std::make_unique<uncertainty::Weight>(stability::MakeLoopWeight(f.weight, loop));
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--weight: ") + e.what());
   }
 
-  nlohmann::json out = {{"command", "design"}};
-  out["inputs"] = {{"servo", {{"a3", servo.a3()}, {"a2", servo.a2()}, {"a1", servo.a1()}, {"a0", servo.a0()}}},
-                   {"servo_preset", f.servo_preset},
-                   {"uncertainty", f.uncertainty},
+  nlohmann::json out = {{"command", "design"}, {"loop", report::LoopJson(loop)}, {"engine", report::EngineJson(stability::ChooseEngine(loop))}};
+  out["inputs"] = {{"uncertainty", loop.UncertainParameters().empty() ? nlohmann::json(f.uncertainty) : nlohmann::json(nullptr)},
                    {"damping_ratio", f.damping_ratio},
                    {"term", f.term},
                    {"weight", f.weight},
@@ -169,7 +191,7 @@ void RunDesign(DesignFlags f) {
   out["designs"] = nlohmann::json::array();
   std::string text;
   for (double fn : fns) {
-    const auto s = design::DesignCompensator(servo, box, *weight, fn, o);
+    const auto s = design::DesignCompensator(loop, *weight, fn, o);
     if (s.status != design::DesignStatus::kOk) {
       std::string flags;
       for (const auto& u : s.unmet) flags += (flags.empty() ? "" : ", ") + ConstraintFlag(u);
@@ -190,7 +212,7 @@ Command DesignCommand() {
             app.description("Compensator design: free parameters tuned for the largest certified margin under constraints");
             auto f = std::make_shared<DesignFlags>();
             app.add_option("--servo", f->servo, "Eq. 1 coefficients a3,a2,a1,a0");
-            app.add_option("--loop", f->loop, "loop file (TOML) whose actuator is Eq. 1 without delay (its uncertainty.relative is the box)");
+            app.add_option("--loop", f->loop, "loop file (TOML): any SDOF rig, its own box; flags override it");
             app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
             app.add_option("--compensator", f->compensator, "lae | ic | plc | custom-family");
             app.add_option("--fn", f->fn, "natural frequencies [Hz]: 5,10,15 or START:STOP:COUNT");
@@ -210,6 +232,7 @@ Command DesignCommand() {
             app.add_option("--json", f->json, "write JSON to FILE (- for stdout)");
             return [f, &app] {
               f->uncertainty_given = app.count("--uncertainty") > 0;
+              f->damping_ratio_given = app.count("--damping-ratio") > 0;
               RunDesign(*f);
             };
           }};

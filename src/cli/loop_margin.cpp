@@ -153,6 +153,7 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
           j["crossing_frequency_hz"] = report::JsonNumber(m.crossing_frequency_hz);
           j["limited"] = m.limited;
           j["relative_difference_from_continuous"] = diff;
+          j["disagrees_over_5_percent"] = !(diff <= 0.05);
           q["sampled_data"] = j;
           sampled_text += fmt::format("{:>9.3f}  {:>10.4f}  {:>12.4f}  {:>10.2f}  {:>14}\n", p.fn_hz, p.nominal.scale, m.ratio, 100.0 * diff,
                                       std::isfinite(m.crossing_frequency_hz) ? fmt::format("{:.3f}", m.crossing_frequency_hz) : "-");

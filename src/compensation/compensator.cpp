@@ -9,12 +9,13 @@
 
 #include "lti/check.hpp"
 #include "symbolic/symbolic_transfer_function.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::compensation {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 constexpr double kTwoPi = 2.0 * kPi;
 
 // Table 2, numerator and denominator, descending powers z^4 .. z^0, in beta, gamma, Delta_t, tau.

@@ -4,19 +4,23 @@
 #include <chrono>
 #include <cmath>
 #include <complex>
+#include <functional>
 #include <map>
 #include <stdexcept>
 
 #include <fmt/format.h>
 
 #include "lti/check.hpp"
+#include "lti/constants.hpp"
+#include "stability/engine_choice.hpp"
+#include "stability/loop_analysis.hpp"
 #include "stability/margin_curve.hpp"
 
 namespace rths::design {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 // Margins closer than this are equal (margins saturate at 1 and are computed to ~1e-12).
 constexpr double kMarginTie = 1e-9;
 // A constraint whose value is within this relative distance of its bound is reported active.
@@ -284,10 +288,14 @@ double PoleRadius(const lti::TransferFunction& discrete) {
 double NyquistGain(const lti::TransferFunction& discrete) { return std::abs(discrete(std::complex<double>(-1.0, 0.0))); }
 
 double TrackingError(const lti::TransferFunction& discrete, const model::ServoModel& servo, double band_hz) {
+  return TrackingError(discrete, [&servo](double w) { return servo.FrequencyResponse(w); }, band_hz);
+}
+
+double TrackingError(const lti::TransferFunction& discrete, const std::function<std::complex<double>(double)>& actuator, double band_hz) {
   RTHS_CHECK(discrete.is_discrete() && band_hz > 0.0);
   auto error = [&](double f_hz) {
     const double w = 2.0 * kPi * f_hz;
-    return std::abs(discrete.FrequencyResponse(w) * servo.FrequencyResponse(w) - 1.0);
+    return std::abs(discrete.FrequencyResponse(w) * actuator(w) - 1.0);
   };
   int best = 1;
   double worst = 0.0;
@@ -321,14 +329,47 @@ double MarginOf(const compensation::Compensator& compensator, const model::Servo
   return 0.0;
 }
 
+double MarginOf(const compensation::Compensator& compensator, const model::LoopDescription& loop, const uncertainty::Weight& weight,
+                double fn_hz, const DesignOptions& options) {
+  stability::LoopMarginOptions m;
+  m.natural_frequencies_hz = {fn_hz};
+  m.damping_ratio = options.damping_ratio;
+  m.compute_robust = options.objective == DesignObjective::kRobust;
+  m.compute_parametric = false;
+  m.compute_robust_parametric = options.objective == DesignObjective::kParametric;
+  m.robust = options.robust;
+  const auto curve = stability::ComputeLoopMarginCurve(loop, options.term, weight, compensator.continuous(),
+                                                       compensation::to_string(compensator.kind()), m);
+  const auto& p = curve.points.front();
+  switch (options.objective) {
+    case DesignObjective::kRobust: return p.robust->ratio;
+    // Outside the Eq. 1 family the margin over the box is its certified lower bound; a bound that
+    // is not proven counts as 0 (never a margin that may be false).
+    case DesignObjective::kParametric:
+      if (!p.robust_parametric) throw std::invalid_argument(loop.source + ": the parametric objective needs an uncertain box");
+      return stability::IsCertified(*p.robust_parametric) ? p.robust_parametric->lower_bound : 0.0;
+    case DesignObjective::kNominal: return p.nominal.scale;
+  }
+  return 0.0;
+}
+
 namespace {
+
+// What a design evaluates a compensator against: the objective's margin of the compensated loop
+// and the actuator's frequency response G(jw) e^{-jw tau} (the tracking constraint).
+struct DesignPlant {
+  std::function<double(const compensation::Compensator&, const DesignOptions&)> margin;
+  std::function<std::complex<double>(double)> actuator;
+  std::string margin_method;
+};
+
+DesignSummary Design(const DesignPlant& plant, const uncertainty::Weight& weight, double fn_hz, const DesignOptions& options);
 
 // Evaluates candidate designs (constraints first, the margin only of feasible ones), counting.
 class Evaluator {
  public:
-  Evaluator(const model::ServoModel& servo, const model::ParameterBox& box, const uncertainty::Weight& weight, double fn_hz,
-            const DesignOptions& options, std::vector<FreeParameter> parameters)
-      : servo_(servo), box_(box), weight_(weight), fn_hz_(fn_hz), options_(options), parameters_(std::move(parameters)) {}
+  Evaluator(const DesignPlant& plant, const DesignOptions& options, std::vector<FreeParameter> parameters)
+      : plant_(plant), options_(options), parameters_(std::move(parameters)) {}
 
   // The constraints of a candidate, without its margin.
   DesignSample Constraints(const std::vector<double>& values) {
@@ -354,7 +395,7 @@ class Evaluator {
     Fill(c, &s);
     if (s.stable && (s.feasible || margin_even_if_infeasible)) {
       ++evaluations_;
-      s.margin = MarginOf(c, servo_, box_, weight_, fn_hz_, options_);
+      s.margin = plant_.margin(c, options_);
     }
     cache_[key] = s;
     return s;
@@ -368,16 +409,13 @@ class Evaluator {
     s->pole_radius = PoleRadius(c.discrete());
     s->hf_gain = NyquistGain(c.discrete());
     s->tracking_error = std::isinf(k.max_tracking_error) ? std::numeric_limits<double>::quiet_NaN()
-                                                         : TrackingError(c.discrete(), servo_, k.tracking_band_hz);
+                                                         : TrackingError(c.discrete(), plant_.actuator, k.tracking_band_hz);
     s->stable = c.is_stable() && s->pole_radius < 1.0 - kStabilityMargin;
     s->feasible = s->stable && s->pole_radius <= k.max_pole_radius && s->hf_gain <= k.max_hf_gain &&
                   !(s->tracking_error > k.max_tracking_error);
   }
 
-  const model::ServoModel& servo_;
-  const model::ParameterBox& box_;
-  const uncertainty::Weight& weight_;
-  double fn_hz_;
+  const DesignPlant& plant_;
   const DesignOptions& options_;
   std::vector<FreeParameter> parameters_;
   std::map<std::vector<double>, DesignSample> cache_;
@@ -447,8 +485,9 @@ std::string InfeasibleMessage(const std::vector<DesignSample>& scan, const Desig
 
 }  // namespace
 
-DesignSummary DesignCompensator(const model::ServoModel& servo, const model::ParameterBox& box, const uncertainty::Weight& weight,
-                                double fn_hz, const DesignOptions& options) {
+namespace {
+
+DesignSummary Design(const DesignPlant& plant, const uncertainty::Weight& weight, double fn_hz, const DesignOptions& options) {
   options.Validate();
   if (!std::isfinite(fn_hz) || !(fn_hz > 0.0))
     throw std::invalid_argument(fmt::format("natural frequency fn = {:g} Hz: must be finite and > 0", fn_hz));
@@ -458,6 +497,7 @@ DesignSummary DesignCompensator(const model::ServoModel& servo, const model::Par
   s.objective = options.objective;
   s.fn_hz = fn_hz;
   s.weight = weight.name();
+  s.margin_method = plant.margin_method;
   s.parameters = BaseParameters(options.family);
   for (auto p : OptionalParameters(options.family))
     if (Contains(options.extra_free, p)) s.parameters.push_back(p);
@@ -465,7 +505,7 @@ DesignSummary DesignCompensator(const model::ServoModel& servo, const model::Par
   const std::size_t dims = s.parameters.size();
   RTHS_CHECK(dims >= 1 && dims <= 3);
   const int points = dims == 1 ? options.scan_points_1d : dims == 2 ? options.scan_points_2d : options.scan_points_3d;
-  Evaluator evaluator(servo, box, weight, fn_hz, options, s.parameters);
+  Evaluator evaluator(plant, options, s.parameters);
 
   // The coarse scan: every combination of the scan values.
   std::vector<std::vector<double>> axes;
@@ -493,12 +533,12 @@ DesignSummary DesignCompensator(const model::ServoModel& servo, const model::Par
     s.paper.values = v;
     s.paper.pole_radius = PoleRadius(c.discrete());
     s.paper.hf_gain = NyquistGain(c.discrete());
-    s.paper.tracking_error = TrackingError(c.discrete(), servo, options.constraints.tracking_band_hz);
+    s.paper.tracking_error = TrackingError(c.discrete(), plant.actuator, options.constraints.tracking_band_hz);
     s.paper.stable = c.is_stable() && s.paper.pole_radius < 1.0 - kStabilityMargin;
     const auto& k = options.constraints;
     s.paper.feasible = s.paper.stable && s.paper.pole_radius <= k.max_pole_radius && s.paper.hf_gain <= k.max_hf_gain &&
                        !(s.paper.tracking_error > k.max_tracking_error);
-    if (s.paper.stable) s.paper.margin = MarginOf(c, servo, box, weight, fn_hz, options);
+    if (s.paper.stable) s.paper.margin = plant.margin(c, options);
   }
 
   if (ranked.empty()) {
@@ -531,7 +571,7 @@ DesignSummary DesignCompensator(const model::ServoModel& servo, const model::Par
     DesignOptions base = options;
     base.extra_free.clear();
     base.evaluate_infeasible = false;
-    const DesignSummary sub = DesignCompensator(servo, box, weight, fn_hz, base);
+    const DesignSummary sub = Design(plant, weight, fn_hz, base);
     sub_candidates = sub.candidates;
     sub_evaluations = sub.evaluations;
     if (sub.status == DesignStatus::kOk) {
@@ -630,8 +670,8 @@ DesignSummary DesignCompensator(const model::ServoModel& servo, const model::Par
   s.best = best;
   s.best.pole_radius = PoleRadius(s.discrete);
   s.best.hf_gain = NyquistGain(s.discrete);
-  s.best.tracking_error = TrackingError(s.discrete, servo, options.constraints.tracking_band_hz);
-  s.best.margin = MarginOf(c, servo, box, weight, fn_hz, options);
+  s.best.tracking_error = TrackingError(s.discrete, plant.actuator, options.constraints.tracking_band_hz);
+  s.best.margin = plant.margin(c, options);
   const auto& k = options.constraints;
   auto near = [](double value, double bound) { return std::isfinite(bound) && value >= bound * (1.0 - kActiveRelative); };
   if (near(s.best.pole_radius, k.max_pole_radius)) s.active_constraints.push_back("max_pole_radius");
@@ -647,6 +687,35 @@ DesignSummary DesignCompensator(const model::ServoModel& servo, const model::Par
   s.evaluations = evaluator.evaluations() + sub_evaluations;
   s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;
+}
+
+}  // namespace
+
+DesignSummary DesignCompensator(const model::ServoModel& servo, const model::ParameterBox& box, const uncertainty::Weight& weight,
+                                double fn_hz, const DesignOptions& options) {
+  const DesignPlant plant{[&](const compensation::Compensator& c, const DesignOptions& o) { return MarginOf(c, servo, box, weight, fn_hz, o); },
+                          [&servo](double w) { return servo.FrequencyResponse(w); },
+                          options.objective == DesignObjective::kParametric ? "exact margin over the Eq. 13 box (Edge Theorem)"
+                                                                            : MarginName(options.objective) + " margin"};
+  return Design(plant, weight, fn_hz, options);
+}
+
+DesignSummary DesignCompensator(const model::LoopDescription& loop, const uncertainty::Weight& weight, double fn_hz, const DesignOptions& options) {
+  if (loop.is_mdof()) throw std::invalid_argument(loop.source + ": compensator design is for SDOF loops (a specimen term at a natural frequency)");
+  // The engine choice: on the Eq. 1 family over its Eq. 13 box the Eq. 1 engine is the fast path
+  // (the same numbers; the parametric objective is the Edge Theorem's exact margin there).
+  const stability::EngineChoice engine = stability::ChooseEngine(loop);
+  if (engine.eq1()) return DesignCompensator(engine.eq1_box->nominal(), *engine.eq1_box, weight, fn_hz, options);
+  if (options.objective == DesignObjective::kParametric && loop.Box().size() == 0)
+    throw std::invalid_argument(loop.source + ": --objective parametric needs an uncertain box (parameters with a range or sigma)");
+  const lti::TransferFunction g = loop.ActuatorAt();
+  const double tau = loop.actuator.delay_s;
+  const DesignPlant plant{
+      [&](const compensation::Compensator& c, const DesignOptions& o) { return MarginOf(c, loop, weight, fn_hz, o); },
+      [g, tau](double w) { return g.FrequencyResponse(w) * std::polar(1.0, -w * tau); },
+      options.objective == DesignObjective::kParametric ? "certified lower bound over the loop's box (branch and bound)"
+                                                        : MarginName(options.objective) + " margin"};
+  return Design(plant, weight, fn_hz, options);
 }
 
 std::string DesignSummary::BriefReport() const {

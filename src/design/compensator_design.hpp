@@ -5,12 +5,15 @@
 /// to the lab's constraints on the compensator's poles, its noise gain and the tracking of the
 /// compensated actuator.
 
+#include <complex>
+#include <functional>
 #include <limits>
 #include <string>
 #include <vector>
 
 #include "compensation/compensator.hpp"
 #include "lti/transfer_function.hpp"
+#include "model/loop_description.hpp"
 #include "model/rths_loop.hpp"
 #include "model/servo_model.hpp"
 #include "stability/margins.hpp"
@@ -150,6 +153,8 @@ double NyquistGain(const lti::TransferFunction& discrete);
 /// max over 0 < f <= band_hz of |C(e^{jwT}) G(jw) - 1| (uniform grid of 200 points, the largest
 /// refined by golden-section search between its neighbours).
 double TrackingError(const lti::TransferFunction& discrete, const model::ServoModel& servo, double band_hz);
+/// The same for any actuator's frequency response G(jw) e^{-jw tau} (w in rad/s).
+double TrackingError(const lti::TransferFunction& discrete, const std::function<std::complex<double>(double)>& actuator, double band_hz);
 
 /// How a design ended.
 enum class DesignStatus {
@@ -175,6 +180,9 @@ struct DesignSummary {
   DesignObjective objective = DesignObjective::kRobust;
   double fn_hz = 0.0;
   std::string weight;                       ///< the robust objective's weight
+  /// What the margin is: the Edge Theorem's exact margin over the Eq. 13 box, or, outside the
+  /// Eq. 1 family, the certified lower bound over the loop's box (parametric objective).
+  std::string margin_method;
   std::vector<FreeParameter> parameters;    ///< the free parameters
   std::vector<ParameterRange> ranges;       ///< their ranges
   DesignStatus status = DesignStatus::kOk;
@@ -213,9 +221,21 @@ struct DesignSummary {
 DesignSummary DesignCompensator(const model::ServoModel& servo, const model::ParameterBox& box, const uncertainty::Weight& weight,
                                 double fn_hz, const DesignOptions& options = {});
 
+/// The same design for any SDOF loop description. stability::ChooseEngine decides: on the Eq. 1
+/// family over its Eq. 13 box this is the Eq. 1 design above (the fast path, the same numbers);
+/// otherwise the margins are those of stability::ComputeLoopMarginCurve (the path of
+/// `rths margin --loop`), the parametric objective being the certified lower bound over the
+/// loop's own box (0 where it is not proven), and the tracking constraint uses the actuator with
+/// its transport delay.
+DesignSummary DesignCompensator(const model::LoopDescription& loop, const uncertainty::Weight& weight, double fn_hz,
+                                const DesignOptions& options = {});
+
 /// The objective's margin of one compensator, through stability::ComputeMarginCurve (the path
 /// of `rths margin`) with the compensator's Tustin equivalent.
 double MarginOf(const compensation::Compensator& compensator, const model::ServoModel& servo, const model::ParameterBox& box,
                 const uncertainty::Weight& weight, double fn_hz, const DesignOptions& options);
+/// The same for a loop description, through stability::ComputeLoopMarginCurve.
+double MarginOf(const compensation::Compensator& compensator, const model::LoopDescription& loop, const uncertainty::Weight& weight,
+                double fn_hz, const DesignOptions& options);
 
 }  // namespace rths::design

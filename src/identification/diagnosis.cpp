@@ -10,11 +10,12 @@
 #include "identification/frequency_response_estimate.hpp"
 #include "identification/least_squares_detail.hpp"
 #include "identification/time_domain_detail.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::identification {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 // Stretch of the backlash width profile [samples].
 constexpr std::size_t kProfileSamples = 16384;
 // LM iterations per profile point and for the comparison with a linear candidate.

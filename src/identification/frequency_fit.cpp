@@ -1,5 +1,6 @@
 #include "identification/frequency_fit.hpp"
 #include "identification/least_squares_detail.hpp"
+#include "lti/constants.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -12,7 +13,7 @@
 namespace rths::identification {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 // Floor on the relative standard error: below it the estimate is limited by leakage and round-off,
 // not by noise, so no bin may weigh more than this.
 constexpr double kMinRelativeError = 1e-6;

@@ -1,4 +1,5 @@
 #include "identification/frequency_response_estimate.hpp"
+#include "lti/constants.hpp"
 
 #include <cmath>
 #include <stdexcept>
@@ -8,7 +9,7 @@
 namespace rths::identification {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 // Correlation of Welch estimates from adjacent Hann segments at 50 % overlap (Welch 1967, Table 1).
 constexpr double kHannOverlapCorrelation = 0.1667;
 

@@ -1,4 +1,5 @@
 #include "identification/identified_effect.hpp"
+#include "lti/constants.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -7,7 +8,7 @@
 
 namespace rths::identification {
 namespace {
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 // Two-sided 95 % point of the standard normal distribution.
 constexpr double kZ95 = 1.959963984540054;
 }  // namespace

@@ -9,11 +9,12 @@
 #include "identification/time_domain_detail.hpp"
 #include "model/rths_loop.hpp"
 #include "uncertainty/weight_spec.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::identification {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 // Upper end of the band where the Pade approximant must follow the delay's phase [Hz].
 constexpr double kPadeBandHz = 50.0;
 

@@ -1,4 +1,5 @@
 #include "identification/residual_analysis.hpp"
+#include "lti/constants.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +8,7 @@
 
 namespace rths::identification {
 namespace {
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 // Two-sided 99 % point of the standard normal distribution (MATLAB resid's default confidence).
 constexpr double kZ99 = 2.5758293035489;
 constexpr double kDbPerNeper = 8.685889638065035;  // 20 / ln 10

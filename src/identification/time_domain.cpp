@@ -4,10 +4,11 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "identification/time_domain_detail.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::identification::detail {
 namespace {
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 }  // namespace
 
 std::vector<double> FilterByResponse(const std::vector<double>& u, std::size_t n,

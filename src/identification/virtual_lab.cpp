@@ -1,4 +1,5 @@
 #include "identification/virtual_lab.hpp"
+#include "lti/constants.hpp"
 
 #include <cmath>
 #include <random>
@@ -8,7 +9,7 @@
 
 namespace rths::identification {
 namespace {
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 std::string Num(double v) {
   char b[64];
   std::snprintf(b, sizeof b, "%.6g", v);

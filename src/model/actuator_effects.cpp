@@ -7,10 +7,12 @@
 
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include "lti/constants.hpp"
+
 namespace rths::model {
 namespace {
 
-constexpr double kTwoPi = 2.0 * 3.14159265358979323846;
+constexpr double kTwoPi = 2.0 * lti::kPi;
 
 struct KindName {
   EffectKind kind;

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "lti/constants.hpp"
 #include "lti/polynomial.hpp"
 
 namespace rths::model {
@@ -15,7 +16,7 @@ struct Structure {
   double damping_ratio = 0.02;        // viscous damping ratio xi, in (0, 1); the paper uses 0.02
   /// Throws std::invalid_argument naming the field unless fn > 0 (finite) and 0 < xi < 1.
   void Validate() const;
-  double omega_n() const { return 2.0 * 3.14159265358979323846 * natural_frequency_hz; }
+  double omega_n() const { return 2.0 * lti::kPi * natural_frequency_hz; }
 };
 
 /// Which physical property of the structure the specimen carries.

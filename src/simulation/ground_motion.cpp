@@ -1,4 +1,5 @@
 #include "simulation/ground_motion.hpp"
+#include "lti/constants.hpp"
 
 #include <algorithm>
 #include <cerrno>
@@ -15,7 +16,7 @@ namespace rths::simulation {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 
 // Resampled grids are computed from k / rate; a grid point within this fraction of a record step of
 // a record sample uses that sample (guards the last sample against round-off).

@@ -11,12 +11,13 @@
 #include "lti/parallel_errors.hpp"
 #include "simulation/difference_equation.hpp"
 #include "stability/sampled_data_margin.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::simulation {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 // The excitation's time step must equal 1 / sample_rate_hz to this relative precision (the record
 // was resampled to the controller grid; anything coarser is a different rate).
 constexpr double kRateMatchRelative = 1e-9;

@@ -211,6 +211,7 @@ LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model
   const lti::TransferFunction g = loop.ActuatorAt();
   const std::vector<model::LoopVertex> vertices = options.compute_parametric ? loop.Vertices() : std::vector<model::LoopVertex>{};
   const EngineChoice engine = ChooseEngine(loop);
+  const bool uncertain = options.compute_robust_parametric && loop.Box().size() > 0;
   const std::size_t n = options.natural_frequencies_hz.size();
   detail::ProgressBar bar(model::to_string(term) + " margins", n, options.progress && n >= kMarginCurveProgressPoints);
   for (double fn : options.natural_frequencies_hz) {
@@ -233,7 +234,7 @@ LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model
     if (options.compute_parametric && engine.exact_box_margin() && options.scale.scale_max == 1.0)
       p.parametric_exact = ComputeParametricMargin(model::RthsLoop(structure, term, engine.eq1_box->nominal(), compensator), *engine.eq1_box,
                                                    options.parametric_exact);
-    if (options.compute_robust_parametric && !vertices.empty())
+    if (options.compute_robust_parametric && uncertain)
       p.robust_parametric = ComputeRobustScaleBound(MakeSdofFamily(loop, structure, term, compensator), options.scale, options.robust_bounds);
     c.points.push_back(p);
   }

@@ -10,12 +10,13 @@
 
 #include "lti/stability_tests.hpp"
 #include "stability/robust_margin_detail.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::stability {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 constexpr double kTwoPi = 2.0 * kPi;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 

@@ -13,6 +13,7 @@
 #include "model/interface_receptance.hpp"
 #include "stability/delayed_zero_order_hold.hpp"
 #include "stability/sampled_data_detail.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::stability {
 
@@ -21,7 +22,7 @@ namespace {
 using detail::Image;
 using detail::WImage;
 
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
 const lti::Polynomial kZ{0.0, 1.0};

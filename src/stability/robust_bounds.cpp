@@ -12,13 +12,14 @@
 #include <fmt/format.h>
 
 #include "lti/stability_tests.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::stability {
 
 namespace {
 
 using Complex = std::complex<double>;
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 constexpr double kTwoPi = 2.0 * kPi;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();

@@ -12,12 +12,13 @@
 #include "lti/check.hpp"
 #include "lti/stability_tests.hpp"
 #include "stability/sampled_data_detail.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::stability {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using lti::kPi;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 }  // namespace

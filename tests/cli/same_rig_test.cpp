@@ -242,13 +242,27 @@ TEST_CASE("The reported probe: one certified bound in every spelling and no comm
   }
   const auto above = Json(fmt::format("montecarlo --loop {} --fn 5 --ratio {:.17g} --samples 5000 --seed 3", files[0], 1.01 * vertex));
   CHECK(above["unstable"].get<int>() > 0);
-  // The commands whose engine is Eq. 1 only refuse this loop instead of using the Eq. 13 box.
-  for (const char* command : {"conservatism --fn 5", "design --compensator lae --fn 5"}) {
-    const auto r = RunRths(std::string(command) + " --loop " + files[0]);
-    INFO(command << ": " << r.err);
-    CHECK(r.status == 2);
-    CHECK_THAT(r.err, Catch::Contains("uncertain named parameters"));
-  }
+  // conservatism, whose engine is Eq. 1 only, refuses this loop instead of using the Eq. 13 box.
+  const auto refused = RunRths("conservatism --fn 5 --loop " + files[0]);
+  INFO(refused.err);
+  CHECK(refused.status == 2);
+  CHECK_THAT(refused.err, Catch::Contains("uncertain named parameters"));
+  // design works on the loop's own box: its parametric objective is the certified lower bound,
+  // the same in every spelling, and Monte Carlo over the box at 0.999 x it finds no unstable plant
+  // with the designed compensator.
+  std::vector<nlohmann::json> designs;
+  for (const auto& f : files) designs.push_back(Json("design --loop " + f + " --compensator lae --fn 5 --objective parametric"));
+  const auto& d = designs[0]["designs"][0];
+  CHECK_THAT(d["margin_method"].get<std::string>(), Catch::Contains("certified lower bound"));
+  for (std::size_t i = 1; i < designs.size(); ++i) RequireSameAnswer(designs[0], designs[i], 1e-9);
+  const double designed = d["parametric_exact"], tau = d["parameters"]["tau_s"];
+  CHECK(designed > lower);  // the compensator raises the certified margin
+  const std::string compensated = Write(dir, "compensated.toml", Probe("coefficients = [954.5, 5.712e5, 1.716e8, \"a0\"]") +
+                                                                     fmt::format("[compensator]\nkind = \"lae\"\ndelay_s = {:.17g}\n", tau));
+  const auto checked = Json("margin --loop " + compensated + " --fn 5");
+  CHECK(checked["curves"][0]["points"][0]["robust_parametric"]["lower_bound"].get<double>() == Approx(designed).epsilon(1e-9));
+  const auto mc = Json(fmt::format("montecarlo --loop {} --fn 5 --ratio {:.17g} --samples 5000 --seed 5", compensated, 0.999 * designed));
+  CHECK(mc["unstable"] == 0);
 }
 
 namespace {

@@ -1,1 +1,1 @@
-rths_test(design DEPS rths_design)
+rths_test(design DEPS rths_design fmt::fmt)

@@ -9,8 +9,12 @@
 #include <functional>
 #include <vector>
 
+#include <fmt/format.h>
+
 #include "compensation/compensator.hpp"
 #include "design/compensator_design.hpp"
+#include "model/loop_file.hpp"
+#include "stability/loop_analysis.hpp"
 #include "stability/margin_curve.hpp"
 #include "uncertainty/weight_spec.hpp"
 
@@ -331,4 +335,90 @@ TEST_CASE("The custom family at lead L and curvature 1 is LAE's beta = 0 form") 
   REQUIRE(c.numerator_z.size() == reference.size());
   for (std::size_t i = 0; i < reference.size(); ++i) CHECK_THAT(c.numerator_z[i], Catch::Matchers::WithinRel(reference[i], 1e-12));
   CHECK_THAT(c.numerator_z[0] + c.numerator_z[1] + c.numerator_z[2], Catch::Matchers::WithinAbs(1.0, 1e-12));  // unit DC gain
+}
+
+namespace {
+
+// OwnServo's Eq. 1 coefficients written as a loop file's text, with its box either as
+// [uncertainty] relative (the Eq. 1 family) or as named parameters a3..a0 with the same ranges.
+std::string OwnServoLoop(bool named, const std::string& extra = "") {
+  const auto c = OwnServo().coefficients();
+  const char* names[4] = {"a3", "a2", "a1", "a0"};
+  std::string t;
+  if (named) {
+    t += "[parameters]\n";
+    for (int k = 0; k < 4; ++k)
+      t += fmt::format("{} = {{ nominal = {:.17g}, range = [{:.17g}, {:.17g}] }}\n", names[k], c[k], c[k] * (1.0 - 0.1), c[k] * (1.0 + 0.1));
+    t += "[actuator]\nnumerator = [\"a0\"]\ndenominator = [1, \"a3\", \"a2\", \"a1\", \"a0\"]\n";
+  } else {
+    t += fmt::format("[actuator]\ncoefficients = [{:.17g}, {:.17g}, {:.17g}, {:.17g}]\n", c[0], c[1], c[2], c[3]);
+  }
+  return t + extra + "[structure]\ndamping_ratio = 0.02\n";
+}
+
+}  // namespace
+
+TEST_CASE("Designing for a loop: the Eq. 1 family takes the fast path and its box as named parameters gives the same design") {
+  design::DesignOptions o;
+  o.family = DesignFamily::kLae;
+  o.delay_steps = kDelaySteps;
+  o.objective = design::DesignObjective::kRobust;
+  const auto servo = OwnServo();
+  const model::ParameterBox box(servo, 0.10);
+  const auto eq1 = design::DesignCompensator(servo, box, uncertainty::MakeWeight("paper", box), kFn, o);
+  const auto coefficients = model::ParseLoopText(OwnServoLoop(false), "c.toml");
+  const auto fast = design::DesignCompensator(coefficients, stability::MakeLoopWeight("paper", coefficients), kFn, o);
+  REQUIRE(fast.status == design::DesignStatus::kOk);
+  CHECK(fast.best.margin == eq1.best.margin);
+  CHECK(fast.best.values == eq1.best.values);
+  // The general engine on the same box: the robust and nominal objectives are the same numbers.
+  const auto named = model::ParseLoopText(OwnServoLoop(true), "n.toml");
+  for (auto objective : {design::DesignObjective::kRobust, design::DesignObjective::kNominal}) {
+    o.objective = objective;
+    const auto a = design::DesignCompensator(servo, box, uncertainty::MakeWeight("paper", box), kFn, o);
+    const auto b = design::DesignCompensator(named, stability::MakeLoopWeight("paper", named), kFn, o);
+    INFO(design::to_string(objective));
+    REQUIRE(b.status == design::DesignStatus::kOk);
+    CHECK(b.best.margin == Approx(a.best.margin).epsilon(1e-6));
+    CHECK(b.best.values.at(0) == Approx(a.best.values.at(0)).epsilon(1e-4));
+  }
+  // The parametric objective outside the Eq. 1 family is the certified lower bound: never above
+  // the Edge Theorem's exact margin of the same design, and within the bound's 1 % gap of it.
+  o.objective = design::DesignObjective::kParametric;
+  const auto exact = design::DesignCompensator(servo, box, uncertainty::MakeWeight("paper", box), kFn, o);
+  const auto certified = design::DesignCompensator(named, stability::MakeLoopWeight("paper", named), kFn, o);
+  REQUIRE(certified.status == design::DesignStatus::kOk);
+  CHECK_THAT(certified.margin_method, Catch::Contains("certified lower bound"));
+  CHECK_THAT(exact.margin_method, Catch::Contains("Edge Theorem"));
+  const auto c = compensation::MakeCompensator(certified.compensator);
+  const double edge = design::MarginOf(c, servo, box, uncertainty::MakeWeight("paper", box), kFn, o);
+  CHECK(certified.best.margin <= edge + 1e-12);
+  CHECK(certified.best.margin >= 0.98 * exact.best.margin);
+}
+
+TEST_CASE("Designing for a delayed loop: the design's margin is recomputed and the delay is part of the tracking error") {
+  const auto loop = model::ParseLoopText(OwnServoLoop(false, "delay_s = 0.003\n"), "d.toml");
+  design::DesignOptions o;
+  o.family = DesignFamily::kLae;
+  o.delay_steps = kDelaySteps + 6;  // 3 ms more
+  o.objective = design::DesignObjective::kNominal;
+  const auto s = design::DesignCompensator(loop, stability::MakeLoopWeight("paper", loop), kFn, o);
+  REQUIRE(s.status == design::DesignStatus::kOk);
+  // The margin of the design, recomputed through the loop engine; better than no compensator.
+  const auto c = compensation::MakeCompensator(s.compensator);
+  stability::LoopMarginOptions m;
+  m.natural_frequencies_hz = {kFn};
+  const auto none = stability::ComputeLoopMarginCurve(loop, o.term, stability::MakeLoopWeight("paper", loop), std::nullopt, "none", m);
+  const auto with = stability::ComputeLoopMarginCurve(loop, o.term, stability::MakeLoopWeight("paper", loop), c.continuous(), "lae", m);
+  CHECK(with.points[0].nominal.scale == Approx(s.best.margin).epsilon(1e-12));
+  CHECK(s.best.margin > none.points[0].nominal.scale);
+  // The tracking error includes the transport delay: |C G e^{-jw tau} - 1| computed here.
+  const auto g = loop.ActuatorAt();
+  double worst = 0.0;
+  for (int k = 1; k <= 20000; ++k) {
+    const double w = 2.0 * kPi * 20.0 * k / 20000;
+    worst = std::max(worst, std::abs(s.discrete.FrequencyResponse(w) * g.FrequencyResponse(w) * std::polar(1.0, -w * 0.003) - 1.0));
+  }
+  CHECK(design::TrackingError(s.discrete, [&](double w) { return g.FrequencyResponse(w) * std::polar(1.0, -w * 0.003); }, 20.0) ==
+        Approx(worst).epsilon(1e-6));
 }
