@@ -12,7 +12,7 @@ EngineChoice ChooseEngine(const model::LoopDescription& loop) {
   if (loop.is_mdof()) {
     c.why_not_eq1 = "an MDOF structure";
   } else if (a.form != model::ActuatorForm::kPreset && a.form != model::ActuatorForm::kCoefficients) {
-    c.why_not_eq1 = "a " + model::to_string(a.form) + " actuator (not a preset or Eq. 1 coefficients)";
+    c.why_not_eq1 = "an actuator given as " + model::to_string(a.form) + " (not a preset or Eq. 1 coefficients)";
   } else if (a.delay_s != 0.0 || !a.delay_formula.empty()) {
     c.why_not_eq1 = a.delay_formula.empty() ? fmt::format("a {:g} s transport delay", a.delay_s)
                                             : "a transport delay '" + a.delay_formula + "'";
