@@ -1,9 +1,14 @@
 // `rths simulate`: a virtual RTHS in the time domain: the discrete loop at the controller
-// rate under a ground motion, with a stability verdict and the time histories.
+// rate under a ground motion, with a stability verdict and the time histories. --servo,
+// --servo-preset and --loop describe one loop; the general virtual RTHS runs it, the Eq. 1 one
+// only for a true actuator that differs from the loop's model (--true-servo, --effect).
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <memory>
+#include <optional>
+#include <set>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
@@ -12,8 +17,8 @@
 #include "cli/compensator_flags.hpp"
 #include "compensation/compensator.hpp"
 #include "simulation/virtual_rths.hpp"
-#include <set>
 #include "report/result_json.hpp"
+#include "stability/engine_choice.hpp"
 #include "compensation/loop_compensator.hpp"
 #include "model/loop_file.hpp"
 #include "simulation/loop_virtual_rths.hpp"
@@ -47,16 +52,70 @@ void CheckExcitationFlags(const SimulateFlags& f) {
   if (f.ground_motion.empty()) throw UsageError("--ground-motion is required: a PEER .AT2 file");
 }
 
-// The verdict's fields of the JSON (both forms of the command).
-void AddVerdict(const simulation::StabilityVerdict& v, nlohmann::json* out) {
-  (*out)["stable"] = v.stable;
-  (*out)["growth_rate_per_s"] = v.growth_rate_per_s;
-  (*out)["growth_rate_std_error_per_s"] = v.growth_rate_std_error_per_s;
-  (*out)["verdict_status"] = simulation::to_string(v.status);
-  (*out)["verdict"] = v.message;
-  (*out)["tail_start_s"] = v.tail_start_s;
-  (*out)["tail_end_s"] = v.tail_end_s;
-  (*out)["oscillation_frequency_hz"] = v.oscillation_frequency_hz;
+// The loop of the command line: --loop reads one, --servo and --servo-preset build the one
+// model::LoopDescription::FromServo describes, and the flags given on the command line override it.
+model::LoopDescription LoopOf(const SimulateFlags& f) {
+  auto given = [&](const char* flag) { return f.given.count(flag) > 0; };
+  model::LoopDescription loop;
+  if (!f.loop.empty()) {
+    if (!f.servo.empty() || !f.servo_preset.empty())
+      throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
+    loop = model::ReadLoopFile(f.loop);
+  } else {
+    loop = model::LoopDescription::FromServo(ParseServo(f.servo, f.servo_preset), 0.10, f.servo_preset);
+  }
+  if (f.compensator.kind != "custom") CompensatorSettingsOf(f.compensator);
+  ApplyCompensatorFlags(f.compensator, f.given, &loop.compensator);
+  if (given("--allow-unstable")) loop.compensator.allow_unstable = f.compensator.allow_unstable;
+  if (given("--damping-ratio") || !loop.damping_ratio) loop.damping_ratio = f.damping_ratio;
+  if (!(*loop.damping_ratio > 0.0 && *loop.damping_ratio < 1.0))
+    throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", *loop.damping_ratio));
+  if (!(std::isfinite(loop.compensator.sample_rate_hz) && loop.compensator.sample_rate_hz > 0.0))
+    throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be > 0", loop.compensator.sample_rate_hz));
+  return loop;
+}
+
+// What the true actuator has beyond the loop's model (--true-servo, --effect): empty when the
+// loop's own actuator is the true one.
+struct TrueActuator {
+  std::optional<model::ServoModel> servo;
+  std::vector<model::ActuatorEffect> effects;
+  bool differs() const {
+    return servo || std::any_of(effects.begin(), effects.end(), [](const model::ActuatorEffect& e) { return e.kind != model::EffectKind::kNone; });
+  }
+};
+
+TrueActuator TrueActuatorOf(const SimulateFlags& f) {
+  TrueActuator t;
+  if (!f.true_servo.empty()) {
+    const std::vector<double> a = ParseList(f.true_servo, "--true-servo");
+    if (a.size() != 4) throw UsageError(fmt::format("--true-servo = '{}': must be four coefficients a3,a2,a1,a0 (Eq. 1)", f.true_servo));
+    t.servo = model::ServoModel(a[0], a[1], a[2], a[3], "--true-servo");
+    t.servo->RequireStable("--true-servo");
+  }
+  for (const auto& spec : f.effects) {
+    try {
+      t.effects.push_back(model::ActuatorEffect::Parse(spec));
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--effect: ") + e.what());
+    }
+  }
+  return t;
+}
+
+// Which virtual RTHS runs the loop, decided here only: the general one (simulation::LoopVirtualRths)
+// for every loop, unless the true actuator differs from the loop's model (--true-servo, --effect:
+// backlash, noise and the Eq. 1 model's effects the loop description does not hold), which only
+// simulation::VirtualRths simulates, and only on the Eq. 1 family (stability::ChooseEngine).
+// Returns the Eq. 1 servo for that engine, or nothing for the general one.
+std::optional<model::ServoModel> TrueActuatorEngine(const model::LoopDescription& loop, const TrueActuator& true_actuator) {
+  if (!true_actuator.differs()) return std::nullopt;
+  const stability::EngineChoice engine = stability::ChooseEngine(loop);
+  if (!engine.eq1())
+    throw UsageError("--true-servo/--effect: the true actuator's effects are simulated on an Eq. 1 servo only, and " + loop.source + " has " +
+                     engine.why_not_eq1 + " (write the true actuator into the loop file instead)");
+  if (loop.compensator.kind == "custom") throw UsageError("--true-servo/--effect: not with a custom C(z) (the Eq. 1 engine builds its own)");
+  return engine.eq1_box->nominal();
 }
 
 simulation::GroundMotion PrepareExcitation(const SimulateFlags& f, double sample_rate_hz, simulation::GroundMotion* raw) {
@@ -68,66 +127,72 @@ simulation::GroundMotion PrepareExcitation(const SimulateFlags& f, double sample
   return simulation::PrepareGroundMotion(*raw, go);
 }
 
-// `--loop FILE`: the virtual RTHS of any loop (any actuator and delay, MDOF, custom C(z)) with the
-// file's [sampled_data] conventions; flags given on the command line override the file.
-void RunSimulateOfLoop(const SimulateFlags& f) {
+// One path for every description of the rig; one JSON schema (report::VirtualRthsJson) whichever
+// engine ran.
+void RunSimulate(const SimulateFlags& f) {
   auto given = [&](const char* flag) { return f.given.count(flag) > 0; };
-  if (!f.servo.empty() || !f.servo_preset.empty())
-    throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
-  for (const char* flag : {"--true-servo", "--effect"})
-    if (given(flag)) throw UsageError(std::string(flag) + ": not available with --loop (the loop file's actuator is the true actuator)");
-  model::LoopDescription loop = model::ReadLoopFile(f.loop);
-  ApplyCompensatorFlags(f.compensator, f.given, &loop.compensator);
-  if (given("--damping-ratio") || !loop.damping_ratio) loop.damping_ratio = f.damping_ratio;
-  if (!(*loop.damping_ratio > 0.0 && *loop.damping_ratio < 1.0))
-    throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", *loop.damping_ratio));
+  model::LoopDescription loop = LoopOf(f);
   CheckExcitationFlags(f);
+  const TrueActuator true_actuator = TrueActuatorOf(f);
+  const std::optional<model::ServoModel> eq1_servo = TrueActuatorEngine(loop, true_actuator);
+  if (given("--noise-seed") && !eq1_servo) throw UsageError("--noise-seed: only with --effect noise:rms=...");
   const compensation::LoopCompensator built = compensation::MakeLoopCompensator(loop);
   const compensation::Compensator& compensator = built.compensator;
-  const std::optional<compensation::DelayEstimate>& estimate = built.choice.estimate;
   const bool compensated = built.compensated();
   const std::optional<lti::TransferFunction> discrete =
       compensated ? std::optional<lti::TransferFunction>(compensator.discrete()) : std::nullopt;
   const double rate = loop.compensator.sample_rate_hz;
+  model::IntegrationScheme scheme;
+  try {
+    scheme = model::ParseIntegrationScheme(f.scheme);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--scheme: ") + e.what());
+  }
   simulation::LoopVirtualRthsOptions o;
   o.sample_rate_hz = rate;
   o.conventions = loop.sampled_data;
   o.verdict.growth_threshold_per_s = f.growth_threshold_per_s;
-  try {
-    o.scheme = model::ParseIntegrationScheme(f.scheme);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--scheme: ") + e.what());
-  }
+  o.scheme = scheme;
   o.keep_histories = !f.out.empty();
-  nlohmann::json inputs = {{"loop", loop.source},
-                           {"mdof", loop.is_mdof()},
-                           {"delay_s", loop.actuator.delay_s},
+  nlohmann::json effects = nlohmann::json::array();
+  for (const auto& e : true_actuator.effects) effects.push_back(e.ToString());
+  nlohmann::json inputs = {{"mdof", loop.is_mdof()},
+                           {"term", nullptr},
+                           {"fn_hz", nullptr},
+                           {"damping_ratio", nullptr},
+                           {"ratio", nullptr},
+                           {"scale", nullptr},
                            {"ground_motion", f.ground_motion},
                            {"pad_s", f.pad_s},
                            {"sample_rate_hz", rate},
-                           {"scheme", model::to_string(o.scheme)},
+                           {"scheme", model::to_string(scheme)},
                            {"compensator", compensation::to_string(compensator.kind())},
+                           {"delay_steps", compensated ? nlohmann::json(compensator.options().DelaySteps()) : nlohmann::json(nullptr)},
+                           {"delay_s", compensated ? nlohmann::json(compensator.options().DelayS()) : nlohmann::json(nullptr)},
+                           {"delay_source", compensation::to_string(built.choice.source)},
                            {"computation_delay_steps", loop.sampled_data.computation_delay_steps},
                            {"specimen_force", loop.sampled_data.specimen_force},
-                           {"growth_threshold_per_s", f.growth_threshold_per_s}};
+                           {"growth_threshold_per_s", f.growth_threshold_per_s},
+                           {"true_servo", true_actuator.servo ? ServoJson(*true_actuator.servo) : nlohmann::json(nullptr)},
+                           {"effects", effects},
+                           {"noise_seed", eq1_servo ? nlohmann::json(f.noise_seed) : nlohmann::json(nullptr)}};
   simulation::GroundMotion raw;
-  std::optional<simulation::LoopVirtualRths> rths;
-  double scale = 0.0;
+  simulation::LoopVirtualRthsSummary s;
   std::string header;
-  const lti::TransferFunction actuator = loop.ActuatorAt();
+  const simulation::GroundMotion excitation = PrepareExcitation(f, rate, &raw);
   if (loop.is_mdof()) {
     if (given("--fn") || given("--ratio") || given("--term"))
       throw UsageError("--fn/--ratio/--term: an MDOF loop (" + loop.source + ") takes --scale, the specimen scale lambda");
     if (!(std::isfinite(f.scale) && f.scale >= 0.0)) throw UsageError(fmt::format("--scale = {:g}: must be >= 0", f.scale));
-    scale = f.scale;
-    const simulation::GroundMotion excitation = PrepareExcitation(f, rate, &raw);
+    std::optional<simulation::LoopVirtualRths> rths;
     try {
-      rths.emplace(actuator, loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), discrete, excitation, o);
+      rths.emplace(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), discrete, excitation, o);
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(loop.source + ": " + e.what());
     }
-    inputs["scale"] = scale;
-    header = fmt::format("MDOF loop {} ({} DOF), specimen scale {:g}", loop.source, loop.mdof->dofs(), scale);
+    s = rths->Run(f.scale);
+    inputs["scale"] = f.scale;
+    header = fmt::format("MDOF loop {} ({} DOF), specimen scale {:g}", loop.source, loop.mdof->dofs(), f.scale);
   } else {
     if (given("--scale")) throw UsageError("--scale: an SDOF loop takes --ratio (and --fn)");
     const std::string term_text = given("--term") || !loop.term ? f.term : model::to_string(*loop.term);
@@ -139,17 +204,34 @@ void RunSimulateOfLoop(const SimulateFlags& f) {
     }
     if (std::isnan(f.fn_hz)) throw UsageError("--fn is required: the natural frequency of the whole structure [Hz]");
     if (!(std::isfinite(f.fn_hz) && f.fn_hz > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: must be > 0", f.fn_hz));
-    if (std::isnan(f.ratio)) throw UsageError("--ratio is required: the specimen ratio p in [0, 1]");
+    if (std::isnan(f.ratio)) throw UsageError("--ratio is required: the specimen ratio p in [0, 1)");
     // The numerical substructure keeps (1 - p) of the structure: p = 1 leaves nothing to integrate.
     if (!(f.ratio >= 0.0 && f.ratio < 1.0))
       throw UsageError(fmt::format("--ratio = {:g}: must be in [0, 1) (the numerical substructure keeps 1 - p of the structure)", f.ratio));
-    scale = f.ratio;
     const model::Structure structure{f.fn_hz, *loop.damping_ratio};
-    const simulation::GroundMotion excitation = PrepareExcitation(f, rate, &raw);
-    try {
-      rths.emplace(actuator, loop.actuator.delay_s, structure, term, discrete, excitation, o);
-    } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument(loop.source + ": " + e.what());
+    if (eq1_servo) {
+      simulation::VirtualRthsOptions vo;
+      vo.structure = structure;
+      vo.term = term;
+      vo.ratio = f.ratio;
+      vo.sample_rate_hz = rate;
+      vo.scheme = scheme;
+      vo.compensator = built.choice.options;
+      vo.true_servo = true_actuator.servo;
+      vo.effects = true_actuator.effects;
+      vo.noise_seed = f.noise_seed;
+      vo.verdict = o.verdict;
+      vo.keep_histories = o.keep_histories;
+      const simulation::VirtualRths rths(*eq1_servo, excitation, vo);
+      s = simulation::AsLoopSummary(rths.Run());
+    } else {
+      std::optional<simulation::LoopVirtualRths> rths;
+      try {
+        rths.emplace(loop.ActuatorAt(), loop.actuator.delay_s, structure, term, discrete, excitation, o);
+      } catch (const std::invalid_argument& e) {
+        throw std::invalid_argument(loop.source + ": " + e.what());
+      }
+      s = rths->Run(f.ratio);
     }
     inputs["term"] = model::to_string(term);
     inputs["fn_hz"] = f.fn_hz;
@@ -158,182 +240,30 @@ void RunSimulateOfLoop(const SimulateFlags& f) {
     header = fmt::format("SDOF loop {}, {} term, fn = {:g} Hz, xi = {:g}, ratio {:g}", loop.source, model::to_string(term), f.fn_hz,
                          *loop.damping_ratio, f.ratio);
   }
-  const simulation::LoopVirtualRthsSummary s = rths->Run(scale);
-  nlohmann::json out = {{"command", "simulate"}, {"inputs", inputs}};
+  inputs["record_pga_m_s2"] = raw.PeakAcceleration();
+  inputs["record_time_step_s"] = raw.time_step_s;
+  inputs["record_points"] = raw.size();
+  inputs["pga_m_s2"] = excitation.PeakAcceleration();
+  nlohmann::json engine = report::EngineJson(stability::ChooseEngine(loop));
+  engine["virtual_rths"] = eq1_servo ? "eq1_true_actuator" : "loop";
+  nlohmann::json out = {{"command", "simulate"}, {"loop", report::LoopJson(loop)}, {"engine", engine}, {"inputs", inputs}};
   if (compensated) {
     out["compensator"] = report::CompensatorJson(compensator);
-    if (estimate) out["compensator"]["delay_estimate"] = {{"delay_s", estimate->delay_s}, {"rule", estimate->rule}};
+    out["compensator"]["delay_source"] = compensation::to_string(built.choice.source);
+  } else {
+    out["compensator"] = nullptr;
   }
-  out["conventions"] = s.conventions;
-  AddVerdict(s.verdict, &out);
-  out["status"] = s.diverged ? "diverged" : "completed";
-  out["peak_desired"] = s.peak_desired;
-  out["peak_achieved"] = s.peak_achieved;
-  out["tracking_nrmse"] = s.tracking_nrmse;
-  out["steps"] = s.steps;
-  out["excitation_end_s"] = s.excitation_end_s;
-  if (!f.out.empty()) out["histories_csv"] = f.out;
+  out.update(report::VirtualRthsJson(s));
+  out["histories_csv"] = f.out.empty() ? nlohmann::json(nullptr) : nlohmann::json(f.out);
   if (!f.out.empty()) WriteFileAtomically(f.out, s.HistoriesCsv());
   if (!f.json.empty()) WriteJson(f.json, out);
   if (f.json != "-") {
     std::cout << header << ", compensator " << compensation::to_string(compensator.kind())
               << (compensated ? " (" + built.choice.Describe() + ")" : std::string())
-              << fmt::format(", transport delay {:g} s\n", loop.actuator.delay_s);
-    std::cout << fmt::format("ground motion {} ({} points at {:g} s), padded {:g} s\n", f.ground_motion, raw.size(), raw.time_step_s, f.pad_s);
-    std::cout << s.FullReport();
-    if (!f.out.empty()) std::cout << "  histories:      " << f.out << "\n";
-  }
-}
-
-
-// Checks the flags that need no model; returns the specimen term.
-model::SpecimenTerm CheckFlags(const SimulateFlags& f) {
-  model::SpecimenTerm term;
-  try {
-    term = model::ParseSpecimenTerm(f.term);
-  } catch (const std::invalid_argument&) {
-    throw UsageError("--term = '" + f.term + "': must be stiffness, mass or damping");
-  }
-  if (std::isnan(f.fn_hz)) throw UsageError("--fn is required: the natural frequency of the whole structure [Hz]");
-  if (!(std::isfinite(f.fn_hz) && f.fn_hz > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: must be > 0", f.fn_hz));
-  if (std::isnan(f.ratio)) throw UsageError("--ratio is required: the specimen ratio p in [0, 1)");
-  // The numerical substructure keeps (1 - p) of the structure: p = 1 leaves nothing to integrate.
-  if (!(f.ratio >= 0.0 && f.ratio < 1.0))
-    throw UsageError(fmt::format("--ratio = {:g}: must be in [0, 1) (the numerical substructure keeps 1 - p of the structure)", f.ratio));
-  if (!(f.damping_ratio > 0.0 && f.damping_ratio < 1.0))
-    throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", f.damping_ratio));
-  if (!(std::isfinite(f.compensator.sample_rate_hz) && f.compensator.sample_rate_hz > 0.0))
-    throw UsageError(fmt::format("--sample-rate = {:g} Hz: must be > 0", f.compensator.sample_rate_hz));
-  if (!(std::isfinite(f.pad_s) && f.pad_s >= 0.0)) throw UsageError(fmt::format("--pad = {:g} s: must be >= 0", f.pad_s));
-  if (!std::isnan(f.pga_m_s2) && !(std::isfinite(f.pga_m_s2) && f.pga_m_s2 > 0.0))
-    throw UsageError(fmt::format("--pga = {:g} m/s^2: must be > 0", f.pga_m_s2));
-  if (f.ground_motion.empty()) throw UsageError("--ground-motion is required: a PEER .AT2 file");
-  return term;
-}
-
-// The virtual RTHS options of the flags, with the compensator through the shared path.
-simulation::VirtualRthsOptions OptionsOf(const SimulateFlags& f, model::SpecimenTerm term, const ResolvedCompensator& resolved) {
-  simulation::VirtualRthsOptions o;
-  o.structure = {f.fn_hz, f.damping_ratio};
-  o.term = term;
-  o.ratio = f.ratio;
-  o.sample_rate_hz = f.compensator.sample_rate_hz;
-  o.noise_seed = f.noise_seed;
-  o.verdict.growth_threshold_per_s = f.growth_threshold_per_s;
-  try {
-    o.scheme = model::ParseIntegrationScheme(f.scheme);
-  } catch (const std::invalid_argument& e) {
-    throw UsageError(std::string("--scheme: ") + e.what());
-  }
-  o.compensator = resolved.choice.options;
-  if (!f.true_servo.empty()) {
-    const std::vector<double> a = ParseList(f.true_servo, "--true-servo");
-    if (a.size() != 4)
-      throw UsageError(fmt::format("--true-servo = '{}': must be four coefficients a3,a2,a1,a0 (Eq. 1)", f.true_servo));
-    o.true_servo = model::ServoModel(a[0], a[1], a[2], a[3], "--true-servo");
-    o.true_servo->RequireStable("--true-servo");
-  }
-  for (const auto& spec : f.effects) {
-    try {
-      o.effects.push_back(model::ActuatorEffect::Parse(spec));
-    } catch (const std::invalid_argument& e) {
-      throw UsageError(std::string("--effect: ") + e.what());
-    }
-  }
-  return o;
-}
-
-// The documented JSON of one run.
-nlohmann::json SimulateJson(const SimulateFlags& f, const model::ServoModel& servo, const simulation::GroundMotion& raw,
-                            const simulation::GroundMotion& excitation, const simulation::VirtualRths& rths,
-                            const ResolvedCompensator& resolved, const simulation::VirtualRthsSummary& s) {
-  const simulation::VirtualRthsOptions& o = rths.options();
-  const model::SpecimenTerm term = o.term;
-  const bool compensated = o.compensator.kind != compensation::CompensatorKind::kNone;
-  nlohmann::json effects = nlohmann::json::array();
-  for (const auto& e : o.effects) effects.push_back(e.ToString());
-  nlohmann::json out = {{"command", "simulate"}};
-  out["inputs"] = {{"servo", ServoJson(servo)},
-                   {"servo_preset", f.servo_preset},
-                   {"true_servo", ServoJson(rths.true_servo())},
-                   {"effects", effects},
-                   {"noise_seed", f.noise_seed},
-                   {"term", model::to_string(term)},
-                   {"fn_hz", f.fn_hz},
-                   {"damping_ratio", f.damping_ratio},
-                   {"ratio", f.ratio},
-                   {"ground_motion", f.ground_motion},
-                   {"record_pga_m_s2", raw.PeakAcceleration()},
-                   {"record_time_step_s", raw.time_step_s},
-                   {"record_points", raw.size()},
-                   {"pga_m_s2", excitation.PeakAcceleration()},
-                   {"pad_s", f.pad_s},
-                   {"sample_rate_hz", f.compensator.sample_rate_hz},
-                   {"scheme", model::to_string(o.scheme)},
-                   {"compensator", compensation::to_string(o.compensator.kind)},
-                   {"delay_steps", compensated ? nlohmann::json(o.compensator.DelaySteps()) : nlohmann::json(nullptr)},
-                   {"delay_s", compensated ? nlohmann::json(o.compensator.DelayS()) : nlohmann::json(nullptr)},
-                   {"delay_source", compensation::to_string(resolved.choice.source)},
-                   {"growth_threshold_per_s", f.growth_threshold_per_s}};
-  out["stable"] = s.stable;
-  out["growth_rate_per_s"] = s.growth_rate_per_s;
-  out["growth_rate_std_error_per_s"] = s.verdict.growth_rate_std_error_per_s;
-  out["verdict_status"] = simulation::to_string(s.verdict.status);
-  out["verdict"] = s.verdict.message;
-  out["tail_start_s"] = s.verdict.tail_start_s;
-  out["tail_end_s"] = s.verdict.tail_end_s;
-  out["oscillation_frequency_hz"] = s.verdict.oscillation_frequency_hz;
-  out["status"] = simulation::to_string(s.status);
-  out["diverged_at_s"] = s.status == simulation::VirtualRthsStatus::kDiverged ? nlohmann::json(s.divergence_time_s)
-                                                                                 : nlohmann::json(nullptr);
-  out["length_unit"] = "m";
-  out["peak_desired"] = s.peak_desired;
-  out["peak_achieved"] = s.peak_achieved;
-  out["peak_reference"] = s.peak_reference;
-  out["tracking_nrmse"] = s.tracking_nrmse;
-  out["tracking_peak_error"] = s.tracking_peak_error;
-  out["reference_nrmse"] = s.reference_nrmse;
-  out["steps"] = s.steps;
-  out["steps_requested"] = s.steps_requested;
-  out["excitation_end_s"] = s.excitation_end_s;
-  out["elapsed_time_s"] = s.elapsed_s;
-  return out;
-}
-
-void RunSimulate(const SimulateFlags& f) {
-  if (!f.loop.empty()) {
-    RunSimulateOfLoop(f);
-    return;
-  }
-  if (f.given.count("--scale")) throw UsageError("--scale: only with --loop (an MDOF loop's specimen scale)");
-  const model::ServoModel servo = ParseServo(f.servo, f.servo_preset);
-  const model::SpecimenTerm term = CheckFlags(f);
-  const ResolvedCompensator resolved = ResolveCompensator(f.compensator, &servo);
-  const simulation::VirtualRthsOptions o = OptionsOf(f, term, resolved);
-
-  const simulation::GroundMotion raw = simulation::ReadAt2File(f.ground_motion);
-  simulation::GroundMotionOptions go;
-  go.target_pga_m_s2 = f.pga_m_s2;
-  go.sample_rate_hz = f.compensator.sample_rate_hz;
-  go.pad_s = f.pad_s;
-  const simulation::GroundMotion excitation = simulation::PrepareGroundMotion(raw, go);
-  const simulation::VirtualRths rths(servo, excitation, o);
-  const simulation::VirtualRthsSummary s = rths.Run();
-
-  nlohmann::json out = SimulateJson(f, servo, raw, excitation, rths, resolved, s);
-  if (!f.out.empty()) out["histories_csv"] = f.out;
-
-  if (!f.out.empty()) WriteFileAtomically(f.out, s.HistoriesCsv());
-  if (!f.json.empty()) WriteJson(f.json, out);
-  if (f.json != "-") {
-    std::cout << fmt::format("{} term, fn = {:g} Hz, xi = {:g}, servo {}, compensator {}, scheme {}\n",
-                             model::to_string(term), f.fn_hz, f.damping_ratio,
-                             f.servo_preset.empty() ? std::string("--servo") : f.servo_preset,
-                             resolved.choice.Describe(),
-                             model::to_string(o.scheme));
-    std::cout << fmt::format("ground motion {} ({} points at {:g} s), PGA {:.4g} m/s^2, padded {:g} s\n", f.ground_motion,
-                             raw.size(), raw.time_step_s, excitation.PeakAcceleration(), f.pad_s);
-    if (!o.effects.empty()) std::cout << "true actuator effects: " << out["inputs"]["effects"].dump() << "\n";
+              << fmt::format(", transport delay {:g} s, scheme {}\n", loop.actuator.delay_s, model::to_string(scheme));
+    std::cout << fmt::format("ground motion {} ({} points at {:g} s), PGA {:.4g} m/s^2, padded {:g} s\n", f.ground_motion, raw.size(),
+                             raw.time_step_s, excitation.PeakAcceleration(), f.pad_s);
+    if (eq1_servo) std::cout << "true actuator (Eq. 1 engine): " << inputs["true_servo"].dump() << ", effects " << effects.dump() << "\n";
     std::cout << s.FullReport();
     if (!f.out.empty()) std::cout << "  histories:      " << f.out << "\n";
   }
@@ -359,8 +289,8 @@ Command SimulateCommand() {
             app.add_option("--pad", f->pad_s, "seconds of zeros after the record for the free-vibration verdict");
             app.add_option("--scheme", f->scheme, "central_difference (explicit) | newmark_average (implicit)");
             AddCompensatorFlags(app, f->compensator);
-            app.add_option("--true-servo", f->true_servo, "the true actuator's a3,a2,a1,a0 (parametric perturbation)");
-            app.add_option("--effect", f->effects, "true-actuator effect NAME:PARAM=VALUE,... (repeatable)");
+            app.add_option("--true-servo", f->true_servo, "the true actuator's a3,a2,a1,a0 (parametric perturbation; Eq. 1 loops)");
+            app.add_option("--effect", f->effects, "true-actuator effect NAME:PARAM=VALUE,... (repeatable; Eq. 1 loops)");
             app.add_option("--noise-seed", f->noise_seed, "seed of the noise effect");
             app.add_option("--growth-threshold", f->growth_threshold_per_s, "stable when the growth rate is below this [1/s]");
             app.add_option("--out", f->out, "write the time histories to FILE.csv");

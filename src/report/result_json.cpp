@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include "stability/loop_sampled_data.hpp"
 #include "stability/margin_curve.hpp"
 
 namespace rths::report {
@@ -193,6 +194,73 @@ nlohmann::json WeightFitJson(const uncertainty::WeightChoice& chosen) {
           {"status", uncertainty::to_string(fit.status)},
           {"message", chosen.weight.coverage()},
           {"fit_time_s", chosen.fit_time_s}};
+}
+
+nlohmann::json LoopMonteCarloTestJson(const stability::LoopMonteCarloTest& t) {
+  nlohmann::json j = {{"test", t.test}, {"unstable", t.unstable}, {"unstable_fraction", t.unstable_fraction}, {"ci95", {t.ci95[0], t.ci95[1]}}};
+  if (t.worst) {
+    nlohmann::json p = nlohmann::json::object();
+    for (const auto& [k, v] : t.worst->parameters) p[k] = v;
+    j["worst_sample"] = {{"index", t.worst->index},
+                         {"parameters", p},
+                         {"spectral_abscissa", JsonNumber(t.worst->spectral_abscissa)},
+                         {"stable", t.worst->stable}};
+  } else {
+    j["worst_sample"] = nullptr;
+  }
+  return j;
+}
+
+nlohmann::json LoopMonteCarloJson(const stability::LoopMonteCarloSummary& s, const model::LoopDescription& loop) {
+  nlohmann::json out = {{"samples", s.samples}, {"seed", s.seed}, {"threads", s.threads}};
+  nlohmann::json laws = nlohmann::json::array();
+  for (const auto& d : s.distributions)
+    laws.push_back({{"name", d.name},
+                    {"law", d.law},
+                    {"nominal", d.nominal},
+                    {"sigma", d.law == "uniform" ? nlohmann::json(nullptr) : nlohmann::json(d.sigma)},
+                    {"lower", JsonNumber(d.lower)},
+                    {"upper", JsonNumber(d.upper)}});
+  out["distributions"] = laws;
+  out.update(LoopMonteCarloTestJson(s.continuous));
+  if (s.sampled_data) {
+    nlohmann::json z = LoopMonteCarloTestJson(*s.sampled_data);
+    z["sample_rate_hz"] = loop.compensator.sample_rate_hz;
+    z["computation_delay_steps"] = loop.sampled_data.computation_delay_steps;
+    z["specimen_force"] = loop.sampled_data.specimen_force;
+    z["conventions"] = stability::DescribeConventions(loop.sampled_data);
+    out["sampled_data"] = z;
+  } else {
+    out["sampled_data"] = nullptr;
+  }
+  out["solve_time_s"] = s.solve_time_s;
+  return out;
+}
+
+nlohmann::json VirtualRthsJson(const simulation::LoopVirtualRthsSummary& s) {
+  const auto& v = s.verdict;
+  return {{"stable", s.stable},
+          {"growth_rate_per_s", JsonNumber(v.growth_rate_per_s)},
+          {"growth_rate_std_error_per_s", JsonNumber(v.growth_rate_std_error_per_s)},
+          {"verdict_status", simulation::to_string(v.status)},
+          {"verdict", v.message},
+          {"tail_start_s", JsonNumber(v.tail_start_s)},
+          {"tail_end_s", JsonNumber(v.tail_end_s)},
+          {"oscillation_frequency_hz", JsonNumber(v.oscillation_frequency_hz)},
+          {"status", s.diverged ? "diverged" : "completed"},
+          {"diverged_at_s", s.diverged ? JsonNumber(s.divergence_time_s) : nlohmann::json(nullptr)},
+          {"conventions", s.conventions},
+          {"length_unit", "m"},
+          {"peak_desired", s.peak_desired},
+          {"peak_achieved", s.peak_achieved},
+          {"peak_reference", JsonNumber(s.peak_reference)},
+          {"tracking_nrmse", s.tracking_nrmse},
+          {"tracking_peak_error", s.tracking_peak_error},
+          {"reference_nrmse", JsonNumber(s.reference_nrmse)},
+          {"steps", s.steps},
+          {"steps_requested", s.steps_requested},
+          {"excitation_end_s", s.excitation_end_s},
+          {"elapsed_time_s", s.elapsed_s}};
 }
 
 }  // namespace rths::report

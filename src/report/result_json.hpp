@@ -9,8 +9,10 @@
 
 #include "compensation/compensator.hpp"
 #include "model/loop_description.hpp"
+#include "simulation/loop_virtual_rths.hpp"
 #include "stability/engine_choice.hpp"
 #include "stability/loop_analysis.hpp"
+#include "stability/loop_monte_carlo.hpp"
 #include "stability/margins.hpp"
 #include "stability/robust_bounds.hpp"
 #include "uncertainty/weight_spec.hpp"
@@ -55,5 +57,21 @@ nlohmann::json MdofLoopJson(const stability::MdofLoopSummary& s, double scale_se
 /// `weight_fit` of a fitted weight ({order, num, den, certified, status, message, fit_time_s}),
 /// null for the other weights.
 nlohmann::json WeightFitJson(const uncertainty::WeightChoice& chosen);
+
+/// One test of a loop Monte Carlo: {test, unstable, unstable_fraction, ci95, worst_sample
+/// {index, parameters, spectral_abscissa, stable} or null}.
+nlohmann::json LoopMonteCarloTestJson(const stability::LoopMonteCarloTest& t);
+/// A loop Monte Carlo (`rths montecarlo` without --table1): {samples, seed, threads, distributions
+/// [{name, law, nominal, sigma, lower, upper}], the continuous test's fields (LoopMonteCarloTestJson)
+/// at the top level, sampled_data (the Schur test's fields with sample_rate_hz,
+/// computation_delay_steps, specimen_force, conventions) or null, solve_time_s}.
+nlohmann::json LoopMonteCarloJson(const stability::LoopMonteCarloSummary& s, const model::LoopDescription& loop);
+/// A virtual RTHS run (`rths simulate`), whichever engine ran it: {stable, growth_rate_per_s,
+/// growth_rate_std_error_per_s, verdict_status, verdict, tail_start_s, tail_end_s,
+/// oscillation_frequency_hz, status (completed | diverged), diverged_at_s, conventions,
+/// length_unit, peak_desired, peak_achieved, peak_reference, tracking_nrmse, tracking_peak_error,
+/// reference_nrmse, steps, steps_requested, excitation_end_s, elapsed_time_s}; null where a
+/// figure does not apply (no reference response for an MDOF loop, no divergence time).
+nlohmann::json VirtualRthsJson(const simulation::LoopVirtualRthsSummary& s);
 
 }  // namespace rths::report

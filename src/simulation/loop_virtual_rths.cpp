@@ -1,6 +1,7 @@
 #include "simulation/loop_virtual_rths.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -17,6 +18,7 @@ namespace {
 
 // The excitation's time step must equal 1 / sample_rate_hz to this relative precision.
 constexpr double kRateMatchRelative = 1e-9;
+constexpr double kTwoPi = 6.283185307179586;
 // Divergence scale when the response stays at rest during the excitation.
 constexpr double kRestingScale = 1e-12;
 
@@ -37,7 +39,19 @@ LoopVirtualRths::LoopVirtualRths(const lti::TransferFunction& actuator, double d
                                  LoopVirtualRthsOptions options)
     : structure_(structure), term_(term), compensator_(compensator), excitation_(std::move(excitation)), options_(std::move(options)) {
   structure_.Validate();
+  // As simulation::VirtualRths: the controller rate must resolve the structure and the actuator.
+  if (!(options_.sample_rate_hz > 2.0 * structure_.natural_frequency_hz))
+    throw std::invalid_argument(fmt::format("LoopVirtualRthsOptions::sample_rate_hz = {:g} Hz: must be > twice the natural frequency {:g} Hz",
+                                            options_.sample_rate_hz, structure_.natural_frequency_hz));
+  double f_max = structure_.natural_frequency_hz;
+  for (const auto& p : actuator.den().Roots()) f_max = std::max(f_max, std::abs(p) / kTwoPi);
+  if (!(options_.sample_rate_hz > 2.0 * f_max))
+    throw std::invalid_argument(fmt::format(
+        "LoopVirtualRthsOptions::sample_rate_hz = {:g} Hz: must be > twice the highest frequency of interest {:.4g} Hz (structure, actuator "
+        "poles)",
+        options_.sample_rate_hz, f_max));
   Setup(actuator, delay_s, model::SpecimenPolynomial(structure_, term_));
+  reference_ = SolveReferenceResponse(structure_, excitation_);
 }
 
 LoopVirtualRths::LoopVirtualRths(const lti::TransferFunction& actuator, double delay_s, const model::MdofStructure& structure,
@@ -83,6 +97,7 @@ void LoopVirtualRths::Setup(const lti::TransferFunction& actuator, double delay_
 
 LoopVirtualRthsSummary LoopVirtualRths::Run(double scale) const {
   if (!std::isfinite(scale) || scale < 0.0) throw std::invalid_argument(fmt::format("virtual RTHS specimen scale = {:g}: must be >= 0", scale));
+  const auto start = std::chrono::steady_clock::now();
   const double T = excitation_.time_step_s;
   const bool measured = options_.conventions.specimen_force == "measured";
   const int d = options_.conventions.computation_delay_steps;
@@ -118,13 +133,14 @@ LoopVirtualRthsSummary LoopVirtualRths::Run(double scale) const {
   s.scale = scale;
   s.time_step_s = T;
   s.excitation_end_s = excitation_end_s_;
+  s.steps_requested = n;
   s.conventions = stability::DescribeConventions(options_.conventions);
   std::vector<double> desired(n), commands(n), forces(n), achieved_history;
   const bool keep = options_.keep_histories;
   if (keep) achieved_history.resize(n);
   Eigen::VectorXd state = Eigen::VectorXd::Zero(phi_.rows());
   double xd = 0.0, xm1 = 0.0, xm2 = 0.0;  // x_d,k; x_m,k-1, x_m,k-2
-  double peak_excitation = 0.0, sum_err2 = 0.0, sum_xd2 = 0.0;
+  double peak_excitation = 0.0, sum_err2 = 0.0, sum_xd2 = 0.0, sum_ref_err2 = 0.0, sum_ref2 = 0.0, peak_reference = 0.0;
   auto command = [&](long j) { return j >= 0 ? commands[static_cast<std::size_t>(j)] : 0.0; };
   std::size_t k = 0;
   for (; k < n; ++k) {
@@ -160,6 +176,13 @@ LoopVirtualRthsSummary LoopVirtualRths::Run(double scale) const {
     if (keep) achieved_history[k] = xm;
     sum_err2 += (xm - xd) * (xm - xd);
     sum_xd2 += xd * xd;
+    s.tracking_peak_error = std::max(s.tracking_peak_error, std::abs(xm - xd));
+    if (reference_) {
+      const double r = reference_->displacement[k];
+      sum_ref_err2 += (xd - r) * (xd - r);
+      sum_ref2 += r * r;
+      peak_reference = std::max(peak_reference, std::abs(r));
+    }
     s.peak_desired = std::max(s.peak_desired, std::abs(xd));
     s.peak_achieved = std::max(s.peak_achieved, std::abs(xm));
     const double t = static_cast<double>(k) * T;
@@ -176,6 +199,11 @@ LoopVirtualRthsSummary LoopVirtualRths::Run(double scale) const {
   s.steps = k;
   desired.resize(k);
   s.tracking_nrmse = sum_xd2 > 0.0 ? std::sqrt(sum_err2 / sum_xd2) : 0.0;
+  if (reference_) {
+    s.peak_reference = peak_reference;
+    s.reference_nrmse = sum_ref2 > 0.0 ? std::sqrt(sum_ref_err2 / sum_ref2) : 0.0;
+  }
+  if (s.diverged) s.divergence_time_s = static_cast<double>(k - 1) * T;
   s.verdict = JudgeStability(desired, T, excitation_end_s_, s.diverged, options_.verdict);
   s.stable = s.verdict.stable;
   if (keep) {
@@ -186,7 +214,10 @@ LoopVirtualRthsSummary LoopVirtualRths::Run(double scale) const {
     achieved_history.resize(k);
     h.achieved_displacement = std::move(achieved_history);
     h.desired_displacement = std::move(desired);
+    if (reference_)
+      h.reference_displacement.assign(reference_->displacement.begin(), reference_->displacement.begin() + static_cast<std::ptrdiff_t>(k));
   }
+  s.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return s;
 }
 
@@ -203,17 +234,25 @@ std::string LoopVirtualRthsSummary::FullReport() const {
   out << fmt::format("  run:            {} samples at dt = {:g} s{}\n", steps, time_step_s, diverged ? " (stopped: diverged)" : "");
   out << fmt::format("  verdict:        {} -- {}\n", stable ? "stable" : "UNSTABLE", verdict.message);
   out << fmt::format("  excitation end: {:.3f} s\n", excitation_end_s);
-  out << fmt::format("  peak desired:   {:.6g}\n  peak achieved:  {:.6g}\n  tracking NRMSE: {:.4g}\n", peak_desired, peak_achieved, tracking_nrmse);
+  if (diverged) out << fmt::format("  diverged at:    t = {:.4f} s\n", divergence_time_s);
+  out << fmt::format("  peak desired:   {:.6g}\n  peak achieved:  {:.6g}\n", peak_desired, peak_achieved);
+  if (std::isfinite(peak_reference)) out << fmt::format("  peak reference: {:.6g}\n", peak_reference);
+  out << fmt::format("  tracking:       NRMSE {:.4g}, peak error {:.4g}\n", tracking_nrmse, tracking_peak_error);
+  if (std::isfinite(reference_nrmse))
+    out << fmt::format("  vs reference:   NRMSE {:.4g} (desired displacement against the whole structure, p = 0)\n", reference_nrmse);
   return out.str();
 }
 
 std::string LoopVirtualRthsSummary::HistoriesCsv() const {
   const auto& h = histories;
   if (h.desired_displacement.size() != steps) throw std::logic_error("LoopVirtualRthsSummary::HistoriesCsv: histories were not kept");
-  std::string out = "time_s,ground_acceleration_m_s2,desired_displacement_m,command_m,achieved_displacement_m,specimen_force\n";
+  const bool reference = h.reference_displacement.size() == steps;
+  std::string out =
+      "time_s,ground_acceleration_m_s2,desired_displacement_m,command_m,achieved_displacement_m,specimen_force,reference_displacement_m\n";
   for (std::size_t k = 0; k < steps; ++k)
-    out += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", static_cast<double>(k) * time_step_s, h.ground_acceleration_m_s2[k],
-                       h.desired_displacement[k], h.command[k], h.achieved_displacement[k], h.specimen_force[k]);
+    out += fmt::format("{:.6f},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{}\n", static_cast<double>(k) * time_step_s, h.ground_acceleration_m_s2[k],
+                       h.desired_displacement[k], h.command[k], h.achieved_displacement[k], h.specimen_force[k],
+                       reference ? fmt::format("{:.9g}", h.reference_displacement[k]) : std::string());
   return out;
 }
 

@@ -19,6 +19,7 @@
 /// specimen's own inertia is in the numerical side's excitation); SDOF: per unit mass, as
 /// simulation::VirtualRths.
 
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -28,6 +29,7 @@
 #include "model/structure.hpp"
 #include "model/substructure_integrator.hpp"
 #include "simulation/ground_motion.hpp"
+#include "simulation/reference_response.hpp"
 #include "simulation/stability_verdict.hpp"
 
 namespace rths::simulation {
@@ -53,6 +55,7 @@ struct LoopVirtualRthsHistories {
   std::vector<double> command;                   ///< u_k
   std::vector<double> achieved_displacement;     ///< x_m,k
   std::vector<double> specimen_force;            ///< f_k (SDOF: per unit total mass; MDOF: [N])
+  std::vector<double> reference_displacement;    ///< SDOF: the whole structure's response (p = 0), ode5; empty for MDOF
 };
 
 /// The outcome of a run.
@@ -64,15 +67,25 @@ struct LoopVirtualRthsSummary {
   double peak_desired = 0.0;     ///< max |x_d|
   double peak_achieved = 0.0;    ///< max |x_m|
   double tracking_nrmse = 0.0;   ///< RMS(x_m - x_d) / RMS(x_d)
-  std::size_t steps = 0;
+  double tracking_peak_error = 0.0;  ///< max |x_m - x_d|
+  /// SDOF: max |x_ref| over the simulated span, x_ref the whole structure's response (p = 0,
+  /// simulation::SolveReferenceResponse). NaN for MDOF loops (no reference is solved).
+  double peak_reference = std::numeric_limits<double>::quiet_NaN();
+  /// SDOF: RMS(x_d - x_ref) / RMS(x_ref) over the simulated span; NaN for MDOF loops.
+  double reference_nrmse = std::numeric_limits<double>::quiet_NaN();
+  std::size_t steps = 0;            ///< samples simulated
+  std::size_t steps_requested = 0;  ///< samples of the excitation
   double time_step_s = 0.0;
   double excitation_end_s = 0.0;
+  double divergence_time_s = std::numeric_limits<double>::quiet_NaN();  ///< when the run stopped as diverged [s]; NaN otherwise
+  double elapsed_s = 0.0;           ///< wall-clock time of the run [s]
   std::string conventions;       ///< stability::DescribeConventions
   LoopVirtualRthsHistories histories;  ///< empty unless keep_histories
   std::string BriefReport() const;
   std::string FullReport() const;
   /// time_s, ground_acceleration_m_s2, desired_displacement_m, command_m, achieved_displacement_m,
-  /// specimen_force. Throws std::logic_error when the histories were not kept.
+  /// specimen_force, reference_displacement_m (empty cells for MDOF). Throws std::logic_error when
+  /// the histories were not kept.
   std::string HistoriesCsv() const;
 };
 
@@ -104,6 +117,7 @@ class LoopVirtualRths {
   GroundMotion excitation_;
   LoopVirtualRthsOptions options_;
   double excitation_end_s_ = 0.0;
+  std::optional<ReferenceResponse> reference_;  // SDOF: the whole structure under the excitation
   // Actuator recursion (stability::DelayedZeroOrderHold): state matrices and outputs.
   Eigen::MatrixXd phi_;
   Eigen::VectorXd gamma0_, gamma1_;

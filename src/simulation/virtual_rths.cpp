@@ -10,6 +10,7 @@
 
 #include "lti/parallel_errors.hpp"
 #include "simulation/difference_equation.hpp"
+#include "stability/loop_sampled_data.hpp"
 #include "stability/sampled_data_margin.hpp"
 
 namespace rths::simulation {
@@ -256,6 +257,35 @@ std::string VirtualRthsSummary::HistoriesCsv() const {
                        h.ground_acceleration_m_s2[k], h.desired_displacement[k], h.command[k], h.achieved_displacement[k],
                        h.restoring_force_per_mass[k], h.reference_displacement[k]);
   return out;
+}
+
+LoopVirtualRthsSummary AsLoopSummary(const VirtualRthsSummary& v) {
+  LoopVirtualRthsSummary s;
+  s.stable = v.stable;
+  s.diverged = v.status == VirtualRthsStatus::kDiverged;
+  s.verdict = v.verdict;
+  s.scale = v.ratio;
+  s.peak_desired = v.peak_desired;
+  s.peak_achieved = v.peak_achieved;
+  s.tracking_nrmse = v.tracking_nrmse;
+  s.tracking_peak_error = v.tracking_peak_error;
+  s.peak_reference = v.peak_reference;
+  s.reference_nrmse = v.reference_nrmse;
+  s.steps = v.steps;
+  s.steps_requested = v.steps_requested;
+  s.time_step_s = v.time_step_s;
+  s.excitation_end_s = v.excitation_end_s;
+  if (s.diverged) s.divergence_time_s = v.divergence_time_s;
+  s.elapsed_s = v.elapsed_s;
+  s.conventions = stability::DescribeConventions(model::SampledDataConventions{});
+  const auto& h = v.histories;
+  s.histories.ground_acceleration_m_s2 = h.ground_acceleration_m_s2;
+  s.histories.desired_displacement = h.desired_displacement;
+  s.histories.command = h.command;
+  s.histories.achieved_displacement = h.achieved_displacement;
+  s.histories.specimen_force = h.restoring_force_per_mass;
+  s.histories.reference_displacement = h.reference_displacement;
+  return s;
 }
 
 }  // namespace rths::simulation

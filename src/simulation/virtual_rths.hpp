@@ -34,6 +34,7 @@
 #include "model/structure.hpp"
 #include "model/substructure_integrator.hpp"
 #include "simulation/ground_motion.hpp"
+#include "simulation/loop_virtual_rths.hpp"
 #include "simulation/reference_response.hpp"
 #include "simulation/stability_verdict.hpp"
 
@@ -160,5 +161,11 @@ class VirtualRths {
   /// as a difference equation. Empty when effects need model::ActuatorSimulator.
   std::optional<lti::TransferFunction> linear_actuator_;
 };
+
+/// The run as the one result type of a virtual RTHS (LoopVirtualRthsSummary), so that a run of
+/// this engine (the true actuator's effects, --true-servo) is reported with the same fields as
+/// any loop's: this engine's loop has the default `[sampled_data]` conventions (no computation
+/// delay, the reconstructed specimen force).
+LoopVirtualRthsSummary AsLoopSummary(const VirtualRthsSummary& summary);
 
 }  // namespace rths::simulation

@@ -211,7 +211,7 @@ LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, cons
       if (l.delay_s == 0.0) {
         const lti::Polynomial chi = l.a + (l.b_free + l.b_delayed) * scale;
         stable[i] = lti::IsHurwitz(chi);
-        abscissa[i] = lti::SpectralAbscissa(chi);
+        if (options.find_worst_sample) abscissa[i] = lti::SpectralAbscissa(chi);
       } else {
         const ScaleMargin m = ComputeScaleMargin(l, so);
         stable[i] = m.status != MarginStatus::kUnstableAtZero && !(m.limited && m.scale <= scale);
@@ -267,6 +267,7 @@ LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, cons
     }
     t.unstable_fraction = static_cast<double>(t.unstable) / static_cast<double>(n);
     t.ci95 = WilsonInterval(t.unstable, n);
+    if (!options.find_worst_sample) return t;
     LoopSample w;
     w.index = worst;
     const std::vector<double> q = DrawParameters(distributions, options.seed, worst);

@@ -26,6 +26,9 @@ struct LoopMonteCarloOptions {
   std::size_t samples = 10000;  // random plants, >= 1
   std::uint64_t seed = 1;       // every sample is a function of (seed, index)
   int threads = 0;              // OpenMP threads (0 = OpenMP's default); results do not depend on it
+  /// The most destabilising sample of each test (the closed-loop roots of every delay-free
+  /// sample, slower); false leaves LoopMonteCarloTest::worst empty.
+  bool find_worst_sample = true;
   void Validate() const;
 };
 
@@ -58,7 +61,8 @@ struct LoopMonteCarloTest {
   double unstable_fraction = 0.0;
   std::array<double, 2> ci95{0.0, 1.0};  ///< Wilson 95 % interval
   /// The sample with the largest spectral abscissa (continuous, delay-free loops), the largest
-  /// spectral radius (sampled data), or else the smallest margin.
+  /// spectral radius (sampled data), or else the smallest margin; empty when
+  /// LoopMonteCarloOptions::find_worst_sample is false.
   std::optional<LoopSample> worst;
 };
 

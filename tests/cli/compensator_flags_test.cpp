@@ -32,8 +32,8 @@ TEST_CASE("Without a delay flag every subcommand uses the estimated delay of the
     INFO(r.err);
     REQUIRE(r.status == 0);
     const auto j = nlohmann::json::parse(r.out);
-    CHECK(j["inputs"]["delay_steps"] == kExperimentalSteps);
-    CHECK(j["inputs"]["delay_source"] == "estimated");
+    CHECK(j["compensator"]["inputs"]["delay_steps"] == kExperimentalSteps);
+    CHECK(j["compensator"]["delay_source"] == "estimated");
   }
   SECTION("simulate") {
     const auto r = RunRths("simulate --servo-preset experimental --fn 5 --ratio 0.1 --ground-motion '" + kElCentro +

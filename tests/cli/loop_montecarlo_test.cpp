@@ -35,7 +35,7 @@ TEST_CASE("rths montecarlo --loop of an Eq. 1 preset adds the sampled-data Schur
   const auto r = RunRths("montecarlo --loop " + (dir / "lae.toml").string() + " --fn 5 --ratio 0.3 --samples 500 --json -");
   REQUIRE(r.status == 0);
   const auto j = nlohmann::json::parse(r.out);
-  CHECK(j["compensator"] == "lae");
+  CHECK(j["compensator"]["kind"] == "lae");
   REQUIRE(j["sampled_data"].is_object());
   CHECK(j["sampled_data"]["test"] == "Schur test of the sampled-data characteristic polynomial");
   CHECK(j["distributions"][0]["law"] == "uniform");
@@ -51,7 +51,7 @@ TEST_CASE("rths montecarlo --loop gives the sampled-data test of any loop: the b
   REQUIRE(a.status == 0);
   REQUIRE(b.status == 0);
   auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
-  CHECK(ja["compensator"] == "plc");
+  CHECK(ja["compensator"]["kind"] == "plc");
   CHECK(ja["specimen_scale"] == 1.0);
   REQUIRE(ja["sampled_data"].is_object());
   for (const char* key : {"unstable_fraction", "ci95", "worst_sample", "test", "sample_rate_hz", "conventions"}) CHECK(ja["sampled_data"].contains(key));

@@ -394,3 +394,35 @@ TEST_CASE("The Eq. 1 family: --servo-preset and coefficients and the same box as
       for (auto& pt : c["points"]) pt.erase("parametric_exact");
   RequireSameAnswer(p, q, 1e-9);
 }
+
+TEST_CASE("The Eq. 1 family through montecarlo and simulate: --servo-preset, coefficients and the box as named parameters give one answer") {
+  const auto dir = rths::test::ScratchDir("same_rig_eq1_mc_sim");
+  const double a[4] = {954.5, 5.712e5, 1.716e8, 1.942e10};
+  const char* names[4] = {"a3", "a2", "a1", "a0"};
+  std::string parameters = "[parameters]\n";
+  for (int k = 0; k < 4; ++k)
+    parameters += fmt::format("{} = {{ nominal = {:.17g}, range = [{:.17g}, {:.17g}] }}\n", names[k], a[k], 0.9 * a[k], 1.1 * a[k]);
+  const std::string tail = "[structure]\ndamping_ratio = 0.02\n[compensator]\nkind = \"lae\"\n";
+  const auto preset_file = Write(dir, "preset.toml", "[actuator]\npreset = \"experimental\"\n" + tail);
+  const auto coefficients =
+      Write(dir, "coefficients.toml", fmt::format("[actuator]\ncoefficients = [{}, {}, {}, {}]\n", a[0], a[1], a[2], a[3]) + tail);
+  const auto named = Write(dir, "named.toml", parameters + "[actuator]\nnumerator = [\"a0\"]\ndenominator = [1, \"a3\", \"a2\", \"a1\", \"a0\"]\n" + tail);
+  // The Eq. 13 box is uniform in a3..a0 whichever way it is written: the same draws, the same answer.
+  const std::string mc = " --fn 5 --ratio 0.3 --samples 2000 --seed 4";
+  const auto preset = Json("montecarlo --servo-preset experimental --compensator lae" + mc);
+  CHECK(preset["engine"]["eq1_family"] == true);
+  CHECK(preset["unstable"].get<int>() > 0);
+  RequireSameAnswer(preset, Json("montecarlo --loop " + preset_file + mc), 1e-9);
+  RequireSameAnswer(preset, Json("montecarlo --loop " + coefficients + mc), 1e-9);
+  RequireSameAnswer(preset, Json("montecarlo --loop " + named + mc), 1e-9);
+  // --ratio nominal: the nominal margin, the same number whichever way the rig is written.
+  const auto nominal = Json("montecarlo --servo-preset experimental --compensator lae --fn 5 --ratio nominal --samples 500");
+  RequireSameAnswer(nominal, Json("montecarlo --loop " + named + " --fn 5 --ratio nominal --samples 500"), 1e-9);
+  // The virtual RTHS: one loop, one run, one JSON.
+  const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
+  const std::string sim = " --fn 5 --ratio 0.2 --ground-motion " + gm + " --pga 1 --pad 5";
+  const auto run = Json("simulate --servo-preset experimental --compensator lae" + sim);
+  CHECK(run["engine"]["virtual_rths"] == "loop");
+  CHECK(run["peak_reference"].is_number());
+  for (const auto& f : {preset_file, coefficients, named}) RequireSameAnswer(run, Json("simulate --loop " + f + sim), 1e-9);
+}

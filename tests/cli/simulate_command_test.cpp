@@ -102,3 +102,59 @@ TEST_CASE("rths simulate --loop runs an MDOF loop: stable below and unstable abo
     CHECK(j.contains("conventions"));
   }
 }
+
+TEST_CASE("rths simulate: the Eq. 1 true-actuator engine and the loop's virtual RTHS give the same histories for the same actuator") {
+  // --true-servo equal to the model sends the run to the Eq. 1 engine (simulation::VirtualRths);
+  // without it the loop's virtual RTHS runs. The same discrete loop: the histories agree to
+  // round-off relative to the peak (the two propagate the actuator differently), printed to 9 digits.
+  constexpr double kRoundOff = 1e-9;
+  const auto dir = rths::test::ScratchDir("simulate_two_engines");
+  const std::string common = "simulate --servo-preset experimental --fn 5 --ratio 0.2 --ground-motion '" + kElCentro +
+                             "' --pga 1 --pad 5 --compensator lae --json - --out ";
+  const auto a = RunRths(common + (dir / "loop.csv").string());
+  const auto b = RunRths(common + (dir / "eq1.csv").string() + " --true-servo 954.5,5.712e5,1.716e8,1.942e10");
+  INFO(a.err << b.err);
+  REQUIRE(a.status == 0);
+  REQUIRE(b.status == 0);
+  auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  CHECK(ja["engine"]["virtual_rths"] == "loop");
+  CHECK(jb["engine"]["virtual_rths"] == "eq1_true_actuator");
+  CHECK(ja["stable"] == jb["stable"]);
+  CHECK(ja["steps"] == jb["steps"]);
+  const double peak = ja["peak_desired"];
+  CHECK_THAT(jb["peak_desired"].get<double>(), Catch::Matchers::WithinAbs(peak, kRoundOff * peak));
+  CHECK(ja["peak_reference"] == jb["peak_reference"]);
+  // One key set whichever engine ran.
+  for (auto* j : {&ja, &jb}) j->erase("histories_csv");
+  std::vector<std::string> ka, kb;
+  for (const auto& [k, v] : ja.items()) ka.push_back(k);
+  for (const auto& [k, v] : jb.items()) kb.push_back(k);
+  CHECK(ka == kb);
+  std::ifstream ia(dir / "loop.csv"), ib(dir / "eq1.csv");
+  std::string la, lb;
+  std::getline(ia, la);
+  std::getline(ib, lb);
+  CHECK(la == lb);
+  std::size_t rows = 0;
+  while (std::getline(ia, la) && std::getline(ib, lb)) {
+    ++rows;
+    double x[7], y[7];
+    std::replace(la.begin(), la.end(), ',', ' ');
+    std::replace(lb.begin(), lb.end(), ',', ' ');
+    std::istringstream sa(la), sb(lb);
+    for (int c = 0; c < 7; ++c) sa >> x[c], sb >> y[c];
+    for (int c : {2, 3, 4}) CHECK_THAT(y[c], Catch::Matchers::WithinAbs(x[c], kRoundOff * peak * 10.0));
+    CHECK(x[6] == y[6]);  // the same reference response
+  }
+  CHECK(rows == ja["steps"].get<std::size_t>());
+}
+
+TEST_CASE("rths simulate refuses true-actuator effects on a loop outside the Eq. 1 family, naming why") {
+  const auto dir = rths::test::ScratchDir("simulate_effect_loop");
+  const auto named = (dir / "named.toml").string();
+  std::ofstream(named) << "[actuator]\nexpression = \"120^2/(s^2 + 1.2*120*s + 120^2)\"\ndelay_s = 0.002\n[structure]\ndamping_ratio = 0.02\n";
+  const auto r = RunRths("simulate --loop " + named + " --fn 3 --ratio 0.1 --ground-motion '" + kElCentro +
+                         "' --effect noise:rms=1e-5 --json -");
+  CHECK(r.status == 2);
+  CHECK_THAT(r.err, Catch::Contains("--effect") && Catch::Contains("Eq. 1"));
+}

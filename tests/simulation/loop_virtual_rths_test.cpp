@@ -74,6 +74,19 @@ TEST_CASE("The virtual RTHS of an Eq. 1 loop with the default conventions runs t
     REQUIRE(a.histories.desired_displacement.size() == b.histories.desired_displacement.size());
     for (std::size_t k = 0; k < b.steps; k += 97)
       CHECK_THAT(b.histories.desired_displacement[k], Catch::Matchers::WithinAbs(a.histories.desired_displacement[k], kRoundOff * a.peak_desired));
+    // The figures the command line reports, through the one result type (AsLoopSummary). An NRMSE
+    // divides histories equal to kRoundOff of the peak by an RMS some ten times below the peak.
+    constexpr double kNrmseRoundOff = 100.0 * kRoundOff;
+    const LoopVirtualRthsSummary c = AsLoopSummary(a);
+    CHECK(c.steps == b.steps);
+    CHECK(c.steps_requested == b.steps_requested);
+    CHECK(c.conventions == b.conventions);
+    CHECK(c.peak_reference == b.peak_reference);  // the same ode5 solution of the same structure
+    REQUIRE(b.histories.reference_displacement.size() == b.steps);
+    CHECK(c.histories.reference_displacement == b.histories.reference_displacement);
+    CHECK_THAT(b.reference_nrmse, Catch::Matchers::WithinAbs(c.reference_nrmse, kNrmseRoundOff));
+    CHECK_THAT(b.tracking_peak_error, Catch::Matchers::WithinAbs(c.tracking_peak_error, kRoundOff * a.peak_desired));
+    CHECK_THAT(b.tracking_nrmse, Catch::Matchers::WithinAbs(c.tracking_nrmse, kNrmseRoundOff));
   }
 }
 

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <complex>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -17,8 +18,10 @@
 #include "lti/polynomial.hpp"
 #include "model/interface_receptance.hpp"
 #include "model/loop_file.hpp"
+#include "model/rths_loop.hpp"
 #include "stability/loop_analysis.hpp"
 #include "stability/loop_monte_carlo.hpp"
+#include "stability/margins.hpp"
 #include "stability/monte_carlo.hpp"
 #include "stability/sampled_data_margin.hpp"
 #include "compensation/loop_compensator.hpp"
@@ -440,4 +443,46 @@ TEST_CASE("An exception thrown by some samples of a loop Monte Carlo reaches the
   };
   REQUIRE(stability::PolynomialLoopFamily::Build(g));
   CHECK_THROWS_AS(stability::RunLoopMonteCarlo(g, laws, 0.5, options), std::invalid_argument);
+}
+
+TEST_CASE("Loop Monte Carlo of the Eq. 13 box agrees with the Eq. 1 Monte Carlo within the 95 % intervals, uniform and normal",
+          "[loop_monte_carlo]") {
+  // The two draw different samples from one law; their unstable fractions are two estimates of one
+  // proportion, so their Wilson intervals overlap. At the nominal margin the fraction is well
+  // inside (0, 1), so the comparison has power.
+  const auto servo = model::ServoModel::Preset("tang2018");
+  const model::LoopDescription loop = model::LoopDescription::FromServo(servo, 0.10, "tang2018");
+  const model::Structure structure{5.0, 0.02};
+  const model::RthsLoop rths_loop(structure, SpecimenTerm::kStiffness, servo, std::nullopt);
+  const double ratio = stability::ComputeNominalMargin(rths_loop.Affine()).ratio;
+  const auto family = stability::MakeSdofFamily(loop, structure, SpecimenTerm::kStiffness, std::nullopt);
+  constexpr std::size_t kSamples = 20000;
+  for (const auto distribution : {stability::SamplingDistribution::kUniform, stability::SamplingDistribution::kNormal}) {
+    stability::MonteCarloOptions eq1;
+    eq1.samples = kSamples;
+    eq1.seed = 7;
+    eq1.distribution = distribution;
+    eq1.progress = false;
+    eq1.find_worst_sample = false;
+    const auto a = stability::RunMonteCarlo(rths_loop, model::ParameterBox(servo, 0.10), ratio, eq1);
+    std::vector<stability::ParameterDistribution> laws = stability::LoopDistributions(loop);
+    if (distribution == stability::SamplingDistribution::kNormal)
+      for (auto& d : laws) {  // RunMonteCarlo's normal law: nominal x (1 + sigma z), sigma = half-width / 3, untruncated
+        d.law = "normal";
+        d.sigma = 0.10 / 3.0 * d.nominal;
+        d.lower = -std::numeric_limits<double>::infinity();
+        d.upper = std::numeric_limits<double>::infinity();
+      }
+    stability::LoopMonteCarloOptions o;
+    o.samples = kSamples;
+    o.seed = 7;
+    o.find_worst_sample = false;
+    const auto b = stability::RunLoopMonteCarlo(family, laws, ratio, o);
+    INFO(stability::to_string(distribution) << ": Eq. 1 " << a.unstable_fraction << ", loop " << b.continuous.unstable_fraction);
+    REQUIRE(a.unstable_fraction > 0.05);
+    REQUIRE(a.unstable_fraction < 0.95);
+    CHECK(a.ci95[0] <= b.continuous.ci95[1]);
+    CHECK(b.continuous.ci95[0] <= a.ci95[1]);
+    CHECK_FALSE(b.continuous.worst);
+  }
 }
