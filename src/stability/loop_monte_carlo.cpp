@@ -25,8 +25,16 @@ constexpr int kMaxRedraws = 64;
 // (bounds the memory of a long run; the results do not depend on it).
 constexpr std::size_t kSampledDataBlock = 2048;
 
-double NormalDraw(std::uint64_t seed, std::uint64_t index, std::uint32_t draw) {
-  const double u1 = CounterUniform(seed, 0, index, 2 * draw), u2 = CounterUniform(seed, 0, index, 2 * draw + 1);
+// The counter stream of a parameter is keyed by its name (FNV-1a), not by its place in the file:
+// the same box written with its parameters in another order draws the same plants.
+std::uint64_t NameKey(const std::string& name) {
+  std::uint64_t h = 14695981039346656037ULL;
+  for (const unsigned char c : name) h = (h ^ c) * 1099511628211ULL;
+  return h;
+}
+
+double NormalDraw(std::uint64_t seed, std::uint64_t key, std::uint64_t index, std::uint32_t draw) {
+  const double u1 = CounterUniform(seed, key, index, 2 * draw), u2 = CounterUniform(seed, key, index, 2 * draw + 1);
   return std::sqrt(-2.0 * std::log(1.0 - u1)) * std::cos(kTwoPi * u2);
 }
 
@@ -167,13 +175,13 @@ std::vector<double> DrawParameters(const std::vector<ParameterDistribution>& law
   std::vector<double> q(laws.size());
   for (std::size_t i = 0; i < laws.size(); ++i) {
     const auto& d = laws[i];
-    const auto base = static_cast<std::uint32_t>(i * (kMaxRedraws + 1));
+    const std::uint64_t key = NameKey(d.name);
     if (d.law == "uniform") {
-      q[i] = d.lower + (d.upper - d.lower) * CounterUniform(seed, 0, index, 2 * base);
+      q[i] = d.lower + (d.upper - d.lower) * CounterUniform(seed, key, index, 0);
       continue;
     }
-    double x = d.nominal + d.sigma * NormalDraw(seed, index, base);
-    for (int r = 1; r <= kMaxRedraws && (x < d.lower || x > d.upper); ++r) x = d.nominal + d.sigma * NormalDraw(seed, index, base + r);
+    double x = d.nominal + d.sigma * NormalDraw(seed, key, index, 0);
+    for (int r = 1; r <= kMaxRedraws && (x < d.lower || x > d.upper); ++r) x = d.nominal + d.sigma * NormalDraw(seed, key, index, r);
     q[i] = std::clamp(x, d.lower, d.upper);
   }
   return q;

@@ -41,7 +41,9 @@ struct ParameterDistribution {
 /// The laws of the loop's uncertain parameters, in file order. The Eq. 13 coefficient box (no
 /// named parameters) is uniform in a3..a0.
 std::vector<ParameterDistribution> LoopDistributions(const model::LoopDescription& loop);
-/// Sample `index` of `seed`: one value per distribution (counter-based, independent of order).
+/// Sample `index` of `seed`: one value per distribution, counter-based on (seed, the parameter's
+/// name, index), so independent of the thread, of the order of the samples and of the order in
+/// which the parameters are listed.
 std::vector<double> DrawParameters(const std::vector<ParameterDistribution>& laws, std::uint64_t seed, std::uint64_t index);
 
 /// One sample of a loop Monte Carlo.

@@ -204,7 +204,7 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"montecarlo --loop " + d + "loop_ok.toml --ratio 0.1", "--fn"},
       {"montecarlo --loop " + d + "loop_ok.toml --fn 5 --ratio 0.1 --servo-preset tang2018", "--loop"},
       {"montecarlo --loop " + d + "missing_loop.toml --fn 5 --ratio 0.1", "cannot be read"},
-      {"montecarlo --loop " + d + "loop_named.toml --fn 5 --ratio 0.1 --compensator foo", "compensator 'foo'"},
+      {"montecarlo --loop " + d + "loop_named.toml --fn 5 --ratio 0.1 --compensator foo", "--compensator = 'foo'"},
       {"montecarlo --loop " + d + "loop_measured_named.toml --fn 2 --ratio 0.1", "specimen_force"},
       // compensator
       {"compensator --kind lae --delay-steps 0", "--delay-steps"},

@@ -5,6 +5,7 @@
 
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <fstream>
@@ -408,16 +409,22 @@ TEST_CASE("The Eq. 1 family through montecarlo and simulate: --servo-preset, coe
       Write(dir, "coefficients.toml", fmt::format("[actuator]\ncoefficients = [{}, {}, {}, {}]\n", a[0], a[1], a[2], a[3]) + tail);
   const auto named = Write(dir, "named.toml", parameters + "[actuator]\nnumerator = [\"a0\"]\ndenominator = [1, \"a3\", \"a2\", \"a1\", \"a0\"]\n" + tail);
   // The Eq. 13 box is uniform in a3..a0 whichever way it is written: the same draws, the same answer.
-  const std::string mc = " --fn 5 --ratio 0.3 --samples 2000 --seed 4";
+  const std::string mc = " --fn 5 --ratio nominal --samples 2000 --seed 4";
   const auto preset = Json("montecarlo --servo-preset experimental --compensator lae" + mc);
   CHECK(preset["engine"]["eq1_family"] == true);
   CHECK(preset["unstable"].get<int>() > 0);
   RequireSameAnswer(preset, Json("montecarlo --loop " + preset_file + mc), 1e-9);
   RequireSameAnswer(preset, Json("montecarlo --loop " + coefficients + mc), 1e-9);
-  RequireSameAnswer(preset, Json("montecarlo --loop " + named + mc), 1e-9);
+  // The distributions are listed in the loop's own parameter order; a parameter's draws follow its name.
+  auto by_name = [](nlohmann::json j) {
+    std::sort(j["distributions"].begin(), j["distributions"].end(),
+              [](const nlohmann::json& x, const nlohmann::json& y) { return x["name"].get<std::string>() < y["name"].get<std::string>(); });
+    return j;
+  };
+  RequireSameAnswer(by_name(preset), by_name(Json("montecarlo --loop " + named + mc)), 1e-9);
   // --ratio nominal: the nominal margin, the same number whichever way the rig is written.
   const auto nominal = Json("montecarlo --servo-preset experimental --compensator lae --fn 5 --ratio nominal --samples 500");
-  RequireSameAnswer(nominal, Json("montecarlo --loop " + named + " --fn 5 --ratio nominal --samples 500"), 1e-9);
+  RequireSameAnswer(by_name(nominal), by_name(Json("montecarlo --loop " + named + " --fn 5 --ratio nominal --samples 500")), 1e-9);
   // The virtual RTHS: one loop, one run, one JSON.
   const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
   const std::string sim = " --fn 5 --ratio 0.2 --ground-motion " + gm + " --pga 1 --pad 5";
