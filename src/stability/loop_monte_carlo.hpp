@@ -26,6 +26,9 @@ struct LoopMonteCarloOptions {
   std::size_t samples = 10000;  // random plants, >= 1
   std::uint64_t seed = 1;       // every sample is a function of (seed, index)
   int threads = 0;              // OpenMP threads (0 = OpenMP's default); results do not depend on it
+  /// The most destabilising sample of each test (the closed-loop roots of every delay-free
+  /// sample, slower); false leaves LoopMonteCarloTest::worst empty.
+  bool find_worst_sample = true;
   void Validate() const;
 };
 
@@ -38,7 +41,9 @@ struct ParameterDistribution {
 /// The laws of the loop's uncertain parameters, in file order. The Eq. 13 coefficient box (no
 /// named parameters) is uniform in a3..a0.
 std::vector<ParameterDistribution> LoopDistributions(const model::LoopDescription& loop);
-/// Sample `index` of `seed`: one value per distribution (counter-based, independent of order).
+/// Sample `index` of `seed`: one value per distribution, counter-based on (seed, the parameter's
+/// name, index), so independent of the thread, of the order of the samples and of the order in
+/// which the parameters are listed.
 std::vector<double> DrawParameters(const std::vector<ParameterDistribution>& laws, std::uint64_t seed, std::uint64_t index);
 
 /// One sample of a loop Monte Carlo.
@@ -58,7 +63,8 @@ struct LoopMonteCarloTest {
   double unstable_fraction = 0.0;
   std::array<double, 2> ci95{0.0, 1.0};  ///< Wilson 95 % interval
   /// The sample with the largest spectral abscissa (continuous, delay-free loops), the largest
-  /// spectral radius (sampled data), or else the smallest margin.
+  /// spectral radius (sampled data), or else the smallest margin; empty when
+  /// LoopMonteCarloOptions::find_worst_sample is false.
   std::optional<LoopSample> worst;
 };
 
