@@ -74,8 +74,10 @@ void RunWeight(WeightFlags f) {
   options.band_low_hz = band_lo;
   options.band_high_hz = band_hi;
   options.max_iterations = f.max_iterations;
-  // Orders 1..N chained (FitWeights), so that order N is never worse than a lower order and the
-  // weight is the one `rths margin --weight fitted:N` uses.
+  // Orders 1..N chained (FitWeights), so that order N is never worse than a lower order. With
+  // --servo the target is the 16-vertex envelope of Eq. 16 (the paper's, which `rths conservatism`
+  // compares); `rths margin --weight fitted:N` and `--loop` here fit the true envelope of the
+  // whole box (certified over its interior too), which is never below it.
   std::vector<int> orders;
   for (int k = 1; k <= f.order; ++k) orders.push_back(k);
   std::optional<model::ParameterBox> box;
