@@ -10,33 +10,13 @@
 #include "compensation/loop_compensator.hpp"
 #include "model/interface_receptance.hpp"
 #include "model/loop_file.hpp"
+#include "report/result_json.hpp"
 #include "stability/loop_analysis.hpp"
 #include "stability/loop_monte_carlo.hpp"
 #include "stability/loop_sampled_data.hpp"
 
 namespace rths::cli {
 
-namespace {
-
-nlohmann::json Number(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
-
-nlohmann::json TestJson(const stability::LoopMonteCarloTest& t) {
-  nlohmann::json j = {{"test", t.test},
-                      {"unstable", t.unstable},
-                      {"unstable_fraction", t.unstable_fraction},
-                      {"ci95", {t.ci95[0], t.ci95[1]}}};
-  if (t.worst) {
-    nlohmann::json p = nlohmann::json::object();
-    for (const auto& [k, v] : t.worst->parameters) p[k] = v;
-    j["worst_sample"] = {{"index", t.worst->index}, {"parameters", p}, {"spectral_abscissa", Number(t.worst->spectral_abscissa)},
-                         {"stable", t.worst->stable}};
-  } else {
-    j["worst_sample"] = nullptr;
-  }
-  return j;
-}
-
-}  // namespace
 
 void RunLoopMonteCarloCommand(const LoopMonteCarloRequest& r) {
   model::LoopDescription loop = model::ReadLoopFile(r.loop);
@@ -88,24 +68,7 @@ void RunLoopMonteCarloCommand(const LoopMonteCarloRequest& r) {
     out["term"] = model::to_string(term);
     out["ratio"] = ratio;
   }
-  out["samples"] = s.samples;
-  out["seed"] = s.seed;
-  out["threads"] = s.threads;
-  nlohmann::json laws = nlohmann::json::array();
-  for (const auto& d : s.distributions)
-    laws.push_back({{"name", d.name}, {"law", d.law}, {"nominal", d.nominal}, {"sigma", d.law == "uniform" ? nlohmann::json(nullptr) : nlohmann::json(d.sigma)},
-                    {"lower", Number(d.lower)}, {"upper", Number(d.upper)}});
-  out["distributions"] = laws;
-  const nlohmann::json c = TestJson(s.continuous);
-  for (const auto& [k, v] : c.items()) out[k] = v;
-  out["sampled_data"] = s.sampled_data ? TestJson(*s.sampled_data) : nlohmann::json(nullptr);
-  if (s.sampled_data) {
-    out["sampled_data"]["sample_rate_hz"] = loop.compensator.sample_rate_hz;
-    out["sampled_data"]["computation_delay_steps"] = loop.sampled_data.computation_delay_steps;
-    out["sampled_data"]["specimen_force"] = loop.sampled_data.specimen_force;
-    out["sampled_data"]["conventions"] = stability::DescribeConventions(loop.sampled_data);
-  }
-  out["solve_time_s"] = s.solve_time_s;
+  out.update(report::LoopMonteCarloJson(s, loop));
   if (!r.json.empty()) WriteJson(r.json, out);
   if (r.json != "-") std::cout << s.FullReport();
 }

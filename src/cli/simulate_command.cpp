@@ -47,18 +47,6 @@ void CheckExcitationFlags(const SimulateFlags& f) {
   if (f.ground_motion.empty()) throw UsageError("--ground-motion is required: a PEER .AT2 file");
 }
 
-// The verdict's fields of the JSON (both forms of the command).
-void AddVerdict(const simulation::StabilityVerdict& v, nlohmann::json* out) {
-  (*out)["stable"] = v.stable;
-  (*out)["growth_rate_per_s"] = v.growth_rate_per_s;
-  (*out)["growth_rate_std_error_per_s"] = v.growth_rate_std_error_per_s;
-  (*out)["verdict_status"] = simulation::to_string(v.status);
-  (*out)["verdict"] = v.message;
-  (*out)["tail_start_s"] = v.tail_start_s;
-  (*out)["tail_end_s"] = v.tail_end_s;
-  (*out)["oscillation_frequency_hz"] = v.oscillation_frequency_hz;
-}
-
 simulation::GroundMotion PrepareExcitation(const SimulateFlags& f, double sample_rate_hz, simulation::GroundMotion* raw) {
   *raw = simulation::ReadAt2File(f.ground_motion);
   simulation::GroundMotionOptions go;
@@ -164,14 +152,7 @@ void RunSimulateOfLoop(const SimulateFlags& f) {
     out["compensator"] = report::CompensatorJson(compensator);
     if (estimate) out["compensator"]["delay_estimate"] = {{"delay_s", estimate->delay_s}, {"rule", estimate->rule}};
   }
-  out["conventions"] = s.conventions;
-  AddVerdict(s.verdict, &out);
-  out["status"] = s.diverged ? "diverged" : "completed";
-  out["peak_desired"] = s.peak_desired;
-  out["peak_achieved"] = s.peak_achieved;
-  out["tracking_nrmse"] = s.tracking_nrmse;
-  out["steps"] = s.steps;
-  out["excitation_end_s"] = s.excitation_end_s;
+  out.update(report::LoopVirtualRthsJson(s));
   if (!f.out.empty()) out["histories_csv"] = f.out;
   if (!f.out.empty()) WriteFileAtomically(f.out, s.HistoriesCsv());
   if (!f.json.empty()) WriteJson(f.json, out);

@@ -2,6 +2,7 @@
 // reproduction sections. The servo and weight figures are in analyses_servo.cpp, the margin
 // curves in analyses_margin.cpp.
 
+#include <filesystem>
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -168,6 +169,18 @@ FigureFiles AddFigure(const FigureSpec& spec, const Context& ctx, Section* secti
   const FigureFiles f = WriteFigure(spec, ctx.out_dir, "figures", ctx.figure_options);
   for (const auto& p : {f.csv, f.script, f.tex, f.pdf, f.png})
     if (!p.empty()) section->files.push_back(p);
+  return f;
+}
+
+void AddDataCsv(const std::string& stem, const FigureData& data, const Context& ctx, Section* section) {
+  const std::string file = "data/" + stem + ".csv";
+  WriteCsv((std::filesystem::path(ctx.out_dir) / file).string(), data);
+  section->files.push_back(file);
+}
+
+FigureFiles AddFigureAndData(const FigureSpec& spec, const Context& ctx, Section* section) {
+  const FigureFiles f = AddFigure(spec, ctx, section);
+  AddDataCsv(spec.id, spec.data, ctx, section);
   return f;
 }
 

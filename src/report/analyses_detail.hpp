@@ -11,6 +11,8 @@
 
 #include <optional>
 
+#include <nlohmann/json.hpp>
+
 #include "compensation/compensator_settings.hpp"
 #include "lti/transfer_function.hpp"
 #include "uncertainty/weight.hpp"
@@ -51,12 +53,19 @@ struct Section {
   std::string latex;                 ///< the section, starting with \section
   std::vector<std::string> files;    ///< files written, relative to the output folder
   std::string note;                  ///< one-line result or why it was left out
+  /// The analysis' numbers, written by the library's result writers (report/result_json.hpp),
+  /// for summary.json's `results`; null when the analysis has none there.
+  nlohmann::json results;
 };
 
 /// A `\begin{figure}` that inputs a cairolatex figure, with a caption (LaTeX) and label.
 std::string FigureLatex(const FigureFiles& files, const std::string& caption_latex, const std::string& label);
 /// Writes the figure and records its files in `section`.
 FigureFiles AddFigure(const FigureSpec& spec, const Context& ctx, Section* section);
+/// Writes `data` as `data/<stem>.csv` and records it in `section`.
+void AddDataCsv(const std::string& stem, const FigureData& data, const Context& ctx, Section* section);
+/// AddFigure, and the figure's table also as `data/<id>.csv` (AddDataCsv).
+FigureFiles AddFigureAndData(const FigureSpec& spec, const Context& ctx, Section* section);
 
 Section ServoResponse(const AnalysisSpec& a, const Context& ctx);
 /// Fig. 7's perturbations and weights; each weight's coverage of the envelope goes into `inputs`.
@@ -86,9 +95,13 @@ Section RobustBounds(const AnalysisSpec& a, const Context& ctx);     // analyses
 Section LoopMonteCarlo(const AnalysisSpec& a, const Context& ctx);  // analyses_robust.cpp
 Section Reproduction(const AnalysisSpec& a, const Context& ctx, const ReproductionSummary& summary);
 /// The analysis' ground motion (ground_motion relative to the study file, scaled to pga, cut to
-/// duration_s with 10 s of zeros after it, at the study's rate). Throws std::invalid_argument
-/// naming the key when it is missing or the file does not exist.
-simulation::GroundMotion StudyExcitation(const AnalysisSpec& a, const Context& ctx);
+/// duration_s with 10 s of zeros after it, at `sample_rate_hz`, by default the study's rate).
+/// Throws std::invalid_argument naming the key when it is missing or the file does not exist.
+simulation::GroundMotion StudyExcitation(const AnalysisSpec& a, const Context& ctx, std::optional<double> sample_rate_hz = std::nullopt);
+/// `virtual_rths` on a [[loop]]: the time-domain loop (simulation::LoopVirtualRths) under the
+/// analysis' ground motion at the loop's rate, per compensator (MDOF at lambda = 1, SDOF at each
+/// fn_hz and ratio), every storey's displacement drawn (analyses_loop_simulation.cpp).
+Section LoopVirtualRthsAnalysis(const AnalysisSpec& a, const Context& ctx);
 /// Issue 15: the best designs per compensator and natural frequency (analyses_design.cpp).
 Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx);
 

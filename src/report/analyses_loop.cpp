@@ -15,6 +15,7 @@
 #include "model/interface_receptance.hpp"
 #include "report/analyses_detail.hpp"
 #include "report/latex.hpp"
+#include "report/result_json.hpp"
 #include "stability/loop_analysis.hpp"
 
 namespace rths::report::detail {
@@ -51,6 +52,8 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
                             weights.back().covers_box() ? "covers the box" : "does not cover the box, so its robust margin is not certified over the box",
                             EscapeLatex(weights.back().coverage()));
   }
+  nlohmann::json results = {{"loop", LoopJson(loop)}, {"curves", nlohmann::json::array()}};
+  const double damping_ratio = loop.damping_ratio.value_or(o.damping_ratio);
   const std::size_t bar_steps = a.compensators.size() * a.weights.size();
   auto bar = AnalysisBar(a, bar_steps, ctx);
   std::size_t bar_step = 0;
@@ -61,6 +64,9 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
       const std::string& wspec = a.weights[wi];
       const uncertainty::Weight& weight = weights[wi];
       const auto c = stability::ComputeLoopMarginCurve(loop, term, weight, b.continuous, name, o);
+      nlohmann::json curve = LoopMarginCurveJson(c, damping_ratio);
+      curve["compensator_design"] = b.design;
+      results["curves"].push_back(std::move(curve));
       std::vector<double> nominal, robust, vertex;
       for (const auto& p : c.points) {
         nominal.push_back(p.nominal.scale);
@@ -87,7 +93,8 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
   }
   bar.Update(bar_steps);
   FitRatioAxisTop(spec, "fn_hz");
-  const FigureFiles files = AddFigure(spec, ctx, &section);
+  const FigureFiles files = AddFigureAndData(spec, ctx, &section);
+  section.results = std::move(results);
   std::string compensator_names;
   for (const auto& name : a.compensators)
     compensator_names += (compensator_names.empty() ? "" : ", ") + (name == "none" ? std::string("uncompensated") : CompensatorLabel(name));
@@ -133,9 +140,13 @@ Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
   std::string stable_list, unstable_list;
   stability::LoopMarginOptions o;
   o.compute_parametric = a.parametric;
+  nlohmann::json results = {{"loop", LoopJson(loop)}, {"compensators", nlohmann::json::array()}};
   ForEachCompensator(a, ctx, [&](const std::string& name) {
     const LoopCompensatorOf b = BuildLoopCompensator(loop, name);
     const auto s = stability::ComputeMdofLoop(loop, b.continuous, name, o);
+    nlohmann::json entry = {{"compensator", name}, {"compensator_design", b.design}};
+    entry.update(MdofLoopJson(s, o.mdof_scale_max));
+    results["compensators"].push_back(std::move(entry));
     t.rows.push_back({EscapeLatex(b.design), s.stable ? "yes" : "\\textbf{no}",
                       s.specimen_scale.limited ? FormatFixed(s.specimen_scale.scale, 3) : fmt::format("$>{:g}$", o.mdof_scale_max),
                       Cell(s.specimen_scale.crossing_frequency_hz, 2), s.delay.stable ? Cell(1e3 * s.delay.delay_margin_s, 2) : "--",
@@ -179,8 +190,9 @@ Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
     design.thin = true;
     delay.series.push_back(design);
   }
-  const FigureFiles fn = AddFigure(nyquist, ctx, &section);
-  const FigureFiles fd = AddFigure(delay, ctx, &section);
+  const FigureFiles fn = AddFigureAndData(nyquist, ctx, &section);
+  const FigureFiles fd = AddFigureAndData(delay, ctx, &section);
+  section.results = std::move(results);
   auto trim = [](std::string s) { return s.size() >= 2 ? s.substr(0, s.size() - 2) : s; };
   section.latex += fmt::format(
       "The loop {} couples a {}-DOF numerical substructure (the structure minus the nominal specimen at DOF {}) with the physical "

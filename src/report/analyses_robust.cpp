@@ -17,6 +17,7 @@
 #include "model/interface_receptance.hpp"
 #include "report/analyses_detail.hpp"
 #include "report/latex.hpp"
+#include "report/result_json.hpp"
 #include "stability/loop_analysis.hpp"
 #include "stability/loop_monte_carlo.hpp"
 #include "stability/loop_sampled_data.hpp"
@@ -114,9 +115,14 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
   const uncertainty::Weight none("none", [](double) { return 0.0; });
   LatexTable mc = MonteCarloTable("$f_n$ [Hz] / $p$");
   int style = 0, uncertified = 0;
+  nlohmann::json results = {{"loop", LoopJson(loop)}, {"curves", nlohmann::json::array()}, {"monte_carlo", nlohmann::json::array()}};
+  const double damping_ratio = loop.damping_ratio.value_or(o.damping_ratio);
   ForEachCompensator(a, ctx, [&](const std::string& name) {
     const LoopCompensatorOf compensator = BuildLoopCompensator(loop, name);
     const auto c = stability::ComputeLoopMarginCurve(loop, term, none, compensator.continuous, name, o);
+    nlohmann::json curve = LoopMarginCurveJson(c, damping_ratio);
+    curve["compensator_design"] = compensator.design;
+    results["curves"].push_back(std::move(curve));
     std::vector<double> nominal, lower, upper;
     for (const auto& p : c.points) {
       nominal.push_back(p.nominal.scale);
@@ -134,7 +140,7 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
       // The Monte Carlo at the certified lower bound: plants inside the box are stable there (in
       // the continuous loop), so what fails comes from the distributions' tails beyond the box.
       if (a.samples > 0 && r && r->certified && r->lower_bound > 0.0) {
-        const model::Structure structure{a.fn_hz[i], ctx.study->damping_ratio};
+        const model::Structure structure{a.fn_hz[i], damping_ratio};
         stability::LoopMonteCarloOptions mo;
         mo.samples = static_cast<std::size_t>(a.samples);
         mo.seed = a.seed;
@@ -142,11 +148,15 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
                                                     stability::LoopDistributions(loop), r->lower_bound, mo,
                                                     stability::MakeSdofSampledDataTest(loop, structure, term, compensator.discrete));
         mc.rows.push_back(MonteCarloRow(label, FormatFixed(a.fn_hz[i], 2) + " / " + FormatFixed(r->lower_bound, 4), s));
+        nlohmann::json row = {{"compensator", name}, {"fn_hz", a.fn_hz[i]}, {"term", model::to_string(term)}, {"ratio", r->lower_bound}};
+        row.update(LoopMonteCarloJson(s, loop));
+        results["monte_carlo"].push_back(std::move(row));
       }
     }
   });
   FitRatioAxisTop(spec, "fn_hz");
-  const FigureFiles files = AddFigure(spec, ctx, &section);
+  const FigureFiles files = AddFigureAndData(spec, ctx, &section);
+  section.results = std::move(results);
   section.latex += fmt::format(
       "Certified bounds of the {} margin of the loop {} over its parameter box. The lower bound is proven for every plant of the "
       "box and every ratio below it (branch and bound with zero exclusion along the imaginary axis); the upper bound is the margin "
@@ -188,6 +198,7 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
   t.column_spec = "lrrrrp{3.6cm}r";
   t.font_size = "\\footnotesize";
   LatexTable mc = MonteCarloTable("$\\lambda$");
+  nlohmann::json results = {{"loop", LoopJson(loop)}, {"box_sigmas", loop.box_sigmas}, {"compensators", nlohmann::json::array()}};
   stability::ScaleMarginOptions so;
   so.scale_max = stability::LoopMarginOptions{}.mdof_scale_max;
   int style = 0;
@@ -197,10 +208,12 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
     const stability::DelayedAffineLoop nominal_loop = stability::MakeMdofLoop(loop.ActuatorAt(), loop.actuator.delay_s, h, loop.ImpedanceAt(), continuous);
     const auto nominal = stability::ComputeScaleMargin(nominal_loop, so);
     std::vector<double> lower, upper, flat;
+    nlohmann::json widened = nlohmann::json::array();
     for (double s : sigmas) {
       model::LoopDescription l = loop;
       l.box_sigmas = s;
       const auto r = stability::ComputeRobustScaleBound(stability::MakeMdofFamily(l, h, continuous), so);
+      widened.push_back({{"box_sigmas", s}, {"specimen_scale_margin", RobustBoundJson(r)}});
       lower.push_back(r.certified ? r.lower_bound : kNaN);
       upper.push_back(r.upper_bound);
       flat.push_back(nominal.scale);
@@ -211,6 +224,13 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
     const auto r = stability::ComputeRobustScaleBound(family, so);
     const auto d = stability::ComputeRobustDelayBound(family, 1.0);
     const bool delay_known = d.certified && d.status != stability::RobustBoundStatus::kUnstableNominal;
+    nlohmann::json entry = {{"compensator", name},
+                            {"compensator_design", compensator.design},
+                            {"nominal", ScaleMarginJson(nominal)},
+                            {"specimen_scale_margin", RobustBoundJson(r)},
+                            {"delay_margin_s", RobustBoundJson(d)},
+                            {"widened_boxes", std::move(widened)},
+                            {"monte_carlo", nullptr}};
     t.rows.push_back({EscapeLatex(label), FormatFixed(nominal.scale, 4),
                       FormatFixed(r.lower_bound, 4) + (r.certified ? "" : " (not certified)"), FormatFixed(r.upper_bound, 4),
                       std::isfinite(r.crossing_frequency_hz) ? FormatFixed(r.crossing_frequency_hz, 2) : "--", EscapeLatex(Worst(r)),
@@ -222,9 +242,13 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
       const auto s = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(loop), 1.0, o,
                                                   stability::MakeMdofSampledDataTest(loop, compensator.discrete));
       mc.rows.push_back(MonteCarloRow(label, "1", s));
+      entry["monte_carlo"] = LoopMonteCarloJson(s, loop);
+      entry["monte_carlo"]["specimen_scale"] = 1.0;
     }
+    results["compensators"].push_back(std::move(entry));
   });
-  const FigureFiles files = AddFigure(spec, ctx, &section);
+  const FigureFiles files = AddFigureAndData(spec, ctx, &section);
+  section.results = std::move(results);
   section.latex += fmt::format(
       "Certified bounds of the specimen scale margin of the loop {} over its parameter box (the numerical substructure nominal). "
       "The lower bound is proven for every plant of the box and every scale below it (branch and bound with zero exclusion along "
@@ -269,28 +293,63 @@ Section LoopMonteCarlo(const AnalysisSpec& a, const Context& ctx) {
   o.seed = a.seed;
   const auto laws = stability::LoopDistributions(loop);
   int unstable_rows = 0;
-  auto add = [&](const std::string& label, const std::string& scale, const stability::LoopMonteCarloSummary& s) {
-    mc.rows.push_back(MonteCarloRow(label, scale, s));
+  const model::SpecimenTerm term = loop.term.value_or(a.term);
+  nlohmann::json results = {{"loop", LoopJson(loop)}, {"rows", nlohmann::json::array()}};
+  // data/<id>.csv: one row per natural frequency and ratio (MDOF: lambda = 1), each compensator's
+  // unstable fractions and 95 % intervals in its own columns (NaN where the sampled-data test did not run).
+  FigureData data;
+  std::vector<double> fn_column, scale_column;
+  std::vector<std::vector<double>> compensator_columns;
+  auto add = [&](const std::string& name, double fn_hz, double scale, const stability::LoopMonteCarloSummary& s) {
+    mc.rows.push_back(MonteCarloRow(Label(name), loop.is_mdof() ? "1" : FormatFixed(fn_hz, 2) + " / " + FormatFixed(scale, 3), s));
     if (s.continuous.unstable > 0 || (s.sampled_data && s.sampled_data->unstable > 0)) ++unstable_rows;
+    nlohmann::json row = {{"compensator", name}};
+    if (loop.is_mdof()) {
+      row["specimen_scale"] = scale;
+    } else {
+      row["fn_hz"] = fn_hz;
+      row["term"] = model::to_string(term);
+      row["ratio"] = scale;
+    }
+    row.update(LoopMonteCarloJson(s, loop));
+    results["rows"].push_back(std::move(row));
+    if (name == a.compensators.front()) {
+      fn_column.push_back(fn_hz);
+      scale_column.push_back(scale);
+    }
+    const double sd = s.sampled_data ? s.sampled_data->unstable_fraction : kNaN;
+    const double sd_lo = s.sampled_data ? s.sampled_data->ci95[0] : kNaN, sd_hi = s.sampled_data ? s.sampled_data->ci95[1] : kNaN;
+    const double values[] = {s.continuous.unstable_fraction, s.continuous.ci95[0], s.continuous.ci95[1], sd, sd_lo, sd_hi};
+    for (std::size_t c = 0; c < 6; ++c) compensator_columns[c].push_back(values[c]);
   };
+  const char* kColumns[] = {"unstable_fraction", "ci95_low", "ci95_high", "sampled_data_unstable_fraction", "sampled_data_ci95_low",
+                            "sampled_data_ci95_high"};
+  std::vector<std::pair<std::string, std::vector<std::vector<double>>>> per_compensator;
   ForEachCompensator(a, ctx, [&](const std::string& name) {
     const LoopCompensatorOf compensator = BuildLoopCompensator(loop, name);
+    compensator_columns.assign(6, {});
     if (loop.is_mdof()) {
       const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, loop.ImpedanceAt());
-      add(Label(name), "1",
+      add(name, kNaN, 1.0,
           stability::RunLoopMonteCarlo(stability::MakeMdofFamily(loop, h, compensator.continuous), laws, 1.0, o,
                                        stability::MakeMdofSampledDataTest(loop, compensator.discrete)));
-      return;
+    } else {
+      for (double fn : a.fn_hz)
+        for (double p : a.ratios) {
+          const model::Structure structure{fn, loop.damping_ratio.value_or(ctx.study->damping_ratio)};
+          add(name, fn, p,
+              stability::RunLoopMonteCarlo(stability::MakeSdofFamily(loop, structure, term, compensator.continuous), laws, p, o,
+                                           stability::MakeSdofSampledDataTest(loop, structure, term, compensator.discrete)));
+        }
     }
-    const model::SpecimenTerm term = loop.term.value_or(a.term);
-    for (double fn : a.fn_hz)
-      for (double p : a.ratios) {
-        const model::Structure structure{fn, ctx.study->damping_ratio};
-        add(Label(name), FormatFixed(fn, 2) + " / " + FormatFixed(p, 3),
-            stability::RunLoopMonteCarlo(stability::MakeSdofFamily(loop, structure, term, compensator.continuous), laws, p, o,
-                                         stability::MakeSdofSampledDataTest(loop, structure, term, compensator.discrete)));
-      }
+    per_compensator.emplace_back(name, std::move(compensator_columns));
   });
+  if (!loop.is_mdof()) data.AddColumn("fn_hz", fn_column);
+  data.AddColumn(loop.is_mdof() ? "specimen_scale" : "ratio", scale_column);
+  for (const auto& [name, columns] : per_compensator)
+    for (std::size_t c = 0; c < 6; ++c) data.AddColumn(name + "_" + kColumns[c], columns[c]);
+  AddDataCsv(a.id, data, ctx, &section);
+  section.results = std::move(results);
   std::string distributions;
   for (const auto& d : laws)
     distributions += (distributions.empty() ? "" : ", ") + (d.law == "uniform" ? fmt::format("{} uniform on [{:.4g}, {:.4g}]", d.name, d.lower, d.upper)

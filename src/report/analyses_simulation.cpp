@@ -132,7 +132,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
   return section;
 }
 
-simulation::GroundMotion StudyExcitation(const AnalysisSpec& a, const Context& ctx) {
+simulation::GroundMotion StudyExcitation(const AnalysisSpec& a, const Context& ctx, std::optional<double> sample_rate_hz) {
   if (a.ground_motion.empty()) throw std::invalid_argument("[[analysis]] '" + a.id + "' in " + ctx.study->file + ": needs ground_motion = \"FILE.AT2\"");
   const std::string path = (std::filesystem::path(ctx.study->directory) / a.ground_motion).lexically_normal().string();
   if (!std::filesystem::exists(path))
@@ -140,7 +140,7 @@ simulation::GroundMotion StudyExcitation(const AnalysisSpec& a, const Context& c
   simulation::GroundMotion raw = simulation::ReadAt2File(path);
   simulation::GroundMotionOptions go;
   go.target_pga_m_s2 = a.pga;
-  go.sample_rate_hz = ctx.study->sample_rate_hz;
+  go.sample_rate_hz = sample_rate_hz.value_or(ctx.study->sample_rate_hz);
   if (a.duration_s > 0.0 && a.duration_s < raw.duration_s()) {
     raw.acceleration_m_s2.resize(static_cast<std::size_t>(a.duration_s / raw.time_step_s));
     go.pad_s = 10.0;

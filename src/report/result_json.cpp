@@ -4,6 +4,7 @@
 
 #include <fmt/format.h>
 
+#include "stability/loop_sampled_data.hpp"
 #include "stability/margin_curve.hpp"
 
 namespace rths::report {
@@ -20,6 +21,22 @@ std::string ScaleMarginMessage(const stability::ScaleMargin& m) {
   }
   return m.limited ? fmt::format("the nominal loop first loses stability at this ratio ({})", m.method)
                    : fmt::format("no ratio up to {:g} destabilises the nominal loop ({})", m.scale, m.method);
+}
+
+nlohmann::json MonteCarloTestJson(const stability::LoopMonteCarloTest& t) {
+  nlohmann::json j = {{"test", t.test},
+                      {"unstable", t.unstable},
+                      {"unstable_fraction", t.unstable_fraction},
+                      {"ci95", {t.ci95[0], t.ci95[1]}}};
+  if (t.worst) {
+    nlohmann::json p = nlohmann::json::object();
+    for (const auto& [k, v] : t.worst->parameters) p[k] = v;
+    j["worst_sample"] = {{"index", t.worst->index}, {"parameters", p}, {"spectral_abscissa", JsonNumber(t.worst->spectral_abscissa)},
+                         {"stable", t.worst->stable}};
+  } else {
+    j["worst_sample"] = nullptr;
+  }
+  return j;
 }
 
 }  // namespace
@@ -193,6 +210,56 @@ nlohmann::json WeightFitJson(const uncertainty::WeightChoice& chosen) {
           {"status", uncertainty::to_string(fit.status)},
           {"message", chosen.weight.coverage()},
           {"fit_time_s", chosen.fit_time_s}};
+}
+
+}  // namespace rths::report
+
+namespace rths::report {
+
+nlohmann::json LoopMonteCarloJson(const stability::LoopMonteCarloSummary& s, const model::LoopDescription& loop) {
+  nlohmann::json out;
+  out["samples"] = s.samples;
+  out["seed"] = s.seed;
+  out["threads"] = s.threads;
+  nlohmann::json laws = nlohmann::json::array();
+  for (const auto& d : s.distributions)
+    laws.push_back({{"name", d.name}, {"law", d.law}, {"nominal", d.nominal}, {"sigma", d.law == "uniform" ? nlohmann::json(nullptr) : nlohmann::json(d.sigma)},
+                    {"lower", JsonNumber(d.lower)}, {"upper", JsonNumber(d.upper)}});
+  out["distributions"] = laws;
+  out.update(MonteCarloTestJson(s.continuous));
+  out["sampled_data"] = s.sampled_data ? MonteCarloTestJson(*s.sampled_data) : nlohmann::json(nullptr);
+  if (s.sampled_data) {
+    out["sampled_data"]["sample_rate_hz"] = loop.compensator.sample_rate_hz;
+    out["sampled_data"]["computation_delay_steps"] = loop.sampled_data.computation_delay_steps;
+    out["sampled_data"]["specimen_force"] = loop.sampled_data.specimen_force;
+    out["sampled_data"]["conventions"] = stability::DescribeConventions(loop.sampled_data);
+  }
+  out["solve_time_s"] = s.solve_time_s;
+  return out;
+}
+
+nlohmann::json StabilityVerdictJson(const simulation::StabilityVerdict& v) {
+  return {{"stable", v.stable},
+          {"growth_rate_per_s", v.growth_rate_per_s},
+          {"growth_rate_std_error_per_s", v.growth_rate_std_error_per_s},
+          {"verdict_status", simulation::to_string(v.status)},
+          {"verdict", v.message},
+          {"tail_start_s", v.tail_start_s},
+          {"tail_end_s", v.tail_end_s},
+          {"oscillation_frequency_hz", v.oscillation_frequency_hz}};
+}
+
+nlohmann::json LoopVirtualRthsJson(const simulation::LoopVirtualRthsSummary& s) {
+  nlohmann::json out = {{"conventions", s.conventions}};
+  out.update(StabilityVerdictJson(s.verdict));
+  out["status"] = s.diverged ? "diverged" : "completed";
+  out["peak_desired"] = s.peak_desired;
+  out["peak_achieved"] = s.peak_achieved;
+  out["tracking_nrmse"] = s.tracking_nrmse;
+  out["peak_storey_displacement"] = s.peak_storey_displacement;
+  out["steps"] = s.steps;
+  out["excitation_end_s"] = s.excitation_end_s;
+  return out;
 }
 
 }  // namespace rths::report

@@ -9,8 +9,11 @@
 
 #include "compensation/compensator.hpp"
 #include "model/loop_description.hpp"
+#include "simulation/loop_virtual_rths.hpp"
+#include "simulation/stability_verdict.hpp"
 #include "stability/engine_choice.hpp"
 #include "stability/loop_analysis.hpp"
+#include "stability/loop_monte_carlo.hpp"
 #include "stability/margins.hpp"
 #include "stability/robust_bounds.hpp"
 #include "uncertainty/weight_spec.hpp"
@@ -52,6 +55,20 @@ nlohmann::json LoopMarginCurveJson(const stability::LoopMarginCurve& c, double d
 /// delay_margin_frequency_hz, phase_margin_deg, vertex_bound, robust_parametric
 /// {specimen_scale_margin, delay_margin_s} or null, solve_time_s}.
 nlohmann::json MdofLoopJson(const stability::MdofLoopSummary& s, double scale_searched_to);
+/// A Monte Carlo of a loop from its distributions (`rths montecarlo --loop`): {samples, seed,
+/// threads, distributions [{name, law, nominal, sigma, lower, upper}], the continuous test's
+/// {test, unstable, unstable_fraction, ci95, worst_sample}, sampled_data (the same and
+/// sample_rate_hz, computation_delay_steps, specimen_force, conventions; null when not run),
+/// solve_time_s}.
+nlohmann::json LoopMonteCarloJson(const stability::LoopMonteCarloSummary& s, const model::LoopDescription& loop);
+/// The verdict of a virtual RTHS: {stable, growth_rate_per_s, growth_rate_std_error_per_s,
+/// verdict_status, verdict, tail_start_s, tail_end_s, oscillation_frequency_hz}.
+nlohmann::json StabilityVerdictJson(const simulation::StabilityVerdict& v);
+/// A virtual RTHS of a loop (`rths simulate --loop`): conventions, StabilityVerdictJson's keys,
+/// status (completed | diverged), peak_desired, peak_achieved, tracking_nrmse,
+/// peak_storey_displacement (one per DOF of the numerical substructure, [m]), steps,
+/// excitation_end_s.
+nlohmann::json LoopVirtualRthsJson(const simulation::LoopVirtualRthsSummary& s);
 /// `weight_fit` of a fitted weight ({order, num, den, certified, status, message, fit_time_s}),
 /// null for the other weights.
 nlohmann::json WeightFitJson(const uncertainty::WeightChoice& chosen);

@@ -52,8 +52,9 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
     case AnalysisKind::kCompensators: add({"servo", "compensators", "frequency_min_hz", "frequency_max_hz", "points"}); break;
     // With `loop` instead of `servo`: the loop file's distributions (compensators, SDOF fn_hz and ratios).
     case AnalysisKind::kMonteCarlo: add({"servo", "loop", "fn_hz", "samples", "seed", "weights", "compensators", "ratios"}); break;
+    // With `loop` instead of `servo`: the loop file's actuator is the true actuator (no effects).
     case AnalysisKind::kVirtualRths:
-      add({"servo", "term", "fn_hz", "ratios", "compensators", "ground_motion", "pga", "duration_s", "effects"});
+      add({"servo", "loop", "term", "fn_hz", "ratios", "compensators", "ground_motion", "pga", "duration_s", "effects"});
       break;
     case AnalysisKind::kIdentification:
       add({"servo", "effects", "seed", "duration_s", "fn_hz", "data", "time_column", "command_column",
@@ -139,8 +140,16 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
   TableReader r(t, "[[analysis]] '" + a.id + "' (kind " + *kind + ")", file);
   const auto accepted = KeysOf(a.kind);
   auto accepts = [&](const char* key) { return std::find(accepted.begin(), accepted.end(), key) != accepted.end(); };
-  // monte_carlo takes a [[servo]] (the paper's Table 1 set-up) or a [[loop]] (its own distributions).
+  // monte_carlo takes a [[servo]] (the paper's Table 1 set-up) or a [[loop]] (its own distributions);
+  // virtual_rths a [[servo]] (Eq. 1, optional actuator effects) or a [[loop]] (the file's actuator).
   const bool loop_monte_carlo = a.kind == AnalysisKind::kMonteCarlo && t.contains("loop");
+  const bool loop_virtual_rths = a.kind == AnalysisKind::kVirtualRths && t.contains("loop");
+  const bool on_loop = loop_monte_carlo || loop_virtual_rths;
+  if (loop_virtual_rths) {
+    if (t.contains("effects"))
+      r.Fail(*t.get("effects"), "effects", "is for a virtual_rths on a servo; on a loop the loop file's actuator is the true actuator");
+    if (t.contains("servo")) r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
+  }
   if (a.kind == AnalysisKind::kMonteCarlo) {
     for (const char* key : {"weights"})
       if (loop_monte_carlo && t.contains(key)) r.Fail(*t.get(key), key, "is for a monte_carlo on a servo, not on a loop");
@@ -152,7 +161,7 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
   r.Get("id");
   a.title = r.String("title").value_or(a.id);
   a.caption = r.String("caption").value_or("");
-  if (accepts("servo") && !loop_monte_carlo) {
+  if (accepts("servo") && !on_loop) {
     if (const auto s = r.String("servo")) {
       a.servo = *s;
       try {
@@ -166,7 +175,7 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
       r.FailTable("needs servo = \"NAME\" naming a [[servo]] table");
     }
   }
-  if (accepts("loop") && (a.kind != AnalysisKind::kMonteCarlo || loop_monte_carlo)) {
+  if (accepts("loop") && (on_loop || (a.kind != AnalysisKind::kMonteCarlo && a.kind != AnalysisKind::kVirtualRths))) {
     const auto s = r.String("loop");
     if (!s) r.FailTable("needs loop = \"NAME\" naming a [[loop]] table");
     a.loop = *s;
@@ -190,7 +199,7 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
         if (!(f > 0.0 && f <= 1000.0)) r.Fail(*t.get("fn_hz"), "fn_hz", fmt::format("{:g} Hz must be in (0, 1000]", f));
       a.fn_hz = *v;
     } else if (a.kind == AnalysisKind::kMarginCurve || (a.kind == AnalysisKind::kMonteCarlo && !loop_monte_carlo) ||
-               a.kind == AnalysisKind::kVirtualRths ||
+               (a.kind == AnalysisKind::kVirtualRths && !loop_virtual_rths) ||
                a.kind == AnalysisKind::kMinConservatism ||
                a.kind == AnalysisKind::kCompensatorDesign) {
       r.FailTable("needs fn_hz = [...] or {start, stop, count}");

@@ -40,7 +40,7 @@ enum class AnalysisKind {
   kEquations,       ///< Eq. 13, 15 (and the compensators' Eqs. 17-20 when available) typeset from the symbolic model
   kCompensators,    ///< Fig. 9: the compensators, discrete vs Tustin
   kMonteCarlo,      ///< Table 1: Monte Carlo unstable probabilities beside the paper's
-  kVirtualRths,     ///< Figs. 14-16: virtual RTHS time histories
+  kVirtualRths,     ///< Figs. 14-16: virtual RTHS time histories; on a [[loop]] (loop = "NAME") every storey's displacement
   kIdentification,  ///< the measured-data loop: residuals, diagnosis, margins before and after
   kLoopMargins,     ///< margins of a [[loop]] (any actuator, exact delay, MDOF): table, Nyquist and margin figures
   kRobustBounds,    ///< certified lower / upper bounds of a [[loop]]'s margins over its box, and its Monte Carlo
@@ -83,7 +83,7 @@ struct AnalysisSpec {
   double pga = 1.0;             ///< peak ground acceleration [m/s^2]
   double duration_s = 0.0;      ///< simulated duration [s]; 0 = the whole record
   std::vector<std::string> effects;  ///< actuator effects of the "true actuator" (identification, virtual_rths)
-  std::string loop;             ///< name of a [[loop]] (kinds loop_margins, robust_bounds)
+  std::string loop;             ///< name of a [[loop]] (loop_margins, robust_bounds, and monte_carlo / virtual_rths on a loop)
   /// compensator_design's constraints (design::DesignConstraints; infinite = not imposed).
   double max_pole_radius = std::numeric_limits<double>::infinity();
   double max_hf_gain = std::numeric_limits<double>::infinity();

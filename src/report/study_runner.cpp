@@ -154,8 +154,11 @@ std::string StudySummaryJson(const StudySummary& summary) {
   j["latex_time_s"] = summary.latex_time_s;
   j["total_time_s"] = summary.total_time_s;
   j["analyses"] = nlohmann::json::array();
-  for (const auto& a : summary.analyses)
-    j["analyses"].push_back({{"id", a.id}, {"kind", a.kind}, {"run_time_s", a.seconds}, {"note", a.note}, {"files", a.files}});
+  for (const auto& a : summary.analyses) {
+    nlohmann::json entry = {{"id", a.id}, {"kind", a.kind}, {"run_time_s", a.seconds}, {"note", a.note}, {"files", a.files}};
+    if (!a.results_json.empty()) entry["results"] = nlohmann::json::parse(a.results_json);
+    j["analyses"].push_back(std::move(entry));
+  }
   if (summary.has_reproduction) {
     j["reproduction_counts"] = {{"computed", summary.reproduction.computed()},
                                 {"agreeing", summary.reproduction.agreeing()},
@@ -276,7 +279,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
       case AnalysisKind::kEquations: s = detail::Equations(a, ctx); break;
       case AnalysisKind::kCompensators: s = detail::Compensators(a, ctx, &inputs); break;
       case AnalysisKind::kMonteCarlo: s = a.loop.empty() ? detail::MonteCarlo(a, ctx, &inputs) : detail::LoopMonteCarlo(a, ctx); break;
-      case AnalysisKind::kVirtualRths: s = detail::VirtualRths(a, ctx, &inputs); break;
+      case AnalysisKind::kVirtualRths: s = a.loop.empty() ? detail::VirtualRths(a, ctx, &inputs) : detail::LoopVirtualRthsAnalysis(a, ctx); break;
       case AnalysisKind::kIdentification: s = detail::Identification(a, ctx); break;
       case AnalysisKind::kMinConservatism: s = detail::MinConservatism(a, ctx); break;
       case AnalysisKind::kLoopMargins: s = detail::LoopMargins(a, ctx); break;
@@ -297,6 +300,7 @@ StudySummary RunStudy(const Study& study, const StudyRunOptions& options) {
     rec.seconds = Since(t0);
     rec.files = s.files;
     rec.note = s.note;
+    if (!s.results.is_null()) rec.results_json = s.results.dump();
     ++done;
     // The estimate assumes the analyses left take as long on average as those done.
     const double elapsed_s = Since(start);

@@ -44,6 +44,9 @@ struct AnalysisRecord {
   double seconds = 0.0;        ///< computation and figures [s]
   std::vector<std::string> files;  ///< files written, relative to the output folder
   std::string note;            ///< why it was left out, or a one-line result
+  /// The analysis' numbers as JSON text (the library's result writers, report/result_json.hpp),
+  /// summary.json's `results`; empty when the analysis writes none.
+  std::string results_json;
 };
 
 /// The outcome of RunStudy.

@@ -122,6 +122,9 @@ LoopVirtualRthsSummary LoopVirtualRths::Run(double scale) const {
   std::vector<double> desired(n), commands(n), forces(n), achieved_history;
   const bool keep = options_.keep_histories;
   if (keep) achieved_history.resize(n);
+  const std::size_t storeys = mdof_ ? static_cast<std::size_t>(mn.rows()) : 1;
+  s.peak_storey_displacement.assign(storeys, 0.0);
+  std::vector<std::vector<double>> storey_history(keep && mdof_ ? storeys : 0, std::vector<double>(n));
   Eigen::VectorXd state = Eigen::VectorXd::Zero(phi_.rows());
   double xd = 0.0, xm1 = 0.0, xm2 = 0.0;  // x_d,k; x_m,k-1, x_m,k-2
   double peak_excitation = 0.0, sum_err2 = 0.0, sum_xd2 = 0.0;
@@ -149,6 +152,12 @@ LoopVirtualRthsSummary LoopVirtualRths::Run(double scale) const {
     } else {
       Eigen::VectorXd rhs = -influence * ag[k] - kn * x + mn * (2.0 * x - x_prev) / (T * T) + cn * x_prev / (2.0 * T);
       rhs[i_dof] -= f_used;
+      // x holds x_k here (x_d,k at the interface DOF).
+      for (std::size_t i = 0; i < storeys; ++i) {
+        const double xi = x[static_cast<Eigen::Index>(i)];
+        s.peak_storey_displacement[i] = std::max(s.peak_storey_displacement[i], std::abs(xi));
+        if (!storey_history.empty()) storey_history[i][k] = xi;
+      }
       Eigen::VectorXd next = lead.solve(rhs);
       x_prev = x;
       x = next;
@@ -175,6 +184,7 @@ LoopVirtualRthsSummary LoopVirtualRths::Run(double scale) const {
   }
   s.steps = k;
   desired.resize(k);
+  if (!mdof_) s.peak_storey_displacement[0] = s.peak_desired;
   s.tracking_nrmse = sum_xd2 > 0.0 ? std::sqrt(sum_err2 / sum_xd2) : 0.0;
   s.verdict = JudgeStability(desired, T, excitation_end_s_, s.diverged, options_.verdict);
   s.stable = s.verdict.stable;
@@ -185,6 +195,12 @@ LoopVirtualRthsSummary LoopVirtualRths::Run(double scale) const {
     h.specimen_force.assign(forces.begin(), forces.begin() + static_cast<std::ptrdiff_t>(k));
     achieved_history.resize(k);
     h.achieved_displacement = std::move(achieved_history);
+    if (mdof_) {
+      for (auto& row : storey_history) row.resize(k);
+      h.storey_displacement = std::move(storey_history);
+    } else {
+      h.storey_displacement = {desired};
+    }
     h.desired_displacement = std::move(desired);
   }
   return s;

@@ -53,6 +53,9 @@ struct LoopVirtualRthsHistories {
   std::vector<double> command;                   ///< u_k
   std::vector<double> achieved_displacement;     ///< x_m,k
   std::vector<double> specimen_force;            ///< f_k (SDOF: per unit total mass; MDOF: [N])
+  /// The numerical substructure's displacement of every DOF (storey) relative to the ground:
+  /// storey_displacement[i][k] = x_i at k T; one row, x_d, for an SDOF structure.
+  std::vector<std::vector<double>> storey_displacement;
 };
 
 /// The outcome of a run.
@@ -64,6 +67,8 @@ struct LoopVirtualRthsSummary {
   double peak_desired = 0.0;     ///< max |x_d|
   double peak_achieved = 0.0;    ///< max |x_m|
   double tracking_nrmse = 0.0;   ///< RMS(x_m - x_d) / RMS(x_d)
+  /// max_k |x_i| of every DOF (storey) of the numerical substructure; {peak_desired} for SDOF.
+  std::vector<double> peak_storey_displacement;
   std::size_t steps = 0;
   double time_step_s = 0.0;
   double excitation_end_s = 0.0;

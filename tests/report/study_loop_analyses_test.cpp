@@ -1,0 +1,451 @@
+// Studies on loop files: every loop analysis writes its numbers to summary.json (the library's
+// result writers) and the CSV of its figures or table to data/; the virtual RTHS of a loop draws
+// every storey; the compensators of a loop analysis default to the loop file's own.
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <catch2/catch.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <unistd.h>
+
+#include "report/analyses_detail.hpp"
+#include "report/study.hpp"
+#include "report/study_runner.hpp"
+#include "simulation/ground_motion.hpp"
+#include "simulation/loop_virtual_rths.hpp"
+#include "stability/loop_analysis.hpp"
+#include "stability/loop_monte_carlo.hpp"
+#include "stability/loop_sampled_data.hpp"
+
+using namespace rths;
+using namespace rths::report;
+namespace fs = std::filesystem;
+
+namespace {
+
+// summary.json holds the library's doubles printed with 17 significant digits, which read back
+// exactly; the study and the test run the same computation, so they agree to round-off.
+constexpr double kSameComputationRel = 1e-12;
+
+// A fresh output folder for one test's study, removed when the test ends.
+struct Scratch {
+  fs::path path;
+  explicit Scratch(const std::string& name) : path(fs::path(RTHS_BINARY_DIR) / "test_output" / (name + "-" + std::to_string(::getpid()))) {
+    fs::remove_all(path);
+  }
+  ~Scratch() { fs::remove_all(path); }
+  // Runs the study (no LaTeX) and returns its summary.json.
+  nlohmann::json Run(const std::string& toml) const {
+    StudyRunOptions o;
+    o.output_dir = path.string();
+    o.latexmk = "/nonexistent/latexmk";
+    RunStudy(ParseStudy(toml, "inline.toml", "/"), o);
+    std::ifstream in(path / "summary.json");
+    return nlohmann::json::parse(in);
+  }
+  std::string Tex() const {
+    std::ifstream in(path / "report.tex");
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }
+};
+
+// A CSV's header and its rows, every cell a number (an empty cell is NaN).
+struct Csv {
+  std::vector<std::string> header;
+  std::vector<std::vector<double>> rows;
+};
+Csv ReadCsv(const fs::path& p) {
+  REQUIRE(fs::exists(p));
+  std::ifstream in(p);
+  Csv c;
+  std::string line;
+  std::getline(in, line);
+  std::stringstream h(line);
+  for (std::string cell; std::getline(h, cell, ',');) c.header.push_back(cell);
+  while (std::getline(in, line)) {
+    std::vector<double> row;
+    std::stringstream r(line);
+    for (std::string cell; std::getline(r, cell, ',');) row.push_back(cell.empty() ? NAN : std::stod(cell));
+    if (!line.empty() && line.back() == ',') row.push_back(NAN);
+    REQUIRE(row.size() == c.header.size());
+    c.rows.push_back(row);
+  }
+  return c;
+}
+
+bool IsFiniteNumber(const nlohmann::json& j) { return j.is_number() && std::isfinite(j.get<double>()); }
+
+const char* kSdofLoop = R"(
+[[loop]]
+name = "eq12"
+[loop.actuator]
+preset = "tang2018"
+[loop.structure]
+damping_ratio = 0.02
+)";
+
+const char* kThreeStoreyLoop = R"(
+[[loop]]
+name = "three"
+[loop.actuator]
+numerator = [3.0e7]
+denominator = [1, 480, 1.1e5, 3.0e7]
+delay_s = 0.001
+[loop.structure]
+mass = [[1000, 0, 0], [0, 1000, 0], [0, 0, 1000]]
+damping = [[4000, -2000, 0], [-2000, 4000, -2000], [0, -2000, 2000]]
+stiffness = [[4.0e6, -2.0e6, 0], [-2.0e6, 4.0e6, -2.0e6], [0, -2.0e6, 2.0e6]]
+interface_dof = 1
+[loop.specimen]
+impedance = "2.0e5"
+[loop.compensator]
+sample_rate_hz = 1000
+)";
+
+std::string GroundMotionFile() { return std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2"; }
+
+}  // namespace
+
+TEST_CASE("A loop_margins study on an SDOF loop writes each curve to summary.json as the library computes it and its CSV to data") {
+  const Scratch out("loop_margins_json");
+  const std::string toml = std::string("[study]\ntitle = \"sdof\"\n") + kSdofLoop + R"(
+[[analysis]]
+kind = "loop_margins"
+id = "m"
+loop = "eq12"
+fn_hz = [2, 6]
+weights = ["paper"]
+compensators = ["none"]
+)";
+  const nlohmann::json j = out.Run(toml);
+  REQUIRE(j["analyses"].size() == 1);
+  const nlohmann::json& entry = j["analyses"][0];
+  for (const char* key : {"id", "kind", "run_time_s", "note", "files"}) CHECK(entry.contains(key));
+  const nlohmann::json& curves = entry["results"]["curves"];
+  REQUIRE(curves.size() == 1);
+  CHECK(curves[0]["compensator"] == "none");
+  CHECK(curves[0]["weight"] == "paper");
+  CHECK(entry["results"]["loop"].contains("actuator_form"));
+  // The same curve from the library.
+  const Study study = ParseStudy(toml, "inline.toml", "/");
+  const model::LoopDescription& loop = study.Loop("eq12").description;
+  stability::LoopMarginOptions o;
+  o.natural_frequencies_hz = {2, 6};
+  const auto c = stability::ComputeLoopMarginCurve(loop, model::SpecimenTerm::kStiffness, stability::MakeLoopWeight("paper", loop), std::nullopt,
+                                                   "none", o);
+  REQUIRE(curves[0]["points"].size() == 2);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const nlohmann::json& p = curves[0]["points"][i];
+    REQUIRE(IsFiniteNumber(p["nominal"]["ratio"]));
+    REQUIRE(IsFiniteNumber(p["robust"]["ratio"]));
+    CHECK_THAT(p["nominal"]["ratio"].get<double>(), Catch::Matchers::WithinRel(c.points[i].nominal.scale, kSameComputationRel));
+    CHECK_THAT(p["robust"]["ratio"].get<double>(), Catch::Matchers::WithinRel(c.points[i].robust->ratio, kSameComputationRel));
+  }
+  const Csv csv = ReadCsv(out.path / "data" / "m.csv");
+  CHECK(csv.header.front() == "fn_hz");
+  CHECK(std::find(csv.header.begin(), csv.header.end(), "none_nominal") != csv.header.end());
+  REQUIRE(csv.rows.size() == 2);
+  CHECK_THAT(csv.rows[0][1], Catch::Matchers::WithinRel(c.points[0].nominal.scale, 1e-6));  // the CSV prints 7 significant digits
+  CHECK(std::find(entry["files"].begin(), entry["files"].end(), "data/m.csv") != entry["files"].end());
+}
+
+TEST_CASE("A loop_margins study on an MDOF loop writes the MDOF summary of each compensator and its figures' CSVs to data") {
+  const Scratch out("mdof_margins_json");
+  const std::string toml = std::string("[study]\ntitle = \"mdof\"\n") + kThreeStoreyLoop + R"(
+[[analysis]]
+kind = "loop_margins"
+id = "three"
+loop = "three"
+compensators = ["none", "ic"]
+)";
+  const nlohmann::json j = out.Run(toml);
+  const nlohmann::json& comps = j["analyses"][0]["results"]["compensators"];
+  REQUIRE(comps.size() == 2);
+  const Study study = ParseStudy(toml, "inline.toml", "/");
+  const model::LoopDescription& loop = study.Loop("three").description;
+  stability::LoopMarginOptions o;
+  const auto s = stability::ComputeMdofLoop(loop, std::nullopt, "none", o);
+  CHECK(comps[0]["compensator"] == "none");
+  CHECK(comps[1]["compensator"] == "ic");
+  CHECK(comps[0]["stable"].get<bool>() == s.stable);
+  REQUIRE(IsFiniteNumber(comps[0]["specimen_scale_margin"]));
+  CHECK_THAT(comps[0]["specimen_scale_margin"].get<double>(), Catch::Matchers::WithinRel(s.specimen_scale.scale, kSameComputationRel));
+  for (const char* stem : {"three_nyquist", "three_delay"}) {
+    const Csv csv = ReadCsv(out.path / "data" / (std::string(stem) + ".csv"));
+    CHECK_FALSE(csv.rows.empty());
+  }
+  const Csv delay = ReadCsv(out.path / "data" / "three_delay.csv");
+  CHECK(delay.header == std::vector<std::string>{"extra_delay_ms", "none_specimen_scale_margin", "ic_specimen_scale_margin", "design_scale"});
+  CHECK_THAT(delay.rows[0][1], Catch::Matchers::WithinRel(s.specimen_scale.scale, 1e-6));  // no extra delay: the table's margin
+}
+
+TEST_CASE("A robust_bounds study on an SDOF loop writes the certified bounds to summary.json and its band CSV to data") {
+  const Scratch out("bounds_json");
+  const nlohmann::json j = out.Run(std::string("[study]\ntitle = \"bounds\"\n") + kSdofLoop + R"(
+[[analysis]]
+kind = "robust_bounds"
+id = "band"
+loop = "eq12"
+fn_hz = [1, 6]
+compensators = ["none"]
+samples = 200
+seed = 3
+)");
+  const nlohmann::json& r = j["analyses"][0]["results"];
+  REQUIRE(r["curves"].size() == 1);
+  const nlohmann::json& points = r["curves"][0]["points"];
+  REQUIRE(points.size() == 2);
+  for (const auto& p : points) {
+    const nlohmann::json& b = p["robust_parametric"];
+    REQUIRE(b.is_object());
+    REQUIRE(IsFiniteNumber(b["lower_bound"]));
+    REQUIRE(IsFiniteNumber(b["upper_bound"]));
+    CHECK(b["lower_bound"].get<double>() <= b["upper_bound"].get<double>());
+    CHECK(b["upper_bound"].get<double>() <= p["nominal"]["ratio"].get<double>() * (1.0 + 1e-9));
+    CHECK(b.contains("certified"));
+  }
+  // The Monte Carlo at each certified lower bound: counts and fractions as `rths montecarlo --loop` writes them.
+  REQUIRE_FALSE(r["monte_carlo"].empty());
+  for (const auto& m : r["monte_carlo"]) {
+    CHECK(m["samples"] == 200);
+    CHECK(m["unstable_fraction"].get<double>() >= 0.0);
+    CHECK(m["ci95"].size() == 2);
+  }
+  const Csv csv = ReadCsv(out.path / "data" / "band.csv");
+  CHECK(csv.header == std::vector<std::string>{"fn_hz", "none_nominal", "none_lower_bound", "none_upper_bound"});
+  CHECK(csv.rows.size() == 2);
+}
+
+TEST_CASE("A monte_carlo study on a loop writes the counts of both tests as the library computes them and a CSV to data") {
+  const Scratch out("loop_mc_json");
+  const std::string toml = R"toml(
+[study]
+title = "loop Monte Carlo"
+[[loop]]
+name = "lab"
+[loop.parameters]
+wn = { nominal = 120.0, sigma = 12.0 }
+[loop.actuator]
+expression = "wn^2/(s^2 + 1.2*wn*s + wn^2)"
+delay_s = 0.0021
+[loop.structure]
+damping_ratio = 0.02
+[loop.compensator]
+sample_rate_hz = 1000
+[[analysis]]
+kind = "monte_carlo"
+id = "lab_mc"
+loop = "lab"
+fn_hz = [4]
+ratios = [0.05, 0.4]
+compensators = ["none"]
+samples = 300
+seed = 9
+)toml";
+  const nlohmann::json j = out.Run(toml);
+  const nlohmann::json& rows = j["analyses"][0]["results"]["rows"];
+  REQUIRE(rows.size() == 2);
+  const Study study = ParseStudy(toml, "inline.toml", "/");
+  const model::LoopDescription& loop = study.Loop("lab").description;
+  const model::Structure structure{4.0, 0.02};
+  stability::LoopMonteCarloOptions o;
+  o.samples = 300;
+  o.seed = 9;
+  const double ratios[] = {0.05, 0.4};
+  for (std::size_t i = 0; i < 2; ++i) {
+    const auto s = stability::RunLoopMonteCarlo(stability::MakeSdofFamily(loop, structure, model::SpecimenTerm::kStiffness, std::nullopt),
+                                                stability::LoopDistributions(loop), ratios[i], o,
+                                                stability::MakeSdofSampledDataTest(loop, structure, model::SpecimenTerm::kStiffness, std::nullopt));
+    CHECK(rows[i]["compensator"] == "none");
+    CHECK(rows[i]["ratio"].get<double>() == ratios[i]);
+    CHECK(rows[i]["samples"] == 300);
+    CHECK(rows[i]["seed"] == 9);
+    CHECK(rows[i]["unstable"].get<std::size_t>() == s.continuous.unstable);
+    REQUIRE(rows[i]["sampled_data"].is_object());
+    REQUIRE(s.sampled_data);
+    CHECK(rows[i]["sampled_data"]["unstable"].get<std::size_t>() == s.sampled_data->unstable);
+    CHECK(rows[i]["ci95"].size() == 2);
+  }
+  const Csv csv = ReadCsv(out.path / "data" / "lab_mc.csv");
+  CHECK(csv.header == std::vector<std::string>{"fn_hz", "ratio", "none_unstable_fraction", "none_ci95_low", "none_ci95_high",
+                                               "none_sampled_data_unstable_fraction", "none_sampled_data_ci95_low", "none_sampled_data_ci95_high"});
+  REQUIRE(csv.rows.size() == 2);
+  for (const auto& row : csv.rows)
+    for (double x : row) CHECK(std::isfinite(x));
+}
+
+TEST_CASE("A virtual_rths analysis of an MDOF loop draws every storey and its verdict is the library's") {
+  const Scratch out("loop_vrths");
+  const std::string toml = std::string("[study]\ntitle = \"loop virtual RTHS\"\n") + kThreeStoreyLoop + R"(
+[[analysis]]
+kind = "virtual_rths"
+id = "vr"
+loop = "three"
+compensators = ["none"]
+ground_motion = ")" + GroundMotionFile() + R"("
+pga = 1.0
+duration_s = 2
+)";
+  const nlohmann::json j = out.Run(toml);
+  const nlohmann::json& r = j["analyses"][0]["results"];
+  CHECK(j["analyses"][0]["kind"] == "virtual_rths");
+  CHECK(r["storeys"] == 3);
+  REQUIRE(r["runs"].size() == 1);
+  const nlohmann::json& run = r["runs"][0];
+  // The same run from the library, with the excitation the analysis documents (the first 2 s,
+  // scaled to the PGA, 10 s of zeros after it, at the loop's rate).
+  const Study study = ParseStudy(toml, "inline.toml", "/");
+  const model::LoopDescription& loop = study.Loop("three").description;
+  simulation::GroundMotion raw = simulation::ReadAt2File(GroundMotionFile());
+  raw.acceleration_m_s2.resize(static_cast<std::size_t>(2.0 / raw.time_step_s));
+  simulation::GroundMotionOptions go;
+  go.target_pga_m_s2 = 1.0;
+  go.sample_rate_hz = 1000.0;
+  go.pad_s = 10.0;
+  simulation::LoopVirtualRthsOptions o;
+  o.sample_rate_hz = 1000.0;
+  o.conventions = loop.sampled_data;
+  const simulation::LoopVirtualRths rths(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), std::nullopt,
+                                         simulation::PrepareGroundMotion(raw, go), o);
+  const auto s = rths.Run(1.0);
+  CHECK(run["stable"].get<bool>() == s.stable);
+  CHECK(run["verdict_status"] == simulation::to_string(s.verdict.status));
+  REQUIRE(IsFiniteNumber(run["growth_rate_per_s"]));
+  CHECK_THAT(run["growth_rate_per_s"].get<double>(), Catch::Matchers::WithinRel(s.verdict.growth_rate_per_s, kSameComputationRel));
+  CHECK_THAT(run["tracking_nrmse"].get<double>(), Catch::Matchers::WithinRel(s.tracking_nrmse, kSameComputationRel));
+  REQUIRE(run["peak_storey_displacement"].size() == 3);
+  for (std::size_t i = 0; i < 3; ++i) {
+    REQUIRE(IsFiniteNumber(run["peak_storey_displacement"][i]));
+    CHECK(run["peak_storey_displacement"][i].get<double>() > 0.0);
+  }
+  // The interface DOF's peak is the desired displacement's peak.
+  CHECK(run["peak_storey_displacement"][static_cast<std::size_t>(loop.mdof->interface_dof)].get<double>() == run["peak_desired"].get<double>());
+  // One column per storey, in data/ and beside the figure.
+  const Csv csv = ReadCsv(out.path / "data" / "vr.csv");
+  CHECK(csv.header == std::vector<std::string>{"time_s", "none_storey1_mm", "none_storey2_mm", "none_storey3_mm"});
+  CHECK(csv.rows.size() > 100);
+  CHECK(fs::exists(out.path / "figures" / "vr.png"));
+  // Each storey moves: its column's largest |x| [mm] is the run's peak [m] (the figure keeps every stride-th sample).
+  for (std::size_t i = 0; i < 3; ++i) {
+    double peak_mm = 0.0;
+    for (const auto& row : csv.rows)
+      if (std::isfinite(row[i + 1])) peak_mm = std::max(peak_mm, std::fabs(row[i + 1]));
+    CHECK(peak_mm > 0.0);
+    CHECK(peak_mm <= 1e3 * s.peak_storey_displacement[i] * (1.0 + 1e-6));
+  }
+  CHECK_THAT(out.Tex(), Catch::Contains("every storey"));
+}
+
+TEST_CASE("A virtual_rths analysis on a loop refuses actuator effects and an MDOF loop refuses ratios") {
+  const std::string base = std::string("[study]\ntitle = \"t\"\n") + kThreeStoreyLoop +
+                           "[[analysis]]\nkind = \"virtual_rths\"\nid = \"vr\"\nloop = \"three\"\nground_motion = \"" + GroundMotionFile() + "\"\n";
+  try {
+    ParseStudy(base + "effects = [\"backlash:width=0.001\"]\n", "inline.toml", "/");
+    FAIL("effects on a loop were accepted");
+  } catch (const std::invalid_argument& e) {
+    CHECK_THAT(e.what(), Catch::Contains("inline.toml") && Catch::Contains("'vr'") && Catch::Contains("effects"));
+  }
+  const Scratch out("loop_vrths_ratios");
+  StudyRunOptions o;
+  o.output_dir = out.path.string();
+  o.latexmk = "/nonexistent/latexmk";
+  CHECK_THROWS_WITH(RunStudy(ParseStudy(base + "ratios = [0.1]\n", "inline.toml", "/"), o), Catch::Contains("'vr'") && Catch::Contains("lambda = 1"));
+}
+
+TEST_CASE("compensators = custom runs the loop file's own C(z) and the section names it") {
+  const Scratch out("custom_json");
+  const nlohmann::json j = out.Run(R"(
+[study]
+title = "custom"
+[[loop]]
+name = "lab"
+[loop.actuator]
+numerator = [2.0e7]
+denominator = [1, 300, 9.0e4, 2.0e7]
+delay_s = 0.0015
+[loop.structure]
+damping_ratio = 0.02
+[loop.compensator]
+kind = "custom"
+numerator = [325, -624, 300]
+denominator = [1, 0, 0]
+[[analysis]]
+kind = "loop_margins"
+id = "m"
+loop = "lab"
+fn_hz = [1, 5]
+compensators = ["custom"]
+)");
+  const nlohmann::json& curves = j["analyses"][0]["results"]["curves"];
+  REQUIRE(curves.size() == 1);
+  CHECK(curves[0]["compensator"] == "custom");
+  CHECK_THAT(curves[0]["compensator_design"].get<std::string>(), Catch::Contains("custom C(z)"));
+  CHECK_THAT(out.Tex(), Catch::Contains("custom C(z)"));
+}
+
+TEST_CASE("compensators = custom on a loop without a custom C(z) names the study file the analysis and the key") {
+  try {
+    ParseStudy(std::string("[study]\ntitle = \"t\"\n") + kSdofLoop +
+                   "[[analysis]]\nkind = \"loop_margins\"\nid = \"m\"\nloop = \"eq12\"\nfn_hz = [1]\ncompensators = [\"custom\"]\n",
+               "inline.toml", "/");
+    FAIL("custom was accepted on a loop without a custom C(z)");
+  } catch (const std::invalid_argument& e) {
+    CHECK_THAT(e.what(), Catch::Contains("inline.toml") && Catch::Contains("'m'") && Catch::Contains("compensators") && Catch::Contains("custom"));
+  }
+}
+
+TEST_CASE("A loop analysis without compensators keeps the loop file's own compensator") {
+  const Scratch out("own_compensator");
+  const nlohmann::json j = out.Run(R"(
+[study]
+title = "own"
+[[loop]]
+name = "eq12 with LAE"
+[loop.actuator]
+preset = "tang2018"
+[loop.structure]
+damping_ratio = 0.02
+[loop.compensator]
+kind = "lae"
+[[analysis]]
+kind = "loop_margins"
+id = "m"
+loop = "eq12 with LAE"
+fn_hz = [2, 6]
+)");
+  const nlohmann::json& curves = j["analyses"][0]["results"]["curves"];
+  REQUIRE(curves.size() == 1);
+  CHECK(curves[0]["compensator"] == "lae");
+  CHECK_THAT(curves[0]["compensator_design"].get<std::string>(), Catch::StartsWith("LAE"));
+  CHECK_THAT(out.Tex(), Catch::Contains("LAE"));
+}
+
+TEST_CASE("A compensator_design study without a delay key designs at the servo's estimated delay") {
+  const Scratch out("design_estimated_delay");
+  const std::string toml = R"(
+[study]
+title = "design"
+[[servo]]
+name = "eq22"
+preset = "experimental"
+[[analysis]]
+kind = "compensator_design"
+id = "d"
+fn_hz = [10]
+compensators = ["ic"]
+)";
+  out.Run(toml);
+  const Study study = ParseStudy(toml, "inline.toml", "/");
+  const int steps = detail::CompensatorChoiceFor("ic", study.Servo("eq22"), study).options.DelaySteps();
+  CHECK(steps >= 1);
+  CHECK_THAT(out.Tex(), Catch::Contains(fmt::format("$\\alpha = {}$", steps)));
+  CHECK(fs::exists(out.path / "figures" / "d_parameter.csv"));
+}
