@@ -253,6 +253,7 @@ nlohmann::json VirtualRthsJson(const simulation::LoopVirtualRthsSummary& s) {
           {"length_unit", "m"},
           {"peak_desired", s.peak_desired},
           {"peak_achieved", s.peak_achieved},
+          {"peak_storey_displacement", s.peak_storey_displacement},
           {"peak_reference", JsonNumber(s.peak_reference)},
           {"tracking_nrmse", s.tracking_nrmse},
           {"tracking_peak_error", s.tracking_peak_error},
@@ -261,6 +262,17 @@ nlohmann::json VirtualRthsJson(const simulation::LoopVirtualRthsSummary& s) {
           {"steps_requested", s.steps_requested},
           {"excitation_end_s", s.excitation_end_s},
           {"elapsed_time_s", s.elapsed_s}};
+}
+
+nlohmann::json StabilityVerdictJson(const simulation::StabilityVerdict& v) {
+  return {{"stable", v.stable},
+          {"growth_rate_per_s", v.growth_rate_per_s},
+          {"growth_rate_std_error_per_s", v.growth_rate_std_error_per_s},
+          {"verdict_status", simulation::to_string(v.status)},
+          {"verdict", v.message},
+          {"tail_start_s", v.tail_start_s},
+          {"tail_end_s", v.tail_end_s},
+          {"oscillation_frequency_hz", v.oscillation_frequency_hz}};
 }
 
 }  // namespace rths::report

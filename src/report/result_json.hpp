@@ -10,6 +10,7 @@
 #include "compensation/compensator.hpp"
 #include "model/loop_description.hpp"
 #include "simulation/loop_virtual_rths.hpp"
+#include "simulation/stability_verdict.hpp"
 #include "stability/engine_choice.hpp"
 #include "stability/loop_analysis.hpp"
 #include "stability/loop_monte_carlo.hpp"
@@ -54,6 +55,9 @@ nlohmann::json LoopMarginCurveJson(const stability::LoopMarginCurve& c, double d
 /// delay_margin_frequency_hz, phase_margin_deg, vertex_bound, robust_parametric
 /// {specimen_scale_margin, delay_margin_s} or null, solve_time_s}.
 nlohmann::json MdofLoopJson(const stability::MdofLoopSummary& s, double scale_searched_to);
+/// The verdict of a virtual RTHS: {stable, growth_rate_per_s, growth_rate_std_error_per_s,
+/// verdict_status, verdict, tail_start_s, tail_end_s, oscillation_frequency_hz}.
+nlohmann::json StabilityVerdictJson(const simulation::StabilityVerdict& v);
 /// `weight_fit` of a fitted weight ({order, num, den, certified, status, message, fit_time_s}),
 /// null for the other weights.
 nlohmann::json WeightFitJson(const uncertainty::WeightChoice& chosen);
@@ -69,7 +73,8 @@ nlohmann::json LoopMonteCarloJson(const stability::LoopMonteCarloSummary& s, con
 /// A virtual RTHS run (`rths simulate`), whichever engine ran it: {stable, growth_rate_per_s,
 /// growth_rate_std_error_per_s, verdict_status, verdict, tail_start_s, tail_end_s,
 /// oscillation_frequency_hz, status (completed | diverged), diverged_at_s, conventions,
-/// length_unit, peak_desired, peak_achieved, peak_reference, tracking_nrmse, tracking_peak_error,
+/// length_unit, peak_desired, peak_achieved, peak_storey_displacement (one per DOF of the
+/// numerical substructure [m]), peak_reference, tracking_nrmse, tracking_peak_error,
 /// reference_nrmse, steps, steps_requested, excitation_end_s, elapsed_time_s}; null where a
 /// figure does not apply (no reference response for an MDOF loop, no divergence time).
 nlohmann::json VirtualRthsJson(const simulation::LoopVirtualRthsSummary& s);

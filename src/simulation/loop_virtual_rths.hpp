@@ -56,6 +56,9 @@ struct LoopVirtualRthsHistories {
   std::vector<double> achieved_displacement;     ///< x_m,k
   std::vector<double> specimen_force;            ///< f_k (SDOF: per unit total mass; MDOF: [N])
   std::vector<double> reference_displacement;    ///< SDOF: the whole structure's response (p = 0), ode5; empty for MDOF
+  /// The numerical substructure's displacement of every DOF (storey) relative to the ground:
+  /// storey_displacement[i][k] = x_i at k T; one row, x_d, for an SDOF structure.
+  std::vector<std::vector<double>> storey_displacement;
 };
 
 /// The outcome of a run.
@@ -75,6 +78,8 @@ struct LoopVirtualRthsSummary {
   double reference_nrmse = std::numeric_limits<double>::quiet_NaN();
   std::size_t steps = 0;            ///< samples simulated
   std::size_t steps_requested = 0;  ///< samples of the excitation
+  /// max_k |x_i| of every DOF (storey) of the numerical substructure; {peak_desired} for SDOF.
+  std::vector<double> peak_storey_displacement;
   double time_step_s = 0.0;
   double excitation_end_s = 0.0;
   double divergence_time_s = std::numeric_limits<double>::quiet_NaN();  ///< when the run stopped as diverged [s]; NaN otherwise
