@@ -104,6 +104,26 @@ model::ServoModel ParseServoOrLoop(const std::string& servo, const std::string& 
   return box.nominal();
 }
 
+model::LoopDescription LoopOfFlags(const std::string& servo, const std::string& preset, const std::string& loop) {
+  if (loop.empty()) return model::LoopDescription::FromServo(ParseServo(servo, preset), 0.10, preset);
+  if (!servo.empty() || !preset.empty()) throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
+  return model::ReadLoopFile(loop);
+}
+
+void ApplyUncertaintyFlag(double uncertainty, model::LoopDescription* loop) {
+  if (!(uncertainty > 0.0 && uncertainty < 1.0)) throw UsageError(fmt::format("--uncertainty = {:g}: must be in (0, 1)", uncertainty));
+  if (!loop->UncertainParameters().empty())
+    throw UsageError("--uncertainty: the loop file's named parameters set its box; --uncertainty is the Eq. 13 box of a preset or "
+                     "coefficient actuator");
+  loop->relative_uncertainty = uncertainty;
+}
+
+void ApplyDampingRatioFlag(double damping_ratio, bool given, model::LoopDescription* loop) {
+  if (!given && loop->damping_ratio) return;
+  if (!(damping_ratio > 0.0 && damping_ratio < 1.0)) throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", damping_ratio));
+  loop->damping_ratio = damping_ratio;
+}
+
 void WriteFileAtomically(const std::string& path, const std::string& text) {
   if (path == "-") {
     std::cout << text;

@@ -13,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "model/loop_description.hpp"
 #include "model/servo_model.hpp"
 
 namespace CLI {
@@ -44,6 +45,16 @@ model::ServoModel ParseServo(const std::string& servo, const std::string& preset
 /// uncertainty replaces `*uncertainty` unless the flag was given.
 model::ServoModel ParseServoOrLoop(const std::string& servo, const std::string& preset, const std::string& loop, const std::string& command,
                                    double* uncertainty, bool uncertainty_given);
+
+/// The rig of the command line, the one input model of every command: `--loop FILE` reads a loop
+/// file; `--servo` / `--servo-preset` build the loop model::LoopDescription::FromServo describes
+/// (the Eq. 1 family with the Eq. 13 box of half-width 0.10). Exactly one of them.
+model::LoopDescription LoopOfFlags(const std::string& servo, const std::string& preset, const std::string& loop);
+/// `--uncertainty` given on the command line: the Eq. 13 box's half-width, in (0, 1); refused for
+/// a loop whose named parameters set its box.
+void ApplyUncertaintyFlag(double uncertainty, model::LoopDescription* loop);
+/// `--damping-ratio`, in (0, 1): over the file's value when given, else only where the file has none.
+void ApplyDampingRatioFlag(double damping_ratio, bool given, model::LoopDescription* loop);
 
 /// Writes text to `path` with report::WriteFileAtomically (a temporary file and a rename, so that
 /// a failure leaves no partial file); "-" writes to stdout.

@@ -83,24 +83,11 @@ double Bound(double value, double none) { return std::isnan(value) ? none : valu
 
 void RunDesign(DesignFlags f) {
   // One input model: --servo and --servo-preset build the loop --loop reads.
-  model::LoopDescription loop;
-  if (!f.loop.empty()) {
-    if (!f.servo.empty() || !f.servo_preset.empty())
-      throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
-    loop = model::ReadLoopFile(f.loop);
-  } else {
-    loop = model::LoopDescription::FromServo(ParseServo(f.servo, f.servo_preset), f.uncertainty, f.servo_preset);
-  }
-  if (f.uncertainty_given) {
-    if (!loop.UncertainParameters().empty())
-      throw UsageError("--uncertainty: the loop file's named parameters set its box; --uncertainty is the Eq. 13 box of a preset or "
-                       "coefficient actuator");
-    loop.relative_uncertainty = f.uncertainty;
-  } else {
-    f.uncertainty = loop.relative_uncertainty;
-  }
+  model::LoopDescription loop = LoopOfFlags(f.servo, f.servo_preset, f.loop);
+  if (f.uncertainty_given) ApplyUncertaintyFlag(f.uncertainty, &loop);
+  f.uncertainty = loop.relative_uncertainty;
   if (loop.is_mdof()) throw UsageError("--loop " + f.loop + ": `rths design` tunes a compensator for an SDOF loop (a specimen term at --fn)");
-  if (f.damping_ratio_given || !loop.damping_ratio) loop.damping_ratio = f.damping_ratio;
+  ApplyDampingRatioFlag(f.damping_ratio, f.damping_ratio_given, &loop);
   f.damping_ratio = *loop.damping_ratio;
   design::DesignOptions o;
   if (f.compensator.empty()) throw UsageError("--compensator: required, one of lae, ic, plc, custom-family");

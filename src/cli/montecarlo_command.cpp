@@ -101,27 +101,9 @@ nlohmann::json Table1Json(const stability::Table1Summary& t) {
 // given on the command line override its values (as `rths margin` does).
 model::LoopDescription LoopOf(const MonteCarloFlags& f) {
   auto given = [&](const char* flag) { return f.given.count(flag) > 0; };
-  model::LoopDescription loop;
-  if (!f.loop.empty()) {
-    if (!f.servo.empty() || !f.servo_preset.empty())
-      throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
-    loop = model::ReadLoopFile(f.loop);
-  } else {
-    loop = model::LoopDescription::FromServo(ParseServo(f.servo, f.servo_preset), 0.10, f.servo_preset);
-  }
-  if (given("--uncertainty")) {
-    if (!(f.uncertainty > 0.0 && f.uncertainty < 1.0))
-      throw UsageError(fmt::format("--uncertainty = {:g}: must be in (0, 1)", f.uncertainty));
-    if (!loop.UncertainParameters().empty())
-      throw UsageError("--uncertainty: the loop file's named parameters set its box; --uncertainty is the Eq. 13 box of a preset or "
-                       "coefficient actuator");
-    loop.relative_uncertainty = f.uncertainty;
-  }
-  if (given("--damping-ratio") || !loop.damping_ratio) {
-    if (!(f.damping_ratio > 0.0 && f.damping_ratio < 1.0))
-      throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", f.damping_ratio));
-    loop.damping_ratio = f.damping_ratio;
-  }
+  model::LoopDescription loop = LoopOfFlags(f.servo, f.servo_preset, f.loop);
+  if (given("--uncertainty")) ApplyUncertaintyFlag(f.uncertainty, &loop);
+  ApplyDampingRatioFlag(f.damping_ratio, given("--damping-ratio"), &loop);
   if (given("--term") || !loop.term) {
     try {
       loop.term = model::ParseSpecimenTerm(f.term);

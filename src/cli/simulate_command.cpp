@@ -56,18 +56,11 @@ void CheckExcitationFlags(const SimulateFlags& f) {
 // model::LoopDescription::FromServo describes, and the flags given on the command line override it.
 model::LoopDescription LoopOf(const SimulateFlags& f) {
   auto given = [&](const char* flag) { return f.given.count(flag) > 0; };
-  model::LoopDescription loop;
-  if (!f.loop.empty()) {
-    if (!f.servo.empty() || !f.servo_preset.empty())
-      throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
-    loop = model::ReadLoopFile(f.loop);
-  } else {
-    loop = model::LoopDescription::FromServo(ParseServo(f.servo, f.servo_preset), 0.10, f.servo_preset);
-  }
+  model::LoopDescription loop = LoopOfFlags(f.servo, f.servo_preset, f.loop);
   if (f.compensator.kind != "custom") CompensatorSettingsOf(f.compensator);
   ApplyCompensatorFlags(f.compensator, f.given, &loop.compensator);
   if (given("--allow-unstable")) loop.compensator.allow_unstable = f.compensator.allow_unstable;
-  if (given("--damping-ratio") || !loop.damping_ratio) loop.damping_ratio = f.damping_ratio;
+  ApplyDampingRatioFlag(f.damping_ratio, given("--damping-ratio"), &loop);
   if (!(*loop.damping_ratio > 0.0 && *loop.damping_ratio < 1.0))
     throw UsageError(fmt::format("--damping-ratio = {:g}: must be in (0, 1)", *loop.damping_ratio));
   if (!(std::isfinite(loop.compensator.sample_rate_hz) && loop.compensator.sample_rate_hz > 0.0))
