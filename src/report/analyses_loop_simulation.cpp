@@ -81,8 +81,9 @@ Section LoopVirtualRthsAnalysis(const AnalysisSpec& a, const Context& ctx) {
   tab.label = "tab:" + a.id;
   tab.header = {"compensator", loop.is_mdof() ? "$\\lambda$" : "$f_n$ [Hz] / $p$", "verdict", "growth rate [1/s]", "peak $|x_i|$ [mm]",
                 "tracking NRMSE"};
-  tab.column_spec = "lllrp{4cm}r";
-  tab.font_size = "\\footnotesize";
+  // The compensator's description (kind, delay, rate) and the peaks wrap: the table fits the text width.
+  tab.column_spec = ">{\\raggedright\\arraybackslash}p{4.2cm}llr>{\\raggedright\\arraybackslash}p{3.2cm}r";
+  tab.font_size = "\\scriptsize";
 
   simulation::LoopVirtualRthsOptions o;
   o.sample_rate_hz = rate;
