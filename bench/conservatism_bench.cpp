@@ -1,4 +1,4 @@
-// Benchmark of issue 17: the minimum-conservatism margins of 20 natural frequencies x 3 terms x
+// Benchmark: the minimum-conservatism margins of 20 natural frequencies x 3 terms x
 // weights of orders 1-4 (target < 5 s), with the weights fitted once per servo. Baseline measured
 // in the same run: today's per-analysis fitting, as a study with one margin_curve analysis per
 // term and weights paper, envelope, fitted:1..4 runs it (each `fitted:N` is its own chained fit of
@@ -52,7 +52,7 @@ std::vector<double> Linear(double lo, double hi, int n) {
 
 int main() {
   const auto fns = Linear(1.0, 20.0, 20);
-  std::cout << fmt::format("conservatism benchmark (issue 17): 20 natural frequencies x 3 terms x orders 1-4, {} thread(s), "
+  std::cout << fmt::format("conservatism benchmark: 20 natural frequencies x 3 terms x orders 1-4, {} thread(s), "
                            "min of {} runs (baseline: 1 run)\n",
                            omp_get_max_threads(), kRepeats);
   for (const std::string preset : {"tang2018", "experimental"}) {

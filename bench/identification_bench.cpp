@@ -3,7 +3,7 @@
 // diagnosis with every candidate (backlash and friction in the time domain), margins before/after,
 // the halves check. Issue 12's target: the sequential diagnosis of a record with two effects
 // (delay + gain) under 3 s on one core, reported beside the single-effect run (max_effects = 1,
-// the diagnosis of issue 7) of the same record and beside the one-effect record of issue 7.
+// the sequential diagnosis) of the same record and beside the one-effect record.
 // Baseline measured in the same run: the Welch H1 estimate alone as a plain GNU Octave script
 // (bench/identification_baseline.m, core fft), whose H must agree with ours.
 #include <algorithm>
@@ -79,7 +79,7 @@ int main() {
   fmt::print("single-effect run (max_effects = 1) of the same record: median CPU {:.3f} s (wall {:.3f} s)\n",
              single_run.cpu_s, single_run.wall_s);
   fmt::print("  result: {}\n", s_single.BriefReport());
-  fmt::print("one-effect record (delay 4 ms, issue 7's benchmark): median CPU {:.3f} s (wall {:.3f} s)\n", one.cpu_s,
+  fmt::print("one-effect record (delay 4 ms): median CPU {:.3f} s (wall {:.3f} s)\n", one.cpu_s,
              one.wall_s);
   fmt::print("  of which Welch H1 ({}): {:.3f} s\n", estimate.message, welch_s);
   fmt::print("  result: {}\n", s.BriefReport());

@@ -1,4 +1,4 @@
-// Benchmark of issue 2: a stiffness margin curve of 200 natural frequencies from 0.1 to 20 Hz
+// Benchmark: a stiffness margin curve of 200 natural frequencies from 0.1 to 20 Hz
 // with the nominal, the paper-weight robust and the exact parametric margin, on one core;
 // beside it, the baseline of GNU Octave's control package (bisection on
 // isstable(feedback(...)), bench/margin_baseline.m) on a subset of the points.

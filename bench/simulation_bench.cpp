@@ -1,4 +1,4 @@
-// Benchmark of issue 6: a virtual RTHS of the 40 s El Centro record at 2000 Hz (80,000 steps)
+// Benchmark: a virtual RTHS of the 40 s El Centro record at 2000 Hz (80,000 steps)
 // with a compensator (target: under 20 ms), and a sweep of 100 ratios (target: under 1 s on the
 // 2 cores, OpenMP; here uncompensated, with 10 s of free vibration, so the boundary can be compared
 // with the exact sampled-data margin). Baselines measured in the same run: the loop with the state-space

@@ -1,4 +1,4 @@
-// The paper study end to end (issue 8's speed target: < 30 s without LaTeX, < 2 min with it, on
+// The paper study end to end (speed target: < 30 s without LaTeX, < 2 min with it, on
 // 2 cores), split by analysis. Baseline in the same run: the study without LaTeX on one thread
 // (the margin curves of an analysis run in parallel over compensators and weights otherwise).
 //

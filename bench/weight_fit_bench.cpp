@@ -1,4 +1,4 @@
-// Benchmark of issue 4: an order-2 weight fit with certification (target < 0.5 s) and orders 1-4
+// Benchmark: an order-2 weight fit with certification (target < 0.5 s) and orders 1-4
 // together (target < 3 s), on one core, for Eq. 12 and Eq. 22. Baseline measured in the same run:
 // the "trial and error" the paper describes, automated as an exhaustive search of an order-1
 // weight k (s + z)/(s + p) over a log grid of (z, p), each with the least covering gain k on the
@@ -86,7 +86,7 @@ GridSearchResult GridSearchOrder1(const model::ParameterBox& box, int per_axis) 
 }  // namespace
 
 int main() {
-  std::cout << "weight fit benchmark (issue 4): min of " << kRepeats << " runs, one thread\n";
+  std::cout << "weight fit benchmark: min of " << kRepeats << " runs, one thread\n";
   for (const std::string preset : {"tang2018", "experimental"}) {
     const model::ParameterBox box(model::ServoModel::Preset(preset), 0.10);
     uncertainty::WeightFitSummary order2;

@@ -1,4 +1,4 @@
-// The compensator_design analysis (issue 15): the best design of each compensator at each natural
+// The compensator_design analysis: the best design of each compensator at each natural
 // frequency beside the paper setting, the margin against the free parameter (LAE, IC), the PLC's
 // (W1, W2) map with its feasible region, the Pareto front of margin against noise gain, and a
 // virtual RTHS of the best design beside the paper setting.

@@ -47,7 +47,7 @@ enum class AnalysisKind {
   kMinConservatism, ///< conservatism of the paper, envelope and fitted weights against the exact margin, all three terms
   kReproduction,    ///< the reproduction table and the paper's contradictions
   kSoftware,        ///< the software versions used
-  kCompensatorDesign,  ///< compensators tuned for the largest certified margin under constraints (issue 15)
+  kCompensatorDesign,  ///< compensators tuned for the largest certified margin under constraints
 };
 std::string to_string(AnalysisKind kind);
 /// Parses the `kind` key; throws std::invalid_argument listing the accepted kinds.

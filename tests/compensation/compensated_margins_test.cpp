@@ -1,4 +1,4 @@
-// Acceptance tests of issue 3: the compensated margins of Fig. 10 / Section 4.3 and Section 5.2,
+// Acceptance tests: the compensated margins of Fig. 10 / Section 4.3 and Section 5.2,
 // with the compensators built from their formulas and placed in the loop as Tustin equivalents.
 
 #include <catch2/catch.hpp>

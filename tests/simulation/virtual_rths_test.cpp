@@ -57,7 +57,7 @@ VirtualRthsOptions Options(double fn_hz, model::SpecimenTerm term) {
 }  // namespace
 
 TEST_CASE("Verdict is stable at 0.9 x and unstable at 1.1 x the exact sampled-data margin") {
-  // The margin is stability::ComputeSampledDataMargin (issue 3 has landed): the same discrete loop
+  // The margin is stability::ComputeSampledDataMargin: the same discrete loop
   // -- integrator, specimen-force filter, ZOH servo -- that the simulation runs.
   struct Case {
     const char* plant;

@@ -1,4 +1,4 @@
-// Numerical edge cases of the margin engine (issue 9): scaling, the stability boundary, the
+// Numerical edge cases of the margin engine: scaling, the stability boundary, the
 // ends of the allowed ranges of natural frequency and damping ratio.
 #include <catch2/catch.hpp>
 

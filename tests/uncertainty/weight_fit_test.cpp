@@ -15,7 +15,7 @@ namespace {
 
 /// Issue 4: the order-2 fit must improve the mean gap by at least this much over Eq. (14) [dB].
 constexpr double kRequiredGapImprovementDb = 2.0;
-/// Gradients given to Ipopt must match central differences to this relative error (issue 4);
+/// Gradients given to Ipopt must match central differences to this relative error;
 /// relative to the largest entry of the gradient (row), since single entries can be ~1e-10.
 constexpr double kGradientRelTol = 1e-6;
 /// Central-difference step in the log parameters: truncation error ~h^2 ~ 1e-10, rounding
