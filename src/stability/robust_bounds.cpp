@@ -218,6 +218,11 @@ RepresentationCheck BuildRepresentation(const ParametricLoopFamily& family, cons
     m.delay_s = l.delay_s;
     scale = scale.cwiseMax(Flatten(m, na, nbf, nbd).cwiseAbs());
   }
+  // The interpolant's own rounding, relative to the coefficients' scale: the values pass through
+  // each axis's inverse Vandermonde matrix (entries summing to `amplification`), and evaluating
+  // the monomials (|t^alpha| <= 1) adds one rounding per term.
+  double amplification = 1.0;
+  int operations = rep.size;
   for (int i = 0; i < k; ++i) {
     const int d = rep.degree[i];
     if (d == 0) continue;
@@ -225,6 +230,8 @@ RepresentationCheck BuildRepresentation(const ParametricLoopFamily& family, cons
     for (int j = 0; j <= d; ++j)
       for (int m = 0; m <= d; ++m) v(j, m) = std::pow(node(d, j), m);
     const Eigen::MatrixXd inv = v.inverse();
+    amplification *= inv.cwiseAbs().sum();
+    operations += 2 * (d + 1);
     for (int f = 0; f < rep.size; ++f) {
       if ((f / rep.stride[i]) % (d + 1) != 0) continue;
       std::vector<Eigen::VectorXd> values(d + 1);
@@ -241,20 +248,6 @@ RepresentationCheck BuildRepresentation(const ParametricLoopFamily& family, cons
       message = "the loop's interpolated coefficients overflow double precision: no certificate";
       return RepresentationCheck::kNonFinite;
     }
-  // The interpolant's own rounding, relative to the coefficients' scale: the values pass through
-  // each axis's inverse Vandermonde matrix (entries summing to `amplification`), and evaluating
-  // the monomials (|t^alpha| <= 1) adds one rounding per term.
-  double amplification = 1.0;
-  int operations = rep.size;
-  for (int i = 0; i < k; ++i) {
-    const int d = rep.degree[i];
-    if (d == 0) continue;
-    Eigen::MatrixXd v(d + 1, d + 1);
-    for (int j = 0; j <= d; ++j)
-      for (int m = 0; m <= d; ++m) v(j, m) = std::pow(node(d, j), m);
-    amplification *= v.inverse().cwiseAbs().sum();
-    operations += 2 * (d + 1);
-  }
   const Eigen::VectorXd rounding = (4.0 * operations * kRoundoff * amplification) * scale;
   Eigen::VectorXd residual = Eigen::VectorXd::Zero(scale.size());
   for (std::size_t n = 0; n < checks.size(); ++n) {
