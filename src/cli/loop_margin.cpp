@@ -1,6 +1,5 @@
 #include "cli/loop_margin.hpp"
 
-#include <chrono>
 #include <cmath>
 #include <iostream>
 #include <optional>
@@ -36,7 +35,6 @@ nlohmann::json ConventionsJson(const model::LoopDescription& loop, const stabili
 void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& request) {
   const compensation::LoopCompensator built = compensation::MakeLoopCompensator(loop);
   const compensation::Compensator& compensator = built.compensator;
-  const std::optional<compensation::DelayEstimate>& estimate = built.choice.estimate;
   const bool compensated = built.compensated();
   const std::optional<lti::TransferFunction> continuous =
       compensated ? std::optional<lti::TransferFunction>(compensator.continuous()) : std::nullopt;
@@ -53,14 +51,7 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
                     {"weight_pole_rule", uncertainty::to_string(request.paper.pole_rule)},
                     {"parametric", request.parametric},
                     {"sampled_data", request.sampled_data}};
-  if (compensated) {
-    out["compensator"] = report::CompensatorJson(compensator);
-    out["compensator"]["stable"] = compensator.is_stable();
-    if (estimate)
-      out["compensator"]["delay_estimate"] = {
-          {"delay_s", estimate->delay_s}, {"delay_steps", estimate->delay_steps}, {"steps_exact", estimate->steps_exact}, {"rule", estimate->rule}};
-    out["compensator"]["delay_source"] = compensation::to_string(built.choice.source);
-  }
+  out["compensator"] = report::LoopCompensatorJson(built);
   std::string text;
   if (compensator.kind() == compensation::CompensatorKind::kCustom)
     text += fmt::format("compensator custom: C(z) of the loop file, Tustin equivalent agrees within 1 dB / 5 deg below {:.1f} Hz\n",

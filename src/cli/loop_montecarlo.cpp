@@ -103,12 +103,7 @@ void RunLoopMonteCarlo(const model::LoopDescription& loop, const LoopMonteCarloR
   o.threads = r.threads;
   o.find_worst_sample = r.find_worst_sample;
   nlohmann::json out = {{"command", "montecarlo"}, {"loop", report::LoopJson(loop)}, {"engine", report::EngineJson(stability::ChooseEngine(loop))}};
-  if (compensated) {
-    out["compensator"] = report::CompensatorJson(compensator);
-    out["compensator"]["delay_source"] = compensation::to_string(built.choice.source);
-  } else {
-    out["compensator"] = nullptr;
-  }
+  out["compensator"] = report::LoopCompensatorJson(built);
   std::string text = compensated ? fmt::format("compensator {}\n", built.choice.Describe()) : std::string();
   stability::LoopMonteCarloSummary s;
   nlohmann::json request = {{"distribution", r.distribution.empty() ? nlohmann::json("loop") : nlohmann::json(r.distribution)},

@@ -240,12 +240,7 @@ void RunSimulate(const SimulateFlags& f) {
   nlohmann::json engine = report::EngineJson(stability::ChooseEngine(loop));
   engine["virtual_rths"] = eq1_servo ? "eq1_true_actuator" : "loop";
   nlohmann::json out = {{"command", "simulate"}, {"loop", report::LoopJson(loop)}, {"engine", engine}, {"inputs", inputs}};
-  if (compensated) {
-    out["compensator"] = report::CompensatorJson(compensator);
-    out["compensator"]["delay_source"] = compensation::to_string(built.choice.source);
-  } else {
-    out["compensator"] = nullptr;
-  }
+  out["compensator"] = report::LoopCompensatorJson(built);
   out.update(report::VirtualRthsJson(s));
   out["histories_csv"] = f.out.empty() ? nlohmann::json(nullptr) : nlohmann::json(f.out);
   if (!f.out.empty()) WriteFileAtomically(f.out, s.HistoriesCsv());

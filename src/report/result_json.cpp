@@ -134,6 +134,17 @@ nlohmann::json CompensatorJson(const compensation::Compensator& c) {
           {"latex", c.latex()}};
 }
 
+nlohmann::json LoopCompensatorJson(const compensation::LoopCompensator& built) {
+  if (!built.compensated()) return nullptr;
+  nlohmann::json j = CompensatorJson(built.compensator);
+  j["stable"] = built.compensator.is_stable();
+  const auto& e = built.choice.estimate;
+  j["delay_estimate"] = e ? nlohmann::json({{"delay_s", e->delay_s}, {"delay_steps", e->delay_steps}, {"steps_exact", e->steps_exact}, {"rule", e->rule}})
+                          : nlohmann::json(nullptr);
+  j["delay_source"] = compensation::to_string(built.choice.source);
+  return j;
+}
+
 nlohmann::json EngineJson(const stability::EngineChoice& engine) {
   return {{"eq1_family", engine.eq1()}, {"why_not_eq1", engine.why_not_eq1}};
 }

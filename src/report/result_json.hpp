@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "compensation/compensator.hpp"
+#include "compensation/loop_compensator.hpp"
 #include "model/loop_description.hpp"
 #include "simulation/loop_virtual_rths.hpp"
 #include "simulation/stability_verdict.hpp"
@@ -40,6 +41,9 @@ nlohmann::json RobustBoundJson(const stability::RobustBoundSummary& bounds);
 /// gamma, w1, w2, allow_unstable}, discrete {num, den} (descending powers of z),
 /// continuous_tustin {num, den} (descending powers of s), dc_gain, agreement_limit_hz, latex}.
 nlohmann::json CompensatorJson(const compensation::Compensator& compensator);
+/// The compensator a loop's commands use: CompensatorJson with `stable`, `delay_source` and the
+/// `delay_estimate` it used ({delay_s, delay_steps, steps_exact, rule}, or null); null for none.
+nlohmann::json LoopCompensatorJson(const compensation::LoopCompensator& built);
 /// The loop as analysed: {source, actuator_form, actuator {num, den}, delay_s, delay_formula,
 /// parameters, relative_uncertainty, damping_ratio, mdof, sampled_data}.
 nlohmann::json LoopJson(const model::LoopDescription& loop);
