@@ -66,23 +66,40 @@ Coefficients CoefficientsOf(const ModelStructure& s, const Eigen::VectorXd& t) {
   return c;
 }
 
-// G(nu) with nu = j w / Omega, without the hold.
-std::complex<double> ScaledResponse(const Coefficients& c, std::complex<double> nu) {
-  std::complex<double> den = 1.0;
-  for (std::size_t j = 0; j < c.b1.size(); ++j) den *= 1.0 + nu * (c.b1[j] + nu * c.b2[j]);
-  if (c.odd) den *= 1.0 + nu / c.pole;
-  std::complex<double> g = c.gain * std::conj(den) / std::norm(den);
-  if (!c.zeros.empty()) {
-    std::complex<double> num = 0.0;
-    for (std::size_t k = c.zeros.size(); k-- > 0;) num = (num + c.zeros[k]) * nu;
-    g *= 1.0 + num;
+// G(nu) at nu = j x, x = w / Omega, without the hold. In real arithmetic: each factor of the
+// denominator is a + j b with real a, b at an imaginary nu (the time-domain fit evaluates this at
+// every bin and alias of a record's transform, once per simulation).
+std::complex<double> ScaledResponse(const Coefficients& c, double x) {
+  double dr = 1.0, di = 0.0;  // the denominator
+  const auto times = [&dr, &di](double a, double b) {
+    const double r = dr * a - di * b;
+    di = dr * b + di * a;
+    dr = r;
+  };
+  const double x2 = x * x;
+  for (std::size_t j = 0; j < c.b1.size(); ++j) times(1.0 - c.b2[j] * x2, c.b1[j] * x);
+  if (c.odd) times(1.0, x / c.pole);
+  double nr = 1.0, ni = 0.0;  // the numerator 1 + sum_k c_k (j x)^k, j^k = 1, j, -1, -j, ...
+  double power = 1.0;
+  for (std::size_t k = 0; k < c.zeros.size(); ++k) {
+    power *= x;
+    const double term = c.zeros[k] * power;
+    switch ((k + 1) % 4) {
+      case 0: nr += term; break;
+      case 1: ni += term; break;
+      case 2: nr -= term; break;
+      default: ni -= term; break;
+    }
   }
-  if (c.has_delay) g *= std::polar(1.0, -nu.imag() * c.delay);
+  // gain * num * conj(den) / |den|^2
+  const double scale = c.gain / (dr * dr + di * di);
+  std::complex<double> g((nr * dr + ni * di) * scale, (ni * dr - nr * di) * scale);
+  if (c.has_delay) g *= std::polar(1.0, -x * c.delay);
   return g;
 }
 
-std::complex<double> ScaledResponse(const ModelStructure& s, const Eigen::VectorXd& t, std::complex<double> nu) {
-  return ScaledResponse(CoefficientsOf(s, t), nu);
+std::complex<double> ScaledResponse(const ModelStructure& s, const Eigen::VectorXd& t, double x) {
+  return ScaledResponse(CoefficientsOf(s, t), x);
 }
 
 constexpr int kAliases = kHoldAliases;
@@ -128,7 +145,7 @@ Eigen::VectorXd Residuals(const FitBand& band, const BandTable& table, const Mod
     const std::size_t base = i * table.per;
     const double nu0 = table.nu[base + table.per / 2];
     for (int k = 0; k < table.per; ++k)
-      m += ScaledResponse(c, {0.0, table.nu[base + k]}) * table.hold[base + k] * alias_rotation[k];
+      m += ScaledResponse(c, table.nu[base + k]) * table.hold[base + k] * alias_rotation[k];
     if (delay) m *= std::polar(1.0, -nu0 * c.delay);
     const std::complex<double> e = (band.response[i] - m) * table.weight[i];
     r(2 * i) = e.real();
@@ -426,7 +443,7 @@ std::vector<ModelStructure> AutoLadder() {
 }
 
 std::complex<double> StructureFit::Response(double omega) const {
-  return ScaledResponse(structure, theta, {0.0, omega / omega_scale});
+  return ScaledResponse(structure, theta, omega / omega_scale);
 }
 
 std::complex<double> StructureFit::SampledResponse(const FitBand& band, double omega) const {
@@ -676,19 +693,24 @@ class TimeSimulator {
       alias_rotation[k + kmax] = c.has_delay && b_ws_ > 0.0 ? std::polar(1.0, -k * b_ws_ * c.delay) : 1.0;
     Coefficients rational = c;
     rational.has_delay = false;
+    // Products in real arithmetic (std::complex's carry a NaN check that costs a third of this loop).
+    const auto mul = [](std::complex<double> a, std::complex<double> b) {
+      return std::complex<double>(a.real() * b.real() - a.imag() * b.imag(), a.real() * b.imag() + a.imag() * b.real());
+    };
+    const double inv_length = 1.0 / static_cast<double>(length_);
     for (std::size_t b = 0; b < bins_; ++b) {
       if (b % 1024 == 0) rotation = std::polar(1.0, -static_cast<double>(b) * d_om * c.delay);  // no drift
       std::complex<double> h = 0.0;
       for (int k = 0; k < per; ++k) {
-        const std::complex<double> g = ScaledResponse(rational, {0.0, table_[b * per + k]}) * table_hold_[b * per + k];
-        h += c.has_delay ? g * rotation * alias_rotation[k] : g;
+        const std::complex<double> g = mul(ScaledResponse(rational, table_[b * per + k]), table_hold_[b * per + k]);
+        h += c.has_delay ? mul(g, alias_rotation[k]) : g;
       }
+      if (c.has_delay) h = mul(h, rotation);
       if (b == 0 || b == length_ / 2) h = h.real();
-      const std::complex<double> x(spectrum_[b][0], spectrum_[b][1]);
-      const std::complex<double> v = x * h / static_cast<double>(length_);
+      const std::complex<double> v = mul(std::complex<double>(spectrum_[b][0], spectrum_[b][1]), h) * inv_length;
       work_[b][0] = v.real();
       work_[b][1] = v.imag();
-      rotation *= step;
+      rotation = mul(rotation, step);
     }
     fftw_execute(inverse_);
     y.assign(in_, in_ + n_);
