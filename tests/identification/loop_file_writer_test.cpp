@@ -38,7 +38,9 @@ lti::Polynomial FromDescending(const std::vector<double>& d) {
 // by a scan in steps of 1e-3 and bisection (independent of the stability module).
 double StiffnessMargin(const lti::Polynomial& num, const lti::Polynomial& den, double tau, double fn) {
   const double wn = 2 * test::kPi * fn, xi = 0.02;
-  const auto [pn, pd] = tau > 0.0 ? Pade(tau, 8) : std::make_pair(lti::Polynomial{1.0}, lti::Polynomial{1.0});
+  const auto pade = tau > 0.0 ? Pade(tau, 8) : std::make_pair(lti::Polynomial{1.0}, lti::Polynomial{1.0});
+  const lti::Polynomial& pn = pade.first;  // not a structured binding: a lambda cannot capture one in C++17
+  const lti::Polynomial& pd = pade.second;
   auto stable = [&](double p) {
     const lti::Polynomial structure{(1.0 - p) * wn * wn, 2 * xi * wn, 1.0};
     return lti::IsHurwitz(structure * den * pd + (p * wn * wn) * (num * pn));

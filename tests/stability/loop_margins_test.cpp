@@ -40,7 +40,9 @@ std::pair<lti::Polynomial, lti::Polynomial> Pade(double tau, int n) {
 // The largest scale with a Hurwitz characteristic polynomial (delay replaced by Pade), by
 // bisection on Routh's test: an algorithm that shares nothing with the frequency sweep.
 double PadeBisection(const stability::DelayedAffineLoop& l, int order, double scale_max) {
-  const auto [pn, pd] = Pade(l.delay_s, order);
+  const auto pade = Pade(l.delay_s, order);
+  const lti::Polynomial& pn = pade.first;  // not a structured binding: a lambda cannot capture one in C++17
+  const lti::Polynomial& pd = pade.second;
   auto stable = [&](double lambda) { return lti::IsHurwitz(l.a * pd + (l.b_free * pd + l.b_delayed * pn) * lambda); };
   if (stable(scale_max)) {
     // stable at the top: check that no window of instability hides below
