@@ -258,7 +258,7 @@ int CheckFiguresForPrint(const fs::path& out) {
 
 }  // namespace
 
-TEST_CASE("The paper study produces a PDF whose text holds every reproduction row") {
+static void PaperPdfHoldsEveryReproductionRow() {
   const PaperRun& run = RunPaperOnce();
   REQUIRE(run.summary.compile_status == CompileStatus::kCompiled);
   REQUIRE(fs::file_size(run.out / "report.pdf") > 10000);
@@ -280,7 +280,7 @@ TEST_CASE("The paper study produces a PDF whose text holds every reproduction ro
   CHECK(overfull == "");
 }
 
-TEST_CASE("The PDF's agreement column matches agreement computed here from the toolkit") {
+static void PaperAgreementMatchesTheToolkit() {
   const PaperRun& run = RunPaperOnce();
   REQUIRE(!run.text.empty());
   const auto eq12 = model::ServoModel::Preset("tang2018");
@@ -306,7 +306,7 @@ TEST_CASE("The PDF's agreement column matches agreement computed here from the t
   }
 }
 
-TEST_CASE("Each figure of the paper study exists with its CSV's expected columns") {
+static void PaperFiguresHaveTheirColumns() {
   const PaperRun& run = RunPaperOnce();
   const fs::path fig = run.out / "figures";
   const std::map<std::string, std::string> header_starts = {
@@ -1011,7 +1011,7 @@ seed = 9
   CHECK(tex.find("300 samples (seed 9)") != std::string::npos);
 }
 
-TEST_CASE("Every figure of the paper study tells its curves apart in greyscale by dash or marker and keeps its legend boxed") {
+static void PaperFiguresReadInGreyscale() {
   const PaperRun& run = RunPaperOnce();
   CHECK(CheckFiguresForPrint(run.out) >= 20);
 }
@@ -1154,4 +1154,15 @@ controllers = ["sample", "sample + LAE", "sample + PLC", "designed"]
   CHECK(ReadText(out.path / "figures" / "variants_delay.gp").find("with labels") != std::string::npos);
   CHECK(ReadText(out.path / "figures" / "variants_nyquist.gp").find("set size ratio -1") != std::string::npos);
   CHECK(ReadText(out.path / "figures" / "variants_criteria.tex").find("$J_{2}$") != std::string::npos);
+}
+
+// The paper study runs once for these four checks (one test case, so one process: ctest runs each
+// test case in a process of its own, and the study is the suite's longest run).
+TEST_CASE("The paper study: its PDF holds every reproduction row with the agreement computed here and every figure its CSV columns and greyscale styles") {
+  SECTION("the PDF's text holds every reproduction row") { PaperPdfHoldsEveryReproductionRow(); }
+  SECTION("the PDF's agreement column matches agreement computed here from the toolkit") { PaperAgreementMatchesTheToolkit(); }
+  SECTION("each figure exists with its CSV's expected columns") { PaperFiguresHaveTheirColumns(); }
+  SECTION("every figure tells its curves apart in greyscale by dash or marker and keeps its legend boxed") {
+    PaperFiguresReadInGreyscale();
+  }
 }
