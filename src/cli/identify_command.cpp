@@ -422,7 +422,7 @@ Command IdentifyCommand() {
             app.add_option("--loop", f->loop_file, "--model loop: the loop file whose actuator parameters are fitted (grey box)");
             app.add_option("--fit", f->fit, "--model loop: the parameters to fit, comma-separated (e.g. a3,beta1,beta2)");
             app.add_option("--domain", f->domain,
-                           "auto (the default: frequency domain when the record has a usable band, else time domain) | "
+                           "auto (the default: frequency domain when the record has a usable band of at least 16 excited bins, else time domain) | "
                            "frequency | time (output-error fit of the structures)");
             app.add_option("--write-loop", f->write_loop,
                            "write the identified actuator as a loop file (TOML) for `rths margin --loop FILE`");

@@ -11,6 +11,8 @@
 
 #include "identification/least_squares_detail.hpp"
 #include "identification/residual_analysis.hpp"
+#include "identification/time_domain_detail.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::identification {
 namespace {
@@ -41,10 +43,8 @@ std::complex<double> Sampled(const lti::TransferFunction& g, double delay, const
   return SampledOnBand(band, [&](double a) { return g(std::complex<double>(0.0, a)) * std::polar(1.0, -a * delay); }, w);
 }
 
-}  // namespace
-
-GreyBoxFit FitLoopParameters(const FitBand& band, const model::LoopDescription& loop, const std::vector<std::string>& names,
-                             const FrequencyFitOptions& options) {
+// The names checked against the loop's parameters (each once, each a parameter) and mapped.
+Mapping MappingOf(const model::LoopDescription& loop, const std::vector<std::string>& names) {
   if (names.empty()) throw std::invalid_argument("--fit: name at least one parameter of the loop file");
   if (loop.is_mdof()) throw std::invalid_argument("--fit: the grey box fits an SDOF loop file's actuator");
   std::set<std::string> seen;
@@ -62,23 +62,79 @@ GreyBoxFit FitLoopParameters(const FitBand& band, const model::LoopDescription& 
     map.nominal.push_back(it->second);
     map.log.push_back(it->second > 0.0);
   }
-  // Each named parameter must move the actuator (or its delay) at some bin of the band.
+  return map;
+}
+
+// Each named parameter must move the actuator (or its delay) at one of the frequencies `omegas`.
+void CheckEachMoves(const model::LoopDescription& loop, const Mapping& map, const FitBand& hold,
+                    const std::vector<double>& omegas) {
   const lti::TransferFunction g0 = loop.ActuatorAt();
   const double d0 = loop.DelayAt();
-  for (std::size_t i = 0; i < names.size(); ++i) {
-    Eigen::VectorXd t = Eigen::VectorXd::Zero(static_cast<int>(names.size()));
+  for (std::size_t i = 0; i < map.names.size(); ++i) {
+    Eigen::VectorXd t = Eigen::VectorXd::Zero(static_cast<int>(map.names.size()));
     t(static_cast<int>(i)) = 0.1;
     const auto v = map.ValuesOf(t);
     const lti::TransferFunction gv = loop.ActuatorAt(v);
     const double dv = loop.DelayAt(v);
     bool moves = false;
-    for (std::size_t k = 0; k < band.size() && !moves; ++k) {
-      const std::complex<double> a = Sampled(g0, d0, band, band.omega_rad_s[k]);
-      moves = std::abs(a - Sampled(gv, dv, band, band.omega_rad_s[k])) > 1e-12 * std::abs(a);
+    for (std::size_t k = 0; k < omegas.size() && !moves; ++k) {
+      const std::complex<double> a = Sampled(g0, d0, hold, omegas[k]);
+      moves = std::abs(a - Sampled(gv, dv, hold, omegas[k])) > 1e-12 * std::abs(a);
     }
     if (!moves)
-      throw std::invalid_argument("--fit: the actuator of " + loop.source + " does not depend on '" + names[i] + "'");
+      throw std::invalid_argument("--fit: the actuator of " + loop.source + " does not depend on '" + map.names[i] + "'");
   }
+}
+
+// The starts: every parameter at its nominal, at half and at twice it.
+std::vector<Eigen::VectorXd> StartsOf(const Mapping& map) {
+  const int p = static_cast<int>(map.names.size());
+  std::vector<Eigen::VectorXd> starts;
+  for (double start : {0.0, std::log(0.5), std::log(2.0)}) {
+    Eigen::VectorXd t = Eigen::VectorXd::Zero(p);
+    for (int i = 0; i < p; ++i) t(i) = map.log[i] ? start : (std::exp(start) - 1.0);
+    starts.push_back(t);
+  }
+  return starts;
+}
+
+// The fitted values, their intervals (from `cov` of theta), the actuator there and its stability.
+void Describe(const model::LoopDescription& loop, const Mapping& map, const detail::LmResult& best, const Eigen::MatrixXd& cov,
+              GreyBoxFit& out) {
+  out.fitted = true;
+  out.iterations = best.iterations;
+  out.chi_square = best.chi2;
+  out.values = map.ValuesOf(best.theta);
+  for (std::size_t i = 0; i < map.names.size(); ++i) {
+    const int ii = static_cast<int>(i);
+    StructureParameter q;
+    q.name = map.names[i];
+    q.value = out.values.at(map.names[i]);
+    const double sd = std::sqrt(std::max(0.0, cov(ii, ii)));
+    if (map.log[i]) {
+      q.std = q.value * sd;
+      q.lower_95 = map.nominal[i] * std::exp(best.theta(ii) - kZ95 * sd);
+      q.upper_95 = map.nominal[i] * std::exp(best.theta(ii) + kZ95 * sd);
+    } else {
+      const double unit = std::max(std::abs(map.nominal[i]), 1.0);
+      q.std = sd * unit;
+      q.lower_95 = q.value - kZ95 * q.std;
+      q.upper_95 = q.value + kZ95 * q.std;
+    }
+    out.parameters.push_back(q);
+  }
+  out.actuator = loop.ActuatorAt(out.values);
+  out.delay_s = loop.DelayAt(out.values);
+  out.stable = true;
+  for (const auto& pole : out.actuator.Poles()) out.stable = out.stable && pole.real() < 0.0;
+}
+
+}  // namespace
+
+GreyBoxFit FitLoopParameters(const FitBand& band, const model::LoopDescription& loop, const std::vector<std::string>& names,
+                             const FrequencyFitOptions& options) {
+  const Mapping map = MappingOf(loop, names);
+  CheckEachMoves(loop, map, band, band.omega_rad_s);
   GreyBoxFit out;
   out.names = names;
   const int p = static_cast<int>(names.size());
@@ -108,44 +164,14 @@ GreyBoxFit FitLoopParameters(const FitBand& band, const model::LoopDescription& 
     }
     return r;
   };
-  std::vector<Eigen::VectorXd> starts;
-  for (double start : {0.0, std::log(0.5), std::log(2.0)}) {
-    Eigen::VectorXd t = Eigen::VectorXd::Zero(p);
-    for (int i = 0; i < p; ++i) t(i) = map.log[i] ? start : (std::exp(start) - 1.0);
-    starts.push_back(t);
-  }
-  const detail::LmResult best = detail::BestOfStarts(f, starts, options.max_iterations, options.relative_tolerance);
+  const detail::LmResult best = detail::BestOfStarts(f, StartsOf(map), options.max_iterations, options.relative_tolerance);
   if (!std::isfinite(best.chi2)) {
     out.message = "no start reached a finite optimum";
     return out;
   }
-  out.fitted = true;
-  out.iterations = best.iterations;
-  out.chi_square = best.chi2;
   out.scale = best.chi2 / (residuals - p);
   const Eigen::MatrixXd cov = best.jtj.completeOrthogonalDecomposition().pseudoInverse() * (band.bin_correlation_factor * out.scale);
-  out.values = map.ValuesOf(best.theta);
-  for (int i = 0; i < p; ++i) {
-    StructureParameter q;
-    q.name = names[i];
-    q.value = out.values.at(names[i]);
-    const double sd = std::sqrt(std::max(0.0, cov(i, i)));
-    if (map.log[i]) {
-      q.std = q.value * sd;
-      q.lower_95 = map.nominal[i] * std::exp(best.theta(i) - kZ95 * sd);
-      q.upper_95 = map.nominal[i] * std::exp(best.theta(i) + kZ95 * sd);
-    } else {
-      const double unit = std::max(std::abs(map.nominal[i]), 1.0);
-      q.std = sd * unit;
-      q.lower_95 = q.value - kZ95 * q.std;
-      q.upper_95 = q.value + kZ95 * q.std;
-    }
-    out.parameters.push_back(q);
-  }
-  out.actuator = loop.ActuatorAt(out.values);
-  out.delay_s = loop.DelayAt(out.values);
-  out.stable = true;
-  for (const auto& pole : out.actuator.Poles()) out.stable = out.stable && pole.real() < 0.0;
+  Describe(loop, map, best, cov, out);
   std::vector<std::complex<double>> model;
   for (double w : band.omega_rad_s) model.push_back(GreyBoxSampledResponse(out, band, w));
   const FrfResiduals res = ComputeFrfResiduals(band, model);
@@ -154,6 +180,92 @@ GreyBoxFit FitLoopParameters(const FitBand& band, const model::LoopDescription& 
   out.message = "grey box: " + std::to_string(p) + " parameters of " + loop.source + " fitted to " +
                 std::to_string(band.size()) + " bins in " + std::to_string(best.iterations) + " iterations, chi^2/dof " +
                 Num(out.scale);
+  return out;
+}
+
+GreyBoxFit FitLoopParametersTime(const MeasuredData& data, const model::LoopDescription& loop,
+                                 const std::vector<std::string>& names, const TimeStructureOptions& options,
+                                 double& band_min_hz, double& band_max_hz) {
+  const Mapping map = MappingOf(loop, names);
+  GreyBoxFit out;
+  out.names = names;
+  out.domain = "time";
+  const int p = static_cast<int>(names.size());
+  const std::size_t n = data.size();
+  const std::size_t from = std::min<std::size_t>(static_cast<std::size_t>(std::max(0, options.transient_samples)), n / 4);
+  FitBand hold;  // the hold (no bins)
+  hold.sample_time_s = 1.0 / data.sample_rate_hz;
+  hold.intersample = options.intersample;
+  detail::CommandTransform command(data.command, data.sample_rate_hz);
+  detail::CommandBand(command, options.band_fraction, band_min_hz, band_max_hz);
+  if (!(band_max_hz > 0.0)) throw std::invalid_argument("the command has no energy: it is constant over the record");
+  std::vector<double> omegas;  // the check that each parameter moves the actuator, over the excited band
+  for (int k = 0; k <= 64; ++k)
+    omegas.push_back(2.0 * lti::kPi * std::max(band_min_hz, 1e-3 * band_max_hz) *
+                     std::pow(band_max_hz / std::max(band_min_hz, 1e-3 * band_max_hz), k / 64.0));
+  CheckEachMoves(loop, map, hold, omegas);
+  if (n < from + 4 * static_cast<std::size_t>(p) + 16) {
+    out.message = "the record is too short for a time-domain fit";
+    return out;
+  }
+  double y2 = 0.0;
+  for (std::size_t k = from; k < n; ++k) y2 += data.measured[k] * data.measured[k];
+  const double y_rms = y2 > 0.0 ? std::sqrt(y2 / static_cast<double>(n - from)) : 1.0;
+  // The output error over the first `length` samples of a command transform's record.
+  const auto make_residual = [&](detail::CommandTransform& transform, std::size_t length, std::vector<double>& y) {
+    return [&transform, &y, &data, &map, &loop, &hold, length, from, y_rms](const Eigen::VectorXd& t) {
+      Eigen::VectorXd r(static_cast<int>(length - from));
+      if (!t.allFinite() || t.cwiseAbs().maxCoeff() > kThetaLimit) {
+        r.setConstant(std::numeric_limits<double>::infinity());
+        return r;
+      }
+      try {
+        const auto v = map.ValuesOf(t);
+        const lti::TransferFunction g = loop.ActuatorAt(v);
+        const double delay = loop.DelayAt(v);
+        transform.Filter([&](std::size_t b) { return Sampled(g, delay, hold, transform.BinOmega(b)); }, y);
+      } catch (const std::invalid_argument&) {
+        r.setConstant(std::numeric_limits<double>::infinity());  // not proper or not a delay there
+        return r;
+      }
+      for (std::size_t k = from; k < length; ++k) r(static_cast<int>(k - from)) = (data.measured[k] - y[k]) / y_rms;
+      if (!r.allFinite()) r.setConstant(std::numeric_limits<double>::infinity());  // an unstable actuator's response
+      return r;
+    };
+  };
+  std::vector<double> y, ys;
+  const auto residual = make_residual(command, n, y);
+  // The starts are compared on a short stretch (its own transform), the best refined on all.
+  const std::size_t short_n = std::min(n, std::max<std::size_t>(8192, 8 * from));
+  detail::CommandTransform short_command(std::vector<double>(data.command.begin(), data.command.begin() + static_cast<std::ptrdiff_t>(short_n)),
+                                         data.sample_rate_hz);
+  const auto short_residual = make_residual(short_command, short_n, ys);
+  std::vector<std::pair<double, Eigen::VectorXd>> screened;
+  for (const auto& start : StartsOf(map)) {
+    const detail::LmResult r = detail::LevenbergMarquardt(short_residual, start, 15, 1e-6, true);
+    if (std::isfinite(r.chi2)) screened.emplace_back(r.chi2, r.theta);
+  }
+  const auto first = std::min_element(screened.begin(), screened.end(),
+                                      [](const auto& a, const auto& b) { return a.first < b.first; });
+  if (first == screened.end()) {
+    out.message = "no start reached a finite optimum on the record's first " + std::to_string(short_n) + " samples";
+    return out;
+  }
+  const detail::LmResult best = detail::BestOfStarts(residual, {first->second}, options.max_iterations, 1e-9, true);
+  if (!std::isfinite(best.chi2)) {
+    out.message = "no start reached a finite optimum";
+    return out;
+  }
+  const int count = static_cast<int>(n - from);
+  out.scale = best.chi2 / (count - p);
+  const Eigen::VectorXd r = residual(best.theta);
+  const double inflation = detail::CorrelationInflation(r.data(), static_cast<std::size_t>(r.size()), options.correlation_lags);
+  const Eigen::MatrixXd cov = best.jtj.completeOrthogonalDecomposition().pseudoInverse() * (out.scale * inflation);
+  Describe(loop, map, best, cov, out);
+  out.time_nrmse = std::sqrt(best.chi2 / count);
+  out.message = "grey box in the time domain: " + std::to_string(p) + " parameters of " + loop.source +
+                " fitted by output error to " + std::to_string(count) + " samples in " + std::to_string(best.iterations) +
+                " iterations, NRMSE " + Num(out.time_nrmse) + " (correlation inflation " + Num(inflation) + ")";
   return out;
 }
 

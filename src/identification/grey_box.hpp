@@ -19,6 +19,7 @@
 #include <Eigen/Dense>
 
 #include "identification/frequency_fit.hpp"
+#include "identification/measured_data.hpp"
 #include "identification/model_structure.hpp"
 #include "model/loop_description.hpp"
 
@@ -37,6 +38,8 @@ struct GreyBoxFit {
   double scale = std::numeric_limits<double>::quiet_NaN();
   double fit_rms_db = std::numeric_limits<double>::quiet_NaN(), fit_rms_deg = std::numeric_limits<double>::quiet_NaN();
   int iterations = 0;
+  std::string domain = "frequency";  ///< frequency | time
+  double time_nrmse = std::numeric_limits<double>::quiet_NaN();  ///< the time-domain fit's output error / RMS of the measured
   std::string message;
 };
 
@@ -45,6 +48,17 @@ struct GreyBoxFit {
 /// named parameter (naming it); a fit that finds no finite optimum is returned not fitted.
 GreyBoxFit FitLoopParameters(const FitBand& band, const model::LoopDescription& loop, const std::vector<std::string>& names,
                              const FrequencyFitOptions& options = {});
+
+/// The same parameters fitted in the time domain: output error y - y_model over the record after
+/// `options.transient_samples` (y_model the command filtered by the sampled response, at rest
+/// before the record, as FitStructureTime), Levenberg-Marquardt from the three starts screened on
+/// the first max(8192, 8 transient) samples and the best refined on all; intervals from
+/// cov = s^2 (J^T J)^{-1} inflated by the residual's correlation. `band_min_hz`/`band_max_hz`
+/// receive the command's excited band (CommandBand at `options.band_fraction`). Throws as
+/// FitLoopParameters, and std::invalid_argument for a constant command.
+GreyBoxFit FitLoopParametersTime(const MeasuredData& data, const model::LoopDescription& loop,
+                                 const std::vector<std::string>& names, const TimeStructureOptions& options,
+                                 double& band_min_hz, double& band_max_hz);
 
 /// The sampled response of the fitted actuator (see the file comment).
 std::complex<double> GreyBoxSampledResponse(const GreyBoxFit& fit, const FitBand& band, double omega_rad_s);

@@ -45,7 +45,6 @@ void IdentifyOptions::Validate() const {
   if (model == "loop") {
     if (grey_box_loop_file.empty()) throw std::invalid_argument("--model loop needs --loop FILE.toml (the loop file whose parameters are fitted)");
     if (fit_parameters.empty()) throw std::invalid_argument("--model loop needs --fit NAME,... (the loop file's parameters to fit)");
-    if (domain == "time") throw std::invalid_argument("--model loop is fitted in the frequency domain");
   } else if (model != "four-pole" && model != "auto") {
     ParseModelStructure(model);
   }
@@ -54,7 +53,7 @@ void IdentifyOptions::Validate() const {
   if (domain != "auto" && domain != "frequency" && domain != "time")
     throw std::invalid_argument("--domain = '" + domain + "': accepted: auto, frequency, time");
   if (domain == "time" && model == "four-pole")
-    throw std::invalid_argument("the time-domain fit is for the structures (--model auto, lag-delay, tf:NP,NZ): "
+    throw std::invalid_argument("the time-domain fit is for the structures and the grey box (--model auto, lag-delay, tf:NP,NZ, loop): "
                                 "four-pole is fitted in the frequency domain");
   welch.Validate();
   fit.Validate();
@@ -364,9 +363,23 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
       s.estimate = EstimateFrequencyResponse(data.command, data.measured, data.sample_rate_hz, options.welch);
       s.band = SelectFitBand(s.estimate, options.fit);
     } catch (const std::invalid_argument& e) {
-      if (options.model == "four-pole" || options.model == "loop" || options.domain == "frequency") throw;
+      if (options.model == "four-pole" || options.domain == "frequency") throw;
       time_domain = true;
       s.domain_note = std::string("the frequency-domain fit is not possible (") + e.what() + "): fitted in the time domain";
+    }
+    // A band of a few bins rests the choice among structures (and a grey box's parameters) on
+    // too few residuals: each of the interleaved estimation and validation halves holds about half
+    // of them, and a transient or periodic record's few bins carry the window's leakage (the
+    // estimate's error bars then understate its error, so a structure with more parameters absorbs
+    // the bias and a grey box's parameters move to absorb it). Below kMinFrequencyDomainBins, two
+    // per parameter of the largest structure of the ladder, the time-domain fit, which uses every
+    // sample, is the better one.
+    if (!time_domain && options.domain == "auto" && options.model != "four-pole" &&
+        s.band.size() < kMinFrequencyDomainBins) {
+      time_domain = true;
+      s.domain_note = "the band holds " + std::to_string(s.band.size()) + " excited bins, fewer than " +
+                      std::to_string(kMinFrequencyDomainBins) +
+                      " (two per parameter of the largest structure of the ladder): fitted in the time domain";
     }
   } else {
     s.domain_note = "the time domain was asked for";
@@ -378,29 +391,58 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
     to.intersample = options.fit.intersample;
     to.transient_samples = std::min(options.diagnosis.transient_samples, static_cast<int>(data.size() / 8));
     to.correlation_lags = options.correlation_lags;
+    FitBand hold;
+    hold.sample_time_s = 1.0 / data.sample_rate_hz;
+    hold.intersample = options.fit.intersample;
+    s.margins_before.computed = false;
+    s.margins_before.model = "four-pole";
+    s.margins_before.note = "no four-pole fit: the record was identified in the time domain";
+    s.margins_before.nominal.ratio = s.margins_before.robust.ratio = std::numeric_limits<double>::quiet_NaN();
+    s.before.frf_rms_db = s.before.frf_rms_deg = s.before.time_nrmse = std::numeric_limits<double>::quiet_NaN();
+    s.after.frf_rms_db = s.after.frf_rms_deg = std::numeric_limits<double>::quiet_NaN();
+    s.diagnosis_run = false;
+    if (options.model == "loop") {
+      // The grey box in the time domain: the loop file's named parameters by output error.
+      const std::string text = model::ReadLoopFileText(options.grey_box_loop_file);
+      s.grey_box = FitLoopParametersTime(data, model::ParseLoopText(text, options.grey_box_loop_file), options.fit_parameters,
+                                         to, s.identified_band_min_hz, s.identified_band_max_hz);
+      if (!s.grey_box->fitted)
+        throw std::invalid_argument(s.domain_note + "; the grey box could not be fitted in the time domain: " + s.grey_box->message);
+      stage_done();
+      s.diagnosis_note = "not run: the grey box fits the loop file's own model";
+      s.diagnosis.evidence = s.diagnosis_note;
+      if (s.grey_box->stable) {
+        s.structure_margins = MarginsOfLoopText(FormatGreyBoxLoopFile(text, *s.grey_box, record.source, options.grey_box_loop_file),
+                                                options.grey_box_loop_file + " with the fitted parameters", options,
+                                                s.identified_band_min_hz, s.identified_band_max_hz);
+      } else {
+        s.structure_margins.weight = options.loop.weight;
+        s.structure_margins.note = "the fitted actuator is not stable";
+      }
+      const GreyBoxFit& g = *s.grey_box;
+      const auto sim = detail::FilterByResponse(
+          data.command, data.size(), [&](double om) { return GreyBoxSampledResponse(g, hold, om); }, data.sample_rate_hz);
+      s.time_after = ComputeTimeResiduals(data.measured, sim, data.command, options.correlation_lags);
+      s.after.time_nrmse = s.time_after.nrmse;
+      s.margins_after = AsLoopMargins(s.structure_margins, "loop");
+      s.stationarity.message = "halves not compared: the grey box is not refitted to the halves";
+      while (stages < kIdentifyStages) stage_done();
+      s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      return s;
+    }
     const std::vector<ModelStructure> ladder =
         options.model == "auto" ? AutoLadder() : std::vector<ModelStructure>{ParseModelStructure(options.model)};
     s.structure = SelectStructureTime(data, ladder, to, s.identified_band_min_hz, s.identified_band_max_hz);
     if (s.structure->chosen < 0)
       throw std::invalid_argument(s.domain_note + "; no structure could be fitted in the time domain: " + s.structure->message);
     stage_done();
-    s.diagnosis_run = false;
     s.diagnosis_note = "not run: the diagnosis of missing effects works on the frequency-domain four-pole fit";
     s.diagnosis.evidence = s.diagnosis_note;
-    s.margins_before.computed = false;
-    s.margins_before.model = "four-pole";
-    s.margins_before.note = "no four-pole fit: the record was identified in the time domain";
-    s.margins_before.nominal.ratio = s.margins_before.robust.ratio = std::numeric_limits<double>::quiet_NaN();
     const StructureFit& m = s.structure->model;  // chosen >= 0: checked above
     s.structure_margins = ComputeStructureMargins(m, options, s.identified_band_min_hz, s.identified_band_max_hz, record.source);
-    FitBand hold;
-    hold.sample_time_s = 1.0 / data.sample_rate_hz;
-    hold.intersample = options.fit.intersample;
     const auto sim = SimulateStructure(m, hold, data.command, data.sample_rate_hz);
     s.time_after = ComputeTimeResiduals(data.measured, sim, data.command, options.correlation_lags);
     s.after.time_nrmse = s.time_after.nrmse;
-    s.after.frf_rms_db = s.after.frf_rms_deg = std::numeric_limits<double>::quiet_NaN();
-    s.before.frf_rms_db = s.before.frf_rms_deg = s.before.time_nrmse = std::numeric_limits<double>::quiet_NaN();
     s.margins_after = AsLoopMargins(s.structure_margins, m.structure.Name());
     s.stationarity.message = "halves not compared: the record was identified in the time domain";
     while (stages < kIdentifyStages) stage_done();

@@ -44,6 +44,11 @@
 
 namespace rths::identification {
 
+/// With `domain = auto`, a band of fewer excited bins than this is fitted in the time domain
+/// (except by `four-pole`, which is fitted in the frequency domain only): two per parameter of the
+/// largest structure of the ladder (AutoLadder).
+inline constexpr std::size_t kMinFrequencyDomainBins = 16;
+
 /// The loop in which margins are recomputed, and the weight.
 struct LoopScenario {
   double fn_hz = 5.0;           // natural frequency of the structure [Hz] (Section 5.2 uses 5 Hz)
@@ -61,8 +66,9 @@ struct IdentifyOptions {
   /// ladder of model_structure.hpp, chosen by held-out validation) or one structure
   /// (ParseModelStructure).
   std::string model = "four-pole";
-  /// Where a structure other than four-pole is fitted: `auto` (the frequency domain when the
-  /// record's estimate has a usable band, else the time domain), `frequency` or `time`.
+  /// Where a structure other than four-pole (or the grey box) is fitted: `auto` (the frequency
+  /// domain when the record's estimate has a band of at least kMinFrequencyDomainBins excited
+  /// bins, else the time domain), `frequency` or `time`.
   std::string domain = "auto";
   /// model = "loop" (grey box): the loop file whose actuator parameters `fit_parameters` are fitted.
   std::string grey_box_loop_file;

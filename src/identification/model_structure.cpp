@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include <fftw3.h>
 
 #include "identification/diagnosis.hpp"
 #include "identification/least_squares_detail.hpp"
@@ -69,7 +68,7 @@ Coefficients CoefficientsOf(const ModelStructure& s, const Eigen::VectorXd& t) {
 // G(nu) at nu = j x, x = w / Omega, without the hold. In real arithmetic: each factor of the
 // denominator is a + j b with real a, b at an imaginary nu (the time-domain fit evaluates this at
 // every bin and alias of a record's transform, once per simulation).
-std::complex<double> ScaledResponse(const Coefficients& c, double x) {
+inline __attribute__((always_inline)) std::complex<double> ScaledResponse(const Coefficients& c, double x) {
   double dr = 1.0, di = 0.0;  // the denominator
   const auto times = [&dr, &di](double a, double b) {
     const double r = dr * a - di * b;
@@ -627,109 +626,64 @@ StructureSelection SelectStructure(const MeasuredData& data, const FitBand& band
 
 namespace {
 
-// The record's command transformed once; each evaluation multiplies by the model's response and
-// transforms back (linear convolution: zero padding to a power of two >= 2n).
-class TimeSimulator {
+// The sampled response of a structure's coefficients at every bin of a command's transform (see
+// Sampled), with the hold's values and the aliases' frequencies tabulated once and the delay's
+// phasor advanced bin by bin: the time-domain fit's simulation, y = the command filtered by it.
+class StructureSimulator {
  public:
-  TimeSimulator(const std::vector<double>& u, double fs) : n_(u.size()), fs_(fs) {
-    while (length_ < 2 * n_) length_ *= 2;
-    bins_ = length_ / 2 + 1;
-    in_ = fftw_alloc_real(length_);
-    spectrum_ = fftw_alloc_complex(bins_);
-    work_ = fftw_alloc_complex(bins_);
-    forward_ = fftw_plan_dft_r2c_1d(static_cast<int>(length_), in_, spectrum_, FFTW_ESTIMATE);
-    inverse_ = fftw_plan_dft_c2r_1d(static_cast<int>(length_), work_, in_, FFTW_ESTIMATE);
-    for (std::size_t k = 0; k < length_; ++k) in_[k] = k < n_ ? u[k] : 0.0;
-    fftw_execute(forward_);
-  }
-  ~TimeSimulator() {
-    fftw_destroy_plan(forward_);
-    fftw_destroy_plan(inverse_);
-    fftw_free(work_);
-    fftw_free(spectrum_);
-    fftw_free(in_);
-  }
-  TimeSimulator(const TimeSimulator&) = delete;
-  TimeSimulator& operator=(const TimeSimulator&) = delete;
-
-  template <class Response>
-  void Simulate(const Response& response, std::vector<double>& y) {
-    for (std::size_t b = 0; b < bins_; ++b) {
-      std::complex<double> h = response(2.0 * kPi * fs_ * static_cast<double>(b) / static_cast<double>(length_));
-      if (b == 0 || b == length_ / 2) h = h.real();
-      const std::complex<double> x(spectrum_[b][0], spectrum_[b][1]);
-      const std::complex<double> v = x * h / static_cast<double>(length_);
-      work_[b][0] = v.real();
-      work_[b][1] = v.imag();
-    }
-    fftw_execute(inverse_);
-    y.assign(in_, in_ + n_);
-  }
-  /// The sampled response of the structure's coefficients at every bin (see Sampled), with the
-  /// hold's values and the aliases' frequencies tabulated once per simulator and the delay's
-  /// phasor advanced bin by bin.
-  void SimulateStructure(const Coefficients& c, const FitBand& hold, double omega_scale, std::vector<double>& y) {
-    const bool aliases = hold.intersample != InterSample::kBandLimited && hold.sample_time_s > 0.0;
-    const int kmax = aliases ? kAliases : 0;
-    const int per = 2 * kmax + 1;
-    if (table_.empty()) {
-      const double ws = aliases ? 2.0 * kPi / hold.sample_time_s : 0.0;
-      table_.resize(bins_ * per);
-      table_hold_.resize(bins_ * per);
-      for (std::size_t b = 0; b < bins_; ++b) {
-        const double om = 2.0 * kPi * fs_ * static_cast<double>(b) / static_cast<double>(length_);
-        for (int k = -kmax; k <= kmax; ++k) {
-          const double a = om + k * ws;
-          table_[b * per + (k + kmax)] = a / omega_scale;
-          table_hold_[b * per + (k + kmax)] = hold.Hold(a);
-        }
+  StructureSimulator(const detail::CommandTransform& command, const FitBand& hold, double omega_scale) {
+    aliases_ = hold.intersample != InterSample::kBandLimited && hold.sample_time_s > 0.0;
+    const int kmax = aliases_ ? kAliases : 0;
+    per_ = 2 * kmax + 1;
+    const double ws = aliases_ ? 2.0 * kPi / hold.sample_time_s : 0.0;
+    ws_scaled_ = ws / omega_scale;
+    d_om_ = 2.0 * kPi * command.SampleRate() / static_cast<double>(command.Length()) / omega_scale;
+    nu_.resize(command.Bins() * per_);
+    hold_.resize(command.Bins() * per_);
+    for (std::size_t b = 0; b < command.Bins(); ++b) {
+      const double om = command.BinOmega(b);
+      for (int k = -kmax; k <= kmax; ++k) {
+        const double a = om + k * ws;
+        nu_[b * per_ + (k + kmax)] = a / omega_scale;
+        hold_[b * per_ + (k + kmax)] = hold.Hold(a);
       }
     }
-    const double d_om = 2.0 * kPi * fs_ / static_cast<double>(length_) / omega_scale;
-    const std::complex<double> step = std::polar(1.0, -d_om * c.delay);
-    std::complex<double> rotation = 1.0;
-    std::vector<std::complex<double>> alias_rotation(per);
-    for (int k = -kmax; k <= kmax; ++k)
-      alias_rotation[k + kmax] = c.has_delay && b_ws_ > 0.0 ? std::polar(1.0, -k * b_ws_ * c.delay) : 1.0;
-    Coefficients rational = c;
-    rational.has_delay = false;
+  }
+  /// y = `command` (the transform this simulator was built on) filtered by the structure.
+  void Simulate(detail::CommandTransform& command, const Coefficients& c, std::vector<double>& y) const {
+    const int kmax = (per_ - 1) / 2;
     // Products in real arithmetic (std::complex's carry a NaN check that costs a third of this loop).
     const auto mul = [](std::complex<double> a, std::complex<double> b) {
       return std::complex<double>(a.real() * b.real() - a.imag() * b.imag(), a.real() * b.imag() + a.imag() * b.real());
     };
-    const double inv_length = 1.0 / static_cast<double>(length_);
-    for (std::size_t b = 0; b < bins_; ++b) {
-      if (b % 1024 == 0) rotation = std::polar(1.0, -static_cast<double>(b) * d_om * c.delay);  // no drift
-      std::complex<double> h = 0.0;
-      for (int k = 0; k < per; ++k) {
-        const std::complex<double> g = mul(ScaledResponse(rational, table_[b * per + k]), table_hold_[b * per + k]);
-        h += c.has_delay ? mul(g, alias_rotation[k]) : g;
-      }
-      if (c.has_delay) h = mul(h, rotation);
-      if (b == 0 || b == length_ / 2) h = h.real();
-      const std::complex<double> v = mul(std::complex<double>(spectrum_[b][0], spectrum_[b][1]), h) * inv_length;
-      work_[b][0] = v.real();
-      work_[b][1] = v.imag();
-      rotation = mul(rotation, step);
-    }
-    fftw_execute(inverse_);
-    y.assign(in_, in_ + n_);
+    const std::complex<double> step = std::polar(1.0, -d_om_ * c.delay);
+    std::complex<double> rotation = 1.0;
+    std::vector<std::complex<double>> alias_rotation(per_);
+    for (int k = -kmax; k <= kmax; ++k)
+      alias_rotation[k + kmax] = c.has_delay && aliases_ ? std::polar(1.0, -k * ws_scaled_ * c.delay) : 1.0;
+    Coefficients rational = c;
+    rational.has_delay = false;
+    command.Filter(
+        [&](std::size_t b) {
+          if (b % 1024 == 0) rotation = std::polar(1.0, -static_cast<double>(b) * d_om_ * c.delay);  // no drift
+          std::complex<double> h = 0.0;
+          for (int k = 0; k < per_; ++k) {
+            const std::complex<double> g = mul(ScaledResponse(rational, nu_[b * per_ + k]), hold_[b * per_ + k]);
+            h += c.has_delay ? mul(g, alias_rotation[k]) : g;
+          }
+          if (c.has_delay) h = mul(h, rotation);
+          rotation = mul(rotation, step);
+          return h;
+        },
+        y);
   }
-  void SetAliasSpacing(double ws_scaled) { b_ws_ = ws_scaled; }
-  const fftw_complex* Spectrum() const { return spectrum_; }
-  std::size_t Bins() const { return bins_; }
-  std::size_t Length() const { return length_; }
 
  private:
-  std::size_t n_, length_ = 1, bins_ = 0;
-  double fs_;
-  double* in_ = nullptr;
-  fftw_complex* spectrum_ = nullptr;
-  fftw_complex* work_ = nullptr;
-  fftw_plan forward_, inverse_;
-  std::vector<double> table_;
-  std::vector<std::complex<double>> table_hold_;
-  double b_ws_ = 0.0;  // the alias spacing in units of omega_scale
+  bool aliases_ = false;
+  int per_ = 1;
+  double ws_scaled_ = 0.0, d_om_ = 0.0;
+  std::vector<double> nu_;
+  std::vector<std::complex<double>> hold_;
 };
 
 }  // namespace
@@ -745,64 +699,41 @@ StructureFit FitStructureTime(const MeasuredData& data, const ModelStructure& s,
   FitBand band;  // the hold and the identified band (no bins)
   band.sample_time_s = 1.0 / data.sample_rate_hz;
   band.intersample = options.intersample;
-  TimeSimulator sim(data.command, data.sample_rate_hz);
-  // The identified band: octave-smoothed periodogram of the command against its peak.
-  {
-    const auto* x = sim.Spectrum();
-    std::vector<double> power(sim.Bins());
-    for (std::size_t b = 0; b < sim.Bins(); ++b) power[b] = x[b][0] * x[b][0] + x[b][1] * x[b][1];
-    std::vector<double> smooth(sim.Bins(), 0.0);
-    std::vector<double> prefix(sim.Bins() + 1, 0.0);
-    for (std::size_t b = 0; b < sim.Bins(); ++b) prefix[b + 1] = prefix[b] + power[b];
-    double peak = 0.0;
-    for (std::size_t b = 1; b < sim.Bins(); ++b) {
-      const std::size_t lo = std::max<std::size_t>(1, static_cast<std::size_t>(b / std::sqrt(2.0)));
-      const std::size_t hi = std::min(sim.Bins() - 1, static_cast<std::size_t>(b * std::sqrt(2.0)) + 1);
-      smooth[b] = (prefix[hi + 1] - prefix[lo]) / static_cast<double>(hi + 1 - lo);
-      peak = std::max(peak, smooth[b]);
-    }
-    std::size_t first = 0, last = 0;
-    for (std::size_t b = 1; b < sim.Bins(); ++b)
-      if (peak > 0.0 && smooth[b] >= options.band_fraction * peak) {
-        if (first == 0) first = b;
-        last = b;
-      }
-    const double df = data.sample_rate_hz / static_cast<double>(sim.Length());
-    band_min_hz = first * df;
-    band_max_hz = last * df;
-    band.min_hz = band_min_hz;
-    band.max_hz = band_max_hz;
-  }
+  detail::CommandTransform command(data.command, data.sample_rate_hz);
+  detail::CommandBand(command, options.band_fraction, band_min_hz, band_max_hz);
+  band.min_hz = band_min_hz;
+  band.max_hz = band_max_hz;
   if (!(band_max_hz > 0.0) || n < from + 4 * static_cast<std::size_t>(p) + 16) {
     out.message = !(band_max_hz > 0.0) ? "the command has no energy" : "the record is too short for a time-domain fit";
     return out;
   }
   out.omega_scale = 2.0 * kPi * band_max_hz;
-  sim.SetAliasSpacing(2.0 * kPi * data.sample_rate_hz / out.omega_scale);
   double y2 = 0.0;
   for (std::size_t k = from; k < n; ++k) y2 += data.measured[k] * data.measured[k];
   const double y_rms = y2 > 0.0 ? std::sqrt(y2 / (n - from)) : 1.0;
-  // The output error over the first `length` samples of the simulator's record.
-  const auto make_residual = [&](TimeSimulator& simulator, std::size_t length, std::vector<double>& y) {
-    return [&simulator, &y, &data, &s, &band, &out, length, from, y_rms](const Eigen::VectorXd& t) {
+  // The output error over the first `length` samples of a command transform's record.
+  const auto make_residual = [&](detail::CommandTransform& transform, const StructureSimulator& simulator,
+                                 std::size_t length, std::vector<double>& y) {
+    return [&transform, &simulator, &y, &data, &s, length, from, y_rms](const Eigen::VectorXd& t) {
       Eigen::VectorXd r(length - from);
       if (!t.allFinite() || t.cwiseAbs().maxCoeff() > kThetaLimit) {
         r.setConstant(std::numeric_limits<double>::infinity());
         return r;
       }
-      simulator.SimulateStructure(CoefficientsOf(s, t), band, out.omega_scale, y);
+      simulator.Simulate(transform, CoefficientsOf(s, t), y);
       for (std::size_t k = from; k < length; ++k) r(k - from) = (data.measured[k] - y[k]) / y_rms;
       return r;
     };
   };
   std::vector<double> y, ys;
-  const auto residual = make_residual(sim, n, y);
-  // The starts are compared on a short stretch (its own simulator), the best refined on all.
+  const StructureSimulator sim(command, band, out.omega_scale);
+  const auto residual = make_residual(command, sim, n, y);
+  // The starts are compared on a short stretch (its own transform), the best refined on all.
   const std::size_t short_n = std::min(n, std::max<std::size_t>(4096, 8 * from));
   std::vector<double> short_u(data.command.begin(), data.command.begin() + short_n);
-  TimeSimulator short_sim(short_u, data.sample_rate_hz);
-  short_sim.SetAliasSpacing(2.0 * kPi * data.sample_rate_hz / out.omega_scale);
-  const auto short_residual = make_residual(short_sim, short_n, ys);
+  detail::CommandTransform short_command(short_u, data.sample_rate_hz);
+  const StructureSimulator short_sim(short_command, band, out.omega_scale);
+  const auto short_residual = make_residual(short_command, short_sim, short_n, ys);
   std::vector<Eigen::VectorXd> starts;
   const std::vector<double> delays = s.delay ? std::vector<double>{0.001, 0.004} : std::vector<double>{0.0};
   for (double hz : {1.0, 3.0, 10.0, 30.0, 100.0}) {
@@ -877,7 +808,7 @@ StructureSelection SelectStructureTime(const MeasuredData& data, const std::vect
                    std::to_string(cut) + "), validation on the last third (" + std::to_string(n - cut) + " samples)";
   double lo = 0.0, hi = 0.0;
   double inflation = 1.0;
-  TimeSimulator sim(data.command, data.sample_rate_hz);  // the whole record, for the validation
+  detail::CommandTransform command(data.command, data.sample_rate_hz);  // the whole record, for the validation
   FitBand hold;
   hold.sample_time_s = 1.0 / data.sample_rate_hz;
   hold.intersample = options.intersample;
@@ -886,7 +817,7 @@ StructureSelection SelectStructureTime(const MeasuredData& data, const std::vect
     t.fit = FitStructureTime(estimation, s, options, lo, hi);
     if (t.fit.fitted) {
       std::vector<double> y;
-      sim.Simulate([&](double om) { return t.fit.SampledResponse(hold, om); }, y);
+      command.Filter([&](std::size_t b) { return t.fit.SampledResponse(hold, command.BinOmega(b)); }, y);
       double e2 = 0.0, y2 = 0.0;
       std::vector<double> e;
       for (std::size_t k = cut; k < n; ++k) {

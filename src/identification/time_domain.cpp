@@ -13,33 +13,67 @@ namespace {
 using lti::kPi;
 }  // namespace
 
+CommandTransform::CommandTransform(const std::vector<double>& u, double sample_rate_hz)
+    : n_(u.size()), fs_(sample_rate_hz) {
+  while (length_ < 2 * n_) length_ *= 2;
+  const std::size_t bins = Bins();
+  real_ = fftw_alloc_real(length_);
+  work_ = reinterpret_cast<double*>(fftw_alloc_complex(bins));
+  fftw_complex* half = reinterpret_cast<fftw_complex*>(work_);
+  fftw_plan forward = fftw_plan_dft_r2c_1d(static_cast<int>(length_), real_, half, FFTW_ESTIMATE);
+  inverse_ = fftw_plan_dft_c2r_1d(static_cast<int>(length_), half, real_, FFTW_ESTIMATE);
+  for (std::size_t k = 0; k < length_; ++k) real_[k] = k < n_ ? u[k] : 0.0;
+  fftw_execute(forward);
+  fftw_destroy_plan(forward);
+  spectrum_.resize(bins);
+  for (std::size_t b = 0; b < bins; ++b) spectrum_[b] = {work_[2 * b], work_[2 * b + 1]};
+}
+
+CommandTransform::~CommandTransform() {
+  fftw_destroy_plan(static_cast<fftw_plan>(inverse_));
+  fftw_free(work_);
+  fftw_free(real_);
+}
+
+double CommandTransform::BinOmega(std::size_t b) const {
+  return 2.0 * kPi * fs_ * static_cast<double>(b) / static_cast<double>(length_);
+}
+
+void CommandTransform::Inverse(std::vector<double>& y) {
+  fftw_execute(static_cast<fftw_plan>(inverse_));  // c2r overwrites work_, which Filter refills
+  y.assign(real_, real_ + n_);
+}
+
+void CommandBand(const CommandTransform& command, double fraction, double& min_hz, double& max_hz) {
+  const std::size_t bins = command.Bins();
+  std::vector<double> prefix(bins + 1, 0.0);
+  for (std::size_t b = 0; b < bins; ++b) prefix[b + 1] = prefix[b] + std::norm(command.Spectrum(b));
+  std::vector<double> smooth(bins, 0.0);
+  double peak = 0.0;
+  for (std::size_t b = 1; b < bins; ++b) {
+    const std::size_t lo = std::max<std::size_t>(1, static_cast<std::size_t>(b / std::sqrt(2.0)));
+    const std::size_t hi = std::min(bins - 1, static_cast<std::size_t>(b * std::sqrt(2.0)) + 1);
+    smooth[b] = (prefix[hi + 1] - prefix[lo]) / static_cast<double>(hi + 1 - lo);
+    peak = std::max(peak, smooth[b]);
+  }
+  std::size_t first = 0, last = 0;
+  for (std::size_t b = 1; b < bins; ++b)
+    if (peak > 0.0 && smooth[b] >= fraction * peak) {
+      if (first == 0) first = b;
+      last = b;
+    }
+  const double df = command.SampleRate() / static_cast<double>(command.Length());
+  min_hz = static_cast<double>(first) * df;
+  max_hz = static_cast<double>(last) * df;
+}
+
 std::vector<double> FilterByResponse(const std::vector<double>& u, std::size_t n,
                                      const std::function<std::complex<double>(double)>& response, double fs) {
   n = std::min(n, u.size());
-  std::size_t length = 1;
-  while (length < 2 * n) length *= 2;
-  const std::size_t bins = length / 2 + 1;
-  double* in = fftw_alloc_real(length);
-  fftw_complex* spectrum = fftw_alloc_complex(bins);
-  fftw_plan forward = fftw_plan_dft_r2c_1d(static_cast<int>(length), in, spectrum, FFTW_ESTIMATE);
-  fftw_plan inverse = fftw_plan_dft_c2r_1d(static_cast<int>(length), spectrum, in, FFTW_ESTIMATE);
-  for (std::size_t k = 0; k < length; ++k) in[k] = k < n ? u[k] : 0.0;
-  fftw_execute(forward);
-  for (std::size_t b = 0; b < bins; ++b) {
-    std::complex<double> h = response(2.0 * kPi * fs * static_cast<double>(b) / static_cast<double>(length));
-    if (b == 0 || b == length / 2) h = h.real();  // the DC and Nyquist bins of a real signal are real
-    const std::complex<double> x(spectrum[b][0], spectrum[b][1]);
-    const std::complex<double> y = x * h / static_cast<double>(length);
-    spectrum[b][0] = y.real();
-    spectrum[b][1] = y.imag();
-  }
-  fftw_execute(inverse);
-  std::vector<double> out(in, in + n);
-  fftw_destroy_plan(forward);
-  fftw_destroy_plan(inverse);
-  fftw_free(spectrum);
-  fftw_free(in);
-  return out;
+  CommandTransform command(std::vector<double>(u.begin(), u.begin() + static_cast<std::ptrdiff_t>(n)), fs);
+  std::vector<double> y;
+  command.Filter([&](std::size_t b) { return response(command.BinOmega(b)); }, y);
+  return y;
 }
 
 std::optional<FastServo> Discretise(double a3, double a2, double a1, double a0, double fs) {

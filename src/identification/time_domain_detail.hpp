@@ -13,6 +13,56 @@
 
 namespace rths::identification::detail {
 
+/// A command transformed once, zero padded to a power of two >= 2n (linear, not circular,
+/// convolution; u = 0 before the record), for filtering it again and again: each Filter multiplies
+/// the transform by a response per bin and transforms back. Not copyable (it owns FFTW plans).
+class CommandTransform {
+ public:
+  CommandTransform(const std::vector<double>& u, double sample_rate_hz);
+  ~CommandTransform();
+  CommandTransform(const CommandTransform&) = delete;
+  CommandTransform& operator=(const CommandTransform&) = delete;
+
+  std::size_t Samples() const { return n_; }
+  std::size_t Length() const { return length_; }
+  std::size_t Bins() const { return length_ / 2 + 1; }
+  double SampleRate() const { return fs_; }
+  /// The angular frequency of bin b [rad/s].
+  double BinOmega(std::size_t b) const;
+  /// The command's transform at bin b.
+  std::complex<double> Spectrum(std::size_t b) const { return spectrum_[b]; }
+  /// y[k], k < Samples(), of the command filtered by h(b), the response at bin b (at BinOmega(b)).
+  /// The DC and Nyquist bins of a real signal take h's real part.
+  template <class PerBin>
+  void Filter(const PerBin& h, std::vector<double>& y) {
+    const double inv = 1.0 / static_cast<double>(length_);
+    const std::size_t bins = Bins();
+    for (std::size_t b = 0; b < bins; ++b) {
+      std::complex<double> v = h(b);
+      if (b == 0 || b == length_ / 2) v = v.real();
+      const std::complex<double> x = spectrum_[b];
+      // In real arithmetic: std::complex's product carries a NaN check that costs here.
+      work_[2 * b] = (x.real() * v.real() - x.imag() * v.imag()) * inv;
+      work_[2 * b + 1] = (x.real() * v.imag() + x.imag() * v.real()) * inv;
+    }
+    Inverse(y);
+  }
+
+ private:
+  void Inverse(std::vector<double>& y);
+  std::size_t n_ = 0, length_ = 1;
+  double fs_ = 0.0;
+  std::vector<std::complex<double>> spectrum_;
+  double* real_ = nullptr;  // FFTW buffers: the padded signal and the half spectrum (re, im pairs)
+  double* work_ = nullptr;
+  void* inverse_ = nullptr;  // fftw_plan
+};
+
+/// The band a command excites: where its periodogram, smoothed over octave-wide bands, is at least
+/// `fraction` of its peak (the time-domain fits' identified band); [0, 0] for a command without
+/// energy.
+void CommandBand(const CommandTransform& command, double fraction, double& min_hz, double& max_hz);
+
 /// y[k] for k < n of the command u[0..n) filtered by `response(omega)` (the sampled system's
 /// response including its intersample factor), by FFT with zero padding to a power of two >= 2n
 /// (linear, not circular, convolution; u = 0 before the record).

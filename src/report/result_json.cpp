@@ -516,6 +516,7 @@ nlohmann::json IdentifiedModelJson(const identification::IdentificationSummary& 
     j["chi_square_per_dof"] = JsonNumber(g.scale);
     j["fit_rms_db"] = JsonNumber(g.fit_rms_db);
     j["fit_rms_deg"] = JsonNumber(g.fit_rms_deg);
+    j["time_nrmse"] = JsonNumber(g.time_nrmse);
     j["validation"] = nullptr;
     j["message"] = g.message;
     j["margins"] = margins();

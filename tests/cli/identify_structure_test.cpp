@@ -7,6 +7,9 @@
 #include <cmath>
 #include <fstream>
 #include <random>
+#include <string>
+#include <tuple>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -160,26 +163,35 @@ TEST_CASE("identify --model loop: the grey-box loop file gives the reported marg
     return gain * a1b0 / ((s * s + beta1 * s + beta2) * ((s + a3) * (me * s * s + ce * s + ke) + a2 * s) + a1b0) *
            std::exp(-s * tau);
   };
-  const auto r = rths::test::Record(plant, 5, 20.0, 4096.0, 40.0, 0.0005);
-  const auto dir = rths::test::ScratchDir("identify_grey_box");
-  const std::string record = (dir / "bench.csv").string(), loop = (dir / "fitted.toml").string();
-  {
-    std::ofstream out(record);
-    out.precision(12);
-    out << "time,command,measured\n";
-    for (std::size_t k = 0; k < r.size(); ++k) out << r.time_s[k] << "," << r.command[k] << "," << r.measured[k] << "\n";
+  // Broadband noise (the frequency domain) and a bang-bang positioning record, 1 Hz square wave,
+  // 6 s (too few excited bins: the time domain).
+  const auto broadband = rths::test::Record(plant, 5, 20.0, 4096.0, 40.0, 0.0005);
+  const auto bang_bang = rths::test::RecordOf(plant, rths::test::BangBang(6.0, 4096.0, 1.0, 0.01), 4096.0, 2e-6, 6);
+  for (const auto& [name, r, domain] : std::vector<std::tuple<std::string, rths::identification::MeasuredData, std::string>>{
+           {"broadband", broadband, "frequency"}, {"bang_bang", bang_bang, "time"}}) {
+    INFO(name);
+    const auto dir = rths::test::ScratchDir("identify_grey_box_" + name);
+    const std::string record = (dir / "bench.csv").string(), loop = (dir / "fitted.toml").string();
+    {
+      std::ofstream out(record);
+      out.precision(12);
+      out << "time,command,measured\n";
+      for (std::size_t k = 0; k < r.size(); ++k) out << r.time_s[k] << "," << r.command[k] << "," << r.measured[k] << "\n";
+    }
+    const std::string source = std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_actuator_sdof.toml";
+    const auto id = Json("identify --quiet --data " + record + " --model loop --loop " + source +
+                         " --fit a3,beta1,beta2 --fn 3 --write-loop " + loop);
+    const auto& m = id["model"];
+    CHECK(m["structure"] == "loop");
+    CHECK(m["domain"] == domain);
+    CHECK(m["time_nrmse"].is_number() == (domain == "time"));
+    CHECK(m["stable"] == true);
+    REQUIRE(m["parameters"].size() == 3);
+    CHECK(m["parameters"][1]["value"].get<double>() == Approx(430).epsilon(0.01));
+    REQUIRE(m["margins"].is_object());
+    const auto mg = Json("margin --loop " + loop + " --fn 3 --term stiffness");
+    const auto& point = mg["curves"][0]["points"][0];
+    CHECK(point["nominal"]["ratio"].get<double>() == Approx(m["margins"]["nominal"]["ratio"].get<double>()).epsilon(1e-12));
+    CHECK(point["robust_parametric"]["lower_bound"] == m["margins"]["robust_parametric"]["lower_bound"]);
   }
-  const std::string source = std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_actuator_sdof.toml";
-  const auto id = Json("identify --quiet --data " + record + " --model loop --loop " + source +
-                       " --fit a3,beta1,beta2 --fn 3 --write-loop " + loop);
-  const auto& m = id["model"];
-  CHECK(m["structure"] == "loop");
-  CHECK(m["stable"] == true);
-  REQUIRE(m["parameters"].size() == 3);
-  CHECK(m["parameters"][1]["value"].get<double>() == Approx(430).epsilon(0.01));
-  REQUIRE(m["margins"].is_object());
-  const auto mg = Json("margin --loop " + loop + " --fn 3 --term stiffness");
-  const auto& point = mg["curves"][0]["points"][0];
-  CHECK(point["nominal"]["ratio"].get<double>() == Approx(m["margins"]["nominal"]["ratio"].get<double>()).epsilon(1e-12));
-  CHECK(point["robust_parametric"]["lower_bound"] == m["margins"]["robust_parametric"]["lower_bound"]);
 }

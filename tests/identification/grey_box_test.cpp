@@ -4,6 +4,8 @@
 
 #include <cmath>
 #include <complex>
+#include <map>
+#include <random>
 
 #include "identification/frequency_response_estimate.hpp"
 #include "identification/grey_box.hpp"
@@ -50,6 +52,79 @@ TEST_CASE("the grey box recovers the benchmark plant's a3 beta1 and beta2 within
     CHECK(p.value < p.upper_95);
   }
   CHECK(fit.fit_rms_db < 0.1);
+}
+
+TEST_CASE("the grey box recovers a3 beta1 and beta2 from a chirp record in the frequency domain", "[grey_box]") {
+  const auto loop = rths::model::ReadLoopFile(kLoop);
+  Plant truth;
+  truth.a3 = 4.4;
+  truth.beta1 = 430.0;
+  truth.beta2 = 1.03e5;
+  // A chirp 0.2-100 Hz (past the plant's pair near 67 Hz), 20 s at 4096 Hz, 10 mm.
+  const auto record = rths::test::RecordOf(truth, rths::test::Chirp(20.0, 4096.0, 0.2, 100.0, 0.01), 4096.0, 2e-6, 9);
+  const auto band = SelectFitBand(EstimateFrequencyResponse(record.command, record.measured, record.sample_rate_hz));
+  const auto fit = FitLoopParameters(band, loop, {"a3", "beta1", "beta2"});
+  INFO(fit.message);
+  REQUIRE(fit.fitted);
+  CHECK(fit.stable);
+  const std::map<std::string, double> expected = {{"a3", truth.a3}, {"beta1", truth.beta1}, {"beta2", truth.beta2}};
+  for (const auto& p : fit.parameters) {
+    INFO(p.name << " = " << p.value << " [" << p.lower_95 << ", " << p.upper_95 << "], truth " << expected.at(p.name));
+    CHECK(p.lower_95 < expected.at(p.name));
+    CHECK(expected.at(p.name) < p.upper_95);
+    // The linear sweep spends 0.4 s below 2 Hz, where a3 (4.4 rad/s) acts: its interval is wide
+    // and says so; beta1 and beta2 act near 50 Hz and are placed to a few per cent.
+    if (p.name == "a3")
+      CHECK(p.upper_95 / p.lower_95 > 2.0);
+    else
+      CHECK(std::abs(p.value - expected.at(p.name)) < 0.02 * expected.at(p.name));
+  }
+}
+
+TEST_CASE("the grey box in the time domain recovers a3 beta1 and beta2 from step bang-bang and earthquake-tracking records", "[grey_box]") {
+  const auto loop = rths::model::ReadLoopFile(kLoop);
+  Plant truth;
+  truth.a3 = 4.4;
+  truth.beta1 = 430.0;
+  truth.beta2 = 1.03e5;
+  const double fs = 4096.0;
+  std::vector<std::pair<std::string, std::vector<double>>> commands;
+  // Steps to random levels every 0.5 s.
+  {
+    std::mt19937_64 gen(11);
+    std::uniform_real_distribution<double> level(-0.01, 0.01);
+    std::vector<double> u(static_cast<std::size_t>(6.0 * fs));
+    double v = 0.0;
+    for (std::size_t k = 0; k < u.size(); ++k) {
+      if (k % static_cast<std::size_t>(0.5 * fs) == 0) v = level(gen);
+      u[k] = v;
+    }
+    commands.emplace_back("steps", u);
+  }
+  commands.emplace_back("bang-bang", rths::test::BangBang(6.0, fs, 1.0, 0.01));
+  {
+    // The first 12 s of an earthquake-tracking command (mm, to m).
+    std::vector<double> u = rths::test::EarthquakeTrackingCommand(fs);
+    u.resize(static_cast<std::size_t>(12.0 * fs));
+    for (double& x : u) x *= 1e-3;
+    commands.emplace_back("earthquake tracking", u);
+  }
+  for (const auto& [name, u] : commands) {
+    const auto record = rths::test::RecordOf(truth, u, fs, 2e-6, 21);
+    rths::identification::TimeStructureOptions to;
+    double lo = 0, hi = 0;
+    const auto fit = rths::identification::FitLoopParametersTime(record, loop, {"a3", "beta1", "beta2"}, to, lo, hi);
+    INFO(name << ": " << fit.message);
+    REQUIRE(fit.fitted);
+    CHECK(fit.stable);
+    CHECK(fit.domain == "time");
+    const std::map<std::string, double> expected = {{"a3", truth.a3}, {"beta1", truth.beta1}, {"beta2", truth.beta2}};
+    for (const auto& p : fit.parameters) {
+      INFO(p.name << " = " << p.value << " [" << p.lower_95 << ", " << p.upper_95 << "], truth " << expected.at(p.name));
+      CHECK(std::abs(p.value - expected.at(p.name)) < 4.0 * p.std);
+      CHECK(std::abs(p.value - expected.at(p.name)) < 0.05 * expected.at(p.name));
+    }
+  }
 }
 
 TEST_CASE("the grey box refuses unknown repeated and inert parameter names", "[grey_box]") {

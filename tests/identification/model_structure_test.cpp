@@ -10,13 +10,10 @@
 #include <random>
 #include <tuple>
 
-#include <unsupported/Eigen/FFT>
-
 #include "identification/frequency_fit.hpp"
 #include "identification/frequency_response_estimate.hpp"
 #include "identification/identify.hpp"
 #include "identification/model_structure.hpp"
-#include "simulation/ground_motion.hpp"
 #include "rational_records.hpp"
 
 namespace {
@@ -171,23 +168,29 @@ TEST_CASE("Identify in the time domain returns with and without a progress callb
 }
 
 TEST_CASE("auto on chirp and bang-bang records picks the generating structure", "[model_structure]") {
-  // Chirp 0.2-25 Hz, 40 s at 1 kHz, in the frequency domain: at least 9 of 10 seeds.
+  // Chirp from 0.2 Hz, 40 s at 1 kHz, in the frequency domain: at least 9 of 10 seeds.
 #ifdef RTHS_SANITIZED
   const int seeds = 2;
 #else
   const int seeds = 10;
 #endif
-  for (const auto& [name, g, expected] : std::vector<std::tuple<std::string, Tf, std::string>>{
-           {"first order plus delay", LagDelay, "lag-delay"}, {"two poles", TwoPole, "tf:2,0"}}) {
+  // The sweep reaches past each rig's dynamics, as a lab's does: 25 Hz, and 40 Hz for the rig
+  // whose zero lies at 20 Hz.
+  for (const auto& [name, g, expected, top_hz] : std::vector<std::tuple<std::string, Tf, std::string, double>>{
+           {"first order plus delay", LagDelay, "lag-delay", 25.0},
+           {"two poles", TwoPole, "tf:2,0", 25.0},
+           {"three poles and a zero", ThreePoleZero, "tf:3,1", 40.0}}) {
     int hits = 0;
+    std::string chosen_names;
     for (int seed = 1; seed <= seeds; ++seed) {
-      const MeasuredData d = rths::test::RecordOf(g, rths::test::Chirp(40.0, 1000.0, 0.2, 25.0, 0.2), 1000.0, 0.002, seed);
+      const MeasuredData d = rths::test::RecordOf(g, rths::test::Chirp(40.0, 1000.0, 0.2, top_hz, 0.2), 1000.0, 0.002, seed);
       const auto sel = SelectStructure(d, BandOf(d), StructureSelectionOptions{});
       REQUIRE(sel.chosen >= 0);
       if (sel.trials[sel.chosen].fit.structure.Name() == expected) ++hits;
+      chosen_names += sel.trials[sel.chosen].fit.structure.Name() + " ";
       CHECK(sel.model.stable);
     }
-    INFO(name << " under a chirp: " << hits << " of " << seeds);
+    INFO(name << " under a chirp: " << hits << " of " << seeds << " (" << chosen_names << ")");
     CHECK(hits >= seeds - seeds / 10);
   }
   // Bang-bang positioning at 0.125 Hz, 16 s at 1 kHz: a few excited bins, the time domain.
@@ -212,30 +215,8 @@ TEST_CASE("auto on chirp and bang-bang records picks the generating structure", 
 }
 
 TEST_CASE("auto on an earthquake-tracking record (El Centro through a 2 Hz structure) picks the generating structure", "[model_structure]") {
-  // The command an RTHS test sends: the displacement of a 2 Hz, 5 % damped storey under El Centro
-  // 1940 NS (0-30 s), computed here in the frequency domain, linearly resampled to 1 kHz.
-  const auto motion =
-      rths::simulation::ReadAt2File(std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_dt002.at2");
-  const double dt = motion.time_step_s, wn = 2 * kPi * 2.0, zeta = 0.05;
-  const std::size_t m = std::min<std::size_t>(motion.size(), static_cast<std::size_t>(30.0 / dt));
-  std::vector<double> a(2 * m, 0.0);  // zero padded: the response decays after the record
-  for (std::size_t k = 0; k < m; ++k) a[k] = motion.acceleration_m_s2[k];
-  Eigen::FFT<double> fft;
-  std::vector<std::complex<double>> spectrum;
-  fft.fwd(spectrum, a);
-  for (std::size_t b = 0; b < spectrum.size(); ++b) {
-    const double w = 2 * kPi * (b <= a.size() / 2 ? double(b) : double(b) - double(a.size())) / (a.size() * dt);
-    spectrum[b] *= -1.0 / std::complex<double>(wn * wn - w * w, 2 * zeta * wn * w);
-  }
-  std::vector<std::complex<double>> x;
-  fft.inv(x, spectrum);
   const double fs = 1000.0;
-  std::vector<double> u(static_cast<std::size_t>(2 * m * dt * fs));
-  for (std::size_t k = 0; k < u.size(); ++k) {
-    const double t = k / fs / dt;
-    const std::size_t i = std::min<std::size_t>(static_cast<std::size_t>(t), x.size() - 2);
-    u[k] = 1000.0 * (x[i].real() + (t - i) * (x[i + 1].real() - x[i].real()));  // mm
-  }
+  const std::vector<double> u = rths::test::EarthquakeTrackingCommand(fs);
   const MeasuredData d = rths::test::RecordOf(LagDelay, u, fs, 0.002, 17);
   rths::identification::IdentifyOptions o;
   o.model = "auto";
@@ -243,6 +224,10 @@ TEST_CASE("auto on an earthquake-tracking record (El Centro through a 2 Hz struc
   REQUIRE(s.structure);
   REQUIRE(s.structure->chosen >= 0);
   INFO(s.domain << ": " << s.structure->message << "; " << s.domain_note);
+  for (const auto& t : s.structure->trials)
+    UNSCOPED_INFO(t.fit.structure.Name() << ": fitted " << t.fit.fitted << " stable " << t.fit.stable << " validation "
+                                         << t.validation_chi2 << " equally good " << t.equally_good << " " << t.note << " "
+                                         << t.fit.message);
   CHECK(s.structure->model.structure.Name() == "lag-delay");
   const auto& pole = s.structure->model.Parameter("pole_hz");
   const auto& delay = s.structure->model.Parameter("delay_s");
@@ -300,4 +285,94 @@ TEST_CASE("auto on a staircase of steps identifies the three-pole actuator with 
       CHECK(std::abs(p.value - truth.at(p.name)) < std::max(4.0 * p.std, 0.01 * std::abs(truth.at(p.name))));
     }
   }
+}
+
+namespace {
+
+// `auto` (domain auto) on records of each generator under the excitation `e`, seeds 1..10: the
+// generating structure in at least 9 of them, and a structure with more parameters only when it
+// validates better than every simpler one.
+void ExpectTimeDomainAutoPicksGenerating(const std::string& e) {
+  // The excitations labs have, each record 1 kHz with white sensor noise (0.002), fitted with
+  // `domain = auto` (their bands hold too few excited bins for the frequency domain).
+  const double fs = 1000.0;
+  const std::vector<double> earthquake = rths::test::EarthquakeTrackingCommand(fs);
+  const auto excitation = [&](const std::string& name, int seed) {
+    std::mt19937_64 gen(static_cast<std::uint64_t>(seed));
+    if (name == "steps") {  // random levels every 1 to 2 s, 12 s
+      std::uniform_real_distribution<double> level(-1.0, 1.0), hold(1.0, 2.0);
+      std::vector<double> u(static_cast<std::size_t>(12.0 * fs));
+      double v = level(gen), next = hold(gen);
+      for (std::size_t k = 0; k < u.size(); ++k) {
+        if (k / fs >= next) v = level(gen), next += hold(gen);
+        u[k] = v;
+      }
+      return u;
+    }
+    if (name == "bang-bang") {  // +-1, period 2 to 4 s, 16 s
+      std::uniform_real_distribution<double> period(2.0, 4.0);
+      return rths::test::BangBang(16.0, fs, period(gen));
+    }
+    // 20 s of the earthquake-tracking command from a start of 0 to 4.5 s
+    const std::size_t from = static_cast<std::size_t>(0.5 * (seed - 1) * fs);
+    return std::vector<double>(earthquake.begin() + from, earthquake.begin() + from + static_cast<std::size_t>(20.0 * fs));
+  };
+  struct Generator {
+    const char* name;
+    Tf g;
+    std::vector<std::string> accepted;
+  };
+  const std::vector<Generator> generators = {
+      {"first order plus delay", LagDelay, {"lag-delay"}},
+      {"two poles", TwoPole, {"tf:2,0"}},
+      {"three poles and a zero", ThreePoleZero, {"tf:3,1"}},
+  };
+#ifdef RTHS_SANITIZED
+  const int seeds = 1;
+#else
+  const int seeds = 10;
+#endif
+  rths::identification::IdentifyOptions o;
+  o.model = "auto";
+  for (const auto& g : generators) {
+    int hits = 0;
+    std::string chosen_names;
+    for (int seed = 1; seed <= seeds; ++seed) {
+      const MeasuredData d = rths::test::RecordOf(g.g, excitation(e, seed), fs, 0.002, 500 + seed);
+      const auto s = rths::identification::Identify(d, o);
+      INFO(g.name << " under " << e << ", seed " << seed << ": " << s.domain_note);
+      CHECK(s.domain == "time");
+      REQUIRE(s.structure);
+      REQUIRE(s.structure->chosen >= 0);
+      const auto& sel = *s.structure;
+      const auto& chosen = sel.trials[sel.chosen];
+      const std::string name = chosen.fit.structure.Name();
+      chosen_names += name + " ";
+      if (std::find(g.accepted.begin(), g.accepted.end(), name) != g.accepted.end()) ++hits;
+      // A structure with more parameters is chosen only when it validates better than every simpler one.
+      for (const auto& t : sel.trials)
+        if (t.fit.fitted && t.fit.stable && t.fit.structure.ParameterCount() < chosen.fit.structure.ParameterCount()) {
+          INFO("chose " << name << " over " << t.fit.structure.Name());
+          CHECK(t.validation_chi2 > chosen.validation_chi2);
+          CHECK_FALSE(t.equally_good);
+        }
+      CHECK(sel.model.stable);
+    }
+    INFO(g.name << " under " << e << ": " << hits << " of " << seeds << " (" << chosen_names << ")");
+    CHECK(hits >= seeds - seeds / 10);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("auto in the time domain picks the generating structure under random steps in at least 9 of 10 seeds", "[model_structure]") {
+  ExpectTimeDomainAutoPicksGenerating("steps");
+}
+
+TEST_CASE("auto in the time domain picks the generating structure under bang-bang positioning in at least 9 of 10 seeds", "[model_structure]") {
+  ExpectTimeDomainAutoPicksGenerating("bang-bang");
+}
+
+TEST_CASE("auto in the time domain picks the generating structure under earthquake tracking in at least 9 of 10 seeds", "[model_structure]") {
+  ExpectTimeDomainAutoPicksGenerating("earthquake tracking");
 }

@@ -11,6 +11,7 @@
 #include <unsupported/Eigen/FFT>
 
 #include "identification/measured_data.hpp"
+#include "simulation/ground_motion.hpp"
 #include "lab_records.hpp"
 
 namespace rths::test {
@@ -88,6 +89,34 @@ inline std::vector<double> Chirp(double seconds, double fs, double f0, double f1
     const double t = k / fs;
     const double taper = std::min(1.0, std::min(t, seconds - t));
     u[k] = amplitude * taper * std::sin(2 * kPi * (f0 * t + 0.5 * (f1 - f0) / seconds * t * t));
+  }
+  return u;
+}
+
+// The command an RTHS test sends: the displacement [mm] of a 2 Hz, 5 % damped storey under El
+// Centro 1940 NS (its first 30 s, then 30 s of free decay), computed here in the frequency domain
+// and linearly resampled to fs.
+inline std::vector<double> EarthquakeTrackingCommand(double fs) {
+  const auto motion =
+      rths::simulation::ReadAt2File(std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_dt002.at2");
+  const double dt = motion.time_step_s, wn = 2 * kPi * 2.0, zeta = 0.05;
+  const std::size_t m = std::min<std::size_t>(motion.size(), static_cast<std::size_t>(30.0 / dt));
+  std::vector<double> a(2 * m, 0.0);  // zero padded: the response decays after the record
+  for (std::size_t k = 0; k < m; ++k) a[k] = motion.acceleration_m_s2[k];
+  Eigen::FFT<double> fft;
+  std::vector<std::complex<double>> spectrum;
+  fft.fwd(spectrum, a);
+  for (std::size_t b = 0; b < spectrum.size(); ++b) {
+    const double w = 2 * kPi * (b <= a.size() / 2 ? double(b) : double(b) - double(a.size())) / (a.size() * dt);
+    spectrum[b] *= -1.0 / std::complex<double>(wn * wn - w * w, 2 * zeta * wn * w);
+  }
+  std::vector<std::complex<double>> x;
+  fft.inv(x, spectrum);
+  std::vector<double> u(static_cast<std::size_t>(2 * m * dt * fs));
+  for (std::size_t k = 0; k < u.size(); ++k) {
+    const double t = k / fs / dt;
+    const std::size_t i = std::min<std::size_t>(static_cast<std::size_t>(t), x.size() - 2);
+    u[k] = 1000.0 * (x[i].real() + (t - i) * (x[i + 1].real() - x[i].real()));
   }
   return u;
 }
