@@ -156,8 +156,8 @@ std::string Table(const identification::IdentificationSummary& s, const identifi
   const auto& d = s.diagnosis;
   std::string t = fmt::format("identify ({} intersample, {} bins {:.3g}-{:.3g} Hz, {:.3f} s): diagnosis {}{}\n",
                               identification::to_string(o.fit.intersample), s.band.size(), s.band.min_hz, s.band.max_hz,
-                              s.seconds, s.diagnosis_run ? d.Name() : std::string("not run"),
-                              !s.diagnosis_run || d.explained ? ""
+                              s.seconds, s.diagnosis_run || s.structure_diagnosis_run ? d.Name() : std::string("not run"),
+                              !(s.diagnosis_run || s.structure_diagnosis_run) || d.explained ? ""
                               : d.effects.empty()             ? " (no candidate is significant; the residual stays above the noise floor)"
                                                               : " (not everything is explained: the " + d.unexplained_by + " test fails)");
   if (!s.domain_note.empty()) t += "  " + s.domain_note + "\n";
@@ -347,13 +347,17 @@ void RunIdentify(const IdentifyFlags& f) {
                       {"nonlinearity_threshold", d.nonlinearity_threshold},
                       {"false_alarm", o.diagnosis.false_alarm},
                       {"candidates", candidates},
-                      {"unexplained_by", d.explained || !s.diagnosis_run
+                      {"model", s.diagnosis_run              ? nlohmann::json("four-pole")
+                                : s.structure_diagnosis_run ? nlohmann::json(s.structure->model.structure.Name())
+                                                            : nlohmann::json(nullptr)},
+                      {"unexplained_by", d.explained || !(s.diagnosis_run || s.structure_diagnosis_run)
                                              ? nlohmann::json(nullptr)
                                              : nlohmann::json{{"test", d.unexplained_by},
                                                               {"statistic", d.unexplained_statistic},
                                                               {"threshold", d.unexplained_threshold}}},
-                      {"run", s.diagnosis_run}};
-  if (!s.diagnosis_run) out["diagnosis"]["effect"] = nullptr, out["diagnosis"]["note"] = s.diagnosis_note;
+                      {"run", s.diagnosis_run || s.structure_diagnosis_run}};
+  if (!s.diagnosis_run && !s.structure_diagnosis_run) out["diagnosis"]["effect"] = nullptr;
+  if (!s.diagnosis_run) out["diagnosis"]["note"] = s.diagnosis_note;
   out["error_after"] = ErrorsJson(s.after);
   std::string model_name = "four-pole";
   nlohmann::json model_effects = nlohmann::json::array();

@@ -154,15 +154,6 @@ double MeasuredEnergy(const Stretch& s) {
   return e;
 }
 
-// Coulomb friction's sign(v), smoothed as tanh(v / eps) over eps = 1 % of the velocity's RMS so that
-// the time-domain cost is differentiable in the servo parameters.
-constexpr double kSignWidth = 0.01;
-double SignWidth(const std::vector<double>& v) {
-  double p = 0.0;
-  for (double x : v) p += x * x;
-  return kSignWidth * std::sqrt(p / std::max<std::size_t>(1, v.size())) + 1e-300;
-}
-
 // The model's output on the stretch for parameters t (servo theta, then width or the two
 // friction amplitudes); x and v receive the servo's displacement and velocity.
 void TimeModel(const Stretch& s, TimeKind kind, const Eigen::VectorXd& t, std::vector<double>& y,
@@ -172,7 +163,7 @@ void TimeModel(const Stretch& s, TimeKind kind, const Eigen::VectorXd& t, std::v
   detail::SimulateServo(servo, s.u, s.n, y, kind == TimeKind::kFriction || v_out ? &v : nullptr);
   if (kind == TimeKind::kBacklash) detail::ApplyBacklash(y, std::abs(t(4)) * s.u_rms);
   if (kind == TimeKind::kFriction) {
-    const double c = t(4) * s.u_rms, d = t(5) / s.w, eps = SignWidth(v);
+    const double c = t(4) * s.u_rms, d = t(5) / s.w, eps = detail::SignWidth(v);
     for (std::size_t k = 0; k < y.size(); ++k) y[k] -= c * std::tanh(v[k] / eps) + d * v[k];
   }
   if (v_out) *v_out = std::move(v);
@@ -191,7 +182,7 @@ Eigen::VectorXd TimeResidual(const Stretch& s, TimeKind kind, const Eigen::Vecto
 Eigen::VectorXd FrictionProjected(const Stretch& s, const Eigen::VectorXd& t4, double& c_scaled, double& d_scaled) {
   std::vector<double> x, v;
   detail::SimulateServo(ServoOfTheta(t4, s.w, s.fs), s.u, s.n, x, &v);
-  const double eps = SignWidth(v);
+  const double eps = detail::SignWidth(v);
   Eigen::Matrix2d a = Eigen::Matrix2d::Zero();
   Eigen::Vector2d b = Eigen::Vector2d::Zero();
   for (std::size_t k = s.from; k < s.n; ++k) {
@@ -303,41 +294,6 @@ TimeFit FitTime(const Stretch& s, TimeKind kind, const Eigen::VectorXd& servo_st
   // The floor of the SSE (see kSseRoundOff): finite likelihood ratios on noise-free records.
   out.sse = std::max(out.sse, kSseRoundOff * MeasuredEnergy(s) + std::numeric_limits<double>::min());
   return out;
-}
-
-// Test (b) of the file comment: N_eff ln(SSE_0 / SSE_1) of the residual regressed on [x, v] (H0)
-// and on [x, v, sign v, v|v|, x^3] (H1), x and v the model's (normalised) motion. nullopt when the
-// test cannot be made: a residual or a motion that is not finite (a model that diverges).
-std::optional<double> NonlinearityStatistic(const std::vector<double>& e, const std::vector<double>& x,
-                                            const std::vector<double>& v, std::size_t from, int lags) {
-  const std::size_t n = e.size();
-  if (x.size() < n || v.size() < n || from >= n) return std::nullopt;
-  for (std::size_t k = from; k < n; ++k)
-    if (!std::isfinite(e[k]) || !std::isfinite(x[k]) || !std::isfinite(v[k])) return std::nullopt;
-  double xs = 0.0, vs = 0.0;
-  for (std::size_t k = from; k < n; ++k) {
-    xs += x[k] * x[k];
-    vs += v[k] * v[k];
-  }
-  xs = std::sqrt(xs / (n - from)) + 1e-300;
-  vs = std::sqrt(vs / (n - from)) + 1e-300;
-  Eigen::MatrixXd a(n - from, 5);
-  Eigen::VectorXd b(n - from);
-  for (std::size_t k = from; k < n; ++k) {
-    const double xn = x[k] / xs, vn = v[k] / vs;
-    a.row(k - from) << xn, vn, (vn > 0.0) - (vn < 0.0), vn * std::abs(vn), xn * xn * xn;
-    b(k - from) = e[k];
-  }
-  const auto sse = [&](int columns) {
-    const Eigen::MatrixXd m = a.leftCols(columns);
-    const Eigen::VectorXd c = (m.transpose() * m).ldlt().solve(m.transpose() * b);
-    return (b - m * c).squaredNorm();
-  };
-  const double sse0 = sse(2), sse1 = sse(5);
-  const std::vector<double> r(b.data(), b.data() + b.size());
-  const double n_eff = (n - from) / detail::CorrelationInflation(r.data(), r.size(), lags);
-  if (!std::isfinite(sse0) || !std::isfinite(sse1) || !std::isfinite(n_eff)) return std::nullopt;
-  return sse1 > 0.0 && sse0 > sse1 ? n_eff * std::log(sse0 / sse1) : 0.0;
 }
 
 // What the current residual looks like (for the evidence text).
@@ -743,7 +699,7 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
       const std::vector<double> model =
           have_nonlinear ? std::vector<double>(simulated.begin(), simulated.begin() + s.n) : x;
       for (std::size_t k = 0; k < s.n; ++k) e[k] = data.measured[k] - model[k];
-      const std::optional<double> statistic = NonlinearityStatistic(e, x, v, s.from, options.correlation_lags);
+      const std::optional<double> statistic = detail::NonlinearityStatistic(e, x, v, s.from, options.correlation_lags);
       if (statistic) out.nonlinearity_statistic = *statistic;
       else nonlinearity_not_tested = "the model's time-domain simulation is not finite";
     }
@@ -776,5 +732,44 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }
+
+namespace detail {
+
+// Test (b) of the file comment: N_eff ln(SSE_0 / SSE_1) of the residual regressed on [x, v] (H0)
+// and on [x, v, sign v, v|v|, x^3] (H1), x and v the model's (normalised) motion. nullopt when the
+// test cannot be made: a residual or a motion that is not finite (a model that diverges).
+std::optional<double> NonlinearityStatistic(const std::vector<double>& e, const std::vector<double>& x,
+                                            const std::vector<double>& v, std::size_t from, int lags) {
+  const std::size_t n = e.size();
+  if (x.size() < n || v.size() < n || from >= n) return std::nullopt;
+  for (std::size_t k = from; k < n; ++k)
+    if (!std::isfinite(e[k]) || !std::isfinite(x[k]) || !std::isfinite(v[k])) return std::nullopt;
+  double xs = 0.0, vs = 0.0;
+  for (std::size_t k = from; k < n; ++k) {
+    xs += x[k] * x[k];
+    vs += v[k] * v[k];
+  }
+  xs = std::sqrt(xs / (n - from)) + 1e-300;
+  vs = std::sqrt(vs / (n - from)) + 1e-300;
+  Eigen::MatrixXd a(n - from, 5);
+  Eigen::VectorXd b(n - from);
+  for (std::size_t k = from; k < n; ++k) {
+    const double xn = x[k] / xs, vn = v[k] / vs;
+    a.row(k - from) << xn, vn, (vn > 0.0) - (vn < 0.0), vn * std::abs(vn), xn * xn * xn;
+    b(k - from) = e[k];
+  }
+  const auto sse = [&](int columns) {
+    const Eigen::MatrixXd m = a.leftCols(columns);
+    const Eigen::VectorXd c = (m.transpose() * m).ldlt().solve(m.transpose() * b);
+    return (b - m * c).squaredNorm();
+  };
+  const double sse0 = sse(2), sse1 = sse(5);
+  const std::vector<double> r(b.data(), b.data() + b.size());
+  const double n_eff = (n - from) / detail::CorrelationInflation(r.data(), r.size(), lags);
+  if (!std::isfinite(sse0) || !std::isfinite(sse1) || !std::isfinite(n_eff)) return std::nullopt;
+  return sse1 > 0.0 && sse0 > sse1 ? n_eff * std::log(sse0 / sse1) : 0.0;
+}
+
+}  // namespace detail
 
 }  // namespace rths::identification

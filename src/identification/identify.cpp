@@ -336,6 +336,33 @@ StationarityCheck CheckStructureStationarity(const MeasuredData& data, const Fit
   return out;
 }
 
+// The diagnosis on a chosen structure (DiagnoseStructure): with a nonlinear effect found, the
+// structure as refitted with it replaces the chosen one, with its margins.
+void RunStructureDiagnosis(const MeasuredData& data, const FitBand& band, const IdentifyOptions& options,
+                           const std::string& source, IdentificationSummary& s) {
+  StructureFit refitted;
+  const Diagnosis d = DiagnoseStructure(data, band, s.structure->model, options.diagnosis, &refitted,
+                                        &s.structure_diagnosis_simulation);
+  s.structure_diagnosis_run = true;
+  s.diagnosis.effects = d.effects;
+  s.diagnosis.candidates = d.candidates;
+  s.diagnosis.explained = d.explained;
+  s.diagnosis.unexplained_by = d.unexplained_by;
+  s.diagnosis.unexplained_statistic = d.unexplained_statistic;
+  s.diagnosis.unexplained_threshold = d.unexplained_threshold;
+  s.diagnosis.chi_square_z = d.chi_square_z;
+  s.diagnosis.nonlinearity_statistic = d.nonlinearity_statistic;
+  s.diagnosis.nonlinearity_threshold = d.nonlinearity_threshold;
+  s.diagnosis.evidence = d.evidence;
+  s.diagnosis.seconds = d.seconds;
+  s.diagnosis_note = "on the chosen structure " + s.structure->model.structure.Name() + ": " + d.Name() +
+                     (d.explained ? "" : " (not everything is explained: the " + d.unexplained_by + " test fails)");
+  if (!d.effects.empty() && refitted.stable) {
+    s.structure->model = refitted;
+    s.structure_margins = ComputeStructureMargins(refitted, options, s.identified_band_min_hz, s.identified_band_max_hz, source);
+  }
+}
+
 }  // namespace
 
 IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions& options, const IdentifyProgress& progress) {
@@ -491,6 +518,7 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
     s.diagnosis.servo = s.plain.servo;
     s.diagnosis.coefficient_std = s.plain.coefficient_std;
     s.diagnosis.evidence = s.diagnosis_note;
+    if (!s.grey_box && s.structure->chosen >= 0) RunStructureDiagnosis(data, s.band, options, record.source, s);
   }
   stage_done();
   const Diagnosis& d = s.diagnosis;
@@ -535,6 +563,21 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
     const auto sim = detail::FilterByResponse(data.command, data.size(), response_of, data.sample_rate_hz);
     s.time_after = ComputeTimeResiduals(data.measured, sim, data.command, options.correlation_lags);
   }
+  if (s.structure_diagnosis_run && !s.diagnosis.effects.empty()) {
+    // The structure with its nonlinear effect: its prediction, and as its "frequency response"
+    // the H1 estimate of that prediction (as for the four-pole diagnosis's nonlinear model).
+    s.time_after = ComputeTimeResiduals(data.measured, s.structure_diagnosis_simulation, data.command, options.correlation_lags);
+    WelchOptions same = options.welch;
+    same.fft_length = s.estimate.fft_length;
+    const auto model_estimate =
+        EstimateFrequencyResponse(data.command, s.structure_diagnosis_simulation, data.sample_rate_hz, same);
+    std::vector<std::complex<double>> model;
+    for (double w : s.band.omega_rad_s) {
+      const auto bin = static_cast<std::size_t>(std::lround(w / (2.0 * kPi) * s.estimate.fft_length / data.sample_rate_hz));
+      model.push_back(model_estimate.response[bin - 1]);
+    }
+    s.frf_after = ComputeFrfResiduals(s.band, model);
+  }
   s.before = ErrorsOf(s.frf_before, s.time_before);
   s.after = ErrorsOf(s.frf_after, s.time_after);
   stage_done();
@@ -552,6 +595,11 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
     s.margins_after = AsLoopMargins(s.structure_margins, s.grey_box                  ? "loop"
                                                          : s.structure->chosen >= 0 ? s.structure->model.structure.Name()
                                                                                     : "none");
+    if (s.structure_diagnosis_run && !s.diagnosis.effects.empty()) {
+      s.margins_after.model += "+" + to_string(s.diagnosis.effects.front().effect.kind);
+      s.margins_after.note += std::string(s.margins_after.note.empty() ? "" : "; ") +
+                              "the nonlinear effect has no transfer function: the margins are of the structure refitted with it";
+    }
   } else if (d.linear.status == FitStatus::kNotPhysical && !nonlinear) {
     s.margins_after.computed = false;
     s.margins_after.nominal.ratio = s.margins_after.robust.ratio = std::numeric_limits<double>::quiet_NaN();

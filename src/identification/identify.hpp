@@ -145,13 +145,17 @@ struct IdentificationSummary {
   ModelFit after_model;
   StationarityCheck stationarity;
   /// `model` of the options; with a structure other than four-pole (or auto): the structures
-  /// tried, the choice and its margins. The diagnosis of missing effects runs on the four-pole
-  /// structure only: with another structure chosen it is not run (diagnosis_run false).
+  /// tried, the choice and its margins. The sequential diagnosis of missing effects (Diagnose)
+  /// runs on the four-pole structure (diagnosis_run); with another structure chosen, its
+  /// nonlinear candidates and the tests of "explained" run on that structure (DiagnoseStructure:
+  /// structure_diagnosis_run, `diagnosis` holds it and diagnosis_note sums it up).
   std::string model_request = "four-pole";
   std::optional<StructureSelection> structure;
   std::optional<GreyBoxFit> grey_box;  ///< model = "loop"
   StructureMargins structure_margins;
   bool diagnosis_run = true;
+  bool structure_diagnosis_run = false;
+  std::vector<double> structure_diagnosis_simulation;  ///< the record predicted by the diagnosed structure
   std::string domain = "frequency";  ///< where the model was fitted: frequency | time
   std::string domain_note;           ///< why the time domain, when it was
   std::string diagnosis_note;

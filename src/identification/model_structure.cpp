@@ -1,6 +1,9 @@
 #include "identification/model_structure.hpp"
 
 #include <algorithm>
+#include <chrono>
+#include <memory>
+#include <optional>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -631,7 +634,8 @@ namespace {
 // phasor advanced bin by bin: the time-domain fit's simulation, y = the command filtered by it.
 class StructureSimulator {
  public:
-  StructureSimulator(const detail::CommandTransform& command, const FitBand& hold, double omega_scale) {
+  StructureSimulator(const detail::CommandTransform& command, const FitBand& hold, double omega_scale)
+      : omega_scale_(omega_scale) {
     aliases_ = hold.intersample != InterSample::kBandLimited && hold.sample_time_s > 0.0;
     const int kmax = aliases_ ? kAliases : 0;
     per_ = 2 * kmax + 1;
@@ -649,8 +653,10 @@ class StructureSimulator {
       }
     }
   }
-  /// y = `command` (the transform this simulator was built on) filtered by the structure.
-  void Simulate(detail::CommandTransform& command, const Coefficients& c, std::vector<double>& y) const {
+  /// y = `command` (the transform this simulator was built on) filtered by the structure; with
+  /// `derivative`, the output's time derivative at the samples (each alias times j w).
+  void Simulate(detail::CommandTransform& command, const Coefficients& c, std::vector<double>& y,
+                bool derivative = false) const {
     const int kmax = (per_ - 1) / 2;
     // Products in real arithmetic (std::complex's carry a NaN check that costs a third of this loop).
     const auto mul = [](std::complex<double> a, std::complex<double> b) {
@@ -668,7 +674,8 @@ class StructureSimulator {
           if (b % 1024 == 0) rotation = std::polar(1.0, -static_cast<double>(b) * d_om_ * c.delay);  // no drift
           std::complex<double> h = 0.0;
           for (int k = 0; k < per_; ++k) {
-            const std::complex<double> g = mul(ScaledResponse(rational, nu_[b * per_ + k]), hold_[b * per_ + k]);
+            std::complex<double> g = mul(ScaledResponse(rational, nu_[b * per_ + k]), hold_[b * per_ + k]);
+            if (derivative) g = mul(g, {0.0, nu_[b * per_ + k] * omega_scale_});
             h += c.has_delay ? mul(g, alias_rotation[k]) : g;
           }
           if (c.has_delay) h = mul(h, rotation);
@@ -679,6 +686,7 @@ class StructureSimulator {
   }
 
  private:
+  double omega_scale_ = 1.0;
   bool aliases_ = false;
   int per_ = 1;
   double ws_scaled_ = 0.0, d_om_ = 0.0;
@@ -835,6 +843,334 @@ StructureSelection SelectStructureTime(const MeasuredData& data, const std::vect
   Choose(out, static_cast<double>(n - cut) / inflation, 1.0, 0.01);
   if (out.chosen < 0) return out;
   out.model = FitStructureTime(data, out.trials[out.chosen].fit.structure, options, band_min_hz, band_max_hz);
+  return out;
+}
+
+namespace {
+
+// The time-domain stretch of the structure diagnosis: the first n samples, the cost from `from`.
+struct StructureStretch {
+  const MeasuredData* data = nullptr;
+  std::size_t from = 0, n = 0;
+  double u_rms = 1.0;
+  ModelStructure structure;
+  std::unique_ptr<detail::CommandTransform> command;
+  std::unique_ptr<StructureSimulator> sim;
+};
+
+// The model's output on the stretch: the structure's theta (its first p entries), then the
+// effect's parameters (backlash: the width over u_rms; friction: the Coulomb amplitude over u_rms
+// and the viscous time times Omega); x and v receive the linear part's motion.
+void NonlinearModel(StructureStretch& s, Candidate kind, bool nonlinear, const Eigen::VectorXd& t, double omega_scale,
+                    std::vector<double>& y, std::vector<double>* x_out = nullptr, std::vector<double>* v_out = nullptr) {
+  const int p = s.structure.ParameterCount();
+  const Coefficients c = CoefficientsOf(s.structure, t.head(p));
+  s.sim->Simulate(*s.command, c, y);
+  std::vector<double> v;
+  if ((nonlinear && kind == Candidate::kFriction) || v_out) s.sim->Simulate(*s.command, c, v, true);
+  if (x_out) *x_out = y;
+  if (nonlinear && kind == Candidate::kBacklash) detail::ApplyBacklash(y, std::abs(t(p)) * s.u_rms);
+  if (nonlinear && kind == Candidate::kFriction) {
+    const double coulomb = t(p) * s.u_rms, viscous = t(p + 1) / omega_scale, eps = detail::SignWidth(v);
+    for (std::size_t k = 0; k < y.size(); ++k) y[k] -= coulomb * std::tanh(v[k] / eps) + viscous * v[k];
+  }
+  if (v_out) *v_out = std::move(v);
+}
+
+struct TimeCandidateFit {
+  bool usable = false;
+  Eigen::VectorXd theta;
+  double sse = std::numeric_limits<double>::infinity();
+  double inflation = 1.0;
+  Eigen::MatrixXd covariance;
+  std::string note;
+};
+
+TimeCandidateFit FitNonlinear(StructureStretch& s, Candidate kind, bool nonlinear, const Eigen::VectorXd& start,
+                              double omega_scale, int max_iterations, int lags) {
+  TimeCandidateFit out;
+  std::vector<double> y;
+  const auto residual = [&](const Eigen::VectorXd& t) {
+    Eigen::VectorXd r(static_cast<int>(s.n - s.from));
+    if (!t.allFinite() || t.head(s.structure.ParameterCount()).cwiseAbs().maxCoeff() > kThetaLimit) {
+      r.setConstant(std::numeric_limits<double>::infinity());
+      return r;
+    }
+    NonlinearModel(s, kind, nonlinear, t, omega_scale, y);
+    for (std::size_t k = s.from; k < s.n; ++k) r(static_cast<int>(k - s.from)) = s.data->measured[k] - y[k];
+    if (!r.allFinite()) r.setConstant(std::numeric_limits<double>::infinity());
+    return r;
+  };
+  const detail::LmResult best = detail::LevenbergMarquardt(residual, start, max_iterations, 1e-9, true);
+  if (!std::isfinite(best.chi2)) {
+    out.note = "the time-domain fit reached no finite optimum";
+    return out;
+  }
+  const Eigen::VectorXd r = residual(best.theta);
+  out.inflation = detail::CorrelationInflation(r.data(), static_cast<std::size_t>(r.size()), lags);
+  if (!std::isfinite(out.inflation)) {
+    out.note = "the residual's correlation inflation is not finite";
+    return out;
+  }
+  const double dof = std::max(1.0, static_cast<double>(r.size() - best.theta.size()));
+  out.covariance = best.jtj.completeOrthogonalDecomposition().pseudoInverse() * (best.chi2 / dof * out.inflation);
+  if (!out.covariance.allFinite()) {
+    out.note = "the fit's J^T J does not determine its parameters";
+    return out;
+  }
+  out.usable = true;
+  out.theta = best.theta;
+  out.sse = best.chi2;
+  return out;
+}
+
+}  // namespace
+
+Diagnosis DiagnoseStructure(const MeasuredData& data, const FitBand& band, const StructureFit& chosen,
+                            const DiagnosisOptions& options, StructureFit* refitted, std::vector<double>* simulated) {
+  const auto start_time = std::chrono::steady_clock::now();
+  options.Validate();
+  Diagnosis out;
+  if (refitted) *refitted = chosen;
+  const double alpha = options.false_alarm;
+  const ModelStructure& st = chosen.structure;
+  const int p = st.ParameterCount();
+  std::string reasoning = "diagnosis on the chosen structure " + st.Name() +
+                          ": its linear effects (a delay, a lag, a resonance, a gain) are the ladder's structures, "
+                          "compared by validation; the nonlinear candidates are fitted in the time domain";
+  // The stretch and its simulator.
+  StructureStretch s;
+  s.data = &data;
+  s.structure = st;
+  s.n = std::min<std::size_t>(data.size(), static_cast<std::size_t>(options.time_samples));
+  s.from = std::min<std::size_t>(static_cast<std::size_t>(options.transient_samples), s.n / 2);
+  {
+    double u2 = 0.0;
+    for (std::size_t k = 0; k < s.n; ++k) u2 += data.command[k] * data.command[k];
+    s.u_rms = u2 > 0.0 ? std::sqrt(u2 / static_cast<double>(s.n)) : 1.0;
+  }
+  FitBand hold = band;  // the hold and the identified band (the bins are not used)
+  hold.sample_time_s = 1.0 / data.sample_rate_hz;
+  s.command = std::make_unique<detail::CommandTransform>(
+      std::vector<double>(data.command.begin(), data.command.begin() + static_cast<std::ptrdiff_t>(s.n)), data.sample_rate_hz);
+  s.sim = std::make_unique<StructureSimulator>(*s.command, hold, chosen.omega_scale);
+  const std::size_t need = std::max<std::size_t>(128, 4 * static_cast<std::size_t>(options.correlation_lags));
+  const bool stretch_ok = s.n - s.from >= need;
+  const double energy = [&] {
+    double e = 0.0;
+    for (std::size_t k = s.from; k < s.n; ++k) e += data.measured[k] * data.measured[k];
+    return e;
+  }();
+  const double floor = 1e-30 * energy + std::numeric_limits<double>::min();
+  // The reference: the structure alone refitted on the stretch.
+  TimeCandidateFit reference;
+  if (stretch_ok)
+    reference = FitNonlinear(s, Candidate::kBacklash, false, chosen.theta, chosen.omega_scale, options.time_max_iterations,
+                             options.correlation_lags);
+  std::optional<TimeCandidateFit> best_fit;
+  Candidate best_kind = Candidate::kBacklash;
+  if (!stretch_ok) {
+    reasoning += "; nonlinear candidates not tested: the record leaves " + std::to_string(s.n - s.from) +
+                 " samples after the transient, fewer than " + std::to_string(need);
+  } else if (!reference.usable) {
+    reasoning += "; nonlinear candidates not tested: the structure's own time-domain refit failed (" + reference.note + ")";
+  } else {
+    const double sse0 = std::max(reference.sse, floor);
+    std::vector<std::pair<CandidateResult, TimeCandidateFit>> tried;
+    for (Candidate kind : {Candidate::kBacklash, Candidate::kFriction}) {
+      if (kind == Candidate::kBacklash && !options.include_backlash) continue;
+      if (kind == Candidate::kFriction && !options.include_friction) continue;
+      CandidateResult c;
+      c.kind = kind;
+      c.domain = "time";
+      c.effect.kind = kind;
+      // The start: the reference structure, the effect's parameters profiled (backlash: the width
+      // on a grid) or solved linearly (friction) with it held.
+      std::vector<double> x, v;
+      NonlinearModel(s, kind, false, reference.theta, chosen.omega_scale, x, nullptr, &v);
+      Eigen::VectorXd t0(p + (kind == Candidate::kBacklash ? 1 : 2));
+      t0.head(p) = reference.theta;
+      if (kind == Candidate::kBacklash) {
+        double best_sse = std::numeric_limits<double>::infinity(), best_w = 1e-3;
+        for (double e10 = -3.0; e10 <= -0.25; e10 += 0.25) {
+          std::vector<double> y = x;
+          detail::ApplyBacklash(y, std::pow(10.0, e10) * s.u_rms);
+          double sse = 0.0;
+          for (std::size_t k = s.from; k < s.n; ++k) sse += (data.measured[k] - y[k]) * (data.measured[k] - y[k]);
+          if (sse < best_sse) best_sse = sse, best_w = std::pow(10.0, e10);
+        }
+        t0(p) = best_w;
+      } else {
+        const double eps = detail::SignWidth(v);
+        Eigen::Matrix2d a = Eigen::Matrix2d::Zero();
+        Eigen::Vector2d b = Eigen::Vector2d::Zero();
+        for (std::size_t k = s.from; k < s.n; ++k) {
+          const Eigen::Vector2d g(-std::tanh(v[k] / eps) * s.u_rms, -v[k] / chosen.omega_scale);
+          a += g * g.transpose();
+          b += g * (data.measured[k] - x[k]);
+        }
+        const Eigen::Vector2d cd = a.completeOrthogonalDecomposition().solve(b);
+        t0(p) = cd(0);
+        t0(p + 1) = cd(1);
+      }
+      TimeCandidateFit f = FitNonlinear(s, kind, true, t0, chosen.omega_scale, options.time_max_iterations,
+                                        options.correlation_lags);
+      c.threshold = ChiSquareQuantile(kind == Candidate::kBacklash ? 1 : 2, alpha);
+      if (!f.usable) {
+        c.note = f.note;
+      } else {
+        const double sse1 = std::max(f.sse, floor);
+        c.time_sse = sse1;
+        const double n_eff = static_cast<double>(s.n - s.from) / f.inflation;
+        c.statistic = sse0 > sse1 ? n_eff * std::log(sse0 / sse1) : 0.0;
+        const auto sd = [&](int i) { return std::sqrt(std::max(0.0, f.covariance(i, i))); };
+        if (kind == Candidate::kBacklash) {
+          c.effect.params["width"] = std::abs(f.theta(p)) * s.u_rms;
+          c.effect.std["width"] = sd(p) * s.u_rms;
+          c.physical = c.effect.params["width"] > 0.0;
+          if (!c.physical) c.note = "width 0";
+        } else {
+          c.effect.params["coulomb"] = f.theta(p) * s.u_rms;
+          c.effect.std["coulomb"] = sd(p) * s.u_rms;
+          c.effect.params["viscous_s"] = f.theta(p + 1) / chosen.omega_scale;
+          c.effect.std["viscous_s"] = sd(p + 1) / chosen.omega_scale;
+          c.physical = c.effect.params["coulomb"] > 0.0 && c.effect.params["viscous_s"] > -3.0 * c.effect.std["viscous_s"];
+          if (!c.physical) c.note = "Coulomb amplitude not > 0 or a significantly negative viscous term";
+        }
+        c.significant = c.physical && c.statistic > c.threshold;
+        c.cost = -(c.statistic - c.threshold);
+        c.note = (c.note.empty() ? "" : c.note + "; ") + "time-domain fit with " + st.Name() + " refitted, SSE " + Num(sse1) +
+                 " against " + Num(sse0) + ", N_eff " + Num(n_eff);
+      }
+      out.candidates.push_back(c);
+      tried.emplace_back(c, f);
+    }
+    // The significant candidate that gains the most over its threshold; another significant one
+    // within the chi^2_1 threshold of it explains the data as well.
+    const CandidateResult* chosen_candidate = nullptr;
+    for (const auto& [c, f] : tried)
+      if (c.significant && (!chosen_candidate || c.cost < chosen_candidate->cost)) chosen_candidate = &c, best_fit = f, best_kind = c.kind;
+    if (chosen_candidate) {
+      DiagnosedEffect e;
+      e.effect = chosen_candidate->effect;
+      e.statistic = chosen_candidate->statistic;
+      e.threshold = chosen_candidate->threshold;
+      e.evidence = to_string(chosen_candidate->kind) + " significant in the time domain: likelihood ratio " +
+                   Num(e.statistic) + " > " + Num(e.threshold);
+      for (const auto& [c, f] : tried)
+        if (&c != chosen_candidate && c.significant &&
+            std::abs(c.statistic - chosen_candidate->statistic) < ChiSquareQuantile(1, alpha))
+          e.ambiguous_with.push_back(to_string(c.kind));
+      out.effects.push_back(e);
+    }
+    reasoning += "; " + std::to_string(tried.size()) + " nonlinear candidates tried, " +
+                 (chosen_candidate ? to_string(chosen_candidate->kind) + " significant" : std::string("none significant"));
+  }
+  // The final model: the structure (refitted jointly with the effect when one was found).
+  StructureFit final_fit = chosen;
+  if (best_fit) {
+    final_fit.theta = best_fit->theta.head(p);
+    final_fit.covariance = best_fit->covariance.topLeftCorner(p, p);
+    final_fit.stable = !MarginallyStable(st, final_fit.theta);
+    Describe(hold, final_fit);
+    final_fit.message = chosen.message + "; refitted in the time domain with the " + to_string(best_kind);
+    if (refitted) *refitted = final_fit;
+  }
+  std::vector<double> model_output, x, v;
+  if (stretch_ok) {
+    const Eigen::VectorXd t = best_fit ? best_fit->theta : chosen.theta;
+    NonlinearModel(s, best_kind, best_fit.has_value(), t, chosen.omega_scale, model_output, &x, &v);
+  }
+  if (simulated) {
+    // The whole record's prediction (the stretch may be shorter).
+    StructureStretch w;
+    w.data = &data;
+    w.structure = st;
+    w.n = data.size();
+    w.u_rms = s.u_rms;
+    w.command = std::make_unique<detail::CommandTransform>(data.command, data.sample_rate_hz);
+    w.sim = std::make_unique<StructureSimulator>(*w.command, hold, chosen.omega_scale);
+    NonlinearModel(w, best_kind, best_fit.has_value(), best_fit ? best_fit->theta : chosen.theta, chosen.omega_scale,
+                   *simulated);
+  }
+  // (a) chi^2 of the final model against the estimate's own variance (frequency domain only).
+  const double z_limit = NormalUpperQuantile(alpha);
+  bool chi2_ok = true;
+  std::string chi2_text = "chi^2 test not made (no frequency-domain estimate)";
+  if (band.size() > 0) {
+    double chi2 = chosen.chi_square;
+    double nu = std::max(1, chosen.residual_count - p);
+    if (best_fit) {
+      std::vector<double> whole;
+      if (simulated) whole = *simulated;
+      else {
+        StructureStretch w;
+        w.data = &data;
+        w.structure = st;
+        w.n = data.size();
+        w.u_rms = s.u_rms;
+        w.command = std::make_unique<detail::CommandTransform>(data.command, data.sample_rate_hz);
+        w.sim = std::make_unique<StructureSimulator>(*w.command, hold, chosen.omega_scale);
+        NonlinearModel(w, best_kind, true, best_fit->theta, chosen.omega_scale, whole);
+      }
+      WelchOptions same;
+      same.fft_length = band.fft_length;
+      const auto est = EstimateFrequencyResponse(data.command, whole, data.sample_rate_hz, same);
+      chi2 = 0.0;
+      for (std::size_t i = 0; i < band.size(); ++i) {
+        const auto bin = static_cast<std::size_t>(
+            std::lround(band.omega_rad_s[i] / (2.0 * kPi) * band.fft_length / data.sample_rate_hz));
+        const std::complex<double> e =
+            (band.response[i] - est.response[bin - 1]) / (band.relative_std_error[i] * std::abs(band.response[i]));
+        chi2 += std::norm(e);
+      }
+      nu = std::max(1.0, 2.0 * static_cast<double>(band.size()) - static_cast<double>(best_fit->theta.size()));
+    }
+    const double n_d = band.effective_averages > 1.0 ? band.effective_averages : 1e300;
+    const double kappa = band.bin_correlation_factor;
+    out.chi_square_z = (chi2 - nu * (1.0 + 1.0 / n_d)) / std::sqrt(2.0 * kappa * nu * (1.0 + 4.0 / n_d));
+    chi2_ok = out.chi_square_z < z_limit;
+    chi2_text = "chi^2 test z = " + Num(out.chi_square_z) + (chi2_ok ? " < " : " >= ") + Num(z_limit) +
+                (chi2_ok ? " (at the noise floor)" : " (above the noise floor)");
+  }
+  // (b) no motion-dependence left in the time residual.
+  out.nonlinearity_threshold = ChiSquareQuantile(3, alpha);
+  std::string not_tested;
+  if (!stretch_ok) {
+    not_tested = "the record is too short for the time-domain test";
+  } else {
+    std::vector<double> e(s.n);
+    for (std::size_t k = 0; k < s.n; ++k) e[k] = data.measured[k] - model_output[k];
+    const std::optional<double> statistic = detail::NonlinearityStatistic(e, x, v, s.from, options.correlation_lags);
+    if (statistic) out.nonlinearity_statistic = *statistic;
+    else not_tested = "the model's time-domain simulation is not finite";
+  }
+  const bool tested = not_tested.empty();
+  const bool nonlinearity_ok = tested && out.nonlinearity_statistic < out.nonlinearity_threshold;
+  out.explained = chi2_ok && nonlinearity_ok;
+  if (!chi2_ok) {
+    out.unexplained_by = nonlinearity_ok ? "chi_square" : "chi_square,nonlinearity";
+    out.unexplained_statistic = out.chi_square_z;
+    out.unexplained_threshold = z_limit;
+  } else if (!nonlinearity_ok) {
+    out.unexplained_by = "nonlinearity";
+    out.unexplained_statistic = out.nonlinearity_statistic;
+    out.unexplained_threshold = out.nonlinearity_threshold;
+  }
+  std::string effects;
+  for (const auto& e : out.effects) effects += (effects.empty() ? "" : " + ") + e.effect.ToString();
+  const std::string verdict =
+      "model " + st.Name() + (effects.empty() ? "" : " + " + effects) + ": " + chi2_text +
+      (tested ? ", motion-dependence of the time residual " + Num(out.nonlinearity_statistic) +
+                    (nonlinearity_ok ? " < " : " >= ") + Num(out.nonlinearity_threshold) + " (chi^2_3)"
+              : ", motion-dependence of the time residual not tested (" + not_tested + ")");
+  out.evidence = (out.explained          ? ""
+                  : out.effects.empty()   ? "unexplained: no candidate is significant and the residual stays above the noise floor; "
+                                          : "not everything is explained (" + out.unexplained_by + " test " +
+                                                Num(out.unexplained_statistic) + " >= " + Num(out.unexplained_threshold) +
+                                                "): the effects found are named, something remains; ") +
+                 reasoning + "; " + verdict;
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return out;
 }
 

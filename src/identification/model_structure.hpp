@@ -42,6 +42,7 @@
 
 #include <Eigen/Dense>
 
+#include "identification/diagnosis.hpp"
 #include "identification/frequency_fit.hpp"
 #include "identification/frequency_response_estimate.hpp"
 #include "identification/measured_data.hpp"
@@ -202,5 +203,25 @@ StructureSelection SelectStructure(const MeasuredData& data, const FitBand& band
 /// to the whole record. band_min_hz and band_max_hz receive the identified band.
 StructureSelection SelectStructureTime(const MeasuredData& data, const std::vector<ModelStructure>& ladder,
                                        const TimeStructureOptions& options, double& band_min_hz, double& band_max_hz);
+
+/// The diagnosis of missing effects on a chosen structure (not four-pole, whose diagnosis is
+/// Diagnose's sequence). The linear effects a four-pole fit lacks (a delay, a lag, a resonance, a
+/// gain) are the ladder's structures, already compared by validation, so only the nonlinear
+/// candidates are fitted: backlash and Coulomb plus viscous friction in the time domain on the
+/// first `options.time_samples` samples, each with the structure's parameters refitted jointly
+/// (started from the structure refitted alone on the same stretch, the width profiled on a grid
+/// and the friction amplitudes solved linearly), tested by the likelihood ratio N_eff ln(SSE_0 /
+/// SSE) against chi^2_1 (backlash) or chi^2_2 (friction) at `options.false_alarm`, as in
+/// diagnosis.hpp. The candidate that gains most over its threshold is the effect; another
+/// significant one within the chi^2_1 threshold of it is `ambiguous_with`. Then the tests of
+/// "explained" (diagnosis.hpp): (a) chi^2 of the final model against the estimate's variance, when
+/// `band` has bins (a nonlinear model by the H1 estimate of its simulation), and (b) the
+/// motion-dependence of its time residual. `band` gives the hold (sample time and intersample) and
+/// the identified band; in the time domain it has no bins. `refitted` receives the structure as
+/// refitted with the effect (`chosen` when none), `simulated` the record's prediction by the final
+/// model.
+Diagnosis DiagnoseStructure(const MeasuredData& data, const FitBand& band, const StructureFit& chosen,
+                            const DiagnosisOptions& options, StructureFit* refitted = nullptr,
+                            std::vector<double>* simulated = nullptr);
 
 }  // namespace rths::identification

@@ -76,6 +76,12 @@ std::vector<double> FilterByResponse(const std::vector<double>& u, std::size_t n
   return y;
 }
 
+double SignWidth(const std::vector<double>& v) {
+  double p = 0.0;
+  for (double x : v) p += x * x;
+  return kSignWidth * std::sqrt(p / static_cast<double>(std::max<std::size_t>(1, v.size()))) + 1e-300;
+}
+
 std::optional<FastServo> Discretise(double a3, double a2, double a1, double a0, double fs) {
   for (double v : {a3, a2, a1, a0, fs})
     if (!(std::isfinite(v) && v > 0.0)) return std::nullopt;

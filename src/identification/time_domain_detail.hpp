@@ -88,8 +88,21 @@ std::optional<FastServo> Discretise(double a3, double a2, double a1, double a0, 
 void SimulateServo(const std::optional<FastServo>& s, const std::vector<double>& u, std::size_t n, std::vector<double>& x,
                    std::vector<double>* v = nullptr);
 
+/// Coulomb friction's sign(v) is smoothed as tanh(v / eps), eps = kSignWidth times the velocity's
+/// RMS, so that the time-domain cost is differentiable in the model's parameters.
+inline constexpr double kSignWidth = 0.01;
+/// eps of a velocity record (see kSignWidth).
+double SignWidth(const std::vector<double>& v);
+
 /// The play operator of total width w on x (initial output 0).
 void ApplyBacklash(std::vector<double>& x, double width);
+
+/// Test (b) of the diagnosis (diagnosis.hpp): N_eff ln(SSE_0 / SSE_1) of the residual e regressed
+/// on [x, v] (H0) and on [x, v, sign v, v|v|, x^3] (H1) over samples [from, n), x and v the
+/// model's motion (normalised), N_eff from e's correlation over `lags`; chi^2_3 under H0. nullopt
+/// when the test cannot be made: a residual or a motion that is not finite (a model that diverges).
+std::optional<double> NonlinearityStatistic(const std::vector<double>& e, const std::vector<double>& x,
+                                            const std::vector<double>& v, std::size_t from, int lags);
 
 /// 1 + 2 sum_{k=1..lags} |rho_k| of a residual: how many samples one independent sample is worth.
 double CorrelationInflation(const double* e, std::size_t n, int lags);

@@ -84,6 +84,17 @@ TEST_CASE("identify lag-delay: the written loop file gives the reported margins 
   CHECK(point["robust"]["ratio"].get<double>() == Approx(m["margins"]["robust"]["ratio"].get<double>()).epsilon(1e-12));
   CHECK(point["robust_parametric"]["lower_bound"] == m["margins"]["robust_parametric"]["lower_bound"]);
   CHECK(id["margins"]["after"]["nominal"].get<double>() == Approx(point["nominal"]["ratio"].get<double>()).epsilon(1e-12));
+  // The diagnosis ran on the structure: both nonlinear candidates tried, none significant.
+  const auto& dj = id["diagnosis"];
+  CHECK(dj["run"] == true);
+  CHECK(dj["model"] == "lag-delay");
+  // This record's recursion is the exact ZOH discretisation (every alias), the model folds the
+  // first aliases only: at this noise level the chi^2 test may see that, and then says so.
+  CHECK(dj["effect"] == (dj["explained"] == true ? "none" : "unexplained"));
+  CHECK(dj["unexplained_by"].is_null() == (dj["explained"] == true));
+  CHECK(dj["nonlinearity_statistic"].get<double>() < dj["nonlinearity_threshold"].get<double>());
+  REQUIRE(dj["candidates"].size() == 2);
+  for (const auto& c : dj["candidates"]) CHECK(c["significant"] == false);
   // The same rig spelled as numerator/denominator with a numeric delay (from the file's comments
   // and the fitted delay) gives the same nominal margin and the same keys.
   const std::string text = rths::test::ReadAll(loop);
