@@ -44,6 +44,11 @@
 
 namespace rths::identification {
 
+/// With `domain = auto`, a band of fewer excited bins than this is fitted in the time domain
+/// (except by `four-pole`, which is fitted in the frequency domain only): two per parameter of the
+/// largest structure of the ladder (AutoLadder).
+inline constexpr std::size_t kMinFrequencyDomainBins = 16;
+
 /// The loop in which margins are recomputed, and the weight.
 struct LoopScenario {
   double fn_hz = 5.0;           // natural frequency of the structure [Hz] (Section 5.2 uses 5 Hz)
@@ -61,8 +66,9 @@ struct IdentifyOptions {
   /// ladder of model_structure.hpp, chosen by held-out validation) or one structure
   /// (ParseModelStructure).
   std::string model = "four-pole";
-  /// Where a structure other than four-pole is fitted: `auto` (the frequency domain when the
-  /// record's estimate has a usable band, else the time domain), `frequency` or `time`.
+  /// Where a structure other than four-pole (or the grey box) is fitted: `auto` (the frequency
+  /// domain when the record's estimate has a band of at least kMinFrequencyDomainBins excited
+  /// bins, else the time domain), `frequency` or `time`.
   std::string domain = "auto";
   /// model = "loop" (grey box): the loop file whose actuator parameters `fit_parameters` are fitted.
   std::string grey_box_loop_file;
@@ -139,13 +145,17 @@ struct IdentificationSummary {
   ModelFit after_model;
   StationarityCheck stationarity;
   /// `model` of the options; with a structure other than four-pole (or auto): the structures
-  /// tried, the choice and its margins. The diagnosis of missing effects runs on the four-pole
-  /// structure only: with another structure chosen it is not run (diagnosis_run false).
+  /// tried, the choice and its margins. The sequential diagnosis of missing effects (Diagnose)
+  /// runs on the four-pole structure (diagnosis_run); with another structure chosen, its
+  /// nonlinear candidates and the tests of "explained" run on that structure (DiagnoseStructure:
+  /// structure_diagnosis_run, `diagnosis` holds it and diagnosis_note sums it up).
   std::string model_request = "four-pole";
   std::optional<StructureSelection> structure;
   std::optional<GreyBoxFit> grey_box;  ///< model = "loop"
   StructureMargins structure_margins;
   bool diagnosis_run = true;
+  bool structure_diagnosis_run = false;
+  std::vector<double> structure_diagnosis_simulation;  ///< the record predicted by the diagnosed structure
   std::string domain = "frequency";  ///< where the model was fitted: frequency | time
   std::string domain_note;           ///< why the time domain, when it was
   std::string diagnosis_note;

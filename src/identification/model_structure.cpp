@@ -1,11 +1,13 @@
 #include "identification/model_structure.hpp"
 
 #include <algorithm>
+#include <chrono>
+#include <memory>
+#include <optional>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
 
-#include <fftw3.h>
 
 #include "identification/diagnosis.hpp"
 #include "identification/least_squares_detail.hpp"
@@ -69,7 +71,7 @@ Coefficients CoefficientsOf(const ModelStructure& s, const Eigen::VectorXd& t) {
 // G(nu) at nu = j x, x = w / Omega, without the hold. In real arithmetic: each factor of the
 // denominator is a + j b with real a, b at an imaginary nu (the time-domain fit evaluates this at
 // every bin and alias of a record's transform, once per simulation).
-std::complex<double> ScaledResponse(const Coefficients& c, double x) {
+inline __attribute__((always_inline)) std::complex<double> ScaledResponse(const Coefficients& c, double x) {
   double dr = 1.0, di = 0.0;  // the denominator
   const auto times = [&dr, &di](double a, double b) {
     const double r = dr * a - di * b;
@@ -627,109 +629,69 @@ StructureSelection SelectStructure(const MeasuredData& data, const FitBand& band
 
 namespace {
 
-// The record's command transformed once; each evaluation multiplies by the model's response and
-// transforms back (linear convolution: zero padding to a power of two >= 2n).
-class TimeSimulator {
+// The sampled response of a structure's coefficients at every bin of a command's transform (see
+// Sampled), with the hold's values and the aliases' frequencies tabulated once and the delay's
+// phasor advanced bin by bin: the time-domain fit's simulation, y = the command filtered by it.
+class StructureSimulator {
  public:
-  TimeSimulator(const std::vector<double>& u, double fs) : n_(u.size()), fs_(fs) {
-    while (length_ < 2 * n_) length_ *= 2;
-    bins_ = length_ / 2 + 1;
-    in_ = fftw_alloc_real(length_);
-    spectrum_ = fftw_alloc_complex(bins_);
-    work_ = fftw_alloc_complex(bins_);
-    forward_ = fftw_plan_dft_r2c_1d(static_cast<int>(length_), in_, spectrum_, FFTW_ESTIMATE);
-    inverse_ = fftw_plan_dft_c2r_1d(static_cast<int>(length_), work_, in_, FFTW_ESTIMATE);
-    for (std::size_t k = 0; k < length_; ++k) in_[k] = k < n_ ? u[k] : 0.0;
-    fftw_execute(forward_);
-  }
-  ~TimeSimulator() {
-    fftw_destroy_plan(forward_);
-    fftw_destroy_plan(inverse_);
-    fftw_free(work_);
-    fftw_free(spectrum_);
-    fftw_free(in_);
-  }
-  TimeSimulator(const TimeSimulator&) = delete;
-  TimeSimulator& operator=(const TimeSimulator&) = delete;
-
-  template <class Response>
-  void Simulate(const Response& response, std::vector<double>& y) {
-    for (std::size_t b = 0; b < bins_; ++b) {
-      std::complex<double> h = response(2.0 * kPi * fs_ * static_cast<double>(b) / static_cast<double>(length_));
-      if (b == 0 || b == length_ / 2) h = h.real();
-      const std::complex<double> x(spectrum_[b][0], spectrum_[b][1]);
-      const std::complex<double> v = x * h / static_cast<double>(length_);
-      work_[b][0] = v.real();
-      work_[b][1] = v.imag();
-    }
-    fftw_execute(inverse_);
-    y.assign(in_, in_ + n_);
-  }
-  /// The sampled response of the structure's coefficients at every bin (see Sampled), with the
-  /// hold's values and the aliases' frequencies tabulated once per simulator and the delay's
-  /// phasor advanced bin by bin.
-  void SimulateStructure(const Coefficients& c, const FitBand& hold, double omega_scale, std::vector<double>& y) {
-    const bool aliases = hold.intersample != InterSample::kBandLimited && hold.sample_time_s > 0.0;
-    const int kmax = aliases ? kAliases : 0;
-    const int per = 2 * kmax + 1;
-    if (table_.empty()) {
-      const double ws = aliases ? 2.0 * kPi / hold.sample_time_s : 0.0;
-      table_.resize(bins_ * per);
-      table_hold_.resize(bins_ * per);
-      for (std::size_t b = 0; b < bins_; ++b) {
-        const double om = 2.0 * kPi * fs_ * static_cast<double>(b) / static_cast<double>(length_);
-        for (int k = -kmax; k <= kmax; ++k) {
-          const double a = om + k * ws;
-          table_[b * per + (k + kmax)] = a / omega_scale;
-          table_hold_[b * per + (k + kmax)] = hold.Hold(a);
-        }
+  StructureSimulator(const detail::CommandTransform& command, const FitBand& hold, double omega_scale)
+      : omega_scale_(omega_scale) {
+    aliases_ = hold.intersample != InterSample::kBandLimited && hold.sample_time_s > 0.0;
+    const int kmax = aliases_ ? kAliases : 0;
+    per_ = 2 * kmax + 1;
+    const double ws = aliases_ ? 2.0 * kPi / hold.sample_time_s : 0.0;
+    ws_scaled_ = ws / omega_scale;
+    d_om_ = 2.0 * kPi * command.SampleRate() / static_cast<double>(command.Length()) / omega_scale;
+    nu_.resize(command.Bins() * per_);
+    hold_.resize(command.Bins() * per_);
+    for (std::size_t b = 0; b < command.Bins(); ++b) {
+      const double om = command.BinOmega(b);
+      for (int k = -kmax; k <= kmax; ++k) {
+        const double a = om + k * ws;
+        nu_[b * per_ + (k + kmax)] = a / omega_scale;
+        hold_[b * per_ + (k + kmax)] = hold.Hold(a);
       }
     }
-    const double d_om = 2.0 * kPi * fs_ / static_cast<double>(length_) / omega_scale;
-    const std::complex<double> step = std::polar(1.0, -d_om * c.delay);
-    std::complex<double> rotation = 1.0;
-    std::vector<std::complex<double>> alias_rotation(per);
-    for (int k = -kmax; k <= kmax; ++k)
-      alias_rotation[k + kmax] = c.has_delay && b_ws_ > 0.0 ? std::polar(1.0, -k * b_ws_ * c.delay) : 1.0;
-    Coefficients rational = c;
-    rational.has_delay = false;
+  }
+  /// y = `command` (the transform this simulator was built on) filtered by the structure; with
+  /// `derivative`, the output's time derivative at the samples (each alias times j w).
+  void Simulate(detail::CommandTransform& command, const Coefficients& c, std::vector<double>& y,
+                bool derivative = false) const {
+    const int kmax = (per_ - 1) / 2;
     // Products in real arithmetic (std::complex's carry a NaN check that costs a third of this loop).
     const auto mul = [](std::complex<double> a, std::complex<double> b) {
       return std::complex<double>(a.real() * b.real() - a.imag() * b.imag(), a.real() * b.imag() + a.imag() * b.real());
     };
-    const double inv_length = 1.0 / static_cast<double>(length_);
-    for (std::size_t b = 0; b < bins_; ++b) {
-      if (b % 1024 == 0) rotation = std::polar(1.0, -static_cast<double>(b) * d_om * c.delay);  // no drift
-      std::complex<double> h = 0.0;
-      for (int k = 0; k < per; ++k) {
-        const std::complex<double> g = mul(ScaledResponse(rational, table_[b * per + k]), table_hold_[b * per + k]);
-        h += c.has_delay ? mul(g, alias_rotation[k]) : g;
-      }
-      if (c.has_delay) h = mul(h, rotation);
-      if (b == 0 || b == length_ / 2) h = h.real();
-      const std::complex<double> v = mul(std::complex<double>(spectrum_[b][0], spectrum_[b][1]), h) * inv_length;
-      work_[b][0] = v.real();
-      work_[b][1] = v.imag();
-      rotation = mul(rotation, step);
-    }
-    fftw_execute(inverse_);
-    y.assign(in_, in_ + n_);
+    const std::complex<double> step = std::polar(1.0, -d_om_ * c.delay);
+    std::complex<double> rotation = 1.0;
+    std::vector<std::complex<double>> alias_rotation(per_);
+    for (int k = -kmax; k <= kmax; ++k)
+      alias_rotation[k + kmax] = c.has_delay && aliases_ ? std::polar(1.0, -k * ws_scaled_ * c.delay) : 1.0;
+    Coefficients rational = c;
+    rational.has_delay = false;
+    command.Filter(
+        [&](std::size_t b) {
+          if (b % 1024 == 0) rotation = std::polar(1.0, -static_cast<double>(b) * d_om_ * c.delay);  // no drift
+          std::complex<double> h = 0.0;
+          for (int k = 0; k < per_; ++k) {
+            std::complex<double> g = mul(ScaledResponse(rational, nu_[b * per_ + k]), hold_[b * per_ + k]);
+            if (derivative) g = mul(g, {0.0, nu_[b * per_ + k] * omega_scale_});
+            h += c.has_delay ? mul(g, alias_rotation[k]) : g;
+          }
+          if (c.has_delay) h = mul(h, rotation);
+          rotation = mul(rotation, step);
+          return h;
+        },
+        y);
   }
-  void SetAliasSpacing(double ws_scaled) { b_ws_ = ws_scaled; }
-  const fftw_complex* Spectrum() const { return spectrum_; }
-  std::size_t Bins() const { return bins_; }
-  std::size_t Length() const { return length_; }
 
  private:
-  std::size_t n_, length_ = 1, bins_ = 0;
-  double fs_;
-  double* in_ = nullptr;
-  fftw_complex* spectrum_ = nullptr;
-  fftw_complex* work_ = nullptr;
-  fftw_plan forward_, inverse_;
-  std::vector<double> table_;
-  std::vector<std::complex<double>> table_hold_;
-  double b_ws_ = 0.0;  // the alias spacing in units of omega_scale
+  double omega_scale_ = 1.0;
+  bool aliases_ = false;
+  int per_ = 1;
+  double ws_scaled_ = 0.0, d_om_ = 0.0;
+  std::vector<double> nu_;
+  std::vector<std::complex<double>> hold_;
 };
 
 }  // namespace
@@ -745,64 +707,41 @@ StructureFit FitStructureTime(const MeasuredData& data, const ModelStructure& s,
   FitBand band;  // the hold and the identified band (no bins)
   band.sample_time_s = 1.0 / data.sample_rate_hz;
   band.intersample = options.intersample;
-  TimeSimulator sim(data.command, data.sample_rate_hz);
-  // The identified band: octave-smoothed periodogram of the command against its peak.
-  {
-    const auto* x = sim.Spectrum();
-    std::vector<double> power(sim.Bins());
-    for (std::size_t b = 0; b < sim.Bins(); ++b) power[b] = x[b][0] * x[b][0] + x[b][1] * x[b][1];
-    std::vector<double> smooth(sim.Bins(), 0.0);
-    std::vector<double> prefix(sim.Bins() + 1, 0.0);
-    for (std::size_t b = 0; b < sim.Bins(); ++b) prefix[b + 1] = prefix[b] + power[b];
-    double peak = 0.0;
-    for (std::size_t b = 1; b < sim.Bins(); ++b) {
-      const std::size_t lo = std::max<std::size_t>(1, static_cast<std::size_t>(b / std::sqrt(2.0)));
-      const std::size_t hi = std::min(sim.Bins() - 1, static_cast<std::size_t>(b * std::sqrt(2.0)) + 1);
-      smooth[b] = (prefix[hi + 1] - prefix[lo]) / static_cast<double>(hi + 1 - lo);
-      peak = std::max(peak, smooth[b]);
-    }
-    std::size_t first = 0, last = 0;
-    for (std::size_t b = 1; b < sim.Bins(); ++b)
-      if (peak > 0.0 && smooth[b] >= options.band_fraction * peak) {
-        if (first == 0) first = b;
-        last = b;
-      }
-    const double df = data.sample_rate_hz / static_cast<double>(sim.Length());
-    band_min_hz = first * df;
-    band_max_hz = last * df;
-    band.min_hz = band_min_hz;
-    band.max_hz = band_max_hz;
-  }
+  detail::CommandTransform command(data.command, data.sample_rate_hz);
+  detail::CommandBand(command, options.band_fraction, band_min_hz, band_max_hz);
+  band.min_hz = band_min_hz;
+  band.max_hz = band_max_hz;
   if (!(band_max_hz > 0.0) || n < from + 4 * static_cast<std::size_t>(p) + 16) {
     out.message = !(band_max_hz > 0.0) ? "the command has no energy" : "the record is too short for a time-domain fit";
     return out;
   }
   out.omega_scale = 2.0 * kPi * band_max_hz;
-  sim.SetAliasSpacing(2.0 * kPi * data.sample_rate_hz / out.omega_scale);
   double y2 = 0.0;
   for (std::size_t k = from; k < n; ++k) y2 += data.measured[k] * data.measured[k];
   const double y_rms = y2 > 0.0 ? std::sqrt(y2 / (n - from)) : 1.0;
-  // The output error over the first `length` samples of the simulator's record.
-  const auto make_residual = [&](TimeSimulator& simulator, std::size_t length, std::vector<double>& y) {
-    return [&simulator, &y, &data, &s, &band, &out, length, from, y_rms](const Eigen::VectorXd& t) {
+  // The output error over the first `length` samples of a command transform's record.
+  const auto make_residual = [&](detail::CommandTransform& transform, const StructureSimulator& simulator,
+                                 std::size_t length, std::vector<double>& y) {
+    return [&transform, &simulator, &y, &data, &s, length, from, y_rms](const Eigen::VectorXd& t) {
       Eigen::VectorXd r(length - from);
       if (!t.allFinite() || t.cwiseAbs().maxCoeff() > kThetaLimit) {
         r.setConstant(std::numeric_limits<double>::infinity());
         return r;
       }
-      simulator.SimulateStructure(CoefficientsOf(s, t), band, out.omega_scale, y);
+      simulator.Simulate(transform, CoefficientsOf(s, t), y);
       for (std::size_t k = from; k < length; ++k) r(k - from) = (data.measured[k] - y[k]) / y_rms;
       return r;
     };
   };
   std::vector<double> y, ys;
-  const auto residual = make_residual(sim, n, y);
-  // The starts are compared on a short stretch (its own simulator), the best refined on all.
+  const StructureSimulator sim(command, band, out.omega_scale);
+  const auto residual = make_residual(command, sim, n, y);
+  // The starts are compared on a short stretch (its own transform), the best refined on all.
   const std::size_t short_n = std::min(n, std::max<std::size_t>(4096, 8 * from));
   std::vector<double> short_u(data.command.begin(), data.command.begin() + short_n);
-  TimeSimulator short_sim(short_u, data.sample_rate_hz);
-  short_sim.SetAliasSpacing(2.0 * kPi * data.sample_rate_hz / out.omega_scale);
-  const auto short_residual = make_residual(short_sim, short_n, ys);
+  detail::CommandTransform short_command(short_u, data.sample_rate_hz);
+  const StructureSimulator short_sim(short_command, band, out.omega_scale);
+  const auto short_residual = make_residual(short_command, short_sim, short_n, ys);
   std::vector<Eigen::VectorXd> starts;
   const std::vector<double> delays = s.delay ? std::vector<double>{0.001, 0.004} : std::vector<double>{0.0};
   for (double hz : {1.0, 3.0, 10.0, 30.0, 100.0}) {
@@ -877,7 +816,7 @@ StructureSelection SelectStructureTime(const MeasuredData& data, const std::vect
                    std::to_string(cut) + "), validation on the last third (" + std::to_string(n - cut) + " samples)";
   double lo = 0.0, hi = 0.0;
   double inflation = 1.0;
-  TimeSimulator sim(data.command, data.sample_rate_hz);  // the whole record, for the validation
+  detail::CommandTransform command(data.command, data.sample_rate_hz);  // the whole record, for the validation
   FitBand hold;
   hold.sample_time_s = 1.0 / data.sample_rate_hz;
   hold.intersample = options.intersample;
@@ -886,7 +825,7 @@ StructureSelection SelectStructureTime(const MeasuredData& data, const std::vect
     t.fit = FitStructureTime(estimation, s, options, lo, hi);
     if (t.fit.fitted) {
       std::vector<double> y;
-      sim.Simulate([&](double om) { return t.fit.SampledResponse(hold, om); }, y);
+      command.Filter([&](std::size_t b) { return t.fit.SampledResponse(hold, command.BinOmega(b)); }, y);
       double e2 = 0.0, y2 = 0.0;
       std::vector<double> e;
       for (std::size_t k = cut; k < n; ++k) {
@@ -904,6 +843,334 @@ StructureSelection SelectStructureTime(const MeasuredData& data, const std::vect
   Choose(out, static_cast<double>(n - cut) / inflation, 1.0, 0.01);
   if (out.chosen < 0) return out;
   out.model = FitStructureTime(data, out.trials[out.chosen].fit.structure, options, band_min_hz, band_max_hz);
+  return out;
+}
+
+namespace {
+
+// The time-domain stretch of the structure diagnosis: the first n samples, the cost from `from`.
+struct StructureStretch {
+  const MeasuredData* data = nullptr;
+  std::size_t from = 0, n = 0;
+  double u_rms = 1.0;
+  ModelStructure structure;
+  std::unique_ptr<detail::CommandTransform> command;
+  std::unique_ptr<StructureSimulator> sim;
+};
+
+// The model's output on the stretch: the structure's theta (its first p entries), then the
+// effect's parameters (backlash: the width over u_rms; friction: the Coulomb amplitude over u_rms
+// and the viscous time times Omega); x and v receive the linear part's motion.
+void NonlinearModel(StructureStretch& s, Candidate kind, bool nonlinear, const Eigen::VectorXd& t, double omega_scale,
+                    std::vector<double>& y, std::vector<double>* x_out = nullptr, std::vector<double>* v_out = nullptr) {
+  const int p = s.structure.ParameterCount();
+  const Coefficients c = CoefficientsOf(s.structure, t.head(p));
+  s.sim->Simulate(*s.command, c, y);
+  std::vector<double> v;
+  if ((nonlinear && kind == Candidate::kFriction) || v_out) s.sim->Simulate(*s.command, c, v, true);
+  if (x_out) *x_out = y;
+  if (nonlinear && kind == Candidate::kBacklash) detail::ApplyBacklash(y, std::abs(t(p)) * s.u_rms);
+  if (nonlinear && kind == Candidate::kFriction) {
+    const double coulomb = t(p) * s.u_rms, viscous = t(p + 1) / omega_scale, eps = detail::SignWidth(v);
+    for (std::size_t k = 0; k < y.size(); ++k) y[k] -= coulomb * std::tanh(v[k] / eps) + viscous * v[k];
+  }
+  if (v_out) *v_out = std::move(v);
+}
+
+struct TimeCandidateFit {
+  bool usable = false;
+  Eigen::VectorXd theta;
+  double sse = std::numeric_limits<double>::infinity();
+  double inflation = 1.0;
+  Eigen::MatrixXd covariance;
+  std::string note;
+};
+
+TimeCandidateFit FitNonlinear(StructureStretch& s, Candidate kind, bool nonlinear, const Eigen::VectorXd& start,
+                              double omega_scale, int max_iterations, int lags) {
+  TimeCandidateFit out;
+  std::vector<double> y;
+  const auto residual = [&](const Eigen::VectorXd& t) {
+    Eigen::VectorXd r(static_cast<int>(s.n - s.from));
+    if (!t.allFinite() || t.head(s.structure.ParameterCount()).cwiseAbs().maxCoeff() > kThetaLimit) {
+      r.setConstant(std::numeric_limits<double>::infinity());
+      return r;
+    }
+    NonlinearModel(s, kind, nonlinear, t, omega_scale, y);
+    for (std::size_t k = s.from; k < s.n; ++k) r(static_cast<int>(k - s.from)) = s.data->measured[k] - y[k];
+    if (!r.allFinite()) r.setConstant(std::numeric_limits<double>::infinity());
+    return r;
+  };
+  const detail::LmResult best = detail::LevenbergMarquardt(residual, start, max_iterations, 1e-9, true);
+  if (!std::isfinite(best.chi2)) {
+    out.note = "the time-domain fit reached no finite optimum";
+    return out;
+  }
+  const Eigen::VectorXd r = residual(best.theta);
+  out.inflation = detail::CorrelationInflation(r.data(), static_cast<std::size_t>(r.size()), lags);
+  if (!std::isfinite(out.inflation)) {
+    out.note = "the residual's correlation inflation is not finite";
+    return out;
+  }
+  const double dof = std::max(1.0, static_cast<double>(r.size() - best.theta.size()));
+  out.covariance = best.jtj.completeOrthogonalDecomposition().pseudoInverse() * (best.chi2 / dof * out.inflation);
+  if (!out.covariance.allFinite()) {
+    out.note = "the fit's J^T J does not determine its parameters";
+    return out;
+  }
+  out.usable = true;
+  out.theta = best.theta;
+  out.sse = best.chi2;
+  return out;
+}
+
+}  // namespace
+
+Diagnosis DiagnoseStructure(const MeasuredData& data, const FitBand& band, const StructureFit& chosen,
+                            const DiagnosisOptions& options, StructureFit* refitted, std::vector<double>* simulated) {
+  const auto start_time = std::chrono::steady_clock::now();
+  options.Validate();
+  Diagnosis out;
+  if (refitted) *refitted = chosen;
+  const double alpha = options.false_alarm;
+  const ModelStructure& st = chosen.structure;
+  const int p = st.ParameterCount();
+  std::string reasoning = "diagnosis on the chosen structure " + st.Name() +
+                          ": its linear effects (a delay, a lag, a resonance, a gain) are the ladder's structures, "
+                          "compared by validation; the nonlinear candidates are fitted in the time domain";
+  // The stretch and its simulator.
+  StructureStretch s;
+  s.data = &data;
+  s.structure = st;
+  s.n = std::min<std::size_t>(data.size(), static_cast<std::size_t>(options.time_samples));
+  s.from = std::min<std::size_t>(static_cast<std::size_t>(options.transient_samples), s.n / 2);
+  {
+    double u2 = 0.0;
+    for (std::size_t k = 0; k < s.n; ++k) u2 += data.command[k] * data.command[k];
+    s.u_rms = u2 > 0.0 ? std::sqrt(u2 / static_cast<double>(s.n)) : 1.0;
+  }
+  FitBand hold = band;  // the hold and the identified band (the bins are not used)
+  hold.sample_time_s = 1.0 / data.sample_rate_hz;
+  s.command = std::make_unique<detail::CommandTransform>(
+      std::vector<double>(data.command.begin(), data.command.begin() + static_cast<std::ptrdiff_t>(s.n)), data.sample_rate_hz);
+  s.sim = std::make_unique<StructureSimulator>(*s.command, hold, chosen.omega_scale);
+  const std::size_t need = std::max<std::size_t>(128, 4 * static_cast<std::size_t>(options.correlation_lags));
+  const bool stretch_ok = s.n - s.from >= need;
+  const double energy = [&] {
+    double e = 0.0;
+    for (std::size_t k = s.from; k < s.n; ++k) e += data.measured[k] * data.measured[k];
+    return e;
+  }();
+  const double floor = 1e-30 * energy + std::numeric_limits<double>::min();
+  // The reference: the structure alone refitted on the stretch.
+  TimeCandidateFit reference;
+  if (stretch_ok)
+    reference = FitNonlinear(s, Candidate::kBacklash, false, chosen.theta, chosen.omega_scale, options.time_max_iterations,
+                             options.correlation_lags);
+  std::optional<TimeCandidateFit> best_fit;
+  Candidate best_kind = Candidate::kBacklash;
+  if (!stretch_ok) {
+    reasoning += "; nonlinear candidates not tested: the record leaves " + std::to_string(s.n - s.from) +
+                 " samples after the transient, fewer than " + std::to_string(need);
+  } else if (!reference.usable) {
+    reasoning += "; nonlinear candidates not tested: the structure's own time-domain refit failed (" + reference.note + ")";
+  } else {
+    const double sse0 = std::max(reference.sse, floor);
+    std::vector<std::pair<CandidateResult, TimeCandidateFit>> tried;
+    for (Candidate kind : {Candidate::kBacklash, Candidate::kFriction}) {
+      if (kind == Candidate::kBacklash && !options.include_backlash) continue;
+      if (kind == Candidate::kFriction && !options.include_friction) continue;
+      CandidateResult c;
+      c.kind = kind;
+      c.domain = "time";
+      c.effect.kind = kind;
+      // The start: the reference structure, the effect's parameters profiled (backlash: the width
+      // on a grid) or solved linearly (friction) with it held.
+      std::vector<double> x, v;
+      NonlinearModel(s, kind, false, reference.theta, chosen.omega_scale, x, nullptr, &v);
+      Eigen::VectorXd t0(p + (kind == Candidate::kBacklash ? 1 : 2));
+      t0.head(p) = reference.theta;
+      if (kind == Candidate::kBacklash) {
+        double best_sse = std::numeric_limits<double>::infinity(), best_w = 1e-3;
+        for (double e10 = -3.0; e10 <= -0.25; e10 += 0.25) {
+          std::vector<double> y = x;
+          detail::ApplyBacklash(y, std::pow(10.0, e10) * s.u_rms);
+          double sse = 0.0;
+          for (std::size_t k = s.from; k < s.n; ++k) sse += (data.measured[k] - y[k]) * (data.measured[k] - y[k]);
+          if (sse < best_sse) best_sse = sse, best_w = std::pow(10.0, e10);
+        }
+        t0(p) = best_w;
+      } else {
+        const double eps = detail::SignWidth(v);
+        Eigen::Matrix2d a = Eigen::Matrix2d::Zero();
+        Eigen::Vector2d b = Eigen::Vector2d::Zero();
+        for (std::size_t k = s.from; k < s.n; ++k) {
+          const Eigen::Vector2d g(-std::tanh(v[k] / eps) * s.u_rms, -v[k] / chosen.omega_scale);
+          a += g * g.transpose();
+          b += g * (data.measured[k] - x[k]);
+        }
+        const Eigen::Vector2d cd = a.completeOrthogonalDecomposition().solve(b);
+        t0(p) = cd(0);
+        t0(p + 1) = cd(1);
+      }
+      TimeCandidateFit f = FitNonlinear(s, kind, true, t0, chosen.omega_scale, options.time_max_iterations,
+                                        options.correlation_lags);
+      c.threshold = ChiSquareQuantile(kind == Candidate::kBacklash ? 1 : 2, alpha);
+      if (!f.usable) {
+        c.note = f.note;
+      } else {
+        const double sse1 = std::max(f.sse, floor);
+        c.time_sse = sse1;
+        const double n_eff = static_cast<double>(s.n - s.from) / f.inflation;
+        c.statistic = sse0 > sse1 ? n_eff * std::log(sse0 / sse1) : 0.0;
+        const auto sd = [&](int i) { return std::sqrt(std::max(0.0, f.covariance(i, i))); };
+        if (kind == Candidate::kBacklash) {
+          c.effect.params["width"] = std::abs(f.theta(p)) * s.u_rms;
+          c.effect.std["width"] = sd(p) * s.u_rms;
+          c.physical = c.effect.params["width"] > 0.0;
+          if (!c.physical) c.note = "width 0";
+        } else {
+          c.effect.params["coulomb"] = f.theta(p) * s.u_rms;
+          c.effect.std["coulomb"] = sd(p) * s.u_rms;
+          c.effect.params["viscous_s"] = f.theta(p + 1) / chosen.omega_scale;
+          c.effect.std["viscous_s"] = sd(p + 1) / chosen.omega_scale;
+          c.physical = c.effect.params["coulomb"] > 0.0 && c.effect.params["viscous_s"] > -3.0 * c.effect.std["viscous_s"];
+          if (!c.physical) c.note = "Coulomb amplitude not > 0 or a significantly negative viscous term";
+        }
+        c.significant = c.physical && c.statistic > c.threshold;
+        c.cost = -(c.statistic - c.threshold);
+        c.note = (c.note.empty() ? "" : c.note + "; ") + "time-domain fit with " + st.Name() + " refitted, SSE " + Num(sse1) +
+                 " against " + Num(sse0) + ", N_eff " + Num(n_eff);
+      }
+      out.candidates.push_back(c);
+      tried.emplace_back(c, f);
+    }
+    // The significant candidate that gains the most over its threshold; another significant one
+    // within the chi^2_1 threshold of it explains the data as well.
+    const CandidateResult* chosen_candidate = nullptr;
+    for (const auto& [c, f] : tried)
+      if (c.significant && (!chosen_candidate || c.cost < chosen_candidate->cost)) chosen_candidate = &c, best_fit = f, best_kind = c.kind;
+    if (chosen_candidate) {
+      DiagnosedEffect e;
+      e.effect = chosen_candidate->effect;
+      e.statistic = chosen_candidate->statistic;
+      e.threshold = chosen_candidate->threshold;
+      e.evidence = to_string(chosen_candidate->kind) + " significant in the time domain: likelihood ratio " +
+                   Num(e.statistic) + " > " + Num(e.threshold);
+      for (const auto& [c, f] : tried)
+        if (&c != chosen_candidate && c.significant &&
+            std::abs(c.statistic - chosen_candidate->statistic) < ChiSquareQuantile(1, alpha))
+          e.ambiguous_with.push_back(to_string(c.kind));
+      out.effects.push_back(e);
+    }
+    reasoning += "; " + std::to_string(tried.size()) + " nonlinear candidates tried, " +
+                 (chosen_candidate ? to_string(chosen_candidate->kind) + " significant" : std::string("none significant"));
+  }
+  // The final model: the structure (refitted jointly with the effect when one was found).
+  StructureFit final_fit = chosen;
+  if (best_fit) {
+    final_fit.theta = best_fit->theta.head(p);
+    final_fit.covariance = best_fit->covariance.topLeftCorner(p, p);
+    final_fit.stable = !MarginallyStable(st, final_fit.theta);
+    Describe(hold, final_fit);
+    final_fit.message = chosen.message + "; refitted in the time domain with the " + to_string(best_kind);
+    if (refitted) *refitted = final_fit;
+  }
+  std::vector<double> model_output, x, v;
+  if (stretch_ok) {
+    const Eigen::VectorXd t = best_fit ? best_fit->theta : chosen.theta;
+    NonlinearModel(s, best_kind, best_fit.has_value(), t, chosen.omega_scale, model_output, &x, &v);
+  }
+  if (simulated) {
+    // The whole record's prediction (the stretch may be shorter).
+    StructureStretch w;
+    w.data = &data;
+    w.structure = st;
+    w.n = data.size();
+    w.u_rms = s.u_rms;
+    w.command = std::make_unique<detail::CommandTransform>(data.command, data.sample_rate_hz);
+    w.sim = std::make_unique<StructureSimulator>(*w.command, hold, chosen.omega_scale);
+    NonlinearModel(w, best_kind, best_fit.has_value(), best_fit ? best_fit->theta : chosen.theta, chosen.omega_scale,
+                   *simulated);
+  }
+  // (a) chi^2 of the final model against the estimate's own variance (frequency domain only).
+  const double z_limit = NormalUpperQuantile(alpha);
+  bool chi2_ok = true;
+  std::string chi2_text = "chi^2 test not made (no frequency-domain estimate)";
+  if (band.size() > 0) {
+    double chi2 = chosen.chi_square;
+    double nu = std::max(1, chosen.residual_count - p);
+    if (best_fit) {
+      std::vector<double> whole;
+      if (simulated) whole = *simulated;
+      else {
+        StructureStretch w;
+        w.data = &data;
+        w.structure = st;
+        w.n = data.size();
+        w.u_rms = s.u_rms;
+        w.command = std::make_unique<detail::CommandTransform>(data.command, data.sample_rate_hz);
+        w.sim = std::make_unique<StructureSimulator>(*w.command, hold, chosen.omega_scale);
+        NonlinearModel(w, best_kind, true, best_fit->theta, chosen.omega_scale, whole);
+      }
+      WelchOptions same;
+      same.fft_length = band.fft_length;
+      const auto est = EstimateFrequencyResponse(data.command, whole, data.sample_rate_hz, same);
+      chi2 = 0.0;
+      for (std::size_t i = 0; i < band.size(); ++i) {
+        const auto bin = static_cast<std::size_t>(
+            std::lround(band.omega_rad_s[i] / (2.0 * kPi) * band.fft_length / data.sample_rate_hz));
+        const std::complex<double> e =
+            (band.response[i] - est.response[bin - 1]) / (band.relative_std_error[i] * std::abs(band.response[i]));
+        chi2 += std::norm(e);
+      }
+      nu = std::max(1.0, 2.0 * static_cast<double>(band.size()) - static_cast<double>(best_fit->theta.size()));
+    }
+    const double n_d = band.effective_averages > 1.0 ? band.effective_averages : 1e300;
+    const double kappa = band.bin_correlation_factor;
+    out.chi_square_z = (chi2 - nu * (1.0 + 1.0 / n_d)) / std::sqrt(2.0 * kappa * nu * (1.0 + 4.0 / n_d));
+    chi2_ok = out.chi_square_z < z_limit;
+    chi2_text = "chi^2 test z = " + Num(out.chi_square_z) + (chi2_ok ? " < " : " >= ") + Num(z_limit) +
+                (chi2_ok ? " (at the noise floor)" : " (above the noise floor)");
+  }
+  // (b) no motion-dependence left in the time residual.
+  out.nonlinearity_threshold = ChiSquareQuantile(3, alpha);
+  std::string not_tested;
+  if (!stretch_ok) {
+    not_tested = "the record is too short for the time-domain test";
+  } else {
+    std::vector<double> e(s.n);
+    for (std::size_t k = 0; k < s.n; ++k) e[k] = data.measured[k] - model_output[k];
+    const std::optional<double> statistic = detail::NonlinearityStatistic(e, x, v, s.from, options.correlation_lags);
+    if (statistic) out.nonlinearity_statistic = *statistic;
+    else not_tested = "the model's time-domain simulation is not finite";
+  }
+  const bool tested = not_tested.empty();
+  const bool nonlinearity_ok = tested && out.nonlinearity_statistic < out.nonlinearity_threshold;
+  out.explained = chi2_ok && nonlinearity_ok;
+  if (!chi2_ok) {
+    out.unexplained_by = nonlinearity_ok ? "chi_square" : "chi_square,nonlinearity";
+    out.unexplained_statistic = out.chi_square_z;
+    out.unexplained_threshold = z_limit;
+  } else if (!nonlinearity_ok) {
+    out.unexplained_by = "nonlinearity";
+    out.unexplained_statistic = out.nonlinearity_statistic;
+    out.unexplained_threshold = out.nonlinearity_threshold;
+  }
+  std::string effects;
+  for (const auto& e : out.effects) effects += (effects.empty() ? "" : " + ") + e.effect.ToString();
+  const std::string verdict =
+      "model " + st.Name() + (effects.empty() ? "" : " + " + effects) + ": " + chi2_text +
+      (tested ? ", motion-dependence of the time residual " + Num(out.nonlinearity_statistic) +
+                    (nonlinearity_ok ? " < " : " >= ") + Num(out.nonlinearity_threshold) + " (chi^2_3)"
+              : ", motion-dependence of the time residual not tested (" + not_tested + ")");
+  out.evidence = (out.explained          ? ""
+                  : out.effects.empty()   ? "unexplained: no candidate is significant and the residual stays above the noise floor; "
+                                          : "not everything is explained (" + out.unexplained_by + " test " +
+                                                Num(out.unexplained_statistic) + " >= " + Num(out.unexplained_threshold) +
+                                                "): the effects found are named, something remains; ") +
+                 reasoning + "; " + verdict;
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return out;
 }
 

@@ -7,6 +7,9 @@
 #include <cmath>
 #include <fstream>
 #include <random>
+#include <string>
+#include <tuple>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -81,6 +84,17 @@ TEST_CASE("identify lag-delay: the written loop file gives the reported margins 
   CHECK(point["robust"]["ratio"].get<double>() == Approx(m["margins"]["robust"]["ratio"].get<double>()).epsilon(1e-12));
   CHECK(point["robust_parametric"]["lower_bound"] == m["margins"]["robust_parametric"]["lower_bound"]);
   CHECK(id["margins"]["after"]["nominal"].get<double>() == Approx(point["nominal"]["ratio"].get<double>()).epsilon(1e-12));
+  // The diagnosis ran on the structure: both nonlinear candidates tried, none significant.
+  const auto& dj = id["diagnosis"];
+  CHECK(dj["run"] == true);
+  CHECK(dj["model"] == "lag-delay");
+  // This record's recursion is the exact ZOH discretisation (every alias), the model folds the
+  // first aliases only: at this noise level the chi^2 test may see that, and then says so.
+  CHECK(dj["effect"] == (dj["explained"] == true ? "none" : "unexplained"));
+  CHECK(dj["unexplained_by"].is_null() == (dj["explained"] == true));
+  CHECK(dj["nonlinearity_statistic"].get<double>() < dj["nonlinearity_threshold"].get<double>());
+  REQUIRE(dj["candidates"].size() == 2);
+  for (const auto& c : dj["candidates"]) CHECK(c["significant"] == false);
   // The same rig spelled as numerator/denominator with a numeric delay (from the file's comments
   // and the fitted delay) gives the same nominal margin and the same keys.
   const std::string text = rths::test::ReadAll(loop);
@@ -160,26 +174,35 @@ TEST_CASE("identify --model loop: the grey-box loop file gives the reported marg
     return gain * a1b0 / ((s * s + beta1 * s + beta2) * ((s + a3) * (me * s * s + ce * s + ke) + a2 * s) + a1b0) *
            std::exp(-s * tau);
   };
-  const auto r = rths::test::Record(plant, 5, 20.0, 4096.0, 40.0, 0.0005);
-  const auto dir = rths::test::ScratchDir("identify_grey_box");
-  const std::string record = (dir / "bench.csv").string(), loop = (dir / "fitted.toml").string();
-  {
-    std::ofstream out(record);
-    out.precision(12);
-    out << "time,command,measured\n";
-    for (std::size_t k = 0; k < r.size(); ++k) out << r.time_s[k] << "," << r.command[k] << "," << r.measured[k] << "\n";
+  // Broadband noise (the frequency domain) and a bang-bang positioning record, 1 Hz square wave,
+  // 6 s (too few excited bins: the time domain).
+  const auto broadband = rths::test::Record(plant, 5, 20.0, 4096.0, 40.0, 0.0005);
+  const auto bang_bang = rths::test::RecordOf(plant, rths::test::BangBang(6.0, 4096.0, 1.0, 0.01), 4096.0, 2e-6, 6);
+  for (const auto& [name, r, domain] : std::vector<std::tuple<std::string, rths::identification::MeasuredData, std::string>>{
+           {"broadband", broadband, "frequency"}, {"bang_bang", bang_bang, "time"}}) {
+    INFO(name);
+    const auto dir = rths::test::ScratchDir("identify_grey_box_" + name);
+    const std::string record = (dir / "bench.csv").string(), loop = (dir / "fitted.toml").string();
+    {
+      std::ofstream out(record);
+      out.precision(12);
+      out << "time,command,measured\n";
+      for (std::size_t k = 0; k < r.size(); ++k) out << r.time_s[k] << "," << r.command[k] << "," << r.measured[k] << "\n";
+    }
+    const std::string source = std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_actuator_sdof.toml";
+    const auto id = Json("identify --quiet --data " + record + " --model loop --loop " + source +
+                         " --fit a3,beta1,beta2 --fn 3 --write-loop " + loop);
+    const auto& m = id["model"];
+    CHECK(m["structure"] == "loop");
+    CHECK(m["domain"] == domain);
+    CHECK(m["time_nrmse"].is_number() == (domain == "time"));
+    CHECK(m["stable"] == true);
+    REQUIRE(m["parameters"].size() == 3);
+    CHECK(m["parameters"][1]["value"].get<double>() == Approx(430).epsilon(0.01));
+    REQUIRE(m["margins"].is_object());
+    const auto mg = Json("margin --loop " + loop + " --fn 3 --term stiffness");
+    const auto& point = mg["curves"][0]["points"][0];
+    CHECK(point["nominal"]["ratio"].get<double>() == Approx(m["margins"]["nominal"]["ratio"].get<double>()).epsilon(1e-12));
+    CHECK(point["robust_parametric"]["lower_bound"] == m["margins"]["robust_parametric"]["lower_bound"]);
   }
-  const std::string source = std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_actuator_sdof.toml";
-  const auto id = Json("identify --quiet --data " + record + " --model loop --loop " + source +
-                       " --fit a3,beta1,beta2 --fn 3 --write-loop " + loop);
-  const auto& m = id["model"];
-  CHECK(m["structure"] == "loop");
-  CHECK(m["stable"] == true);
-  REQUIRE(m["parameters"].size() == 3);
-  CHECK(m["parameters"][1]["value"].get<double>() == Approx(430).epsilon(0.01));
-  REQUIRE(m["margins"].is_object());
-  const auto mg = Json("margin --loop " + loop + " --fn 3 --term stiffness");
-  const auto& point = mg["curves"][0]["points"][0];
-  CHECK(point["nominal"]["ratio"].get<double>() == Approx(m["margins"]["nominal"]["ratio"].get<double>()).epsilon(1e-12));
-  CHECK(point["robust_parametric"]["lower_bound"] == m["margins"]["robust_parametric"]["lower_bound"]);
 }
