@@ -561,10 +561,20 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
         const bool stable = ServoOfTheta(fit.theta, stretch.w, c.servo);
         c.physical = stable && why.empty();
         const double n_eff = (stretch.n - stretch.from) / fit.inflation;
-        c.statistic = reference.sse > fit.sse ? n_eff * std::log(reference.sse / fit.sse) : 0.0;
+        double reference_sse = reference.sse;
+        c.statistic = reference_sse > fit.sse ? n_eff * std::log(reference_sse / fit.sse) : 0.0;
+        if (c.physical && c.statistic > c.threshold) {
+          // The likelihood ratio compares two optima: the linear model is refitted once more from
+          // the candidate's servo, so that a candidate is not credited with what its extra
+          // iterations gained for the shared parameters (the reference's own LM may have stopped
+          // short of the optimum that the candidate's fit reached).
+          const TimeFit again = FitTime(stretch, TimeKind::kLinear, fit.theta.head(4), options);
+          if (again.IsUsable() && again.sse < reference_sse) reference_sse = again.sse;
+          c.statistic = reference_sse > fit.sse ? n_eff * std::log(reference_sse / fit.sse) : 0.0;
+        }
         c.significant = c.physical && c.statistic > c.threshold;
         c.note = "time-domain fit of " + std::to_string(stretch.n - stretch.from) + " samples: SSE " + Num(fit.sse) +
-                 " against " + Num(reference.sse) + " (current model refitted on the same stretch), N_eff = " +
+                 " against " + Num(reference_sse) + " (current model refitted on the same stretch), N_eff = " +
                  Num(n_eff);
         if (!stable) c.note += "; not physical: the refitted servo is not a stable model with positive coefficients";
         if (!why.empty()) c.note += "; not physical: " + why;

@@ -1022,7 +1022,16 @@ Diagnosis DiagnoseStructure(const MeasuredData& data, const FitBand& band, const
         const double sse1 = std::max(f.sse, floor);
         c.time_sse = sse1;
         const double n_eff = static_cast<double>(s.n - s.from) / f.inflation;
-        c.statistic = sse0 > sse1 ? n_eff * std::log(sse0 / sse1) : 0.0;
+        double sse_ref = sse0;
+        c.statistic = sse_ref > sse1 ? n_eff * std::log(sse_ref / sse1) : 0.0;
+        if (c.statistic > c.threshold) {
+          // Two optima compared: the structure alone refitted once more from the candidate's
+          // structure parameters (the reference's LM may have stopped short of them).
+          const TimeCandidateFit again = FitNonlinear(s, kind, false, f.theta.head(p), chosen.omega_scale,
+                                                      options.time_max_iterations, options.correlation_lags);
+          if (again.usable && again.sse < sse_ref) sse_ref = std::max(again.sse, floor);
+          c.statistic = sse_ref > sse1 ? n_eff * std::log(sse_ref / sse1) : 0.0;
+        }
         const auto sd = [&](int i) { return std::sqrt(std::max(0.0, f.covariance(i, i))); };
         if (kind == Candidate::kBacklash) {
           c.effect.params["width"] = std::abs(f.theta(p)) * s.u_rms;
@@ -1040,7 +1049,7 @@ Diagnosis DiagnoseStructure(const MeasuredData& data, const FitBand& band, const
         c.significant = c.physical && c.statistic > c.threshold;
         c.cost = -(c.statistic - c.threshold);
         c.note = (c.note.empty() ? "" : c.note + "; ") + "time-domain fit with " + st.Name() + " refitted, SSE " + Num(sse1) +
-                 " against " + Num(sse0) + ", N_eff " + Num(n_eff);
+                 " against " + Num(sse_ref) + ", N_eff " + Num(n_eff);
       }
       out.candidates.push_back(c);
       tried.emplace_back(c, f);
