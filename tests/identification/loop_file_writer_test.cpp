@@ -27,12 +27,6 @@ std::pair<lti::Polynomial, lti::Polynomial> Pade(double tau, int n) {
   return {lti::Polynomial(num), lti::Polynomial(den)};
 }
 
-lti::Polynomial FromDescending(const std::vector<double>& d) {
-  Eigen::VectorXd a(d.size());
-  for (std::size_t i = 0; i < d.size(); ++i) a(i) = d[d.size() - 1 - i];
-  return lti::Polynomial(a);
-}
-
 // Nominal stiffness margin at fn, xi = 0.02 (NOTES.md's loop) of G = num/den e^{-s tau}: the
 // largest p with chi(p) = (s^2 + 2 xi wn s + (1 - p) wn^2) den P_d + p wn^2 num P_n Hurwitz on [0, p],
 // by a scan in steps of 1e-3 and bisection (independent of the stability module).
