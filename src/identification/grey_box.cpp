@@ -1,6 +1,7 @@
 #include "identification/grey_box.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <set>
@@ -273,6 +274,102 @@ std::complex<double> GreyBoxSampledResponse(const GreyBoxFit& fit, const FitBand
   return Sampled(fit.actuator, fit.delay_s, band, omega);
 }
 
+namespace {
+
+// TOML text of a parsed document, written here rather than by toml++'s formatter: toml++ 3.3
+// converts the log10 of a float below 1 in an array to an unsigned integer when it decides
+// whether the array fits on a line (undefined behaviour, which UBSan reports for a range such as
+// [0.0005, 0.0015]).
+std::string TomlKey(const std::string& k) {
+  const bool bare = !k.empty() && std::all_of(k.begin(), k.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+  });
+  if (bare) return k;
+  std::string q = "\"";
+  for (char c : k) q += (c == '"' || c == '\\') ? std::string("\\") + c : std::string(1, c);
+  return q + "\"";
+}
+
+std::string TomlString(const std::string& v) {
+  std::string q = "\"";
+  for (char c : v) {
+    switch (c) {
+      case '"': q += "\\\""; break;
+      case '\\': q += "\\\\"; break;
+      case '\n': q += "\\n"; break;
+      case '\t': q += "\\t"; break;
+      case '\r': q += "\\r"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char b[8];
+          std::snprintf(b, sizeof b, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
+          q += b;
+        } else {
+          q += c;
+        }
+    }
+  }
+  return q + "\"";
+}
+
+std::string TomlValue(const toml::node& n) {
+  if (const auto* v = n.as_string()) return TomlString(v->get());
+  if (const auto* v = n.as_integer()) return std::to_string(v->get());
+  if (const auto* v = n.as_boolean()) return v->get() ? "true" : "false";
+  if (const auto* v = n.as_floating_point()) {
+    const double x = v->get();
+    if (std::isnan(x)) return "nan";
+    if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+    char b[40];
+    std::snprintf(b, sizeof b, "%.17g", x);
+    std::string text = b;
+    if (text.find_first_of(".e") == std::string::npos) text += ".0";
+    return text;
+  }
+  if (const auto* a = n.as_array()) {
+    std::string out = "[";
+    for (std::size_t i = 0; i < a->size(); ++i) out += (i ? ", " : "") + TomlValue(*a->get(i));
+    return out + "]";
+  }
+  if (const auto* t = n.as_table()) {
+    std::string out = "{ ";
+    bool first = true;
+    for (const auto& [k, v] : *t) {
+      out += (first ? "" : ", ") + TomlKey(std::string(k.str())) + " = " + TomlValue(v);
+      first = false;
+    }
+    return out + (first ? "}" : " }");
+  }
+  throw std::invalid_argument("the loop file holds a date or time value, which the grey box does not write back");
+}
+
+bool IsArrayOfTables(const toml::node& n) {
+  const auto* a = n.as_array();
+  return a != nullptr && !a->empty() && std::all_of(a->begin(), a->end(), [](const toml::node& e) { return e.is_table(); });
+}
+
+void WriteToml(std::ostringstream& out, const toml::table& t, const std::string& path) {
+  for (const auto& [k, v] : t) {
+    const auto* sub = v.as_table();
+    if ((sub != nullptr && !sub->is_inline()) || IsArrayOfTables(v)) continue;  // written below, as sections
+    out << TomlKey(std::string(k.str())) << " = " << TomlValue(v) << "\n";
+  }
+  for (const auto& [k, v] : t) {
+    const std::string name = (path.empty() ? "" : path + ".") + TomlKey(std::string(k.str()));
+    if (const auto* sub = v.as_table(); sub != nullptr && !sub->is_inline()) {
+      out << "\n[" << name << "]\n";
+      WriteToml(out, *sub, name);
+    } else if (IsArrayOfTables(v)) {
+      for (const auto& e : *v.as_array()) {
+        out << "\n[[" << name << "]]\n";
+        WriteToml(out, *e.as_table(), name);
+      }
+    }
+  }
+}
+
+}  // namespace
+
 std::string FormatGreyBoxLoopFile(const std::string& loop_text, const GreyBoxFit& fit, const std::string& record_source,
                                   const std::string& loop_source) {
   toml::table t;
@@ -285,6 +382,7 @@ std::string FormatGreyBoxLoopFile(const std::string& loop_text, const GreyBoxFit
   if (params == nullptr) throw std::invalid_argument(loop_source + ": no [parameters] table");
   for (const auto& p : fit.parameters) {
     toml::table entry;
+    entry.is_inline(true);
     entry.insert("nominal", p.value);
     if (std::isfinite(p.lower_95) && std::isfinite(p.upper_95) && p.lower_95 < p.value && p.value < p.upper_95 &&
         Num(p.lower_95) != Num(p.value) && Num(p.value) != Num(p.upper_95))
@@ -296,8 +394,7 @@ std::string FormatGreyBoxLoopFile(const std::string& loop_text, const GreyBoxFit
   for (std::size_t i = 0; i < fit.names.size(); ++i) out << (i ? ", " : "") << fit.names[i];
   out << " of " << loop_source << " fitted to the record\n# (each with its 95 % interval as range); the rest as in "
       << loop_source << ".\n\n";
-  out << toml::toml_formatter(t);
-  out << "\n";
+  WriteToml(out, t, "");
   return out.str();
 }
 

@@ -21,9 +21,15 @@ namespace {
 // bins, 29 averages) to resolve every effect below, short enough for the tests to stay fast.
 constexpr double kRecordSeconds = 60.0;
 // Coverage: the true value must lie in the reported 95 % interval in at least 9 of 10 seeds (the
-// issue's 90 %).
+// issue's 90 %). Under the sanitizers (every call about ten times slower) two seeds, one covered:
+// that build looks for memory and undefined-behaviour errors, the release build for the coverage.
+#ifdef RTHS_SANITIZED
+constexpr int kSeeds = 2;
+constexpr int kMinCovered = 1;
+#else
 constexpr int kSeeds = 10;
 constexpr int kMinCovered = 9;
+#endif
 
 using Factor = std::function<std::complex<double>(std::complex<double>)>;
 

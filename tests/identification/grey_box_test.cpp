@@ -7,6 +7,8 @@
 #include <map>
 #include <random>
 
+#include <toml++/toml.h>
+
 #include "identification/frequency_response_estimate.hpp"
 #include "identification/grey_box.hpp"
 #include "model/loop_file.hpp"
@@ -134,4 +136,46 @@ TEST_CASE("the grey box refuses unknown repeated and inert parameter names", "[g
   CHECK_THROWS_WITH(FitLoopParameters(band, loop, {"a4"}), Catch::Contains("'a4' is not a parameter"));
   CHECK_THROWS_WITH(FitLoopParameters(band, loop, {"a3", "a3"}), Catch::Contains("named twice"));
   CHECK_THROWS_WITH(FitLoopParameters(band, loop, {}), Catch::Contains("at least one"));
+}
+
+TEST_CASE("The grey box's loop file parses back to the same document with the fitted parameter replaced", "[grey_box]") {
+  // Strings with quotes, a tab and a backslash, floats below 1 in arrays, integers, booleans,
+  // nested and inline tables and an array of tables.
+  const std::string text = R"toml(
+[actuator]
+expression = "k / (s + a)"   # a comment
+delay = "tau"
+note = "a \"quoted\" name\twith a tab and a \\ backslash"
+[parameters]
+k = { nominal = 2.0, range = [1.5, 2.5] }
+a = { nominal = 30.0 }
+tau = { nominal = 0.001, range = [0.0005, 0.0015] }
+[structure]
+damping_ratio = 0.02
+frequencies = [0.25, 1e-07, -0.003]
+[specimen]
+term = "stiffness"
+[specimen.extra]
+count = 3
+on = true
+[[extra]]
+x = 1
+[[extra]]
+x = -2
+flags = [true, false]
+)toml";
+  rths::identification::GreyBoxFit fit;
+  fit.names = {"a"};
+  rths::identification::StructureParameter q;
+  q.name = "a";
+  q.value = 31.5;
+  q.lower_95 = 30.125;
+  q.upper_95 = 32.875;
+  fit.parameters = {q};
+  const std::string written = rths::identification::FormatGreyBoxLoopFile(text, fit, "rec.csv", "rig.toml");
+  INFO(written);
+  const toml::table back = toml::parse(written);
+  toml::table expected = toml::parse(text);
+  expected["parameters"].as_table()->insert_or_assign("a", toml::table{{"nominal", 31.5}, {"range", toml::array{30.125, 32.875}}});
+  CHECK(back == expected);
 }
