@@ -97,7 +97,9 @@ int main() {
                t_auto.cpu_s, t_auto.wall_s, t_auto.cpu_s < 5.0 ? "PASS" : "FAIL", one.cpu_s);
     if (sa.structure && sa.structure->chosen >= 0)
       fmt::print("  chosen: {} ({}); diagnosis {}\n", sa.structure->model.structure.Name(), sa.structure->message,
-                 sa.diagnosis_run ? sa.diagnosis.Name() : std::string("not run"));
+                 sa.diagnosis_run             ? sa.diagnosis.Name()
+                 : sa.structure_diagnosis_run ? sa.diagnosis.Name() + " (on the chosen structure)"
+                                              : std::string("not run"));
     const std::size_t n60 = static_cast<std::size_t>(60.0 * record.sample_rate_hz);
     const MeasuredData first = MakeMeasuredData(std::vector<double>(record.time_s.begin(), record.time_s.begin() + n60),
                                                 std::vector<double>(record.command.begin(), record.command.begin() + n60),

@@ -360,6 +360,8 @@ void RunStructureDiagnosis(const MeasuredData& data, const FitBand& band, const 
   if (!d.effects.empty() && refitted.stable) {
     s.structure->model = refitted;
     s.structure_margins = ComputeStructureMargins(refitted, options, s.identified_band_min_hz, s.identified_band_max_hz, source);
+  } else if (!d.effects.empty()) {
+    s.diagnosis_note += "; the structure refitted with it is not stable: the model and its margins are the structure without it";
   }
 }
 
