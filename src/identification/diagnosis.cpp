@@ -367,6 +367,13 @@ std::string EffectList(const std::vector<DiagnosedEffect>& effects) {
 
 }  // namespace
 
+bool CoulombSignificant(const IdentifiedEffect& friction, double false_alarm) {
+  const double c = friction.Param("coulomb");
+  const auto it = friction.std.find("coulomb");
+  if (it == friction.std.end() || !std::isfinite(it->second)) return false;
+  return c > NormalUpperQuantile(false_alarm / 2.0) * it->second;
+}
+
 double NormalUpperQuantile(double p) {
   double lo = -40.0, hi = 40.0;
   for (int i = 0; i < 200; ++i) {
@@ -572,10 +579,13 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
           if (again.IsUsable() && again.sse < reference_sse) reference_sse = again.sse;
           c.statistic = reference_sse > fit.sse ? n_eff * std::log(reference_sse / fit.sse) : 0.0;
         }
-        c.significant = c.physical && c.statistic > c.threshold;
+        const bool coulomb_ok = kind != TimeKind::kFriction || CoulombSignificant(c.effect, alpha);
+        c.significant = c.physical && c.statistic > c.threshold && coulomb_ok;
         c.note = "time-domain fit of " + std::to_string(stretch.n - stretch.from) + " samples: SSE " + Num(fit.sse) +
                  " against " + Num(reference_sse) + " (current model refitted on the same stretch), N_eff = " +
                  Num(n_eff);
+        if (!coulomb_ok && c.physical && c.statistic > c.threshold)
+          c.note += "; not significant: the Coulomb amplitude is within its test of zero, and the viscous term alone is linear";
         if (!stable) c.note += "; not physical: the refitted servo is not a stable model with positive coefficients";
         if (!why.empty()) c.note += "; not physical: " + why;
         if (c.significant && best >= 0) {

@@ -20,7 +20,10 @@
 /// linearly for each servo, then refined together). Their statistic is N_eff ln(SSE_0 / SSE)
 /// against the current model refitted on the same stretch, N_eff = N / (1 + 2 sum_{k<=25} |rho_k|)
 /// from the residual's autocorrelation; when a linear candidate is significant in the same round,
-/// the nonlinear one must also beat it by the same test, both refitted in the time domain.
+/// the nonlinear one must also beat it by the same test, both refitted in the time domain. The
+/// friction's viscous term alone is linear (y - d v), so friction is significant only when its
+/// Coulomb amplitude is too (CoulombSignificant); a candidate that would be significant has its
+/// reference refitted once more from the candidate's servo, so that both sides are optima.
 ///
 /// The time-domain candidates fail closed: a fit that cannot run (a stretch whose cost, after the
 /// transient, holds fewer than max(128, 4 x correlation_lags) samples), a simulation that is not
@@ -139,6 +142,11 @@ struct Diagnosis {
 double ChiSquareQuantile(int degrees_of_freedom, double alpha);
 /// The upper-tail standard normal quantile z with P(Z > z) = p.
 double NormalUpperQuantile(double p);
+
+/// Friction's Coulomb amplitude against zero (Wald, two-sided at `false_alarm`): the viscous term
+/// y - d v alone is a linear effect, which can absorb a small misfit of the linear part, so a
+/// friction candidate is significant only when its nonlinear part is as well.
+bool CoulombSignificant(const IdentifiedEffect& friction, double false_alarm);
 
 /// Diagnoses the residual of `plain` on `band`, with `data` for the time-domain fits.
 Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredData& data,

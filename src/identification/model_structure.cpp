@@ -1046,7 +1046,10 @@ Diagnosis DiagnoseStructure(const MeasuredData& data, const FitBand& band, const
           c.physical = c.effect.params["coulomb"] > 0.0 && c.effect.params["viscous_s"] > -3.0 * c.effect.std["viscous_s"];
           if (!c.physical) c.note = "Coulomb amplitude not > 0 or a significantly negative viscous term";
         }
-        c.significant = c.physical && c.statistic > c.threshold;
+        const bool coulomb_ok = kind != Candidate::kFriction || CoulombSignificant(c.effect, alpha);
+        c.significant = c.physical && c.statistic > c.threshold && coulomb_ok;
+        if (!coulomb_ok && c.physical && c.statistic > c.threshold)
+          c.note = "not significant: the Coulomb amplitude is within its test of zero, and the viscous term alone is linear";
         c.cost = -(c.statistic - c.threshold);
         c.note = (c.note.empty() ? "" : c.note + "; ") + "time-domain fit with " + st.Name() + " refitted, SSE " + Num(sse1) +
                  " against " + Num(sse_ref) + ", N_eff " + Num(n_eff);
