@@ -39,9 +39,7 @@ if(RTHS_SANITIZE)
   add_compile_definitions(RTHS_SANITIZED=1)
 endif()
 
-# RTHS_FUZZ=ON (with clang++) instruments everything for libFuzzer and builds tests/fuzz. With
-# RTHS_SANITIZE=ON as well, one build serves CI's fuzzing and sanitizer stages (scripts/run-fuzz and
-# scripts/run-sanitizers configure build-sanitize/ alike): the library is compiled once for both.
+# RTHS_FUZZ=ON (with clang++) instruments everything for libFuzzer and builds tests/fuzz.
 option(RTHS_FUZZ "Build the libFuzzer targets of tests/fuzz (needs clang++)" OFF)
 if(RTHS_FUZZ)
   add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
