@@ -1093,8 +1093,10 @@ Diagnosis DiagnoseStructure(const MeasuredData& data, const FitBand& band, const
     const Eigen::VectorXd t = best_fit ? best_fit->theta : chosen.theta;
     NonlinearModel(s, best_kind, best_fit.has_value(), t, chosen.omega_scale, model_output, &x, &v);
   }
-  if (simulated) {
-    // The whole record's prediction (the stretch may be shorter).
+  // The whole record's prediction (the stretch may be shorter): asked for, or needed by test (a)
+  // of a nonlinear model.
+  std::vector<double> whole;
+  if (simulated || (band.size() > 0 && best_fit)) {
     StructureStretch w;
     w.data = &data;
     w.structure = st;
@@ -1103,8 +1105,9 @@ Diagnosis DiagnoseStructure(const MeasuredData& data, const FitBand& band, const
     w.command = std::make_unique<detail::CommandTransform>(data.command, data.sample_rate_hz);
     w.sim = std::make_unique<StructureSimulator>(*w.command, hold, chosen.omega_scale);
     NonlinearModel(w, best_kind, best_fit.has_value(), best_fit ? best_fit->theta : chosen.theta, chosen.omega_scale,
-                   *simulated);
+                   whole);
   }
+  if (simulated) *simulated = whole;
   // (a) chi^2 of the final model against the estimate's own variance (frequency domain only).
   const double z_limit = NormalUpperQuantile(alpha);
   bool chi2_ok = true;
@@ -1113,18 +1116,6 @@ Diagnosis DiagnoseStructure(const MeasuredData& data, const FitBand& band, const
     double chi2 = chosen.chi_square;
     double nu = std::max(1, chosen.residual_count - p);
     if (best_fit) {
-      std::vector<double> whole;
-      if (simulated) whole = *simulated;
-      else {
-        StructureStretch w;
-        w.data = &data;
-        w.structure = st;
-        w.n = data.size();
-        w.u_rms = s.u_rms;
-        w.command = std::make_unique<detail::CommandTransform>(data.command, data.sample_rate_hz);
-        w.sim = std::make_unique<StructureSimulator>(*w.command, hold, chosen.omega_scale);
-        NonlinearModel(w, best_kind, true, best_fit->theta, chosen.omega_scale, whole);
-      }
       WelchOptions same;
       same.fft_length = band.fft_length;
       const auto est = EstimateFrequencyResponse(data.command, whole, data.sample_rate_hz, same);
