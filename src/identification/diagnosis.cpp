@@ -684,23 +684,10 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
   std::vector<double> simulated;
   if (have_nonlinear) {
     simulated = SimulateDiagnosis(out, band.intersample, data.command, data.sample_rate_hz);
-    WelchOptions same;
-    same.fft_length = band.fft_length;
-    const auto est = EstimateFrequencyResponse(data.command, simulated, data.sample_rate_hz, same);
-    chi2 = 0.0;
-    for (std::size_t i = 0; i < band.size(); ++i) {
-      const auto bin = static_cast<std::size_t>(
-          std::lround(band.omega_rad_s[i] / (2.0 * kPi) * band.fft_length / data.sample_rate_hz));
-      const std::complex<double> e =
-          (band.response[i] - est.response[bin - 1]) / (band.relative_std_error[i] * std::abs(band.response[i]));
-      chi2 += std::norm(e);
-    }
+    chi2 = detail::PredictionChiSquare(band, data.command, simulated, data.sample_rate_hz);
     nu = std::max(1.0, 2.0 * band.size() - nonlinear_fit.theta.size() - 1.0);
   }
-  // eps is itself estimated from n_d averages: each term is then F-distributed rather than chi^2,
-  // with mean 1 + 1/n_d and variance larger by 1 + 4/n_d (to first order in 1/n_d).
-  const double n_d = band.effective_averages > 1.0 ? band.effective_averages : 1e300;
-  out.chi_square_z = (chi2 - nu * (1.0 + 1.0 / n_d)) / std::sqrt(2.0 * kappa * nu * (1.0 + 4.0 / n_d));
+  out.chi_square_z = detail::ChiSquareZ(band, chi2, nu);
   const double z_limit = NormalUpperQuantile(alpha);
   const bool chi2_ok = out.chi_square_z < z_limit && current.status != FitStatus::kNotPhysical;
   // (b) no motion-dependence left in the time-domain residual. A test that cannot be made (a
@@ -724,8 +711,49 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
       else nonlinearity_not_tested = "the model's time-domain simulation is not finite";
     }
   }
-  const bool nonlinearity_tested = nonlinearity_not_tested.empty();
-  const bool nonlinearity_ok = nonlinearity_tested && out.nonlinearity_statistic < out.nonlinearity_threshold;
+  detail::ConcludeExplained(out, chi2_ok, z_limit, detail::ChiSquareText(out.chi_square_z, z_limit), nonlinearity_not_tested,
+                            EffectList(out.effects), reasoning,
+                            current.status == FitStatus::kNotPhysical ? "; the linear part is not a stable positive model" : "");
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+namespace detail {
+
+double PredictionChiSquare(const FitBand& band, const std::vector<double>& command, const std::vector<double>& prediction,
+                           double sample_rate_hz) {
+  WelchOptions same;
+  same.fft_length = band.fft_length;
+  const auto est = EstimateFrequencyResponse(command, prediction, sample_rate_hz, same);
+  double chi2 = 0.0;
+  for (std::size_t i = 0; i < band.size(); ++i) {
+    const auto bin =
+        static_cast<std::size_t>(std::lround(band.omega_rad_s[i] / (2.0 * kPi) * band.fft_length / sample_rate_hz));
+    const std::complex<double> e =
+        (band.response[i] - est.response[bin - 1]) / (band.relative_std_error[i] * std::abs(band.response[i]));
+    chi2 += std::norm(e);
+  }
+  return chi2;
+}
+
+double ChiSquareZ(const FitBand& band, double chi2, double nu) {
+  // eps is itself estimated from n_d averages: each term is then F-distributed rather than chi^2,
+  // with mean 1 + 1/n_d and variance larger by 1 + 4/n_d (to first order in 1/n_d).
+  const double n_d = band.effective_averages > 1.0 ? band.effective_averages : 1e300;
+  return (chi2 - nu * (1.0 + 1.0 / n_d)) / std::sqrt(2.0 * band.bin_correlation_factor * nu * (1.0 + 4.0 / n_d));
+}
+
+std::string ChiSquareText(double z, double z_limit) {
+  const bool below = z < z_limit;
+  return "chi^2 test z = " + Num(z) + (below ? " < " : " >= ") + Num(z_limit) +
+         (below ? " (at the noise floor)" : " (above the noise floor)");
+}
+
+void ConcludeExplained(Diagnosis& out, bool chi2_ok, double z_limit, const std::string& chi2_text,
+                       const std::string& nonlinearity_not_tested, const std::string& model_text,
+                       const std::string& reasoning, const std::string& remark) {
+  const bool tested = nonlinearity_not_tested.empty();
+  const bool nonlinearity_ok = tested && out.nonlinearity_statistic < out.nonlinearity_threshold;
   out.explained = chi2_ok && nonlinearity_ok;
   if (!chi2_ok) {
     out.unexplained_by = nonlinearity_ok ? "chi_square" : "chi_square,nonlinearity";
@@ -736,24 +764,19 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
     out.unexplained_statistic = out.nonlinearity_statistic;
     out.unexplained_threshold = out.nonlinearity_threshold;
   }
-  const bool chi2_below = out.chi_square_z < z_limit;
-  std::string verdict = "model " + EffectList(out.effects) + ": chi^2 test z = " + Num(out.chi_square_z) +
-                        (chi2_below ? " < " : " >= ") + Num(z_limit) + (chi2_below ? " (at the noise floor)" : " (above the noise floor)") +
-                        (nonlinearity_tested ? ", motion-dependence of the time residual " + Num(out.nonlinearity_statistic) +
-                                                   (nonlinearity_ok ? " < " : " >= ") + Num(out.nonlinearity_threshold) + " (chi^2_3)"
-                                             : ", motion-dependence of the time residual not tested (" + nonlinearity_not_tested + ")");
-  if (current.status == FitStatus::kNotPhysical) verdict += "; the linear part is not a stable positive model";
-  out.evidence = (out.explained             ? ""
-                  : out.effects.empty()      ? "unexplained: no candidate is significant and the residual stays above the noise floor; "
-                                             : "not everything is explained (" + out.unexplained_by + " test " +
-                                                   Num(out.unexplained_statistic) + " >= " + Num(out.unexplained_threshold) +
-                                                   "): the effects found are named, something remains; ") +
+  const std::string verdict =
+      "model " + model_text + ": " + chi2_text +
+      (tested ? ", motion-dependence of the time residual " + Num(out.nonlinearity_statistic) +
+                    (nonlinearity_ok ? " < " : " >= ") + Num(out.nonlinearity_threshold) + " (chi^2_3)"
+              : ", motion-dependence of the time residual not tested (" + nonlinearity_not_tested + ")") +
+      remark;
+  out.evidence = (out.explained          ? ""
+                  : out.effects.empty()   ? "unexplained: no candidate is significant and the residual stays above the noise floor; "
+                                          : "not everything is explained (" + out.unexplained_by + " test " +
+                                                Num(out.unexplained_statistic) + " >= " + Num(out.unexplained_threshold) +
+                                                "): the effects found are named, something remains; ") +
                  reasoning + "; " + verdict;
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return out;
 }
-
-namespace detail {
 
 // Test (b) of the file comment: N_eff ln(SSE_0 / SSE_1) of the residual regressed on [x, v] (H0)
 // and on [x, v, sign v, v|v|, x^3] (H1), x and v the model's (normalised) motion. nullopt when the

@@ -157,4 +157,23 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
 std::vector<double> SimulateDiagnosis(const Diagnosis& diagnosis, InterSample intersample,
                                       const std::vector<double>& command, double sample_rate_hz);
 
+namespace detail {
+/// chi^2 on `band` of the H1 estimate (the band's FFT length) of `prediction`, a nonlinear
+/// model's response to `command`, which has no transfer function.
+double PredictionChiSquare(const FitBand& band, const std::vector<double>& command, const std::vector<double>& prediction,
+                           double sample_rate_hz);
+/// Test (a)'s statistic: (chi^2 - nu (1 + 1/n_d)) / sqrt(2 kappa nu (1 + 4/n_d)) on the band's
+/// kappa and averages n_d (see the file comment).
+double ChiSquareZ(const FitBand& band, double chi2, double nu);
+/// "chi^2 test z = ... < ... (at the noise floor)" or ">= ... (above the noise floor)".
+std::string ChiSquareText(double z, double z_limit);
+/// The tests of "explained" concluded on `out` (its chi_square_z and nonlinearity statistic and
+/// threshold set): explained, unexplained_by with its statistic and threshold, and the evidence
+/// (a prefix when not explained, then `reasoning`, then the verdict on `model_text` with
+/// `chi2_text`, the motion-dependence test or why it was not made, and `remark`).
+void ConcludeExplained(Diagnosis& out, bool chi2_ok, double z_limit, const std::string& chi2_text,
+                       const std::string& nonlinearity_not_tested, const std::string& model_text,
+                       const std::string& reasoning, const std::string& remark);
+}  // namespace detail
+
 }  // namespace rths::identification

@@ -1116,25 +1116,12 @@ Diagnosis DiagnoseStructure(const MeasuredData& data, const FitBand& band, const
     double chi2 = chosen.chi_square;
     double nu = std::max(1, chosen.residual_count - p);
     if (best_fit) {
-      WelchOptions same;
-      same.fft_length = band.fft_length;
-      const auto est = EstimateFrequencyResponse(data.command, whole, data.sample_rate_hz, same);
-      chi2 = 0.0;
-      for (std::size_t i = 0; i < band.size(); ++i) {
-        const auto bin = static_cast<std::size_t>(
-            std::lround(band.omega_rad_s[i] / (2.0 * kPi) * band.fft_length / data.sample_rate_hz));
-        const std::complex<double> e =
-            (band.response[i] - est.response[bin - 1]) / (band.relative_std_error[i] * std::abs(band.response[i]));
-        chi2 += std::norm(e);
-      }
+      chi2 = detail::PredictionChiSquare(band, data.command, whole, data.sample_rate_hz);
       nu = std::max(1.0, 2.0 * static_cast<double>(band.size()) - static_cast<double>(best_fit->theta.size()));
     }
-    const double n_d = band.effective_averages > 1.0 ? band.effective_averages : 1e300;
-    const double kappa = band.bin_correlation_factor;
-    out.chi_square_z = (chi2 - nu * (1.0 + 1.0 / n_d)) / std::sqrt(2.0 * kappa * nu * (1.0 + 4.0 / n_d));
+    out.chi_square_z = detail::ChiSquareZ(band, chi2, nu);
     chi2_ok = out.chi_square_z < z_limit;
-    chi2_text = "chi^2 test z = " + Num(out.chi_square_z) + (chi2_ok ? " < " : " >= ") + Num(z_limit) +
-                (chi2_ok ? " (at the noise floor)" : " (above the noise floor)");
+    chi2_text = detail::ChiSquareText(out.chi_square_z, z_limit);
   }
   // (b) no motion-dependence left in the time residual.
   out.nonlinearity_threshold = ChiSquareQuantile(3, alpha);
@@ -1148,31 +1135,9 @@ Diagnosis DiagnoseStructure(const MeasuredData& data, const FitBand& band, const
     if (statistic) out.nonlinearity_statistic = *statistic;
     else not_tested = "the model's time-domain simulation is not finite";
   }
-  const bool tested = not_tested.empty();
-  const bool nonlinearity_ok = tested && out.nonlinearity_statistic < out.nonlinearity_threshold;
-  out.explained = chi2_ok && nonlinearity_ok;
-  if (!chi2_ok) {
-    out.unexplained_by = nonlinearity_ok ? "chi_square" : "chi_square,nonlinearity";
-    out.unexplained_statistic = out.chi_square_z;
-    out.unexplained_threshold = z_limit;
-  } else if (!nonlinearity_ok) {
-    out.unexplained_by = "nonlinearity";
-    out.unexplained_statistic = out.nonlinearity_statistic;
-    out.unexplained_threshold = out.nonlinearity_threshold;
-  }
   std::string effects;
-  for (const auto& e : out.effects) effects += (effects.empty() ? "" : " + ") + e.effect.ToString();
-  const std::string verdict =
-      "model " + st.Name() + (effects.empty() ? "" : " + " + effects) + ": " + chi2_text +
-      (tested ? ", motion-dependence of the time residual " + Num(out.nonlinearity_statistic) +
-                    (nonlinearity_ok ? " < " : " >= ") + Num(out.nonlinearity_threshold) + " (chi^2_3)"
-              : ", motion-dependence of the time residual not tested (" + not_tested + ")");
-  out.evidence = (out.explained          ? ""
-                  : out.effects.empty()   ? "unexplained: no candidate is significant and the residual stays above the noise floor; "
-                                          : "not everything is explained (" + out.unexplained_by + " test " +
-                                                Num(out.unexplained_statistic) + " >= " + Num(out.unexplained_threshold) +
-                                                "): the effects found are named, something remains; ") +
-                 reasoning + "; " + verdict;
+  for (const auto& e : out.effects) effects += " + " + e.effect.ToString();
+  detail::ConcludeExplained(out, chi2_ok, z_limit, chi2_text, not_tested, st.Name() + effects, reasoning, "");
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_time).count();
   return out;
 }
