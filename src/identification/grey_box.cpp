@@ -87,6 +87,21 @@ void CheckEachMoves(const model::LoopDescription& loop, const Mapping& map, cons
   }
 }
 
+// The actuator and its delay at raw parameters t; false for t outside the physical range or where
+// the loop's actuator is not proper or its delay not a delay (the fits' residuals are then infinite).
+bool ActuatorOf(const model::LoopDescription& loop, const Mapping& map, const Eigen::VectorXd& t, lti::TransferFunction& g,
+                double& delay) {
+  if (!t.allFinite() || t.cwiseAbs().maxCoeff() > kThetaLimit) return false;
+  try {
+    const auto v = map.ValuesOf(t);
+    g = loop.ActuatorAt(v);
+    delay = loop.DelayAt(v);
+  } catch (const std::invalid_argument&) {
+    return false;
+  }
+  return true;
+}
+
 // The starts: every parameter at its nominal, at half and at twice it.
 std::vector<Eigen::VectorXd> StartsOf(const Mapping& map) {
   const int p = static_cast<int>(map.names.size());
@@ -146,22 +161,17 @@ GreyBoxFit FitLoopParameters(const FitBand& band, const model::LoopDescription& 
   }
   const auto f = [&](const Eigen::VectorXd& t) {
     Eigen::VectorXd r(residuals);
-    if (!t.allFinite() || t.cwiseAbs().maxCoeff() > kThetaLimit) {
+    lti::TransferFunction g;
+    double delay = 0.0;
+    if (!ActuatorOf(loop, map, t, g, delay)) {
       r.setConstant(std::numeric_limits<double>::infinity());
       return r;
     }
-    try {
-      const auto v = map.ValuesOf(t);
-      const lti::TransferFunction g = loop.ActuatorAt(v);
-      const double delay = loop.DelayAt(v);
-      for (std::size_t i = 0; i < band.size(); ++i) {
-        const std::complex<double> e = (band.response[i] - Sampled(g, delay, band, band.omega_rad_s[i])) /
-                                       (band.relative_std_error[i] * std::abs(band.response[i]));
-        r(2 * i) = e.real();
-        r(2 * i + 1) = e.imag();
-      }
-    } catch (const std::invalid_argument&) {
-      r.setConstant(std::numeric_limits<double>::infinity());  // not proper or not a delay there
+    for (std::size_t i = 0; i < band.size(); ++i) {
+      const std::complex<double> e = (band.response[i] - Sampled(g, delay, band, band.omega_rad_s[i])) /
+                                     (band.relative_std_error[i] * std::abs(band.response[i]));
+      r(2 * i) = e.real();
+      r(2 * i + 1) = e.imag();
     }
     return r;
   };
@@ -216,19 +226,13 @@ GreyBoxFit FitLoopParametersTime(const MeasuredData& data, const model::LoopDesc
   const auto make_residual = [&](detail::CommandTransform& transform, std::size_t length, std::vector<double>& y) {
     return [&transform, &y, &data, &map, &loop, &hold, length, from, y_rms](const Eigen::VectorXd& t) {
       Eigen::VectorXd r(static_cast<int>(length - from));
-      if (!t.allFinite() || t.cwiseAbs().maxCoeff() > kThetaLimit) {
+      lti::TransferFunction g;
+      double delay = 0.0;
+      if (!ActuatorOf(loop, map, t, g, delay)) {
         r.setConstant(std::numeric_limits<double>::infinity());
         return r;
       }
-      try {
-        const auto v = map.ValuesOf(t);
-        const lti::TransferFunction g = loop.ActuatorAt(v);
-        const double delay = loop.DelayAt(v);
-        transform.Filter([&](std::size_t b) { return Sampled(g, delay, hold, transform.BinOmega(b)); }, y);
-      } catch (const std::invalid_argument&) {
-        r.setConstant(std::numeric_limits<double>::infinity());  // not proper or not a delay there
-        return r;
-      }
+      transform.Filter([&](std::size_t b) { return Sampled(g, delay, hold, transform.BinOmega(b)); }, y);
       for (std::size_t k = from; k < length; ++k) r(static_cast<int>(k - from)) = (data.measured[k] - y[k]) / y_rms;
       if (!r.allFinite()) r.setConstant(std::numeric_limits<double>::infinity());  // an unstable actuator's response
       return r;
