@@ -669,7 +669,14 @@ Diagnosis Diagnose(const FitBand& band, const ModelFit& plain, const MeasuredDat
     if (have_nonlinear) break;  // linear effects are not fitted jointly with a nonlinear one
   }
 
-  // The augmented model.
+  // The augmented model. Each linear effect is reported at its value in the final model, where
+  // all of them and the servo were refitted jointly: the value of the round that found it was
+  // fitted without the effects found after it, which it partly absorbed.
+  for (auto& found : out.effects) {
+    if (!IsLinear(found.effect.kind)) continue;
+    for (const auto& e : current.effects)
+      if (e.kind == found.effect.kind) found.effect = e;
+  }
   out.linear = current;
   out.servo = current.servo;
   out.coefficient_std = current.coefficient_std;

@@ -244,6 +244,18 @@ TEST_CASE("Two effects at once are both reported: delay + gain, lag + resonance"
         // subject of the tests above).
         CHECK(std::abs(e->Param(parameter) - truth) < 4.0 * e->std.at(parameter));
       }
+      // Each effect is reported at its value in the final model (all refitted jointly), not at the
+      // value of the round that found it: the resonance found first absorbs part of the lag found
+      // after it (its frequency was 4 to 9 standard deviations low at that round).
+      for (const auto& found : s.diagnosis.effects) {
+        const auto in_model = std::find_if(s.diagnosis.linear.effects.begin(), s.diagnosis.linear.effects.end(),
+                                           [&](const IdentifiedEffect& e) { return e.kind == found.effect.kind; });
+        REQUIRE(in_model != s.diagnosis.linear.effects.end());
+        for (const auto& [name, value] : found.effect.params) {
+          CHECK(value == in_model->Param(name));
+          CHECK(found.effect.std.at(name) == in_model->std.at(name));
+        }
+      }
     }
 }
 
