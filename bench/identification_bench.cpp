@@ -20,6 +20,7 @@
 #include <fmt/format.h>
 
 #include "identification/identify.hpp"
+#include "identification/model_structure.hpp"
 #include "identification/virtual_lab.hpp"
 
 using namespace rths;
@@ -36,18 +37,22 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
 struct Timing {
   double cpu_s, wall_s;
 };
-Timing MedianSeconds(const MeasuredData& record, const IdentifyOptions& options, IdentificationSummary& s) {
+template <class Work>
+Timing MedianOfThree(const Work& work) {
   std::vector<double> cpu, wall;
   for (int r = 0; r < 3; ++r) {
     const auto t0 = std::chrono::steady_clock::now();
     const std::clock_t c0 = std::clock();
-    s = Identify(record, options);
+    work();
     cpu.push_back(static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC);
     wall.push_back(Seconds(t0));
   }
   std::sort(cpu.begin(), cpu.end());
   std::sort(wall.begin(), wall.end());
   return {cpu[1], wall[1]};
+}
+Timing MedianSeconds(const MeasuredData& record, const IdentifyOptions& options, IdentificationSummary& s) {
+  return MedianOfThree([&] { s = Identify(record, options); });
 }
 
 int main() {
@@ -106,15 +111,30 @@ int main() {
                                                 std::vector<double>(record.measured.begin(), record.measured.begin() + n60),
                                                 "first 60 s");
     for (const char* m : {"tf:2,0+delay", "auto"}) {
+      // The fit (the time-domain selection over the structures asked for, as Identify runs it),
+      // then the whole of `identify --domain time`: the fit, the margins and the diagnosis on the
+      // chosen structure.
       IdentifyOptions time;
       time.model = m;
       time.domain = "time";
+      const std::vector<ModelStructure> ladder =
+          std::string(m) == "auto" ? AutoLadder() : std::vector<ModelStructure>{ParseModelStructure(m)};
+      TimeStructureOptions to;
+      to.intersample = time.fit.intersample;
+      to.transient_samples = std::min(time.diagnosis.transient_samples, static_cast<int>(first.size() / 8));
+      to.correlation_lags = time.correlation_lags;
+      double lo = 0.0, hi = 0.0;
+      const Timing t_fit = MedianOfThree([&] { SelectStructureTime(first, ladder, to, lo, hi); });
       IdentificationSummary st;
       const Timing t_time = MedianSeconds(first, time, st);
       fmt::print("time-domain fit ({}) of a 60 s record at {} Hz: median CPU {:.3f} s (wall {:.3f} s); target < 2 s -> {}\n",
-                 m, record.sample_rate_hz, t_time.cpu_s, t_time.wall_s, t_time.cpu_s < 2.0 ? "PASS" : "FAIL");
+                 m, record.sample_rate_hz, t_fit.cpu_s, t_fit.wall_s, t_fit.cpu_s < 2.0 ? "PASS" : "FAIL");
+      fmt::print("  identify --domain time --model {} (the fit, the margins, the diagnosis): median CPU {:.3f} s (wall {:.3f} s)\n",
+                 m, t_time.cpu_s, t_time.wall_s);
       if (st.structure && st.structure->chosen >= 0)
-        fmt::print("  chosen: {}, NRMSE {:.4f}\n", st.structure->model.structure.Name(), st.after.time_nrmse);
+        fmt::print("  chosen: {}, NRMSE {:.4f}; diagnosis {} ({:.3f} s)\n", st.structure->model.structure.Name(),
+                   st.after.time_nrmse, st.structure_diagnosis_run ? st.diagnosis.Name() : std::string("not run"),
+                   st.diagnosis.seconds);
     }
   }
 

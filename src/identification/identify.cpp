@@ -465,11 +465,17 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
     if (s.structure->chosen < 0)
       throw std::invalid_argument(s.domain_note + "; no structure could be fitted in the time domain: " + s.structure->message);
     stage_done();
-    s.diagnosis_note = "not run: the diagnosis of missing effects works on the frequency-domain four-pole fit";
-    s.diagnosis.evidence = s.diagnosis_note;
-    const StructureFit& m = s.structure->model;  // chosen >= 0: checked above
-    s.structure_margins = ComputeStructureMargins(m, options, s.identified_band_min_hz, s.identified_band_max_hz, record.source);
-    const auto sim = SimulateStructure(m, hold, data.command, data.sample_rate_hz);
+    s.structure_margins = ComputeStructureMargins(s.structure->model, options, s.identified_band_min_hz,
+                                                  s.identified_band_max_hz, record.source);
+    // The nonlinear candidates on the chosen structure, as in the frequency domain; the test of
+    // "explained" against the estimate's variance is not made (there are no bins), the
+    // motion-dependence of the time residual is.
+    hold.min_hz = s.identified_band_min_hz;
+    hold.max_hz = s.identified_band_max_hz;
+    RunStructureDiagnosis(data, hold, options, record.source, s);
+    const StructureFit& m = s.structure->model;  // chosen >= 0: checked above; refitted with the effect when one was found
+    const auto sim = s.diagnosis.effects.empty() ? SimulateStructure(m, hold, data.command, data.sample_rate_hz)
+                                                 : s.structure_diagnosis_simulation;
     s.time_after = ComputeTimeResiduals(data.measured, sim, data.command, options.correlation_lags);
     s.after.time_nrmse = s.time_after.nrmse;
     s.margins_after = AsLoopMargins(s.structure_margins, m.structure.Name());

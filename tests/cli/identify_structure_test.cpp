@@ -133,7 +133,12 @@ TEST_CASE("identify --domain time: a step record is identified by an output-erro
     if (p["name"] == "pole_hz") CHECK(p["value"].get<double>() == Approx(3.0).epsilon(0.05));
     if (p["name"] == "delay_s") CHECK(p["value"].get<double>() == Approx(2.0 / fs).margin(0.2 / fs));
   }
-  CHECK(id["diagnosis"]["run"] == false);
+  // The diagnosis ran on the chosen structure in the time domain and found no nonlinear effect
+  // in a linear record.
+  CHECK(id["diagnosis"]["run"] == true);
+  CHECK(id["diagnosis"]["model"] == "lag-delay");
+  CHECK(id["diagnosis"]["effect"] != "backlash");
+  CHECK(id["diagnosis"]["effect"] != "friction");
 }
 
 TEST_CASE("identify refuses a bad --model and --domain", "[cli][identify]") {

@@ -180,8 +180,8 @@ TEST_CASE("auto on chirp and bang-bang records picks the generating structure", 
            {"first order plus delay", LagDelay, "lag-delay", 25.0},
            {"two poles", TwoPole, "tf:2,0", 25.0},
            {"three poles and a zero", ThreePoleZero, "tf:3,1", 40.0}}) {
-    int hits = 0;
-    std::string chosen_names;
+    int hits = 0, false_alarms = 0;
+    std::string chosen_names, alarms;
     for (int seed = 1; seed <= seeds; ++seed) {
       const MeasuredData d = rths::test::RecordOf(g, rths::test::Chirp(40.0, 1000.0, 0.2, top_hz, 0.2), 1000.0, 0.002, seed);
       const auto sel = SelectStructure(d, BandOf(d), StructureSelectionOptions{});
@@ -335,8 +335,8 @@ void ExpectTimeDomainAutoPicksGenerating(const std::string& e) {
   rths::identification::IdentifyOptions o;
   o.model = "auto";
   for (const auto& g : generators) {
-    int hits = 0;
-    std::string chosen_names;
+    int hits = 0, false_alarms = 0;
+    std::string chosen_names, alarms;
     for (int seed = 1; seed <= seeds; ++seed) {
       const MeasuredData d = rths::test::RecordOf(g.g, excitation(e, seed), fs, 0.002, 500 + seed);
       const auto s = rths::identification::Identify(d, o);
@@ -357,9 +357,13 @@ void ExpectTimeDomainAutoPicksGenerating(const std::string& e) {
           CHECK_FALSE(t.equally_good);
         }
       CHECK(sel.model.stable);
+      // The diagnosis ran on the chosen structure; a linear record has no nonlinear effect.
+      CHECK(s.structure_diagnosis_run);
+      if (!s.diagnosis.effects.empty()) ++false_alarms, alarms += s.diagnosis.Name() + " (seed " + std::to_string(seed) + ") ";
     }
-    INFO(g.name << " under " << e << ": " << hits << " of " << seeds << " (" << chosen_names << ")");
+    INFO(g.name << " under " << e << ": " << hits << " of " << seeds << " (" << chosen_names << "); false alarms: " << alarms);
     CHECK(hits >= seeds - seeds / 10);
+    CHECK(false_alarms <= seeds / 10);
   }
 }
 

@@ -30,8 +30,7 @@ std::complex<double> LagDelay(std::complex<double> s) {
 // The record of LagDelay under low-passed noise with the output passed through `effect`
 // (displacement x and its velocity v, both noise-free), then sensor noise.
 template <class Effect>
-MeasuredData WithOutputEffect(std::uint64_t seed, const Effect& effect) {
-  const MeasuredData clean = rths::test::Record(LagDelay, seed, 40.0, 1000.0, 20.0, 0.0);
+MeasuredData WithOutputEffect(const MeasuredData& clean, std::uint64_t seed, const Effect& effect) {
   // The velocity of the steady state: the same periodic record differentiated spectrally.
   const int n = static_cast<int>(clean.size());
   Eigen::FFT<double> fft;
@@ -48,16 +47,23 @@ MeasuredData WithOutputEffect(std::uint64_t seed, const Effect& effect) {
   return MakeMeasuredData(clean.time_s, clean.command, y, "generated");
 }
 
+template <class Effect>
+MeasuredData WithOutputEffect(std::uint64_t seed, const Effect& effect) {
+  return WithOutputEffect(rths::test::Record(LagDelay, seed, 40.0, 1000.0, 20.0, 0.0), seed, effect);
+}
+
+// The play operator of width w, written out here: the output follows once x leaves the band.
+double Play(double x, double w, double& out) {
+  if (x > out + w / 2) out = x - w / 2;
+  if (x < out - w / 2) out = x + w / 2;
+  return out;
+}
+
 }  // namespace
 
 TEST_CASE("The diagnosis on the structure chosen for a lag-delay actuator with backlash finds the backlash and its width", "[structure_diagnosis]") {
   const double width = 0.02;  // of a 0.15 RMS command
-  const MeasuredData d = WithOutputEffect(3, [&](double x, double, double& out) {
-    // The play operator, written out here: the output follows once x leaves the band of width w.
-    if (x > out + width / 2) out = x - width / 2;
-    if (x < out - width / 2) out = x + width / 2;
-    return out;
-  });
+  const MeasuredData d = WithOutputEffect(3, [&](double x, double, double& out) { return Play(x, width, out); });
   IdentifyOptions o;
   o.model = "auto";
   const auto s = Identify(d, o);
@@ -118,4 +124,36 @@ TEST_CASE("The diagnosis on a chosen structure finds nothing on clean records an
     for (const auto& c : s.diagnosis.candidates) CHECK_FALSE(c.significant);
   }
   CHECK(explained == seeds);
+}
+
+TEST_CASE("In the time domain the diagnosis on the chosen structure finds the backlash of an earthquake-tracking record", "[structure_diagnosis]") {
+  // 20 s of the command of an RTHS test (too few excited bins for the frequency domain) through
+  // the lag-delay actuator, its periodic steady state, then the play operator and sensor noise.
+  const double fs = 1000.0;
+  const std::vector<double> full = rths::test::EarthquakeTrackingCommand(fs);
+  const std::vector<double> u(full.begin(), full.begin() + static_cast<std::ptrdiff_t>(20.0 * fs));
+  double u2 = 0.0;
+  for (double x : u) u2 += x * x;
+  const double width = 0.05 * std::sqrt(u2 / static_cast<double>(u.size()));  // 5 % of the command's RMS
+  const MeasuredData clean = rths::test::RecordOf(LagDelay, u, fs, 0.0, 1);
+  const MeasuredData d = WithOutputEffect(clean, 9, [&](double x, double, double& out) { return Play(x, width, out); });
+  IdentifyOptions o;
+  o.model = "auto";
+  const auto s = Identify(d, o);
+  INFO(s.domain_note << "; " << s.diagnosis.evidence);
+  CHECK(s.domain == "time");
+  REQUIRE(s.structure);
+  REQUIRE(s.structure->chosen >= 0);
+  CHECK(s.structure_diagnosis_run);
+  REQUIRE_FALSE(s.diagnosis.effects.empty());
+  const auto& e = s.diagnosis.effects.front().effect;
+  CHECK(rths::identification::to_string(e.kind) == "backlash");
+  const auto ci = e.Confidence95("width");
+  CHECK(ci.first < width);
+  CHECK(width < ci.second);
+  CHECK(e.Param("width") == Approx(width).epsilon(0.05));
+  CHECK(s.structure->model.stable);
+  // The likelihood ratio against the structure alone refitted on the same samples.
+  CHECK(s.diagnosis.effects.front().statistic > s.diagnosis.effects.front().threshold);
+  CHECK(s.after.time_nrmse < 0.05);
 }
