@@ -44,6 +44,19 @@ std::complex<double> Sampled(const lti::TransferFunction& g, double delay, const
   return SampledOnBand(band, [&](double a) { return g(std::complex<double>(0.0, a)) * std::polar(1.0, -a * delay); }, w);
 }
 
+// y: the command of `transform` through the actuator g with its delay, held: exactly under a
+// zero-order hold (detail::StepInvariant, when g has simple poles and is proper), else with the
+// hold's first aliases folded (Sampled).
+void FilterHeld(detail::CommandTransform& transform, const lti::TransferFunction& g, double delay, const FitBand& hold,
+                std::vector<double>& y) {
+  if (hold.intersample == InterSample::kZeroOrderHold && hold.sample_time_s > 0.0)
+    if (const auto e = detail::StepInvariantOf(g, delay, hold.sample_time_s)) {
+      transform.Filter([&](std::size_t b) { return e->At(transform.BinOmega(b), hold.sample_time_s); }, y);
+      return;
+    }
+  transform.Filter([&](std::size_t b) { return Sampled(g, delay, hold, transform.BinOmega(b)); }, y);
+}
+
 // The names checked against the loop's parameters (each once, each a parameter) and mapped.
 Mapping MappingOf(const model::LoopDescription& loop, const std::vector<std::string>& names) {
   if (names.empty()) throw std::invalid_argument("--fit: name at least one parameter of the loop file");
@@ -219,52 +232,30 @@ GreyBoxFit FitLoopParametersTime(const MeasuredData& data, const model::LoopDesc
     out.message = "the record is too short for a time-domain fit";
     return out;
   }
-  double y2 = 0.0;
-  for (std::size_t k = from; k < n; ++k) y2 += data.measured[k] * data.measured[k];
-  const double y_rms = y2 > 0.0 ? std::sqrt(y2 / static_cast<double>(n - from)) : 1.0;
-  // The output error over the first `length` samples of a command transform's record.
-  const auto make_residual = [&](detail::CommandTransform& transform, std::size_t length, std::vector<double>& y) {
-    return [&transform, &y, &data, &map, &loop, &hold, length, from, y_rms](const Eigen::VectorXd& t) {
-      Eigen::VectorXd r(static_cast<int>(length - from));
+  // The model on a command transform: the loop's actuator at theta, sampled with the hold.
+  const detail::OutputErrorModelFactory model = [&](detail::CommandTransform& transform) -> detail::OutputErrorModel {
+    return [&transform, &map, &loop, &hold](const Eigen::VectorXd& t, std::vector<double>& y) {
       lti::TransferFunction g;
       double delay = 0.0;
-      if (!ActuatorOf(loop, map, t, g, delay)) {
-        r.setConstant(std::numeric_limits<double>::infinity());
-        return r;
-      }
-      transform.Filter([&](std::size_t b) { return Sampled(g, delay, hold, transform.BinOmega(b)); }, y);
-      for (std::size_t k = from; k < length; ++k) r(static_cast<int>(k - from)) = (data.measured[k] - y[k]) / y_rms;
-      if (!r.allFinite()) r.setConstant(std::numeric_limits<double>::infinity());  // an unstable actuator's response
-      return r;
+      if (!ActuatorOf(loop, map, t, g, delay)) return false;
+      FilterHeld(transform, g, delay, hold, y);
+      return true;
     };
   };
-  std::vector<double> y, ys;
-  const auto residual = make_residual(command, n, y);
-  // The starts are compared on a short stretch (its own transform), the best refined on all.
-  const std::size_t short_n = std::min(n, std::max<std::size_t>(8192, 8 * from));
-  detail::CommandTransform short_command(std::vector<double>(data.command.begin(), data.command.begin() + static_cast<std::ptrdiff_t>(short_n)),
-                                         data.sample_rate_hz);
-  const auto short_residual = make_residual(short_command, short_n, ys);
-  std::vector<std::pair<double, Eigen::VectorXd>> screened;
-  for (const auto& start : StartsOf(map)) {
-    const detail::LmResult r = detail::LevenbergMarquardt(short_residual, start, 15, 1e-6, true);
-    if (std::isfinite(r.chi2)) screened.emplace_back(r.chi2, r.theta);
-  }
-  const auto first = std::min_element(screened.begin(), screened.end(),
-                                      [](const auto& a, const auto& b) { return a.first < b.first; });
-  if (first == screened.end()) {
-    out.message = "no start reached a finite optimum on the record's first " + std::to_string(short_n) + " samples";
+  // Three starts (the nominal values, all at half and at twice them), each screened on the first
+  // max(8192, 8 transient) samples (with a third of the structures' ten starts, a stretch twice
+  // theirs costs less), the best refined on all.
+  const detail::OutputErrorFit fit = detail::FitOutputError(data.command, data.measured, command, from,
+                                                            std::max<std::size_t>(8192, 8 * from), model, StartsOf(map),
+                                                            options.max_iterations, options.correlation_lags);
+  if (!fit.fitted) {
+    out.message = fit.failure;
     return out;
   }
-  const detail::LmResult best = detail::BestOfStarts(residual, {first->second}, options.max_iterations, 1e-9, true);
-  if (!std::isfinite(best.chi2)) {
-    out.message = "no start reached a finite optimum";
-    return out;
-  }
+  const detail::LmResult& best = fit.best;
+  const double inflation = fit.inflation;
   const int count = static_cast<int>(n - from);
-  out.scale = best.chi2 / (count - p);
-  const Eigen::VectorXd r = residual(best.theta);
-  const double inflation = detail::CorrelationInflation(r.data(), static_cast<std::size_t>(r.size()), options.correlation_lags);
+  out.scale = best.chi2 / (count - p - 2);  // two more: the offset and the drift
   const Eigen::MatrixXd cov = best.jtj.completeOrthogonalDecomposition().pseudoInverse() * (out.scale * inflation);
   Describe(loop, map, best, cov, out);
   out.time_nrmse = std::sqrt(best.chi2 / count);
@@ -276,6 +267,16 @@ GreyBoxFit FitLoopParametersTime(const MeasuredData& data, const model::LoopDesc
 
 std::complex<double> GreyBoxSampledResponse(const GreyBoxFit& fit, const FitBand& band, double omega) {
   return Sampled(fit.actuator, fit.delay_s, band, omega);
+}
+
+std::vector<double> SimulateGreyBox(const GreyBoxFit& fit, const FitBand& hold, const std::vector<double>& command,
+                                    double sample_rate_hz) {
+  detail::CommandTransform transform(command, sample_rate_hz);
+  FitBand h = hold;
+  h.sample_time_s = 1.0 / sample_rate_hz;
+  std::vector<double> y;
+  FilterHeld(transform, fit.actuator, fit.delay_s, h, y);
+  return y;
 }
 
 namespace {

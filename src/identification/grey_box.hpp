@@ -63,6 +63,11 @@ GreyBoxFit FitLoopParametersTime(const MeasuredData& data, const model::LoopDesc
 /// The sampled response of the fitted actuator (see the file comment).
 std::complex<double> GreyBoxSampledResponse(const GreyBoxFit& fit, const FitBand& band, double omega_rad_s);
 
+/// The prediction of `command` (at rest before it) by the fitted actuator as the time-domain fit
+/// simulates it: under a zero-order hold exactly (every alias), else with the hold's first aliases.
+std::vector<double> SimulateGreyBox(const GreyBoxFit& fit, const FitBand& hold, const std::vector<double>& command,
+                                    double sample_rate_hz);
+
 /// The loop file `loop_text` (the file the grey box started from) with each fitted parameter
 /// replaced by `{ nominal = value, range = its 95 % interval }` (a header comment says so; toml++
 /// writes the tables, so the file's own comments are not kept).

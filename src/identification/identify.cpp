@@ -70,10 +70,10 @@ std::vector<double> SimulateLinearModel(const ModelFit& model, const FitBand& ba
       command, command.size(), [&](double om) { return model.Response(om) * band.Hold(om); }, fs);
 }
 
+
 std::vector<double> SimulateStructure(const StructureFit& fit, const FitBand& band, const std::vector<double>& command,
                                       double fs) {
-  return detail::FilterByResponse(
-      command, command.size(), [&](double om) { return fit.SampledResponse(band, om); }, fs);
+  return SimulateStructureTime(fit, band, command, fs);
 }
 
 int AutomaticPadeOrder(double delay_s) {
@@ -336,6 +336,17 @@ StationarityCheck CheckStructureStationarity(const MeasuredData& data, const Fit
   return out;
 }
 
+// A time-domain model's prediction with the measurement's offset and drift fitted to it (after the
+// transient), as the fits fit them; the preprocessing note says their values.
+std::vector<double> WithFittedLine(const MeasuredData& data, std::vector<double> prediction, std::size_t from,
+                                   IdentificationSummary& s) {
+  const std::vector<double> line = detail::LineOfDifference(data.measured, prediction, from);
+  for (std::size_t k = 0; k < prediction.size() && k < line.size(); ++k) prediction[k] += line[k];
+  if (line.size() >= 2)
+    s.preprocessing += " (offset " + Num(line[0]) + ", drift " + Num((line[1] - line[0]) * data.sample_rate_hz) + " /s)";
+  return prediction;
+}
+
 // The diagnosis on a chosen structure (DiagnoseStructure): with a nonlinear effect found, the
 // structure as refitted with it replaces the chosen one, with its margins.
 void RunStructureDiagnosis(const MeasuredData& data, const FitBand& band, const IdentifyOptions& options,
@@ -384,12 +395,12 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
     detrended.data = record;
     s.preprocessing = "none (offsets and drift kept)";
   }
-  const MeasuredData& data = detrended.data;
   s.model_request = options.model;
   bool time_domain = options.domain == "time";
   if (!time_domain) {
     try {
-      s.estimate = EstimateFrequencyResponse(data.command, data.measured, data.sample_rate_hz, options.welch);
+      const MeasuredData& d = detrended.data;
+      s.estimate = EstimateFrequencyResponse(d.command, d.measured, d.sample_rate_hz, options.welch);
       s.band = SelectFitBand(s.estimate, options.fit);
     } catch (const std::invalid_argument& e) {
       if (options.model == "four-pole" || options.domain == "frequency") throw;
@@ -413,6 +424,16 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
   } else {
     s.domain_note = "the time domain was asked for";
   }
+  // The time-domain fits simulate the model from rest before the record (the command 0 before
+  // it, as the frequency domain's zero padding assumes) and fit the measurement's offset and drift
+  // with it: each signal detrended on its own line would not be the response of the detrended
+  // command. The record is therefore used as read.
+  MeasuredData timed;
+  if (time_domain) {
+    timed = record;
+    s.preprocessing = "time domain: none before the fit; the measurement's offset and drift fitted with the model";
+  }
+  const MeasuredData& data = time_domain ? timed : detrended.data;
   if (time_domain) {
     s.domain = "time";
     stage_done();
@@ -449,8 +470,8 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
         s.structure_margins.note = "the fitted actuator is not stable";
       }
       const GreyBoxFit& g = *s.grey_box;
-      const auto sim = detail::FilterByResponse(
-          data.command, data.size(), [&](double om) { return GreyBoxSampledResponse(g, hold, om); }, data.sample_rate_hz);
+      const auto sim = WithFittedLine(data, SimulateGreyBox(g, hold, data.command, data.sample_rate_hz),
+                                      static_cast<std::size_t>(to.transient_samples), s);
       s.time_after = ComputeTimeResiduals(data.measured, sim, data.command, options.correlation_lags);
       s.after.time_nrmse = s.time_after.nrmse;
       s.margins_after = AsLoopMargins(s.structure_margins, "loop");
@@ -474,8 +495,9 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
     hold.max_hz = s.identified_band_max_hz;
     RunStructureDiagnosis(data, hold, options, record.source, s);
     const StructureFit& m = s.structure->model;  // chosen >= 0: checked above; refitted with the effect when one was found
-    const auto sim = s.diagnosis.effects.empty() ? SimulateStructure(m, hold, data.command, data.sample_rate_hz)
-                                                 : s.structure_diagnosis_simulation;
+    const auto sim = WithFittedLine(data, s.diagnosis.effects.empty() ? SimulateStructure(m, hold, data.command, data.sample_rate_hz)
+                                                                      : s.structure_diagnosis_simulation,
+                                    static_cast<std::size_t>(to.transient_samples), s);
     s.time_after = ComputeTimeResiduals(data.measured, sim, data.command, options.correlation_lags);
     s.after.time_nrmse = s.time_after.nrmse;
     s.margins_after = AsLoopMargins(s.structure_margins, m.structure.Name());

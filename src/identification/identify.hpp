@@ -205,10 +205,10 @@ LoopMargins ComputeLoopMargins(const model::ServoModel& servo, const std::vector
 /// the band's intersample factor (detail: zero-padded FFT, u = 0 before the record).
 std::vector<double> SimulateLinearModel(const ModelFit& model, const FitBand& band, const std::vector<double>& command,
                                         double sample_rate_hz);
-/// The record's measured signal predicted by an identified structure: the command filtered by its
-/// sampled response (StructureFit::SampledResponse on the band's hold; only the band's
-/// sample_time_s and intersample are read, so a time-domain fit passes a band without bins), at
-/// rest before the record.
+/// The record's measured signal predicted by an identified structure: the command filtered by the
+/// structure at rest before the record, as the time-domain fits simulate it (SimulateStructureTime:
+/// exact under a zero-order hold; only the band's intersample is read, so a time-domain fit passes
+/// a band without bins).
 std::vector<double> SimulateStructure(const StructureFit& fit, const FitBand& band, const std::vector<double>& command,
                                       double sample_rate_hz);
 

@@ -632,10 +632,43 @@ namespace {
 // The sampled response of a structure's coefficients at every bin of a command's transform (see
 // Sampled), with the hold's values and the aliases' frequencies tabulated once and the delay's
 // phasor advanced bin by bin: the time-domain fit's simulation, y = the command filtered by it.
+// The structure's exact response to a zero-order-held command (detail::StepInvariant), from its
+// partial fractions in the scaled variable nu = s / Omega: G(nu) = d + sum_i r_i / (nu - q_i) gives
+// the poles p_i = Omega q_i and R_i / p_i = r_i / q_i. nullopt when they do not exist or are not
+// finite (an improper structure, a repeated pole): the caller then folds the first aliases.
+std::optional<detail::StepInvariant> ExactZohOf(const Coefficients& c, double omega_scale, double sample_time_s) {
+  using C = std::complex<double>;
+  std::vector<C> q;
+  double lead = 1.0;  // the denominator's leading coefficient in nu
+  for (std::size_t j = 0; j < c.b1.size(); ++j) {
+    const C root = std::sqrt(C(c.b1[j] * c.b1[j] - 4.0 * c.b2[j], 0.0));
+    q.push_back((-c.b1[j] + root) / (2.0 * c.b2[j]));
+    q.push_back((-c.b1[j] - root) / (2.0 * c.b2[j]));
+    lead *= c.b2[j];
+  }
+  if (c.odd) {
+    q.push_back(-c.pole);
+    lead /= c.pole;
+  }
+  if (q.empty() || c.zeros.size() > q.size()) return std::nullopt;
+  std::vector<C> poles, residues;  // in s: p_i = Omega q_i, R_i = Omega r_i
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    C num = 1.0, power = 1.0;
+    for (double ck : c.zeros) power *= q[i], num += ck * power;
+    C den = lead;
+    for (std::size_t j = 0; j < q.size(); ++j)
+      if (j != i) den *= q[i] - q[j];
+    poles.push_back(omega_scale * q[i]);
+    residues.push_back(omega_scale * c.gain * num / den);
+  }
+  return detail::StepInvariantOf(c.gain, poles, residues, c.has_delay ? c.delay / omega_scale : 0.0, sample_time_s);
+}
+
 class StructureSimulator {
  public:
   StructureSimulator(const detail::CommandTransform& command, const FitBand& hold, double omega_scale)
-      : omega_scale_(omega_scale) {
+      : omega_scale_(omega_scale), sample_time_s_(hold.sample_time_s) {
+    exact_zoh_ = hold.intersample == InterSample::kZeroOrderHold && hold.sample_time_s > 0.0;
     aliases_ = hold.intersample != InterSample::kBandLimited && hold.sample_time_s > 0.0;
     const int kmax = aliases_ ? kAliases : 0;
     per_ = 2 * kmax + 1;
@@ -657,6 +690,27 @@ class StructureSimulator {
   /// `derivative`, the output's time derivative at the samples (each alias times j w).
   void Simulate(detail::CommandTransform& command, const Coefficients& c, std::vector<double>& y,
                 bool derivative = false) const {
+    // The displacement under a zero-order hold: exactly (every alias), when the partial fractions exist.
+    if (exact_zoh_ && !derivative) {
+      if (const std::optional<detail::StepInvariant> e = ExactZohOf(c, omega_scale_, sample_time_s_)) {
+        const double wt = d_om_ * omega_scale_ * sample_time_s_;  // omega T per bin
+        const std::complex<double> step = std::polar(1.0, -wt), step_m = std::polar(1.0, -wt * static_cast<double>(e->m));
+        std::complex<double> zi = 1.0, zm = 1.0;  // z^-1 and z^-m at the bin
+        command.Filter(
+            [&](std::size_t b) {
+              if (b % 1024 == 0) {  // no drift
+                zi = std::polar(1.0, -static_cast<double>(b) * wt);
+                zm = std::polar(1.0, -static_cast<double>(b) * wt * static_cast<double>(e->m));
+              }
+              const std::complex<double> h = (*e)(zi, zm);
+              zi *= step;
+              zm *= step_m;
+              return h;
+            },
+            y);
+        return;
+      }
+    }
     const int kmax = (per_ - 1) / 2;
     // Products in real arithmetic (std::complex's carry a NaN check that costs a third of this loop).
     const auto mul = [](std::complex<double> a, std::complex<double> b) {
@@ -686,8 +740,8 @@ class StructureSimulator {
   }
 
  private:
-  double omega_scale_ = 1.0;
-  bool aliases_ = false;
+  double omega_scale_ = 1.0, sample_time_s_ = 0.0;
+  bool exact_zoh_ = false, aliases_ = false;
   int per_ = 1;
   double ws_scaled_ = 0.0, d_om_ = 0.0;
   std::vector<double> nu_;
@@ -716,40 +770,30 @@ StructureFit FitStructureTime(const MeasuredData& data, const ModelStructure& s,
     return out;
   }
   out.omega_scale = 2.0 * kPi * band_max_hz;
-  double y2 = 0.0;
-  for (std::size_t k = from; k < n; ++k) y2 += data.measured[k] * data.measured[k];
-  const double y_rms = y2 > 0.0 ? std::sqrt(y2 / (n - from)) : 1.0;
-  // The output error over the first `length` samples of a command transform's record.
-  const auto make_residual = [&](detail::CommandTransform& transform, const StructureSimulator& simulator,
-                                 std::size_t length, std::vector<double>& y) {
-    return [&transform, &simulator, &y, &data, &s, length, from, y_rms](const Eigen::VectorXd& t) {
-      Eigen::VectorXd r(length - from);
-      if (!t.allFinite() || t.cwiseAbs().maxCoeff() > kThetaLimit) {
-        r.setConstant(std::numeric_limits<double>::infinity());
-        return r;
-      }
-      simulator.Simulate(transform, CoefficientsOf(s, t), y);
-      for (std::size_t k = from; k < length; ++k) r(k - from) = (data.measured[k] - y[k]) / y_rms;
-      return r;
+  // The model on a command transform: the structure's simulator for that transform.
+  const detail::OutputErrorModelFactory model = [&](detail::CommandTransform& transform) -> detail::OutputErrorModel {
+    const auto simulator = std::make_shared<StructureSimulator>(transform, band, out.omega_scale);
+    return [simulator, &transform, &s](const Eigen::VectorXd& t, std::vector<double>& y) {
+      if (t.cwiseAbs().maxCoeff() > kThetaLimit) return false;
+      simulator->Simulate(transform, CoefficientsOf(s, t), y);
+      return true;
     };
   };
-  std::vector<double> y, ys;
-  const StructureSimulator sim(command, band, out.omega_scale);
-  const auto residual = make_residual(command, sim, n, y);
-  // The starts are compared on a short stretch (its own transform), the best refined on all.
-  const std::size_t short_n = std::min(n, std::max<std::size_t>(4096, 8 * from));
-  std::vector<double> short_u(data.command.begin(), data.command.begin() + short_n);
-  detail::CommandTransform short_command(short_u, data.sample_rate_hz);
-  const StructureSimulator short_sim(short_command, band, out.omega_scale);
-  const auto short_residual = make_residual(short_command, short_sim, short_n, ys);
   std::vector<Eigen::VectorXd> starts;
   const std::vector<double> delays = s.delay ? std::vector<double>{0.001, 0.004} : std::vector<double>{0.0};
+  double g = 0.0, u2 = 0.0;  // least-squares static gain of measured on command, both about their means
+  {
+    double mu = 0.0, my = 0.0;
+    for (std::size_t k = from; k < n; ++k) mu += data.command[k], my += data.measured[k];
+    mu /= static_cast<double>(n - from);
+    my /= static_cast<double>(n - from);
+    for (std::size_t k = from; k < n; ++k)
+      g += (data.measured[k] - my) * (data.command[k] - mu), u2 += (data.command[k] - mu) * (data.command[k] - mu);
+  }
   for (double hz : {1.0, 3.0, 10.0, 30.0, 100.0}) {
     if (hz > 0.45 * data.sample_rate_hz) continue;
     for (double delay : delays) {
       Eigen::VectorXd t = Eigen::VectorXd::Zero(p);
-      double g = 0.0, u2 = 0.0;  // least-squares static gain of measured on command
-      for (std::size_t k = from; k < n; ++k) g += data.measured[k] * data.command[k], u2 += data.command[k] * data.command[k];
       if (!s.four_pole) t(GainIndex(s)) = std::log(std::max(u2 > 0.0 ? std::abs(g / u2) : 1.0, 1e-9));
       const double nu = std::log(2.0 * kPi * hz / out.omega_scale);
       for (int j = 0; j < Sections(s); ++j) {
@@ -761,27 +805,22 @@ StructureFit FitStructureTime(const MeasuredData& data, const ModelStructure& s,
       starts.push_back(t);
     }
   }
-  std::vector<std::pair<double, Eigen::VectorXd>> screened;
-  for (const auto& start : starts) {
-    const detail::LmResult r = detail::LevenbergMarquardt(short_residual, start, 15, 1e-6, true);
-    if (std::isfinite(r.chi2)) screened.emplace_back(r.chi2, r.theta);
-  }
-  std::vector<Eigen::VectorXd> refined;  // the best screened start, refined on the whole stretch
-  const auto first = std::min_element(screened.begin(), screened.end(),
-                                      [](const auto& a, const auto& b) { return a.first < b.first; });
-  if (first != screened.end()) refined.push_back(first->second);
-  const detail::LmResult best = detail::BestOfStarts(residual, refined, options.max_iterations, 1e-9, true);
-  if (!std::isfinite(best.chi2)) {
-    out.message = "no start reached a finite optimum";
+  // Ten starts (five poles by two delays): screened on the first max(4096, 8 transient) samples
+  // (a shorter FFT each), the best refined on all.
+  const detail::OutputErrorFit fit = detail::FitOutputError(data.command, data.measured, command, from,
+                                                            std::max<std::size_t>(4096, 8 * from), model, starts,
+                                                            options.max_iterations, options.correlation_lags);
+  if (!fit.fitted) {
+    out.message = fit.failure;
     return out;
   }
+  const detail::LmResult& best = fit.best;
+  const double inflation = fit.inflation;
   out.fitted = true;
   out.theta = best.theta;
   out.chi_square = best.chi2;
   out.residual_count = static_cast<int>(n - from);
-  out.scale = best.chi2 / (out.residual_count - p);
-  const Eigen::VectorXd r = residual(best.theta);
-  const double inflation = detail::CorrelationInflation(r.data(), r.size(), options.correlation_lags);
+  out.scale = best.chi2 / (out.residual_count - p - 2);  // two more: the offset and the drift
   out.covariance = best.jtj.completeOrthogonalDecomposition().pseudoInverse() * (out.scale * inflation);
   out.stable = MarginallyStable(s, out.theta) == false;
   out.aic = out.residual_count * std::log(std::max(out.chi_square, 1e-300) / out.residual_count) + 2.0 * p;
@@ -789,6 +828,17 @@ StructureFit FitStructureTime(const MeasuredData& data, const ModelStructure& s,
   out.message = "time-domain output-error fit of " + std::to_string(n - from) + " samples, NRMSE " +
                 Num(std::sqrt(best.chi2 / (n - from))) + " (correlation inflation " + Num(inflation) + ")";
   return out;
+}
+
+std::vector<double> SimulateStructureTime(const StructureFit& fit, const FitBand& hold, const std::vector<double>& command,
+                                          double sample_rate_hz) {
+  detail::CommandTransform transform(command, sample_rate_hz);
+  FitBand h = hold;
+  h.sample_time_s = 1.0 / sample_rate_hz;
+  const StructureSimulator simulator(transform, h, fit.omega_scale);
+  std::vector<double> y;
+  simulator.Simulate(transform, CoefficientsOf(fit.structure, fit.theta), y);
+  return y;
 }
 
 StructureSelection SelectStructureTime(const MeasuredData& data, const std::vector<ModelStructure>& ladder,
@@ -825,14 +875,15 @@ StructureSelection SelectStructureTime(const MeasuredData& data, const std::vect
     t.fit = FitStructureTime(estimation, s, options, lo, hi);
     if (t.fit.fitted) {
       std::vector<double> y;
-      command.Filter([&](std::size_t b) { return t.fit.SampledResponse(hold, command.BinOmega(b)); }, y);
+      const StructureSimulator simulator(command, hold, t.fit.omega_scale);  // as the fit simulated it
+      simulator.Simulate(command, CoefficientsOf(s, t.fit.theta), y);
+      // The validation error and the measurement, each about its own line (the offset and drift).
+      std::vector<double> e, m(data.measured.begin() + static_cast<std::ptrdiff_t>(cut), data.measured.end());
+      for (std::size_t k = cut; k < n; ++k) e.push_back(data.measured[k] - y[k]);
+      detail::RemoveLine(e.data(), e.size());
+      detail::RemoveLine(m.data(), m.size());
       double e2 = 0.0, y2 = 0.0;
-      std::vector<double> e;
-      for (std::size_t k = cut; k < n; ++k) {
-        e.push_back(data.measured[k] - y[k]);
-        e2 += e.back() * e.back();
-        y2 += data.measured[k] * data.measured[k];
-      }
+      for (std::size_t k = 0; k < e.size(); ++k) e2 += e[k] * e[k], y2 += m[k] * m[k];
       t.validation_chi2 = y2 > 0.0 ? e2 / y2 : e2;
       inflation = std::max(inflation, detail::CorrelationInflation(e.data(), e.size(), options.correlation_lags));
     } else {
@@ -898,7 +949,11 @@ TimeCandidateFit FitNonlinear(StructureStretch& s, Candidate kind, bool nonlinea
     }
     NonlinearModel(s, kind, nonlinear, t, omega_scale, y);
     for (std::size_t k = s.from; k < s.n; ++k) r(static_cast<int>(k - s.from)) = s.data->measured[k] - y[k];
-    if (!r.allFinite()) r.setConstant(std::numeric_limits<double>::infinity());
+    if (!r.allFinite()) {
+      r.setConstant(std::numeric_limits<double>::infinity());
+      return r;
+    }
+    detail::RemoveLine(r.data(), static_cast<std::size_t>(r.size()));  // the measurement's offset and drift
     return r;
   };
   const detail::LmResult best = detail::LevenbergMarquardt(residual, start, max_iterations, 1e-9, true);
@@ -992,22 +1047,35 @@ Diagnosis DiagnoseStructure(const MeasuredData& data, const FitBand& band, const
       t0.head(p) = reference.theta;
       if (kind == Candidate::kBacklash) {
         double best_sse = std::numeric_limits<double>::infinity(), best_w = 1e-3;
+        std::vector<double> d(s.n - s.from);
         for (double e10 = -3.0; e10 <= -0.25; e10 += 0.25) {
           std::vector<double> y = x;
           detail::ApplyBacklash(y, std::pow(10.0, e10) * s.u_rms);
+          for (std::size_t k = s.from; k < s.n; ++k) d[k - s.from] = data.measured[k] - y[k];
+          detail::RemoveLine(d.data(), d.size());
           double sse = 0.0;
-          for (std::size_t k = s.from; k < s.n; ++k) sse += (data.measured[k] - y[k]) * (data.measured[k] - y[k]);
+          for (double v : d) sse += v * v;
           if (sse < best_sse) best_sse = sse, best_w = std::pow(10.0, e10);
         }
         t0(p) = best_w;
       } else {
+        // The two amplitudes by least squares, the regressors and the target each about their
+        // own line (the offset and drift fitted with them).
         const double eps = detail::SignWidth(v);
+        const std::size_t m = s.n - s.from;
+        std::vector<double> g1(m), g2(m), target(m);
+        for (std::size_t k = s.from; k < s.n; ++k) {
+          g1[k - s.from] = -std::tanh(v[k] / eps) * s.u_rms;
+          g2[k - s.from] = -v[k] / chosen.omega_scale;
+          target[k - s.from] = data.measured[k] - x[k];
+        }
+        for (auto* w : {&g1, &g2, &target}) detail::RemoveLine(w->data(), w->size());
         Eigen::Matrix2d a = Eigen::Matrix2d::Zero();
         Eigen::Vector2d b = Eigen::Vector2d::Zero();
-        for (std::size_t k = s.from; k < s.n; ++k) {
-          const Eigen::Vector2d g(-std::tanh(v[k] / eps) * s.u_rms, -v[k] / chosen.omega_scale);
+        for (std::size_t k = 0; k < m; ++k) {
+          const Eigen::Vector2d g(g1[k], g2[k]);
           a += g * g.transpose();
-          b += g * (data.measured[k] - x[k]);
+          b += g * target[k];
         }
         const Eigen::Vector2d cd = a.completeOrthogonalDecomposition().solve(b);
         t0(p) = cd(0);
@@ -1131,6 +1199,7 @@ Diagnosis DiagnoseStructure(const MeasuredData& data, const FitBand& band, const
   } else {
     std::vector<double> e(s.n);
     for (std::size_t k = 0; k < s.n; ++k) e[k] = data.measured[k] - model_output[k];
+    detail::RemoveLine(e.data() + s.from, s.n - s.from);  // the offset and drift, fitted with the model
     const std::optional<double> statistic = detail::NonlinearityStatistic(e, x, v, s.from, options.correlation_lags);
     if (statistic) out.nonlinearity_statistic = *statistic;
     else not_tested = "the model's time-domain simulation is not finite";

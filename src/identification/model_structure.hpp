@@ -162,6 +162,11 @@ struct TimeStructureOptions {
 StructureFit FitStructureTime(const MeasuredData& data, const ModelStructure& structure, const TimeStructureOptions& options,
                               double& band_min_hz, double& band_max_hz);
 
+/// The prediction of `command` (at rest before it) by a fitted structure as the time-domain fits
+/// simulate it: under a zero-order hold exactly (every alias), else with the hold's first aliases.
+std::vector<double> SimulateStructureTime(const StructureFit& fit, const FitBand& hold, const std::vector<double>& command,
+                                          double sample_rate_hz);
+
 /// One tried structure of a selection.
 struct StructureTrial {
   StructureFit fit;            ///< fitted to the estimation record

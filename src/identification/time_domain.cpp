@@ -1,6 +1,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
+#include <utility>
 
 #include <fftw3.h>
 #include <unsupported/Eigen/MatrixFunctions>
@@ -133,6 +135,129 @@ void ApplyBacklash(std::vector<double>& x, double width) {
     play = std::min(std::max(play, y - half), y + half);
     y = play;
   }
+}
+
+namespace {
+// The least-squares line a + b (k - c) of e[0..n), c the mean index.
+void LineOf(const double* e, std::size_t n, double& a, double& b, double& c) {
+  a = b = 0.0;
+  c = 0.5 * (static_cast<double>(n) - 1.0);
+  if (n == 0) return;
+  double stt = 0.0, ste = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double t = static_cast<double>(k) - c;
+    a += e[k];
+    ste += t * e[k];
+    stt += t * t;
+  }
+  a /= static_cast<double>(n);
+  b = stt > 0.0 ? ste / stt : 0.0;
+}
+}  // namespace
+
+void RemoveLine(double* e, std::size_t n) {
+  double a, b, c;
+  LineOf(e, n, a, b, c);
+  for (std::size_t k = 0; k < n; ++k) e[k] -= a + b * (static_cast<double>(k) - c);
+}
+
+std::vector<double> LineOfDifference(const std::vector<double>& measured, const std::vector<double>& model, std::size_t from) {
+  const std::size_t n = std::min(measured.size(), model.size());
+  std::vector<double> d(n > from ? n - from : 0);
+  for (std::size_t k = from; k < n; ++k) d[k - from] = measured[k] - model[k];
+  double a, b, c;
+  LineOf(d.data(), d.size(), a, b, c);
+  std::vector<double> line(n);
+  for (std::size_t k = 0; k < n; ++k) line[k] = a + b * (static_cast<double>(k) - static_cast<double>(from) - c);
+  return line;
+}
+
+std::optional<StepInvariant> StepInvariantOf(std::complex<double> static_gain, const std::vector<std::complex<double>>& poles,
+                                             const std::vector<std::complex<double>>& residues, double delay_s,
+                                             double sample_time_s) {
+  if (poles.empty() || poles.size() != residues.size() || !(sample_time_s > 0.0) || !(delay_s >= 0.0)) return std::nullopt;
+  StepInvariant out;
+  out.static_gain = static_gain;
+  out.m = static_cast<long>(std::ceil(delay_s / sample_time_s - 1e-12));
+  const double delta = static_cast<double>(out.m) * sample_time_s - delay_s;
+  const auto finite = [](std::complex<double> v) { return std::isfinite(v.real()) && std::isfinite(v.imag()); };
+  for (std::size_t i = 0; i < poles.size(); ++i) {
+    out.weight.push_back(residues[i] / poles[i] * std::exp(poles[i] * delta));
+    out.pole_factor.push_back(std::exp(poles[i] * sample_time_s));
+    if (!finite(out.weight.back()) || !finite(out.pole_factor.back())) return std::nullopt;
+  }
+  if (!finite(out.static_gain)) return std::nullopt;
+  return out;
+}
+
+std::optional<StepInvariant> StepInvariantOf(const lti::TransferFunction& g, double delay_s, double sample_time_s) {
+  const lti::Polynomial& num = g.num();
+  const lti::Polynomial& den = g.den();
+  if (den.degree() < 1 || num.degree() > den.degree()) return std::nullopt;
+  const std::vector<std::complex<double>> poles = den.Roots();
+  const lti::Polynomial slope = den.Derivative();
+  std::vector<std::complex<double>> residues;
+  for (const auto& p : poles) residues.push_back(num(p) / slope(p));  // simple poles: N(p) / D'(p)
+  return StepInvariantOf(num(0.0) / den(0.0), poles, residues, delay_s, sample_time_s);
+}
+
+OutputErrorFit FitOutputError(const std::vector<double>& command, const std::vector<double>& measured,
+                              CommandTransform& whole, std::size_t from, std::size_t screen_samples,
+                              const OutputErrorModelFactory& model, const std::vector<Eigen::VectorXd>& starts,
+                              int max_iterations, int lags) {
+  OutputErrorFit out;
+  const std::size_t n = whole.Samples();
+  out.count = n - from;
+  std::vector<double> centred(measured.begin() + static_cast<std::ptrdiff_t>(from), measured.begin() + static_cast<std::ptrdiff_t>(n));
+  RemoveLine(centred.data(), centred.size());
+  double y2 = 0.0;
+  for (double v : centred) y2 += v * v;
+  out.y_rms = y2 > 0.0 ? std::sqrt(y2 / static_cast<double>(n - from)) : 1.0;
+  const double y_rms = out.y_rms;
+  const auto residual_of = [&](const OutputErrorModel& simulate, std::size_t length, std::vector<double>& y) {
+    return [&simulate, &y, &measured, length, from, y_rms](const Eigen::VectorXd& t) {
+      Eigen::VectorXd r(static_cast<Eigen::Index>(length - from));
+      if (!t.allFinite() || !simulate(t, y)) {
+        r.setConstant(std::numeric_limits<double>::infinity());
+        return r;
+      }
+      for (std::size_t k = from; k < length; ++k) r(static_cast<Eigen::Index>(k - from)) = (measured[k] - y[k]) / y_rms;
+      if (!r.allFinite()) {
+        r.setConstant(std::numeric_limits<double>::infinity());  // an unstable model's response
+        return r;
+      }
+      RemoveLine(r.data(), static_cast<std::size_t>(r.size()));
+      return r;
+    };
+  };
+  std::vector<double> y, ys;
+  const OutputErrorModel whole_model = model(whole);
+  const Residual residual = residual_of(whole_model, n, y);
+  out.screened_on = std::min(n, std::max(screen_samples, from + 16));
+  CommandTransform short_command(std::vector<double>(command.begin(), command.begin() + static_cast<std::ptrdiff_t>(out.screened_on)),
+                                 whole.SampleRate());
+  const OutputErrorModel short_model = model(short_command);
+  const Residual short_residual = residual_of(short_model, out.screened_on, ys);
+  std::vector<std::pair<double, Eigen::VectorXd>> screened;
+  for (const auto& start : starts) {
+    const LmResult r = LevenbergMarquardt(short_residual, start, 15, 1e-6, true);
+    if (std::isfinite(r.chi2)) screened.emplace_back(r.chi2, r.theta);
+  }
+  const auto first = std::min_element(screened.begin(), screened.end(),
+                                      [](const auto& a, const auto& b) { return a.first < b.first; });
+  if (first == screened.end()) {
+    out.failure = "no start reached a finite optimum on the record's first " + std::to_string(out.screened_on) + " samples";
+    return out;
+  }
+  out.best = BestOfStarts(residual, {first->second}, max_iterations, 1e-9, true);
+  if (!std::isfinite(out.best.chi2)) {
+    out.failure = "no start reached a finite optimum";
+    return out;
+  }
+  out.residual = residual(out.best.theta);
+  out.inflation = CorrelationInflation(out.residual.data(), static_cast<std::size_t>(out.residual.size()), lags);
+  out.fitted = true;
+  return out;
 }
 
 double CorrelationInflation(const double* e, std::size_t n, int lags) {

@@ -7,9 +7,13 @@
 #include <complex>
 #include <functional>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <Eigen/Dense>
+
+#include "identification/least_squares_detail.hpp"
+#include "lti/transfer_function.hpp"
 
 namespace rths::identification::detail {
 
@@ -103,6 +107,74 @@ void ApplyBacklash(std::vector<double>& x, double width);
 /// when the test cannot be made: a residual or a motion that is not finite (a model that diverges).
 std::optional<double> NonlinearityStatistic(const std::vector<double>& e, const std::vector<double>& x,
                                             const std::vector<double>& v, std::size_t from, int lags);
+
+/// The time-domain output error's nuisance part: the measurement's offset and drift, a line in the
+/// sample index. RemoveLine subtracts e's least-squares line from e[0..n) (the output error with the
+/// offset and drift fitted jointly, in closed form: variable projection); LineOfDifference returns
+/// the least-squares line of measured - model over [from, n) evaluated at every k < n (the fitted
+/// offset and drift, added to a model's prediction).
+void RemoveLine(double* e, std::size_t n);
+std::vector<double> LineOfDifference(const std::vector<double>& measured, const std::vector<double>& model, std::size_t from);
+
+/// The exact sampled response of a rational G(s) with a delay tau to a zero-order-held command: the
+/// step-invariant (modified z-) transform. With G(s) = d + sum_i R_i / (s - p_i) (simple poles,
+/// none at 0) the step response is S(t) = G(0) + sum_i (R_i / p_i) e^{p_i t}, and with
+/// m = ceil(tau / T) and delta = m T - tau
+///   H(z) = z^-m [G(0) + sum_i (R_i / p_i) e^{p_i delta} (1 - z^-1) / (1 - e^{p_i T} z^-1)],
+/// every alias of the hold included (y[k] sees the command held up to t_k).
+struct StepInvariant {
+  std::complex<double> static_gain;
+  std::vector<std::complex<double>> weight, pole_factor;  // (R_i / p_i) e^{p_i delta}, e^{p_i T}
+  long m = 0;
+  /// H at z^-1 = zi (e^{-j w T}) and z^-m = zm.
+  std::complex<double> operator()(std::complex<double> zi, std::complex<double> zm) const {
+    const std::complex<double> one_minus = 1.0 - zi;
+    std::complex<double> h = static_gain;
+    for (std::size_t i = 0; i < weight.size(); ++i) h += weight[i] * one_minus / (1.0 - pole_factor[i] * zi);
+    return h * zm;
+  }
+  /// H at the angular frequency w [rad/s].
+  std::complex<double> At(double w, double sample_time_s) const {
+    return (*this)(std::polar(1.0, -w * sample_time_s), std::polar(1.0, -w * sample_time_s * static_cast<double>(m)));
+  }
+};
+/// From the poles p_i and residues R_i [rad/s] of G, G(0), the delay and the sample time; nullopt
+/// when a weight or factor is not finite (a pole at 0, repeated poles).
+std::optional<StepInvariant> StepInvariantOf(std::complex<double> static_gain, const std::vector<std::complex<double>>& poles,
+                                             const std::vector<std::complex<double>>& residues, double delay_s,
+                                             double sample_time_s);
+/// From a proper rational G (its poles by the roots of its denominator); nullopt when it is not
+/// proper or StepInvariantOf gives none.
+std::optional<StepInvariant> StepInvariantOf(const lti::TransferFunction& g, double delay_s, double sample_time_s);
+
+/// A model of the output error fits: for a command transform, the function that simulates the
+/// model at theta into y (y[k] for k < the transform's samples) and returns false when theta gives
+/// no model (the residual is then infinite).
+using OutputErrorModel = std::function<bool(const Eigen::VectorXd& theta, std::vector<double>& y)>;
+using OutputErrorModelFactory = std::function<OutputErrorModel(CommandTransform& transform)>;
+
+/// The result of FitOutputError.
+struct OutputErrorFit {
+  bool fitted = false;
+  std::string failure;         ///< why not fitted
+  LmResult best;               ///< chi2: the sum of squares of the normalised residual
+  Eigen::VectorXd residual;    ///< at best.theta: (measured - model) / y_rms, its line removed
+  double y_rms = 1.0;          ///< the measurement's RMS about its own line over [from, n)
+  double inflation = 1.0;      ///< the residual's correlation inflation over `lags`
+  std::size_t count = 0;       ///< residuals: n - from
+  std::size_t screened_on = 0; ///< samples of the screening stretch
+};
+
+/// The time-domain output-error fit shared by the structures and the grey box: the measurement
+/// against the model simulated from rest before the record, over samples [from, n), the
+/// measurement's offset and drift fitted jointly (RemoveLine), normalised by y_rms. Each start is
+/// screened by 15 Levenberg-Marquardt iterations on the record's first `screen_samples` samples
+/// (their own transform: a shorter FFT), and the best one refined on all `whole`'s samples for up
+/// to max_iterations (forward differences, tolerance 1e-9).
+OutputErrorFit FitOutputError(const std::vector<double>& command, const std::vector<double>& measured,
+                              CommandTransform& whole, std::size_t from, std::size_t screen_samples,
+                              const OutputErrorModelFactory& model, const std::vector<Eigen::VectorXd>& starts,
+                              int max_iterations, int lags);
 
 /// 1 + 2 sum_{k=1..lags} |rho_k| of a residual: how many samples one independent sample is worth.
 double CorrelationInflation(const double* e, std::size_t n, int lags);

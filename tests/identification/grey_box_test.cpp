@@ -11,6 +11,7 @@
 
 #include "identification/frequency_response_estimate.hpp"
 #include "identification/grey_box.hpp"
+#include "identification/identify.hpp"
 #include "model/loop_file.hpp"
 #include "rational_records.hpp"
 
@@ -178,4 +179,35 @@ flags = [true, false]
   toml::table expected = toml::parse(text);
   expected["parameters"].as_table()->insert_or_assign("a", toml::table{{"nominal", 31.5}, {"range", toml::array{30.125, 32.875}}});
   CHECK(back == expected);
+}
+
+TEST_CASE("identify fits the grey box to a bang-bang record as read: the offset and drift with the model", "[grey_box]") {
+  // A 1 Hz square wave of 10 mm for 6 s at 4096 Hz (too few excited bins: the time domain), the
+  // measurement offset by 2 mm and drifting 0.1 mm/s. Each signal detrended on its own line
+  // before the fit left an NRMSE of 0.016 here; the record's own limit is its start (the periodic
+  // steady state, against a model at rest before the record) at about 0.002.
+  Plant truth;
+  truth.a3 = 4.4;
+  truth.beta1 = 430.0;
+  truth.beta2 = 1.03e5;
+  const double fs = 4096.0;
+  auto record = rths::test::RecordOf(truth, rths::test::BangBang(6.0, fs, 1.0, 0.01), fs, 2e-6, 6);
+  for (std::size_t k = 0; k < record.size(); ++k) record.measured[k] += 0.002 + 1e-4 * record.time_s[k];
+  rths::identification::IdentifyOptions o;
+  o.model = "loop";
+  o.grey_box_loop_file = kLoop;
+  o.fit_parameters = {"a3", "beta1", "beta2"};
+  const auto s = rths::identification::Identify(record, o);
+  INFO(s.domain_note << "; " << s.preprocessing);
+  CHECK(s.domain == "time");
+  REQUIRE(s.grey_box);
+  REQUIRE(s.grey_box->fitted);
+  CHECK(s.grey_box->time_nrmse < 0.004);
+  const std::map<std::string, double> expected = {{"a3", truth.a3}, {"beta1", truth.beta1}, {"beta2", truth.beta2}};
+  for (const auto& p : s.grey_box->parameters) {
+    INFO(p.name << " = " << p.value << " [" << p.lower_95 << ", " << p.upper_95 << "], truth " << expected.at(p.name));
+    CHECK(std::abs(p.value - expected.at(p.name)) < 4.0 * p.std);
+    CHECK(std::abs(p.value - expected.at(p.name)) < 0.02 * expected.at(p.name));
+  }
+  CHECK_THAT(s.preprocessing, Catch::Contains("offset and drift fitted with the model"));
 }

@@ -380,3 +380,62 @@ TEST_CASE("auto in the time domain picks the generating structure under bang-ban
 TEST_CASE("auto in the time domain picks the generating structure under earthquake tracking in at least 9 of 10 seeds", "[model_structure]") {
   ExpectTimeDomainAutoPicksGenerating("earthquake tracking");
 }
+
+TEST_CASE("The time-domain fit is exact for a held command: a first-order actuator with a fractional delay integrated by RK4", "[model_structure]") {
+  // x' = (K u(t - tau) - x) wp, u held between samples (ZOH), integrated here by RK4 at 64
+  // substeps per sample from rest; random steps every 0.2 to 0.6 s, 12 s at 200 Hz, a pole at
+  // 3 Hz, a delay of 2.375 samples (152 substeps: every switch of the delayed input falls on a
+  // substep, which RK4 needs to stay exact), sensor noise 0.0005 (SNR about 1000): an independent
+  // integration of the held command against the time-domain model's sampled response.
+  const double fs = 200.0, T = 1.0 / fs, K = 0.95, wp = 2 * rths::test::kPi * 3.0, tau = 2.375 * T;
+  std::mt19937_64 gen(31);
+  std::uniform_real_distribution<double> level(-1.0, 1.0), hold(0.2, 0.6);
+  const std::size_t n = static_cast<std::size_t>(12.0 * fs);
+  std::vector<double> u(n), y(n), t(n);
+  double v = level(gen), next = hold(gen);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (k * T >= next) v = level(gen), next += hold(gen);
+    u[k] = v;
+    t[k] = k * T;
+  }
+  const auto input = [&](double time) {  // u(time - tau), held, 0 before the record
+    const double s = (time - tau) / T;
+    if (s < 0.0) return 0.0;
+    return u[std::min(n - 1, static_cast<std::size_t>(std::floor(s + 1e-12)))];
+  };
+  const auto f = [&](double time, double x) { return (K * input(time) - x) * wp; };
+  std::normal_distribution<double> noise(0.0, 0.0005);
+  double x = 0.0;
+  const int sub = 64;
+  const double h = T / sub;
+  for (std::size_t k = 0; k < n; ++k) {
+    y[k] = x + noise(gen);
+    for (int i = 0; i < sub; ++i) {
+      const double t0 = k * T + i * h;
+      const double k1 = f(t0, x), k2 = f(t0 + h / 2, x + h / 2 * k1), k3 = f(t0 + h / 2, x + h / 2 * k2),
+                   k4 = f(t0 + h, x + h * k3);
+      x += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+    }
+  }
+  rths::identification::IdentifyOptions o;
+  o.model = "lag-delay";
+  o.domain = "time";
+  const auto s = rths::identification::Identify(MakeMeasuredData(t, u, y, "rk4"), o);
+  REQUIRE(s.structure);
+  REQUIRE(s.structure->chosen >= 0);
+  const auto& m = s.structure->model;
+  INFO(m.message << "; " << s.diagnosis.evidence);
+  const std::map<std::string, double> truth = {{"gain", K}, {"pole_hz", 3.0}, {"delay_s", tau}};
+  for (const auto& [name, value] : truth) {
+    const auto& p = m.Parameter(name);
+    INFO(name << " = " << p.value << " +- " << p.std << ", truth " << value);
+    CHECK(std::abs(p.value - value) < 4.0 * p.std);
+  }
+  // The residual is the sensor noise: its NRMSE within 10 % of the noise's over the record's RMS.
+  double y2 = 0.0;
+  for (double yk : y) y2 += yk * yk;
+  CHECK(s.after.time_nrmse < 1.1 * 0.0005 / std::sqrt(y2 / static_cast<double>(n)));
+  // No nonlinear effect is found in a linear record.
+  CHECK(s.structure_diagnosis_run);
+  CHECK(s.diagnosis.effects.empty());
+}
