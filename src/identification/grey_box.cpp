@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -39,22 +40,32 @@ struct Mapping {
   }
 };
 
-// G(jw) e^{-jw tau} through the band's hold, its aliases folded back (SampledOnBand).
-std::complex<double> Sampled(const lti::TransferFunction& g, double delay, const FitBand& band, double w) {
-  return SampledOnBand(band, [&](double a) { return g(std::complex<double>(0.0, a)) * std::polar(1.0, -a * delay); }, w);
-}
+// G(jw) e^{-jw tau} through the band's hold, sampled: exactly under a zero-order hold
+// (detail::StepInvariant, when g is proper with simple poles), else with the hold's first aliases
+// folded back (SampledOnBand). Holds references to g and band.
+class HeldResponse {
+ public:
+  HeldResponse(const lti::TransferFunction& g, double delay, const FitBand& band) : g_(g), delay_(delay), band_(band) {
+    if (band.intersample == InterSample::kZeroOrderHold && band.sample_time_s > 0.0)
+      exact_ = detail::StepInvariantOf(g, delay, band.sample_time_s);
+  }
+  std::complex<double> operator()(double w) const {
+    if (exact_) return exact_->At(w, band_.sample_time_s);
+    return SampledOnBand(band_, [&](double a) { return g_(std::complex<double>(0.0, a)) * std::polar(1.0, -a * delay_); }, w);
+  }
 
-// y: the command of `transform` through the actuator g with its delay, held: exactly under a
-// zero-order hold (detail::StepInvariant, when g has simple poles and is proper), else with the
-// hold's first aliases folded (Sampled).
+ private:
+  const lti::TransferFunction& g_;
+  double delay_;
+  const FitBand& band_;
+  std::optional<detail::StepInvariant> exact_;
+};
+
+// y: the command of `transform` through the actuator g with its delay, held (HeldResponse).
 void FilterHeld(detail::CommandTransform& transform, const lti::TransferFunction& g, double delay, const FitBand& hold,
                 std::vector<double>& y) {
-  if (hold.intersample == InterSample::kZeroOrderHold && hold.sample_time_s > 0.0)
-    if (const auto e = detail::StepInvariantOf(g, delay, hold.sample_time_s)) {
-      transform.Filter([&](std::size_t b) { return e->At(transform.BinOmega(b), hold.sample_time_s); }, y);
-      return;
-    }
-  transform.Filter([&](std::size_t b) { return Sampled(g, delay, hold, transform.BinOmega(b)); }, y);
+  const HeldResponse h(g, delay, hold);
+  transform.Filter([&](std::size_t b) { return h(transform.BinOmega(b)); }, y);
 }
 
 // The names checked against the loop's parameters (each once, each a parameter) and mapped.
@@ -92,8 +103,8 @@ void CheckEachMoves(const model::LoopDescription& loop, const Mapping& map, cons
     const double dv = loop.DelayAt(v);
     bool moves = false;
     for (std::size_t k = 0; k < omegas.size() && !moves; ++k) {
-      const std::complex<double> a = Sampled(g0, d0, hold, omegas[k]);
-      moves = std::abs(a - Sampled(gv, dv, hold, omegas[k])) > 1e-12 * std::abs(a);
+      const std::complex<double> a = HeldResponse(g0, d0, hold)(omegas[k]);
+      moves = std::abs(a - HeldResponse(gv, dv, hold)(omegas[k])) > 1e-12 * std::abs(a);
     }
     if (!moves)
       throw std::invalid_argument("--fit: the actuator of " + loop.source + " does not depend on '" + map.names[i] + "'");
@@ -180,8 +191,9 @@ GreyBoxFit FitLoopParameters(const FitBand& band, const model::LoopDescription& 
       r.setConstant(std::numeric_limits<double>::infinity());
       return r;
     }
+    const HeldResponse held(g, delay, band);
     for (std::size_t i = 0; i < band.size(); ++i) {
-      const std::complex<double> e = (band.response[i] - Sampled(g, delay, band, band.omega_rad_s[i])) /
+      const std::complex<double> e = (band.response[i] - held(band.omega_rad_s[i])) /
                                      (band.relative_std_error[i] * std::abs(band.response[i]));
       r(2 * i) = e.real();
       r(2 * i + 1) = e.imag();
@@ -266,7 +278,7 @@ GreyBoxFit FitLoopParametersTime(const MeasuredData& data, const model::LoopDesc
 }
 
 std::complex<double> GreyBoxSampledResponse(const GreyBoxFit& fit, const FitBand& band, double omega) {
-  return Sampled(fit.actuator, fit.delay_s, band, omega);
+  return HeldResponse(fit.actuator, fit.delay_s, band)(omega);
 }
 
 std::vector<double> SimulateGreyBox(const GreyBoxFit& fit, const FitBand& hold, const std::vector<double>& command,

@@ -6,8 +6,8 @@
 ///
 /// Parameters with a positive nominal are fitted in ln(value / nominal) (so they stay positive),
 /// others in (value - nominal) / max(|nominal|, 1). The model compared with the estimate is the
-/// sampled response G(jw) e^{-jw tau} H_hold(jw) with the hold's first aliases, as the structure
-/// fits (model_structure.hpp); Levenberg-Marquardt from the nominal values (and from every
+/// sampled response of G(s) e^{-s tau} through the hold, as the structure fits have it
+/// (model_structure.hpp: exact under a zero-order hold, else the hold's first aliases folded); Levenberg-Marquardt from the nominal values (and from every
 /// parameter at half and at twice its nominal), weighted by the estimate's standard error.
 /// Intervals: 95 % from cov = kappa s^2 (J^T J)^{-1}. `stable` says whether the fitted actuator's
 /// poles all lie in the open left half-plane.

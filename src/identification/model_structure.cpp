@@ -106,6 +106,38 @@ std::complex<double> ScaledResponse(const ModelStructure& s, const Eigen::Vector
 
 constexpr int kAliases = kHoldAliases;
 
+// The structure's exact response to a zero-order-held command (detail::StepInvariant), from its
+// partial fractions in the scaled variable nu = s / Omega: G(nu) = d + sum_i r_i / (nu - q_i) gives
+// the poles p_i = Omega q_i and R_i / p_i = r_i / q_i. nullopt when they do not exist or are not
+// finite (an improper structure, a repeated pole): the caller then folds the first aliases.
+std::optional<detail::StepInvariant> ExactZohOf(const Coefficients& c, double omega_scale, double sample_time_s) {
+  using C = std::complex<double>;
+  std::vector<C> q;
+  double lead = 1.0;  // the denominator's leading coefficient in nu
+  for (std::size_t j = 0; j < c.b1.size(); ++j) {
+    const C root = std::sqrt(C(c.b1[j] * c.b1[j] - 4.0 * c.b2[j], 0.0));
+    q.push_back((-c.b1[j] + root) / (2.0 * c.b2[j]));
+    q.push_back((-c.b1[j] - root) / (2.0 * c.b2[j]));
+    lead *= c.b2[j];
+  }
+  if (c.odd) {
+    q.push_back(-c.pole);
+    lead /= c.pole;
+  }
+  if (q.empty() || c.zeros.size() > q.size()) return std::nullopt;
+  std::vector<C> poles, residues;  // in s: p_i = Omega q_i, R_i = Omega r_i
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    C num = 1.0, power = 1.0;
+    for (double ck : c.zeros) power *= q[i], num += ck * power;
+    C den = lead;
+    for (std::size_t j = 0; j < q.size(); ++j)
+      if (j != i) den *= q[i] - q[j];
+    poles.push_back(omega_scale * q[i]);
+    residues.push_back(omega_scale * c.gain * num / den);
+  }
+  return detail::StepInvariantOf(c.gain, poles, residues, c.has_delay ? c.delay / omega_scale : 0.0, sample_time_s);
+}
+
 // The band's bins tabulated once per fit: the scaled frequencies of each bin's aliases, the hold
 // there, and the weight 1 / (eps |H|).
 struct BandTable {
@@ -114,7 +146,9 @@ struct BandTable {
   std::vector<std::complex<double>> hold;
   std::vector<double> weight;
   std::vector<double> alias_nu;       // the aliases' offsets k ws / Omega
-  BandTable(const FitBand& band, double omega) {
+  double omega = 1.0;                 // Omega [rad/s]
+  BandTable(const FitBand& band, double omega_scale) : omega(omega_scale) {
+    const double omega = omega_scale;
     const bool aliases = band.intersample != InterSample::kBandLimited && band.sample_time_s > 0.0;
     const int kmax = aliases ? kAliases : 0;
     per = 2 * kmax + 1;
@@ -138,6 +172,18 @@ Eigen::VectorXd Residuals(const FitBand& band, const BandTable& table, const Mod
     return r;
   }
   Coefficients c = CoefficientsOf(s, t);
+  if (band.intersample == InterSample::kZeroOrderHold && band.sample_time_s > 0.0) {
+    // Under a zero-order hold the sampled response is exact (every alias), when the partial
+    // fractions exist; else the first aliases below.
+    if (const auto e = ExactZohOf(c, table.omega, band.sample_time_s)) {
+      for (std::size_t i = 0; i < band.size(); ++i) {
+        const std::complex<double> d = (band.response[i] - e->At(band.omega_rad_s[i], band.sample_time_s)) * table.weight[i];
+        r(2 * i) = d.real();
+        r(2 * i + 1) = d.imag();
+      }
+      return r;
+    }
+  }
   const bool delay = c.has_delay;
   c.has_delay = false;  // the delay's phasor: one per bin, times one per alias
   std::vector<std::complex<double>> alias_rotation;
@@ -449,6 +495,9 @@ std::complex<double> StructureFit::Response(double omega) const {
 }
 
 std::complex<double> StructureFit::SampledResponse(const FitBand& band, double omega) const {
+  if (band.intersample == InterSample::kZeroOrderHold && band.sample_time_s > 0.0)
+    if (const auto e = ExactZohOf(CoefficientsOf(structure, theta), omega_scale, band.sample_time_s))
+      return e->At(omega, band.sample_time_s);
   return SampledOnBand(band, [&](double om) { return Response(om); }, omega);
 }
 
@@ -632,38 +681,6 @@ namespace {
 // The sampled response of a structure's coefficients at every bin of a command's transform (see
 // Sampled), with the hold's values and the aliases' frequencies tabulated once and the delay's
 // phasor advanced bin by bin: the time-domain fit's simulation, y = the command filtered by it.
-// The structure's exact response to a zero-order-held command (detail::StepInvariant), from its
-// partial fractions in the scaled variable nu = s / Omega: G(nu) = d + sum_i r_i / (nu - q_i) gives
-// the poles p_i = Omega q_i and R_i / p_i = r_i / q_i. nullopt when they do not exist or are not
-// finite (an improper structure, a repeated pole): the caller then folds the first aliases.
-std::optional<detail::StepInvariant> ExactZohOf(const Coefficients& c, double omega_scale, double sample_time_s) {
-  using C = std::complex<double>;
-  std::vector<C> q;
-  double lead = 1.0;  // the denominator's leading coefficient in nu
-  for (std::size_t j = 0; j < c.b1.size(); ++j) {
-    const C root = std::sqrt(C(c.b1[j] * c.b1[j] - 4.0 * c.b2[j], 0.0));
-    q.push_back((-c.b1[j] + root) / (2.0 * c.b2[j]));
-    q.push_back((-c.b1[j] - root) / (2.0 * c.b2[j]));
-    lead *= c.b2[j];
-  }
-  if (c.odd) {
-    q.push_back(-c.pole);
-    lead /= c.pole;
-  }
-  if (q.empty() || c.zeros.size() > q.size()) return std::nullopt;
-  std::vector<C> poles, residues;  // in s: p_i = Omega q_i, R_i = Omega r_i
-  for (std::size_t i = 0; i < q.size(); ++i) {
-    C num = 1.0, power = 1.0;
-    for (double ck : c.zeros) power *= q[i], num += ck * power;
-    C den = lead;
-    for (std::size_t j = 0; j < q.size(); ++j)
-      if (j != i) den *= q[i] - q[j];
-    poles.push_back(omega_scale * q[i]);
-    residues.push_back(omega_scale * c.gain * num / den);
-  }
-  return detail::StepInvariantOf(c.gain, poles, residues, c.has_delay ? c.delay / omega_scale : 0.0, sample_time_s);
-}
-
 class StructureSimulator {
  public:
   StructureSimulator(const detail::CommandTransform& command, const FitBand& hold, double omega_scale)

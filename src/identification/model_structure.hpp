@@ -15,9 +15,12 @@
 /// section with zeta >= 1 is two real poles, so every stable denominator of degree NP is reached and
 /// no unstable one. Fit: for a few trial delays, Sanathanan-Koerner linear least squares of the
 /// delay-free response (unstable roots reflected into the left half-plane) as a start, then
-/// Levenberg-Marquardt on the output error (H - M) / (eps |H|), M the sampled response: G H_hold
-/// at w and at its first aliases w +- ws (a held command's spectrum repeats and the sampling folds
-/// it back; without them a structure with an extra pole fits the folding near Nyquist).
+/// Levenberg-Marquardt on the output error (H - M) / (eps |H|), M the sampled response (a held
+/// command's spectrum repeats and the sampling folds it back; without that a structure with an
+/// extra pole fits the folding near Nyquist): under a zero-order hold exact, the step-invariant
+/// transform of the structure's partial fractions with the delay (detail::StepInvariant, every
+/// alias); under a first-order hold, or for a repeated pole, G H_hold at w and at its first
+/// aliases w +- ws.
 /// Intervals: 95 % from cov = kappa s^2 (J^T J)^{-1}, in the log parameters (so positive ends).
 ///
 /// A pole the data cannot place is not identified: its frequency lies above 1.5 times the band's
@@ -114,8 +117,8 @@ struct StructureFit {
 
   /// G(jw) with the delay, without the hold.
   std::complex<double> Response(double omega_rad_s) const;
-  /// The sampled response on a band's convention: G H_hold with the hold's first aliases
-  /// (w +- ws) folded back, as the fit compares with the estimate.
+  /// The sampled response on a band's convention, as the fit compares with the estimate (see
+  /// the file comment: exact under a zero-order hold, else the hold's first aliases folded).
   std::complex<double> SampledResponse(const FitBand& band, double omega_rad_s) const;
   /// The rational part (without the delay), in s.
   lti::TransferFunction Rational() const;

@@ -88,10 +88,12 @@ TEST_CASE("identify lag-delay: the written loop file gives the reported margins 
   const auto& dj = id["diagnosis"];
   CHECK(dj["run"] == true);
   CHECK(dj["model"] == "lag-delay");
-  // This record's recursion is the exact ZOH discretisation (every alias), the model folds the
-  // first aliases only: at this noise level the chi^2 test may see that, and then says so.
-  CHECK(dj["effect"] == (dj["explained"] == true ? "none" : "unexplained"));
-  CHECK(dj["unexplained_by"].is_null() == (dj["explained"] == true));
+  // This record's recursion is the exact ZOH discretisation (every alias), and so is the model's
+  // sampled response: the chi^2 test passes (with the first aliases only, its z was about 61).
+  CHECK(dj["effect"] == "none");
+  CHECK(dj["explained"] == true);
+  CHECK(dj["unexplained_by"].is_null());
+  CHECK(dj["chi_square_z"].get<double>() < 3.0);
   CHECK(dj["nonlinearity_statistic"].get<double>() < dj["nonlinearity_threshold"].get<double>());
   REQUIRE(dj["candidates"].size() == 2);
   for (const auto& c : dj["candidates"]) CHECK(c["significant"] == false);

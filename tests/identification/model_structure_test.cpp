@@ -180,8 +180,8 @@ TEST_CASE("auto on chirp and bang-bang records picks the generating structure", 
            {"first order plus delay", LagDelay, "lag-delay", 25.0},
            {"two poles", TwoPole, "tf:2,0", 25.0},
            {"three poles and a zero", ThreePoleZero, "tf:3,1", 40.0}}) {
-    int hits = 0, false_alarms = 0;
-    std::string chosen_names, alarms;
+    int hits = 0;
+    std::string chosen_names;
     for (int seed = 1; seed <= seeds; ++seed) {
       const MeasuredData d = rths::test::RecordOf(g, rths::test::Chirp(40.0, 1000.0, 0.2, top_hz, 0.2), 1000.0, 0.002, seed);
       const auto sel = SelectStructure(d, BandOf(d), StructureSelectionOptions{});
