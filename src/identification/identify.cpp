@@ -70,7 +70,6 @@ std::vector<double> SimulateLinearModel(const ModelFit& model, const FitBand& ba
       command, command.size(), [&](double om) { return model.Response(om) * band.Hold(om); }, fs);
 }
 
-
 std::vector<double> SimulateStructure(const StructureFit& fit, const FitBand& band, const std::vector<double>& command,
                                       double fs) {
   return SimulateStructureTime(fit, band, command, fs);
@@ -474,6 +473,7 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
                                       static_cast<std::size_t>(to.transient_samples), s);
       s.time_after = ComputeTimeResiduals(data.measured, sim, data.command, options.correlation_lags);
       s.after.time_nrmse = s.time_after.nrmse;
+      s.time_prediction = sim;
       s.margins_after = AsLoopMargins(s.structure_margins, "loop");
       s.stationarity.message = "halves not compared: the grey box is not refitted to the halves";
       while (stages < kIdentifyStages) stage_done();
@@ -500,6 +500,7 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
                                     static_cast<std::size_t>(to.transient_samples), s);
     s.time_after = ComputeTimeResiduals(data.measured, sim, data.command, options.correlation_lags);
     s.after.time_nrmse = s.time_after.nrmse;
+    s.time_prediction = sim;
     s.margins_after = AsLoopMargins(s.structure_margins, m.structure.Name());
     s.stationarity.message = "halves not compared: the record was identified in the time domain";
     while (stages < kIdentifyStages) stage_done();
@@ -684,7 +685,10 @@ std::string IdentificationSummary::BriefReport() const {
   std::string head;
   if (structure)
     head = "model " + (structure->chosen >= 0 ? structure->model.structure.Name() : std::string("none")) + " (" + domain + " domain); ";
-  head += diagnosis_run ? "diagnosis " + diagnosis.Name() + " (" + (effects.empty() ? "no effect" : effects) + ")" : "diagnosis not run";
+  const std::string found = " (" + (effects.empty() ? std::string("no effect") : effects) + ")";
+  head += diagnosis_run              ? "diagnosis " + diagnosis.Name() + found
+          : structure_diagnosis_run ? "diagnosis on the structure " + diagnosis.Name() + found
+                                    : std::string("diagnosis not run");
   return head + "; error " + Num(before.frf_rms_db) + " dB / " +
          Num(before.frf_rms_deg) + " deg / NRMSE " + Num(before.time_nrmse) + " -> " + Num(after.frf_rms_db) +
          " dB / " + Num(after.frf_rms_deg) + " deg / NRMSE " + Num(after.time_nrmse) + "; nominal margin " +

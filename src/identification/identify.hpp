@@ -156,6 +156,9 @@ struct IdentificationSummary {
   bool diagnosis_run = true;
   bool structure_diagnosis_run = false;
   std::vector<double> structure_diagnosis_simulation;  ///< the record predicted by the diagnosed structure
+  /// In the time domain: the record as read predicted by the model "after", with the measurement's
+  /// fitted offset and drift (time_after's prediction); empty in the frequency domain.
+  std::vector<double> time_prediction;
   std::string domain = "frequency";  ///< where the model was fitted: frequency | time
   std::string domain_note;           ///< why the time domain, when it was
   std::string diagnosis_note;

@@ -416,22 +416,18 @@ Section Identification(const AnalysisSpec& a, const Context& ctx) {
     section.latex += FigureLatex(residual_files, "Frequency-response residuals of the four-pole model (before) and of the " +
                                                      EscapeLatex(AfterLabel(r)) + ", with the 99~\\% band of the estimate.",
                                  a.id);
-  } else if (chosen) {
-    // The record as fitted (Identify removes the offsets and drift first) and the chosen
-    // structure's simulation of it from rest.
-    const identification::MeasuredData fitted =
-        io.remove_offset_and_drift ? identification::RemoveOffsetAndDrift(data).data : data;
-    identification::FitBand hold;
-    hold.sample_time_s = 1.0 / fitted.sample_rate_hz;
-    hold.intersample = io.fit.intersample;
-    const auto simulated = identification::SimulateStructure(*chosen, hold, fitted.command, fitted.sample_rate_hz);
+  } else if (chosen && r.time_prediction.size() == data.size()) {
+    // The record as read (the time-domain fit takes it so) and the model's prediction of it from
+    // rest, with the measurement's offset and drift as fitted.
+    const identification::MeasuredData& fitted = data;
+    const std::vector<double>& simulated = r.time_prediction;
     const TimeStretch stretch = TimeStretchOf(fitted.size(), fitted.sample_rate_hz, r.identified_band_min_hz);
     const FigureFiles time_files =
         AddFigure(IdentificationTimeFigure(a.id + "_time", *chosen, fitted, simulated, stretch), ctx, &section);
     section.latex += FigureLatex(
         time_files,
-        fmt::format("Measured response (offsets and drift removed, as fitted) and the chosen structure \\texttt{{{}}} simulated from rest "
-                    "over the whole record, {:.2f}--{:.2f}~s (the start of the validation third); below, their difference. "
+        fmt::format("Measured response (as read) and the chosen structure \\texttt{{{}}} simulated from rest, with the measurement's "
+                    "offset and drift as fitted, over the whole record, {:.2f}--{:.2f}~s (the start of the validation third); below, their difference. "
                     "NRMSE over the record {:.4f}.",
                     EscapeLatex(chosen->structure.Name()), fitted.time_s[stretch.first], fitted.time_s[stretch.last - 1],
                     r.after.time_nrmse),

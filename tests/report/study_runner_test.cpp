@@ -506,7 +506,7 @@ TEST_CASE("An identification analysis with model auto on a lab record tabulates 
   WriteLagDelayRecord(data, truth, 30.0, 11);
   const StudySummary s = out.Run(IdentificationStudy(data, ""));
   REQUIRE(s.analyses.size() == 1);
-  CHECK_THAT(s.analyses[0].note, Catch::StartsWith("model lag-delay (frequency domain); diagnosis not run"));
+  CHECK_THAT(s.analyses[0].note, Catch::StartsWith("model lag-delay (frequency domain); diagnosis on the structure none (no effect)"));
 
   const nlohmann::json model = SummaryJson(out.path)["analyses"][0]["results"]["model"];
   CHECK(model["requested"] == "auto");
