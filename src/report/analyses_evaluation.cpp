@@ -182,8 +182,9 @@ Section Evaluation(const AnalysisSpec& a, const Context& ctx) {
       run.tracking_loop = stability::DiscreteTrackingLoop(run.loop);
       for (std::size_t r = 0; r < records.size(); ++r) {
         simulation::RecordEvaluationOptions o = ro;
-        // The first variant's nominal run of the first case and record draws the tracking figures.
-        o.keep_nominal_histories = v == 0 && c == 0 && r == 0;
+        // The nominal run of the first record draws the tracking figures: the first variant's of the
+        // first case in detail, every variant's and case's tracking error beside one another.
+        o.keep_nominal_histories = r == 0;
         try {
           run.records.push_back(simulation::EvaluateLoopRecord(run.loop, run.compensator.discrete, run.plants, records[r], o));
         } catch (const std::invalid_argument& e) {
@@ -470,6 +471,70 @@ Section Evaluation(const AnalysisSpec& a, const Context& ctx) {
                                  fmt::format("{}: {:g}~s around the target's peak at {:.2f}~s, every sample at {:g}~Hz, {}.", EscapeLatex(a.title),
                                              kZoomWindowS, peak * dt, 1.0 / dt, case_latex),
                                  a.id + "_tracking_zoom");
+  }
+
+  // (c') The tracking error x_m - y_n of every variant's nominal trial, one panel per case, each
+  // variant in a style of its own: how the controllers track over the same record, and every
+  // sample over a window around the first case's target peak.
+  if (variants * cases > 1) {
+    std::size_t n = std::numeric_limits<std::size_t>::max();
+    double dt = 0.0;
+    for (const Run& run : runs) {
+      const simulation::LoopVirtualRthsSummary& s = *run.records.front().nominal_run;
+      n = std::min({n, run.records.front().record_samples, s.histories.target.size(), s.histories.measured_displacement.size()});
+      dt = s.time_step_s;
+    }
+    auto figure = [&](const std::string& id, std::size_t from, std::size_t to, std::size_t stride) {
+      FigureSpec spec;
+      spec.id = id;
+      spec.panels = static_cast<int>(cases);
+      spec.legend = "above";
+      spec.height_cm = std::min(20.0, 3.0 + 3.5 * static_cast<double>(cases));
+      spec.png_height_px = 250 + 225 * static_cast<int>(cases);
+      spec.x = {{"Time [s]", "Time [s]"}, false, static_cast<double>(from) * dt, static_cast<double>(to - 1) * dt};
+      std::vector<double> t;
+      for (std::size_t k = from; k < to; k += stride) t.push_back(static_cast<double>(k) * dt);
+      const int tc = spec.data.AddColumn("time_s", t);
+      for (std::size_t c = 0; c < cases; ++c) {
+        double peak = 0.0;
+        for (std::size_t v = 0; v < variants; ++v) {
+          const simulation::LoopVirtualRthsSummary& s = *run_of(v, c).records.front().nominal_run;
+          std::vector<double> e;
+          for (std::size_t k = from; k < to; k += stride) {
+            e.push_back(1e3 * (s.histories.measured_displacement[k] - s.histories.target[k]));
+            peak = std::max(peak, std::abs(e.back()));
+          }
+          const int column = spec.data.AddColumn(fmt::format("error_mm_variant{}_case{}", v + 1, c + 1), e);
+          // The legend (above the first panel) names each variant once.
+          Series line = Line(tc, column, c == 0 ? Text(variant_names[v]) : Text(""), static_cast<int>(v), static_cast<int>(c) + 1);
+          line.line_width = 1.0;
+          spec.series.push_back(line);
+        }
+        const double l = 1.1 * std::max(peak, 1e-9);
+        spec.panel_y.push_back(Axis{{"x_m − y_n [mm]", "$x_m - y_n$ [mm]"}, false, -l, l});
+        spec.panel_titles.push_back(Text(a.loops[c]));
+      }
+      return spec;
+    };
+    const std::string what = variants > 1 ? "variant" : "case";
+    const std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(1.0 / (dt * kFigureRateHz))));
+    const FigureSpec whole = figure(a.id + "_tracking_error", 0, n, stride);
+    section.latex += FigureLatex(AddFigureAndData(whole, ctx, &section),
+                                 fmt::format("{}: the tracking error $x_m - y_n$ of the nominal trial of every {} under the first "
+                                             "record (every {}th sample), one panel per case.",
+                                             EscapeLatex(a.title), what, stride),
+                                 whole.id);
+    const auto& target = run_of(0, 0).records.front().nominal_run->histories.target;
+    std::size_t peak = 0;
+    for (std::size_t k = 0; k < n; ++k)
+      if (std::abs(target[k]) > std::abs(target[peak])) peak = k;
+    const auto half = static_cast<std::size_t>(0.5 * kZoomWindowS / dt);
+    const std::size_t from = peak > half ? peak - half : 0, to = std::min(n, from + 2 * half);
+    const FigureSpec zoom = figure(a.id + "_tracking_error_zoom", from, to, 1);
+    section.latex += FigureLatex(AddFigureAndData(zoom, ctx, &section),
+                                 fmt::format("{}: the same, every sample over {:g}~s around the first case's target peak at {:.2f}~s.",
+                                             EscapeLatex(a.title), kZoomWindowS, static_cast<double>(peak) * dt),
+                                 zoom.id);
   }
 
   // (d) The tracking loop L(z) = C_fb(z) G_zoh(z) on the unit circle, one curve per distinct loop

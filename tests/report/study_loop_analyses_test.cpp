@@ -620,8 +620,32 @@ TEST_CASE("An evaluation study writes rths evaluate's results for every variant 
       CHECK(std::find(table.header.begin(), table.header.end(), stem + "_std") != table.header.end());
     }
   // The figures' CSVs, and the tracking figure's target is the nominal run's.
-  for (const char* stem : {"ev_criteria", "ev_delay", "ev_tracking", "ev_tracking_zoom", "ev_nyquist", "ev_margins"})
+  for (const char* stem : {"ev_criteria", "ev_delay", "ev_tracking", "ev_tracking_zoom", "ev_tracking_error", "ev_tracking_error_zoom", "ev_nyquist", "ev_margins"})
     CHECK(fs::exists(out.path / "data" / (std::string(stem) + ".csv")));
+  {
+    // The tracking error of every variant and case: the first variant's first case is the
+    // detailed tracking figure's error, sample by sample; the other runs differ from it.
+    const Csv all = ReadCsv(out.path / "data" / "ev_tracking_error.csv");
+    const Csv first = ReadCsv(out.path / "data" / "ev_tracking.csv");
+    REQUIRE(all.header.size() == 5);  // time and 2 variants x 2 cases
+    const auto col = [](const Csv& c, const std::string& name) {
+      const auto it = std::find(c.header.begin(), c.header.end(), name);
+      REQUIRE(it != c.header.end());
+      return static_cast<std::size_t>(it - c.header.begin());
+    };
+    const std::size_t e11 = col(all, "error_mm_variant1_case1"), e21 = col(all, "error_mm_variant2_case1"),
+                      e12 = col(all, "error_mm_variant1_case2"), e0 = col(first, "error_xm_minus_yn_mm");
+    REQUIRE(all.rows.size() == first.rows.size());
+    double differ21 = 0.0, differ12 = 0.0, peak = 0.0;
+    for (std::size_t k = 0; k < all.rows.size(); ++k) {
+      CHECK(all.rows[k][e11] == Approx(first.rows[k][e0]).margin(1e-9));
+      differ21 = std::max(differ21, std::abs(all.rows[k][e21] - all.rows[k][e11]));
+      differ12 = std::max(differ12, std::abs(all.rows[k][e12] - all.rows[k][e11]));
+      peak = std::max(peak, std::abs(all.rows[k][e11]));
+    }
+    CHECK(differ21 > 0.01 * peak);
+    CHECK(differ12 > 0.01 * peak);
+  }
   const Csv nyquist = ReadCsv(out.path / "data" / "ev_nyquist.csv");
   // Two tracking loops (the sample and the designed feedback), and the discrete L(e^{jwT}) drawn is
   // DiscreteTrackingLoop's where the curve enters the view (the integrator keeps it out below).

@@ -1140,8 +1140,15 @@ ground_motion_scale = 0.4
 controllers = ["sample", "sample + LAE", "sample + PLC", "designed"]
 )";
   out.Run(toml, nullptr, std::string(RTHS_SOURCE_DIR) + "/studies");
-  // Six figures each: J2-J9, J1, the tracking and its zoom, the Nyquist plot, the margins.
-  CHECK(CheckFiguresForPrint(out.path) == 12);
+  // Eight figures each: J2-J9, J1, the tracking and its zoom, every run's tracking error and its
+  // zoom, the Nyquist plot, the margins.
+  CHECK(CheckFiguresForPrint(out.path) == 16);
+  // The tracking error: a curve per variant in each case's panel, the legend naming each once.
+  {
+    const auto plots = LegendEntries(ReadText(out.path / "figures" / "variants_tracking_error.gp"));
+    REQUIRE(plots.size() >= 2);
+    CHECK(plots.front().size() == 4);
+  }
   // The bars of one plot differ in fill; one variant draws a bar per case, several a bar per variant.
   for (const auto& [id, bars] : {std::pair<const char*, std::size_t>{"cases_criteria", 2}, {"variants_criteria", 4}, {"variants_margins", 4}}) {
     INFO(id);
