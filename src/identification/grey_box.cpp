@@ -102,9 +102,10 @@ void CheckEachMoves(const model::LoopDescription& loop, const Mapping& map, cons
     const lti::TransferFunction gv = loop.ActuatorAt(v);
     const double dv = loop.DelayAt(v);
     bool moves = false;
+    const HeldResponse h0(g0, d0, hold), hv(gv, dv, hold);
     for (std::size_t k = 0; k < omegas.size() && !moves; ++k) {
-      const std::complex<double> a = HeldResponse(g0, d0, hold)(omegas[k]);
-      moves = std::abs(a - HeldResponse(gv, dv, hold)(omegas[k])) > 1e-12 * std::abs(a);
+      const std::complex<double> a = h0(omegas[k]);
+      moves = std::abs(a - hv(omegas[k])) > 1e-12 * std::abs(a);
     }
     if (!moves)
       throw std::invalid_argument("--fit: the actuator of " + loop.source + " does not depend on '" + map.names[i] + "'");
@@ -209,7 +210,8 @@ GreyBoxFit FitLoopParameters(const FitBand& band, const model::LoopDescription& 
   const Eigen::MatrixXd cov = best.jtj.completeOrthogonalDecomposition().pseudoInverse() * (band.bin_correlation_factor * out.scale);
   Describe(loop, map, best, cov, out);
   std::vector<std::complex<double>> model;
-  for (double w : band.omega_rad_s) model.push_back(GreyBoxSampledResponse(out, band, w));
+  const HeldResponse held(out.actuator, out.delay_s, band);
+  for (double w : band.omega_rad_s) model.push_back(held(w));
   const FrfResiduals res = ComputeFrfResiduals(band, model);
   out.fit_rms_db = res.rms_db;
   out.fit_rms_deg = res.rms_deg;

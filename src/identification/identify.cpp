@@ -591,7 +591,9 @@ IdentificationSummary Identify(const MeasuredData& record, const IdentifyOptions
     std::vector<std::complex<double>> response;
     for (double w : s.band.omega_rad_s) response.push_back(response_of(w));
     s.frf_after = ComputeFrfResiduals(s.band, response);
-    const auto sim = detail::FilterByResponse(data.command, data.size(), response_of, data.sample_rate_hz);
+    // The simulation with the response built once (not once per FFT bin, as response_of would).
+    const auto sim = s.grey_box ? SimulateGreyBox(*s.grey_box, s.band, data.command, data.sample_rate_hz)
+                                : SimulateStructure(s.structure->model, s.band, data.command, data.sample_rate_hz);
     s.time_after = ComputeTimeResiduals(data.measured, sim, data.command, options.correlation_lags);
   }
   if (s.structure_diagnosis_run && !s.diagnosis.effects.empty()) {

@@ -148,7 +148,6 @@ struct BandTable {
   std::vector<double> alias_nu;       // the aliases' offsets k ws / Omega
   double omega = 1.0;                 // Omega [rad/s]
   BandTable(const FitBand& band, double omega_scale) : omega(omega_scale) {
-    const double omega = omega_scale;
     const bool aliases = band.intersample != InterSample::kBandLimited && band.sample_time_s > 0.0;
     const int kmax = aliases ? kAliases : 0;
     per = 2 * kmax + 1;
