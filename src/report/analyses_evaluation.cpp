@@ -121,6 +121,25 @@ Series Line(int x_column, int y_column, const Text& title, int style, int panel)
 // The top of a bar axis: a little above the largest value.
 double BarTop(double largest) { return largest > 0.0 && std::isfinite(largest) ? 1.15 * largest : 1.0; }
 
+// Every how many samples a figure over the record draws (about kFigureRateHz).
+std::size_t FigureStride(double dt) {
+  return std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(1.0 / (dt * kFigureRateHz))));
+}
+
+// The zoom window: kZoomWindowS around the largest |target| of the first n samples.
+struct ZoomWindow {
+  std::size_t peak = 0, from = 0, to = 0;
+};
+ZoomWindow ZoomAround(const std::vector<double>& target, std::size_t n, double dt) {
+  ZoomWindow w;
+  for (std::size_t k = 0; k < n; ++k)
+    if (std::abs(target[k]) > std::abs(target[w.peak])) w.peak = k;
+  const auto half = static_cast<std::size_t>(0.5 * kZoomWindowS / dt);
+  w.from = w.peak > half ? w.peak - half : 0;
+  w.to = std::min(n, w.from + 2 * half);
+  return w;
+}
+
 }  // namespace
 
 Section Evaluation(const AnalysisSpec& a, const Context& ctx) {
@@ -421,9 +440,6 @@ Section Evaluation(const AnalysisSpec& a, const Context& ctx) {
     const auto& xm = s.histories.measured_displacement;
     const std::size_t n = std::min({run.records.front().record_samples, yn.size(), xm.size()});
     const double dt = s.time_step_s;
-    std::size_t peak = 0;
-    for (std::size_t k = 0; k < n; ++k)
-      if (std::abs(yn[k]) > std::abs(yn[peak])) peak = k;
     auto figure = [&](const std::string& id, std::size_t from, std::size_t to, std::size_t stride) {
       FigureSpec spec;
       spec.id = id;
@@ -456,9 +472,9 @@ Section Evaluation(const AnalysisSpec& a, const Context& ctx) {
                       Axis{{"Error x_m − y_n [mm]", "Error $x_m - y_n$ [mm]"}, false, -le, le}};
       return spec;
     };
-    const std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(1.0 / (dt * kFigureRateHz))));
-    const auto half = static_cast<std::size_t>(0.5 * kZoomWindowS / dt);
-    const std::size_t from = peak > half ? peak - half : 0, to = std::min(n, from + 2 * half);
+    const std::size_t stride = FigureStride(dt);
+    const ZoomWindow window = ZoomAround(yn, n, dt);
+    const std::size_t peak = window.peak, from = window.from, to = window.to;
     const std::string case_latex = EscapeLatex(a.loops[0]) + (variants > 1 ? ", " + EscapeLatex(variant_names[0]) : std::string());
     const FigureFiles whole = AddFigureAndData(figure(a.id + "_tracking", 0, n, stride), ctx, &section);
     section.latex += FigureLatex(whole,
@@ -517,23 +533,18 @@ Section Evaluation(const AnalysisSpec& a, const Context& ctx) {
       return spec;
     };
     const std::string what = variants > 1 ? "variant" : "case";
-    const std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(1.0 / (dt * kFigureRateHz))));
+    const std::size_t stride = FigureStride(dt);
     const FigureSpec whole = figure(a.id + "_tracking_error", 0, n, stride);
     section.latex += FigureLatex(AddFigureAndData(whole, ctx, &section),
                                  fmt::format("{}: the tracking error $x_m - y_n$ of the nominal trial of every {} under the first "
                                              "record (every {}th sample), one panel per case.",
                                              EscapeLatex(a.title), what, stride),
                                  whole.id);
-    const auto& target = run_of(0, 0).records.front().nominal_run->histories.target;
-    std::size_t peak = 0;
-    for (std::size_t k = 0; k < n; ++k)
-      if (std::abs(target[k]) > std::abs(target[peak])) peak = k;
-    const auto half = static_cast<std::size_t>(0.5 * kZoomWindowS / dt);
-    const std::size_t from = peak > half ? peak - half : 0, to = std::min(n, from + 2 * half);
-    const FigureSpec zoom = figure(a.id + "_tracking_error_zoom", from, to, 1);
+    const ZoomWindow window = ZoomAround(run_of(0, 0).records.front().nominal_run->histories.target, n, dt);
+    const FigureSpec zoom = figure(a.id + "_tracking_error_zoom", window.from, window.to, 1);
     section.latex += FigureLatex(AddFigureAndData(zoom, ctx, &section),
                                  fmt::format("{}: the same, every sample over {:g}~s around the first case's target peak at {:.2f}~s.",
-                                             EscapeLatex(a.title), kZoomWindowS, static_cast<double>(peak) * dt),
+                                             EscapeLatex(a.title), kZoomWindowS, static_cast<double>(window.peak) * dt),
                                  zoom.id);
   }
 
