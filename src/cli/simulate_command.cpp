@@ -1,7 +1,7 @@
 // `rths simulate`: a virtual RTHS in the time domain: the discrete loop at the controller
 // rate under a ground motion, with a stability verdict and the time histories. --servo,
-// --servo-preset and --loop describe one loop; the general virtual RTHS runs it, the Eq. 1 one
-// only for a true actuator that differs from the loop's model (--true-servo, --effect).
+// --servo-preset and --loop describe one loop and the virtual RTHS of any loop runs it, with the
+// loop's plant or a true actuator that differs from the loop's model (--true-servo, --effect).
 
 #include <algorithm>
 #include <cmath>
@@ -16,7 +16,6 @@
 #include "cli/commands.hpp"
 #include "cli/compensator_flags.hpp"
 #include "compensation/compensator.hpp"
-#include "simulation/virtual_rths.hpp"
 #include "report/result_json.hpp"
 #include "stability/engine_choice.hpp"
 #include "compensation/loop_compensator.hpp"
@@ -98,19 +97,44 @@ TrueActuator TrueActuatorOf(const SimulateFlags& f) {
   return t;
 }
 
-// Which virtual RTHS runs the loop, decided here only: the general one (simulation::LoopVirtualRths)
-// for every loop, unless the true actuator differs from the loop's model (--true-servo, --effect:
-// backlash, noise and the Eq. 1 model's effects the loop description does not hold), which only
-// simulation::VirtualRths simulates, and only on the Eq. 1 family (stability::ChooseEngine).
-// Returns the Eq. 1 servo for that engine, or nothing for the general one.
-std::optional<model::ServoModel> TrueActuatorEngine(const model::LoopDescription& loop, const TrueActuator& true_actuator) {
-  if (!true_actuator.differs()) return std::nullopt;
-  const stability::EngineChoice engine = stability::ChooseEngine(loop);
-  if (!engine.eq1())
-    throw UsageError("--true-servo/--effect: the true actuator's effects are simulated on an Eq. 1 servo only, and " + loop.source + " has " +
-                     engine.why_not_eq1 + " (write the true actuator into the loop file instead)");
-  if (loop.compensator.kind == "custom") throw UsageError("--true-servo/--effect: not with a custom C(z) (the Eq. 1 engine builds its own)");
-  return engine.eq1_box->nominal();
+// The physical plant the run drives: the loop's own, or the true actuator's. --true-servo replaces
+// the rational part of the loop's plant (the actuator a tracking controller drives) with the Eq. 1
+// servo, its transport delay stays; the effects' rational factors go in series, their delays and
+// backlash add (simulation::WithEffects). The loop's model, from which the compensator is designed,
+// is unchanged.
+simulation::PhysicalPlant TruePlant(const model::LoopDescription& loop, const TrueActuator& t) {
+  simulation::PhysicalPlant p = simulation::PhysicalPlantAt(loop);
+  if (t.servo) p.plant = t.servo->TransferFunction();
+  return simulation::WithEffects(p, t.effects);
+}
+
+// The noise effect is sensor noise on the measured displacement: it joins the instrumentation's
+// (the variances add), or is the only instrumentation of a loop without one (or with
+// --no-instrumentation). Returns whether the loop's own [instrumentation] runs.
+bool ApplyNoiseEffect(double rms, bool no_instrumentation, std::optional<std::uint64_t> seed, double sample_rate_hz, model::LoopDescription* loop) {
+  model::InstrumentationDescription& ins = loop->instrumentation;
+  const bool instrumented = ins.present && !no_instrumentation;
+  if (rms > 0.0) {
+    if (!instrumented) {
+      ins = model::InstrumentationDescription{};
+      ins.present = true;
+      ins.noise_seed = 0;
+    }
+    ins.displacement_noise_rms = std::hypot(ins.DisplacementNoiseStd(1.0 / sample_rate_hz), rms);
+    ins.displacement_noise_power.reset();
+  }
+  if (seed && ins.present) ins.noise_seed = *seed;
+  return instrumented;
+}
+
+// A run with the true actuator's plant, whose errors name the flags.
+simulation::LoopVirtualRthsSummary Run(const simulation::LoopVirtualRths& rths, double scale, const model::LoopDescription& loop,
+                                       const TrueActuator& t) {
+  try {
+    return rths.Run(scale, TruePlant(loop, t));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--true-servo/--effect: ") + e.what());
+  }
 }
 
 simulation::GroundMotionOptions ExcitationOptions(const SimulateFlags& f, double sample_rate_hz) {
@@ -122,19 +146,21 @@ simulation::GroundMotionOptions ExcitationOptions(const SimulateFlags& f, double
   return go;
 }
 
-// One path for every description of the rig; one JSON schema (report::VirtualRthsJson) whichever
-// engine ran.
+// One path for every description of the rig and of the true actuator; one JSON schema
+// (report::VirtualRthsJson).
 void RunSimulate(const SimulateFlags& f) {
   auto given = [&](const char* flag) { return f.given.count(flag) > 0; };
   model::LoopDescription loop = LoopOf(f);
   CheckExcitationFlags(f);
   const TrueActuator true_actuator = TrueActuatorOf(f);
-  const std::optional<model::ServoModel> eq1_servo = TrueActuatorEngine(loop, true_actuator);
-  const bool instrumented = loop.instrumentation.present && !f.no_instrumentation;
-  if (given("--noise-seed") && !eq1_servo && !instrumented)
+  const double noise_rms = simulation::EffectNoiseRms(true_actuator.effects);
+  if (given("--noise-seed") && !(noise_rms > 0.0) && !(loop.instrumentation.present && !f.no_instrumentation))
     throw UsageError("--noise-seed: only with --effect noise:rms=... or a loop file's [instrumentation] (without --no-instrumentation)");
-  if (given("--no-instrumentation") && eq1_servo) throw UsageError("--no-instrumentation: the Eq. 1 true-actuator engine has no instrumentation");
-  if (given("--noise-seed") && instrumented) loop.instrumentation.noise_seed = f.noise_seed;
+  // The loop that runs: the loop as read (echoed in the JSON) with the noise effect's sensor noise.
+  model::LoopDescription run_loop = loop;
+  const bool instrumented = ApplyNoiseEffect(noise_rms, f.no_instrumentation,
+                                             given("--noise-seed") ? std::optional<std::uint64_t>(f.noise_seed) : std::nullopt,
+                                             loop.compensator.sample_rate_hz, &run_loop);
   const compensation::LoopCompensator built = compensation::MakeLoopCompensator(loop);
   const compensation::Compensator& compensator = built.compensator;
   const bool compensated = built.compensated();
@@ -153,7 +179,8 @@ void RunSimulate(const SimulateFlags& f) {
   o.verdict.growth_threshold_per_s = f.growth_threshold_per_s;
   o.scheme = scheme;
   o.keep_histories = !f.out.empty();
-  o.instrumentation_enabled = !f.no_instrumentation;
+  o.instrumentation = run_loop.instrumentation;
+  o.instrumentation_enabled = instrumented || noise_rms > 0.0;
   nlohmann::json effects = nlohmann::json::array();
   for (const auto& e : true_actuator.effects) effects.push_back(e.ToString());
   nlohmann::json inputs = {{"mdof", loop.is_mdof()},
@@ -175,11 +202,9 @@ void RunSimulate(const SimulateFlags& f) {
                            {"growth_threshold_per_s", f.growth_threshold_per_s},
                            {"true_servo", true_actuator.servo ? ServoJson(*true_actuator.servo) : nlohmann::json(nullptr)},
                            {"effects", effects},
-                           {"noise_seed", eq1_servo ? nlohmann::json(f.noise_seed)
-                                          : instrumented ? nlohmann::json(loop.instrumentation.noise_seed)
-                                                         : nlohmann::json(nullptr)},
-                           {"instrumentation", instrumented && !eq1_servo},
-                           {"controller", loop.controller.present() && !eq1_servo}};
+                           {"noise_seed", o.instrumentation_enabled ? nlohmann::json(run_loop.instrumentation.noise_seed) : nlohmann::json(nullptr)},
+                           {"instrumentation", instrumented},
+                           {"controller", loop.controller.present()}};
   simulation::LoopVirtualRthsSummary s;
   std::string header;
   const simulation::GroundMotion raw = ReadGroundMotionFlag(f.ground_motion, f.ground_motion_units);
@@ -190,7 +215,8 @@ void RunSimulate(const SimulateFlags& f) {
     if (given("--fn") || given("--ratio") || given("--term"))
       throw UsageError("--fn/--ratio/--term: an MDOF loop (" + loop.source + ") takes --scale, the specimen scale lambda");
     if (!(std::isfinite(f.scale) && f.scale >= 0.0)) throw UsageError(fmt::format("--scale = {:g}: must be >= 0", f.scale));
-    s = simulation::MakeLoopVirtualRths(loop, discrete, excitation, o).Run(f.scale);
+    const simulation::LoopVirtualRths rths = simulation::MakeLoopVirtualRths(run_loop, discrete, excitation, o);
+    s = true_actuator.differs() ? Run(rths, f.scale, loop, true_actuator) : rths.Run(f.scale);
     inputs["scale"] = f.scale;
     header = fmt::format("MDOF loop {} ({} DOF), specimen scale {:g}", loop.source, loop.mdof->dofs(), f.scale);
   } else {
@@ -209,24 +235,8 @@ void RunSimulate(const SimulateFlags& f) {
     if (!(f.ratio >= 0.0 && f.ratio < 1.0))
       throw UsageError(fmt::format("--ratio = {:g}: must be in [0, 1) (the numerical substructure keeps 1 - p of the structure)", f.ratio));
     const model::Structure structure{f.fn_hz, *loop.damping_ratio};
-    if (eq1_servo) {
-      simulation::VirtualRthsOptions vo;
-      vo.structure = structure;
-      vo.term = term;
-      vo.ratio = f.ratio;
-      vo.sample_rate_hz = rate;
-      vo.scheme = scheme;
-      vo.compensator = built.choice.options;
-      vo.true_servo = true_actuator.servo;
-      vo.effects = true_actuator.effects;
-      vo.noise_seed = f.noise_seed;
-      vo.verdict = o.verdict;
-      vo.keep_histories = o.keep_histories;
-      const simulation::VirtualRths rths(*eq1_servo, excitation, vo);
-      s = simulation::AsLoopSummary(rths.Run());
-    } else {
-      s = simulation::MakeLoopVirtualRths(loop, discrete, excitation, o, simulation::SdofSite{structure, term}).Run(f.ratio);
-    }
+    const simulation::LoopVirtualRths rths = simulation::MakeLoopVirtualRths(run_loop, discrete, excitation, o, simulation::SdofSite{structure, term});
+    s = true_actuator.differs() ? Run(rths, f.ratio, loop, true_actuator) : rths.Run(f.ratio);
     inputs["term"] = model::to_string(term);
     inputs["fn_hz"] = f.fn_hz;
     inputs["damping_ratio"] = *loop.damping_ratio;
@@ -242,7 +252,6 @@ void RunSimulate(const SimulateFlags& f) {
   inputs["ground_motion_units"] = f.ground_motion_units.empty() ? nlohmann::json("g") : nlohmann::json(f.ground_motion_units);
   inputs["record_samples"] = o.record_samples;
   nlohmann::json engine = report::EngineJson(stability::ChooseEngine(loop));
-  engine["virtual_rths"] = eq1_servo ? "eq1_true_actuator" : "loop";
   nlohmann::json out = {{"command", "simulate"}, {"loop", report::LoopJson(loop)}, {"engine", engine}, {"inputs", inputs}};
   out["compensator"] = report::LoopCompensatorJson(built);
   out.update(report::VirtualRthsJson(s));
@@ -255,7 +264,8 @@ void RunSimulate(const SimulateFlags& f) {
               << fmt::format(", transport delay {:g} s, scheme {}\n", loop.actuator.delay_s, model::to_string(scheme));
     std::cout << fmt::format("ground motion {} ({} points at {:g} s), scale {:.6g}, PGA {:.4g} m/s^2, padded {:g} s\n", f.ground_motion,
                              raw.size(), raw.time_step_s, inputs["ground_motion_scale"].get<double>(), excitation.PeakAcceleration(), f.pad_s);
-    if (eq1_servo) std::cout << "true actuator (Eq. 1 engine): " << inputs["true_servo"].dump() << ", effects " << effects.dump() << "\n";
+    if (true_actuator.differs()) std::cout << "true actuator: " << (true_actuator.servo ? inputs["true_servo"].dump() : "the loop's plant")
+                                           << ", effects " << effects.dump() << "\n";
     std::cout << s.FullReport();
     if (!f.out.empty()) std::cout << "  histories:      " << f.out << "\n";
   }
@@ -284,8 +294,8 @@ Command SimulateCommand() {
             app.add_option("--pad", f->pad_s, "seconds of zeros after the record for the free-vibration verdict");
             app.add_option("--scheme", f->scheme, "central_difference (explicit) | newmark_average (implicit)");
             AddCompensatorFlags(app, f->compensator);
-            app.add_option("--true-servo", f->true_servo, "the true actuator's a3,a2,a1,a0 (parametric perturbation; Eq. 1 loops)");
-            app.add_option("--effect", f->effects, "true-actuator effect NAME:PARAM=VALUE,... (repeatable; Eq. 1 loops)");
+            app.add_option("--true-servo", f->true_servo, "the true plant's a3,a2,a1,a0 (Eq. 1), in place of the loop's (its delay stays)");
+            app.add_option("--effect", f->effects, "true-actuator effect NAME:PARAM=VALUE,... beyond the loop's plant (repeatable)");
             app.add_option("--noise-seed", f->noise_seed, "seed of the noise effect, or of the loop's [instrumentation] noise")
                 ->default_str("0 (effect), the loop file's noise_seed (instrumentation)");
             app.add_flag("--no-instrumentation", f->no_instrumentation, "ideal sensors and converters: ignore the loop's [instrumentation]");

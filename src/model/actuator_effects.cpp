@@ -262,6 +262,21 @@ std::complex<double> ActuatorEffect::FrequencyFactor(double omega_rad_s) const {
   }
 }
 
+lti::TransferFunction ActuatorEffect::RationalFactor() const {
+  switch (kind) {
+    case EffectKind::kExtraLag: {
+      const double wp = kTwoPi * Param("pole_hz");
+      return lti::TransferFunction(lti::Polynomial{wp}, lti::Polynomial{wp, 1.0});
+    }
+    case EffectKind::kResonance: {
+      const double wr = kTwoPi * Param("freq_hz");
+      return lti::TransferFunction(lti::Polynomial{wr * wr}, lti::Polynomial{wr * wr, 2.0 * Param("damping_ratio") * wr, 1.0});
+    }
+    case EffectKind::kGainError: return lti::TransferFunction(lti::Polynomial{Param("gain")}, lti::Polynomial{1.0});
+    default: return lti::TransferFunction();
+  }
+}
+
 std::complex<double> CombinedFrequencyFactor(const std::vector<ActuatorEffect>& effects, double omega_rad_s) {
   std::complex<double> f = 1.0;
   for (const auto& e : effects) f *= e.FrequencyFactor(omega_rad_s);

@@ -23,6 +23,7 @@
 
 #include <Eigen/Dense>
 
+#include "lti/transfer_function.hpp"
 #include "model/servo_model.hpp"
 
 namespace rths::model {
@@ -63,6 +64,11 @@ struct ActuatorEffect {
   /// Multiplicative factor on G_s(j omega) for the transfer-path effects (delay, lag, resonance,
   /// gain); 1 for none, backlash and noise.
   std::complex<double> FrequencyFactor(double omega_rad_s) const;
+  /// The transfer-path factor as a rational function of s, for a true actuator written as a loop's
+  /// plant in series with it: extra_lag w_p/(s + w_p), resonance
+  /// w_r^2/(s^2 + 2 zeta w_r s + w_r^2), gain_error g; 1 for none, backlash, noise and the
+  /// transport delay (not rational: its delay_s adds to the plant's delay).
+  lti::TransferFunction RationalFactor() const;
 };
 
 /// Product of the FrequencyFactor of all effects.

@@ -124,6 +124,29 @@ PhysicalPlant PhysicalPlantAt(const model::LoopDescription& loop, const model::P
   return p;
 }
 
+PhysicalPlant WithEffects(PhysicalPlant plant, const std::vector<model::ActuatorEffect>& effects) {
+  for (const auto& e : effects) {
+    e.Validate();
+    switch (e.kind) {
+      case model::EffectKind::kTransportDelay: plant.delay_s += e.Param("delay_s"); break;
+      case model::EffectKind::kBacklash: plant.backlash_width += e.Param("width"); break;
+      case model::EffectKind::kExtraLag:
+      case model::EffectKind::kResonance:
+      case model::EffectKind::kGainError: plant.plant = plant.plant * e.RationalFactor(); break;
+      case model::EffectKind::kNoise:
+      case model::EffectKind::kNone: break;
+    }
+  }
+  return plant;
+}
+
+double EffectNoiseRms(const std::vector<model::ActuatorEffect>& effects) {
+  double variance = 0.0;
+  for (const auto& e : effects)
+    if (e.kind == model::EffectKind::kNoise) variance += e.Param("rms") * e.Param("rms");
+  return std::sqrt(variance);
+}
+
 LoopVirtualRths::LoopVirtualRths(const lti::TransferFunction& actuator, double delay_s, const model::Structure& structure,
                                  model::SpecimenTerm term, const std::optional<lti::TransferFunction>& compensator, GroundMotion excitation,
                                  LoopVirtualRthsOptions options)
@@ -260,6 +283,11 @@ LoopVirtualRths::Recursion LoopVirtualRths::MakeRecursion(const PhysicalPlant& p
 LoopVirtualRthsSummary LoopVirtualRths::Run(double scale) const { return RunWith(scale, nominal_, recursion_); }
 
 LoopVirtualRthsSummary LoopVirtualRths::Run(double scale, const PhysicalPlant& plant) const {
+  if (!(std::isfinite(plant.backlash_width) && plant.backlash_width >= 0.0))
+    throw std::invalid_argument(fmt::format("virtual RTHS: backlash width {:g}: must be finite and >= 0", plant.backlash_width));
+  if (plant.backlash_width > 0.0 && options_.conventions.specimen_force == "measured")
+    throw std::invalid_argument("virtual RTHS: backlash with [sampled_data] specimen_force = \"measured\": the load cell's force of a plant "
+                                "with play is not simulated; use \"reconstructed\"");
   if (mdof_ && plant.impedance.degree() > 2)
     throw std::invalid_argument(fmt::format("virtual RTHS: the physical specimen's impedance has degree {}: must be <= 2", plant.impedance.degree()));
   return RunWith(scale, plant, MakeRecursion(plant));
@@ -366,16 +394,23 @@ LoopVirtualRthsSummary LoopVirtualRths::RunWith(double scale, const PhysicalPlan
   double xt1 = 0.0, xt2 = 0.0;            // the plant's x_m,k-1, x_m,k-2 (its force when the plant cannot give it exactly)
   double peak_excitation = 0.0, sum_err2 = 0.0, sum_xd2 = 0.0, sum_ref_err2 = 0.0, sum_ref2 = 0.0, peak_reference = 0.0, peak_force = 0.0;
   const std::vector<double>* reference = reference_storeys_.empty() ? nullptr : &reference_storeys_[mdof_ ? i_dof : 0];
+  // Backlash: the play operator on the plant's displacement (initial output 0); the specimen's
+  // force then comes from the displacement it sees, not from the plant's state.
+  const bool play = plant.backlash_width > 0.0;
+  const double half_play = 0.5 * plant.backlash_width;
+  double backlash = 0.0;
+  const bool exact_force = rec.has_force && !play;
   std::size_t k = 0;
   for (; k < n; ++k) {
     const double held = command(m + 1);  // the delayed input just before k T
-    const double xm = dot(rec.c_x) + rec.d_x * held;
+    double xm = dot(rec.c_x) + rec.d_x * held;
+    if (play) xm = backlash = std::clamp(backlash, xm - half_play, xm + half_play);
     const double f_plant = rec.has_force ? dot(rec.c_f) + rec.d_f * held : 0.0;
     double xm_measured = xm;
     if (instrumented)
       xm_measured = Convert(x_noise ? xm + displacement_noise_[k] : xm, ins.converter_range, ins.converter_resolution, x_per_step);
     if (mdof_) {
-      const double f_physical = rec.has_force ? f_plant : z0 * xm + z1 * (xm - xt1) / T + z2 * (xm - 2.0 * xt1 + xt2) / (T * T);
+      const double f_physical = exact_force ? f_plant : z0 * xm + z1 * (xm - xt1) / T + z2 * (xm - 2.0 * xt1 + xt2) / (T * T);
       xt2 = xt1;
       xt1 = xm;
       peak_force = std::max(peak_force, std::abs(f_physical));

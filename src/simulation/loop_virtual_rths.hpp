@@ -36,6 +36,7 @@
 #include <Eigen/Dense>
 
 #include "lti/transfer_function.hpp"
+#include "model/actuator_effects.hpp"
 #include "model/loop_description.hpp"
 #include "model/structure.hpp"
 #include "model/substructure_integrator.hpp"
@@ -79,7 +80,19 @@ struct PhysicalPlant {
   lti::TransferFunction plant;
   double delay_s = 0.0;        ///< its transport delay [s]
   lti::Polynomial impedance;   ///< MDOF: the physical specimen Z_e(s) (its force); empty for SDOF
+  /// The play operator's total width on the plant's displacement (0: none), as
+  /// model::ActuatorSimulator applies it: the specimen and the sensor see its output, whose force
+  /// is then rebuilt from displacements (`specimen_force = "measured"` is refused).
+  double backlash_width = 0.0;
 };
+
+/// The plant of a true actuator that has `effects` beyond `plant` (`rths simulate --effect`): the
+/// rational factors in series with it (model::ActuatorEffect::RationalFactor), the transport
+/// delays added to its delay, the backlash widths added. Noise is not in the plant: it is the
+/// instrumentation's (EffectNoiseRms). Throws std::invalid_argument for an invalid effect.
+PhysicalPlant WithEffects(PhysicalPlant plant, const std::vector<model::ActuatorEffect>& effects);
+/// The RMS of the `noise` effects (their variances add); 0 without one.
+double EffectNoiseRms(const std::vector<model::ActuatorEffect>& effects);
 
 /// The physical plant of a loop file at parameter values (missing names nominal):
 /// LoopDescription::PlantAt, DelayAt and ImpedanceAt (one value of a parameter shared by the

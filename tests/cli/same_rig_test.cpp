@@ -448,7 +448,6 @@ TEST_CASE("The Eq. 1 family through montecarlo and simulate: --servo-preset, coe
   const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
   const std::string sim = " --fn 5 --ratio 0.2 --ground-motion " + gm + " --pga 1 --pad 5";
   const auto run = Json("simulate --servo-preset experimental --compensator lae" + sim);
-  CHECK(run["engine"]["virtual_rths"] == "loop");
   CHECK(run["peak_reference"].is_number());
   for (const auto& f : {preset_file, coefficients, named}) RequireSameAnswer(run, Json("simulate --loop " + f + sim), 1e-9);
 }

@@ -130,60 +130,96 @@ TEST_CASE("With the benchmark's sample controller the sampled-data margin and th
   }
 }
 
-TEST_CASE("rths simulate: the Eq. 1 true-actuator engine and the loop's virtual RTHS give the same histories for the same actuator") {
-  // --true-servo equal to the model sends the run to the Eq. 1 engine (simulation::VirtualRths);
-  // without it the loop's virtual RTHS runs. The same discrete loop: the histories agree to
-  // round-off relative to the peak (the two propagate the actuator differently), printed to 9 digits.
-  constexpr double kRoundOff = 1e-9;
-  const auto dir = rths::test::ScratchDir("simulate_two_engines");
-  const std::string common = "simulate --servo-preset experimental --fn 5 --ratio 0.2 --ground-motion '" + kElCentro +
-                             "' --pga 1 --pad 5 --compensator lae --json - --out ";
-  const auto a = RunRths(common + (dir / "loop.csv").string());
-  const auto b = RunRths(common + (dir / "eq1.csv").string() + " --true-servo 954.5,5.712e5,1.716e8,1.942e10");
+namespace {
+// The rows of a histories CSV (the 7 first columns: time, ground acceleration, desired, command,
+// achieved, specimen force, reference).
+std::vector<std::vector<double>> CsvRows(const std::filesystem::path& file, std::string* header) {
+  std::ifstream in(file);
+  std::getline(in, *header);
+  std::vector<std::vector<double>> rows;
+  for (std::string line; std::getline(in, line);) {
+    std::replace(line.begin(), line.end(), ',', ' ');
+    std::istringstream s(line);
+    std::vector<double> row(7);
+    for (double& v : row) s >> v;
+    rows.push_back(row);
+  }
+  return rows;
+}
+}  // namespace
+
+TEST_CASE("rths simulate: a true actuator's delay given as --effect and the same delay written in the loop file give one run") {
+  // The same rig two ways: the model without the delay and a true actuator that has it, or a loop
+  // file whose actuator has it. Without a compensator (which would be designed on each model), the
+  // two runs drive the same plant: the same histories, verdict and criteria.
+  const auto dir = rths::test::ScratchDir("simulate_effect_as_file");
+  const auto file = (dir / "delayed.toml").string();
+  std::ofstream(file) << "[actuator]\npreset = \"experimental\"\ndelay_s = 0.0023\n[structure]\ndamping_ratio = 0.02\n";
+  const std::string common = " --fn 5 --ratio 0.1 --ground-motion '" + kElCentro + "' --pga 1 --pad 5 --json - --out ";
+  const auto a = RunRths("simulate --servo-preset experimental --effect transport_delay:delay_s=0.0023" + common + (dir / "effect.csv").string());
+  const auto b = RunRths("simulate --loop " + file + common + (dir / "file.csv").string());
   INFO(a.err << b.err);
   REQUIRE(a.status == 0);
   REQUIRE(b.status == 0);
-  auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
-  CHECK(ja["engine"]["virtual_rths"] == "loop");
-  CHECK(jb["engine"]["virtual_rths"] == "eq1_true_actuator");
+  const auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  CHECK(ja["inputs"]["effects"][0] == "transport_delay:delay_s=0.0023");
   CHECK(ja["stable"] == jb["stable"]);
   CHECK(ja["steps"] == jb["steps"]);
-  const double peak = ja["peak_desired"];
-  CHECK_THAT(jb["peak_desired"].get<double>(), Catch::Matchers::WithinAbs(peak, kRoundOff * peak));
-  CHECK(ja["peak_reference"] == jb["peak_reference"]);
-  // One key set whichever engine ran.
-  for (auto* j : {&ja, &jb}) j->erase("histories_csv");
-  std::vector<std::string> ka, kb;
-  for (const auto& [k, v] : ja.items()) ka.push_back(k);
-  for (const auto& [k, v] : jb.items()) kb.push_back(k);
-  CHECK(ka == kb);
-  std::ifstream ia(dir / "loop.csv"), ib(dir / "eq1.csv");
-  std::string la, lb;
-  std::getline(ia, la);
-  std::getline(ib, lb);
-  CHECK(la == lb);
-  std::size_t rows = 0;
-  while (std::getline(ia, la) && std::getline(ib, lb)) {
-    ++rows;
-    double x[7], y[7];
-    std::replace(la.begin(), la.end(), ',', ' ');
-    std::replace(lb.begin(), lb.end(), ',', ' ');
-    std::istringstream sa(la), sb(lb);
-    for (int c = 0; c < 7; ++c) sa >> x[c], sb >> y[c];
-    for (int c : {2, 3, 4}) CHECK_THAT(y[c], Catch::Matchers::WithinAbs(x[c], kRoundOff * peak * 10.0));
-    CHECK(x[6] == y[6]);  // the same reference response
+  constexpr double kRoundOff = 1e-9;
+  const double peak = jb["peak_desired"];
+  CHECK_THAT(ja["peak_desired"].get<double>(), Catch::Matchers::WithinAbs(peak, kRoundOff * peak));
+  CHECK_THAT(ja["tracking_nrmse"].get<double>(), Catch::Matchers::WithinRel(jb["tracking_nrmse"].get<double>(), 1e-6));
+  // J1-J5 (an SDOF structure has no storeys 2 and 3: J6-J9 are null in both).
+  for (const char* key : kCriteria) {
+    INFO(key);
+    if (std::string(key) >= "J6") {
+      CHECK(ja["evaluation"][key].is_null());
+      CHECK(jb["evaluation"][key].is_null());
+      continue;
+    }
+    REQUIRE(ja["evaluation"][key].is_number());
+    CHECK_THAT(ja["evaluation"][key].get<double>(), Catch::Matchers::WithinRel(jb["evaluation"][key].get<double>(), 1e-6));
   }
-  CHECK(rows == ja["steps"].get<std::size_t>());
+  std::string ha, hb;
+  const auto ra = CsvRows(dir / "effect.csv", &ha), rb = CsvRows(dir / "file.csv", &hb);
+  CHECK(ha == hb);
+  REQUIRE(ra.size() == rb.size());
+  REQUIRE(ra.size() == ja["steps"].get<std::size_t>());
+  for (std::size_t k = 0; k < ra.size(); ++k)
+    for (int c : {2, 3, 4}) CHECK_THAT(ra[k][c], Catch::Matchers::WithinAbs(rb[k][c], kRoundOff * peak * 10.0));
 }
 
-TEST_CASE("rths simulate refuses true-actuator effects on a loop outside the Eq. 1 family, naming why") {
+TEST_CASE("rths simulate runs a true actuator's effects on any loop: noise joins the instrumentation and backlash moves the run") {
   const auto dir = rths::test::ScratchDir("simulate_effect_loop");
   const auto named = (dir / "named.toml").string();
   std::ofstream(named) << "[actuator]\nexpression = \"120^2/(s^2 + 1.2*120*s + 120^2)\"\ndelay_s = 0.002\n[structure]\ndamping_ratio = 0.02\n";
-  const auto r = RunRths("simulate --loop " + named + " --fn 3 --ratio 0.1 --ground-motion '" + kElCentro +
-                         "' --effect noise:rms=1e-5 --json -");
-  CHECK(r.status == 2);
-  CHECK_THAT(r.err, Catch::Contains("--effect") && Catch::Contains("Eq. 1"));
+  const std::string common = "simulate --loop " + named + " --fn 3 --ratio 0.1 --ground-motion '" + kElCentro + "' --pad 5 --json -";
+  const auto plain = RunRths(common);
+  const auto noisy = RunRths(common + " --effect noise:rms=1e-5 --noise-seed 4");
+  const auto play = RunRths(common + " --effect backlash:width=2e-4");
+  INFO(plain.err << noisy.err << play.err);
+  REQUIRE(plain.status == 0);
+  REQUIRE(noisy.status == 0);
+  REQUIRE(play.status == 0);
+  const auto jp = nlohmann::json::parse(plain.out), jn = nlohmann::json::parse(noisy.out), jb = nlohmann::json::parse(play.out);
+  // The noise is the sensor's: per sample, with the seed given; the loop has no [instrumentation].
+  CHECK(jn["instrumentation"]["displacement_noise_std_m"].get<double>() == Approx(1e-5).epsilon(1e-12));
+  CHECK(jn["inputs"]["noise_seed"] == 4);
+  CHECK(jn["inputs"]["instrumentation"] == false);
+  CHECK(jp["inputs"]["noise_seed"].is_null());
+  for (const auto* j : {&jp, &jn, &jb})
+    for (const char* key : {"J1", "J2", "J3", "J4", "J5"}) CHECK((*j)["evaluation"][key].is_number());
+  // Noise and play each change what is tracked; neither run is the plain one.
+  CHECK(jn["evaluation"]["J2"].get<double>() != jp["evaluation"]["J2"].get<double>());
+  CHECK(jb["evaluation"]["J2"].get<double>() > jp["evaluation"]["J2"].get<double>());
+  // Backlash with a measured force is refused, naming why.
+  const auto measured = (dir / "measured.toml").string();
+  std::ofstream(measured) << "[actuator]\nexpression = \"120^2/(s^2 + 1.2*120*s + 120^2)\"\n[structure]\ndamping_ratio = 0.02\n"
+                             "[sampled_data]\nspecimen_force = \"measured\"\n";
+  const auto refused = RunRths("simulate --loop " + measured + " --fn 3 --ratio 0.1 --ground-motion '" + kElCentro +
+                               "' --pad 5 --effect backlash:width=2e-4 --json -");
+  CHECK(refused.status == 2);
+  CHECK_THAT(refused.err, Catch::Contains("--effect") && Catch::Contains("measured"));
 }
 
 TEST_CASE("rths simulate --loop reports J1-J9, the scale and PGA used, every storey and the force capacity") {

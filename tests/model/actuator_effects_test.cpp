@@ -65,6 +65,20 @@ TEST_CASE("Frequency factors are the physical models of the effects") {
   CHECK(ActuatorEffect::Parse("backlash:width=1").FrequencyFactor(w) == 1.0);
 }
 
+TEST_CASE("The rational factors of the linear effects are their frequency factors") {
+  for (const char* spec : {"extra_lag:pole_hz=40", "resonance:freq_hz=25,damping_ratio=0.3", "gain_error:gain=0.95", "backlash:width=1e-5",
+                           "noise:rms=1e-6", "transport_delay:delay_s=0.002", "none"}) {
+    const auto e = rths::model::ActuatorEffect::Parse(spec);
+    const auto tf = e.RationalFactor();
+    INFO(spec);
+    // The transport delay is not rational: its factor 1 leaves the delay to the plant's delay_s.
+    for (double w : {0.0, 3.0, 60.0, 157.0, 900.0}) {
+      const std::complex<double> expected = e.kind == rths::model::EffectKind::kTransportDelay ? 1.0 : e.FrequencyFactor(w);
+      CHECK(std::abs(tf.FrequencyResponse(w) - expected) <= 1e-12 * std::abs(expected));
+    }
+  }
+}
+
 TEST_CASE("The simulator's DC gain is the gain error and its delay is whole samples exactly") {
   const ServoModel servo = ServoModel::Preset("tang2018");
   ActuatorSimulator gain(servo, {ActuatorEffect::Parse("gain_error:gain=0.9")}, 1024.0);

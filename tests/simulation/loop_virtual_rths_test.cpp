@@ -95,6 +95,74 @@ TEST_CASE("The virtual RTHS of an Eq. 1 loop with the default conventions runs t
   }
 }
 
+TEST_CASE("A true actuator's effects in the virtual RTHS of any loop match the Eq. 1 true-actuator simulator") {
+  // The reference is simulation::VirtualRths, whose true actuator is model::ActuatorSimulator: its
+  // own balanced state space of the servo and the effects in series, the delay split inside the
+  // sample. Here the same true actuator is a loop's physical plant (WithEffects: rational factors
+  // in series, delays and backlash added) run by the loop's state recursion.
+  const auto model_servo = model::ServoModel::Preset("tang2018");
+  const model::ServoModel true_servo(1.04 * model_servo.a3(), 0.97 * model_servo.a2(), model_servo.a1(), 1.06 * model_servo.a0(), "true");
+  const GroundMotion g = Burst(5.0);
+  const std::vector<std::vector<std::string>> cases = {
+      {"transport_delay:delay_s=0.00115"},  // 2.3 samples: whole and fractional
+      {"extra_lag:pole_hz=40", "resonance:freq_hz=25,damping_ratio=0.3", "gain_error:gain=0.95", "transport_delay:delay_s=0.0004"},
+      {"backlash:width=1e-4"},               // about 2 % of the interface displacement's peak (6 mm)
+      {"backlash:width=5e-5", "extra_lag:pole_hz=60"}};
+  for (const auto& specs : cases)
+    for (auto term : {model::SpecimenTerm::kStiffness, model::SpecimenTerm::kDamping}) {
+      std::vector<model::ActuatorEffect> effects;
+      std::string name;
+      for (const auto& spec : specs) {
+        effects.push_back(model::ActuatorEffect::Parse(spec));
+        name += spec + " ";
+      }
+      INFO(name << model::to_string(term));
+      VirtualRthsOptions o;
+      o.structure = {5.0, 0.02};
+      o.term = term;
+      o.ratio = 0.05;
+      o.sample_rate_hz = kRate;
+      o.compensator.sample_rate_hz = kRate;
+      o.true_servo = true_servo;
+      o.effects = effects;
+      const auto a = VirtualRths(model_servo, g, o).Run();
+      LoopVirtualRthsOptions lo = Options(0, "reconstructed");
+      lo.keep_histories = true;
+      const LoopVirtualRths general(model_servo.TransferFunction(), 0.0, o.structure, term, std::nullopt, g, lo);
+      PhysicalPlant truth;
+      truth.plant = true_servo.TransferFunction();
+      const auto b = general.Run(o.ratio, WithEffects(truth, effects));
+      REQUIRE(a.stable);
+      REQUIRE(b.stable);
+      REQUIRE(a.histories.desired_displacement.size() == b.histories.desired_displacement.size());
+      constexpr double kRoundOff = 1e-9;
+      double worst = 0.0;
+      for (std::size_t k = 0; k < b.steps; ++k) {
+        worst = std::max(worst, std::abs(b.histories.desired_displacement[k] - a.histories.desired_displacement[k]));
+        // The Eq. 1 engine's achieved displacement is the measured one: without noise, the same.
+        worst = std::max(worst, std::abs(b.histories.measured_displacement[k] - a.histories.achieved_displacement[k]));
+      }
+      INFO("worst difference " << worst << " of a peak " << a.peak_desired);
+      CHECK(worst <= kRoundOff * a.peak_desired);
+      // The effects change the run: the true plant is not the model's.
+      CHECK(std::abs(b.peak_achieved - general.Run(o.ratio).peak_achieved) > 1e-4 * b.peak_achieved);
+    }
+}
+
+TEST_CASE("Backlash refuses a measured force and a negative width") {
+  const auto servo = model::ServoModel::Preset("tang2018");
+  PhysicalPlant play;
+  play.plant = servo.TransferFunction();
+  play.backlash_width = 1e-5;
+  const LoopVirtualRths measured(servo.TransferFunction(), 0.0, {3.0, 0.02}, model::SpecimenTerm::kStiffness, std::nullopt, Burst(3.0),
+                                 Options(0, "measured"));
+  CHECK_THROWS_WITH(measured.Run(0.1, play), Catch::Contains("backlash") && Catch::Contains("measured"));
+  play.backlash_width = -1.0;
+  const LoopVirtualRths reconstructed(servo.TransferFunction(), 0.0, {3.0, 0.02}, model::SpecimenTerm::kStiffness, std::nullopt, Burst(3.0),
+                                      Options(0, "reconstructed"));
+  CHECK_THROWS_WITH(reconstructed.Run(0.1, play), Catch::Contains("backlash width"));
+}
+
 TEST_CASE("Virtual RTHS of a delayed SDOF loop: stable at 0.95x and unstable at 1.05x the sampled-data margin") {
   const auto servo = model::ServoModel::Preset("tang2018");
   const double tau = 2.3e-3;  // 4.6 samples: whole and fractional
