@@ -108,25 +108,6 @@ simulation::PhysicalPlant TruePlant(const model::LoopDescription& loop, const Tr
   return simulation::WithEffects(p, t.effects);
 }
 
-// The noise effect is sensor noise on the measured displacement: it joins the instrumentation's
-// (the variances add), or is the only instrumentation of a loop without one (or with
-// --no-instrumentation). Returns whether the loop's own [instrumentation] runs.
-bool ApplyNoiseEffect(double rms, bool no_instrumentation, std::optional<std::uint64_t> seed, double sample_rate_hz, model::LoopDescription* loop) {
-  model::InstrumentationDescription& ins = loop->instrumentation;
-  const bool instrumented = ins.present && !no_instrumentation;
-  if (rms > 0.0) {
-    if (!instrumented) {
-      ins = model::InstrumentationDescription{};
-      ins.present = true;
-      ins.noise_seed = 0;
-    }
-    ins.displacement_noise_rms = std::hypot(ins.DisplacementNoiseStd(1.0 / sample_rate_hz), rms);
-    ins.displacement_noise_power.reset();
-  }
-  if (seed && ins.present) ins.noise_seed = *seed;
-  return instrumented;
-}
-
 // A run with the true actuator's plant, whose errors name the flags.
 simulation::LoopVirtualRthsSummary Run(const simulation::LoopVirtualRths& rths, double scale, const model::LoopDescription& loop,
                                        const TrueActuator& t) {
@@ -156,11 +137,12 @@ void RunSimulate(const SimulateFlags& f) {
   const double noise_rms = simulation::EffectNoiseRms(true_actuator.effects);
   if (given("--noise-seed") && !(noise_rms > 0.0) && !(loop.instrumentation.present && !f.no_instrumentation))
     throw UsageError("--noise-seed: only with --effect noise:rms=... or a loop file's [instrumentation] (without --no-instrumentation)");
-  // The loop that runs: the loop as read (echoed in the JSON) with the noise effect's sensor noise.
+  // The loop that runs: the loop as read (echoed in the JSON) with the noise effect's sensor noise
+  // (simulation::WithEffectNoise; default seed 0 where it is the only instrumentation).
+  const bool instrumented = loop.instrumentation.present && !f.no_instrumentation;
   model::LoopDescription run_loop = loop;
-  const bool instrumented = ApplyNoiseEffect(noise_rms, f.no_instrumentation,
-                                             given("--noise-seed") ? std::optional<std::uint64_t>(f.noise_seed) : std::nullopt,
-                                             loop.compensator.sample_rate_hz, &run_loop);
+  run_loop.instrumentation = simulation::WithEffectNoise(loop.instrumentation, instrumented, noise_rms, 0, loop.compensator.sample_rate_hz);
+  if (given("--noise-seed")) run_loop.instrumentation.noise_seed = f.noise_seed;
   const compensation::LoopCompensator built = compensation::MakeLoopCompensator(loop);
   const compensation::Compensator& compensator = built.compensator;
   const bool compensated = built.compensated();

@@ -13,7 +13,7 @@
 #include "report/latex.hpp"
 #include "design/compensator_design.hpp"
 #include "uncertainty/weight_spec.hpp"
-#include "simulation/virtual_rths.hpp"
+#include "simulation/loop_virtual_rths.hpp"
 #include "stability/sampled_data_margin.hpp"
 
 namespace rths::report::detail {
@@ -309,13 +309,9 @@ void DesignVirtualRths(DesignFigures& d) {
       for (const auto* which : {"paper", "design"}) {
         ++panel;
         const bool is_design = std::string(which) == "design";
-        simulation::VirtualRthsOptions o;
-        o.structure = {fn_run, ctx.study->damping_ratio};
-        o.term = a.term;
-        o.sample_rate_hz = ctx.study->sample_rate_hz;
-        o.compensator = is_design ? shown->compensator : shown->paper_compensator;
-        o.compensator.allow_unstable = false;
-        const simulation::VirtualRths rths(servo, excitation, o);
+        compensation::CompensatorOptions c = is_design ? shown->compensator : shown->paper_compensator;
+        c.allow_unstable = false;
+        const ServoVirtualRths rths(servo, excitation, {fn_run, ctx.study->damping_ratio}, a.term, c, {}, ctx.study->sample_rate_hz);
         const auto r = rths.Run(p);
         std::vector<double> ref(time.size(), kNaN), xm(time.size(), kNaN);
         double peak = 0.0;
@@ -346,7 +342,7 @@ void DesignVirtualRths(DesignFigures& d) {
                                                      which, Values(*shown, is_design ? shown->best.values : shown->paper.values), mn, p,
                                                      r.stable ? "stable" : "unstable")));
         vt.rows.push_back({which, FormatFixed(m, 4), FormatFixed(mn, 4), r.stable ? "stable" : "\\textbf{unstable}",
-                           fmt::format("{:+.3f}", r.growth_rate_per_s), fmt::format("{:.3f}", r.tracking_nrmse)});
+                           fmt::format("{:+.3f}", r.verdict.growth_rate_per_s), fmt::format("{:.3f}", r.tracking_nrmse)});
       }
       section.latex += ToLatex(vt);
       const FigureFiles files = AddFigure(spec, ctx, &section);

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <optional>
+#include <memory>
 
 #include <nlohmann/json.hpp>
 
@@ -20,6 +21,7 @@
 #include "report/reproduction.hpp"
 #include "report/study.hpp"
 #include "simulation/ground_motion.hpp"
+#include "simulation/loop_virtual_rths.hpp"
 #include "stability/progress_bar.hpp"
 
 namespace rths::report::detail {
@@ -117,6 +119,21 @@ Section Evaluation(const AnalysisSpec& a, const Context& ctx);
 compensation::CompensatorChoice CompensatorChoiceFor(const std::string& name, const ServoSpec& servo, const Study& study);
 /// The continuous (Tustin) equivalent of CompensatorChoiceFor's compensator; nullopt for none.
 std::optional<lti::TransferFunction> ContinuousCompensator(const std::string& name, const ServoSpec& servo, const Study& study);
+/// A virtual RTHS of a servo's loop (model::LoopDescription::FromServo) at one SDOF site: the
+/// virtual RTHS of any loop at the study's controller rate with the compensator `compensator`
+/// (kNone: none) designed on the model, and a true actuator with `effects` beyond it
+/// (simulation::WithEffects; the noise effect as the only sensor noise, seed 0). Run at each ratio.
+class ServoVirtualRths {
+ public:
+  ServoVirtualRths(const model::ServoModel& servo, const simulation::GroundMotion& excitation, const model::Structure& structure,
+                   model::SpecimenTerm term, const compensation::CompensatorOptions& compensator, const std::vector<model::ActuatorEffect>& effects,
+                   double sample_rate_hz);
+  simulation::LoopVirtualRthsSummary Run(double ratio) const;
+
+ private:
+  std::unique_ptr<simulation::LoopVirtualRths> rths_;
+  std::optional<simulation::PhysicalPlant> truth_;  // empty: the model is the true actuator
+};
 /// A sentence saying how the compensators of this servo are designed (delay, rate).
 std::string CompensatorDesign(const ServoSpec& servo, const Study& study);
 /// The compensators' equations (Table 2, Eqs. 17-20) for the equations analysis.

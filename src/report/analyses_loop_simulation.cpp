@@ -47,6 +47,24 @@ Section LoopVirtualRthsAnalysis(const AnalysisSpec& a, const Context& ctx) {
     throw std::invalid_argument(where + ": fn_hz and ratios are for an SDOF loop; the MDOF loop '" + a.loop +
                                 "' runs at its design scale lambda = 1");
   const double rate = loop.compensator.sample_rate_hz;
+  // A true actuator beyond the loop's plant (`effects`): rational factors, delays and backlash in
+  // its physical plant, noise as sensor noise joining the loop's (simulation::WithEffects).
+  std::vector<model::ActuatorEffect> effects;
+  for (const auto& e : a.effects) {
+    try {
+      effects.push_back(model::ActuatorEffect::Parse(e));
+    } catch (const std::invalid_argument& ex) {
+      throw std::invalid_argument(where + ": effects: " + ex.what());
+    }
+  }
+  model::LoopDescription run_loop = loop;
+  run_loop.instrumentation =
+      simulation::WithEffectNoise(loop.instrumentation, loop.instrumentation.present, simulation::EffectNoiseRms(effects), 0, rate);
+  const bool true_actuator = std::any_of(effects.begin(), effects.end(), [](const model::ActuatorEffect& e) {
+    return e.kind != model::EffectKind::kNone && e.kind != model::EffectKind::kNoise;
+  });
+  const std::optional<simulation::PhysicalPlant> truth =
+      true_actuator ? std::optional<simulation::PhysicalPlant>(simulation::WithEffects(simulation::PhysicalPlantAt(loop), effects)) : std::nullopt;
   const simulation::GroundMotion excitation = StudyExcitation(a, ctx, rate);
   const model::SpecimenTerm term = loop.term.value_or(a.term);
   const double damping_ratio = loop.damping_ratio.value_or(ctx.study->damping_ratio);
@@ -88,7 +106,10 @@ Section LoopVirtualRthsAnalysis(const AnalysisSpec& a, const Context& ctx) {
   simulation::LoopVirtualRthsOptions o;
   o.sample_rate_hz = rate;
   o.conventions = loop.sampled_data;
+  nlohmann::json effect_specs = nlohmann::json::array();
+  for (const auto& e : effects) effect_specs.push_back(e.ToString());
   nlohmann::json results = {{"loop", LoopJson(loop)},
+                            {"effects", effect_specs},
                             {"ground_motion", a.ground_motion},
                             {"pga_m_s2", a.pga},
                             {"duration_s", a.duration_s > 0.0 ? nlohmann::json(a.duration_s) : nlohmann::json(nullptr)},
@@ -111,16 +132,16 @@ Section LoopVirtualRthsAnalysis(const AnalysisSpec& a, const Context& ctx) {
     std::optional<simulation::LoopVirtualRths> rths;
     try {
       rths.emplace(simulation::MakeLoopVirtualRths(
-          loop, compensator.discrete, excitation, o,
+          run_loop, compensator.discrete, excitation, o,
           loop.is_mdof() ? std::nullopt : std::optional<simulation::SdofSite>(simulation::SdofSite{model::Structure{run.fn_hz, damping_ratio}, term})));
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(where + ", loop '" + a.loop + "': " + e.what());
     }
     simulation::LoopVirtualRthsSummary s;
     try {
-      s = rths->Run(run.scale);
+      s = truth ? rths->Run(run.scale, *truth) : rths->Run(run.scale);
     } catch (const std::invalid_argument& e) {
-      throw std::invalid_argument(where + ": ratios: " + e.what());
+      throw std::invalid_argument(where + (truth ? ": ratios or effects: " : ": ratios: ") + e.what());
     }
     if (!s.stable) ++unstable;
     const std::string tag = loop.is_mdof() ? run.compensator
@@ -187,6 +208,12 @@ Section LoopVirtualRthsAnalysis(const AnalysisSpec& a, const Context& ctx) {
       "\\texttt{" + EscapeLatex(std::filesystem::path(a.ground_motion).filename().string()) + "}", a.pga,
       a.duration_s > 0.0 ? fmt::format(", its first {:g}~s", a.duration_s) : std::string(),
       loop.is_mdof() ? "The figure draws every storey's displacement relative to the ground." : "The figure draws the numerical substructure's displacement.");
+  if (!effects.empty()) {
+    std::string list;
+    for (const auto& e : effects) list += (list.empty() ? "" : ", ") + e.ToString();
+    section.latex += "The true actuator has effects beyond the loop file's plant, which the compensator is not designed for: \\texttt{" +
+                     EscapeLatex(list) + "}.\n\n";
+  }
   if (loop.controller.present())
     section.latex += fmt::format("The plant runs under the loop's discrete tracking controller at {:g}~Hz ({}: $u = C_{{fb}}(z)(C_{{ff}}(z)\\,y_n - x_m)$, "
                                  "computed from the measured $x_m$ and applied at once){}.\n\n",

@@ -13,10 +13,33 @@
 #include "report/paper_reference.hpp"
 #include "uncertainty/weight_spec.hpp"
 #include "simulation/ground_motion.hpp"
-#include "simulation/virtual_rths.hpp"
+#include "compensation/compensator.hpp"
+#include "simulation/loop_virtual_rths.hpp"
 #include "stability/table1.hpp"
 
 namespace rths::report::detail {
+
+ServoVirtualRths::ServoVirtualRths(const model::ServoModel& servo, const simulation::GroundMotion& excitation, const model::Structure& structure,
+                                   model::SpecimenTerm term, const compensation::CompensatorOptions& compensator,
+                                   const std::vector<model::ActuatorEffect>& effects, double sample_rate_hz) {
+  model::LoopDescription loop = model::LoopDescription::FromServo(servo);
+  const double noise = simulation::EffectNoiseRms(effects);
+  loop.instrumentation = simulation::WithEffectNoise(loop.instrumentation, false, noise, 0, sample_rate_hz);
+  simulation::LoopVirtualRthsOptions o;
+  o.sample_rate_hz = sample_rate_hz;
+  o.keep_histories = true;
+  const std::optional<lti::TransferFunction> discrete =
+      compensator.kind == compensation::CompensatorKind::kNone ? std::nullopt
+                                                                : std::optional<lti::TransferFunction>(compensation::MakeCompensator(compensator).discrete());
+  rths_ = std::make_unique<simulation::LoopVirtualRths>(
+      simulation::MakeLoopVirtualRths(loop, discrete, excitation, o, simulation::SdofSite{structure, term}));
+  const bool differs = std::any_of(effects.begin(), effects.end(), [](const model::ActuatorEffect& e) {
+    return e.kind != model::EffectKind::kNone && e.kind != model::EffectKind::kNoise;
+  });
+  if (differs) truth_ = simulation::WithEffects(simulation::PhysicalPlantAt(loop), effects);
+}
+
+simulation::LoopVirtualRthsSummary ServoVirtualRths::Run(double ratio) const { return truth_ ? rths_->Run(ratio, *truth_) : rths_->Run(ratio); }
 
 Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);
@@ -181,19 +204,16 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   // Every natural frequency of the analysis, each with every compensator and ratio.
   for (const double fn : a.fn_hz)
   for (const auto& cname : a.compensators) {
-    simulation::VirtualRthsOptions o;
-    o.structure = {fn, ctx.study->damping_ratio};
-    o.term = a.term;
-    o.sample_rate_hz = ctx.study->sample_rate_hz;
-    o.compensator = CompensatorChoiceFor(cname, sv, *ctx.study).options;
+    std::vector<model::ActuatorEffect> effects;
     for (const auto& e : a.effects) {
       try {
-        o.effects.push_back(model::ActuatorEffect::Parse(e));
+        effects.push_back(model::ActuatorEffect::Parse(e));
       } catch (const std::invalid_argument& ex) {
         throw std::invalid_argument("effects of [[analysis]] '" + a.id + "' in " + ctx.study->file + ": " + ex.what());
       }
     }
-    const simulation::VirtualRths rths(servo, excitation, o);
+    const ServoVirtualRths rths(servo, excitation, {fn, ctx.study->damping_ratio}, a.term, CompensatorChoiceFor(cname, sv, *ctx.study).options,
+                                effects, ctx.study->sample_rate_hz);
     for (double p : ratios) {
       const auto r = rths.Run(p);
       bar.Update(static_cast<std::size_t>(++panel));
@@ -213,14 +233,14 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
       ref.y_axis = panel;
       spec.series.push_back(ref);
       Series xm = ref;
-      xm.y_column = spec.data.AddColumn("achieved_mm_" + tag, padded(r.histories.achieved_displacement));
+      xm.y_column = spec.data.AddColumn("achieved_mm_" + tag, padded(r.histories.measured_displacement));
       xm.title = Text(panel == 1 ? "achieved x_m (virtual RTHS)" : "", panel == 1 ? "achieved $x_m$ (virtual RTHS)" : "");
       xm.colour = "#000000";
       xm.line_width = 1.0;
       xm.style_index = 1;  // its own dash and markers: the two curves coincide where the test tracks well
       spec.series.push_back(xm);
       std::string true_actuator;
-      for (const auto& e : o.effects) true_actuator += (true_actuator.empty() ? ", true actuator with " : " and ") + e.ToString();
+      for (const auto& e : effects) true_actuator += (true_actuator.empty() ? ", true actuator with " : " and ") + e.ToString();
       const std::string at_fn = a.fn_hz.size() > 1 ? fmt::format("fn = {:g} Hz, ", fn) : "";
       const std::string label =
           fmt::format("{}{}, p = {:.2f}{}: {}", at_fn, CompensatorLabel(cname), p, true_actuator, r.stable ? "stable" : "unstable");
@@ -230,7 +250,7 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
       spec.panel_y.push_back(Axis{{"x [mm]", "$x$ [mm]"}, false, -lim, lim});
       spec.panel_titles.push_back(Text(label));
       tab.rows.push_back({fmt::format("{:g}", fn), EscapeLatex(CompensatorLabel(cname)), fmt::format("{:.2f}", p), r.stable ? "stable" : "\\textbf{unstable}",
-                          fmt::format("{:+.3f}", r.growth_rate_per_s), fmt::format("{:.2f}", 1e3 * r.peak_achieved),
+                          fmt::format("{:+.3f}", r.verdict.growth_rate_per_s), fmt::format("{:.2f}", 1e3 * r.peak_achieved),
                           fmt::format("{:.3f}", r.tracking_nrmse)});
       // Section 5.2's verdicts, when this is the experimental plant of Eq. 22.
       // (Only with the nominal plant as the true actuator: effects make it another experiment.)
@@ -250,7 +270,7 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
           const auto it = inputs->simulation_growth_rates.find(id);
           return it == inputs->simulation_growth_rates.end() ? fallback : it->second;
         };
-        const double g = r.growth_rate_per_s;
+        const double g = r.verdict.growth_rate_per_s;
         if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.08) < 1e-9) record("s52_sim_008_stable", r.stable, g);
         if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.14) < 1e-9) record("s52_sim_014_unstable", !r.stable, g);
         if (std::fabs(fn - 5.0) < 1e-9 && cname == "none" && std::fabs(p - 0.20) < 1e-9) record("s52_sim_020_unstable", !r.stable, g);

@@ -53,7 +53,7 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
     case AnalysisKind::kCompensators: add({"servo", "compensators", "frequency_min_hz", "frequency_max_hz", "points"}); break;
     // With `loop` instead of `servo`: the loop file's distributions (compensators, SDOF fn_hz and ratios).
     case AnalysisKind::kMonteCarlo: add({"servo", "loop", "fn_hz", "samples", "seed", "weights", "compensators", "ratios"}); break;
-    // With `loop` instead of `servo`: the loop file's actuator is the true actuator (no effects).
+    // With `loop` instead of `servo`: the loop file's plant, with the effects beyond it.
     case AnalysisKind::kVirtualRths:
       add({"servo", "loop", "term", "fn_hz", "ratios", "compensators", "ground_motion", "pga", "duration_s", "effects"});
       break;
@@ -234,15 +234,13 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
   const auto accepted = KeysOf(a.kind);
   auto accepts = [&](const char* key) { return std::find(accepted.begin(), accepted.end(), key) != accepted.end(); };
   // monte_carlo takes a [[servo]] (the paper's Table 1 set-up) or a [[loop]] (its own distributions);
-  // virtual_rths a [[servo]] (Eq. 1, optional actuator effects) or a [[loop]] (the file's actuator).
+  // virtual_rths a [[servo]] or a [[loop]], each with optional true-actuator effects.
   const bool loop_monte_carlo = a.kind == AnalysisKind::kMonteCarlo && t.contains("loop");
   const bool loop_virtual_rths = a.kind == AnalysisKind::kVirtualRths && t.contains("loop");
   const bool loop_conservatism = a.kind == AnalysisKind::kMinConservatism && t.contains("loop");
   const bool on_loop = loop_monte_carlo || loop_virtual_rths || loop_conservatism;
   if (loop_conservatism && t.contains("servo")) r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
   if (loop_virtual_rths) {
-    if (t.contains("effects"))
-      r.Fail(*t.get("effects"), "effects", "is for a virtual_rths on a servo; on a loop the loop file's actuator is the true actuator");
     if (t.contains("servo")) r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
   }
   if (a.kind == AnalysisKind::kMonteCarlo) {

@@ -147,6 +147,19 @@ double EffectNoiseRms(const std::vector<model::ActuatorEffect>& effects) {
   return std::sqrt(variance);
 }
 
+model::InstrumentationDescription WithEffectNoise(model::InstrumentationDescription ins, bool ins_runs, double rms, std::uint64_t seed_alone,
+                                                  double sample_rate_hz) {
+  if (!(rms > 0.0)) return ins;
+  if (!ins_runs) {
+    ins = model::InstrumentationDescription{};
+    ins.present = true;
+    ins.noise_seed = seed_alone;
+  }
+  ins.displacement_noise_rms = std::hypot(ins.DisplacementNoiseStd(1.0 / sample_rate_hz), rms);
+  ins.displacement_noise_power.reset();
+  return ins;
+}
+
 LoopVirtualRths::LoopVirtualRths(const lti::TransferFunction& actuator, double delay_s, const model::Structure& structure,
                                  model::SpecimenTerm term, const std::optional<lti::TransferFunction>& compensator, GroundMotion excitation,
                                  LoopVirtualRthsOptions options)

@@ -93,6 +93,11 @@ struct PhysicalPlant {
 PhysicalPlant WithEffects(PhysicalPlant plant, const std::vector<model::ActuatorEffect>& effects);
 /// The RMS of the `noise` effects (their variances add); 0 without one.
 double EffectNoiseRms(const std::vector<model::ActuatorEffect>& effects);
+/// The sensors of a run whose true actuator has a noise effect of `rms` (> 0; EffectNoiseRms): it
+/// joins the displacement noise of `ins` when `ins` runs (`ins_runs`; the variances add), or is
+/// the only instrumentation otherwise, seeded `seed_alone`. `ins` as it is for rms = 0.
+model::InstrumentationDescription WithEffectNoise(model::InstrumentationDescription ins, bool ins_runs, double rms, std::uint64_t seed_alone,
+                                                  double sample_rate_hz);
 
 /// The physical plant of a loop file at parameter values (missing names nominal):
 /// LoopDescription::PlantAt, DelayAt and ImpedanceAt (one value of a parameter shared by the

@@ -391,20 +391,43 @@ duration_s = 2
   CHECK_THAT(out.Tex(), Catch::Contains("tracking controller"));
 }
 
-TEST_CASE("A virtual_rths analysis on a loop refuses actuator effects and an MDOF loop refuses ratios") {
+TEST_CASE("A virtual_rths analysis on a loop runs a true actuator's effects and an MDOF loop refuses ratios") {
   const std::string base = std::string("[study]\ntitle = \"t\"\n") + kThreeStoreyLoop +
-                           "[[analysis]]\nkind = \"virtual_rths\"\nid = \"vr\"\nloop = \"three\"\nground_motion = \"" + GroundMotionFile() + "\"\n";
-  try {
-    ParseStudy(base + "effects = [\"backlash:width=0.001\"]\n", "inline.toml", "/");
-    FAIL("effects on a loop were accepted");
-  } catch (const std::invalid_argument& e) {
-    CHECK_THAT(e.what(), Catch::Contains("inline.toml") && Catch::Contains("'vr'") && Catch::Contains("effects"));
-  }
-  const Scratch out("loop_vrths_ratios");
+                           "[[analysis]]\nkind = \"virtual_rths\"\nid = \"vr\"\nloop = \"three\"\nground_motion = \"" + GroundMotionFile() +
+                           "\"\npga = 1.0\nduration_s = 2\n";
+  const Scratch out("loop_vrths_effects");
   StudyRunOptions o;
   o.output_dir = out.path.string();
   o.latexmk = "/nonexistent/latexmk";
+  CHECK_THROWS_WITH(RunStudy(ParseStudy(base + "effects = [\"warp:x=1\"]\n", "inline.toml", "/"), o),
+                    Catch::Contains("'vr'") && Catch::Contains("effects") && Catch::Contains("warp"));
   CHECK_THROWS_WITH(RunStudy(ParseStudy(base + "ratios = [0.1]\n", "inline.toml", "/"), o), Catch::Contains("'vr'") && Catch::Contains("lambda = 1"));
+  // The run with the effects is the library's run of the loop's plant with them (WithEffects).
+  const std::string toml = base + "effects = [\"transport_delay:delay_s=0.0012\", \"backlash:width=2e-5\"]\n";
+  const nlohmann::json j = Scratch("loop_vrths_effects_run").Run(toml);
+  const nlohmann::json& r = j["analyses"][0]["results"];
+  CHECK(r["effects"] == nlohmann::json::array({"transport_delay:delay_s=0.0012", "backlash:width=2e-05"}));
+  REQUIRE(r["runs"].size() == 1);
+  const nlohmann::json& run = r["runs"][0];
+  const Study study = ParseStudy(toml, "inline.toml", "/");
+  const model::LoopDescription& loop = study.Loop("three").description;
+  simulation::GroundMotion raw = simulation::ReadAt2File(GroundMotionFile());
+  raw.acceleration_m_s2.resize(static_cast<std::size_t>(2.0 / raw.time_step_s));
+  simulation::GroundMotionOptions go;
+  go.target_pga_m_s2 = 1.0;
+  go.sample_rate_hz = 1000.0;
+  go.pad_s = 10.0;
+  simulation::LoopVirtualRthsOptions lo;
+  lo.sample_rate_hz = 1000.0;
+  lo.conventions = loop.sampled_data;
+  const simulation::LoopVirtualRths rths(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), std::nullopt,
+                                         simulation::PrepareGroundMotion(raw, go), lo);
+  simulation::PhysicalPlant truth{loop.ActuatorAt(), loop.actuator.delay_s + 0.0012, loop.ImpedanceAt(), 2e-5};
+  const auto with = rths.Run(1.0, truth), without = rths.Run(1.0);
+  CHECK(run["stable"].get<bool>() == with.stable);
+  CHECK_THAT(run["tracking_nrmse"].get<double>(), Catch::Matchers::WithinRel(with.tracking_nrmse, kSameComputationRel));
+  CHECK_THAT(run["peak_achieved"].get<double>(), Catch::Matchers::WithinRel(with.peak_achieved, kSameComputationRel));
+  CHECK(std::abs(with.tracking_nrmse - without.tracking_nrmse) > 1e-3 * without.tracking_nrmse);
 }
 
 TEST_CASE("compensators = custom runs the loop file's own C(z) and the section names it") {
