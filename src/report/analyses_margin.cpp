@@ -13,7 +13,8 @@
 #include "model/rths_loop.hpp"
 #include "report/analyses_detail.hpp"
 #include "report/latex.hpp"
-#include "stability/margin_curve.hpp"
+#include "model/loop_description.hpp"
+#include "stability/loop_analysis.hpp"
 #include "uncertainty/envelope_check.hpp"
 #include "uncertainty/weight.hpp"
 #include "uncertainty/weight_spec.hpp"
@@ -38,9 +39,15 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   // Stiffness curves fall to the bottom right; mass and damping curves stay in the upper half.
   spec.legend = a.term == model::SpecimenTerm::kStiffness ? "top right" : "bottom left";
   const int fc = spec.data.AddColumn("fn_hz", a.fn_hz);
-  stability::MarginCurveOptions opt;
+  // The servo is a way to write a loop: its margins are the loop's, through the margin engine of
+  // `rths margin` (stability::ComputeLoopMarginCurve, which runs the Edge Theorem on the Eq. 1
+  // family's box). The certified bounds (robust_parametric) are the robust_bounds analysis's.
+  model::LoopDescription loop = model::LoopDescription::FromServo(servo, sv.uncertainty);
+  loop.damping_ratio = ctx.study->damping_ratio;
+  stability::LoopMarginOptions opt;
   opt.natural_frequencies_hz = a.fn_hz;
   opt.damping_ratio = ctx.study->damping_ratio;
+  opt.compute_robust_parametric = false;
   LatexTable t;
   const auto table_fn = NearestIndices(a.fn_hz, {1.0, 2.0, 5.0, 10.0, 15.0, 20.0});
   t.header = {"compensator", "margin"};
@@ -56,7 +63,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
     std::optional<lti::TransferFunction> comp;
     std::string design;  // how the compensator was built ("none")
     std::shared_ptr<uncertainty::Weight> weight;
-    stability::MarginCurveSummary curve;
+    stability::LoopMarginCurve curve;
   };
   std::vector<Job> jobs;
   std::vector<std::shared_ptr<uncertainty::Weight>> weights;
@@ -77,9 +84,9 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
 #pragma omp parallel for schedule(dynamic)
   for (std::size_t j = 0; j < jobs.size(); ++j)
     errors.Run([&] {
-      stability::MarginCurveOptions o = opt;
+      stability::LoopMarginOptions o = opt;
       o.compute_parametric = a.parametric && jobs[j].wi == 0;
-      jobs[j].curve = stability::ComputeMarginCurve(servo, a.term, box, *jobs[j].weight, jobs[j].comp, a.compensators[jobs[j].ci], o);
+      jobs[j].curve = stability::ComputeLoopMarginCurve(loop, a.term, *jobs[j].weight, jobs[j].comp, a.compensators[jobs[j].ci], o);
 #pragma omp critical(rths_margin_curve_bar)
       bar.Update(++curves_done);
     });
@@ -89,7 +96,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
     const std::string& cname = a.compensators[ci];
     const std::string& wspec = a.weights[wi];
     const auto& curve = job.curve;
-    if (inputs) inputs->margin_curves.push_back({a.id, sv.name, wspec, cname, job.design, curve});
+    if (inputs) inputs->margin_curves.push_back({a.id, sv.name, wspec, cname, job.design, servo.coefficients(), sv.uncertainty, ctx.study->damping_ratio, curve});
     const std::string suffix = many ? ", " + (cname == "none" ? std::string("none") : CompensatorLabel(cname)) : "";
     {
       time_s += curve.solve_time_s;
@@ -111,7 +118,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
       const std::string cs = ColumnSafe(cname);
       if (wi == 0 && a.nominal) {
         std::vector<double> y;
-        for (const auto& p : curve.points) y.push_back(p.nominal.ratio);
+        for (const auto& p : curve.points) y.push_back(p.nominal.scale);
         add("nominal_" + cs, y, "nominal" + suffix, 0);
         row("nominal", y);
       }
@@ -124,7 +131,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
       }
       if (parametric) {
         std::vector<double> y;
-        for (const auto& p : curve.points) y.push_back(p.parametric ? p.parametric->ratio : NAN);
+        for (const auto& p : curve.points) y.push_back(p.parametric_exact ? p.parametric_exact->ratio : NAN);
         add("parametric_" + cs, y, "exact parametric (box)" + suffix, 2);
         row("exact parametric", y);
       }

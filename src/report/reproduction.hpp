@@ -18,7 +18,7 @@
 
 #include "compensation/compensator.hpp"
 #include "report/paper_reference.hpp"
-#include "stability/margin_curve.hpp"
+#include "stability/loop_analysis.hpp"
 
 namespace rths::report {
 
@@ -70,14 +70,19 @@ struct Table1Computed {
   std::size_t samples = 0;
 };
 
-/// A margin curve that a margin_curve analysis of the study computed.
+/// A margin curve that a margin_curve analysis of the study computed: the margins of a servo's
+/// loop (model::LoopDescription::FromServo) through stability::ComputeLoopMarginCurve, the one
+/// margin engine of the command line.
 struct MarginCurveResult {
   std::string analysis_id;          ///< the analysis that computed it
   std::string servo;                ///< the study's servo name
   std::string weight;               ///< the weight as the study names it: paper | envelope | fitted:N | ...
   std::string compensator = "none"; ///< none | lae | ic | plc
   std::string compensator_design;   ///< "LAE, tau = 11.85 ms (23.7 steps), estimated"; "none"
-  stability::MarginCurveSummary curve;  ///< servo coefficients, box, damping ratio, term and the points
+  std::array<double, 4> coefficients{};  ///< the servo's nominal {a3, a2, a1, a0}
+  double relative_half_width = 0.10;     ///< its Eq. 13 box
+  double damping_ratio = 0.02;
+  stability::LoopMarginCurve curve;  ///< term, compensator and the points
 };
 
 /// How far a weight is from covering the vertex envelope, as a perturbations analysis found it.

@@ -22,7 +22,7 @@ namespace rths::report::reproduction_detail {
 namespace {
 
 using model::SpecimenTerm;
-using stability::MarginPoint;
+using MarginPoint = stability::LoopMarginPoint;
 
 // The box of the paper's statements: +-10 % on each coefficient (Eq. 13).
 constexpr double kPaperHalfWidth = 0.10;
@@ -89,11 +89,11 @@ class Curves {
     const MarginCurveResult* best = nullptr;
     for (const auto& r : in_.margin_curves) {
       const auto& c = r.curve;
-      if (c.points.empty() || c.servo != coefficients || c.term != n.term || r.compensator != n.compensator) continue;
-      if (std::fabs(c.relative_half_width - kPaperHalfWidth) > kSameSetting || std::fabs(c.damping_ratio - damping_ratio_) > kSameSetting)
+      if (c.points.empty() || r.coefficients != coefficients || c.term != n.term || r.compensator != n.compensator) continue;
+      if (std::fabs(r.relative_half_width - kPaperHalfWidth) > kSameSetting || std::fabs(r.damping_ratio - damping_ratio_) > kSameSetting)
         continue;
       if (!n.weight.empty() && (r.weight != n.weight || !c.points.front().robust)) continue;
-      if (n.parametric && !c.points.front().parametric) continue;
+      if (n.parametric && !c.points.front().parametric_exact) continue;
       if (c.points.back().fn_hz < n.reaches_hz - kSameFrequencyHz) continue;
       if (!std::all_of(n.at_hz.begin(), n.at_hz.end(), [&](double f) { return At(r, f) != nullptr; })) continue;
       if (!best || c.points.size() > best->curve.points.size()) best = &r;
@@ -126,13 +126,13 @@ void Section32(const Curves& curves, RowBuilder& rows) {
   const Need n{"tang2018", SpecimenTerm::kStiffness, "none", "", 20.0, {}, false};
   const MarginCurveResult* c = curves.Find(n);
   if (!c) return rows.NotComputed({"s32_full_stiffness_below_hz", "s32_below_10pct_above_6hz"}, n.Describe());
-  const double full_until = LastFnWhere(*c, 0.0, [](const MarginPoint& p) { return Full(p.nominal.ratio); });
+  const double full_until = LastFnWhere(*c, 0.0, [](const MarginPoint& p) { return Full(p.nominal.scale); });
   rows.SetHolds("s32_full_stiffness_below_hz", Reaches(full_until, 0.5), full_until, fmt::format("100 % up to {:g} Hz", full_until),
                 "nominal, Eq. 12, " + GridText(*c) + ": the last fn before the first below 100 %");
   double max_above_6 = 0.0;
   for (const auto& p : c->curve.points)
-    if (p.fn_hz >= 6.0 - kSameFrequencyHz) max_above_6 = std::max(max_above_6, p.nominal.ratio);
-  const double ten_until = LastFnWhere(*c, 0.5, [](const MarginPoint& p) { return p.nominal.ratio >= 0.10; });
+    if (p.fn_hz >= 6.0 - kSameFrequencyHz) max_above_6 = std::max(max_above_6, p.nominal.scale);
+  const double ten_until = LastFnWhere(*c, 0.5, [](const MarginPoint& p) { return p.nominal.scale >= 0.10; });
   rows.Set("s32_below_10pct_above_6hz", max_above_6,
            fmt::format("max {} on [6, 20] Hz (10 % or more up to {:g} Hz)", Percent(max_above_6), ten_until),
            "nominal, Eq. 12, " + GridText(*c));
@@ -205,8 +205,8 @@ void Section6(const Curves& curves, RowBuilder& rows) {
   const Need mass_nominal{"tang2018", SpecimenTerm::kMass, "none", "", 20.0, {20.0}, false};
   if (const MarginCurveResult* c = curves.Find(mass_nominal)) {
     double nominal_max = 0.0;
-    for (const auto& p : c->curve.points) nominal_max = std::max(nominal_max, p.nominal.ratio);
-    const double at20 = At(*c, 20.0)->nominal.ratio;
+    for (const auto& p : c->curve.points) nominal_max = std::max(nominal_max, p.nominal.scale);
+    const double at20 = At(*c, 20.0)->nominal.scale;
     rows.Set("s61_mass_nominal_max", nominal_max, Percent(nominal_max), "nominal, max over " + GridText(*c));
     rows.Set("s61_mass_nominal_20hz", at20, Percent(at20), "nominal at 20 Hz of " + c->analysis_id);
   } else {
@@ -223,7 +223,7 @@ void Section6(const Curves& curves, RowBuilder& rows) {
   const Need damping_nominal{"tang2018", SpecimenTerm::kDamping, "none", "", 20.0, {}, false};
   if (const MarginCurveResult* c = curves.Find(damping_nominal)) {
     double nominal_min = 1.0;
-    for (const auto& p : c->curve.points) nominal_min = std::min(nominal_min, p.nominal.ratio);
+    for (const auto& p : c->curve.points) nominal_min = std::min(nominal_min, p.nominal.scale);
     rows.SetHolds("s62_damping_nominal_full", Full(nominal_min), nominal_min, "min " + Percent(nominal_min),
                   "nominal, min over " + GridText(*c));
   } else {
@@ -247,7 +247,7 @@ void Section52(const Curves& curves, RowBuilder& rows) {
   const MarginCurveResult* c = curves.Find(n);
   if (!c) return rows.NotComputed({"s52_nominal_5hz", "s52_robust_5hz"}, n.Describe());
   const MarginPoint& p = *At(*c, 5.0);
-  rows.Set("s52_nominal_5hz", p.nominal.ratio, fmt::format("{:.4f}", p.nominal.ratio), "nominal, Eq. 22, at 5 Hz of " + c->analysis_id);
+  rows.Set("s52_nominal_5hz", p.nominal.scale, fmt::format("{:.4f}", p.nominal.scale), "nominal, Eq. 22, at 5 Hz of " + c->analysis_id);
   // The other readings at 5 Hz, when an analysis of the study computes them.
   std::string others;
   Need e = n;
@@ -257,7 +257,7 @@ void Section52(const Curves& curves, RowBuilder& rows) {
   x.weight.clear();
   x.parametric = true;
   if (const MarginCurveResult* cx = curves.Find(x))
-    others += fmt::format("; exact parametric {:.4f} ({})", At(*cx, 5.0)->parametric->ratio, cx->analysis_id);
+    others += fmt::format("; exact parametric {:.4f} ({})", At(*cx, 5.0)->parametric_exact->ratio, cx->analysis_id);
   rows.Set("s52_robust_5hz", Robust(p), fmt::format("{:.4f}", Robust(p)),
            "robust with Eq. 14's W for Eq. 22, at 5 Hz of " + c->analysis_id + others);
 }
@@ -292,7 +292,7 @@ void Section43(const Curves& curves, RowBuilder& rows, Findings* findings) {
   const Need lae_nominal{"tang2018", SpecimenTerm::kStiffness, "lae", "", 20.0, {}, false};
   if (const MarginCurveResult* c = curves.Find(lae_nominal)) {
     double lae_min = 1.0;
-    for (const auto& p : c->curve.points) lae_min = std::min(lae_min, p.nominal.ratio);
+    for (const auto& p : c->curve.points) lae_min = std::min(lae_min, p.nominal.scale);
     rows.SetHolds("s43_lae_nominal_full", Full(lae_min), lae_min, "min " + Percent(lae_min),
                   "nominal, " + c->compensator_design + ", min over " + GridText(*c));
   } else {
@@ -310,7 +310,7 @@ void Section43(const Curves& curves, RowBuilder& rows, Findings* findings) {
     int compared = 0;
     for (const auto& b : plc->curve.points)
       if (const MarginPoint* a = At(*ic, b.fn_hz)) {
-        least_gain = std::min(least_gain, b.nominal.ratio - a->nominal.ratio);
+        least_gain = std::min(least_gain, b.nominal.scale - a->nominal.scale);
         ++compared;
       }
     const bool plc_better = compared > 0 && least_gain >= -kFullRatioTolerance;
@@ -318,9 +318,9 @@ void Section43(const Curves& curves, RowBuilder& rows, Findings* findings) {
     double max_above_8 = 0.0;
     for (const auto* c : {ic, plc})
       for (const auto& p : c->curve.points)
-        if (p.fn_hz > 8.0 + kSameFrequencyHz) max_above_8 = std::max(max_above_8, p.nominal.ratio);
-    const double full_until = std::min(LastFnWhere(*ic, 0.0, [](const MarginPoint& p) { return Full(p.nominal.ratio); }),
-                                       LastFnWhere(*plc, 0.0, [](const MarginPoint& p) { return Full(p.nominal.ratio); }));
+        if (p.fn_hz > 8.0 + kSameFrequencyHz) max_above_8 = std::max(max_above_8, p.nominal.scale);
+    const double full_until = std::min(LastFnWhere(*ic, 0.0, [](const MarginPoint& p) { return Full(p.nominal.scale); }),
+                                       LastFnWhere(*plc, 0.0, [](const MarginPoint& p) { return Full(p.nominal.scale); }));
     rows.SetHolds("s43_ic_plc_drop_8hz", max_above_8 < 0.8, max_above_8,
                   fmt::format("max {} above 8 Hz; 100 % up to {:g} Hz", Percent(max_above_8), full_until),
                   "nominal, " + Designs({ic, plc}) + ": read as below 80 % at every fn above 8 Hz");
@@ -379,11 +379,11 @@ void Section52Compensated(const Curves& curves, RowBuilder& rows) {
     const MarginPoint& m5 = *At(*c, 5.0);
     const MarginPoint& m15 = *At(*c, 15.0);
     below_all = below_all && 0.20 < Robust(m5);
-    between_all = between_all && Robust(m15) < 0.20 && 0.20 < m15.nominal.ratio;
+    between_all = between_all && Robust(m15) < 0.20 && 0.20 < m15.nominal.scale;
     robust5_min = std::min(robust5_min, Robust(m5));
     robust15_max = std::max(robust15_max, Robust(m15));
     t5 += fmt::format("{}{} {:.2f}", t5.empty() ? "" : ", ", c->compensator, Robust(m5));
-    t15 += fmt::format("{}{} {:.2f}-{:.2f}", t15.empty() ? "" : ", ", c->compensator, Robust(m15), m15.nominal.ratio);
+    t15 += fmt::format("{}{} {:.2f}-{:.2f}", t15.empty() ? "" : ", ", c->compensator, Robust(m15), m15.nominal.scale);
   }
   const std::string reading = "Eq. 22, Eq. 14 W, " + Designs(cs);
   // Ours is the computed margin the statement rests on: the smallest robust margin at 5 Hz

@@ -37,15 +37,15 @@ MarginCurveResult GivenCurve(const std::string& id, const char* preset, model::S
   r.weight = weight;
   r.compensator = compensator;
   r.compensator_design = compensator;
+  r.coefficients = model::ServoModel::Preset(preset).coefficients();
+  r.relative_half_width = 0.10;
+  r.damping_ratio = 0.02;
   r.curve.term = term;
-  r.curve.servo = model::ServoModel::Preset(preset).coefficients();
-  r.curve.relative_half_width = 0.10;
-  r.curve.damping_ratio = 0.02;
   r.curve.compensator = compensator;
   for (std::size_t i = 0; i < fn_hz.size(); ++i) {
-    stability::MarginPoint p;
+    stability::LoopMarginPoint p;
     p.fn_hz = fn_hz[i];
-    p.nominal.ratio = nominal[i];
+    p.nominal.scale = nominal[i];
     p.robust = stability::RobustMargin{};
     p.robust->ratio = robust[i];
     r.curve.points.push_back(p);
@@ -144,11 +144,12 @@ TEST_CASE("Section 5.2's p = 0.20 rows store the margins of the study's curves, 
   // The curves as the margin_curve analysis computes them: Eq. 22, Eq. 14's W, each compensator
   // with the 18 steps of Section 5.1, at 5 and 15 Hz.
   const auto servo = model::ServoModel::Preset("experimental");
-  const model::ParameterBox box(servo, 0.10);
   const auto w = rths::uncertainty::PaperWeight(servo);
-  stability::MarginCurveOptions mo;
+  stability::LoopMarginOptions mo;
   mo.natural_frequencies_hz = {5.0, 15.0};
   mo.compute_parametric = false;
+  mo.compute_robust_parametric = false;
+  const auto loop = model::LoopDescription::FromServo(servo, 0.10);
   ReproductionInputs in;
   double min5 = 1.0, max15 = 0.0;
   for (const char* kind : {"lae", "ic", "plc"}) {
@@ -156,8 +157,8 @@ TEST_CASE("Section 5.2's p = 0.20 rows store the margins of the study's curves, 
     o.kind = rths::compensation::ParseCompensatorKind(kind);
     o.delay_steps = 18;
     const auto c = rths::compensation::MakeCompensator(o).continuous();
-    in.margin_curves.push_back({"fig13_test", "eq22", "paper", kind, std::string(kind) + ", 18 steps",
-                                stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, w, c, kind, mo)});
+    in.margin_curves.push_back({"fig13_test", "eq22", "paper", kind, std::string(kind) + ", 18 steps", servo.coefficients(), 0.10, 0.02,
+                                stability::ComputeLoopMarginCurve(loop, model::SpecimenTerm::kStiffness, w, c, kind, mo)});
     // Independently: the robust margins through the stability module's single-point function.
     const model::RthsLoop at5({5.0, 0.02}, model::SpecimenTerm::kStiffness, servo, c);
     const model::RthsLoop at15({15.0, 0.02}, model::SpecimenTerm::kStiffness, servo, c);
@@ -192,7 +193,7 @@ TEST_CASE("A margin row takes its number from the analysis' curve and names the 
   CHECK(RowOf(s, "s52_robust_5hz").ours == 0.112);
   // A curve of another box or damping ratio is a different setting: it is not read.
   ReproductionInputs other = in;
-  other.margin_curves.front().curve.relative_half_width = 0.05;
+  other.margin_curves.front().relative_half_width = 0.05;
   CHECK_FALSE(RowOf(ComputeReproduction({}, other), "s52_nominal_5hz").computed);
   ReproductionOptions xi;
   xi.damping_ratio = 0.05;
