@@ -57,43 +57,6 @@ std::string ConstraintFlag(const std::string& name) {
   return name;
 }
 
-nlohmann::json Parameters(const design::DesignSummary& s, const std::vector<double>& values) {
-  nlohmann::json p = nlohmann::json::object();
-  for (std::size_t i = 0; i < s.parameters.size(); ++i) p[design::to_string(s.parameters[i])] = values[i];
-  return p;
-}
-
-nlohmann::json DesignToJson(const design::DesignSummary& s, const design::DesignOptions& options) {
-  const std::string margin = design::MarginName(s.objective);
-  const auto paper = compensation::MakeCompensator(s.paper_compensator);
-  nlohmann::json j = {{"compensator", design::to_string(s.family)},
-                      {"fn_hz", s.fn_hz},
-                      {"objective", design::to_string(s.objective)},
-                      {"margin_method", s.margin_method},
-                      {margin, s.best.margin},
-                      {"parameters", Parameters(s, s.best.values)},
-                      {"discrete", {{"num", s.discrete.num().Descending()}, {"den", s.discrete.den().Descending()}}},
-                      {"pole_radius", s.best.pole_radius},
-                      {"hf_gain", s.best.hf_gain},
-                      {"tracking_error", s.best.tracking_error},
-                      {"tracking_band_hz", options.constraints.tracking_band_hz},
-                      {"active_constraints", s.active_constraints},
-                      {"evaluations", s.evaluations},
-                      {"candidates", s.candidates},
-                      {"solve_time_s", s.solve_time_s}};
-  nlohmann::json ranges = nlohmann::json::object();
-  for (const auto& r : s.ranges) ranges[design::to_string(r.parameter)] = {r.lower, r.upper};
-  j["ranges"] = ranges;
-  j["default"] = {{margin, s.paper.margin},
-                  {"parameters", Parameters(s, s.paper.values)},
-                  {"discrete", {{"num", paper.discrete().num().Descending()}, {"den", paper.discrete().den().Descending()}}},
-                  {"pole_radius", s.paper.pole_radius},
-                  {"hf_gain", s.paper.hf_gain},
-                  {"tracking_error", s.paper.tracking_error},
-                  {"meets_constraints", s.paper.feasible}};
-  return j;
-}
-
 double Bound(double value, double none) { return std::isnan(value) ? none : value; }
 
 // The controller design's request from the flags, each checked naming its flag.
@@ -325,7 +288,7 @@ void RunDesign(DesignFlags f) {
       throw UsageError(fmt::format("{}{}design --compensator {} at --fn {:g} Hz is infeasible: {}", flags, flags.empty() ? "" : ": ",
                                    f.compensator, fn, s.message));
     }
-    out["designs"].push_back(DesignToJson(s, o));
+    out["designs"].push_back(report::CompensatorDesignJson(s, o));
     text += s.FullReport();
   }
   if (!f.json.empty()) WriteJson(f.json, out);

@@ -14,7 +14,11 @@
 #include "design/compensator_design.hpp"
 #include "uncertainty/weight_spec.hpp"
 #include "simulation/loop_virtual_rths.hpp"
-#include "stability/sampled_data_margin.hpp"
+#include "compensation/loop_compensator.hpp"
+#include "report/result_json.hpp"
+#include "stability/engine_choice.hpp"
+#include "stability/loop_analysis.hpp"
+#include "stability/loop_sampled_data.hpp"
 
 namespace rths::report::detail {
 
@@ -65,8 +69,7 @@ double Steps(const design::DesignSummary& s, double value, double sample_rate_hz
 struct DesignFigures {
   const AnalysisSpec& a;
   const Context& ctx;
-  const model::ServoModel& servo;
-  const model::ParameterBox& box;
+  const model::LoopDescription& loop;  // a [[servo]] written as its loop, or a [[loop]]
   const uncertainty::Weight& weight;
   const design::DesignOptions& base;
   double fn_mid;
@@ -209,8 +212,7 @@ void PlcMapFigures(DesignFigures& d) {
 void ParetoFigure(DesignFigures& d) {
   const AnalysisSpec& a = d.a;
   const Context& ctx = d.ctx;
-  const model::ServoModel& servo = d.servo;
-  const model::ParameterBox& box = d.box;
+  const model::LoopDescription& loop = d.loop;
   const uncertainty::Weight& weight = d.weight;
   const design::DesignOptions& base = d.base;
   const double fn_mid = d.fn_mid;
@@ -222,7 +224,7 @@ void ParetoFigure(DesignFigures& d) {
                                                                                    : design::ParseDesignFamily(families.front());
     o.evaluate_infeasible = false;
     o.constraints.max_hf_gain = std::numeric_limits<double>::infinity();
-    const auto free = design::DesignCompensator(servo, box, weight, fn_mid, o);
+    const auto free = design::DesignCompensator(loop, weight, fn_mid, o);
     if (free.status == design::DesignStatus::kOk) {
       std::vector<double> h, margin, lead;
       // From the smallest noise gain of a scanned design that meets the other constraints to the
@@ -234,7 +236,7 @@ void ParetoFigure(DesignFigures& d) {
       const int n = 12;
       for (int i = 0; i < n; ++i) {
         o.constraints.max_hf_gain = std::exp(std::log(lowest) + (std::log(free.best.hf_gain) - std::log(lowest)) * i / (n - 1));
-        const auto s = design::DesignCompensator(servo, box, weight, fn_mid, o);
+        const auto s = design::DesignCompensator(loop, weight, fn_mid, o);
         if (s.status != design::DesignStatus::kOk) continue;
         h.push_back(s.best.hf_gain);
         margin.push_back(s.best.margin);
@@ -266,7 +268,7 @@ void ParetoFigure(DesignFigures& d) {
 void DesignVirtualRths(DesignFigures& d) {
   const AnalysisSpec& a = d.a;
   const Context& ctx = d.ctx;
-  const model::ServoModel& servo = d.servo;
+  const model::LoopDescription& loop = d.loop;
   const design::DesignOptions& base = d.base;
   const std::vector<design::DesignSummary>& all = d.all;
   Section& section = d.section;
@@ -276,18 +278,21 @@ void DesignVirtualRths(DesignFigures& d) {
     // between the two: the paper setting beyond its margin, the design within it.
     const design::DesignSummary* shown = nullptr;
     double paper_nominal = 0.0, design_nominal = 0.0;
-    stability::SampledDataOptions sd;
-    sd.sample_rate_hz = base.sample_rate_hz;
+    const stability::LoopSampledDataOptions sd = stability::SampledDataOptionsOf(loop, model::IntegrationScheme::kCentralDifference);
+    const lti::TransferFunction plant = loop.PlantAt();
+    auto sampled_margin = [&](double fn, const lti::TransferFunction& c) {
+      return stability::ComputeSampledDataScaleMargin(
+                 stability::BuildSdofSampledDataLoop(plant, loop.actuator.delay_s, {fn, base.damping_ratio}, base.term, c, sd))
+          .ratio;
+    };
     for (const auto& s : all) {
-      const model::Structure structure{s.fn_hz, base.damping_ratio};
-      const double pn =
-          stability::ComputeSampledDataMargin(structure, a.term, servo, compensation::MakeCompensator(s.paper_compensator).discrete(), sd).ratio;
-      const double dn = stability::ComputeSampledDataMargin(structure, a.term, servo, s.discrete, sd).ratio;
+      const double pn = sampled_margin(s.fn_hz, compensation::MakeCompensator(s.paper_compensator).discrete());
+      const double dn = sampled_margin(s.fn_hz, s.discrete);
       if (!shown || dn - pn > design_nominal - paper_nominal) shown = &s, paper_nominal = pn, design_nominal = dn;
     }
     if (shown) {
       const double fn_run = shown->fn_hz;
-      const auto excitation = StudyExcitation(a, ctx);
+      const auto excitation = StudyExcitation(a, ctx, base.sample_rate_hz);
       const double p = !a.ratios.empty() ? a.ratios.front() : 0.5 * (paper_nominal + design_nominal);
       FigureSpec spec;
       spec.id = a.id + "_virtual_rths";
@@ -296,7 +301,7 @@ void DesignVirtualRths(DesignFigures& d) {
       spec.png_height_px = 560;
       spec.x = {{"Time [s]", "Time [s]"}, false, 0.0, excitation.duration_s()};
       spec.legend = "above";  // a time history leaves no corner free
-      const std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(ctx.study->sample_rate_hz / 400.0)));
+      const std::size_t stride = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(base.sample_rate_hz / 400.0)));
       std::vector<double> time;
       for (std::size_t k = 0; k < excitation.size(); k += stride) time.push_back(k * excitation.time_step_s);
       const int tc = spec.data.AddColumn("time_s", time);
@@ -311,8 +316,12 @@ void DesignVirtualRths(DesignFigures& d) {
         const bool is_design = std::string(which) == "design";
         compensation::CompensatorOptions c = is_design ? shown->compensator : shown->paper_compensator;
         c.allow_unstable = false;
-        const ServoVirtualRths rths(servo, excitation, {fn_run, ctx.study->damping_ratio}, a.term, c, {}, ctx.study->sample_rate_hz);
-        const auto r = rths.Run(p);
+        simulation::LoopVirtualRthsOptions vo;
+        vo.sample_rate_hz = base.sample_rate_hz;
+        vo.conventions = loop.sampled_data;
+        const auto r = simulation::MakeLoopVirtualRths(loop, compensation::MakeCompensator(c).discrete(), excitation, vo,
+                                                       simulation::SdofSite{{fn_run, base.damping_ratio}, base.term})
+                           .Run(p);
         std::vector<double> ref(time.size(), kNaN), xm(time.size(), kNaN);
         double peak = 0.0;
         for (std::size_t i = 0; i < time.size(); ++i) {
@@ -356,20 +365,51 @@ void DesignVirtualRths(DesignFigures& d) {
 }  // namespace
 
 Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
-  const ServoSpec& sv = ctx.study->Servo(a.servo);
-  const model::ServoModel servo = sv.Model();
-  const model::ParameterBox box(servo, sv.uncertainty);
+  // One rig, one path: a [[servo]] is written as its loop (LoopDescription::FromServo, at the
+  // study's rate and damping ratio, its weights those of the paper's box) and a [[loop]] is read
+  // as it is (its rate, damping ratio, term and weights: `rths design --loop`). The designs are
+  // design::DesignCompensator of the loop, which takes the Eq. 1 family's fast path itself.
+  const std::string where = "[[analysis]] '" + a.id + "' in " + ctx.study->file;
   const std::string wspec = a.weights.empty() ? "paper" : a.weights.front();
-  const auto weight = uncertainty::MakeWeight(wspec, box);
+  model::LoopDescription loop;
+  std::unique_ptr<uncertainty::Weight> weight;
+  int delay_steps = 0;
+  model::SpecimenTerm term = a.term;
+  if (!a.loop.empty()) {
+    loop = ctx.study->Loop(a.loop).description;
+    if (loop.is_mdof())
+      throw std::invalid_argument(where + ": loop '" + a.loop + "' is MDOF; a compensator_design tunes a compensator for an SDOF loop (a "
+                                          "specimen term at fn_hz; an MDOF loop's controller: `rths design --loop` or an evaluation)");
+    if (!loop.damping_ratio) loop.damping_ratio = ctx.study->damping_ratio;
+    term = loop.term.value_or(a.term);
+    try {
+      weight = std::make_unique<uncertainty::Weight>(stability::MakeLoopWeight(wspec, loop));
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(where + ": weights: " + e.what());
+    }
+    // The one resolution of every command: the loop file's delay keys, else the estimated delay
+    // of its actuator (transport delay included), in whole samples.
+    compensation::CompensatorSettings ic = compensation::LoopCompensatorSettings(loop);
+    ic.kind = compensation::CompensatorKind::kIc;
+    delay_steps = compensation::CompensatorOptionsFor(loop.ActuatorAt(), loop.actuator.delay_s, ic).options.DelaySteps();
+  } else {
+    const ServoSpec& sv = ctx.study->Servo(a.servo);
+    const model::ServoModel servo = sv.Model();
+    loop = model::LoopDescription::FromServo(servo, sv.uncertainty);
+    loop.damping_ratio = ctx.study->damping_ratio;
+    loop.compensator.sample_rate_hz = ctx.study->sample_rate_hz;
+    weight = std::make_unique<uncertainty::Weight>(StudyWeight(wspec, model::ParameterBox(servo, sv.uncertainty)));
+    // The one resolution of every command and analysis: the servo's keys, the study's
+    // [defaults] delay_steps, else the servo's estimated delay (in whole samples).
+    delay_steps = CompensatorChoiceFor("ic", sv, *ctx.study).options.DelaySteps();
+  }
   Section section;
   section.latex = Heading(a);
   design::DesignOptions base;
-  base.term = a.term;
-  base.damping_ratio = ctx.study->damping_ratio;
-  base.sample_rate_hz = ctx.study->sample_rate_hz;
-  // The one resolution of every command and analysis: the servo's keys, the study's
-  // [defaults] delay_steps, else the servo's estimated delay (in whole samples).
-  base.delay_steps = CompensatorChoiceFor("ic", sv, *ctx.study).options.DelaySteps();
+  base.term = term;
+  base.damping_ratio = *loop.damping_ratio;
+  base.sample_rate_hz = loop.compensator.sample_rate_hz;
+  base.delay_steps = delay_steps;
   base.constraints.max_pole_radius = a.max_pole_radius;
   base.constraints.max_hf_gain = a.max_hf_gain;
   base.constraints.max_tracking_error = a.max_tracking_error;
@@ -397,6 +437,8 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
   t.header = {"compensator", "$f_n$ [Hz]", "margin", "paper", "parameters", "$|z|_{\\max}$", "$|C(-1)|$", "track.\\ err.", "active"};
   t.column_spec = "lrrr>{\\raggedright\\arraybackslash}p{3.2cm}rrr>{\\raggedright\\arraybackslash}p{1.9cm}";
   t.font_size = "\\scriptsize";
+  // summary.json: the loop, its engine and every design as `rths design` writes it.
+  nlohmann::json design_json = nlohmann::json::array();
   std::vector<design::DesignSummary> middle;  // the designs at fn_mid, per family
   std::vector<design::DesignSummary> all;     // every feasible design
   auto bar = AnalysisBar(a, families.size() * a.fn_hz.size(), ctx);
@@ -406,12 +448,19 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
     o.family = design::ParseDesignFamily(name);
     for (double fn : a.fn_hz) {
       bar.Update(designs++);
-      const auto s = design::DesignCompensator(servo, box, weight, fn, o);
+      const auto s = [&] {
+        try {
+          return design::DesignCompensator(loop, *weight, fn, o);
+        } catch (const std::invalid_argument& e) {
+          throw std::invalid_argument(where + ": " + e.what());
+        }
+      }();
       if (bar.active())
         bar.Print("  " + s.BriefReport());
       else if (ctx.progress)
         *ctx.progress << "  " << s.BriefReport() << "\n";
       if (s.status != design::DesignStatus::kOk) {
+        design_json.push_back({{"compensator", design::to_string(o.family)}, {"fn_hz", fn}, {"status", design::to_string(s.status)}, {"message", s.message}});
         t.rows.push_back({EscapeLatex(FamilyLabel(o.family)), fmt::format("{:g}", fn), "--", FormatFixed(s.paper.margin, 4),
                           "\\emph{infeasible}", "", "", "", ""});
         continue;
@@ -421,6 +470,7 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
       t.rows.push_back({EscapeLatex(FamilyLabel(o.family)), fmt::format("{:g}", fn), FormatFixed(s.best.margin, 4),
                         FormatFixed(s.paper.margin, 4), EscapeLatex(Values(s, s.best.values)), FormatFixed(s.best.pole_radius, 3),
                         fmt::format("{:.4g}", s.best.hf_gain), FormatFixed(s.best.tracking_error, 3), BreakableLatex(active)});
+      design_json.push_back(CompensatorDesignJson(s, o));
       if (fn == fn_mid) middle.push_back(s);
       all.push_back(s);
     }
@@ -428,11 +478,16 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
   bar.Update(families.size() * a.fn_hz.size());
   section.latex += ToLatex(t);
 
-  DesignFigures d{a, ctx, servo, box, weight, base, fn_mid, families, middle, all, section};
+  DesignFigures d{a, ctx, loop, *weight, base, fn_mid, families, middle, all, section};
   ParameterFigure(d);
   PlcMapFigures(d);
   ParetoFigure(d);
   DesignVirtualRths(d);
+  section.results = {{"loop", LoopJson(loop)},
+                     {"engine", EngineJson(stability::ChooseEngine(loop))},
+                     {"weight", wspec},
+                     {"delay_steps", base.delay_steps},
+                     {"designs", design_json}};
   section.note = fmt::format("{} compensators at {} natural frequencies", families.size(), a.fn_hz.size());
   return section;
 }

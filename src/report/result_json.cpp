@@ -598,4 +598,47 @@ nlohmann::json LoopConservatismJson(const std::vector<stability::LoopConservatis
   return terms;
 }
 
+namespace {
+
+nlohmann::json DesignParameters(const design::DesignSummary& s, const std::vector<double>& values) {
+  nlohmann::json p = nlohmann::json::object();
+  for (std::size_t i = 0; i < s.parameters.size(); ++i) p[design::to_string(s.parameters[i])] = values[i];
+  return p;
+}
+
+}  // namespace
+
+nlohmann::json CompensatorDesignJson(const design::DesignSummary& s, const design::DesignOptions& options) {
+  const std::string margin = design::MarginName(s.objective);
+  const auto paper = compensation::MakeCompensator(s.paper_compensator);
+  nlohmann::json j = {{"compensator", design::to_string(s.family)},
+                      {"fn_hz", s.fn_hz},
+                      {"status", design::to_string(s.status)},
+                      {"message", s.message},
+                      {"objective", design::to_string(s.objective)},
+                      {"margin_method", s.margin_method},
+                      {margin, s.best.margin},
+                      {"parameters", DesignParameters(s, s.best.values)},
+                      {"discrete", {{"num", s.discrete.num().Descending()}, {"den", s.discrete.den().Descending()}}},
+                      {"pole_radius", s.best.pole_radius},
+                      {"hf_gain", s.best.hf_gain},
+                      {"tracking_error", s.best.tracking_error},
+                      {"tracking_band_hz", options.constraints.tracking_band_hz},
+                      {"active_constraints", s.active_constraints},
+                      {"evaluations", s.evaluations},
+                      {"candidates", s.candidates},
+                      {"solve_time_s", s.solve_time_s}};
+  nlohmann::json ranges = nlohmann::json::object();
+  for (const auto& r : s.ranges) ranges[design::to_string(r.parameter)] = {r.lower, r.upper};
+  j["ranges"] = ranges;
+  j["default"] = {{margin, s.paper.margin},
+                  {"parameters", DesignParameters(s, s.paper.values)},
+                  {"discrete", {{"num", paper.discrete().num().Descending()}, {"den", paper.discrete().den().Descending()}}},
+                  {"pole_radius", s.paper.pole_radius},
+                  {"hf_gain", s.paper.hf_gain},
+                  {"tracking_error", s.paper.tracking_error},
+                  {"meets_constraints", s.paper.feasible}};
+  return j;
+}
+
 }  // namespace rths::report

@@ -9,6 +9,7 @@
 
 #include "compensation/compensator.hpp"
 #include "compensation/loop_compensator.hpp"
+#include "design/compensator_design.hpp"
 #include "identification/identify.hpp"
 #include "identification/model_structure.hpp"
 #include "model/loop_description.hpp"
@@ -104,6 +105,9 @@ nlohmann::json LoopMonteCarloJson(const stability::LoopMonteCarloSummary& s, con
 /// force_converter_range, force_converter_resolution, noise_seed} (null when not enabled), steps,
 /// steps_requested, excitation_end_s, elapsed_time_s}; null where a figure does not apply.
 nlohmann::json VirtualRthsJson(const simulation::LoopVirtualRthsSummary& s);
+/// One compensator design (`rths design`'s `designs[]`, a compensator_design analysis's
+/// `designs`): the design, its margin under the objective's name, and the paper (default) setting.
+nlohmann::json CompensatorDesignJson(const design::DesignSummary& s, const design::DesignOptions& options);
 /// The benchmark's criteria: {J1, ..., J9}, unrounded (J1 in ms, J2-J9 in %), null where NaN.
 nlohmann::json EvaluationCriteriaJson(const simulation::EvaluationCriteria& c);
 /// The margins beside an evaluation (`rths evaluate`'s `margins`): MdofLoopJson with `included`

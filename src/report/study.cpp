@@ -69,7 +69,8 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
     case AnalysisKind::kReproduction: break;
     case AnalysisKind::kSoftware: break;
     case AnalysisKind::kCompensatorDesign:
-      add({"servo", "term", "fn_hz", "weights", "compensators", "ground_motion", "pga", "duration_s", "ratios", "max_pole_radius",
+      // With `loop` instead of `servo`: any SDOF loop, as `rths design --loop` designs for it.
+      add({"servo", "loop", "term", "fn_hz", "weights", "compensators", "ground_motion", "pga", "duration_s", "ratios", "max_pole_radius",
            "max_hf_gain", "max_tracking_error", "tracking_band_hz"});
       break;
     case AnalysisKind::kEvaluation:
@@ -238,8 +239,9 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
   const bool loop_monte_carlo = a.kind == AnalysisKind::kMonteCarlo && t.contains("loop");
   const bool loop_virtual_rths = a.kind == AnalysisKind::kVirtualRths && t.contains("loop");
   const bool loop_conservatism = a.kind == AnalysisKind::kMinConservatism && t.contains("loop");
-  const bool on_loop = loop_monte_carlo || loop_virtual_rths || loop_conservatism;
-  if (loop_conservatism && t.contains("servo")) r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
+  const bool loop_design = a.kind == AnalysisKind::kCompensatorDesign && t.contains("loop");
+  const bool on_loop = loop_monte_carlo || loop_virtual_rths || loop_conservatism || loop_design;
+  if ((loop_conservatism || loop_design) && t.contains("servo")) r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
   if (loop_virtual_rths) {
     if (t.contains("servo")) r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
   }
@@ -269,7 +271,7 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
     }
   }
   if (accepts("loop") && (on_loop || (a.kind != AnalysisKind::kMonteCarlo && a.kind != AnalysisKind::kVirtualRths &&
-                                      a.kind != AnalysisKind::kMinConservatism))) {
+                                      a.kind != AnalysisKind::kMinConservatism && a.kind != AnalysisKind::kCompensatorDesign))) {
     const auto s = r.String("loop");
     if (!s) r.FailTable("needs loop = \"NAME\" naming a [[loop]] table");
     a.loop = *s;

@@ -451,3 +451,56 @@ TEST_CASE("The Eq. 1 family through montecarlo and simulate: --servo-preset, coe
   CHECK(run["peak_reference"].is_number());
   for (const auto& f : {preset_file, coefficients, named}) RequireSameAnswer(run, Json("simulate --loop " + f + sim), 1e-9);
 }
+
+TEST_CASE("A compensator_design analysis designs for a [[servo]] and for the same rig as a [[loop]] what rths design designs") {
+  // The same rig three ways: a study's [[servo]], a study's [[loop]] (the Eq. 1 preset in a loop
+  // file) and the command line. Every design's numbers and keys agree (the run time aside).
+  const auto dir = rths::test::ScratchDir("same_rig_design_study");
+  const std::string loop_file = Write(dir, "eq22.toml", "[actuator]\npreset = \"experimental\"\n[structure]\ndamping_ratio = 0.02\n");
+  const std::string study = Write(dir, "design.toml", R"(
+[study]
+title = "design two ways"
+[[servo]]
+name = "eq22"
+preset = "experimental"
+[[loop]]
+name = "eq22_loop"
+file = "eq22.toml"
+[[analysis]]
+kind = "compensator_design"
+id = "on_servo"
+servo = "eq22"
+fn_hz = [5, 10]
+compensators = ["lae", "ic"]
+[[analysis]]
+kind = "compensator_design"
+id = "on_loop"
+loop = "eq22_loop"
+fn_hz = [5, 10]
+compensators = ["lae", "ic"]
+)");
+  const auto r = RunRths("--reproducible study " + study + " --out " + (dir / "out").string() + " --no-latex --quiet --json -");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& on_servo = j["analyses"][0]["results"];
+  const auto& on_loop = j["analyses"][1]["results"];
+  REQUIRE(on_servo["designs"].size() == 4);
+  REQUIRE(on_loop["designs"].size() == 4);
+  CHECK(on_servo["delay_steps"] == 18);  // the estimated delay of Eq. 22, in whole samples
+  CHECK(on_loop["delay_steps"] == 18);
+  CHECK(on_servo["engine"]["eq1_family"] == true);
+  CHECK(on_loop["engine"]["eq1_family"] == true);
+  std::size_t i = 0;
+  for (const char* kind : {"lae", "ic"})
+    for (const char* fn : {"5", "10"}) {
+      INFO(kind << " at " << fn << " Hz");
+      auto cli = Json(std::string("design --servo-preset experimental --compensator ") + kind + " --fn " + fn)["designs"][0];
+      auto a = on_servo["designs"][i], b = on_loop["designs"][i];
+      ++i;
+      CHECK(a["status"] == "ok");
+      for (auto* d : {&cli, &a, &b}) d->erase("solve_time_s");
+      RequireSameAnswer(cli, a, 1e-9);
+      RequireSameAnswer(cli, b, 1e-9);
+    }
+}
