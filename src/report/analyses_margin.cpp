@@ -14,6 +14,8 @@
 #include "report/analyses_detail.hpp"
 #include "report/latex.hpp"
 #include "model/loop_description.hpp"
+#include "report/result_json.hpp"
+#include "stability/engine_choice.hpp"
 #include "stability/loop_analysis.hpp"
 #include "uncertainty/envelope_check.hpp"
 #include "uncertainty/weight.hpp"
@@ -91,8 +93,14 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
       bar.Update(++curves_done);
     });
   errors.Rethrow();
+  // summary.json: the loop and every curve in `rths margin`'s JSON.
+  nlohmann::json results = {{"loop", LoopJson(loop)}, {"engine", EngineJson(stability::ChooseEngine(loop))}, {"curves", nlohmann::json::array()}};
   for (const Job& job : jobs) {
     const std::size_t ci = job.ci, wi = job.wi;
+    nlohmann::json curve_json = LoopMarginCurveJson(job.curve, ctx.study->damping_ratio);
+    curve_json["weight"] = a.weights[wi];
+    curve_json["compensator_design"] = job.design;
+    results["curves"].push_back(std::move(curve_json));
     const std::string& cname = a.compensators[ci];
     const std::string& wspec = a.weights[wi];
     const auto& curve = job.curve;
@@ -165,6 +173,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   t.caption = EscapeLatex(a.title) + ": allowable ratios at selected natural frequencies (all of them in \\texttt{" +
               EscapeLatex(files.csv) + "}).";
   section.latex += ToLatex(t);
+  section.results = std::move(results);
   section.note = fmt::format("{} curves, margins {:.2f} s", spec.series.size(), time_s);
   return section;
 }

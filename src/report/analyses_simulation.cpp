@@ -14,6 +14,7 @@
 #include "uncertainty/weight_spec.hpp"
 #include "simulation/ground_motion.hpp"
 #include "compensation/compensator.hpp"
+#include "report/result_json.hpp"
 #include "simulation/loop_virtual_rths.hpp"
 #include "stability/table1.hpp"
 
@@ -201,6 +202,8 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   const int tc = spec.data.AddColumn("time_s", time);
   auto bar = AnalysisBar(a, static_cast<std::size_t>(panels), ctx);
   bar.Update(0);
+  // summary.json: every run in `rths simulate`'s JSON.
+  nlohmann::json runs = nlohmann::json::array();
   // Every natural frequency of the analysis, each with every compensator and ratio.
   for (const double fn : a.fn_hz)
   for (const auto& cname : a.compensators) {
@@ -217,6 +220,14 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
     for (double p : ratios) {
       const auto r = rths.Run(p);
       bar.Update(static_cast<std::size_t>(++panel));
+      nlohmann::json run = {{"compensator", cname},
+                            {"compensator_design", CompensatorChoiceFor(cname, sv, *ctx.study).Describe()},
+                            {"fn_hz", fn},
+                            {"term", model::to_string(a.term)},
+                            {"damping_ratio", ctx.study->damping_ratio},
+                            {"ratio", p}};
+      run.update(VirtualRthsJson(r));
+      runs.push_back(std::move(run));
       auto padded = [&](const std::vector<double>& v) {
         std::vector<double> out(time.size(), NAN);
         for (std::size_t i = 0; i < out.size() && i * stride < v.size(); ++i) out[i] = 1e3 * v[i * stride];
@@ -303,6 +314,15 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
       a.pga);
   section.latex += FigureLatex(files, EscapeLatex(a.title) + ": achieved displacement and the whole structure's response.", a.id);
   section.latex += ToLatex(tab);
+  nlohmann::json effect_specs = nlohmann::json::array();
+  for (const auto& e : a.effects) effect_specs.push_back(model::ActuatorEffect::Parse(e).ToString());
+  section.results = {{"loop", LoopJson(model::LoopDescription::FromServo(servo, sv.uncertainty))},
+                     {"effects", effect_specs},
+                     {"ground_motion", a.ground_motion},
+                     {"pga_m_s2", a.pga},
+                     {"sample_rate_hz", ctx.study->sample_rate_hz},
+                     {"length_unit", "m"},
+                     {"runs", std::move(runs)}};
   section.note = fmt::format("{} runs", panel);
   return section;
 }

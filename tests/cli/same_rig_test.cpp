@@ -504,3 +504,67 @@ compensators = ["lae", "ic"]
       RequireSameAnswer(cli, b, 1e-9);
     }
 }
+
+TEST_CASE("A [[servo]]'s margin_curve writes rths margin's numbers to summary.json, and its virtual_rths rths simulate's") {
+  const auto dir = rths::test::ScratchDir("same_rig_servo_study");
+  const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
+  const std::string study = Write(dir, "servo.toml", R"(
+[study]
+title = "a servo as a loop"
+[[servo]]
+name = "eq22"
+preset = "experimental"
+[[analysis]]
+kind = "margin_curve"
+id = "curves"
+fn_hz = [2, 5]
+weights = ["paper"]
+compensators = ["none", "lae"]
+[[analysis]]
+kind = "virtual_rths"
+id = "runs"
+fn_hz = [5]
+ratios = [0.1]
+compensators = ["none", "lae"]
+ground_motion = ")" + gm + R"("
+pga = 1.0
+duration_s = 10
+)");
+  const auto r = RunRths("--reproducible study " + study + " --out " + (dir / "out").string() + " --no-latex --quiet --json -");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& curves = j["analyses"][0]["results"]["curves"];
+  REQUIRE(curves.size() == 2);
+  CHECK(j["analyses"][0]["results"]["engine"]["eq1_family"] == true);
+  std::size_t i = 0;
+  for (const char* compensator : {"none", "lae"}) {
+    INFO(compensator);
+    const auto cli = Json(std::string("margin --servo-preset experimental --fn 2,5 --weight paper --compensator ") + compensator);
+    const auto& expected = cli["curves"][0]["points"];
+    const auto& got = curves[i++]["points"];
+    REQUIRE(got.size() == 2);
+    for (std::size_t k = 0; k < 2; ++k)
+      for (const char* key : {"nominal", "robust", "parametric_exact", "vertex_bound"}) {
+        INFO(key << " at point " << k);
+        RequireSameAnswer(expected[k][key], got[k][key], 1e-9, {});
+      }
+  }
+  // The runs carry `rths simulate`'s result keys (one writer, report::VirtualRthsJson), with the
+  // run's own settings beside them.
+  const auto& runs = j["analyses"][1]["results"]["runs"];
+  REQUIRE(runs.size() == 2);
+  auto sim = Json("simulate --servo-preset experimental --fn 5 --ratio 0.1 --ground-motion " + gm + " --pga 1 --pad 10");
+  for (const char* key : {"command", "loop", "engine", "inputs", "compensator", "histories_csv"}) sim.erase(key);
+  std::set<std::string> expected_keys;
+  for (const auto& [k, v] : sim.items()) expected_keys.insert(k);
+  for (auto run : runs) {
+    CHECK(run["stable"] == true);
+    for (const char* key : {"J1", "J2", "J3", "J4", "J5"}) CHECK(run["evaluation"][key].is_number());
+    CHECK(run["peak_reference"].is_number());
+    for (const char* key : {"compensator", "compensator_design", "fn_hz", "term", "damping_ratio", "ratio"}) CHECK(run.erase(key) == 1);
+    std::set<std::string> keys;
+    for (const auto& [k, v] : run.items()) keys.insert(k);
+    CHECK(keys == expected_keys);
+  }
+}
