@@ -362,14 +362,18 @@ ControllerBlock ReadControllerBlock(TableReader& parent, const toml::node& n, co
   return b;
 }
 
-void ReadController(const toml::table& t, const std::string& file, LoopDescription* loop) {
-  TableReader r(t, "[controller]", file);
-  auto& c = loop->controller;
+ControllerDescription ReadControllerKeys(const toml::table& t, const std::string& file, const std::string& where,
+                                         const std::vector<std::string>& other_keys) {
+  TableReader r(t, where, file);
+  ControllerDescription c;
+  for (const auto& k : other_keys) r.Get(k);
   const toml::node* feedback = r.Get("feedback");
   const toml::node* feedforward = r.Get("feedforward");
   const auto rate = r.Number("sample_rate_hz");
   const auto scheme = r.String("discretisation");
-  r.Finish({"feedback", "feedforward", "sample_rate_hz", "discretisation"});
+  std::vector<std::string> accepted = other_keys;
+  for (const char* k : {"feedback", "feedforward", "sample_rate_hz", "discretisation"}) accepted.push_back(k);
+  r.Finish(accepted);
   if (!feedback && !feedforward) r.FailTable("needs feedback, feedforward or both");
   if (feedback) c.feedback = ReadControllerBlock(r, *feedback, "feedback", file);
   if (feedforward) c.feedforward = ReadControllerBlock(r, *feedforward, "feedforward", file);
@@ -382,6 +386,11 @@ void ReadController(const toml::table& t, const std::string& file, LoopDescripti
     if (!(*rate > 0.0)) r.Fail(*t.get("sample_rate_hz"), "sample_rate_hz", fmt::format("{:g} Hz: must be > 0", *rate));
     c.sample_rate_hz = *rate;
   }
+  return c;
+}
+
+void ReadController(const toml::table& t, const std::string& file, LoopDescription* loop) {
+  loop->controller = ReadControllerKeys(t, file, "[controller]", {});
 }
 
 void ReadInstrumentation(const toml::table& t, const std::string& file, LoopDescription* loop) {
@@ -442,6 +451,11 @@ void ReadUncertainty(const toml::table& t, const std::string& file, LoopDescript
 }  // namespace
 
 namespace detail {
+
+ControllerDescription ParseControllerKeys(const toml::table& table, const std::string& file, const std::string& where,
+                                          const std::vector<std::string>& other_keys) {
+  return ReadControllerKeys(table, file, where, other_keys);
+}
 
 LoopDescription ParseLoopTable(const toml::table& table, const std::string& file, const std::string& where,
                                const std::vector<std::string>& extra_keys) {

@@ -18,4 +18,10 @@ namespace rths::model::detail {
 LoopDescription ParseLoopTable(const toml::table& table, const std::string& file, const std::string& where,
                                const std::vector<std::string>& extra_keys = {});
 
+/// The keys of a `[controller]` table (feedback, feedforward, sample_rate_hz, discretisation)
+/// read from `table`, which may hold other keys (`other_keys`, left to the caller; any further key
+/// is an error naming `where`). sample_rate_hz stays 0 when not given.
+ControllerDescription ParseControllerKeys(const toml::table& table, const std::string& file, const std::string& where,
+                                          const std::vector<std::string>& other_keys = {});
+
 }  // namespace rths::model::detail

@@ -284,8 +284,9 @@ Section Evaluation(const AnalysisSpec& a, const Context& ctx) {
     for (std::size_t v = 0; v < variants; ++v) {
       const ControllerSpec* spec = variant_specs[v];
       const Run& r0 = run_of(v, 0);
-      const std::string controller = !spec || spec->file.empty()
-                                         ? "the loops' own controller"
+      const std::string controller = !spec || !spec->controller ? "the loops' own controller"
+                                     : spec->file.empty()
+                                         ? "its own controller (" + ControllerLatex(r0.loop.controller) + ")"
                                          : "the controller of \\texttt{" + BreakableLatex(spec->file) + "} (" + ControllerLatex(r0.loop.controller) + ")";
       section.latex += fmt::format("\\item {}: {}; series compensator {}{}.\n", EscapeLatex(variant_names[v]), controller,
                                    r0.compensator.name == "none" ? std::string("none") : EscapeLatex(r0.compensator.design),

@@ -207,12 +207,20 @@ ControllerSpec ReadControllerSpec(const toml::table& t, const std::string& file,
       r.Fail(*t.get("file"), "file", fmt::format("'{}' has no [controller] table to take", *path));
     c.controller = source.controller;
   }
+  // Or the [controller] keys inline (feedback, feedforward, sample_rate_hz, discretisation), as a
+  // loop file writes them; without sample_rate_hz the controller runs at each loop's rate.
+  const bool inline_controller = t.contains("feedback") || t.contains("feedforward") || t.contains("sample_rate_hz") || t.contains("discretisation");
+  if (inline_controller) {
+    if (c.controller) r.Fail(*t.get("file"), "file", "give file or the [controller] keys (feedback, feedforward, ...), not both");
+    c.controller = model::detail::ParseControllerKeys(t, file, "[[controller]] '" + *name + "'", {"name", "file", "compensator"});
+    for (const char* key : {"feedback", "feedforward", "sample_rate_hz", "discretisation"}) r.Get(key);
+  }
   if (const auto kind = r.String("compensator")) {
     if (*kind != "none" && *kind != "lae" && *kind != "ic" && *kind != "plc")
       r.Fail(*t.get("compensator"), "compensator", fmt::format("'{}' is not one of none, lae, ic, plc", *kind));
     c.compensator = *kind;
   }
-  r.Finish({"name", "file", "compensator"});
+  r.Finish({"name", "file", "compensator", "feedback", "feedforward", "sample_rate_hz", "discretisation"});
   return c;
 }
 
@@ -495,8 +503,12 @@ model::LoopDescription ControllerSpec::Apply(const model::LoopDescription& loop)
   model::LoopDescription out = loop;
   if (controller) {
     out.controller = *controller;
-    // One rate for the loop, the controller's (as a loop file's [controller] sets it).
-    out.compensator.sample_rate_hz = controller->sample_rate_hz;
+    // One rate for the loop, the controller's (as a loop file's [controller] sets it); an inline
+    // controller without sample_rate_hz runs at the loop's.
+    if (out.controller.sample_rate_hz > 0.0)
+      out.compensator.sample_rate_hz = out.controller.sample_rate_hz;
+    else
+      out.controller.sample_rate_hz = out.compensator.sample_rate_hz;
   }
   if (!compensator.empty()) out.compensator.kind = compensator;
   try {

@@ -126,14 +126,16 @@ struct AnalysisSpec {
 };
 
 /// A `[[controller]]` table: one variant of an evaluation's loops. `file` names a loop file
-/// (relative to the study file) whose `[controller]` replaces each loop's; `compensator` (none |
+/// (relative to the study file) whose `[controller]` replaces each loop's, or the table holds the
+/// `[controller]` keys itself (feedback, feedforward, sample_rate_hz, discretisation; without a
+/// rate the controller runs at each loop's); `compensator` (none |
 /// lae | ic | plc) replaces each loop's series compensator, designed for the variant's loop as
 /// the loop analyses design it. A key left out keeps each loop's own (a table of a name alone is
 /// the loops as they are, the baseline of a comparison).
 struct ControllerSpec {
   std::string name;
   std::string file;  ///< as given; empty: each loop keeps its own [controller]
-  std::optional<model::ControllerDescription> controller;  ///< the file's [controller]
+  std::optional<model::ControllerDescription> controller;  ///< the file's [controller], or the inline one
   std::string compensator;  ///< empty: each loop keeps its own [compensator]
   /// `loop` with this variant's controller and compensator kind (Validate()d; messages name the
   /// loop file and the variant). Throws std::invalid_argument.

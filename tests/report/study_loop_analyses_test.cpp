@@ -700,3 +700,49 @@ TEST_CASE("An evaluation study names the analysis and the key of a record that d
                            "loops = [\"c\"]\nground_motions = [\"/nonexistent/record.at2\"]\n";
   CHECK_THROWS_WITH(out.Run(toml), Catch::Contains("ground_motions") && Catch::Contains("'ev'") && Catch::Contains("/nonexistent/record.at2"));
 }
+
+TEST_CASE("A [[controller]] variant written inline is the loop file's controller written in it, and bad inline keys name the variant") {
+  const std::string loops = std::string(RTHS_SOURCE_DIR) + "/studies/loops/";
+  const std::string head = "[study]\ntitle = \"inline controllers\"\n[[loop]]\nname = \"case 1\"\nfile = \"" + loops +
+                           "benchmark_case1_sample_controller.toml\"\n[[controller]]\nname = \"as it is\"\n";
+  // The sample controller's keys (studies/loops/benchmark_case1_sample_controller.toml), inline,
+  // and another proportional gain.
+  const std::string same = "[[controller]]\nname = \"inline copy\"\nsample_rate_hz = 4096\ndiscretisation = \"tustin\"\n"
+                           "feedback = { kind = \"pi\", kp = 2, ki = 95 }\n"
+                           "feedforward = { kind = \"lead\", gain = 50.8316336, zero = 168.6036181, pole = 8570.397339 }\n";
+  const std::string stiffer = "[[controller]]\nname = \"kp 3\"\nfeedback = { kind = \"pi\", kp = 3, ki = 95 }\n"
+                              "feedforward = { kind = \"lead\", gain = 50.8316336, zero = 168.6036181, pole = 8570.397339 }\n";
+  const std::string analysis = "[[analysis]]\nkind = \"evaluation\"\nid = \"ev\"\nloops = [\"case 1\"]\nground_motions = [\"" + GroundMotionFile() +
+                               "\"]\nground_motion_scale = 0.4\ncontrollers = [\"as it is\", \"inline copy\", \"kp 3\"]\n";
+  const Study study = ParseStudy(head + same + stiffer + analysis, "inline.toml", "/");
+  const model::LoopDescription& own = study.Loop("case 1").description;
+  const model::LoopDescription copy = study.Controller("inline copy").Apply(own);
+  const model::LoopDescription other = study.Controller("kp 3").Apply(own);
+  CHECK(copy.controller.feedback->kp == own.controller.feedback->kp);
+  CHECK(copy.controller.feedforward->pole == own.controller.feedforward->pole);
+  CHECK(other.controller.feedback->kp == 3.0);
+  CHECK(other.controller.sample_rate_hz == own.controller.sample_rate_hz);  // no rate given: the loop's
+  const nlohmann::json summary = Scratch("inline_controllers").Run(head + same + stiffer + analysis);
+  const nlohmann::json& results = summary["analyses"][0]["results"]["results"];
+  REQUIRE(results.size() == 3);
+  for (const char* j : {"J1", "J2", "J3", "J4", "J5", "J6", "J7", "J8", "J9"}) {
+    INFO(j);
+    CHECK(results[1]["nominal"][j] == results[0]["nominal"][j]);
+  }
+  CHECK(results[2]["nominal"]["J2"] != results[0]["nominal"]["J2"]);
+  // Bad input: both a file and inline keys; a key the [controller] table does not have; a bad block.
+  for (const auto& [text, names] : std::vector<std::pair<std::string, std::vector<std::string>>>{
+           {"[[controller]]\nname = \"x\"\nfile = \"" + loops + "benchmark_case1_designed_controller.toml\"\nfeedback = { kind = \"pi\", kp = 1 }\n",
+            {"'x'", "file"}},
+           {"[[controller]]\nname = \"x\"\nfeedback = { kind = \"pi\", kp = 1 }\nfeedbak = 2\n", {"'x'", "feedbak"}},
+           {"[[controller]]\nname = \"x\"\nfeedback = { kind = \"lead\", kp = 1 }\n", {"kind", "lead"}}}) {
+    INFO(text);
+    try {
+      ParseStudy(head + text, "inline.toml", "/");
+      FAIL("accepted");
+    } catch (const std::invalid_argument& e) {
+      CHECK_THAT(e.what(), Catch::Contains("inline.toml"));
+      for (const auto& n : names) CHECK_THAT(e.what(), Catch::Contains(n));
+    }
+  }
+}
