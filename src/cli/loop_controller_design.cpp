@@ -94,6 +94,15 @@ nlohmann::json SummaryJson(const design::ControllerDesignSummary& s, const Contr
   out["free"] = free;
   out["design"] = PointJson(s, s.design);
   out["baseline"] = PointJson(s, s.baseline);
+  // Each loop's series compensator at the point: its design delay [s] (null without lae, ic or plc).
+  for (const auto& [key, point] : {std::pair<const char*, const design::ControllerDesignPoint*>{"design", &s.design}, {"baseline", &s.baseline}})
+    for (std::size_t i = 0; i < request.loops.size() && i < out[key]["per_loop"].size(); ++i) {
+      const std::string& kind = request.loops[i].compensator.kind;
+      out[key]["per_loop"][i]["compensator_delay_s"] =
+          kind == "lae" || kind == "ic" || kind == "plc"
+              ? nlohmann::json(design::CompensatorDesignDelayS(design::WithDesignValues(request.loops[i], s.parameters, point->values)))
+              : nlohmann::json(nullptr);
+    }
   out["better"] = s.better;
   out["certified_better"] = s.certified_better;
   out["active_constraints"] = s.active_constraints;
@@ -179,18 +188,30 @@ void RunControllerDesign(const ControllerDesignRequest& request) {
     const model::LoopDescription& loop = request.loops[i];
     std::map<std::string, double> values;
     std::string list;
+    bool compensator = false;
     for (std::size_t d = 0; d < s.parameters.size(); ++d) {
-      values[design::to_string(s.parameters[d])] = s.design.values[d];
       list += fmt::format("{}{} = {}", list.empty() ? "" : ", ", design::to_string(s.parameters[d]), s.design.values[d]);
+      if (s.parameters[d] == design::ControllerParameter::kCompensatorDelayScale)
+        compensator = true;
+      else
+        values[design::to_string(s.parameters[d])] = s.design.values[d];
     }
+    // The designed loop: the controller's numbers, and with compensator.delay_scale its
+    // compensator's delay_s (design::WithDesignValues, as the design evaluated it).
+    const model::LoopDescription designed = design::WithDesignValues(loop, s.parameters, s.design.values);
+    std::string body = model::ReadLoopFileText(loop.source);
+    if (!values.empty()) body = model::WithControllerValues(body, loop.source, values);
+    if (compensator) body = model::WithCompensatorDelay(body, loop.source, *designed.compensator.delay_s);
     const std::string text = fmt::format("# {}: {} with the tracking controller designed by `rths design` ({}); certified margin {:.6g} over "
                                          "the {} loops designed together (the loop file's own controller: {:.6g}).\n",
                                          written[i].filename().string(), loop.source, list, s.design.objective, request.loops.size(),
                                          s.baseline.objective) +
-                             model::WithControllerValues(model::ReadLoopFileText(loop.source), loop.source, values);
+                             body;
     const model::LoopDescription back = model::ParseLoopText(text, written[i].string());
     for (std::size_t d = 0; d < s.parameters.size(); ++d)
-      RTHS_CHECK(design::ControllerValue(back.controller, s.parameters[d], back.source) == s.design.values[d]);
+      if (s.parameters[d] != design::ControllerParameter::kCompensatorDelayScale)
+        RTHS_CHECK(design::ControllerValue(back.controller, s.parameters[d], back.source) == s.design.values[d]);
+    if (compensator) RTHS_CHECK(back.compensator.delay_s == designed.compensator.delay_s && !back.compensator.delay_steps);
     texts.push_back(text);
   }
   nlohmann::json out = SummaryJson(s, request);

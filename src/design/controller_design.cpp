@@ -41,7 +41,7 @@ constexpr const char* kCertifiedMethod = "certified lower bound over the paramet
 constexpr ControllerParameter kAllParameters[] = {
     ControllerParameter::kFeedbackKp,      ControllerParameter::kFeedbackKi,      ControllerParameter::kFeedbackKd,
     ControllerParameter::kFeedbackTf,      ControllerParameter::kFeedforwardGain, ControllerParameter::kFeedforwardZero,
-    ControllerParameter::kFeedforwardPole,
+    ControllerParameter::kFeedforwardPole, ControllerParameter::kCompensatorDelayScale,
 };
 
 bool IsFeedback(ControllerParameter p) {
@@ -59,6 +59,7 @@ bool KindHas(const std::string& kind, ControllerParameter p) {
     case ControllerParameter::kFeedforwardGain:
     case ControllerParameter::kFeedforwardZero:
     case ControllerParameter::kFeedforwardPole: return kind == "lead";
+    case ControllerParameter::kCompensatorDelayScale: return false;  // the loop's [compensator], not a block's
   }
   return false;
 }
@@ -69,6 +70,7 @@ std::string KindsOf(ControllerParameter p) {
     case ControllerParameter::kFeedbackKi: return "pi or pid";
     case ControllerParameter::kFeedbackKd:
     case ControllerParameter::kFeedbackTf: return "pid";
+    case ControllerParameter::kCompensatorDelayScale: return "a [compensator] of kind lae, ic or plc";
     default: return "lead";
   }
 }
@@ -82,7 +84,9 @@ double& Field(model::ControllerBlock& b, ControllerParameter p) {
     case ControllerParameter::kFeedforwardGain: return b.gain;
     case ControllerParameter::kFeedforwardZero: return b.zero;
     case ControllerParameter::kFeedforwardPole: return b.pole;
+    case ControllerParameter::kCompensatorDelayScale: break;  // not a block's number (KindHas is false)
   }
+  RTHS_CHECK(false);
   return b.kp;
 }
 
@@ -115,12 +119,9 @@ std::string Value(double x, const char* format = "{:.4g}") {
   return fmt::format(format, x);
 }
 
-// The loop with the free parameters of its controller set.
 model::LoopDescription WithValues(const model::LoopDescription& loop, const std::vector<ControllerParameter>& free,
                                   const std::vector<double>& values) {
-  model::LoopDescription out = loop;
-  for (std::size_t i = 0; i < free.size(); ++i) SetControllerValue(&out.controller, free[i], values[i]);
-  return out;
+  return WithDesignValues(loop, free, values);
 }
 
 // Everything stability::ComputeTrackingMargins reads from a loop (the plant's parameters and
@@ -556,6 +557,7 @@ std::string to_string(ControllerParameter parameter) {
     case ControllerParameter::kFeedforwardGain: return "feedforward.gain";
     case ControllerParameter::kFeedforwardZero: return "feedforward.zero";
     case ControllerParameter::kFeedforwardPole: return "feedforward.pole";
+    case ControllerParameter::kCompensatorDelayScale: return "compensator.delay_scale";
   }
   return "?";
 }
@@ -576,6 +578,8 @@ std::vector<ControllerParameter> ParseControllerParameters(const std::string& li
 }
 
 double ControllerValue(const model::ControllerDescription& controller, ControllerParameter parameter, const std::string& source) {
+  if (parameter == ControllerParameter::kCompensatorDelayScale)
+    throw std::invalid_argument(fmt::format("{}: compensator.delay_scale is the loop's [compensator], not a number of its [controller]", source));
   const bool feedback = IsFeedback(parameter);
   const auto& block = feedback ? controller.feedback : controller.feedforward;
   const char* name = feedback ? "feedback" : "feedforward";
@@ -588,9 +592,35 @@ double ControllerValue(const model::ControllerDescription& controller, Controlle
 }
 
 void SetControllerValue(model::ControllerDescription* controller, ControllerParameter parameter, double value) {
+  RTHS_CHECK(parameter != ControllerParameter::kCompensatorDelayScale);
   auto& block = IsFeedback(parameter) ? controller->feedback : controller->feedforward;
   RTHS_CHECK(block && KindHas(block->kind, parameter));
   Field(*block, parameter) = value;
+}
+
+double CompensatorDesignDelayS(const model::LoopDescription& loop) {
+  const std::string& kind = loop.compensator.kind;
+  if (kind != "lae" && kind != "ic" && kind != "plc")
+    throw std::invalid_argument(fmt::format("{}: compensator.delay_scale: the [compensator] is kind = \"{}\", which has no design delay to scale "
+                                            "(give kind = \"lae\", \"ic\" or \"plc\")",
+                                            loop.source, kind));
+  return compensation::MakeLoopCompensator(loop).choice.options.DelayS();
+}
+
+model::LoopDescription WithDesignValues(const model::LoopDescription& loop, const std::vector<ControllerParameter>& free,
+                                        const std::vector<double>& values) {
+  RTHS_CHECK(free.size() == values.size());
+  model::LoopDescription out = loop;
+  for (std::size_t i = 0; i < free.size(); ++i) {
+    if (free[i] != ControllerParameter::kCompensatorDelayScale) {
+      SetControllerValue(&out.controller, free[i], values[i]);
+      continue;
+    }
+    out.compensator.delay_s = values[i] * CompensatorDesignDelayS(loop);
+    out.compensator.delay_steps.reset();
+    out.compensator.delay_auto = false;
+  }
+  return out;
 }
 
 std::vector<ControllerParameter> DefaultControllerParameters(const model::ControllerDescription& controller) {
@@ -611,6 +641,8 @@ ControllerParameterRange DefaultControllerRange(ControllerParameter parameter, d
   if (!std::isfinite(value) || value == 0.0)
     throw std::invalid_argument(fmt::format("{} = {:g}: the default range [value/10, 10 value] needs a non-zero value; give a range",
                                             to_string(parameter), value));
+  // A compensator leads by about the delay it compensates: half to twice it.
+  if (parameter == ControllerParameter::kCompensatorDelayScale && value > 0.0) return {parameter, value / 2.0, value * 2.0, true};
   return value > 0.0 ? ControllerParameterRange{parameter, value / 10.0, value * 10.0, true}
                      : ControllerParameterRange{parameter, value * 10.0, value / 10.0, true};
 }
@@ -686,6 +718,11 @@ void CheckSharedController(const std::vector<model::LoopDescription>& loops) {
 std::vector<double> ControllerStart(const std::vector<model::LoopDescription>& loops, const std::vector<ControllerParameter>& free) {
   std::vector<double> start;
   for (auto p : free) {
+    if (p == ControllerParameter::kCompensatorDelayScale) {
+      for (const auto& loop : loops) (void)CompensatorDesignDelayS(loop);  // each loop has a delay to scale
+      start.push_back(1.0);
+      continue;
+    }
     const double v = ControllerValue(loops.front().controller, p, loops.front().source);
     for (std::size_t i = 1; i < loops.size(); ++i) {
       const double w = ControllerValue(loops[i].controller, p, loops[i].source);
@@ -869,9 +906,9 @@ std::string ControllerDesignSummary::BriefReport() const {
 std::string ControllerDesignSummary::FullReport() const {
   std::string out = BriefReport() + "\n";
   if (!IsUsable()) return out;
-  out += fmt::format("  {:<18} {:>14} {:>14}   {}\n", "parameter", "baseline", "design", "range");
+  out += fmt::format("  {:<23} {:>14} {:>14}   {}\n", "parameter", "baseline", "design", "range");
   for (std::size_t i = 0; i < parameters.size(); ++i)
-    out += fmt::format("  {:<18} {:>14.6g} {:>14.6g}   [{:g}, {:g}]{}\n", to_string(parameters[i]), baseline.values[i], design.values[i],
+    out += fmt::format("  {:<23} {:>14.6g} {:>14.6g}   [{:g}, {:g}]{}\n", to_string(parameters[i]), baseline.values[i], design.values[i],
                        ranges[i].lower, ranges[i].upper, ranges[i].log_scale ? " log" : "");
   auto table = [&out](const char* title, const ControllerDesignPoint& p) {
     out += fmt::format("  {}: objective {}{}\n", title, Value(p.objective, "{:.4f}"), p.feasible ? "" : " (breaks a constraint)");

@@ -27,9 +27,14 @@ enum class ControllerParameter {
   kFeedforwardGain,  ///< feedforward.gain (lead)
   kFeedforwardZero,  ///< feedforward.zero [rad/s] (lead)
   kFeedforwardPole,  ///< feedforward.pole [rad/s] (lead)
+  /// compensator.delay_scale: each loop's series compensator (lae, ic or plc) designed at this
+  /// multiple of its own design delay (CompensatorDesignDelayS: the loop file's delay keys, else
+  /// its estimated delay), so that the four benchmark cases keep a compensator each, tuned with
+  /// the controller; 1 is the loop as written. IC and PLC round the scaled delay to whole samples.
+  kCompensatorDelayScale,
 };
 /// "feedback.kp", "feedback.ki", "feedback.kd", "feedback.tf", "feedforward.gain",
-/// "feedforward.zero", "feedforward.pole".
+/// "feedforward.zero", "feedforward.pole", "compensator.delay_scale".
 std::string to_string(ControllerParameter parameter);
 /// Parses a comma-separated list of those names (repeats dropped); throws std::invalid_argument
 /// naming an unknown name and the accepted ones.
@@ -38,8 +43,18 @@ std::vector<ControllerParameter> ParseControllerParameters(const std::string& li
 /// when its block is absent or of a kind without that number (a pi has no kd, a rational block
 /// has no named numbers).
 double ControllerValue(const model::ControllerDescription& controller, ControllerParameter parameter, const std::string& source);
-/// Sets it (the block must have it: ControllerValue).
+/// Sets it (the block must have it: ControllerValue; not compensator.delay_scale, which is the
+/// loop's: WithDesignValues).
 void SetControllerValue(model::ControllerDescription* controller, ControllerParameter parameter, double value);
+/// The design delay [s] of the loop's series compensator as compensation::MakeLoopCompensator
+/// resolves it (its delay keys, else the estimated delay). Throws std::invalid_argument naming the
+/// loop when its compensator is not lae, ic or plc (nothing to scale).
+double CompensatorDesignDelayS(const model::LoopDescription& loop);
+/// The loop with the free parameters set to `values`: the controller's numbers, and for
+/// compensator.delay_scale the compensator's delay_s = value x CompensatorDesignDelayS(loop) (its
+/// delay_steps and delay = "auto" dropped).
+model::LoopDescription WithDesignValues(const model::LoopDescription& loop, const std::vector<ControllerParameter>& free,
+                                        const std::vector<double>& values);
 /// The free set when none is named: feedback kp, ki (and kd for a pid) and the feedforward lead's
 /// gain and zero, for the blocks the controller has with those kinds. Empty for rational blocks.
 std::vector<ControllerParameter> DefaultControllerParameters(const model::ControllerDescription& controller);
@@ -54,7 +69,8 @@ struct ControllerParameterRange {
   bool log_scale = true;
 };
 /// The default range around a value v: [v/10, 10 v] for v > 0, [10 v, v/10] for v < 0, both in
-/// log scale. Throws std::invalid_argument for v = 0 (no scale to take a range from: give one).
+/// log scale; compensator.delay_scale [v/2, 2 v]. Throws std::invalid_argument for v = 0 (no
+/// scale to take a range from: give one).
 ControllerParameterRange DefaultControllerRange(ControllerParameter parameter, double value);
 
 /// The constraints of a controller design. A bound that is infinite is not imposed; the tracking
@@ -118,8 +134,8 @@ struct ControllerDesignOptions {
 /// margin). Throws std::invalid_argument naming the loop and what differs.
 void CheckSharedController(const std::vector<model::LoopDescription>& loops);
 /// The start of the search: each free parameter's value in the loops' controllers (they must
-/// agree: one controller is designed for all). Throws std::invalid_argument naming the parameter
-/// and the loop that lacks it or differs.
+/// agree: one controller is designed for all; compensator.delay_scale starts at 1, each loop's own
+/// delay). Throws std::invalid_argument naming the parameter and the loop that lacks it or differs.
 std::vector<double> ControllerStart(const std::vector<model::LoopDescription>& loops, const std::vector<ControllerParameter>& free);
 
 /// One loop under one candidate controller: its constraints and margins.

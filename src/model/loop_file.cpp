@@ -537,32 +537,86 @@ std::string ReadLoopFileText(const std::string& path) {
 
 LoopDescription ReadLoopFile(const std::string& path) { return ParseLoopText(ReadLoopFileText(path), path); }
 
-std::string WithControllerValues(const std::string& text, const std::string& source, const std::map<std::string, double>& values) {
-  toml::table table;
+namespace {
+
+toml::table ParseForEdit(const std::string& text, const std::string& source) {
   try {
-    table = toml::parse(text, source);
+    return toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     throw std::invalid_argument(fmt::format("{}:{}: {}", source, e.source().begin.line, e.description()));
   }
-  const toml::table* controller = table["controller"].as_table();
-  if (!controller) throw std::invalid_argument(source + ": has no [controller] table");
-  // Byte offsets of toml++'s positions: lines from 1, columns from 1 in code points.
-  std::vector<std::size_t> line_start{0, 0};
-  for (std::size_t i = 0; i < text.size(); ++i)
-    if (text[i] == '\n') line_start.push_back(i + 1);
-  auto offset = [&](const toml::source_position& p) {
-    RTHS_CHECK(p.line >= 1 && p.line < line_start.size());
-    std::size_t at = line_start[p.line];
-    for (toml::source_index c = 1; c < p.column && at < text.size(); ++c) {
+}
+
+// Byte offsets of toml++'s positions in `text`: lines from 1, columns from 1 in code points.
+class ByteOffsets {
+ public:
+  explicit ByteOffsets(const std::string& text) : text_(text), line_start_{0, 0} {
+    for (std::size_t i = 0; i < text.size(); ++i)
+      if (text[i] == '\n') line_start_.push_back(i + 1);
+  }
+  std::size_t operator()(const toml::source_position& p) const {
+    RTHS_CHECK(p.line >= 1 && p.line < line_start_.size());
+    std::size_t at = line_start_[p.line];
+    for (toml::source_index c = 1; c < p.column && at < text_.size(); ++c) {
       ++at;
-      while (at < text.size() && (static_cast<unsigned char>(text[at]) & 0xC0) == 0x80) ++at;  // UTF-8 continuation bytes
+      while (at < text_.size() && (static_cast<unsigned char>(text_[at]) & 0xC0) == 0x80) ++at;  // UTF-8 continuation bytes
     }
     return at;
-  };
-  struct Edit {
-    std::size_t at, length;
-    std::string text;
-  };
+  }
+  std::size_t LineStart(const toml::source_position& p) const { return line_start_[p.line]; }
+
+ private:
+  const std::string& text_;
+  std::vector<std::size_t> line_start_;
+};
+
+struct TextEdit {
+  std::size_t at, length;
+  std::string text;
+};
+
+std::string ApplyEdits(const std::string& text, std::vector<TextEdit> edits) {
+  std::stable_sort(edits.begin(), edits.end(), [](const TextEdit& a, const TextEdit& b) { return a.at > b.at; });
+  std::string out = text;
+  for (const auto& e : edits) out.replace(e.at, e.length, e.text);
+  return out;
+}
+
+}  // namespace
+
+std::string WithCompensatorDelay(const std::string& text, const std::string& source, double delay_s) {
+  const toml::table table = ParseForEdit(text, source);
+  const toml::table* c = table["compensator"].as_table();
+  if (!c) throw std::invalid_argument(source + ": has no [compensator] table");
+  if (!(std::isfinite(delay_s) && delay_s > 0.0)) throw std::invalid_argument(fmt::format("{}: compensator.delay_s = {}: must be > 0", source, delay_s));
+  if (c->is_inline()) throw std::invalid_argument(source + ": an inline compensator = { ... } is not rewritten; write it as a [compensator] table");
+  const ByteOffsets offset(text);
+  std::vector<TextEdit> edits;
+  const std::string number = fmt::format("{}", delay_s);  // the shortest text that reads back as this double
+  // The other delay keys go (their whole line): the delay is delay_s alone.
+  for (const char* key : {"delay_steps", "delay"})
+    if (const toml::node* n = c->get(key)) {
+      const std::size_t from = offset.LineStart(n->source().begin);
+      const std::size_t end = text.find('\n', offset(n->source().end));
+      edits.push_back({from, (end == std::string::npos ? text.size() : end + 1) - from, ""});
+    }
+  if (const toml::node* n = c->get("delay_s")) {
+    if (!n->is_number()) throw std::invalid_argument(fmt::format("{}:{}: compensator.delay_s is not a number", source, n->source().begin.line));
+    const std::size_t from = offset(n->source().begin), to = offset(n->source().end);
+    edits.push_back({from, to - from, number});
+  } else {
+    const std::size_t header_end = text.find('\n', offset(c->source().begin));
+    edits.push_back({header_end == std::string::npos ? text.size() : header_end + 1, 0, fmt::format("delay_s = {}\n", number)});
+  }
+  return ApplyEdits(text, std::move(edits));
+}
+
+std::string WithControllerValues(const std::string& text, const std::string& source, const std::map<std::string, double>& values) {
+  const toml::table table = ParseForEdit(text, source);
+  const toml::table* controller = table["controller"].as_table();
+  if (!controller) throw std::invalid_argument(source + ": has no [controller] table");
+  const ByteOffsets offset(text);
+  using Edit = TextEdit;
   std::vector<Edit> edits;
   for (const auto& [name, value] : values) {
     const std::size_t dot = name.find('.');
@@ -584,10 +638,7 @@ std::string WithControllerValues(const std::string& text, const std::string& sou
       edits.push_back({header_end == std::string::npos ? text.size() : header_end + 1, 0, fmt::format("{} = {}\n", key, number)});
     }
   }
-  std::stable_sort(edits.begin(), edits.end(), [](const Edit& a, const Edit& b) { return a.at > b.at; });
-  std::string out = text;
-  for (const auto& e : edits) out.replace(e.at, e.length, e.text);
-  return out;
+  return ApplyEdits(text, std::move(edits));
 }
 
 }  // namespace rths::model

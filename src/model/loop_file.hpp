@@ -25,5 +25,10 @@ LoopDescription ParseLoopText(const std::string& text, const std::string& source
 /// as written; a key the block lacks is added to it. Throws std::invalid_argument naming
 /// `source` when the text does not parse, has no such block, or the key holds no number.
 std::string WithControllerValues(const std::string& text, const std::string& source, const std::map<std::string, double>& values);
+/// The loop file's text with its `[compensator]` designed at `delay_s` [s]: its delay_s set (or
+/// added under the table's header) and its delay_steps and delay = "auto" lines removed; the rest,
+/// comments included, as written. Throws std::invalid_argument naming `source` when the text does
+/// not parse, has no [compensator] table (or an inline one), or delay_s is not > 0.
+std::string WithCompensatorDelay(const std::string& text, const std::string& source, double delay_s);
 
 }  // namespace rths::model

@@ -114,3 +114,50 @@ TEST_CASE("rths design --loop with one loop and --compensator is the compensator
   REQUIRE(j["designs"].size() == 1);
   CHECK(j["designs"][0]["compensator"] == "lae");
 }
+
+TEST_CASE("rths design tunes each case's series compensator with the controller (compensator.delay_scale) and writes its delay_s") {
+  // Cases 1 and 2 with an LAE compensator each (the sample controller files, kind = "lae"): the
+  // delay scale is tuned with kp, each loop's LAE at that multiple of its own estimated delay.
+  const fs::path dir = rths::test::ScratchDir("controller_design_compensator");
+  std::vector<std::string> files;
+  for (int c : {1, 2}) {
+    std::string text = ReadAll(CaseFile(c));
+    const std::string none = "[compensator]\nkind = \"none\"";
+    const auto at = text.find(none);
+    REQUIRE(at != std::string::npos);
+    text.replace(at, none.size(), "[compensator]\nkind = \"lae\"");
+    files.push_back((dir / fmt::format("case{}.toml", c)).string());
+    std::ofstream(files.back()) << text;
+  }
+  const fs::path json = dir / "design.json";
+  const auto r = RunRths("design --loop " + files[0] + " --loop " + files[1] + " --tune feedback.kp,compensator.delay_scale " +
+                         "--max-tracking-error 0.4 --max-evaluations 40 --write-loop " + (dir / "designed").string() + " --json " + json.string());
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(ReadAll(json));
+  REQUIRE(j["free"].size() == 2);
+  CHECK(j["free"][1]["name"] == "compensator.delay_scale");
+  CHECK(j["free"][1]["lower"].get<double>() == 0.5);
+  CHECK(j["free"][1]["upper"].get<double>() == 2.0);
+  const double scale = j["design"]["values"]["compensator.delay_scale"];
+  CHECK(j["baseline"]["values"]["compensator.delay_scale"] == 1.0);
+  CHECK(std::abs(scale - 1.0) > 0.05);  // the search moved the compensator
+  for (std::size_t i = 0; i < 2; ++i) {
+    INFO(files[i]);
+    const auto& design = j["design"]["per_loop"][i];
+    const double own = j["baseline"]["per_loop"][i]["compensator_delay_s"];
+    CHECK(own > 0.0);
+    CHECK_THAT(design["compensator_delay_s"].get<double>(), Catch::Matchers::WithinRel(scale * own, 1e-12));
+    // The written file holds that delay and the designed margin, read back by rths margin.
+    const std::string written = (dir / "designed" / fmt::format("case{}.toml", i + 1)).string();
+    const auto m = nlohmann::json::parse(RunRths("margin --loop " + written + " --json -").out);
+    CHECK_THAT(m["compensator"]["inputs"]["delay_s"].get<double>(), Catch::Matchers::WithinRel(design["compensator_delay_s"].get<double>(), 1e-12));
+    CHECK(m["compensator"]["delay_source"] != "estimated");
+    CHECK_THAT(MarginLowerBound(written), Catch::Matchers::WithinRel(design["certified_lower_bound"].get<double>(), 1e-9));
+  }
+  CHECK(j["design"]["objective"].get<double>() > j["baseline"]["objective"].get<double>());
+  // A loop without a compensator to scale is refused, naming it.
+  const auto none = RunRths("design --loop " + CaseFile(1) + " --tune compensator.delay_scale --max-evaluations 4");
+  CHECK(none.status == 2);
+  CHECK_THAT(none.err, Catch::Contains("compensator.delay_scale") && Catch::Contains("none"));
+}

@@ -231,3 +231,32 @@ TEST_CASE("WithControllerValues replaces the controller's numbers, keeps the res
                     Catch::Contains("lab.toml") && Catch::Contains("[controller]"));
   CHECK_THROWS_WITH(model::WithControllerValues(text, "lab.toml", {{"feedback.kind", 1.0}}), Catch::Contains("controller.feedback.kind"));
 }
+
+TEST_CASE("WithCompensatorDelay sets the compensator's delay_s, drops its other delay keys and keeps the rest of the text") {
+  const std::string text =
+      "# a rig\n[actuator]\npreset = \"tang2018\"\n[compensator]\nkind = \"ic\"  # the inverse compensator\ndelay_steps = 18\n"
+      "sample_rate_hz = 2000\n[structure]\ndamping_ratio = 0.02\n";
+  const double delay = 0.0123456789012345;
+  const std::string out = model::WithCompensatorDelay(text, "test", delay);
+  CHECK(out.find("delay_steps") == std::string::npos);
+  CHECK(out.find("# the inverse compensator") != std::string::npos);
+  CHECK(out.find("# a rig") != std::string::npos);
+  const auto loop = model::ParseLoopText(out, "test");
+  REQUIRE(loop.compensator.delay_s);
+  CHECK(*loop.compensator.delay_s == delay);  // the shortest text that reads back exactly
+  CHECK_FALSE(loop.compensator.delay_steps);
+  CHECK(loop.compensator.kind == "ic");
+  CHECK(loop.compensator.sample_rate_hz == 2000.0);
+  // delay_s already there is replaced; delay = "auto" goes.
+  const auto again = model::ParseLoopText(model::WithCompensatorDelay("[actuator]\npreset = \"tang2018\"\n[compensator]\nkind = \"lae\"\n"
+                                                                     "delay = \"auto\"\n", "t", 0.01), "t");
+  CHECK(*again.compensator.delay_s == 0.01);
+  CHECK_FALSE(again.compensator.delay_auto);
+  const auto replaced = model::ParseLoopText(model::WithCompensatorDelay(out, "t", 0.02), "t");
+  CHECK(*replaced.compensator.delay_s == 0.02);
+  CHECK_THROWS_WITH(model::WithCompensatorDelay("[actuator]\npreset = \"tang2018\"\n", "nofile.toml", 0.01),
+                    Catch::Contains("nofile.toml") && Catch::Contains("[compensator]"));
+  CHECK_THROWS_WITH(model::WithCompensatorDelay("compensator = { kind = \"lae\" }\n[actuator]\npreset = \"tang2018\"\n", "inline.toml", 0.01),
+                    Catch::Contains("inline"));
+  CHECK_THROWS_WITH(model::WithCompensatorDelay(text, "t", -1.0), Catch::Contains("delay_s"));
+}
