@@ -18,6 +18,7 @@ function(rths_test module)
     add_executable(test_${module} ${srcs})
     target_link_libraries(test_${module} PRIVATE rths_catch_main ${T_DEPS})
     # -w NoTests: a test name that matches nothing (a comma or semicolon in it) fails instead of passing.
+    # TIMEOUT: the one timeout of every run (ctest's --timeout applies only where a test has none).
     catch_discover_tests(test_${module} TEST_PREFIX "${module}: " EXTRA_ARGS -w NoTests PROPERTIES TIMEOUT 900)
   endif()
 endfunction()

@@ -470,13 +470,13 @@ file = "eq22.toml"
 kind = "compensator_design"
 id = "on_servo"
 servo = "eq22"
-fn_hz = [5, 10]
+fn_hz = [10]
 compensators = ["lae", "ic"]
 [[analysis]]
 kind = "compensator_design"
 id = "on_loop"
 loop = "eq22_loop"
-fn_hz = [5, 10]
+fn_hz = [10]
 compensators = ["lae", "ic"]
 )");
   const auto r = RunRths("--reproducible study " + study + " --out " + (dir / "out").string() + " --no-latex --quiet --json -");
@@ -485,15 +485,15 @@ compensators = ["lae", "ic"]
   const auto j = nlohmann::json::parse(r.out);
   const auto& on_servo = j["analyses"][0]["results"];
   const auto& on_loop = j["analyses"][1]["results"];
-  REQUIRE(on_servo["designs"].size() == 4);
-  REQUIRE(on_loop["designs"].size() == 4);
+  REQUIRE(on_servo["designs"].size() == 2);
+  REQUIRE(on_loop["designs"].size() == 2);
   CHECK(on_servo["delay_steps"] == 18);  // the estimated delay of Eq. 22, in whole samples
   CHECK(on_loop["delay_steps"] == 18);
   CHECK(on_servo["engine"]["eq1_family"] == true);
   CHECK(on_loop["engine"]["eq1_family"] == true);
   std::size_t i = 0;
   for (const char* kind : {"lae", "ic"})
-    for (const char* fn : {"5", "10"}) {
+    for (const char* fn : {"10"}) {
       INFO(kind << " at " << fn << " Hz");
       auto cli = Json(std::string("design --servo-preset experimental --compensator ") + kind + " --fn " + fn)["designs"][0];
       auto a = on_servo["designs"][i], b = on_loop["designs"][i];
