@@ -326,7 +326,7 @@ Command DesignCommand() {
             app.add_option("--sample-rate", f->sample_rate_hz, "controller sample rate [Hz]");
             app.add_option("--tune", f->tune,
                            "controller design: the free parameters, e.g. feedback.kp,feedback.ki,feedforward.gain,feedforward.zero,"
-                           "feedforward.pole,compensator.delay_scale (default: feedback kp, ki (kd), feedforward gain, zero)");
+                           "feedforward.pole,compensator.delay_scale, feedback.numerator[i] (rational blocks) (default: feedback kp, ki (kd), feedforward gain, zero)");
             app.add_option("--range", f->ranges, "controller design: NAME=LO:HI, the range searched (default [v/10, 10 v]); repeatable");
             app.add_option("--min-phase-margin", f->min_phase_margin,
                            "controller design: the smallest phase margin over the discrete tracking loop's gain crossovers >= DEG");

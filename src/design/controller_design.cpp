@@ -38,56 +38,91 @@ constexpr int kCandidatesPerEvaluation = 10;
 
 constexpr const char* kCertifiedMethod = "certified lower bound over the parameter box (branch and bound)";
 
-constexpr ControllerParameter kAllParameters[] = {
+using Name = ControllerParameter::Name;
+
+// The named numbers (the coefficients of rational blocks are named with their index).
+const ControllerParameter kAllParameters[] = {
     ControllerParameter::kFeedbackKp,      ControllerParameter::kFeedbackKi,      ControllerParameter::kFeedbackKd,
     ControllerParameter::kFeedbackTf,      ControllerParameter::kFeedforwardGain, ControllerParameter::kFeedforwardZero,
     ControllerParameter::kFeedforwardPole, ControllerParameter::kCompensatorDelayScale,
 };
+// The arrays of rational blocks, as `--tune` names them before the index.
+const std::pair<Name, const char*> kCoefficientArrays[] = {{Name::kFeedbackNumerator, "feedback.numerator"},
+                                                           {Name::kFeedbackDenominator, "feedback.denominator"},
+                                                           {Name::kFeedforwardNumerator, "feedforward.numerator"},
+                                                           {Name::kFeedforwardDenominator, "feedforward.denominator"}};
 
 bool IsFeedback(ControllerParameter p) {
-  return p == ControllerParameter::kFeedbackKp || p == ControllerParameter::kFeedbackKi || p == ControllerParameter::kFeedbackKd ||
-         p == ControllerParameter::kFeedbackTf;
+  switch (p.name) {
+    case Name::kFeedbackKp:
+    case Name::kFeedbackKi:
+    case Name::kFeedbackKd:
+    case Name::kFeedbackTf:
+    case Name::kFeedbackNumerator:
+    case Name::kFeedbackDenominator: return true;
+    default: return false;
+  }
 }
 
 // The kinds of block that have the parameter.
 bool KindHas(const std::string& kind, ControllerParameter p) {
-  switch (p) {
-    case ControllerParameter::kFeedbackKp:
-    case ControllerParameter::kFeedbackKi: return kind == "pi" || kind == "pid";
-    case ControllerParameter::kFeedbackKd:
-    case ControllerParameter::kFeedbackTf: return kind == "pid";
-    case ControllerParameter::kFeedforwardGain:
-    case ControllerParameter::kFeedforwardZero:
-    case ControllerParameter::kFeedforwardPole: return kind == "lead";
-    case ControllerParameter::kCompensatorDelayScale: return false;  // the loop's [compensator], not a block's
+  switch (p.name) {
+    case Name::kFeedbackKp:
+    case Name::kFeedbackKi: return kind == "pi" || kind == "pid";
+    case Name::kFeedbackKd:
+    case Name::kFeedbackTf: return kind == "pid";
+    case Name::kFeedforwardGain:
+    case Name::kFeedforwardZero:
+    case Name::kFeedforwardPole: return kind == "lead";
+    case Name::kCompensatorDelayScale: return false;  // the loop's [compensator], not a block's
+    case Name::kFeedbackNumerator:
+    case Name::kFeedbackDenominator:
+    case Name::kFeedforwardNumerator:
+    case Name::kFeedforwardDenominator: return kind == "rational";
   }
   return false;
 }
 
 std::string KindsOf(ControllerParameter p) {
-  switch (p) {
-    case ControllerParameter::kFeedbackKp:
-    case ControllerParameter::kFeedbackKi: return "pi or pid";
-    case ControllerParameter::kFeedbackKd:
-    case ControllerParameter::kFeedbackTf: return "pid";
-    case ControllerParameter::kCompensatorDelayScale: return "a [compensator] of kind lae, ic or plc";
-    default: return "lead";
+  switch (p.name) {
+    case Name::kFeedbackKp:
+    case Name::kFeedbackKi: return "pi or pid";
+    case Name::kFeedbackKd:
+    case Name::kFeedbackTf: return "pid";
+    case Name::kCompensatorDelayScale: return "a [compensator] of kind lae, ic or plc";
+    case Name::kFeedforwardGain:
+    case Name::kFeedforwardZero:
+    case Name::kFeedforwardPole: return "lead";
+    default: return "rational (numerator and denominator)";
   }
 }
 
 double& Field(model::ControllerBlock& b, ControllerParameter p) {
-  switch (p) {
-    case ControllerParameter::kFeedbackKp: return b.kp;
-    case ControllerParameter::kFeedbackKi: return b.ki;
-    case ControllerParameter::kFeedbackKd: return b.kd;
-    case ControllerParameter::kFeedbackTf: return b.tf;
-    case ControllerParameter::kFeedforwardGain: return b.gain;
-    case ControllerParameter::kFeedforwardZero: return b.zero;
-    case ControllerParameter::kFeedforwardPole: return b.pole;
-    case ControllerParameter::kCompensatorDelayScale: break;  // not a block's number (KindHas is false)
+  switch (p.name) {
+    case Name::kFeedbackKp: return b.kp;
+    case Name::kFeedbackKi: return b.ki;
+    case Name::kFeedbackKd: return b.kd;
+    case Name::kFeedbackTf: return b.tf;
+    case Name::kFeedforwardGain: return b.gain;
+    case Name::kFeedforwardZero: return b.zero;
+    case Name::kFeedforwardPole: return b.pole;
+    case Name::kFeedbackNumerator:
+    case Name::kFeedforwardNumerator:
+      RTHS_CHECK(p.index >= 0 && static_cast<std::size_t>(p.index) < b.numerator.size());
+      return b.numerator[static_cast<std::size_t>(p.index)];
+    case Name::kFeedbackDenominator:
+    case Name::kFeedforwardDenominator:
+      RTHS_CHECK(p.index >= 0 && static_cast<std::size_t>(p.index) < b.denominator.size());
+      return b.denominator[static_cast<std::size_t>(p.index)];
+    case Name::kCompensatorDelayScale: break;  // not a block's number (KindHas is false)
   }
   RTHS_CHECK(false);
   return b.kp;
+}
+
+// The size of the array a coefficient indexes.
+std::size_t ArraySize(const model::ControllerBlock& b, ControllerParameter p) {
+  return p.name == Name::kFeedbackNumerator || p.name == Name::kFeedforwardNumerator ? b.numerator.size() : b.denominator.size();
 }
 
 std::string Names(const std::vector<ControllerParameter>& v) {
@@ -549,29 +584,43 @@ std::string InfeasibleMessage(const Search& search, const ControllerDesignOption
 }  // namespace
 
 std::string to_string(ControllerParameter parameter) {
-  switch (parameter) {
-    case ControllerParameter::kFeedbackKp: return "feedback.kp";
-    case ControllerParameter::kFeedbackKi: return "feedback.ki";
-    case ControllerParameter::kFeedbackKd: return "feedback.kd";
-    case ControllerParameter::kFeedbackTf: return "feedback.tf";
-    case ControllerParameter::kFeedforwardGain: return "feedforward.gain";
-    case ControllerParameter::kFeedforwardZero: return "feedforward.zero";
-    case ControllerParameter::kFeedforwardPole: return "feedforward.pole";
-    case ControllerParameter::kCompensatorDelayScale: return "compensator.delay_scale";
+  switch (parameter.name) {
+    case Name::kFeedbackKp: return "feedback.kp";
+    case Name::kFeedbackKi: return "feedback.ki";
+    case Name::kFeedbackKd: return "feedback.kd";
+    case Name::kFeedbackTf: return "feedback.tf";
+    case Name::kFeedforwardGain: return "feedforward.gain";
+    case Name::kFeedforwardZero: return "feedforward.zero";
+    case Name::kFeedforwardPole: return "feedforward.pole";
+    case Name::kCompensatorDelayScale: return "compensator.delay_scale";
+    default: break;
   }
+  for (const auto& [name, text] : kCoefficientArrays)
+    if (name == parameter.name) return fmt::format("{}[{}]", text, parameter.index);
   return "?";
 }
 
 std::vector<ControllerParameter> ParseControllerParameters(const std::string& list) {
   std::vector<ControllerParameter> out;
   std::vector<ControllerParameter> all(std::begin(kAllParameters), std::end(kAllParameters));
+  const std::string accepted = Names(all) + ", feedback.numerator[i], feedback.denominator[i], feedforward.numerator[i], "
+                                            "feedforward.denominator[i] (rational blocks, i from 0 at the highest power)";
   std::size_t start = 0;
   while (start <= list.size()) {
     const std::size_t comma = std::min(list.find(',', start), list.size());
     const std::string name = list.substr(start, comma - start);
+    std::optional<ControllerParameter> parsed;
     const auto it = std::find_if(all.begin(), all.end(), [&](ControllerParameter p) { return to_string(p) == name; });
-    if (it == all.end()) throw std::invalid_argument(fmt::format("controller parameter '{}': must be one of {}", name, Names(all)));
-    if (std::find(out.begin(), out.end(), *it) == out.end()) out.push_back(*it);
+    if (it != all.end()) parsed = *it;
+    const std::size_t open = name.find('[');
+    if (!parsed && open != std::string::npos && name.back() == ']') {
+      const std::string array = name.substr(0, open), digits = name.substr(open + 1, name.size() - open - 2);
+      const bool numeric = !digits.empty() && digits.size() <= 3 && std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; });
+      for (const auto& [n, text] : kCoefficientArrays)
+        if (numeric && array == text) parsed = ControllerParameter{n, std::stoi(digits)};
+    }
+    if (!parsed) throw std::invalid_argument(fmt::format("controller parameter '{}': must be one of {}", name, accepted));
+    if (std::find(out.begin(), out.end(), *parsed) == out.end()) out.push_back(*parsed);
     start = comma + 1;
   }
   return out;
@@ -587,6 +636,9 @@ double ControllerValue(const model::ControllerDescription& controller, Controlle
   if (!KindHas(block->kind, parameter))
     throw std::invalid_argument(fmt::format("{}: {}: controller.{} is kind = \"{}\", which has no such number ({} has it)", source,
                                             to_string(parameter), name, block->kind, KindsOf(parameter)));
+  if (parameter.coefficient() && static_cast<std::size_t>(parameter.index) >= ArraySize(*block, parameter))
+    throw std::invalid_argument(fmt::format("{}: {}: controller.{} has {} coefficients there (indices 0 to {})", source, to_string(parameter), name,
+                                            ArraySize(*block, parameter), ArraySize(*block, parameter) - 1));
   model::ControllerBlock copy = *block;
   return Field(copy, parameter);
 }

@@ -18,30 +18,57 @@
 
 namespace rths::design {
 
-/// One tunable number of a `[controller]` block, named as `--tune` writes it.
-enum class ControllerParameter {
-  kFeedbackKp,       ///< feedback.kp (pi, pid)
-  kFeedbackKi,       ///< feedback.ki [1/s] (pi, pid)
-  kFeedbackKd,       ///< feedback.kd [s] (pid)
-  kFeedbackTf,       ///< feedback.tf, the derivative filter's time constant [s] (pid)
-  kFeedforwardGain,  ///< feedforward.gain (lead)
-  kFeedforwardZero,  ///< feedforward.zero [rad/s] (lead)
-  kFeedforwardPole,  ///< feedforward.pole [rad/s] (lead)
-  /// compensator.delay_scale: each loop's series compensator (lae, ic or plc) designed at this
-  /// multiple of its own design delay (CompensatorDesignDelayS: the loop file's delay keys, else
-  /// its estimated delay), so that the four benchmark cases keep a compensator each, tuned with
-  /// the controller; 1 is the loop as written. IC and PLC round the scaled delay to whole samples.
-  kCompensatorDelayScale,
+/// One tunable number of a `[controller]` block (or of the loop's series compensator), named as
+/// `--tune` writes it.
+struct ControllerParameter {
+  enum class Name {
+    kFeedbackKp,       ///< feedback.kp (pi, pid)
+    kFeedbackKi,       ///< feedback.ki [1/s] (pi, pid)
+    kFeedbackKd,       ///< feedback.kd [s] (pid)
+    kFeedbackTf,       ///< feedback.tf, the derivative filter's time constant [s] (pid)
+    kFeedforwardGain,  ///< feedforward.gain (lead)
+    kFeedforwardZero,  ///< feedforward.zero [rad/s] (lead)
+    kFeedforwardPole,  ///< feedforward.pole [rad/s] (lead)
+    /// compensator.delay_scale: each loop's series compensator (lae, ic or plc) designed at this
+    /// multiple of its own design delay (CompensatorDesignDelayS: the loop file's delay keys, else
+    /// its estimated delay), so that the four benchmark cases keep a compensator each, tuned with
+    /// the controller; 1 is the loop as written. IC and PLC round the scaled delay to whole samples.
+    kCompensatorDelayScale,
+    /// A coefficient of a rational block (kind = "rational", in s or in z): feedback.numerator[i],
+    /// feedback.denominator[i], feedforward.numerator[i], feedforward.denominator[i], i from 0 at
+    /// the highest power, as the loop file writes them.
+    kFeedbackNumerator,
+    kFeedbackDenominator,
+    kFeedforwardNumerator,
+    kFeedforwardDenominator,
+  };
+  Name name = Name::kFeedbackKp;
+  int index = -1;  ///< the coefficient's index in a rational block's array; -1 for the named numbers
+  static const ControllerParameter kFeedbackKp, kFeedbackKi, kFeedbackKd, kFeedbackTf, kFeedforwardGain, kFeedforwardZero, kFeedforwardPole,
+      kCompensatorDelayScale;
+  /// True for the coefficients of a rational block.
+  bool coefficient() const { return index >= 0; }
+  friend bool operator==(const ControllerParameter& a, const ControllerParameter& b) { return a.name == b.name && a.index == b.index; }
+  friend bool operator!=(const ControllerParameter& a, const ControllerParameter& b) { return !(a == b); }
 };
+inline constexpr ControllerParameter ControllerParameter::kFeedbackKp{ControllerParameter::Name::kFeedbackKp, -1};
+inline constexpr ControllerParameter ControllerParameter::kFeedbackKi{ControllerParameter::Name::kFeedbackKi, -1};
+inline constexpr ControllerParameter ControllerParameter::kFeedbackKd{ControllerParameter::Name::kFeedbackKd, -1};
+inline constexpr ControllerParameter ControllerParameter::kFeedbackTf{ControllerParameter::Name::kFeedbackTf, -1};
+inline constexpr ControllerParameter ControllerParameter::kFeedforwardGain{ControllerParameter::Name::kFeedforwardGain, -1};
+inline constexpr ControllerParameter ControllerParameter::kFeedforwardZero{ControllerParameter::Name::kFeedforwardZero, -1};
+inline constexpr ControllerParameter ControllerParameter::kFeedforwardPole{ControllerParameter::Name::kFeedforwardPole, -1};
+inline constexpr ControllerParameter ControllerParameter::kCompensatorDelayScale{ControllerParameter::Name::kCompensatorDelayScale, -1};
 /// "feedback.kp", "feedback.ki", "feedback.kd", "feedback.tf", "feedforward.gain",
-/// "feedforward.zero", "feedforward.pole", "compensator.delay_scale".
+/// "feedforward.zero", "feedforward.pole", "compensator.delay_scale", "feedback.numerator[2]", ...
 std::string to_string(ControllerParameter parameter);
-/// Parses a comma-separated list of those names (repeats dropped); throws std::invalid_argument
-/// naming an unknown name and the accepted ones.
+/// Parses a comma-separated list of those names (repeats dropped; a coefficient as
+/// `feedback.numerator[i]`); throws std::invalid_argument naming an unknown name and the accepted
+/// ones.
 std::vector<ControllerParameter> ParseControllerParameters(const std::string& list);
 /// The parameter's value in a controller. Throws std::invalid_argument naming the loop (`source`)
 /// when its block is absent or of a kind without that number (a pi has no kd, a rational block
-/// has no named numbers).
+/// has no named numbers but its coefficients, whose index must be within its array).
 double ControllerValue(const model::ControllerDescription& controller, ControllerParameter parameter, const std::string& source);
 /// Sets it (the block must have it: ControllerValue; not compensator.delay_scale, which is the
 /// loop's: WithDesignValues).

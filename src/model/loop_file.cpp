@@ -625,6 +625,26 @@ std::string WithControllerValues(const std::string& text, const std::string& sou
     if (!b || key.empty()) throw std::invalid_argument(fmt::format("{}: controller.{}: no such block to set {} in", source, block, name));
     if (!std::isfinite(value)) throw std::invalid_argument(fmt::format("{}: controller.{} = {}: must be finite", source, name, value));
     const std::string number = fmt::format("{}", value);  // the shortest text that reads back as this double
+    // A coefficient of a rational block: numerator[i] or denominator[i], the array's element i.
+    const std::size_t open = key.find('[');
+    if (open != std::string::npos) {
+      const std::string array = key.substr(0, open);
+      const toml::array* elements = b->get(array) ? b->get(array)->as_array() : nullptr;
+      std::size_t index = 0;
+      try {
+        index = static_cast<std::size_t>(std::stoul(key.substr(open + 1)));
+      } catch (const std::exception&) {
+        throw std::invalid_argument(fmt::format("{}: controller.{}: not an index", source, name));
+      }
+      if (!elements || key.back() != ']' || index >= elements->size())
+        throw std::invalid_argument(fmt::format("{}: controller.{}: no such coefficient (controller.{}.{} has {})", source, name, block, array,
+                                                elements ? elements->size() : 0));
+      const toml::node& n = *elements->get(index);
+      if (!n.is_number()) throw std::invalid_argument(fmt::format("{}:{}: controller.{} is not a number", source, n.source().begin.line, name));
+      const std::size_t from = offset(n.source().begin), to = offset(n.source().end);
+      edits.push_back({from, to - from, number});
+      continue;
+    }
     if (const toml::node* n = b->get(key)) {
       if (!n->is_number()) throw std::invalid_argument(fmt::format("{}:{}: controller.{} is not a number", source, n->source().begin.line, name));
       const std::size_t from = offset(n->source().begin), to = offset(n->source().end);

@@ -20,7 +20,8 @@ std::string ReadLoopFileText(const std::string& path);
 LoopDescription ParseLoopText(const std::string& text, const std::string& source);
 
 /// The loop file's text with numbers of its `[controller]` blocks replaced: `values` maps
-/// "feedback.kp", "feedforward.zero" and the like (block, then key) to the new value, written as the
+/// "feedback.kp", "feedforward.zero" and the like (block, then key; a rational block's coefficient
+/// as "feedback.numerator[i]", the array's element i) to the new value, written as the
 /// shortest text that reads back exactly. Everything else, comments included, stays
 /// as written; a key the block lacks is added to it. Throws std::invalid_argument naming
 /// `source` when the text does not parse, has no such block, or the key holds no number.

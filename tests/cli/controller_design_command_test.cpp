@@ -161,3 +161,43 @@ TEST_CASE("rths design tunes each case's series compensator with the controller 
   CHECK(none.status == 2);
   CHECK_THAT(none.err, Catch::Contains("compensator.delay_scale") && Catch::Contains("none"));
 }
+
+TEST_CASE("rths design tunes a rational block's coefficient: the PI written as numerator/denominator designs as the PI does") {
+  // The same controller two ways: kind = "pi" with kp = 2, ki = 95, and the rational block
+  // (2 s + 95)/s. Tuning feedback.kp on the one and feedback.numerator[0] on the other is the same
+  // search over the same loops: the same design, margins and written numbers.
+  const fs::path dir = rths::test::ScratchDir("controller_design_rational");
+  std::string text = ReadAll(CaseFile(1));
+  const std::string pi = "feedback = { kind = \"pi\", kp = 2, ki = 95 }";
+  const auto at = text.find(pi);
+  REQUIRE(at != std::string::npos);
+  text.replace(at, pi.size(), "feedback = { numerator = [2, 95], denominator = [1, 0] }");
+  const std::string rational = (dir / "rational.toml").string();
+  std::ofstream(rational) << text;
+  const auto a = RunRths("design --loop " + CaseFile(1) + " --tune feedback.kp --max-evaluations 10 --json -");
+  const auto b = RunRths("design --loop " + rational + " --tune 'feedback.numerator[0]' --max-evaluations 10 --write-loop " +
+                         (dir / "designed").string() + " --json -");
+  INFO(a.err << b.err);
+  REQUIRE(a.status == 0);
+  REQUIRE(b.status == 0);
+  const auto ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+  CHECK(jb["free"][0]["name"] == "feedback.numerator[0]");
+  const double value = jb["design"]["values"]["feedback.numerator[0]"];
+  CHECK_THAT(value, Catch::Matchers::WithinRel(ja["design"]["values"]["feedback.kp"].get<double>(), 1e-9));
+  CHECK_THAT(jb["design"]["objective"].get<double>(), Catch::Matchers::WithinRel(ja["design"]["objective"].get<double>(), 1e-9));
+  CHECK_THAT(jb["baseline"]["objective"].get<double>(), Catch::Matchers::WithinRel(ja["baseline"]["objective"].get<double>(), 1e-9));
+  CHECK(jb["design"]["objective"].get<double>() > jb["baseline"]["objective"].get<double>());
+  // The written file holds the designed coefficient, and rths margin reads the designed margin from it.
+  const std::string written = (dir / "designed" / "rational.toml").string();
+  CHECK(ReadAll(written).find(fmt::format("numerator = [{}, 95]", value)) != std::string::npos);
+  CHECK_THAT(MarginLowerBound(written), Catch::Matchers::WithinRel(jb["design"]["objective"].get<double>(), 1e-9));
+  // A coefficient the block lacks, a named number of another kind and a malformed index, each named.
+  for (const auto& [tune, says] : {std::pair<const char*, const char*>{"feedback.numerator[2]", "indices 0 to 1"},
+                                   {"feedback.kp", "rational"},
+                                   {"feedback.numerator[x]", "feedback.numerator[i]"}}) {
+    INFO(tune);
+    const auto r = RunRths("design --loop " + rational + " --tune '" + tune + "' --max-evaluations 2");
+    CHECK(r.status == 2);
+    CHECK_THAT(r.err, Catch::Contains(says));
+  }
+}

@@ -47,12 +47,13 @@ model::LoopDescription WithController(model::LoopDescription loop, const std::ve
   for (std::size_t i = 0; i < free.size(); ++i) {
     auto& fb = *loop.controller.feedback;
     auto& ff = *loop.controller.feedforward;
-    switch (free[i]) {
-      case ControllerParameter::kFeedbackKp: fb.kp = v[i]; break;
-      case ControllerParameter::kFeedbackKi: fb.ki = v[i]; break;
-      case ControllerParameter::kFeedforwardGain: ff.gain = v[i]; break;
-      case ControllerParameter::kFeedforwardZero: ff.zero = v[i]; break;
-      case ControllerParameter::kFeedforwardPole: ff.pole = v[i]; break;
+    using Name = ControllerParameter::Name;
+    switch (free[i].name) {
+      case Name::kFeedbackKp: fb.kp = v[i]; break;
+      case Name::kFeedbackKi: fb.ki = v[i]; break;
+      case Name::kFeedforwardGain: ff.gain = v[i]; break;
+      case Name::kFeedforwardZero: ff.zero = v[i]; break;
+      case Name::kFeedforwardPole: ff.pole = v[i]; break;
       default: FAIL("not a parameter of the PI and lead");
     }
   }

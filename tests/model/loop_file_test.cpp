@@ -260,3 +260,17 @@ TEST_CASE("WithCompensatorDelay sets the compensator's delay_s, drops its other 
                     Catch::Contains("inline"));
   CHECK_THROWS_WITH(model::WithCompensatorDelay(text, "t", -1.0), Catch::Contains("delay_s"));
 }
+
+TEST_CASE("WithControllerValues replaces a rational block's coefficient and refuses one it lacks") {
+  const std::string text = "[actuator]\npreset = \"tang2018\"\n[controller]\nsample_rate_hz = 2000\n"
+                           "feedback = { numerator = [2, 95], denominator = [1, 0] }  # (2 s + 95)/s\n";
+  const double v = 2.5727938898739;
+  const std::string out = model::WithControllerValues(text, "t", {{"feedback.numerator[0]", v}, {"feedback.denominator[1]", 0.5}});
+  CHECK(out.find("# (2 s + 95)/s") != std::string::npos);
+  const auto loop = model::ParseLoopText(out, "t");
+  REQUIRE(loop.controller.feedback);
+  CHECK(loop.controller.feedback->numerator == std::vector<double>{v, 95.0});
+  CHECK(loop.controller.feedback->denominator == std::vector<double>{1.0, 0.5});
+  CHECK_THROWS_WITH(model::WithControllerValues(text, "t", {{"feedback.numerator[2]", 1.0}}), Catch::Contains("has 2"));
+  CHECK_THROWS_WITH(model::WithControllerValues(text, "t", {{"feedback.zeros[0]", 1.0}}), Catch::Contains("no such coefficient"));
+}
