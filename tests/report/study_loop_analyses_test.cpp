@@ -116,6 +116,23 @@ sample_rate_hz = 1000
 
 std::string GroundMotionFile() { return std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2"; }
 
+// The three-storey loop's virtual RTHS from the library, with the excitation its virtual_rths
+// analyses document (pga = 1.0, duration_s = 2: the first 2 s scaled to the PGA, 10 s of zeros
+// after it, at the loop's 1000 Hz).
+simulation::LoopVirtualRths ThreeStoreyVirtualRths(const model::LoopDescription& loop) {
+  simulation::GroundMotion raw = simulation::ReadAt2File(GroundMotionFile());
+  raw.acceleration_m_s2.resize(static_cast<std::size_t>(2.0 / raw.time_step_s));
+  simulation::GroundMotionOptions go;
+  go.target_pga_m_s2 = 1.0;
+  go.sample_rate_hz = 1000.0;
+  go.pad_s = 10.0;
+  simulation::LoopVirtualRthsOptions o;
+  o.sample_rate_hz = 1000.0;
+  o.conventions = loop.sampled_data;
+  return simulation::LoopVirtualRths(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), std::nullopt,
+                                     simulation::PrepareGroundMotion(raw, go), o);
+}
+
 }  // namespace
 
 TEST_CASE("A loop_margins study on an SDOF loop writes each curve to summary.json as the library computes it and its CSV to data") {
@@ -308,18 +325,7 @@ duration_s = 2
   // scaled to the PGA, 10 s of zeros after it, at the loop's rate).
   const Study study = ParseStudy(toml, "inline.toml", "/");
   const model::LoopDescription& loop = study.Loop("three").description;
-  simulation::GroundMotion raw = simulation::ReadAt2File(GroundMotionFile());
-  raw.acceleration_m_s2.resize(static_cast<std::size_t>(2.0 / raw.time_step_s));
-  simulation::GroundMotionOptions go;
-  go.target_pga_m_s2 = 1.0;
-  go.sample_rate_hz = 1000.0;
-  go.pad_s = 10.0;
-  simulation::LoopVirtualRthsOptions o;
-  o.sample_rate_hz = 1000.0;
-  o.conventions = loop.sampled_data;
-  const simulation::LoopVirtualRths rths(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), std::nullopt,
-                                         simulation::PrepareGroundMotion(raw, go), o);
-  const auto s = rths.Run(1.0);
+  const auto s = ThreeStoreyVirtualRths(loop).Run(1.0);
   CHECK(run["stable"].get<bool>() == s.stable);
   CHECK(run["verdict_status"] == simulation::to_string(s.verdict.status));
   REQUIRE(IsFiniteNumber(run["growth_rate_per_s"]));
@@ -411,17 +417,7 @@ TEST_CASE("A virtual_rths analysis on a loop runs a true actuator's effects and 
   const nlohmann::json& run = r["runs"][0];
   const Study study = ParseStudy(toml, "inline.toml", "/");
   const model::LoopDescription& loop = study.Loop("three").description;
-  simulation::GroundMotion raw = simulation::ReadAt2File(GroundMotionFile());
-  raw.acceleration_m_s2.resize(static_cast<std::size_t>(2.0 / raw.time_step_s));
-  simulation::GroundMotionOptions go;
-  go.target_pga_m_s2 = 1.0;
-  go.sample_rate_hz = 1000.0;
-  go.pad_s = 10.0;
-  simulation::LoopVirtualRthsOptions lo;
-  lo.sample_rate_hz = 1000.0;
-  lo.conventions = loop.sampled_data;
-  const simulation::LoopVirtualRths rths(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), std::nullopt,
-                                         simulation::PrepareGroundMotion(raw, go), lo);
+  const simulation::LoopVirtualRths rths = ThreeStoreyVirtualRths(loop);
   simulation::PhysicalPlant truth{loop.ActuatorAt(), loop.actuator.delay_s + 0.0012, loop.ImpedanceAt(), 2e-5};
   const auto with = rths.Run(1.0, truth), without = rths.Run(1.0);
   CHECK(run["stable"].get<bool>() == with.stable);
