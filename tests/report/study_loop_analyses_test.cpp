@@ -116,21 +116,24 @@ sample_rate_hz = 1000
 
 std::string GroundMotionFile() { return std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2"; }
 
-// The three-storey loop's virtual RTHS from the library, with the excitation its virtual_rths
-// analyses document (pga = 1.0, duration_s = 2: the first 2 s scaled to the PGA, 10 s of zeros
-// after it, at the loop's 1000 Hz).
-simulation::LoopVirtualRths ThreeStoreyVirtualRths(const model::LoopDescription& loop) {
+// The excitation a virtual_rths analysis with pga = 1.0 and duration_s = 2 documents: the first
+// 2 s of the record scaled to the PGA, 10 s of zeros after it, at a loop's 1000 Hz.
+simulation::GroundMotion TwoSecondsAt1kHz() {
   simulation::GroundMotion raw = simulation::ReadAt2File(GroundMotionFile());
   raw.acceleration_m_s2.resize(static_cast<std::size_t>(2.0 / raw.time_step_s));
   simulation::GroundMotionOptions go;
   go.target_pga_m_s2 = 1.0;
   go.sample_rate_hz = 1000.0;
   go.pad_s = 10.0;
+  return simulation::PrepareGroundMotion(raw, go);
+}
+
+// The three-storey loop's virtual RTHS from the library under that excitation.
+simulation::LoopVirtualRths ThreeStoreyVirtualRths(const model::LoopDescription& loop) {
   simulation::LoopVirtualRthsOptions o;
   o.sample_rate_hz = 1000.0;
   o.conventions = loop.sampled_data;
-  return simulation::LoopVirtualRths(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), std::nullopt,
-                                     simulation::PrepareGroundMotion(raw, go), o);
+  return simulation::LoopVirtualRths(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), std::nullopt, TwoSecondsAt1kHz(), o);
 }
 
 }  // namespace
@@ -378,13 +381,7 @@ duration_s = 2
   const Study study = ParseStudy(toml, "inline.toml", "/");
   const model::LoopDescription& loop = study.Loop("three").description;
   REQUIRE(loop.controller.present());
-  simulation::GroundMotion raw = simulation::ReadAt2File(GroundMotionFile());
-  raw.acceleration_m_s2.resize(static_cast<std::size_t>(2.0 / raw.time_step_s));
-  simulation::GroundMotionOptions go;
-  go.target_pga_m_s2 = 1.0;
-  go.sample_rate_hz = 1000.0;
-  go.pad_s = 10.0;
-  const simulation::GroundMotion g = simulation::PrepareGroundMotion(raw, go);
+  const simulation::GroundMotion g = TwoSecondsAt1kHz();
   const auto s = simulation::MakeLoopVirtualRths(loop, std::nullopt, g, simulation::LoopVirtualRthsOptions{}).Run(1.0);
   CHECK(run["controller"] == true);
   CHECK_THAT(run["tracking_nrmse"].get<double>(), Catch::Matchers::WithinRel(s.tracking_nrmse, kSameComputationRel));
