@@ -60,6 +60,10 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
   const bool paper_setup = IsPaperTable1Setup(servo.coefficients(), sv.uncertainty, o.term, o.damping_ratio, false);
   if (paper_setup) o.reference = PaperTable1();
   const auto t = stability::ComputeTable1(box, weight, std::nullopt, "none", o);
+  // summary.json: the table as `rths montecarlo --table1` writes it.
+  nlohmann::json results = {{"loop", LoopJson(model::LoopDescription::FromServo(servo, sv.uncertainty))},
+                            {"compared_with_paper", paper_setup},
+                            {"table1", Table1Json(t)}};
 
   Section section;
   section.latex = Heading(a);
@@ -154,6 +158,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
     }
     inputs->table1_reading = fmt::format("{}: {} samples per cell, p_ku with {}", a.id, t.samples_per_cell, WeightLabel(wspec, &sv));
   }
+  section.results = std::move(results);
   section.note = t.BriefReport();
   return section;
 }

@@ -641,4 +641,51 @@ nlohmann::json CompensatorDesignJson(const design::DesignSummary& s, const desig
   return j;
 }
 
+nlohmann::json Table1Json(const stability::Table1Summary& t) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& r : t.rows) {
+    nlohmann::json row = {{"fn_hz", r.fn_hz},
+                          {"p_kn", r.nominal.ratio},
+                          {"p_ku", r.robust.ratio},
+                          {"ratios", r.ratios},
+                          {"unstable_percent", r.unstable_percent},
+                          {"unstable", nlohmann::json::array()},
+                          {"ci95_percent", nlohmann::json::array()}};
+    for (const auto& c : r.cells) {
+      row["unstable"].push_back(c.unstable);
+      row["ci95_percent"].push_back({100.0 * c.ci95[0], 100.0 * c.ci95[1]});
+    }
+    row["paper_percent"] = r.paper_percent ? nlohmann::json(*r.paper_percent) : nlohmann::json(nullptr);
+    row["difference_pp"] = r.difference_pp ? nlohmann::json(*r.difference_pp) : nlohmann::json(nullptr);
+    if (r.parametric) {
+      row["p_exact"] = r.parametric->ratio;
+      row["unstable_below_p_exact"] = r.parametric_check->unstable;
+      row["family_stable_below_p_exact"] = *r.family_stable_below_exact;
+    }
+    rows.push_back(row);
+  }
+  nlohmann::json j = {{"weight", t.weight},
+                      {"compensator", t.compensator},
+                      {"servo", {{"a3", t.servo[0]}, {"a2", t.servo[1]}, {"a1", t.servo[2]}, {"a0", t.servo[3]}}},
+                      {"relative_half_width", t.relative_half_width},
+                      {"damping_ratio", t.damping_ratio},
+                      {"samples_per_cell", t.samples_per_cell},
+                      {"seed", t.seed},
+                      {"distribution", stability::to_string(t.distribution)},
+                      {"columns", stability::Table1ColumnNames()},
+                      {"compared_cells", t.compared_cells},
+                      {"mean_absolute_difference_pp", t.mean_absolute_difference_pp},
+                      {"max_absolute_difference_pp", t.max_absolute_difference_pp},
+                      {"robust_column_all_stable", t.robust_column_all_stable},
+                      {"checks", t.checks},
+                      {"threads", t.threads},
+                      {"margins_time_s", t.margins_time_s},
+                      {"monte_carlo_time_s", t.monte_carlo_time_s},
+                      {"parametric_time_s", t.parametric_time_s},
+                      {"total_time_s", t.total_time_s},
+                      {"rows", rows}};
+  j["parametric_all_stable"] = t.parametric_all_stable ? nlohmann::json(*t.parametric_all_stable) : nlohmann::json(nullptr);
+  return j;
+}
+
 }  // namespace rths::report

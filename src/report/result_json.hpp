@@ -22,6 +22,7 @@
 #include "stability/loop_monte_carlo.hpp"
 #include "stability/margins.hpp"
 #include "stability/robust_bounds.hpp"
+#include "stability/table1.hpp"
 #include "stability/tracking_margins.hpp"
 #include "uncertainty/weight_spec.hpp"
 
@@ -105,6 +106,9 @@ nlohmann::json LoopMonteCarloJson(const stability::LoopMonteCarloSummary& s, con
 /// force_converter_range, force_converter_resolution, noise_seed} (null when not enabled), steps,
 /// steps_requested, excitation_end_s, elapsed_time_s}; null where a figure does not apply.
 nlohmann::json VirtualRthsJson(const simulation::LoopVirtualRthsSummary& s);
+/// The paper's Table 1 as computed (`rths montecarlo --table1`'s `table1`, a monte_carlo analysis
+/// of a [[servo]]'s `table1`).
+nlohmann::json Table1Json(const stability::Table1Summary& t);
 /// One compensator design (`rths design`'s `designs[]`, a compensator_design analysis's
 /// `designs`): the design, its margin under the objective's name, and the paper (default) setting.
 nlohmann::json CompensatorDesignJson(const design::DesignSummary& s, const design::DesignOptions& options);

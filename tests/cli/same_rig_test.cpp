@@ -505,7 +505,7 @@ compensators = ["lae", "ic"]
     }
 }
 
-TEST_CASE("A [[servo]]'s margin_curve writes rths margin's numbers to summary.json, and its virtual_rths rths simulate's") {
+TEST_CASE("A [[servo]]'s margin_curve, virtual_rths and Table 1 write rths margin's, rths simulate's and rths montecarlo --table1's numbers to summary.json") {
   const auto dir = rths::test::ScratchDir("same_rig_servo_study");
   const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
   const std::string study = Write(dir, "servo.toml", R"(
@@ -529,6 +529,12 @@ compensators = ["none", "lae"]
 ground_motion = ")" + gm + R"("
 pga = 1.0
 duration_s = 10
+[[analysis]]
+kind = "monte_carlo"
+id = "table"
+fn_hz = [2, 5]
+samples = 2000
+seed = 3
 )");
   const auto r = RunRths("--reproducible study " + study + " --out " + (dir / "out").string() + " --no-latex --quiet --json -");
   INFO(r.err);
@@ -567,4 +573,12 @@ duration_s = 10
     for (const auto& [k, v] : run.items()) keys.insert(k);
     CHECK(keys == expected_keys);
   }
+  // Table 1: `rths montecarlo --table1`'s table with the analysis's weight (a study's default, paper),
+  // the same numbers (its run times aside).
+  auto table = j["analyses"][2]["results"]["table1"];
+  auto cli_table = Json("montecarlo --servo-preset experimental --table1 --fn 2,5 --samples 2000 --seed 3 --weight paper")["table1"];
+  for (auto* t : {&table, &cli_table})
+    for (const char* key : {"margins_time_s", "monte_carlo_time_s", "parametric_time_s", "total_time_s", "threads"}) t->erase(key);
+  REQUIRE(table["rows"].size() == 2);
+  RequireSameAnswer(cli_table, table, 1e-9, {});
 }
