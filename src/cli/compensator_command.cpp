@@ -40,9 +40,7 @@ void RunCompensator(const CompensatorCommandFlags& f) {
   const compensation::Compensator& c = resolved.compensator;
   const compensation::CompensatorOptions& o = c.options();
   const std::optional<compensation::DelayEstimate>& estimate = resolved.choice.estimate;
-  nlohmann::json out = report::CompensatorJson(c);
-  if (estimate) out["inputs"]["delay_estimate"] = {{"delay_s", estimate->delay_s}, {"rule", estimate->rule}};
-  out["inputs"]["delay_source"] = compensation::to_string(resolved.choice.source);
+  const nlohmann::json out = report::ChosenCompensatorJson(resolved.choice, c);
   if (!c.is_stable()) std::cerr << "warning: the " << flags.kind << " compensator is unstable (reported as asked by --allow-unstable)\n";
   if (!f.json.empty()) WriteJson(f.json, out);
   if (f.json == "-") return;

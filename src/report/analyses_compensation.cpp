@@ -9,6 +9,7 @@
 
 #include "report/analyses_detail.hpp"
 #include "report/latex.hpp"
+#include "report/result_json.hpp"
 #include "compensation/compensator.hpp"
 #include "compensation/compensator_settings.hpp"
 
@@ -102,11 +103,16 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx, ReproductionInpu
   int ci = 0;
   const int drawn =
       static_cast<int>(std::count_if(a.compensators.begin(), a.compensators.end(), [](const std::string& n) { return n != "none"; }));
+  // summary.json: each compensator as `rths compensator` writes it, with its design.
+  nlohmann::json compensators = nlohmann::json::array();
   for (const auto& name : a.compensators) {
     if (name == "none") continue;
     const auto choice = CompensatorChoiceFor(name, sv, *ctx.study);
     const auto c = compensation::MakeCompensator(choice.options);
     if (inputs) inputs->compensators.push_back({a.id, sv.Model().coefficients(), name, choice.Describe(), choice.estimate, c});
+    nlohmann::json cj = ChosenCompensatorJson(choice, c);
+    cj["design"] = choice.Describe();
+    compensators.push_back(std::move(cj));
     std::vector<std::complex<double>> hd, hc;
     for (double x : f) {
       hd.push_back(c.discrete().FrequencyResponse(kTwoPi * x));
@@ -138,6 +144,7 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx, ReproductionInpu
   section.latex += EscapeLatex(CompensatorDesign(sv, *ctx.study)) + "\n\n";
   section.latex += FigureLatex(files, "Delay compensators in discrete time and their Tustin equivalents" + PaperFigure(sv, 9) + ".", a.id);
   section.latex += ToLatex(t);
+  section.results = {{"loop", LoopJson(model::LoopDescription::FromServo(sv.Model(), sv.uncertainty))}, {"compensators", std::move(compensators)}};
   section.note = fmt::format("{} compensators", ci);
   return section;
 }

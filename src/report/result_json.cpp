@@ -221,6 +221,13 @@ nlohmann::json CompensatorJson(const compensation::Compensator& c) {
           {"latex", c.latex()}};
 }
 
+nlohmann::json ChosenCompensatorJson(const compensation::CompensatorChoice& choice, const compensation::Compensator& compensator) {
+  nlohmann::json out = CompensatorJson(compensator);
+  if (choice.estimate) out["inputs"]["delay_estimate"] = {{"delay_s", choice.estimate->delay_s}, {"rule", choice.estimate->rule}};
+  out["inputs"]["delay_source"] = compensation::to_string(choice.source);
+  return out;
+}
+
 nlohmann::json LoopCompensatorJson(const compensation::LoopCompensator& built) {
   if (!built.compensated()) return nullptr;
   nlohmann::json j = CompensatorJson(built.compensator);

@@ -51,6 +51,9 @@ nlohmann::json CompensatorJson(const compensation::Compensator& compensator);
 /// The compensator a loop's commands use: CompensatorJson with `stable`, `delay_source` and the
 /// `delay_estimate` it used ({delay_s, delay_steps, steps_exact, rule}, or null); null for none.
 nlohmann::json LoopCompensatorJson(const compensation::LoopCompensator& built);
+/// `rths compensator`'s JSON: CompensatorJson with `inputs.delay_estimate` ({delay_s, rule} when the
+/// delay was estimated) and `inputs.delay_source`.
+nlohmann::json ChosenCompensatorJson(const compensation::CompensatorChoice& choice, const compensation::Compensator& compensator);
 /// The loop as analysed: {source, actuator_form, actuator {num, den}, delay_s, delay_formula,
 /// parameters, relative_uncertainty, damping_ratio, mdof, sampled_data}.
 nlohmann::json LoopJson(const model::LoopDescription& loop);

@@ -505,7 +505,7 @@ compensators = ["lae", "ic"]
     }
 }
 
-TEST_CASE("A [[servo]]'s margin_curve, virtual_rths and Table 1 write rths margin's, rths simulate's and rths montecarlo --table1's numbers to summary.json") {
+TEST_CASE("A [[servo]]'s margin_curve, virtual_rths, Table 1 and compensators write the command line's numbers to summary.json") {
   const auto dir = rths::test::ScratchDir("same_rig_servo_study");
   const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
   const std::string study = Write(dir, "servo.toml", R"(
@@ -535,6 +535,10 @@ id = "table"
 fn_hz = [2, 5]
 samples = 2000
 seed = 3
+[[analysis]]
+kind = "compensators"
+id = "compensators"
+compensators = ["lae", "ic", "plc"]
 )");
   const auto r = RunRths("--reproducible study " + study + " --out " + (dir / "out").string() + " --no-latex --quiet --json -");
   INFO(r.err);
@@ -581,4 +585,15 @@ seed = 3
     for (const char* key : {"margins_time_s", "monte_carlo_time_s", "parametric_time_s", "total_time_s", "threads"}) t->erase(key);
   REQUIRE(table["rows"].size() == 2);
   RequireSameAnswer(cli_table, table, 1e-9, {});
+  // The compensators: `rths compensator`'s JSON for each, with its design beside it.
+  const auto& compensators = j["analyses"][3]["results"]["compensators"];
+  REQUIRE(compensators.size() == 3);
+  std::size_t c = 0;
+  for (const char* kind : {"lae", "ic", "plc"}) {
+    INFO(kind);
+    auto got = compensators[c++];
+    CHECK(got["design"].get<std::string>().find("estimated") != std::string::npos);
+    got.erase("design");
+    RequireSameAnswer(Json(std::string("compensator --servo-preset experimental --kind ") + kind), got, 1e-12, {});
+  }
 }
