@@ -104,57 +104,6 @@ std::optional<lti::TransferFunction> ContinuousCompensator(const ConservatismFla
   }
 }
 
-nlohmann::json RatioJson(double ratio, double conservatism, double critical_frequency_hz) {
-  return {{"ratio", ratio}, {"conservatism", conservatism}, {"critical_frequency_hz", critical_frequency_hz}};
-}
-
-nlohmann::json FittedJson(const std::vector<stability::FittedWeightMargin>& fitted) {
-  nlohmann::json out = nlohmann::json::array();
-  for (const auto& m : fitted)
-    out.push_back({{"order", m.order},
-                   {"ratio", m.robust.ratio},
-                   {"conservatism", m.conservatism},
-                   {"certified", m.certified},
-                   {"mean_gap_db", m.mean_gap_db},
-                   {"critical_frequency_hz", m.robust.critical_frequency_hz}});
-  return out;
-}
-
-nlohmann::json FitJson(const uncertainty::WeightFitSummary& f) {
-  return {{"order", f.order},
-          {"certified", f.certified},
-          {"fit_status", uncertainty::to_string(f.status)},
-          {"mean_gap_db", f.figures.mean_gap_db},
-          {"max_coverage_ratio", f.figures.max_coverage_ratio},
-          {"band_hz", {f.band_low_hz, f.band_high_hz}},
-          {"coverage_hz", {f.coverage_low_hz, f.coverage_high_hz}},
-          {"num", f.NumeratorDescending()},
-          {"den", f.DenominatorDescending()},
-          {"solve_time_s", f.solve_time_s}};
-}
-
-nlohmann::json PointJson(const stability::MinConservatismPoint& p, bool with_auto) {
-  nlohmann::json j = {{"fn_hz", p.fn_hz},
-                      {"parametric", p.parametric.ratio},
-                      {"parametric_crossing_frequency_hz", p.parametric.crossing_frequency_hz},
-                      {"paper", RatioJson(p.paper.ratio, p.paper_conservatism, p.paper.critical_frequency_hz)},
-                      {"envelope", RatioJson(p.envelope.ratio, p.envelope_conservatism, p.envelope.critical_frequency_hz)},
-                      {"fitted", FittedJson(p.fitted)}};
-  if (with_auto) {
-    j["fitted_auto"] = FittedJson(p.fitted_auto);
-    j["auto_band_hz"] = {p.auto_band_low_hz, p.auto_band_high_hz};
-    j["auto_beats_uniform"] = p.auto_beats_uniform;
-  }
-  if (p.best_source == stability::BestWeightSource::kNone)
-    j["min_conservatism"] = {{"ratio", nullptr}, {"order", nullptr}, {"conservatism", nullptr}, {"weight", "none"}};
-  else
-    j["min_conservatism"] = {{"ratio", p.best_ratio},
-                             {"order", p.best_order},
-                             {"conservatism", p.best_conservatism},
-                             {"weight", stability::to_string(p.best_source)}};
-  return j;
-}
-
 // A loop outside the Eq. 1 family (any actuator, a delay, named uncertain parameters, a tracking
 // controller): there is no exact margin over its box, so each weight's robust margin is set against
 // the certified bounds of the margin over the box (robust_bounds.hpp), computed once per point: the
@@ -224,7 +173,7 @@ void RunLoopConservatism(model::LoopDescription loop, const ConservatismFlags& f
       "proven at every frequency; fitted: on the fit's dense certification grid)";
   out["fits"] = nlohmann::json::array();
   for (const auto& w : weights.choices)
-    if (w.fit) out["fits"].push_back(FitJson(*w.fit));
+    if (w.fit) out["fits"].push_back(report::WeightFitSummaryJson(*w.fit));
   out["terms"] = report::LoopConservatismJson(summaries);
   std::string text = fmt::format("conservatism of {} ({}), compensator {}: the robust margin of each weight against the certified bounds of "
                                  "the margin over the box\n",
@@ -299,36 +248,7 @@ void RunConservatism(const ConservatismFlags& f) {
   out["inputs"]["damping_ratio"] = f.damping_ratio;
   out["inputs"]["compensator"] = f.compensator;
   if (compensator) out["compensator"] = compensator_json;
-  out["certification"] =
-      "certified: the weight covers the 16-vertex envelope over the coverage range, checked on a dense grid with every "
-      "local maximum of r/|W| refined (not an interval proof over the whole box); parametric: the exact margin over the "
-      "box by the Edge Theorem, each edge sampled and refined; envelope: the vertex envelope itself as the weight, the "
-      "floor of the disk model, not a certified weight";
-  out["fit_runs"] = s.fit_runs;
-  out["weights_fitted"] = s.weights_fitted;
-  out["fit_time_s"] = s.fit_time_s;
-  out["margin_time_s"] = s.margin_time_s;
-  out["fits"] = nlohmann::json::array();
-  for (const auto& fit : s.uniform_fits) out["fits"].push_back(FitJson(fit));
-  if (with_auto) {
-    out["auto_fits"] = nlohmann::json::array();
-    for (const auto& b : s.auto_fits) {
-      nlohmann::json band = {{"band_hz", {b.band_low_hz, b.band_high_hz}}, {"fits", nlohmann::json::array()}};
-      for (const auto& fit : b.fits) band["fits"].push_back(FitJson(fit));
-      out["auto_fits"].push_back(band);
-    }
-    out["points_auto_better"] = s.points_auto_better;
-  }
-  if (!s.terms.empty())
-    out["paper_weight"] = {{"mean_gap_db", s.terms.front().paper_figures.mean_gap_db},
-                           {"max_coverage_ratio", s.terms.front().paper_figures.max_coverage_ratio},
-                           {"certified", s.terms.front().paper_certified}};
-  out["terms"] = nlohmann::json::array();
-  for (const auto& t : s.terms) {
-    nlohmann::json term = {{"term", model::to_string(t.term)}, {"solve_time_s", t.solve_time_s}, {"points", nlohmann::json::array()}};
-    for (const auto& p : t.points) term["points"].push_back(PointJson(p, with_auto));
-    out["terms"].push_back(term);
-  }
+  out.update(report::ConservatismJson(s, with_auto));
   if (!f.json.empty()) WriteJson(f.json, out);
   if (f.json != "-") std::cout << s.FullReport();
 }

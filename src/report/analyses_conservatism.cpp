@@ -164,6 +164,9 @@ Section MinConservatism(const AnalysisSpec& a, const Context& ctx) {
   const auto s = stability::ComputeConservatism(servo, box, std::nullopt, o);
 
   Section section;
+  // summary.json: `rths conservatism`'s results for the servo's loop.
+  section.results = {{"loop", LoopJson(model::LoopDescription::FromServo(servo, sv.uncertainty))}};
+  section.results.update(ConservatismJson(s, o.fit_band == stability::FitBand::kAuto));
   section.latex = Heading(a);
   FigureSpec spec;
   spec.id = a.id;

@@ -695,4 +695,95 @@ nlohmann::json Table1Json(const stability::Table1Summary& t) {
   return j;
 }
 
+namespace {
+
+nlohmann::json RatioJson(double ratio, double conservatism, double critical_frequency_hz) {
+  return {{"ratio", ratio}, {"conservatism", conservatism}, {"critical_frequency_hz", critical_frequency_hz}};
+}
+
+nlohmann::json FittedJson(const std::vector<stability::FittedWeightMargin>& fitted) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& m : fitted)
+    out.push_back({{"order", m.order},
+                   {"ratio", m.robust.ratio},
+                   {"conservatism", m.conservatism},
+                   {"certified", m.certified},
+                   {"mean_gap_db", m.mean_gap_db},
+                   {"critical_frequency_hz", m.robust.critical_frequency_hz}});
+  return out;
+}
+
+}  // namespace
+
+nlohmann::json WeightFitSummaryJson(const uncertainty::WeightFitSummary& f) {
+  return {{"order", f.order},
+          {"certified", f.certified},
+          {"fit_status", uncertainty::to_string(f.status)},
+          {"mean_gap_db", f.figures.mean_gap_db},
+          {"max_coverage_ratio", f.figures.max_coverage_ratio},
+          {"band_hz", {f.band_low_hz, f.band_high_hz}},
+          {"coverage_hz", {f.coverage_low_hz, f.coverage_high_hz}},
+          {"num", f.NumeratorDescending()},
+          {"den", f.DenominatorDescending()},
+          {"solve_time_s", f.solve_time_s}};
+}
+
+nlohmann::json MinConservatismPointJson(const stability::MinConservatismPoint& p, bool with_auto) {
+  nlohmann::json j = {{"fn_hz", p.fn_hz},
+                      {"parametric", p.parametric.ratio},
+                      {"parametric_crossing_frequency_hz", p.parametric.crossing_frequency_hz},
+                      {"paper", RatioJson(p.paper.ratio, p.paper_conservatism, p.paper.critical_frequency_hz)},
+                      {"envelope", RatioJson(p.envelope.ratio, p.envelope_conservatism, p.envelope.critical_frequency_hz)},
+                      {"fitted", FittedJson(p.fitted)}};
+  if (with_auto) {
+    j["fitted_auto"] = FittedJson(p.fitted_auto);
+    j["auto_band_hz"] = {p.auto_band_low_hz, p.auto_band_high_hz};
+    j["auto_beats_uniform"] = p.auto_beats_uniform;
+  }
+  if (p.best_source == stability::BestWeightSource::kNone)
+    j["min_conservatism"] = {{"ratio", nullptr}, {"order", nullptr}, {"conservatism", nullptr}, {"weight", "none"}};
+  else
+    j["min_conservatism"] = {{"ratio", p.best_ratio},
+                             {"order", p.best_order},
+                             {"conservatism", p.best_conservatism},
+                             {"weight", stability::to_string(p.best_source)}};
+  return j;
+}
+
+
+nlohmann::json ConservatismJson(const stability::ConservatismSummary& s, bool with_auto) {
+  nlohmann::json out = nlohmann::json::object();
+  out["certification"] =
+      "certified: the weight covers the 16-vertex envelope over the coverage range, checked on a dense grid with every "
+      "local maximum of r/|W| refined (not an interval proof over the whole box); parametric: the exact margin over the "
+      "box by the Edge Theorem, each edge sampled and refined; envelope: the vertex envelope itself as the weight, the "
+      "floor of the disk model, not a certified weight";
+  out["fit_runs"] = s.fit_runs;
+  out["weights_fitted"] = s.weights_fitted;
+  out["fit_time_s"] = s.fit_time_s;
+  out["margin_time_s"] = s.margin_time_s;
+  out["fits"] = nlohmann::json::array();
+  for (const auto& fit : s.uniform_fits) out["fits"].push_back(WeightFitSummaryJson(fit));
+  if (with_auto) {
+    out["auto_fits"] = nlohmann::json::array();
+    for (const auto& b : s.auto_fits) {
+      nlohmann::json band = {{"band_hz", {b.band_low_hz, b.band_high_hz}}, {"fits", nlohmann::json::array()}};
+      for (const auto& fit : b.fits) band["fits"].push_back(WeightFitSummaryJson(fit));
+      out["auto_fits"].push_back(band);
+    }
+    out["points_auto_better"] = s.points_auto_better;
+  }
+  if (!s.terms.empty())
+    out["paper_weight"] = {{"mean_gap_db", s.terms.front().paper_figures.mean_gap_db},
+                           {"max_coverage_ratio", s.terms.front().paper_figures.max_coverage_ratio},
+                           {"certified", s.terms.front().paper_certified}};
+  out["terms"] = nlohmann::json::array();
+  for (const auto& t : s.terms) {
+    nlohmann::json term = {{"term", model::to_string(t.term)}, {"solve_time_s", t.solve_time_s}, {"points", nlohmann::json::array()}};
+    for (const auto& p : t.points) term["points"].push_back(MinConservatismPointJson(p, with_auto));
+    out["terms"].push_back(term);
+  }
+  return out;
+}
+
 }  // namespace rths::report

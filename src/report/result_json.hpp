@@ -19,6 +19,7 @@
 #include "stability/engine_choice.hpp"
 #include "stability/loop_analysis.hpp"
 #include "stability/loop_conservatism.hpp"
+#include "stability/min_conservatism.hpp"
 #include "stability/loop_monte_carlo.hpp"
 #include "stability/margins.hpp"
 #include "stability/robust_bounds.hpp"
@@ -109,6 +110,13 @@ nlohmann::json LoopMonteCarloJson(const stability::LoopMonteCarloSummary& s, con
 /// force_converter_range, force_converter_resolution, noise_seed} (null when not enabled), steps,
 /// steps_requested, excitation_end_s, elapsed_time_s}; null where a figure does not apply.
 nlohmann::json VirtualRthsJson(const simulation::LoopVirtualRthsSummary& s);
+/// One Ipopt weight fit (`rths conservatism`'s `fits[]`).
+nlohmann::json WeightFitSummaryJson(const uncertainty::WeightFitSummary& fit);
+/// One natural frequency of the Eq. 1 conservatism (`rths conservatism`'s `terms[].points[]`).
+nlohmann::json MinConservatismPointJson(const stability::MinConservatismPoint& p, bool with_auto);
+/// The Eq. 1 conservatism's results (`rths conservatism`'s keys after `inputs` and `compensator`:
+/// certification, fit_runs, weights_fitted, the times, fits, auto_fits, paper_weight, terms).
+nlohmann::json ConservatismJson(const stability::ConservatismSummary& s, bool with_auto);
 /// The paper's Table 1 as computed (`rths montecarlo --table1`'s `table1`, a monte_carlo analysis
 /// of a [[servo]]'s `table1`).
 nlohmann::json Table1Json(const stability::Table1Summary& t);

@@ -505,7 +505,7 @@ compensators = ["lae", "ic"]
     }
 }
 
-TEST_CASE("A [[servo]]'s margin_curve, virtual_rths, Table 1 and compensators write the command line's numbers to summary.json") {
+TEST_CASE("A [[servo]]'s margin_curve, virtual_rths, Table 1, compensators and min_conservatism write the command line's numbers to summary.json") {
   const auto dir = rths::test::ScratchDir("same_rig_servo_study");
   const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
   const std::string study = Write(dir, "servo.toml", R"(
@@ -539,6 +539,10 @@ seed = 3
 kind = "compensators"
 id = "compensators"
 compensators = ["lae", "ic", "plc"]
+[[analysis]]
+kind = "min_conservatism"
+id = "conservatism"
+fn_hz = [5]
 )");
   const auto r = RunRths("--reproducible study " + study + " --out " + (dir / "out").string() + " --no-latex --quiet --json -");
   INFO(r.err);
@@ -596,4 +600,6 @@ compensators = ["lae", "ic", "plc"]
     got.erase("design");
     RequireSameAnswer(Json(std::string("compensator --servo-preset experimental --kind ") + kind), got, 1e-12, {});
   }
+  // The conservatism: `rths conservatism`'s results (its fits, weights and margins per term).
+  RequireSameAnswer(Json("conservatism --servo-preset experimental --fn 5"), j["analyses"][4]["results"], 1e-9, {"command", "inputs", "loop"});
 }
