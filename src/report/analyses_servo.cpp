@@ -11,6 +11,7 @@
 
 #include "model/rths_loop.hpp"
 #include "report/analyses_detail.hpp"
+#include "report/result_json.hpp"
 #include "report/latex.hpp"
 #include "stability/margin_curve.hpp"
 #include "uncertainty/envelope_check.hpp"
@@ -138,6 +139,8 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInp
   t.column_spec = ">{\\raggedright\\arraybackslash}p{2.6cm}>{\\raggedright\\arraybackslash}p{5.6cm}rrr";
   t.font_size = "\\footnotesize";
   int style = 1;
+  // summary.json: each weight's coverage of the vertex envelope on the figure's grid.
+  nlohmann::json weights = nlohmann::json::array();
   for (const auto& wspec : a.weights) {
     const uncertainty::Weight w = StudyWeight(wspec, box);
     std::vector<double> y;
@@ -191,6 +194,13 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInp
       inputs->coverages.push_back({a.id, servo.coefficients(), sv.uncertainty, wspec, f.front(), f[band_n - 1], band_n, worst_band, worst_band_hz});
     t.rows.push_back({EscapeLatex(WeightLabel(wspec, &sv)), formula, fmt::format("{:.3f}", worst_band), fmt::format("{:.3f}", worst_all),
                       gap_n ? fmt::format("{:.2f}", gap / gap_n) : "--"});
+    weights.push_back({{"weight", wspec},
+                       {"max_ratio_to_100hz", band_n ? JsonNumber(worst_band) : nlohmann::json(nullptr)},
+                       {"max_ratio_to_100hz_at_hz", band_n ? JsonNumber(worst_band_hz) : nlohmann::json(nullptr)},
+                       {"max_ratio", worst_all},
+                       {"mean_gap_db", gap_n ? JsonNumber(gap / gap_n) : nlohmann::json(nullptr)},
+                       {"covers_box", w.covers_box()},
+                       {"coverage", w.coverage()}});
   }
   const FigureFiles files = AddFigure(spec, ctx, &section);
   section.latex += FigureLatex(files,
@@ -212,6 +222,17 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInp
           ? std::string("no interior plant exceeds the vertex envelope")
           : fmt::format("interior plants exceed the vertex envelope at {} frequencies, by at most {:.2g}~\\% (at {:.3g}~Hz)",
                         interior.exceedances.size(), 100.0 * interior.max_relative_excess, interior.max_relative_excess_frequency_hz));
+  section.results = {{"loop", LoopJson(model::LoopDescription::FromServo(servo, sv.uncertainty))},
+                     {"frequency_hz", {a.frequency_min_hz, a.frequency_max_hz}},
+                     {"points", a.points},
+                     {"weights", std::move(weights)},
+                     {"interior_check",
+                      {{"samples", interior.samples},
+                       {"seed", interior.seed},
+                       {"frequencies", interior.frequencies},
+                       {"vertices_suffice", interior.vertices_suffice()},
+                       {"max_relative_excess", interior.max_relative_excess},
+                       {"max_relative_excess_frequency_hz", JsonNumber(interior.max_relative_excess_frequency_hz)}}}};
   section.note = fmt::format("{} weights", a.weights.size());
   return section;
 }

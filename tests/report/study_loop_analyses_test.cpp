@@ -739,3 +739,47 @@ TEST_CASE("A [[controller]] variant written inline is the loop file's controller
     }
   }
 }
+
+TEST_CASE("A perturbations analysis writes each weight's coverage of the vertex envelope, as the loop's corners give it") {
+  const Scratch out("perturbations_json");
+  const nlohmann::json j = out.Run(R"(
+[study]
+title = "perturbations"
+[[servo]]
+name = "eq12"
+preset = "tang2018"
+[[analysis]]
+kind = "perturbations"
+id = "pert"
+weights = ["paper", "envelope"]
+points = 200
+)");
+  const nlohmann::json& r = j["analyses"][0]["results"];
+  REQUIRE(r["weights"].size() == 2);
+  // Independently: the servo as a loop, its 16 corners (LoopDescription::Vertices), the envelope
+  // max_v |G_v/G - 1| and Eq. 14's weight from the loop's poles, on the figure's own grid.
+  const auto loop = model::LoopDescription::FromServo(model::ServoModel::Preset("tang2018"), 0.10);
+  const auto corners = loop.Vertices();
+  REQUIRE(corners.size() == 16);
+  const lti::TransferFunction g = loop.ActuatorAt();
+  const uncertainty::Weight paper = stability::MakeLoopWeight("paper", loop);
+  const Csv csv = ReadCsv(out.path / "figures" / "pert.csv");
+  REQUIRE(csv.header.front() == "frequency_hz");
+  REQUIRE(csv.rows.size() == 200);
+  double worst = 0.0, worst_hz = 0.0;
+  for (const auto& row : csv.rows) {
+    const double w = 2.0 * 3.14159265358979323846 * row.front();
+    double envelope = 0.0;
+    for (const auto& c : corners) envelope = std::max(envelope, std::abs(c.actuator.FrequencyResponse(w) / g.FrequencyResponse(w) - 1.0));
+    const double ratio = envelope / paper.Magnitude(w);
+    if (row.front() <= 100.0 && ratio > worst) worst = ratio, worst_hz = row.front();
+  }
+  const nlohmann::json& p = r["weights"][0];
+  CHECK(p["weight"] == "paper");
+  // The CSV prints the grid to 10 significant digits.
+  CHECK_THAT(p["max_ratio_to_100hz"].get<double>(), Catch::Matchers::WithinRel(worst, 1e-6));
+  CHECK_THAT(p["max_ratio_to_100hz_at_hz"].get<double>(), Catch::Matchers::WithinRel(worst_hz, 1e-8));
+  CHECK(p["max_ratio"].get<double>() < 1.0);  // Fig. 7: Eq. 14's W covers the vertices
+  CHECK(r["weights"][1]["max_ratio"].get<double>() == Approx(1.0).epsilon(1e-12));  // the envelope is its own weight
+  CHECK(r["interior_check"]["vertices_suffice"].is_boolean());
+}
