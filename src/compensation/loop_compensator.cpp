@@ -26,14 +26,22 @@ CompensatorSettings LoopCompensatorSettings(const model::LoopDescription& loop) 
   return s;
 }
 
-LoopCompensator MakeLoopCompensator(const model::LoopDescription& loop) {
+CompensatorChoice LoopCompensatorChoice(const model::LoopDescription& loop) {
   try {
-    LoopCompensator c{CompensatorOptionsFor(loop.ActuatorAt(), loop.actuator.delay_s, LoopCompensatorSettings(loop)), {}};
-    c.compensator = MakeCompensator(c.choice.options);
-    return c;
+    return CompensatorOptionsFor(loop.ActuatorAt(), loop.actuator.delay_s, LoopCompensatorSettings(loop));
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(loop.source + ": [compensator]: " + e.what());
   }
+}
+
+LoopCompensator MakeLoopCompensator(const model::LoopDescription& loop) {
+  LoopCompensator c{LoopCompensatorChoice(loop), {}};
+  try {
+    c.compensator = MakeCompensator(c.choice.options);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(loop.source + ": [compensator]: " + e.what());
+  }
+  return c;
 }
 
 }  // namespace rths::compensation

@@ -21,5 +21,7 @@ struct LoopCompensator {
   bool compensated() const { return compensator.kind() != CompensatorKind::kNone; }
 };
 LoopCompensator MakeLoopCompensator(const model::LoopDescription& loop);
+/// MakeLoopCompensator's choice alone (its options, delay and source), without building C(z).
+CompensatorChoice LoopCompensatorChoice(const model::LoopDescription& loop);
 
 }  // namespace rths::compensation

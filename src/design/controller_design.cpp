@@ -154,11 +154,6 @@ std::string Value(double x, const char* format = "{:.4g}") {
   return fmt::format(format, x);
 }
 
-model::LoopDescription WithValues(const model::LoopDescription& loop, const std::vector<ControllerParameter>& free,
-                                  const std::vector<double>& values) {
-  return WithDesignValues(loop, free, values);
-}
-
 // Everything stability::ComputeTrackingMargins reads from a loop (the plant's parameters and
 // box, the actuator, the specimen impedance that sets the box's degrees, the controller), exactly:
 // loops with one key have one tracking loop (the benchmark's four cases share the rig).
@@ -359,7 +354,7 @@ ControllerDesignPoint EvaluatePoint(const std::vector<model::LoopDescription>& l
   bool valid = true;
   p.feasible = true;
   for (std::size_t i = 0; i < loops.size(); ++i) {
-    candidates.push_back(WithValues(loops[i], free, values));
+    candidates.push_back(WithDesignValues(loops[i], free, values));
     p.per_loop.push_back(Constraints(candidates[i], options, &tracking, &built[i]));
     p.feasible = p.feasible && p.per_loop[i].feasible;
     valid = valid && built[i].has_value();
@@ -656,7 +651,7 @@ double CompensatorDesignDelayS(const model::LoopDescription& loop) {
     throw std::invalid_argument(fmt::format("{}: compensator.delay_scale: the [compensator] is kind = \"{}\", which has no design delay to scale "
                                             "(give kind = \"lae\", \"ic\" or \"plc\")",
                                             loop.source, kind));
-  return compensation::MakeLoopCompensator(loop).choice.options.DelayS();
+  return compensation::LoopCompensatorChoice(loop).options.DelayS();
 }
 
 model::LoopDescription WithDesignValues(const model::LoopDescription& loop, const std::vector<ControllerParameter>& free,
@@ -928,7 +923,7 @@ ControllerDesignSummary DesignController(const std::vector<model::LoopDescriptio
   s.status = converged ? ControllerDesignStatus::kConverged : ControllerDesignStatus::kBudgetExhausted;
   s.message = converged ? fmt::format("steps below {:g} of every range", options.refine_tolerance)
                         : fmt::format("the budget of {} evaluations ended the search", options.max_evaluations);
-  for (const auto& loop : loops) s.controllers.push_back(WithValues(loop, s.parameters, s.design.values).controller);
+  for (const auto& loop : loops) s.controllers.push_back(WithDesignValues(loop, s.parameters, s.design.values).controller);
   s.better = std::isnan(s.baseline.objective) || Exceeds(s.design.objective, s.baseline.objective);
   s.certified_better = std::isfinite(s.baseline.upper_bound) ? s.design.objective > s.baseline.upper_bound : false;
   const auto& k = options.constraints;
