@@ -97,22 +97,14 @@ TrueActuator TrueActuatorOf(const SimulateFlags& f) {
   return t;
 }
 
-// The physical plant the run drives: the loop's own, or the true actuator's. --true-servo replaces
-// the rational part of the loop's plant (the actuator a tracking controller drives) with the Eq. 1
-// servo, its transport delay stays; the effects' rational factors go in series, their delays and
-// backlash add (simulation::WithEffects). The loop's model, from which the compensator is designed,
-// is unchanged.
-simulation::PhysicalPlant TruePlant(const model::LoopDescription& loop, const TrueActuator& t) {
-  simulation::PhysicalPlant p = simulation::PhysicalPlantAt(loop);
-  if (t.servo) p.plant = t.servo->TransferFunction();
-  return simulation::WithEffects(p, t.effects);
-}
-
-// A run with the true actuator's plant, whose errors name the flags.
-simulation::LoopVirtualRthsSummary Run(const simulation::LoopVirtualRths& rths, double scale, const model::LoopDescription& loop,
-                                       const TrueActuator& t) {
+// A run of the loop's virtual RTHS with the plant it drives: the loop's own, or the true actuator's
+// (simulation::TruePlantOf: --true-servo replaces the rational part of the loop's plant, its
+// transport delay stays; the effects add to it). The loop's model, from which the compensator is
+// designed, is unchanged. Errors of the true plant name the flags.
+simulation::LoopVirtualRthsSummary Run(const simulation::LoopVirtualRths& rths, double scale, const std::optional<simulation::PhysicalPlant>& truth) {
+  if (!truth) return rths.Run(scale);
   try {
-    return rths.Run(scale, TruePlant(loop, t));
+    return rths.Run(scale, *truth);
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--true-servo/--effect: ") + e.what());
   }
@@ -134,6 +126,7 @@ void RunSimulate(const SimulateFlags& f) {
   model::LoopDescription loop = LoopOf(f);
   CheckExcitationFlags(f);
   const TrueActuator true_actuator = TrueActuatorOf(f);
+  const std::optional<simulation::PhysicalPlant> truth = simulation::TruePlantOf(loop, true_actuator.servo, true_actuator.effects);
   const double noise_rms = simulation::EffectNoiseRms(true_actuator.effects);
   if (given("--noise-seed") && !(noise_rms > 0.0) && !(loop.instrumentation.present && !f.no_instrumentation))
     throw UsageError("--noise-seed: only with --effect noise:rms=... or a loop file's [instrumentation] (without --no-instrumentation)");
@@ -198,7 +191,7 @@ void RunSimulate(const SimulateFlags& f) {
       throw UsageError("--fn/--ratio/--term: an MDOF loop (" + loop.source + ") takes --scale, the specimen scale lambda");
     if (!(std::isfinite(f.scale) && f.scale >= 0.0)) throw UsageError(fmt::format("--scale = {:g}: must be >= 0", f.scale));
     const simulation::LoopVirtualRths rths = simulation::MakeLoopVirtualRths(run_loop, discrete, excitation, o);
-    s = true_actuator.differs() ? Run(rths, f.scale, loop, true_actuator) : rths.Run(f.scale);
+    s = Run(rths, f.scale, truth);
     inputs["scale"] = f.scale;
     header = fmt::format("MDOF loop {} ({} DOF), specimen scale {:g}", loop.source, loop.mdof->dofs(), f.scale);
   } else {
@@ -218,7 +211,7 @@ void RunSimulate(const SimulateFlags& f) {
       throw UsageError(fmt::format("--ratio = {:g}: must be in [0, 1) (the numerical substructure keeps 1 - p of the structure)", f.ratio));
     const model::Structure structure{f.fn_hz, *loop.damping_ratio};
     const simulation::LoopVirtualRths rths = simulation::MakeLoopVirtualRths(run_loop, discrete, excitation, o, simulation::SdofSite{structure, term});
-    s = true_actuator.differs() ? Run(rths, f.ratio, loop, true_actuator) : rths.Run(f.ratio);
+    s = Run(rths, f.ratio, truth);
     inputs["term"] = model::to_string(term);
     inputs["fn_hz"] = f.fn_hz;
     inputs["damping_ratio"] = *loop.damping_ratio;

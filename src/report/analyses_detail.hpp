@@ -119,6 +119,9 @@ Section Evaluation(const AnalysisSpec& a, const Context& ctx);
 compensation::CompensatorChoice CompensatorChoiceFor(const std::string& name, const ServoSpec& servo, const Study& study);
 /// The continuous (Tustin) equivalent of CompensatorChoiceFor's compensator; nullopt for none.
 std::optional<lti::TransferFunction> ContinuousCompensator(const std::string& name, const ServoSpec& servo, const Study& study);
+/// The analysis' `effects` parsed (model::ActuatorEffect::Parse); a bad one throws
+/// std::invalid_argument naming the analysis and the study file.
+std::vector<model::ActuatorEffect> AnalysisEffects(const AnalysisSpec& a, const Context& ctx);
 /// A virtual RTHS of a servo's loop (model::LoopDescription::FromServo) at one SDOF site: the
 /// virtual RTHS of any loop at the study's controller rate with the compensator `compensator`
 /// (kNone: none) designed on the model, and a true actuator with `effects` beyond it

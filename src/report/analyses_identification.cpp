@@ -320,14 +320,7 @@ std::string RecordWarnings(const identification::RecordReading& r) {
 Section Identification(const AnalysisSpec& a, const Context& ctx) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);
   const model::ServoModel servo = sv.Model();
-  std::vector<model::ActuatorEffect> effects;
-  for (const auto& e : a.effects) {
-    try {
-      effects.push_back(model::ActuatorEffect::Parse(e));
-    } catch (const std::invalid_argument& ex) {
-      throw std::invalid_argument("effects of [[analysis]] '" + a.id + "' in " + ctx.study->file + ": " + ex.what());
-    }
-  }
+  const std::vector<model::ActuatorEffect> effects = AnalysisEffects(a, ctx);
   identification::VirtualLabOptions lab;
   if (a.duration_s > 0.0) lab.duration_s = a.duration_s;
   lab.seed = a.seed;

@@ -48,23 +48,12 @@ Section LoopVirtualRthsAnalysis(const AnalysisSpec& a, const Context& ctx) {
                                 "' runs at its design scale lambda = 1");
   const double rate = loop.compensator.sample_rate_hz;
   // A true actuator beyond the loop's plant (`effects`): rational factors, delays and backlash in
-  // its physical plant, noise as sensor noise joining the loop's (simulation::WithEffects).
-  std::vector<model::ActuatorEffect> effects;
-  for (const auto& e : a.effects) {
-    try {
-      effects.push_back(model::ActuatorEffect::Parse(e));
-    } catch (const std::invalid_argument& ex) {
-      throw std::invalid_argument(where + ": effects: " + ex.what());
-    }
-  }
+  // its physical plant (simulation::TruePlantOf), noise as sensor noise joining the loop's.
+  const std::vector<model::ActuatorEffect> effects = AnalysisEffects(a, ctx);
   model::LoopDescription run_loop = loop;
   run_loop.instrumentation =
       simulation::WithEffectNoise(loop.instrumentation, loop.instrumentation.present, simulation::EffectNoiseRms(effects), 0, rate);
-  const bool true_actuator = std::any_of(effects.begin(), effects.end(), [](const model::ActuatorEffect& e) {
-    return e.kind != model::EffectKind::kNone && e.kind != model::EffectKind::kNoise;
-  });
-  const std::optional<simulation::PhysicalPlant> truth =
-      true_actuator ? std::optional<simulation::PhysicalPlant>(simulation::WithEffects(simulation::PhysicalPlantAt(loop), effects)) : std::nullopt;
+  const std::optional<simulation::PhysicalPlant> truth = simulation::TruePlantOf(loop, std::nullopt, effects);
   const simulation::GroundMotion excitation = StudyExcitation(a, ctx, rate);
   const model::SpecimenTerm term = loop.term.value_or(a.term);
   const double damping_ratio = loop.damping_ratio.value_or(ctx.study->damping_ratio);

@@ -20,6 +20,18 @@
 
 namespace rths::report::detail {
 
+std::vector<model::ActuatorEffect> AnalysisEffects(const AnalysisSpec& a, const Context& ctx) {
+  std::vector<model::ActuatorEffect> effects;
+  for (const auto& e : a.effects) {
+    try {
+      effects.push_back(model::ActuatorEffect::Parse(e));
+    } catch (const std::invalid_argument& ex) {
+      throw std::invalid_argument("effects of [[analysis]] '" + a.id + "' in " + ctx.study->file + ": " + ex.what());
+    }
+  }
+  return effects;
+}
+
 ServoVirtualRths::ServoVirtualRths(const model::ServoModel& servo, const simulation::GroundMotion& excitation, const model::Structure& structure,
                                    model::SpecimenTerm term, const compensation::CompensatorOptions& compensator,
                                    const std::vector<model::ActuatorEffect>& effects, double sample_rate_hz) {
@@ -34,10 +46,7 @@ ServoVirtualRths::ServoVirtualRths(const model::ServoModel& servo, const simulat
                                                                 : std::optional<lti::TransferFunction>(compensation::MakeCompensator(compensator).discrete());
   rths_ = std::make_unique<simulation::LoopVirtualRths>(
       simulation::MakeLoopVirtualRths(loop, discrete, excitation, o, simulation::SdofSite{structure, term}));
-  const bool differs = std::any_of(effects.begin(), effects.end(), [](const model::ActuatorEffect& e) {
-    return e.kind != model::EffectKind::kNone && e.kind != model::EffectKind::kNoise;
-  });
-  if (differs) truth_ = simulation::WithEffects(simulation::PhysicalPlantAt(loop), effects);
+  truth_ = simulation::TruePlantOf(loop, std::nullopt, effects);
 }
 
 simulation::LoopVirtualRthsSummary ServoVirtualRths::Run(double ratio) const { return truth_ ? rths_->Run(ratio, *truth_) : rths_->Run(ratio); }
@@ -207,26 +216,19 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   const int tc = spec.data.AddColumn("time_s", time);
   auto bar = AnalysisBar(a, static_cast<std::size_t>(panels), ctx);
   bar.Update(0);
+  const std::vector<model::ActuatorEffect> effects = AnalysisEffects(a, ctx);
   // summary.json: every run in `rths simulate`'s JSON.
   nlohmann::json runs = nlohmann::json::array();
   // Every natural frequency of the analysis, each with every compensator and ratio.
   for (const double fn : a.fn_hz)
   for (const auto& cname : a.compensators) {
-    std::vector<model::ActuatorEffect> effects;
-    for (const auto& e : a.effects) {
-      try {
-        effects.push_back(model::ActuatorEffect::Parse(e));
-      } catch (const std::invalid_argument& ex) {
-        throw std::invalid_argument("effects of [[analysis]] '" + a.id + "' in " + ctx.study->file + ": " + ex.what());
-      }
-    }
-    const ServoVirtualRths rths(servo, excitation, {fn, ctx.study->damping_ratio}, a.term, CompensatorChoiceFor(cname, sv, *ctx.study).options,
-                                effects, ctx.study->sample_rate_hz);
+    const compensation::CompensatorChoice choice = CompensatorChoiceFor(cname, sv, *ctx.study);
+    const ServoVirtualRths rths(servo, excitation, {fn, ctx.study->damping_ratio}, a.term, choice.options, effects, ctx.study->sample_rate_hz);
     for (double p : ratios) {
       const auto r = rths.Run(p);
       bar.Update(static_cast<std::size_t>(++panel));
       nlohmann::json run = {{"compensator", cname},
-                            {"compensator_design", CompensatorChoiceFor(cname, sv, *ctx.study).Describe()},
+                            {"compensator_design", choice.Describe()},
                             {"fn_hz", fn},
                             {"term", model::to_string(a.term)},
                             {"damping_ratio", ctx.study->damping_ratio},
@@ -320,7 +322,7 @@ Section VirtualRths(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   section.latex += FigureLatex(files, EscapeLatex(a.title) + ": achieved displacement and the whole structure's response.", a.id);
   section.latex += ToLatex(tab);
   nlohmann::json effect_specs = nlohmann::json::array();
-  for (const auto& e : a.effects) effect_specs.push_back(model::ActuatorEffect::Parse(e).ToString());
+  for (const auto& e : effects) effect_specs.push_back(e.ToString());
   section.results = {{"loop", LoopJson(model::LoopDescription::FromServo(servo, sv.uncertainty))},
                      {"effects", effect_specs},
                      {"ground_motion", a.ground_motion},

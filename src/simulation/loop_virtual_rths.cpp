@@ -140,6 +140,17 @@ PhysicalPlant WithEffects(PhysicalPlant plant, const std::vector<model::Actuator
   return plant;
 }
 
+std::optional<PhysicalPlant> TruePlantOf(const model::LoopDescription& loop, const std::optional<model::ServoModel>& true_servo,
+                                         const std::vector<model::ActuatorEffect>& effects) {
+  const bool changes_plant = true_servo || std::any_of(effects.begin(), effects.end(), [](const model::ActuatorEffect& e) {
+                               return e.kind != model::EffectKind::kNone && e.kind != model::EffectKind::kNoise;
+                             });
+  if (!changes_plant) return std::nullopt;
+  PhysicalPlant p = PhysicalPlantAt(loop);
+  if (true_servo) p.plant = true_servo->TransferFunction();
+  return WithEffects(p, effects);
+}
+
 double EffectNoiseRms(const std::vector<model::ActuatorEffect>& effects) {
   double variance = 0.0;
   for (const auto& e : effects)

@@ -91,6 +91,12 @@ struct PhysicalPlant {
 /// delays added to its delay, the backlash widths added. Noise is not in the plant: it is the
 /// instrumentation's (EffectNoiseRms). Throws std::invalid_argument for an invalid effect.
 PhysicalPlant WithEffects(PhysicalPlant plant, const std::vector<model::ActuatorEffect>& effects);
+/// The physical plant a run with a true actuator drives (`rths simulate --true-servo/--effect`, a
+/// study's `effects`): the loop's (PhysicalPlantAt) with its rational part replaced by `true_servo`
+/// when given, its transport delay kept, then WithEffects. nullopt when neither changes the plant
+/// (no true servo and only none or noise effects: noise is the instrumentation's, WithEffectNoise).
+std::optional<PhysicalPlant> TruePlantOf(const model::LoopDescription& loop, const std::optional<model::ServoModel>& true_servo,
+                                         const std::vector<model::ActuatorEffect>& effects);
 /// The RMS of the `noise` effects (their variances add); 0 without one.
 double EffectNoiseRms(const std::vector<model::ActuatorEffect>& effects);
 /// The sensors of a run whose true actuator has a noise effect of `rms` (> 0; EffectNoiseRms): it
