@@ -32,7 +32,7 @@ int main() {
   const auto servo = model::ServoModel::Preset("tang2018");
   const model::ParameterBox box(servo, 0.10);
   const auto weight = uncertainty::MakeWeight("envelope", box);
-  stability::MarginCurveOptions options;
+  stability::Eq1MarginCurveOptions options;
   options.natural_frequencies_hz.clear();
   for (int i = 0; i < 200; ++i) options.natural_frequencies_hz.push_back(0.1 + (20.0 - 0.1) * i / 199.0);
   options.compute_parametric = false;
@@ -54,9 +54,9 @@ int main() {
     const auto t1 = std::chrono::steady_clock::now();
     const double c1 = CpuSeconds();
     const bool none = c.kind() == compensation::CompensatorKind::kNone;
-    const auto curve = stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight,
-                                                     none ? std::nullopt : std::optional<lti::TransferFunction>(c.continuous()),
-                                                     compensation::to_string(c.kind()), options);
+    const auto curve = stability::ComputeEq1MarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight,
+                                                        none ? std::nullopt : std::optional<lti::TransferFunction>(c.continuous()),
+                                                        compensation::to_string(c.kind()), options);
     const double s = Seconds(t1), cpu = CpuSeconds() - c1;
     if (none) {
       baseline_s = s;

@@ -57,20 +57,20 @@ int main() {
                            omp_get_max_threads(), kRepeats);
   for (const std::string preset : {"tang2018", "experimental"}) {
     const model::ParameterBox box(model::ServoModel::Preset(preset), 0.10);
-    stability::ConservatismOptions o;
+    stability::Eq1ConservatismOptions o;
     o.margins.natural_frequencies_hz = fns;
-    stability::ConservatismSummary s;
-    const Timing ours = Time(kRepeats, [&] { s = stability::ComputeConservatism(box.nominal(), box, std::nullopt, o); });
+    stability::Eq1ConservatismSummary s;
+    const Timing ours = Time(kRepeats, [&] { s = stability::ComputeEq1Conservatism(box.nominal(), box, std::nullopt, o); });
     int fits_baseline = 0;
     const Timing baseline = Time(1, [&] {
       for (auto term : model::AllSpecimenTerms()) {
-        stability::MarginCurveOptions mo;
+        stability::Eq1MarginCurveOptions mo;
         mo.natural_frequencies_hz = fns;
         for (const std::string spec : {"paper", "envelope", "fitted:1", "fitted:2", "fitted:3", "fitted:4"}) {
           const auto weight = uncertainty::MakeWeight(spec, box);
           if (spec.rfind("fitted:", 0) == 0) fits_baseline += spec.back() - '0';
           mo.compute_parametric = spec == "paper";
-          (void)stability::ComputeMarginCurve(box.nominal(), term, box, weight, std::nullopt, "none", mo);
+          (void)stability::ComputeEq1MarginCurve(box.nominal(), term, box, weight, std::nullopt, "none", mo);
         }
       }
     });
@@ -83,8 +83,8 @@ int main() {
     for (const auto& t : s.terms) std::cout << "  " << t.BriefReport() << "\n";
     // --fit-band auto, for information (one run): one extra fit of orders 1-4 per distinct band.
     o.fit_band = stability::FitBand::kAuto;
-    stability::ConservatismSummary a;
-    const Timing autoband = Time(1, [&] { a = stability::ComputeConservatism(box.nominal(), box, std::nullopt, o); });
+    stability::Eq1ConservatismSummary a;
+    const Timing autoband = Time(1, [&] { a = stability::ComputeEq1Conservatism(box.nominal(), box, std::nullopt, o); });
     std::cout << fmt::format("  with --fit-band auto: {:.3f} s wall; {}\n", autoband.wall_s, a.BriefReport());
   }
   return 0;

@@ -26,21 +26,21 @@ int main() {
   const auto servo = model::ServoModel::Preset("tang2018");
   const model::ParameterBox box(servo, 0.10);
   const auto weight = uncertainty::MakeWeight("paper", box);
-  stability::MarginCurveOptions opt;
+  stability::Eq1MarginCurveOptions opt;
   opt.natural_frequencies_hz.clear();
   for (int i = 0; i < 200; ++i) opt.natural_frequencies_hz.push_back(0.1 + (20.0 - 0.1) * i / 199.0);
 
   std::vector<double> full, nominal_only;
-  stability::MarginCurveSummary last;
+  stability::Eq1MarginCurve last;
   for (int rep = 0; rep < 5; ++rep) {
     auto t0 = std::chrono::steady_clock::now();
-    last = stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, std::nullopt, "none", opt);
+    last = stability::ComputeEq1MarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, std::nullopt, "none", opt);
     full.push_back(Seconds(t0));
     auto opt_nominal = opt;
     opt_nominal.compute_robust = false;
     opt_nominal.compute_parametric = false;
     t0 = std::chrono::steady_clock::now();
-    stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, std::nullopt, "none", opt_nominal);
+    stability::ComputeEq1MarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, std::nullopt, "none", opt_nominal);
     nominal_only.push_back(Seconds(t0));
   }
   std::sort(full.begin(), full.end());

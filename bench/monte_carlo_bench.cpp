@@ -110,16 +110,16 @@ int main(int argc, char** argv) {
   std::printf("   target: > 20 M checks/s per core -> %s (worst case, all stable: %.1f M/s)\n\n",
               kernel_rate_stable > 20e6 ? "met" : "NOT met", kernel_rate_stable / 1e6);
 
-  // 2. RunMonteCarlo with sampling, 1 and 2 threads.
-  std::printf("2. RunMonteCarlo (counter-based sampling + kernel), 1,000,000 samples at p_kn\n");
+  // 2. RunEq1MonteCarlo with sampling, 1 and 2 threads.
+  std::printf("2. RunEq1MonteCarlo (counter-based sampling + kernel), 1,000,000 samples at p_kn\n");
   for (int threads : {1, 2}) {
-    stability::MonteCarloOptions o;
+    stability::Eq1MonteCarloOptions o;
     o.samples = 1000000;
     o.threads = threads;
     o.progress = false;
     o.find_worst_sample = false;
-    stability::MonteCarloSummary s;
-    const double t = Best(3, [&] { s = stability::RunMonteCarlo(loop, box, p_kn, o); });
+    stability::Eq1MonteCarloSummary s;
+    const double t = Best(3, [&] { s = stability::RunEq1MonteCarlo(loop, box, p_kn, o); });
     std::printf("   %d thread(s): %.4f s, %.1f M samples/s, unstable fraction %.5f\n", threads, t, 1e-6 * o.samples / t,
                 s.unstable_fraction);
   }
@@ -164,7 +164,7 @@ int main(int argc, char** argv) {
     if (at != std::string::npos && std::sscanf(output.c_str() + at, "octave checks=%d seconds=%lf unstable=%255s", &checks, &seconds, unstable) == 3 &&
         checks > 0) {
       // Ours, same row, one thread, with sampling: the five cells of 10,000 samples.
-      stability::MonteCarloOptions o;
+      stability::Eq1MonteCarloOptions o;
       o.threads = 1;
       o.progress = false;
       o.find_worst_sample = false;
@@ -173,7 +173,7 @@ int main(int argc, char** argv) {
         ours.clear();
         for (int c = 0; c < stability::kTable1Columns; ++c) {
           o.case_index = static_cast<std::uint64_t>(c);
-          ours += fmt::format("{}{:.2f}", c ? "," : "", 100.0 * stability::RunMonteCarlo(loop, box, row.ratios[c], o).unstable_fraction);
+          ours += fmt::format("{}{:.2f}", c ? "," : "", 100.0 * stability::RunEq1MonteCarlo(loop, box, row.ratios[c], o).unstable_fraction);
         }
       }, ThreadCpuSeconds);
       const double per_check_octave = seconds / checks, per_check_ours = t_ours / (5.0 * o.samples);

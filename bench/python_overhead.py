@@ -56,7 +56,7 @@ def main():
     same = abs(float(np.sum(m.nominal)) - c["nominal_sum"]) <= 1e-12 * c["nominal_sum"]
     print(f"200-point margin curve (Eq. 22, stiffness: nominal, robust, box margins), best of {args.repeats}, "
           f"same numbers as C++: {'yes' if same else 'NO'}")
-    rows = [("C++ library (stability::ComputeLoopMarginCurve)", min(lib_w), min(lib_c)),
+    rows = [("C++ library (stability::ComputeMarginCurve)", min(lib_w), min(lib_c)),
             ("C++ command in-process (cli::RunInProcess)", min(cmd_w), min(cmd_c)),
             ("Python rths.margin(loop, fn='0.1:20:200')", min(py_w), min(py_c))]
     for name, w, u in rows:

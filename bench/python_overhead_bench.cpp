@@ -22,7 +22,7 @@
 #include "bench_timing.hpp"
 #include "cli/in_process.hpp"
 #include "model/loop_description.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 
 using namespace rths;
 
@@ -50,13 +50,13 @@ std::string Array(const std::vector<double>& v) {
 int Curve(int repeats) {
   const model::LoopDescription loop = Eq22();
   const uncertainty::WeightChoice weight = stability::ChooseLoopWeight("paper", loop, {});
-  stability::LoopMarginOptions options;
+  stability::MarginOptions options;
   options.natural_frequencies_hz = Linspace(0.1, 20.0, 200);
   std::vector<double> library_wall, library_cpu, command_wall, command_cpu;
   double nominal_sum = 0.0;
   for (int r = 0; r < repeats; ++r) {
     const auto [lw, lc] = bench::Time(1, [&] {
-      const auto c = stability::ComputeLoopMarginCurve(loop, model::SpecimenTerm::kStiffness, weight.weight, std::nullopt, "none", options);
+      const auto c = stability::ComputeMarginCurve(loop, model::SpecimenTerm::kStiffness, weight.weight, std::nullopt, "none", options);
       nominal_sum = 0.0;
       for (const auto& p : c.points) nominal_sum += p.nominal.scale;
     });
@@ -78,14 +78,14 @@ int Sweep(int points) {
   const model::LoopDescription loop = Eq22();
   const uncertainty::WeightChoice weight = stability::ChooseLoopWeight("paper", loop, {});
   const std::vector<double> fn = Linspace(0.1, 20.0, points);
-  stability::LoopMarginOptions options;
+  stability::MarginOptions options;
   options.compute_parametric = false;  // as --no-parametric
   options.compute_robust_parametric = false;
   double nominal_sum = 0.0;
   const auto [lw, lc] = bench::Time(1, [&] {
     for (double f : fn) {
       options.natural_frequencies_hz = {f};
-      nominal_sum += stability::ComputeLoopMarginCurve(loop, model::SpecimenTerm::kStiffness, weight.weight, std::nullopt, "none", options)
+      nominal_sum += stability::ComputeMarginCurve(loop, model::SpecimenTerm::kStiffness, weight.weight, std::nullopt, "none", options)
                          .points.front()
                          .nominal.scale;
     }

@@ -17,7 +17,7 @@
 
 #include "model/interface_receptance.hpp"
 #include "model/loop_file.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "stability/margin_curve.hpp"
 #include "stability/robust_bounds.hpp"
 #include "bench_timing.hpp"
@@ -37,7 +37,7 @@ int main() {
   std::printf("benchmark loop, specimen_scale_margin over the 4-parameter box: lower %.5f upper %.5f (gap %.2f %%, %s, %d boxes): "
               "%.3f s wall, %.3f s CPU\n",
               r.lower_bound, r.upper_bound, 100.0 * r.relative_gap, stability::to_string(r.status).c_str(), r.boxes, wall, cpu);
-  stability::LoopMarginOptions corners;
+  stability::MarginOptions corners;
   corners.compute_robust_parametric = false;
   stability::MdofLoopSummary v;
   const auto [vwall, vcpu] = Time(3, [&] { v = stability::ComputeMdofLoop(loop, std::nullopt, "none", corners); });
@@ -48,16 +48,16 @@ int main() {
   const model::ParameterBox box(servo, 0.10);
   std::vector<double> fn;
   for (int i = 0; i < 200; ++i) fn.push_back(0.1 + (20.0 - 0.1) * i / 199.0);
-  stability::MarginCurveOptions edge;
+  stability::Eq1MarginCurveOptions edge;
   edge.natural_frequencies_hz = fn;
   edge.compute_robust = false;
-  stability::MarginCurveOptions certified = edge;
+  stability::Eq1MarginCurveOptions certified = edge;
   certified.compute_parametric = false;
   certified.compute_robust_parametric = true;
   const uncertainty::Weight weight("none", [](double) { return 0.0; });  // robust margin not computed
-  stability::MarginCurveSummary a, b;
-  const auto [ewall, ecpu] = Time(1, [&] { a = stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, std::nullopt, "none", edge); });
-  const auto [cwall, ccpu] = Time(1, [&] { b = stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, std::nullopt, "none", certified); });
+  stability::Eq1MarginCurve a, b;
+  const auto [ewall, ecpu] = Time(1, [&] { a = stability::ComputeEq1MarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, std::nullopt, "none", edge); });
+  const auto [cwall, ccpu] = Time(1, [&] { b = stability::ComputeEq1MarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, std::nullopt, "none", certified); });
   double worst_gap = 0.0, worst_diff = 0.0;
   int converged = 0;
   for (std::size_t i = 0; i < fn.size(); ++i) {

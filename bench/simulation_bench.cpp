@@ -1,10 +1,10 @@
 // Benchmark: a virtual RTHS of the 40 s El Centro record at 2000 Hz (80,000 steps)
 // with a compensator (target: under 20 ms), and a sweep of 100 ratios (target: under 1 s on the
 // 2 cores, OpenMP; here uncompensated, with 10 s of free vibration, so the boundary can be compared
-// with the exact sampled-data margin). Baselines measured in the same run: the loop with the state-space
-// model::ActuatorSimulator as the actuator (what an effect forces), the sweep on one thread, and
-// the same discrete loop as a plain GNU Octave loop (bench/simulation_baseline.m), whose peaks
-// must agree with ours.
+// with the exact sampled-data margin). The engine is simulation::VirtualRths, the one every command
+// runs, on the Eq. 22 servo. Baselines measured in the same run: the sweep on one thread, and the
+// same discrete loop as a plain GNU Octave loop (bench/simulation_baseline.m), whose peaks must
+// agree with ours.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -16,6 +16,8 @@
 #include <fmt/format.h>
 #include <omp.h>
 
+#include "compensation/compensator.hpp"
+#include "model/servo_model.hpp"
 #include "simulation/virtual_rths.hpp"
 #include "stability/sampled_data_margin.hpp"
 
@@ -42,68 +44,73 @@ int main() {
   go.pad_s = 0.0;  // exactly the 40 s record: 80,000 steps
   const auto excitation = simulation::PrepareGroundMotion(simulation::ReadAt2File(record), go);
   const auto servo = model::ServoModel::Preset("experimental");
+  const model::Structure structure{5.0, 0.02};
+  const model::SpecimenTerm term = model::SpecimenTerm::kStiffness;
+  compensation::CompensatorOptions lae;
+  lae.kind = compensation::CompensatorKind::kLae;
+  lae.delay_steps = 18;
+  lae.sample_rate_hz = 2000.0;
+  const compensation::Compensator compensator = compensation::MakeCompensator(lae);
   simulation::VirtualRthsOptions o;
-  o.structure = {5.0, 0.02};
-  o.compensator.kind = compensation::CompensatorKind::kLae;
-  o.compensator.delay_steps = 18;
+  o.sample_rate_hz = 2000.0;
   o.verdict.settle_s = 0.0;  // no padding: the verdict looks at the end of the record
   const double ratio = 0.10;
-  const simulation::VirtualRths rths(servo, excitation, o);
+  const simulation::VirtualRths rths(servo.TransferFunction(), 0.0, structure, term, compensator.discrete(), excitation, o);
+  simulation::VirtualRthsOptions o_quiet = o;
+  o_quiet.keep_histories = false;
+  const simulation::VirtualRths quiet(servo.TransferFunction(), 0.0, structure, term, compensator.discrete(), excitation, o_quiet);
   fmt::print("virtual RTHS: Eq. 22, fn 5 Hz, stiffness p = {:g}, LAE 18 steps, El Centro at 1 m/s^2, {} steps at 2000 Hz\n",
              ratio, excitation.size());
 
   constexpr int kRepeats = 21;
-  std::vector<double> with_histories, without, simulator;
+  std::vector<double> with_histories, without;
   simulation::VirtualRthsSummary last;
   for (int r = 0; r < kRepeats; ++r) {
     last = rths.Run(ratio);
     with_histories.push_back(last.elapsed_s);
-    without.push_back(rths.Sweep({ratio})[0].elapsed_s);
-  }
-  // Baseline 1: the same run with model::ActuatorSimulator (a unit gain error routes the actuator there).
-  simulation::VirtualRthsOptions os = o;
-  os.effects.push_back(model::ActuatorEffect::Parse("gain_error:gain=1"));
-  const simulation::VirtualRths rths_sim(servo, excitation, os);
-  simulation::VirtualRthsSummary last_sim;
-  for (int r = 0; r < kRepeats; ++r) {
-    last_sim = rths_sim.Run(ratio);
-    simulator.push_back(last_sim.elapsed_s);
+    without.push_back(quiet.Run(ratio).elapsed_s);
   }
   fmt::print("rths, one run (histories kept):     median {:.2f} ms (min {:.2f} ms) = {:.0f} ns/step   [target < 20 ms]\n",
              1e3 * Median(with_histories), 1e3 * *std::min_element(with_histories.begin(), with_histories.end()),
              1e9 * Median(with_histories) / excitation.size());
   fmt::print("rths, one run (no histories):       median {:.2f} ms\n", 1e3 * Median(without));
-  fmt::print("baseline, ActuatorSimulator path:   median {:.2f} ms ({:.1f}x slower); peak desired {:.6g} vs {:.6g}\n",
-             1e3 * Median(simulator), Median(simulator) / Median(with_histories), last_sim.peak_desired, last.peak_desired);
 
   // The sweep: the record with 10 s of free vibration (100,000 steps a run), so that each verdict is
   // made on a genuine tail; the first unstable ratio is compared with the exact sampled-data margin.
   go.pad_s = 10.0;
-  simulation::VirtualRthsOptions o_sweep = o;
-  o_sweep.verdict = {};
-  o_sweep.compensator.kind = compensation::CompensatorKind::kNone;  // uncompensated: the margin lies inside [0, 0.3]
-  const simulation::VirtualRths sweep(servo, simulation::PrepareGroundMotion(simulation::ReadAt2File(record), go), o_sweep);
+  simulation::VirtualRthsOptions o_sweep;
+  o_sweep.sample_rate_hz = 2000.0;
+  o_sweep.keep_histories = false;
+  // Uncompensated: the margin lies inside [0, 0.3].
+  const simulation::VirtualRths sweep(servo.TransferFunction(), 0.0, structure, term, std::nullopt,
+                                      simulation::PrepareGroundMotion(simulation::ReadAt2File(record), go), o_sweep);
   std::vector<double> ratios(100);
   for (int i = 0; i < 100; ++i) ratios[i] = 0.3 * i / 99.0;
+  auto run_sweep = [&] {
+    std::vector<char> stable(ratios.size());
+#pragma omp parallel for schedule(dynamic)
+    for (int i = 0; i < static_cast<int>(ratios.size()); ++i) stable[i] = sweep.Run(ratios[i]).stable;
+    return stable;
+  };
   std::vector<double> sweep_times, serial_times;
   double first_unstable = -1.0;
   for (int r = 0; r < 5; ++r) {
     auto t0 = std::chrono::steady_clock::now();
-    const auto results = sweep.Sweep(ratios);
+    const auto stable = run_sweep();
     sweep_times.push_back(Seconds(t0));
     first_unstable = -1.0;
-    for (std::size_t i = 0; i < results.size() && first_unstable < 0; ++i)
-      if (!results[i].stable) first_unstable = ratios[i];
+    for (std::size_t i = 0; i < stable.size() && first_unstable < 0; ++i)
+      if (!stable[i]) first_unstable = ratios[i];
   }
   const int threads = omp_get_max_threads();
   omp_set_num_threads(1);
   for (int r = 0; r < 3; ++r) {
     auto t0 = std::chrono::steady_clock::now();
-    sweep.Sweep(ratios);
+    run_sweep();
     serial_times.push_back(Seconds(t0));
   }
   omp_set_num_threads(threads);
-  const auto margin = stability::ComputeSampledDataMargin(o.structure, o.term, servo, std::nullopt);
+  const auto margin = stability::ComputeSampledDataMargin(structure, term, servo, std::nullopt);
   fmt::print("rths, sweep of 100 ratios in [0, 0.3] (100,000 steps each), {} threads: median {:.3f} s   [target < 1 s]\n",
              threads, Median(sweep_times));
   fmt::print("  first unstable ratio of the sweep {:.4f}; exact sampled-data margin {:.4f} (grid step {:.4f})\n",
@@ -117,7 +124,7 @@ int main() {
     for (double a : excitation.acceleration_m_s2) out << fmt::format("{:.17g}\n", a);
   }
   std::string num, den;
-  const auto& tf = rths.compensator().discrete();
+  const auto& tf = compensator.discrete();
   const int n = tf.den().degree();
   for (int i = 0; i <= n; ++i) {
     num += fmt::format("{}{:.17g}", i ? "," : "", tf.num()[n - i] / tf.den().leading());

@@ -23,6 +23,7 @@ function(rths_test module)
   endif()
 endfunction()
 
+add_subdirectory(support)
 foreach(module lti symbolic model compensation uncertainty stability design simulation identification report cli reproduction)
   add_subdirectory(${module})
 endforeach()

@@ -16,8 +16,8 @@
 #include "compensation/loop_compensator.hpp"
 #include "report/result_json.hpp"
 #include "stability/engine_choice.hpp"
-#include "stability/loop_analysis.hpp"
-#include "stability/loop_conservatism.hpp"
+#include "stability/margin_analysis.hpp"
+#include "stability/conservatism.hpp"
 #include "stability/min_conservatism.hpp"
 
 namespace rths::cli {
@@ -128,7 +128,7 @@ void RunLoopConservatism(model::LoopDescription loop, const ConservatismFlags& f
   } else if (loop.term) {
     terms = {*loop.term};
   }
-  stability::LoopMarginOptions options;
+  stability::MarginOptions options;
   options.natural_frequencies_hz = ParseList(f.fn, "--fn");
   for (double fn : options.natural_frequencies_hz)
     if (!(fn > 0.0)) throw UsageError(fmt::format("--fn = {:g} Hz: natural frequencies must be > 0", fn));
@@ -157,8 +157,8 @@ void RunLoopConservatism(model::LoopDescription loop, const ConservatismFlags& f
   const std::optional<lti::TransferFunction> compensator =
       built.compensated() ? std::optional<lti::TransferFunction>(built.compensator.continuous()) : std::nullopt;
   const std::string cname = compensation::to_string(built.compensator.kind());
-  const stability::LoopConservatismWeights weights = stability::ChooseLoopConservatismWeights(loop, orders);
-  const auto summaries = stability::ComputeLoopConservatism(loop, terms, weights, compensator, cname, options);
+  const stability::ConservatismWeights weights = stability::ChooseConservatismWeights(loop, orders);
+  const auto summaries = stability::ComputeConservatism(loop, terms, weights, compensator, cname, options);
 
   nlohmann::json out = {{"command", "conservatism"}, {"loop", report::LoopJson(loop)}, {"engine", report::EngineJson(engine)}};
   out["inputs"] = {{"loop", f.loop}, {"fn_hz", options.natural_frequencies_hz}, {"orders", orders}, {"damping_ratio", options.damping_ratio},
@@ -174,7 +174,7 @@ void RunLoopConservatism(model::LoopDescription loop, const ConservatismFlags& f
   out["fits"] = nlohmann::json::array();
   for (const auto& w : weights.choices)
     if (w.fit) out["fits"].push_back(report::WeightFitSummaryJson(*w.fit));
-  out["terms"] = report::LoopConservatismJson(summaries);
+  out["terms"] = report::ConservatismJson(summaries);
   std::string text = fmt::format("conservatism of {} ({}), compensator {}: the robust margin of each weight against the certified bounds of "
                                  "the margin over the box\n",
                                  loop.source, engine.why_not_eq1, cname);
@@ -208,7 +208,7 @@ void RunConservatism(const ConservatismFlags& f) {
     }
   }
   const Actuator actuator = ResolveActuator(f);
-  stability::ConservatismOptions o;
+  stability::Eq1ConservatismOptions o;
   if (f.term != "all") {
     try {
       o.terms = {model::ParseSpecimenTerm(f.term)};
@@ -235,7 +235,7 @@ void RunConservatism(const ConservatismFlags& f) {
   nlohmann::json compensator_json;
   const auto compensator = ContinuousCompensator(f, actuator.servo, &compensator_json);
 
-  const auto s = stability::ComputeConservatism(actuator.servo, actuator.box, compensator, o);
+  const auto s = stability::ComputeEq1Conservatism(actuator.servo, actuator.box, compensator, o);
   const bool with_auto = o.fit_band == stability::FitBand::kAuto;
   nlohmann::json out = {{"command", "conservatism"}};
   out["inputs"] = actuator.inputs;
@@ -248,7 +248,7 @@ void RunConservatism(const ConservatismFlags& f) {
   out["inputs"]["damping_ratio"] = f.damping_ratio;
   out["inputs"]["compensator"] = f.compensator;
   if (compensator) out["compensator"] = compensator_json;
-  out.update(report::ConservatismJson(s, with_auto));
+  out.update(report::Eq1ConservatismJson(s, with_auto));
   if (!f.json.empty()) WriteJson(f.json, out);
   if (f.json != "-") std::cout << s.FullReport();
 }

@@ -13,14 +13,14 @@
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
-#include "cli/loop_controller_design.hpp"
+#include "cli/controller_design.hpp"
 #include "compensation/compensator_settings.hpp"
 #include "design/compensator_design.hpp"
 #include "design/controller_design.hpp"
 #include "model/loop_file.hpp"
 #include "report/result_json.hpp"
 #include "stability/engine_choice.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "uncertainty/weight_spec.hpp"
 
 namespace rths::cli {

@@ -28,11 +28,11 @@
 #include "compensation/loop_compensator.hpp"
 #include "report/result_json.hpp"
 #include "simulation/ground_motion.hpp"
-#include "simulation/loop_evaluation.hpp"
-#include "simulation/loop_virtual_rths.hpp"
+#include "simulation/evaluation.hpp"
+#include "simulation/virtual_rths.hpp"
 #include "stability/engine_choice.hpp"
-#include "stability/loop_analysis.hpp"
-#include "stability/loop_monte_carlo.hpp"
+#include "stability/margin_analysis.hpp"
+#include "stability/family_monte_carlo.hpp"
 
 namespace rths::cli {
 
@@ -94,7 +94,7 @@ EvaluatedLoop ReadLoop(const std::string& path, const EvaluateFlags& f) {
   }
   // The margins `rths margin --loop` gives: nominal scale and delay margins, and with --certified
   // the vertex bound and the certified bounds over the box.
-  stability::LoopMarginOptions options;
+  stability::MarginOptions options;
   options.compute_parametric = f.certified;
   options.compute_robust_parametric = f.certified;
   e.scale_searched_to = options.mdof_scale_max;
@@ -138,7 +138,7 @@ void RunEvaluate(const EvaluateFlags& f) {
       ro.growth_threshold_per_s = f.growth_threshold_per_s;
       ro.trials.threads = f.threads;
       const simulation::RecordEvaluation ev = simulation::EvaluateLoopRecord(e.loop, e.discrete, e.plants, records[r], ro);
-      const simulation::LoopEvaluationSummary& s = ev.summary;
+      const simulation::EvaluationSummary& s = ev.summary;
       nlohmann::json j = report::RecordEvaluationJson(e.loop, f.ground_motions[r], ev, e.values,
                                                       report::EvaluationMarginsJson(e.margins, e.scale_searched_to, f.certified));
       results.push_back(std::move(j));

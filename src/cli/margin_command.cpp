@@ -12,7 +12,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/compensator_flags.hpp"
-#include "cli/loop_margin.hpp"
+#include "cli/margin_run.hpp"
 #include "model/loop_file.hpp"
 #include "stability/progress_bar.hpp"
 #include "uncertainty/weight_spec.hpp"
@@ -48,7 +48,7 @@ void RunMargin(const MarginFlags& f) {
   ApplyCompensatorFlags(f.compensator, f.given, &loop.compensator);
   if (given("--allow-unstable")) loop.compensator.allow_unstable = f.compensator.allow_unstable;
   const std::string term = given("--term") || !loop.term ? f.term : model::to_string(*loop.term);
-  LoopMarginRequest request;
+  MarginRequest request;
   if (term == "all") {
     request.terms = model::AllSpecimenTerms();
   } else {
@@ -79,7 +79,7 @@ void RunMargin(const MarginFlags& f) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--integrator: ") + e.what());
   }
-  RunLoopMargin(loop, request);
+  RunMargin(loop, request);
 }
 
 }  // namespace

@@ -13,7 +13,7 @@
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
-#include "cli/loop_montecarlo.hpp"
+#include "cli/montecarlo_run.hpp"
 #include "cli/compensator_flags.hpp"
 #include "compensation/compensator.hpp"
 #include "compensation/loop_compensator.hpp"
@@ -86,7 +86,7 @@ void RunTable1(const MonteCarloFlags& f, const model::LoopDescription& loop) {
   const model::ServoModel& servo = box.nominal();
   const model::SpecimenTerm term = *loop.term;
   const double damping_ratio = *loop.damping_ratio;
-  stability::MonteCarloOptions mc;
+  stability::Eq1MonteCarloOptions mc;
   mc.samples = static_cast<std::size_t>(f.samples);
   mc.seed = f.seed;
   mc.threads = f.threads;
@@ -168,7 +168,7 @@ void RunMonteCarloCommand(const MonteCarloFlags& f) {
   if (!f.weight.empty()) throw UsageError("--weight: only with --table1");
   if (!f.csv.empty()) throw UsageError("--csv: only with --table1");
   if (f.no_parametric) throw UsageError("--no-parametric: only with --table1");
-  LoopMonteCarloRequest r;
+  MonteCarloRequest r;
   r.term = *loop.term;
   r.fn = f.fn;
   r.ratio = f.ratio;
@@ -179,7 +179,7 @@ void RunMonteCarloCommand(const MonteCarloFlags& f) {
   r.threads = f.threads;
   r.find_worst_sample = !f.no_worst;
   r.json = f.json;
-  RunLoopMonteCarlo(loop, r);
+  RunMonteCarlo(loop, r);
 }
 
 }  // namespace

@@ -20,8 +20,8 @@
 #include "stability/engine_choice.hpp"
 #include "compensation/loop_compensator.hpp"
 #include "model/loop_file.hpp"
-#include "simulation/loop_virtual_rths.hpp"
-#include "stability/loop_sampled_data.hpp"
+#include "simulation/virtual_rths.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 
 namespace rths::cli {
 
@@ -101,7 +101,7 @@ TrueActuator TrueActuatorOf(const SimulateFlags& f) {
 // (simulation::TruePlantOf: --true-servo replaces the rational part of the loop's plant, its
 // transport delay stays; the effects add to it). The loop's model, from which the compensator is
 // designed, is unchanged. Errors of the true plant name the flags.
-simulation::LoopVirtualRthsSummary Run(const simulation::LoopVirtualRths& rths, double scale, const std::optional<simulation::PhysicalPlant>& truth) {
+simulation::VirtualRthsSummary Run(const simulation::VirtualRths& rths, double scale, const std::optional<simulation::PhysicalPlant>& truth) {
   if (!truth) return rths.Run(scale);
   try {
     return rths.Run(scale, *truth);
@@ -148,7 +148,7 @@ void RunSimulate(const SimulateFlags& f) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--scheme: ") + e.what());
   }
-  simulation::LoopVirtualRthsOptions o;
+  simulation::VirtualRthsOptions o;
   o.sample_rate_hz = rate;
   o.conventions = loop.sampled_data;
   o.verdict.growth_threshold_per_s = f.growth_threshold_per_s;
@@ -180,7 +180,7 @@ void RunSimulate(const SimulateFlags& f) {
                            {"noise_seed", o.instrumentation_enabled ? nlohmann::json(run_loop.instrumentation.noise_seed) : nlohmann::json(nullptr)},
                            {"instrumentation", instrumented},
                            {"controller", loop.controller.present()}};
-  simulation::LoopVirtualRthsSummary s;
+  simulation::VirtualRthsSummary s;
   std::string header;
   const simulation::GroundMotion raw = ReadGroundMotionFlag(f.ground_motion, f.ground_motion_units);
   const simulation::GroundMotionOptions go = ExcitationOptions(f, rate);
@@ -190,7 +190,7 @@ void RunSimulate(const SimulateFlags& f) {
     if (given("--fn") || given("--ratio") || given("--term"))
       throw UsageError("--fn/--ratio/--term: an MDOF loop (" + loop.source + ") takes --scale, the specimen scale lambda");
     if (!(std::isfinite(f.scale) && f.scale >= 0.0)) throw UsageError(fmt::format("--scale = {:g}: must be >= 0", f.scale));
-    const simulation::LoopVirtualRths rths = simulation::MakeLoopVirtualRths(run_loop, discrete, excitation, o);
+    const simulation::VirtualRths rths = simulation::MakeVirtualRths(run_loop, discrete, excitation, o);
     s = Run(rths, f.scale, truth);
     inputs["scale"] = f.scale;
     header = fmt::format("MDOF loop {} ({} DOF), specimen scale {:g}", loop.source, loop.mdof->dofs(), f.scale);
@@ -210,7 +210,7 @@ void RunSimulate(const SimulateFlags& f) {
     if (!(f.ratio >= 0.0 && f.ratio < 1.0))
       throw UsageError(fmt::format("--ratio = {:g}: must be in [0, 1) (the numerical substructure keeps 1 - p of the structure)", f.ratio));
     const model::Structure structure{f.fn_hz, *loop.damping_ratio};
-    const simulation::LoopVirtualRths rths = simulation::MakeLoopVirtualRths(run_loop, discrete, excitation, o, simulation::SdofSite{structure, term});
+    const simulation::VirtualRths rths = simulation::MakeVirtualRths(run_loop, discrete, excitation, o, simulation::SdofSite{structure, term});
     s = Run(rths, f.ratio, truth);
     inputs["term"] = model::to_string(term);
     inputs["fn_hz"] = f.fn_hz;

@@ -11,7 +11,7 @@
 #include "stability/engine_choice.hpp"
 #include <complex>
 #include <optional>
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "stability/progress_bar.hpp"
 #include "model/loop_file.hpp"
 #include "uncertainty/weight_fit.hpp"

@@ -13,7 +13,7 @@
 #include "lti/check.hpp"
 #include "lti/constants.hpp"
 #include "stability/engine_choice.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "stability/margin_curve.hpp"
 
 namespace rths::design {
@@ -311,15 +311,15 @@ double TrackingError(const lti::TransferFunction& discrete, const std::function<
 
 double MarginOf(const compensation::Compensator& compensator, const model::ServoModel& servo, const model::ParameterBox& box,
                 const uncertainty::Weight& weight, double fn_hz, const DesignOptions& options) {
-  stability::MarginCurveOptions m;
+  stability::Eq1MarginCurveOptions m;
   m.natural_frequencies_hz = {fn_hz};
   m.damping_ratio = options.damping_ratio;
   m.compute_robust = options.objective == DesignObjective::kRobust;
   m.compute_parametric = options.objective == DesignObjective::kParametric;
   m.robust = options.robust;
   m.parametric = options.parametric;
-  const auto curve = stability::ComputeMarginCurve(servo, options.term, box, weight, compensator.continuous(),
-                                                   compensation::to_string(compensator.kind()), m);
+  const auto curve = stability::ComputeEq1MarginCurve(servo, options.term, box, weight, compensator.continuous(),
+                                                      compensation::to_string(compensator.kind()), m);
   const auto& p = curve.points.front();
   switch (options.objective) {
     case DesignObjective::kRobust: return p.robust->ratio;
@@ -331,15 +331,15 @@ double MarginOf(const compensation::Compensator& compensator, const model::Servo
 
 double MarginOf(const compensation::Compensator& compensator, const model::LoopDescription& loop, const uncertainty::Weight& weight,
                 double fn_hz, const DesignOptions& options) {
-  stability::LoopMarginOptions m;
+  stability::MarginOptions m;
   m.natural_frequencies_hz = {fn_hz};
   m.damping_ratio = options.damping_ratio;
   m.compute_robust = options.objective == DesignObjective::kRobust;
   m.compute_parametric = false;
   m.compute_robust_parametric = options.objective == DesignObjective::kParametric;
   m.robust = options.robust;
-  const auto curve = stability::ComputeLoopMarginCurve(loop, options.term, weight, compensator.continuous(),
-                                                       compensation::to_string(compensator.kind()), m);
+  const auto curve = stability::ComputeMarginCurve(loop, options.term, weight, compensator.continuous(),
+                                                   compensation::to_string(compensator.kind()), m);
   const auto& p = curve.points.front();
   switch (options.objective) {
     case DesignObjective::kRobust: return p.robust->ratio;

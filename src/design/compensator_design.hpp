@@ -192,7 +192,7 @@ struct DesignSummary {
   /// no scanned design is even stable.
   std::vector<std::string> unmet;
   /// The design: its free parameter values, constraint values and margin (recomputed through
-  /// compensation::MakeCompensator and stability::ComputeMarginCurve, the path of `rths margin`).
+  /// compensation::MakeCompensator and stability::ComputeEq1MarginCurve, the path of `rths margin`).
   DesignSample best;
   compensation::CompensatorOptions compensator;  ///< the design's compensator settings
   lti::TransferFunction discrete;                ///< its C(z)
@@ -223,18 +223,18 @@ DesignSummary DesignCompensator(const model::ServoModel& servo, const model::Par
 
 /// The same design for any SDOF loop description. stability::ChooseEngine decides: on the Eq. 1
 /// family over its Eq. 13 box this is the Eq. 1 design above (the fast path, the same numbers);
-/// otherwise the margins are those of stability::ComputeLoopMarginCurve (the path of
+/// otherwise the margins are those of stability::ComputeMarginCurve (the path of
 /// `rths margin --loop`), the parametric objective being the certified lower bound over the
 /// loop's own box (0 where it is not proven), and the tracking constraint uses the actuator with
 /// its transport delay.
 DesignSummary DesignCompensator(const model::LoopDescription& loop, const uncertainty::Weight& weight, double fn_hz,
                                 const DesignOptions& options = {});
 
-/// The objective's margin of one compensator, through stability::ComputeMarginCurve (the path
+/// The objective's margin of one compensator, through stability::ComputeEq1MarginCurve (the path
 /// of `rths margin`) with the compensator's Tustin equivalent.
 double MarginOf(const compensation::Compensator& compensator, const model::ServoModel& servo, const model::ParameterBox& box,
                 const uncertainty::Weight& weight, double fn_hz, const DesignOptions& options);
-/// The same for a loop description, through stability::ComputeLoopMarginCurve.
+/// The same for a loop description, through stability::ComputeMarginCurve.
 double MarginOf(const compensation::Compensator& compensator, const model::LoopDescription& loop, const uncertainty::Weight& weight,
                 double fn_hz, const DesignOptions& options);
 

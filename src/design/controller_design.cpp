@@ -16,7 +16,7 @@
 #include "design/compensator_design.hpp"
 #include "lti/check.hpp"
 #include "lti/constants.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "stability/tracking_margins.hpp"
 #include "uncertainty/weight_spec.hpp"
 
@@ -273,7 +273,7 @@ void Margins(const model::LoopDescription& candidate, const compensation::LoopCo
   const std::optional<lti::TransferFunction> continuous =
       built.compensated() ? std::optional<lti::TransferFunction>(built.compensator.continuous()) : std::nullopt;
   const std::string name = compensation::to_string(built.compensator.kind());
-  stability::LoopMarginOptions m;
+  stability::MarginOptions m;
   m.robust_bounds = options.robust_bounds;
   m.compute_robust_delay = false;
   r->margins_computed = true;
@@ -296,7 +296,7 @@ void Margins(const model::LoopDescription& candidate, const compensation::LoopCo
   m.compute_robust = false;
   m.compute_parametric = false;
   const uncertainty::Weight weight = stability::MakeLoopWeight("paper", candidate);  // not used: no robust (Eq. 8) margin is asked
-  const auto curve = stability::ComputeLoopMarginCurve(candidate, candidate.term.value_or(options.term), weight, continuous, name, m);
+  const auto curve = stability::ComputeMarginCurve(candidate, candidate.term.value_or(options.term), weight, continuous, name, m);
   r->certified = true;
   r->certified_margin = r->upper_bound = r->nominal_margin = kInf;
   for (const auto& p : curve.points) {

@@ -260,7 +260,7 @@ struct ControllerDesignSummary {
 
 /// Maximises the smallest certified margin over the loops (MDOF: the specimen scale margin's
 /// certified lower bound, stability::ComputeMdofLoop; SDOF: the ratio margin's, smallest over the
-/// natural frequencies, stability::ComputeLoopMarginCurve; each with the loop file's series
+/// natural frequencies, stability::ComputeMarginCurve; each with the loop file's series
 /// compensator, as `rths margin --loop` computes them) over the free parameters of the loops'
 /// shared controller, subject to the constraints. A scan of each parameter along its axis through
 /// the start (the loop files' values, clamped to the ranges) in its scan coordinate, then a

@@ -175,11 +175,11 @@ StructureMargins MarginsOfLoopText(std::string text, const std::string& what, co
   try {
     const model::LoopDescription loop = model::ParseLoopText(out.loop_text, what);
     const uncertainty::WeightChoice weight = stability::ChooseLoopWeight(options.loop.weight, loop);
-    stability::LoopMarginOptions lo;
+    stability::MarginOptions lo;
     lo.natural_frequencies_hz = {options.loop.fn_hz};
     lo.damping_ratio = options.loop.damping_ratio;
-    const stability::LoopMarginCurve curve =
-        stability::ComputeLoopMarginCurve(loop, options.loop.term, weight.weight, std::nullopt, "none", lo);
+    const stability::MarginCurve curve =
+        stability::ComputeMarginCurve(loop, options.loop.term, weight.weight, std::nullopt, "none", lo);
     out.point = curve.points.front();
     out.weight_covers_box = curve.weight_covers_box;
     out.computed = true;

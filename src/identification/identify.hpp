@@ -39,7 +39,7 @@
 #include "lti/transfer_function.hpp"
 #include "model/actuator_effects.hpp"
 #include "model/structure.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "stability/margins.hpp"
 
 namespace rths::identification {
@@ -107,7 +107,7 @@ struct LoopMargins {
 struct StructureMargins {
   bool computed = false;
   std::string note;               ///< why not computed, or what the margins rest on
-  stability::LoopMarginPoint point;
+  stability::MarginPoint point;
   std::string weight;             ///< the weight's spec
   bool weight_covers_box = false;
   /// The crossing frequency lies outside identified_band_hz: the margin rests on the model's

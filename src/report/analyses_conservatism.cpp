@@ -15,7 +15,7 @@
 #include "report/result_json.hpp"
 #include "compensation/loop_compensator.hpp"
 #include "stability/engine_choice.hpp"
-#include "stability/loop_conservatism.hpp"
+#include "stability/conservatism.hpp"
 #include "stability/min_conservatism.hpp"
 
 namespace rths::report::detail {
@@ -40,7 +40,7 @@ std::string MinimumLabel(const stability::MinConservatismPoint& p) {
 }  // namespace
 
 // On a [[loop]] outside the Eq. 1 family: the weights against the certified bounds of the margin
-// over the loop's own box (stability::ComputeLoopConservatism), conservatism 1 - p/p_upper (the least
+// over the loop's own box (stability::ComputeConservatism), conservatism 1 - p/p_upper (the least
 // it can be; 1 - p/p_lower the most).
 Section LoopMinConservatism(const AnalysisSpec& a, const Context& ctx) {
   const model::LoopDescription& loop = ctx.study->Loop(a.loop).description;
@@ -50,15 +50,15 @@ Section LoopMinConservatism(const AnalysisSpec& a, const Context& ctx) {
     throw std::invalid_argument(where + ": nothing is uncertain, so there is no weight to compare");
   const std::vector<model::SpecimenTerm> terms = loop.term ? std::vector<model::SpecimenTerm>{*loop.term} : model::AllSpecimenTerms();
   const std::vector<int> orders = {1, 2, 3, 4};
-  stability::LoopMarginOptions o;
+  stability::MarginOptions o;
   o.natural_frequencies_hz = a.fn_hz;
   o.damping_ratio = loop.damping_ratio.value_or(ctx.study->damping_ratio);
   const compensation::LoopCompensator built = compensation::MakeLoopCompensator(loop);
   const std::optional<lti::TransferFunction> compensator =
       built.compensated() ? std::optional<lti::TransferFunction>(built.compensator.continuous()) : std::nullopt;
   const std::string cname = compensation::to_string(built.compensator.kind());
-  const auto weights = stability::ChooseLoopConservatismWeights(loop, orders);
-  const auto summaries = stability::ComputeLoopConservatism(loop, terms, weights, compensator, cname, o);
+  const auto weights = stability::ChooseConservatismWeights(loop, orders);
+  const auto summaries = stability::ComputeConservatism(loop, terms, weights, compensator, cname, o);
 
   Section section;
   section.latex = Heading(a);
@@ -133,7 +133,7 @@ Section LoopMinConservatism(const AnalysisSpec& a, const Context& ctx) {
     spec.panel_y.clear();
   }
   const FigureFiles files = AddFigureAndData(spec, ctx, &section);
-  section.results = {{"loop", LoopJson(loop)}, {"terms", LoopConservatismJson(summaries)}};
+  section.results = {{"loop", LoopJson(loop)}, {"terms", ConservatismJson(summaries)}};
   section.latex += fmt::format(
       "Loop \\texttt{{{}}} ({}), $\\xi = {:g}$, compensator {}, {} natural frequencies from {:g} to {:g}~Hz. Each weight's robust margin $p$ is set against "
       "the certified bounds $[p_\\mathrm{{lo}}, p_\\mathrm{{up}}]$ of the margin over the box (branch and bound), and its "
@@ -158,15 +158,15 @@ Section MinConservatism(const AnalysisSpec& a, const Context& ctx) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);
   const model::ServoModel servo = sv.Model();
   const model::ParameterBox box(servo, sv.uncertainty);
-  stability::ConservatismOptions o;
+  stability::Eq1ConservatismOptions o;
   o.margins.natural_frequencies_hz = a.fn_hz;
   o.margins.damping_ratio = ctx.study->damping_ratio;
-  const auto s = stability::ComputeConservatism(servo, box, std::nullopt, o);
+  const auto s = stability::ComputeEq1Conservatism(servo, box, std::nullopt, o);
 
   Section section;
   // summary.json: `rths conservatism`'s results for the servo's loop.
   section.results = {{"loop", LoopJson(model::LoopDescription::FromServo(servo, sv.uncertainty))}};
-  section.results.update(ConservatismJson(s, o.fit_band == stability::FitBand::kAuto));
+  section.results.update(Eq1ConservatismJson(s, o.fit_band == stability::FitBand::kAuto));
   section.latex = Heading(a);
   FigureSpec spec;
   spec.id = a.id;

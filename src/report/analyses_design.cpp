@@ -13,12 +13,12 @@
 #include "report/latex.hpp"
 #include "design/compensator_design.hpp"
 #include "uncertainty/weight_spec.hpp"
-#include "simulation/loop_virtual_rths.hpp"
+#include "simulation/virtual_rths.hpp"
 #include "compensation/loop_compensator.hpp"
 #include "report/result_json.hpp"
 #include "stability/engine_choice.hpp"
-#include "stability/loop_analysis.hpp"
-#include "stability/loop_sampled_data.hpp"
+#include "stability/margin_analysis.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 
 namespace rths::report::detail {
 
@@ -316,11 +316,11 @@ void DesignVirtualRths(DesignFigures& d) {
         const bool is_design = std::string(which) == "design";
         compensation::CompensatorOptions c = is_design ? shown->compensator : shown->paper_compensator;
         c.allow_unstable = false;
-        simulation::LoopVirtualRthsOptions vo;
+        simulation::VirtualRthsOptions vo;
         vo.sample_rate_hz = base.sample_rate_hz;
         vo.conventions = loop.sampled_data;
-        const auto r = simulation::MakeLoopVirtualRths(loop, compensation::MakeCompensator(c).discrete(), excitation, vo,
-                                                       simulation::SdofSite{{fn_run, base.damping_ratio}, base.term})
+        const auto r = simulation::MakeVirtualRths(loop, compensation::MakeCompensator(c).discrete(), excitation, vo,
+                                                   simulation::SdofSite{{fn_run, base.damping_ratio}, base.term})
                            .Run(p);
         std::vector<double> ref(time.size(), kNaN), xm(time.size(), kNaN);
         double peak = 0.0;

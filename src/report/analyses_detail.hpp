@@ -21,7 +21,7 @@
 #include "report/reproduction.hpp"
 #include "report/study.hpp"
 #include "simulation/ground_motion.hpp"
-#include "simulation/loop_virtual_rths.hpp"
+#include "simulation/virtual_rths.hpp"
 #include "stability/progress_bar.hpp"
 
 namespace rths::report::detail {
@@ -100,7 +100,7 @@ Section Reproduction(const AnalysisSpec& a, const Context& ctx, const Reproducti
 /// duration_s with 10 s of zeros after it, at `sample_rate_hz`, by default the study's rate).
 /// Throws std::invalid_argument naming the key when it is missing or the file does not exist.
 simulation::GroundMotion StudyExcitation(const AnalysisSpec& a, const Context& ctx, std::optional<double> sample_rate_hz = std::nullopt);
-/// `virtual_rths` on a [[loop]]: the time-domain loop (simulation::LoopVirtualRths) under the
+/// `virtual_rths` on a [[loop]]: the time-domain loop (simulation::VirtualRths) under the
 /// analysis' ground motion at the loop's rate, per compensator (MDOF at lambda = 1, SDOF at each
 /// fn_hz and ratio), every storey's displacement drawn (analyses_loop_simulation.cpp).
 Section LoopVirtualRthsAnalysis(const AnalysisSpec& a, const Context& ctx);
@@ -131,10 +131,10 @@ class ServoVirtualRths {
   ServoVirtualRths(const model::ServoModel& servo, const simulation::GroundMotion& excitation, const model::Structure& structure,
                    model::SpecimenTerm term, const compensation::CompensatorOptions& compensator, const std::vector<model::ActuatorEffect>& effects,
                    double sample_rate_hz);
-  simulation::LoopVirtualRthsSummary Run(double ratio) const;
+  simulation::VirtualRthsSummary Run(double ratio) const;
 
  private:
-  std::unique_ptr<simulation::LoopVirtualRths> rths_;
+  std::unique_ptr<simulation::VirtualRths> rths_;
   std::optional<simulation::PhysicalPlant> truth_;  // empty: the model is the true actuator
 };
 /// A sentence saying how the compensators of this servo are designed (delay, rate).

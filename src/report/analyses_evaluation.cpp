@@ -21,8 +21,8 @@
 #include "report/analyses_detail.hpp"
 #include "report/latex.hpp"
 #include "report/result_json.hpp"
-#include "simulation/loop_evaluation.hpp"
-#include "stability/loop_analysis.hpp"
+#include "simulation/evaluation.hpp"
+#include "stability/margin_analysis.hpp"
 #include "stability/tracking_margins.hpp"
 
 namespace rths::report::detail {
@@ -192,7 +192,7 @@ Section Evaluation(const AnalysisSpec& a, const Context& ctx) {
         throw std::invalid_argument(where + ": trials: " + e.what());
       }
       // The margins `rths evaluate` puts beside the criteria (with `certified`, --certified's).
-      stability::LoopMarginOptions mo;
+      stability::MarginOptions mo;
       mo.compute_parametric = a.certified;
       mo.compute_robust_parametric = a.certified;
       run.scale_searched_to = mo.mdof_scale_max;
@@ -436,7 +436,7 @@ Section Evaluation(const AnalysisSpec& a, const Context& ctx) {
   // the record with the error x_m - y_n, and a window around the target's peak at every sample.
   {
     const Run& run = run_of(0, 0);
-    const simulation::LoopVirtualRthsSummary& s = *run.records.front().nominal_run;
+    const simulation::VirtualRthsSummary& s = *run.records.front().nominal_run;
     const auto& yn = s.histories.target;
     const auto& xm = s.histories.measured_displacement;
     const std::size_t n = std::min({run.records.front().record_samples, yn.size(), xm.size()});
@@ -497,7 +497,7 @@ Section Evaluation(const AnalysisSpec& a, const Context& ctx) {
     std::size_t n = std::numeric_limits<std::size_t>::max();
     double dt = 0.0;
     for (const Run& run : runs) {
-      const simulation::LoopVirtualRthsSummary& s = *run.records.front().nominal_run;
+      const simulation::VirtualRthsSummary& s = *run.records.front().nominal_run;
       n = std::min({n, run.records.front().record_samples, s.histories.target.size(), s.histories.measured_displacement.size()});
       dt = s.time_step_s;
     }
@@ -515,7 +515,7 @@ Section Evaluation(const AnalysisSpec& a, const Context& ctx) {
       for (std::size_t c = 0; c < cases; ++c) {
         double peak = 0.0;
         for (std::size_t v = 0; v < variants; ++v) {
-          const simulation::LoopVirtualRthsSummary& s = *run_of(v, c).records.front().nominal_run;
+          const simulation::VirtualRthsSummary& s = *run_of(v, c).records.front().nominal_run;
           std::vector<double> e;
           for (std::size_t k = from; k < to; k += stride) {
             e.push_back(1e3 * (s.histories.measured_displacement[k] - s.histories.target[k]));

@@ -16,7 +16,7 @@
 #include "report/analyses_detail.hpp"
 #include "report/latex.hpp"
 #include "report/result_json.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 
 namespace rths::report::detail {
 
@@ -47,7 +47,7 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
   const int fc = spec.data.AddColumn("fn_hz", a.fn_hz);
   LatexTable t;
   t.header = {"compensator", "$f_n$ [Hz]", "nominal", "robust", "weight", "vertex bound"};
-  stability::LoopMarginOptions o;
+  stability::MarginOptions o;
   o.natural_frequencies_hz = a.fn_hz;
   o.compute_parametric = a.parametric;
   o.damping_ratio = ctx.study->damping_ratio;
@@ -74,8 +74,8 @@ Section SdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
       bar.Update(bar_step++);
       const std::string& wspec = a.weights[wi];
       const uncertainty::Weight& weight = weights[wi];
-      const auto c = stability::ComputeLoopMarginCurve(loop, term, weight, b.continuous, name, o);
-      nlohmann::json curve = LoopMarginCurveJson(c, damping_ratio);
+      const auto c = stability::ComputeMarginCurve(loop, term, weight, b.continuous, name, o);
+      nlohmann::json curve = MarginCurveJson(c, damping_ratio);
       curve["compensator_design"] = b.design;
       results["curves"].push_back(std::move(curve));
       std::vector<double> nominal, robust, vertex;
@@ -151,7 +151,7 @@ Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
   for (int i = 0; i < n_w; ++i) w.push_back(kTwoPi * 0.1 * std::pow(1e4, static_cast<double>(i) / (n_w - 1)));
   int style = 0;
   std::string stable_list, unstable_list;
-  stability::LoopMarginOptions o;
+  stability::MarginOptions o;
   o.compute_parametric = a.parametric;
   nlohmann::json results = {{"loop", LoopJson(loop)}, {"compensators", nlohmann::json::array()}};
   ForEachCompensator(a, ctx, [&](const std::string& name) {

@@ -1,5 +1,5 @@
 // The study analysis `virtual_rths` on a [[loop]]: the time-domain loop of any rig
-// (simulation::LoopVirtualRths, as `rths simulate --loop` runs it) under the analysis' ground
+// (simulation::VirtualRths, as `rths simulate --loop` runs it) under the analysis' ground
 // motion at the loop's own rate, for each compensator; MDOF at the design scale lambda = 1, SDOF at
 // each natural frequency and ratio. The figure draws every storey's displacement (one panel per
 // run); the table and summary.json carry the verdict, the tracking error and the peaks.
@@ -17,8 +17,8 @@
 #include "report/analyses_detail.hpp"
 #include "report/latex.hpp"
 #include "report/result_json.hpp"
-#include "simulation/loop_virtual_rths.hpp"
-#include "stability/loop_sampled_data.hpp"
+#include "simulation/virtual_rths.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 
 namespace rths::report::detail {
 
@@ -92,7 +92,7 @@ Section LoopVirtualRthsAnalysis(const AnalysisSpec& a, const Context& ctx) {
   tab.column_spec = ">{\\raggedright\\arraybackslash}p{4.2cm}llr>{\\raggedright\\arraybackslash}p{3.2cm}r";
   tab.font_size = "\\scriptsize";
 
-  simulation::LoopVirtualRthsOptions o;
+  simulation::VirtualRthsOptions o;
   o.sample_rate_hz = rate;
   o.conventions = loop.sampled_data;
   nlohmann::json effect_specs = nlohmann::json::array();
@@ -118,15 +118,15 @@ Section LoopVirtualRthsAnalysis(const AnalysisSpec& a, const Context& ctx) {
       compensator = BuildLoopCompensator(loop, run.compensator);
       built_for = run.compensator;
     }
-    std::optional<simulation::LoopVirtualRths> rths;
+    std::optional<simulation::VirtualRths> rths;
     try {
-      rths.emplace(simulation::MakeLoopVirtualRths(
+      rths.emplace(simulation::MakeVirtualRths(
           run_loop, compensator.discrete, excitation, o,
           loop.is_mdof() ? std::nullopt : std::optional<simulation::SdofSite>(simulation::SdofSite{model::Structure{run.fn_hz, damping_ratio}, term})));
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(where + ", loop '" + a.loop + "': " + e.what());
     }
-    simulation::LoopVirtualRthsSummary s;
+    simulation::VirtualRthsSummary s;
     try {
       s = truth ? rths->Run(run.scale, *truth) : rths->Run(run.scale);
     } catch (const std::invalid_argument& e) {

@@ -16,7 +16,7 @@
 #include "model/loop_description.hpp"
 #include "report/result_json.hpp"
 #include "stability/engine_choice.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "uncertainty/envelope_check.hpp"
 #include "uncertainty/weight.hpp"
 #include "uncertainty/weight_spec.hpp"
@@ -42,11 +42,11 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   spec.legend = a.term == model::SpecimenTerm::kStiffness ? "top right" : "bottom left";
   const int fc = spec.data.AddColumn("fn_hz", a.fn_hz);
   // The servo is a way to write a loop: its margins are the loop's, through the margin engine of
-  // `rths margin` (stability::ComputeLoopMarginCurve, which runs the Edge Theorem on the Eq. 1
+  // `rths margin` (stability::ComputeMarginCurve, which runs the Edge Theorem on the Eq. 1
   // family's box). The certified bounds (robust_parametric) are the robust_bounds analysis's.
   model::LoopDescription loop = model::LoopDescription::FromServo(servo, sv.uncertainty);
   loop.damping_ratio = ctx.study->damping_ratio;
-  stability::LoopMarginOptions opt;
+  stability::MarginOptions opt;
   opt.natural_frequencies_hz = a.fn_hz;
   opt.damping_ratio = ctx.study->damping_ratio;
   opt.compute_robust_parametric = false;
@@ -65,7 +65,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
     std::optional<lti::TransferFunction> comp;
     std::string design;  // how the compensator was built ("none")
     std::shared_ptr<uncertainty::Weight> weight;
-    stability::LoopMarginCurve curve;
+    stability::MarginCurve curve;
   };
   std::vector<Job> jobs;
   std::vector<std::shared_ptr<uncertainty::Weight>> weights;
@@ -86,9 +86,9 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
 #pragma omp parallel for schedule(dynamic)
   for (std::size_t j = 0; j < jobs.size(); ++j)
     errors.Run([&] {
-      stability::LoopMarginOptions o = opt;
+      stability::MarginOptions o = opt;
       o.compute_parametric = a.parametric && jobs[j].wi == 0;
-      jobs[j].curve = stability::ComputeLoopMarginCurve(loop, a.term, *jobs[j].weight, jobs[j].comp, a.compensators[jobs[j].ci], o);
+      jobs[j].curve = stability::ComputeMarginCurve(loop, a.term, *jobs[j].weight, jobs[j].comp, a.compensators[jobs[j].ci], o);
 #pragma omp critical(rths_margin_curve_bar)
       bar.Update(++curves_done);
     });
@@ -97,7 +97,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   nlohmann::json results = {{"loop", LoopJson(loop)}, {"engine", EngineJson(stability::ChooseEngine(loop))}, {"curves", nlohmann::json::array()}};
   for (const Job& job : jobs) {
     const std::size_t ci = job.ci, wi = job.wi;
-    nlohmann::json curve_json = LoopMarginCurveJson(job.curve, ctx.study->damping_ratio);
+    nlohmann::json curve_json = MarginCurveJson(job.curve, ctx.study->damping_ratio);
     curve_json["weight"] = a.weights[wi];
     curve_json["compensator_design"] = job.design;
     results["curves"].push_back(std::move(curve_json));

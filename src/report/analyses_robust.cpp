@@ -18,9 +18,9 @@
 #include "report/analyses_detail.hpp"
 #include "report/latex.hpp"
 #include "report/result_json.hpp"
-#include "stability/loop_analysis.hpp"
-#include "stability/loop_monte_carlo.hpp"
-#include "stability/loop_sampled_data.hpp"
+#include "stability/margin_analysis.hpp"
+#include "stability/family_monte_carlo.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 
 namespace rths::report::detail {
 
@@ -43,7 +43,7 @@ LatexTable MonteCarloTable(const std::string& scale_header) {
   return mc;
 }
 
-std::vector<std::string> MonteCarloRow(const std::string& label, const std::string& scale, const stability::LoopMonteCarloSummary& s) {
+std::vector<std::string> MonteCarloRow(const std::string& label, const std::string& scale, const stability::MonteCarloSummary& s) {
   std::vector<std::string> row{EscapeLatex(label), scale, FormatFixed(100.0 * s.continuous.unstable_fraction, 2), Interval(s.continuous.ci95)};
   if (!s.sampled_data) return {row[0], row[1], row[2], row[3], "--", "--", "--"};
   std::string worst;
@@ -113,7 +113,7 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
   t.header = {"compensator", "$f_n$ [Hz]", "nominal", "lower", "upper", "gap [\\%]", "worst plant"};
   t.column_spec = "lrrrrrp{4.4cm}";
   t.font_size = "\\footnotesize";
-  stability::LoopMarginOptions o;
+  stability::MarginOptions o;
   o.natural_frequencies_hz = a.fn_hz;
   o.compute_robust = false;
   o.damping_ratio = ctx.study->damping_ratio;
@@ -125,8 +125,8 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
   const double damping_ratio = loop.damping_ratio.value_or(o.damping_ratio);
   ForEachCompensator(a, ctx, [&](const std::string& name) {
     const LoopCompensatorOf compensator = BuildLoopCompensator(loop, name);
-    const auto c = stability::ComputeLoopMarginCurve(loop, term, none, compensator.continuous, name, o);
-    nlohmann::json curve = LoopMarginCurveJson(c, damping_ratio);
+    const auto c = stability::ComputeMarginCurve(loop, term, none, compensator.continuous, name, o);
+    nlohmann::json curve = MarginCurveJson(c, damping_ratio);
     curve["compensator_design"] = compensator.design;
     results["curves"].push_back(std::move(curve));
     std::vector<double> nominal, lower, upper;
@@ -147,15 +147,15 @@ Section SdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
       // the continuous loop), so what fails comes from the distributions' tails beyond the box.
       if (a.samples > 0 && r && r->certified && r->lower_bound > 0.0) {
         const model::Structure structure{a.fn_hz[i], damping_ratio};
-        stability::LoopMonteCarloOptions mo;
+        stability::MonteCarloOptions mo;
         mo.samples = static_cast<std::size_t>(a.samples);
         mo.seed = a.seed;
-        const auto s = stability::RunLoopMonteCarlo(stability::MakeSdofFamily(loop, structure, term, compensator.continuous),
-                                                    stability::LoopDistributions(loop), r->lower_bound, mo,
-                                                    stability::MakeSdofSampledDataTest(loop, structure, term, compensator.discrete));
+        const auto s = stability::RunMonteCarlo(stability::MakeSdofFamily(loop, structure, term, compensator.continuous),
+                                                stability::LoopDistributions(loop), r->lower_bound, mo,
+                                                stability::MakeSdofSampledDataTest(loop, structure, term, compensator.discrete));
         mc.rows.push_back(MonteCarloRow(label, FormatFixed(a.fn_hz[i], 2) + " / " + FormatFixed(r->lower_bound, 4), s));
         nlohmann::json row = {{"compensator", name}, {"fn_hz", a.fn_hz[i]}, {"term", model::to_string(term)}, {"ratio", r->lower_bound}};
-        row.update(LoopMonteCarloJson(s, loop));
+        row.update(MonteCarloJson(s, loop));
         results["monte_carlo"].push_back(std::move(row));
       }
     }
@@ -206,7 +206,7 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
   LatexTable mc = MonteCarloTable("$\\lambda$");
   nlohmann::json results = {{"loop", LoopJson(loop)}, {"box_sigmas", loop.box_sigmas}, {"compensators", nlohmann::json::array()}};
   stability::ScaleMarginOptions so;
-  so.scale_max = stability::LoopMarginOptions{}.mdof_scale_max;
+  so.scale_max = stability::MarginOptions{}.mdof_scale_max;
   int style = 0;
   ForEachCompensator(a, ctx, [&](const std::string& name) {
     const LoopCompensatorOf compensator = BuildLoopCompensator(loop, name);
@@ -242,13 +242,13 @@ Section MdofBounds(const AnalysisSpec& a, const Context& ctx, const model::LoopD
                       std::isfinite(r.crossing_frequency_hz) ? FormatFixed(r.crossing_frequency_hz, 2) : "--", EscapeLatex(Worst(r)),
                       delay_known ? FormatFixed(1e3 * d.lower_bound, 2) + "--" + FormatFixed(1e3 * d.upper_bound, 2) : "--"});
     if (a.samples > 0) {
-      stability::LoopMonteCarloOptions o;
+      stability::MonteCarloOptions o;
       o.samples = static_cast<std::size_t>(a.samples);
       o.seed = a.seed;
-      const auto s = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(loop), 1.0, o,
-                                                  stability::MakeMdofSampledDataTest(loop, compensator.discrete));
+      const auto s = stability::RunMonteCarlo(family, stability::LoopDistributions(loop), 1.0, o,
+                                              stability::MakeMdofSampledDataTest(loop, compensator.discrete));
       mc.rows.push_back(MonteCarloRow(label, "1", s));
-      entry["monte_carlo"] = LoopMonteCarloJson(s, loop);
+      entry["monte_carlo"] = MonteCarloJson(s, loop);
       entry["monte_carlo"]["specimen_scale"] = 1.0;
     }
     results["compensators"].push_back(std::move(entry));
@@ -294,7 +294,7 @@ Section LoopMonteCarlo(const AnalysisSpec& a, const Context& ctx) {
   Section section;
   section.latex = Heading(a);
   LatexTable mc = MonteCarloTable(loop.is_mdof() ? "$\\lambda$" : "$f_n$ [Hz] / $p$");
-  stability::LoopMonteCarloOptions o;
+  stability::MonteCarloOptions o;
   o.samples = static_cast<std::size_t>(a.samples);
   o.seed = a.seed;
   const auto laws = stability::LoopDistributions(loop);
@@ -306,7 +306,7 @@ Section LoopMonteCarlo(const AnalysisSpec& a, const Context& ctx) {
   FigureData data;
   std::vector<double> fn_column, scale_column;
   std::vector<std::vector<double>> compensator_columns;
-  auto add = [&](const std::string& name, double fn_hz, double scale, const stability::LoopMonteCarloSummary& s) {
+  auto add = [&](const std::string& name, double fn_hz, double scale, const stability::MonteCarloSummary& s) {
     mc.rows.push_back(MonteCarloRow(Label(name), loop.is_mdof() ? "1" : FormatFixed(fn_hz, 2) + " / " + FormatFixed(scale, 3), s));
     if (s.continuous.unstable > 0 || (s.sampled_data && s.sampled_data->unstable > 0)) ++unstable_rows;
     nlohmann::json row = {{"compensator", name}};
@@ -317,7 +317,7 @@ Section LoopMonteCarlo(const AnalysisSpec& a, const Context& ctx) {
       row["term"] = model::to_string(term);
       row["ratio"] = scale;
     }
-    row.update(LoopMonteCarloJson(s, loop));
+    row.update(MonteCarloJson(s, loop));
     results["rows"].push_back(std::move(row));
     if (name == a.compensators.front()) {
       fn_column.push_back(fn_hz);
@@ -337,15 +337,15 @@ Section LoopMonteCarlo(const AnalysisSpec& a, const Context& ctx) {
     if (loop.is_mdof()) {
       const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, loop.ImpedanceAt());
       add(name, kNaN, 1.0,
-          stability::RunLoopMonteCarlo(stability::MakeMdofFamily(loop, h, compensator.continuous), laws, 1.0, o,
-                                       stability::MakeMdofSampledDataTest(loop, compensator.discrete)));
+          stability::RunMonteCarlo(stability::MakeMdofFamily(loop, h, compensator.continuous), laws, 1.0, o,
+                                   stability::MakeMdofSampledDataTest(loop, compensator.discrete)));
     } else {
       for (double fn : a.fn_hz)
         for (double p : a.ratios) {
           const model::Structure structure{fn, loop.damping_ratio.value_or(ctx.study->damping_ratio)};
           add(name, fn, p,
-              stability::RunLoopMonteCarlo(stability::MakeSdofFamily(loop, structure, term, compensator.continuous), laws, p, o,
-                                           stability::MakeSdofSampledDataTest(loop, structure, term, compensator.discrete)));
+              stability::RunMonteCarlo(stability::MakeSdofFamily(loop, structure, term, compensator.continuous), laws, p, o,
+                                       stability::MakeSdofSampledDataTest(loop, structure, term, compensator.discrete)));
         }
     }
     per_compensator.emplace_back(name, std::move(compensator_columns));

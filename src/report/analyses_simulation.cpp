@@ -15,7 +15,7 @@
 #include "simulation/ground_motion.hpp"
 #include "compensation/compensator.hpp"
 #include "report/result_json.hpp"
-#include "simulation/loop_virtual_rths.hpp"
+#include "simulation/virtual_rths.hpp"
 #include "stability/table1.hpp"
 
 namespace rths::report::detail {
@@ -38,18 +38,18 @@ ServoVirtualRths::ServoVirtualRths(const model::ServoModel& servo, const simulat
   model::LoopDescription loop = model::LoopDescription::FromServo(servo);
   const double noise = simulation::EffectNoiseRms(effects);
   loop.instrumentation = simulation::WithEffectNoise(loop.instrumentation, false, noise, 0, sample_rate_hz);
-  simulation::LoopVirtualRthsOptions o;
+  simulation::VirtualRthsOptions o;
   o.sample_rate_hz = sample_rate_hz;
   o.keep_histories = true;
   const std::optional<lti::TransferFunction> discrete =
       compensator.kind == compensation::CompensatorKind::kNone ? std::nullopt
                                                                 : std::optional<lti::TransferFunction>(compensation::MakeCompensator(compensator).discrete());
-  rths_ = std::make_unique<simulation::LoopVirtualRths>(
-      simulation::MakeLoopVirtualRths(loop, discrete, excitation, o, simulation::SdofSite{structure, term}));
+  rths_ = std::make_unique<simulation::VirtualRths>(
+      simulation::MakeVirtualRths(loop, discrete, excitation, o, simulation::SdofSite{structure, term}));
   truth_ = simulation::TruePlantOf(loop, std::nullopt, effects);
 }
 
-simulation::LoopVirtualRthsSummary ServoVirtualRths::Run(double ratio) const { return truth_ ? rths_->Run(ratio, *truth_) : rths_->Run(ratio); }
+simulation::VirtualRthsSummary ServoVirtualRths::Run(double ratio) const { return truth_ ? rths_->Run(ratio, *truth_) : rths_->Run(ratio); }
 
 Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);

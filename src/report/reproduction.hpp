@@ -18,7 +18,7 @@
 
 #include "compensation/compensator.hpp"
 #include "report/paper_reference.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 
 namespace rths::report {
 
@@ -71,7 +71,7 @@ struct Table1Computed {
 };
 
 /// A margin curve that a margin_curve analysis of the study computed: the margins of a servo's
-/// loop (model::LoopDescription::FromServo) through stability::ComputeLoopMarginCurve, the one
+/// loop (model::LoopDescription::FromServo) through stability::ComputeMarginCurve, the one
 /// margin engine of the command line.
 struct MarginCurveResult {
   std::string analysis_id;          ///< the analysis that computed it
@@ -82,7 +82,7 @@ struct MarginCurveResult {
   std::array<double, 4> coefficients{};  ///< the servo's nominal {a3, a2, a1, a0}
   double relative_half_width = 0.10;     ///< its Eq. 13 box
   double damping_ratio = 0.02;
-  stability::LoopMarginCurve curve;  ///< term, compensator and the points
+  stability::MarginCurve curve;  ///< term, compensator and the points
 };
 
 /// How far a weight is from covering the vertex envelope, as a perturbations analysis found it.

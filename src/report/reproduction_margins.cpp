@@ -22,7 +22,7 @@ namespace rths::report::reproduction_detail {
 namespace {
 
 using model::SpecimenTerm;
-using MarginPoint = stability::LoopMarginPoint;
+using Eq1MarginPoint = stability::MarginPoint;
 
 // The box of the paper's statements: +-10 % on each coefficient (Eq. 13).
 constexpr double kPaperHalfWidth = 0.10;
@@ -32,9 +32,9 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 const char* ServoLabel(const std::string& preset) { return preset == "tang2018" ? "Eq. 12" : "Eq. 22"; }
 
-double Robust(const MarginPoint& p) { return p.robust ? p.robust->ratio : kNaN; }
+double Robust(const Eq1MarginPoint& p) { return p.robust ? p.robust->ratio : kNaN; }
 
-const MarginPoint* At(const MarginCurveResult& r, double fn_hz) {
+const Eq1MarginPoint* At(const MarginCurveResult& r, double fn_hz) {
   for (const auto& p : r.curve.points)
     if (std::fabs(p.fn_hz - fn_hz) < kSameFrequencyHz) return &p;
   return nullptr;
@@ -48,7 +48,7 @@ std::string GridText(const MarginCurveResult& r) {
 
 // The last fn of the curve's grid, from `from_hz` on, before the first point where `holds` fails
 // (0 when it fails at the first point): a threshold at the resolution of the analysis' grid.
-double LastFnWhere(const MarginCurveResult& r, double from_hz, const std::function<bool(const MarginPoint&)>& holds) {
+double LastFnWhere(const MarginCurveResult& r, double from_hz, const std::function<bool(const Eq1MarginPoint&)>& holds) {
   double last = 0.0;
   for (const auto& p : r.curve.points) {
     if (p.fn_hz < from_hz - kSameFrequencyHz) continue;
@@ -126,13 +126,13 @@ void Section32(const Curves& curves, RowBuilder& rows) {
   const Need n{"tang2018", SpecimenTerm::kStiffness, "none", "", 20.0, {}, false};
   const MarginCurveResult* c = curves.Find(n);
   if (!c) return rows.NotComputed({"s32_full_stiffness_below_hz", "s32_below_10pct_above_6hz"}, n.Describe());
-  const double full_until = LastFnWhere(*c, 0.0, [](const MarginPoint& p) { return Full(p.nominal.scale); });
+  const double full_until = LastFnWhere(*c, 0.0, [](const Eq1MarginPoint& p) { return Full(p.nominal.scale); });
   rows.SetHolds("s32_full_stiffness_below_hz", Reaches(full_until, 0.5), full_until, fmt::format("100 % up to {:g} Hz", full_until),
                 "nominal, Eq. 12, " + GridText(*c) + ": the last fn before the first below 100 %");
   double max_above_6 = 0.0;
   for (const auto& p : c->curve.points)
     if (p.fn_hz >= 6.0 - kSameFrequencyHz) max_above_6 = std::max(max_above_6, p.nominal.scale);
-  const double ten_until = LastFnWhere(*c, 0.5, [](const MarginPoint& p) { return p.nominal.scale >= 0.10; });
+  const double ten_until = LastFnWhere(*c, 0.5, [](const Eq1MarginPoint& p) { return p.nominal.scale >= 0.10; });
   rows.Set("s32_below_10pct_above_6hz", max_above_6,
            fmt::format("max {} on [6, 20] Hz (10 % or more up to {:g} Hz)", Percent(max_above_6), ten_until),
            "nominal, Eq. 12, " + GridText(*c));
@@ -182,8 +182,8 @@ void WeightContradiction(const Curves& curves, ReproductionSummary& s) {
   std::vector<std::string> cells;
   if (a && b)
     for (double fn : {1.0, 2.0, 5.0, 10.0, 20.0}) {
-      const MarginPoint* pa = At(*a, fn);
-      const MarginPoint* pb = At(*b, fn);
+      const Eq1MarginPoint* pa = At(*a, fn);
+      const Eq1MarginPoint* pb = At(*b, fn);
       if (!pa || !pb) continue;
       cells.push_back(fmt::format("{:g}~Hz: {:.4f} vs {:.4f} ({:+.1f} \\%)", fn, Robust(*pa), Robust(*pb),
                                   100.0 * (Robust(*pa) / Robust(*pb) - 1.0)));
@@ -231,7 +231,7 @@ void Section6(const Curves& curves, RowBuilder& rows) {
   }
   const Need damping_robust{"tang2018", SpecimenTerm::kDamping, "none", "paper", 20.0, {20.0}, false};
   if (const MarginCurveResult* c = curves.Find(damping_robust)) {
-    const double onset = LastFnWhere(*c, 0.0, [](const MarginPoint& p) { return Full(Robust(p)); });
+    const double onset = LastFnWhere(*c, 0.0, [](const Eq1MarginPoint& p) { return Full(Robust(p)); });
     rows.Set("s62_damping_robust_onset", onset, fmt::format("{:g} Hz", onset),
              "robust, Eq. 15 W, " + GridText(*c) + ": the last fn before the first below 100 %");
     const double at20 = Robust(*At(*c, 20.0));
@@ -246,7 +246,7 @@ void Section52(const Curves& curves, RowBuilder& rows) {
   const Need n{"experimental", SpecimenTerm::kStiffness, "none", "paper", 0.0, {5.0}, false};
   const MarginCurveResult* c = curves.Find(n);
   if (!c) return rows.NotComputed({"s52_nominal_5hz", "s52_robust_5hz"}, n.Describe());
-  const MarginPoint& p = *At(*c, 5.0);
+  const Eq1MarginPoint& p = *At(*c, 5.0);
   rows.Set("s52_nominal_5hz", p.nominal.scale, fmt::format("{:.4f}", p.nominal.scale), "nominal, Eq. 22, at 5 Hz of " + c->analysis_id);
   // The other readings at 5 Hz, when an analysis of the study computes them.
   std::string others;
@@ -309,7 +309,7 @@ void Section43(const Curves& curves, RowBuilder& rows, Findings* findings) {
     double least_gain = 1.0;
     int compared = 0;
     for (const auto& b : plc->curve.points)
-      if (const MarginPoint* a = At(*ic, b.fn_hz)) {
+      if (const Eq1MarginPoint* a = At(*ic, b.fn_hz)) {
         least_gain = std::min(least_gain, b.nominal.scale - a->nominal.scale);
         ++compared;
       }
@@ -319,8 +319,8 @@ void Section43(const Curves& curves, RowBuilder& rows, Findings* findings) {
     for (const auto* c : {ic, plc})
       for (const auto& p : c->curve.points)
         if (p.fn_hz > 8.0 + kSameFrequencyHz) max_above_8 = std::max(max_above_8, p.nominal.scale);
-    const double full_until = std::min(LastFnWhere(*ic, 0.0, [](const MarginPoint& p) { return Full(p.nominal.scale); }),
-                                       LastFnWhere(*plc, 0.0, [](const MarginPoint& p) { return Full(p.nominal.scale); }));
+    const double full_until = std::min(LastFnWhere(*ic, 0.0, [](const Eq1MarginPoint& p) { return Full(p.nominal.scale); }),
+                                       LastFnWhere(*plc, 0.0, [](const Eq1MarginPoint& p) { return Full(p.nominal.scale); }));
     rows.SetHolds("s43_ic_plc_drop_8hz", max_above_8 < 0.8, max_above_8,
                   fmt::format("max {} above 8 Hz; 100 % up to {:g} Hz", Percent(max_above_8), full_until),
                   "nominal, " + Designs({ic, plc}) + ": read as below 80 % at every fn above 8 Hz");
@@ -337,7 +337,7 @@ void Section43(const Curves& curves, RowBuilder& rows, Findings* findings) {
     double until = 20.0;
     const char* names[] = {"LAE", "IC", "PLC"};
     for (std::size_t k = 0; k < cs.size(); ++k) {
-      const double f = LastFnWhere(*cs[k], 0.0, [](const MarginPoint& p) { return Full(Robust(p)); });
+      const double f = LastFnWhere(*cs[k], 0.0, [](const Eq1MarginPoint& p) { return Full(Robust(p)); });
       *text += fmt::format("{}{} {:g}", k ? ", " : "", names[k], f);
       until = std::min(until, f);
     }
@@ -376,8 +376,8 @@ void Section52Compensated(const Curves& curves, RowBuilder& rows) {
   double robust5_min = 1.0, robust15_max = 0.0;
   std::string t5, t15;
   for (const auto* c : cs) {
-    const MarginPoint& m5 = *At(*c, 5.0);
-    const MarginPoint& m15 = *At(*c, 15.0);
+    const Eq1MarginPoint& m5 = *At(*c, 5.0);
+    const Eq1MarginPoint& m15 = *At(*c, 15.0);
     below_all = below_all && 0.20 < Robust(m5);
     between_all = between_all && Robust(m15) < 0.20 && 0.20 < m15.nominal.scale;
     robust5_min = std::min(robust5_min, Robust(m5));
@@ -405,7 +405,7 @@ void Section6Compensated(const Curves& curves, RowBuilder& rows) {
     int compared = 0;
     for (const auto& p : n->curve.points)
       for (const auto* c : mass)
-        if (const MarginPoint* q = At(*c, p.fn_hz)) {
+        if (const Eq1MarginPoint* q = At(*c, p.fn_hz)) {
           smaller = smaller && Robust(*q) <= Robust(p) + kFullRatioTolerance;
           worst_gain = std::max(worst_gain, Robust(*q) - Robust(p));
           ++compared;

@@ -4,7 +4,7 @@
 
 #include <fmt/format.h>
 
-#include "stability/loop_sampled_data.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 #include "stability/margin_curve.hpp"
 
 namespace rths::report {
@@ -243,7 +243,7 @@ nlohmann::json EngineJson(const stability::EngineChoice& engine) {
   return {{"eq1_family", engine.eq1()}, {"why_not_eq1", engine.why_not_eq1}};
 }
 
-nlohmann::json LoopMarginPointJson(const stability::LoopMarginPoint& p, bool weight_covers_box) {
+nlohmann::json MarginPointJson(const stability::MarginPoint& p, bool weight_covers_box) {
   nlohmann::json q = {{"fn_hz", p.fn_hz}, {"nominal", ScaleMarginJson(p.nominal)}};
   q["robust"] = p.robust ? RobustMarginJson(*p.robust, weight_covers_box) : nlohmann::json(nullptr);
   q["critical_frequency_hz"] =
@@ -254,7 +254,7 @@ nlohmann::json LoopMarginPointJson(const stability::LoopMarginPoint& p, bool wei
   return q;
 }
 
-nlohmann::json LoopMarginCurveJson(const stability::LoopMarginCurve& c, double damping_ratio) {
+nlohmann::json MarginCurveJson(const stability::MarginCurve& c, double damping_ratio) {
   nlohmann::json curve = {{"term", model::to_string(c.term)},
                           {"weight", c.weight},
                           {"weight_covers_box", c.weight_covers_box},
@@ -264,7 +264,7 @@ nlohmann::json LoopMarginCurveJson(const stability::LoopMarginCurve& c, double d
                           {"damping_ratio", damping_ratio},
                           {"solve_time_s", c.solve_time_s}};
   curve["points"] = nlohmann::json::array();
-  for (const auto& p : c.points) curve["points"].push_back(LoopMarginPointJson(p, c.weight_covers_box));
+  for (const auto& p : c.points) curve["points"].push_back(MarginPointJson(p, c.weight_covers_box));
   return curve;
 }
 
@@ -301,7 +301,7 @@ nlohmann::json WeightFitJson(const uncertainty::WeightChoice& chosen) {
           {"fit_time_s", chosen.fit_time_s}};
 }
 
-nlohmann::json LoopMonteCarloTestJson(const stability::LoopMonteCarloTest& t) {
+nlohmann::json MonteCarloTestJson(const stability::MonteCarloTest& t) {
   nlohmann::json j = {{"test", t.test}, {"unstable", t.unstable}, {"unstable_fraction", t.unstable_fraction}, {"ci95", {t.ci95[0], t.ci95[1]}}};
   if (t.worst) {
     nlohmann::json p = nlohmann::json::object();
@@ -316,7 +316,7 @@ nlohmann::json LoopMonteCarloTestJson(const stability::LoopMonteCarloTest& t) {
   return j;
 }
 
-nlohmann::json LoopMonteCarloJson(const stability::LoopMonteCarloSummary& s, const model::LoopDescription& loop) {
+nlohmann::json MonteCarloJson(const stability::MonteCarloSummary& s, const model::LoopDescription& loop) {
   nlohmann::json out = {{"samples", s.samples}, {"seed", s.seed}, {"threads", s.threads}};
   nlohmann::json laws = nlohmann::json::array();
   for (const auto& d : s.distributions)
@@ -327,9 +327,9 @@ nlohmann::json LoopMonteCarloJson(const stability::LoopMonteCarloSummary& s, con
                     {"lower", JsonNumber(d.lower)},
                     {"upper", JsonNumber(d.upper)}});
   out["distributions"] = laws;
-  out.update(LoopMonteCarloTestJson(s.continuous));
+  out.update(MonteCarloTestJson(s.continuous));
   if (s.sampled_data) {
-    nlohmann::json z = LoopMonteCarloTestJson(*s.sampled_data);
+    nlohmann::json z = MonteCarloTestJson(*s.sampled_data);
     z["sample_rate_hz"] = loop.compensator.sample_rate_hz;
     z["computation_delay_steps"] = loop.sampled_data.computation_delay_steps;
     z["specimen_force"] = loop.sampled_data.specimen_force;
@@ -365,7 +365,7 @@ nlohmann::json EvaluationMarginsJson(const stability::MdofLoopSummary& margins, 
 nlohmann::json RecordEvaluationJson(const model::LoopDescription& loop, const std::string& ground_motion,
                                     const simulation::RecordEvaluation& evaluation, const std::vector<model::ParameterValues>& values,
                                     const nlohmann::json& margins) {
-  const simulation::LoopEvaluationSummary& s = evaluation.summary;
+  const simulation::EvaluationSummary& s = evaluation.summary;
   nlohmann::json trials = nlohmann::json::array();
   for (const auto& o : s.outcomes) {
     nlohmann::json p = nlohmann::json::object();
@@ -424,7 +424,7 @@ nlohmann::json InstrumentationJson(const simulation::InstrumentationSummary& i) 
 
 }  // namespace
 
-nlohmann::json VirtualRthsJson(const simulation::LoopVirtualRthsSummary& s) {
+nlohmann::json VirtualRthsJson(const simulation::VirtualRthsSummary& s) {
   const auto& v = s.verdict;
   return {{"stable", s.stable},
           {"growth_rate_per_s", JsonNumber(v.growth_rate_per_s)},
@@ -503,7 +503,7 @@ nlohmann::json IdentifiedModelJson(const identification::IdentificationSummary& 
   const auto margins = [&]() -> nlohmann::json {
     const auto& m = s.structure_margins;
     if (!m.computed) return {{"computed", false}, {"note", m.note}};
-    nlohmann::json mj = LoopMarginPointJson(m.point, m.weight_covers_box);
+    nlohmann::json mj = MarginPointJson(m.point, m.weight_covers_box);
     mj["weight"] = m.weight;
     mj["nominal"]["extrapolated"] = m.nominal_extrapolated;
     if (mj.contains("robust") && mj["robust"].is_object()) mj["robust"]["extrapolated"] = m.robust_extrapolated;
@@ -562,8 +562,8 @@ nlohmann::json IdentifiedModelJson(const identification::IdentificationSummary& 
   return j;
 }
 
-nlohmann::json LoopConservatismJson(const std::vector<stability::LoopConservatismSummary>& summaries) {
-  const auto entry = [](const stability::LoopWeightMargin& m) {
+nlohmann::json ConservatismJson(const std::vector<stability::ConservatismSummary>& summaries) {
+  const auto entry = [](const stability::WeightMargin& m) {
     return nlohmann::json{{"ratio", m.robust.ratio},
                           {"conservatism", JsonNumber(m.conservatism)},
                           {"conservatism_at_most", JsonNumber(m.conservatism_at_most)},
@@ -751,7 +751,7 @@ nlohmann::json MinConservatismPointJson(const stability::MinConservatismPoint& p
 }
 
 
-nlohmann::json ConservatismJson(const stability::ConservatismSummary& s, bool with_auto) {
+nlohmann::json Eq1ConservatismJson(const stability::Eq1ConservatismSummary& s, bool with_auto) {
   nlohmann::json out = nlohmann::json::object();
   out["certification"] =
       "certified: the weight covers the 16-vertex envelope over the coverage range, checked on a dense grid with every "

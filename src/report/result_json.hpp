@@ -13,14 +13,14 @@
 #include "identification/identify.hpp"
 #include "identification/model_structure.hpp"
 #include "model/loop_description.hpp"
-#include "simulation/loop_evaluation.hpp"
-#include "simulation/loop_virtual_rths.hpp"
+#include "simulation/evaluation.hpp"
+#include "simulation/virtual_rths.hpp"
 #include "simulation/stability_verdict.hpp"
 #include "stability/engine_choice.hpp"
-#include "stability/loop_analysis.hpp"
-#include "stability/loop_conservatism.hpp"
+#include "stability/margin_analysis.hpp"
+#include "stability/conservatism.hpp"
 #include "stability/min_conservatism.hpp"
-#include "stability/loop_monte_carlo.hpp"
+#include "stability/family_monte_carlo.hpp"
 #include "stability/margins.hpp"
 #include "stability/robust_bounds.hpp"
 #include "stability/table1.hpp"
@@ -75,10 +75,10 @@ nlohmann::json TrackingMarginsJson(const std::optional<stability::TrackingMargin
 nlohmann::json EngineJson(const stability::EngineChoice& engine);
 /// One SDOF natural frequency: {fn_hz, nominal, robust, critical_frequency_hz, parametric_exact,
 /// vertex_bound, robust_parametric} (null where not computed or not exact).
-nlohmann::json LoopMarginPointJson(const stability::LoopMarginPoint& p, bool weight_covers_box);
+nlohmann::json MarginPointJson(const stability::MarginPoint& p, bool weight_covers_box);
 /// {term, weight, weight_covers_box, weight_coverage, compensator, delay_s, damping_ratio,
 /// solve_time_s, points}.
-nlohmann::json LoopMarginCurveJson(const stability::LoopMarginCurve& c, double damping_ratio);
+nlohmann::json MarginCurveJson(const stability::MarginCurve& c, double damping_ratio);
 /// An MDOF loop: {stable, specimen_scale_margin, specimen_scale_*, delay_margin_s,
 /// delay_margin_frequency_hz, phase_margin_deg, vertex_bound, robust_parametric
 /// {specimen_scale_margin, delay_margin_s} or null, solve_time_s}.
@@ -92,12 +92,12 @@ nlohmann::json WeightFitJson(const uncertainty::WeightChoice& chosen);
 
 /// One test of a loop Monte Carlo: {test, unstable, unstable_fraction, ci95, worst_sample
 /// {index, parameters, spectral_abscissa, stable} or null}.
-nlohmann::json LoopMonteCarloTestJson(const stability::LoopMonteCarloTest& t);
+nlohmann::json MonteCarloTestJson(const stability::MonteCarloTest& t);
 /// A loop Monte Carlo (`rths montecarlo` without --table1): {samples, seed, threads, distributions
-/// [{name, law, nominal, sigma, lower, upper}], the continuous test's fields (LoopMonteCarloTestJson)
+/// [{name, law, nominal, sigma, lower, upper}], the continuous test's fields (MonteCarloTestJson)
 /// at the top level, sampled_data (the Schur test's fields with sample_rate_hz,
 /// computation_delay_steps, specimen_force, conventions) or null, solve_time_s}.
-nlohmann::json LoopMonteCarloJson(const stability::LoopMonteCarloSummary& s, const model::LoopDescription& loop);
+nlohmann::json MonteCarloJson(const stability::MonteCarloSummary& s, const model::LoopDescription& loop);
 /// A virtual RTHS run (`rths simulate`), whichever engine ran it: {stable, growth_rate_per_s,
 /// growth_rate_std_error_per_s, verdict_status, verdict, tail_start_s, tail_end_s,
 /// oscillation_frequency_hz, status (completed | diverged), diverged_at_s, conventions,
@@ -109,14 +109,14 @@ nlohmann::json LoopMonteCarloJson(const stability::LoopMonteCarloSummary& s, con
 /// {enabled, displacement_noise_std_m, force_noise_std_n, converter_range, converter_resolution,
 /// force_converter_range, force_converter_resolution, noise_seed} (null when not enabled), steps,
 /// steps_requested, excitation_end_s, elapsed_time_s}; null where a figure does not apply.
-nlohmann::json VirtualRthsJson(const simulation::LoopVirtualRthsSummary& s);
+nlohmann::json VirtualRthsJson(const simulation::VirtualRthsSummary& s);
 /// One Ipopt weight fit (`rths conservatism`'s `fits[]`).
 nlohmann::json WeightFitSummaryJson(const uncertainty::WeightFitSummary& fit);
 /// One natural frequency of the Eq. 1 conservatism (`rths conservatism`'s `terms[].points[]`).
 nlohmann::json MinConservatismPointJson(const stability::MinConservatismPoint& p, bool with_auto);
 /// The Eq. 1 conservatism's results (`rths conservatism`'s keys after `inputs` and `compensator`:
 /// certification, fit_runs, weights_fitted, the times, fits, auto_fits, paper_weight, terms).
-nlohmann::json ConservatismJson(const stability::ConservatismSummary& s, bool with_auto);
+nlohmann::json Eq1ConservatismJson(const stability::Eq1ConservatismSummary& s, bool with_auto);
 /// The paper's Table 1 as computed (`rths montecarlo --table1`'s `table1`, a monte_carlo analysis
 /// of a [[servo]]'s `table1`).
 nlohmann::json Table1Json(const stability::Table1Summary& t);
@@ -148,7 +148,7 @@ nlohmann::json StructureFitJson(const identification::StructureFit& fit);
 /// The model `rths identify` chose (its JSON's `model`): {requested, domain, domain_note,
 /// identified_band_hz, selection [StructureFitJson of each structure tried with validation_chi2,
 /// validation_rms_db, validation_rms_deg, criterion (AIC), equally_good, chosen, note], validation,
-/// message, the chosen refit's StructureFitJson keys, margins (LoopMarginPointJson with weight,
+/// message, the chosen refit's StructureFitJson keys, margins (MarginPointJson with weight,
 /// nominal.extrapolated, robust.extrapolated and note; {computed false, note} when not computed)}.
 /// With `four-pole` asked for: structure "four-pole", stable, an empty selection and null
 /// validation and margins (the four-pole chain's own keys hold its fit).
@@ -158,6 +158,6 @@ nlohmann::json IdentifiedModelJson(const identification::IdentificationSummary& 
 /// certified bounds (`robust_parametric`), `vertex_bound`, the weights' margins (`paper`,
 /// `envelope`, `fitted[]`: ratio, conservatism, conservatism_at_most, covers_box) and
 /// `min_conservatism`; `parametric` is null.
-nlohmann::json LoopConservatismJson(const std::vector<stability::LoopConservatismSummary>& summaries);
+nlohmann::json ConservatismJson(const std::vector<stability::ConservatismSummary>& summaries);
 
 }  // namespace rths::report

@@ -2,7 +2,7 @@
 /// @file
 /// Which algorithm computes each quantity of a loop, decided in one place from the loop itself.
 ///
-/// The general engine (loop_analysis.hpp: any actuator, exact delays, named-parameter boxes,
+/// The general engine (margin_analysis.hpp: any actuator, exact delays, named-parameter boxes,
 /// certified bounds) computes every quantity of every loop. The Eq. 1 engine (margins.hpp: the
 /// four-pole servo of the paper over the Eq. 13 coefficient box) is used only where it gives
 /// something the general engine does not, the exact margin over the box by the Edge Theorem, and

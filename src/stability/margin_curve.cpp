@@ -8,7 +8,7 @@
 
 #include <fmt/format.h>
 
-#include "stability/loop_margins.hpp"
+#include "stability/scale_margins.hpp"
 
 namespace rths::stability {
 
@@ -32,8 +32,8 @@ ParametricLoopFamily MakeCoefficientBoxFamily(const model::RthsLoop& loop, const
   return f;
 }
 
-void MarginCurveOptions::Validate() const {
-  if (natural_frequencies_hz.empty()) throw std::invalid_argument("MarginCurveOptions::natural_frequencies_hz is empty: give at least one fn");
+void Eq1MarginCurveOptions::Validate() const {
+  if (natural_frequencies_hz.empty()) throw std::invalid_argument("Eq1MarginCurveOptions::natural_frequencies_hz is empty: give at least one fn");
   for (double fn : natural_frequencies_hz)
     if (!std::isfinite(fn) || !(fn > 0.0))
       throw std::invalid_argument(fmt::format("natural frequency fn = {:g} Hz: must be finite and > 0", fn));
@@ -43,12 +43,12 @@ void MarginCurveOptions::Validate() const {
   parametric.Validate();
 }
 
-MarginCurveSummary ComputeMarginCurve(const model::ServoModel& servo, model::SpecimenTerm term, const model::ParameterBox& box,
-                                      const uncertainty::Weight& weight, const std::optional<lti::TransferFunction>& compensator,
-                                      const std::string& compensator_name, const MarginCurveOptions& options) {
+Eq1MarginCurve ComputeEq1MarginCurve(const model::ServoModel& servo, model::SpecimenTerm term, const model::ParameterBox& box,
+                                     const uncertainty::Weight& weight, const std::optional<lti::TransferFunction>& compensator,
+                                     const std::string& compensator_name, const Eq1MarginCurveOptions& options) {
   options.Validate();
   const auto start = std::chrono::steady_clock::now();
-  MarginCurveSummary s;
+  Eq1MarginCurve s;
   s.term = term;
   s.servo = servo.coefficients();
   s.relative_half_width = box.relative_half_width();
@@ -62,7 +62,7 @@ MarginCurveSummary ComputeMarginCurve(const model::ServoModel& servo, model::Spe
   for (double fn : options.natural_frequencies_hz) {
     bar.Update(s.points.size());
     const model::RthsLoop loop({fn, options.damping_ratio}, term, servo, compensator);
-    MarginPoint p;
+    Eq1MarginPoint p;
     p.fn_hz = fn;
     p.nominal = ComputeNominalMargin(loop.Affine());
     if (options.compute_robust) p.robust = ComputeRobustMargin(loop, weight, options.robust);
@@ -75,7 +75,7 @@ MarginCurveSummary ComputeMarginCurve(const model::ServoModel& servo, model::Spe
   return s;
 }
 
-std::string MarginCurveSummary::BriefReport() const {
+std::string Eq1MarginCurve::BriefReport() const {
   double lo = 1.0, hi = 0.0;
   for (const auto& p : points) {
     lo = std::min(lo, p.nominal.ratio);
@@ -85,7 +85,7 @@ std::string MarginCurveSummary::BriefReport() const {
                      model::to_string(term), weight, compensator, points.size(), lo, hi, solve_time_s);
 }
 
-std::string MarginCurveSummary::FullReport() const {
+std::string Eq1MarginCurve::FullReport() const {
   std::string out = BriefReport() + "\n";
   out += fmt::format("weight {} covers the box: {} ({})\n", weight, weight_covers_box ? "yes" : "NO", weight_coverage);
   out += fmt::format("{:>9}  {:>8}  {:>14}  {:>16}  {:>13}\n", "fn [Hz]", "nominal", "robust(" + weight + ")", "parametric_exact",

@@ -13,8 +13,8 @@
 
 namespace rths::stability {
 
-/// Options of ComputeMarginCurve.
-struct MarginCurveOptions {
+/// Options of ComputeEq1MarginCurve.
+struct Eq1MarginCurveOptions {
   std::vector<double> natural_frequencies_hz{1.0};  // the structure's natural frequencies [Hz], each > 0
   double damping_ratio = 0.02;  // the structure's damping ratio xi, in (0, 1); the paper uses 0.02
   bool compute_robust = true;       // the robust margin of Eq. (8) with the given weight
@@ -32,7 +32,7 @@ struct MarginCurveOptions {
   void Validate() const;
 };
 
-/// Curves with this many natural frequencies or more show progress (MarginCurveOptions::progress).
+/// Curves with this many natural frequencies or more show progress (Eq1MarginCurveOptions::progress).
 inline constexpr std::size_t kMarginCurveProgressPoints = 50;
 
 /// True for a margin of 1: no ratio in [0, 1] fails, so there is no destabilising plant, vertex
@@ -40,7 +40,7 @@ inline constexpr std::size_t kMarginCurveProgressPoints = 50;
 inline bool NothingFails(double ratio) { return ratio >= 1.0; }
 
 /// The three margins at one natural frequency.
-struct MarginPoint {
+struct Eq1MarginPoint {
   double fn_hz = 0.0;
   NominalMargin nominal;
   std::optional<RobustMargin> robust;
@@ -49,7 +49,7 @@ struct MarginPoint {
 };
 
 /// A margin curve and how it was obtained.
-struct MarginCurveSummary {
+struct Eq1MarginCurve {
   model::SpecimenTerm term = model::SpecimenTerm::kStiffness;
   std::array<double, 4> servo{};   ///< nominal {a3, a2, a1, a0}
   double relative_half_width = 0.10;
@@ -58,7 +58,7 @@ struct MarginCurveSummary {
   bool weight_covers_box = false;  ///< the weight is proven to cover the box (uncertainty::Weight::covers_box)
   std::string weight_coverage;     ///< what was checked of the weight's coverage; robust margins are certified over the box only when it covers it
   std::string compensator = "none";
-  std::vector<MarginPoint> points;
+  std::vector<Eq1MarginPoint> points;
   double solve_time_s = 0.0;
   /// One line: term, weight, compensator, range of margins.
   std::string BriefReport() const;
@@ -73,9 +73,9 @@ ParametricLoopFamily MakeCoefficientBoxFamily(const model::RthsLoop& loop, const
 /// Nominal, robust and exact parametric margins at each natural frequency for one specimen term.
 /// `compensator`, when given, is the continuous (Tustin) equivalent placed before the actuator;
 /// it is not perturbed with the servo.
-MarginCurveSummary ComputeMarginCurve(const model::ServoModel& servo, model::SpecimenTerm term,
-                                      const model::ParameterBox& box, const uncertainty::Weight& weight,
-                                      const std::optional<lti::TransferFunction>& compensator,
-                                      const std::string& compensator_name, const MarginCurveOptions& options = {});
+Eq1MarginCurve ComputeEq1MarginCurve(const model::ServoModel& servo, model::SpecimenTerm term,
+                                     const model::ParameterBox& box, const uncertainty::Weight& weight,
+                                     const std::optional<lti::TransferFunction>& compensator,
+                                     const std::string& compensator_name, const Eq1MarginCurveOptions& options = {});
 
 }  // namespace rths::stability

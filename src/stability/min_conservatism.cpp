@@ -234,35 +234,35 @@ FitBand ParseFitBand(const std::string& text) {
   throw std::invalid_argument("fit band '" + text + "': must be uniform or auto");
 }
 
-void ConservatismOptions::Validate() const {
-  if (terms.empty()) throw std::invalid_argument("ConservatismOptions::terms is empty: give at least one specimen term");
+void Eq1ConservatismOptions::Validate() const {
+  if (terms.empty()) throw std::invalid_argument("Eq1ConservatismOptions::terms is empty: give at least one specimen term");
   for (std::size_t i = 0; i < terms.size(); ++i)
     for (std::size_t j = 0; j < i; ++j)
       if (terms[i] == terms[j])
-        throw std::invalid_argument("ConservatismOptions::terms lists " + model::to_string(terms[i]) + " twice");
-  if (orders.empty()) throw std::invalid_argument("ConservatismOptions::orders is empty: give at least one order in 1..4");
+        throw std::invalid_argument("Eq1ConservatismOptions::terms lists " + model::to_string(terms[i]) + " twice");
+  if (orders.empty()) throw std::invalid_argument("Eq1ConservatismOptions::orders is empty: give at least one order in 1..4");
   for (std::size_t k = 0; k < orders.size(); ++k) {
     if (orders[k] < 1 || orders[k] > 4)
-      throw std::invalid_argument(fmt::format("ConservatismOptions::orders: order {} must be in 1..4", orders[k]));
+      throw std::invalid_argument(fmt::format("Eq1ConservatismOptions::orders: order {} must be in 1..4", orders[k]));
     if (k > 0 && orders[k] <= orders[k - 1])
-      throw std::invalid_argument(fmt::format("ConservatismOptions::orders must increase: {} after {}", orders[k], orders[k - 1]));
+      throw std::invalid_argument(fmt::format("Eq1ConservatismOptions::orders must increase: {} after {}", orders[k], orders[k - 1]));
   }
   margins.Validate();
   uncertainty::WeightFitOptions f = fit;
   f.order = orders.front();
   f.Validate();
   if (!std::isfinite(auto_band_factor) || !(auto_band_factor > 1.0))
-    throw std::invalid_argument(fmt::format("ConservatismOptions::auto_band_factor = {:g} must be > 1", auto_band_factor));
+    throw std::invalid_argument(fmt::format("Eq1ConservatismOptions::auto_band_factor = {:g} must be > 1", auto_band_factor));
   if (!std::isfinite(auto_band_step_decades) || !(auto_band_step_decades > 0.0))
     throw std::invalid_argument(
-        fmt::format("ConservatismOptions::auto_band_step_decades = {:g} must be > 0", auto_band_step_decades));
+        fmt::format("Eq1ConservatismOptions::auto_band_step_decades = {:g} must be > 0", auto_band_step_decades));
 }
 
-ConservatismSummary ComputeConservatism(const model::ServoModel& servo, const model::ParameterBox& box,
-                                        const std::optional<lti::TransferFunction>& compensator,
-                                        const ConservatismOptions& options) {
+Eq1ConservatismSummary ComputeEq1Conservatism(const model::ServoModel& servo, const model::ParameterBox& box,
+                                              const std::optional<lti::TransferFunction>& compensator,
+                                              const Eq1ConservatismOptions& options) {
   options.Validate();
-  ConservatismSummary s;
+  Eq1ConservatismSummary s;
   s.fit_band = options.fit_band;
   auto fit = [&](const uncertainty::WeightFitOptions& o) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -305,7 +305,7 @@ ConservatismSummary ComputeConservatism(const model::ServoModel& servo, const mo
   return s;
 }
 
-std::string ConservatismSummary::BriefReport() const {
+std::string Eq1ConservatismSummary::BriefReport() const {
   int points = 0;
   for (const auto& t : terms) points += static_cast<int>(t.points.size());
   std::string out = fmt::format("conservatism: {} term(s), {} points; {} weight fit run(s), {} weights, fit band {}", terms.size(),
@@ -316,7 +316,7 @@ std::string ConservatismSummary::BriefReport() const {
   return out + fmt::format("; fits {:.3f} s, margins {:.3f} s", fit_time_s, margin_time_s);
 }
 
-std::string ConservatismSummary::FullReport() const {
+std::string Eq1ConservatismSummary::FullReport() const {
   std::string out = BriefReport() + "\n";
   for (const auto& f : uniform_fits) out += "  " + f.BriefReport() + "\n";
   for (const auto& b : auto_fits)

@@ -4,7 +4,7 @@
 /// order 1-4 fitted to the vertex envelope (uncertainty::FitWeight), the least conservative
 /// certified one, and the conservatism that remains against the exact parametric margin,
 /// @f$ 1 - p_\mathrm{robust} / p_\mathrm{parametric} @f$, beside the paper weight's (Eq. 14).
-/// ComputeConservatism does it for several specimen terms from weights fitted once per actuator.
+/// ComputeEq1Conservatism does it for several specimen terms from weights fitted once per actuator.
 
 #include <array>
 #include <optional>
@@ -119,8 +119,8 @@ std::string to_string(FitBand band);
 /// Parses "uniform" or "auto"; throws std::invalid_argument naming the value.
 FitBand ParseFitBand(const std::string& text);
 
-/// Options of ComputeConservatism.
-struct ConservatismOptions {
+/// Options of ComputeEq1Conservatism.
+struct Eq1ConservatismOptions {
   std::vector<model::SpecimenTerm> terms = model::AllSpecimenTerms();  // the specimen terms, each once
   std::vector<int> orders{1, 2, 3, 4};  // orders of the fitted weights, increasing, each in 1..4
   MinConservatismOptions margins;       // natural frequencies, damping and margin settings
@@ -144,7 +144,7 @@ struct AutoBandFits {
 };
 
 /// The minimum-conservatism margins of one actuator for several terms.
-struct ConservatismSummary {
+struct Eq1ConservatismSummary {
   std::vector<MinConservatismSummary> terms;                ///< one per options.terms, in order
   std::vector<uncertainty::WeightFitSummary> uniform_fits;  ///< fitted once, used by every term and point
   std::vector<AutoBandFits> auto_fits;                      ///< one per distinct auto band (FitBand::kAuto)
@@ -164,8 +164,8 @@ struct ConservatismSummary {
 /// distinct auto band, reused across points and terms), then computes for each term the
 /// minimum-conservatism margin (ComputeMinConservatismMargin). Throws std::invalid_argument for
 /// bad options.
-ConservatismSummary ComputeConservatism(const model::ServoModel& servo, const model::ParameterBox& box,
-                                        const std::optional<lti::TransferFunction>& compensator = std::nullopt,
-                                        const ConservatismOptions& options = {});
+Eq1ConservatismSummary ComputeEq1Conservatism(const model::ServoModel& servo, const model::ParameterBox& box,
+                                              const std::optional<lti::TransferFunction>& compensator = std::nullopt,
+                                              const Eq1ConservatismOptions& options = {});
 
 }  // namespace rths::stability

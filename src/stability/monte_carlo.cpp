@@ -82,24 +82,24 @@ std::array<double, 2> WilsonInterval(std::size_t k, std::size_t n, double z) {
   return {k == 0 ? 0.0 : std::max(0.0, center - half), k == n ? 1.0 : std::min(1.0, center + half)};
 }
 
-void MonteCarloOptions::Validate() const {
-  if (samples < 1) throw std::invalid_argument("MonteCarloOptions::samples = 0 must be >= 1");
+void Eq1MonteCarloOptions::Validate() const {
+  if (samples < 1) throw std::invalid_argument("Eq1MonteCarloOptions::samples = 0 must be >= 1");
   if (!std::isnan(normal_relative_sigma) && !(normal_relative_sigma > 0.0 && std::isfinite(normal_relative_sigma)))
     throw std::invalid_argument(
-        fmt::format("MonteCarloOptions::normal_relative_sigma = {:g} must be > 0 (or NaN for half-width / 3)", normal_relative_sigma));
-  if (threads < 0) throw std::invalid_argument(fmt::format("MonteCarloOptions::threads = {} must be >= 0", threads));
+        fmt::format("Eq1MonteCarloOptions::normal_relative_sigma = {:g} must be > 0 (or NaN for half-width / 3)", normal_relative_sigma));
+  if (threads < 0) throw std::invalid_argument(fmt::format("Eq1MonteCarloOptions::threads = {} must be >= 0", threads));
   kernel.Validate();
 }
 
-MonteCarloSummary RunMonteCarlo(const model::RthsLoop& loop, const model::ParameterBox& box, double ratio,
-                                const MonteCarloOptions& options) {
+Eq1MonteCarloSummary RunEq1MonteCarlo(const model::RthsLoop& loop, const model::ParameterBox& box, double ratio,
+                                      const Eq1MonteCarloOptions& options) {
   options.Validate();
   const auto start = std::chrono::steady_clock::now();
   for (int k = 0; k < 4; ++k)
     if (box.nominal().coefficients()[k] != loop.servo().coefficients()[k])
-      throw std::invalid_argument("RunMonteCarlo: the box's nominal servo must be the loop's servo");
+      throw std::invalid_argument("RunEq1MonteCarlo: the box's nominal servo must be the loop's servo");
   const BatchCharacteristic kernel(loop, ratio, options.kernel);
-  MonteCarloSummary out;
+  Eq1MonteCarloSummary out;
   out.ratio = ratio;
   out.samples = options.samples;
   out.seed = options.seed;
@@ -162,13 +162,13 @@ MonteCarloSummary RunMonteCarlo(const model::RthsLoop& loop, const model::Parame
   return out;
 }
 
-std::string MonteCarloSummary::BriefReport() const {
+std::string Eq1MonteCarloSummary::BriefReport() const {
   return fmt::format("ratio {:.6g}: {} of {} unstable ({:.4g} %, 95 % CI [{:.4g}, {:.4g}] %), {} sampling, seed {}, case {}", ratio,
                      unstable, samples, 100.0 * unstable_fraction, 100.0 * ci95[0], 100.0 * ci95[1], to_string(distribution),
                      seed, case_index);
 }
 
-std::string MonteCarloSummary::FullReport() const {
+std::string Eq1MonteCarloSummary::FullReport() const {
   std::string s = "Monte Carlo validation\n  " + BriefReport() + "\n";
   s += fmt::format("  characteristic degree {}, {} thread(s), {:.3f} s\n", degree, threads, solve_time_s);
   if (distribution == SamplingDistribution::kUniform)

@@ -41,8 +41,8 @@ std::array<double, 4> SampleMultipliers(SamplingDistribution distribution, doubl
 /// (1.959963984540054 for 95 %). Returns {lower, upper}; {0, 1} when n = 0.
 std::array<double, 2> WilsonInterval(std::size_t k, std::size_t n, double z = 1.959963984540054);
 
-/// Options of RunMonteCarlo.
-struct MonteCarloOptions {
+/// Options of RunEq1MonteCarlo.
+struct Eq1MonteCarloOptions {
   std::size_t samples = 10000;  // number of random servo models, >= 1
   std::uint64_t seed = 1;       // the seed; every sample is a function of (seed, case_index, index)
   std::uint64_t case_index = 0; // distinguishes the cases of one study sharing a seed (Table 1's cells)
@@ -68,8 +68,8 @@ struct WorstSample {
   bool stable = true;                  ///< the kernel's verdict for this sample
 };
 
-/// The outcome of RunMonteCarlo.
-struct MonteCarloSummary {
+/// The outcome of RunEq1MonteCarlo.
+struct Eq1MonteCarloSummary {
   double ratio = 0.0;
   std::size_t samples = 0;
   std::size_t unstable = 0;
@@ -93,8 +93,8 @@ struct MonteCarloSummary {
 /// Draws `options.samples` servo models around `box.nominal()` (which must be `loop.servo()`)
 /// and counts the closed loops that are unstable at `ratio`. The compensator of `loop`, if
 /// any, is kept fixed.
-MonteCarloSummary RunMonteCarlo(const model::RthsLoop& loop, const model::ParameterBox& box, double ratio,
-                                const MonteCarloOptions& options = {});
+Eq1MonteCarloSummary RunEq1MonteCarlo(const model::RthsLoop& loop, const model::ParameterBox& box, double ratio,
+                                      const Eq1MonteCarloOptions& options = {});
 
 
 }  // namespace rths::stability

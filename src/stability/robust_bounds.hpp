@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "model/loop_description.hpp"
-#include "stability/loop_margins.hpp"
+#include "stability/scale_margins.hpp"
 #include "uncertainty/box_envelope.hpp"
 
 namespace rths::stability {

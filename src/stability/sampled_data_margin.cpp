@@ -201,7 +201,7 @@ SampledDataMargin ComputeSampledDataMargin(const model::Structure& structure, mo
   return ComputeSampledDataMargin(BuildSampledDataLoop(structure, term, servo, compensator, options));
 }
 
-SampledDataComparison CompareWithSampledData(const MarginCurveSummary& curve, const model::ServoModel& servo,
+SampledDataComparison CompareWithSampledData(const Eq1MarginCurve& curve, const model::ServoModel& servo,
                                              const std::optional<lti::TransferFunction>& discrete_compensator,
                                              const SampledDataOptions& options) {
   SampledDataComparison out;

@@ -111,7 +111,7 @@ struct SampledDataComparison {
 /// Computes the sampled-data margin at every point of `curve` (its term and damping ratio) for
 /// this servo and discrete compensator C(z) (empty: none), and compares it with the curve's
 /// nominal (Tustin) margin.
-SampledDataComparison CompareWithSampledData(const MarginCurveSummary& curve, const model::ServoModel& servo,
+SampledDataComparison CompareWithSampledData(const Eq1MarginCurve& curve, const model::ServoModel& servo,
                                              const std::optional<lti::TransferFunction>& discrete_compensator,
                                              const SampledDataOptions& options = {});
 

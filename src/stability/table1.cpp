@@ -80,7 +80,7 @@ Table1Summary ComputeTable1(const model::ParameterBox& box, const uncertainty::W
 
   // The cells: one Monte Carlo run each, in parallel over cells (each run on one thread).
   t = std::chrono::steady_clock::now();
-  MonteCarloOptions cell_options = options.monte_carlo;
+  Eq1MonteCarloOptions cell_options = options.monte_carlo;
   cell_options.threads = 1;
   cell_options.progress = false;
   const int n_cells = n_rows * kTable1Columns;
@@ -91,9 +91,9 @@ Table1Summary ComputeTable1(const model::ParameterBox& box, const uncertainty::W
   for (int i = 0; i < n_cells; ++i)
     cell_errors.Run([&] {
       const int r = i / kTable1Columns, c = i % kTable1Columns;
-      MonteCarloOptions o = cell_options;
+      Eq1MonteCarloOptions o = cell_options;
       o.case_index = static_cast<std::uint64_t>(i);
-      out.rows[r].cells[c] = RunMonteCarlo(loops[r], box, out.rows[r].ratios[c], o);
+      out.rows[r].cells[c] = RunEq1MonteCarlo(loops[r], box, out.rows[r].ratios[c], o);
       int finished = 0;
 #pragma omp atomic capture
       finished = ++cells_done;
@@ -114,9 +114,9 @@ Table1Summary ComputeTable1(const model::ParameterBox& box, const uncertainty::W
         Table1Row& row = out.rows[r];
         row.parametric = ComputeParametricMargin(loops[r], box, options.parametric);
         const double below = row.parametric->ratio * (1.0 - options.parametric_relative_offset);
-        MonteCarloOptions o = cell_options;
+        Eq1MonteCarloOptions o = cell_options;
         o.case_index = static_cast<std::uint64_t>(n_cells + r);
-        row.parametric_check = RunMonteCarlo(loops[r], box, below, o);
+        row.parametric_check = RunEq1MonteCarlo(loops[r], box, below, o);
         row.family_stable_below_exact = IsFamilyStable(loops[r], box, below);
       });
     parametric_errors.Rethrow();

@@ -39,7 +39,7 @@ struct Table1Options {
   model::SpecimenTerm term = model::SpecimenTerm::kStiffness;  // Table 1 is the stiffness term
   /// Samples, seed, distribution and kernel of each cell; `case_index` is set per cell
   /// (row * 5 + column), `threads` and `progress` are those of the whole table.
-  MonteCarloOptions monte_carlo;
+  Eq1MonteCarloOptions monte_carlo;
   RobustMarginOptions robust;
   /// The same validation at the exact parametric margin: Monte Carlo at p_exact * (1 - offset),
   /// where no sample may be unstable, and the Edge-Theorem family test there.
@@ -59,13 +59,13 @@ struct Table1Row {
   NominalMargin nominal;  ///< p_kn
   RobustMargin robust;    ///< p_ku
   std::array<double, kTable1Columns> ratios{};
-  std::array<MonteCarloSummary, kTable1Columns> cells;
+  std::array<Eq1MonteCarloSummary, kTable1Columns> cells;
   std::array<double, kTable1Columns> unstable_percent{};  ///< ours [%]
   /// The reference value [%] and ours minus it [percentage points], when the row has a reference.
   std::optional<std::array<double, kTable1Columns>> paper_percent;
   std::optional<std::array<double, kTable1Columns>> difference_pp;
   std::optional<ParametricMargin> parametric;     ///< p_exact
-  std::optional<MonteCarloSummary> parametric_check;  ///< Monte Carlo at p_exact * (1 - offset)
+  std::optional<Eq1MonteCarloSummary> parametric_check;  ///< Monte Carlo at p_exact * (1 - offset)
   std::optional<bool> family_stable_below_exact;  ///< Edge-Theorem test at p_exact * (1 - offset)
 };
 

@@ -5,7 +5,7 @@
 #include <fmt/format.h>
 
 #include "stability/delayed_zero_order_hold.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 
 namespace rths::stability {
 

@@ -16,21 +16,21 @@ using compensation::CompensatorKind;
 
 namespace {
 
-stability::MarginCurveSummary Curve(const model::ServoModel& servo, CompensatorKind kind, int delay_steps,
-                                    const std::string& weight_spec, const std::vector<double>& fn_hz, bool robust) {
+stability::Eq1MarginCurve Curve(const model::ServoModel& servo, CompensatorKind kind, int delay_steps,
+                                const std::string& weight_spec, const std::vector<double>& fn_hz, bool robust) {
   compensation::CompensatorOptions o;
   o.kind = kind;
   o.delay_steps = delay_steps;
   const auto c = compensation::MakeCompensator(o);
   const model::ParameterBox box(servo, 0.10);  // Eq. 13: +/- 10 %
   const auto weight = uncertainty::MakeWeight(weight_spec, box);
-  stability::MarginCurveOptions options;
+  stability::Eq1MarginCurveOptions options;
   options.natural_frequencies_hz = fn_hz;
   options.compute_robust = robust;
   options.compute_parametric = false;
-  return stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight,
-                                       kind == CompensatorKind::kNone ? std::nullopt : std::optional<lti::TransferFunction>(c.continuous()),
-                                       compensation::to_string(kind), options);
+  return stability::ComputeEq1MarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight,
+                                          kind == CompensatorKind::kNone ? std::nullopt : std::optional<lti::TransferFunction>(c.continuous()),
+                                          compensation::to_string(kind), options);
 }
 
 std::vector<double> Range(double from, double to, double step) {
@@ -146,10 +146,10 @@ TEST_CASE("A custom C(z) holding LAE's 24-step coefficients gives the built-in L
   const auto c_custom = compensation::MakeCompensator(custom);
   const model::ParameterBox box(servo, 0.10);
   const auto weight = uncertainty::MakeWeight("envelope", box);
-  stability::MarginCurveOptions options;
+  stability::Eq1MarginCurveOptions options;
   options.natural_frequencies_hz = {1.0, 5.0, 12.0, 20.0};
-  const auto a = stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, c_lae.continuous(), "lae", options);
-  const auto b = stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, c_custom.continuous(), "custom", options);
+  const auto a = stability::ComputeEq1MarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, c_lae.continuous(), "lae", options);
+  const auto b = stability::ComputeEq1MarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, c_custom.continuous(), "custom", options);
   for (std::size_t i = 0; i < a.points.size(); ++i) {
     INFO("fn = " << a.points[i].fn_hz);
     CHECK_THAT(b.points[i].nominal.ratio, Catch::Matchers::WithinAbs(a.points[i].nominal.ratio, kSameMargin));

@@ -14,7 +14,7 @@
 #include "compensation/compensator.hpp"
 #include "design/compensator_design.hpp"
 #include "model/loop_file.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "stability/margin_curve.hpp"
 #include "uncertainty/weight_spec.hpp"
 
@@ -78,15 +78,15 @@ Independent Check(const std::vector<double>& num, const std::vector<double>& den
   return out;
 }
 
-// The robust margin of a compensator through ComputeMarginCurve (the path of `rths margin`).
+// The robust margin of a compensator through ComputeEq1MarginCurve (the path of `rths margin`).
 double RobustMargin(const compensation::CompensatorOptions& o, const model::ServoModel& servo, double fn_hz) {
   const auto c = compensation::MakeCompensator(o);
   const model::ParameterBox box(servo, 0.10);
   const auto weight = uncertainty::MakeWeight("paper", box);
-  stability::MarginCurveOptions m;
+  stability::Eq1MarginCurveOptions m;
   m.natural_frequencies_hz = {fn_hz};
   m.compute_parametric = false;
-  return stability::ComputeMarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, c.continuous(), "c", m).points[0].robust->ratio;
+  return stability::ComputeEq1MarginCurve(servo, model::SpecimenTerm::kStiffness, box, weight, c.continuous(), "c", m).points[0].robust->ratio;
 }
 
 // The design's C(z) as a custom compensator: its coefficients, nothing of how it was found.
@@ -406,10 +406,10 @@ TEST_CASE("Designing for a delayed loop: the design's margin is recomputed and t
   REQUIRE(s.status == design::DesignStatus::kOk);
   // The margin of the design, recomputed through the loop engine; better than no compensator.
   const auto c = compensation::MakeCompensator(s.compensator);
-  stability::LoopMarginOptions m;
+  stability::MarginOptions m;
   m.natural_frequencies_hz = {kFn};
-  const auto none = stability::ComputeLoopMarginCurve(loop, o.term, stability::MakeLoopWeight("paper", loop), std::nullopt, "none", m);
-  const auto with = stability::ComputeLoopMarginCurve(loop, o.term, stability::MakeLoopWeight("paper", loop), c.continuous(), "lae", m);
+  const auto none = stability::ComputeMarginCurve(loop, o.term, stability::MakeLoopWeight("paper", loop), std::nullopt, "none", m);
+  const auto with = stability::ComputeMarginCurve(loop, o.term, stability::MakeLoopWeight("paper", loop), c.continuous(), "lae", m);
   CHECK(with.points[0].nominal.scale == Approx(s.best.margin).epsilon(1e-12));
   CHECK(s.best.margin > none.points[0].nominal.scale);
   // The tracking error includes the transport delay: |C G e^{-jw tau} - 1| computed here.

@@ -18,7 +18,7 @@
 #include "design/controller_design.hpp"
 #include "lti/stability_tests.hpp"
 #include "model/loop_file.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "stability/tracking_margins.hpp"
 #include "uncertainty/weight_spec.hpp"
 
@@ -79,7 +79,7 @@ double DenseTrackingError(const model::LoopDescription& loop, double band_hz, in
 // The specimen scale margin's certified lower bound, as `rths margin --loop` computes it (without
 // the delay margin's bounds, which it does not need).
 double CertifiedScale(const model::LoopDescription& loop) {
-  stability::LoopMarginOptions o;
+  stability::MarginOptions o;
   o.compute_robust_delay = false;
   const auto s = stability::ComputeMdofLoop(loop, std::nullopt, "none", o);
   REQUIRE(s.robust_scale);
@@ -265,10 +265,10 @@ TEST_CASE("An SDOF loop: the objective is the smallest certified ratio margin ov
   REQUIRE(s.IsUsable());
   CHECK_FALSE(s.design.per_loop[0].mdof);
   const auto designed = WithController(loops[0], o.free, s.design.values);
-  stability::LoopMarginOptions m;
+  stability::MarginOptions m;
   m.natural_frequencies_hz = o.natural_frequencies_hz;
-  const auto curve = stability::ComputeLoopMarginCurve(designed, model::SpecimenTerm::kStiffness, stability::MakeLoopWeight("paper", designed),
-                                                       std::nullopt, "none", m);
+  const auto curve = stability::ComputeMarginCurve(designed, model::SpecimenTerm::kStiffness, stability::MakeLoopWeight("paper", designed),
+                                                   std::nullopt, "none", m);
   double smallest = 1e9, at = 0.0;
   for (const auto& p : curve.points) {
     REQUIRE(p.robust_parametric);

@@ -9,8 +9,8 @@
 
 #include "model/loop_file.hpp"
 #include "simulation/ground_motion.hpp"
-#include "stability/loop_analysis.hpp"
-#include "simulation/virtual_rths.hpp"
+#include "stability/margin_analysis.hpp"
+#include "support/eq1_virtual_rths.hpp"
 
 using namespace rths;
 using namespace rths::identification;
@@ -59,10 +59,10 @@ TEST_CASE("The identified delay's margins (Pade) equal the exact-delay margins o
         scenario.fn_hz = fn;
         scenario.term = term;
         const double pade = ComputeLoopMargins(servo, {delay}, scenario).nominal.ratio;
-        stability::LoopMarginOptions o;
+        stability::MarginOptions o;
         o.natural_frequencies_hz = {fn};
         o.compute_robust = o.compute_parametric = o.compute_robust_parametric = false;
-        const double exact = stability::ComputeLoopMarginCurve(loop, term, weight, std::nullopt, "none", o).points.at(0).nominal.scale;
+        const double exact = stability::ComputeMarginCurve(loop, term, weight, std::nullopt, "none", o).points.at(0).nominal.scale;
         INFO(model::to_string(term) << " at " << fn << " Hz, tau = " << tau << " s: Pade " << pade << ", exact " << exact);
         // The automatic order keeps the phase error below 1e-3 rad up to 50 Hz, far above these
         // crossings; both crossing searches refine to ~1e-9. Measured: 2e-10 at most.
@@ -77,12 +77,12 @@ TEST_CASE("The virtual RTHS with the true actuator goes unstable at p = 0.14, as
   simulation::GroundMotionOptions g;
   g.pad_s = 10.0;
   const auto excitation = simulation::PrepareGroundMotion(simulation::HarmonicGroundMotion(0.5, 2.0, 4.0, 2000.0), g);
-  simulation::VirtualRthsOptions o;
+  simulation::Eq1VirtualRthsOptions o;
   o.structure = model::Structure{5.0, 0.02};
   o.term = model::SpecimenTerm::kStiffness;
   o.ratio = 0.14;
   o.effects = {model::ActuatorEffect::Parse("transport_delay:delay_s=0.002")};
-  const simulation::VirtualRths with_delay(servo, excitation, o);
+  const simulation::Eq1VirtualRths with_delay(servo, excitation, o);
   const auto run = with_delay.Run();
   INFO(run.BriefReport());
   CHECK_FALSE(run.stable);

@@ -15,7 +15,7 @@
 #include "lab_records.hpp"
 #include "model/loop_file.hpp"
 #include "simulation/ground_motion.hpp"
-#include "simulation/loop_virtual_rths.hpp"
+#include "simulation/virtual_rths.hpp"
 #include "well_formed_diagnosis.hpp"
 
 using namespace rths;
@@ -207,11 +207,11 @@ TEST_CASE("Identify completes on 70000 samples of a loop virtual RTHS record at 
   go.pad_s = 0.0;
   const auto excitation = simulation::PrepareGroundMotion(
       simulation::ReadAt2File(std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2"), go);
-  simulation::LoopVirtualRthsOptions o;
+  simulation::VirtualRthsOptions o;
   o.sample_rate_hz = loop.compensator.sample_rate_hz;
   o.conventions = loop.sampled_data;
-  const simulation::LoopVirtualRths rths(loop.ActuatorAt(), loop.actuator.delay_s, model::Structure{10.0, 0.2},
-                                         model::SpecimenTerm::kStiffness, std::nullopt, excitation, o);
+  const simulation::VirtualRths rths(loop.ActuatorAt(), loop.actuator.delay_s, model::Structure{10.0, 0.2},
+                                     model::SpecimenTerm::kStiffness, std::nullopt, excitation, o);
   const std::string csv = rths.Run(0.5).HistoriesCsv();
   constexpr int kRows = 70000;
   std::size_t end = 0;

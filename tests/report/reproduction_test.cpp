@@ -43,7 +43,7 @@ MarginCurveResult GivenCurve(const std::string& id, const char* preset, model::S
   r.curve.term = term;
   r.curve.compensator = compensator;
   for (std::size_t i = 0; i < fn_hz.size(); ++i) {
-    stability::LoopMarginPoint p;
+    stability::MarginPoint p;
     p.fn_hz = fn_hz[i];
     p.nominal.scale = nominal[i];
     p.robust = stability::RobustMargin{};
@@ -145,7 +145,7 @@ TEST_CASE("Section 5.2's p = 0.20 rows store the margins of the study's curves, 
   // with the 18 steps of Section 5.1, at 5 and 15 Hz.
   const auto servo = model::ServoModel::Preset("experimental");
   const auto w = rths::uncertainty::PaperWeight(servo);
-  stability::LoopMarginOptions mo;
+  stability::MarginOptions mo;
   mo.natural_frequencies_hz = {5.0, 15.0};
   mo.compute_parametric = false;
   mo.compute_robust_parametric = false;
@@ -158,7 +158,7 @@ TEST_CASE("Section 5.2's p = 0.20 rows store the margins of the study's curves, 
     o.delay_steps = 18;
     const auto c = rths::compensation::MakeCompensator(o).continuous();
     in.margin_curves.push_back({"fig13_test", "eq22", "paper", kind, std::string(kind) + ", 18 steps", servo.coefficients(), 0.10, 0.02,
-                                stability::ComputeLoopMarginCurve(loop, model::SpecimenTerm::kStiffness, w, c, kind, mo)});
+                                stability::ComputeMarginCurve(loop, model::SpecimenTerm::kStiffness, w, c, kind, mo)});
     // Independently: the robust margins through the stability module's single-point function.
     const model::RthsLoop at5({5.0, 0.02}, model::SpecimenTerm::kStiffness, servo, c);
     const model::RthsLoop at15({15.0, 0.02}, model::SpecimenTerm::kStiffness, servo, c);

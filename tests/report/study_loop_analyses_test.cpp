@@ -21,12 +21,12 @@
 #include "report/study_runner.hpp"
 #include "report/result_json.hpp"
 #include "simulation/ground_motion.hpp"
-#include "simulation/loop_evaluation.hpp"
-#include "simulation/loop_virtual_rths.hpp"
-#include "stability/loop_analysis.hpp"
-#include "stability/loop_conservatism.hpp"
-#include "stability/loop_monte_carlo.hpp"
-#include "stability/loop_sampled_data.hpp"
+#include "simulation/evaluation.hpp"
+#include "simulation/virtual_rths.hpp"
+#include "stability/margin_analysis.hpp"
+#include "stability/conservatism.hpp"
+#include "stability/family_monte_carlo.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 #include "stability/tracking_margins.hpp"
 
 using namespace rths;
@@ -129,11 +129,11 @@ simulation::GroundMotion TwoSecondsAt1kHz() {
 }
 
 // The three-storey loop's virtual RTHS from the library under that excitation.
-simulation::LoopVirtualRths ThreeStoreyVirtualRths(const model::LoopDescription& loop) {
-  simulation::LoopVirtualRthsOptions o;
+simulation::VirtualRths ThreeStoreyVirtualRths(const model::LoopDescription& loop) {
+  simulation::VirtualRthsOptions o;
   o.sample_rate_hz = 1000.0;
   o.conventions = loop.sampled_data;
-  return simulation::LoopVirtualRths(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), std::nullopt, TwoSecondsAt1kHz(), o);
+  return simulation::VirtualRths(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), std::nullopt, TwoSecondsAt1kHz(), o);
 }
 
 }  // namespace
@@ -161,10 +161,10 @@ compensators = ["none"]
   // The same curve from the library.
   const Study study = ParseStudy(toml, "inline.toml", "/");
   const model::LoopDescription& loop = study.Loop("eq12").description;
-  stability::LoopMarginOptions o;
+  stability::MarginOptions o;
   o.natural_frequencies_hz = {2, 6};
-  const auto c = stability::ComputeLoopMarginCurve(loop, model::SpecimenTerm::kStiffness, stability::MakeLoopWeight("paper", loop), std::nullopt,
-                                                   "none", o);
+  const auto c = stability::ComputeMarginCurve(loop, model::SpecimenTerm::kStiffness, stability::MakeLoopWeight("paper", loop), std::nullopt,
+                                               "none", o);
   REQUIRE(curves[0]["points"].size() == 2);
   for (std::size_t i = 0; i < 2; ++i) {
     const nlohmann::json& p = curves[0]["points"][i];
@@ -195,7 +195,7 @@ compensators = ["none", "ic"]
   REQUIRE(comps.size() == 2);
   const Study study = ParseStudy(toml, "inline.toml", "/");
   const model::LoopDescription& loop = study.Loop("three").description;
-  stability::LoopMarginOptions o;
+  stability::MarginOptions o;
   const auto s = stability::ComputeMdofLoop(loop, std::nullopt, "none", o);
   CHECK(comps[0]["compensator"] == "none");
   CHECK(comps[1]["compensator"] == "ic");
@@ -280,14 +280,14 @@ seed = 9
   const Study study = ParseStudy(toml, "inline.toml", "/");
   const model::LoopDescription& loop = study.Loop("lab").description;
   const model::Structure structure{4.0, 0.02};
-  stability::LoopMonteCarloOptions o;
+  stability::MonteCarloOptions o;
   o.samples = 300;
   o.seed = 9;
   const double ratios[] = {0.05, 0.4};
   for (std::size_t i = 0; i < 2; ++i) {
-    const auto s = stability::RunLoopMonteCarlo(stability::MakeSdofFamily(loop, structure, model::SpecimenTerm::kStiffness, std::nullopt),
-                                                stability::LoopDistributions(loop), ratios[i], o,
-                                                stability::MakeSdofSampledDataTest(loop, structure, model::SpecimenTerm::kStiffness, std::nullopt));
+    const auto s = stability::RunMonteCarlo(stability::MakeSdofFamily(loop, structure, model::SpecimenTerm::kStiffness, std::nullopt),
+                                            stability::LoopDistributions(loop), ratios[i], o,
+                                            stability::MakeSdofSampledDataTest(loop, structure, model::SpecimenTerm::kStiffness, std::nullopt));
     CHECK(rows[i]["compensator"] == "none");
     CHECK(rows[i]["ratio"].get<double>() == ratios[i]);
     CHECK(rows[i]["samples"] == 300);
@@ -382,14 +382,14 @@ duration_s = 2
   const model::LoopDescription& loop = study.Loop("three").description;
   REQUIRE(loop.controller.present());
   const simulation::GroundMotion g = TwoSecondsAt1kHz();
-  const auto s = simulation::MakeLoopVirtualRths(loop, std::nullopt, g, simulation::LoopVirtualRthsOptions{}).Run(1.0);
+  const auto s = simulation::MakeVirtualRths(loop, std::nullopt, g, simulation::VirtualRthsOptions{}).Run(1.0);
   CHECK(run["controller"] == true);
   CHECK_THAT(run["tracking_nrmse"].get<double>(), Catch::Matchers::WithinRel(s.tracking_nrmse, kSameComputationRel));
   CHECK_THAT(run["evaluation"]["J2"].get<double>(), Catch::Matchers::WithinRel(s.evaluation.J2, kSameComputationRel));
   // Not the continuous closed tracking loop the analyses take (ActuatorAt) run as if it were the actuator.
-  simulation::LoopVirtualRthsOptions o;
+  simulation::VirtualRthsOptions o;
   o.sample_rate_hz = 1000.0;
-  const auto continuous = simulation::LoopVirtualRths(loop.ActuatorAt(), 0.0, *loop.mdof, loop.ImpedanceAt(), std::nullopt, g, o).Run(1.0);
+  const auto continuous = simulation::VirtualRths(loop.ActuatorAt(), 0.0, *loop.mdof, loop.ImpedanceAt(), std::nullopt, g, o).Run(1.0);
   CHECK(std::abs(continuous.tracking_nrmse - s.tracking_nrmse) > 1e-6 * s.tracking_nrmse);
   CHECK_THAT(out.Tex(), Catch::Contains("tracking controller"));
 }
@@ -414,7 +414,7 @@ TEST_CASE("A virtual_rths analysis on a loop runs a true actuator's effects and 
   const nlohmann::json& run = r["runs"][0];
   const Study study = ParseStudy(toml, "inline.toml", "/");
   const model::LoopDescription& loop = study.Loop("three").description;
-  const simulation::LoopVirtualRths rths = ThreeStoreyVirtualRths(loop);
+  const simulation::VirtualRths rths = ThreeStoreyVirtualRths(loop);
   simulation::PhysicalPlant truth{loop.ActuatorAt(), loop.actuator.delay_s + 0.0012, loop.ImpedanceAt(), 2e-5};
   const auto with = rths.Run(1.0, truth), without = rths.Run(1.0);
   CHECK(run["stable"].get<bool>() == with.stable);
@@ -542,10 +542,10 @@ fn_hz = [2, 8]
   // The same numbers from the library.
   const Study study = ParseStudy(toml, "inline.toml", "/");
   const model::LoopDescription& loop = study.Loop("lag").description;
-  stability::LoopMarginOptions o;
+  stability::MarginOptions o;
   o.natural_frequencies_hz = {2, 8};
-  const auto weights = stability::ChooseLoopConservatismWeights(loop, {1, 2, 3, 4});
-  const auto s = stability::ComputeLoopConservatism(loop, {model::SpecimenTerm::kStiffness}, weights, std::nullopt, "none", o);
+  const auto weights = stability::ChooseConservatismWeights(loop, {1, 2, 3, 4});
+  const auto s = stability::ComputeConservatism(loop, {model::SpecimenTerm::kStiffness}, weights, std::nullopt, "none", o);
   for (std::size_t i = 0; i < 2; ++i) {
     const nlohmann::json& p = terms[0]["points"][i];
     CHECK(p["parametric"].is_null());
@@ -614,7 +614,7 @@ TEST_CASE("An evaluation study writes rths evaluate's results for every variant 
       REQUIRE(r["trial_results"].size() == 2);
       CHECK(r["trial_results"][1]["parameters"]["ke"] == values[1].at("ke"));
       // The margins rths evaluate --certified puts beside them, and the tracking loop's.
-      stability::LoopMarginOptions mo;
+      stability::MarginOptions mo;
       mo.compute_parametric = true;
       mo.compute_robust_parametric = true;
       const auto m = stability::ComputeMdofLoop(loop, c.continuous, c.name, mo);

@@ -1,1 +1,1 @@
-rths_test(simulation DEPS rths_simulation)
+rths_test(simulation DEPS rths_simulation rths_test_support)

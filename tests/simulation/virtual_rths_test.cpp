@@ -1,352 +1,507 @@
 #include "simulation/virtual_rths.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
-#include <sstream>
 #include <string>
+#include <vector>
 
+#include <Eigen/Dense>
 #include <catch2/catch.hpp>
 
-#include "model/rths_loop.hpp"
-#include "stability/margins.hpp"
-#include "stability/sampled_data_margin.hpp"
+#include "model/loop_file.hpp"
+#include "simulation/evaluation_criteria.hpp"
+#include "support/eq1_virtual_rths.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 
 using namespace rths;
 using namespace rths::simulation;
-using Catch::Matchers::WithinAbs;
-using Catch::Matchers::WithinRel;
 
 namespace {
 
-const std::string kElCentro = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
-constexpr double kRate = 2000.0;  // the paper's controller rate (Section 4.1, 5.1)
+constexpr double kRate = 2000.0;
 
-// Section 5.2's excitation: El Centro 1940 NS scaled to a PGA of 1 m/s^2, at 2000 Hz, padded with
-// 20 s of zeros for the free vibration.
-const GroundMotion& ElCentroAt1() {
-  static const GroundMotion g = [] {
-    GroundMotionOptions o;
-    o.target_pga_m_s2 = 1.0;
-    o.sample_rate_hz = kRate;
-    o.pad_s = 20.0;
-    return PrepareGroundMotion(ReadAt2File(kElCentro), o);
-  }();
-  return g;
-}
+GroundMotion Burst(double f_hz) { return ZeroPadded(HarmonicGroundMotion(1.0, f_hz, 2.0 / f_hz, kRate), 30.0); }
 
-// A short excitation (two cycles at fn) followed by 30 s of free vibration: enough tail for
-// growth rates of 0.01 1/s (fn = 1 Hz at 10 % from the margin) to change the envelope by 30 %.
-GroundMotion Burst(double fn_hz) { return ZeroPadded(HarmonicGroundMotion(1.0, fn_hz, 2.0 / fn_hz, kRate), 30.0); }
-
-model::ServoModel SlowPlant() {
-  // Eq. 12 with time stretched three times (every pole divided by 3): a plant slow enough for the
-  // damping term to have a margin below 0.9 at 10 Hz.
-  const auto t = model::ServoModel::Preset("tang2018");
-  const double a = 1.0 / 3.0;
-  return model::ServoModel(t.a3() * a, t.a2() * a * a, t.a1() * a * a * a, t.a0() * a * a * a * a, "slow plant");
-}
-
-VirtualRthsOptions Options(double fn_hz, model::SpecimenTerm term) {
+VirtualRthsOptions Options(int d, const std::string& force) {
   VirtualRthsOptions o;
-  o.structure = {fn_hz, 0.02};
-  o.term = term;
   o.sample_rate_hz = kRate;
+  o.conventions.computation_delay_steps = d;
+  o.conventions.specimen_force = force;
+  o.keep_histories = false;
   return o;
+}
+
+stability::LoopSampledDataOptions SampledDataMarginOptions(int d, const std::string& force) {
+  stability::LoopSampledDataOptions o;
+  o.sample_rate_hz = kRate;
+  o.conventions.computation_delay_steps = d;
+  o.conventions.specimen_force = force;
+  return o;
+}
+
+stability::SampledDataScaleOptions Scale(double scale_max) {
+  stability::SampledDataScaleOptions o;
+  o.scale_max = scale_max;
+  return o;
+}
+
+// The public benchmark's 3-storey building (case 1) with its 5th-order plant (studies/loops),
+// with a transport delay of 0.0043 s.
+model::LoopDescription Benchmark() {
+  model::LoopDescription loop = model::ReadLoopFile(std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1.toml");
+  loop.actuator.delay_s = 0.0043;
+  return loop;
 }
 
 }  // namespace
 
-TEST_CASE("Verdict is stable at 0.9 x and unstable at 1.1 x the exact sampled-data margin") {
-  // The margin is stability::ComputeSampledDataMargin: the same discrete loop
-  // -- integrator, specimen-force filter, ZOH servo -- that the simulation runs.
-  struct Case {
-    const char* plant;
-    model::SpecimenTerm term;
-    double fn_hz;
-    model::IntegrationScheme scheme;
-  };
-  using model::IntegrationScheme;
-  using model::SpecimenTerm;
-  const Case cases[] = {
-      {"tang2018", SpecimenTerm::kStiffness, 1.0, IntegrationScheme::kCentralDifference},
-      {"tang2018", SpecimenTerm::kStiffness, 5.0, IntegrationScheme::kCentralDifference},
-      {"tang2018", SpecimenTerm::kStiffness, 20.0, IntegrationScheme::kCentralDifference},
-      {"tang2018", SpecimenTerm::kMass, 5.0, IntegrationScheme::kCentralDifference},
-      {"experimental", SpecimenTerm::kStiffness, 5.0, IntegrationScheme::kCentralDifference},
-      {"experimental", SpecimenTerm::kStiffness, 10.0, IntegrationScheme::kNewmarkAverageAcceleration},
-      {"experimental", SpecimenTerm::kMass, 10.0, IntegrationScheme::kNewmarkAverageAcceleration},
-      {"slow", SpecimenTerm::kDamping, 10.0, IntegrationScheme::kCentralDifference},
-      {"slow", SpecimenTerm::kStiffness, 2.0, IntegrationScheme::kNewmarkAverageAcceleration},
-  };
-  for (const Case& c : cases) {
-    const model::ServoModel servo = std::string(c.plant) == "slow" ? SlowPlant() : model::ServoModel::Preset(c.plant);
-    VirtualRthsOptions o = Options(c.fn_hz, c.term);
-    o.scheme = c.scheme;
-    stability::SampledDataOptions so;
-    so.sample_rate_hz = kRate;
-    so.scheme = c.scheme;
-    const auto margin = stability::ComputeSampledDataMargin(o.structure, c.term, servo, std::nullopt, so);
-    INFO(c.plant << " " << model::to_string(c.term) << " fn = " << c.fn_hz << " Hz, " << model::to_string(c.scheme)
-                 << ": sampled-data margin " << margin.ratio);
-    REQUIRE(margin.limited);
-    REQUIRE(1.1 * margin.ratio <= 1.0);
-    const VirtualRths rths(servo, Burst(c.fn_hz), o);
-    const auto below = rths.Run(0.9 * margin.ratio);
-    const auto above = rths.Run(1.1 * margin.ratio);
-    INFO("0.9 x: " << below.BriefReport() << "\n1.1 x: " << above.BriefReport());
-    REQUIRE(below.stable);
-    REQUIRE(below.growth_rate_per_s < 0.0);
-    REQUIRE_FALSE(above.stable);
-    REQUIRE(above.growth_rate_per_s > 0.0);
-  }
-}
-
-TEST_CASE("Section 5.2: Eq. 22 at 5 Hz under El Centro is stable at p = 0.08 and unstable at p = 0.20 uncompensated") {
-  const auto servo = model::ServoModel::Preset("experimental");
-  const VirtualRths rths(servo, ElCentroAt1(), Options(5.0, model::SpecimenTerm::kStiffness));
-  const auto low = rths.Run(0.08);
-  const auto high = rths.Run(0.20);
-  INFO(low.BriefReport() << "\n" << high.BriefReport());
-  REQUIRE(low.stable);
-  REQUIRE_FALSE(high.stable);
-  // Fig. 14: the stable test follows the structure; the reference peak is the whole structure's.
-  REQUIRE(low.peak_reference > 0.0);
-  REQUIRE(low.status == VirtualRthsStatus::kCompleted);
-}
-
-TEST_CASE("Section 5.2: p = 0.20 at 5 Hz on Eq. 22 is stable with each of LAE, IC and PLC (18 steps)") {
-  const auto servo = model::ServoModel::Preset("experimental");
-  for (auto kind : {compensation::CompensatorKind::kLae, compensation::CompensatorKind::kIc, compensation::CompensatorKind::kPlc}) {
-    VirtualRthsOptions o = Options(5.0, model::SpecimenTerm::kStiffness);
-    o.compensator.kind = kind;
-    o.compensator.delay_steps = 18;  // Section 5.1: 18 steps at 2000 Hz for Eq. 22
+TEST_CASE("The virtual RTHS of an Eq. 1 loop with the default conventions runs the existing virtual RTHS") {
+  // Same discrete loop; the actuator runs as a state recursion here and as the difference
+  // equation of z G_zoh there: they agree to round-off relative to the response's peak.
+  constexpr double kRoundOff = 1e-9;
+  const auto servo = model::ServoModel::Preset("tang2018");
+  const GroundMotion g = Burst(5.0);
+  for (auto term : model::AllSpecimenTerms()) {
+    Eq1VirtualRthsOptions o;
+    o.structure = {5.0, 0.02};
+    o.term = term;
+    o.ratio = 0.1;  // stable for every term at 5 Hz: both runs complete
+    o.sample_rate_hz = kRate;
     o.compensator.sample_rate_hz = kRate;
-    const VirtualRths rths(servo, ElCentroAt1(), o);
-    const auto s = rths.Run(0.20);
-    INFO(compensation::to_string(kind) << ": " << s.BriefReport());
-    REQUIRE(s.stable);
-    // Fig. 15: compensated tracking is far better than uncompensated (NRMSE ~0.26 without).
-    REQUIRE(s.tracking_nrmse < 0.1);
+    const Eq1VirtualRths reference(servo, g, o);
+    const auto a = reference.Run();
+    VirtualRthsOptions lo = Options(0, "reconstructed");
+    lo.keep_histories = true;
+    const VirtualRths general(servo.TransferFunction(), 0.0, o.structure, term, std::nullopt, g, lo);
+    const auto b = general.Run(0.1);
+    REQUIRE(a.stable);
+    REQUIRE(a.histories.desired_displacement.size() == b.histories.desired_displacement.size());
+    for (std::size_t k = 0; k < b.steps; k += 97)
+      CHECK_THAT(b.histories.desired_displacement[k], Catch::Matchers::WithinAbs(a.histories.desired_displacement[k], kRoundOff * a.peak_desired));
+    // The figures the command line reports, through the one result type (AsVirtualRthsSummary). An NRMSE
+    // divides histories equal to kRoundOff of the peak by an RMS some ten times below the peak.
+    constexpr double kNrmseRoundOff = 100.0 * kRoundOff;
+    const VirtualRthsSummary c = AsVirtualRthsSummary(a);
+    CHECK(c.steps == b.steps);
+    CHECK(c.steps_requested == b.steps_requested);
+    CHECK(c.conventions == b.conventions);
+    CHECK(c.peak_reference == b.peak_reference);  // the same ode5 solution of the same structure
+    REQUIRE(b.histories.reference_displacement.size() == b.steps);
+    CHECK(c.histories.reference_displacement == b.histories.reference_displacement);
+    CHECK_THAT(b.reference_nrmse, Catch::Matchers::WithinAbs(c.reference_nrmse, kNrmseRoundOff));
+    CHECK_THAT(b.tracking_peak_error, Catch::Matchers::WithinAbs(c.tracking_peak_error, kRoundOff * a.peak_desired));
+    CHECK_THAT(b.tracking_nrmse, Catch::Matchers::WithinAbs(c.tracking_nrmse, kNrmseRoundOff));
   }
 }
 
-TEST_CASE("An undeclared 2 ms transport delay makes p = 0.14 at 5 Hz on Eq. 22 unstable though the analysis says stable") {
-  const auto servo = model::ServoModel::Preset("experimental");
-  const model::Structure structure{5.0, 0.02};
-  // The nominal analysis of the model: both readings allow more than 0.14 (Section 5.2: 0.15).
-  const auto continuous =
-      stability::ComputeNominalMargin(model::RthsLoop(structure, model::SpecimenTerm::kStiffness, servo).Affine());
-  const auto sampled = stability::ComputeSampledDataMargin(structure, model::SpecimenTerm::kStiffness, servo, std::nullopt);
-  REQUIRE(continuous.ratio > 0.14);
-  REQUIRE(sampled.ratio > 0.14);
-  VirtualRthsOptions o = Options(5.0, model::SpecimenTerm::kStiffness);
-  const auto as_modelled = VirtualRths(servo, ElCentroAt1(), o).Run(0.14);
-  o.effects.push_back(model::ActuatorEffect::Parse("transport_delay:delay_s=0.002"));
-  const auto with_delay = VirtualRths(servo, ElCentroAt1(), o).Run(0.14);
-  INFO("as modelled: " << as_modelled.BriefReport() << "\nwith 2 ms delay: " << with_delay.BriefReport());
-  REQUIRE(as_modelled.stable);
-  REQUIRE_FALSE(with_delay.stable);
-}
-
-TEST_CASE("The true actuator without effects is the continuous servo under a zero-order hold") {
-  // With p = 0 the loop is open: the achieved displacement is the servo's response to the held
-  // command. Integrate Eq. (1) independently (RK4, 200 substeps a sample) and compare.
-  const auto servo = model::ServoModel::Preset("experimental");
-  VirtualRthsOptions o = Options(5.0, model::SpecimenTerm::kStiffness);
-  const GroundMotion g = HarmonicGroundMotion(1.0, 5.0, 0.5, kRate);
-  const auto s = VirtualRths(servo, g, o).Run(0.0);
-  const auto& a = servo.coefficients();  // a3, a2, a1, a0
-  double x[4] = {0, 0, 0, 0};
-  auto deriv = [&](const double* y, double u, double* d) {
-    d[0] = y[1];
-    d[1] = y[2];
-    d[2] = y[3];
-    d[3] = a[3] * (u - y[0]) - a[2] * y[1] - a[1] * y[2] - a[0] * y[3];
-  };
-  constexpr int kSub = 200;
-  const double h = 1.0 / kRate / kSub;
-  double worst = 0.0, peak = 0.0;
-  for (std::size_t k = 0; k + 1 < s.steps; ++k) {
-    const double u = s.histories.command[k];
-    for (int j = 0; j < kSub; ++j) {
-      double k1[4], k2[4], k3[4], k4[4], t[4];
-      deriv(x, u, k1);
-      for (int i = 0; i < 4; ++i) t[i] = x[i] + 0.5 * h * k1[i];
-      deriv(t, u, k2);
-      for (int i = 0; i < 4; ++i) t[i] = x[i] + 0.5 * h * k2[i];
-      deriv(t, u, k3);
-      for (int i = 0; i < 4; ++i) t[i] = x[i] + h * k3[i];
-      deriv(t, u, k4);
-      for (int i = 0; i < 4; ++i) x[i] += h / 6.0 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
-    }
-    worst = std::max(worst, std::abs(s.histories.achieved_displacement[k + 1] - x[0]));
-    peak = std::max(peak, std::abs(x[0]));
-  }
-  // RK4 with |p| h < 3e-3 has a relative error ~ (|p| h)^4 per unit time, far below 1e-9; the
-  // exact ZOH is exact up to round-off.
-  constexpr double kExactHoldRel = 1e-9;
-  REQUIRE(worst <= kExactHoldRel * peak);
-}
-
-TEST_CASE("With no specimen the desired displacement follows the ode5 reference of the whole structure") {
-  // At p = 0 the numerical substructure is the whole structure: central difference against ode5.
-  // The central difference's period error (w dt)^2 / 24 (w dt = 0.016 at 5 Hz) keeps the two
-  // within a small fraction of the response; 1 % of the RMS is a generous bound.
-  constexpr double kSchemeAgreement = 0.01;
-  const auto servo = model::ServoModel::Preset("experimental");
-  const auto s = VirtualRths(servo, ElCentroAt1(), Options(5.0, model::SpecimenTerm::kStiffness)).Run(0.0);
-  REQUIRE(s.reference_nrmse < kSchemeAgreement);
-  REQUIRE(s.stable);
-  REQUIRE_THAT(s.peak_desired, WithinRel(s.peak_reference, kSchemeAgreement));
-}
-
-TEST_CASE("A sweep gives the same verdicts and figures as single runs") {
-  const auto servo = model::ServoModel::Preset("tang2018");
-  const VirtualRths rths(servo, Burst(5.0), Options(5.0, model::SpecimenTerm::kStiffness));
-  const std::vector<double> ratios{0.0, 0.05, 0.1, 0.13, 0.2};
-  const auto sweep = rths.Sweep(ratios);
-  REQUIRE(sweep.size() == ratios.size());
-  for (std::size_t i = 0; i < ratios.size(); ++i) {
-    const auto single = rths.Run(ratios[i]);
-    REQUIRE(sweep[i].stable == single.stable);
-    REQUIRE(sweep[i].growth_rate_per_s == single.growth_rate_per_s);
-    REQUIRE(sweep[i].peak_desired == single.peak_desired);
-    REQUIRE(sweep[i].histories.desired_displacement.empty());
-  }
-  REQUIRE(sweep.front().stable);
-  REQUIRE_FALSE(sweep.back().stable);
-}
-
-TEST_CASE("Histories CSV has a header and one row per simulated sample") {
-  const auto servo = model::ServoModel::Preset("tang2018");
-  const auto s = VirtualRths(servo, Burst(5.0), Options(5.0, model::SpecimenTerm::kStiffness)).Run(0.05);
-  const std::string csv = s.HistoriesCsv();
-  std::istringstream in(csv);
-  std::string header;
-  std::getline(in, header);
-  REQUIRE(header ==
-          "time_s,ground_acceleration_m_s2,desired_displacement_m,command_m,achieved_displacement_m,"
-          "restoring_force_per_mass_m_s2,reference_displacement_m");
-  std::size_t rows = 0;
-  for (std::string line; std::getline(in, line);) ++rows;
-  REQUIRE(rows == s.steps);
-  REQUIRE(s.steps == s.steps_requested);
-}
-
-TEST_CASE("Virtual RTHS rejects a ratio outside 0 to 1, mismatched rates and a too-slow controller") {
-  const auto servo = model::ServoModel::Preset("tang2018");
-  const GroundMotion g = Burst(5.0);
-  VirtualRthsOptions o = Options(5.0, model::SpecimenTerm::kStiffness);
-  o.ratio = 1.5;
-  REQUIRE_THROWS_WITH(VirtualRths(servo, g, o), Catch::Contains("ratio = 1.5"));
-  o.ratio = -0.1;
-  REQUIRE_THROWS_WITH(VirtualRths(servo, g, o), Catch::Contains("[0, 1]"));
-  o.ratio = 0.0;
-  const VirtualRths ok(servo, g, o);
-  REQUIRE_THROWS_WITH(ok.Run(2.0), Catch::Contains("[0, 1]"));
-  o.term = model::SpecimenTerm::kMass;
-  o.ratio = 1.0;
-  REQUIRE_THROWS_WITH(VirtualRths(servo, g, o), Catch::Contains("p < 1"));
-  o = Options(5.0, model::SpecimenTerm::kStiffness);
-  o.sample_rate_hz = 1000.0;  // the excitation is at 2000 Hz
-  o.compensator.sample_rate_hz = 1000.0;
-  REQUIRE_THROWS_WITH(VirtualRths(servo, g, o), Catch::Contains("does not match the controller rate"));
-  o = Options(5.0, model::SpecimenTerm::kStiffness);
-  o.compensator.sample_rate_hz = 1000.0;
-  REQUIRE_THROWS_WITH(VirtualRths(servo, g, o), Catch::Contains("compensator.sample_rate_hz"));
-  // The servo's poles of Eq. 12 reach ~70 Hz: 100 Hz cannot resolve them.
-  o = Options(5.0, model::SpecimenTerm::kStiffness);
-  o.sample_rate_hz = 100.0;
-  o.compensator.sample_rate_hz = 100.0;
-  const GroundMotion slow = HarmonicGroundMotion(1.0, 1.0, 1.0, 100.0);
-  REQUIRE_THROWS_WITH(VirtualRths(servo, slow, o), Catch::Contains("highest frequency of interest"));
-  o.structure.natural_frequency_hz = 60.0;
-  REQUIRE_THROWS_WITH(VirtualRths(servo, slow, o), Catch::Contains("twice the natural frequency"));
-}
-
-TEST_CASE("A parametrically perturbed true actuator moves the boundary to the perturbed plant's margin") {
-  // Table 1's lesson: the nominal margin is not robust. Take the vertex of the +/-10 % box with the
-  // smallest sampled-data margin as the true actuator; the analysis of the model allows more.
+TEST_CASE("A true actuator's effects in the virtual RTHS of any loop match the Eq. 1 true-actuator simulator") {
+  // The reference is simulation::Eq1VirtualRths, whose true actuator is model::ActuatorSimulator: its
+  // own balanced state space of the servo and the effects in series, the delay split inside the
+  // sample. Here the same true actuator is a loop's physical plant (WithEffects: rational factors
+  // in series, delays and backlash added) run by the loop's state recursion.
   const auto model_servo = model::ServoModel::Preset("tang2018");
-  const model::Structure structure{5.0, 0.02};
-  const auto nominal = stability::ComputeSampledDataMargin(structure, model::SpecimenTerm::kStiffness, model_servo, std::nullopt);
-  model::ServoModel worst = model_servo;
-  double worst_margin = nominal.ratio;
-  for (const auto& v : model::ParameterBox(model_servo, 0.10).Vertices()) {
-    const double m = stability::ComputeSampledDataMargin(structure, model::SpecimenTerm::kStiffness, v, std::nullopt).ratio;
-    if (m < worst_margin) {
-      worst_margin = m;
-      worst = v;
+  const model::ServoModel true_servo(1.04 * model_servo.a3(), 0.97 * model_servo.a2(), model_servo.a1(), 1.06 * model_servo.a0(), "true");
+  const GroundMotion g = Burst(5.0);
+  const std::vector<std::vector<std::string>> cases = {
+      {"transport_delay:delay_s=0.00115"},  // 2.3 samples: whole and fractional
+      {"extra_lag:pole_hz=40", "resonance:freq_hz=25,damping_ratio=0.3", "gain_error:gain=0.95", "transport_delay:delay_s=0.0004"},
+      {"backlash:width=1e-4"},               // about 2 % of the interface displacement's peak (6 mm)
+      {"backlash:width=5e-5", "extra_lag:pole_hz=60"}};
+  for (const auto& specs : cases)
+    for (auto term : {model::SpecimenTerm::kStiffness, model::SpecimenTerm::kDamping}) {
+      std::vector<model::ActuatorEffect> effects;
+      std::string name;
+      for (const auto& spec : specs) {
+        effects.push_back(model::ActuatorEffect::Parse(spec));
+        name += spec + " ";
+      }
+      INFO(name << model::to_string(term));
+      Eq1VirtualRthsOptions o;
+      o.structure = {5.0, 0.02};
+      o.term = term;
+      o.ratio = 0.05;
+      o.sample_rate_hz = kRate;
+      o.compensator.sample_rate_hz = kRate;
+      o.true_servo = true_servo;
+      o.effects = effects;
+      const auto a = Eq1VirtualRths(model_servo, g, o).Run();
+      VirtualRthsOptions lo = Options(0, "reconstructed");
+      lo.keep_histories = true;
+      const VirtualRths general(model_servo.TransferFunction(), 0.0, o.structure, term, std::nullopt, g, lo);
+      PhysicalPlant truth;
+      truth.plant = true_servo.TransferFunction();
+      const auto b = general.Run(o.ratio, WithEffects(truth, effects));
+      REQUIRE(a.stable);
+      REQUIRE(b.stable);
+      REQUIRE(a.histories.desired_displacement.size() == b.histories.desired_displacement.size());
+      constexpr double kRoundOff = 1e-9;
+      double worst = 0.0;
+      for (std::size_t k = 0; k < b.steps; ++k) {
+        worst = std::max(worst, std::abs(b.histories.desired_displacement[k] - a.histories.desired_displacement[k]));
+        // The reference's achieved displacement is the measured one: without noise, the same.
+        worst = std::max(worst, std::abs(b.histories.measured_displacement[k] - a.histories.achieved_displacement[k]));
+      }
+      INFO("worst difference " << worst << " of a peak " << a.peak_desired);
+      CHECK(worst <= kRoundOff * a.peak_desired);
+      // The effects change the run: the true plant is not the model's.
+      CHECK(std::abs(b.peak_achieved - general.Run(o.ratio).peak_achieved) > 1e-4 * b.peak_achieved);
+    }
+}
+
+TEST_CASE("Backlash refuses a measured force and a negative width") {
+  const auto servo = model::ServoModel::Preset("tang2018");
+  PhysicalPlant play;
+  play.plant = servo.TransferFunction();
+  play.backlash_width = 1e-5;
+  const VirtualRths measured(servo.TransferFunction(), 0.0, {3.0, 0.02}, model::SpecimenTerm::kStiffness, std::nullopt, Burst(3.0),
+                                 Options(0, "measured"));
+  CHECK_THROWS_WITH(measured.Run(0.1, play), Catch::Contains("backlash") && Catch::Contains("measured"));
+  play.backlash_width = -1.0;
+  const VirtualRths reconstructed(servo.TransferFunction(), 0.0, {3.0, 0.02}, model::SpecimenTerm::kStiffness, std::nullopt, Burst(3.0),
+                                      Options(0, "reconstructed"));
+  CHECK_THROWS_WITH(reconstructed.Run(0.1, play), Catch::Contains("backlash width"));
+}
+
+TEST_CASE("Virtual RTHS of a delayed SDOF loop: stable at 0.95x and unstable at 1.05x the sampled-data margin") {
+  const auto servo = model::ServoModel::Preset("tang2018");
+  const double tau = 2.3e-3;  // 4.6 samples: whole and fractional
+  for (auto term : {model::SpecimenTerm::kStiffness, model::SpecimenTerm::kMass})
+    for (const char* force : {"reconstructed", "measured"})
+      for (int d : {0, 1}) {
+        const model::Structure st{3.0, 0.02};
+        const auto m = stability::ComputeSampledDataScaleMargin(
+            stability::BuildSdofSampledDataLoop(servo.TransferFunction(), tau, st, term, std::nullopt, SampledDataMarginOptions(d, force)), Scale(1.0));
+        REQUIRE(m.limited);
+        const VirtualRths rths(servo.TransferFunction(), tau, st, term, std::nullopt, Burst(3.0), Options(d, force));
+        INFO(model::to_string(term) << " " << force << " d " << d << ": margin " << m.ratio);
+        const auto below = rths.Run(0.95 * m.ratio), above = rths.Run(std::min(1.05 * m.ratio, 0.999));
+        INFO(below.BriefReport() << " / " << above.BriefReport());
+        CHECK(below.stable);
+        CHECK_FALSE(above.stable);
+      }
+}
+
+TEST_CASE("Virtual RTHS of an MDOF loop: stable at 0.95x and unstable at 1.05x the sampled-data specimen scale margin") {
+  const auto loop = Benchmark();
+  for (const char* force : {"reconstructed", "measured"})
+    for (int d : {0, 2}) {
+      const auto m = stability::ComputeSampledDataScaleMargin(
+          stability::BuildMdofSampledDataLoop(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), std::nullopt,
+                                              SampledDataMarginOptions(d, force)),
+          Scale(10.0));
+      REQUIRE(m.limited);
+      const VirtualRths rths(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), std::nullopt, Burst(2.0),
+                                 Options(d, force));
+      INFO(force << " d " << d << ": margin " << m.ratio << " at " << m.crossing_frequency_hz << " Hz");
+      const auto below = rths.Run(0.95 * m.ratio), above = rths.Run(1.05 * m.ratio);
+      INFO(below.BriefReport() << " / " << above.BriefReport());
+      CHECK(below.stable);
+      CHECK_FALSE(above.stable);
+    }
+}
+
+TEST_CASE("The loop virtual RTHS refuses an excitation at another rate and a measured force it cannot sample") {
+  const auto servo = model::ServoModel::Preset("tang2018");
+  const GroundMotion slow = HarmonicGroundMotion(1.0, 1.0, 1.0, 1000.0);
+  CHECK_THROWS_AS(VirtualRths(servo.TransferFunction(), 0.0, {2.0, 0.02}, model::SpecimenTerm::kMass, std::nullopt, slow,
+                                  Options(0, "reconstructed")),
+                  std::invalid_argument);
+  const lti::TransferFunction g1(lti::Polynomial{9.0e6, 1.2e4, 30.0}, lti::Polynomial{9.0e6, 1.2e5, 450.0, 1.0});
+  CHECK_THROWS_AS(VirtualRths(g1, 0.0, {2.0, 0.02}, model::SpecimenTerm::kMass, std::nullopt, Burst(2.0), Options(0, "measured")),
+                  std::invalid_argument);
+}
+
+namespace {
+
+const std::string kElCentro = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
+
+model::LoopDescription SampleController(int benchmark_case = 1) {
+  return model::ReadLoopFile(std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case" + std::to_string(benchmark_case) +
+                             "_sample_controller.toml");
+}
+
+// The benchmark's plant written as its differential equations, the state [v, v', x, x', x'']: the
+// servo valve v'' + beta1 v' + beta2 v = gain u - x, the actuator with the specimen
+// ((s + a3)(me s^2 + ce s + ke) + a2 s) x = a1b0 v; the load cell reads me x'' + ce x' + ke x.
+struct BenchmarkPlant {
+  double gain, a1b0, a2, a3, beta1, beta2, me, ce, ke;
+  explicit BenchmarkPlant(const model::ParameterValues& p)
+      : gain(p.at("gain")), a1b0(p.at("a1b0")), a2(p.at("a2")), a3(p.at("a3")), beta1(p.at("beta1")), beta2(p.at("beta2")), me(p.at("me")),
+        ce(p.at("ce")), ke(p.at("ke")) {}
+  std::array<double, 5> Derivative(const std::array<double, 5>& s, double u) const {
+    const double v = s[0], dv = s[1], x = s[2], dx = s[3], ddx = s[4];
+    return {dv, gain * u - x - beta1 * dv - beta2 * v, dx, ddx,
+            (a1b0 * v - (ce + a3 * me) * ddx - (ke + a3 * ce + a2) * dx - a3 * ke * x) / me};
+  }
+  // Classical RK4 over `h` with u held.
+  void Step(std::array<double, 5>& s, double u, double h) const {
+    auto add = [](const std::array<double, 5>& a, const std::array<double, 5>& b, double c) {
+      std::array<double, 5> r;
+      for (std::size_t i = 0; i < 5; ++i) r[i] = a[i] + c * b[i];
+      return r;
+    };
+    const auto k1 = Derivative(s, u), k2 = Derivative(add(s, k1, h / 2), u), k3 = Derivative(add(s, k2, h / 2), u),
+               k4 = Derivative(add(s, k3, h), u);
+    for (std::size_t i = 0; i < 5; ++i) s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+  }
+  double Force(const std::array<double, 5>& s) const { return me * s[4] + ce * s[3] + ke * s[2]; }
+};
+
+// First-order difference equation y_k = (b0 x_k + b1 x_{k-1} - a1 y_{k-1}).
+struct FirstOrder {
+  double b0, b1, a1, x1 = 0.0, y1 = 0.0;
+  double Step(double x) {
+    const double y = b0 * x + b1 * x1 - a1 * y1;
+    x1 = x;
+    y1 = y;
+    return y;
+  }
+};
+
+// Tustin by hand, s = (2/T)(z - 1)/(z + 1). PI kp + ki/s: u_k = u_{k-1} + (kp + ki T/2) e_k + (ki T/2 - kp) e_{k-1}.
+FirstOrder TustinPi(double kp, double ki, double T) { return {kp + ki * T / 2.0, ki * T / 2.0 - kp, -1.0}; }
+// Lead g (s + z0)/(s + p0): (2/T + p0) y_k + (p0 - 2/T) y_{k-1} = g [(2/T + z0) x_k + (z0 - 2/T) x_{k-1}].
+FirstOrder TustinLead(double g, double z0, double p0, double T) {
+  const double c = 2.0 / T, d = c + p0;
+  return {g * (c + z0) / d, g * (z0 - c) / d, (p0 - c) / d};
+}
+
+}  // namespace
+
+TEST_CASE("The virtual RTHS with the benchmark's sample controller matches RK4 on the plant's equations with the controllers held between samples") {
+  // Case 1 without instrumentation: the library's exact ZOH recursion of G(s) under the discrete
+  // controllers against a second integration written here: RK4 with 16 steps per controller
+  // sample on the plant's own differential equations (not its transfer function), the PI and lead
+  // discretised by hand, the central difference on the partition and RK4 on the whole structure
+  // for the reference. The brief's criterion: J1-J9 within 1 %; the two integrations differ by
+  // RK4's error, O((w h)^4) with w h < 0.05 at the plant's fastest pole, so the histories agree far
+  // closer (1e-6 of their peak, checked too).
+  constexpr double kCriteriaRelTol = 0.01;
+  constexpr double kHistoryRelTol = 1e-6;
+  constexpr int kSubsteps = 16;
+  const model::LoopDescription loop = SampleController(1);
+  REQUIRE(loop.sampled_data.specimen_force == "measured");
+  REQUIRE(loop.sampled_data.computation_delay_steps == 1);
+  const double rate = loop.compensator.sample_rate_hz, T = 1.0 / rate;
+  const GroundMotion raw = ReadAt2File(kElCentro);
+  GroundMotionOptions go;
+  go.scale = 0.4;
+  go.sample_rate_hz = rate;
+  go.pad_s = 0.0;
+  const GroundMotion g = PrepareGroundMotion(raw, go);
+  VirtualRthsOptions o;
+  o.instrumentation_enabled = false;
+  o.record_samples = RecordSamples(raw, go);
+  const VirtualRthsSummary lib = MakeVirtualRths(loop, std::nullopt, g, o).Run(1.0);
+  REQUIRE(lib.controller);
+  REQUIRE_FALSE(lib.instrumentation.enabled);
+  REQUIRE(lib.evaluation_samples == g.size());
+
+  // The second integration.
+  const BenchmarkPlant plant(loop.NominalValues());
+  const auto& st = *loop.mdof;
+  REQUIRE(st.interface_dof == 0);
+  Eigen::MatrixXd mn = st.mass, cn = st.damping, kn = st.stiffness;
+  mn(0, 0) -= plant.me;
+  cn(0, 0) -= plant.ce;
+  kn(0, 0) -= plant.ke;
+  const Eigen::PartialPivLU<Eigen::MatrixXd> lead_matrix(mn / (T * T) + cn / (2.0 * T));
+  const Eigen::VectorXd ones = Eigen::VectorXd::Ones(3);
+  const auto& fb = *loop.controller.feedback;
+  const auto& ff = *loop.controller.feedforward;
+  FirstOrder pi = TustinPi(fb.kp, fb.ki, T), lead = TustinLead(ff.gain, ff.zero, ff.pole, T);
+  std::array<double, 5> s{};
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(3), x_prev = x;
+  double f_previous = 0.0;
+  const std::size_t n = g.size();
+  EvaluationSignals e;
+  e.sample_time_s = T;
+  e.storeys.assign(3, std::vector<double>(n));
+  e.measured.resize(n);
+  e.target.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const double xm = s[2], f = plant.Force(s);
+    e.measured[k] = xm;
+    e.target[k] = x[0];
+    for (int i = 0; i < 3; ++i) e.storeys[static_cast<std::size_t>(i)][k] = x[i];
+    Eigen::VectorXd rhs = -st.mass * ones * g.acceleration_m_s2[k] - kn * x + mn * (2.0 * x - x_prev) / (T * T) + cn * x_prev / (2.0 * T);
+    rhs[0] -= f_previous;  // the load cell's force one sample late
+    const Eigen::VectorXd x_next = lead_matrix.solve(rhs);
+    const double u = pi.Step(lead.Step(x_next[0]) - xm);
+    for (int j = 0; j < kSubsteps; ++j) plant.Step(s, u, T / kSubsteps);
+    x_prev = x;
+    x = x_next;
+    f_previous = f;
+  }
+  // The reference: RK4 on M x'' + C x' + K x = -M 1 ag, ag linear between samples.
+  const Eigen::MatrixXd minv = st.mass.inverse();
+  e.reference.assign(3, std::vector<double>(n));
+  Eigen::VectorXd rx = Eigen::VectorXd::Zero(3), rv = rx;
+  auto accel = [&](const Eigen::VectorXd& xx, const Eigen::VectorXd& vv, double a) -> Eigen::VectorXd {
+    return minv * (-st.damping * vv - st.stiffness * xx) - ones * a;
+  };
+  for (std::size_t k = 0; k < n; ++k) {
+    for (int i = 0; i < 3; ++i) e.reference[static_cast<std::size_t>(i)][k] = rx[i];
+    const double a0 = g.acceleration_m_s2[k], a1 = k + 1 < n ? g.acceleration_m_s2[k + 1] : 0.0;
+    const double h = T / kSubsteps;
+    for (int j = 0; j < kSubsteps; ++j) {
+      auto a_at = [&](double frac) { return a0 + (a1 - a0) * (j + frac) / kSubsteps; };
+      const Eigen::VectorXd k1x = rv, k1v = accel(rx, rv, a_at(0.0));
+      const Eigen::VectorXd k2x = rv + h / 2 * k1v, k2v = accel(rx + h / 2 * k1x, rv + h / 2 * k1v, a_at(0.5));
+      const Eigen::VectorXd k3x = rv + h / 2 * k2v, k3v = accel(rx + h / 2 * k2x, rv + h / 2 * k2v, a_at(0.5));
+      const Eigen::VectorXd k4x = rv + h * k3v, k4v = accel(rx + h * k3x, rv + h * k3v, a_at(1.0));
+      rx += h / 6 * (k1x + 2 * k2x + 2 * k3x + k4x);
+      rv += h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v);
     }
   }
-  INFO("model margin " << nominal.ratio << ", worst vertex margin " << worst_margin);
-  REQUIRE(worst_margin < 0.9 * nominal.ratio);
-  VirtualRthsOptions o = Options(5.0, model::SpecimenTerm::kStiffness);
-  o.true_servo = worst;
-  const VirtualRths rths(model_servo, Burst(5.0), o);
-  REQUIRE(rths.Run(0.9 * worst_margin).stable);
-  REQUIRE_FALSE(rths.Run(1.1 * worst_margin).stable);
-  // Between the two margins: stable by the model's analysis, unstable in the (perturbed) test.
-  REQUIRE_FALSE(rths.Run(0.5 * (worst_margin + nominal.ratio)).stable);
-}
-
-TEST_CASE("Actuator effects reach the true actuator: a neutral effect changes nothing, a real one does") {
-  const auto servo = model::ServoModel::Preset("tang2018");
-  VirtualRthsOptions o = Options(5.0, model::SpecimenTerm::kStiffness);
-  const auto plain = VirtualRths(servo, Burst(5.0), o).Run(0.1);
-  o.effects = {model::ActuatorEffect::Parse("gain_error:gain=1")};  // routed through model::ActuatorSimulator
-  const auto neutral = VirtualRths(servo, Burst(5.0), o).Run(0.1);
-  o.effects = {model::ActuatorEffect::Parse("extra_lag:pole_hz=50")};
-  const auto lagged = VirtualRths(servo, Burst(5.0), o).Run(0.1);
-  // The state-space simulator and the ZOH transfer function are two exact discretisations of one
-  // plant, equal up to round-off (~1e-12 of the response); the fitted rate, a smooth function of the
-  // history, agrees to a few orders of magnitude more than this bound.
-  constexpr double kImplementationsAgreeRel = 1e-8;
-  REQUIRE_THAT(neutral.growth_rate_per_s, WithinRel(plain.growth_rate_per_s, kImplementationsAgreeRel));
-  REQUIRE(plain.stable);
-  // A 50 Hz lag adds ~3 ms of delay near 5 Hz: p = 0.1, stable as modelled, becomes unstable.
-  REQUIRE_FALSE(lagged.stable);
-}
-
-TEST_CASE("The fitted growth rate is the dominant pole of the sampled-data characteristic polynomial") {
-  // sigma = ln|z_max| / dt for the root of chi(z; p) (stability::BuildSampledDataLoop) of largest
-  // modulus: the verdict's figure is the loop's own least-damped pole, measured from the time history.
-  struct Case {
-    const char* plant;
-    model::SpecimenTerm term;
-    double fn_hz, ratio;
-  };
-  const Case cases[] = {{"tang2018", model::SpecimenTerm::kStiffness, 5.0, 0.08},
-                        {"experimental", model::SpecimenTerm::kStiffness, 2.0, 0.40},
-                        {"experimental", model::SpecimenTerm::kMass, 5.0, 0.60}};
-  // The envelope fit over > 20 s of a clean single-mode decay; other modes have died out after the
-  // settle time. The rates compared are 0.01 .. 5 1/s; 2 % of the rate (and 1e-3 1/s) is far tighter
-  // than the separation the verdict needs.
-  constexpr double kPoleAgreementRel = 0.02;
-  constexpr double kPoleAgreementAbs = 1e-3;
-  for (const Case& c : cases) {
-    const auto servo = model::ServoModel::Preset(c.plant);
-    const VirtualRthsOptions o = Options(c.fn_hz, c.term);
-    const auto loop = stability::BuildSampledDataLoop(o.structure, c.term, servo, std::nullopt);
-    double largest = 0.0;
-    for (const auto& z : loop.Characteristic(c.ratio).Roots()) largest = std::max(largest, std::abs(z));
-    const double sigma = std::log(largest) * kRate;
-    const auto s = VirtualRths(servo, Burst(c.fn_hz), o).Run(c.ratio);
-    INFO(c.plant << " " << model::to_string(c.term) << " fn " << c.fn_hz << " p " << c.ratio << ": pole sigma " << sigma
-                 << ", fitted " << s.growth_rate_per_s << " (" << s.verdict.message << ")");
-    REQUIRE(s.verdict.status == VerdictStatus::kFitted);
-    REQUIRE_THAT(s.growth_rate_per_s, WithinAbs(sigma, std::max(kPoleAgreementAbs, kPoleAgreementRel * std::abs(sigma))));
+  const EvaluationCriteria mine = ComputeEvaluationCriteria(e);
+  const auto a = lib.evaluation.Values(), b = mine.Values();
+  for (std::size_t i = 0; i < 9; ++i) {
+    INFO("J" << i + 1 << ": library " << a[i] << ", RK4 " << b[i]);
+    REQUIRE(std::isfinite(b[i]));
+    CHECK_THAT(a[i], Catch::Matchers::WithinRel(b[i], kCriteriaRelTol));
   }
+  CHECK(lib.evaluation.J1 == mine.J1);  // a whole number of samples
+  const auto& h = lib.histories;
+  double peak = 0.0, err = 0.0, ref_err = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    peak = std::max(peak, std::abs(e.measured[k]));
+    err = std::max(err, std::abs(h.achieved_displacement[k] - e.measured[k]));
+    for (std::size_t i = 0; i < 3; ++i) {
+      err = std::max(err, std::abs(h.storey_displacement[i][k] - e.storeys[i][k]));
+      ref_err = std::max(ref_err, std::abs(h.reference_storey_displacement[i][k] - e.reference[i][k]));
+    }
+  }
+  INFO("peak " << peak << ", largest difference " << err << ", reference " << ref_err);
+  CHECK(err <= kHistoryRelTol * peak);
+  CHECK(ref_err <= kHistoryRelTol * peak);
 }
 
-TEST_CASE("A sweep checks every ratio before its parallel region: the mass term at p = 1 throws, it does not abort") {
-  const auto servo = model::ServoModel::Preset("tang2018");
-  const GroundMotion g = Burst(5.0);
-  VirtualRthsOptions o = Options(5.0, model::SpecimenTerm::kMass);
-  o.ratio = 0.0;
-  const VirtualRths rths(servo, g, o);
-  CHECK_THROWS_AS(rths.Sweep({0.1, 0.5, 1.0, 0.2}), std::invalid_argument);
-  CHECK_THROWS_WITH(rths.Sweep({0.1, 1.0}), Catch::Contains("p < 1"));
-  CHECK_THROWS_WITH(rths.Sweep({0.1, 1.5}), Catch::Contains("[0, 1]"));
-  CHECK(rths.Sweep({0.0, 0.05}).size() == 2);
+TEST_CASE("Sensor noise has the RMS of its power over the controller period, the same realisation in every run") {
+  // The benchmark's noise powers over T = 1/4096 s: 6.25e-14 * 4096 m^2 and 1.16e-3 * 4096 N^2 per
+  // sample. 50 s are 204,800 samples: the sample RMS of a normal sequence has a relative standard
+  // error of 1/sqrt(2 N) = 0.16 %, so 2 % is over 12 standard errors.
+  constexpr double kRmsRelTol = 0.02;
+  model::LoopDescription loop = SampleController(1);
+  loop.instrumentation.converter_range.reset();
+  loop.instrumentation.converter_resolution.reset();  // the noise alone, no quantisation
+  const double T = 1.0 / loop.compensator.sample_rate_hz;
+  const GroundMotion g = HarmonicGroundMotion(0.5, 2.0, 50.0, loop.compensator.sample_rate_hz);
+  VirtualRthsOptions o;
+  const VirtualRths rths = MakeVirtualRths(loop, std::nullopt, g, o);
+  const VirtualRthsSummary s = rths.Run(1.0);
+  REQUIRE(s.instrumentation.enabled);
+  REQUIRE(s.steps == g.size());
+  double sx = 0.0, sf = 0.0, mean_x = 0.0;
+  for (std::size_t k = 0; k < s.steps; ++k) {
+    const double nx = s.histories.measured_displacement[k] - s.histories.achieved_displacement[k];
+    const double nf = s.histories.specimen_force[k] - s.histories.physical_force[k];  // scale 1: the load cell's noise
+    sx += nx * nx;
+    sf += nf * nf;
+    mean_x += nx;
+  }
+  const double n = static_cast<double>(s.steps);
+  CHECK_THAT(std::sqrt(sx / n), Catch::Matchers::WithinRel(std::sqrt(6.25e-14 / T), kRmsRelTol));
+  CHECK_THAT(std::sqrt(sf / n), Catch::Matchers::WithinRel(std::sqrt(1.16e-3 / T), kRmsRelTol));
+  // Zero mean: the sample mean of N draws has the standard error RMS / sqrt(N); 5 of them.
+  CHECK(std::abs(mean_x / n) < 5.0 * std::sqrt(6.25e-14 / T) / std::sqrt(n));
+  // The same seed gives the same noise in every run (a trial changes only the plant); another seed
+  // another realisation.
+  const VirtualRthsSummary again = rths.Run(1.0);
+  CHECK(again.histories.measured_displacement == s.histories.measured_displacement);
+  loop.instrumentation.noise_seed = 2;
+  const VirtualRthsSummary other = MakeVirtualRths(loop, std::nullopt, g, o).Run(1.0);
+  CHECK(other.histories.measured_displacement != s.histories.measured_displacement);
+  // Without instrumentation the measurement is the plant's displacement.
+  o.instrumentation_enabled = false;
+  const VirtualRthsSummary ideal = MakeVirtualRths(loop, std::nullopt, g, o).Run(1.0);
+  CHECK(ideal.histories.measured_displacement == ideal.histories.achieved_displacement);
+  CHECK_FALSE(ideal.instrumentation.enabled);
+}
+
+TEST_CASE("The converters quantise to their resolution and saturate at their range") {
+  // A constructed case: coarse converters (0.04 mm steps, +-0.4 mm; the force in 5 N steps up to
+  // +-300 N) on the benchmark's loop under a 3 m/s^2 harmonic motion whose response exceeds both.
+  model::LoopDescription loop = SampleController(1);
+  auto& ins = loop.instrumentation;
+  ins.displacement_noise_power.reset();
+  ins.force_noise_power.reset();
+  constexpr double kRange = 4e-4, kStep = 4e-5;
+  ins.converter_range = kRange;
+  ins.converter_resolution = kStep;
+  ins.force_converter_range = 300.0;
+  ins.force_converter_resolution = 5.0;
+  const GroundMotion g = HarmonicGroundMotion(3.0, 2.0, 4.0, loop.compensator.sample_rate_hz);
+  const VirtualRthsSummary s = MakeVirtualRths(loop, std::nullopt, g, VirtualRthsOptions{}).Run(1.0);
+  const auto& h = s.histories;
+  // On the grid: |v / q - round(v / q)| is round-off, a few ulp of v / q (below 1e4 here).
+  constexpr double kOnGrid = 1e-9;
+  auto on_grid = [](double v, double q) { return std::abs(v / q - std::round(v / q)) < kOnGrid; };
+  std::size_t saturated = 0, force_saturated = 0;
+  for (std::size_t k = 0; k < s.steps; ++k) {
+    const double xm = h.measured_displacement[k], u = h.command[k], f = h.specimen_force[k], x = h.achieved_displacement[k];
+    INFO("sample " << k << ": x_m " << xm << " (plant " << x << "), u " << u << ", f " << f);
+    REQUIRE(std::abs(xm) <= kRange);
+    REQUIRE(std::abs(u) <= kRange);
+    REQUIRE(std::abs(f) <= 300.0);
+    REQUIRE(on_grid(xm, kStep));
+    REQUIRE(on_grid(u, kStep));
+    REQUIRE(on_grid(f, 5.0));
+    if (std::abs(x) > kRange + kStep / 2) {
+      ++saturated;
+      REQUIRE(std::abs(xm) == kRange);
+    } else if (std::abs(x) < kRange - kStep / 2) {
+      REQUIRE(std::abs(xm - x) <= kStep / 2 * (1.0 + 1e-9));  // the nearest step
+    }
+    if (std::abs(h.physical_force[k]) > 300.0 + 2.5) {
+      ++force_saturated;
+      REQUIRE(std::abs(f) == 300.0);
+    }
+  }
+  CHECK(saturated > 0);
+  CHECK(force_saturated > 0);
+}
+
+TEST_CASE("Without a controller or instrumentation the loop file's virtual RTHS is the transfer system's, and the MDOF reference fills J4-J9") {
+  // benchmark_case1.toml has neither: MakeVirtualRths runs ActuatorAt (= PlantAt) exactly as
+  // the constructor with it does.
+  model::LoopDescription loop = Benchmark();
+  loop.compensator.sample_rate_hz = loop.controller.sample_rate_hz = kRate;
+  const GroundMotion g = Burst(2.0);
+  VirtualRthsOptions o = Options(0, "reconstructed");
+  o.keep_histories = true;
+  const VirtualRthsSummary a = MakeVirtualRths(loop, std::nullopt, g, o).Run(0.5);
+  const VirtualRthsSummary b =
+      VirtualRths(loop.ActuatorAt(), loop.actuator.delay_s, *loop.mdof, loop.ImpedanceAt(), std::nullopt, g, o).Run(0.5);
+  CHECK(a.histories.desired_displacement == b.histories.desired_displacement);
+  CHECK(a.histories.command == a.histories.target);
+  CHECK_FALSE(a.controller);
+  REQUIRE(a.peak_reference_storey_displacement.size() == 3);
+  CHECK(std::isfinite(a.evaluation.J9));
+  CHECK(a.evaluation_samples > 0);
+  CHECK(std::isnan(a.peak_specimen_force_n) == false);
+  CHECK(std::isnan(a.force_capacity_n));
+  CHECK_FALSE(a.capacity_exceeded);
+}
+
+TEST_CASE("A trial's plant changes the run and the nominal plant given again reproduces it and the force capacity is reported but not enforced") {
+  model::LoopDescription loop = SampleController(1);
+  loop.instrumentation.force_capacity_n = 1000.0;  // below the peak force of this motion
+  const GroundMotion g = HarmonicGroundMotion(1.5, 2.0, 3.0, loop.compensator.sample_rate_hz);
+  VirtualRthsOptions o;
+  o.keep_histories = false;
+  const VirtualRths rths = MakeVirtualRths(loop, std::nullopt, g, o);
+  const VirtualRthsSummary nominal = rths.Run(1.0);
+  const VirtualRthsSummary same = rths.Run(1.0, PhysicalPlantAt(loop));
+  CHECK(same.evaluation.J2 == nominal.evaluation.J2);
+  CHECK(same.peak_specimen_force_n == nominal.peak_specimen_force_n);
+  model::ParameterValues stiff = loop.NominalValues();
+  stiff["ke"] *= 1.1;
+  const VirtualRthsSummary other = rths.Run(1.0, PhysicalPlantAt(loop, stiff));
+  CHECK(other.evaluation.J2 != nominal.evaluation.J2);
+  CHECK(nominal.capacity_exceeded);
+  CHECK(nominal.peak_specimen_force_n > 1000.0);
+  CHECK(nominal.capacity_exceeded_at_s > 0.0);
+  CHECK(nominal.steps == g.size());  // the run went on
 }

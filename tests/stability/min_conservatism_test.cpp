@@ -108,9 +108,9 @@ double Conservatism(double robust, double parametric) { return 1.0 - robust / pa
 TEST_CASE("On an actuator of its own the minimum-conservatism margin lies between the paper's and the envelope's robust margins") {
   const model::ServoModel servo = OwnActuator();
   const model::ParameterBox box(servo, 0.10);
-  stability::ConservatismOptions o;
+  stability::Eq1ConservatismOptions o;
   o.margins.natural_frequencies_hz = {1.0, 3.0, 8.0, 15.0};
-  const auto s = stability::ComputeConservatism(servo, box, std::nullopt, o);
+  const auto s = stability::ComputeEq1Conservatism(servo, box, std::nullopt, o);
   INFO(s.FullReport());
   REQUIRE(s.terms.size() == 3);
   int fitted_wins = 0;
@@ -176,10 +176,10 @@ TEST_CASE("An uncertified weight is never chosen for the minimum-conservatism ma
 TEST_CASE("Fitted weights are fitted once per actuator and reused across natural frequencies and terms") {
   const model::ServoModel servo = OwnActuator();
   const model::ParameterBox box(servo, 0.10);
-  stability::ConservatismOptions o;
+  stability::Eq1ConservatismOptions o;
   o.orders = {1, 2, 3, 4};
   o.margins.natural_frequencies_hz = {1.0, 2.0, 4.0, 8.0, 16.0};
-  const auto s = stability::ComputeConservatism(servo, box, std::nullopt, o);
+  const auto s = stability::ComputeEq1Conservatism(servo, box, std::nullopt, o);
   CHECK(s.fit_runs == 1);
   CHECK(s.weights_fitted == 4);
   REQUIRE(s.uniform_fits.size() == 4);
@@ -192,12 +192,12 @@ TEST_CASE("Fitted weights are fitted once per actuator and reused across natural
 TEST_CASE("The auto fit band is fitted once per distinct band, keeps the whole coverage and is compared with the uniform fit") {
   const model::ServoModel servo = OwnActuator();
   const model::ParameterBox box(servo, 0.10);
-  stability::ConservatismOptions o;
+  stability::Eq1ConservatismOptions o;
   o.terms = {model::SpecimenTerm::kStiffness, model::SpecimenTerm::kMass};
   o.orders = {2};
   o.margins.natural_frequencies_hz = {2.0, 2.05, 9.0};  // the first two share their band
   o.fit_band = stability::FitBand::kAuto;
-  const auto s = stability::ComputeConservatism(servo, box, std::nullopt, o);
+  const auto s = stability::ComputeEq1Conservatism(servo, box, std::nullopt, o);
   INFO(s.FullReport());
   // The distinct bands, found from the points' own critical frequencies.
   std::set<long> keys;
@@ -232,25 +232,25 @@ TEST_CASE("The auto fit band is fitted once per distinct band, keeps the whole c
 
 TEST_CASE("Conservatism options reject bad orders, terms and auto band settings") {
   const model::ParameterBox box(OwnActuator(), 0.10);
-  stability::ConservatismOptions o;
+  stability::Eq1ConservatismOptions o;
   o.orders = {0};
-  CHECK_THROWS_WITH(stability::ComputeConservatism(box.nominal(), box, std::nullopt, o), Catch::Contains("order 0"));
+  CHECK_THROWS_WITH(stability::ComputeEq1Conservatism(box.nominal(), box, std::nullopt, o), Catch::Contains("order 0"));
   o.orders = {5};
-  CHECK_THROWS_WITH(stability::ComputeConservatism(box.nominal(), box, std::nullopt, o), Catch::Contains("order 5"));
+  CHECK_THROWS_WITH(stability::ComputeEq1Conservatism(box.nominal(), box, std::nullopt, o), Catch::Contains("order 5"));
   o.orders = {2, 1};
-  CHECK_THROWS_WITH(stability::ComputeConservatism(box.nominal(), box, std::nullopt, o), Catch::Contains("increase"));
+  CHECK_THROWS_WITH(stability::ComputeEq1Conservatism(box.nominal(), box, std::nullopt, o), Catch::Contains("increase"));
   o.orders = {1};
   o.terms = {};
-  CHECK_THROWS_WITH(stability::ComputeConservatism(box.nominal(), box, std::nullopt, o), Catch::Contains("terms"));
+  CHECK_THROWS_WITH(stability::ComputeEq1Conservatism(box.nominal(), box, std::nullopt, o), Catch::Contains("terms"));
   o.terms = {model::SpecimenTerm::kMass, model::SpecimenTerm::kMass};
-  CHECK_THROWS_WITH(stability::ComputeConservatism(box.nominal(), box, std::nullopt, o), Catch::Contains("twice"));
+  CHECK_THROWS_WITH(stability::ComputeEq1Conservatism(box.nominal(), box, std::nullopt, o), Catch::Contains("twice"));
   o.terms = {model::SpecimenTerm::kMass};
   o.auto_band_factor = 1.0;
-  CHECK_THROWS_WITH(stability::ComputeConservatism(box.nominal(), box, std::nullopt, o), Catch::Contains("auto_band_factor"));
+  CHECK_THROWS_WITH(stability::ComputeEq1Conservatism(box.nominal(), box, std::nullopt, o), Catch::Contains("auto_band_factor"));
   o.auto_band_factor = 2.0;
   o.fit.band_low_hz = 5.0;
   o.fit.band_high_hz = 5.0;
-  CHECK_THROWS_AS(stability::ComputeConservatism(box.nominal(), box, std::nullopt, o), std::invalid_argument);
+  CHECK_THROWS_AS(stability::ComputeEq1Conservatism(box.nominal(), box, std::nullopt, o), std::invalid_argument);
   CHECK(stability::ParseFitBand("auto") == stability::FitBand::kAuto);
   CHECK_THROWS_WITH(stability::ParseFitBand("narrow"), Catch::Contains("narrow"));
 }

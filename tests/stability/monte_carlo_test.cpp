@@ -15,8 +15,8 @@ using rths::model::RthsLoop;
 using rths::model::ServoModel;
 using rths::model::SpecimenTerm;
 using rths::model::Structure;
-using rths::stability::MonteCarloOptions;
-using rths::stability::RunMonteCarlo;
+using rths::stability::Eq1MonteCarloOptions;
+using rths::stability::RunEq1MonteCarlo;
 using rths::stability::SamplingDistribution;
 
 // Statistical checks on n = 200,000 draws: the standard error of a mean of U(-1,1) is
@@ -34,16 +34,16 @@ RthsLoop Loop(double fn_hz) { return RthsLoop(Structure{fn_hz, 0.02}, SpecimenTe
 TEST_CASE("Monte Carlo gives the same unstable count and worst sample with 1, 2 and 4 threads") {
   const RthsLoop loop = Loop(10.0);
   const double ratio = rths::stability::ComputeNominalMargin(loop.Affine()).ratio;
-  MonteCarloOptions o;
+  Eq1MonteCarloOptions o;
   o.samples = 20011;  // not a multiple of the block size
   o.seed = 42;
   o.case_index = 3;
   o.progress = false;
   o.threads = 1;
-  const auto one = RunMonteCarlo(loop, Box(), ratio, o);
+  const auto one = RunEq1MonteCarlo(loop, Box(), ratio, o);
   for (int threads : {2, 4}) {
     o.threads = threads;
-    const auto many = RunMonteCarlo(loop, Box(), ratio, o);
+    const auto many = RunEq1MonteCarlo(loop, Box(), ratio, o);
     CHECK(many.threads == threads);
     CHECK(many.unstable == one.unstable);
     CHECK(many.worst.index == one.worst.index);
@@ -116,12 +116,12 @@ TEST_CASE("Monte Carlo unstable count equals an independent count with the lti H
   const RthsLoop loop = Loop(5.0);
   const ParameterBox box = Box();
   const double ratio = rths::stability::ComputeNominalMargin(loop.Affine()).ratio;
-  MonteCarloOptions o;
+  Eq1MonteCarloOptions o;
   o.samples = 3000;
   o.seed = 77;
   o.progress = false;
   o.find_worst_sample = false;
-  const auto summary = RunMonteCarlo(loop, box, ratio, o);
+  const auto summary = RunEq1MonteCarlo(loop, box, ratio, o);
   std::size_t unstable = 0;
   for (std::size_t i = 0; i < o.samples; ++i) {
     const auto m = rths::stability::SampleMultipliers(SamplingDistribution::kUniform, 0.1, o.seed, o.case_index, i);
@@ -139,15 +139,15 @@ TEST_CASE("At the nominal margin about half of the perturbed loops are unstable,
   // Table 1 (Section 3.2): "approximate 50% probability ... when the stiffness ratio is p_kn"
   // (printed 42.6 % to 50.3 %).
   const RthsLoop loop = Loop(3.0);
-  MonteCarloOptions o;
+  Eq1MonteCarloOptions o;
   o.progress = false;
-  const auto at_margin = RunMonteCarlo(loop, Box(), rths::stability::ComputeNominalMargin(loop.Affine()).ratio, o);
+  const auto at_margin = RunEq1MonteCarlo(loop, Box(), rths::stability::ComputeNominalMargin(loop.Affine()).ratio, o);
   CHECK(at_margin.unstable_fraction > 0.40);
   CHECK(at_margin.unstable_fraction < 0.60);
   CHECK(at_margin.worst.available);
   CHECK_FALSE(at_margin.worst.stable);
   CHECK(at_margin.worst.spectral_abscissa_rad_s > 0.0);
-  const auto none = RunMonteCarlo(loop, Box(), 0.0, o);
+  const auto none = RunEq1MonteCarlo(loop, Box(), 0.0, o);
   CHECK(none.unstable == 0);
   CHECK(none.worst.stable);
   CHECK(none.worst.spectral_abscissa_rad_s < 0.0);
@@ -157,11 +157,11 @@ TEST_CASE("The worst sample has the largest spectral abscissa of all samples") {
   const RthsLoop loop = Loop(8.0);
   const ParameterBox box = Box();
   const double ratio = 0.5 * rths::stability::ComputeNominalMargin(loop.Affine()).ratio;
-  MonteCarloOptions o;
+  Eq1MonteCarloOptions o;
   o.samples = 500;
   o.seed = 3;
   o.progress = false;
-  const auto summary = RunMonteCarlo(loop, box, ratio, o);
+  const auto summary = RunEq1MonteCarlo(loop, box, ratio, o);
   const rths::stability::BatchCharacteristic kernel(loop, ratio);
   double largest = -INFINITY;
   for (std::size_t i = 0; i < o.samples; ++i)
@@ -172,7 +172,7 @@ TEST_CASE("The worst sample has the largest spectral abscissa of all samples") {
 }
 
 TEST_CASE("Monte Carlo options are validated and the box must be the loop's") {
-  MonteCarloOptions o;
+  Eq1MonteCarloOptions o;
   o.samples = 0;
   CHECK_THROWS_AS(o.Validate(), std::invalid_argument);
   o = {};
@@ -182,7 +182,7 @@ TEST_CASE("Monte Carlo options are validated and the box must be the loop's") {
   o.threads = -1;
   CHECK_THROWS_AS(o.Validate(), std::invalid_argument);
   const ParameterBox other(ServoModel::Preset("experimental"), 0.10);
-  CHECK_THROWS_AS(RunMonteCarlo(Loop(1.0), other, 0.1, {}), std::invalid_argument);
+  CHECK_THROWS_AS(RunEq1MonteCarlo(Loop(1.0), other, 0.1, {}), std::invalid_argument);
   CHECK(rths::stability::ParseSamplingDistribution("normal") == SamplingDistribution::kNormal);
   CHECK_THROWS_AS(rths::stability::ParseSamplingDistribution("cauchy"), std::invalid_argument);
 }

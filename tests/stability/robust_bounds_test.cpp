@@ -15,7 +15,7 @@
 #include "lti/stability_tests.hpp"
 #include "model/interface_receptance.hpp"
 #include "model/loop_file.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "stability/margin_curve.hpp"
 #include "stability/robust_bounds.hpp"
 
@@ -516,10 +516,10 @@ TEST_CASE("The robust margin with the true envelope is below the margin of every
       "[actuator]\nexpression = \"wn^2/(s^2 + 0.9*wn*s + wn^2)\"\ndelay_s = \"tau\"\n[structure]\ndamping_ratio = 0.02\n",
       "named_delay.toml");
   const uncertainty::Weight weight = stability::MakeLoopWeight("box-envelope", loop);
-  stability::LoopMarginOptions o;
+  stability::MarginOptions o;
   o.natural_frequencies_hz = {1.0, 5.0, 10.0};
   o.compute_robust_parametric = false;
-  const auto curve = stability::ComputeLoopMarginCurve(loop, model::SpecimenTerm::kStiffness, weight, std::nullopt, "none", o);
+  const auto curve = stability::ComputeMarginCurve(loop, model::SpecimenTerm::kStiffness, weight, std::nullopt, "none", o);
   REQUIRE(curve.weight_covers_box);
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(0.0, 1.0);

@@ -236,11 +236,11 @@ TEST_CASE("Sampled-data input checks") {
 TEST_CASE("The sampled-data comparison of a margin curve is the z-domain margin at each of its points") {
   const auto servo = rths::model::ServoModel::Preset("experimental");
   const rths::model::ParameterBox box(servo, 0.10);
-  rths::stability::MarginCurveOptions o;
+  rths::stability::Eq1MarginCurveOptions o;
   o.natural_frequencies_hz = {1.0, 5.0, 12.0};
   o.compute_parametric = false;
-  const auto curve = rths::stability::ComputeMarginCurve(servo, rths::model::SpecimenTerm::kStiffness, box,
-                                                         rths::uncertainty::PaperWeight(servo), std::nullopt, "none", o);
+  const auto curve = rths::stability::ComputeEq1MarginCurve(servo, rths::model::SpecimenTerm::kStiffness, box,
+                                                            rths::uncertainty::PaperWeight(servo), std::nullopt, "none", o);
   const auto comparison = rths::stability::CompareWithSampledData(curve, servo, std::nullopt);
   REQUIRE(comparison.rows.size() == 3);
   for (std::size_t i = 0; i < 3; ++i) {

@@ -19,8 +19,8 @@
 #include "model/interface_receptance.hpp"
 #include "model/loop_file.hpp"
 #include "model/rths_loop.hpp"
-#include "stability/loop_analysis.hpp"
-#include "stability/loop_monte_carlo.hpp"
+#include "stability/margin_analysis.hpp"
+#include "stability/family_monte_carlo.hpp"
 #include "stability/margins.hpp"
 #include "stability/monte_carlo.hpp"
 #include "stability/sampled_data_margin.hpp"
@@ -163,16 +163,16 @@ lti::TransferFunction Extrapolation() { return lti::TransferFunction(P({-1.5, 2.
 // The Monte Carlo of the SDOF test loop at (fn, p) with the sampled-data test, checked against
 // the hand sampler: a fraction well inside (0, 1) and overlapping 95 % Wilson intervals (two
 // independent estimates of one proportion). Returns the summary for further checks.
-stability::LoopMonteCarloSummary SdofAgainstHand(double fn_hz, double p, double tau_lo, double tau_hi, int samples, std::uint64_t seed) {
+stability::MonteCarloSummary SdofAgainstHand(double fn_hz, double p, double tau_lo, double tau_hi, int samples, std::uint64_t seed) {
   const model::LoopDescription loop = model::ParseLoopText(SdofLoopText(tau_lo, tau_hi), "sdof.toml");
   const model::Structure structure{fn_hz, 0.02};
   const auto family = stability::MakeSdofFamily(loop, structure, SpecimenTerm::kStiffness, std::nullopt);
   const auto test = stability::MakeSdofSampledDataTest(loop, structure, SpecimenTerm::kStiffness, Extrapolation());
-  stability::LoopMonteCarloOptions o;
+  stability::MonteCarloOptions o;
   o.samples = static_cast<std::size_t>(samples);
   o.seed = seed;
   o.threads = 2;
-  const auto mc = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(loop), p, o, test);
+  const auto mc = stability::RunMonteCarlo(family, stability::LoopDistributions(loop), p, o, test);
   REQUIRE(mc.sampled_data);
   INFO(mc.FullReport());
   std::size_t unstable = 0;
@@ -196,10 +196,10 @@ TEST_CASE("Loop Monte Carlo agrees with an independent root sampler within the b
   const auto laws = stability::LoopDistributions(loop);
   // A scale near the nominal specimen_scale_margin (0.634) leaves a fraction well inside (0, 1).
   constexpr double kScale = 0.62;
-  stability::LoopMonteCarloOptions o;
+  stability::MonteCarloOptions o;
   o.samples = 20000;
   o.seed = 11;
-  const auto mc = stability::RunLoopMonteCarlo(family, laws, kScale, o);
+  const auto mc = stability::RunMonteCarlo(family, laws, kScale, o);
   INFO(mc.FullReport());
   // Independent: std::normal_distribution, the benchmark's plant written out, roots' real parts.
   std::mt19937_64 rng(4242);
@@ -230,12 +230,12 @@ TEST_CASE("Loop Monte Carlo is the same for one thread and for two", "[loop_mont
   const model::LoopDescription loop = Benchmark();
   const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, loop.ImpedanceAt());
   const auto family = stability::MakeMdofFamily(loop, h, std::nullopt);
-  stability::LoopMonteCarloOptions o;
+  stability::MonteCarloOptions o;
   o.samples = 3000;
   o.threads = 1;
-  const auto one = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(loop), 0.62, o);
+  const auto one = stability::RunMonteCarlo(family, stability::LoopDistributions(loop), 0.62, o);
   o.threads = 2;
-  const auto two = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(loop), 0.62, o);
+  const auto two = stability::RunMonteCarlo(family, stability::LoopDistributions(loop), 0.62, o);
   CHECK(one.continuous.unstable == two.continuous.unstable);
   CHECK(one.continuous.worst->index == two.continuous.worst->index);
   CHECK(one.continuous.worst->spectral_abscissa == two.continuous.worst->spectral_abscissa);
@@ -334,10 +334,10 @@ TEST_CASE("Sampled-data Monte Carlo of an MDOF loop keeps the numerical substruc
   INFO("nominal hand-loop scale margin " << scale);
   REQUIRE(scale > 0.0);
   REQUIRE(scale < 64.0);
-  stability::LoopMonteCarloOptions o;
+  stability::MonteCarloOptions o;
   o.samples = 3000;
   o.seed = 29;
-  const auto mc = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(loop), scale, o, test);
+  const auto mc = stability::RunMonteCarlo(family, stability::LoopDistributions(loop), scale, o, test);
   REQUIRE(mc.sampled_data);
   INFO(mc.FullReport());
   std::mt19937_64 rng(31);
@@ -368,13 +368,13 @@ TEST_CASE("Sampled-data Monte Carlo of the benchmark loop with PLC at lambda = 1
   const compensation::Compensator c = compensation::MakeLoopCompensator(plc).compensator;
   const auto family = stability::MakeMdofFamily(plc, h, c.continuous());
   const auto test = stability::MakeMdofSampledDataTest(plc, c.discrete());
-  stability::LoopMonteCarloOptions o;
+  stability::MonteCarloOptions o;
   o.samples = 3000;
   o.seed = 2026;
   o.threads = 1;
-  const auto one = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(plc), 1.0, o, test);
+  const auto one = stability::RunMonteCarlo(family, stability::LoopDistributions(plc), 1.0, o, test);
   o.threads = 2;
-  const auto two = stability::RunLoopMonteCarlo(family, stability::LoopDistributions(plc), 1.0, o, test);
+  const auto two = stability::RunMonteCarlo(family, stability::LoopDistributions(plc), 1.0, o, test);
   REQUIRE(one.sampled_data);
   REQUIRE(two.sampled_data);
   INFO(one.FullReport());
@@ -427,10 +427,10 @@ TEST_CASE("An exception thrown by some samples of a loop Monte Carlo reaches the
     return l;
   };
   const std::vector<stability::ParameterDistribution> laws{{"q", "uniform", 0.0, 0.0, -1.0, 1.0}};
-  stability::LoopMonteCarloOptions options;
+  stability::MonteCarloOptions options;
   options.samples = 200;
   options.threads = 2;
-  CHECK_THROWS_WITH(stability::RunLoopMonteCarlo(f, laws, 0.5, options), Catch::Contains("plant evaluation failed"));
+  CHECK_THROWS_WITH(stability::RunMonteCarlo(f, laws, 0.5, options), Catch::Contains("plant evaluation failed"));
   // The fast (polynomial, multi-threaded) path: the margin of every sample with q != 0 throws (a
   // delayed term of A's degree is of neutral type).
   stability::ParametricLoopFamily g = f;
@@ -442,7 +442,7 @@ TEST_CASE("An exception thrown by some samples of a loop Monte Carlo reaches the
     return l;
   };
   REQUIRE(stability::PolynomialLoopFamily::Build(g));
-  CHECK_THROWS_AS(stability::RunLoopMonteCarlo(g, laws, 0.5, options), std::invalid_argument);
+  CHECK_THROWS_AS(stability::RunMonteCarlo(g, laws, 0.5, options), std::invalid_argument);
 }
 
 TEST_CASE("Loop Monte Carlo of the Eq. 13 box agrees with the Eq. 1 Monte Carlo within the 95 % intervals, uniform and normal",
@@ -458,26 +458,26 @@ TEST_CASE("Loop Monte Carlo of the Eq. 13 box agrees with the Eq. 1 Monte Carlo 
   const auto family = stability::MakeSdofFamily(loop, structure, SpecimenTerm::kStiffness, std::nullopt);
   constexpr std::size_t kSamples = 20000;
   for (const auto distribution : {stability::SamplingDistribution::kUniform, stability::SamplingDistribution::kNormal}) {
-    stability::MonteCarloOptions eq1;
+    stability::Eq1MonteCarloOptions eq1;
     eq1.samples = kSamples;
     eq1.seed = 7;
     eq1.distribution = distribution;
     eq1.progress = false;
     eq1.find_worst_sample = false;
-    const auto a = stability::RunMonteCarlo(rths_loop, model::ParameterBox(servo, 0.10), ratio, eq1);
+    const auto a = stability::RunEq1MonteCarlo(rths_loop, model::ParameterBox(servo, 0.10), ratio, eq1);
     std::vector<stability::ParameterDistribution> laws = stability::LoopDistributions(loop);
     if (distribution == stability::SamplingDistribution::kNormal)
-      for (auto& d : laws) {  // RunMonteCarlo's normal law: nominal x (1 + sigma z), sigma = half-width / 3, untruncated
+      for (auto& d : laws) {  // RunEq1MonteCarlo's normal law: nominal x (1 + sigma z), sigma = half-width / 3, untruncated
         d.law = "normal";
         d.sigma = 0.10 / 3.0 * d.nominal;
         d.lower = -std::numeric_limits<double>::infinity();
         d.upper = std::numeric_limits<double>::infinity();
       }
-    stability::LoopMonteCarloOptions o;
+    stability::MonteCarloOptions o;
     o.samples = kSamples;
     o.seed = 7;
     o.find_worst_sample = false;
-    const auto b = stability::RunLoopMonteCarlo(family, laws, ratio, o);
+    const auto b = stability::RunMonteCarlo(family, laws, ratio, o);
     INFO(stability::to_string(distribution) << ": Eq. 1 " << a.unstable_fraction << ", loop " << b.continuous.unstable_fraction);
     REQUIRE(a.unstable_fraction > 0.05);
     REQUIRE(a.unstable_fraction < 0.95);

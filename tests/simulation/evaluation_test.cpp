@@ -1,4 +1,4 @@
-#include "simulation/loop_evaluation.hpp"
+#include "simulation/evaluation.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include <catch2/catch.hpp>
 
 #include "model/loop_file.hpp"
-#include "stability/loop_monte_carlo.hpp"
+#include "stability/family_monte_carlo.hpp"
 
 using namespace rths;
 using namespace rths::simulation;
@@ -62,14 +62,14 @@ TEST_CASE("Trial 1 is the nominal plant and trial t the loop Monte Carlo's sampl
 
 TEST_CASE("The trials' outcomes and statistics do not depend on the number of threads") {
   const model::LoopDescription loop = SampleController();
-  LoopVirtualRthsOptions o;
+  VirtualRthsOptions o;
   const GroundMotion g = ShortRecord(loop.compensator.sample_rate_hz, &o.record_samples);
   o.keep_histories = false;
-  const LoopVirtualRths rths = MakeLoopVirtualRths(loop, std::nullopt, g, o);
+  const VirtualRths rths = MakeVirtualRths(loop, std::nullopt, g, o);
   const std::vector<PhysicalPlant> plants = TrialPlants(loop, 5, 3);
-  std::vector<LoopEvaluationSummary> runs;
+  std::vector<EvaluationSummary> runs;
   for (int threads : {1, 2, 3}) {
-    LoopEvaluationOptions eo;
+    EvaluationOptions eo;
     eo.threads = threads;
     runs.push_back(EvaluateTrials(rths, plants, eo));
   }
@@ -85,7 +85,7 @@ TEST_CASE("The trials' outcomes and statistics do not depend on the number of th
     CHECK(s.max.Values() == runs[0].max.Values());
   }
   // Trial 1 is the nominal run; the statistics are those of the outcomes.
-  const LoopEvaluationSummary& s = runs[0];
+  const EvaluationSummary& s = runs[0];
   CHECK(s.nominal.Values() == rths.Run(1.0).evaluation.Values());
   CHECK(s.unstable == 0);
   for (std::size_t c = 0; c < 9; ++c) {
@@ -118,10 +118,10 @@ TEST_CASE("EvaluateLoopRecord prepares the record at the loop's rate, runs the t
   ro.keep_nominal_histories = true;
   const RecordEvaluation r = EvaluateLoopRecord(loop, std::nullopt, plants, raw, ro);
   // The same trials by hand: ShortRecord is this preparation.
-  LoopVirtualRthsOptions o;
+  VirtualRthsOptions o;
   const GroundMotion g = ShortRecord(loop.compensator.sample_rate_hz, &o.record_samples);
   o.keep_histories = false;
-  const LoopEvaluationSummary by_hand = EvaluateTrials(MakeLoopVirtualRths(loop, std::nullopt, g, o), plants);
+  const EvaluationSummary by_hand = EvaluateTrials(MakeVirtualRths(loop, std::nullopt, g, o), plants);
   for (std::size_t t = 0; t < 2; ++t) CHECK(r.summary.outcomes[t].evaluation.Values() == by_hand.outcomes[t].evaluation.Values());
   CHECK(r.ground_motion_scale == 0.4);
   CHECK(r.pga_m_s2 == g.PeakAcceleration());

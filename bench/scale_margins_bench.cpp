@@ -12,7 +12,7 @@
 
 #include "compensation/loop_compensator.hpp"
 #include "model/loop_file.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "bench_timing.hpp"
 
 using namespace rths;
@@ -30,7 +30,7 @@ int main() {
   loop.compensator.numerator_z = plc.discrete().num().Descending();
   loop.compensator.denominator_z = plc.discrete().den().Descending();
   const auto custom = compensation::MakeLoopCompensator(loop).compensator;
-  stability::LoopMarginOptions options;
+  stability::MarginOptions options;
   options.compute_parametric = false;
   stability::MdofLoopSummary last;
   for (double delay : {0.0, 0.002}) {
@@ -44,7 +44,7 @@ int main() {
   // the 16-corner bound, with and without a 2 ms transport delay.
   model::LoopDescription sdof = model::ParseLoopText("[actuator]\npreset = \"experimental\"\n[structure]\ndamping_ratio = 0.02\n", "eq22");
   const auto weight = stability::MakeLoopWeight("paper", sdof);
-  stability::LoopMarginOptions curve;
+  stability::MarginOptions curve;
   curve.natural_frequencies_hz.clear();
   for (int i = 0; i < 200; ++i) curve.natural_frequencies_hz.push_back(0.1 + (20.0 - 0.1) * i / 199.0);
   for (bool parametric : {false, true})
@@ -52,8 +52,8 @@ int main() {
       sdof.actuator.delay_s = delay;
       curve.compute_parametric = parametric;
       curve.compute_robust_parametric = false;  // timed in robust_bounds_bench
-      stability::LoopMarginCurve c;
-      const auto [wall, cpu] = Time(1, [&] { c = stability::ComputeLoopMarginCurve(sdof, model::SpecimenTerm::kStiffness, weight, std::nullopt, "none", curve); });
+      stability::MarginCurve c;
+      const auto [wall, cpu] = Time(1, [&] { c = stability::ComputeMarginCurve(sdof, model::SpecimenTerm::kStiffness, weight, std::nullopt, "none", curve); });
       std::printf("SDOF stiffness curve, 200 points, nominal + robust%s, delay %.3f s: %.3f s wall, %.3f s CPU (margin at 5 Hz %.4f)\n",
                   parametric ? " + 16-corner bound" : "", delay, wall, cpu, c.points[49].nominal.scale);
     }

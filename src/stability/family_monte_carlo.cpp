@@ -1,4 +1,4 @@
-#include "stability/loop_monte_carlo.hpp"
+#include "stability/family_monte_carlo.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -10,7 +10,7 @@
 
 #include "lti/parallel_errors.hpp"
 #include "lti/stability_tests.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "stability/monte_carlo.hpp"
 
 namespace rths::stability {
@@ -132,9 +132,9 @@ SampledDataTest MakeMdofSampledDataTest(const model::LoopDescription& loop, cons
   return t;
 }
 
-void LoopMonteCarloOptions::Validate() const {
-  if (samples < 1) throw std::invalid_argument("LoopMonteCarloOptions::samples = 0 must be >= 1");
-  if (threads < 0) throw std::invalid_argument(fmt::format("LoopMonteCarloOptions::threads = {} must be >= 0", threads));
+void MonteCarloOptions::Validate() const {
+  if (samples < 1) throw std::invalid_argument("MonteCarloOptions::samples = 0 must be >= 1");
+  if (threads < 0) throw std::invalid_argument(fmt::format("MonteCarloOptions::threads = {} must be >= 0", threads));
 }
 
 std::vector<ParameterDistribution> LoopDistributions(const model::LoopDescription& loop) {
@@ -180,15 +180,15 @@ std::vector<double> DrawParameters(const std::vector<ParameterDistribution>& law
   return q;
 }
 
-LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, const std::vector<ParameterDistribution>& distributions, double scale,
-                                        const LoopMonteCarloOptions& options, const std::optional<SampledDataTest>& sampled_data) {
+MonteCarloSummary RunMonteCarlo(const ParametricLoopFamily& family, const std::vector<ParameterDistribution>& distributions, double scale,
+                                const MonteCarloOptions& options, const std::optional<SampledDataTest>& sampled_data) {
   options.Validate();
   family.Validate();
   if (distributions.size() != family.names.size())
     throw std::invalid_argument(fmt::format("loop Monte Carlo: {} distributions for {} parameters", distributions.size(), family.names.size()));
   if (!(std::isfinite(scale) && scale >= 0.0)) throw std::invalid_argument(fmt::format("loop Monte Carlo: scale = {:g} must be >= 0", scale));
   const auto start = std::chrono::steady_clock::now();
-  LoopMonteCarloSummary s;
+  MonteCarloSummary s;
   s.scale = scale;
   s.samples = options.samples;
   s.seed = options.seed;
@@ -252,7 +252,7 @@ LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, cons
     s.threads = std::max(s.threads, threads);
   }
   auto summarise = [&](const std::vector<char>& ok, const std::vector<double>& abscissa_of, const std::vector<double>& margin_of, std::string test) {
-    LoopMonteCarloTest t;
+    MonteCarloTest t;
     t.test = std::move(test);
     // An unstable sample is worse than a stable one; then the larger abscissa, else the smaller
     // margin (a parameter-dependent delay may decide some samples by each).
@@ -286,7 +286,7 @@ LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, cons
   return s;
 }
 
-std::string LoopMonteCarloSummary::BriefReport() const {
+std::string MonteCarloSummary::BriefReport() const {
   std::string out = fmt::format("loop Monte Carlo at scale {:.6g}: {} of {} unstable ({:.4g} %, 95 % interval {:.4g}-{:.4g} %), seed {}", scale,
                                 continuous.unstable, samples, 100.0 * continuous.unstable_fraction, 100.0 * continuous.ci95[0],
                                 100.0 * continuous.ci95[1], seed);
@@ -295,13 +295,13 @@ std::string LoopMonteCarloSummary::BriefReport() const {
   return out + fmt::format(", {:.3f} s", solve_time_s);
 }
 
-std::string LoopMonteCarloSummary::FullReport() const {
+std::string MonteCarloSummary::FullReport() const {
   std::string out = BriefReport() + "\n  distributions:";
   for (const auto& d : distributions)
     out += d.law == "uniform" ? fmt::format(" {} uniform [{:.6g}, {:.6g}];", d.name, d.lower, d.upper)
                               : fmt::format(" {} {} ({:.6g}, sigma {:.6g});", d.name, d.law, d.nominal, d.sigma);
   out += "\n";
-  for (const LoopMonteCarloTest* t : {&continuous, sampled_data ? &*sampled_data : nullptr}) {
+  for (const MonteCarloTest* t : {&continuous, sampled_data ? &*sampled_data : nullptr}) {
     if (!t) continue;
     out += fmt::format("  {}: {} unstable\n", t->test, t->unstable);
     if (t->worst) {

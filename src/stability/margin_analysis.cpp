@@ -1,4 +1,4 @@
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 
 #include <chrono>
 #include <cmath>
@@ -81,14 +81,14 @@ ParametricLoopFamily MakeMdofFamily(const model::LoopDescription& loop, const lt
   });
 }
 
-void LoopMarginOptions::Validate() const {
-  if (natural_frequencies_hz.empty()) throw std::invalid_argument("LoopMarginOptions::natural_frequencies_hz is empty: give at least one fn");
+void MarginOptions::Validate() const {
+  if (natural_frequencies_hz.empty()) throw std::invalid_argument("MarginOptions::natural_frequencies_hz is empty: give at least one fn");
   for (double fn : natural_frequencies_hz)
     if (!std::isfinite(fn) || !(fn > 0.0)) throw std::invalid_argument(fmt::format("natural frequency fn = {:g} Hz: must be finite and > 0", fn));
   if (!std::isfinite(damping_ratio) || !(damping_ratio > 0.0 && damping_ratio < 1.0))
     throw std::invalid_argument(fmt::format("damping ratio = {:g}: must be in (0, 1)", damping_ratio));
   if (!(std::isfinite(mdof_scale_max) && mdof_scale_max > 0.0))
-    throw std::invalid_argument(fmt::format("LoopMarginOptions::mdof_scale_max = {:g} must be finite and > 0", mdof_scale_max));
+    throw std::invalid_argument(fmt::format("MarginOptions::mdof_scale_max = {:g} must be finite and > 0", mdof_scale_max));
   robust.Validate();
   scale.Validate();
   parametric_exact.Validate();
@@ -194,13 +194,13 @@ uncertainty::WeightChoice ChooseLoopWeight(const std::string& spec, const model:
   return c;
 }
 
-LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model::SpecimenTerm term, const uncertainty::Weight& weight,
-                                       const std::optional<lti::TransferFunction>& compensator, const std::string& compensator_name,
-                                       const LoopMarginOptions& options) {
+MarginCurve ComputeMarginCurve(const model::LoopDescription& loop, model::SpecimenTerm term, const uncertainty::Weight& weight,
+                               const std::optional<lti::TransferFunction>& compensator, const std::string& compensator_name,
+                               const MarginOptions& options) {
   options.Validate();
   if (loop.is_mdof()) throw std::invalid_argument(loop.source + ": an MDOF loop has no SDOF margin curve (use its specimen scale margin)");
   const auto start = std::chrono::steady_clock::now();
-  LoopMarginCurve c;
+  MarginCurve c;
   c.term = term;
   c.weight = weight.name();
   c.weight_covers_box = weight.covers_box();
@@ -217,7 +217,7 @@ LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model
   for (double fn : options.natural_frequencies_hz) {
     bar.Update(c.points.size());
     const model::Structure structure{fn, xi};
-    LoopMarginPoint p;
+    MarginPoint p;
     p.fn_hz = fn;
     const DelayedAffineLoop l = MakeSdofLoop(g, c.delay_s, structure, term, compensator);
     p.nominal = ComputeScaleMargin(l, options.scale);
@@ -243,7 +243,7 @@ LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model
   return c;
 }
 
-std::string LoopMarginCurve::BriefReport() const {
+std::string MarginCurve::BriefReport() const {
   double lo = 1.0, hi = 0.0;
   for (const auto& p : points) {
     lo = std::min(lo, p.nominal.scale);
@@ -253,7 +253,7 @@ std::string LoopMarginCurve::BriefReport() const {
                      model::to_string(term), weight, compensator, delay_s, points.size(), lo, hi, solve_time_s);
 }
 
-std::string LoopMarginCurve::FullReport() const {
+std::string MarginCurve::FullReport() const {
   std::string out = BriefReport() + "\n";
   out += fmt::format("weight {} covers the box: {} ({})\n", weight, weight_covers_box ? "yes" : "NO", weight_coverage);
   out += fmt::format("{:>9}  {:>8}  {:>14}  {:>16}  {:>12}  {:>13}  {:>12}  {:>12}\n", "fn [Hz]", "nominal", "robust(" + weight + ")",
@@ -274,7 +274,7 @@ std::string LoopMarginCurve::FullReport() const {
 }
 
 MdofLoopSummary ComputeMdofLoop(const model::LoopDescription& loop, const std::optional<lti::TransferFunction>& compensator,
-                                const std::string& compensator_name, const LoopMarginOptions& options) {
+                                const std::string& compensator_name, const MarginOptions& options) {
   options.Validate();
   if (!loop.is_mdof()) throw std::invalid_argument(loop.source + ": not an MDOF loop (structure.mass, damping, stiffness)");
   const auto start = std::chrono::steady_clock::now();

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "model/loop_description.hpp"
-#include "stability/loop_margins.hpp"
+#include "stability/scale_margins.hpp"
 #include "stability/robust_bounds.hpp"
 #include "uncertainty/weight.hpp"
 #include "uncertainty/weight_spec.hpp"
@@ -31,7 +31,7 @@ struct VertexMargin {
 };
 
 /// Options of the loop analyses.
-struct LoopMarginOptions {
+struct MarginOptions {
   std::vector<double> natural_frequencies_hz{1.0};  // SDOF: natural frequencies [Hz], each > 0
   double damping_ratio = 0.02;  // SDOF damping ratio when the loop file gives none, in (0, 1)
   bool compute_robust = true;      // the robust margin (Eq. 8) with the weight given to the analysis
@@ -54,7 +54,7 @@ struct LoopMarginOptions {
 };
 
 /// One SDOF natural frequency.
-struct LoopMarginPoint {
+struct MarginPoint {
   double fn_hz = 0.0;
   ScaleMargin nominal;
   std::optional<RobustMargin> robust;
@@ -66,14 +66,14 @@ struct LoopMarginPoint {
 };
 
 /// An SDOF margin curve of a loop description.
-struct LoopMarginCurve {
+struct MarginCurve {
   model::SpecimenTerm term = model::SpecimenTerm::kStiffness;
   std::string weight;
   bool weight_covers_box = false;  ///< uncertainty::Weight::covers_box of the weight used
   std::string weight_coverage;     ///< uncertainty::Weight::coverage of the weight used
   std::string compensator = "none";
   double delay_s = 0.0;
-  std::vector<LoopMarginPoint> points;
+  std::vector<MarginPoint> points;
   double solve_time_s = 0.0;
   std::string BriefReport() const;
   std::string FullReport() const;
@@ -81,9 +81,9 @@ struct LoopMarginCurve {
 
 /// The margins of an SDOF loop at each natural frequency. `compensator` is the continuous
 /// (Tustin) equivalent placed before the actuator, not perturbed with it.
-LoopMarginCurve ComputeLoopMarginCurve(const model::LoopDescription& loop, model::SpecimenTerm term,
-                                       const uncertainty::Weight& weight, const std::optional<lti::TransferFunction>& compensator,
-                                       const std::string& compensator_name, const LoopMarginOptions& options = {});
+MarginCurve ComputeMarginCurve(const model::LoopDescription& loop, model::SpecimenTerm term,
+                               const uncertainty::Weight& weight, const std::optional<lti::TransferFunction>& compensator,
+                               const std::string& compensator_name, const MarginOptions& options = {});
 
 /// The stability of an MDOF loop at the design scale lambda = 1.
 struct MdofLoopSummary {
@@ -104,7 +104,7 @@ struct MdofLoopSummary {
 /// The loop of x_m = G C e^{-s tau} x_d, x_d = -H f_e, f_e = lambda Z_e x_m (see MakeMdofLoop),
 /// with the numerical substructure nominal at every corner of the box.
 MdofLoopSummary ComputeMdofLoop(const model::LoopDescription& loop, const std::optional<lti::TransferFunction>& compensator,
-                                const std::string& compensator_name, const LoopMarginOptions& options = {});
+                                const std::string& compensator_name, const MarginOptions& options = {});
 
 /// A family over the loop's uncertainty box (model::LoopDescription::Box: names, ends, nominal,
 /// degrees) whose loop at parameter values (in the box's order) is `at` of those values by name.

@@ -1,4 +1,4 @@
-#include "stability/loop_margins.hpp"
+#include "stability/scale_margins.hpp"
 
 #include <algorithm>
 #include <cmath>

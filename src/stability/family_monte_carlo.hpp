@@ -15,19 +15,19 @@
 #include <vector>
 
 #include "model/loop_description.hpp"
-#include "stability/loop_margins.hpp"
-#include "stability/loop_sampled_data.hpp"
+#include "stability/scale_margins.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 #include "stability/robust_bounds.hpp"
 
 namespace rths::stability {
 
-/// Options of RunLoopMonteCarlo.
-struct LoopMonteCarloOptions {
+/// Options of RunMonteCarlo.
+struct MonteCarloOptions {
   std::size_t samples = 10000;  // random plants, >= 1
   std::uint64_t seed = 1;       // every sample is a function of (seed, index)
   int threads = 0;              // OpenMP threads (0 = OpenMP's default); results do not depend on it
   /// The most destabilising sample of each test (the closed-loop roots of every delay-free
-  /// sample, slower); false leaves LoopMonteCarloTest::worst empty.
+  /// sample, slower); false leaves MonteCarloTest::worst empty.
   bool find_worst_sample = true;
   void Validate() const;
 };
@@ -57,26 +57,26 @@ struct LoopSample {
 };
 
 /// One test (continuous or sampled-data) over all samples.
-struct LoopMonteCarloTest {
+struct MonteCarloTest {
   std::string test;  ///< what decides stability
   std::size_t unstable = 0;
   double unstable_fraction = 0.0;
   std::array<double, 2> ci95{0.0, 1.0};  ///< Wilson 95 % interval
   /// The sample with the largest spectral abscissa (continuous, delay-free loops), the largest
   /// spectral radius (sampled data), or else the smallest margin; empty when
-  /// LoopMonteCarloOptions::find_worst_sample is false.
+  /// MonteCarloOptions::find_worst_sample is false.
   std::optional<LoopSample> worst;
 };
 
-/// The outcome of RunLoopMonteCarlo.
-struct LoopMonteCarloSummary {
+/// The outcome of RunMonteCarlo.
+struct MonteCarloSummary {
   double scale = 0.0;  ///< the ratio p (SDOF) or lambda (MDOF) tested
   std::size_t samples = 0;
   std::uint64_t seed = 0;
   int threads = 0;
   std::vector<ParameterDistribution> distributions;
-  LoopMonteCarloTest continuous;                 ///< the loop with the Tustin compensator (and exact delay)
-  std::optional<LoopMonteCarloTest> sampled_data;  ///< the sampled-data polynomial's Schur test, when given
+  MonteCarloTest continuous;                 ///< the loop with the Tustin compensator (and exact delay)
+  std::optional<MonteCarloTest> sampled_data;  ///< the sampled-data polynomial's Schur test, when given
   double solve_time_s = 0.0;
   std::string BriefReport() const;
   std::string FullReport() const;
@@ -122,8 +122,8 @@ SampledDataTest MakeMdofSampledDataTest(const model::LoopDescription& loop, cons
 /// `sampled_data`, when given, is tested with TestSampledDataLoop as well: the plants of a block
 /// of samples are evaluated serially, then their loops are built and tested in parallel, so the
 /// result does not depend on the number of threads.
-LoopMonteCarloSummary RunLoopMonteCarlo(const ParametricLoopFamily& family, const std::vector<ParameterDistribution>& distributions,
-                                        double scale, const LoopMonteCarloOptions& options = {},
-                                        const std::optional<SampledDataTest>& sampled_data = std::nullopt);
+MonteCarloSummary RunMonteCarlo(const ParametricLoopFamily& family, const std::vector<ParameterDistribution>& distributions,
+                                double scale, const MonteCarloOptions& options = {},
+                                const std::optional<SampledDataTest>& sampled_data = std::nullopt);
 
 }  // namespace rths::stability

@@ -1,4 +1,4 @@
-#include "stability/loop_conservatism.hpp"
+#include "stability/conservatism.hpp"
 
 #include <chrono>
 #include <stdexcept>
@@ -7,37 +7,37 @@
 
 namespace rths::stability {
 
-LoopConservatismWeights ChooseLoopConservatismWeights(const model::LoopDescription& loop, const std::vector<int>& orders) {
-  LoopConservatismWeights w;
+ConservatismWeights ChooseConservatismWeights(const model::LoopDescription& loop, const std::vector<int>& orders) {
+  ConservatismWeights w;
   w.specs = {"paper", "box-envelope"};
   for (int order : orders) w.specs.push_back(fmt::format("fitted:{}", order));
   for (const auto& spec : w.specs) w.choices.push_back(ChooseLoopWeight(spec, loop));
   return w;
 }
 
-std::vector<LoopConservatismSummary> ComputeLoopConservatism(const model::LoopDescription& loop, const std::vector<model::SpecimenTerm>& terms,
-                                                             const LoopConservatismWeights& weights,
-                                                             const std::optional<lti::TransferFunction>& compensator,
-                                                             const std::string& compensator_name, const LoopMarginOptions& options) {
+std::vector<ConservatismSummary> ComputeConservatism(const model::LoopDescription& loop, const std::vector<model::SpecimenTerm>& terms,
+                                                     const ConservatismWeights& weights,
+                                                     const std::optional<lti::TransferFunction>& compensator,
+                                                     const std::string& compensator_name, const MarginOptions& options) {
   if (loop.is_mdof())
     throw std::invalid_argument(loop.source + ": the conservatism of weights is compared on the ratio margin of an SDOF loop; an MDOF loop's "
                                 "certified bounds are in `rths margin --loop`");
   if (weights.choices.size() < 2 || weights.choices.size() != weights.specs.size())
-    throw std::invalid_argument("ComputeLoopConservatism: the weights must start with paper and box-envelope");
-  std::vector<LoopConservatismSummary> out;
+    throw std::invalid_argument("ComputeConservatism: the weights must start with paper and box-envelope");
+  std::vector<ConservatismSummary> out;
   for (auto term : terms) {
     const auto t0 = std::chrono::steady_clock::now();
-    std::vector<LoopMarginCurve> curves;
+    std::vector<MarginCurve> curves;
     for (std::size_t w = 0; w < weights.choices.size(); ++w) {
-      LoopMarginOptions o = options;
+      MarginOptions o = options;
       o.compute_parametric = w == 0;  // the reference and the corners, once per term
       o.compute_robust_parametric = w == 0;
-      curves.push_back(ComputeLoopMarginCurve(loop, term, weights.choices[w].weight, compensator, compensator_name, o));
+      curves.push_back(ComputeMarginCurve(loop, term, weights.choices[w].weight, compensator, compensator_name, o));
     }
-    LoopConservatismSummary s;
+    ConservatismSummary s;
     s.term = term;
     for (std::size_t i = 0; i < options.natural_frequencies_hz.size(); ++i) {
-      LoopConservatismPoint p;
+      ConservatismPoint p;
       p.fn_hz = options.natural_frequencies_hz[i];
       p.reference = *curves[0].points[i].robust_parametric;
       p.vertex_bound = curves[0].points[i].vertex_bound;
@@ -45,7 +45,7 @@ std::vector<LoopConservatismSummary> ComputeLoopConservatism(const model::LoopDe
       const double lo = p.reference.lower_bound, up = p.reference.upper_bound;
       for (std::size_t w = 0; w < weights.choices.size(); ++w) {
         const uncertainty::WeightChoice& c = weights.choices[w];
-        LoopWeightMargin m;
+        WeightMargin m;
         m.weight = weights.specs[w];
         m.order = c.fit ? c.fit->order : 0;
         m.robust = *curves[w].points[i].robust;

@@ -14,7 +14,7 @@
 #include "lti/stability_tests.hpp"
 #include "model/interface_receptance.hpp"
 #include "model/loop_file.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "stability/margin_curve.hpp"
 #include "uncertainty/weight_spec.hpp"
 
@@ -178,16 +178,16 @@ TEST_CASE("Without delay the general loop engine equals the Eq. 1 engine for eve
   const model::ParameterBox box(servo, 0.10);
   const auto paper_old = uncertainty::MakeWeight("paper", box);
   const auto paper_new = stability::MakeLoopWeight("paper", rational);
-  stability::MarginCurveOptions old_options;
+  stability::Eq1MarginCurveOptions old_options;
   old_options.natural_frequencies_hz = {1.0, 5.0, 15.0};
-  stability::LoopMarginOptions new_options;
+  stability::MarginOptions new_options;
   new_options.natural_frequencies_hz = old_options.natural_frequencies_hz;
   for (auto term : model::AllSpecimenTerms()) {
-    const auto a = stability::ComputeMarginCurve(servo, term, box, paper_old, std::nullopt, "none", old_options);
-    const auto b = stability::ComputeLoopMarginCurve(rational, term, paper_new, std::nullopt, "none", new_options);
+    const auto a = stability::ComputeEq1MarginCurve(servo, term, box, paper_old, std::nullopt, "none", old_options);
+    const auto b = stability::ComputeMarginCurve(rational, term, paper_new, std::nullopt, "none", new_options);
     // The coefficient form's Eq. 13 box, through the corner analysis of the loop engine.
     const auto coeff = model::LoopDescription::FromServo(servo, 0.10);
-    const auto v = stability::ComputeLoopMarginCurve(coeff, term, paper_new, std::nullopt, "none", new_options);
+    const auto v = stability::ComputeMarginCurve(coeff, term, paper_new, std::nullopt, "none", new_options);
     for (std::size_t i = 0; i < a.points.size(); ++i) {
       INFO(model::to_string(term) << " fn = " << a.points[i].fn_hz);
       CHECK_THAT(b.points[i].nominal.scale, Catch::Matchers::WithinAbs(a.points[i].nominal.ratio, kSame));
@@ -356,7 +356,7 @@ TEST_CASE("A NaN or an infinity in the loop makes the scale margin not proven, n
 
 TEST_CASE("compute_robust_delay = false leaves out the delay margin's certified bounds and nothing else") {
   const auto loop = model::ReadLoopFile(std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1_sample_controller.toml");
-  stability::LoopMarginOptions with, without;
+  stability::MarginOptions with, without;
   without.compute_robust_delay = false;
   const auto a = stability::ComputeMdofLoop(loop, std::nullopt, "none", with);
   const auto b = stability::ComputeMdofLoop(loop, std::nullopt, "none", without);

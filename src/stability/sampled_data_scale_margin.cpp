@@ -1,4 +1,4 @@
-#include "stability/loop_sampled_data.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "cli/loop_montecarlo.hpp"
+#include "cli/montecarlo_run.hpp"
 
 #include <cmath>
 #include <iostream>
@@ -13,10 +13,10 @@
 #include "model/rths_loop.hpp"
 #include "report/result_json.hpp"
 #include "stability/engine_choice.hpp"
-#include "stability/loop_analysis.hpp"
-#include "stability/loop_margins.hpp"
-#include "stability/loop_monte_carlo.hpp"
-#include "stability/loop_sampled_data.hpp"
+#include "stability/margin_analysis.hpp"
+#include "stability/scale_margins.hpp"
+#include "stability/family_monte_carlo.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 #include "stability/margins.hpp"
 #include "stability/robust_bounds.hpp"
 
@@ -28,7 +28,7 @@ namespace {
 constexpr double kBoxSigmas = 3.0;
 
 // The laws of the loop's parameters, or of the Eq. 13 coefficient box as --distribution asks.
-std::vector<stability::ParameterDistribution> Distributions(const model::LoopDescription& loop, const LoopMonteCarloRequest& r) {
+std::vector<stability::ParameterDistribution> Distributions(const model::LoopDescription& loop, const MonteCarloRequest& r) {
   std::vector<stability::ParameterDistribution> laws = stability::LoopDistributions(loop);
   if (laws.empty())
     throw UsageError(loop.source + ": nothing is uncertain (give parameters a sigma, range or relative, or an Eq. 1 actuator with [uncertainty] relative)");
@@ -53,7 +53,7 @@ std::vector<stability::ParameterDistribution> Distributions(const model::LoopDes
 }
 
 // The SDOF ratio of --ratio: a number, or the loop's nominal or parametric margin at the structure.
-double ResolveRatio(const model::LoopDescription& loop, const LoopMonteCarloRequest& r, const model::Structure& structure,
+double ResolveRatio(const model::LoopDescription& loop, const MonteCarloRequest& r, const model::Structure& structure,
                     const std::optional<lti::TransferFunction>& continuous, nlohmann::json* source) {
   if (r.ratio.empty()) throw UsageError("--ratio: give the specimen ratio p (a number, or nominal | parametric)");
   if (r.ratio == "nominal") {
@@ -86,7 +86,7 @@ double ResolveRatio(const model::LoopDescription& loop, const LoopMonteCarloRequ
 
 }  // namespace
 
-void RunLoopMonteCarlo(const model::LoopDescription& loop, const LoopMonteCarloRequest& r) {
+void RunMonteCarlo(const model::LoopDescription& loop, const MonteCarloRequest& r) {
   if (r.samples < 1 || r.samples > 1000000000LL) throw UsageError(fmt::format("--samples = {}: must be from 1 to 1000000000", r.samples));
   if (r.threads < 0) throw UsageError(fmt::format("--threads = {}: must be >= 0 (0 = all cores)", r.threads));
   const auto distributions = Distributions(loop, r);
@@ -97,7 +97,7 @@ void RunLoopMonteCarlo(const model::LoopDescription& loop, const LoopMonteCarloR
       compensated ? std::optional<lti::TransferFunction>(compensator.continuous()) : std::nullopt;
   const std::optional<lti::TransferFunction> discrete =
       compensated ? std::optional<lti::TransferFunction>(compensator.discrete()) : std::nullopt;
-  stability::LoopMonteCarloOptions o;
+  stability::MonteCarloOptions o;
   o.samples = static_cast<std::size_t>(r.samples);
   o.seed = r.seed;
   o.threads = r.threads;
@@ -105,7 +105,7 @@ void RunLoopMonteCarlo(const model::LoopDescription& loop, const LoopMonteCarloR
   nlohmann::json out = {{"command", "montecarlo"}, {"loop", report::LoopJson(loop)}, {"engine", report::EngineJson(stability::ChooseEngine(loop))}};
   out["compensator"] = report::LoopCompensatorJson(built);
   std::string text = compensated ? fmt::format("compensator {}\n", built.choice.Describe()) : std::string();
-  stability::LoopMonteCarloSummary s;
+  stability::MonteCarloSummary s;
   nlohmann::json request = {{"distribution", r.distribution.empty() ? nlohmann::json("loop") : nlohmann::json(r.distribution)},
                             {"find_worst_sample", r.find_worst_sample}};
   if (loop.is_mdof()) {
@@ -115,8 +115,8 @@ void RunLoopMonteCarlo(const model::LoopDescription& loop, const LoopMonteCarloR
     const double lambda = r.ratio.empty() ? 1.0 : ParseNumber(r.ratio, "--ratio");
     if (!(lambda >= 0.0)) throw UsageError(fmt::format("--ratio = {:g}: the specimen scale must be >= 0", lambda));
     const lti::TransferFunction h = model::InterfaceReceptance(*loop.mdof, loop.ImpedanceAt());
-    s = stability::RunLoopMonteCarlo(stability::MakeMdofFamily(loop, h, continuous), distributions, lambda, o,
-                                     stability::MakeMdofSampledDataTest(loop, discrete));
+    s = stability::RunMonteCarlo(stability::MakeMdofFamily(loop, h, continuous), distributions, lambda, o,
+                                 stability::MakeMdofSampledDataTest(loop, discrete));
     out["fn_hz"] = nullptr;
     out["term"] = nullptr;
     out["ratio"] = nullptr;
@@ -129,8 +129,8 @@ void RunLoopMonteCarlo(const model::LoopDescription& loop, const LoopMonteCarloR
     const model::Structure structure{fn, loop.damping_ratio.value_or(0.02)};
     nlohmann::json source;
     const double ratio = ResolveRatio(loop, r, structure, continuous, &source);
-    s = stability::RunLoopMonteCarlo(stability::MakeSdofFamily(loop, structure, r.term, continuous), distributions, ratio, o,
-                                     stability::MakeSdofSampledDataTest(loop, structure, r.term, discrete));
+    s = stability::RunMonteCarlo(stability::MakeSdofFamily(loop, structure, r.term, continuous), distributions, ratio, o,
+                                 stability::MakeSdofSampledDataTest(loop, structure, r.term, discrete));
     out["fn_hz"] = fn;
     out["term"] = model::to_string(r.term);
     out["ratio"] = ratio;
@@ -139,7 +139,7 @@ void RunLoopMonteCarlo(const model::LoopDescription& loop, const LoopMonteCarloR
     if (source["kind"] != "given") text += fmt::format("ratio {} = {:.6g} ({})\n", r.ratio, ratio, source["kind"].get<std::string>());
   }
   out["request"] = request;
-  out.update(report::LoopMonteCarloJson(s, loop));
+  out.update(report::MonteCarloJson(s, loop));
   text += s.FullReport();
   if (!r.json.empty()) WriteJson(r.json, out);
   if (r.json != "-") std::cout << text;

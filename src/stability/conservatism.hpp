@@ -17,13 +17,13 @@
 #include "lti/transfer_function.hpp"
 #include "model/loop_description.hpp"
 #include "model/structure.hpp"
-#include "stability/loop_analysis.hpp"
+#include "stability/margin_analysis.hpp"
 #include "uncertainty/weight_spec.hpp"
 
 namespace rths::stability {
 
 /// One weight's robust margin at one point.
-struct LoopWeightMargin {
+struct WeightMargin {
   std::string weight;  ///< paper | box-envelope | fitted:N
   int order = 0;       ///< N of fitted:N (0 otherwise)
   RobustMargin robust;
@@ -36,12 +36,12 @@ struct LoopWeightMargin {
 };
 
 /// All weights at one natural frequency.
-struct LoopConservatismPoint {
+struct ConservatismPoint {
   double fn_hz = 0.0;
   RobustBoundSummary reference;              ///< the certified bounds of the ratio margin over the box
   std::optional<VertexMargin> vertex_bound;  ///< the corners' smallest margin (not certified)
-  LoopWeightMargin paper, envelope;
-  std::vector<LoopWeightMargin> fitted;
+  WeightMargin paper, envelope;
+  std::vector<WeightMargin> fitted;
   /// The minimum-conservatism margin: -1 in best_ratio (and best_weight "none") when no weight
   /// covers the box.
   double best_ratio = -1.0;
@@ -52,25 +52,25 @@ struct LoopConservatismPoint {
 };
 
 /// One specimen term.
-struct LoopConservatismSummary {
+struct ConservatismSummary {
   model::SpecimenTerm term = model::SpecimenTerm::kStiffness;
-  std::vector<LoopConservatismPoint> points;
+  std::vector<ConservatismPoint> points;
   double solve_time_s = 0.0;
 };
 
 /// The weights compared, chosen once per loop (the fits run once and serve every term and point).
-struct LoopConservatismWeights {
+struct ConservatismWeights {
   std::vector<std::string> specs;                    ///< paper, box-envelope, fitted:N...
   std::vector<uncertainty::WeightChoice> choices;    ///< in the order of specs
 };
-LoopConservatismWeights ChooseLoopConservatismWeights(const model::LoopDescription& loop, const std::vector<int>& orders);
+ConservatismWeights ChooseConservatismWeights(const model::LoopDescription& loop, const std::vector<int>& orders);
 
 /// For each term and natural frequency of `options` (SDOF loops only; throws std::invalid_argument
 /// for an MDOF loop or one with nothing uncertain): the certified bounds, and every weight's robust
 /// margin and conservatism. `compensator` is the continuous equivalent before the actuator.
-std::vector<LoopConservatismSummary> ComputeLoopConservatism(const model::LoopDescription& loop, const std::vector<model::SpecimenTerm>& terms,
-                                                             const LoopConservatismWeights& weights,
-                                                             const std::optional<lti::TransferFunction>& compensator,
-                                                             const std::string& compensator_name, const LoopMarginOptions& options);
+std::vector<ConservatismSummary> ComputeConservatism(const model::LoopDescription& loop, const std::vector<model::SpecimenTerm>& terms,
+                                                     const ConservatismWeights& weights,
+                                                     const std::optional<lti::TransferFunction>& compensator,
+                                                     const std::string& compensator_name, const MarginOptions& options);
 
 }  // namespace rths::stability

@@ -14,7 +14,7 @@
 namespace rths::cli {
 
 /// What `rths margin` asks of a loop after the command line's flags were applied to it.
-struct LoopMarginRequest {
+struct MarginRequest {
   std::vector<model::SpecimenTerm> terms;  ///< SDOF terms
   std::vector<double> fn_hz;               ///< SDOF natural frequencies
   std::string weight = "paper";            ///< paper | envelope | box-envelope | fitted:N
@@ -29,6 +29,6 @@ struct LoopMarginRequest {
 };
 
 /// Computes and prints (or writes as JSON) the margins of the loop.
-void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& request);
+void RunMargin(const model::LoopDescription& loop, const MarginRequest& request);
 
 }  // namespace rths::cli

@@ -15,7 +15,7 @@
 #include "model/loop_description.hpp"
 #include "simulation/evaluation_criteria.hpp"
 #include "simulation/ground_motion.hpp"
-#include "simulation/loop_virtual_rths.hpp"
+#include "simulation/virtual_rths.hpp"
 
 namespace rths::simulation {
 
@@ -32,7 +32,7 @@ std::vector<PhysicalPlant> TrialPlants(const model::LoopDescription& loop, std::
                                        std::vector<model::ParameterValues>* values = nullptr);
 
 /// Settings of EvaluateTrials.
-struct LoopEvaluationOptions {
+struct EvaluationOptions {
   double scale = 1.0;  // the specimen scale of every trial (MDOF lambda, SDOF ratio p)
   int threads = 0;     // OpenMP threads (0 = OpenMP's default); the results do not depend on it
   void Validate() const;
@@ -50,7 +50,7 @@ struct TrialOutcome {
 };
 
 /// The trials of one loop under one record.
-struct LoopEvaluationSummary {
+struct EvaluationSummary {
   std::size_t trials = 0;
   std::size_t unstable = 0;           ///< trials whose verdict is unstable
   std::size_t capacity_exceeded = 0;  ///< trials whose specimen force exceeded the force capacity
@@ -76,8 +76,8 @@ struct LoopEvaluationSummary {
 /// benchmark's noise blocks with fixed seeds), so the summary does not depend on the number of
 /// threads. Throws std::invalid_argument for no plant or bad options, and rethrows the first
 /// error of a trial (std::invalid_argument naming the trial).
-LoopEvaluationSummary EvaluateTrials(const LoopVirtualRths& rths, const std::vector<PhysicalPlant>& plants,
-                                     const LoopEvaluationOptions& options = {});
+EvaluationSummary EvaluateTrials(const VirtualRths& rths, const std::vector<PhysicalPlant>& plants,
+                                 const EvaluationOptions& options = {});
 
 /// Settings of EvaluateLoopRecord.
 struct RecordEvaluationOptions {
@@ -89,7 +89,7 @@ struct RecordEvaluationOptions {
   /// Also run the nominal plant (trial 1) once more keeping its time histories
   /// (RecordEvaluation::nominal_run); the trials themselves keep none.
   bool keep_nominal_histories = false;
-  LoopEvaluationOptions trials;  // specimen scale and threads of EvaluateTrials
+  EvaluationOptions trials;  // specimen scale and threads of EvaluateTrials
   /// Throws std::invalid_argument naming the field, its value and the rule (the verdict's settings
   /// are checked by the virtual RTHS).
   void Validate() const;
@@ -97,7 +97,7 @@ struct RecordEvaluationOptions {
 
 /// One loop under one record: the trials and what the record became.
 struct RecordEvaluation {
-  LoopEvaluationSummary summary;
+  EvaluationSummary summary;
   double ground_motion_scale = 1.0;  ///< the factor the record was multiplied by (GroundMotionScaleFactor)
   double pga_m_s2 = 0.0;             ///< the excitation's peak ground acceleration [m/s^2]
   std::size_t record_samples = 0;    ///< samples of the record in the excitation, which the criteria cover (RecordSamples)
@@ -105,13 +105,13 @@ struct RecordEvaluation {
   bool instrumented = false;         ///< the loop's sensors and converters were simulated
   /// The nominal trial with its time histories (RecordEvaluationOptions::keep_nominal_histories); its
   /// criteria equal summary.nominal.
-  std::optional<LoopVirtualRthsSummary> nominal_run;
+  std::optional<VirtualRthsSummary> nominal_run;
 };
 
 /// `rths evaluate`'s procedure for one loop file under one record: the record prepared at the
 /// loop's rate (PrepareGroundMotion), the loop's virtual RTHS with the series compensator C(z)
 /// (`compensator`, discrete at the loop's rate, or empty) and the loop's instrumentation unless
-/// disabled (MakeLoopVirtualRths), and EvaluateTrials over `plants` (TrialPlants of the loop), the
+/// disabled (MakeVirtualRths), and EvaluateTrials over `plants` (TrialPlants of the loop), the
 /// criteria over the record's own samples. Throws std::invalid_argument as those do.
 RecordEvaluation EvaluateLoopRecord(const model::LoopDescription& loop, const std::optional<lti::TransferFunction>& compensator,
                                     const std::vector<PhysicalPlant>& plants, const GroundMotion& record,

@@ -9,9 +9,9 @@
 #include "lti/stability_tests.hpp"
 #include "model/interface_receptance.hpp"
 #include "model/loop_file.hpp"
-#include "stability/loop_analysis.hpp"
-#include "stability/loop_margins.hpp"
-#include "stability/loop_sampled_data.hpp"
+#include "stability/margin_analysis.hpp"
+#include "stability/scale_margins.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 #include "stability/sampled_data_margin.hpp"
 
 using namespace rths;

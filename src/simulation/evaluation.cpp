@@ -1,4 +1,4 @@
-#include "simulation/loop_evaluation.hpp"
+#include "simulation/evaluation.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -10,7 +10,7 @@
 #include <omp.h>
 
 #include "lti/parallel_errors.hpp"
-#include "stability/loop_monte_carlo.hpp"
+#include "stability/family_monte_carlo.hpp"
 
 namespace rths::simulation {
 
@@ -41,16 +41,16 @@ std::vector<PhysicalPlant> TrialPlants(const model::LoopDescription& loop, std::
   return plants;
 }
 
-void LoopEvaluationOptions::Validate() const {
-  if (!(std::isfinite(scale) && scale >= 0.0)) throw std::invalid_argument(fmt::format("LoopEvaluationOptions::scale = {:g}: must be >= 0", scale));
-  if (threads < 0) throw std::invalid_argument(fmt::format("LoopEvaluationOptions::threads = {}: must be >= 0", threads));
+void EvaluationOptions::Validate() const {
+  if (!(std::isfinite(scale) && scale >= 0.0)) throw std::invalid_argument(fmt::format("EvaluationOptions::scale = {:g}: must be >= 0", scale));
+  if (threads < 0) throw std::invalid_argument(fmt::format("EvaluationOptions::threads = {}: must be >= 0", threads));
 }
 
-LoopEvaluationSummary EvaluateTrials(const LoopVirtualRths& rths, const std::vector<PhysicalPlant>& plants, const LoopEvaluationOptions& options) {
+EvaluationSummary EvaluateTrials(const VirtualRths& rths, const std::vector<PhysicalPlant>& plants, const EvaluationOptions& options) {
   options.Validate();
   if (plants.empty()) throw std::invalid_argument("evaluation: no plant (trial 1 is the nominal plant)");
   const auto start = std::chrono::steady_clock::now();
-  LoopEvaluationSummary s;
+  EvaluationSummary s;
   s.trials = plants.size();
   s.threads = options.threads > 0 ? options.threads : omp_get_max_threads();
   s.outcomes.resize(plants.size());
@@ -60,7 +60,7 @@ LoopEvaluationSummary EvaluateTrials(const LoopVirtualRths& rths, const std::vec
   for (long long i = 0; i < static_cast<long long>(plants.size()); ++i)
     errors.Run([&] {
       const auto t = static_cast<std::size_t>(i);
-      LoopVirtualRthsSummary r;
+      VirtualRthsSummary r;
       try {
         r = rths.Run(options.scale, plants[t]);
       } catch (const std::invalid_argument& e) {
@@ -130,13 +130,13 @@ RecordEvaluation EvaluateLoopRecord(const model::LoopDescription& loop, const st
   GroundMotionOptions go = options.ground_motion;
   go.sample_rate_hz = loop.compensator.sample_rate_hz;
   const GroundMotion excitation = PrepareGroundMotion(record, go);
-  LoopVirtualRthsOptions o;
+  VirtualRthsOptions o;
   o.record_samples = RecordSamples(record, go);
   o.keep_histories = false;
   o.instrumentation_enabled = options.instrumentation_enabled;
   o.verdict.growth_threshold_per_s = options.growth_threshold_per_s;
   RecordEvaluation r;
-  r.summary = EvaluateTrials(MakeLoopVirtualRths(loop, compensator, excitation, o), plants, options.trials);
+  r.summary = EvaluateTrials(MakeVirtualRths(loop, compensator, excitation, o), plants, options.trials);
   r.ground_motion_scale = GroundMotionScaleFactor(record, go);
   r.pga_m_s2 = excitation.PeakAcceleration();
   r.record_samples = o.record_samples;
@@ -145,18 +145,18 @@ RecordEvaluation EvaluateLoopRecord(const model::LoopDescription& loop, const st
   if (options.keep_nominal_histories) {
     // The same set-up keeping histories: the run is deterministic, so its criteria are trial 1's.
     o.keep_histories = true;
-    r.nominal_run = MakeLoopVirtualRths(loop, compensator, excitation, o).Run(options.trials.scale, plants.front());
+    r.nominal_run = MakeVirtualRths(loop, compensator, excitation, o).Run(options.trials.scale, plants.front());
   }
   return r;
 }
 
-std::string LoopEvaluationSummary::BriefReport() const {
+std::string EvaluationSummary::BriefReport() const {
   return fmt::format("{} trials: {} unstable ({:.1f} %), force capacity exceeded in {} ({:.1f} %); nominal J1 {} ms, J2 {} %, J4 {} %, {:.2f} s",
                      trials, unstable, 100.0 * unstable_fraction, capacity_exceeded, 100.0 * capacity_exceeded_fraction,
                      FormatCriterion(1, nominal.J1), FormatCriterion(2, nominal.J2), FormatCriterion(4, nominal.J4), solve_time_s);
 }
 
-std::string LoopEvaluationSummary::FullReport() const {
+std::string EvaluationSummary::FullReport() const {
   static const char* const kNames[9] = {"J1 tracking delay [ms]", "J2 tracking error, std [%]", "J3 tracking error, peak [%]",
                                         "J4 storey 1, std [%]",   "J5 storey 1, peak [%]",      "J6 storey 2, std [%]",
                                         "J7 storey 3, std [%]",   "J8 storey 2, peak [%]",      "J9 storey 3, peak [%]"};

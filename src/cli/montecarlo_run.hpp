@@ -2,7 +2,7 @@
 /// @file
 /// `rths montecarlo` of any loop (--servo, --servo-preset and --loop all arrive here, except
 /// --table1): the loop's uncertain parameters drawn from their distributions, the closed loop of
-/// each sample tested at one scale, with one JSON schema (report::LoopMonteCarloJson).
+/// each sample tested at one scale, with one JSON schema (report::MonteCarloJson).
 
 #include <cstdint>
 #include <limits>
@@ -13,7 +13,7 @@
 namespace rths::cli {
 
 /// What `rths montecarlo` asks of a loop after the command line's flags were applied to it.
-struct LoopMonteCarloRequest {
+struct MonteCarloRequest {
   model::SpecimenTerm term = model::SpecimenTerm::kStiffness;  ///< SDOF specimen term
   std::string fn;                ///< --fn HZ (SDOF)
   std::string ratio;             ///< --ratio: a number, nominal or parametric (SDOF p); MDOF lambda (default 1)
@@ -30,6 +30,6 @@ struct LoopMonteCarloRequest {
 };
 
 /// Runs the Monte Carlo and prints (or writes as JSON) the summary.
-void RunLoopMonteCarlo(const model::LoopDescription& loop, const LoopMonteCarloRequest& request);
+void RunMonteCarlo(const model::LoopDescription& loop, const MonteCarloRequest& request);
 
 }  // namespace rths::cli

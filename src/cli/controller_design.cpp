@@ -1,4 +1,4 @@
-#include "cli/loop_controller_design.hpp"
+#include "cli/controller_design.hpp"
 
 #include <algorithm>
 #include <cmath>

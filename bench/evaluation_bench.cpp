@@ -27,7 +27,7 @@
 #include "model/loop_file.hpp"
 #include "simulation/difference_equation.hpp"
 #include "simulation/evaluation_criteria.hpp"
-#include "simulation/loop_virtual_rths.hpp"
+#include "simulation/virtual_rths.hpp"
 #include "stability/delayed_zero_order_hold.hpp"
 
 using namespace rths;
@@ -108,7 +108,7 @@ int main() {
   go.sample_rate_hz = loop.compensator.sample_rate_hz;
   go.pad_s = 20.0;
   const simulation::GroundMotion g = simulation::PrepareGroundMotion(raw, go);
-  simulation::LoopVirtualRthsOptions o;
+  simulation::VirtualRthsOptions o;
   o.record_samples = simulation::RecordSamples(raw, go);
   o.keep_histories = false;
   fmt::print("virtual RTHS: benchmark case 1, sample PI + lead controller, noise and converters, El Centro x 0.4, {} steps at {:g} Hz "
@@ -120,10 +120,10 @@ int main() {
   // (page faults); later runs reuse them.
   constexpr int kRepeats = 15;
   std::vector<double> build_wall, build_cpu, first_wall, first_cpu, run_wall, run_cpu, hist_cpu;
-  simulation::LoopVirtualRthsSummary last;
+  simulation::VirtualRthsSummary last;
   for (int r = 0; r < kRepeats; ++r) {
-    std::optional<simulation::LoopVirtualRths> rths;
-    const auto [bw, bc] = bench::Time(1, [&] { rths.emplace(simulation::MakeLoopVirtualRths(loop, std::nullopt, g, o)); });
+    std::optional<simulation::VirtualRths> rths;
+    const auto [bw, bc] = bench::Time(1, [&] { rths.emplace(simulation::MakeVirtualRths(loop, std::nullopt, g, o)); });
     build_wall.push_back(bw);
     build_cpu.push_back(bc);
     const auto [fw, fc] = bench::Time(1, [&] { last = rths->Run(1.0); });
@@ -133,9 +133,9 @@ int main() {
     run_wall.push_back(rw);
     run_cpu.push_back(rc);
   }
-  simulation::LoopVirtualRthsOptions oh = o;
+  simulation::VirtualRthsOptions oh = o;
   oh.keep_histories = true;
-  const simulation::LoopVirtualRths with_histories = simulation::MakeLoopVirtualRths(loop, std::nullopt, g, oh);
+  const simulation::VirtualRths with_histories = simulation::MakeVirtualRths(loop, std::nullopt, g, oh);
   for (int r = 0; r < 5; ++r) hist_cpu.push_back(bench::Time(1, [&] { (void)with_histories.Run(1.0); }).second);
   fmt::print("rths, set-up (reference structure, noise):   CPU {:6.2f} ms, wall {:6.2f} ms\n", 1e3 * Median(build_cpu), 1e3 * Median(build_wall));
   fmt::print("rths, first run of the object:               CPU {:6.2f} ms, wall {:6.2f} ms\n", 1e3 * Median(first_cpu), 1e3 * Median(first_wall));

@@ -1,4 +1,4 @@
-#include "cli/loop_margin.hpp"
+#include "cli/margin_run.hpp"
 
 #include <cmath>
 #include <iostream>
@@ -10,8 +10,8 @@
 #include "cli/command_common.hpp"
 #include "report/result_json.hpp"
 #include "compensation/loop_compensator.hpp"
-#include "stability/loop_analysis.hpp"
-#include "stability/loop_sampled_data.hpp"
+#include "stability/margin_analysis.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 #include "stability/sampled_data_margin.hpp"
 #include "stability/engine_choice.hpp"
 #include "stability/margin_curve.hpp"
@@ -33,7 +33,7 @@ nlohmann::json ConventionsJson(const model::LoopDescription& loop, const stabili
 
 }  // namespace
 
-void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& request) {
+void RunMargin(const model::LoopDescription& loop, const MarginRequest& request) {
   const compensation::LoopCompensator built = compensation::MakeLoopCompensator(loop);
   const compensation::Compensator& compensator = built.compensator;
   const bool compensated = built.compensated();
@@ -73,7 +73,7 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
                                          sampled.sample_rate_hz, loop.controller.present() ? ", the discrete tracking controller around the actuator" : "",
                                          model::to_string(sampled.scheme), stability::DescribeConventions(loop.sampled_data))
                            : std::string();
-  stability::LoopMarginOptions options;
+  stability::MarginOptions options;
   options.compute_parametric = request.parametric;
   options.compute_robust_parametric = request.parametric;
   options.damping_ratio = request.damping_ratio;
@@ -122,13 +122,13 @@ void RunLoopMargin(const model::LoopDescription& loop, const LoopMarginRequest& 
     out["curves"] = nlohmann::json::array();
     const lti::TransferFunction plant = loop.PlantAt();  // the sampled-data loop closes a [controller] around it in z
     for (auto term : request.terms) {
-      const auto c = stability::ComputeLoopMarginCurve(loop, term, weight, continuous, cname, options);
+      const auto c = stability::ComputeMarginCurve(loop, term, weight, continuous, cname, options);
       std::string sampled_text;
       if (request.sampled_data) {
         sampled_text = sampled_header;
         sampled_text += fmt::format("{:>9}  {:>10}  {:>12}  {:>10}  {:>14}\n", "fn [Hz]", "continuous", "sampled_data", "diff [%]", "crossing [Hz]");
       }
-      nlohmann::json curve = report::LoopMarginCurveJson(c, request.damping_ratio);
+      nlohmann::json curve = report::MarginCurveJson(c, request.damping_ratio);
       for (std::size_t i = 0; i < c.points.size(); ++i) {
         const auto& p = c.points[i];
         nlohmann::json& q = curve["points"][i];
