@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <map>
+#include <optional>
 #include <stdexcept>
+#include <tuple>
 
 #include <fmt/format.h>
 
@@ -206,56 +209,103 @@ double AgreementLimitHz(const lti::TransferFunction& discrete, const lti::Transf
   return nyquist_hz;
 }
 
-Compensator MakeCompensator(const CompensatorOptions& options) {
+void Compensator::ThrowUndescribed() {
+  throw std::logic_error("this compensator was built with CompensatorDetail::kTransferFunctions: C(z) and C(s) only, no LaTeX, "
+                         "agreement limit or cross-check");
+}
+
+namespace {
+
+// The symbolic forms of a compensator that do not depend on its delay or weights: the formula in
+// its parameters, the reduced form (LAE: beta and gamma substituted exactly), and the reduced
+// form's Tustin equivalent in s. They cost GiNaC's normalisation, the bulk of building a
+// compensator, and are the same for every candidate of a design but its beta and gamma.
+struct SymbolicForms {
+  symbolic::SymbolicTransferFunction general, reduced, tustin;
+};
+
+SymbolicForms BuildForms(const CompensatorOptions& options) {
+  auto forms = [](symbolic::SymbolicTransferFunction general, symbolic::SymbolicTransferFunction reduced) {
+    symbolic::SymbolicTransferFunction tustin = reduced.TustinToContinuous("Delta_t");
+    return SymbolicForms{std::move(general), std::move(reduced), std::move(tustin)};
+  };
+  switch (options.kind) {
+    case CompensatorKind::kNone: {
+      symbolic::SymbolicTransferFunction one("1", "1", "z", std::vector<std::string>{});
+      return forms(one, one);
+    }
+    case CompensatorKind::kLae: {
+      symbolic::SymbolicTransferFunction general(PolynomialFormula(LaeNumeratorFormulas(), "z"),
+                                                 PolynomialFormula(LaeDenominatorFormulas(), "z"), "z", kLaeParameters);
+      // Substituting the Newmark parameters exactly lets GiNaC cancel the vanishing
+      // coefficients' powers of z symbolically: the minimal realisation in Delta_t and tau.
+      symbolic::SymbolicTransferFunction reduced =
+          general.Substitute("beta", ExactLiteral(options.beta), "z").Substitute("gamma", ExactLiteral(options.gamma), "z");
+      return forms(std::move(general), std::move(reduced));
+    }
+    case CompensatorKind::kIc: {
+      symbolic::SymbolicTransferFunction ic("(n + 1)*z - n", "z", "z", std::vector<std::string>{"n"});
+      return forms(ic, ic);
+    }
+    case CompensatorKind::kCustom: {
+      std::vector<std::string> num, den;
+      for (double x : options.numerator_z) num.push_back(ExactLiteral(x));
+      for (double x : options.denominator_z) den.push_back(ExactLiteral(x));
+      symbolic::SymbolicTransferFunction custom(PolynomialFormula(num, "z"), PolynomialFormula(den, "z"), "z",
+                                                std::vector<std::string>{});
+      return forms(custom, custom);
+    }
+    case CompensatorKind::kPlc: {
+      symbolic::SymbolicTransferFunction plc("(W1 + (W1 + W2 + 1)*alpha)*z^2 + (W2 - (W1 + W2 + 1)*alpha)*z + 1", "W1*z^2 + W2*z + 1",
+                                             "z", std::vector<std::string>{"W1", "W2", "alpha"});
+      return forms(plc, plc);
+    }
+  }
+  throw std::logic_error("MakeCompensator: unknown compensator kind");
+}
+
+// The forms of the built-in kinds, kept per thread (GiNaC's objects are not shared between
+// threads): keyed by the kind and, for LAE, the exact beta and gamma. A custom C(z) is built each time.
+const SymbolicForms& FormsOf(const CompensatorOptions& options, std::optional<SymbolicForms>* own) {
+  if (options.kind == CompensatorKind::kCustom) return own->emplace(BuildForms(options));
+  using Key = std::tuple<CompensatorKind, double, double>;
+  thread_local std::map<Key, SymbolicForms> cache;
+  const bool lae = options.kind == CompensatorKind::kLae;
+  const Key key{options.kind, lae ? options.beta : 0.0, lae ? options.gamma : 0.0};
+  if (auto it = cache.find(key); it != cache.end()) return it->second;
+  constexpr std::size_t kMaxForms = 64;  // a design's beta-gamma scan stays far below; anything more starts afresh
+  if (cache.size() >= kMaxForms) cache.clear();
+  return cache.emplace(key, BuildForms(options)).first->second;
+}
+
+}  // namespace
+
+Compensator MakeCompensator(const CompensatorOptions& options, CompensatorDetail detail) {
   options.Validate();
+  const bool full = detail == CompensatorDetail::kFull;
   Compensator c;
+  c.described_ = full;
   c.kind_ = options.kind;
   c.options_ = options;
   const double dt = options.sample_time_s();
   const int n = options.DelaySteps();
   symbolic::ParameterValues values{{"Delta_t", dt}};
-  std::unique_ptr<symbolic::SymbolicTransferFunction> general, reduced;
   switch (options.kind) {
     case CompensatorKind::kNone:
-      general = std::make_unique<symbolic::SymbolicTransferFunction>("1", "1", "z", std::vector<std::string>{});
-      reduced = std::make_unique<symbolic::SymbolicTransferFunction>(*general);
-      break;
-    case CompensatorKind::kLae: {
-      general = std::make_unique<symbolic::SymbolicTransferFunction>(PolynomialFormula(LaeNumeratorFormulas(), "z"),
-                                                                     PolynomialFormula(LaeDenominatorFormulas(), "z"), "z",
-                                                                     kLaeParameters);
-      // Substituting the Newmark parameters exactly lets GiNaC cancel the vanishing
-      // coefficients' powers of z symbolically: the minimal realisation in Delta_t and tau.
-      reduced = std::make_unique<symbolic::SymbolicTransferFunction>(
-          general->Substitute("beta", ExactLiteral(options.beta), "z").Substitute("gamma", ExactLiteral(options.gamma), "z"));
-      values["tau"] = options.DelayS();
-      break;
-    }
-    case CompensatorKind::kIc:
-      general = std::make_unique<symbolic::SymbolicTransferFunction>("(n + 1)*z - n", "z", "z", std::vector<std::string>{"n"});
-      reduced = std::make_unique<symbolic::SymbolicTransferFunction>(*general);
-      values["n"] = n;
-      break;
-    case CompensatorKind::kCustom: {
-      std::vector<std::string> num, den;
-      for (double x : options.numerator_z) num.push_back(ExactLiteral(x));
-      for (double x : options.denominator_z) den.push_back(ExactLiteral(x));
-      general = std::make_unique<symbolic::SymbolicTransferFunction>(PolynomialFormula(num, "z"), PolynomialFormula(den, "z"), "z",
-                                                                     std::vector<std::string>{});
-      reduced = std::make_unique<symbolic::SymbolicTransferFunction>(*general);
-      break;
-    }
+    case CompensatorKind::kCustom: break;
+    case CompensatorKind::kLae: values["tau"] = options.DelayS(); break;
+    case CompensatorKind::kIc: values["n"] = n; break;
     case CompensatorKind::kPlc:
-      general = std::make_unique<symbolic::SymbolicTransferFunction>(
-          "(W1 + (W1 + W2 + 1)*alpha)*z^2 + (W2 - (W1 + W2 + 1)*alpha)*z + 1", "W1*z^2 + W2*z + 1", "z",
-          std::vector<std::string>{"W1", "W2", "alpha"});
-      reduced = std::make_unique<symbolic::SymbolicTransferFunction>(*general);
       values["W1"] = options.w1;
       values["W2"] = options.w2;
       values["alpha"] = n;
       break;
   }
-  if (options.kind == CompensatorKind::kLae) {
+  std::optional<SymbolicForms> own;
+  const SymbolicForms& forms = FormsOf(options, &own);
+  const symbolic::SymbolicTransferFunction* general = &forms.general;
+  const symbolic::SymbolicTransferFunction* reduced = &forms.reduced;
+  if (full && options.kind == CompensatorKind::kLae) {
     // Table 2's layout: each coefficient's formula beside its power of z.
     const auto f = LaeTable2Formulas();
     auto poly = [](const std::vector<std::string>& coefficients) {
@@ -269,19 +319,18 @@ Compensator MakeCompensator(const CompensatorOptions& options) {
       return out;
     };
     c.latex_ = "\\frac{" + poly(f.numerator_latex) + "}{" + poly(f.denominator_latex) + "}";
-  } else {
+  } else if (full) {
     c.latex_ = general->Latex();
   }
   c.discrete_ = CancelCommonPowersOfZ(reduced->Evaluate(values, dt));
-  {
+  if (full) {
     symbolic::ParameterValues all = values;
     symbolic::SymbolicTransferFunction numeric = *reduced;
     for (const auto& p : reduced->parameters()) numeric = numeric.Substitute(p, ExactLiteral(all.at(p)), "z");
     c.latex_numeric_ = numeric.Latex();
   }
   // Tustin symbolically: z = (1 + s Delta_t/2)/(1 - s Delta_t/2), collected in s (Eq. 21).
-  const symbolic::SymbolicTransferFunction tustin = reduced->TustinToContinuous("Delta_t");
-  c.continuous_ = tustin.Evaluate(values).Normalized();
+  c.continuous_ = forms.tustin.Evaluate(values).Normalized();
   c.stable_ = c.discrete_.IsStable();
   if (!c.stable_ && !options.allow_unstable) {
     std::string poles;
@@ -290,6 +339,7 @@ Compensator MakeCompensator(const CompensatorOptions& options) {
                                             "(--allow-unstable) to analyse it anyway",
                                             to_string(options.kind), poles));
   }
+  if (!full) return c;
   if (options.kind == CompensatorKind::kNone) {
     // C = 1 is its own Tustin equivalent: they agree up to Nyquist, what the sweep below finds
     // after 4000 evaluations (every uncompensated margin builds one: a sweep of single margins

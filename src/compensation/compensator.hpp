@@ -58,6 +58,12 @@ struct CompensatorOptions {
   int DelaySteps() const;
 };
 
+/// What MakeCompensator builds beside C(z) and C(s).
+enum class CompensatorDetail {
+  kFull,               ///< also the LaTeX of the formula, the agreement limit and the Tustin cross-check
+  kTransferFunctions,  ///< C(z) and C(s) only (a design's candidates): the same numbers, without the description
+};
+
 /// A discrete compensator C(z), its Tustin equivalent C(s) and its symbolic formula.
 class Compensator {
  public:
@@ -69,22 +75,32 @@ class Compensator {
   const lti::TransferFunction& continuous() const { return continuous_; }
   /// C(z = 1); 1 for all three built-in compensators by construction (a custom C(z) has its own).
   double dc_gain() const { return discrete_.DcGain(); }
+  /// The description below is built with CompensatorDetail::kFull only: its accessors throw
+  /// std::logic_error on a compensator built with kTransferFunctions.
+  bool described() const { return described_; }
   /// LaTeX of the symbolic C(z) in its parameters (beta, gamma, Delta t, tau; n; W1, W2, alpha).
-  const std::string& latex() const { return latex_; }
+  const std::string& latex() const { return Described(latex_); }
   /// LaTeX of C(z) with the numbers of these options substituted.
-  const std::string& latex_numeric() const { return latex_numeric_; }
+  const std::string& latex_numeric() const { return Described(latex_numeric_); }
   /// The highest frequency [Hz] below which |C(jw)| (Tustin) and |C(e^{jwT})| agree within 1 dB
   /// and their phases within 5 degrees at every frequency; the Nyquist frequency if they never disagree.
-  double agreement_limit_hz() const { return agreement_limit_hz_; }
+  double agreement_limit_hz() const { return Described(agreement_limit_hz_); }
   /// True when every pole of C(z) is inside the unit circle.
   bool is_stable() const { return stable_; }
   /// The largest difference |C_s(jw) - C_z(e^{jwT})| / |C_z| between the symbolic Tustin
   /// equivalent and lti::TransferFunction::TustinToContinuous, over a grid to the agreement
   /// limit (a check of the symbolic route; of the order of rounding).
-  double tustin_cross_check() const { return tustin_cross_check_; }
+  double tustin_cross_check() const { return Described(tustin_cross_check_); }
 
  private:
-  friend Compensator MakeCompensator(const CompensatorOptions&);
+  friend Compensator MakeCompensator(const CompensatorOptions&, CompensatorDetail);
+  template <class T>
+  const T& Described(const T& field) const {
+    if (!described_) ThrowUndescribed();
+    return field;
+  }
+  [[noreturn]] static void ThrowUndescribed();
+  bool described_ = true;
   CompensatorKind kind_ = CompensatorKind::kNone;
   CompensatorOptions options_;
   lti::TransferFunction discrete_;
@@ -97,8 +113,10 @@ class Compensator {
 };
 
 /// Builds the compensator from its formula (validates the options first). kNone gives the
-/// identity 1/1. Throws std::invalid_argument for an unstable PLC unless allow_unstable.
-Compensator MakeCompensator(const CompensatorOptions& options);
+/// identity 1/1. Throws std::invalid_argument for an unstable PLC unless allow_unstable. With
+/// CompensatorDetail::kTransferFunctions the formula's LaTeX, the agreement limit and the
+/// cross-check are left out; C(z) and C(s) are the same numbers (the same symbolic route).
+Compensator MakeCompensator(const CompensatorOptions& options, CompensatorDetail detail = CompensatorDetail::kFull);
 
 /// Table 2's ten coefficients as formulas in beta, gamma, Dt, tau (descending powers z^4..z^0),
 /// numerator and denominator, as plain text and as LaTeX.

@@ -378,7 +378,7 @@ class Evaluator {
     s.values = values;
     compensation::CompensatorOptions o = CompensatorOptionsAt(options_, parameters_, values);
     o.allow_unstable = true;
-    Fill(compensation::MakeCompensator(o), &s);
+    Fill(compensation::MakeCompensator(o, compensation::CompensatorDetail::kTransferFunctions), &s);
     return s;
   }
 
@@ -391,7 +391,7 @@ class Evaluator {
     s.values = values;
     compensation::CompensatorOptions o = CompensatorOptionsAt(options_, parameters_, values);
     o.allow_unstable = true;
-    const compensation::Compensator c = compensation::MakeCompensator(o);
+    const compensation::Compensator c = compensation::MakeCompensator(o, compensation::CompensatorDetail::kTransferFunctions);
     Fill(c, &s);
     if (s.stable && (s.feasible || margin_even_if_infeasible)) {
       ++evaluations_;

@@ -374,3 +374,68 @@ TEST_CASE("An unstable PLC is refused unless allowed, and is then reported as un
   constexpr double kDcRel = 1e-12;
   CHECK_THAT(c.dc_gain(), WithinRel(1.0, kDcRel));
 }
+
+TEST_CASE("A compensator built without its description has the full build's C(z) and C(s) and refuses the description") {
+  // The forms behind C(z) and C(s) are kept per kind (LAE: per beta and gamma). Interleaving
+  // settings checks that a kept form is never another setting's: each build equals the full
+  // build of the same options, and the LAE of another beta differs.
+  auto same = [](const lti::TransferFunction& a, const lti::TransferFunction& b) {
+    REQUIRE(a.num().degree() == b.num().degree());
+    REQUIRE(a.den().degree() == b.den().degree());
+    for (int i = 0; i <= a.num().degree(); ++i) CHECK(a.num()[i] == b.num()[i]);
+    for (int i = 0; i <= a.den().degree(); ++i) CHECK(a.den()[i] == b.den()[i]);
+  };
+  std::vector<CompensatorOptions> settings;
+  for (double beta : {0.0, 0.25, 1.0 / 6.0})
+    for (int steps : {18, 24}) {
+      CompensatorOptions o;
+      o.kind = CompensatorKind::kLae;
+      o.beta = beta;
+      o.delay_steps = steps;
+      o.allow_unstable = true;  // beta = 1/4 puts two poles on z = -1
+      settings.push_back(o);
+    }
+  for (CompensatorKind kind : {CompensatorKind::kIc, CompensatorKind::kPlc, CompensatorKind::kNone}) {
+    CompensatorOptions o;
+    o.kind = kind;
+    o.delay_steps = 12;
+    settings.push_back(o);
+  }
+  CompensatorOptions custom;
+  custom.kind = CompensatorKind::kCustom;
+  custom.numerator_z = {2.5, -1.5};
+  custom.denominator_z = {1.0, 0.0};
+  settings.push_back(custom);
+  for (int pass = 0; pass < 2; ++pass)
+    for (const auto& o : settings) {
+      INFO(compensation::to_string(o.kind) << " beta " << o.beta << " steps " << o.delay_steps << " pass " << pass);
+      const auto numbers = compensation::MakeCompensator(o, compensation::CompensatorDetail::kTransferFunctions);
+      const auto full = compensation::MakeCompensator(o);
+      same(numbers.discrete(), full.discrete());
+      same(numbers.continuous(), full.continuous());
+      CHECK(numbers.is_stable() == full.is_stable());
+      CHECK(full.described());
+      CHECK_FALSE(numbers.described());
+      CHECK_THROWS_AS(numbers.latex(), std::logic_error);
+      CHECK_THROWS_AS(numbers.latex_numeric(), std::logic_error);
+      CHECK_THROWS_AS(numbers.agreement_limit_hz(), std::logic_error);
+      CHECK_THROWS_AS(numbers.tustin_cross_check(), std::logic_error);
+      // The same C(z) written as a custom compensator (built from its coefficients, never kept)
+      // has the same Tustin equivalent.
+      CompensatorOptions as_custom;
+      as_custom.kind = CompensatorKind::kCustom;
+      as_custom.allow_unstable = true;
+      const auto& d = full.discrete();
+      for (int i = d.num().degree(); i >= 0; --i) as_custom.numerator_z.push_back(d.num()[i]);
+      for (int i = d.den().degree(); i >= 0; --i) as_custom.denominator_z.push_back(d.den()[i]);
+      const auto reference = compensation::MakeCompensator(as_custom, compensation::CompensatorDetail::kTransferFunctions);
+      for (double w : {1.0, 10.0, 100.0}) {
+        const std::complex<double> a = numbers.continuous().FrequencyResponse(w), b = reference.continuous().FrequencyResponse(w);
+        CHECK(std::abs(a - b) <= 1e-9 * std::abs(b));
+      }
+    }
+  // LAE of another beta is another compensator: the kept forms are per beta.
+  const double w = 2.0 * 3.141592653589793 * 50.0;
+  CHECK(std::abs(compensation::MakeCompensator(settings[0]).continuous().FrequencyResponse(w) -
+                 compensation::MakeCompensator(settings[2]).continuous().FrequencyResponse(w)) > 1e-3);
+}
