@@ -33,8 +33,14 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 # sanitizer stage of CI, scripts/run-sanitizers).
 option(RTHS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 if(RTHS_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g)
-  add_link_options(-fsanitize=address,undefined)
+  # -g1: line tables and function names, which is what a sanitizer's report shows; the full
+  # debug information made each executable about 500 MB, and reading it to symbolize the
+  # suppressed leaks of CLN's static tables cost every process 0.2 s at exit.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g1)
+  # -no-pie: a position-dependent executable needs no start-up relocation, which took half of
+  # each process' 0.3 s start (the suite starts some two thousand: one per test case, and the
+  # command-line tests' runs of rths).
+  add_link_options(-fsanitize=address,undefined -no-pie)
   # Tests that scale their size to the build (the sanitizers make every call about ten times slower).
   add_compile_definitions(RTHS_SANITIZED=1)
 endif()
