@@ -38,6 +38,17 @@ constexpr double kZoomWindowS = 2.0;
 // The Nyquist plot keeps |L| below this (the PI's integrator sends L to infinity at 0 Hz).
 constexpr double kNyquistClip = 4.0;
 
+// The figures draw the target and the measured displacement of each nominal run, nothing else of
+// its histories: the rest (every storey, the reference's, the force, the command: some 30 MB a
+// run of the benchmark at 4096 Hz) is let go as soon as the run is in, not kept for every variant
+// and case until the section is written.
+void KeepTrackingHistories(simulation::VirtualRthsHistories* histories) {
+  simulation::VirtualRthsHistories kept;
+  kept.target = std::move(histories->target);
+  kept.measured_displacement = std::move(histories->measured_displacement);
+  *histories = std::move(kept);
+}
+
 // The criteria's rows, as the benchmark's table names them.
 constexpr std::array<const char*, 9> kCriterionLatex{{"$J_1$ tracking delay [ms]", "$J_2$ tracking error, std [\\%]",
                                                       "$J_3$ tracking error, peak [\\%]", "$J_4$ storey 1, std [\\%]",
@@ -206,6 +217,7 @@ Section Evaluation(const AnalysisSpec& a, const Context& ctx) {
         o.keep_nominal_histories = r == 0;
         try {
           run.records.push_back(simulation::EvaluateLoopRecord(run.loop, run.compensator.discrete, run.plants, records[r], o));
+          if (run.records.back().nominal_run) KeepTrackingHistories(&run.records.back().nominal_run->histories);
         } catch (const std::invalid_argument& e) {
           throw std::invalid_argument(fmt::format("{}, loop '{}', ground motion '{}': {}", where, a.loops[c], a.ground_motions[r], e.what()));
         }

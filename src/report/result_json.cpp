@@ -221,9 +221,21 @@ nlohmann::json CompensatorJson(const compensation::Compensator& c) {
           {"latex", c.latex()}};
 }
 
+namespace {
+
+// The delay estimate a compensator was built for, one schema wherever it is written; null when
+// the delay was given.
+nlohmann::json DelayEstimateJson(const compensation::CompensatorChoice& choice) {
+  const auto& e = choice.estimate;
+  if (!e) return nullptr;
+  return {{"delay_s", e->delay_s}, {"delay_steps", e->delay_steps}, {"steps_exact", e->steps_exact}, {"rule", e->rule}};
+}
+
+}  // namespace
+
 nlohmann::json ChosenCompensatorJson(const compensation::CompensatorChoice& choice, const compensation::Compensator& compensator) {
   nlohmann::json out = CompensatorJson(compensator);
-  if (choice.estimate) out["inputs"]["delay_estimate"] = {{"delay_s", choice.estimate->delay_s}, {"rule", choice.estimate->rule}};
+  if (choice.estimate) out["inputs"]["delay_estimate"] = DelayEstimateJson(choice);
   out["inputs"]["delay_source"] = compensation::to_string(choice.source);
   return out;
 }
@@ -232,9 +244,7 @@ nlohmann::json LoopCompensatorJson(const compensation::LoopCompensator& built) {
   if (!built.compensated()) return nullptr;
   nlohmann::json j = CompensatorJson(built.compensator);
   j["stable"] = built.compensator.is_stable();
-  const auto& e = built.choice.estimate;
-  j["delay_estimate"] = e ? nlohmann::json({{"delay_s", e->delay_s}, {"delay_steps", e->delay_steps}, {"steps_exact", e->steps_exact}, {"rule", e->rule}})
-                          : nlohmann::json(nullptr);
+  j["delay_estimate"] = DelayEstimateJson(built.choice);
   j["delay_source"] = compensation::to_string(built.choice.source);
   return j;
 }

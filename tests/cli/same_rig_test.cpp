@@ -603,3 +603,24 @@ fn_hz = [5]
   // The conservatism: `rths conservatism`'s results (its fits, weights and margins per term).
   RequireSameAnswer(Json("conservatism --servo-preset experimental --fn 5"), j["analyses"][4]["results"], 1e-9, {"command", "inputs", "loop"});
 }
+
+TEST_CASE("rths compensator and rths margin write one delay estimate for the same compensator") {
+  // The estimated delay of Eq. 22 through both commands: one writer, the same keys and numbers,
+  // and the steps are the estimate in samples at the controller rate.
+  for (const char* kind : {"lae", "ic", "plc"}) {
+    INFO(kind);
+    const auto built = Json(std::string("compensator --kind ") + kind + " --servo-preset experimental");
+    const auto margin = Json(std::string("margin --servo-preset experimental --fn 5 --compensator ") + kind);
+    const auto& a = built["inputs"]["delay_estimate"];
+    const auto& b = margin["compensator"]["delay_estimate"];
+    REQUIRE(a.is_object());
+    RequireSameAnswer(a, b, 1e-12);
+    CHECK(built["inputs"]["delay_source"] == margin["compensator"]["delay_source"]);
+    const double steps = a["delay_s"].get<double>() * 2000.0;
+    CHECK(std::abs(a["steps_exact"].get<double>() - steps) <= 1e-9 * steps);
+    CHECK(a["delay_steps"].get<int>() == static_cast<int>(std::lround(steps)));
+  }
+  // A delay given is no estimate: neither command writes one.
+  CHECK_FALSE(Json("compensator --kind lae --delay-steps 18 --servo-preset experimental")["inputs"].contains("delay_estimate"));
+  CHECK(Json("margin --servo-preset experimental --fn 5 --compensator lae --delay-steps 18")["compensator"]["delay_estimate"].is_null());
+}
