@@ -50,6 +50,7 @@
 #include "identification/frequency_response_estimate.hpp"
 #include "identification/measured_data.hpp"
 #include "lti/transfer_function.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::identification {
 
@@ -62,7 +63,7 @@ inline constexpr int kHoldAliases = 1;
 template <class G>
 std::complex<double> SampledOnBand(const FitBand& band, const G& g, double w) {
   if (band.intersample == InterSample::kBandLimited || !(band.sample_time_s > 0.0)) return g(w) * band.Hold(w);
-  const double ws = 2.0 * 3.14159265358979323846 / band.sample_time_s;
+  const double ws = lti::kTwoPi / band.sample_time_s;
   std::complex<double> sum = 0.0;
   for (int k = -kHoldAliases; k <= kHoldAliases; ++k) sum += g(w + k * ws) * band.Hold(w + k * ws);
   return sum;

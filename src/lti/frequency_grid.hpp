@@ -5,6 +5,8 @@
 #include <complex>
 #include <vector>
 
+#include "lti/constants.hpp"
+
 namespace rths::lti {
 
 /// A resonance to resolve: centre [rad/s], damping ratio, and how far either side (as a factor
@@ -18,8 +20,8 @@ struct Resonance {
 
 /// Options of MakeFrequencyGrid.
 struct FrequencyGridOptions {
-  double omega_min_rad_s = 1e-3 * 6.283185307179586;  // lower end [rad/s]
-  double omega_max_rad_s = 1e4 * 6.283185307179586;   // upper end [rad/s]
+  double omega_min_rad_s = 1e-3 * kTwoPi;  // lower end [rad/s]
+  double omega_max_rad_s = 1e4 * kTwoPi;   // upper end [rad/s]
   int points_per_decade = 200;  // base logarithmic density
   /// Points per half-power bandwidth inside each dense band: the relative spacing there is
   /// 2*zeta / points_per_half_power_band, so a mode of damping zeta is sampled at least this

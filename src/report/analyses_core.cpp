@@ -17,6 +17,7 @@
 #include "report/analyses_detail.hpp"
 #include "uncertainty/envelope_check.hpp"
 #include "report/latex.hpp"
+#include "report/result_json.hpp"
 #include "stability/margin_curve.hpp"
 #include "symbolic/symbolic_transfer_function.hpp"
 #include "uncertainty/weight.hpp"
@@ -83,7 +84,7 @@ std::vector<double> UnwrappedPhaseDeg(const std::vector<std::complex<double>>& h
   std::vector<double> out;
   double offset = 0.0, prev = 0.0;
   for (std::size_t i = 0; i < h.size(); ++i) {
-    double p = std::arg(h[i]) * 180.0 / M_PI;
+    double p = std::arg(h[i]) * 180.0 / kPi;
     if (i > 0) {
       while (p + offset - prev > 180.0) offset -= 360.0;
       while (p + offset - prev < -180.0) offset += 360.0;
@@ -209,6 +210,8 @@ Section Equations(const AnalysisSpec& a, const Context& ctx) {
     L += fmt::format("{} &\\le {} \\le {}{}\n", FormatScientificLatex(box.Lower(k)), names[k], FormatScientificLatex(box.Upper(k)),
                      k < 3 ? " \\\\" : "");
   L += "\\end{aligned} \\]\n";
+  nlohmann::json box_json;
+  for (int k = 0; k < 4; ++k) box_json[std::string("a") + static_cast<char>('3' - k)] = {{"lower", box.Lower(k)}, {"upper", box.Upper(k)}};
   // Eq. 14 symbolically, then with this servo's pole (Eq. 15 for Eq. 12).
   const symbolic::SymbolicTransferFunction w14("g*(s + 1/p)", "s + p", "s", {"g", "p"});
   const double p = uncertainty::PaperWeightPole(servo, uncertainty::PaperWeightPoleRule::kLeastDampedPair);
@@ -221,6 +224,7 @@ Section Equations(const AnalysisSpec& a, const Context& ctx) {
       p, FormatScientificLatex(w.num()[0]), w.den()[0]);
   // The loop transfer functions of Fig. 4, per specimen term.
   L += "\\subsection*{Loop transfer functions (Eqs.~7, 11, 24, 26)}\n";
+  nlohmann::json loops;
   const std::pair<symbolic::SymbolicTerm, const char*> terms[] = {
       {symbolic::SymbolicTerm::kStiffness, "stiffness"}, {symbolic::SymbolicTerm::kMass, "mass"}, {symbolic::SymbolicTerm::kDamping, "damping"}};
   // A sixth-order denominator with symbolic coefficients is wider than the page as one fraction:
@@ -242,8 +246,14 @@ Section Equations(const AnalysisSpec& a, const Context& ctx) {
       t.rows.push_back({fmt::format("$s^{}$", power), "$" + n + "$", "$" + den[k] + "$"});
     }
     L += ToLatex(t);
+    // The coefficient formulas in descending powers of s, as every transfer function in the JSON.
+    loops[name] = {{"numerator", loop.NumeratorCoefficients()}, {"denominator", loop.DenominatorCoefficients()}};
   }
   section.latex += CompensatorEquations(a, ctx);
+  section.results = {{"loop", LoopJson(model::LoopDescription::FromServo(servo, sv.uncertainty))},
+                     {"box", std::move(box_json)},
+                     {"paper_weight", {{"gain", 0.85}, {"pole_rad_s", p}, {"num", w.num().Descending()}, {"den", w.den().Descending()}}},
+                     {"loop_transfer_functions", std::move(loops)}};
   section.note = "typeset from the symbolic expressions";
   return section;
 }

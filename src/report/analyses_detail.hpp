@@ -23,6 +23,7 @@
 #include "simulation/ground_motion.hpp"
 #include "simulation/virtual_rths.hpp"
 #include "stability/progress_bar.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::report::detail {
 
@@ -166,7 +167,8 @@ std::vector<double> LogGrid(double lo_hz, double hi_hz, int points);
 std::string Heading(const AnalysisSpec& a);
 
 /// 2 pi.
-inline constexpr double kTwoPi = 6.283185307179586;
+using lti::kPi;
+using lti::kTwoPi;
 /// Grey levels of the compensators' curves (distinguishable when printed in greyscale).
 inline constexpr const char* kCompensatorGreys[] = {"#000000", "#505050", "#808080", "#a0a0a0"};
 /// Styles the curve of `method` (0, 1, ...: nominal, robust, ...) for compensator number

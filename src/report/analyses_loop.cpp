@@ -17,12 +17,13 @@
 #include "report/latex.hpp"
 #include "report/result_json.hpp"
 #include "stability/margin_analysis.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::report::detail {
 
 namespace {
 
-constexpr double kTwoPi = 6.283185307179586;
+using lti::kTwoPi;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::string Cell(double x, int digits) { return std::isfinite(x) ? FormatFixed(x, digits) : "--"; }

@@ -67,6 +67,7 @@ Section ServoResponse(const AnalysisSpec& a, const Context& ctx) {
   t.caption = "Spread of the 16 vertex responses around the nominal servo model.";
   t.header = {"Frequency [Hz]", "nominal [dB]", "vertex min [dB]", "vertex max [dB]", "phase spread [deg]"};
   t.column_spec = "rrrrr";
+  nlohmann::json spread = nlohmann::json::array();
   for (double fr : {1.0, 5.0, 10.0, 20.0, 50.0}) {
     if (fr < a.frequency_min_hz || fr > a.frequency_max_hz) continue;
     double lo = 1e300, hi = -1e300, plo = 1e300, phi = -1e300;
@@ -75,12 +76,17 @@ Section ServoResponse(const AnalysisSpec& a, const Context& ctx) {
       lo = std::min(lo, std::abs(h));
       hi = std::max(hi, std::abs(h));
       // Phase relative to the nominal's (no unwrapping problem: the vertices stay within 180 deg of it).
-      const double d = std::arg(h / servo.FrequencyResponse(kTwoPi * fr)) * 180.0 / M_PI;
+      const double d = std::arg(h / servo.FrequencyResponse(kTwoPi * fr)) * 180.0 / kPi;
       plo = std::min(plo, d);
       phi = std::max(phi, d);
     }
-    t.rows.push_back({fmt::format("{:g}", fr), Db(std::abs(servo.FrequencyResponse(kTwoPi * fr))), Db(lo), Db(hi),
-                      fmt::format("{:.1f}", phi - plo)});
+    const double nominal = std::abs(servo.FrequencyResponse(kTwoPi * fr));
+    t.rows.push_back({fmt::format("{:g}", fr), Db(nominal), Db(lo), Db(hi), fmt::format("{:.1f}", phi - plo)});
+    spread.push_back({{"frequency_hz", fr},
+                      {"nominal_magnitude_db", 20.0 * std::log10(nominal)},
+                      {"vertex_min_magnitude_db", 20.0 * std::log10(lo)},
+                      {"vertex_max_magnitude_db", 20.0 * std::log10(hi)},
+                      {"phase_spread_deg", phi - plo}});
   }
   section.latex += fmt::format("Servo model \\texttt{{{}}}: \\[ {} \\] with each coefficient within $\\pm{:g}\\,\\%$ (Eq.~13).\n\n",
                                EscapeLatex(sv.name), ServoLatex(servo), 100 * sv.uncertainty);
@@ -90,6 +96,13 @@ Section ServoResponse(const AnalysisSpec& a, const Context& ctx) {
                                            EscapeLatex(sv.name), 100 * sv.uncertainty, PaperFigure(sv, 6)),
                                a.id);
   section.latex += ToLatex(t);
+  // The table's numbers, unrounded; the figure's curves are its CSV in data/.
+  section.results = {{"loop", LoopJson(model::LoopDescription::FromServo(servo, sv.uncertainty))},
+                     {"frequency_min_hz", a.frequency_min_hz},
+                     {"frequency_max_hz", a.frequency_max_hz},
+                     {"points", f.size()},
+                     {"vertices", vertices.size()},
+                     {"spread", std::move(spread)}};
   section.note = fmt::format("{} frequencies, 17 plants", f.size());
   return section;
 }

@@ -13,6 +13,7 @@
 #include "report/latex.hpp"
 #include "report/reproduction_detail.hpp"
 #include "uncertainty/weight.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::report {
 
@@ -62,7 +63,7 @@ using reproduction_detail::Findings;
 using reproduction_detail::Percent;
 using reproduction_detail::RowBuilder;
 
-constexpr double kTwoPi = 6.283185307179586;
+using lti::kTwoPi;
 
 std::string Sci(double v) { return fmt::format("{:.4g}", v); }
 

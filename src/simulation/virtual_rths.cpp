@@ -13,6 +13,7 @@
 #include "simulation/difference_equation.hpp"
 #include "stability/delayed_zero_order_hold.hpp"
 #include "stability/sampled_data_scale_margin.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::simulation {
 
@@ -20,7 +21,7 @@ namespace {
 
 // The excitation's time step must equal 1 / sample_rate_hz to this relative precision.
 constexpr double kRateMatchRelative = 1e-9;
-constexpr double kTwoPi = 6.283185307179586;
+using lti::kTwoPi;
 // Divergence scale when the response stays at rest during the excitation.
 constexpr double kRestingScale = 1e-12;
 

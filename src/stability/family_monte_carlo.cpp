@@ -12,12 +12,13 @@
 #include "lti/stability_tests.hpp"
 #include "stability/margin_analysis.hpp"
 #include "stability/monte_carlo.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::stability {
 
 namespace {
 
-constexpr double kTwoPi = 6.283185307179586;
+using lti::kTwoPi;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Truncated normal draws are redrawn (with fresh counters) at most this often, then clamped.
 constexpr int kMaxRedraws = 64;

@@ -18,12 +18,13 @@
 #include "uncertainty/box_envelope.hpp"
 #include "uncertainty/weight_fit.hpp"
 #include "uncertainty/weight_spec.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::stability {
 
 namespace {
 
-constexpr double kTwoPi = 6.283185307179586;
+using lti::kTwoPi;
 
 std::string Fixed(double x, const char* format = "{:.4f}") { return std::isfinite(x) ? fmt::format(format, x) : std::string("-"); }
 

@@ -10,12 +10,13 @@
 #include <fmt/format.h>
 
 #include "lti/stability_tests.hpp"
+#include "lti/constants.hpp"
 
 namespace rths::stability {
 
 namespace {
 
-constexpr double kTwoPi = 6.283185307179586;
+using lti::kTwoPi;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // A and B in the scaled variable sigma = s / k, both divided by the largest coefficient of A,

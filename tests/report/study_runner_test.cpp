@@ -1173,3 +1173,76 @@ TEST_CASE("The paper study: its PDF holds every reproduction row with the agreem
     PaperFiguresReadInGreyscale();
   }
 }
+
+TEST_CASE("The servo_response and equations analyses write their numbers to summary.json") {
+  // References written here: Eq. 1's response a0 / (s^4 + a3 s^3 + a2 s^2 + a1 s + a0) at the 16
+  // corners of the +/-u box enumerated in the test, and the box's bounds as the nominal times 1 -/+ u.
+  const ScratchOutput out("servo_results");
+  const double u = 0.15;
+  const std::array<double, 4> a = {800.0, 3.5e5, 7.0e7, 6.0e9};
+  out.Run(fmt::format(R"(
+[study]
+title = "lab"
+compile = false
+[[servo]]
+name = "lab"
+coefficients = [{}, {}, {}, {}]
+uncertainty = {}
+[[analysis]]
+kind = "servo_response"
+id = "resp"
+servo = "lab"
+points = 50
+[[analysis]]
+kind = "equations"
+id = "eq"
+servo = "lab"
+)",
+                      a[0], a[1], a[2], a[3], u));
+  std::ifstream in(out.path / "summary.json");
+  const auto j = nlohmann::json::parse(in);
+  const auto& resp = j["analyses"][0]["results"];
+  const auto& eq = j["analyses"][1]["results"];
+  auto response = [](const std::array<double, 4>& c, double f_hz) {
+    const std::complex<double> s(0.0, 2.0 * 3.141592653589793 * f_hz);
+    return c[3] / (s * s * s * s + c[0] * s * s * s + c[1] * s * s + c[2] * s + c[3]);
+  };
+  REQUIRE(resp["spread"].size() == 5);  // 1, 5, 10, 20 and 50 Hz inside the default 0.1-100 Hz
+  CHECK(resp["points"] == 50);
+  CHECK(resp["vertices"] == 16);
+  for (const auto& row : resp["spread"]) {
+    const double f = row["frequency_hz"];
+    INFO(f << " Hz");
+    double lo = 1e300, hi = 0.0, plo = 1e300, phi = -1e300;
+    for (int v = 0; v < 16; ++v) {
+      std::array<double, 4> c = a;
+      for (int k = 0; k < 4; ++k) c[k] *= (v >> k) & 1 ? 1.0 + u : 1.0 - u;
+      const auto h = response(c, f);
+      lo = std::min(lo, std::abs(h));
+      hi = std::max(hi, std::abs(h));
+      const double d = std::arg(h / response(a, f)) * 180.0 / 3.141592653589793;
+      plo = std::min(plo, d);
+      phi = std::max(phi, d);
+    }
+    CHECK_THAT(row["nominal_magnitude_db"].get<double>(), Catch::Matchers::WithinAbs(20.0 * std::log10(std::abs(response(a, f))), 1e-9));
+    CHECK_THAT(row["vertex_min_magnitude_db"].get<double>(), Catch::Matchers::WithinAbs(20.0 * std::log10(lo), 1e-9));
+    CHECK_THAT(row["vertex_max_magnitude_db"].get<double>(), Catch::Matchers::WithinAbs(20.0 * std::log10(hi), 1e-9));
+    CHECK_THAT(row["phase_spread_deg"].get<double>(), Catch::Matchers::WithinAbs(phi - plo, 1e-9));
+  }
+  const char* names[] = {"a3", "a2", "a1", "a0"};
+  for (int k = 0; k < 4; ++k) {
+    INFO(names[k]);
+    CHECK_THAT(eq["box"][names[k]]["lower"].get<double>(), Catch::Matchers::WithinRel(a[k] * (1.0 - u), 1e-12));
+    CHECK_THAT(eq["box"][names[k]]["upper"].get<double>(), Catch::Matchers::WithinRel(a[k] * (1.0 + u), 1e-12));
+  }
+  // Eq. 14: g (s + 1/p) / (s + p).
+  const double p = eq["paper_weight"]["pole_rad_s"];
+  CHECK(p > 0.0);
+  CHECK(eq["paper_weight"]["num"] == nlohmann::json::array({0.85, 0.85 / p}));
+  CHECK(eq["paper_weight"]["den"] == nlohmann::json::array({1.0, p}));
+  for (const char* term : {"stiffness", "mass", "damping"}) {
+    INFO(term);
+    CHECK(eq["loop_transfer_functions"][term]["denominator"].size() == 7);  // sixth order (Fig. 4)
+  }
+  CHECK(resp["loop"] == eq["loop"]);
+}
