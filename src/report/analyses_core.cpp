@@ -8,6 +8,7 @@
 #include <complex>
 #include <map>
 #include <memory>
+#include <stdexcept>
 
 #include <iostream>
 
@@ -64,6 +65,11 @@ std::vector<std::size_t> NearestIndices(const std::vector<double>& grid, const s
     if (std::find(out.begin(), out.end(), best) == out.end()) out.push_back(best);
   }
   return out;
+}
+
+const std::string& FirstWeight(const AnalysisSpec& a) {
+  if (a.weights.empty()) throw std::invalid_argument("[[analysis]] '" + a.id + "': weights is empty; name at least one weight");
+  return a.weights.front();
 }
 
 std::string ServoLatex(const model::ServoModel& m) {

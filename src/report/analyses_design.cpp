@@ -370,7 +370,7 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
   // as it is (its rate, damping ratio, term and weights: `rths design --loop`). The designs are
   // design::DesignCompensator of the loop, which takes the Eq. 1 family's fast path itself.
   const std::string where = "[[analysis]] '" + a.id + "' in " + ctx.study->file;
-  const std::string wspec = a.weights.empty() ? "paper" : a.weights.front();
+  const std::string& wspec = FirstWeight(a);
   model::LoopDescription loop;
   std::unique_ptr<uncertainty::Weight> weight;
   int delay_steps = 0;

@@ -169,6 +169,11 @@ std::string Heading(const AnalysisSpec& a);
 /// 2 pi.
 using lti::kPi;
 using lti::kTwoPi;
+
+/// The weight of an analysis that takes one: the first of `weights` (a study file's list is never
+/// empty, and AnalysisSpec's default is the paper's). Throws std::invalid_argument for an empty
+/// list built in code.
+const std::string& FirstWeight(const AnalysisSpec& a);
 /// Grey levels of the compensators' curves (distinguishable when printed in greyscale).
 inline constexpr const char* kCompensatorGreys[] = {"#000000", "#505050", "#808080", "#a0a0a0"};
 /// Styles the curve of `method` (0, 1, ...: nominal, robust, ...) for compensator number

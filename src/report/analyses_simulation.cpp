@@ -55,7 +55,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
   const ServoSpec& sv = ctx.study->Servo(a.servo);
   const model::ServoModel servo = sv.Model();
   const model::ParameterBox box(servo, sv.uncertainty);
-  const std::string wspec = a.weights.empty() ? "envelope" : a.weights.front();
+  const std::string& wspec = FirstWeight(a);
   const uncertainty::Weight weight = StudyWeight(wspec, box);
   stability::Table1Options o;
   if (!a.fn_hz.empty()) o.natural_frequencies_hz = a.fn_hz;

@@ -1246,3 +1246,22 @@ servo = "lab"
   }
   CHECK(resp["loop"] == eq["loop"]);
 }
+
+TEST_CASE("An analysis built in code with no weight is refused by name and never given a default") {
+  // A study file's `weights = []` is refused by the parser; a study built in code reaches the
+  // analysis itself, which names the analysis and the key.
+  for (const char* kind : {"monte_carlo", "compensator_design"}) {
+    INFO(kind);
+    Study study = ParseStudy(fmt::format("[study]\ncompile = false\n[[servo]]\nname = \"s\"\npreset = \"experimental\"\n"
+                                         "[[analysis]]\nkind = \"{}\"\nid = \"no_weight\"\nservo = \"s\"\nfn_hz = [5]\n",
+                                         kind),
+                             "inline.toml");
+    study.analyses.at(0).weights.clear();
+    const fs::path out = fs::path(RTHS_BINARY_DIR) / "test_output" / ("no_weight-" + std::to_string(::getpid()));
+    fs::remove_all(out);
+    StudyRunOptions o;
+    o.output_dir = out.string();
+    CHECK_THROWS_WITH(RunStudy(study, o), Catch::Contains("'no_weight'") && Catch::Contains("weights is empty"));
+    fs::remove_all(out);
+  }
+}
