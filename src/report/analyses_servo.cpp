@@ -21,10 +21,22 @@
 namespace rths::report::detail {
 
 Section ServoResponse(const AnalysisSpec& a, const Context& ctx) {
-  const ServoSpec& sv = ctx.study->Servo(a.servo);
-  const model::ServoModel servo = sv.Model();
-  const model::ParameterBox box(servo, sv.uncertainty);
-  const auto vertices = box.Vertices();
+  // The actuator of the loop (with a tracking controller, the closed tracking loop the RTHS loop
+  // sees; with its delay) at the nominal parameters and at every corner of its parameter box: a
+  // [[servo]] is the Eq. 1 loop with the Eq. 13 box, whose 16 corners are Fig. 6's vertices.
+  const ServoSpec* sv = a.loop.empty() ? &ctx.study->Servo(a.servo) : nullptr;
+  const model::LoopDescription loop =
+      sv ? model::LoopDescription::FromServo(sv->Model(), sv->uncertainty) : ctx.study->Loop(a.loop).description;
+  const std::vector<model::LoopVertex> vertices = loop.Vertices();
+  const lti::TransferFunction nominal_actuator = loop.ActuatorAt();
+  const double nominal_delay_s = loop.DelayAt();
+  auto response = [](const lti::TransferFunction& g, double delay_s, double f_hz) {
+    const double w = kTwoPi * f_hz;
+    return g.FrequencyResponse(w) * std::polar(1.0, -w * delay_s);
+  };
+  const std::string corners = sv ? fmt::format("16 vertices of the +/-{:g} % box", 100 * sv->uncertainty)
+                                 : fmt::format("{} corners of the parameter box", vertices.size());
+  const std::string corners_latex = sv ? fmt::format("16 vertices of the $\\pm{:g}\\,\\%$ box", 100 * sv->uncertainty) : corners;
   const auto f = LogGrid(a.frequency_min_hz, a.frequency_max_hz, a.points);
   FigureSpec spec;
   spec.id = a.id;
@@ -35,9 +47,9 @@ Section ServoResponse(const AnalysisSpec& a, const Context& ctx) {
   spec.panel_y = {Axis{{"Magnitude [dB]", "Magnitude [dB]"}, false, {}, {}}, Axis{{"Phase [deg]", "Phase [deg]"}, false, {}, {}}};
   spec.legend = "bottom left";
   const int fc = spec.data.AddColumn("frequency_hz", f);
-  auto add_plant = [&](const model::ServoModel& m, const std::string& name, bool nominal, bool titled) {
+  auto add_plant = [&](const lti::TransferFunction& g, double delay_s, const std::string& name, bool nominal, bool titled) {
     std::vector<std::complex<double>> h;
-    for (double x : f) h.push_back(m.FrequencyResponse(kTwoPi * x));
+    for (double x : f) h.push_back(response(g, delay_s, x));
     std::vector<double> mag;
     for (const auto& v : h) mag.push_back(20.0 * std::log10(std::abs(v)));
     const int mc = spec.data.AddColumn(name + "_magnitude_db", mag);
@@ -46,9 +58,7 @@ Section ServoResponse(const AnalysisSpec& a, const Context& ctx) {
     s.x_column = fc;
     s.y_column = mc;
     s.thin = !nominal;
-    s.title = titled ? (nominal ? Text("nominal model") : Text(fmt::format("16 vertices of the +/-{:g} % box", 100 * sv.uncertainty),
-                                                                 fmt::format("16 vertices of the $\\pm{:g}\\,\\%$ box", 100 * sv.uncertainty)))
-                     : Text("");
+    s.title = titled ? (nominal ? Text("nominal model") : Text(corners, corners_latex)) : Text("");
     s.y_axis = 1;
     Series p = s;
     p.y_column = pc;
@@ -57,53 +67,72 @@ Section ServoResponse(const AnalysisSpec& a, const Context& ctx) {
     spec.series.push_back(s);
     spec.series.push_back(p);
   };
-  for (std::size_t v = 0; v < vertices.size(); ++v) add_plant(vertices[v], fmt::format("vertex{:02d}", v), false, v == 0);
-  add_plant(servo, "nominal", true, true);
+  for (std::size_t v = 0; v < vertices.size(); ++v)
+    add_plant(vertices[v].actuator, vertices[v].delay_s, fmt::format("vertex{:02d}", v), false, v == 0);
+  add_plant(nominal_actuator, nominal_delay_s, "nominal", true, true);
 
   Section section;
   section.latex = Heading(a);
   const FigureFiles files = AddFigure(spec, ctx, &section);
   LatexTable t;
-  t.caption = "Spread of the 16 vertex responses around the nominal servo model.";
+  t.caption = sv ? "Spread of the 16 vertex responses around the nominal servo model."
+                 : fmt::format("Spread of the responses at the {} corners of the parameter box around the nominal actuator.", vertices.size());
   t.header = {"Frequency [Hz]", "nominal [dB]", "vertex min [dB]", "vertex max [dB]", "phase spread [deg]"};
   t.column_spec = "rrrrr";
   nlohmann::json spread = nlohmann::json::array();
+  auto db_or_null = [&](double x) { return vertices.empty() ? nlohmann::json(nullptr) : nlohmann::json(20.0 * std::log10(x)); };
   for (double fr : {1.0, 5.0, 10.0, 20.0, 50.0}) {
     if (fr < a.frequency_min_hz || fr > a.frequency_max_hz) continue;
+    const std::complex<double> h0 = response(nominal_actuator, nominal_delay_s, fr);
     double lo = 1e300, hi = -1e300, plo = 1e300, phi = -1e300;
     for (const auto& v : vertices) {
-      const auto h = v.FrequencyResponse(kTwoPi * fr);
+      const auto h = response(v.actuator, v.delay_s, fr);
       lo = std::min(lo, std::abs(h));
       hi = std::max(hi, std::abs(h));
       // Phase relative to the nominal's (no unwrapping problem: the vertices stay within 180 deg of it).
-      const double d = std::arg(h / servo.FrequencyResponse(kTwoPi * fr)) * 180.0 / kPi;
+      const double d = std::arg(h / h0) * 180.0 / kPi;
       plo = std::min(plo, d);
       phi = std::max(phi, d);
     }
-    const double nominal = std::abs(servo.FrequencyResponse(kTwoPi * fr));
-    t.rows.push_back({fmt::format("{:g}", fr), Db(nominal), Db(lo), Db(hi), fmt::format("{:.1f}", phi - plo)});
+    const double nominal = std::abs(h0);
+    if (vertices.empty())
+      t.rows.push_back({fmt::format("{:g}", fr), Db(nominal), "--", "--", "--"});
+    else
+      t.rows.push_back({fmt::format("{:g}", fr), Db(nominal), Db(lo), Db(hi), fmt::format("{:.1f}", phi - plo)});
     spread.push_back({{"frequency_hz", fr},
                       {"nominal_magnitude_db", 20.0 * std::log10(nominal)},
-                      {"vertex_min_magnitude_db", 20.0 * std::log10(lo)},
-                      {"vertex_max_magnitude_db", 20.0 * std::log10(hi)},
-                      {"phase_spread_deg", phi - plo}});
+                      {"vertex_min_magnitude_db", db_or_null(lo)},
+                      {"vertex_max_magnitude_db", db_or_null(hi)},
+                      {"phase_spread_deg", vertices.empty() ? nlohmann::json(nullptr) : nlohmann::json(phi - plo)}});
   }
-  section.latex += fmt::format("Servo model \\texttt{{{}}}: \\[ {} \\] with each coefficient within $\\pm{:g}\\,\\%$ (Eq.~13).\n\n",
-                               EscapeLatex(sv.name), ServoLatex(servo), 100 * sv.uncertainty);
-  section.latex += FigureLatex(files,
-                               fmt::format("Frequency response of servo model \\texttt{{{}}} and of the 16 vertices of its "
-                                           "$\\pm{:g}\\,\\%$ parameter box{}.",
-                                           EscapeLatex(sv.name), 100 * sv.uncertainty, PaperFigure(sv, 6)),
-                               a.id);
+  if (sv) {
+    section.latex += fmt::format("Servo model \\texttt{{{}}}: \\[ {} \\] with each coefficient within $\\pm{:g}\\,\\%$ (Eq.~13).\n\n",
+                                 EscapeLatex(sv->name), ServoLatex(sv->Model()), 100 * sv->uncertainty);
+    section.latex += FigureLatex(files,
+                                 fmt::format("Frequency response of servo model \\texttt{{{}}} and of the 16 vertices of its "
+                                             "$\\pm{:g}\\,\\%$ parameter box{}.",
+                                             EscapeLatex(sv->name), 100 * sv->uncertainty, PaperFigure(*sv, 6)),
+                                 a.id);
+  } else {
+    section.latex += fmt::format("Loop \\texttt{{{}}} ({}): the actuator{} at its nominal parameters and at the {} corners of its "
+                                 "parameter box.\n\n",
+                                 EscapeLatex(a.loop), EscapeLatex(loop.source),
+                                 loop.controller.present() ? " (the closed tracking loop of its controller)" : "", vertices.size());
+    section.latex += FigureLatex(files,
+                                 fmt::format("Frequency response of the actuator of loop \\texttt{{{}}} and of the {} corners of its "
+                                             "parameter box.",
+                                             EscapeLatex(a.loop), vertices.size()),
+                                 a.id);
+  }
   section.latex += ToLatex(t);
   // The table's numbers, unrounded; the figure's curves are its CSV in data/.
-  section.results = {{"loop", LoopJson(model::LoopDescription::FromServo(servo, sv.uncertainty))},
+  section.results = {{"loop", LoopJson(loop)},
                      {"frequency_min_hz", a.frequency_min_hz},
                      {"frequency_max_hz", a.frequency_max_hz},
                      {"points", f.size()},
                      {"vertices", vertices.size()},
                      {"spread", std::move(spread)}};
-  section.note = fmt::format("{} frequencies, 17 plants", f.size());
+  section.note = fmt::format("{} frequencies, {} plants", f.size(), vertices.size() + 1);
   return section;
 }
 

@@ -46,7 +46,8 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
   std::vector<std::string> k = CommonKeys();
   auto add = [&](std::initializer_list<const char*> more) { k.insert(k.end(), more.begin(), more.end()); };
   switch (kind) {
-    case AnalysisKind::kServoResponse: add({"servo", "frequency_min_hz", "frequency_max_hz", "points"}); break;
+    // With `loop` instead of `servo`: the loop's actuator at the corners of its parameter box.
+    case AnalysisKind::kServoResponse: add({"servo", "loop", "frequency_min_hz", "frequency_max_hz", "points"}); break;
     case AnalysisKind::kPerturbations: add({"servo", "frequency_min_hz", "frequency_max_hz", "points", "weights"}); break;
     case AnalysisKind::kMarginCurve: add({"servo", "term", "fn_hz", "weights", "compensators", "parametric", "nominal"}); break;
     case AnalysisKind::kEquations: add({"servo", "compensators"}); break;
@@ -248,8 +249,9 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
   const bool loop_virtual_rths = a.kind == AnalysisKind::kVirtualRths && t.contains("loop");
   const bool loop_conservatism = a.kind == AnalysisKind::kMinConservatism && t.contains("loop");
   const bool loop_design = a.kind == AnalysisKind::kCompensatorDesign && t.contains("loop");
-  const bool on_loop = loop_monte_carlo || loop_virtual_rths || loop_conservatism || loop_design;
-  if ((loop_conservatism || loop_design) && t.contains("servo")) r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
+  const bool loop_response = a.kind == AnalysisKind::kServoResponse && t.contains("loop");
+  const bool on_loop = loop_monte_carlo || loop_virtual_rths || loop_conservatism || loop_design || loop_response;
+  if ((loop_conservatism || loop_design || loop_response) && t.contains("servo")) r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
   if (loop_virtual_rths) {
     if (t.contains("servo")) r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
   }
@@ -279,7 +281,8 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
     }
   }
   if (accepts("loop") && (on_loop || (a.kind != AnalysisKind::kMonteCarlo && a.kind != AnalysisKind::kVirtualRths &&
-                                      a.kind != AnalysisKind::kMinConservatism && a.kind != AnalysisKind::kCompensatorDesign))) {
+                                      a.kind != AnalysisKind::kMinConservatism && a.kind != AnalysisKind::kCompensatorDesign &&
+                                      a.kind != AnalysisKind::kServoResponse))) {
     const auto s = r.String("loop");
     if (!s) r.FailTable("needs loop = \"NAME\" naming a [[loop]] table");
     a.loop = *s;

@@ -783,3 +783,93 @@ points = 200
   CHECK(r["weights"][1]["max_ratio"].get<double>() == Approx(1.0).epsilon(1e-12));  // the envelope is its own weight
   CHECK(r["interior_check"]["vertices_suffice"].is_boolean());
 }
+
+TEST_CASE("A servo_response analysis of a loop draws its actuator at the corners of its box and a servo's is the same rig's") {
+  // References written here: the second-order actuator wn^2 / (s^2 + 1.2 wn s + wn^2) e^{-s tau}
+  // at both ends of wn's range, evaluated in the test; and the [[servo]] against the same Eq. 1
+  // rig written as a [[loop]] (its Eq. 13 box), number for number.
+  const Scratch out("loop_servo_response");
+  const auto j = out.Run(R"toml(
+[study]
+title = "responses"
+[[servo]]
+name = "eq22"
+preset = "experimental"
+[[loop]]
+name = "eq22_loop"
+[loop.actuator]
+preset = "experimental"
+[loop.structure]
+damping_ratio = 0.02
+[[loop]]
+name = "lab"
+[loop.parameters]
+wn = { nominal = 120.0, range = [100.0, 150.0] }
+[loop.actuator]
+expression = "wn^2/(s^2 + 1.2*wn*s + wn^2)"
+delay_s = 0.0021
+[loop.structure]
+damping_ratio = 0.02
+[[analysis]]
+kind = "servo_response"
+id = "on_servo"
+servo = "eq22"
+points = 40
+[[analysis]]
+kind = "servo_response"
+id = "on_loop"
+loop = "eq22_loop"
+points = 40
+[[analysis]]
+kind = "servo_response"
+id = "lab"
+loop = "lab"
+points = 40
+)toml");
+  const auto& servo = j["analyses"][0]["results"];
+  const auto& same = j["analyses"][1]["results"];
+  const auto& lab = j["analyses"][2]["results"];
+  REQUIRE(servo["spread"].size() == 5);
+  CHECK(servo["vertices"] == 16);
+  CHECK(same["vertices"] == 16);
+  for (std::size_t i = 0; i < 5; ++i)
+    for (const char* key : {"nominal_magnitude_db", "vertex_min_magnitude_db", "vertex_max_magnitude_db", "phase_spread_deg"}) {
+      INFO(i << " " << key);
+      CHECK_THAT(same["spread"][i][key].get<double>(), Catch::Matchers::WithinRel(servo["spread"][i][key].get<double>(), 1e-12));
+    }
+  const Csv a = ReadCsv(out.path / "figures" / "on_servo.csv"), b = ReadCsv(out.path / "figures" / "on_loop.csv");
+  REQUIRE(a.header == b.header);
+  for (std::size_t r = 0; r < a.rows.size(); ++r)
+    for (std::size_t c = 0; c < a.header.size(); ++c) CHECK_THAT(b.rows[r][c], Catch::Matchers::WithinAbs(a.rows[r][c], 1e-9));
+
+  CHECK(lab["vertices"] == 2);
+  REQUIRE(lab["spread"].size() == 5);
+  auto h = [](double wn, double f_hz) {
+    const std::complex<double> s(0.0, 2.0 * 3.141592653589793 * f_hz);
+    return wn * wn / (s * s + 1.2 * wn * s + wn * wn) * std::exp(-s * 0.0021);
+  };
+  for (const auto& row : lab["spread"]) {
+    const double f = row["frequency_hz"];
+    INFO(f << " Hz");
+    const auto h0 = h(120.0, f), h1 = h(100.0, f), h2 = h(150.0, f);
+    const double d1 = std::arg(h1 / h0) * 180.0 / 3.141592653589793, d2 = std::arg(h2 / h0) * 180.0 / 3.141592653589793;
+    CHECK_THAT(row["nominal_magnitude_db"].get<double>(), Catch::Matchers::WithinAbs(20.0 * std::log10(std::abs(h0)), 1e-9));
+    CHECK_THAT(row["vertex_min_magnitude_db"].get<double>(),
+               Catch::Matchers::WithinAbs(20.0 * std::log10(std::min(std::abs(h1), std::abs(h2))), 1e-9));
+    CHECK_THAT(row["vertex_max_magnitude_db"].get<double>(),
+               Catch::Matchers::WithinAbs(20.0 * std::log10(std::max(std::abs(h1), std::abs(h2))), 1e-9));
+    CHECK_THAT(row["phase_spread_deg"].get<double>(), Catch::Matchers::WithinAbs(std::abs(d1 - d2), 1e-9));
+  }
+  // The delay is in the phase: at 50 Hz it alone is 2.1 ms x 50 Hz x 360 deg = 37.8 deg.
+  const Csv l = ReadCsv(out.path / "figures" / "lab.csv");
+  CHECK(out.Tex().find("2 corners of its parameter box") != std::string::npos);
+  CHECK(std::find(l.header.begin(), l.header.end(), "vertex01_phase_deg") != l.header.end());
+  // One actuator per analysis.
+  CHECK_THROWS_WITH(ParseStudy("[[servo]]\nname = \"s\"\npreset = \"experimental\"\n" + std::string(kSdofLoop) +
+                                   "[[analysis]]\nkind = \"servo_response\"\nid = \"r\"\nservo = \"s\"\nloop = \"eq12\"\n",
+                               "inline.toml", "/"),
+                    Catch::Contains("give servo or loop, not both"));
+  CHECK_THROWS_WITH(ParseStudy(std::string(kSdofLoop) + "[[analysis]]\nkind = \"servo_response\"\nid = \"r\"\nloop = \"nope\"\n",
+                               "inline.toml", "/"),
+                    Catch::Contains("nope"));
+}
