@@ -4,6 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
 #include <fmt/format.h>
 
@@ -12,6 +15,7 @@
 #include "report/result_json.hpp"
 #include "compensation/compensator.hpp"
 #include "compensation/compensator_settings.hpp"
+#include "compensation/loop_compensator.hpp"
 
 namespace rths::report::detail {
 
@@ -81,10 +85,38 @@ std::string CompensatorEquations(const AnalysisSpec& a, const Context& ctx) {
 }
 
 Section Compensators(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
-  const ServoSpec& sv = ctx.study->Servo(a.servo);
+  // The compensators of a [[servo]] (the study's rate and delay keys, the servo's delay estimate)
+  // or of a [[loop]] (each name as the loop file's [compensator] table with that kind: its rate and
+  // delay keys, the loop's delay estimate; `custom` its own C(z)).
+  const ServoSpec* sv = a.loop.empty() ? &ctx.study->Servo(a.servo) : nullptr;
+  const model::LoopDescription* loop = sv ? nullptr : &ctx.study->Loop(a.loop).description;
+  struct Built {
+    std::string name;
+    compensation::CompensatorChoice choice;
+    compensation::Compensator compensator;
+  };
+  std::vector<Built> built;
+  for (const auto& name : a.compensators) {
+    if (name == "none") continue;
+    if (sv) {
+      auto choice = CompensatorChoiceFor(name, *sv, *ctx.study);
+      auto c = compensation::MakeCompensator(choice.options);
+      built.push_back({name, std::move(choice), std::move(c)});
+    } else {
+      model::LoopDescription l = *loop;
+      l.compensator.kind = name;
+      auto c = compensation::MakeLoopCompensator(l);
+      built.push_back({name, std::move(c.choice), std::move(c.compensator)});
+    }
+  }
+  if (built.empty())
+    throw std::invalid_argument("[[analysis]] '" + a.id + "': no compensator to draw (" +
+                                (sv ? std::string("the list names none only") : "loop '" + a.loop + "' has compensator kind none") +
+                                "); give compensators = [\"lae\", \"ic\", \"plc\"] or some of them");
   Section section;
   section.latex = Heading(a);
-  const double nyquist = 0.5 * ctx.study->sample_rate_hz;
+  const double rate = built.front().compensator.options().sample_rate_hz;
+  const double nyquist = 0.5 * rate;
   const auto f = LogGrid(a.frequency_min_hz, std::min(a.frequency_max_hz, 0.999 * nyquist), a.points);
   FigureSpec spec;
   spec.id = a.id;
@@ -105,11 +137,11 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx, ReproductionInpu
       static_cast<int>(std::count_if(a.compensators.begin(), a.compensators.end(), [](const std::string& n) { return n != "none"; }));
   // summary.json: each compensator as `rths compensator` writes it, with its design.
   nlohmann::json compensators = nlohmann::json::array();
-  for (const auto& name : a.compensators) {
-    if (name == "none") continue;
-    const auto choice = CompensatorChoiceFor(name, sv, *ctx.study);
-    const auto c = compensation::MakeCompensator(choice.options);
-    if (inputs) inputs->compensators.push_back({a.id, sv.Model().coefficients(), name, choice.Describe(), choice.estimate, c});
+  for (const Built& b : built) {
+    const std::string& name = b.name;
+    const compensation::CompensatorChoice& choice = b.choice;
+    const compensation::Compensator& c = b.compensator;
+    if (inputs && sv) inputs->compensators.push_back({a.id, sv->Model().coefficients(), name, choice.Describe(), choice.estimate, c});
     nlohmann::json cj = ChosenCompensatorJson(choice, c);
     cj["design"] = choice.Describe();
     compensators.push_back(std::move(cj));
@@ -141,10 +173,19 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx, ReproductionInpu
     ++ci;
   }
   const FigureFiles files = AddFigure(spec, ctx, &section);
-  section.latex += EscapeLatex(CompensatorDesign(sv, *ctx.study)) + "\n\n";
-  section.latex += FigureLatex(files, "Delay compensators in discrete time and their Tustin equivalents" + PaperFigure(sv, 9) + ".", a.id);
+  if (sv) {
+    section.latex += EscapeLatex(CompensatorDesign(*sv, *ctx.study)) + "\n\n";
+  } else {
+    std::string design = "Loop " + a.loop + " (" + loop->source + "):";
+    for (const Built& b : built) design += " " + CompensatorLabel(b.name) + ": " + b.choice.Describe() + ";";
+    if (!built.empty()) design.back() = '.';
+    section.latex += EscapeLatex(design) + fmt::format(" At {:g} Hz.\n\n", rate);
+  }
+  section.latex += FigureLatex(files, "Delay compensators in discrete time and their Tustin equivalents" + (sv ? PaperFigure(*sv, 9) : std::string()) + ".",
+                               a.id);
   section.latex += ToLatex(t);
-  section.results = {{"loop", LoopJson(model::LoopDescription::FromServo(sv.Model(), sv.uncertainty))}, {"compensators", std::move(compensators)}};
+  section.results = {{"loop", LoopJson(sv ? model::LoopDescription::FromServo(sv->Model(), sv->uncertainty) : *loop)},
+                     {"compensators", std::move(compensators)}};
   section.note = fmt::format("{} compensators", ci);
   return section;
 }

@@ -51,7 +51,8 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
     case AnalysisKind::kPerturbations: add({"servo", "frequency_min_hz", "frequency_max_hz", "points", "weights"}); break;
     case AnalysisKind::kMarginCurve: add({"servo", "term", "fn_hz", "weights", "compensators", "parametric", "nominal"}); break;
     case AnalysisKind::kEquations: add({"servo", "compensators"}); break;
-    case AnalysisKind::kCompensators: add({"servo", "compensators", "frequency_min_hz", "frequency_max_hz", "points"}); break;
+    // With `loop` instead of `servo`: the loop file's [compensator] settings for each kind.
+    case AnalysisKind::kCompensators: add({"servo", "loop", "compensators", "frequency_min_hz", "frequency_max_hz", "points"}); break;
     // With `loop` instead of `servo`: the loop file's distributions (compensators, SDOF fn_hz and ratios).
     case AnalysisKind::kMonteCarlo: add({"servo", "loop", "fn_hz", "samples", "seed", "weights", "compensators", "ratios"}); break;
     // With `loop` instead of `servo`: the loop file's plant, with the effects beyond it.
@@ -250,8 +251,10 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
   const bool loop_conservatism = a.kind == AnalysisKind::kMinConservatism && t.contains("loop");
   const bool loop_design = a.kind == AnalysisKind::kCompensatorDesign && t.contains("loop");
   const bool loop_response = a.kind == AnalysisKind::kServoResponse && t.contains("loop");
-  const bool on_loop = loop_monte_carlo || loop_virtual_rths || loop_conservatism || loop_design || loop_response;
-  if ((loop_conservatism || loop_design || loop_response) && t.contains("servo")) r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
+  const bool loop_compensators = a.kind == AnalysisKind::kCompensators && t.contains("loop");
+  const bool on_loop = loop_monte_carlo || loop_virtual_rths || loop_conservatism || loop_design || loop_response || loop_compensators;
+  if ((loop_conservatism || loop_design || loop_response || loop_compensators) && t.contains("servo"))
+    r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
   if (loop_virtual_rths) {
     if (t.contains("servo")) r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
   }
@@ -282,7 +285,7 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
   }
   if (accepts("loop") && (on_loop || (a.kind != AnalysisKind::kMonteCarlo && a.kind != AnalysisKind::kVirtualRths &&
                                       a.kind != AnalysisKind::kMinConservatism && a.kind != AnalysisKind::kCompensatorDesign &&
-                                      a.kind != AnalysisKind::kServoResponse))) {
+                                      a.kind != AnalysisKind::kServoResponse && a.kind != AnalysisKind::kCompensators))) {
     const auto s = r.String("loop");
     if (!s) r.FailTable("needs loop = \"NAME\" naming a [[loop]] table");
     a.loop = *s;

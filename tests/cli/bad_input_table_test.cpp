@@ -190,6 +190,9 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
   const std::string sim = "simulate --servo-preset experimental --term stiffness --fn 5 --ratio 0.1 ";
   const std::string c1 = std::string(RTHS_SOURCE_DIR) + "/studies/loops/benchmark_case1_sample_controller.toml";
   const std::vector<Case> cases = {
+      // compensator
+      {"compensator --kind custom --servo-preset experimental", "--kind custom"},
+      {"compensator --kind lae --loop " + d + "loop_unknown_param.toml --servo-preset experimental", "give one description"},
       // margin --loop
       {"margin --loop " + d + "loop_unknown_param.toml", "actuator.expression"},
       {"margin --loop " + d + "loop_non_rational.toml", "not a rational function"},

@@ -624,3 +624,50 @@ TEST_CASE("rths compensator and rths margin write one delay estimate for the sam
   CHECK_FALSE(Json("compensator --kind lae --delay-steps 18 --servo-preset experimental")["inputs"].contains("delay_estimate"));
   CHECK(Json("margin --servo-preset experimental --fn 5 --compensator lae --delay-steps 18")["compensator"]["delay_estimate"].is_null());
 }
+
+TEST_CASE("rths compensator --loop builds what --servo-preset builds for the same rig and a study's compensators on the loop write it") {
+  const auto dir = rths::test::ScratchDir("same_rig_compensator_loop");
+  const std::string loop_file = Write(dir, "eq22.toml", "[actuator]\npreset = \"experimental\"\n[structure]\ndamping_ratio = 0.02\n");
+  const std::string fast = Write(dir, "fast.toml",
+                                 "[actuator]\npreset = \"experimental\"\n[structure]\ndamping_ratio = 0.02\n"
+                                 "[compensator]\nsample_rate_hz = 4096\ndelay_steps = 20\n");
+  for (const char* kind : {"lae", "ic", "plc"}) {
+    INFO(kind);
+    const auto servo = Json(std::string("compensator --kind ") + kind + " --servo-preset experimental");
+    const auto loop = Json(std::string("compensator --kind ") + kind + " --loop " + loop_file);
+    RequireSameAnswer(servo, loop, 1e-12);
+    // The file's rate and delay are the compensator's; a flag given overrides the file.
+    const auto at_4096 = Json(std::string("compensator --kind ") + kind + " --loop " + fast);
+    CHECK(at_4096["inputs"]["sample_rate_hz"] == 4096.0);
+    const auto servo_4096 = Json(std::string("compensator --kind ") + kind + " --servo-preset experimental --sample-rate 4096 --delay-steps 20");
+    RequireSameAnswer(servo_4096, at_4096, 1e-12);
+    CHECK(Json(std::string("compensator --kind ") + kind + " --loop " + fast + " --sample-rate 2000")["inputs"]["sample_rate_hz"] == 2000.0);
+  }
+  const std::string study = Write(dir, "study.toml", R"(
+[study]
+title = "compensators of a loop"
+[[loop]]
+name = "eq22_loop"
+file = "eq22.toml"
+[[analysis]]
+kind = "compensators"
+id = "on_loop"
+loop = "eq22_loop"
+compensators = ["lae", "ic", "plc"]
+)");
+  const auto r = RunRths("--reproducible study " + study + " --out " + (dir / "out").string() + " --no-latex --quiet --json -");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& got = j["analyses"][0]["results"]["compensators"];
+  REQUIRE(got.size() == 3);
+  std::size_t i = 0;
+  for (const char* kind : {"lae", "ic", "plc"}) {
+    INFO(kind);
+    auto expected = Json(std::string("compensator --kind ") + kind + " --loop " + loop_file);
+    auto g = got[i++];
+    CHECK(g["design"].is_string());
+    g.erase("design");
+    RequireSameAnswer(expected, g, 1e-12);
+  }
+}
