@@ -177,7 +177,7 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx, ReproductionInpu
     section.latex += EscapeLatex(CompensatorDesign(*sv, *ctx.study)) + "\n\n";
   } else {
     std::string design = "Loop " + a.loop + " (" + loop->source + "):";
-    for (const Built& b : built) design += " " + CompensatorLabel(b.name) + ": " + b.choice.Describe() + ";";
+    for (const Built& b : built) design += " " + b.choice.Describe() + ";";
     if (!built.empty()) design.back() = '.';
     section.latex += EscapeLatex(design) + fmt::format(" At {:g} Hz.\n\n", rate);
   }
