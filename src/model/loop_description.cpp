@@ -233,6 +233,12 @@ lti::TransferFunction LoopDescription::PlantAt(const ParameterValues& values) co
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(fmt::format("{}: {}: {}", source, ActuatorKey(actuator), e.what()));
   }
+  // A zero numerator (the formula times 0) is no actuator, and a zero denominator no transfer
+  // function: both are refused before anything divides by or scales them.
+  if (g.num().is_zero())
+    throw std::invalid_argument(fmt::format("{}: {}: the actuator is identically zero (its numerator vanishes)", source, ActuatorKey(actuator)));
+  if (g.den().is_zero())
+    throw std::invalid_argument(fmt::format("{}: {}: the actuator's denominator vanishes", source, ActuatorKey(actuator)));
   constexpr int kMaxOrder = 60;
   if (g.den().degree() > kMaxOrder)
     throw std::invalid_argument(fmt::format("{}: {}: an actuator of order {}: at most {}", source, ActuatorKey(actuator), g.den().degree(), kMaxOrder));

@@ -103,6 +103,9 @@ void MakeFiles(const fs::path& dir) {
   // A loop gain of 1e50: |A| passes |B| near 1e17 rad/s, and the delay sweep would need ~4e14 points.
   Write(dir / "loop_long_sweep.toml", "[actuator]\nexpression = \"1e50/(s+1)\"\ndelay_s = 0.0015\n" + sdof);
   Write(dir / "loop_improper.toml", "[actuator]\nnumerator = [1, 0, 0]\ndenominator = [1, 1]\n" + sdof);
+  // An actuator multiplied by zero (found by fuzz_study: its empty numerator was read out of bounds).
+  Write(dir / "loop_zero_gain.toml", "[actuator]\nexpression = \"2e7/(s^3 + 600*s^2 + 9e4*s + 2e7)*0e999\"\ndelay_s = 0.0015\n" + sdof);
+  Write(dir / "loop_zero_numerator.toml", "[actuator]\nnumerator = [0]\ndenominator = [1, 1]\n" + sdof);
   Write(dir / "loop_two_forms.toml", "[actuator]\npreset = \"tang2018\"\nexpression = \"1/(s+1)\"\n" + sdof);
   Write(dir / "loop_asymmetric.toml",
         "[actuator]\npreset = \"tang2018\"\n[structure]\nmass = [[1, 0.5], [0, 1]]\ndamping = [[1, 0], [0, 1]]\n"
@@ -200,6 +203,8 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"margin --loop " + d + "loop_huge_gain.toml", "a coefficient of magnitude 1e+300"},
       {"margin --loop " + d + "loop_long_sweep.toml", "frequency sweep would need"},
       {"margin --loop " + d + "loop_improper.toml", "improper"},
+      {"margin --loop " + d + "loop_zero_gain.toml", "identically zero"},
+      {"margin --loop " + d + "loop_zero_numerator.toml", "identically zero"},
       {"margin --loop " + d + "loop_two_forms.toml", "preset and expression"},
       {"margin --loop " + d + "loop_asymmetric.toml", "structure.mass"},
       {"margin --loop " + d + "loop_dof.toml", "interface_dof"},
