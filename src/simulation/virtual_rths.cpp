@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <mutex>
 #include <random>
 #include <sstream>
@@ -14,6 +15,7 @@
 #include "stability/delayed_zero_order_hold.hpp"
 #include "stability/sampled_data_scale_margin.hpp"
 #include "lti/constants.hpp"
+#include "lti/parallel_errors.hpp"
 
 namespace rths::simulation {
 
@@ -190,8 +192,7 @@ VirtualRths::VirtualRths(const lti::TransferFunction& actuator, double delay_s, 
         options_.sample_rate_hz, f_max));
   nominal_ = PhysicalPlant{actuator, delay_s, {}};
   Setup();
-  const ReferenceResponse reference = SolveReferenceResponse(structure_, excitation_);
-  reference_storeys_ = {reference.displacement};
+  SolveReferenceAndNoise([this] { return std::vector<std::vector<double>>{SolveReferenceResponse(structure_, excitation_).displacement}; });
 }
 
 VirtualRths::VirtualRths(const lti::TransferFunction& actuator, double delay_s, const model::MdofStructure& structure,
@@ -205,7 +206,28 @@ VirtualRths::VirtualRths(const lti::TransferFunction& actuator, double delay_s, 
                                 model::to_string(options_.scheme) + ")");
   nominal_ = PhysicalPlant{actuator, delay_s, impedance};
   Setup();
-  reference_storeys_ = SolveMdofReferenceResponse(mdof_structure_, excitation_).displacement;
+  SolveReferenceAndNoise([this] { return SolveMdofReferenceResponse(mdof_structure_, excitation_).displacement; });
+}
+
+// The reference structure's response and the sensor noise are independent of each other and of
+// everything else of the set-up, and are its two costly parts (an ode5 solve over the record; two
+// channels of Gaussian samples): on two cores they are computed side by side. Each result is the
+// same whichever thread computes it (the noise is one seeded generator per channel).
+void VirtualRths::SolveReferenceAndNoise(const std::function<std::vector<std::vector<double>>()>& reference) {
+  const model::InstrumentationDescription& ins = options_.instrumentation;
+  lti::ParallelErrors errors;
+#pragma omp parallel sections num_threads(2)
+  {
+#pragma omp section
+    errors.Run([&] { reference_storeys_ = reference(); });
+#pragma omp section
+    errors.Run([&] {
+      if (!instrumented_) return;
+      displacement_noise_ = GaussianNoise(excitation_.size(), instrumentation_.displacement_noise_std_m, ins.noise_seed, 1);
+      force_noise_ = GaussianNoise(excitation_.size(), instrumentation_.force_noise_std_n, ins.noise_seed, 2);
+    });
+  }
+  errors.Rethrow();
 }
 
 void VirtualRths::Setup() {
@@ -265,9 +287,7 @@ void VirtualRths::Setup() {
     instrumentation_.converter_resolution = ins.Resolution();
     instrumentation_.force_converter_range = ins.force_converter_range.value_or(0.0);
     instrumentation_.force_converter_resolution = ins.force_converter_resolution.value_or(0.0);
-    instrumentation_.noise_seed = ins.noise_seed;
-    displacement_noise_ = GaussianNoise(excitation_.size(), instrumentation_.displacement_noise_std_m, ins.noise_seed, 1);
-    force_noise_ = GaussianNoise(excitation_.size(), instrumentation_.force_noise_std_n, ins.noise_seed, 2);
+    instrumentation_.noise_seed = ins.noise_seed;  // the noise itself: SolveReferenceAndNoise
   }
 }
 

@@ -27,6 +27,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -238,6 +239,8 @@ class VirtualRths {
     int whole_steps = 0;
   };
   void Setup();
+  /// The reference structure's storeys (`reference`) and the sensor noise, side by side.
+  void SolveReferenceAndNoise(const std::function<std::vector<std::vector<double>>()>& reference);
   Recursion MakeRecursion(const PhysicalPlant& plant) const;
   VirtualRthsSummary RunWith(double scale, const PhysicalPlant& plant, const Recursion& recursion) const;
 
