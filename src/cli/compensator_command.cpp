@@ -36,10 +36,9 @@ ResolvedCompensator LoopCompensatorOfFlags(const CompensatorCommandFlags& f) {
   const CompensatorFlags& flags = f.compensator;
   if (flags.kind != "custom") CompensatorSettingsOf(flags);  // the flags' own checks, naming them
   ApplyCompensatorFlags(flags, f.given, &loop.compensator);
-  loop.compensator.kind = flags.kind;
   if (f.given.count("--allow-unstable")) loop.compensator.allow_unstable = flags.allow_unstable;
   try {
-    compensation::LoopCompensator built = compensation::MakeLoopCompensator(loop);
+    compensation::LoopCompensator built = compensation::MakeLoopCompensator(loop, flags.kind);
     return {std::move(built.choice), std::move(built.compensator)};
   } catch (const std::invalid_argument& e) {
     throw UsageError(fmt::format("--loop {} --kind {}: {}", f.loop, flags.kind, e.what()));

@@ -303,8 +303,6 @@ Compensator MakeCompensator(const CompensatorOptions& options, CompensatorDetail
   }
   std::optional<SymbolicForms> own;
   const SymbolicForms& forms = FormsOf(options, &own);
-  const symbolic::SymbolicTransferFunction* general = &forms.general;
-  const symbolic::SymbolicTransferFunction* reduced = &forms.reduced;
   if (full && options.kind == CompensatorKind::kLae) {
     // Table 2's layout: each coefficient's formula beside its power of z.
     const auto f = LaeTable2Formulas();
@@ -320,13 +318,13 @@ Compensator MakeCompensator(const CompensatorOptions& options, CompensatorDetail
     };
     c.latex_ = "\\frac{" + poly(f.numerator_latex) + "}{" + poly(f.denominator_latex) + "}";
   } else if (full) {
-    c.latex_ = general->Latex();
+    c.latex_ = forms.general.Latex();
   }
-  c.discrete_ = CancelCommonPowersOfZ(reduced->Evaluate(values, dt));
+  c.discrete_ = CancelCommonPowersOfZ(forms.reduced.Evaluate(values, dt));
   if (full) {
     symbolic::ParameterValues all = values;
-    symbolic::SymbolicTransferFunction numeric = *reduced;
-    for (const auto& p : reduced->parameters()) numeric = numeric.Substitute(p, ExactLiteral(all.at(p)), "z");
+    symbolic::SymbolicTransferFunction numeric = forms.reduced;
+    for (const auto& p : forms.reduced.parameters()) numeric = numeric.Substitute(p, ExactLiteral(all.at(p)), "z");
     c.latex_numeric_ = numeric.Latex();
   }
   // Tustin symbolically: z = (1 + s Delta_t/2)/(1 - s Delta_t/2), collected in s (Eq. 21).

@@ -44,4 +44,10 @@ LoopCompensator MakeLoopCompensator(const model::LoopDescription& loop) {
   return c;
 }
 
+LoopCompensator MakeLoopCompensator(const model::LoopDescription& loop, const std::string& kind) {
+  model::LoopDescription with_kind = loop;
+  with_kind.compensator.kind = kind;
+  return MakeLoopCompensator(with_kind);
+}
+
 }  // namespace rths::compensation

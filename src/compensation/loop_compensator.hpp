@@ -2,6 +2,8 @@
 /// @file
 /// The compensator a loop description names, built for the actuator it describes.
 
+#include <string>
+
 #include "compensation/compensator.hpp"
 #include "compensation/compensator_settings.hpp"
 #include "model/loop_description.hpp"
@@ -21,6 +23,9 @@ struct LoopCompensator {
   bool compensated() const { return compensator.kind() != CompensatorKind::kNone; }
 };
 LoopCompensator MakeLoopCompensator(const model::LoopDescription& loop);
+/// The same with `kind` (none | lae | ic | plc | custom) in place of the file's compensator.kind,
+/// its other [compensator] keys kept (custom: the file's own C(z)).
+LoopCompensator MakeLoopCompensator(const model::LoopDescription& loop, const std::string& kind);
 /// MakeLoopCompensator's choice alone (its options, delay and source), without building C(z).
 CompensatorChoice LoopCompensatorChoice(const model::LoopDescription& loop);
 

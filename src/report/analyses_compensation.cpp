@@ -103,9 +103,7 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx, ReproductionInpu
       auto c = compensation::MakeCompensator(choice.options);
       built.push_back({name, std::move(choice), std::move(c)});
     } else {
-      model::LoopDescription l = *loop;
-      l.compensator.kind = name;
-      auto c = compensation::MakeLoopCompensator(l);
+      auto c = compensation::MakeLoopCompensator(*loop, name);
       built.push_back({name, std::move(c.choice), std::move(c.compensator)});
     }
   }
@@ -133,8 +131,7 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx, ReproductionInpu
   t.header = {"compensator", "DC gain", "poles inside unit circle", "agreement limit [Hz]", "symbolic vs numeric Tustin"};
   t.column_spec = "lrrrr";
   int ci = 0;
-  const int drawn =
-      static_cast<int>(std::count_if(a.compensators.begin(), a.compensators.end(), [](const std::string& n) { return n != "none"; }));
+  const int drawn = static_cast<int>(built.size());
   // summary.json: each compensator as `rths compensator` writes it, with its design.
   nlohmann::json compensators = nlohmann::json::array();
   for (const Built& b : built) {
@@ -178,7 +175,7 @@ Section Compensators(const AnalysisSpec& a, const Context& ctx, ReproductionInpu
   } else {
     std::string design = "Loop " + a.loop + " (" + loop->source + "):";
     for (const Built& b : built) design += " " + b.choice.Describe() + ";";
-    if (!built.empty()) design.back() = '.';
+    design.back() = '.';
     section.latex += EscapeLatex(design) + fmt::format(" At {:g} Hz.\n\n", rate);
   }
   section.latex += FigureLatex(files, "Delay compensators in discrete time and their Tustin equivalents" + (sv ? PaperFigure(*sv, 9) : std::string()) + ".",

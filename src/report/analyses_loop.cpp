@@ -241,9 +241,7 @@ Section MdofLoopMargins(const AnalysisSpec& a, const Context& ctx, const model::
 }  // namespace
 
 LoopCompensatorOf BuildLoopCompensator(const model::LoopDescription& loop, const std::string& name) {
-  model::LoopDescription l = loop;
-  l.compensator.kind = name;
-  const auto c = compensation::MakeLoopCompensator(l);
+  const auto c = compensation::MakeLoopCompensator(loop, name);
   LoopCompensatorOf b;
   b.name = name;
   if (c.compensated()) {

@@ -44,6 +44,14 @@ nlohmann::json Json(const std::string& args) {
   return nlohmann::json::parse(r.out);
 }
 
+// `rths study FILE` into `out` (no LaTeX) and its summary, which must come with exit status 0.
+nlohmann::json StudyJson(const std::string& study, const std::filesystem::path& out) {
+  const auto r = RunRths("--reproducible study " + study + " --out " + out.string() + " --no-latex --quiet --json -");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  return nlohmann::json::parse(r.out);
+}
+
 // Every key path of `j` (arrays by index), for comparing key sets.
 void Keys(const nlohmann::json& j, const std::string& at, std::set<std::string>* out) {
   if (j.is_object()) {
@@ -479,10 +487,7 @@ loop = "eq22_loop"
 fn_hz = [10]
 compensators = ["lae", "ic"]
 )");
-  const auto r = RunRths("--reproducible study " + study + " --out " + (dir / "out").string() + " --no-latex --quiet --json -");
-  INFO(r.err);
-  REQUIRE(r.status == 0);
-  const auto j = nlohmann::json::parse(r.out);
+  const auto j = StudyJson(study, dir / "out");
   const auto& on_servo = j["analyses"][0]["results"];
   const auto& on_loop = j["analyses"][1]["results"];
   REQUIRE(on_servo["designs"].size() == 2);
@@ -544,10 +549,7 @@ kind = "min_conservatism"
 id = "conservatism"
 fn_hz = [5]
 )");
-  const auto r = RunRths("--reproducible study " + study + " --out " + (dir / "out").string() + " --no-latex --quiet --json -");
-  INFO(r.err);
-  REQUIRE(r.status == 0);
-  const auto j = nlohmann::json::parse(r.out);
+  const auto j = StudyJson(study, dir / "out");
   const auto& curves = j["analyses"][0]["results"]["curves"];
   REQUIRE(curves.size() == 2);
   CHECK(j["analyses"][0]["results"]["engine"]["eq1_family"] == true);
@@ -655,10 +657,7 @@ id = "on_loop"
 loop = "eq22_loop"
 compensators = ["lae", "ic", "plc"]
 )");
-  const auto r = RunRths("--reproducible study " + study + " --out " + (dir / "out").string() + " --no-latex --quiet --json -");
-  INFO(r.err);
-  REQUIRE(r.status == 0);
-  const auto j = nlohmann::json::parse(r.out);
+  const auto j = StudyJson(study, dir / "out");
   const auto& got = j["analyses"][0]["results"]["compensators"];
   REQUIRE(got.size() == 3);
   std::size_t i = 0;
