@@ -1,7 +1,7 @@
 // Benchmark: the minimum-conservatism margins of 20 natural frequencies x 3 terms x
 // weights of orders 1-4 (target < 5 s), with the weights fitted once per servo. Baseline measured
-// in the same run: today's per-analysis fitting, as a study with one margin_curve analysis per
-// term and weights paper, envelope, fitted:1..4 runs it (each `fitted:N` is its own chained fit of
+// in the same run: per-analysis fitting, as a study with one margin_curve analysis per term and
+// weights paper, box-envelope, fitted:1..4 runs it (each `fitted:N` is its own chained fit of
 // orders 1..N, repeated for every term), with the same margins.
 
 #include <chrono>
@@ -14,9 +14,7 @@
 #include <fmt/format.h>
 #include <omp.h>
 
-#include "stability/margin_curve.hpp"
-#include "stability/min_conservatism.hpp"
-#include "uncertainty/weight_spec.hpp"
+#include "stability/conservatism.hpp"
 
 using namespace rths;
 
@@ -56,21 +54,21 @@ int main() {
                            "min of {} runs (baseline: 1 run)\n",
                            omp_get_max_threads(), kRepeats);
   for (const std::string preset : {"tang2018", "experimental"}) {
-    const model::ParameterBox box(model::ServoModel::Preset(preset), 0.10);
-    stability::Eq1ConservatismOptions o;
+    const model::LoopDescription loop = model::LoopDescription::FromServo(model::ServoModel::Preset(preset), 0.10, preset);
+    stability::ConservatismOptions o;
     o.margins.natural_frequencies_hz = fns;
-    stability::Eq1ConservatismSummary s;
-    const Timing ours = Time(kRepeats, [&] { s = stability::ComputeEq1Conservatism(box.nominal(), box, std::nullopt, o); });
+    stability::ConservatismResult s;
+    const Timing ours = Time(kRepeats, [&] { s = stability::ComputeConservatism(loop, std::nullopt, "none", o); });
     int fits_baseline = 0;
     const Timing baseline = Time(1, [&] {
       for (auto term : model::AllSpecimenTerms()) {
-        stability::Eq1MarginCurveOptions mo;
+        stability::MarginOptions mo;
         mo.natural_frequencies_hz = fns;
-        for (const std::string spec : {"paper", "envelope", "fitted:1", "fitted:2", "fitted:3", "fitted:4"}) {
-          const auto weight = uncertainty::MakeWeight(spec, box);
+        for (const std::string spec : {"paper", "box-envelope", "fitted:1", "fitted:2", "fitted:3", "fitted:4"}) {
+          const auto weight = stability::ChooseLoopWeight(spec, loop).weight;
           if (spec.rfind("fitted:", 0) == 0) fits_baseline += spec.back() - '0';
-          mo.compute_parametric = spec == "paper";
-          (void)stability::ComputeEq1MarginCurve(box.nominal(), term, box, weight, std::nullopt, "none", mo);
+          mo.compute_parametric = mo.compute_robust_parametric = spec == "paper";
+          (void)stability::ComputeMarginCurve(loop, term, weight, std::nullopt, "none", mo);
         }
       }
     });
@@ -79,13 +77,12 @@ int main() {
                              preset, ours.wall_s, ours.cpu_s, s.fit_runs, s.weights_fitted, s.fit_time_s, s.margin_time_s);
     std::cout << fmt::format("  baseline, per-analysis fitting: {:.3f} s wall, {:.3f} s CPU; {} weights fitted\n", baseline.wall_s,
                              baseline.cpu_s, fits_baseline);
-    std::cout << "  " << s.BriefReport() << "\n";
-    for (const auto& t : s.terms) std::cout << "  " << t.BriefReport() << "\n";
     // --fit-band auto, for information (one run): one extra fit of orders 1-4 per distinct band.
     o.fit_band = stability::FitBand::kAuto;
-    stability::Eq1ConservatismSummary a;
-    const Timing autoband = Time(1, [&] { a = stability::ComputeEq1Conservatism(box.nominal(), box, std::nullopt, o); });
-    std::cout << fmt::format("  with --fit-band auto: {:.3f} s wall; {}\n", autoband.wall_s, a.BriefReport());
+    stability::ConservatismResult a;
+    const Timing autoband = Time(1, [&] { a = stability::ComputeConservatism(loop, std::nullopt, "none", o); });
+    std::cout << fmt::format("  with --fit-band auto: {:.3f} s wall; {} fit runs, better at {} points\n", autoband.wall_s, a.fit_runs,
+                             a.points_auto_better);
   }
   return 0;
 }

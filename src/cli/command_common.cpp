@@ -93,19 +93,6 @@ model::ServoModel ParseServo(const std::string& servo, const std::string& preset
   return m;
 }
 
-model::ServoModel ParseServoOrLoop(const std::string& servo, const std::string& preset, const std::string& loop, const std::string& command,
-                                   double* uncertainty, bool uncertainty_given) {
-  if (loop.empty()) return ParseServo(servo, preset);
-  if (!servo.empty() || !preset.empty())
-    throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
-  const model::LoopDescription l = ReadLoop(loop);
-  // The Eq. 1 engine's answer holds for the Eq. 13 box only: any other loop is refused, never
-  // analysed over a box it does not have.
-  const model::ParameterBox box = stability::RequireEq1Family(l, command);
-  if (uncertainty && !uncertainty_given) *uncertainty = l.relative_uncertainty;
-  return box.nominal();
-}
-
 model::LoopDescription LoopOfFlags(const std::string& servo, const std::string& preset, const std::string& loop) {
   if (loop.empty()) return model::LoopDescription::FromServo(ParseServo(servo, preset), 0.10, preset);
   if (!servo.empty() || !preset.empty()) throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");

@@ -41,13 +41,6 @@ std::pair<double, double> ParseBand(const std::string& text, const std::string& 
 /// checked for stability.
 model::ServoModel ParseServo(const std::string& servo, const std::string& preset);
 
-/// The servo of `--loop FILE` for subcommands whose engine is the Eq. 1 model (weight,
-/// conservatism, design), else of the servo flags. A loop outside Eq. 1 (another actuator form, a
-/// transport delay, an MDOF structure) is refused naming `command`. The file's relative
-/// uncertainty replaces `*uncertainty` unless the flag was given.
-model::ServoModel ParseServoOrLoop(const std::string& servo, const std::string& preset, const std::string& loop, const std::string& command,
-                                   double* uncertainty, bool uncertainty_given);
-
 /// The rig of the command line, the one input model of every command: `--loop FILE` reads a loop
 /// file; `--servo` / `--servo-preset` build the loop model::LoopDescription::FromServo describes
 /// (the Eq. 1 family with the Eq. 13 box of half-width 0.10). Exactly one of them.

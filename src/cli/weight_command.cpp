@@ -1,19 +1,19 @@
-// `rths weight`: a rational weight of order N fitted by Ipopt to the vertex envelope, certified,
-// beside the paper's weight (Eq. 14).
+// `rths weight`: a rational weight of order N fitted by Ipopt to the true envelope of the box,
+// certified, beside the paper's weight (Eq. 14).
 
+#include <complex>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
 #include "cli/commands.hpp"
+#include "report/result_json.hpp"
 #include "stability/engine_choice.hpp"
-#include <complex>
-#include <optional>
 #include "stability/margin_analysis.hpp"
 #include "stability/progress_bar.hpp"
-#include "model/loop_file.hpp"
 #include "uncertainty/weight_fit.hpp"
 
 namespace rths::cli {
@@ -41,27 +41,16 @@ nlohmann::json FiguresJson(const std::vector<double>& num, const std::vector<dou
 }
 
 void RunWeight(WeightFlags f) {
-  // A loop file outside Eq. 1 (another actuator form, a delay, named parameters): the weight is
-  // fitted to the envelope over the corners of its parameter box, and says so.
-  std::optional<model::LoopDescription> loop;
-  if (!f.loop.empty()) {
-    if (!f.servo.empty() || !f.servo_preset.empty())
-      throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
-    model::LoopDescription l = ReadLoop(f.loop);
-    if (!stability::ChooseEngine(l).eq1()) {
-      if (!f.uncertainty_given) f.uncertainty = l.relative_uncertainty;
-      if (f.uncertainty_given && !l.UncertainParameters().empty())
-        throw UsageError("--uncertainty: the loop file's named parameters set its box; --uncertainty applies to Eq. 1 coefficients only");
-      l.relative_uncertainty = f.uncertainty;
-      loop = l;
-    }
-  }
-  const std::optional<model::ServoModel> servo =
-      loop ? std::nullopt : std::optional<model::ServoModel>(ParseServoOrLoop(f.servo, f.servo_preset, f.loop, "weight", &f.uncertainty, f.uncertainty_given));
+  // One path for every spelling: the weight is fitted to the true envelope of the loop's box
+  // (vertices, edges and interior), as `rths margin --weight fitted:N` fits it; where that envelope
+  // has no certificate (an actuator not polynomial in its parameters) to the corners' envelope,
+  // which says so.
+  model::LoopDescription loop = LoopOfFlags(f.servo, f.servo_preset, f.loop);
+  if (f.uncertainty_given) ApplyUncertaintyFlag(f.uncertainty, &loop);
   if (f.order < 1 || f.order > 4) throw UsageError(fmt::format("--order = {}: must be 1, 2, 3 or 4", f.order));
-  if (servo && !(f.uncertainty > 0.0 && f.uncertainty < 1.0))
-    throw UsageError(fmt::format("--uncertainty = {:g}: must be in (0, 1)", f.uncertainty));
   if (f.max_iterations < 1) throw UsageError(fmt::format("--max-iterations = {}: must be >= 1", f.max_iterations));
+  if (loop.Box().size() == 0)
+    throw UsageError(loop.source + ": nothing is uncertain (no uncertain parameters and uncertainty.relative = 0), so there is no envelope to fit");
   const auto [band_lo, band_hi] = ParseBand(f.band);
   uncertainty::PaperWeightOptions paper_options;
   try {
@@ -74,51 +63,38 @@ void RunWeight(WeightFlags f) {
   options.band_low_hz = band_lo;
   options.band_high_hz = band_hi;
   options.max_iterations = f.max_iterations;
-  // Orders 1..N chained (FitWeights), so that order N is never worse than a lower order. With
-  // --servo the target is the 16-vertex envelope of Eq. 16 (the paper's, which `rths conservatism`
-  // compares); `rths margin --weight fitted:N` and `--loop` here fit the true envelope of the
-  // whole box (certified over its interior too), which is never below it.
+  // Orders 1..N chained (FitWeights), so that order N is never worse than a lower order.
   std::vector<int> orders;
   for (int k = 1; k <= f.order; ++k) orders.push_back(k);
-  std::optional<model::ParameterBox> box;
-  uncertainty::EnvelopeFunction envelope;
-  std::vector<std::complex<double>> poles;
-  std::string envelope_basis = "the 16 vertices of the Eq. 13 box (Eq. 16)";
-  if (servo) {
-    box.emplace(*servo, f.uncertainty);
-    envelope = [&box](double w) { return uncertainty::VertexEnvelope(*box, w).value; };
-    poles = servo->Poles();
-  } else {
-    // The true envelope over the whole box when the actuator is polynomial in its parameters (a
-    // certified upper bound at each frequency); otherwise the corners', which says so.
-    std::string why;
-    const bool whole_box = loop->Box().size() > 0 && stability::ActuatorBoxEnvelope::Build(stability::ActuatorFamily(*loop), &why).has_value();
-    const uncertainty::Weight target = stability::MakeLoopWeight(whole_box ? "box-envelope" : "envelope", *loop);
-    envelope = [target](double w) { return target.Magnitude(w); };
-    poles = loop->ActuatorAt().Poles();
-    envelope_basis = whole_box ? "the whole parameter box of the loop file (vertices, edges and interior: a certified upper bound of the true "
-                                 "envelope by branch and bound)"
-                               : "the corners of the loop file's parameter box, not its interior (" + why +
-                                     "; see margin --loop's robust_parametric)";
+  std::optional<uncertainty::Weight> target;
+  std::string why;
+  try {
+    target = stability::MakeLoopWeight("box-envelope", loop);
+  } catch (const std::invalid_argument& e) {
+    why = e.what();
+    target = stability::MakeLoopWeight("envelope", loop);
   }
+  const uncertainty::EnvelopeFunction envelope = [t = *target](double w) { return t.Magnitude(w); };
+  const std::vector<std::complex<double>> poles = loop.ActuatorAt().Poles();
+  const std::string envelope_basis =
+      why.empty() ? "the whole parameter box (vertices, edges and interior): a certified upper bound of the true envelope by branch and bound"
+                  : "the corners of the parameter box, not its interior (" + why + "; see margin --loop's robust_parametric)";
   // The bar's steps: each order's Ipopt fit, then the paper weight's coverage evaluation.
   stability::detail::ProgressBar bar("weight", orders.size() + 1, !f.quiet);
   bar.Update(0);
   const uncertainty::FitProgress fitted = [&bar](std::size_t done, std::size_t) { bar.Update(done); };
-  const auto fit = box ? uncertainty::FitWeights(*box, orders, options, fitted).back()
-                       : uncertainty::FitWeights(envelope, orders, options, fitted).back();
+  const auto fit = uncertainty::FitWeights(envelope, orders, options, fitted).back();
   const auto paper = uncertainty::PaperWeight(poles, paper_options);
   const int ppd = options.constraint_points_per_decade * options.certification_factor;
   const auto paper_fig = uncertainty::EvaluateWeight(paper, envelope, band_lo, band_hi, options.coverage_low_hz,
                                                      options.coverage_high_hz, ppd, ppd);
   bar.Update(orders.size() + 1);
 
-  nlohmann::json out = {{"command", "weight"}};
-  out["inputs"] = {{"servo", servo ? nlohmann::json({{"a3", servo->a3()}, {"a2", servo->a2()}, {"a1", servo->a1()}, {"a0", servo->a0()}})
-                                   : nlohmann::json(nullptr)},
+  nlohmann::json out = {{"command", "weight"}, {"loop", report::LoopJson(loop)}, {"engine", report::EngineJson(stability::ChooseEngine(loop))}};
+  out["inputs"] = {{"servo", f.servo.empty() ? nlohmann::json(nullptr) : nlohmann::json(f.servo)},
                    {"servo_preset", f.servo_preset},
                    {"loop", f.loop},
-                   {"uncertainty", f.uncertainty},
+                   {"uncertainty", loop.UncertainParameters().empty() ? nlohmann::json(loop.relative_uncertainty) : nlohmann::json(nullptr)},
                    {"order", f.order},
                    {"band_hz", {band_lo, band_hi}},
                    {"weight_pole_rule", f.pole_rule}};
@@ -145,7 +121,7 @@ void RunWeight(WeightFlags f) {
   out["gap_improvement_db"] = paper_fig.mean_gap_db - fit.figures.mean_gap_db;
   if (!f.json.empty()) WriteJson(f.json, out);
   if (f.json != "-") {
-    if (!servo) std::cout << "envelope: " << out["envelope"].get<std::string>() << " of " << f.loop << "\n";
+    std::cout << "envelope: " << out["envelope"].get<std::string>() << " of " << loop.source << "\n";
     std::cout << fit.FullReport();
     std::cout << fmt::format("paper (Eq. 14, p = {:.6g} rad/s): mean gap {:.3f} dB over {:g}-{:g} Hz, max r/|W| {:.6f} at {:.6g} Hz\n",
                              out["paper"]["pole_rad_s"].get<double>(), paper_fig.mean_gap_db, band_lo, band_hi,
@@ -159,13 +135,13 @@ void RunWeight(WeightFlags f) {
 
 Command WeightCommand() {
   return {"weight", [](CLI::App& app) -> std::function<void()> {
-            app.description("Rational weight of order N fitted by Ipopt to the vertex envelope (Eq. 13), certified, vs Eq. 14");
+            app.description("Rational weight of order N fitted by Ipopt to the true envelope of the box, certified, vs Eq. 14");
             auto f = std::make_shared<WeightFlags>();
             app.add_option("--servo", f->servo, "Eq. 1 coefficients a3,a2,a1,a0");
-            app.add_option("--loop", f->loop, "loop file (TOML) whose actuator is Eq. 1 without delay (its uncertainty.relative is the box)");
+            app.add_option("--loop", f->loop, "loop file (TOML): any loop with something uncertain (its parameters or uncertainty.relative set the box)");
             app.add_option("--servo-preset", f->servo_preset, "tang2018 (Eq. 12) | experimental (Eq. 22)");
             app.add_option("--order", f->order, "order of the fitted weight, 1..4");
-            app.add_option("--uncertainty", f->uncertainty, "relative half-width of the parameter box");
+            app.add_option("--uncertainty", f->uncertainty, "relative half-width of the Eq. 13 box of a preset or coefficient actuator");
             app.add_option("--band", f->band, "band of the mean gap, LOW:HIGH [Hz]");
             app.add_option("--weight-pole-rule", f->pole_rule, "paper weight: least-damped-pair (Eq. 15) | smallest-real-part");
             app.add_option("--max-iterations", f->max_iterations, "Ipopt iteration limit per solve");

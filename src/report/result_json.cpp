@@ -572,36 +572,65 @@ nlohmann::json IdentifiedModelJson(const identification::IdentificationSummary& 
   return j;
 }
 
-nlohmann::json ConservatismJson(const std::vector<stability::ConservatismSummary>& summaries) {
+nlohmann::json ConservatismJson(const stability::ConservatismResult& r) {
   const auto entry = [](const stability::WeightMargin& m) {
-    return nlohmann::json{{"ratio", m.robust.ratio},
-                          {"conservatism", JsonNumber(m.conservatism)},
-                          {"conservatism_at_most", JsonNumber(m.conservatism_at_most)},
-                          {"critical_frequency_hz", m.robust.critical_frequency_hz},
-                          {"covers_box", m.covers_box},
-                          {"coverage", m.coverage}};
+    nlohmann::json j = {{"ratio", m.robust.ratio},
+                        {"conservatism", JsonNumber(m.conservatism)},
+                        {"conservatism_at_most", JsonNumber(m.conservatism_at_most)},
+                        {"critical_frequency_hz", m.robust.critical_frequency_hz},
+                        {"covers_box", m.covers_box},
+                        {"coverage", m.coverage}};
+    if (m.order > 0) {
+      j["order"] = m.order;
+      j["certified"] = m.covers_box;
+      j["mean_gap_db"] = JsonNumber(m.mean_gap_db);
+    }
+    return j;
   };
-  nlohmann::json terms = nlohmann::json::array();
-  for (const auto& s : summaries) {
+  const auto entries = [&](const std::vector<stability::WeightMargin>& ms) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const auto& m : ms) out.push_back(entry(m));
+    return out;
+  };
+  const auto fits = [](const std::vector<uncertainty::WeightChoice>& choices) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const auto& c : choices)
+      if (c.fit) out.push_back(WeightFitSummaryJson(*c.fit));
+    return out;
+  };
+  const bool with_auto = r.fit_band == stability::FitBand::kAuto;
+  nlohmann::json out = {{"certification", r.Certification()},
+                        {"reference", r.exact ? "exact" : "certified_bounds"},
+                        {"fit_band", stability::to_string(r.fit_band)},
+                        {"fit_runs", r.fit_runs},
+                        {"weights_fitted", r.weights_fitted},
+                        {"fit_time_s", r.fit_time_s},
+                        {"margin_time_s", r.margin_time_s},
+                        {"fits", fits(r.weights.choices)},
+                        {"auto_fits", nlohmann::json::array()},
+                        {"points_auto_better", r.points_auto_better},
+                        {"paper_weight",
+                         {{"mean_gap_db", JsonNumber(r.weights.paper_figures.mean_gap_db)},
+                          {"max_coverage_ratio", JsonNumber(r.weights.paper_figures.max_coverage_ratio)},
+                          {"certified", r.weights.paper_figures.max_coverage_ratio <= 1.0}}},
+                        {"terms", nlohmann::json::array()}};
+  for (const auto& b : r.auto_fits) out["auto_fits"].push_back({{"band_hz", {b.band_low_hz, b.band_high_hz}}, {"fits", fits(b.choices)}});
+  for (const auto& s : r.terms) {
     nlohmann::json tj = {{"term", model::to_string(s.term)}, {"solve_time_s", s.solve_time_s}, {"points", nlohmann::json::array()}};
     for (const auto& p : s.points) {
       nlohmann::json pj = {{"fn_hz", p.fn_hz},
-                           {"parametric", nullptr},
-                           {"parametric_crossing_frequency_hz", nullptr},
+                           {"parametric", p.exact ? nlohmann::json(p.exact->ratio) : nlohmann::json(nullptr)},
+                           {"parametric_crossing_frequency_hz", p.exact ? nlohmann::json(p.exact->crossing_frequency_hz) : nlohmann::json(nullptr)},
                            {"robust_parametric", RobustBoundJson(p.reference)},
                            {"vertex_bound", p.vertex_bound ? VertexBoundJson(*p.vertex_bound) : nlohmann::json(nullptr)},
                            {"paper", entry(p.paper)},
                            {"envelope", entry(p.envelope)},
-                           {"fitted", nlohmann::json::array()}};
-      for (const auto& m : p.fitted) {
-        nlohmann::json fj = entry(m);
-        fj["order"] = m.order;
-        fj["certified"] = m.covers_box;
-        fj["mean_gap_db"] = JsonNumber(m.mean_gap_db);
-        pj["fitted"].push_back(fj);
-      }
+                           {"fitted", entries(p.fitted)},
+                           {"fitted_auto", with_auto ? entries(p.fitted_auto) : nlohmann::json::array()},
+                           {"auto_band_hz", with_auto ? nlohmann::json({p.auto_band_low_hz, p.auto_band_high_hz}) : nlohmann::json(nullptr)},
+                           {"auto_beats_uniform", with_auto ? nlohmann::json(p.auto_beats_uniform) : nlohmann::json(nullptr)}};
       if (p.best_ratio < 0.0)
-        pj["min_conservatism"] = {{"ratio", nullptr}, {"order", nullptr}, {"conservatism", nullptr}, {"weight", "none"}};
+        pj["min_conservatism"] = {{"ratio", nullptr}, {"order", nullptr}, {"conservatism", nullptr}, {"conservatism_at_most", nullptr}, {"weight", "none"}};
       else
         pj["min_conservatism"] = {{"ratio", p.best_ratio},
                                   {"order", p.best_order},
@@ -610,9 +639,9 @@ nlohmann::json ConservatismJson(const std::vector<stability::ConservatismSummary
                                   {"weight", p.best_weight}};
       tj["points"].push_back(pj);
     }
-    terms.push_back(tj);
+    out["terms"].push_back(tj);
   }
-  return terms;
+  return out;
 }
 
 namespace {
@@ -705,26 +734,6 @@ nlohmann::json Table1Json(const stability::Table1Summary& t) {
   return j;
 }
 
-namespace {
-
-nlohmann::json RatioJson(double ratio, double conservatism, double critical_frequency_hz) {
-  return {{"ratio", ratio}, {"conservatism", conservatism}, {"critical_frequency_hz", critical_frequency_hz}};
-}
-
-nlohmann::json FittedJson(const std::vector<stability::FittedWeightMargin>& fitted) {
-  nlohmann::json out = nlohmann::json::array();
-  for (const auto& m : fitted)
-    out.push_back({{"order", m.order},
-                   {"ratio", m.robust.ratio},
-                   {"conservatism", m.conservatism},
-                   {"certified", m.certified},
-                   {"mean_gap_db", m.mean_gap_db},
-                   {"critical_frequency_hz", m.robust.critical_frequency_hz}});
-  return out;
-}
-
-}  // namespace
-
 nlohmann::json WeightFitSummaryJson(const uncertainty::WeightFitSummary& f) {
   return {{"order", f.order},
           {"certified", f.certified},
@@ -736,64 +745,6 @@ nlohmann::json WeightFitSummaryJson(const uncertainty::WeightFitSummary& f) {
           {"num", f.NumeratorDescending()},
           {"den", f.DenominatorDescending()},
           {"solve_time_s", f.solve_time_s}};
-}
-
-nlohmann::json MinConservatismPointJson(const stability::MinConservatismPoint& p, bool with_auto) {
-  nlohmann::json j = {{"fn_hz", p.fn_hz},
-                      {"parametric", p.parametric.ratio},
-                      {"parametric_crossing_frequency_hz", p.parametric.crossing_frequency_hz},
-                      {"paper", RatioJson(p.paper.ratio, p.paper_conservatism, p.paper.critical_frequency_hz)},
-                      {"envelope", RatioJson(p.envelope.ratio, p.envelope_conservatism, p.envelope.critical_frequency_hz)},
-                      {"fitted", FittedJson(p.fitted)}};
-  if (with_auto) {
-    j["fitted_auto"] = FittedJson(p.fitted_auto);
-    j["auto_band_hz"] = {p.auto_band_low_hz, p.auto_band_high_hz};
-    j["auto_beats_uniform"] = p.auto_beats_uniform;
-  }
-  if (p.best_source == stability::BestWeightSource::kNone)
-    j["min_conservatism"] = {{"ratio", nullptr}, {"order", nullptr}, {"conservatism", nullptr}, {"weight", "none"}};
-  else
-    j["min_conservatism"] = {{"ratio", p.best_ratio},
-                             {"order", p.best_order},
-                             {"conservatism", p.best_conservatism},
-                             {"weight", stability::to_string(p.best_source)}};
-  return j;
-}
-
-
-nlohmann::json Eq1ConservatismJson(const stability::Eq1ConservatismSummary& s, bool with_auto) {
-  nlohmann::json out = nlohmann::json::object();
-  out["certification"] =
-      "certified: the weight covers the 16-vertex envelope over the coverage range, checked on a dense grid with every "
-      "local maximum of r/|W| refined (not an interval proof over the whole box); parametric: the exact margin over the "
-      "box by the Edge Theorem, each edge sampled and refined; envelope: the vertex envelope itself as the weight, the "
-      "floor of the disk model, not a certified weight";
-  out["fit_runs"] = s.fit_runs;
-  out["weights_fitted"] = s.weights_fitted;
-  out["fit_time_s"] = s.fit_time_s;
-  out["margin_time_s"] = s.margin_time_s;
-  out["fits"] = nlohmann::json::array();
-  for (const auto& fit : s.uniform_fits) out["fits"].push_back(WeightFitSummaryJson(fit));
-  if (with_auto) {
-    out["auto_fits"] = nlohmann::json::array();
-    for (const auto& b : s.auto_fits) {
-      nlohmann::json band = {{"band_hz", {b.band_low_hz, b.band_high_hz}}, {"fits", nlohmann::json::array()}};
-      for (const auto& fit : b.fits) band["fits"].push_back(WeightFitSummaryJson(fit));
-      out["auto_fits"].push_back(band);
-    }
-    out["points_auto_better"] = s.points_auto_better;
-  }
-  if (!s.terms.empty())
-    out["paper_weight"] = {{"mean_gap_db", s.terms.front().paper_figures.mean_gap_db},
-                           {"max_coverage_ratio", s.terms.front().paper_figures.max_coverage_ratio},
-                           {"certified", s.terms.front().paper_certified}};
-  out["terms"] = nlohmann::json::array();
-  for (const auto& t : s.terms) {
-    nlohmann::json term = {{"term", model::to_string(t.term)}, {"solve_time_s", t.solve_time_s}, {"points", nlohmann::json::array()}};
-    for (const auto& p : t.points) term["points"].push_back(MinConservatismPointJson(p, with_auto));
-    out["terms"].push_back(term);
-  }
-  return out;
 }
 
 }  // namespace rths::report

@@ -19,7 +19,6 @@
 #include "stability/engine_choice.hpp"
 #include "stability/margin_analysis.hpp"
 #include "stability/conservatism.hpp"
-#include "stability/min_conservatism.hpp"
 #include "stability/family_monte_carlo.hpp"
 #include "stability/margins.hpp"
 #include "stability/robust_bounds.hpp"
@@ -112,11 +111,6 @@ nlohmann::json MonteCarloJson(const stability::MonteCarloSummary& s, const model
 nlohmann::json VirtualRthsJson(const simulation::VirtualRthsSummary& s);
 /// One Ipopt weight fit (`rths conservatism`'s `fits[]`).
 nlohmann::json WeightFitSummaryJson(const uncertainty::WeightFitSummary& fit);
-/// One natural frequency of the Eq. 1 conservatism (`rths conservatism`'s `terms[].points[]`).
-nlohmann::json MinConservatismPointJson(const stability::MinConservatismPoint& p, bool with_auto);
-/// The Eq. 1 conservatism's results (`rths conservatism`'s keys after `inputs` and `compensator`:
-/// certification, fit_runs, weights_fitted, the times, fits, auto_fits, paper_weight, terms).
-nlohmann::json Eq1ConservatismJson(const stability::Eq1ConservatismSummary& s, bool with_auto);
 /// The paper's Table 1 as computed (`rths montecarlo --table1`'s `table1`, a monte_carlo analysis
 /// of a [[servo]]'s `table1`).
 nlohmann::json Table1Json(const stability::Table1Summary& t);
@@ -154,10 +148,15 @@ nlohmann::json StructureFitJson(const identification::StructureFit& fit);
 /// validation and margins (the four-pole chain's own keys hold its fit).
 nlohmann::json IdentifiedModelJson(const identification::IdentificationSummary& s);
 
-/// `terms[]` of `rths conservatism` on a loop outside Eq. 1: per term its points, each with the
-/// certified bounds (`robust_parametric`), `vertex_bound`, the weights' margins (`paper`,
-/// `envelope`, `fitted[]`: ratio, conservatism, conservatism_at_most, covers_box) and
-/// `min_conservatism`; `parametric` is null.
-nlohmann::json ConservatismJson(const std::vector<stability::ConservatismSummary>& summaries);
+/// The conservatism of a loop's weights (`rths conservatism`'s keys after `inputs` and
+/// `compensator`, a min_conservatism analysis's results), the same keys whichever engine ran:
+/// certification, reference (exact | certified_bounds), fit_band, fit_runs, weights_fitted, the
+/// times, fits[], auto_fits[], points_auto_better, paper_weight, and terms[]: per term its points,
+/// each with `parametric` (the exact box margin; null outside the Eq. 1 family) and its crossing
+/// frequency, the certified bounds (`robust_parametric`), `vertex_bound`, the weights' margins
+/// (`paper`, `envelope`, `fitted[]`, `fitted_auto[]`: ratio, conservatism, conservatism_at_most,
+/// critical_frequency_hz, covers_box, coverage; a fit also order, certified, mean_gap_db),
+/// auto_band_hz and auto_beats_uniform (null with the uniform band) and `min_conservatism`.
+nlohmann::json ConservatismJson(const stability::ConservatismResult& result);
 
 }  // namespace rths::report

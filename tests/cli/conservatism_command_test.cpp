@@ -140,8 +140,10 @@ TEST_CASE("rths conservatism --loop of a loop outside Eq. 1 sets each weight aga
   for (const auto& e : entries) {
     const double r = e["ratio"];
     if (e["covers_box"] == true) CHECK(r <= up * (1.0 + 1e-9));
-    CHECK(e["conservatism"].get<double>() == Approx(1.0 - r / up).epsilon(1e-12));
-    CHECK(e["conservatism_at_most"].get<double>() == Approx(1.0 - r / lo).epsilon(1e-12));
+    // 1 - r/p grows with p, so over p in [lo, up] it is least at lo.
+    CHECK(e["conservatism"].get<double>() == Approx(1.0 - r / lo).epsilon(1e-12));
+    CHECK(e["conservatism_at_most"].get<double>() == Approx(1.0 - r / up).epsilon(1e-12));
+    CHECK(e["conservatism"].get<double>() <= e["conservatism_at_most"].get<double>());
   }
   CHECK(p["envelope"]["covers_box"] == true);
   const auto& best = p["min_conservatism"];

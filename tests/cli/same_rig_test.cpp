@@ -52,6 +52,16 @@ nlohmann::json StudyJson(const std::string& study, const std::filesystem::path& 
   return nlohmann::json::parse(r.out);
 }
 
+// Eq. 22's coefficients a3..a0 and its Eq. 13 box (+-10 %) written as four named parameters.
+constexpr double kEq22[4] = {954.5, 5.712e5, 1.716e8, 1.942e10};
+std::string Eq22BoxAsNamedParameters() {
+  const char* names[4] = {"a3", "a2", "a1", "a0"};
+  std::string parameters = "[parameters]\n";
+  for (int k = 0; k < 4; ++k)
+    parameters += fmt::format("{} = {{ nominal = {:.17g}, range = [{:.17g}, {:.17g}] }}\n", names[k], kEq22[k], 0.9 * kEq22[k], 1.1 * kEq22[k]);
+  return parameters;
+}
+
 // Every key path of `j` (arrays by index), for comparing key sets.
 void Keys(const nlohmann::json& j, const std::string& at, std::set<std::string>* out) {
   if (j.is_object()) {
@@ -391,11 +401,8 @@ TEST_CASE("The random loops of the same-rig test cover orders 2-6, delays, delay
 
 TEST_CASE("The Eq. 1 family: --servo-preset and coefficients and the same box as named parameters give one answer") {
   const auto dir = rths::test::ScratchDir("same_rig_eq1");
-  const double a[4] = {954.5, 5.712e5, 1.716e8, 1.942e10};
-  const char* names[4] = {"a3", "a2", "a1", "a0"};
-  std::string parameters = "[parameters]\n";
-  for (int k = 0; k < 4; ++k)
-    parameters += fmt::format("{} = {{ nominal = {:.17g}, range = [{:.17g}, {:.17g}] }}\n", names[k], a[k], 0.9 * a[k], 1.1 * a[k]);
+  const double* a = kEq22;
+  const std::string parameters = Eq22BoxAsNamedParameters();
   const std::string tail = "[structure]\ndamping_ratio = 0.02\n";
   const auto coefficients = Write(dir, "coefficients.toml", fmt::format("[actuator]\ncoefficients = [{}, {}, {}, {}]\n", a[0], a[1], a[2], a[3]) + tail);
   const auto named = Write(dir, "named.toml", parameters + "[actuator]\nnumerator = [\"a0\"]\ndenominator = [1, \"a3\", \"a2\", \"a1\", \"a0\"]\n" + tail);
@@ -423,13 +430,74 @@ TEST_CASE("The Eq. 1 family: --servo-preset and coefficients and the same box as
   RequireSameAnswer(p, q, 1e-9);
 }
 
+TEST_CASE("rths conservatism on the Eq. 1 family: one answer per spelling, and the same keys when the box is written as named parameters") {
+  const auto dir = rths::test::ScratchDir("same_rig_conservatism");
+  const double* a = kEq22;
+  const std::string parameters = Eq22BoxAsNamedParameters();
+  const std::string tail = "[structure]\ndamping_ratio = 0.02\n";
+  const auto preset = Write(dir, "preset.toml", "[actuator]\npreset = \"experimental\"\n" + tail);
+  const auto coefficients = Write(dir, "coefficients.toml", fmt::format("[actuator]\ncoefficients = [{}, {}, {}, {}]\n", a[0], a[1], a[2], a[3]) + tail);
+  const auto named = Write(dir, "named.toml", parameters + "[actuator]\nnumerator = [\"a0\"]\ndenominator = [1, \"a3\", \"a2\", \"a1\", \"a0\"]\n" + tail);
+  const std::string flags = " --fn 2,8 --term stiffness --orders 2";
+  const std::vector<std::string> skip = {"command", "inputs", "loop", "engine"};
+  const auto reference = Json("conservatism --servo-preset experimental" + flags);
+  CHECK(reference["reference"] == "exact");
+  for (const auto& f : {preset, coefficients}) {
+    INFO(f);
+    RequireSameAnswer(reference, Json("conservatism --loop " + f + flags), 1e-9, skip);
+  }
+  // The same box as named parameters goes to the general engine: the same keys, no exact margin,
+  // the same certified bounds and paper weight, and the exact conservatism inside its range.
+  auto general = Json("conservatism --loop " + named + flags);
+  CHECK(general["reference"] == "certified_bounds");
+  nlohmann::json p = reference, q = general;
+  for (auto* j : {&p, &q})
+    for (const auto& k : skip) j->erase(k);
+  std::set<std::string> kp, kq;
+  Keys(p, "", &kp);
+  Keys(q, "", &kq);
+  CHECK(kp == kq);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const auto& x = p["terms"][0]["points"][i];
+    const auto& y = q["terms"][0]["points"][i];
+    REQUIRE(x["parametric"].is_number());
+    CHECK(y["parametric"].is_null());
+    std::string why;
+    Same(x["robust_parametric"], y["robust_parametric"], "robust_parametric", 1e-9, &why);
+    Same(x["paper"]["ratio"], y["paper"]["ratio"], "paper", 1e-9, &why);
+    INFO(why);
+    CHECK(why.empty());
+    const double exact_conservatism = x["paper"]["conservatism"];
+    CHECK(y["paper"]["conservatism"].get<double>() <= exact_conservatism + 1e-12);
+    CHECK(y["paper"]["conservatism_at_most"].get<double>() >= exact_conservatism - 1e-12);
+  }
+}
+
+TEST_CASE("rths weight fits one envelope whichever way the rig is written, the weight rths margin --weight fitted:N uses") {
+  const auto dir = rths::test::ScratchDir("same_rig_weight");
+  const auto preset = Write(dir, "preset.toml", "[actuator]\npreset = \"tang2018\"\n");
+  // Eq. 12 as printed in the paper.
+  const auto coefficients = Write(dir, "coefficients.toml", "[actuator]\ncoefficients = [714.5, 3.393e5, 6.469e7, 5.659e9]\n");
+  const std::vector<std::string> skip = {"command", "inputs", "loop", "engine"};
+  const auto reference = Json("weight --servo-preset tang2018 --order 2 --quiet");
+  CHECK(reference["certified"] == true);
+  CHECK_THAT(reference["envelope"].get<std::string>(), Catch::Contains("whole parameter box"));
+  for (const std::string& f : {preset, coefficients}) {
+    INFO(f);
+    RequireSameAnswer(reference, Json("weight --quiet --order 2 --loop " + f), 1e-9, skip);
+  }
+  // The weight fitted here is the one `margin --weight fitted:2` uses (margin echoes its fit).
+  const auto margin = Json("margin --servo-preset tang2018 --fn 5 --weight fitted:2");
+  const auto& fit = margin["weight_fit"];
+  REQUIRE(fit.is_object());
+  CHECK(fit["num"] == reference["num"]);
+  CHECK(fit["den"] == reference["den"]);
+}
+
 TEST_CASE("The Eq. 1 family through montecarlo and simulate: --servo-preset, coefficients and the box as named parameters give one answer") {
   const auto dir = rths::test::ScratchDir("same_rig_eq1_mc_sim");
-  const double a[4] = {954.5, 5.712e5, 1.716e8, 1.942e10};
-  const char* names[4] = {"a3", "a2", "a1", "a0"};
-  std::string parameters = "[parameters]\n";
-  for (int k = 0; k < 4; ++k)
-    parameters += fmt::format("{} = {{ nominal = {:.17g}, range = [{:.17g}, {:.17g}] }}\n", names[k], a[k], 0.9 * a[k], 1.1 * a[k]);
+  const double* a = kEq22;
+  const std::string parameters = Eq22BoxAsNamedParameters();
   const std::string tail = "[structure]\ndamping_ratio = 0.02\n[compensator]\nkind = \"lae\"\n";
   const auto preset_file = Write(dir, "preset.toml", "[actuator]\npreset = \"experimental\"\n" + tail);
   const auto coefficients =

@@ -542,10 +542,10 @@ fn_hz = [2, 8]
   // The same numbers from the library.
   const Study study = ParseStudy(toml, "inline.toml", "/");
   const model::LoopDescription& loop = study.Loop("lag").description;
-  stability::MarginOptions o;
-  o.natural_frequencies_hz = {2, 8};
-  const auto weights = stability::ChooseConservatismWeights(loop, {1, 2, 3, 4});
-  const auto s = stability::ComputeConservatism(loop, {model::SpecimenTerm::kStiffness}, weights, std::nullopt, "none", o);
+  stability::ConservatismOptions o;
+  o.terms = {model::SpecimenTerm::kStiffness};
+  o.margins.natural_frequencies_hz = {2, 8};
+  const auto s = stability::ComputeConservatism(loop, std::nullopt, "none", o).terms;
   for (std::size_t i = 0; i < 2; ++i) {
     const nlohmann::json& p = terms[0]["points"][i];
     CHECK(p["parametric"].is_null());

@@ -765,7 +765,7 @@ fn_hz = [1, 4, 9, 16]
 )",
                                                "min_conservatism", &out);
   REQUIRE(s.analyses.size() == 1);
-  CHECK_THAT(s.analyses[0].note, Catch::StartsWith("1 fit run(s), 4 weights"));
+  CHECK_THAT(s.analyses[0].note, Catch::Contains("; 1 fit run(s), 4 weights;"));
   const fs::path csv = out / "figures" / "cons.csv";
   REQUIRE(fs::exists(csv));
   for (const char* ext : {".gp", ".tex", ".pdf", ".png"}) CHECK(fs::exists(out / "figures" / (std::string("cons") + ext)));
@@ -811,7 +811,8 @@ fn_hz = [1, 4, 9, 16]
   CHECK(rows == 4);
   const std::string t = ReadText(out / "report.tex");
   CHECK(t.find("floor of the disk model") != std::string::npos);
-  CHECK(t.find("fitted once for this servo") != std::string::npos);
+  CHECK(t.find("fitted once for the rig") != std::string::npos);
+  CHECK(t.find("Edge Theorem") != std::string::npos);  // the Eq. 1 family: against the exact box margin
 }
 
 TEST_CASE("A compensator_design study writes its table and a margin figure whose optimum is a real margin") {
