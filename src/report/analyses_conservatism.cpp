@@ -152,8 +152,8 @@ Section MinConservatism(const AnalysisSpec& a, const Context& ctx) {
   }
   section.latex += fmt::format("{} \\texttt{{{}}} ({}), $\\xi = {:g}$, compensator {}, {} natural frequencies from {:g} to {:g}~Hz. ",
                                sv ? "Servo model" : "Loop", EscapeLatex(sv ? sv->name : a.loop),
-                               EscapeLatex(r.exact ? fmt::format("the Eq. 1 family, $\\pm{:g}\\,\\%$ box", 100 * loop.relative_uncertainty)
-                                                   : stability::ChooseEngine(loop).why_not_eq1),
+                               r.exact ? fmt::format("the Eq.~1 family, $\\pm{:g}\\,\\%$ box", 100 * loop.relative_uncertainty)
+                                       : EscapeLatex(stability::ChooseEngine(loop).why_not_eq1),
                                o.margins.damping_ratio, EscapeLatex(cname), a.fn_hz.size(), a.fn_hz.front(), a.fn_hz.back());
   if (r.exact)
     section.latex += "The conservatism of a weight is $1 - p/p_\\mathrm{exact}$, $p_\\mathrm{exact}$ being the exact margin over the box "

@@ -813,6 +813,7 @@ fn_hz = [1, 4, 9, 16]
   CHECK(t.find("floor of the disk model") != std::string::npos);
   CHECK(t.find("fitted once for the rig") != std::string::npos);
   CHECK(t.find("Edge Theorem") != std::string::npos);  // the Eq. 1 family: against the exact box margin
+  CHECK(t.find("the Eq.~1 family, $\\pm10\\,\\%$ box") != std::string::npos);  // typeset, not escaped
 }
 
 TEST_CASE("A compensator_design study writes its table and a margin figure whose optimum is a real margin") {
