@@ -51,7 +51,7 @@ constexpr double kRatioResolution = 1e-6;
 /// weight whichever other orders are asked for, and the same as `rths margin --weight fitted:N`).
 std::vector<uncertainty::WeightChoice> FittedChoices(const uncertainty::Weight& target, const std::vector<int>& orders,
                                                      const uncertainty::WeightFitOptions& fit) {
-  const auto chain = FitBoxEnvelopeWeights(target, orders.back(), fit);
+  const auto chain = uncertainty::FitEnvelopeWeights(target, orders.back(), fit);
   std::vector<uncertainty::WeightChoice> out;
   for (int order : orders) out.push_back(chain[static_cast<std::size_t>(order - 1)]);
   return out;

@@ -173,23 +173,6 @@ uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDes
   throw std::invalid_argument("weight '" + spec + "' for a loop file: must be paper, envelope, box-envelope or fitted:N (N = 1..4)");
 }
 
-std::vector<uncertainty::WeightChoice> FitBoxEnvelopeWeights(const uncertainty::Weight& target, int max_order,
-                                                             const uncertainty::WeightFitOptions& options) {
-  if (max_order < 1 || max_order > 4) throw std::invalid_argument(fmt::format("FitBoxEnvelopeWeights: order {} must be in 1..4", max_order));
-  const auto start = std::chrono::steady_clock::now();
-  std::vector<int> orders;
-  for (int k = 1; k <= max_order; ++k) orders.push_back(k);
-  const auto fits = uncertainty::FitWeights([target](double w) { return target.Magnitude(w); }, orders, options);
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::vector<uncertainty::WeightChoice> out;
-  for (const auto& fit : fits)
-    out.push_back({fit.weight().WithCoverage(fit.certified, fmt::format("fitted by Ipopt to the true envelope of the box: {} on the dense grid ({})",
-                                                                        fit.certified ? "certified" : "NOT certified",
-                                                                        uncertainty::to_string(fit.status))),
-                   fit, seconds});
-  return out;
-}
-
 uncertainty::WeightChoice ChooseLoopWeight(const std::string& spec, const model::LoopDescription& loop, const uncertainty::PaperWeightOptions& paper) {
   const auto order = uncertainty::FittedWeightOrder(spec);
   if (!order) return {MakeLoopWeight(spec, loop, paper), std::nullopt, 0.0};
@@ -200,7 +183,7 @@ uncertainty::WeightChoice ChooseLoopWeight(const std::string& spec, const model:
                                               "no uncertain parameters (a range, relative or sigma) or coefficient box");
   const auto start = std::chrono::steady_clock::now();
   const uncertainty::Weight target = MakeLoopWeight("box-envelope", loop, paper);
-  uncertainty::WeightChoice c = FitBoxEnvelopeWeights(target, *order).back();
+  uncertainty::WeightChoice c = uncertainty::FitEnvelopeWeights(target, *order).back();
   c.fit_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return c;
 }

@@ -134,12 +134,6 @@ ParametricLoopFamily ActuatorFamily(const model::LoopDescription& loop);
 /// parameters (no certificate).
 uncertainty::Weight LoopBoxEnvelopeWeight(const model::LoopDescription& loop, const uncertainty::BoxEnvelopeOptions& options = {});
 
-/// Ipopt's chained fits of orders 1..max_order (in 1..4) to `target`, the box's true envelope
-/// (box-envelope): one WeightChoice per order, covering the box where its fit is certified on the
-/// dense grid; each carries the whole chain's time. The one fit of `fitted:N` weights.
-std::vector<uncertainty::WeightChoice> FitBoxEnvelopeWeights(const uncertainty::Weight& target, int max_order,
-                                                             const uncertainty::WeightFitOptions& options = {});
-
 uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDescription& loop,
                                    const uncertainty::PaperWeightOptions& paper = {});
 /// MakeLoopWeight with, for `fitted:N`, the summary of the fit (order, coefficients, status) and

@@ -285,3 +285,21 @@ TEST_CASE("Conservatism refuses bad orders, terms, auto band settings, an MDOF l
   CHECK(stability::ParseFitBand("auto") == stability::FitBand::kAuto);
   CHECK_THROWS_WITH(stability::ParseFitBand("narrow"), Catch::Contains("narrow"));
 }
+
+TEST_CASE("fitted:N is one weight whether the Eq. 13 box is given as a box or as the servo's loop") {
+  const model::ServoModel servo = model::ServoModel::Preset("tang2018");
+  const auto on_box = uncertainty::ChooseWeight("fitted:2", model::ParameterBox(servo, 0.10));
+  const auto on_loop = stability::ChooseLoopWeight("fitted:2", Eq1Loop(servo));
+  REQUIRE(on_box.fit);
+  REQUIRE(on_loop.fit);
+  CHECK(on_box.fit->NumeratorDescending() == on_loop.fit->NumeratorDescending());
+  CHECK(on_box.fit->DenominatorDescending() == on_loop.fit->DenominatorDescending());
+  CHECK(on_box.weight.covers_box() == on_box.fit->certified);
+  CHECK(on_box.weight.coverage() == on_loop.weight.coverage());
+  // It covers the 16 vertices' envelope too, which lies below the true envelope.
+  const model::ParameterBox box(servo, 0.10);
+  for (double hz : {0.1, 1.0, 10.0, 30.0, 100.0}) {
+    const double w = 6.283185307179586 * hz;
+    CHECK(on_box.weight.Magnitude(w) >= uncertainty::VertexEnvelope(box, w).value);
+  }
+}
