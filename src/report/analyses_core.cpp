@@ -19,6 +19,7 @@
 #include "uncertainty/envelope_check.hpp"
 #include "report/latex.hpp"
 #include "report/result_json.hpp"
+#include "stability/margin_analysis.hpp"
 #include "stability/margin_curve.hpp"
 #include "symbolic/symbolic_transfer_function.hpp"
 #include "uncertainty/weight.hpp"
@@ -148,6 +149,12 @@ uncertainty::Weight StudyWeight(const std::string& spec, const model::ParameterB
   if (spec == "paper-smallest-real-part")
     return uncertainty::MakeWeight("paper", box, {uncertainty::PaperWeightPoleRule::kSmallestRealPart, 0.85});
   return uncertainty::MakeWeight(spec, box);
+}
+
+uncertainty::Weight StudyWeight(const std::string& spec, const model::LoopDescription& loop) {
+  if (spec == "paper-smallest-real-part")
+    return stability::MakeLoopWeight("paper", loop, {uncertainty::PaperWeightPoleRule::kSmallestRealPart, 0.85});
+  return stability::ChooseLoopWeight(spec, loop).weight;
 }
 
 void FitRatioAxisTop(FigureSpec& spec, const std::string& x_column) {

@@ -398,7 +398,7 @@ Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx) {
     loop = model::LoopDescription::FromServo(servo, sv.uncertainty);
     loop.damping_ratio = ctx.study->damping_ratio;
     loop.compensator.sample_rate_hz = ctx.study->sample_rate_hz;
-    weight = std::make_unique<uncertainty::Weight>(StudyWeight(wspec, model::ParameterBox(servo, sv.uncertainty)));
+    weight = std::make_unique<uncertainty::Weight>(StudyWeight(wspec, loop));
     // The one resolution of every command and analysis: the servo's keys, the study's
     // [defaults] delay_steps, else the servo's estimated delay (in whole samples).
     delay_steps = CompensatorChoiceFor("ic", sv, *ctx.study).options.DelaySteps();

@@ -154,6 +154,9 @@ std::string PaperFigure(const ServoSpec& servo, int figure);
 /// The weight a study names: paper | paper-smallest-real-part (Eq. 14 read literally) |
 /// envelope | fitted:N (uncertainty::MakeWeight).
 uncertainty::Weight StudyWeight(const std::string& spec, const model::ParameterBox& box);
+/// The same for a loop, as every command chooses it (stability::ChooseLoopWeight): the weights of
+/// the loop analyses; on a [[servo]]'s loop the same weights as on its box.
+uncertainty::Weight StudyWeight(const std::string& spec, const model::LoopDescription& loop);
 /// The x range [Hz] of a plot over these natural frequencies: from 0 for a dense grid that starts
 /// near 0, else the points' span with a margin (so that a two-point plot is not squashed against 0).
 std::pair<double, double> FrequencyAxisRange(const std::vector<double>& fn_hz);

@@ -26,7 +26,6 @@ namespace rths::report::detail {
 Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
   const ServoSpec& sv = ctx.study->Servo(a.servo);
   const model::ServoModel servo = sv.Model();
-  const model::ParameterBox box(servo, sv.uncertainty);
   Section section;
   section.latex = Heading(a);
   FigureSpec spec;
@@ -69,7 +68,7 @@ Section MarginCurve(const AnalysisSpec& a, const Context& ctx, ReproductionInput
   };
   std::vector<Job> jobs;
   std::vector<std::shared_ptr<uncertainty::Weight>> weights;
-  for (const auto& wspec : a.weights) weights.push_back(std::make_shared<uncertainty::Weight>(StudyWeight(wspec, box)));
+  for (const auto& wspec : a.weights) weights.push_back(std::make_shared<uncertainty::Weight>(StudyWeight(wspec, loop)));
   for (std::size_t ci = 0; ci < a.compensators.size(); ++ci) {
     const std::string& cname = a.compensators[ci];
     std::optional<lti::TransferFunction> comp;

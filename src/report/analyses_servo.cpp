@@ -11,6 +11,7 @@
 
 #include "model/rths_loop.hpp"
 #include "report/analyses_detail.hpp"
+#include "uncertainty/corner_envelope.hpp"
 #include "report/result_json.hpp"
 #include "report/latex.hpp"
 #include "stability/margin_curve.hpp"
@@ -136,11 +137,20 @@ Section ServoResponse(const AnalysisSpec& a, const Context& ctx) {
   return section;
 }
 
+// Fig. 7 for any rig: a [[servo]] is its Eq. 1 loop (the 16 vertices of the Eq. 13 box), a [[loop]]
+// the corners of its own box; the weights are the ones every command uses for that loop.
 Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInputs* inputs) {
-  const ServoSpec& sv = ctx.study->Servo(a.servo);
-  const model::ServoModel servo = sv.Model();
-  const model::ParameterBox box(servo, sv.uncertainty);
-  const auto vertices = box.Vertices();
+  const ServoSpec* sv = a.loop.empty() ? &ctx.study->Servo(a.servo) : nullptr;
+  const model::LoopDescription loop = sv ? model::LoopDescription::FromServo(sv->Model(), sv->uncertainty) : ctx.study->Loop(a.loop).description;
+  const std::string rig = sv ? "servo model \\texttt{" + EscapeLatex(sv->name) + "}" : "loop \\texttt{" + EscapeLatex(a.loop) + "}";
+  const uncertainty::CornerPerturbations corners = [&] {
+    try {
+      return uncertainty::MakeCornerPerturbations(loop);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("[[analysis]] '" + a.id + "': " + e.what());
+    }
+  }();
+  const std::size_t n_corners = corners.corners.size();
   const auto f = LogGrid(a.frequency_min_hz, a.frequency_max_hz, a.points);
   FigureSpec spec;
   spec.id = a.id;
@@ -148,18 +158,20 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInp
   spec.y = {{"Magnitude [dB]", "Magnitude [dB]"}, false, -80.0, 10.0};
   spec.legend = "top left";
   const int fc = spec.data.AddColumn("frequency_hz", f);
-  for (std::size_t v = 0; v < vertices.size(); ++v) {
+  for (std::size_t v = 0; v < n_corners; ++v) {
     std::vector<double> y;
-    for (double x : f) y.push_back(20.0 * std::log10(uncertainty::NormalizedPerturbation(servo, vertices[v], kTwoPi * x)));
+    for (double x : f) y.push_back(20.0 * std::log10(corners.At(v, kTwoPi * x)));
     Series s;
     s.x_column = fc;
     s.y_column = spec.data.AddColumn(fmt::format("vertex{:02d}_db", v), y);
     s.thin = true;
-    s.title = v == 0 ? Text("normalised perturbations |Gv/G - 1|, 16 vertices", "$|G_v/G - 1|$, 16 vertices") : Text("");
+    s.title = v == 0 ? Text(fmt::format("normalised perturbations |Gv/G - 1|, {} vertices", n_corners),
+                            fmt::format("$|G_v/G - 1|$, {} vertices", n_corners))
+                     : Text("");
     spec.series.push_back(s);
   }
   std::vector<double> env;
-  for (double x : f) env.push_back(uncertainty::VertexEnvelope(box, kTwoPi * x).value);
+  for (double x : f) env.push_back(corners.Envelope(kTwoPi * x));
   {
     std::vector<double> y;
     for (double e : env) y.push_back(20.0 * std::log10(e));
@@ -184,7 +196,7 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInp
   // summary.json: each weight's coverage of the vertex envelope on the figure's grid.
   nlohmann::json weights = nlohmann::json::array();
   for (const auto& wspec : a.weights) {
-    const uncertainty::Weight w = StudyWeight(wspec, box);
+    const uncertainty::Weight w = StudyWeight(wspec, loop);
     std::vector<double> y;
     double worst_band = 0.0, worst_all = 0.0, gap = 0.0;
     double worst_band_hz = 0.0;
@@ -211,7 +223,7 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInp
       Series s;
       s.x_column = fc;
       s.y_column = column;
-      s.title = Text(WeightLabel(wspec, &sv));
+      s.title = Text(WeightLabel(wspec, sv));
       s.style_index = style++;
       spec.series.push_back(s);
     }
@@ -232,9 +244,9 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInp
       const auto n = tf.Normalized();
       formula = "$\\frac{" + poly(n.num()) + "}{" + poly(n.den()) + "}$";
     }
-    if (inputs && band_n > 0)
-      inputs->coverages.push_back({a.id, servo.coefficients(), sv.uncertainty, wspec, f.front(), f[band_n - 1], band_n, worst_band, worst_band_hz});
-    t.rows.push_back({EscapeLatex(WeightLabel(wspec, &sv)), formula, fmt::format("{:.3f}", worst_band), fmt::format("{:.3f}", worst_all),
+    if (inputs && sv && band_n > 0)
+      inputs->coverages.push_back({a.id, sv->Model().coefficients(), sv->uncertainty, wspec, f.front(), f[band_n - 1], band_n, worst_band, worst_band_hz});
+    t.rows.push_back({EscapeLatex(WeightLabel(wspec, sv)), formula, fmt::format("{:.3f}", worst_band), fmt::format("{:.3f}", worst_all),
                       gap_n ? fmt::format("{:.2f}", gap / gap_n) : "--"});
     weights.push_back({{"weight", wspec},
                        {"max_ratio_to_100hz", band_n ? JsonNumber(worst_band) : nlohmann::json(nullptr)},
@@ -246,9 +258,9 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInp
   }
   const FigureFiles files = AddFigure(spec, ctx, &section);
   section.latex += FigureLatex(files,
-                               fmt::format("Normalised perturbations $|G_v(j\\omega)/G(j\\omega) - 1|$ of the 16 vertices of servo "
-                                           "model \\texttt{{{}}}, their envelope and the weights{}.",
-                                           EscapeLatex(sv.name), PaperFigure(sv, 7)),
+                               fmt::format("Normalised perturbations $|G_v(j\\omega)/G(j\\omega) - 1|$ of the {} vertices of {}, their "
+                                           "envelope and the weights{}.",
+                                           n_corners, rig, sv ? PaperFigure(*sv, 7) : std::string()),
                                a.id);
   section.latex += ToLatex(t);
   // The vertices need not bound the perturbation (it is not convex in the coefficients): how far
@@ -256,7 +268,7 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInp
   uncertainty::InteriorCheckOptions io;
   io.frequency_low_hz = a.frequency_min_hz;
   io.frequency_high_hz = a.frequency_max_hz;
-  const auto interior = uncertainty::CheckEnvelopeInterior(box, io);
+  const auto interior = uncertainty::CheckCornerEnvelopeInterior(loop, io);
   section.latex += fmt::format(
       "Interior check: {} plants drawn uniformly in the box (seed {}), {} frequencies: {}.\n\n", interior.samples, interior.seed,
       interior.frequencies,
@@ -264,7 +276,8 @@ Section Perturbations(const AnalysisSpec& a, const Context& ctx, ReproductionInp
           ? std::string("no interior plant exceeds the vertex envelope")
           : fmt::format("interior plants exceed the vertex envelope at {} frequencies, by at most {:.2g}~\\% (at {:.3g}~Hz)",
                         interior.exceedances.size(), 100.0 * interior.max_relative_excess, interior.max_relative_excess_frequency_hz));
-  section.results = {{"loop", LoopJson(model::LoopDescription::FromServo(servo, sv.uncertainty))},
+  section.results = {{"loop", LoopJson(loop)},
+                     {"vertices", n_corners},
                      {"frequency_hz", {a.frequency_min_hz, a.frequency_max_hz}},
                      {"points", a.points},
                      {"weights", std::move(weights)},

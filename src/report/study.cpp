@@ -48,7 +48,7 @@ std::vector<std::string> KeysOf(AnalysisKind kind) {
   switch (kind) {
     // With `loop` instead of `servo`: the loop's actuator at the corners of its parameter box.
     case AnalysisKind::kServoResponse: add({"servo", "loop", "frequency_min_hz", "frequency_max_hz", "points"}); break;
-    case AnalysisKind::kPerturbations: add({"servo", "frequency_min_hz", "frequency_max_hz", "points", "weights"}); break;
+    case AnalysisKind::kPerturbations: add({"servo", "loop", "frequency_min_hz", "frequency_max_hz", "points", "weights"}); break;
     case AnalysisKind::kMarginCurve: add({"servo", "term", "fn_hz", "weights", "compensators", "parametric", "nominal"}); break;
     case AnalysisKind::kEquations: add({"servo", "compensators"}); break;
     // With `loop` instead of `servo`: the loop file's [compensator] settings for each kind.
@@ -252,8 +252,10 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
   const bool loop_design = a.kind == AnalysisKind::kCompensatorDesign && t.contains("loop");
   const bool loop_response = a.kind == AnalysisKind::kServoResponse && t.contains("loop");
   const bool loop_compensators = a.kind == AnalysisKind::kCompensators && t.contains("loop");
-  const bool on_loop = loop_monte_carlo || loop_virtual_rths || loop_conservatism || loop_design || loop_response || loop_compensators;
-  if ((loop_conservatism || loop_design || loop_response || loop_compensators) && t.contains("servo"))
+  const bool loop_perturbations = a.kind == AnalysisKind::kPerturbations && t.contains("loop");
+  const bool on_loop =
+      loop_monte_carlo || loop_virtual_rths || loop_conservatism || loop_design || loop_response || loop_compensators || loop_perturbations;
+  if ((loop_conservatism || loop_design || loop_response || loop_compensators || loop_perturbations) && t.contains("servo"))
     r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
   if (loop_virtual_rths) {
     if (t.contains("servo")) r.Fail(*t.get("servo"), "servo", "give servo or loop, not both");
@@ -285,7 +287,8 @@ AnalysisSpec ReadAnalysis(const toml::table& t, const std::string& file, int ind
   }
   if (accepts("loop") && (on_loop || (a.kind != AnalysisKind::kMonteCarlo && a.kind != AnalysisKind::kVirtualRths &&
                                       a.kind != AnalysisKind::kMinConservatism && a.kind != AnalysisKind::kCompensatorDesign &&
-                                      a.kind != AnalysisKind::kServoResponse && a.kind != AnalysisKind::kCompensators))) {
+                                      a.kind != AnalysisKind::kServoResponse && a.kind != AnalysisKind::kCompensators &&
+                                      a.kind != AnalysisKind::kPerturbations))) {
     const auto s = r.String("loop");
     if (!s) r.FailTable("needs loop = \"NAME\" naming a [[loop]] table");
     a.loop = *s;

@@ -36,7 +36,7 @@ struct ServoSpec {
 /// What an analysis computes and how the report shows it.
 enum class AnalysisKind {
   kServoResponse,   ///< Fig. 6: servo frequency response with the 16 vertices of the box
-  kPerturbations,   ///< Fig. 7: normalised perturbations, weights and the vertex envelope
+  kPerturbations,   ///< Fig. 7: normalised perturbations, weights and the vertex envelope (of a [[servo]], or of any loop = "NAME")
   kMarginCurve,     ///< Figs. 8, 10, 13, 17-19: nominal, robust (per weight) and exact parametric margins
   kEquations,       ///< Eq. 13, 15 (and the compensators' Eqs. 17-20 when available) typeset from the symbolic model
   kCompensators,    ///< Fig. 9: the compensators, discrete vs Tustin

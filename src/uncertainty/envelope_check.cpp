@@ -39,47 +39,8 @@ void InteriorCheckOptions::Validate() const {
     throw std::invalid_argument(fmt::format("InteriorCheckOptions::relative_tolerance = {:g} must be >= 0", relative_tolerance));
 }
 
-InteriorCheckSummary CheckEnvelopeInterior(const model::ParameterBox& box, const InteriorCheckOptions& options) {
-  options.Validate();
-  if (!(box.relative_half_width() > 0.0))
-    throw std::invalid_argument(fmt::format("uncertainty (box relative half-width) = {:g}: must be in (0, 1)", box.relative_half_width()));
-  const auto start = std::chrono::steady_clock::now();
-  std::mt19937_64 generator(options.seed);
-  const auto plants = box.UniformSamples(static_cast<std::size_t>(options.samples), generator);
-  InteriorCheckSummary s;
-  s.samples = options.samples;
-  s.seed = options.seed;
-  const auto freqs = LogGridHz(options.frequency_low_hz, options.frequency_high_hz, options.points_per_decade);
-  s.frequencies = static_cast<int>(freqs.size());
-  for (double f : freqs) {
-    const double w = kTwoPi * f;
-    const double r = VertexEnvelope(box, w).value;
-    double worst = 0.0;
-    std::size_t at = 0;
-    for (std::size_t k = 0; k < plants.size(); ++k) {
-      const double v = NormalizedPerturbation(box.nominal(), plants[k], w);
-      if (v > worst) {
-        worst = v;
-        at = k;
-      }
-    }
-    if (worst > r * (1.0 + options.relative_tolerance)) {
-      EnvelopeExcess e;
-      e.frequency_hz = f;
-      e.envelope = r;
-      e.interior = worst;
-      e.excess = worst - r;
-      e.relative_excess = worst / r - 1.0;
-      e.plant = plants[at].coefficients();
-      if (e.relative_excess > s.max_relative_excess) {
-        s.max_relative_excess = e.relative_excess;
-        s.max_relative_excess_frequency_hz = f;
-      }
-      s.exceedances.push_back(e);
-    }
-  }
-  s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return s;
+std::vector<double> InteriorCheckOptions::FrequenciesHz() const {
+  return LogGridHz(frequency_low_hz, frequency_high_hz, points_per_decade);
 }
 
 std::string InteriorCheckSummary::BriefReport() const {

@@ -1,10 +1,10 @@
 #pragma once
 /// @file
-/// Checks of the worst-case vertex envelope (Eq. 13): does any interior point of the box exceed
-/// it, and the data of Fig. 7 (normalised perturbations of the vertices, Eq. 16, with weights).
+/// The options and the outcome of the interior check of the corners' envelope (Eq. 16 on the Eq. 13
+/// box): does any interior point of the box exceed it (CheckCornerEnvelopeInterior, corner_envelope.hpp).
 
-#include <array>
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -13,9 +13,9 @@
 
 namespace rths::uncertainty {
 
-/// Options of CheckEnvelopeInterior.
+/// Options of CheckCornerEnvelopeInterior.
 struct InteriorCheckOptions {
-  int samples = 2000;                  // interior plants drawn uniformly in the box (ParameterBox::UniformSamples)
+  int samples = 2000;                  // interior plants drawn uniformly in the box
   std::uint64_t seed = 20260413;       // seed of the std::mt19937_64 that draws them
   double frequency_low_hz = 1e-3;      // lower end of the logarithmic frequency grid [Hz]
   double frequency_high_hz = 1e3;      // upper end [Hz]
@@ -25,6 +25,8 @@ struct InteriorCheckOptions {
   double relative_tolerance = 1e-12;
   /// Throws std::invalid_argument naming the field, its value and the accepted range.
   void Validate() const;
+  /// The logarithmic grid of the check [Hz], both ends included.
+  std::vector<double> FrequenciesHz() const;
 };
 
 /// One frequency at which an interior plant exceeds the vertex envelope.
@@ -34,7 +36,7 @@ struct EnvelopeExcess {
   double interior = 0.0;               ///< the largest |G/G0 - 1| over the samples
   double excess = 0.0;                 ///< interior - envelope
   double relative_excess = 0.0;        ///< interior / envelope - 1
-  std::array<double, 4> plant{};       ///< {a3, a2, a1, a0} of the sample attaining `interior`
+  std::map<std::string, double> parameters;  ///< the parameter values of the sample attaining `interior` (named parameters, or a3..a0)
 };
 
 /// The outcome of the interior check.
@@ -51,11 +53,5 @@ struct InteriorCheckSummary {
   std::string BriefReport() const;
   std::string FullReport() const;
 };
-
-/// Draws interior plants of `box` and reports the frequencies where one of them exceeds the vertex
-/// envelope of Eq. (13), with the excess. The perturbation |G/G0 - 1| is not convex in the
-/// coefficients, so the vertices need not bound it; this measures by how much they fail to.
-/// Throws std::invalid_argument for bad options or a box of zero width.
-InteriorCheckSummary CheckEnvelopeInterior(const model::ParameterBox& box, const InteriorCheckOptions& options = {});
 
 }  // namespace rths::uncertainty

@@ -873,3 +873,90 @@ points = 40
                                "inline.toml", "/"),
                     Catch::Contains("nope"));
 }
+
+TEST_CASE("A perturbations analysis of a loop draws its corners' perturbations and checks its interior, and a servo's is the same rig's") {
+  // References written here: a lightly damped second-order actuator wn^2 / (s^2 + 0.04 wn s + wn^2)
+  // with wn in [100, 150] (nominal 125), evaluated in the test at both corners; the [[servo]]
+  // against the same Eq. 1 rig written as a [[loop]] (its Eq. 13 box), number for number.
+  const Scratch out("loop_perturbations");
+  const auto j = out.Run(R"toml(
+[study]
+title = "perturbations"
+[[servo]]
+name = "eq12"
+preset = "tang2018"
+[[loop]]
+name = "eq12_loop"
+[loop.actuator]
+preset = "tang2018"
+[[loop]]
+name = "resonant"
+[loop.parameters]
+wn = { nominal = 125.0, range = [100.0, 150.0] }
+[loop.actuator]
+expression = "wn^2/(s^2 + 0.04*wn*s + wn^2)"
+[[analysis]]
+kind = "perturbations"
+id = "on_servo"
+servo = "eq12"
+points = 60
+weights = ["paper", "envelope", "fitted:1"]
+[[analysis]]
+kind = "perturbations"
+id = "on_loop"
+loop = "eq12_loop"
+points = 60
+weights = ["paper", "envelope", "fitted:1"]
+[[analysis]]
+kind = "perturbations"
+id = "resonant"
+loop = "resonant"
+frequency_min_hz = 1
+frequency_max_hz = 100
+points = 81
+weights = ["paper", "envelope"]
+)toml");
+  const auto& servo = j["analyses"][0]["results"];
+  const auto& same = j["analyses"][1]["results"];
+  CHECK(servo["vertices"] == 16);
+  CHECK(same["vertices"] == 16);
+  REQUIRE(servo["weights"].size() == 3);
+  for (std::size_t w = 0; w < 3; ++w)
+    for (const char* key : {"max_ratio_to_100hz", "max_ratio", "mean_gap_db"}) {
+      INFO(servo["weights"][w]["weight"] << " " << key);
+      CHECK_THAT(same["weights"][w][key].get<double>(), Catch::Matchers::WithinRel(servo["weights"][w][key].get<double>(), 1e-12));
+    }
+  CHECK(same["interior_check"] == servo["interior_check"]);
+  // The fitted weight covers the true envelope of the box, so it covers the vertices too.
+  CHECK(servo["weights"][2]["covers_box"] == true);
+  CHECK(servo["weights"][2]["max_ratio"].get<double>() <= 1.0);
+  const Csv a = ReadCsv(out.path / "figures" / "on_servo.csv"), b = ReadCsv(out.path / "figures" / "on_loop.csv");
+  REQUIRE(a.header == b.header);
+  for (std::size_t r = 0; r < a.rows.size(); ++r)
+    for (std::size_t c = 0; c < a.header.size(); ++c) CHECK_THAT(b.rows[r][c], Catch::Matchers::WithinAbs(a.rows[r][c], 1e-9));
+
+  const auto& resonant = j["analyses"][2]["results"];
+  CHECK(resonant["vertices"] == 2);
+  // Between the corners the plant with wn = w resonates: the interior exceeds the corners' envelope.
+  CHECK(resonant["interior_check"]["vertices_suffice"] == false);
+  const Csv r = ReadCsv(out.path / "figures" / "resonant.csv");
+  REQUIRE(r.header.size() >= 4);
+  CHECK(r.header[1] == "vertex00_db");
+  CHECK(r.header[2] == "vertex01_db");
+  CHECK(r.header[3] == "envelope_db");
+  auto g = [](double wn, double f_hz) {
+    const std::complex<double> s(0.0, 2.0 * 3.141592653589793 * f_hz);
+    return wn * wn / (s * s + 0.04 * wn * s + wn * wn);
+  };
+  for (const auto& row : r.rows) {
+    const double f = row[0];
+    const double corners = std::max(std::abs(g(100.0, f) / g(125.0, f) - 1.0), std::abs(g(150.0, f) / g(125.0, f) - 1.0));
+    INFO(f << " Hz");
+    CHECK_THAT(row[3], Catch::Matchers::WithinAbs(20.0 * std::log10(corners), 1e-5));  // the CSV's digits
+  }
+  CHECK(out.Tex().find("the 2 vertices of loop") != std::string::npos);
+  CHECK_THROWS_WITH(ParseStudy("[[servo]]\nname = \"s\"\npreset = \"experimental\"\n" + std::string(kSdofLoop) +
+                                   "[[analysis]]\nkind = \"perturbations\"\nid = \"p\"\nservo = \"s\"\nloop = \"eq12\"\n",
+                               "inline.toml", "/"),
+                    Catch::Contains("give servo or loop, not both"));
+}
