@@ -21,6 +21,7 @@
 #include "report/paper_reference.hpp"
 #include "report/result_json.hpp"
 #include "stability/engine_choice.hpp"
+#include "stability/margin_analysis.hpp"
 #include "stability/margins.hpp"
 #include "stability/monte_carlo.hpp"
 #include "stability/table1.hpp"
@@ -138,7 +139,7 @@ void RunTable1(const MonteCarloFlags& f, const model::LoopDescription& loop) {
   const std::string weight_spec = f.weight.empty() ? "envelope" : f.weight;
   std::unique_ptr<uncertainty::Weight> weight;
   try {
-    weight = std::make_unique<uncertainty::Weight>(uncertainty::MakeWeight(weight_spec, box, paper));
+    weight = std::make_unique<uncertainty::Weight>(stability::ChooseLoopWeight(weight_spec, loop, paper).weight);
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--weight: ") + e.what());
   }

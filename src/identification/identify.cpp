@@ -10,8 +10,9 @@
 #include "identification/time_domain_detail.hpp"
 #include "model/loop_file.hpp"
 #include "model/rths_loop.hpp"
-#include "uncertainty/weight_spec.hpp"
 #include "lti/constants.hpp"
+#include "stability/margin_analysis.hpp"
+#include "uncertainty/weight_spec.hpp"
 
 namespace rths::identification {
 namespace {
@@ -140,8 +141,9 @@ LoopMargins ComputeLoopMargins(const model::ServoModel& servo, const std::vector
   }
   const model::RthsLoop loop(model::Structure{scenario.fn_hz, scenario.damping_ratio}, scenario.term, servo, factor);
   out.nominal = stability::ComputeNominalMargin(loop.Affine());
-  const model::ParameterBox box(servo, scenario.box_half_width);
-  out.robust = stability::ComputeRobustMargin(loop, uncertainty::MakeWeight(scenario.weight, box));
+  // The weight as every command chooses it for this servo's loop.
+  const uncertainty::Weight weight = stability::ChooseLoopWeight(scenario.weight, model::LoopDescription::FromServo(servo, scenario.box_half_width)).weight;
+  out.robust = stability::ComputeRobustMargin(loop, weight);
   return out;
 }
 

@@ -12,7 +12,7 @@
 /// n = clamp(ceil(omega_P tau) + 3, 3, 10), omega_P = 2 pi 50 Hz (well above the crossings of the
 /// 1-20 Hz structures of the paper). The nominal margin is then exact for the approximant
 /// (stability::ComputeNominalMargin) and the robust margin is Eq. (8) with the weight of
-/// uncertainty::MakeWeight on the +/- box around the (augmented model's) four-pole part. Backlash
+/// stability::ChooseLoopWeight on the loop of the +/- box around the (augmented model's) four-pole part. Backlash
 /// and friction are not linear: the margins "after" are those of the linear part. When another
 /// explanation is as good as the chosen one (Diagnosis::ambiguous_models), the margins "after" are
 /// the smaller of the two (a tool that must never say "stable" wrongly takes the worse of two equal
@@ -54,7 +54,7 @@ struct LoopScenario {
   double fn_hz = 5.0;           // natural frequency of the structure [Hz] (Section 5.2 uses 5 Hz)
   double damping_ratio = 0.02;  // structural damping ratio
   model::SpecimenTerm term = model::SpecimenTerm::kStiffness;
-  std::string weight = "paper";      // uncertainty::MakeWeight spec
+  std::string weight = "paper";      // stability::ChooseLoopWeight spec
   double box_half_width = 0.10;      // relative half-width of the parameter box (Eq. 13)
   int pade_order = 0;                // 0: automatic (see file comment), else 1..12
   void Validate() const;

@@ -145,12 +145,6 @@ std::string WeightLabel(const std::string& spec, const ServoSpec* servo) {
   return spec;
 }
 
-uncertainty::Weight StudyWeight(const std::string& spec, const model::ParameterBox& box) {
-  if (spec == "paper-smallest-real-part")
-    return uncertainty::MakeWeight("paper", box, {uncertainty::PaperWeightPoleRule::kSmallestRealPart, 0.85});
-  return uncertainty::MakeWeight(spec, box);
-}
-
 uncertainty::Weight StudyWeight(const std::string& spec, const model::LoopDescription& loop) {
   if (spec == "paper-smallest-real-part")
     return stability::MakeLoopWeight("paper", loop, {uncertainty::PaperWeightPoleRule::kSmallestRealPart, 0.85});

@@ -151,11 +151,9 @@ std::string WeightLabel(const std::string& spec, const ServoSpec* servo = nullpt
 bool IsPaperServo(const ServoSpec& servo);
 /// " (cf.\ Fig.~N of the paper)" for the paper's actuators, else empty.
 std::string PaperFigure(const ServoSpec& servo, int figure);
-/// The weight a study names: paper | paper-smallest-real-part (Eq. 14 read literally) |
-/// envelope | fitted:N (uncertainty::MakeWeight).
-uncertainty::Weight StudyWeight(const std::string& spec, const model::ParameterBox& box);
-/// The same for a loop, as every command chooses it (stability::ChooseLoopWeight): the weights of
-/// the loop analyses; on a [[servo]]'s loop the same weights as on its box.
+/// The weight a study names for a rig's loop (a [[servo]]'s is its Eq. 1 loop): paper |
+/// paper-smallest-real-part (Eq. 14 read literally) | envelope | box-envelope | fitted:N, as every
+/// command chooses it (stability::ChooseLoopWeight).
 uncertainty::Weight StudyWeight(const std::string& spec, const model::LoopDescription& loop);
 /// The x range [Hz] of a plot over these natural frequencies: from 0 for a dense grid that starts
 /// near 0, else the points' span with a margin (so that a two-point plot is not squashed against 0).

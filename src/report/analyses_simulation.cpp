@@ -56,7 +56,7 @@ Section MonteCarlo(const AnalysisSpec& a, const Context& ctx, ReproductionInputs
   const model::ServoModel servo = sv.Model();
   const model::ParameterBox box(servo, sv.uncertainty);
   const std::string& wspec = FirstWeight(a);
-  const uncertainty::Weight weight = StudyWeight(wspec, box);
+  const uncertainty::Weight weight = StudyWeight(wspec, model::LoopDescription::FromServo(servo, sv.uncertainty));
   stability::Table1Options o;
   if (!a.fn_hz.empty()) o.natural_frequencies_hz = a.fn_hz;
   o.damping_ratio = ctx.study->damping_ratio;

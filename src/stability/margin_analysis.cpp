@@ -137,7 +137,7 @@ uncertainty::Weight LoopBoxEnvelopeWeight(const model::LoopDescription& loop, co
                                memo->upper.emplace(w, u);
                                return u;
                              })
-      .WithCoverage(true, fmt::format("the whole box of the named parameters (vertices, edges and interior): certified upper bound of "
+      .WithCoverage(true, fmt::format("the whole box of its parameters (vertices, edges and interior): certified upper bound of "
                                       "max |G e^(-s tau)/(G0 e^(-s tau0)) - 1| by branch and bound (relative tolerance {:g})",
                                       options.relative_tolerance));
 }
@@ -163,10 +163,8 @@ uncertainty::Weight MakeLoopWeight(const std::string& spec, const model::LoopDes
     if (box.size() == 0)
       throw std::invalid_argument(loop.source + ": --weight box-envelope needs uncertain parameters (a range, relative or sigma) or a "
                                                 "coefficient box; this loop has none");
-    // The common transport delay cancels in G/G0, so the Eq. 1 rational part's box is the box.
-    const auto& d = g.den();
-    if (box.coefficient_box && d.degree() == 4 && g.num().degree() == 0)
-      return uncertainty::BoxEnvelopeWeight(model::ParameterBox(model::ServoModel(d[3], d[2], d[1], d[0], loop.source), loop.relative_uncertainty));
+    // One branch and bound for every box, the Eq. 13 box of a3..a0 included, so that one rig
+    // written any way gets one envelope.
     return LoopBoxEnvelopeWeight(loop);
   }
   if (uncertainty::FittedWeightOrder(spec)) return ChooseLoopWeight(spec, loop, paper).weight;

@@ -41,12 +41,14 @@ std::vector<WeightChoice> FitEnvelopeWeights(const Weight& target, int max_order
 WeightChoice ChooseWeight(const std::string& spec, const model::ParameterBox& box, const PaperWeightOptions& paper) {
   if (spec == "paper") return {PaperWeight(box.nominal(), paper), std::nullopt};
   if (spec == "envelope") return {VertexEnvelopeWeight(box), std::nullopt};
-  if (spec == "box-envelope") return {BoxEnvelopeWeight(box), std::nullopt};
-  // The chained fit of orders 1..N to the true envelope of the box, the weight `rths weight --order N`
-  // and every loop's `fitted:N` are (stability::ChooseLoopWeight): one fitted:N whichever way the
-  // box is given.
-  if (const auto order = FittedWeightOrder(spec)) return FitEnvelopeWeights(BoxEnvelopeWeight(box), *order).back();
-  throw std::invalid_argument("weight '" + spec + "': must be paper, envelope, box-envelope or fitted:N with N in 1..4");
+  // The true envelope of the box and the weights fitted to it are the loop's
+  // (stability::ChooseLoopWeight): one branch and bound and one fit for every box, however it is
+  // written. BoxEnvelopeWeight stays the Eq. 13 box's own algorithm, the tests' reference.
+  if (spec == "box-envelope" || FittedWeightOrder(spec))
+    throw std::invalid_argument("weight '" + spec + "' on an Eq. 13 box: the true envelope and the weights fitted to it are the loop's "
+                                "(stability::ChooseLoopWeight on model::LoopDescription::FromServo)");
+  throw std::invalid_argument("weight '" + spec + "': must be paper or envelope on an Eq. 13 box (box-envelope and fitted:N with N in 1..4 "
+                              "on its loop)");
 }
 
 }  // namespace rths::uncertainty

@@ -16,17 +16,14 @@ namespace rths::uncertainty {
 /// when the order is not 1, 2, 3 or 4.
 std::optional<int> FittedWeightOrder(const std::string& spec);
 
-/// The weight named by `spec`: `paper` (Eq. 14 with options.pole_rule), `envelope` (the
-/// worst-case vertex envelope of the box), `box-envelope` (the true envelope over the whole box,
-/// certified: BoxEnvelopeWeight), `fitted:N` (N = 1..4: the rational weight of order N
-/// fitted with default options to the true envelope of the box, the last of
-/// FitEnvelopeWeights(BoxEnvelopeWeight(box), N), named "fitted:N"; this runs Ipopt, about
-/// 0.5-2 s; its covers_box() is the fit's `certified` flag and coverage() says so with its status). Throws std::invalid_argument for an unknown name or order, listing the
-/// accepted ones.
+/// The weight named by `spec` on an Eq. 13 box: `paper` (Eq. 14 with options.pole_rule) or
+/// `envelope` (the worst-case vertex envelope of the box). `box-envelope` and `fitted:N` are the
+/// loop's (stability::ChooseLoopWeight: one branch and bound and one fit for every box) and are
+/// refused here, as is an unknown name or order (std::invalid_argument, listing the accepted ones).
 Weight MakeWeight(const std::string& spec, const model::ParameterBox& box, const PaperWeightOptions& paper = {});
 
-/// The weight named by `spec` (as MakeWeight) and, for `fitted:N`, the summary of its fit
-/// (coefficients, certification, time), so that outputs can say which weight they used.
+/// A weight and, for `fitted:N` (stability::ChooseLoopWeight, FitEnvelopeWeights), the summary of
+/// its fit (coefficients, certification, time), so that outputs can say which weight they used.
 struct WeightChoice {
   Weight weight;
   std::optional<WeightFitSummary> fit;  ///< the fit of order N for fitted:N, else empty

@@ -465,6 +465,8 @@ TEST_CASE("rths conservatism on the Eq. 1 family: one answer per spelling, and t
     std::string why;
     Same(x["robust_parametric"], y["robust_parametric"], "robust_parametric", 1e-9, &why);
     Same(x["paper"]["ratio"], y["paper"]["ratio"], "paper", 1e-9, &why);
+    // One branch and bound gives the box's true envelope however the box is written.
+    Same(x["envelope"]["ratio"], y["envelope"]["ratio"], "envelope", 1e-9, &why);
     INFO(why);
     CHECK(why.empty());
     const double exact_conservatism = x["paper"]["conservatism"];

@@ -123,10 +123,11 @@ TEST_CASE("The same Eq. 1 box written as named parameters: no exact margin, the 
     // Outside Eq. 1 the conservatism is the range [1 - r/lower, 1 - r/upper], which holds the exact one.
     CHECK(q.paper.conservatism <= p.paper.conservatism + kConservatismRounding);
     CHECK(q.paper.conservatism_at_most >= p.paper.conservatism - kConservatismRounding);
-    // The box's true envelope is computed by two branch and bounds, each within 1 % above the true
-    // one: the weights fitted to it agree to that.
-    CHECK_THAT(q.envelope.robust.ratio, Catch::WithinRel(p.envelope.robust.ratio, 0.01));
-    CHECK_THAT(q.fitted[0].robust.ratio, Catch::WithinRel(p.fitted[0].robust.ratio, 0.01));
+    // One branch and bound gives the box's true envelope in both spellings (the Eq. 13 box's a3..a0
+    // and the named a3..a0): the same numbers up to the rounding of two evaluations.
+    CHECK_THAT(q.envelope.robust.ratio, Catch::WithinRel(p.envelope.robust.ratio, 1e-9));
+    // A fit is Ipopt's local optimum, which that rounding may move: its margin agrees to 2 %.
+    CHECK_THAT(q.fitted[0].robust.ratio, Catch::WithinRel(p.fitted[0].robust.ratio, 0.02));
   }
 }
 
@@ -286,20 +287,39 @@ TEST_CASE("Conservatism refuses bad orders, terms, auto band settings, an MDOF l
   CHECK_THROWS_WITH(stability::ParseFitBand("narrow"), Catch::Contains("narrow"));
 }
 
-TEST_CASE("fitted:N is one weight whether the Eq. 13 box is given as a box or as the servo's loop") {
+TEST_CASE("A servo loop's box envelope is one branch and bound with the named-parameter box's, within the Eq. 13 box's own algorithm's tolerance") {
+  // Two independent certified upper bounds of the same true envelope, each within 1 % above it:
+  // the loop's (stability::LoopBoxEnvelopeWeight, any polynomial family) and the Eq. 13 box's own
+  // (uncertainty::BoxEnvelopeWeight), which must agree within that; and the same box written as
+  // four named parameters goes through the loop's algorithm to the same numbers.
   const model::ServoModel servo = model::ServoModel::Preset("tang2018");
-  const auto on_box = uncertainty::ChooseWeight("fitted:2", model::ParameterBox(servo, 0.10));
-  const auto on_loop = stability::ChooseLoopWeight("fitted:2", Eq1Loop(servo));
-  REQUIRE(on_box.fit);
-  REQUIRE(on_loop.fit);
-  CHECK(on_box.fit->NumeratorDescending() == on_loop.fit->NumeratorDescending());
-  CHECK(on_box.fit->DenominatorDescending() == on_loop.fit->DenominatorDescending());
-  CHECK(on_box.weight.covers_box() == on_box.fit->certified);
-  CHECK(on_box.weight.coverage() == on_loop.weight.coverage());
-  // It covers the 16 vertices' envelope too, which lies below the true envelope.
   const model::ParameterBox box(servo, 0.10);
-  for (double hz : {0.1, 1.0, 10.0, 30.0, 100.0}) {
-    const double w = 6.283185307179586 * hz;
-    CHECK(on_box.weight.Magnitude(w) >= uncertainty::VertexEnvelope(box, w).value);
+  const auto on_loop = stability::MakeLoopWeight("box-envelope", Eq1Loop(servo));
+  const auto on_named = stability::MakeLoopWeight("box-envelope", NamedParameterLoop(servo));
+  const auto reference = uncertainty::BoxEnvelopeWeight(box);
+  CHECK(on_loop.covers_box());
+  for (int i = 0; i <= 40; ++i) {
+    const double w = 6.283185307179586 * std::pow(10.0, -2.0 + 4.0 * i / 40.0);
+    INFO("w = " << w);
+    const double a = on_loop.Magnitude(w), b = reference.Magnitude(w);
+    CHECK_THAT(on_named.Magnitude(w), Catch::WithinRel(a, 1e-9));
+    CHECK(std::abs(a - b) <= 0.01 * std::max(a, b));
+    // Both are upper bounds of the true envelope, so both lie above the 16 vertices'.
+    CHECK(a >= uncertainty::VertexEnvelope(box, w).value * (1.0 - 1e-12));
+  }
+}
+
+TEST_CASE("fitted:N on a loop is a chained fit named after its order that covers the box, and so the vertices") {
+  const model::ServoModel servo = model::ServoModel::Preset("tang2018");
+  const model::ParameterBox box(servo, 0.10);
+  for (int n : {1, 4}) {
+    const auto c = stability::ChooseLoopWeight("fitted:" + std::to_string(n), Eq1Loop(servo));
+    REQUIRE(c.fit);
+    CHECK(c.weight.name() == "fitted:" + std::to_string(n));
+    REQUIRE(c.weight.rational().has_value());
+    CHECK(c.weight.rational()->den().degree() == n);
+    CHECK(c.weight.covers_box() == c.fit->certified);
+    CHECK(c.fit->certified);
+    CHECK(uncertainty::EvaluateWeight(c.weight, box, 0.1, 100.0, 1e-3, 1e4).max_coverage_ratio <= 1.0);
   }
 }

@@ -19,7 +19,7 @@ TEST_CASE("The box envelope covers 100,000 interior plants at +/-10 % and +/-30 
   constexpr double kRounding = 1e-12;
   for (double half : {0.10, 0.30}) {
     const model::ParameterBox box(servo, half);
-    const uncertainty::Weight w = uncertainty::MakeWeight("box-envelope", box);
+    const uncertainty::Weight w = uncertainty::BoxEnvelopeWeight(box);
     CHECK(w.covers_box());
     std::vector<double> omega, bound;
     int certified = 0;
