@@ -776,11 +776,11 @@ computes them in ``rths margin``: this is that command (with the box margins on)
 read as bounds."""),
     "montecarlo": ("rths montecarlo", Result, """Monte Carlo validation: random plants from the loop's box (or ``table1=True``: the paper's
 Table 1). ``threads=`` does not change the result."""),
-    "weight": ("rths weight", Result, """A rational uncertainty weight of order 1-4 fitted by Ipopt to the envelope, certified, beside
-the paper's Eq. 14 weight."""),
-    "conservatism": ("rths conservatism", ConservatismResult, """How much of the exact parametric margin the paper's weight, the envelope and fitted weights give
-away, and the minimum-conservatism margin (Eq. 1 loops over the Eq. 13 box; any other SDOF loop: the weights
-against the certified bounds of its own box)."""),
+    "weight": ("rths weight", Result, """A rational uncertainty weight of order 1-4 fitted by Ipopt to the true envelope of the loop's
+box, certified, beside the paper's Eq. 14 weight."""),
+    "conservatism": ("rths conservatism", ConservatismResult, """How much of the margin over the box the paper's weight, the box's true envelope and fitted weights
+give away, and the minimum-conservatism margin, for any SDOF loop: against the exact box margin on the
+Eq. 1 family (``parametric``), else against the certified bounds of its box (``parametric`` is None)."""),
     "design": ("rths design", DesignResult, """A compensator's free parameters tuned for the largest margin under pole-radius, noise-gain and
 tracking constraints, beside the paper setting (SDOF loops); or, for loops with a ``[controller]`` (a Loop
 or a list of them: the cases designed together), the tracking controller's parameters for the largest
