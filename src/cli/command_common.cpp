@@ -94,6 +94,8 @@ model::ServoModel ParseServo(const std::string& servo, const std::string& preset
 }
 
 model::LoopDescription LoopOfFlags(const std::string& servo, const std::string& preset, const std::string& loop) {
+  if (loop.empty() && servo.empty() && preset.empty())
+    throw UsageError("no rig: give --loop FILE, --servo a3,a2,a1,a0 or --servo-preset tang2018|experimental");
   if (loop.empty()) return model::LoopDescription::FromServo(ParseServo(servo, preset), 0.10, preset);
   if (!servo.empty() || !preset.empty()) throw UsageError("--loop and --servo/--servo-preset: give one description of the actuator, not both");
   return ReadLoop(loop);

@@ -336,6 +336,10 @@ TEST_CASE("Every subcommand refuses malformed input with exit status 2, one line
       {"weight --servo-preset tang2018 --band 1:1", "--band"},
       {"weight --servo-preset tang2018 --uncertainty 1", "--uncertainty"},
       {"weight --servo 1,1,10,100", "right half-plane"},
+      // every command that takes any loop names all three ways to give one
+      {"weight --order 2", "--loop FILE, --servo"},
+      {"conservatism --fn 5", "--loop FILE, --servo"},
+      {"margin --fn 5", "--loop FILE, --servo"},
       // conservatism
       {"conservatism --servo-preset tang2018 --fn 5 --orders 0", "--orders"},
       {"conservatism --servo-preset tang2018 --fn 5 --orders 5", "--orders"},
