@@ -8,7 +8,6 @@
 
 #include <fmt/format.h>
 
-#include "stability/engine_choice.hpp"
 
 namespace rths::stability {
 
@@ -126,10 +125,6 @@ std::vector<MarginCurve> RobustCurves(const model::LoopDescription& loop, model:
   return out;
 }
 
-}  // namespace
-
-namespace {
-
 void CheckConservatismLoop(const model::LoopDescription& loop, const ConservatismOptions& options) {
   options.Validate();
   if (loop.is_mdof())
@@ -138,24 +133,12 @@ void CheckConservatismLoop(const model::LoopDescription& loop, const Conservatis
   if (loop.Box().size() == 0) throw std::invalid_argument(loop.source + ": nothing is uncertain, so there is no weight to compare");
 }
 
-}  // namespace
-
-ConservatismResult ComputeConservatism(const model::LoopDescription& loop, const std::optional<lti::TransferFunction>& compensator,
-                                       const std::string& compensator_name, const ConservatismOptions& options) {
-  CheckConservatismLoop(loop, options);
-  return ComputeConservatism(loop, ChooseConservatismWeights(loop, options.orders, options.fit), compensator, compensator_name, options);
-}
-
-ConservatismResult ComputeConservatism(const model::LoopDescription& loop, ConservatismWeights given,
-                                       const std::optional<lti::TransferFunction>& compensator, const std::string& compensator_name,
-                                       const ConservatismOptions& options) {
-  CheckConservatismLoop(loop, options);
-  if (given.choices.size() != options.orders.size() + 2 || given.specs.size() != given.choices.size())
-    throw std::invalid_argument("ComputeConservatism: the weights must be paper, box-envelope and one fit per order");
+/// ComputeConservatism on a checked loop and its weights.
+ConservatismResult Compute(const model::LoopDescription& loop, ConservatismWeights given, const std::optional<lti::TransferFunction>& compensator,
+                           const std::string& compensator_name, const ConservatismOptions& options) {
   ConservatismResult r;
   r.compensator = compensator_name;
   r.fit_band = options.fit_band;
-  r.exact = ChooseEngine(loop).exact_box_margin() && options.margins.scale.scale_max == 1.0;
   r.weights = std::move(given);
   r.fit_runs = 1;
   r.weights_fitted = options.orders.back();
@@ -200,7 +183,8 @@ ConservatismResult ComputeConservatism(const model::LoopDescription& loop, Conse
       p.fn_hz = options.margins.natural_frequencies_hz[i];
       p.reference = *curves[0].points[i].robust_parametric;
       p.vertex_bound = curves[0].points[i].vertex_bound;
-      if (r.exact) p.exact = curves[0].points[i].parametric_exact;
+      // The margin engine computes the exact box margin exactly where it exists (the Eq. 1 family).
+      p.exact = curves[0].points[i].parametric_exact;
       for (std::size_t w = 0; w < weights.choices.size(); ++w) {
         const WeightMargin m = Margin(weights.specs[w], weights.choices[w], *curves[w].points[i].robust, p);
         if (w == 0) p.paper = m;
@@ -235,10 +219,30 @@ ConservatismResult ComputeConservatism(const model::LoopDescription& loop, Conse
     s.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     r.terms.push_back(s);
   }
+  r.exact = std::all_of(r.terms.begin(), r.terms.end(), [](const ConservatismSummary& s) {
+    return std::all_of(s.points.begin(), s.points.end(), [](const ConservatismPoint& p) { return p.exact.has_value(); });
+  });
   for (auto& [key, b] : bands) r.auto_fits.push_back(std::move(b));
   // The auto-band fits ran inside the loop over the terms.
   r.margin_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() - (r.fit_time_s - fit_time_before);
   return r;
+}
+
+}  // namespace
+
+ConservatismResult ComputeConservatism(const model::LoopDescription& loop, const std::optional<lti::TransferFunction>& compensator,
+                                       const std::string& compensator_name, const ConservatismOptions& options) {
+  CheckConservatismLoop(loop, options);
+  return Compute(loop, ChooseConservatismWeights(loop, options.orders, options.fit), compensator, compensator_name, options);
+}
+
+ConservatismResult ComputeConservatism(const model::LoopDescription& loop, ConservatismWeights given,
+                                       const std::optional<lti::TransferFunction>& compensator, const std::string& compensator_name,
+                                       const ConservatismOptions& options) {
+  CheckConservatismLoop(loop, options);
+  if (given.choices.size() != options.orders.size() + 2 || given.specs.size() != given.choices.size())
+    throw std::invalid_argument("ComputeConservatism: the weights must be paper, box-envelope and one fit per order");
+  return Compute(loop, std::move(given), compensator, compensator_name, options);
 }
 
 std::string ConservatismResult::Certification() const {

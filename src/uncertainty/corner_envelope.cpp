@@ -3,22 +3,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <complex>
 #include <limits>
 #include <random>
 #include <stdexcept>
 #include <utility>
 
-#include <fmt/format.h>
-
 #include "lti/constants.hpp"
 
 namespace rths::uncertainty {
-
-double NormalizedPerturbation(const lti::TransferFunction& g, double tau_s, const lti::TransferFunction& g0, double tau0_s, double w) {
-  const std::complex<double> shift = tau_s == tau0_s ? std::complex<double>(1.0) : std::exp(std::complex<double>(0.0, -w * (tau_s - tau0_s)));
-  return std::abs(g.FrequencyResponse(w) * shift / g0.FrequencyResponse(w) - 1.0);
-}
 
 double CornerPerturbations::At(std::size_t v, double w) const {
   return NormalizedPerturbation(corners.at(v).actuator, corners[v].delay_s, nominal, nominal_delay_s, w);

@@ -31,9 +31,6 @@ struct CornerPerturbations {
 /// naming the loop, when nothing is uncertain.
 CornerPerturbations MakeCornerPerturbations(const model::LoopDescription& loop);
 
-/// The normalised perturbation of the plant G e^{-s tau} against G0 e^{-s tau0} at `w` [rad/s].
-double NormalizedPerturbation(const lti::TransferFunction& g, double tau_s, const lti::TransferFunction& g0, double tau0_s, double w);
-
 /// Draws options.samples parameter points uniformly in `loop`'s box (each parameter independently
 /// over [lower, upper], std::mt19937_64 seeded with options.seed) and reports the frequencies of
 /// the log grid where one of them exceeds the corners' envelope by more than the relative

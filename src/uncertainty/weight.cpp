@@ -73,6 +73,11 @@ double NormalizedPerturbation(const model::ServoModel& nominal, const model::Ser
   return std::abs(perturbed.FrequencyResponse(omega) / nominal.FrequencyResponse(omega) - 1.0);
 }
 
+double NormalizedPerturbation(const lti::TransferFunction& g, double tau_s, const lti::TransferFunction& g0, double tau0_s, double w) {
+  const std::complex<double> shift = tau_s == tau0_s ? std::complex<double>(1.0) : std::exp(std::complex<double>(0.0, -w * (tau_s - tau0_s)));
+  return std::abs(g.FrequencyResponse(w) * shift / g0.FrequencyResponse(w) - 1.0);
+}
+
 EnvelopePoint VertexEnvelope(const model::ParameterBox& box, double omega) {
   // G_v/G - 1 = (a0v D - a0 Dv) / (a0 Dv), with D the nominal denominator.
   const std::complex<double> s(0.0, omega);
@@ -108,13 +113,9 @@ Weight PlantEnvelopeWeight(const std::vector<lti::TransferFunction>& plants, con
   if (!extra_delays_s.empty() && extra_delays_s.size() != plants.size())
     throw std::invalid_argument("PlantEnvelopeWeight: one extra delay per plant, or none");
   return Weight(std::move(name), [plants, nominal, extra_delays_s](double w) {
-    const std::complex<double> g = nominal.FrequencyResponse(w);
     double r = 0.0;
-    for (std::size_t i = 0; i < plants.size(); ++i) {
-      const std::complex<double> shift =
-          extra_delays_s.empty() ? std::complex<double>(1.0) : std::exp(std::complex<double>(0.0, -w * extra_delays_s[i]));
-      r = std::max(r, std::abs(plants[i].FrequencyResponse(w) * shift / g - 1.0));
-    }
+    for (std::size_t i = 0; i < plants.size(); ++i)
+      r = std::max(r, NormalizedPerturbation(plants[i], extra_delays_s.empty() ? 0.0 : extra_delays_s[i], nominal, 0.0, w));
     return r;
   }).WithCoverage(false, "the box's corners only: interior plants may exceed it");
 }

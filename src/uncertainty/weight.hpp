@@ -74,6 +74,9 @@ Weight PlantEnvelopeWeight(const std::vector<lti::TransferFunction>& plants, con
                            std::string name = "envelope", const std::vector<double>& extra_delays_s = {});
 /// The normalised perturbation of Eq. (16) for one plant: @f$ |G_v(j\omega)/G(j\omega) - 1| @f$.
 double NormalizedPerturbation(const model::ServoModel& nominal, const model::ServoModel& perturbed, double omega_rad_s);
+/// The same for any plant G e^{-s tau} against G0 e^{-s tau0} at `w` [rad/s]:
+/// @f$ |G(j\omega) e^{-j\omega(\tau - \tau_0)}/G_0(j\omega) - 1| @f$ (PlantEnvelopeWeight's and the corners' formula).
+double NormalizedPerturbation(const lti::TransferFunction& g, double tau_s, const lti::TransferFunction& g0, double tau0_s, double w);
 
 /// The worst-case vertex envelope @f$ r(\omega) = \max_v |G_v(j\omega)/G(j\omega) - 1| @f$ over the
 /// 16 vertices of the box, used as a non-parametric weight ("envelope").
