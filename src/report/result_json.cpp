@@ -612,7 +612,7 @@ nlohmann::json ConservatismJson(const stability::ConservatismResult& r) {
                         {"paper_weight",
                          {{"mean_gap_db", JsonNumber(r.weights.paper_figures.mean_gap_db)},
                           {"max_coverage_ratio", JsonNumber(r.weights.paper_figures.max_coverage_ratio)},
-                          {"certified", r.weights.paper_figures.max_coverage_ratio <= 1.0}}},
+                          {"certified", r.weights.choices.front().weight.covers_box()}}},
                         {"terms", nlohmann::json::array()}};
   for (const auto& b : r.auto_fits) out["auto_fits"].push_back({{"band_hz", {b.band_low_hz, b.band_high_hz}}, {"fits", fits(b.choices)}});
   for (const auto& s : r.terms) {
