@@ -49,10 +49,13 @@ DelayedZeroOrderHold::DelayedZeroOrderHold(const lti::TransferFunction& actuator
                                             actuator.num().degree(), n));
   actuator_ = actuator.Normalized();
   poles_ = actuator_.Poles();
+  // Any finite pole: the discretisation is exact for unstable poles too (their images e^{pT} lie
+  // outside the unit circle, and the loop's Schur test counts them). A loop file refuses an
+  // unstable nominal actuator, but a box may hold unstable plants, which Monte Carlo must count as
+  // samples, not fail on.
   for (const auto& p : poles_)
-    if (!(p.real() < 0.0))
-      throw std::invalid_argument(fmt::format("delayed ZOH: the actuator has the pole {:g}{:+g}j outside the open left half-plane",
-                                              p.real(), p.imag()));
+    if (!(std::isfinite(p.real()) && std::isfinite(p.imag())))
+      throw std::invalid_argument(fmt::format("delayed ZOH: the actuator has the non-finite pole {:g}{:+g}j", p.real(), p.imag()));
   const lti::Polynomial& den = actuator_.den();
   time_scale_ = den[0] != 0.0 ? std::pow(std::abs(den[0]), 1.0 / n) : 1.0;
   const double k = time_scale_;

@@ -1,6 +1,6 @@
 #pragma once
 /// @file
-/// The exact zero-order-hold discretisation of any stable proper G(s) with a transport delay
+/// The exact zero-order-hold discretisation of any proper G(s) (stable or not) with a transport delay
 /// tau = (m + f) T, 0 <= f < 1 (the modified z-transform, built on the augmented state: exact,
 /// no Pade approximant).
 
@@ -33,8 +33,9 @@ DelaySplit SplitDelay(double delay_s, double sample_time_s);
 /// coefficients are of order one; Phi and the Gammas come from matrix exponentials of [A B; 0 0].
 class DelayedZeroOrderHold {
  public:
-  /// `actuator` continuous, proper, denominator of degree >= 1 with every pole in the open left
-  /// half-plane. Throws std::invalid_argument otherwise, or for delay_s < 0, sample_time_s <= 0.
+  /// `actuator` continuous, proper, denominator of degree >= 1 with finite poles (unstable poles
+  /// are allowed: a parameter box may hold unstable plants). Throws std::invalid_argument
+  /// otherwise, or for delay_s < 0, sample_time_s <= 0.
   DelayedZeroOrderHold(const lti::TransferFunction& actuator, double delay_s, double sample_time_s);
 
   /// The exact z transfer function of P(s)/den(s) e^{-s tau} (den the actuator's monic

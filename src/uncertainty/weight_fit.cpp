@@ -38,9 +38,22 @@ std::vector<double> LogGrid(double lo_hz, double hi_hz, int points_per_decade) {
   return w;
 }
 
+// log r on a grid. An envelope that is not finite and > 0 somewhere cannot be fitted: no weight of
+// finite gain covers an unbounded perturbation (a box that holds a plant with a pole on the
+// imaginary axis), so that is an error, never a weight that covers the rest.
+double LogEnvelopeAt(const EnvelopeFunction& envelope, double omega) {
+  const double r = envelope(omega);
+  if (!(std::isfinite(r) && r > 0.0))
+    throw std::invalid_argument(fmt::format(
+        "weight fit: the envelope to cover is {:g} at {:.6g} Hz; it must be finite and > 0 at every frequency (an unbounded "
+        "envelope: a plant of the box may have a pole on the imaginary axis, and no weight of finite gain covers it)",
+        r, omega / kTwoPi));
+  return std::log(r);
+}
+
 std::vector<double> LogEnvelope(const EnvelopeFunction& envelope, const std::vector<double>& omega) {
   std::vector<double> out(omega.size());
-  for (std::size_t i = 0; i < omega.size(); ++i) out[i] = std::log(envelope(omega[i]));
+  for (std::size_t i = 0; i < omega.size(); ++i) out[i] = LogEnvelopeAt(envelope, omega[i]);
   return out;
 }
 
@@ -295,7 +308,7 @@ std::vector<Peak> ViolationPeaks(const std::vector<double>& x, const EnvelopeFun
   std::vector<double> v(omega.size());
   for (std::size_t i = 0; i < omega.size(); ++i) v[i] = log_r[i] - detail::LogMagnitude(x, omega[i]);
   return RefinedPeaks(omega, v,
-                      [&](double w) { return std::log(envelope(w)) - detail::LogMagnitude(x, w); },
+                      [&](double w) { return LogEnvelopeAt(envelope, w) - detail::LogMagnitude(x, w); },
                       floor);
 }
 
@@ -374,7 +387,11 @@ WeightFigures EvaluateWeight(const Weight& weight, const EnvelopeFunction& envel
   fig.band_points = static_cast<int>(band.size());
   const auto cover = LogGrid(coverage_low_hz, coverage_high_hz, coverage_points_per_decade);
   fig.coverage_points = static_cast<int>(cover.size());
-  auto log_ratio = [&](double w) { return std::log(envelope(w) / weight.Magnitude(w)); };
+  // A NaN ratio (an envelope or weight that cannot be evaluated there) counts as not covered.
+  auto log_ratio = [&](double w) {
+    const double v = std::log(envelope(w) / weight.Magnitude(w));
+    return std::isnan(v) ? std::numeric_limits<double>::infinity() : v;
+  };
   std::vector<double> values(cover.size());
   for (std::size_t i = 0; i < cover.size(); ++i) values[i] = log_ratio(cover[i]);
   double worst = -std::numeric_limits<double>::infinity();
@@ -508,7 +525,7 @@ WeightFitSummary FitWeight(const EnvelopeFunction& envelope, const WeightFitOpti
     for (const auto& p : peaks) {
       if (p.value > -kCoverageMargin) {
         problem.constraint_omega.push_back(p.omega);
-        problem.constraint_log_r.push_back(std::log(envelope(p.omega)));
+        problem.constraint_log_r.push_back(LogEnvelopeAt(envelope, p.omega));
       }
     }
   }
@@ -516,6 +533,7 @@ WeightFitSummary FitWeight(const EnvelopeFunction& envelope, const WeightFitOpti
     s.message = fmt::format("coverage not certified after {} tightening round(s); the gain was raised to certify it",
                             options.max_tightening_rounds);
 
+  if (best.empty()) throw std::runtime_error("weight fit: no candidate weight with finite parameters was found");
   s.gain = std::exp(best[0]);
   for (int i = 0; i < n; ++i) {
     s.zeros_rad_s.push_back(std::exp(best[1 + i]));

@@ -100,3 +100,26 @@ TEST_CASE("rths montecarlo maps --distribution, --sigma, --ratio and --no-worst 
   CHECK(r.status == 2);
   CHECK_THAT(r.err, Catch::Contains("--sigma: only with --distribution normal"));
 }
+
+TEST_CASE("rths montecarlo counts a box's unstable actuators as unstable samples, with a compensator too (the sampled-data test)") {
+  // s^2 + 200 q s + 1e5 with q uniform over [-0.5, 1.5]: the actuator is unstable exactly where
+  // q < 0, a quarter of the box. At a specimen ratio of 1e-6 the actuator's own poles decide each
+  // sample, so both tests (continuous, sampled-data) find about a quarter unstable, and no sample
+  // makes the command fail.
+  const auto dir = rths::test::ScratchDir("montecarlo_unstable_samples");
+  const auto file = (dir / "unstable_samples.toml").string();
+  std::ofstream(file) << "[parameters]\nq = { nominal = 1.0, range = [-0.5, 1.5] }\n[actuator]\nnumerator = [1e5]\n"
+                         "denominator = [1, \"200*q\", 1e5]\n[structure]\ndamping_ratio = 0.03\n[compensator]\nkind = \"lae\"\n";
+  constexpr int kSamples = 2000;
+  const auto r = RunRths("--reproducible montecarlo --loop " + file + " --fn 3 --ratio 1e-6 --samples " + std::to_string(kSamples) + " --quiet --json -");
+  INFO(r.err);
+  REQUIRE(r.status == 0);
+  const auto j = nlohmann::json::parse(r.out);
+  // Binomial(2000, 1/4): mean 500, standard deviation 19.4; four deviations either side.
+  const int unstable = j["unstable"];
+  CHECK(unstable >= 500 - 78);
+  CHECK(unstable <= 500 + 78);
+  CHECK(j["sampled_data"]["unstable"] == unstable);
+  CHECK(j["worst_sample"]["parameters"]["q"].get<double>() < 0.0);
+  CHECK(j["sampled_data"]["worst_sample"]["parameters"]["q"].get<double>() < 0.0);
+}

@@ -302,7 +302,7 @@ constexpr int kDraws = 20000;
 #endif
 
 struct Coverage {
-  int fourth_order = 0, delayed = 0, compensated = 0, certified = 0, sampled = 0;
+  int fourth_order = 0, delayed = 0, compensated = 0, certified = 0, sampled = 0, refused = 0;
 };
 
 // Loops first .. first + count - 1 of the generator (each from its own seed, so that the cases
@@ -376,6 +376,88 @@ TEST_CASE("Same rig in any spelling (random loops 30-39)") {
 TEST_CASE("Same rig in any spelling (random loops 40-49)") {
   Coverage seen;
   CheckRandomLoops(40, kLoopsPerCase, &seen);
+}
+
+namespace {
+
+// Loops first .. first + count - 1 again, through every other command that takes a loop:
+// montecarlo, weight, conservatism, design, simulate and compensator. Each spelling gives the JSON
+// of the first (numbers to 1e-9, identical key sets), the spelling's own echo aside.
+void CheckEveryCommand(int first, int count, Coverage* seen) {
+  const auto dir = rths::test::ScratchDir(fmt::format("same_rig_commands_{}", first));
+  const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
+  const std::vector<std::string> skip = {"command", "inputs", "loop", "engine"};
+  for (int i = first; i < first + count; ++i) {
+    std::mt19937_64 g(20261220 + static_cast<std::uint64_t>(i));
+    const RandomLoop l = Draw(g);
+    std::vector<std::string> files = {Write(dir, fmt::format("{}_rational.toml", i), AsRational(l)),
+                                      Write(dir, fmt::format("{}_expression.toml", i), AsExpression(l, g))};
+    if (l.order == 4) files.push_back(Write(dir, fmt::format("{}_coefficients.toml", i), AsCoefficients(l)));
+    const double fn = 2.0 + 8.0 * std::uniform_real_distribution<double>(0.0, 1.0)(g);
+    // The nominal margin of the stiffness term, from the first spelling: the virtual RTHS runs at
+    // half of it, a stable loop.
+    const auto margin = Json(fmt::format("margin --loop {} --fn {:.17g} --term stiffness", files[0], fn));
+    const double nominal = margin["curves"][0]["points"][0]["nominal"]["ratio"];
+    REQUIRE(nominal > 0.0);
+    const std::string kind = l.compensator == "none" ? "lae" : l.compensator;
+    const std::vector<std::string> commands = {
+        fmt::format("montecarlo --fn {:.17g} --term stiffness --ratio nominal --samples 400 --seed {} --quiet", fn, i + 1),
+        "weight --order 1 --quiet",
+        fmt::format("conservatism --fn {:.17g} --term stiffness --orders 1", fn),
+        fmt::format("design --compensator {} --fn {:.17g} --objective nominal", kind, fn),
+        fmt::format("simulate --fn {:.17g} --ratio {:.17g} --ground-motion {} --pga 1 --pad 2", fn, 0.5 * nominal, gm),
+        "compensator --kind " + kind,
+    };
+    for (const auto& command : commands) {
+      // A command may refuse a rig (exit status 2: a weight cannot cover a box whose plants cross
+      // the imaginary axis); then every spelling refuses it with the same message.
+      auto run = [&](const std::string& file) {
+        auto r = RunRths("--reproducible " + command + " --loop " + file + " --json -");
+        for (auto at = r.err.find(file); at != std::string::npos; at = r.err.find(file)) r.err.replace(at, file.size(), "FILE");
+        return r;
+      };
+      const auto reference = run(files[0]);
+      INFO("loop " << i << ": " << command << "\n" << reference.err);
+      REQUIRE((reference.status == 0 || reference.status == 2));
+      if (reference.status == 2) {
+        CHECK((command.rfind("weight", 0) == 0 || command.rfind("conservatism", 0) == 0));
+        ++seen->refused;
+      }
+      for (std::size_t k = 1; k < files.size(); ++k) {
+        INFO("on " << files[k] << "\n" << rths::test::ReadAll(files[k]));
+        const auto other = run(files[k]);
+        REQUIRE(other.status == reference.status);
+        if (reference.status == 0) RequireSameAnswer(nlohmann::json::parse(reference.out), nlohmann::json::parse(other.out), 1e-9, skip);
+        else CHECK(other.err == reference.err);
+        ++seen->sampled;
+      }
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("Same rig in any spelling through montecarlo, weight, conservatism, design, simulate and compensator (random loops 0-9)") {
+  Coverage seen;
+  CheckEveryCommand(0, kLoopsPerCase, &seen);
+  CHECK(seen.sampled >= 6 * kLoopsPerCase);
+  CHECK(seen.refused < 2 * kLoopsPerCase);
+}
+TEST_CASE("Same rig in any spelling through every command (random loops 10-19)") {
+  Coverage seen;
+  CheckEveryCommand(10, kLoopsPerCase, &seen);
+}
+TEST_CASE("Same rig in any spelling through every command (random loops 20-29)") {
+  Coverage seen;
+  CheckEveryCommand(20, kLoopsPerCase, &seen);
+}
+TEST_CASE("Same rig in any spelling through every command (random loops 30-39)") {
+  Coverage seen;
+  CheckEveryCommand(30, kLoopsPerCase, &seen);
+}
+TEST_CASE("Same rig in any spelling through every command (random loops 40-49)") {
+  Coverage seen;
+  CheckEveryCommand(40, kLoopsPerCase, &seen);
 }
 
 // What the 50 loops cover, drawn again without running anything (the generator alone).

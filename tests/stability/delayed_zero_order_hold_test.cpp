@@ -161,9 +161,26 @@ TEST_CASE("The general ZOH with a fractional delay equals a fine-step simulation
   }
 }
 
-TEST_CASE("The delayed ZOH refuses an unstable or improper actuator and a negative delay") {
-  const lti::TransferFunction unstable(lti::Polynomial{1.0}, lti::Polynomial{-1.0, 1.0});
-  CHECK_THROWS_AS(stability::DelayedZeroOrderHold(unstable, 0.0, 1e-3), std::invalid_argument);
+TEST_CASE("An unstable lag with a fractional delay has the closed-form step response (a box may hold unstable plants)") {
+  // G = a / (s - a): y(t) = exp(a (t - tau)) - 1 for t > tau under a unit step held from t = 0.
+  constexpr double kRoundOff = 1e-11;
+  const double a = 50.0, T = 1e-3, tau = 1.7e-3;
+  const lti::TransferFunction g(lti::Polynomial{a}, lti::Polynomial{-a, 1.0});
+  const stability::DelayedZeroOrderHold zoh(g, tau, T);
+  const auto h = zoh.Discretize();
+  const auto y = Respond(h, std::vector<double>(40, 1.0));
+  for (std::size_t k = 0; k < y.size(); ++k) {
+    const double t = static_cast<double>(k) * T;
+    const double expect = t > tau ? std::expm1(a * (t - tau)) : 0.0;
+    CHECK_THAT(y[k], Catch::Matchers::WithinAbs(expect, kRoundOff * std::max(1.0, std::abs(expect))));
+  }
+  // Its discrete pole is e^{aT}, outside the unit circle.
+  bool outside = false;
+  for (const auto& z : h.Poles()) outside = outside || std::abs(std::abs(z) - std::exp(a * T)) < 1e-12;
+  CHECK(outside);
+}
+
+TEST_CASE("The delayed ZOH refuses an improper actuator and a negative delay") {
   const lti::TransferFunction improper(lti::Polynomial{1.0, 1.0, 1.0}, lti::Polynomial{1.0, 1.0});
   CHECK_THROWS_AS(stability::DelayedZeroOrderHold(improper, 0.0, 1e-3), std::invalid_argument);
   const lti::TransferFunction g(lti::Polynomial{1.0}, lti::Polynomial{1.0, 1.0});

@@ -1,6 +1,7 @@
 #include "uncertainty/weight_fit.hpp"
 
 #include <cmath>
+#include <limits>
 #include <random>
 #include <stdexcept>
 
@@ -242,4 +243,26 @@ TEST_CASE("Bad weight-fit input is rejected with a clear error") {
   CHECK_THROWS_AS(model::ParameterBox(model::ServoModel::Preset("tang2018"), 1.0), std::invalid_argument);
   // Positive coefficients but unstable: s^4 + s^3 + s^2 + s + 1 has two right-half-plane poles.
   CHECK_THROWS_AS(FitWeight(model::ParameterBox(model::ServoModel(1.0, 1.0, 1.0, 1.0), 0.1)), std::invalid_argument);
+}
+
+TEST_CASE("An envelope that is unbounded or NaN somewhere is never fitted, and never counts as covered") {
+  // |G/G0 - 1| of a box whose plants cross the imaginary axis is unbounded near the crossing: a
+  // branch and bound's bound is infinite wherever a sub-box straddles it, over a band.
+  WeightFitOptions o;
+  o.order = 1;
+  const uncertainty::EnvelopeFunction band = [](double w) {
+    const double f = w / kTwoPi;
+    return f > 20.0 && f < 40.0 ? std::numeric_limits<double>::infinity() : 0.1;
+  };
+  CHECK_THROWS_WITH(FitWeight(band, o), Catch::Contains("finite and > 0") && Catch::Contains("no weight of finite gain"));
+  const uncertainty::EnvelopeFunction nan = [](double w) {
+    const double f = w / kTwoPi;
+    return f > 20.0 && f < 40.0 ? std::numeric_limits<double>::quiet_NaN() : 0.1;
+  };
+  CHECK_THROWS_WITH(FitWeight(nan, o), Catch::Contains("finite and > 0"));
+  // A weight checked against such an envelope does not cover it: a NaN is not a pass.
+  const uncertainty::Weight flat("flat", lti::TransferFunction(lti::Polynomial{10.0}, lti::Polynomial{1.0}));
+  const auto fig = uncertainty::EvaluateWeight(flat, nan, 0.1, 100.0, 0.001, 1e4, 100, 100);
+  CHECK_FALSE(fig.max_coverage_ratio <= 1.0);
+  CHECK(uncertainty::EvaluateWeight(flat, band, 0.1, 100.0, 0.001, 1e4, 100, 100).max_coverage_ratio > 1.0);
 }
