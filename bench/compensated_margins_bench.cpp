@@ -1,4 +1,4 @@
-// Issue 3's speed target: the four Fig. 10 curves (none, LAE, IC, PLC), 200 natural frequencies,
+// The speed target: the four Fig. 10 curves (none, LAE, IC, PLC), 200 natural frequencies,
 // nominal + robust margin with the vertex-envelope weight, under 2 s on one core. Also times the
 // symbolic construction of the compensators and the exact sampled-data margins of the same curves.
 // Baseline in the same run: the uncompensated curve (the engine without a compensator). Times are

@@ -1,4 +1,4 @@
-// Issue 15's speed target: one compensator designed at one natural frequency in under 2 s for LAE
+// The design benchmark's speed target: one compensator designed at one natural frequency in under 2 s for LAE
 // and IC, under 10 s for PLC (two free parameters), beside a brute-force grid of the same
 // parameters in the same run (its best margin and its time). Eq. 22's actuator at 10 Hz, 18 steps,
 // robust margin with the paper weight, tracking error at most 0.5 over 0-20 Hz. Times are wall

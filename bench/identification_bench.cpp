@@ -1,7 +1,7 @@
-// Benchmark of issues 7 and 12: a 600 s record at 1024 Hz (614,400 samples, Section 5.1) through the
+// The identification benchmark: a 600 s record at 1024 Hz (614,400 samples, Section 5.1) through the
 // whole identification chain -- Welch frequency response, four-pole fit, residuals, the sequential
 // diagnosis with every candidate (backlash and friction in the time domain), margins before/after,
-// the halves check. Issue 12's target: the sequential diagnosis of a record with two effects
+// the halves check. The target: the sequential diagnosis of a record with two effects
 // (delay + gain) under 3 s on one core, reported beside the single-effect run (max_effects = 1,
 // the sequential diagnosis) of the same record and beside the one-effect record.
 // Baseline measured in the same run: the Welch H1 estimate alone as a plain GNU Octave script

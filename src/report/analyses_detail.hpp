@@ -105,7 +105,7 @@ simulation::GroundMotion StudyExcitation(const AnalysisSpec& a, const Context& c
 /// analysis' ground motion at the loop's rate, per compensator (MDOF at lambda = 1, SDOF at each
 /// fn_hz and ratio), every storey's displacement drawn (analyses_loop_simulation.cpp).
 Section LoopVirtualRthsAnalysis(const AnalysisSpec& a, const Context& ctx);
-/// Issue 15: the best designs per compensator and natural frequency (analyses_design.cpp).
+/// `compensator_design`: the best designs per compensator and natural frequency (analyses_design.cpp).
 Section CompensatorDesignAnalysis(const AnalysisSpec& a, const Context& ctx);
 /// `evaluation`: the RTHS benchmark's procedure (simulation::EvaluateLoopRecord, as `rths
 /// evaluate` runs it) for every variant ([[controller]]), case ([[loop]]) and record: the criteria

@@ -14,7 +14,7 @@ using uncertainty::WeightFitStatus;
 
 namespace {
 
-/// Issue 4: the order-2 fit must improve the mean gap by at least this much over Eq. (14) [dB].
+/// The order-2 fit must improve the mean gap by at least this much over Eq. (14) [dB].
 constexpr double kRequiredGapImprovementDb = 2.0;
 /// Gradients given to Ipopt must match central differences to this relative error;
 /// relative to the largest entry of the gradient (row), since single entries can be ~1e-10.
