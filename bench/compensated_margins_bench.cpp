@@ -14,7 +14,7 @@
 
 #include "compensation/compensator.hpp"
 #include "stability/margin_curve.hpp"
-#include "stability/sampled_data_margin.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 #include "uncertainty/weight_spec.hpp"
 
 using namespace rths;
@@ -79,8 +79,9 @@ int main() {
     const bool none = c.kind() == compensation::CompensatorKind::kNone;
     for (double fn : options.natural_frequencies_hz) {
       const model::Structure st{fn, 0.02};
-      const auto m = stability::ComputeSampledDataMargin(st, model::SpecimenTerm::kStiffness, servo,
-                                                         none ? std::nullopt : std::optional<lti::TransferFunction>(c.discrete()));
+      const auto m = stability::ComputeSampledDataScaleMargin(stability::BuildSdofSampledDataLoop(
+          servo.TransferFunction(), 0.0, st, model::SpecimenTerm::kStiffness,
+          none ? std::nullopt : std::optional<lti::TransferFunction>(c.discrete())));
       const auto tustin = stability::ComputeNominalMargin(
           model::RthsLoop(st, model::SpecimenTerm::kStiffness, servo, none ? std::nullopt : std::optional<lti::TransferFunction>(c.continuous()))
               .Affine());

@@ -19,7 +19,7 @@
 #include "compensation/compensator.hpp"
 #include "model/servo_model.hpp"
 #include "simulation/virtual_rths.hpp"
-#include "stability/sampled_data_margin.hpp"
+#include "stability/sampled_data_scale_margin.hpp"
 
 using namespace rths;
 
@@ -110,7 +110,7 @@ int main() {
     serial_times.push_back(Seconds(t0));
   }
   omp_set_num_threads(threads);
-  const auto margin = stability::ComputeSampledDataMargin(structure, term, servo, std::nullopt);
+  const auto margin = stability::ComputeSampledDataScaleMargin(stability::BuildSdofSampledDataLoop(servo.TransferFunction(), 0.0, structure, term, std::nullopt));
   fmt::print("rths, sweep of 100 ratios in [0, 0.3] (100,000 steps each), {} threads: median {:.3f} s   [target < 1 s]\n",
              threads, Median(sweep_times));
   fmt::print("  first unstable ratio of the sweep {:.4f}; exact sampled-data margin {:.4f} (grid step {:.4f})\n",

@@ -92,7 +92,8 @@ std::string DescribeConventions(const model::SampledDataConventions& conventions
 /// The SDOF loop @f$ \chi(z; p) = z^d Q(z; p) C_d M_d + p\, z Z(z) C_n M_n @f$ with
 /// M = G_{zoh,\tau} N_d (reconstructed) or the ZOH of G N e^{-s tau} (measured), N the specimen
 /// polynomial of model::SpecimenPolynomial. With d = 0, reconstructed and Eq. 1 without delay it
-/// is BuildSampledDataLoop's loop. `compensator` discrete at the same rate, or empty (none).
+/// is the tests' Eq. 1 reference loop (tests/support/eq1_sampled_data.hpp). `compensator`
+/// discrete at the same rate, or empty (none).
 DelayedSampledDataLoop BuildSdofSampledDataLoop(const lti::TransferFunction& actuator, double delay_s, const model::Structure& structure,
                                          model::SpecimenTerm term, const std::optional<lti::TransferFunction>& compensator,
                                          const LoopSampledDataOptions& options = {});

@@ -1,1 +1,1 @@
-rths_test(compensation DEPS rths_compensation rths_stability)
+rths_test(compensation DEPS rths_compensation rths_stability rths_test_support)

@@ -8,7 +8,7 @@
 #include "compensation/compensator.hpp"
 #include "lti/stability_tests.hpp"
 #include "stability/margin_curve.hpp"
-#include "stability/sampled_data_margin.hpp"
+#include "support/eq1_sampled_data.hpp"
 #include "uncertainty/weight_spec.hpp"
 
 using namespace rths;

@@ -9,7 +9,7 @@
 
 #include "model/rths_loop.hpp"
 #include "stability/margins.hpp"
-#include "stability/sampled_data_margin.hpp"
+#include "support/eq1_sampled_data.hpp"
 
 using namespace rths;
 using namespace rths::simulation;

@@ -1,1 +1,1 @@
-rths_test(stability DEPS rths_stability rths_compensation)
+rths_test(stability DEPS rths_stability rths_compensation rths_test_support)

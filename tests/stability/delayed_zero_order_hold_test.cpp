@@ -6,7 +6,7 @@
 
 #include "model/servo_model.hpp"
 #include "stability/delayed_zero_order_hold.hpp"
-#include "stability/sampled_data_margin.hpp"
+#include "support/eq1_sampled_data.hpp"
 
 using namespace rths;
 

@@ -23,7 +23,7 @@
 #include "stability/family_monte_carlo.hpp"
 #include "stability/margins.hpp"
 #include "stability/monte_carlo.hpp"
-#include "stability/sampled_data_margin.hpp"
+#include "support/eq1_sampled_data.hpp"
 #include "compensation/loop_compensator.hpp"
 
 using namespace rths;

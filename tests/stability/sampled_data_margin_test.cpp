@@ -8,7 +8,7 @@
 
 #include "lti/stability_tests.hpp"
 #include "stability/margins.hpp"
-#include "stability/sampled_data_margin.hpp"
+#include "support/eq1_sampled_data.hpp"
 #include "uncertainty/weight.hpp"
 
 using namespace rths;

@@ -12,7 +12,7 @@
 #include "stability/margin_analysis.hpp"
 #include "stability/scale_margins.hpp"
 #include "stability/sampled_data_scale_margin.hpp"
-#include "stability/sampled_data_margin.hpp"
+#include "support/eq1_sampled_data.hpp"
 
 using namespace rths;
 using model::IntegrationScheme;

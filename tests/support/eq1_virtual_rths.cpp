@@ -11,7 +11,7 @@
 #include "lti/parallel_errors.hpp"
 #include "simulation/difference_equation.hpp"
 #include "stability/sampled_data_scale_margin.hpp"
-#include "stability/sampled_data_margin.hpp"
+#include "support/eq1_sampled_data.hpp"
 #include "lti/constants.hpp"
 
 namespace rths::simulation {
