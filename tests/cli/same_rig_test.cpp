@@ -380,9 +380,76 @@ TEST_CASE("Same rig in any spelling (random loops 40-49)") {
 
 namespace {
 
+// A study of the loop file `file` as a [[loop]]: its min_conservatism, compensator_design,
+// monte_carlo and virtual_rths analyses write to summary.json what rths conservatism, design,
+// montecarlo and simulate write for the same loop (the study's row labels and input echoes aside).
+void CheckStudyOfLoop(const std::filesystem::path& dir, int i, const std::string& file, double fn, double ratio, const std::string& kind,
+                      const std::string& gm) {
+  const std::string study = Write(dir, fmt::format("{}_study.toml", i), fmt::format(R"([study]
+title = "random loop {0}"
+[[loop]]
+name = "r"
+file = "{1}"
+[[analysis]]
+kind = "min_conservatism"
+id = "c"
+loop = "r"
+fn_hz = [{2:.17g}]
+[[analysis]]
+kind = "compensator_design"
+id = "d"
+loop = "r"
+fn_hz = [{2:.17g}]
+compensators = ["{4}"]
+[[analysis]]
+kind = "monte_carlo"
+id = "m"
+loop = "r"
+fn_hz = [{2:.17g}]
+ratios = [{3:.17g}]
+samples = 400
+compensators = ["{4}"]
+[[analysis]]
+kind = "virtual_rths"
+id = "v"
+loop = "r"
+fn_hz = [{2:.17g}]
+ratios = [{3:.17g}]
+compensators = ["{4}"]
+ground_motion = "{5}"
+pga = 1
+)", i, std::filesystem::path(file).filename().string(), fn, ratio, kind, gm));
+  const auto run = RunRths("--reproducible study " + study + " --out " + (dir / fmt::format("{}_study", i)).string() + " --no-latex --quiet --json -");
+  INFO("loop " << i << " as a study\n" << rths::test::ReadAll(study) << "\n" << run.err);
+  // A study of a rig a weight cannot cover refuses it as rths conservatism does.
+  const auto conservatism = RunRths(fmt::format("--reproducible conservatism --fn {:.17g} --loop {} --json -", fn, file));
+  if (conservatism.status != 0) {
+    CHECK(run.status != 0);
+    return;
+  }
+  REQUIRE(run.status == 0);
+  const auto summary = nlohmann::json::parse(run.out);
+  REQUIRE(summary["analyses"].size() == 4);
+  const auto& c = summary["analyses"][0]["results"];
+  const auto& d = summary["analyses"][1]["results"];
+  const auto& m = summary["analyses"][2]["results"]["rows"];
+  const auto& v = summary["analyses"][3]["results"]["runs"];
+  RequireSameAnswer(nlohmann::json::parse(conservatism.out), c, 1e-9, {"command", "inputs", "loop", "engine"});
+  RequireSameAnswer(Json(fmt::format("design --compensator {} --fn {:.17g} --loop {}", kind, fn, file)), d, 1e-9,
+                    {"command", "inputs", "loop", "engine", "delay_steps", "weight"});
+  REQUIRE(m.size() == 1);
+  RequireSameAnswer(Json(fmt::format("montecarlo --fn {:.17g} --ratio {:.17g} --samples 400 --compensator {} --quiet --loop {}", fn, ratio, kind, file)),
+                    m[0], 1e-9, {"command", "engine", "loop", "ratio_source", "request", "specimen_scale", "compensator"});
+  REQUIRE(v.size() == 1);
+  RequireSameAnswer(Json(fmt::format("simulate --fn {:.17g} --ratio {:.17g} --ground-motion {} --pga 1 --compensator {} --loop {}", fn, ratio, gm, kind, file)),
+                    v[0], 1e-9,
+                    {"command", "engine", "histories_csv", "inputs", "loop", "compensator", "compensator_design", "damping_ratio", "fn_hz", "ratio", "term"});
+}
+
 // Loops first .. first + count - 1 again, through every other command that takes a loop:
 // montecarlo, weight, conservatism, design, simulate and compensator. Each spelling gives the JSON
-// of the first (numbers to 1e-9, identical key sets), the spelling's own echo aside.
+// of the first (numbers to 1e-9, identical key sets), the spelling's own echo aside; the first
+// loop of the range also as a study.
 void CheckEveryCommand(int first, int count, Coverage* seen) {
   const auto dir = rths::test::ScratchDir(fmt::format("same_rig_commands_{}", first));
   const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
@@ -432,6 +499,7 @@ void CheckEveryCommand(int first, int count, Coverage* seen) {
         ++seen->sampled;
       }
     }
+    if (i == first) CheckStudyOfLoop(dir, i, files[0], fn, 0.5 * nominal, kind, gm);
   }
 }
 
