@@ -65,6 +65,11 @@ ConservatismWeights ChooseConservatismWeights(const model::LoopDescription& loop
   const auto start = std::chrono::steady_clock::now();
   const uncertainty::WeightChoice envelope = ChooseLoopWeight("box-envelope", loop);
   const uncertainty::Weight target = envelope.weight;
+  // The fits first: they refuse an envelope that is unbounded somewhere (a box that holds plants
+  // with a pole on the imaginary axis) at the first grid point where it is, before the paper
+  // weight's dense check evaluates the envelope everywhere. The envelope keeps each frequency's
+  // bound, so the order changes no number.
+  const auto fitted = FittedChoices(target, orders, fit);
   // The paper's weight covers the box where it covers the true envelope on the fits' dense grid,
   // the same check as a fit's certification.
   uncertainty::Weight paper = MakeLoopWeight("paper", loop);
@@ -76,7 +81,6 @@ ConservatismWeights ChooseConservatismWeights(const model::LoopDescription& loop
                                                        paper_covers ? "covers" : "does NOT cover", w.paper_figures.max_coverage_ratio));
   w.specs = {"paper", "box-envelope"};
   w.choices = {{paper, std::nullopt, 0.0}, envelope};
-  const auto fitted = FittedChoices(target, orders, fit);
   for (std::size_t k = 0; k < orders.size(); ++k) {
     w.specs.push_back(fmt::format("fitted:{}", orders[k]));
     w.choices.push_back(fitted[k]);
