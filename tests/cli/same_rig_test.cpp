@@ -291,14 +291,16 @@ TEST_CASE("The reported probe: one certified bound in every spelling and no comm
 
 namespace {
 
-// The release suite checks 50 loops with 20,000 draws each; the sanitizer build (ten times slower)
-// checks the first 10 with 2,000, which exercises the same code.
+// The release suite checks 50 loops with 20,000 draws each and five of them as studies; the
+// sanitizer build (ten times slower) checks 10 with 2,000 and one study, which exercises the same code.
 #ifdef RTHS_SANITIZED
 constexpr int kLoopsPerCase = 2;
 constexpr int kDraws = 2000;
+constexpr bool kStudyInEveryRange = false;  // the study of loop 0 only
 #else
 constexpr int kLoopsPerCase = 10;
 constexpr int kDraws = 20000;
+constexpr bool kStudyInEveryRange = true;
 #endif
 
 struct Coverage {
@@ -499,7 +501,7 @@ void CheckEveryCommand(int first, int count, Coverage* seen) {
         ++seen->sampled;
       }
     }
-    if (i == first) CheckStudyOfLoop(dir, i, files[0], fn, 0.5 * nominal, kind, gm);
+    if (i == first && (kStudyInEveryRange || first == 0)) CheckStudyOfLoop(dir, i, files[0], fn, 0.5 * nominal, kind, gm);
   }
 }
 
