@@ -341,6 +341,29 @@ lti::TransferFunction LoopDescription::PlantPolynomialsAt(const ParameterValues&
   return lti::TransferFunction(g.num() * num_factor, lti::Polynomial::FromAscending(asc));
 }
 
+namespace {
+
+// The box's parameters in name order, whichever way the loop was written: the Eq. 13 box of a
+// preset and the same box as named parameters a0..a3 are then one box, and everything that walks
+// the box in order (a branch and bound's subdivisions, the corners) walks it the same way.
+UncertaintyBox InNameOrder(UncertaintyBox box) {
+  std::vector<std::size_t> order(box.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&box](std::size_t i, std::size_t j) { return box.names[i] < box.names[j]; });
+  UncertaintyBox out;
+  out.coefficient_box = box.coefficient_box;
+  for (std::size_t i : order) {
+    out.names.push_back(box.names[i]);
+    out.lower.push_back(box.lower[i]);
+    out.upper.push_back(box.upper[i]);
+    out.nominal.push_back(box.nominal[i]);
+    out.degrees.push_back(box.degrees[i]);
+  }
+  return out;
+}
+
+}  // namespace
+
 UncertaintyBox LoopDescription::Box() const {
   UncertaintyBox box;
   const auto uncertain = UncertainParameters();
@@ -363,7 +386,7 @@ UncertaintyBox LoopDescription::Box() const {
       box.nominal.push_back(p.nominal);
       box.degrees.push_back(degrees.count(p.name) ? degrees.at(p.name) : 0);
     }
-    return box;
+    return InNameOrder(std::move(box));
   }
   if (!HasCoefficientBox(*this)) return box;
   const lti::TransferFunction g = PlantAt();
@@ -376,7 +399,7 @@ UncertaintyBox LoopDescription::Box() const {
     box.nominal.push_back(a);
     box.degrees.push_back(1);
   }
-  return box;
+  return InNameOrder(std::move(box));
 }
 
 std::vector<LoopVertex> LoopDescription::Vertices() const {

@@ -176,6 +176,7 @@ struct LoopVertex {
 /// coefficient box. `degrees` is the highest power in which each enters the actuator's numerator
 /// and denominator (not normalised), the specimen impedance and a delay formula, so the loop's
 /// polynomials (and its delay) are polynomials of at most these degrees in the box's parameters.
+/// The parameters are in name order (a0, a1, a2, a3 for the Eq. 13 box), however the loop was written.
 struct UncertaintyBox {
   std::vector<std::string> names;
   std::vector<double> lower, upper, nominal;
@@ -206,7 +207,7 @@ class LoopDescription {
   bool is_mdof() const { return mdof.has_value(); }
   /// The nominal value of every parameter.
   ParameterValues NominalValues() const;
-  /// Names of the uncertain parameters, in file order.
+  /// Names of the uncertain parameters, in the order of `parameters` (Box() sorts them by name).
   std::vector<std::string> UncertainParameters() const;
   /// The transfer system the RTHS loop sees at the parameter values (missing names take their
   /// nominal), normalised to a monic denominator: the actuator's rational part, or, with a

@@ -617,8 +617,13 @@ TEST_CASE("rths conservatism on the Eq. 1 family: one answer per spelling, and t
     std::string why;
     Same(x["robust_parametric"], y["robust_parametric"], "robust_parametric", 1e-9, &why);
     Same(x["paper"]["ratio"], y["paper"]["ratio"], "paper", 1e-9, &why);
-    // One branch and bound gives the box's true envelope however the box is written.
+    // One branch and bound gives the box's true envelope however the box is written, and one fit.
     Same(x["envelope"]["ratio"], y["envelope"]["ratio"], "envelope", 1e-9, &why);
+    REQUIRE(x["fitted"].size() == y["fitted"].size());
+    for (std::size_t k = 0; k < x["fitted"].size(); ++k) {
+      Same(x["fitted"][k]["ratio"], y["fitted"][k]["ratio"], "fitted ratio", 1e-9, &why);
+      Same(x["fitted"][k]["mean_gap_db"], y["fitted"][k]["mean_gap_db"], "fitted mean gap", 1e-9, &why);
+    }
     INFO(why);
     CHECK(why.empty());
     const double exact_conservatism = x["paper"]["conservatism"];
@@ -636,7 +641,12 @@ TEST_CASE("rths weight fits one envelope whichever way the rig is written, the w
   const auto reference = Json("weight --servo-preset tang2018 --order 2 --quiet");
   CHECK(reference["certified"] == true);
   CHECK_THAT(reference["envelope"].get<std::string>(), Catch::Contains("whole parameter box"));
-  for (const std::string& f : {preset, coefficients}) {
+  // The same box as named parameters a3..a0: the box's parameters are taken in name order however
+  // they are written, so one branch and bound, one envelope and one fit.
+  const auto named = Write(dir, "named.toml", "[parameters]\na3 = { nominal = 714.5, relative = 0.1 }\na2 = { nominal = 3.393e5, relative = 0.1 }\n"
+                                              "a1 = { nominal = 6.469e7, relative = 0.1 }\na0 = { nominal = 5.659e9, relative = 0.1 }\n"
+                                              "[actuator]\nnumerator = [\"a0\"]\ndenominator = [1, \"a3\", \"a2\", \"a1\", \"a0\"]\n");
+  for (const std::string& f : {preset, coefficients, named}) {
     INFO(f);
     RequireSameAnswer(reference, Json("weight --quiet --order 2 --loop " + f), 1e-9, skip);
   }
@@ -664,16 +674,11 @@ TEST_CASE("The Eq. 1 family through montecarlo and simulate: --servo-preset, coe
   CHECK(preset["unstable"].get<int>() > 0);
   RequireSameAnswer(preset, Json("montecarlo --loop " + preset_file + mc), 1e-9);
   RequireSameAnswer(preset, Json("montecarlo --loop " + coefficients + mc), 1e-9);
-  // The distributions are listed in the loop's own parameter order; a parameter's draws follow its name.
-  auto by_name = [](nlohmann::json j) {
-    std::sort(j["distributions"].begin(), j["distributions"].end(),
-              [](const nlohmann::json& x, const nlohmann::json& y) { return x["name"].get<std::string>() < y["name"].get<std::string>(); });
-    return j;
-  };
-  RequireSameAnswer(by_name(preset), by_name(Json("montecarlo --loop " + named + mc)), 1e-9);
+  // A box lists its parameters in name order however it is written, and a parameter's draws follow its name.
+  RequireSameAnswer(preset, Json("montecarlo --loop " + named + mc), 1e-9);
   // --ratio nominal: the nominal margin, the same number whichever way the rig is written.
   const auto nominal = Json("montecarlo --servo-preset experimental --compensator lae --fn 5 --ratio nominal --samples 500");
-  RequireSameAnswer(by_name(nominal), by_name(Json("montecarlo --loop " + named + " --fn 5 --ratio nominal --samples 500")), 1e-9);
+  RequireSameAnswer(nominal, Json("montecarlo --loop " + named + " --fn 5 --ratio nominal --samples 500"), 1e-9);
   // The virtual RTHS: one loop, one run, one JSON.
   const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
   const std::string sim = " --fn 5 --ratio 0.2 --ground-motion " + gm + " --pga 1 --pad 5";

@@ -186,11 +186,13 @@ TEST_CASE("The uncertainty box of a loop: named parameters with their degrees, o
   const auto eq1 = model::ParseLoopText("[actuator]\npreset = \"tang2018\"\n[uncertainty]\nrelative = 0.2\n", "eq1.toml");
   const model::UncertaintyBox cb = eq1.Box();
   REQUIRE(cb.coefficient_box);
-  REQUIRE(cb.names == std::vector<std::string>{"a3", "a2", "a1", "a0"});
+  // In name order, as a box of named parameters a0..a3 is: one box however it is written.
+  REQUIRE(cb.names == std::vector<std::string>{"a0", "a1", "a2", "a3"});
   const auto servo = model::ServoModel::Preset("tang2018");
   for (int k = 0; k < 4; ++k) {
-    CHECK_THAT(cb.lower[k], Catch::WithinRel(0.8 * servo.coefficients()[k], 1e-12));
-    CHECK_THAT(cb.upper[k], Catch::WithinRel(1.2 * servo.coefficients()[k], 1e-12));
+    const double a = servo.coefficients()[static_cast<std::size_t>(3 - k)];  // coefficients() is a3..a0
+    CHECK_THAT(cb.lower[k], Catch::WithinRel(0.8 * a, 1e-12));
+    CHECK_THAT(cb.upper[k], Catch::WithinRel(1.2 * a, 1e-12));
   }
   // a0 moves the numerator with it (G(0) = 1 at every plant).
   const auto a = eq1.ActuatorPolynomialsAt({{"a0", cb.upper[3]}, {"a3", cb.lower[0]}});

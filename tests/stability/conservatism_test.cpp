@@ -123,11 +123,10 @@ TEST_CASE("The same Eq. 1 box written as named parameters: no exact margin, the 
     // Outside Eq. 1 the conservatism is the range [1 - r/lower, 1 - r/upper], which holds the exact one.
     CHECK(q.paper.conservatism <= p.paper.conservatism + kConservatismRounding);
     CHECK(q.paper.conservatism_at_most >= p.paper.conservatism - kConservatismRounding);
-    // One branch and bound gives the box's true envelope in both spellings (the Eq. 13 box's a3..a0
-    // and the named a3..a0): the same numbers up to the rounding of two evaluations.
+    // One branch and bound over one box (its parameters in name order, however written) gives the
+    // box's true envelope in both spellings, and so one fit: Ipopt starts from the same numbers.
     CHECK_THAT(q.envelope.robust.ratio, Catch::WithinRel(p.envelope.robust.ratio, 1e-9));
-    // A fit is Ipopt's local optimum, which that rounding may move: its margin agrees to 2 %.
-    CHECK_THAT(q.fitted[0].robust.ratio, Catch::WithinRel(p.fitted[0].robust.ratio, 0.02));
+    CHECK_THAT(q.fitted[0].robust.ratio, Catch::WithinRel(p.fitted[0].robust.ratio, 1e-9));
   }
 }
 

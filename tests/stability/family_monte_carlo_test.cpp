@@ -9,6 +9,7 @@
 #include <cmath>
 #include <complex>
 #include <limits>
+#include <map>
 #include <random>
 #include <vector>
 
@@ -402,7 +403,10 @@ TEST_CASE("The sampled-data test of an Eq. 1 coefficient box is the Eq. 1 engine
   for (std::uint64_t i = 0; i < 5; ++i) {
     const std::vector<double> q = stability::DrawParameters(laws, 17, i);
     const auto mine = stability::TestSampledDataLoop(test.loop_of(test.plant_at(q)), 0.3);
-    const auto eq1 = stability::BuildSampledDataLoop(structure, SpecimenTerm::kStiffness, model::ServoModel(q[0], q[1], q[2], q[3]), ic);
+    // The draws by name (the box lists a0..a3 in name order).
+    std::map<std::string, double> a;
+    for (std::size_t k = 0; k < laws.size(); ++k) a[laws[k].name] = q[k];
+    const auto eq1 = stability::BuildSampledDataLoop(structure, SpecimenTerm::kStiffness, model::ServoModel(a.at("a3"), a.at("a2"), a.at("a1"), a.at("a0")), ic);
     double radius = 0.0;
     for (const auto& w : (eq1.a_w + eq1.b_w * 0.3).Roots()) radius = std::max(radius, std::abs((1.0 + w) / (1.0 - w)));
     CHECK_THAT(mine.spectral_radius, Catch::WithinAbs(radius, kSameRadius));
