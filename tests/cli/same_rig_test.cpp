@@ -307,21 +307,41 @@ struct Coverage {
   int fourth_order = 0, delayed = 0, compensated = 0, certified = 0, sampled = 0, refused = 0;
 };
 
+// Loop i of the generator (each from its own seed, so that the ranges of loops can run in
+// parallel) written in each spelling that applies, and the natural frequency it is tested at; the
+// generator goes on from there.
+struct RandomRig {
+  RandomLoop loop;
+  std::vector<std::string> files;  // numerator/denominator, expression, and Eq. 1 coefficients for order 4
+  double fn_hz = 0.0;
+  std::mt19937_64 generator;
+};
+
+RandomRig WriteRandomRig(const std::filesystem::path& dir, int i) {
+  RandomRig r;
+  r.generator.seed(20261220 + static_cast<std::uint64_t>(i));
+  r.loop = Draw(r.generator);
+  r.files = {Write(dir, fmt::format("{}_rational.toml", i), AsRational(r.loop)),
+             Write(dir, fmt::format("{}_expression.toml", i), AsExpression(r.loop, r.generator))};
+  if (r.loop.order == 4) r.files.push_back(Write(dir, fmt::format("{}_coefficients.toml", i), AsCoefficients(r.loop)));
+  r.fn_hz = 2.0 + 8.0 * std::uniform_real_distribution<double>(0.0, 1.0)(r.generator);
+  return r;
+}
+
 // Loops first .. first + count - 1 of the generator (each from its own seed, so that the cases
 // below can run in parallel): every spelling gives one JSON answer, and Monte Carlo at 0.999 x the
 // certified lower bound finds no unstable plant of the box.
 void CheckRandomLoops(int first, int count, Coverage* seen) {
   const auto dir = rths::test::ScratchDir(fmt::format("same_rig_random_{}", first));
   for (int i = first; i < first + count; ++i) {
-    std::mt19937_64 g(20261220 + static_cast<std::uint64_t>(i));
-    const RandomLoop l = Draw(g);
+    RandomRig rig = WriteRandomRig(dir, i);
+    const RandomLoop& l = rig.loop;
+    const std::vector<std::string>& files = rig.files;
+    const double fn = rig.fn_hz;
+    std::mt19937_64& g = rig.generator;
     seen->fourth_order += l.order == 4;
     seen->delayed += l.delay_s > 0.0;
     seen->compensated += l.compensator != "none";
-    std::vector<std::string> files = {Write(dir, fmt::format("{}_rational.toml", i), AsRational(l)),
-                                      Write(dir, fmt::format("{}_expression.toml", i), AsExpression(l, g))};
-    if (l.order == 4) files.push_back(Write(dir, fmt::format("{}_coefficients.toml", i), AsCoefficients(l)));
-    const double fn = 2.0 + 8.0 * std::uniform_real_distribution<double>(0.0, 1.0)(g);
     const std::string flags = fmt::format(" --fn {:.17g} --term all", fn);
     const nlohmann::json reference = Json("margin --loop " + files[0] + flags);
     for (std::size_t k = 1; k < files.size(); ++k) {
@@ -457,12 +477,10 @@ void CheckEveryCommand(int first, int count, Coverage* seen) {
   const std::string gm = std::string(RTHS_SHARED_DIR) + "/data/ground_motions/elcentro_1940_ns_peer_I-ELC180.at2";
   const std::vector<std::string> skip = {"command", "inputs", "loop", "engine"};
   for (int i = first; i < first + count; ++i) {
-    std::mt19937_64 g(20261220 + static_cast<std::uint64_t>(i));
-    const RandomLoop l = Draw(g);
-    std::vector<std::string> files = {Write(dir, fmt::format("{}_rational.toml", i), AsRational(l)),
-                                      Write(dir, fmt::format("{}_expression.toml", i), AsExpression(l, g))};
-    if (l.order == 4) files.push_back(Write(dir, fmt::format("{}_coefficients.toml", i), AsCoefficients(l)));
-    const double fn = 2.0 + 8.0 * std::uniform_real_distribution<double>(0.0, 1.0)(g);
+    const RandomRig rig = WriteRandomRig(dir, i);
+    const RandomLoop& l = rig.loop;
+    const std::vector<std::string>& files = rig.files;
+    const double fn = rig.fn_hz;
     // The nominal margin of the stiffness term, from the first spelling: the virtual RTHS runs at
     // half of it, a stable loop.
     const auto margin = Json(fmt::format("margin --loop {} --fn {:.17g} --term stiffness", files[0], fn));
